@@ -1,0 +1,16 @@
+//! luch's kernels: pure functions over structure-of-arrays lanes.
+//!
+//! Rules of this crate: no allocation, no threads, no scene types. Each kernel takes an active
+//! mask where it works on LANES rays, leaves inactive lanes untouched, and has a scalar twin in
+//! [`reference`] (f64 where precision is the point) that the tests compare it against.
+//! Only [`simd`] names `wide`.
+
+pub mod lanes;
+pub mod quadric;
+pub mod reference;
+pub mod rng;
+pub mod sampling;
+pub mod simd;
+pub mod slab;
+pub mod triangle;
+pub mod watertight;

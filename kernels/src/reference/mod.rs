@@ -1,0 +1,8 @@
+//! Scalar twins of the SIMD kernels, written for clarity and precision (f64 where precision is
+//! the point), never for speed. Tests compare each kernel against its twin.
+
+pub mod quadric;
+pub mod rng;
+pub mod sampling;
+pub mod slab;
+pub mod triangle;

@@ -1,0 +1,77 @@
+//! The work-item queues, declared once with `soa!`.
+
+use crate::soa;
+
+soa! {
+    /// Rays to trace: origin, direction, the open interval (tmin, tmax), and the path (or
+    /// pixel, or input row) each ray belongs to. Padding rays have an empty interval.
+    pub struct RayQueue {
+        pub ox: f32 = 0.0,
+        pub oy: f32 = 0.0,
+        pub oz: f32 = 0.0,
+        pub dx: f32 = 0.0,
+        pub dy: f32 = 0.0,
+        pub dz: f32 = 1.0,
+        pub tmin: f32 = 0.0,
+        pub tmax: f32 = -1.0,
+        pub path: u32 = u32::MAX,
+    }
+}
+
+soa! {
+    /// Closest hits: distance (+inf on miss), primitive (u32::MAX on miss), barycentrics.
+    pub struct HitQueue {
+        pub t: f32 = f32::INFINITY,
+        pub prim: u32 = u32::MAX,
+        pub u: f32 = 0.0,
+        pub v: f32 = 0.0,
+    }
+}
+
+/// The primitive id that marks a miss.
+pub const NO_HIT: u32 = u32::MAX;
+
+impl RayQueue {
+    /// Append one ray (grows the queue by one; padding kept inert).
+    pub fn push(&mut self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32, path: u32) {
+        let i = self.len();
+        self.resize(i + 1);
+        self.ox[i] = o[0];
+        self.oy[i] = o[1];
+        self.oz[i] = o[2];
+        self.dx[i] = d[0];
+        self.dy[i] = d[1];
+        self.dz[i] = d[2];
+        self.tmin[i] = tmin;
+        self.tmax[i] = tmax;
+        self.path[i] = path;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use luch_kernels::simd::LANES;
+
+    #[test]
+    fn columns_are_aligned_padded_and_inert() {
+        let mut q = RayQueue::with_capacity(3);
+        for i in 0..3 {
+            q.push([i as f32, 0.0, 0.0], [0.0, 0.0, 1.0], 0.0, 10.0, i);
+        }
+        assert_eq!(q.len(), 3);
+        assert_eq!(q.ox.len(), LANES);
+        assert_eq!(q.ox.as_ptr() as usize % 64, 0);
+        assert_eq!(q.path.as_ptr() as usize % 64, 0);
+        assert_eq!(&q.ox[..3], &[0.0, 1.0, 2.0]);
+        assert!(q.tmax[3..].iter().all(|&t| t == -1.0));
+        assert!(q.path[3..].iter().all(|&p| p == u32::MAX));
+        q.resize(LANES + 1);
+        assert_eq!(q.ox.len(), 2 * LANES);
+        // Old padding became live and was refilled with inert values.
+        assert_eq!(q.tmax[3], -1.0);
+        assert_eq!(q.ox[2], 2.0);
+        q.clear();
+        assert!(q.is_empty());
+    }
+}
