@@ -3,7 +3,13 @@
 //! Orchestration lives here (scene → accel → wavefront stages → film, and the CLI); the SIMD
 //! kernels live in the `luch-kernels` crate (`kernels/`). See ARCHITECTURE.md.
 
+pub mod accel;
+pub mod commands;
 pub mod cpu;
+pub mod error;
+pub mod io;
+pub mod scene;
 pub mod wavefront;
 
+pub use error::{Error, Result};
 pub use luch_kernels as kernels;

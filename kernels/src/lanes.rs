@@ -119,3 +119,16 @@ pub struct Ray1 {
     pub tmin: f32,
     pub tmax: f32,
 }
+
+impl RayLanes {
+    /// One ray broadcast to every lane (for 1-ray × LANES-primitive kernels).
+    #[inline(always)]
+    pub fn splat(r: &Ray1) -> Self {
+        Self {
+            o: V3::splat(r.o),
+            d: V3::splat(r.d),
+            tmin: Vf::splat(r.tmin),
+            tmax: Vf::splat(r.tmax),
+        }
+    }
+}

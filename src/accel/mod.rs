@@ -1,0 +1,1 @@
+//! Acceleration structure: obvhs build, flattened wide BVH, traversal (in progress)

@@ -1,0 +1,1 @@
+//! `luch bench` (in progress)

@@ -1,0 +1,4 @@
+//! One module per `luch` subcommand; each takes its parsed options and returns `Result`.
+
+pub mod bench;
+pub mod trace;

@@ -1,0 +1,1 @@
+//! `luch trace` (in progress)

@@ -1,0 +1,1 @@
+//! File formats: NumPy .npy/.npz (in progress)

@@ -1,0 +1,1 @@
+//! Scene input: meshes (in progress)
