@@ -1,23 +1,35 @@
+//! The `luch` binary: check the CPU, parse the command line, run the command.
+//!
+//! Exit codes: 0 success, 1 the command failed (`luch: <message>`), 2 this CPU cannot run the
+//! build or the command line is wrong (message plus a usage hint).
+
+use std::io::Write;
 use std::process::ExitCode;
+
+/// Print to stderr, ignoring a closed stderr (nothing better to do then).
+fn complain(text: &str) {
+    let _ = writeln!(std::io::stderr(), "{text}");
+}
 
 fn main() -> ExitCode {
     if let Err(e) = luch::cpu::check() {
-        eprintln!("luch: {e}");
+        complain(&format!("luch: {e}"));
         return ExitCode::from(2);
     }
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    match args.first().map(String::as_str) {
-        Some("--version") | Some("version") => {
-            println!(
-                "luch {} ({})",
-                env!("CARGO_PKG_VERSION"),
-                luch::cpu::describe()
-            );
-            ExitCode::SUCCESS
+    let parsed = luch::cli::collect_args(std::env::args_os().skip(1))
+        .and_then(|args| luch::cli::parse(&args));
+    let command = match parsed {
+        Ok(c) => c,
+        Err(e) => {
+            complain(&format!("luch: {e}\n{}", e.hint()));
+            return ExitCode::from(2);
         }
-        _ => {
-            eprintln!("usage: luch <command> ...\n\ncommands: version");
-            ExitCode::from(2)
+    };
+    match luch::cli::run(command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            complain(&format!("luch: {e}"));
+            ExitCode::from(1)
         }
     }
 }
