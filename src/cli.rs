@@ -8,6 +8,7 @@
 //! or after `=` (`--threads 2`, `--threads=2`).
 
 use crate::commands::bench::BenchOptions;
+use crate::commands::render::RenderOptions;
 use crate::commands::trace::TraceOptions;
 use std::fmt;
 use std::io::Write;
@@ -17,6 +18,7 @@ use std::str::FromStr;
 /// A parsed command line.
 #[derive(Debug)]
 pub enum Command {
+    Render(RenderOptions),
     Trace(TraceOptions),
     Bench(BenchOptions),
     Version,
@@ -75,6 +77,23 @@ pub struct Subcommand {
 
 /// Every subcommand, in the order `luch help` lists them.
 pub const COMMANDS: &[Subcommand] = &[
+    Subcommand {
+        name: "render",
+        summary: "render a scene with the wavefront path tracer, write PNG or EXR",
+        usage: "luch render SCENE [--spp N] [--width W --height H] [--max-depth D] [--seed S] \
+                [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] [--quiet]",
+        details: "  SCENE                 a scene file (scenes/cornell.toml) or a built-in name (cornell)
+  --spp N               samples per pixel (default: the scene's)
+  --width W, --height H image size in pixels (default: the scene's)
+  --max-depth D         longest path in bounces (default: the scene's; unlimited for cornell)
+  --seed S              random seed (default 0); same seed, same image, any thread count
+  --threads N           worker threads (default: all cores)
+  --out FILE            output image, .png (sRGB 8-bit) or .exr (linear float) (default render.png)
+  --progressive SECONDS write the image so far every SECONDS seconds
+  --stats FILE.json     also write the stats table as JSON
+  --quiet               no progress bar and no stats table",
+        parse: parse_render,
+    },
     Subcommand {
         name: "trace",
         summary: "trace rays from a .npy file against a mesh, write hits to a .npz",
@@ -189,6 +208,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
 /// Run a parsed command. Output that cannot be written (a closed pipe) is ignored.
 pub fn run(cmd: Command) -> crate::Result<()> {
     match cmd {
+        Command::Render(o) => crate::commands::render::run(&o),
         Command::Trace(o) => crate::commands::trace::run(&o),
         Command::Bench(o) => crate::commands::bench::run(&o),
         Command::Version => {
@@ -273,6 +293,24 @@ impl<'a> Args<'a> {
         }
     }
 
+    /// A non-negative integer value of `flag`.
+    fn natural<T: FromStr>(&mut self, flag: &str, inline: Option<&'a str>) -> Result<T, UsageError> {
+        const WHAT: &str = "a non-negative integer";
+        let v = self.value(flag, inline, WHAT)?;
+        v.parse::<T>()
+            .map_err(|_| self.err(format!("{flag} expects {WHAT}, got '{v}'")))
+    }
+
+    /// A positive, finite number of seconds.
+    fn seconds(&mut self, flag: &str, inline: Option<&'a str>) -> Result<f64, UsageError> {
+        const WHAT: &str = "a positive number of seconds";
+        let v = self.value(flag, inline, WHAT)?;
+        match v.parse::<f64>() {
+            Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+            _ => Err(self.err(format!("{flag} expects {WHAT}, got '{v}'"))),
+        }
+    }
+
     /// A path value of `flag`.
     fn path(
         &mut self,
@@ -327,6 +365,72 @@ fn positional(a: &Args, slot: &mut Option<String>, what: &str, v: &str) -> Resul
 }
 
 const MESH: &str = "MESH (the mesh or scene file)";
+
+fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
+    let (mut scene, mut spp, mut width, mut height, mut depth) = (None, None, None, None, None);
+    let (mut seed, mut threads, mut out, mut progressive, mut stats) =
+        (None, None, None, None, None);
+    let mut quiet = false;
+    while let Some(arg) = a.next() {
+        match arg {
+            Arg::Positional(v) => positional(a, &mut scene, "SCENE", v)?,
+            Arg::Flag(f @ "--spp", i) => {
+                let v = a.positive(f, i)?;
+                once(a, &mut spp, f, v)?
+            }
+            Arg::Flag(f @ "--width", i) => {
+                let v = a.positive(f, i)?;
+                once(a, &mut width, f, v)?
+            }
+            Arg::Flag(f @ "--height", i) => {
+                let v = a.positive(f, i)?;
+                once(a, &mut height, f, v)?
+            }
+            Arg::Flag(f @ "--max-depth", i) => {
+                let v = a.positive(f, i)?;
+                once(a, &mut depth, f, v)?
+            }
+            Arg::Flag(f @ "--seed", i) => {
+                let v = a.natural(f, i)?;
+                once(a, &mut seed, f, v)?
+            }
+            Arg::Flag(f @ "--threads", i) => {
+                let v = a.positive(f, i)?;
+                once(a, &mut threads, f, v)?
+            }
+            Arg::Flag(f @ "--out", i) => {
+                let v = a.path(f, i, "an output image (.png or .exr)")?;
+                once(a, &mut out, f, v)?
+            }
+            Arg::Flag(f @ "--progressive", i) => {
+                let v = a.seconds(f, i)?;
+                once(a, &mut progressive, f, v)?
+            }
+            Arg::Flag(f @ "--stats", i) => {
+                let v = a.path(f, i, "a JSON file (FILE.json)")?;
+                once(a, &mut stats, f, v)?
+            }
+            Arg::Flag(f @ "--quiet", i) => {
+                a.no_value(f, i)?;
+                quiet = true;
+            }
+            Arg::Flag(f, _) => return Err(a.unknown(f)),
+        }
+    }
+    Ok(Command::Render(RenderOptions {
+        scene: scene.ok_or_else(|| a.err("missing SCENE (a scene file or built-in name)"))?,
+        spp,
+        width,
+        height,
+        max_depth: depth,
+        seed: seed.unwrap_or(0),
+        threads,
+        out: out.unwrap_or_else(|| PathBuf::from("render.png")),
+        progressive,
+        stats,
+        quiet,
+    }))
+}
 
 fn parse_trace(a: &mut Args) -> Result<Command, UsageError> {
     let (mut mesh, mut rays, mut out, mut threads) = (None, None, None, None);

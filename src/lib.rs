@@ -4,10 +4,15 @@
 //! kernels live in the `luch-kernels` crate (`kernels/`). See ARCHITECTURE.md.
 
 pub mod accel;
+pub mod camera;
+pub mod cli;
 pub mod commands;
 pub mod cpu;
 pub mod error;
+pub mod film;
+pub mod integrator;
 pub mod io;
+pub mod render;
 pub mod scene;
 pub mod wavefront;
 

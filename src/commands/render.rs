@@ -1,0 +1,321 @@
+//! `luch render SCENE`: render a scene with the wavefront path tracer, write PNG/EXR, print a
+//! stats table (and optionally write it as JSON).
+
+use crate::accel::TriTest;
+use crate::film::Film;
+use crate::integrator::path::{render, Observer, PathSettings, Rendered};
+use crate::render::scene_file::load_scene;
+use crate::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
+use crate::wavefront::wave::StageStats;
+use crate::{Error, Result};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Options of `luch render` (parsed by the CLI).
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    pub scene: String,
+    pub spp: Option<u32>,
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+    pub max_depth: Option<u32>,
+    pub seed: u64,
+    pub threads: Option<usize>,
+    pub out: PathBuf,
+    /// Write the image so far every this many seconds.
+    pub progressive: Option<f64>,
+    pub stats: Option<PathBuf>,
+    pub quiet: bool,
+}
+
+/// A progress line on stderr with ETA, redrawn at most 4 times a second; silent when stderr
+/// is not a terminal or the user asked for quiet.
+struct Progress {
+    enabled: bool,
+    start: Instant,
+    last: Mutex<Instant>,
+}
+
+impl Progress {
+    fn new(quiet: bool) -> Self {
+        let now = Instant::now();
+        Self {
+            enabled: !quiet && std::io::stderr().is_terminal(),
+            start: now,
+            last: Mutex::new(now),
+        }
+    }
+
+    fn update(&self, done: usize, total: usize) {
+        if !self.enabled {
+            return;
+        }
+        let Ok(mut last) = self.last.try_lock() else {
+            return;
+        };
+        if last.elapsed().as_secs_f64() < 0.25 && done < total {
+            return;
+        }
+        *last = Instant::now();
+        let f = done as f64 / total.max(1) as f64;
+        let el = self.start.elapsed().as_secs_f64();
+        let eta = if f > 0.0 { el * (1.0 - f) / f } else { 0.0 };
+        let w = 30;
+        let filled = (f * w as f64) as usize;
+        eprint!(
+            "\r[{}{}] {:5.1}%  {:6.1}s elapsed  ETA {:6.1}s ",
+            "#".repeat(filled),
+            "-".repeat(w - filled),
+            100.0 * f,
+            el,
+            eta
+        );
+        let _ = std::io::stderr().flush();
+    }
+
+    fn finish(&self) {
+        if self.enabled {
+            eprintln!();
+        }
+    }
+}
+
+/// Which ray-query engine renders: the wide BVH or the brute-force triangle loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TracerKind {
+    /// `crate::accel::Bvh`, Möller–Trumbore leaves.
+    Bvh,
+    /// `crate::accel::Bvh`, watertight leaves (Woop et al. 2013).
+    BvhWatertight,
+    /// Every ray against every triangle (for tiny scenes and as an oracle).
+    Soup,
+    /// Soup up to `SOUP_MAX_TRIANGLES` triangles, else the BVH.
+    Auto,
+}
+
+/// Measured on the 36-triangle Cornell box, 512², 16 spp, 2 threads (loaded machine): the
+/// brute-force loop 3.5 s, the BVH 5.9 s (Möller–Trumbore) / 7.4 s (watertight). The tree only
+/// pays once there are far more triangles than a few LANES groups.
+pub const SOUP_MAX_TRIANGLES: usize = 64;
+
+impl TracerKind {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "bvh" => Some(Self::Bvh),
+            "bvh-watertight" => Some(Self::BvhWatertight),
+            "soup" => Some(Self::Soup),
+            "auto" => Some(Self::Auto),
+            _ => None,
+        }
+    }
+}
+
+/// The default engine (see BENCHMARKS.md for the measurement behind it).
+pub const DEFAULT_TRACER: TracerKind = TracerKind::Auto;
+
+pub fn run(opts: &RenderOptions) -> Result<()> {
+    run_with(opts, DEFAULT_TRACER)
+}
+
+/// `run` with an explicit ray-query engine.
+pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
+    let mut world = load_scene(&opts.scene)?;
+    if let Some(v) = opts.spp {
+        world.spp = v.max(1);
+    }
+    if let Some(v) = opts.width {
+        world.width = v;
+    }
+    if let Some(v) = opts.height {
+        world.height = v;
+    }
+    if opts.max_depth.is_some() {
+        world.max_depth = opts.max_depth;
+    }
+    if world.width == 0 || world.height == 0 {
+        return Err(Error::new("image width and height must be positive"));
+    }
+    // Check the output format before spending time on the render.
+    match opts
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("png") | Some("exr") => {}
+        _ => {
+            return Err(Error::new(format!(
+                "{}: unknown image format (expected .png or .exr)",
+                opts.out.display()
+            )))
+        }
+    }
+    let kind = match kind {
+        TracerKind::Auto if world.triangles.len() <= SOUP_MAX_TRIANGLES => TracerKind::Soup,
+        TracerKind::Auto => TracerKind::Bvh,
+        k => k,
+    };
+    let tracer: Box<dyn Tracer> = match kind {
+        TracerKind::Bvh => Box::new(BvhTracer::new(&world, TriTest::Fast)),
+        TracerKind::BvhWatertight => Box::new(BvhTracer::new(&world, TriTest::Watertight)),
+        TracerKind::Soup | TracerKind::Auto => Box::new(TriangleSoup::new(&world)),
+    };
+    let mut settings = PathSettings::for_world(&world);
+    settings.seed = opts.seed;
+    settings.threads = opts.threads;
+    if let Some(secs) = opts.progressive {
+        if secs.is_nan() || secs <= 0.0 {
+            return Err(Error::new(
+                "--progressive needs a positive number of seconds",
+            ));
+        }
+        // Small passes so that an image exists every few seconds.
+        settings.pass_spp = 1.max(world.spp / 64).min(world.spp);
+    }
+    let progress = Progress::new(opts.quiet);
+    let tile_done = |d: usize, t: usize| progress.update(d, t);
+    let mut last_write = Instant::now();
+    let mut write_err: Option<Error> = None;
+    let out = opts.out.clone();
+    let mut pass_done = |film: &Film, _: &StageStats| {
+        if let Some(secs) = opts.progressive {
+            if last_write.elapsed().as_secs_f64() >= secs && write_err.is_none() {
+                if let Err(e) = film.write(&out) {
+                    write_err = Some(e);
+                }
+                last_write = Instant::now();
+            }
+        }
+    };
+    let r = render(
+        &world,
+        tracer.as_ref(),
+        &settings,
+        Some(Observer {
+            tile_done: &tile_done,
+            pass_done: &mut pass_done,
+        }),
+    )?;
+    progress.finish();
+    if let Some(e) = write_err {
+        return Err(e);
+    }
+    r.film.write(&opts.out)?;
+    let table = stats_table(&r, &world_label(&opts.scene, &world));
+    if !opts.quiet {
+        println!("{table}\nray queries: {kind:?}");
+        println!("wrote {}", opts.out.display());
+    }
+    if let Some(p) = &opts.stats {
+        write_stats_json(p, &r, &opts.scene)?;
+    }
+    Ok(())
+}
+
+fn world_label(scene: &str, w: &crate::render::World) -> String {
+    format!(
+        "{scene}: {}x{}, {} spp, max depth {}",
+        w.width,
+        w.height,
+        w.spp,
+        w.max_depth
+            .map_or("unlimited".to_string(), |d| d.to_string())
+    )
+}
+
+fn mrays(n: u64, secs: f64) -> f64 {
+    if secs > 0.0 {
+        n as f64 / secs / 1e6
+    } else {
+        0.0
+    }
+}
+
+/// The stats table: per-stage time (share of worker time) and Mrays/s, rays per kind,
+/// samples/s, paths alive per bounce.
+pub fn stats_table(r: &Rendered, label: &str) -> String {
+    let s = &r.stats;
+    let total = s.t_stages().max(1e-12);
+    let rays = s.rays_primary + s.rays_secondary + s.rays_shadow;
+    let mut o = String::new();
+    o += &format!(
+        "{label}\n{} threads, {:.3} s wall, {:.3} Msamples/s, {:.2} Mrays/s overall\n",
+        r.threads,
+        r.wall_seconds,
+        s.samples as f64 / r.wall_seconds / 1e6,
+        mrays(rays, r.wall_seconds)
+    );
+    o += "stage        worker-s   share   rays         Mrays/s (per worker)\n";
+    let rows = [
+        ("generate", s.t_generate, s.rays_primary),
+        (
+            "intersect",
+            s.t_intersect,
+            s.rays_primary + s.rays_secondary,
+        ),
+        ("shade", s.t_shade, s.rays_primary + s.rays_secondary),
+        ("occlude", s.t_occlude, s.rays_shadow),
+        ("extend", s.t_extend, s.rays_primary + s.rays_secondary),
+        ("accumulate", s.t_accumulate, s.samples),
+    ];
+    for (name, t, n) in rows {
+        o += &format!(
+            "{name:<12} {t:8.3}  {:5.1}%   {n:<12} {:8.2}\n",
+            100.0 * t / total,
+            mrays(n, t)
+        );
+    }
+    o += &format!(
+        "rays: primary {}, secondary {}, shadow {}; samples {}; non-finite samples {}\n",
+        s.rays_primary, s.rays_secondary, s.rays_shadow, s.samples, s.non_finite
+    );
+    o += "paths alive per bounce:";
+    for a in &s.alive_per_bounce {
+        o += &format!(" {a}");
+    }
+    o
+}
+
+/// The same figures as `stats_table`, as JSON.
+pub fn stats_json(r: &Rendered, scene: &str) -> String {
+    let s = &r.stats;
+    let rays = s.rays_primary + s.rays_secondary + s.rays_shadow;
+    let stage = |t: f64, n: u64| {
+        format!(
+            "{{\"worker_seconds\": {t}, \"rays\": {n}, \"mrays_per_s\": {}}}",
+            mrays(n, t)
+        )
+    };
+    let alive: Vec<String> = s.alive_per_bounce.iter().map(|a| a.to_string()).collect();
+    let scene = scene.replace('\\', "\\\\").replace('"', "\\\"");
+    format!(
+        "{{\n  \"scene\": \"{scene}\",\n  \"width\": {},\n  \"height\": {},\n  \"spp\": {},\n  \"threads\": {},\n  \"wall_seconds\": {},\n  \"samples\": {},\n  \"samples_per_s\": {},\n  \"mrays_per_s\": {},\n  \"rays\": {{\"primary\": {}, \"secondary\": {}, \"shadow\": {}}},\n  \"stages\": {{\n    \"generate\": {},\n    \"intersect\": {},\n    \"shade\": {},\n    \"occlude\": {},\n    \"extend\": {},\n    \"accumulate\": {}\n  }},\n  \"paths_alive_per_bounce\": [{}],\n  \"non_finite_samples\": {}\n}}\n",
+        r.film.width,
+        r.film.height,
+        r.film.spp,
+        r.threads,
+        r.wall_seconds,
+        s.samples,
+        s.samples as f64 / r.wall_seconds,
+        mrays(rays, r.wall_seconds),
+        s.rays_primary,
+        s.rays_secondary,
+        s.rays_shadow,
+        stage(s.t_generate, s.rays_primary),
+        stage(s.t_intersect, s.rays_primary + s.rays_secondary),
+        stage(s.t_shade, s.rays_primary + s.rays_secondary),
+        stage(s.t_occlude, s.rays_shadow),
+        stage(s.t_extend, s.rays_primary + s.rays_secondary),
+        stage(s.t_accumulate, s.samples),
+        alive.join(", "),
+        s.non_finite
+    )
+}
+
+fn write_stats_json(p: &Path, r: &Rendered, scene: &str) -> Result<()> {
+    std::fs::write(p, stats_json(r, scene))
+        .map_err(|e| Error::new(format!("{}: cannot write stats: {e}", p.display())))
+}

@@ -1,0 +1,147 @@
+//! The film: per-pixel sums of samples (f64), owned tile by tile so that workers write
+//! disjoint pixels without locks, and PNG (sRGB 8-bit) / EXR (linear float) output.
+
+use crate::wavefront::wave::PixelSums;
+use crate::{Error, Result};
+use std::path::Path;
+
+/// One tile: the film pixels it owns (row-major inside the tile) and their sums.
+#[derive(Clone, Debug)]
+pub struct Tile {
+    pub pixels: Vec<u32>,
+    pub sums: Vec<PixelSums>,
+}
+
+/// Sums of every pixel's samples, split into tiles of `tile × tile` pixels.
+#[derive(Clone, Debug)]
+pub struct Film {
+    pub width: u32,
+    pub height: u32,
+    pub tiles: Vec<Tile>,
+    /// Samples per pixel accumulated so far.
+    pub spp: u32,
+}
+
+impl Film {
+    pub fn new(width: u32, height: u32, tile: u32) -> Self {
+        let tile = tile.max(1);
+        let mut tiles = Vec::new();
+        for ty in (0..height).step_by(tile as usize) {
+            for tx in (0..width).step_by(tile as usize) {
+                let mut pixels = Vec::new();
+                for y in ty..(ty + tile).min(height) {
+                    for x in tx..(tx + tile).min(width) {
+                        pixels.push(y * width + x);
+                    }
+                }
+                let sums = vec![PixelSums::default(); pixels.len()];
+                tiles.push(Tile { pixels, sums });
+            }
+        }
+        Self {
+            width,
+            height,
+            tiles,
+            spp: 0,
+        }
+    }
+
+    /// Per-pixel sums in image order (row 0 = top).
+    pub fn sums(&self) -> Vec<PixelSums> {
+        let mut out = vec![PixelSums::default(); (self.width * self.height) as usize];
+        for t in &self.tiles {
+            for (&p, s) in t.pixels.iter().zip(&t.sums) {
+                out[p as usize] = *s;
+            }
+        }
+        out
+    }
+
+    /// The mean of each pixel's samples (the image), linear RGB.
+    pub fn mean(&self) -> Vec<[f32; 3]> {
+        let n = self.spp.max(1) as f64;
+        self.sums()
+            .iter()
+            .map(|s| s.sum.map(|x| (x / n) as f32))
+            .collect()
+    }
+
+    /// Per-pixel variance of the mean, from the sample variance: (Σx² − (Σx)²/n) / (n(n−1)).
+    pub fn variance_of_mean(&self) -> Vec<[f64; 3]> {
+        let n = self.spp as f64;
+        self.sums()
+            .iter()
+            .map(|s| {
+                let mut v = [0.0; 3];
+                if n > 1.0 {
+                    for (c, vc) in v.iter_mut().enumerate() {
+                        let var = (s.sum_sq[c] - s.sum[c] * s.sum[c] / n).max(0.0) / (n - 1.0);
+                        *vc = var / n;
+                    }
+                }
+                v
+            })
+            .collect()
+    }
+
+    /// Write the current image; the format follows the extension (.png, .exr).
+    pub fn write(&self, path: &Path) -> Result<()> {
+        write_image(path, self.width, self.height, &self.mean())
+    }
+}
+
+/// The sRGB transfer curve (IEC 61966-2-1) of a linear value, clamped to [0, 1].
+pub fn srgb_encode(x: f32) -> f32 {
+    let x = if x.is_finite() {
+        x.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// Write linear RGB pixels (row 0 = top): `.png` as 8-bit sRGB, `.exr` as linear f32.
+pub fn write_image(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> Result<()> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    let fail =
+        |e: image::ImageError| Error::new(format!("{}: cannot write image: {e}", path.display()));
+    match ext.as_str() {
+        "png" => {
+            let bytes: Vec<u8> = rgb
+                .iter()
+                .flat_map(|p| p.map(|c| (srgb_encode(c) * 255.0 + 0.5) as u8))
+                .collect();
+            let img = image::RgbImage::from_raw(width, height, bytes)
+                .ok_or_else(|| Error::new("image buffer has the wrong size"))?;
+            img.save(path).map_err(fail)
+        }
+        "exr" => {
+            let floats: Vec<f32> = rgb.iter().flat_map(|p| *p).collect();
+            let img = image::Rgb32FImage::from_raw(width, height, floats)
+                .ok_or_else(|| Error::new("image buffer has the wrong size"))?;
+            img.save(path).map_err(fail)
+        }
+        _ => Err(Error::new(format!(
+            "{}: unknown image format '{ext}' (expected .png or .exr)",
+            path.display()
+        ))),
+    }
+}
+
+/// Read an image as linear RGB f32 (EXR values as stored): (width, height, pixels).
+pub fn read_image(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>)> {
+    let img = image::open(path)
+        .map_err(|e| Error::new(format!("{}: cannot read image: {e}", path.display())))?
+        .into_rgb32f();
+    let (w, h) = img.dimensions();
+    let px = img.pixels().map(|p| p.0).collect();
+    Ok((w, h, px))
+}

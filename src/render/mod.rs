@@ -1,0 +1,7 @@
+//! The renderable scene (`world`), the built-in scenes, and the minimal scene-file loader.
+
+pub mod cornell;
+pub mod scene_file;
+pub mod world;
+
+pub use world::World;

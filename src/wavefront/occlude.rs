@@ -1,0 +1,34 @@
+//! Stage `trace_shadow_rays`: any-hit over the dense shadow queue; every unoccluded shadow ray
+//! adds its payload to its path's radiance.
+
+use super::intersect::Tracer;
+use super::paths::{PathState, ShadowQueue};
+
+/// Trace `shadow` (dense: every row is a real shadow ray) and add the contributions of the
+/// unblocked ones. `occluded` is scratch of at least the padded queue length. Each path has at
+/// most one shadow ray per bounce, so the additions per path happen in bounce order whatever
+/// the queue layout (determinism).
+pub fn trace_shadow_rays(
+    tracer: &dyn Tracer,
+    shadow: &ShadowQueue,
+    occluded: &mut Vec<u8>,
+    paths: &mut PathState,
+) {
+    let n = shadow.len();
+    if n == 0 {
+        return;
+    }
+    let padded = shadow.rays.ox.len();
+    occluded.clear();
+    occluded.resize(padded, 1);
+    tracer.occluded(&shadow.rays, occluded);
+    let pay = &shadow.payload;
+    for (i, &occ) in occluded[..n].iter().enumerate() {
+        if occ == 0 {
+            let s = shadow.rays.path[i] as usize;
+            paths.lr[s] += pay.cr[i];
+            paths.lg[s] += pay.cg[i];
+            paths.lb[s] += pay.cb[i];
+        }
+    }
+}

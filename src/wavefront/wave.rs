@@ -1,0 +1,237 @@
+//! The wave loop: generate → (intersect → shade → route → occlude → compact)* until no path is
+//! left, for one tile's pixels × a range of samples. Compute lives in the stage modules; this
+//! module only decides which queue feeds which stage, and times them.
+//!
+//! A wave's slots enumerate (sample, pixel) sample-major, and the wave's radiances are added to
+//! the tile's accumulators in slot order after the wave ends, so every pixel receives its
+//! samples in sample order whatever the wave size: images are bit-identical across wave
+//! sizes, tile sizes and thread counts.
+
+use super::extend::{compact_paths, compact_shadow_rays};
+use super::generate::generate_camera_rays;
+use super::intersect::{intersect_closest, Tracer};
+use super::occlude::trace_shadow_rays;
+use super::paths::{PathState, ShadowQueue};
+use super::queue::{HitQueue, RayQueue};
+use super::shade::{shade_hits, ShadeParams, ShadeTables};
+use crate::render::world::Camera;
+use std::ops::Range;
+use std::time::Instant;
+
+/// Time (seconds, summed over workers) and work per stage.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StageStats {
+    pub t_generate: f64,
+    pub t_intersect: f64,
+    pub t_shade: f64,
+    pub t_occlude: f64,
+    pub t_extend: f64,
+    pub t_accumulate: f64,
+    pub rays_primary: u64,
+    pub rays_secondary: u64,
+    pub rays_shadow: u64,
+    /// Paths alive when entering intersect at bounce b (b = 0: camera rays).
+    pub alive_per_bounce: Vec<u64>,
+    pub samples: u64,
+    /// Samples whose radiance was not finite (dropped; should stay 0).
+    pub non_finite: u64,
+}
+
+impl StageStats {
+    pub fn merge(&mut self, o: &StageStats) {
+        self.t_generate += o.t_generate;
+        self.t_intersect += o.t_intersect;
+        self.t_shade += o.t_shade;
+        self.t_occlude += o.t_occlude;
+        self.t_extend += o.t_extend;
+        self.t_accumulate += o.t_accumulate;
+        self.rays_primary += o.rays_primary;
+        self.rays_secondary += o.rays_secondary;
+        self.rays_shadow += o.rays_shadow;
+        if self.alive_per_bounce.len() < o.alive_per_bounce.len() {
+            self.alive_per_bounce.resize(o.alive_per_bounce.len(), 0);
+        }
+        for (a, b) in self.alive_per_bounce.iter_mut().zip(&o.alive_per_bounce) {
+            *a += b;
+        }
+        self.samples += o.samples;
+        self.non_finite += o.non_finite;
+    }
+
+    /// Sum of the stage times (worker-seconds).
+    pub fn t_stages(&self) -> f64 {
+        self.t_generate
+            + self.t_intersect
+            + self.t_shade
+            + self.t_occlude
+            + self.t_extend
+            + self.t_accumulate
+    }
+}
+
+/// Everything a wave reads and nobody writes.
+pub struct WaveContext<'a> {
+    pub tracer: &'a dyn Tracer,
+    pub tables: &'a ShadeTables,
+    pub camera: Camera,
+    pub width: u32,
+    pub height: u32,
+    pub shade: ShadeParams,
+    /// Path slots per wave (queue capacity).
+    pub wave_paths: usize,
+}
+
+/// Per-pixel sums of a tile: Σ L and Σ L² per channel, in f64.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PixelSums {
+    pub sum: [f64; 3],
+    pub sum_sq: [f64; 3],
+}
+
+/// One worker's queues, reused wave after wave (no allocation once they have grown).
+#[derive(Default)]
+pub struct Wave {
+    paths: PathState,
+    rays: RayQueue,
+    next: RayQueue,
+    hits: HitQueue,
+    candidates: ShadowQueue,
+    shadow: ShadowQueue,
+    occluded: Vec<u8>,
+}
+
+const MAX_TRACKED_BOUNCES: usize = 64;
+
+impl Wave {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Render `samples` of the film pixels `pixels`, adding into `acc[j]` for `pixels[j]`.
+    pub fn render_tile(
+        &mut self,
+        ctx: &WaveContext,
+        pixels: &[u32],
+        samples: Range<u32>,
+        acc: &mut [PixelSums],
+        stats: &mut StageStats,
+    ) {
+        let cap = ctx.wave_paths.max(1);
+        let total = pixels.len() * samples.len();
+        let mut first = 0usize;
+        while first < total {
+            let n = cap.min(total - first);
+            self.run_wave(ctx, pixels, samples.start, first, n, acc, stats);
+            first += n;
+        }
+    }
+
+    /// Slots `first..first + n` of the (sample-major) enumeration of the tile's work.
+    #[allow(clippy::too_many_arguments)]
+    fn run_wave(
+        &mut self,
+        ctx: &WaveContext,
+        pixels: &[u32],
+        sample0: u32,
+        first: usize,
+        n: usize,
+        acc: &mut [PixelSums],
+        stats: &mut StageStats,
+    ) {
+        let np = pixels.len();
+        let t0 = Instant::now();
+        // Fresh path state for the slots.
+        self.paths.resize(n);
+        for k in 0..n {
+            let g = first + k;
+            self.paths.pixel[k] = pixels[g % np];
+            self.paths.sample[k] = sample0 + (g / np) as u32;
+            self.paths.tr[k] = 1.0;
+            self.paths.tg[k] = 1.0;
+            self.paths.tb[k] = 1.0;
+            self.paths.lr[k] = 0.0;
+            self.paths.lg[k] = 0.0;
+            self.paths.lb[k] = 0.0;
+            self.paths.depth[k] = 0;
+            self.paths.last_pdf[k] = 0.0;
+        }
+        generate_camera_rays(
+            &ctx.camera,
+            ctx.width,
+            ctx.height,
+            ctx.shade.seed,
+            &self.paths,
+            n,
+            &mut self.rays,
+        );
+        stats.rays_primary += n as u64;
+        stats.samples += n as u64;
+        let t1 = Instant::now();
+        stats.t_generate += (t1 - t0).as_secs_f64();
+
+        let mut bounce = 0usize;
+        while !self.rays.is_empty() {
+            let alive = self.rays.len() as u64;
+            if bounce < MAX_TRACKED_BOUNCES {
+                if stats.alive_per_bounce.len() <= bounce {
+                    stats.alive_per_bounce.resize(bounce + 1, 0);
+                }
+                stats.alive_per_bounce[bounce] += alive;
+            }
+            if bounce > 0 {
+                stats.rays_secondary += alive;
+            }
+            let ta = Instant::now();
+            intersect_closest(ctx.tracer, &self.rays, &mut self.hits);
+            let tb = Instant::now();
+            shade_hits(
+                ctx.tables,
+                &ctx.shade,
+                &self.rays,
+                &self.hits,
+                &mut self.paths,
+                &mut self.next,
+                &mut self.candidates,
+            );
+            let tc = Instant::now();
+            let ns = compact_shadow_rays(&self.candidates, &mut self.shadow);
+            let td = Instant::now();
+            trace_shadow_rays(
+                ctx.tracer,
+                &self.shadow,
+                &mut self.occluded,
+                &mut self.paths,
+            );
+            stats.rays_shadow += ns as u64;
+            let te = Instant::now();
+            compact_paths(&self.next, &mut self.rays);
+            let tf = Instant::now();
+            stats.t_intersect += (tb - ta).as_secs_f64();
+            stats.t_shade += (tc - tb).as_secs_f64();
+            stats.t_extend += (td - tc).as_secs_f64() + (tf - te).as_secs_f64();
+            stats.t_occlude += (te - td).as_secs_f64();
+            bounce += 1;
+        }
+
+        // Add the wave's radiances to the pixels, in slot order (= sample order per pixel).
+        let tg = Instant::now();
+        for k in 0..n {
+            let j = (first + k) % np;
+            let l = [
+                self.paths.lr[k] as f64,
+                self.paths.lg[k] as f64,
+                self.paths.lb[k] as f64,
+            ];
+            if l.iter().any(|x| !x.is_finite()) {
+                stats.non_finite += 1;
+                continue;
+            }
+            let a = &mut acc[j];
+            for (c, &x) in l.iter().enumerate() {
+                a.sum[c] += x;
+                a.sum_sq[c] += x * x;
+            }
+        }
+        stats.t_accumulate += tg.elapsed().as_secs_f64();
+    }
+}

@@ -1,0 +1,61 @@
+//! The image is a function of (scene, seed, spp) only: bit-identical for 1 or 2 threads, any
+//! tile size, any wave (queue) size and any split of the samples into passes.
+
+use luch::integrator::path::{render, PathSettings};
+use luch::render::cornell;
+use luch::wavefront::intersect::TriangleSoup;
+use luch::wavefront::wave::PixelSums;
+
+fn sums(threads: usize, tile: u32, wave_paths: usize, pass_spp: u32, seed: u64) -> Vec<PixelSums> {
+    let mut w = cornell::world();
+    w.width = 48;
+    w.height = 40;
+    let tracer = TriangleSoup::new(&w);
+    let mut s = PathSettings::for_world(&w);
+    s.spp = 6;
+    s.seed = seed;
+    s.threads = Some(threads);
+    s.tile = tile;
+    s.wave_paths = wave_paths;
+    s.pass_spp = pass_spp;
+    render(&w, &tracer, &s, None).unwrap().film.sums()
+}
+
+fn same_bits(a: &[PixelSums], b: &[PixelSums]) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            (0..3).all(|c| {
+                x.sum[c].to_bits() == y.sum[c].to_bits()
+                    && x.sum_sq[c].to_bits() == y.sum_sq[c].to_bits()
+            })
+        })
+}
+
+#[test]
+fn bit_identical_across_threads_tiles_waves_and_passes() {
+    let base = sums(1, 16, 4096, 6, 3);
+    assert!(
+        base.iter().any(|p| p.sum[0] > 0.0),
+        "the render is not black"
+    );
+    let variants = [
+        ("2 threads", sums(2, 16, 4096, 6, 3)),
+        ("tile 7 (ragged), 2 threads", sums(2, 7, 4096, 6, 3)),
+        ("tile 64 (one tile)", sums(2, 64, 4096, 6, 3)),
+        ("waves of 100 paths", sums(2, 16, 100, 6, 3)),
+        ("waves of 1 path", sums(1, 5, 1, 6, 3)),
+        ("passes of 1 spp", sums(2, 16, 4096, 1, 3)),
+        ("passes of 4 spp, waves of 333", sums(2, 9, 333, 4, 3)),
+    ];
+    for (name, v) in &variants {
+        assert!(
+            same_bits(&base, v),
+            "{name}: image differs from 1 thread, tile 16"
+        );
+    }
+    // And the seed matters (the test could not pass with a constant image).
+    assert!(
+        !same_bits(&base, &sums(2, 16, 4096, 6, 4)),
+        "another seed gives the same image"
+    );
+}
