@@ -1,1 +1,645 @@
-//! Acceleration structure: obvhs build, flattened wide BVH, traversal (in progress)
+//! Acceleration structure: an obvhs-built binary BVH flattened into a wide BVH (SoA child
+//! boxes, triangles in LANES-slot blocks), with single-ray, packet and hybrid traversal for
+//! whole ray queues (closest hit and any hit), spread over rayon's pool in chunks.
+//!
+//! Width vocabulary: `LANES` (rays or boxes or triangles per kernel call), `branch` (children per
+//! node, ≤ LANES), `leaf` (triangles per leaf, ≤ LANES). The choices and their measurements are
+//! in docs/accel-sweep.md.
+
+mod build;
+pub mod layout;
+pub mod packet;
+pub mod reference;
+pub mod single;
+
+use crate::wavefront::column::padded;
+use crate::wavefront::queue::{HitQueue, RayQueue, NO_HIT};
+use layout::{is_leaf, leaf_block, Node, TriBlock, EMPTY};
+use luch_kernels::lanes::{Ray1, RayLanes, V3};
+use luch_kernels::simd::{self as s, Vb, Vf, Vu, LANES};
+use rayon::prelude::*;
+use std::time::Duration;
+
+/// Which traversal runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Traversal {
+    /// One ray at a time against a node's children (SIMD over children).
+    Single,
+    /// LANES rays against one box at a time, dropping to single rays when few lanes remain
+    /// active (the hybrid of Benthin et al. 2012).
+    Packet,
+    /// Per LANES group: packet when the group's directions lie in a narrow cone and its origins
+    /// are close, single otherwise.
+    Auto,
+}
+
+impl Traversal {
+    pub const ALL: [Traversal; 3] = [Traversal::Single, Traversal::Packet, Traversal::Auto];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Traversal::Single => "single",
+            Traversal::Packet => "packet",
+            Traversal::Auto => "auto",
+        }
+    }
+}
+
+/// Which ray/triangle test leaves use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TriTest {
+    /// Möller–Trumbore (Möller & Trumbore 1997).
+    Fast,
+    /// Watertight (Woop, Benthin & Wald 2013): no cracks at shared edges.
+    Watertight,
+}
+
+/// obvhs 0.4's build presets (`BvhBuildParams::*_build()`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Preset {
+    FastestBuild,
+    VeryFastBuild,
+    FastBuild,
+    MediumBuild,
+    SlowBuild,
+    VerySlowBuild,
+}
+
+impl Preset {
+    pub const ALL: [Preset; 6] = [
+        Preset::FastestBuild,
+        Preset::VeryFastBuild,
+        Preset::FastBuild,
+        Preset::MediumBuild,
+        Preset::SlowBuild,
+        Preset::VerySlowBuild,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::FastestBuild => "fastest",
+            Preset::VeryFastBuild => "very_fast",
+            Preset::FastBuild => "fast",
+            Preset::MediumBuild => "medium",
+            Preset::SlowBuild => "slow",
+            Preset::VerySlowBuild => "very_slow",
+        }
+    }
+}
+
+/// Build choices (defaults chosen by the sweep in docs/accel-sweep.md).
+#[derive(Clone, Copy, Debug)]
+pub struct BuildOptions {
+    pub preset: Preset,
+    /// Children per node (2..=LANES).
+    pub branch: usize,
+    /// Triangles per leaf at most (1..=LANES), obvhs's `max_prims_per_leaf`.
+    pub leaf: usize,
+    /// The triangle test `intersect`/`occluded` use.
+    pub tri_test: TriTest,
+    /// Packet traversal switches a subtree to single rays when at most this many lanes are
+    /// still active.
+    pub packet_threshold: usize,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        Self {
+            preset: Preset::VeryFastBuild,
+            branch: LANES,
+            leaf: 8.min(LANES),
+            tri_test: TriTest::Fast,
+            packet_threshold: LANES / 4,
+        }
+    }
+}
+
+/// What the build did and what it costs.
+#[derive(Clone, Debug, Default)]
+pub struct BuildStats {
+    pub input_triangles: usize,
+    /// Triangles in the BVH (`keep` said yes).
+    pub kept_triangles: usize,
+    pub branch: usize,
+    pub leaf: usize,
+    pub nodes: usize,
+    pub blocks: usize,
+    /// Triangle slots holding a triangle (the rest of `blocks × LANES` is padding).
+    pub slots_used: usize,
+    /// Inner levels of the wide tree.
+    pub depth: usize,
+    /// Traversal stack entries needed at most.
+    pub stack_need: usize,
+    /// obvhs: triangle list + PLOC + reinsertion + leaf collapse.
+    pub obvhs_time: Duration,
+    /// Binary → wide collapse and triangle packing.
+    pub flatten_time: Duration,
+    /// Nodes + triangle blocks.
+    pub bytes: usize,
+    pub bytes_per_triangle: f64,
+}
+
+/// One closest hit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit1 {
+    /// Distance (the ray's tmax when nothing was hit).
+    pub t: f32,
+    /// Input-order triangle index, `NO_HIT` on a miss.
+    pub prim: u32,
+    /// Barycentric weights of v1 and v2.
+    pub u: f32,
+    pub v: f32,
+}
+
+impl Hit1 {
+    pub fn none(tmax: f32) -> Self {
+        Self {
+            t: tmax,
+            prim: NO_HIT,
+            u: 0.0,
+            v: 0.0,
+        }
+    }
+}
+
+/// The flattened wide BVH and its triangle blocks. Primitive ids are input-order indices.
+#[derive(Clone, Debug)]
+pub struct Bvh {
+    pub(crate) nodes: Vec<Node>,
+    pub(crate) blocks: Vec<TriBlock>,
+    pub(crate) stack_need: usize,
+    tri_test: TriTest,
+    packet_threshold: usize,
+}
+
+/// Traversal work counters (debug builds only, i.e. the test profile): node visits and leaf
+/// block (single) or triangle (packet) tests, for the sweeps in docs/accel-sweep.md.
+#[cfg(debug_assertions)]
+pub mod counters {
+    use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+    pub static NODES: AtomicU64 = AtomicU64::new(0);
+    pub static LEAF_TESTS: AtomicU64 = AtomicU64::new(0);
+    pub static PACKET_NODES: AtomicU64 = AtomicU64::new(0);
+    pub static PACKET_TRI_TESTS: AtomicU64 = AtomicU64::new(0);
+    pub static FALLBACKS: AtomicU64 = AtomicU64::new(0);
+    #[inline(always)]
+    pub fn bump(c: &AtomicU64) {
+        c.fetch_add(1, Relaxed);
+    }
+    /// Read and reset all: (nodes, leaf tests, packet nodes, packet triangle tests, fallbacks).
+    pub fn take() -> [u64; 5] {
+        [
+            &NODES,
+            &LEAF_TESTS,
+            &PACKET_NODES,
+            &PACKET_TRI_TESTS,
+            &FALLBACKS,
+        ]
+        .map(|c| c.swap(0, Relaxed))
+    }
+}
+
+macro_rules! count {
+    ($c:ident) => {
+        #[cfg(debug_assertions)]
+        $crate::accel::counters::bump(&$crate::accel::counters::$c);
+    };
+}
+pub(crate) use count;
+
+/// Rays per rayon task: a multiple of LANES, big enough to amortise task overhead, small
+/// enough that 2 workers balance on a few hundred thousand rays.
+const CHUNK: usize = 1024;
+
+/// Stack entries kept on the machine stack; deeper trees use one heap stack per chunk.
+const INLINE_STACK: usize = 256;
+
+/// A single-ray stack entry: node reference and the ray's entry distance into its box.
+pub(crate) type Entry1 = (u32, f32);
+
+/// A packet stack entry: node reference and each lane's entry distance (+inf where missed).
+#[derive(Clone, Copy)]
+pub(crate) struct EntryP {
+    pub r: u32,
+    pub t: Vf,
+}
+
+impl Bvh {
+    fn empty(opts: &BuildOptions) -> Self {
+        Self {
+            nodes: Vec::new(),
+            blocks: Vec::new(),
+            stack_need: 1,
+            tri_test: opts.tri_test,
+            packet_threshold: opts.packet_threshold.min(LANES),
+        }
+    }
+
+    /// Build over the triangles `i` of `triangles` for which `keep(i)` (e.g. the
+    /// non-degenerate ones); `positions` are indexed by the triangles' vertex ids, which must be
+    /// in range. Runs in the current rayon pool (obvhs builds serially without its `parallel`
+    /// feature).
+    pub fn build(
+        positions: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+        keep: impl Fn(usize) -> bool,
+        opts: &BuildOptions,
+    ) -> (Bvh, BuildStats) {
+        build::build(positions, triangles, keep, opts)
+    }
+
+    /// Bytes of nodes and triangle blocks.
+    pub fn bytes(&self) -> usize {
+        self.nodes.len() * std::mem::size_of::<Node>()
+            + self.blocks.len() * std::mem::size_of::<TriBlock>()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    pub fn tri_test(&self) -> TriTest {
+        self.tri_test
+    }
+
+    pub fn set_tri_test(&mut self, t: TriTest) {
+        self.tri_test = t;
+    }
+
+    pub fn packet_threshold(&self) -> usize {
+        self.packet_threshold
+    }
+
+    pub fn set_packet_threshold(&mut self, n: usize) {
+        self.packet_threshold = n.min(LANES);
+    }
+
+    /// Closest hits of the whole queue (`hits` resized to match), with the Bvh's triangle
+    /// test. Misses: t = +inf, prim = `NO_HIT`, u = v = 0.
+    pub fn intersect(&self, rays: &RayQueue, hits: &mut HitQueue, mode: Traversal) {
+        self.intersect_with(rays, hits, mode, self.tri_test)
+    }
+
+    /// `intersect` with an explicit triangle test.
+    pub fn intersect_with(
+        &self,
+        rays: &RayQueue,
+        hits: &mut HitQueue,
+        mode: Traversal,
+        test: TriTest,
+    ) {
+        match test {
+            TriTest::Fast => self.intersect_t::<single::Fast>(rays, hits, mode),
+            TriTest::Watertight => self.intersect_t::<single::Wt>(rays, hits, mode),
+        }
+    }
+
+    /// Any hit per ray: `out[i]` = 1 when ray i hits something in (tmin, tmax), else 0.
+    /// `out` must hold at least `rays.len()` bytes.
+    pub fn occluded(&self, rays: &RayQueue, out: &mut [u8], mode: Traversal) {
+        self.occluded_with(rays, out, mode, self.tri_test)
+    }
+
+    /// `occluded` with an explicit triangle test.
+    pub fn occluded_with(&self, rays: &RayQueue, out: &mut [u8], mode: Traversal, test: TriTest) {
+        match test {
+            TriTest::Fast => self.occluded_t::<single::Fast>(rays, out, mode),
+            TriTest::Watertight => self.occluded_t::<single::Wt>(rays, out, mode),
+        }
+    }
+
+    /// Closest hit of one ray (single-ray traversal).
+    pub fn intersect1(&self, ray: &Ray1, test: TriTest) -> Hit1 {
+        let mut hit = Hit1::none(ray.tmax);
+        if self.is_empty() || !live(ray) {
+            return Hit1::none(f32::INFINITY);
+        }
+        with_stack(self.stack_need, (0, 0.0), |st| match test {
+            TriTest::Fast => single::closest1::<single::Fast>(self, 0, ray, &mut hit, st),
+            TriTest::Watertight => single::closest1::<single::Wt>(self, 0, ray, &mut hit, st),
+        });
+        if hit.prim == NO_HIT {
+            hit.t = f32::INFINITY;
+        }
+        hit
+    }
+
+    /// Input-order ids of every filled triangle slot (each kept triangle once, unless obvhs
+    /// pre-split it into several leaves).
+    pub fn prims(&self) -> Vec<u32> {
+        self.blocks
+            .iter()
+            .flat_map(|b| b.prim.iter().copied())
+            .filter(|&p| p != u32::MAX)
+            .collect()
+    }
+
+    /// Structural check: child references in range and reached once, each leaf's slots filled
+    /// and (without pre-splits) inside the leaf's box, each inner child's box containing its
+    /// children's boxes. `Err` names the first violation.
+    pub fn validate(&self, allow_split: bool) -> Result<(), String> {
+        if self.nodes.is_empty() {
+            return if self.blocks.is_empty() {
+                Ok(())
+            } else {
+                Err("blocks without nodes".into())
+            };
+        }
+        let mut seen = vec![false; self.nodes.len()];
+        let mut work = vec![0usize];
+        seen[0] = true;
+        while let Some(n) = work.pop() {
+            let node = &self.nodes[n];
+            for i in 0..LANES {
+                let c = node.child[i];
+                if c == EMPTY {
+                    if node.child[i..].iter().any(|&x| x != EMPTY) {
+                        return Err(format!("node {n}: hole in child slots"));
+                    }
+                    break;
+                }
+                let (lo, hi) = node.child_box(i);
+                let inside = |p: [f32; 3]| (0..3).all(|a| lo[a] <= p[a] && p[a] <= hi[a]);
+                if is_leaf(c) {
+                    let (b, bits) = leaf_block(c);
+                    let blk = self
+                        .blocks
+                        .get(b)
+                        .ok_or(format!("node {n}: block {b} out of range"))?;
+                    for j in 0..LANES {
+                        if (bits >> j) & 1 == 1 {
+                            if blk.prim[j] == u32::MAX {
+                                return Err(format!("node {n}: leaf names an empty slot"));
+                            }
+                            if !allow_split && !blk.tri(j).iter().all(|&p| inside(p)) {
+                                return Err(format!("node {n}: triangle outside its leaf box"));
+                            }
+                        }
+                    }
+                } else {
+                    let ci = c as usize;
+                    if ci >= self.nodes.len() || seen[ci] {
+                        return Err(format!("node {n}: child {ci} out of range or shared"));
+                    }
+                    seen[ci] = true;
+                    let cn = &self.nodes[ci];
+                    for k in 0..LANES {
+                        if cn.child[k] != EMPTY {
+                            let (a, b) = cn.child_box(k);
+                            if !(inside(a) && inside(b)) {
+                                return Err(format!("node {ci}: child box outside parent's"));
+                            }
+                        }
+                    }
+                    work.push(ci);
+                }
+            }
+        }
+        if seen.iter().any(|&s| !s) {
+            return Err("unreachable nodes".into());
+        }
+        Ok(())
+    }
+
+    fn intersect_t<T: single::Tester>(
+        &self,
+        rays: &RayQueue,
+        hits: &mut HitQueue,
+        mode: Traversal,
+    ) {
+        let n = rays.len();
+        hits.resize(n);
+        let np = padded(n);
+        let HitQueue { t, prim, u, v, .. } = hits;
+        let (t, prim, u, v) = (&mut t[..np], &mut prim[..np], &mut u[..np], &mut v[..np]);
+        t.par_chunks_mut(CHUNK)
+            .zip(prim.par_chunks_mut(CHUNK))
+            .zip(u.par_chunks_mut(CHUNK).zip(v.par_chunks_mut(CHUNK)))
+            .enumerate()
+            .for_each(|(ci, ((t, prim), (u, v)))| {
+                let base = ci * CHUNK;
+                with_stack(self.stack_need, (0, 0.0), |st1| {
+                    with_stack(
+                        self.stack_need,
+                        EntryP {
+                            r: 0,
+                            t: Vf::splat(0.0),
+                        },
+                        |stp| {
+                            for g in (0..t.len()).step_by(LANES) {
+                                let i0 = base + g;
+                                let (rl, active) = load_group(rays, i0, n);
+                                let mut out = packet::HitLanes::none();
+                                if !self.is_empty() && s::bits(active) != 0 {
+                                    if use_packet(mode, &rl, active) {
+                                        packet::closest_packet::<T>(
+                                            self, &rl, active, &mut out, stp, st1,
+                                        );
+                                    } else {
+                                        for l in 0..LANES {
+                                            if s::lane_true(active, l) {
+                                                let r = ray_of(&rl, l);
+                                                let mut h = Hit1::none(r.tmax);
+                                                single::closest1::<T>(self, 0, &r, &mut h, st1);
+                                                out.set(l, &h);
+                                            }
+                                        }
+                                    }
+                                }
+                                out.store(&mut t[g..], &mut prim[g..], &mut u[g..], &mut v[g..]);
+                            }
+                        },
+                    )
+                })
+            });
+    }
+
+    fn occluded_t<T: single::Tester>(&self, rays: &RayQueue, out: &mut [u8], mode: Traversal) {
+        let n = rays.len();
+        assert!(
+            out.len() >= n,
+            "occlusion output shorter than the ray queue"
+        );
+        out[..n]
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(ci, o)| {
+                let base = ci * CHUNK;
+                with_stack(self.stack_need, (0, 0.0), |st1| {
+                    with_stack(
+                        self.stack_need,
+                        EntryP {
+                            r: 0,
+                            t: Vf::splat(0.0),
+                        },
+                        |stp| {
+                            for g in (0..o.len()).step_by(LANES) {
+                                let (rl, active) = load_group(rays, base + g, n);
+                                let mut occ = 0u32;
+                                if !self.is_empty() && s::bits(active) != 0 {
+                                    if use_packet(mode, &rl, active) {
+                                        occ = packet::any_packet::<T>(self, &rl, active, stp, st1);
+                                    } else {
+                                        for l in 0..LANES {
+                                            if s::lane_true(active, l)
+                                                && single::any1::<T>(self, 0, &ray_of(&rl, l), st1)
+                                            {
+                                                occ |= 1 << l;
+                                            }
+                                        }
+                                    }
+                                }
+                                let m = (o.len() - g).min(LANES);
+                                for (l, x) in o[g..g + m].iter_mut().enumerate() {
+                                    *x = ((occ >> l) & 1) as u8;
+                                }
+                            }
+                        },
+                    )
+                })
+            });
+    }
+}
+
+/// Run `f` with a traversal stack of at least `need` entries: on the machine stack when small,
+/// else one heap buffer for the whole chunk (never inside the traversal loop).
+#[inline]
+fn with_stack<E: Copy, R>(need: usize, fill: E, f: impl FnOnce(&mut [E]) -> R) -> R {
+    if need <= INLINE_STACK {
+        let mut a = [fill; INLINE_STACK];
+        f(&mut a)
+    } else {
+        let mut v = vec![fill; need];
+        f(&mut v)
+    }
+}
+
+/// The LANES rays starting at queue index `i0`, and which of them are live: inside the queue
+/// and with a non-empty interval tmin < tmax (false for NaN bounds).
+#[inline(always)]
+fn load_group(q: &RayQueue, i0: usize, n: usize) -> (RayLanes, Vb) {
+    let rl = RayLanes {
+        o: V3::new(
+            s::load(&q.ox[i0..]),
+            s::load(&q.oy[i0..]),
+            s::load(&q.oz[i0..]),
+        ),
+        d: V3::new(
+            s::load(&q.dx[i0..]),
+            s::load(&q.dy[i0..]),
+            s::load(&q.dz[i0..]),
+        ),
+        tmin: s::load(&q.tmin[i0..]),
+        tmax: s::load(&q.tmax[i0..]),
+    };
+    let live = s::mask_first(n.saturating_sub(i0)) & rl.tmin.simd_lt(rl.tmax);
+    (rl, live)
+}
+
+/// Whether a ray's interval (tmin, tmax) is non-empty (false when either is NaN).
+#[inline(always)]
+pub(crate) fn live(r: &Ray1) -> bool {
+    r.tmin.partial_cmp(&r.tmax) == Some(std::cmp::Ordering::Less)
+}
+
+/// Lane `l` of a group as one ray.
+#[inline(always)]
+pub(crate) fn ray_of(r: &RayLanes, l: usize) -> Ray1 {
+    Ray1 {
+        o: [s::lane(r.o.x, l), s::lane(r.o.y, l), s::lane(r.o.z, l)],
+        d: [s::lane(r.d.x, l), s::lane(r.d.y, l), s::lane(r.d.z, l)],
+        tmin: s::lane(r.tmin, l),
+        tmax: s::lane(r.tmax, l),
+    }
+}
+
+/// Cosine of the widest angle between a group's directions and the first live one above which
+/// `Auto` uses packets (see docs/accel-sweep.md).
+pub const AUTO_COS: f32 = 0.98;
+
+/// Whether a group goes through packet traversal.
+#[inline(always)]
+fn use_packet(mode: Traversal, r: &RayLanes, active: Vb) -> bool {
+    match mode {
+        Traversal::Single => false,
+        Traversal::Packet => true,
+        Traversal::Auto => {
+            let b = s::bits(active);
+            if b.count_ones() as usize <= LANES / 2 {
+                return false;
+            }
+            let l = b.trailing_zeros() as usize;
+            let d0 = V3::splat([s::lane(r.d.x, l), s::lane(r.d.y, l), s::lane(r.d.z, l)]);
+            // cos² of each lane's angle to d0 compared without square roots; a NaN anywhere
+            // makes the test fail and the group go single.
+            let dd = r.d.dot(d0);
+            let lhs = dd * dd;
+            let rhs = r.d.length_squared() * d0.length_squared() * Vf::splat(AUTO_COS * AUTO_COS);
+            let ok = lhs.simd_ge(rhs) & dd.simd_gt(Vf::splat(0.0));
+            s::bits(ok) & b == b
+        }
+    }
+}
+
+/// Lanes whose bit is set in `b` (bit i = lane i).
+#[inline(always)]
+pub(crate) fn mask_of_bits(b: u32) -> Vb {
+    let pow = Vu::splat(1).unbounded_shl(s::lane_index());
+    s::mask_f((pow & Vu::splat(b)).simd_eq(pow))
+}
+
+/// The nearest of the lanes `m` of a triangle-test result: (lane, t), or None.
+#[inline(always)]
+pub(crate) fn nearest_lane(t: Vf, m: u32) -> Option<(usize, f32)> {
+    if m == 0 {
+        return None;
+    }
+    let a = t.as_array();
+    let mut bits = m;
+    let mut best = (bits.trailing_zeros() as usize, f32::INFINITY);
+    best.1 = a[best.0];
+    bits &= bits - 1;
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        if a[i] < best.1 {
+            best = (i, a[i]);
+        }
+    }
+    Some(best)
+}
+
+/// Leaf references of a node visit, merged per block (leaves of one node share blocks).
+#[inline(always)]
+pub(crate) fn for_each_leaf_block(
+    node: &Node,
+    mut hit_bits: u32,
+    mut inner: impl FnMut(u32, usize),
+    mut block: impl FnMut(usize, u32) -> bool,
+) -> bool {
+    let mut cur = usize::MAX;
+    let mut cur_bits = 0u32;
+    while hit_bits != 0 {
+        let i = hit_bits.trailing_zeros() as usize;
+        hit_bits &= hit_bits - 1;
+        let c = node.child[i];
+        if c == EMPTY {
+            continue;
+        }
+        if is_leaf(c) {
+            let (b, lb) = leaf_block(c);
+            if b == cur {
+                cur_bits |= lb;
+            } else {
+                if cur_bits != 0 && block(cur, cur_bits) {
+                    return true;
+                }
+                cur = b;
+                cur_bits = lb;
+            }
+        } else {
+            inner(c, i);
+        }
+    }
+    cur_bits != 0 && block(cur, cur_bits)
+}
