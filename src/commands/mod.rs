@@ -1,5 +1,6 @@
 //! One module per `luch` subcommand; each takes its parsed options and returns `Result`.
 
 pub mod bench;
-pub mod trace;
+pub mod converge;
 pub mod render;
+pub mod trace;
