@@ -184,8 +184,8 @@ fn bench_boxes(c: &mut Criterion) {
                 let inv = [1.0 / r.d[0], 1.0 / r.d[1], 1.0 / r.d[2]];
                 for j in 0..LANES {
                     let i = (k * LANES + j) % N;
-                    hits += slab_scalar(r.o, inv, r.tmin, r.tmax, bx.a(0, i), bx.a(1, i))
-                        .is_some() as u32;
+                    hits += slab_scalar(r.o, inv, r.tmin, r.tmax, bx.a(0, i), bx.a(1, i)).is_some()
+                        as u32;
                 }
             }
             black_box(hits)

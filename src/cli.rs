@@ -8,6 +8,7 @@
 //! or after `=` (`--threads 2`, `--threads=2`).
 
 use crate::commands::bench::BenchOptions;
+use crate::commands::converge::ConvergeOptions;
 use crate::commands::render::RenderOptions;
 use crate::commands::trace::TraceOptions;
 use std::fmt;
@@ -21,6 +22,7 @@ pub enum Command {
     Render(RenderOptions),
     Trace(TraceOptions),
     Bench(BenchOptions),
+    Converge(ConvergeOptions),
     Version,
     /// Help for one subcommand, or the overview when `None`.
     Help(Option<&'static str>),
@@ -82,7 +84,8 @@ pub const COMMANDS: &[Subcommand] = &[
         summary: "render a scene with the wavefront path tracer, write PNG or EXR",
         usage: "luch render SCENE [--spp N] [--width W --height H] [--max-depth D] [--seed S] \
                 [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] [--quiet]",
-        details: "  SCENE                 a scene file (scenes/cornell.toml) or a built-in name (cornell)
+        details:
+            "  SCENE                 a scene file (scenes/cornell.toml) or a built-in name (cornell)
   --spp N               samples per pixel (default: the scene's)
   --width W, --height H image size in pixels (default: the scene's)
   --max-depth D         longest path in bounces (default: the scene's; unlimited for cornell)
@@ -118,6 +121,25 @@ pub const COMMANDS: &[Subcommand] = &[
   --runs N          timed runs per figure; the median is reported (default 5)
   --dump-rays DIR   also write the benchmark's rays as .npy files into DIR",
         parse: parse_bench,
+    },
+    Subcommand {
+        name: "converge",
+        summary: "speed against error: render at increasing spp, compare with a reference",
+        usage: "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] [--time-budget SECONDS] \
+                [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] [--seed S]",
+        details: "  SCENE                 a scene file or a built-in name (cornell)
+  --reference REF       the reference image, linear float: .exr, or .pfm (float32, bottom row
+                        first); the scene's size (make one with luch render --spp N --out ref.exr)
+  --spp 1,2,4,...       sample counts to render, in order (default 1,2,4,...,64)
+  --time-budget SECONDS render 1, 2, 4, ... spp (or the --spp list) while the predicted total
+                        time stays within SECONDS
+  --csv FILE            append one row per point to FILE (the columns of benches/peers/*.py)
+  --plot FILE.png       write a log-log plot of RMSE and relMSE against wall time
+  --peer-csv FILE       also plot the rows of FILE (e.g. benches/peers/mitsuba.py --csv); repeatable
+  --threads N           worker threads (default: all cores)
+  --seed S              random seed (default 0)
+  Error metrics over all pixels and channels: RMSE, relMSE = mean((img-ref)^2/(ref^2+0.01)), MAE.",
+        parse: parse_converge,
     },
     Subcommand {
         name: "version",
@@ -211,6 +233,7 @@ pub fn run(cmd: Command) -> crate::Result<()> {
         Command::Render(o) => crate::commands::render::run(&o),
         Command::Trace(o) => crate::commands::trace::run(&o),
         Command::Bench(o) => crate::commands::bench::run(&o),
+        Command::Converge(o) => crate::commands::converge::run(&o),
         Command::Version => {
             let _ = writeln!(
                 std::io::stdout(),
@@ -294,7 +317,11 @@ impl<'a> Args<'a> {
     }
 
     /// A non-negative integer value of `flag`.
-    fn natural<T: FromStr>(&mut self, flag: &str, inline: Option<&'a str>) -> Result<T, UsageError> {
+    fn natural<T: FromStr>(
+        &mut self,
+        flag: &str,
+        inline: Option<&'a str>,
+    ) -> Result<T, UsageError> {
         const WHAT: &str = "a non-negative integer";
         let v = self.value(flag, inline, WHAT)?;
         v.parse::<T>()
@@ -508,6 +535,62 @@ fn parse_bench(a: &mut Args) -> Result<Command, UsageError> {
         height: height.unwrap_or(1024),
         runs: runs.unwrap_or(5),
         dump_rays: dump,
+    }))
+}
+
+fn parse_converge(a: &mut Args) -> Result<Command, UsageError> {
+    let (mut scene, mut reference, mut spp, mut budget, mut csv, mut plot) =
+        (None, None, None, None, None, None);
+    let (mut threads, mut seed) = (None, None);
+    let mut peer_csv = Vec::new();
+    while let Some(arg) = a.next() {
+        match arg {
+            Arg::Positional(v) => positional(a, &mut scene, "SCENE", v)?,
+            Arg::Flag(f @ "--reference", i) => {
+                let v = a.path(f, i, "a reference image (.exr or .pfm)")?;
+                once(a, &mut reference, f, v)?
+            }
+            Arg::Flag(f @ "--spp", i) => {
+                const WHAT: &str = "a list of positive integers (1,2,4)";
+                let v = a.value(f, i, WHAT)?;
+                let list = crate::commands::converge::parse_spp_list(v)
+                    .ok_or_else(|| a.err(format!("{f} expects {WHAT}, got '{v}'")))?;
+                once(a, &mut spp, f, list)?
+            }
+            Arg::Flag(f @ "--time-budget", i) => {
+                let v = a.seconds(f, i)?;
+                once(a, &mut budget, f, v)?
+            }
+            Arg::Flag(f @ "--csv", i) => {
+                let v = a.path(f, i, "a CSV file")?;
+                once(a, &mut csv, f, v)?
+            }
+            Arg::Flag(f @ "--plot", i) => {
+                let v = a.path(f, i, "a PNG file (FILE.png)")?;
+                once(a, &mut plot, f, v)?
+            }
+            Arg::Flag(f @ "--peer-csv", i) => peer_csv.push(a.path(f, i, "a CSV file")?),
+            Arg::Flag(f @ "--threads", i) => {
+                let v = a.positive(f, i)?;
+                once(a, &mut threads, f, v)?
+            }
+            Arg::Flag(f @ "--seed", i) => {
+                let v = a.natural(f, i)?;
+                once(a, &mut seed, f, v)?
+            }
+            Arg::Flag(f, _) => return Err(a.unknown(f)),
+        }
+    }
+    Ok(Command::Converge(ConvergeOptions {
+        scene: scene.ok_or_else(|| a.err("missing SCENE (a scene file or built-in name)"))?,
+        reference: reference.ok_or_else(|| a.err("missing --reference REF.exr"))?,
+        spp,
+        time_budget: budget,
+        csv,
+        plot,
+        peer_csv,
+        threads,
+        seed: seed.unwrap_or(0),
     }))
 }
 
