@@ -32,10 +32,8 @@ pub use width::{Vf, Vi, Vu, LANES};
 pub type Vb = Vf;
 
 /// Which instruction set the lane types were compiled for (for reports and start-up checks).
-pub const ISA: &str = if cfg!(target_feature = "avx512f") && LANES == 16 {
+pub const ISA: &str = if cfg!(target_feature = "avx512f") {
     "avx512"
-} else if cfg!(target_feature = "avx512f") {
-    "avx512 (8 lanes)"
 } else if cfg!(target_feature = "avx2") {
     "avx2"
 } else if cfg!(target_feature = "sse2") {
