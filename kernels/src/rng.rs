@@ -87,3 +87,52 @@ pub fn uniform_lanes(seed: u32, pixel: Vu, sample: Vu, bounce: Vu, dim: u32) -> 
 pub fn uniform(seed: u32, pixel: u32, sample: u32, bounce: u32, dim: u32) -> f32 {
     unit_from_bits1(hash_key(seed, pixel, sample, bounce, dim))
 }
+
+// ---------------------------------------------------------------------------------------------
+// The same hash, split where the key words change at different rates. A path's (seed, pixel,
+// sample) is fixed for its whole life, and a vertex's bounce for all its dimensions, so the
+// renderer hashes the prefix once per path and the bounce once per vertex. Because the chain
+// is `h = lowbias32(h ^ word)` word by word, stopping after any word and resuming later gives
+// exactly [`hash_key`] (tests/rng_sampling.rs proves it bit for bit); these are not a second
+// hash, only the first one in parts.
+
+/// The chain state after (seed, pixel, sample): 3 of the 5 rounds of [`hash_key`].
+#[inline]
+pub fn hash_prefix(seed: u32, pixel: u32, sample: u32) -> u32 {
+    mix1(mix1(mix1(seed ^ KEY_START) ^ pixel) ^ sample)
+}
+
+/// One more key word: `lowbias32(h ^ word)`. `hash_step(hash_step(hash_prefix(s, p, k), b), d)`
+/// equals `hash_key(s, p, k, b, d)`.
+#[inline]
+pub fn hash_step(h: u32, word: u32) -> u32 {
+    mix1(h ^ word)
+}
+
+/// The two last words at once: `hash_continue(hash_prefix(s, p, k), b, d) == hash_key(s, p, k,
+/// b, d)`.
+#[inline]
+pub fn hash_continue(prefix: u32, bounce: u32, dim: u32) -> u32 {
+    hash_step(hash_step(prefix, bounce), dim)
+}
+
+/// [`hash_prefix`] on every lane (the seed word is shared: hashed once).
+#[inline]
+pub fn hash_prefix_lanes(seed: u32, pixel: Vu, sample: Vu) -> Vu {
+    let h = Vu::splat(mix1(seed ^ KEY_START));
+    mix(mix(h ^ pixel) ^ sample)
+}
+
+/// [`hash_step`] on every lane.
+#[inline]
+pub fn hash_step_lanes(h: Vu, word: Vu) -> Vu {
+    mix(h ^ word)
+}
+
+/// A uniform f32 in [0, 1) for the last key word `dim`, from the chain state `h` after the
+/// bounce word: `uniform_dim_lanes(hash_step_lanes(prefix, bounce), d)` equals
+/// `uniform_lanes(seed, pixel, sample, bounce, d)` lane by lane, bit for bit.
+#[inline]
+pub fn uniform_dim_lanes(h: Vu, dim: u32) -> Vf {
+    unit_from_bits(mix(h ^ Vu::splat(dim)))
+}

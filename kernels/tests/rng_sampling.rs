@@ -8,7 +8,8 @@ use luch_kernels::lanes::V3;
 use luch_kernels::reference::rng::{hash_ref, uniform_ref};
 use luch_kernels::reference::sampling::{cosine_hemisphere_ref, local_to_world_ref, onb_ref};
 use luch_kernels::rng::{
-    hash_key, hash_lanes, uniform, uniform_lanes, unit_from_bits, unit_from_bits1,
+    hash_continue, hash_key, hash_lanes, hash_prefix, hash_prefix_lanes, hash_step,
+    hash_step_lanes, uniform, uniform_dim_lanes, uniform_lanes, unit_from_bits, unit_from_bits1,
 };
 use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
 use luch_kernels::simd::{lane, lane_u, Vf, Vu, LANES};
@@ -117,6 +118,58 @@ fn lanes_scalar_and_reference_hash_agree_bit_for_bit() {
         }
     }
     println!("hash: {checked} keys equal in lanes, scalar and reference (LANES = {LANES})");
+    assert!(checked >= 100_000);
+}
+
+#[test]
+fn split_hash_equals_the_whole_key_hash() {
+    // hash_prefix/hash_step/hash_continue (and their lanes) are the chain of hash_key stopped
+    // and resumed: they must equal the reference bit for bit on every key, no tolerance.
+    let mut g = SplitMix(2);
+    let mut checked = 0usize;
+    for round in 0..20_000u32 {
+        let seed = match round {
+            0 => 0,
+            1 => u32::MAX,
+            _ => g.u32(),
+        };
+        let (pixel, sample, bounce) = match round {
+            0 => (Vu::splat(0), Vu::splat(0), Vu::splat(0)),
+            1 => (
+                Vu::splat(u32::MAX),
+                Vu::splat(u32::MAX),
+                Vu::splat(u32::MAX),
+            ),
+            r if r % 2 == 0 => (
+                vu(|i| r * LANES as u32 + i as u32),
+                vu(|_| r / 7),
+                vu(|i| (i % 4) as u32),
+            ),
+            _ => (vu(|_| g.u32()), vu(|_| g.u32()), vu(|_| g.u32())),
+        };
+        let dim = if round % 2 == 0 { round % 8 } else { g.u32() };
+        let pre = hash_prefix_lanes(seed, pixel, sample);
+        let hb = hash_step_lanes(pre, bounce);
+        let h = hash_step_lanes(hb, Vu::splat(dim));
+        let f = uniform_dim_lanes(hb, dim);
+        let whole = uniform_lanes(seed, pixel, sample, bounce, dim);
+        for i in 0..LANES {
+            let (p, s, b) = (lane_u(pixel, i), lane_u(sample, i), lane_u(bounce, i));
+            let want = hash_ref(seed, p, s, b, dim);
+            assert_eq!(lane_u(h, i), want, "lanes, key {seed} {p} {s} {b} {dim}");
+            assert_eq!(lane_u(pre, i), hash_prefix(seed, p, s));
+            assert_eq!(hash_continue(hash_prefix(seed, p, s), b, dim), want);
+            assert_eq!(hash_step(hash_step(hash_prefix(seed, p, s), b), dim), want);
+            assert_eq!(hash_key(seed, p, s, b, dim), want);
+            assert_eq!(lane(f, i).to_bits(), lane(whole, i).to_bits());
+            assert_eq!(
+                lane(f, i).to_bits(),
+                uniform_ref(seed, p, s, b, dim).to_bits()
+            );
+            checked += 1;
+        }
+    }
+    println!("split hash: {checked} keys equal to hash_key and the reference (LANES = {LANES})");
     assert!(checked >= 100_000);
 }
 

@@ -96,8 +96,10 @@ pub enum TracerKind {
 }
 
 /// Measured on the 36-triangle Cornell box, 512², 16 spp, 2 threads (loaded machine): the
-/// brute-force loop 3.5 s, the BVH 5.9 s (Möller–Trumbore) / 7.4 s (watertight). The tree only
-/// pays once there are far more triangles than a few LANES groups.
+/// brute-force loop 3.5 s, the BVH 5.9 s (Möller–Trumbore) / 7.4 s (watertight). Re-measured
+/// after the wavefront speed-up (docs/render-profile.md): 256², 16 spp, 1 thread, median user
+/// time of 5 interleaved runs, soup 0.27 s, BVH 0.65 s. The tree only pays once there are far
+/// more triangles than a few LANES groups.
 pub const SOUP_MAX_TRIANGLES: usize = 64;
 
 impl TracerKind {

@@ -4,6 +4,7 @@
 
 use crate::film::Film;
 use crate::render::world::World;
+use crate::wavefront::generate::seed_word;
 use crate::wavefront::intersect::Tracer;
 use crate::wavefront::shade::{ShadeParams, ShadeTables};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
@@ -82,7 +83,7 @@ pub fn render(
         width: world.width,
         height: world.height,
         shade: ShadeParams {
-            seed: s.seed,
+            seed: seed_word(s.seed),
             max_depth: s.max_depth.unwrap_or(u32::MAX),
             rr_depth: s.rr_depth,
         },

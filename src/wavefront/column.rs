@@ -79,6 +79,20 @@ impl<T: Copy> Column<T> {
         self.len = n;
     }
 
+    /// Set the padded length to `padded(n)` without writing rows `0..n` (the caller is about
+    /// to overwrite them; they hold whatever the buffer held, always initialised because
+    /// buffers are allocated zeroed); only the padding `n..padded(n)` gets `fill`. This is
+    /// what stages use: `resize` would first fill every new row, a memset the stage then
+    /// overwrites (measured 3% of a render, docs/render-profile.md).
+    pub fn set_len(&mut self, n: usize, fill: T) {
+        let p = padded(n);
+        self.reserve_total(p);
+        self.len = p;
+        for x in self[n..p].iter_mut() {
+            *x = fill;
+        }
+    }
+
     /// Allocated capacity (values).
     pub fn capacity(&self) -> usize {
         self.cap
@@ -167,6 +181,13 @@ macro_rules! soa {
                     self.$f.resize(n, $fill);
                     for x in self.$f[n..].iter_mut() { *x = $fill; }
                 )*
+                self.len = n;
+            }
+
+            /// Set the live length to `n` for a stage that writes every row `0..n` itself:
+            /// no fill of the rows, only of the padding (see `Column::set_len`).
+            pub fn set_len(&mut self, n: usize) {
+                $( self.$f.set_len(n, $fill); )*
                 self.len = n;
             }
 

@@ -5,9 +5,10 @@ use super::intersect::Tracer;
 use super::paths::{PathState, ShadowQueue};
 
 /// Trace `shadow` (dense: every row is a real shadow ray) and add the contributions of the
-/// unblocked ones. `occluded` is scratch of at least the padded queue length. Each path has at
-/// most one shadow ray per bounce, so the additions per path happen in bounce order whatever
-/// the queue layout (determinism).
+/// unblocked ones to the slot radiance. `occluded` is scratch of at least the padded queue
+/// length. Each path has at most one shadow ray per bounce, and this stage runs after the
+/// bounce's emission was added, so the additions per path happen in bounce order whatever the
+/// queue layout (determinism).
 pub fn trace_shadow_rays(
     tracer: &dyn Tracer,
     shadow: &ShadowQueue,
@@ -19,8 +20,10 @@ pub fn trace_shadow_rays(
         return;
     }
     let padded = shadow.rays.ox.len();
-    occluded.clear();
-    occluded.resize(padded, 1);
+    // Grows once per worker, then only overwritten (the tracer writes every row).
+    if occluded.len() < padded {
+        occluded.resize(padded, 1);
+    }
     tracer.occluded(&shadow.rays, occluded);
     let pay = &shadow.payload;
     for (i, &occ) in occluded[..n].iter().enumerate() {

@@ -1,28 +1,44 @@
 //! Path state and the shadow queue, declared once with `soa!`.
 //!
-//! Paths are indexed by their slot in the wave (not compacted); rays carry the slot in
-//! `RayQueue::path`, so only the ray queues are compacted between bounces.
+//! Two kinds of rows. What a path carries from vertex to vertex (`PathRows`: throughput,
+//! depth, MIS pdf, RNG prefix) travels WITH its ray: row i of a `PathRows` belongs to row i of
+//! the `RayQueue` beside it, and compaction moves both, so shading reads it contiguously, LANES
+//! at a time, with no gather. What the film needs (`PathState`: pixel, sample, the radiance
+//! gathered so far) stays at the path's slot in the wave (`RayQueue::path`), because radiance
+//! arrives from three places (emitter hits, misses, unoccluded shadow rays) and is summed in
+//! bounce order per path, whatever the queue layout.
 
 use super::queue::RayQueue;
 use crate::soa;
 
 soa! {
-    /// One camera sample in flight: throughput, radiance gathered so far, where it goes on the
-    /// film, and what the MIS weight of the next emitter hit needs (the BSDF pdf, in solid
-    /// angle, of the direction that left the previous vertex; 0 = not sampled by a BSDF, i.e.
-    /// a camera ray, which gets full weight).
+    /// One camera sample in flight, by slot: where it goes on the film and the radiance
+    /// gathered so far.
     pub struct PathState {
-        pub tr: f32 = 0.0,
-        pub tg: f32 = 0.0,
-        pub tb: f32 = 0.0,
+        pub pixel: u32 = u32::MAX,
+        pub sample: u32 = 0,
+        /// Pixel column and row as f32 (exact below 2^24), for the camera stage.
+        pub px: f32 = 0.0,
+        pub py: f32 = 0.0,
         pub lr: f32 = 0.0,
         pub lg: f32 = 0.0,
         pub lb: f32 = 0.0,
-        pub pixel: u32 = u32::MAX,
-        pub sample: u32 = 0,
-        /// Vertices found so far (0 while the camera ray is in flight).
+    }
+}
+
+soa! {
+    /// What the path of ray row i carries: throughput, vertices found so far (0 while the
+    /// camera ray is in flight), the BSDF pdf (solid angle) of the direction that left the
+    /// previous vertex (0 = not BSDF-sampled, i.e. a camera ray: full MIS weight), and the RNG
+    /// chain state after (seed, pixel, sample) (`luch_kernels::rng::hash_prefix`), hashed once
+    /// per path.
+    pub struct PathRows {
+        pub tr: f32 = 0.0,
+        pub tg: f32 = 0.0,
+        pub tb: f32 = 0.0,
         pub depth: u32 = 0,
         pub last_pdf: f32 = 0.0,
+        pub rng: u32 = 0,
     }
 }
 
@@ -56,5 +72,11 @@ impl ShadowQueue {
     pub fn resize(&mut self, n: usize) {
         self.rays.resize(n);
         self.payload.resize(n);
+    }
+
+    /// Set both parts to `n` rows that the caller overwrites (padding inert).
+    pub fn set_len(&mut self, n: usize) {
+        self.rays.set_len(n);
+        self.payload.set_len(n);
     }
 }

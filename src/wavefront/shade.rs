@@ -16,14 +16,15 @@
 //! One-sided as in Mitsuba: a ray reaching a face from its back sees black (no emission, no
 //! reflection), so the path ends there.
 
-use super::generate::rng;
-use super::paths::{PathState, ShadowQueue};
+use super::paths::{PathRows, PathState, ShadowQueue};
 use super::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::render::world::World;
 use luch_kernels::lanes::V3;
+use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
+use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
 use luch_kernels::simd::{
-    f_from_bits, i_as_u, load, load_u, mask_f, mask_u, store, store_u, to_bits, u_as_i, Vf, Vu,
-    LANES,
+    f_from_bits, i_as_u, lane_index, load, load_u, mask_f, mask_none, mask_u, store, store_u,
+    to_bits, u_as_i, Vb, Vf, Vu, LANES,
 };
 
 /// Marks a row with nothing in it (dead path, or no shadow ray).
@@ -40,7 +41,8 @@ pub const DIM_RR: u32 = 5;
 /// Settings the shading stage needs.
 #[derive(Clone, Copy, Debug)]
 pub struct ShadeParams {
-    pub seed: u64,
+    /// The RNG seed word (`generate::seed_word` of the CLI seed).
+    pub seed: u32,
     /// Mitsuba's max_depth (u32::MAX = unlimited): a vertex k (0-based) continues the path
     /// (light sample and BSDF sample) only if k + 1 < max_depth.
     pub max_depth: u32,
@@ -67,87 +69,34 @@ pub fn offset_ray_origin(p: V3, n: V3) -> V3 {
     V3::new(one(p.x, n.x), one(p.y, n.y), one(p.z, n.z))
 }
 
-/// Duff et al., "Building an Orthonormal Basis, Revisited" (JCGT 2017): two unit tangents
-/// completing the unit normal `n` to a right-handed frame, branch-free.
-#[inline(always)]
-pub fn onb(n: V3) -> (V3, V3) {
-    let one = Vf::splat(1.0);
-    let sign = n.z.simd_ge(Vf::splat(0.0)).select(one, -one);
-    let a = -one / (sign + n.z);
-    let b = n.x * n.y * a;
-    let t1 = V3::new(one + sign * n.x * n.x * a, sign * b, -sign * n.x);
-    let t2 = V3::new(b, sign + n.y * n.y * a, -n.y);
-    (t1, t2)
+/// What shading needs of one triangle, in one record so that a lane's lookup is one cache line.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Surface {
+    /// Unit geometric normal (the front side).
+    pub normal: [f32; 3],
+    pub reflectance: [f32; 3],
+    pub emission: [f32; 3],
 }
 
-/// Cosine-weighted hemisphere direction in the local frame (z = normal), by Malley's method
-/// (uniform disk point by polar mapping, lifted): returns (x, y, z = cos θ); pdf = cos θ / π.
-#[inline(always)]
-pub fn cosine_hemisphere(u1: Vf, u2: Vf) -> V3 {
-    let r = u1.sqrt();
-    let (s, c) = (u2 * Vf::splat(std::f32::consts::TAU)).sin_cos();
-    let z = (Vf::splat(1.0) - u1).max(Vf::splat(0.0)).sqrt();
-    V3::new(r * c, r * s, z)
+/// One emitter triangle for light sampling: corner, edges, unit normal, radiance.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Light {
+    pub p0: [f32; 3],
+    pub e1: [f32; 3],
+    pub e2: [f32; 3],
+    pub n: [f32; 3],
+    pub le: [f32; 3],
 }
 
-#[inline(always)]
-fn gather(col: &[f32], idx: &[u32; LANES], live: u32) -> Vf {
-    let mut a = [0.0f32; LANES];
-    for i in 0..LANES {
-        if (live >> i) & 1 == 1 {
-            a[i] = col[idx[i] as usize];
-        }
-    }
-    Vf::new(a)
-}
+/// Up to this many emitters, a lane's light is chosen by LANES-wide compares and selects over
+/// all of them (no per-lane lookups); past it, by a per-lane binary search and lookup.
+pub const SELECT_LIGHTS: usize = 8;
 
-#[inline(always)]
-fn gather_u(col: &[u32], idx: &[u32; LANES], live: u32) -> Vu {
-    let mut a = [0u32; LANES];
-    for i in 0..LANES {
-        if (live >> i) & 1 == 1 {
-            a[i] = col[idx[i] as usize];
-        }
-    }
-    Vu::new(a)
-}
-
-#[inline(always)]
-fn scatter(col: &mut [f32], idx: &[u32; LANES], live: u32, v: Vf) {
-    let v = v.as_array();
-    for i in 0..LANES {
-        if (live >> i) & 1 == 1 {
-            col[idx[i] as usize] = v[i];
-        }
-    }
-}
-
-/// A per-triangle (or per-material) RGB table gathered for LANES primitive ids.
-#[inline(always)]
-fn gather3(table: &[[f32; 3]], idx: &[u32; LANES], live: u32) -> V3 {
-    let (mut x, mut y, mut z) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
-    for i in 0..LANES {
-        if (live >> i) & 1 == 1 {
-            let v = table[idx[i] as usize];
-            x[i] = v[0];
-            y[i] = v[1];
-            z[i] = v[2];
-        }
-    }
-    V3::new(Vf::new(x), Vf::new(y), Vf::new(z))
-}
-
-/// Per-triangle shading data, flattened so that the stage gathers one table per quantity.
+/// Per-triangle shading data and the light-sampling tables.
 pub struct ShadeTables {
-    pub normal: Vec<[f32; 3]>,
-    pub reflectance: Vec<[f32; 3]>,
-    pub emission: Vec<[f32; 3]>,
-    /// Emitter triangles: corner, edges, normal, radiance (indexed like `World::emitters`).
-    pub light_p0: Vec<[f32; 3]>,
-    pub light_e1: Vec<[f32; 3]>,
-    pub light_e2: Vec<[f32; 3]>,
-    pub light_n: Vec<[f32; 3]>,
-    pub light_le: Vec<[f32; 3]>,
+    pub surface: Vec<Surface>,
+    /// Emitter triangles (indexed like `World::emitters`) and the cumulative area fractions.
+    pub lights: Vec<Light>,
     pub light_cdf: Vec<f32>,
     pub light_area: f32,
     pub background: [f32; 3],
@@ -155,21 +104,115 @@ pub struct ShadeTables {
 
 impl ShadeTables {
     pub fn new(w: &World) -> Self {
-        let per_tri = |f: &dyn Fn(u32) -> [f32; 3]| (0..w.triangles.len() as u32).map(f).collect();
-        let lights = |t: &[[f32; 3]]| w.emitters.iter().map(|&e| t[e as usize]).collect();
+        let surface = (0..w.triangles.len())
+            .map(|p| Surface {
+                normal: w.normal[p],
+                reflectance: w.reflectance(p as u32),
+                emission: w.emission(p as u32),
+            })
+            .collect();
+        let lights = w
+            .emitters
+            .iter()
+            .map(|&e| {
+                let e = e as usize;
+                Light {
+                    p0: w.p0[e],
+                    e1: w.e1[e],
+                    e2: w.e2[e],
+                    n: w.normal[e],
+                    le: w.emission(e as u32),
+                }
+            })
+            .collect();
         Self {
-            normal: w.normal.clone(),
-            reflectance: per_tri(&|p| w.reflectance(p)),
-            emission: per_tri(&|p| w.emission(p)),
-            light_p0: lights(&w.p0),
-            light_e1: lights(&w.e1),
-            light_e2: lights(&w.e2),
-            light_n: lights(&w.normal),
-            light_le: w.emitters.iter().map(|&e| w.emission(e)).collect(),
+            surface,
+            lights,
             light_cdf: w.emitter_cdf.clone(),
             light_area: w.emitter_area as f32,
             background: w.background,
         }
+    }
+}
+
+/// The surfaces of LANES primitive ids (lanes with `prim` = NO_HIT read surface 0; callers mask
+/// them out). Branch-free per lane: the loop is unrolled into plain loads.
+#[inline(always)]
+fn surfaces(table: &[Surface], prim: Vu, hit: Vb) -> (V3, V3, V3) {
+    let idx = mask_u(hit).select(prim, Vu::splat(0));
+    let idx = idx.as_array();
+    let mut a = [[0.0f32; LANES]; 9];
+    for (i, &k) in idx.iter().enumerate() {
+        let s = &table[k as usize];
+        for c in 0..3 {
+            a[c][i] = s.normal[c];
+            a[3 + c][i] = s.reflectance[c];
+            a[6 + c][i] = s.emission[c];
+        }
+    }
+    let v = |c: usize| V3::new(Vf::new(a[c]), Vf::new(a[c + 1]), Vf::new(a[c + 2]));
+    (v(0), v(3), v(6))
+}
+
+/// The light each lane picks with `u` (probability ∝ area: the number of cdf entries <= u,
+/// at most len - 1, as `World::pick_emitter`), as its (p0, e1, e2, n, le).
+#[inline(always)]
+fn pick_lights(t: &ShadeTables, u: Vf) -> [V3; 5] {
+    let get = |l: &Light| [l.p0, l.e1, l.e2, l.n, l.le].map(V3::splat);
+    let nl = t.lights.len();
+    if nl <= SELECT_LIGHTS {
+        let mut pick = Vu::splat(0);
+        for &c in &t.light_cdf[..nl - 1] {
+            pick += mask_u(Vf::splat(c).simd_le(u)) & Vu::splat(1);
+        }
+        let mut out = get(&t.lights[0]);
+        for (k, l) in t.lights.iter().enumerate().skip(1) {
+            let m = mask_f(pick.simd_eq(Vu::splat(k as u32)));
+            let v = get(l);
+            for (o, v) in out.iter_mut().zip(v) {
+                *o = V3::select(m, v, *o);
+            }
+        }
+        out
+    } else {
+        let mut a = [[0.0f32; LANES]; 15];
+        for (i, &ui) in u.as_array().iter().enumerate() {
+            let k = t.light_cdf.partition_point(|&c| c <= ui).min(nl - 1);
+            let l = &t.lights[k];
+            for (j, v) in [l.p0, l.e1, l.e2, l.n, l.le].iter().enumerate() {
+                for c in 0..3 {
+                    a[3 * j + c][i] = v[c];
+                }
+            }
+        }
+        core::array::from_fn(|j| {
+            V3::new(
+                Vf::new(a[3 * j]),
+                Vf::new(a[3 * j + 1]),
+                Vf::new(a[3 * j + 2]),
+            )
+        })
+    }
+}
+
+/// Add `c` to the slot radiance of each lane in `m` (lanes in slot order of one path each, so
+/// per path the additions happen in bounce order).
+#[inline(always)]
+fn add_radiance(paths: &mut PathState, slot: Vu, m: Vb, c: V3) {
+    let mut bits = m.to_bitmask();
+    let (s, r, g, b) = (
+        slot.as_array(),
+        c.x.as_array(),
+        c.y.as_array(),
+        c.z.as_array(),
+    );
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let k = s[i] as usize;
+        paths.lr[k] += r[i];
+        paths.lg[k] += g[i];
+        paths.lb[k] += b[i];
     }
 }
 
@@ -181,61 +224,80 @@ fn vmul(a: V3, b: V3) -> V3 {
     V3::new(a.x * b.x, a.y * b.y, a.z * b.z)
 }
 
-/// Shade every row of `rays`/`hits`: update `paths` (radiance, throughput, depth, pdf) and
-/// write row i of `next` (the continuation ray, `path = NO_PATH` if the path ended) and of
-/// `shadow` (a light-sample ray and its contribution, `path = NO_PATH` if none).
-#[allow(clippy::too_many_arguments)]
-pub fn shade_hits(
-    tables: &ShadeTables,
-    params: &ShadeParams,
-    rays: &RayQueue,
-    hits: &HitQueue,
-    paths: &mut PathState,
-    next: &mut RayQueue,
-    shadow: &mut ShadowQueue,
-) {
+/// The queues one shading pass reads and writes.
+pub struct ShadeIo<'a> {
+    /// The rays just traced, their hits, and the path rows that travel with them.
+    pub rays: &'a RayQueue,
+    pub hits: &'a HitQueue,
+    pub rows: &'a PathRows,
+    /// Radiance by slot (emitter hits and misses add here).
+    pub paths: &'a mut PathState,
+    /// Row i: the continuation of ray i (`path = NO_PATH` if the path ended) and its path row.
+    pub next: &'a mut RayQueue,
+    pub next_rows: &'a mut PathRows,
+    /// Row i: a light-sample ray from ray i's hit and its contribution (`path = NO_PATH` if
+    /// none).
+    pub shadow: &'a mut ShadowQueue,
+}
+
+/// Shade every row of `rays`/`hits`, LANES rows at a time over contiguous columns: add the
+/// emission seen (MIS-weighted) to the slot radiance, and write row i of `next`/`next_rows`
+/// and of `shadow`.
+pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
+    let ShadeIo {
+        rays,
+        hits,
+        rows,
+        paths,
+        next,
+        next_rows,
+        shadow,
+    } = io;
     let n = rays.len();
-    next.resize(n);
-    shadow.resize(n);
+    next.set_len(n);
+    next_rows.set_len(n);
+    shadow.set_len(n);
     let zero = Vf::splat(0.0);
     let one = Vf::splat(1.0);
     let inv_pi = Vf::splat(std::f32::consts::FRAC_1_PI);
     let area = Vf::splat(tables.light_area);
-    let have_lights = !tables.light_cdf.is_empty();
+    let have_lights = !tables.lights.is_empty();
+    let have_surfaces = !tables.surface.is_empty();
+    let background = V3::splat(tables.background);
+    let have_background = tables.background.iter().any(|&c| c != 0.0);
+    let no_path = Vu::splat(NO_PATH);
     for base in (0..n).step_by(LANES) {
-        let slot_v = load_u(&rays.path[base..]);
-        let slot = *slot_v.as_array();
-        let active = mask_f(slot_v.simd_ne(Vu::splat(NO_PATH)));
-        let live = active.to_bitmask();
-        let prim_v = load_u(&hits.prim[base..]);
-        let prim = *prim_v.as_array();
-        let hit = active & mask_f(prim_v.simd_ne(Vu::splat(NO_HIT)));
-        let hit_bits = hit.to_bitmask();
+        let slot = load_u(&rays.path[base..]);
+        let active = mask_f(slot.simd_ne(no_path))
+            & mask_f(lane_index().simd_lt(Vu::splat((n - base) as u32)));
+        let prim = load_u(&hits.prim[base..]);
+        let hit = active & mask_f(prim.simd_ne(Vu::splat(NO_HIT)));
 
         let thr = V3::new(
-            gather(&paths.tr, &slot, live),
-            gather(&paths.tg, &slot, live),
-            gather(&paths.tb, &slot, live),
+            load(&rows.tr[base..]),
+            load(&rows.tg[base..]),
+            load(&rows.tb[base..]),
         );
-        let mut rad = V3::new(
-            gather(&paths.lr, &slot, live),
-            gather(&paths.lg, &slot, live),
-            gather(&paths.lb, &slot, live),
-        );
-        let depth = gather_u(&paths.depth, &slot, live);
-        let last_pdf = gather(&paths.last_pdf, &slot, live);
-        let pixel = gather_u(&paths.pixel, &slot, live);
-        let sample = gather_u(&paths.sample, &slot, live);
+        let depth = load_u(&rows.depth[base..]);
+        let last_pdf = load(&rows.last_pdf[base..]);
+        let prefix = load_u(&rows.rng[base..]);
         let bounce = depth + Vu::splat(1);
 
         // Misses see the background (not light-sampled, so full weight).
         let miss = active & !hit;
-        let bg = vmul(thr, V3::splat(tables.background));
-        rad = V3::select(miss, rad + bg, rad);
+        if have_background && miss.to_bitmask() != 0 {
+            add_radiance(paths, slot, miss, vmul(thr, background));
+        }
 
-        let nrm = gather3(&tables.normal, &prim, hit_bits);
-        let refl = gather3(&tables.reflectance, &prim, hit_bits);
-        let emis = gather3(&tables.emission, &prim, hit_bits);
+        let (nrm, refl, emis) = if have_surfaces {
+            surfaces(&tables.surface, prim, hit)
+        } else {
+            (
+                V3::splat([0.0; 3]),
+                V3::splat([0.0; 3]),
+                V3::splat([0.0; 3]),
+            )
+        };
         let o = V3::new(
             load(&rays.ox[base..]),
             load(&rays.oy[base..]),
@@ -258,7 +320,7 @@ pub fn shade_hits(
             let pl = t * t / (cos_o * area);
             let pb2 = last_pdf * last_pdf;
             let w = last_pdf.simd_eq(zero).select(one, pb2 / (pb2 + pl * pl));
-            rad = V3::select(emissive, vmul(thr, emis).mul_add(w, rad), rad);
+            add_radiance(paths, slot, emissive, vmul(thr, emis) * w);
         }
 
         let cont = if params.max_depth == u32::MAX {
@@ -266,29 +328,17 @@ pub fn shade_hits(
         } else {
             front & mask_f(bounce.simd_lt(Vu::splat(params.max_depth)))
         };
-        let cont_bits = cont.to_bitmask();
         let po = offset_ray_origin(p, nrm);
+        // The bounce word of the key, hashed once for all of this vertex's dimensions.
+        let hb = hash_step_lanes(prefix, bounce);
 
         // Next-event estimation: a point on an emitter, chosen ∝ area, then uniform on it.
-        let mut shadow_ok = luch_kernels::simd::mask_none();
-        if have_lights && cont_bits != 0 {
-            let u0 = rng::uniform_lanes(params.seed, pixel, sample, bounce, DIM_LIGHT_PICK);
-            let u1 = rng::uniform_lanes(params.seed, pixel, sample, bounce, DIM_LIGHT_U);
-            let u2 = rng::uniform_lanes(params.seed, pixel, sample, bounce, DIM_LIGHT_V);
-            let mut pick = [0u32; LANES];
-            for (i, (k, &u)) in pick.iter_mut().zip(u0.as_array()).enumerate() {
-                if (cont_bits >> i) & 1 == 1 {
-                    *k = tables
-                        .light_cdf
-                        .partition_point(|&c| c <= u)
-                        .min(tables.light_cdf.len() - 1) as u32;
-                }
-            }
-            let lp0 = gather3(&tables.light_p0, &pick, cont_bits);
-            let le1 = gather3(&tables.light_e1, &pick, cont_bits);
-            let le2 = gather3(&tables.light_e2, &pick, cont_bits);
-            let ln = gather3(&tables.light_n, &pick, cont_bits);
-            let le = gather3(&tables.light_le, &pick, cont_bits);
+        let mut shadow_ok = mask_none();
+        if have_lights && cont.to_bitmask() != 0 {
+            let u0 = uniform_dim_lanes(hb, DIM_LIGHT_PICK);
+            let u1 = uniform_dim_lanes(hb, DIM_LIGHT_U);
+            let u2 = uniform_dim_lanes(hb, DIM_LIGHT_V);
+            let [lp0, le1, le2, ln, le] = pick_lights(tables, u0);
             // Uniform point on a triangle: barycentrics (1 − √u1, u2·√u1) (Osada et al. 2002).
             let su = u1.sqrt();
             let q = le1.mul_add(one - su, le2.mul_add(u2 * su, lp0));
@@ -310,7 +360,7 @@ pub fn shade_hits(
             let qo = offset_ray_origin(q, ln);
             let sd = qo - po;
             shadow_ok = ok & vmax3(c).simd_gt(zero);
-            let sp = mask_u(shadow_ok).select(slot_v, Vu::splat(NO_PATH));
+            let sp = mask_u(shadow_ok).select(slot, no_path);
             let sr = &mut shadow.rays;
             store(&mut sr.ox[base..], po.x);
             store(&mut sr.oy[base..], po.y);
@@ -326,28 +376,26 @@ pub fn shade_hits(
             store(&mut shadow.payload.cb[base..], c.z);
         }
         if shadow_ok.to_bitmask() == 0 {
-            store_u(&mut shadow.rays.path[base..], Vu::splat(NO_PATH));
+            store_u(&mut shadow.rays.path[base..], no_path);
         }
 
         // BSDF sample (cosine-weighted), then Russian roulette.
-        let u3 = rng::uniform_lanes(params.seed, pixel, sample, bounce, DIM_BSDF_U);
-        let u4 = rng::uniform_lanes(params.seed, pixel, sample, bounce, DIM_BSDF_V);
-        let local = cosine_hemisphere(u3, u4);
-        let (t1, t2) = onb(nrm);
-        let wo = t1 * local.x + t2 * local.y + nrm * local.z;
-        let pdf = local.z * inv_pi;
+        let u3 = uniform_dim_lanes(hb, DIM_BSDF_U);
+        let u4 = uniform_dim_lanes(hb, DIM_BSDF_V);
+        let (local, pdf) = cosine_hemisphere(u3, u4);
+        let (t1, t2) = onb(&nrm);
+        let wo = local_to_world(&local, &t1, &t2, &nrm);
         let mut thr_new = vmul(thr, refl);
         let mut alive = cont & local.z.simd_gt(zero);
         let rr_on = mask_f(bounce.simd_ge(Vu::splat(params.rr_depth)));
         if (rr_on & alive).to_bitmask() != 0 {
             let q = vmax3(thr_new).min(Vf::splat(0.95));
-            let u5 = rng::uniform_lanes(params.seed, pixel, sample, bounce, DIM_RR);
+            let u5 = uniform_dim_lanes(hb, DIM_RR);
             alive &= !rr_on | u5.simd_lt(q);
             let inv_q = rr_on.select(one / q, one);
             thr_new = thr_new * inv_q;
         }
         alive &= vmax3(thr_new).simd_gt(zero);
-        let next_path = mask_u(alive).select(slot_v, Vu::splat(NO_PATH));
         store(&mut next.ox[base..], po.x);
         store(&mut next.oy[base..], po.y);
         store(&mut next.oz[base..], po.z);
@@ -359,24 +407,15 @@ pub fn shade_hits(
             &mut next.tmax[base..],
             alive.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
         );
-        store_u(&mut next.path[base..], next_path);
-
-        // Path state: radiance for every live row; the rest only where the path goes on.
-        scatter(&mut paths.lr, &slot, live, rad.x);
-        scatter(&mut paths.lg, &slot, live, rad.y);
-        scatter(&mut paths.lb, &slot, live, rad.z);
-        let ab = alive.to_bitmask();
-        scatter(&mut paths.tr, &slot, ab, thr_new.x);
-        scatter(&mut paths.tg, &slot, ab, thr_new.y);
-        scatter(&mut paths.tb, &slot, ab, thr_new.z);
-        scatter(&mut paths.last_pdf, &slot, ab, pdf);
-        let b = bounce.as_array();
-        for i in 0..LANES {
-            if (ab >> i) & 1 == 1 {
-                paths.depth[slot[i] as usize] = b[i];
-            }
-        }
+        store_u(&mut next.path[base..], mask_u(alive).select(slot, no_path));
+        store(&mut next_rows.tr[base..], thr_new.x);
+        store(&mut next_rows.tg[base..], thr_new.y);
+        store(&mut next_rows.tb[base..], thr_new.z);
+        store_u(&mut next_rows.depth[base..], bounce);
+        store(&mut next_rows.last_pdf[base..], pdf);
+        store_u(&mut next_rows.rng[base..], prefix);
     }
-    next.resize(n);
-    shadow.resize(n);
+    next.set_len(n);
+    next_rows.set_len(n);
+    shadow.set_len(n);
 }

@@ -11,9 +11,9 @@ use super::extend::{compact_paths, compact_shadow_rays};
 use super::generate::generate_camera_rays;
 use super::intersect::{intersect_closest, Tracer};
 use super::occlude::trace_shadow_rays;
-use super::paths::{PathState, ShadowQueue};
+use super::paths::{PathRows, PathState, ShadowQueue};
 use super::queue::{HitQueue, RayQueue};
-use super::shade::{shade_hits, ShadeParams, ShadeTables};
+use super::shade::{shade_hits, ShadeIo, ShadeParams, ShadeTables};
 use crate::render::world::Camera;
 use std::ops::Range;
 use std::time::Instant;
@@ -93,11 +93,16 @@ pub struct PixelSums {
 pub struct Wave {
     paths: PathState,
     rays: RayQueue,
+    rows: PathRows,
     next: RayQueue,
+    next_rows: PathRows,
     hits: HitQueue,
     candidates: ShadowQueue,
     shadow: ShadowQueue,
     occluded: Vec<u8>,
+    /// The current tile's pixel columns and rows as f32 (one entry per tile pixel).
+    tile_x: Vec<f32>,
+    tile_y: Vec<f32>,
 }
 
 const MAX_TRACKED_BOUNCES: usize = 64;
@@ -118,6 +123,12 @@ impl Wave {
     ) {
         let cap = ctx.wave_paths.max(1);
         let total = pixels.len() * samples.len();
+        // Pixel coordinates once per tile (one division per pixel, not per sample).
+        let w = ctx.width.max(1);
+        self.tile_x.clear();
+        self.tile_y.clear();
+        self.tile_x.extend(pixels.iter().map(|&p| (p % w) as f32));
+        self.tile_y.extend(pixels.iter().map(|&p| (p / w) as f32));
         let mut first = 0usize;
         while first < total {
             let n = cap.min(total - first);
@@ -140,21 +151,25 @@ impl Wave {
     ) {
         let np = pixels.len();
         let t0 = Instant::now();
-        // Fresh path state for the slots.
-        self.paths.resize(n);
+        // Fresh path state for the slots: slot k is tile pixel j = (first + k) mod np of
+        // sample sample0 + (first + k) / np, counted up without a division per slot.
+        self.paths.set_len(n);
+        let (mut j, mut sample) = (first % np, sample0 + (first / np) as u32);
+        let p = &mut self.paths;
         for k in 0..n {
-            let g = first + k;
-            self.paths.pixel[k] = pixels[g % np];
-            self.paths.sample[k] = sample0 + (g / np) as u32;
-            self.paths.tr[k] = 1.0;
-            self.paths.tg[k] = 1.0;
-            self.paths.tb[k] = 1.0;
-            self.paths.lr[k] = 0.0;
-            self.paths.lg[k] = 0.0;
-            self.paths.lb[k] = 0.0;
-            self.paths.depth[k] = 0;
-            self.paths.last_pdf[k] = 0.0;
+            p.pixel[k] = pixels[j];
+            p.sample[k] = sample;
+            p.px[k] = self.tile_x[j];
+            p.py[k] = self.tile_y[j];
+            j += 1;
+            if j == np {
+                j = 0;
+                sample += 1;
+            }
         }
+        p.lr[..n].fill(0.0);
+        p.lg[..n].fill(0.0);
+        p.lb[..n].fill(0.0);
         generate_camera_rays(
             &ctx.camera,
             ctx.width,
@@ -163,6 +178,7 @@ impl Wave {
             &self.paths,
             n,
             &mut self.rays,
+            &mut self.rows,
         );
         stats.rays_primary += n as u64;
         stats.samples += n as u64;
@@ -187,11 +203,15 @@ impl Wave {
             shade_hits(
                 ctx.tables,
                 &ctx.shade,
-                &self.rays,
-                &self.hits,
-                &mut self.paths,
-                &mut self.next,
-                &mut self.candidates,
+                ShadeIo {
+                    rays: &self.rays,
+                    hits: &self.hits,
+                    rows: &self.rows,
+                    paths: &mut self.paths,
+                    next: &mut self.next,
+                    next_rows: &mut self.next_rows,
+                    shadow: &mut self.candidates,
+                },
             );
             let tc = Instant::now();
             let ns = compact_shadow_rays(&self.candidates, &mut self.shadow);
@@ -204,7 +224,7 @@ impl Wave {
             );
             stats.rays_shadow += ns as u64;
             let te = Instant::now();
-            compact_paths(&self.next, &mut self.rays);
+            compact_paths(&self.next, &self.next_rows, &mut self.rays, &mut self.rows);
             let tf = Instant::now();
             stats.t_intersect += (tb - ta).as_secs_f64();
             stats.t_shade += (tc - tb).as_secs_f64();
@@ -215,21 +235,22 @@ impl Wave {
 
         // Add the wave's radiances to the pixels, in slot order (= sample order per pixel).
         let tg = Instant::now();
+        let mut j = first % np;
+        let p = &self.paths;
         for k in 0..n {
-            let j = (first + k) % np;
-            let l = [
-                self.paths.lr[k] as f64,
-                self.paths.lg[k] as f64,
-                self.paths.lb[k] as f64,
-            ];
-            if l.iter().any(|x| !x.is_finite()) {
+            let l = [p.lr[k] as f64, p.lg[k] as f64, p.lb[k] as f64];
+            if l.iter().all(|x| x.is_finite()) {
+                let a = &mut acc[j];
+                for (c, &x) in l.iter().enumerate() {
+                    a.sum[c] += x;
+                    a.sum_sq[c] += x * x;
+                }
+            } else {
                 stats.non_finite += 1;
-                continue;
             }
-            let a = &mut acc[j];
-            for (c, &x) in l.iter().enumerate() {
-                a.sum[c] += x;
-                a.sum_sq[c] += x * x;
+            j += 1;
+            if j == np {
+                j = 0;
             }
         }
         stats.t_accumulate += tg.elapsed().as_secs_f64();
