@@ -13,7 +13,9 @@
 //! (n / 65536) within 1/32 of it, where ulps get too small. tmin = 0.
 //!
 //! Each batch is traced with each traversal variant at 1 thread and at all threads, `runs`
-//! times (at least 5); the table reports Mrays/s median, min and max.
+//! times (at least 5); the table reports Mrays/s median, min and max. The environment variable
+//! `LUCH_BENCH_ONLY` (space-separated `batch/variant/threads` prefixes, e.g. `diffuse/single/1`)
+//! restricts the table to matching rows, for profiling one configuration.
 
 use super::trace::pool;
 use crate::accel::{BuildOptions, BuildStats, Bvh, Traversal, TriTest};
@@ -239,6 +241,10 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
         ("auto", Traversal::Auto, TriTest::Fast),
         ("auto-watertight", Traversal::Auto, TriTest::Watertight),
     ];
+    let only: Vec<String> = std::env::var("LUCH_BENCH_ONLY")
+        .map(|v| v.split_whitespace().map(str::to_string).collect())
+        .unwrap_or_default();
+    let wanted = |key: &str| only.is_empty() || only.iter().any(|p| key.starts_with(p.as_str()));
     let mut rows = Vec::new();
     let mut thread_counts = vec![1];
     if nthreads > 1 {
@@ -251,6 +257,9 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
     ] {
         for &(name, mode, test) in &variants {
             for &th in &thread_counts {
+                if !wanted(&format!("{batch}/{name}/{th}")) {
+                    continue;
+                }
                 let p = if th == 1 { &one } else { &all };
                 let (median, min, max) = p.install(|| measure(&bvh, q, shadow, mode, test, runs));
                 rows.push(Row {
