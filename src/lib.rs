@@ -13,6 +13,7 @@ pub mod film;
 pub mod integrator;
 pub mod io;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod wavefront;
 

@@ -2,6 +2,7 @@
 
 pub mod npy;
 pub mod npz;
+pub mod pfm;
 
 pub use npy::{
     read_f32_matrix, read_npy, write_npy, write_npy_f32, write_npy_file, write_npy_u32,
