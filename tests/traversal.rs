@@ -537,11 +537,12 @@ fn empty_single_and_degenerate_meshes() {
         }
         assert!(o.iter().all(|&x| x == 1));
     }
-    // All-degenerate mesh kept in the BVH anyway: zero-area triangles never hit.
+    // All-degenerate mesh offered to the build: zero-area triangles are dropped whatever
+    // `keep` says (the watertight test may report hits on collinear ones), so nothing hits.
     let pos = vec![[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.5, 0.5, 0.0]];
     let tris = vec![[0, 1, 2], [3, 3, 3], [0, 0, 1], [1, 2, 0]];
     let (bvh, stats) = Bvh::build(&pos, &tris, |_| true, &BuildOptions::default());
-    assert_eq!(stats.kept_triangles, 4);
+    assert_eq!(stats.kept_triangles, 0);
     let towards: Vec<Ray1> = (0..LANES * 2)
         .map(|i| Ray1 {
             o: [i as f32 / LANES as f32, 0.0, -1.0],

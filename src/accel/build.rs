@@ -12,6 +12,7 @@
 
 use super::layout::{leaf_ref, Node, TriBlock, EMPTY};
 use super::{BuildOptions, BuildStats, Bvh, Preset};
+use crate::scene::mesh::triangle_area_is_zero;
 use glam::Vec3A;
 use luch_kernels::simd::LANES;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
@@ -45,8 +46,15 @@ pub(super) fn build(
     let leaf = opts.leaf.clamp(1, LANES);
     let t0 = Instant::now();
     // kept[k] = input index of the k-th triangle handed to obvhs.
+    // Zero-area triangles never enter the tree, whatever `keep` says: the watertight test can
+    // report hits on exactly collinear triangles (docs/robustness.md, case 4), and no
+    // ray should hit a triangle with no area.
     let kept: Vec<u32> = (0..triangles.len())
-        .filter(|&i| keep(i))
+        .filter(|&i| {
+            let [a, b, c] = triangles[i];
+            let p = |j: u32| positions[j as usize];
+            keep(i) && !triangle_area_is_zero(p(a), p(b), p(c))
+        })
         .map(|i| i as u32)
         .collect();
     let tris: Vec<Triangle> = kept

@@ -108,7 +108,8 @@ impl Default for BuildOptions {
             preset: Preset::VeryFastBuild,
             branch: LANES,
             leaf: 8.min(LANES),
-            tri_test: TriTest::Fast,
+            // Zero leaks (docs/robustness.md, case 1) at a cost measured in BENCHMARKS.md.
+            tri_test: TriTest::Watertight,
             packet_threshold: LANES / 4,
         }
     }
@@ -235,8 +236,8 @@ impl Bvh {
         }
     }
 
-    /// Build over the triangles `i` of `triangles` for which `keep(i)` (e.g. the
-    /// non-degenerate ones); `positions` are indexed by the triangles' vertex ids, which must be
+    /// Build over the triangles `i` of `triangles` for which `keep(i)` and that have non-zero
+    /// area; `positions` are indexed by the triangles' vertex ids, which must be
     /// in range. Runs in the current rayon pool (obvhs builds serially without its `parallel`
     /// feature).
     pub fn build(
