@@ -25,8 +25,9 @@ build native8 --features lanes8
 CARGO_TARGET_DIR=target/bench-v3 RUSTFLAGS="-C target-cpu=x86-64-v3" build avx2
 for r in $(seq 1 "$runs"); do
   for b in native16 native8 avx2; do
-    "$out/$b" --bench --noplot 2>/dev/null | grep -E '^ray_|thrpt:' | paste -d' ' - - |
-      awk -v b="$b" '{n=split($1,p,"/"); print b, p[1], p[n-1], $(NF-3)}' >> "$out/runs.txt.$r"
+    "$out/$b" --bench --noplot 2>/dev/null | grep -E '^ray_|thrpt: +\[[0-9]' | paste -d' ' - - |
+      awk -v b="$b" '{n=split($1,p,"/"); v=$(NF-3); u=$(NF-2);
+        if (u ~ /^G/) v *= 1000; else if (u ~ /^K/) v /= 1000; print b, p[1], p[n-1], v}' >> "$out/runs.txt.$r"
   done
 done
 cat "$out"/runs.txt.* | python3 -c '
