@@ -1,0 +1,149 @@
+//! Helpers shared by the ray/triangle kernel tests (triangle.rs, watertight.rs): a seeded
+//! generator, f64 vector helpers, closed test meshes and ray builders.
+#![allow(dead_code)]
+
+use luch_kernels::lanes::Ray1;
+
+pub struct SplitMix(pub u64);
+
+impl SplitMix {
+    pub fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn f(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.f()
+    }
+    pub fn chance(&mut self, p: f64) -> bool {
+        self.f() < p
+    }
+    pub fn unit(&mut self) -> [f64; 3] {
+        loop {
+            let v = [
+                self.range(-1., 1.),
+                self.range(-1., 1.),
+                self.range(-1., 1.),
+            ];
+            let l = len(v);
+            if l > 0.1 && l <= 1.0 {
+                return [v[0] / l, v[1] / l, v[2] / l];
+            }
+        }
+    }
+}
+
+pub fn len(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+pub fn f32v(v: [f64; 3]) -> [f32; 3] {
+    [v[0] as f32, v[1] as f32, v[2] as f32]
+}
+
+pub fn sub32(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+// ---------------------------------------------------------------- case generation
+
+/// A scene frame: centre and size.
+pub fn frame(rng: &mut SplitMix) -> ([f64; 3], f64) {
+    let r = rng.f();
+    if r < 0.6 {
+        ([0.0; 3], 1.0)
+    } else if r < 0.8 {
+        let s = 2f64.powf(rng.range(-50.0, 50.0));
+        let c = rng.unit();
+        let k = rng.range(0.0, 4.0) * s;
+        ([c[0] * k, c[1] * k, c[2] * k], s)
+    } else {
+        let c = rng.unit();
+        let k = rng.range(0.0, 1000.0);
+        ([c[0] * k, c[1] * k, c[2] * k], 1.0)
+    }
+}
+
+pub fn rand_point(rng: &mut SplitMix, c: [f64; 3], s: f64) -> [f64; 3] {
+    core::array::from_fn(|i| c[i] + s * rng.range(-1.0, 1.0))
+}
+
+/// A ray towards `p` from distance ~s (sometimes pointing away), |d| in [0.5, 2].
+pub fn ray_towards(rng: &mut SplitMix, p: [f64; 3], s: f64) -> Ray1 {
+    let dist = s * rng.range(0.5, 4.0);
+    let w = rng.unit();
+    let o = f32v(core::array::from_fn(|i| p[i] + w[i] * dist));
+    let dl = rng.range(0.5, 2.0);
+    let back = rng.chance(0.15);
+    let dir: [f64; 3] = core::array::from_fn(|i| {
+        let x = -w[i] * dl;
+        if back {
+            -x
+        } else {
+            x
+        }
+    });
+    let t_p = dist / dl;
+    let tmin = if rng.chance(0.7) {
+        0.0
+    } else {
+        (t_p * rng.range(0.0, 1.5)) as f32
+    };
+    let tmax = if rng.chance(0.5) {
+        f32::INFINITY
+    } else {
+        (t_p * rng.range(0.7, 2.0)) as f32
+    };
+    Ray1 {
+        o,
+        d: f32v(dir),
+        tmin,
+        tmax,
+    }
+}
+
+// ---------------------------------------------------------------- checking
+
+pub const U32: f64 = 1.0 / (1u64 << 24) as f64;
+
+pub fn gamma(m: f64) -> f64 {
+    m * U32 / (1.0 - m * U32)
+}
+
+/// Widening for the f64 reference's own rounding (see the module doc).
+pub const REF: f64 = 1.0 + 1.0 / (1u64 << 20) as f64;
+
+#[derive(Default, Debug)]
+pub struct Stats {
+    pub n: usize,
+    pub hits: usize,
+    pub borderline: usize,
+    pub disagree: usize,
+    pub max_t_ratio: f64,
+    pub max_u_ratio: f64,
+    pub max_t_rel: f64,
+    pub max_uv_abs: f64,
+}
+
+impl Stats {
+    pub fn print(&self, name: &str) {
+        println!(
+            "{name}: {} cases, {} hits, {} borderline, {} borderline disagreements, \
+             max err/bound t {:.3e} u,v {:.3e}, max rel t err {:.3e}, max abs u,v err {:.3e}",
+            self.n,
+            self.hits,
+            self.borderline,
+            self.disagree,
+            self.max_t_ratio,
+            self.max_u_ratio,
+            self.max_t_rel,
+            self.max_uv_abs
+        );
+    }
+}
