@@ -22,51 +22,12 @@
 
 use luch_kernels::lanes::{Ray1, RayLanes, V3};
 use luch_kernels::reference::triangle::{f64v, tri_exact, tri_ref};
-use luch_kernels::simd::{lane, lane_true, mask_all, mask_first, mask_from_bools, Vf, LANES};
-use luch_kernels::triangle::{mt_1xn, TriHit};
+use luch_kernels::simd::{lane_true, mask_all, mask_first, LANES};
+use luch_kernels::triangle::mt_1xn;
 use luch_kernels::watertight::{wt_1xn, wt_packet, wt_scalar, WtRay1};
 
 mod common;
 use common::*;
-
-fn lane_hit(h: &TriHit, i: usize) -> Option<(f32, f32, f32)> {
-    lane_true(h.mask, i).then(|| (lane(h.t, i), lane(h.u, i), lane(h.v, i)))
-}
-
-fn same_bits(a: Option<(f32, f32, f32)>, b: Option<(f32, f32, f32)>) -> bool {
-    match (a, b) {
-        (None, None) => true,
-        (Some(x), Some(y)) => {
-            x.0.to_bits() == y.0.to_bits()
-                && x.1.to_bits() == y.1.to_bits()
-                && x.2.to_bits() == y.2.to_bits()
-        }
-        _ => false,
-    }
-}
-
-fn rays_from(rs: &[Ray1; LANES]) -> RayLanes {
-    let col = |f: &dyn Fn(&Ray1) -> f32| Vf::new(core::array::from_fn(|i| f(&rs[i])));
-    RayLanes {
-        o: V3::new(col(&|r| r.o[0]), col(&|r| r.o[1]), col(&|r| r.o[2])),
-        d: V3::new(col(&|r| r.d[0]), col(&|r| r.d[1]), col(&|r| r.d[2])),
-        tmin: col(&|r| r.tmin),
-        tmax: col(&|r| r.tmax),
-    }
-}
-
-fn v3_from(vs: &[[f32; 3]; LANES]) -> V3 {
-    V3::new(
-        Vf::new(core::array::from_fn(|i| vs[i][0])),
-        Vf::new(core::array::from_fn(|i| vs[i][1])),
-        Vf::new(core::array::from_fn(|i| vs[i][2])),
-    )
-}
-
-fn random_mask(rng: &mut SplitMix) -> ([bool; LANES], luch_kernels::simd::Vb) {
-    let b: [bool; LANES] = core::array::from_fn(|_| rng.chance(0.75));
-    (b, mask_from_bools(b))
-}
 
 /// Checks one watertight answer against the exact classification and the derived bounds.
 /// Returns whether the case was borderline.

@@ -50,14 +50,8 @@ pub fn parts() -> [Part; 8] {
             &GREEN_WALL_N,
         ),
         ("red_wall", &RED_WALL_V, &RED_WALL_T, MAT_RED, &RED_WALL_N),
-        (
-            "short_box",
-            &SHORT_BOX_V,
-            &SHORT_BOX_T,
-            MAT_WHITE,
-            &SHORT_BOX_N,
-        ),
-        ("tall_box", &TALL_BOX_V, &TALL_BOX_T, MAT_WHITE, &TALL_BOX_N),
+        ("short_box", &SHORT_BOX_V, &BOX_T, MAT_WHITE, &SHORT_BOX_N),
+        ("tall_box", &TALL_BOX_V, &BOX_T, MAT_WHITE, &TALL_BOX_N),
         ("light", &LIGHT_V, &LIGHT_T, MAT_LIGHT, &LIGHT_N),
     ]
 }
@@ -168,7 +162,8 @@ const SHORT_BOX_V: [[f32; 3]; 24] = [
     [0.135820085, -1.0, 0.00539706179],
     [0.135820085, -0.4, 0.00539706179],
 ];
-const SHORT_BOX_T: [[u32; 3]; 12] = [
+/// Both boxes index their 24 corners the same way (file order, two triangles per face).
+const BOX_T: [[u32; 3]; 12] = [
     [0, 1, 2],
     [3, 0, 2],
     [4, 5, 6],
@@ -221,20 +216,6 @@ const TALL_BOX_V: [[f32; 3]; 24] = [
     [-0.139039404, -1.01, -0.65885888],
     [-0.70885888, -1.01, -0.470960596],
     [-0.70885888, 0.21, -0.470960596],
-];
-const TALL_BOX_T: [[u32; 3]; 12] = [
-    [0, 1, 2],
-    [3, 0, 2],
-    [4, 5, 6],
-    [7, 4, 6],
-    [8, 9, 10],
-    [11, 8, 10],
-    [12, 13, 14],
-    [15, 12, 14],
-    [16, 17, 18],
-    [19, 16, 18],
-    [20, 21, 22],
-    [23, 20, 22],
 ];
 const TALL_BOX_N: [[f32; 3]; 12] = [
     [0.0, -1.0, 0.0],
