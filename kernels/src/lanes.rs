@@ -132,3 +132,69 @@ impl RayLanes {
         }
     }
 }
+
+/// A closest hit of LANES rays against one analytic shape: `t` inside the ray's (tmin, tmax)
+/// where `mask` is set, and which part of the shape was hit (e.g. a cone's side or a cap, a
+/// box's face) so that the normal can be evaluated later without re-deciding it.
+#[derive(Clone, Copy, Debug)]
+pub struct ShapeHit {
+    pub mask: Vb,
+    pub t: Vf,
+    pub part: crate::simd::Vu,
+}
+
+/// World → local map of an analytic shape, stored as `local = linear · (world − origin)`:
+/// subtracting the shape's origin first keeps a small shape far from the world origin
+/// accurate (the difference is exact when the ray is near the shape, Sterbenz), where a
+/// folded 3×4 matrix would cancel catastrophically. Directions map by `linear` alone and are
+/// not renormalised, so t is the same in both spaces.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorldToLocal {
+    pub origin: [f32; 3],
+    /// Row-major.
+    pub linear: [[f32; 3]; 3],
+}
+
+impl WorldToLocal {
+    #[inline(always)]
+    pub fn vector(&self, v: &V3) -> V3 {
+        let r = |i: usize| {
+            let a = self.linear[i];
+            v.x.mul_add(
+                Vf::splat(a[0]),
+                v.y.mul_add(Vf::splat(a[1]), v.z * Vf::splat(a[2])),
+            )
+        };
+        V3::new(r(0), r(1), r(2))
+    }
+
+    #[inline(always)]
+    pub fn point(&self, p: &V3) -> V3 {
+        self.vector(&(*p - V3::splat(self.origin)))
+    }
+
+    /// The rays in local space (same tmin, tmax).
+    #[inline(always)]
+    pub fn rays(&self, r: &RayLanes) -> RayLanes {
+        RayLanes {
+            o: self.point(&r.o),
+            d: self.vector(&r.d),
+            tmin: r.tmin,
+            tmax: r.tmax,
+        }
+    }
+
+    /// A local normal (gradient) back in world space: the transpose of `linear` (the inverse
+    /// transpose of local → world), not normalised.
+    #[inline(always)]
+    pub fn normal_to_world(&self, n: &V3) -> V3 {
+        let a = &self.linear;
+        let c = |j: usize| {
+            n.x.mul_add(
+                Vf::splat(a[0][j]),
+                n.y.mul_add(Vf::splat(a[1][j]), n.z * Vf::splat(a[2][j])),
+            )
+        };
+        V3::new(c(0), c(1), c(2))
+    }
+}

@@ -5,11 +5,15 @@
 //! [`reference`] (f64 where precision is the point) that the tests compare it against.
 //! Only [`simd`] names `wide`.
 
+pub mod bsdf;
+pub mod emitters;
 pub mod lanes;
 pub mod quadric;
 pub mod reference;
 pub mod rng;
 pub mod sampling;
+pub mod shape_planar;
+pub mod shape_quadric;
 pub mod simd;
 pub mod slab;
 pub mod triangle;

@@ -1,8 +1,12 @@
 //! Scalar twins of the SIMD kernels, written for clarity and precision (f64 where precision is
 //! the point), never for speed. Tests compare each kernel against its twin.
 
+pub mod bsdf;
+pub mod emitters;
 pub mod quadric;
 pub mod rng;
 pub mod sampling;
+pub mod shape_planar;
+pub mod shape_quadric;
 pub mod slab;
 pub mod triangle;

@@ -1,0 +1,1 @@
+//! BSDF sampling and evaluation kernels. Being written.

@@ -1,0 +1,1 @@
+//! Light and lens sampling kernels. Being written.

@@ -1,0 +1,1 @@
+//! Ray / canonical planar shapes (plane, disk, box, polygon). Being written.

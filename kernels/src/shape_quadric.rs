@@ -1,0 +1,1 @@
+//! Ray / canonical quadric shapes (sphere, truncated cone with caps). Being written.

@@ -1,0 +1,346 @@
+//! The scene description: everything a scene file (or a built-in scene) says, validated and in
+//! canonical form, before anything is built from it. The scene-file loader produces it;
+//! `World::from_desc` turns it into the tables the stages read.
+//!
+//! Canonical shapes (local space; a shape's `to_world` maps local to world):
+//! - `Sphere`: |p| = 1. An ellipsoid is a sphere with a non-uniform scale.
+//! - `Plane`: z = 0, front normal +z. Unbounded: it is tested outside the BVH.
+//! - `Disk`: z = 0, x² + y² ≤ 1, front normal +z.
+//! - `Cone`: the side x² + y² = r(z)², r(z) = r0 + (r1 − r0)·z, 0 ≤ z ≤ 1, with an optional
+//!   bottom cap (z = 0, radius r0, normal −z) and top cap (z = 1, radius r1, normal +z). A
+//!   cylinder is r0 = r1 = 1, a cone r1 = 0 (apex at z = 1).
+//! - `Box`: [−1, 1]³; a parallelepiped is a box with a sheared `to_world`.
+//! - `Polygon`: a simple or self-overlapping polygon in z = 0 given by its 2-D vertices (even-odd
+//!   rule, so concave polygons work), front normal +z. A file's 3-D planar polygon is brought
+//!   to this form with the frame of its Newell normal.
+//! - `Triangles`: world-space triangles (no transform applied at render time: the loader bakes
+//!   `to_world` into the vertices), flat or smooth shaded.
+
+use std::path::PathBuf;
+
+/// An affine map x ↦ linear·x + translation, in f64 (the loader composes transforms in f64 and
+/// rounds once).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Affine {
+    /// Row-major 3×3 linear part.
+    pub linear: [[f64; 3]; 3],
+    pub translation: [f64; 3],
+}
+
+impl Affine {
+    pub const IDENTITY: Affine = Affine {
+        linear: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        translation: [0.0; 3],
+    };
+
+    /// `self ∘ inner`: apply `inner` first.
+    pub fn then_after(&self, inner: &Affine) -> Affine {
+        let a = &self.linear;
+        let b = &inner.linear;
+        let mut linear = [[0.0; 3]; 3];
+        for (i, row) in linear.iter_mut().enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                *x = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+            }
+        }
+        Affine {
+            linear,
+            translation: self.point(inner.translation),
+        }
+    }
+
+    pub fn point(&self, p: [f64; 3]) -> [f64; 3] {
+        let v = self.vector(p);
+        [
+            v[0] + self.translation[0],
+            v[1] + self.translation[1],
+            v[2] + self.translation[2],
+        ]
+    }
+
+    pub fn vector(&self, v: [f64; 3]) -> [f64; 3] {
+        let a = &self.linear;
+        [0, 1, 2].map(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
+    }
+
+    pub fn determinant(&self) -> f64 {
+        let a = &self.linear;
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    }
+
+    /// The inverse linear part, or None when it is singular or not finite: |det| must exceed
+    /// 1e-12 × the product of the row norms (a scale-free test, so a uniformly tiny scale is
+    /// fine but a collapsed axis is not).
+    pub fn inverse_linear(&self) -> Option<[[f64; 3]; 3]> {
+        let a = &self.linear;
+        if a.iter().flatten().any(|x| !x.is_finite()) {
+            return None;
+        }
+        let det = self.determinant();
+        let scale: f64 = a
+            .iter()
+            .map(|r| (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt())
+            .product();
+        if !(det.abs() > 1e-12 * scale) {
+            return None;
+        }
+        let c = |i: usize, j: usize| a[i % 3][j % 3];
+        let mut inv = [[0.0; 3]; 3];
+        for (i, row) in inv.iter_mut().enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                // Cofactor of (j, i), i.e. the adjugate's (i, j).
+                *x = (c(j + 1, i + 1) * c(j + 2, i + 2) - c(j + 1, i + 2) * c(j + 2, i + 1)) / det;
+            }
+        }
+        Some(inv)
+    }
+}
+
+/// Pixel reconstruction filter, applied by filter importance sampling (each sample's film
+/// position is drawn from the filter; all weights equal).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Filter {
+    /// Uniform over the pixel (radius 0.5 pixel).
+    Box,
+    /// Tent of the given radius in pixels.
+    Tent { radius: f32 },
+    /// Gaussian of standard deviation `sigma` pixels, truncated at 3σ.
+    Gaussian { sigma: f32 },
+}
+
+/// Where in the pixel the samples go.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PixelSampler {
+    /// Independent uniform jitter per sample.
+    Random,
+    /// The seed's regular n×n subpixel grid (n² = spp, each subpixel centre, weight 1/n²).
+    Grid { n: u32 },
+    /// Stratified: one jittered sample per subpixel of the n×n grid.
+    Stratified { n: u32 },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilmDesc {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub filter: Filter,
+    pub sampler: PixelSampler,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IntegratorKind {
+    /// Unidirectional path tracing with next-event estimation and MIS.
+    Path,
+    /// The seed's backward ray tracing (issue 6).
+    Whitted,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntegratorDesc {
+    pub kind: IntegratorKind,
+    /// Mitsuba's convention (1 = only directly seen emitters); None = unlimited.
+    pub max_depth: Option<u32>,
+    /// Russian roulette starts once this many bounces are done.
+    pub rr_depth: u32,
+    /// Whitted mode: the ambient light L_a of the seed's Phong model.
+    pub ambient: [f32; 3],
+    /// Whitted mode: a ray whose weight falls below this is not traced.
+    pub min_weight: f32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThinLens {
+    pub aperture_radius: f32,
+    pub focus_distance: f32,
+}
+
+/// The seed's pinhole (eye, look-at, up, vertical field of view; aspect from the resolution),
+/// optionally with a thin lens.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraDesc {
+    pub eye: [f64; 3],
+    pub look_at: [f64; 3],
+    pub up: [f64; 3],
+    pub fov_y_deg: f64,
+    pub lens: Option<ThinLens>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Background {
+    Constant([f32; 3]),
+    /// Linear in the direction's y: L = bottom + (top − bottom)·(d_y + 1)/2.
+    Gradient {
+        top: [f32; 3],
+        bottom: [f32; 3],
+    },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MaterialKind {
+    /// Lambert: f = ρ/π.
+    Diffuse { reflectance: [f32; 3] },
+    /// The seed's Phong model: ambient m_a, diffuse k_d, specular k_s, exponent b. Whitted mode
+    /// uses it as written; path mode its energy-normalized form
+    /// f = k_d/π + k_s·(b+2)/(2π)·max(0, cos α)^b.
+    Phong {
+        ambient: [f32; 3],
+        diffuse: [f32; 3],
+        specular: [f32; 3],
+        exponent: f32,
+    },
+    /// Perfect specular reflection.
+    Mirror { reflectance: [f32; 3] },
+    /// Smooth dielectric: exact unpolarised Fresnel, Snell's law, total internal reflection.
+    /// `ior` inside (against the normal), `ext_ior` outside.
+    Dielectric { ior: f32, ext_ior: f32 },
+    /// Rough conductor-like lobe: GGX microfacets of roughness α, Schlick Fresnel with
+    /// F0 = reflectance.
+    Glossy {
+        reflectance: [f32; 3],
+        roughness: f32,
+    },
+    /// Black surface that only emits (its `emission`).
+    Emissive,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialDesc {
+    pub name: String,
+    pub kind: MaterialKind,
+    /// Radiance emitted on the front side (linear RGB); zero for non-emitters.
+    pub emission: [f32; 3],
+    /// Reflect from the back side too (the normal flips to face the ray). Default false: the
+    /// back of a one-sided surface is black, as in Mitsuba.
+    pub two_sided: bool,
+}
+
+impl MaterialDesc {
+    pub fn is_emissive(&self) -> bool {
+        self.emission.iter().any(|&e| e > 0.0)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Geometry {
+    Sphere,
+    Plane,
+    Disk,
+    Cone {
+        r0: f32,
+        r1: f32,
+        cap_bottom: bool,
+        cap_top: bool,
+    },
+    Box,
+    Polygon {
+        /// 2-D vertices in the local z = 0 plane, in order.
+        vertices: Vec<[f32; 2]>,
+    },
+    Triangles {
+        positions: Vec<[f32; 3]>,
+        triangles: Vec<[u32; 3]>,
+        /// Per-vertex shading normals (given, or the sum of adjacent face normals), None =
+        /// flat shading.
+        normals: Option<Vec<[f32; 3]>>,
+        /// Where the triangles came from (mesh file, or `inline`), for messages.
+        source: String,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShapeDesc {
+    pub name: String,
+    /// Index into `SceneDesc::materials`.
+    pub material: u32,
+    pub geometry: Geometry,
+    /// Local → world (identity for `Triangles`, whose vertices are already in world space).
+    pub to_world: Affine,
+}
+
+/// A point light of radiant intensity `intensity` (W/sr per channel): irradiance I·cos/d².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointLight {
+    pub position: [f64; 3],
+    pub intensity: [f32; 3],
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneDesc {
+    /// The file it came from (or `builtin:NAME`), for messages.
+    pub source: String,
+    /// The directory mesh paths are relative to.
+    pub base_dir: PathBuf,
+    pub film: FilmDesc,
+    pub integrator: IntegratorDesc,
+    pub camera: CameraDesc,
+    pub background: Background,
+    pub materials: Vec<MaterialDesc>,
+    pub shapes: Vec<ShapeDesc>,
+    pub point_lights: Vec<PointLight>,
+}
+
+impl Default for FilmDesc {
+    fn default() -> Self {
+        Self {
+            width: 512,
+            height: 512,
+            spp: 16,
+            filter: Filter::Box,
+            sampler: PixelSampler::Random,
+        }
+    }
+}
+
+impl Default for IntegratorDesc {
+    fn default() -> Self {
+        Self {
+            kind: IntegratorKind::Path,
+            max_depth: None,
+            rr_depth: 5,
+            ambient: [0.0; 3],
+            min_weight: 1e-3,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn affine_inverse_and_composition() {
+        let a = Affine {
+            linear: [[2.0, 1.0, 0.0], [0.0, 3.0, 0.5], [1.0, 0.0, 4.0]],
+            translation: [1.0, -2.0, 3.0],
+        };
+        let inv = a.inverse_linear().unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let x: f64 = (0..3).map(|k| inv[i][k] * a.linear[k][j]).sum();
+                assert!(
+                    (x - f64::from(u8::from(i == j))).abs() < 1e-14,
+                    "{i}{j}: {x}"
+                );
+            }
+        }
+        let t = Affine {
+            translation: [5.0, 0.0, 0.0],
+            ..Affine::IDENTITY
+        };
+        assert_eq!(t.then_after(&a).point([0.0; 3]), [6.0, -2.0, 3.0]);
+        assert_eq!(a.then_after(&t).point([0.0; 3]), a.point([5.0, 0.0, 0.0]));
+        let flat = Affine {
+            linear: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]],
+            ..Affine::IDENTITY
+        };
+        assert!(flat.inverse_linear().is_none());
+        let tiny = Affine {
+            linear: [[1e-9, 0.0, 0.0], [0.0, 1e-9, 0.0], [0.0, 0.0, 1e-9]],
+            ..Affine::IDENTITY
+        };
+        assert!(tiny.inverse_linear().is_some());
+    }
+}
