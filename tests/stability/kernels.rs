@@ -5,8 +5,10 @@
 //!
 //! Run: `cargo test --profile test -p luch-kernels --test stability -- --nocapture`
 
+mod analytic;
 mod common;
 mod degenerate;
+mod dielectric;
 mod quadric;
 mod slab;
 mod sliver;
