@@ -9,13 +9,21 @@
 //! `max_prims_per_leaf`). Leaf packing: the leaf children of one node go into one block when
 //! they fit together (so traversal tests them with one 1 × LANES call), else each leaf goes
 //! into the current block if it fits or starts a new one. A leaf never straddles blocks.
+//!
+//! Scenes with analytic shapes: obvhs's generic `build_bvh2` runs over the boxes of the kept
+//! triangles and of the bounded shapes together, so both live in one tree. An obvhs leaf that
+//! holds both kinds becomes two sibling leaves (a triangle leaf and an analytic leaf, each
+//! with the box of its own primitives); the collapse counts such a leaf as two child slots.
 
-use super::layout::{leaf_ref, Node, TriBlock, EMPTY};
+use super::analytic::AnalyticSet;
+use super::layout::{analytic_leaf_ref, leaf_ref, Node, TriBlock, EMPTY};
 use super::{BuildOptions, BuildStats, Bvh, Preset};
 use crate::scene::mesh::triangle_area_is_zero;
+use crate::wavefront::queue::NO_HIT;
 use glam::Vec3A;
 use luch_kernels::simd::LANES;
-use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::builder::{build_bvh2, build_bvh2_from_tris};
 use obvhs::bvh2::Bvh2;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
@@ -35,16 +43,12 @@ impl Preset {
     }
 }
 
-/// Build the flattened wide BVH over the triangles `i` with `keep(i)`.
-pub(super) fn build(
+/// Input indices and obvhs triangles of the triangles `i` with `keep(i)` and non-zero area.
+fn kept_triangles(
     positions: &[[f32; 3]],
     triangles: &[[u32; 3]],
     keep: impl Fn(usize) -> bool,
-    opts: &BuildOptions,
-) -> (Bvh, BuildStats) {
-    let branch = opts.branch.clamp(2, LANES);
-    let leaf = opts.leaf.clamp(1, LANES);
-    let t0 = Instant::now();
+) -> (Vec<u32>, Vec<Triangle>) {
     // kept[k] = input index of the k-th triangle handed to obvhs.
     // Zero-area triangles never enter the tree, whatever `keep` says: the watertight test can
     // report hits on exactly collinear triangles (docs/robustness.md, case 4), and no
@@ -69,27 +73,120 @@ pub(super) fn build(
             }
         })
         .collect();
+    (kept, tris)
+}
+
+/// Build the flattened wide BVH over the triangles `i` with `keep(i)`.
+pub(super) fn build(
+    positions: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    keep: impl Fn(usize) -> bool,
+    opts: &BuildOptions,
+) -> (Bvh, BuildStats) {
+    let t0 = Instant::now();
+    let (kept, tris) = kept_triangles(positions, triangles, keep);
     let mut bvh = Bvh::empty(opts);
-    let mut stats = BuildStats {
-        input_triangles: triangles.len(),
-        kept_triangles: kept.len(),
-        branch,
-        leaf,
-        ..BuildStats::default()
-    };
+    bvh.analytic_base = triangles.len() as u32;
+    let mut stats = start_stats(triangles.len(), kept.len(), opts);
     if tris.is_empty() {
         stats.obvhs_time = t0.elapsed();
         stats.bytes = bvh.bytes();
         return (bvh, stats);
     }
     let mut params = opts.preset.params();
-    params.max_prims_per_leaf = leaf as u32;
+    params.max_prims_per_leaf = stats.leaf as u32;
     let bvh2 = build_bvh2_from_tris(&tris, params, &mut Duration::default());
     stats.obvhs_time = t0.elapsed();
 
     let t1 = Instant::now();
-    flatten(&bvh2, &kept, &tris, branch, &mut bvh);
+    flatten(&bvh2, &kept, &tris, &[], &[], stats.branch, &mut bvh);
     stats.flatten_time = t1.elapsed();
+    finish_stats(&bvh, &mut stats);
+    (bvh, stats)
+}
+
+/// Build one tree over the kept triangles and the bounded shapes of `analytic` (obvhs's
+/// `build_bvh2` over both kinds' boxes); unbounded shapes (planes) go to `Bvh::unbounded`.
+/// Without bounded shapes this is [`build`] (the same tree) plus the planes.
+pub(super) fn build_scene(
+    positions: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    keep: impl Fn(usize) -> bool,
+    analytic: &AnalyticSet,
+    opts: &BuildOptions,
+) -> (Bvh, BuildStats) {
+    let nshapes = analytic.len() as u32;
+    assert!(
+        (triangles.len() as u64) + (nshapes as u64) < NO_HIT as u64,
+        "too many primitives for u32 ids"
+    );
+    let bounded: Vec<u32> = (0..nshapes)
+        .filter(|&k| analytic.bounds(k).is_some())
+        .collect();
+    let unbounded: Vec<u32> = (0..nshapes)
+        .filter(|&k| analytic.bounds(k).is_none())
+        .collect();
+    let attach = |bvh: &mut Bvh, stats: &mut BuildStats| {
+        bvh.analytic = analytic.clone();
+        bvh.unbounded = unbounded.clone();
+        bvh.analytic_base = triangles.len() as u32;
+        stats.analytic_shapes = bounded.len();
+        stats.unbounded_shapes = unbounded.len();
+        stats.bytes = bvh.bytes();
+    };
+    if bounded.is_empty() {
+        let (mut bvh, mut stats) = build(positions, triangles, keep, opts);
+        attach(&mut bvh, &mut stats);
+        return (bvh, stats);
+    }
+    let t0 = Instant::now();
+    let (kept, tris) = kept_triangles(positions, triangles, keep);
+    let boxes: Vec<Aabb> = bounded
+        .iter()
+        .map(|&k| {
+            let (lo, hi) = analytic.bounds(k).expect("bounded shape");
+            Aabb::new(Vec3A::from(lo), Vec3A::from(hi))
+        })
+        .collect();
+    let prims: Vec<Aabb> = tris
+        .iter()
+        .map(|t| t.aabb())
+        .chain(boxes.iter().copied())
+        .collect();
+    let mut bvh = Bvh::empty(opts);
+    let mut stats = start_stats(triangles.len(), kept.len(), opts);
+    let mut params = opts.preset.params();
+    params.max_prims_per_leaf = stats.leaf as u32;
+    let bvh2 = build_bvh2(&prims, params, &mut Duration::default());
+    stats.obvhs_time = t0.elapsed();
+
+    let t1 = Instant::now();
+    flatten(
+        &bvh2,
+        &kept,
+        &tris,
+        &bounded,
+        &boxes,
+        stats.branch,
+        &mut bvh,
+    );
+    stats.flatten_time = t1.elapsed();
+    attach(&mut bvh, &mut stats);
+    finish_stats(&bvh, &mut stats);
+    (bvh, stats)
+}
+
+fn start_stats(input: usize, kept: usize, opts: &BuildOptions) -> BuildStats {
+    BuildStats {
+        input_triangles: input,
+        kept_triangles: kept,
+        branch: opts.branch.clamp(2, LANES),
+        leaf: opts.leaf.clamp(1, LANES),
+        ..BuildStats::default()
+    }
+}
+
+fn finish_stats(bvh: &Bvh, stats: &mut BuildStats) {
     stats.nodes = bvh.nodes.len();
     stats.blocks = bvh.blocks.len();
     stats.slots_used = bvh
@@ -98,10 +195,9 @@ pub(super) fn build(
         .map(|b| b.prim.iter().filter(|&&p| p != u32::MAX).count())
         .sum();
     stats.stack_need = bvh.stack_need;
-    stats.depth = depth(&bvh, 0);
+    stats.depth = depth(bvh, 0);
     stats.bytes = bvh.bytes();
-    stats.bytes_per_triangle = stats.bytes as f64 / kept.len() as f64;
-    (bvh, stats)
+    stats.bytes_per_triangle = stats.bytes as f64 / stats.kept_triangles as f64;
 }
 
 /// Depth (number of inner levels) below node `n`.
@@ -137,8 +233,37 @@ impl Packer<'_> {
     }
 }
 
-fn flatten(bvh2: &Bvh2, kept: &[u32], tris: &[Triangle], branch: usize, out: &mut Bvh) {
+/// Child slots a binary node takes in a wide node: 2 for a leaf holding both triangles and
+/// shapes (it becomes a triangle leaf and an analytic leaf), else 1.
+fn slots(bvh2: &Bvh2, k: usize, ntris: usize) -> usize {
+    let n = &bvh2.nodes[k];
+    if !n.is_leaf() || ntris == 0 {
+        return 1;
+    }
+    let ix = &bvh2.primitive_indices[n.first_index as usize..][..n.prim_count as usize];
+    let t = ix.iter().filter(|&&p| (p as usize) < ntris).count();
+    if t > 0 && t < ix.len() {
+        2
+    } else {
+        1
+    }
+}
+
+/// Collapse `bvh2` into `out`. obvhs primitive p < `tris.len()` is triangle `kept[p]`; p ≥ that
+/// is bounded shape `shapes[p - tris.len()]` (box `boxes[..]`).
+fn flatten(
+    bvh2: &Bvh2,
+    kept: &[u32],
+    tris: &[Triangle],
+    shapes: &[u32],
+    boxes: &[Aabb],
+    branch: usize,
+    out: &mut Bvh,
+) {
     let n2 = &bvh2.nodes;
+    let nt = tris.len();
+    // Mixed leaves only exist when there are shapes; 0 makes `slots` return 1 at once.
+    let mixed_nt = if shapes.is_empty() { 0 } else { nt };
     out.nodes.push(Node::empty());
     let mut packer = Packer {
         blocks: &mut out.blocks,
@@ -147,14 +272,16 @@ fn flatten(bvh2: &Bvh2, kept: &[u32], tris: &[Triangle], branch: usize, out: &mu
     // (binary node, wide node index): the wide node collapses the binary subtree's top.
     let mut work: Vec<(usize, usize)> = vec![(0, 0)];
     while let Some((b, w)) = work.pop() {
-        // Gather up to `branch` binary nodes under b.
+        // Gather binary nodes under b while their slots fit in `branch` (a mixed leaf takes
+        // two; the first two children take at most 4 ≤ LANES slots whatever `branch` is).
         let mut kids: Vec<usize> = if n2[b].is_leaf() {
             vec![b]
         } else {
             let f = n2[b].first_index as usize;
             vec![f, f + 1]
         };
-        while kids.len() < branch {
+        let mut used: usize = kids.iter().map(|&k| slots(bvh2, k, mixed_nt)).sum();
+        loop {
             let open = kids
                 .iter()
                 .enumerate()
@@ -168,50 +295,85 @@ fn flatten(bvh2: &Bvh2, kept: &[u32], tris: &[Triangle], branch: usize, out: &mu
                 .map(|(i, _)| i);
             let Some(i) = open else { break };
             let f = n2[kids[i]].first_index as usize;
+            let after = used - 1 + slots(bvh2, f, mixed_nt) + slots(bvh2, f + 1, mixed_nt);
+            if after > branch {
+                break;
+            }
+            used = after;
             kids[i] = f;
             kids.insert(i + 1, f + 1);
         }
+        debug_assert!(used <= LANES);
+        let is_tri = |p: u32| (p as usize) < nt;
+        let leaf_prims = |k: usize| {
+            let bn = &n2[k];
+            &bvh2.primitive_indices[bn.first_index as usize..][..bn.prim_count as usize]
+        };
         let leaf_total: usize = kids
             .iter()
             .filter(|&&k| n2[k].is_leaf())
-            .map(|&k| n2[k].prim_count as usize)
+            .map(|&k| leaf_prims(k).iter().filter(|&&p| is_tri(p)).count())
             .sum();
-        // Keep a node's leaves together in one block when they fit.
+        // Keep a node's triangle leaves together in one block when they fit.
         if leaf_total > 0 && leaf_total <= LANES {
             let first = packer.reserve(leaf_total);
             packer.fill -= leaf_total;
             debug_assert_eq!(first % LANES, packer.fill);
         }
         let mut node = Node::empty();
-        for (i, &k) in kids.iter().enumerate() {
-            let bn = &n2[k];
-            let bb = bn.aabb();
+        let mut slot = 0;
+        let mut put = |node: &mut Node, bb: &Aabb, r: u32| {
             for a in 0..3 {
-                node.bmin[a][i] = bb.min[a];
-                node.bmax[a][i] = bb.max[a];
+                node.bmin[a][slot] = bb.min[a];
+                node.bmax[a][slot] = bb.max[a];
             }
+            node.child[slot] = r;
+            slot += 1;
+        };
+        for &k in &kids {
+            let bn = &n2[k];
             if bn.is_leaf() {
-                let count = bn.prim_count as usize;
-                assert!(count <= LANES, "obvhs leaf larger than LANES");
-                let first = packer.reserve(count);
-                for j in 0..count {
-                    let local = bvh2.primitive_indices[bn.first_index as usize + j] as usize;
-                    let slot = first + j;
-                    let blk = &mut packer.blocks[slot / LANES];
-                    let l = slot % LANES;
-                    let t = &tris[local];
-                    for a in 0..3 {
-                        blk.v0[a][l] = t.v0[a];
-                        blk.v1[a][l] = t.v1[a];
-                        blk.v2[a][l] = t.v2[a];
+                let ix = leaf_prims(k);
+                let count = ix.iter().filter(|&&p| is_tri(p)).count();
+                let na = ix.len() - count;
+                assert!(ix.len() <= LANES, "obvhs leaf larger than LANES");
+                let mixed = count > 0 && na > 0;
+                if count > 0 {
+                    let first = packer.reserve(count);
+                    let mut bb = Aabb::INVALID;
+                    for (j, &p) in ix.iter().filter(|&&p| is_tri(p)).enumerate() {
+                        let local = p as usize;
+                        let slot = first + j;
+                        let blk = &mut packer.blocks[slot / LANES];
+                        let l = slot % LANES;
+                        let t = &tris[local];
+                        for a in 0..3 {
+                            blk.v0[a][l] = t.v0[a];
+                            blk.v1[a][l] = t.v1[a];
+                            blk.v2[a][l] = t.v2[a];
+                        }
+                        blk.prim[l] = kept[local];
+                        bb = bb.union(&t.aabb());
                     }
-                    blk.prim[l] = kept[local];
+                    // A pure leaf keeps obvhs's box; a mixed one's halves get their own.
+                    let bb = if mixed { bb } else { *bn.aabb() };
+                    put(&mut node, &bb, leaf_ref(first as u32, count as u32));
                 }
-                node.child[i] = leaf_ref(first as u32, count as u32);
+                if na > 0 {
+                    let first = out.aprims.len();
+                    let mut bb = Aabb::INVALID;
+                    for &p in ix.iter().filter(|&&p| !is_tri(p)) {
+                        let j = p as usize - nt;
+                        out.aprims.push(shapes[j]);
+                        bb = bb.union(&boxes[j]);
+                    }
+                    let bb = if mixed { bb } else { *bn.aabb() };
+                    put(&mut node, &bb, analytic_leaf_ref(first as u32, na as u32));
+                }
             } else {
                 let idx = out.nodes.len();
                 out.nodes.push(Node::empty());
-                node.child[i] = idx as u32;
+                put(&mut node, bn.aabb(), idx as u32);
                 work.push((k, idx));
             }
         }

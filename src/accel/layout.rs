@@ -12,6 +12,8 @@
 //! * A leaf is a run of `count` ≤ LANES consecutive slots inside one block; several leaves
 //!   (typically the leaf children of one node) share a block, so a node's hit leaves cost one
 //!   1 × LANES triangle test per block, not one per leaf.
+//! * An analytic leaf ([`ANALYTIC_BIT`]) is a run of ≤ LANES shape indices in `Bvh::aprims`;
+//!   an obvhs leaf holding both triangles and shapes becomes two sibling leaves.
 
 use luch_kernels::lanes::V3;
 use luch_kernels::simd::{Vf, LANES};
@@ -22,11 +24,18 @@ pub const EMPTY: u32 = u32::MAX;
 /// Set on a child reference that is a leaf.
 pub const LEAF_BIT: u32 = 1 << 31;
 
+/// Set (with [`LEAF_BIT`]) on a leaf of analytic shapes: a run of `count` entries of
+/// `Bvh::aprims` (shape indices) instead of triangle slots. Triangle leaves never have it set
+/// (their slot index is at most [`MAX_SLOT`]), so triangle-only traversal decodes them as
+/// before and never looks at this bit.
+pub const ANALYTIC_BIT: u32 = 1 << 30;
+
 /// Bits of a leaf reference holding `count - 1` (so a leaf holds 1..=16 triangles).
 const COUNT_BITS: u32 = 4;
 
-/// Largest triangle-slot index a leaf reference can name (27 bits: 134M slots).
-pub const MAX_SLOT: u32 = (LEAF_BIT >> COUNT_BITS) - 1;
+/// Largest triangle-slot (or analytic-run) index a leaf reference can name (26 bits: 67M
+/// slots, i.e. meshes up to about 60M triangles at typical slot use).
+pub const MAX_SLOT: u32 = (ANALYTIC_BIT >> COUNT_BITS) - 1;
 
 const _: () = assert!(LANES <= 1 << COUNT_BITS, "leaf count field too narrow");
 
@@ -156,6 +165,31 @@ pub fn leaf_ref(first: u32, count: u32) -> u32 {
         "mesh too large for the leaf reference encoding"
     );
     LEAF_BIT | (first << COUNT_BITS) | (count - 1)
+}
+
+/// Encode a leaf of `count` (1..=LANES) analytic shapes: `Bvh::aprims[first..first + count]`.
+#[inline]
+pub fn analytic_leaf_ref(first: u32, count: u32) -> u32 {
+    debug_assert!((1..=LANES as u32).contains(&count));
+    assert!(
+        first <= MAX_SLOT,
+        "too many analytic shapes for the leaf reference encoding"
+    );
+    LEAF_BIT | ANALYTIC_BIT | (first << COUNT_BITS) | (count - 1)
+}
+
+/// Whether a leaf reference names analytic shapes (only meaningful when `is_leaf`).
+#[inline(always)]
+pub fn is_analytic(r: u32) -> bool {
+    r & ANALYTIC_BIT != 0
+}
+
+/// An analytic leaf reference's range of `Bvh::aprims`.
+#[inline(always)]
+pub fn analytic_run(r: u32) -> std::ops::Range<usize> {
+    let first = ((r & !(LEAF_BIT | ANALYTIC_BIT)) >> COUNT_BITS) as usize;
+    let count = (r & ((1 << COUNT_BITS) - 1)) as usize + 1;
+    first..first + count
 }
 
 /// Whether a child reference is a leaf.

@@ -5,7 +5,14 @@
 //! Width vocabulary: `LANES` (rays or boxes or triangles per kernel call), `branch` (children per
 //! node, ≤ LANES), `leaf` (triangles per leaf, ≤ LANES). The choices and their measurements are
 //! in docs/accel-sweep.md.
+//!
+//! Analytic shapes (src/accel/analytic.rs) live in the same tree as the triangles (leaves of
+//! shape indices beside the triangle blocks); unbounded ones (planes) are tested for every ray
+//! before the tree. Traversal is monomorphised on "has analytic shapes" (a `const A: bool`),
+//! so a triangle-only BVH runs the triangle-only code and never calls an analytic kernel
+//! (the debug counter `counters::ANALYTIC_TESTS` shows it).
 
+pub mod analytic;
 mod build;
 pub mod layout;
 pub mod packet;
@@ -14,7 +21,8 @@ pub mod single;
 
 use crate::wavefront::column::padded;
 use crate::wavefront::queue::{HitQueue, RayQueue, NO_HIT};
-use layout::{is_leaf, leaf_block, Node, TriBlock, EMPTY};
+use analytic::AnalyticSet;
+use layout::{analytic_run, is_analytic, is_leaf, leaf_block, Node, TriBlock, EMPTY};
 use luch_kernels::lanes::{Ray1, RayLanes, V3};
 use luch_kernels::simd::{self as s, Vb, Vf, Vu, LANES};
 use rayon::prelude::*;
@@ -138,6 +146,10 @@ pub struct BuildStats {
     /// Nodes + triangle blocks.
     pub bytes: usize,
     pub bytes_per_triangle: f64,
+    /// Bounded analytic shapes in the tree.
+    pub analytic_shapes: usize,
+    /// Unbounded analytic shapes (planes), tested outside the tree.
+    pub unbounded_shapes: usize,
 }
 
 /// One closest hit.
@@ -145,9 +157,11 @@ pub struct BuildStats {
 pub struct Hit1 {
     /// Distance (the ray's tmax when nothing was hit).
     pub t: f32,
-    /// Input-order triangle index, `NO_HIT` on a miss.
+    /// Input-order triangle index, or `analytic_base() + k` for analytic shape k; `NO_HIT` on
+    /// a miss.
     pub prim: u32,
-    /// Barycentric weights of v1 and v2.
+    /// Barycentric weights of v1 and v2; for an analytic hit, `u` = the shape's part as f32
+    /// and `v` = 0.
     pub u: f32,
     pub v: f32,
 }
@@ -163,7 +177,8 @@ impl Hit1 {
     }
 }
 
-/// The flattened wide BVH and its triangle blocks. Primitive ids are input-order indices.
+/// The flattened wide BVH, its triangle blocks and its analytic shapes. Primitive ids:
+/// triangles keep their input index i; analytic shape k has id `analytic_base() + k`.
 #[derive(Clone, Debug)]
 pub struct Bvh {
     pub(crate) nodes: Vec<Node>,
@@ -171,6 +186,14 @@ pub struct Bvh {
     pub(crate) stack_need: usize,
     tri_test: TriTest,
     packet_threshold: usize,
+    /// The scene's analytic shapes (empty for a triangle-only BVH).
+    pub(crate) analytic: AnalyticSet,
+    /// Shape indices named by analytic leaves (runs of ≤ LANES).
+    pub(crate) aprims: Vec<u32>,
+    /// Unbounded shapes (planes), tested before the tree for every ray.
+    pub(crate) unbounded: Vec<u32>,
+    /// Id of analytic shape 0 (the input triangle count).
+    pub(crate) analytic_base: u32,
 }
 
 /// Traversal work counters (debug builds only, i.e. the test profile): node visits and leaf
@@ -183,6 +206,8 @@ pub mod counters {
     pub static PACKET_NODES: AtomicU64 = AtomicU64::new(0);
     pub static PACKET_TRI_TESTS: AtomicU64 = AtomicU64::new(0);
     pub static FALLBACKS: AtomicU64 = AtomicU64::new(0);
+    /// Analytic kernel calls (`AnalyticSet::hit_packet`, which `hit1` goes through too).
+    pub static ANALYTIC_TESTS: AtomicU64 = AtomicU64::new(0);
     #[inline(always)]
     pub fn bump(c: &AtomicU64) {
         c.fetch_add(1, Relaxed);
@@ -197,6 +222,10 @@ pub mod counters {
             &FALLBACKS,
         ]
         .map(|c| c.swap(0, Relaxed))
+    }
+    /// Read and reset the analytic kernel call count.
+    pub fn take_analytic() -> u64 {
+        ANALYTIC_TESTS.swap(0, Relaxed)
     }
 }
 
@@ -233,6 +262,10 @@ impl Bvh {
             stack_need: 1,
             tri_test: opts.tri_test,
             packet_threshold: opts.packet_threshold.min(LANES),
+            analytic: AnalyticSet::new(),
+            aprims: Vec::new(),
+            unbounded: Vec::new(),
+            analytic_base: 0,
         }
     }
 
@@ -249,14 +282,45 @@ impl Bvh {
         build::build(positions, triangles, keep, opts)
     }
 
-    /// Bytes of nodes and triangle blocks.
+    /// `build` over the triangles and the analytic shapes together: bounded shapes in the
+    /// same tree, planes in a list every ray tests. Triangle i keeps id i; shape k gets id
+    /// `triangles.len() + k` (= `analytic_base() + k`). With an empty `analytic` this is
+    /// `build` (and traverses as fast).
+    pub fn build_scene(
+        positions: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+        keep: impl Fn(usize) -> bool,
+        analytic: &AnalyticSet,
+        opts: &BuildOptions,
+    ) -> (Bvh, BuildStats) {
+        build::build_scene(positions, triangles, keep, analytic, opts)
+    }
+
+    /// Id of analytic shape 0: shape k is primitive `analytic_base() + k`.
+    pub fn analytic_base(&self) -> u32 {
+        self.analytic_base
+    }
+
+    /// The analytic shapes the BVH was built with (for normals: `surface1`).
+    pub fn analytic(&self) -> &AnalyticSet {
+        &self.analytic
+    }
+
+    /// Whether traversal runs the analytic-aware code (any analytic shape at all).
+    pub fn has_analytic(&self) -> bool {
+        !self.aprims.is_empty() || !self.unbounded.is_empty()
+    }
+
+    /// Bytes of nodes, triangle blocks and analytic leaf runs (not the shape table).
     pub fn bytes(&self) -> usize {
         self.nodes.len() * std::mem::size_of::<Node>()
             + self.blocks.len() * std::mem::size_of::<TriBlock>()
+            + self.aprims.len() * 4
     }
 
+    /// Nothing to hit: no tree and no unbounded shape.
     pub fn is_empty(&self) -> bool {
-        self.nodes.is_empty()
+        self.nodes.is_empty() && self.unbounded.is_empty()
     }
 
     pub fn tri_test(&self) -> TriTest {
@@ -289,9 +353,11 @@ impl Bvh {
         mode: Traversal,
         test: TriTest,
     ) {
-        match test {
-            TriTest::Fast => self.intersect_t::<single::Fast>(rays, hits, mode),
-            TriTest::Watertight => self.intersect_t::<single::Wt>(rays, hits, mode),
+        match (test, self.has_analytic()) {
+            (TriTest::Fast, false) => self.intersect_t::<single::Fast, false>(rays, hits, mode),
+            (TriTest::Watertight, false) => self.intersect_t::<single::Wt, false>(rays, hits, mode),
+            (TriTest::Fast, true) => self.intersect_t::<single::Fast, true>(rays, hits, mode),
+            (TriTest::Watertight, true) => self.intersect_t::<single::Wt, true>(rays, hits, mode),
         }
     }
 
@@ -303,9 +369,11 @@ impl Bvh {
 
     /// `occluded` with an explicit triangle test.
     pub fn occluded_with(&self, rays: &RayQueue, out: &mut [u8], mode: Traversal, test: TriTest) {
-        match test {
-            TriTest::Fast => self.occluded_t::<single::Fast>(rays, out, mode),
-            TriTest::Watertight => self.occluded_t::<single::Wt>(rays, out, mode),
+        match (test, self.has_analytic()) {
+            (TriTest::Fast, false) => self.occluded_t::<single::Fast, false>(rays, out, mode),
+            (TriTest::Watertight, false) => self.occluded_t::<single::Wt, false>(rays, out, mode),
+            (TriTest::Fast, true) => self.occluded_t::<single::Fast, true>(rays, out, mode),
+            (TriTest::Watertight, true) => self.occluded_t::<single::Wt, true>(rays, out, mode),
         }
     }
 
@@ -315,35 +383,84 @@ impl Bvh {
         if self.is_empty() || !live(ray) {
             return Hit1::none(f32::INFINITY);
         }
-        with_stack(self.stack_need, (0, 0.0), |st| match test {
-            TriTest::Fast => single::closest1::<single::Fast>(self, 0, ray, &mut hit, st),
-            TriTest::Watertight => single::closest1::<single::Wt>(self, 0, ray, &mut hit, st),
-        });
+        if self.has_analytic() {
+            self.unbounded_closest1(ray, &mut hit);
+        }
+        if !self.nodes.is_empty() {
+            with_stack(self.stack_need, (0, 0.0), |st| {
+                match (test, self.has_analytic()) {
+                    (TriTest::Fast, false) => {
+                        single::closest1::<single::Fast, false>(self, 0, ray, &mut hit, st)
+                    }
+                    (TriTest::Watertight, false) => {
+                        single::closest1::<single::Wt, false>(self, 0, ray, &mut hit, st)
+                    }
+                    (TriTest::Fast, true) => {
+                        single::closest1::<single::Fast, true>(self, 0, ray, &mut hit, st)
+                    }
+                    (TriTest::Watertight, true) => {
+                        single::closest1::<single::Wt, true>(self, 0, ray, &mut hit, st)
+                    }
+                }
+            });
+        }
         if hit.prim == NO_HIT {
             hit.t = f32::INFINITY;
         }
         hit
     }
 
-    /// Input-order ids of every filled triangle slot (each kept triangle once, unless obvhs
-    /// pre-split it into several leaves).
+    /// Ids of every filled triangle slot (each kept triangle once, unless obvhs pre-split it
+    /// into several leaves), then of every analytic shape in the tree and of every unbounded
+    /// one (`analytic_base() + k`).
     pub fn prims(&self) -> Vec<u32> {
         self.blocks
             .iter()
             .flat_map(|b| b.prim.iter().copied())
             .filter(|&p| p != u32::MAX)
+            .chain(
+                self.aprims
+                    .iter()
+                    .chain(self.unbounded.iter())
+                    .map(|&k| self.analytic_base + k),
+            )
             .collect()
     }
 
     /// Structural check: child references in range and reached once, each leaf's slots filled
     /// and (without pre-splits) inside the leaf's box, each inner child's box containing its
-    /// children's boxes. `Err` names the first violation.
+    /// children's boxes; each analytic leaf's shapes bounded and inside its box, every bounded
+    /// shape in exactly one leaf and every unbounded one in the plane list. `Err` names the
+    /// first violation.
     pub fn validate(&self, allow_split: bool) -> Result<(), String> {
+        let na = self.analytic.len();
+        let mut in_tree = vec![0u32; na];
+        for &k in &self.unbounded {
+            if k as usize >= na || self.analytic.bounds(k).is_some() {
+                return Err(format!(
+                    "unbounded list names shape {k}: out of range or bounded"
+                ));
+            }
+        }
+        let check_shapes = |in_tree: &[u32]| -> Result<(), String> {
+            for k in 0..na as u32 {
+                let want = u32::from(self.analytic.bounds(k).is_some());
+                if in_tree[k as usize] != want {
+                    return Err(format!(
+                        "shape {k} is in {} analytic leaves, expected {want}",
+                        in_tree[k as usize]
+                    ));
+                }
+            }
+            Ok(())
+        };
         if self.nodes.is_empty() {
-            return if self.blocks.is_empty() {
-                Ok(())
-            } else {
+            return if !self.blocks.is_empty() {
                 Err("blocks without nodes".into())
+            } else if !self.aprims.is_empty() {
+                Err("analytic leaves without nodes".into())
+            } else {
+                check_shapes(&in_tree)
             };
         }
         let mut seen = vec![false; self.nodes.len()];
@@ -361,7 +478,25 @@ impl Bvh {
                 }
                 let (lo, hi) = node.child_box(i);
                 let inside = |p: [f32; 3]| (0..3).all(|a| lo[a] <= p[a] && p[a] <= hi[a]);
-                if is_leaf(c) {
+                if is_leaf(c) && is_analytic(c) {
+                    let run = analytic_run(c);
+                    let ks = self
+                        .aprims
+                        .get(run.clone())
+                        .ok_or(format!("node {n}: analytic run {run:?} out of range"))?;
+                    for &k in ks {
+                        if k as usize >= na {
+                            return Err(format!("node {n}: shape {k} out of range"));
+                        }
+                        in_tree[k as usize] += 1;
+                        let Some((a, b)) = self.analytic.bounds(k) else {
+                            return Err(format!("node {n}: unbounded shape {k} in the tree"));
+                        };
+                        if !(inside(a) && inside(b)) {
+                            return Err(format!("node {n}: shape {k} outside its leaf box"));
+                        }
+                    }
+                } else if is_leaf(c) {
                     let (b, bits) = leaf_block(c);
                     let blk = self
                         .blocks
@@ -399,10 +534,66 @@ impl Bvh {
         if seen.iter().any(|&s| !s) {
             return Err("unreachable nodes".into());
         }
-        Ok(())
+        check_shapes(&in_tree)
     }
 
-    fn intersect_t<T: single::Tester>(
+    /// Closest hit of one ray among the unbounded shapes, improving on `hit`.
+    #[inline]
+    fn unbounded_closest1(&self, ray: &Ray1, hit: &mut Hit1) {
+        for &k in &self.unbounded {
+            let r = Ray1 {
+                tmax: hit.t,
+                ..*ray
+            };
+            if let Some((t, part)) = self.analytic.hit1(k, &r) {
+                *hit = Hit1 {
+                    t,
+                    prim: self.analytic_base + k,
+                    u: part as f32,
+                    v: 0.0,
+                };
+            }
+        }
+    }
+
+    /// Closest hits of the lanes `active` among the unbounded shapes: hit lanes written to
+    /// `out`, and `rays.tmax` shrunk to them so the tree only looks for nearer hits.
+    #[inline]
+    fn unbounded_closest_packet(
+        &self,
+        rays: &mut RayLanes,
+        active: Vb,
+        out: &mut packet::HitLanes,
+    ) {
+        for &k in &self.unbounded {
+            let h = self.analytic.hit_packet(k, rays, active);
+            let m = h.mask & active;
+            if s::bits(m) != 0 {
+                rays.tmax = m.select(h.t, rays.tmax);
+                out.t = m.select(h.t, out.t);
+                out.prim = s::mask_u(m).select(Vu::splat(self.analytic_base + k), out.prim);
+                out.u = m.select(s::u_as_i(h.part).round_float(), out.u);
+                out.v = m.select(Vf::splat(0.0), out.v);
+            }
+        }
+    }
+
+    /// Lanes of `active` that hit an unbounded shape (bit l = lane l).
+    #[inline]
+    fn unbounded_any_packet(&self, rays: &RayLanes, active: Vb) -> u32 {
+        let mut occ = 0u32;
+        let all = s::bits(active);
+        for &k in &self.unbounded {
+            let live = mask_of_bits(all & !occ);
+            occ |= s::bits(self.analytic.hit_packet(k, rays, live).mask & live);
+            if occ == all {
+                break;
+            }
+        }
+        occ
+    }
+
+    fn intersect_t<T: single::Tester, const A: bool>(
         &self,
         rays: &RayQueue,
         hits: &mut HitQueue,
@@ -429,11 +620,15 @@ impl Bvh {
                         |stp| {
                             for g in (0..t.len()).step_by(LANES) {
                                 let i0 = base + g;
-                                let (rl, active) = load_group(rays, i0, n);
+                                let (mut rl, active) = load_group(rays, i0, n);
                                 let mut out = packet::HitLanes::none();
-                                if !self.is_empty() && s::bits(active) != 0 {
+                                if A && s::bits(active) != 0 {
+                                    // Planes first: their hits shrink tmax for the tree.
+                                    self.unbounded_closest_packet(&mut rl, active, &mut out);
+                                }
+                                if !self.nodes.is_empty() && s::bits(active) != 0 {
                                     if use_packet(mode, &rl, active) {
-                                        packet::closest_packet::<T>(
+                                        packet::closest_packet::<T, A>(
                                             self, &rl, active, &mut out, stp, st1,
                                         );
                                     } else {
@@ -441,7 +636,7 @@ impl Bvh {
                                             if s::lane_true(active, l) {
                                                 let r = ray_of(&rl, l);
                                                 let mut h = Hit1::none(r.tmax);
-                                                single::closest1::<T>(self, 0, &r, &mut h, st1);
+                                                single::closest1::<T, A>(self, 0, &r, &mut h, st1);
                                                 out.set(l, &h);
                                             }
                                         }
@@ -455,7 +650,12 @@ impl Bvh {
             });
     }
 
-    fn occluded_t<T: single::Tester>(&self, rays: &RayQueue, out: &mut [u8], mode: Traversal) {
+    fn occluded_t<T: single::Tester, const A: bool>(
+        &self,
+        rays: &RayQueue,
+        out: &mut [u8],
+        mode: Traversal,
+    ) {
         let n = rays.len();
         assert!(
             out.len() >= n,
@@ -475,15 +675,25 @@ impl Bvh {
                         },
                         |stp| {
                             for g in (0..o.len()).step_by(LANES) {
-                                let (rl, active) = load_group(rays, base + g, n);
+                                let (rl, mut active) = load_group(rays, base + g, n);
                                 let mut occ = 0u32;
-                                if !self.is_empty() && s::bits(active) != 0 {
+                                if A && s::bits(active) != 0 {
+                                    occ = self.unbounded_any_packet(&rl, active);
+                                    active = mask_of_bits(s::bits(active) & !occ);
+                                }
+                                if !self.nodes.is_empty() && s::bits(active) != 0 {
                                     if use_packet(mode, &rl, active) {
-                                        occ = packet::any_packet::<T>(self, &rl, active, stp, st1);
+                                        occ |=
+                                            packet::any_packet::<T, A>(self, &rl, active, stp, st1);
                                     } else {
                                         for l in 0..LANES {
                                             if s::lane_true(active, l)
-                                                && single::any1::<T>(self, 0, &ray_of(&rl, l), st1)
+                                                && single::any1::<T, A>(
+                                                    self,
+                                                    0,
+                                                    &ray_of(&rl, l),
+                                                    st1,
+                                                )
                                             {
                                                 occ |= 1 << l;
                                             }
@@ -610,13 +820,23 @@ pub(crate) fn nearest_lane(t: Vf, m: u32) -> Option<(usize, f32)> {
     Some(best)
 }
 
-/// Leaf references of a node visit, merged per block (leaves of one node share blocks).
+/// A leaf run a node visit hands to traversal.
+pub(crate) enum LeafRun {
+    /// Block index and lane bits of its slots.
+    Tris(usize, u32),
+    /// A range of `Bvh::aprims` (only when `A`).
+    Shapes(std::ops::Range<usize>),
+}
+
+/// Leaf references of a node visit, triangle leaves merged per block (leaves of one node share
+/// blocks); with `A`, analytic leaves are handed over as they come. `leaf` returns true to
+/// stop (any hit).
 #[inline(always)]
-pub(crate) fn for_each_leaf_block(
+pub(crate) fn for_each_leaf_block<const A: bool>(
     node: &Node,
     mut hit_bits: u32,
     mut inner: impl FnMut(u32, usize),
-    mut block: impl FnMut(usize, u32) -> bool,
+    mut leaf: impl FnMut(LeafRun) -> bool,
 ) -> bool {
     let mut cur = usize::MAX;
     let mut cur_bits = 0u32;
@@ -627,12 +847,16 @@ pub(crate) fn for_each_leaf_block(
         if c == EMPTY {
             continue;
         }
-        if is_leaf(c) {
+        if A && is_leaf(c) && is_analytic(c) {
+            if leaf(LeafRun::Shapes(analytic_run(c))) {
+                return true;
+            }
+        } else if is_leaf(c) {
             let (b, lb) = leaf_block(c);
             if b == cur {
                 cur_bits |= lb;
             } else {
-                if cur_bits != 0 && block(cur, cur_bits) {
+                if cur_bits != 0 && leaf(LeafRun::Tris(cur, cur_bits)) {
                     return true;
                 }
                 cur = b;
@@ -642,5 +866,5 @@ pub(crate) fn for_each_leaf_block(
             inner(c, i);
         }
     }
-    cur_bits != 0 && block(cur, cur_bits)
+    cur_bits != 0 && leaf(LeafRun::Tris(cur, cur_bits))
 }

@@ -9,8 +9,12 @@
 //! missed the box), so a popped entry's active lanes are those whose entry is nearer than their
 //! current closest hit; children are visited nearest-first by the smallest entry distance over
 //! the lanes that hit them. Hit leaves are tested at once, before the inner children are pushed.
+//!
+//! `A` (has analytic shapes) adds analytic leaves: each shape of the run is tested against the
+//! leaf's hit lanes with `AnalyticSet::hit_packet` (rays in local space, tmax = each lane's
+//! closest hit so far); `A = false` compiles to the triangle-only walk.
 
-use super::layout::{is_leaf, leaf_block, EMPTY};
+use super::layout::{analytic_run, is_analytic, is_leaf, leaf_block, EMPTY};
 use super::single::{any1, closest1, Tester};
 use super::{ray_of, Bvh, Entry1, EntryP, Hit1};
 use crate::wavefront::queue::NO_HIT;
@@ -92,7 +96,7 @@ fn sort_far_first_p(e: &mut [EntryP], keys: &mut [f32]) {
 }
 
 /// Closest hits of the lanes `active` of `rays` (the others are left as they are in `out`).
-pub(crate) fn closest_packet<T: Tester>(
+pub(crate) fn closest_packet<T: Tester, const A: bool>(
     bvh: &Bvh,
     rays: &RayLanes,
     active: Vb,
@@ -137,7 +141,7 @@ pub(crate) fn closest_packet<T: Tester>(
                     u: s::lane(u, l),
                     v: s::lane(v, l),
                 };
-                closest1::<T>(bvh, e.r, &ray, &mut h, stack1);
+                closest1::<T, A>(bvh, e.r, &ray, &mut h, stack1);
                 let m = super::mask_of_bits(1 << l);
                 best = m.select(Vf::splat(h.t), best);
                 prim = s::mask_u(m).select(Vu::splat(h.prim), prim);
@@ -164,7 +168,20 @@ pub(crate) fn closest_packet<T: Tester>(
             if hb == 0 {
                 continue;
             }
-            if is_leaf(c) {
+            if A && is_leaf(c) && is_analytic(c) {
+                for &k in &bvh.aprims[analytic_run(c)] {
+                    let h = bvh.analytic.hit_packet(k, &r, hm);
+                    let closer = h.mask & h.t.simd_lt(best) & hm;
+                    if s::bits(closer) != 0 {
+                        best = closer.select(h.t, best);
+                        prim = s::mask_u(closer).select(Vu::splat(bvh.analytic_base + k), prim);
+                        u = closer.select(s::u_as_i(h.part).round_float(), u);
+                        v = closer.select(Vf::splat(0.0), v);
+                        r.tmax = best;
+                    }
+                }
+                sr.tmax = best;
+            } else if is_leaf(c) {
                 let (bi, mut lanes) = leaf_block(c);
                 let blk = &bvh.blocks[bi];
                 while lanes != 0 {
@@ -201,7 +218,7 @@ pub(crate) fn closest_packet<T: Tester>(
 }
 
 /// Any-hit for the lanes `active` of `rays`: bit l set when lane l hits something.
-pub(crate) fn any_packet<T: Tester>(
+pub(crate) fn any_packet<T: Tester, const A: bool>(
     bvh: &Bvh,
     rays: &RayLanes,
     active: Vb,
@@ -232,7 +249,7 @@ pub(crate) fn any_packet<T: Tester>(
             while b != 0 {
                 let l = b.trailing_zeros() as usize;
                 b &= b - 1;
-                if any1::<T>(bvh, e.r, &ray_of(&r, l), stack1) {
+                if any1::<T, A>(bvh, e.r, &ray_of(&r, l), stack1) {
                     occ |= 1 << l;
                 }
             }
@@ -254,7 +271,19 @@ pub(crate) fn any_packet<T: Tester>(
                 continue;
             }
             let hm = super::mask_of_bits(hb);
-            if is_leaf(c) {
+            if A && is_leaf(c) && is_analytic(c) {
+                let mut live = hm;
+                for &k in &bvh.aprims[analytic_run(c)] {
+                    let hit = s::bits(bvh.analytic.hit_packet(k, &r, live).mask & live);
+                    if hit != 0 {
+                        occ |= hit;
+                        live = super::mask_of_bits(s::bits(live) & !hit);
+                        if s::bits(live) == 0 {
+                            break;
+                        }
+                    }
+                }
+            } else if is_leaf(c) {
                 let (bi, mut lanes) = leaf_block(c);
                 let blk = &bvh.blocks[bi];
                 let mut live = hm;

@@ -8,9 +8,12 @@
 //! is on top; popped entries farther than the current closest hit are skipped. The slab ray's
 //! tmax shrinks with every hit, so later boxes are culled by the kernel itself. Any hit: the
 //! same walk, returning at the first triangle hit.
+//!
+//! `A` (has analytic shapes) adds analytic leaves, tested shape by shape with
+//! `AnalyticSet::hit1` and the ray's current tmax; `A = false` compiles to the triangle-only walk.
 
 use super::layout::TriBlock;
-use super::{for_each_leaf_block, live, mask_of_bits, nearest_lane, Bvh, Entry1, Hit1};
+use super::{for_each_leaf_block, live, mask_of_bits, nearest_lane, Bvh, Entry1, Hit1, LeafRun};
 use luch_kernels::lanes::{Ray1, RayLanes};
 use luch_kernels::simd::{self as s, Vb, Vf};
 use luch_kernels::slab::{slab_1xn, SlabRay1};
@@ -76,7 +79,7 @@ impl Tester for Wt {
 
 /// Closest hit of `ray` below inner node `root`, improving on `hit` (whose `t` must start at
 /// the ray's tmax or at a closer hit already found). `stack` needs `bvh.stack_need` entries.
-pub(crate) fn closest1<T: Tester>(
+pub(crate) fn closest1<T: Tester, const A: bool>(
     bvh: &Bvh,
     root: u32,
     ray: &Ray1,
@@ -103,26 +106,49 @@ pub(crate) fn closest1<T: Tester>(
         let tnear = *tnear.as_array();
         let base = sp;
         let mut found = false;
-        for_each_leaf_block(
+        for_each_leaf_block::<A>(
             node,
             s::bits(m),
             |c, i| {
                 stack[sp] = (c, tnear[i]);
                 sp += 1;
             },
-            |b, lanes| {
-                let blk = &bvh.blocks[b];
-                super::count!(LEAF_TESTS);
-                let h = test.block(blk, mask_of_bits(lanes));
-                let closer = h.mask & h.t.simd_lt(Vf::splat(hit.t));
-                if let Some((l, t)) = nearest_lane(h.t, s::bits(closer)) {
-                    *hit = Hit1 {
-                        t,
-                        prim: blk.prim[l],
-                        u: s::lane(h.u, l),
-                        v: s::lane(h.v, l),
-                    };
-                    found = true;
+            |run| {
+                match run {
+                    LeafRun::Tris(b, lanes) => {
+                        let blk = &bvh.blocks[b];
+                        super::count!(LEAF_TESTS);
+                        let h = test.block(blk, mask_of_bits(lanes));
+                        let closer = h.mask & h.t.simd_lt(Vf::splat(hit.t));
+                        if let Some((l, t)) = nearest_lane(h.t, s::bits(closer)) {
+                            *hit = Hit1 {
+                                t,
+                                prim: blk.prim[l],
+                                u: s::lane(h.u, l),
+                                v: s::lane(h.v, l),
+                            };
+                            found = true;
+                        }
+                    }
+                    LeafRun::Shapes(run) => {
+                        for &k in &bvh.aprims[run] {
+                            // tmax = the closest hit so far: the kernel's open interval
+                            // then only reports nearer hits.
+                            let r = Ray1 {
+                                tmax: hit.t,
+                                ..*ray
+                            };
+                            if let Some((t, part)) = bvh.analytic.hit1(k, &r) {
+                                *hit = Hit1 {
+                                    t,
+                                    prim: bvh.analytic_base + k,
+                                    u: part as f32,
+                                    v: 0.0,
+                                };
+                                found = true;
+                            }
+                        }
+                    }
                 }
                 false
             },
@@ -135,7 +161,12 @@ pub(crate) fn closest1<T: Tester>(
 }
 
 /// Whether `ray` hits anything below inner node `root`.
-pub(crate) fn any1<T: Tester>(bvh: &Bvh, root: u32, ray: &Ray1, stack: &mut [Entry1]) -> bool {
+pub(crate) fn any1<T: Tester, const A: bool>(
+    bvh: &Bvh,
+    root: u32,
+    ray: &Ray1,
+    stack: &mut [Entry1],
+) -> bool {
     if !live(ray) {
         return false;
     }
@@ -150,16 +181,21 @@ pub(crate) fn any1<T: Tester>(bvh: &Bvh, root: u32, ray: &Ray1, stack: &mut [Ent
         let (m, tnear) = slab_1xn(&sray, &node.lo(), &node.hi());
         let tnear = *tnear.as_array();
         let base = sp;
-        let hit = for_each_leaf_block(
+        let hit = for_each_leaf_block::<A>(
             node,
             s::bits(m),
             |c, i| {
                 stack[sp] = (c, tnear[i]);
                 sp += 1;
             },
-            |b, lanes| {
-                super::count!(LEAF_TESTS);
-                s::bits(test.block(&bvh.blocks[b], mask_of_bits(lanes)).mask) != 0
+            |run| match run {
+                LeafRun::Tris(b, lanes) => {
+                    super::count!(LEAF_TESTS);
+                    s::bits(test.block(&bvh.blocks[b], mask_of_bits(lanes)).mask) != 0
+                }
+                LeafRun::Shapes(run) => bvh.aprims[run]
+                    .iter()
+                    .any(|&k| bvh.analytic.hit1(k, ray).is_some()),
             },
         );
         if hit {

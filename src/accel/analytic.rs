@@ -1,0 +1,321 @@
+//! Analytic shapes in the BVH: each kept in its canonical local form (src/render/desc.rs) with a
+//! world → local map, tested by the lane kernels of `luch_kernels::shape_quadric` and
+//! `luch_kernels::shape_planar` on rays carried into local space.
+//!
+//! The table is SoA-ish: one row per shape of kind, map and world bounds, and the polygons'
+//! vertices in two shared rows (x, y) that a `Polygon { first, count }` slices. Rays are mapped
+//! with [`WorldToLocal`] (local = linear·(world − origin), directions not renormalised), so a
+//! kernel's t is the world t and no conversion is needed on the way back.
+
+use crate::render::desc::Affine;
+use luch_kernels::lanes::{Ray1, RayLanes, ShapeHit, WorldToLocal, V3};
+use luch_kernels::shape_planar::{box_hit, box_normal, disk_hit, plane_hit, polygon_hit};
+use luch_kernels::shape_quadric::{cone_hit, cone_normal, sphere_hit, sphere_normal};
+use luch_kernels::simd::{self as s, Vb, Vf, Vu};
+
+/// A canonical shape (see src/render/desc.rs for each one's local form).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AnalyticKind {
+    /// |p| = 1.
+    Sphere,
+    /// z = 0, front normal +z, unbounded (kept outside the tree).
+    Plane,
+    /// z = 0, x² + y² ≤ 1, front normal +z.
+    Disk,
+    /// Side x² + y² = (r0 + (r1 − r0)·z)², 0 ≤ z ≤ 1; `caps` bit 0 = bottom, bit 1 = top.
+    Cone { r0: f32, r1: f32, caps: u32 },
+    /// [−1, 1]³, part = face 0..5 (−x, +x, −y, +y, −z, +z).
+    Box,
+    /// z = 0 polygon (even-odd rule) whose vertices are `count` entries of the set's vertex
+    /// rows from `first` (`push` fills these in; the values passed to it are ignored).
+    Polygon { first: u32, count: u32 },
+}
+
+/// The analytic shapes of a scene. Shape `k` is the k-th `push`.
+#[derive(Clone, Debug, Default)]
+pub struct AnalyticSet {
+    kind: Vec<AnalyticKind>,
+    to_local: Vec<WorldToLocal>,
+    bounds: Vec<Option<([f32; 3], [f32; 3])>>,
+    /// Polygon vertex rows (x and y), shared by every polygon.
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+}
+
+/// Relative padding of the world bounds per unit of the map's condition number.
+///
+/// Why: the kernels decide a hit on local coordinates computed in f32 from the world ray. The
+/// map's f32 rounding (origin: ½ ulp of the translation; the inverse: ½ ulp per entry) and the
+/// transform itself (3 roundings per component, γ(3) relative to |linear|·|p − origin|) move a
+/// point by a few ulps of (shape size + distance from the world origin) in world space, times
+/// κ = ‖A‖∞·‖A⁻¹‖∞ (the map's condition number) when going back and forth. 2^-16 is 256 such
+/// ulps, far above those few while growing a box by a negligible amount, so a hit the kernel
+/// reports is never culled by its box.
+const PAD_REL: f64 = 1.0 / 65_536.0;
+
+impl AnalyticSet {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Add a shape with its local → world map (f64, from src/render/desc.rs::Affine); computes
+    /// the f32 WorldToLocal (origin = to_world's translation, linear = inverse linear part) and
+    /// conservative world bounds (None for the plane). Err(String) if the map is singular or
+    /// not finite, or polygon vertices < 3. Returns the shape's index k.
+    pub fn push(
+        &mut self,
+        kind: AnalyticKind,
+        to_world: &Affine,
+        polygon: &[[f32; 2]],
+    ) -> Result<u32, String> {
+        if to_world.translation.iter().any(|x| !x.is_finite()) {
+            return Err("shape transform: translation is not finite".into());
+        }
+        let inv = to_world
+            .inverse_linear()
+            .ok_or("shape transform: linear part is singular or not finite")?;
+        let linear = inv.map(|r| r.map(|x| x as f32));
+        let origin = to_world.translation.map(|x| x as f32);
+        if linear.iter().flatten().any(|x| !x.is_finite()) || origin.iter().any(|x| !x.is_finite())
+        {
+            return Err("shape transform: its inverse overflows f32".into());
+        }
+        let mut kind = kind;
+        // The shape's local bounding box.
+        let (lo, hi): ([f64; 3], [f64; 3]) = match &mut kind {
+            AnalyticKind::Sphere | AnalyticKind::Box => ([-1.0; 3], [1.0; 3]),
+            AnalyticKind::Plane => ([0.0; 3], [0.0; 3]),
+            AnalyticKind::Disk => ([-1.0, -1.0, 0.0], [1.0, 1.0, 0.0]),
+            AnalyticKind::Cone { r0, r1, caps } => {
+                let ok = |r: f32| r.is_finite() && r >= 0.0;
+                if !ok(*r0) || !ok(*r1) || r0.max(*r1) <= 0.0 {
+                    return Err(format!(
+                        "cone: radii must be finite, >= 0 and not both 0 (got {r0}, {r1})"
+                    ));
+                }
+                if *caps > 3 {
+                    return Err(format!("cone: caps must be 0..=3 (got {caps})"));
+                }
+                let r = r0.max(*r1) as f64;
+                ([-r, -r, 0.0], [r, r, 1.0])
+            }
+            AnalyticKind::Polygon { first, count } => {
+                if polygon.len() < 3 {
+                    return Err(format!(
+                        "polygon: needs at least 3 vertices (got {})",
+                        polygon.len()
+                    ));
+                }
+                if polygon.iter().flatten().any(|x| !x.is_finite()) {
+                    return Err("polygon: vertex is not finite".into());
+                }
+                if self.xs.len() + polygon.len() > u32::MAX as usize {
+                    return Err("polygon: too many vertices in the scene".into());
+                }
+                *first = self.xs.len() as u32;
+                *count = polygon.len() as u32;
+                let mut lo = [f64::INFINITY, f64::INFINITY, 0.0];
+                let mut hi = [f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0];
+                for v in polygon {
+                    self.xs.push(v[0]);
+                    self.ys.push(v[1]);
+                    for a in 0..2 {
+                        lo[a] = lo[a].min(v[a] as f64);
+                        hi[a] = hi[a].max(v[a] as f64);
+                    }
+                }
+                (lo, hi)
+            }
+        };
+        let bounds = if kind == AnalyticKind::Plane {
+            None
+        } else {
+            Some(world_bounds(to_world, &inv, lo, hi)?)
+        };
+        if self.kind.len() >= u32::MAX as usize {
+            return Err("too many analytic shapes".into());
+        }
+        self.kind.push(kind);
+        self.to_local.push(WorldToLocal { origin, linear });
+        self.bounds.push(bounds);
+        Ok(self.kind.len() as u32 - 1)
+    }
+
+    pub fn len(&self) -> usize {
+        self.kind.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.kind.is_empty()
+    }
+
+    /// Shape k's kind (a polygon's first/count as stored).
+    pub fn kind(&self, k: u32) -> AnalyticKind {
+        self.kind[k as usize]
+    }
+
+    /// Shape k's world → local map.
+    pub fn to_local(&self, k: u32) -> &WorldToLocal {
+        &self.to_local[k as usize]
+    }
+
+    /// A polygon's vertex rows (x, y); empty for other kinds.
+    pub fn polygon(&self, k: u32) -> (&[f32], &[f32]) {
+        match self.kind[k as usize] {
+            AnalyticKind::Polygon { first, count } => {
+                let r = first as usize..(first + count) as usize;
+                (&self.xs[r.clone()], &self.ys[r])
+            }
+            _ => (&[], &[]),
+        }
+    }
+
+    /// LANES world rays against shape k: transform to local, dispatch on the kind.
+    #[inline]
+    pub fn hit_packet(&self, k: u32, rays: &RayLanes, active: Vb) -> ShapeHit {
+        super::count!(ANALYTIC_TESTS);
+        let k = k as usize;
+        let r = self.to_local[k].rays(rays);
+        match self.kind[k] {
+            AnalyticKind::Sphere => sphere_hit(&r, active),
+            AnalyticKind::Plane => plane_hit(&r, active),
+            AnalyticKind::Disk => disk_hit(&r, active),
+            AnalyticKind::Cone { r0, r1, caps } => cone_hit(&r, r0, r1, caps, active),
+            AnalyticKind::Box => box_hit(&r, active),
+            AnalyticKind::Polygon { first, count } => {
+                let v = first as usize..(first + count) as usize;
+                polygon_hit(&r, &self.xs[v.clone()], &self.ys[v], active)
+            }
+        }
+    }
+
+    /// One ray against shape k: lane 0 of the packet kernel (the same arithmetic as a packet
+    /// lane, so single-ray and packet traversal agree bit for bit). A separate scalar path
+    /// would have to be kept identical to six lane kernels; the broadcast costs the same
+    /// instructions as one packet test.
+    #[inline]
+    pub fn hit1(&self, k: u32, ray: &Ray1) -> Option<(f32, u32)> {
+        let h = self.hit_packet(k, &RayLanes::splat(ray), s::mask_first(1));
+        if s::lane_true(h.mask, 0) {
+            Some((s::lane(h.t, 0), s::lane_u(h.part, 0)))
+        } else {
+            None
+        }
+    }
+
+    /// World-space unit geometric normal (outward / front side) and the hit point at distance
+    /// t along the world ray (o, d) for part `part`, returned as `(normal, point)`: the normal
+    /// is evaluated in local space at o_l + t·d_l, mapped by `WorldToLocal::normal_to_world`
+    /// and normalised; the point is o + t·d (world). A zero-length normal (t not at the
+    /// surface, e.g. a sphere's centre) comes back as NaN.
+    pub fn surface1(
+        &self,
+        k: u32,
+        o: [f32; 3],
+        d: [f32; 3],
+        t: f32,
+        part: u32,
+    ) -> ([f32; 3], [f32; 3]) {
+        let m = &self.to_local[k as usize];
+        let (ow, dw) = (V3::splat(o), V3::splat(d));
+        let tv = Vf::splat(t);
+        let pl = m.vector(&dw).mul_add(tv, m.point(&ow));
+        let z = Vf::splat(0.0);
+        let up = V3::new(z, z, Vf::splat(1.0));
+        let nl = match self.kind[k as usize] {
+            AnalyticKind::Sphere => sphere_normal(&pl),
+            AnalyticKind::Cone { r0, r1, .. } => cone_normal(&pl, Vu::splat(part), r0, r1),
+            AnalyticKind::Box => box_normal(Vu::splat(part)),
+            AnalyticKind::Plane | AnalyticKind::Disk | AnalyticKind::Polygon { .. } => up,
+        };
+        let nw = m.normal_to_world(&nl);
+        let n = [s::lane(nw.x, 0), s::lane(nw.y, 0), s::lane(nw.z, 0)];
+        // Normalise in f64: a strongly scaled map can push |n|² out of f32 range.
+        let len = n
+            .iter()
+            .map(|&x| (x as f64) * (x as f64))
+            .sum::<f64>()
+            .sqrt();
+        let n = n.map(|x| (x as f64 / len) as f32);
+        let p = dw.mul_add(tv, ow);
+        (n, [s::lane(p.x, 0), s::lane(p.y, 0), s::lane(p.z, 0)])
+    }
+
+    /// Conservative world bounds of shape k (None for unbounded shapes: planes).
+    pub fn bounds(&self, k: u32) -> Option<([f32; 3], [f32; 3])> {
+        self.bounds[k as usize]
+    }
+}
+
+/// The world box of the local box [lo, hi] under `to_world`, padded (see [`PAD_REL`]) and
+/// rounded outward to f32.
+fn world_bounds(
+    to_world: &Affine,
+    inv: &[[f64; 3]; 3],
+    lo: [f64; 3],
+    hi: [f64; 3],
+) -> Result<([f32; 3], [f32; 3]), String> {
+    let mut wlo = [f64::INFINITY; 3];
+    let mut whi = [f64::NEG_INFINITY; 3];
+    for c in 0..8 {
+        let p = [0, 1, 2].map(|a| if (c >> a) & 1 == 0 { lo[a] } else { hi[a] });
+        let w = to_world.point(p);
+        for a in 0..3 {
+            wlo[a] = wlo[a].min(w[a]);
+            whi[a] = whi[a].max(w[a]);
+        }
+    }
+    let norm = |m: &[[f64; 3]; 3]| {
+        m.iter()
+            .map(|r| r.iter().map(|x| x.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    };
+    let kappa = (norm(&to_world.linear) * norm(inv)).max(1.0);
+    let size = (0..3)
+        .map(|a| (whi[a] - wlo[a]).max(wlo[a].abs()).max(whi[a].abs()))
+        .fold(0.0, f64::max);
+    let pad = PAD_REL * kappa * size;
+    let mut bl = [0f32; 3];
+    let mut bh = [0f32; 3];
+    for a in 0..3 {
+        bl[a] = down(wlo[a] - pad);
+        bh[a] = up(whi[a] + pad);
+    }
+    if bl.iter().chain(bh.iter()).any(|x| !x.is_finite()) {
+        return Err("shape transform: world bounds overflow f32".into());
+    }
+    Ok((bl, bh))
+}
+
+/// The largest f32 ≤ x (x finite).
+fn down(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) > x {
+        step(f, false)
+    } else {
+        f
+    }
+}
+
+/// The smallest f32 ≥ x (x finite).
+fn up(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) < x {
+        step(f, true)
+    } else {
+        f
+    }
+}
+
+/// The neighbouring f32 of a non-NaN `f` towards +inf (`up`) or −inf (by its bits: the
+/// magnitude's bits are ordered like the values).
+fn step(f: f32, up: bool) -> f32 {
+    if f == 0.0 {
+        let tiny = f32::from_bits(1);
+        return if up { tiny } else { -tiny };
+    }
+    let b = f.to_bits();
+    // Away from zero = +1 on the magnitude's bits.
+    let away = (f > 0.0) == up;
+    f32::from_bits(if away { b + 1 } else { b - 1 })
+}
