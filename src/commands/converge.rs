@@ -11,15 +11,13 @@
 //! (pixel, sample index), the image at N spp is the first N samples of the image at 2N spp:
 //! the points are nested, as in one progressive render.
 
-use crate::accel::TriTest;
-use crate::commands::render::{TracerKind, DEFAULT_TRACER, SOUP_MAX_TRIANGLES};
+use crate::commands::render::{make_tracer, DEFAULT_TRACER};
 use crate::integrator::path::{render, PathSettings};
 use crate::render::scene_file::load_scene;
 use crate::report::csv::{append_rows, read_rows, utc_now, Row};
 use crate::report::metrics::{error_metrics, ErrorMetrics, RELMSE_EPSILON};
 use crate::report::plot::{write_png, Chart, Panel};
 use crate::report::reference::load_reference;
-use crate::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
 use crate::{Error, Result};
 use std::io::Write;
 use std::path::PathBuf;
@@ -175,20 +173,8 @@ pub fn converge_with(
         peers.extend(read_rows(p)?);
     }
 
-    let kind = match DEFAULT_TRACER {
-        TracerKind::Auto if world.triangles.len() <= SOUP_MAX_TRIANGLES => TracerKind::Soup,
-        TracerKind::Auto => TracerKind::Bvh,
-        k => k,
-    };
     let t_build = std::time::Instant::now();
-    let (tracer, tracer_name): (Box<dyn Tracer>, &'static str) = match kind {
-        TracerKind::Bvh => (Box::new(BvhTracer::new(&world, TriTest::Fast)), "bvh"),
-        TracerKind::BvhWatertight => (
-            Box::new(BvhTracer::new(&world, TriTest::Watertight)),
-            "bvh-watertight",
-        ),
-        TracerKind::Soup | TracerKind::Auto => (Box::new(TriangleSoup::new(&world)), "soup"),
-    };
+    let (tracer, tracer_name) = make_tracer(&world, DEFAULT_TRACER)?;
     let build_seconds = t_build.elapsed().as_secs_f64();
 
     let schedule: Vec<u32> = match (&opts.spp, opts.time_budget) {

@@ -5,6 +5,7 @@ use crate::accel::TriTest;
 use crate::film::Film;
 use crate::integrator::path::{render, Observer, PathSettings, Rendered};
 use crate::render::scene_file::load_scene;
+use crate::render::World;
 use crate::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
 use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
@@ -117,6 +118,35 @@ impl TracerKind {
 /// The default engine (see BENCHMARKS.md for the measurement behind it).
 pub const DEFAULT_TRACER: TracerKind = TracerKind::Auto;
 
+/// The engine `kind` asks for, built for `world`, and its name. `Auto` picks the soup for
+/// small triangle-only scenes and the BVH otherwise; the soup cannot trace analytic shapes,
+/// so asking for it on a scene with them is an error, not an image without them.
+pub fn make_tracer(world: &World, kind: TracerKind) -> Result<(Box<dyn Tracer>, &'static str)> {
+    let analytic = !world.analytic.is_empty();
+    let kind = match kind {
+        TracerKind::Auto if !analytic && world.triangles.len() <= SOUP_MAX_TRIANGLES => {
+            TracerKind::Soup
+        }
+        TracerKind::Auto => TracerKind::Bvh,
+        TracerKind::Soup if analytic => {
+            return Err(Error::new(format!(
+                "{}: the triangle soup cannot trace the scene's {} analytic shapes (use the BVH)",
+                world.source,
+                world.analytic.len()
+            )))
+        }
+        k => k,
+    };
+    Ok(match kind {
+        TracerKind::Bvh => (Box::new(BvhTracer::new(world, TriTest::Fast)), "bvh"),
+        TracerKind::BvhWatertight => (
+            Box::new(BvhTracer::new(world, TriTest::Watertight)),
+            "bvh-watertight",
+        ),
+        TracerKind::Soup | TracerKind::Auto => (Box::new(TriangleSoup::new(world)), "soup"),
+    })
+}
+
 pub fn run(opts: &RenderOptions) -> Result<()> {
     run_with(opts, DEFAULT_TRACER)
 }
@@ -155,16 +185,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
             )))
         }
     }
-    let kind = match kind {
-        TracerKind::Auto if world.triangles.len() <= SOUP_MAX_TRIANGLES => TracerKind::Soup,
-        TracerKind::Auto => TracerKind::Bvh,
-        k => k,
-    };
-    let tracer: Box<dyn Tracer> = match kind {
-        TracerKind::Bvh => Box::new(BvhTracer::new(&world, TriTest::Fast)),
-        TracerKind::BvhWatertight => Box::new(BvhTracer::new(&world, TriTest::Watertight)),
-        TracerKind::Soup | TracerKind::Auto => Box::new(TriangleSoup::new(&world)),
-    };
+    let (tracer, kind) = make_tracer(&world, kind)?;
     let mut settings = PathSettings::for_world(&world);
     settings.seed = opts.seed;
     settings.threads = opts.threads;
@@ -208,7 +229,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
     r.film.write(&opts.out)?;
     let table = stats_table(&r, &world_label(&opts.scene, &world));
     if !opts.quiet {
-        println!("{table}\nray queries: {kind:?}");
+        println!("{table}\nray queries: {kind}");
         println!("wrote {}", opts.out.display());
     }
     if let Some(p) = &opts.stats {
@@ -217,14 +238,15 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
     Ok(())
 }
 
-fn world_label(scene: &str, w: &crate::render::World) -> String {
+fn world_label(scene: &str, w: &World) -> String {
     format!(
-        "{scene}: {}x{}, {} spp, max depth {}",
+        "{scene}: {}x{}, {} spp, max depth {}\nscene uses: {}",
         w.width,
         w.height,
         w.spp,
         w.max_depth
-            .map_or("unlimited".to_string(), |d| d.to_string())
+            .map_or("unlimited".to_string(), |d| d.to_string()),
+        w.features.names().join(", ")
     )
 }
 
@@ -278,7 +300,40 @@ pub fn stats_table(r: &Rendered, label: &str) -> String {
     for a in &s.alive_per_bounce {
         o += &format!(" {a}");
     }
+    o += "\n";
+    o += &shade_line(s);
     o
+}
+
+/// What shading ran: hits per material kind, light samples, analytic and smooth normals,
+/// background lookups (zero counts are left out: those kernels never ran).
+pub fn shade_line(s: &StageStats) -> String {
+    const NAMES: [&str; 6] = [
+        "diffuse",
+        "phong",
+        "mirror",
+        "dielectric",
+        "glossy",
+        "black",
+    ];
+    let c = &s.shade;
+    let mut parts: Vec<String> = NAMES
+        .iter()
+        .zip(c.by_material)
+        .filter(|x| x.1 > 0)
+        .map(|(n, k)| format!("{n} {k}"))
+        .collect();
+    for (n, k) in [
+        ("light samples", c.light_samples),
+        ("analytic normals", c.analytic),
+        ("smooth normals", c.smooth),
+        ("background", c.background),
+    ] {
+        if k > 0 {
+            parts.push(format!("{n} {k}"));
+        }
+    }
+    format!("shaded: {}", parts.join(", "))
 }
 
 /// The same figures as `stats_table`, as JSON.

@@ -4,7 +4,7 @@
 
 use crate::film::Film;
 use crate::render::world::World;
-use crate::wavefront::generate::seed_word;
+use crate::wavefront::generate::{seed_word, FilmSampling};
 use crate::wavefront::intersect::Tracer;
 use crate::wavefront::shade::{ShadeParams, ShadeTables};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
@@ -79,7 +79,7 @@ pub fn render(
     let ctx = WaveContext {
         tracer,
         tables: &tables,
-        camera: world.camera,
+        film: FilmSampling::of(world),
         width: world.width,
         height: world.height,
         shade: ShadeParams {

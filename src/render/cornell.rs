@@ -92,7 +92,7 @@ pub fn world() -> World {
     w.spp = 16;
     w.max_depth = None;
     w.rr_depth = 5;
-    w.background = [0.0; 3];
+    w.background = super::desc::Background::Constant([0.0; 3]);
     w
 }
 

@@ -83,7 +83,7 @@ impl Affine {
             .iter()
             .map(|r| (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt())
             .product();
-        if !(det.abs() > 1e-12 * scale) {
+        if det.is_nan() || det.abs() <= 1e-12 * scale {
             return None;
         }
         let c = |i: usize, j: usize| a[i % 3][j % 3];
@@ -317,6 +317,7 @@ mod tests {
             translation: [1.0, -2.0, 3.0],
         };
         let inv = a.inverse_linear().unwrap();
+        #[allow(clippy::needless_range_loop)]
         for i in 0..3 {
             for j in 0..3 {
                 let x: f64 = (0..3).map(|k| inv[i][k] * a.linear[k][j]).sum();

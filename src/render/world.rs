@@ -1,12 +1,17 @@
-//! The renderable scene: triangles with material ids, diffuse/emissive materials, the emitter
-//! list for light sampling, a pinhole camera, a constant background and the film size.
-//!
-//! Everything the path tracer needs per triangle (corner, edges, unit geometric normal) is
-//! precomputed once here, so the stages only gather by primitive id.
+//! The renderable scene, built from a [`SceneDesc`]: triangles (world space, with material ids,
+//! precomputed corner/edges/normal, optional vertex normals), analytic shapes (canonical form +
+//! transform, for `accel::analytic`), materials, the light list with its selection CDF, the
+//! camera, the background, the film and integrator settings, and the [`Features`] the scene
+//! uses, from which the renderer decides which stages and kernels run.
 
+use super::desc::{
+    Affine, Background, CameraDesc, Filter, Geometry, IntegratorDesc, MaterialDesc, MaterialKind,
+    PixelSampler, SceneDesc, ShapeDesc,
+};
 use crate::{Error, Result};
 
-/// A one-sided Lambertian surface that may also emit (Mitsuba's `diffuse` + `area`).
+/// A one-sided Lambertian surface that may also emit: the input of the triangle-only
+/// [`World::new`] (tests and the built-in box use it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Material {
     /// Diffuse reflectance ρ per RGB channel (linear).
@@ -19,10 +24,22 @@ impl Material {
     pub fn is_emissive(&self) -> bool {
         self.emission.iter().any(|&e| e > 0.0)
     }
+
+    fn to_desc(self, k: usize) -> MaterialDesc {
+        MaterialDesc {
+            name: format!("material{k}"),
+            kind: MaterialKind::Diffuse {
+                reflectance: self.reflectance,
+            },
+            emission: self.emission,
+            two_sided: false,
+        }
+    }
 }
 
-/// A pinhole camera in Mitsuba's `look_at` convention, with the image frame precomputed:
-/// `right` points along increasing image column, `up` along decreasing image row.
+/// A camera in Mitsuba's `look_at` convention, with the image frame precomputed: `right`
+/// points along increasing image column, `up` along decreasing image row. A thin lens when
+/// `lens_radius > 0` (focused at `focus_distance` along `forward`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     pub eye: [f32; 3],
@@ -31,11 +48,13 @@ pub struct Camera {
     pub up: [f32; 3],
     /// tan(vertical fov / 2).
     pub tan_half_fov: f32,
+    pub lens_radius: f32,
+    pub focus_distance: f32,
 }
 
 impl Camera {
-    /// `look_at(eye, target, up)` with a vertical field of view in degrees. Computed in f64 so
-    /// the frame is orthonormal to f32 rounding.
+    /// `look_at(eye, target, up)` with a vertical field of view in degrees, pinhole. Computed in
+    /// f64 so the frame is orthonormal to f32 rounding.
     pub fn look_at(eye: [f32; 3], target: [f32; 3], up: [f32; 3], fov_y_deg: f64) -> Self {
         let e = v64(eye);
         let f = norm(sub(v64(target), e));
@@ -48,20 +67,166 @@ impl Camera {
             right: v32([-left[0], -left[1], -left[2]]),
             up: v32(true_up),
             tan_half_fov: (fov_y_deg.to_radians() * 0.5).tan() as f32,
+            lens_radius: 0.0,
+            focus_distance: 1.0,
         }
+    }
+
+    /// The camera a description asks for; errors when its frame is undefined.
+    pub fn from_desc(c: &CameraDesc, source: &str) -> Result<Self> {
+        let f = sub(c.look_at, c.eye);
+        let side = cross(c.up, f);
+        let bad = |what: &str| Err(Error::new(format!("{source}: camera: {what}")));
+        if dot(f, f).sqrt() <= 0.0 || !dot(f, f).is_finite() {
+            return bad("eye and look_at coincide (no viewing direction)");
+        }
+        let s2 = dot(side, side);
+        if s2.is_nan() || s2 <= 1e-24 * dot(f, f) * dot(c.up, c.up) {
+            return bad("up is parallel to the viewing direction");
+        }
+        if !(c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0) {
+            return bad(&format!("fov {} is outside (0, 180) degrees", c.fov_y_deg));
+        }
+        let mut cam = Camera::look_at(v32(c.eye), v32(c.look_at), v32(c.up), c.fov_y_deg);
+        if let Some(l) = c.lens {
+            if !(l.aperture_radius >= 0.0 && l.aperture_radius.is_finite()) {
+                return bad("aperture_radius must be a finite number >= 0");
+            }
+            if !(l.focus_distance > 0.0 && l.focus_distance.is_finite()) {
+                return bad("focus_distance must be a positive finite number");
+            }
+            cam.lens_radius = l.aperture_radius;
+            cam.focus_distance = l.focus_distance;
+        }
+        Ok(cam)
     }
 }
 
-/// The scene as the path tracer sees it.
+/// An analytic shape as the world keeps it: the description's canonical geometry and map;
+/// `accel::analytic::AnalyticSet` is built from these, in this order (shape k has primitive id
+/// `triangles.len() + k`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnalyticShape {
+    pub name: String,
+    pub geometry: Geometry,
+    pub to_world: Affine,
+    pub material: u32,
+}
+
+/// What a light is, for sampling.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    /// Emissive triangle `prim`: uniform by area.
+    Triangle { prim: u32 },
+    /// Emissive sphere (uniform scale only): the cone of directions it subtends.
+    Sphere {
+        prim: u32,
+        center: [f32; 3],
+        radius: f32,
+    },
+    /// Emissive disk (any affine map keeps it a flat ellipse, uniform by area):
+    /// center + x·axis_u + y·axis_v for (x, y) in the unit disk.
+    Disk {
+        prim: u32,
+        center: [f32; 3],
+        axis_u: [f32; 3],
+        axis_v: [f32; 3],
+        normal: [f32; 3],
+    },
+    /// Point light.
+    Point { position: [f32; 3] },
+}
+
+/// One light: its kind, radiance (intensity for point lights), area (0 for points) and the
+/// probability that light sampling picks it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Light {
+    pub kind: LightKind,
+    pub radiance: [f32; 3],
+    pub area: f64,
+    pub pick: f64,
+}
+
+/// Marks "no light" in `World::prim_light`.
+pub const NO_LIGHT: u32 = u32::MAX;
+
+/// What a scene uses: the renderer runs only the stages and kernels these name.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Features {
+    pub triangles: bool,
+    /// Bounded analytic shapes (in the BVH) and unbounded planes (tested beside it).
+    pub analytic: bool,
+    pub planes: bool,
+    /// Triangles with vertex normals (interpolated shading normals).
+    pub smooth_normals: bool,
+    pub diffuse: bool,
+    pub phong: bool,
+    pub mirror: bool,
+    pub dielectric: bool,
+    pub glossy: bool,
+    /// Any surface emits (emission is looked up on hits).
+    pub emission: bool,
+    /// Light sampling (next-event estimation) has something to sample.
+    pub area_lights: bool,
+    pub point_lights: bool,
+    pub sphere_lights: bool,
+    pub disk_lights: bool,
+    pub background: bool,
+    pub thin_lens: bool,
+}
+
+impl Features {
+    /// Whether any non-delta BSDF exists (only those take light samples).
+    pub fn light_sampled_bsdfs(&self) -> bool {
+        self.diffuse || self.phong || self.glossy
+    }
+
+    /// Whether next-event estimation runs.
+    pub fn nee(&self) -> bool {
+        (self.area_lights || self.point_lights) && self.light_sampled_bsdfs()
+    }
+
+    /// The names of what is on, for stats output.
+    pub fn names(&self) -> Vec<&'static str> {
+        let all = [
+            (self.triangles, "triangles"),
+            (self.analytic, "analytic"),
+            (self.planes, "planes"),
+            (self.smooth_normals, "smooth-normals"),
+            (self.diffuse, "diffuse"),
+            (self.phong, "phong"),
+            (self.mirror, "mirror"),
+            (self.dielectric, "dielectric"),
+            (self.glossy, "glossy"),
+            (self.emission, "emission"),
+            (self.area_lights, "area-lights"),
+            (self.point_lights, "point-lights"),
+            (self.sphere_lights, "sphere-lights"),
+            (self.disk_lights, "disk-lights"),
+            (self.background, "background"),
+            (self.thin_lens, "thin-lens"),
+            (self.nee(), "nee"),
+        ];
+        all.iter().filter(|x| x.0).map(|x| x.1).collect()
+    }
+}
+
+/// The scene as the renderer sees it.
 #[derive(Clone, Debug)]
 pub struct World {
+    /// Where it came from (file or `builtin:NAME`), for messages.
+    pub source: String,
     /// Vertex positions (for the BVH build and the tests).
     pub positions: Vec<[f32; 3]>,
+    /// Unit vertex normals beside `positions` (zero where a vertex has none).
+    pub vertex_normals: Vec<[f32; 3]>,
     /// Triangles as vertex indices; the primitive id of a hit indexes this list.
     pub triangles: Vec<[u32; 3]>,
     /// Material of each triangle.
     pub tri_material: Vec<u32>,
-    pub materials: Vec<Material>,
+    /// Whether triangle i interpolates vertex normals.
+    pub tri_smooth: Vec<bool>,
+    pub materials: Vec<MaterialDesc>,
     /// Per triangle: first corner, the two edges from it, unit geometric normal
     /// (normalize((p1-p0) × (p2-p0)), computed in f64) and area.
     pub p0: Vec<[f32; 3]>,
@@ -69,22 +234,35 @@ pub struct World {
     pub e2: Vec<[f32; 3]>,
     pub normal: Vec<[f32; 3]>,
     pub area: Vec<f64>,
-    /// Emissive triangles and the cumulative area fractions used to pick one ∝ area.
+    /// Analytic shapes; shape k is primitive `triangles.len() + k`.
+    pub analytic: Vec<AnalyticShape>,
+    /// Zero-area triangles of meshes that were left out.
+    pub dropped_triangles: usize,
+    /// Emissive triangles and the cumulative area fractions over them (triangle-only view).
     pub emitters: Vec<u32>,
     pub emitter_cdf: Vec<f32>,
-    /// Total emitting area: light samples have area pdf 1 / this.
+    /// Total emitting triangle area.
     pub emitter_area: f64,
+    /// Every light (triangle, sphere, disk and point lights) and the cumulative pick CDF.
+    pub lights: Vec<Light>,
+    pub light_cdf: Vec<f32>,
+    /// Per primitive (triangles, then analytic shapes): its index in `lights`, or NO_LIGHT.
+    pub prim_light: Vec<u32>,
     pub camera: Camera,
-    pub background: [f32; 3],
+    pub background: Background,
     pub width: u32,
     pub height: u32,
     /// Default render settings of the scene (overridable on the command line).
     pub spp: u32,
+    pub filter: Filter,
+    pub sampler: PixelSampler,
     /// Maximum path depth in Mitsuba's convention (1 = only directly seen emitters); None =
     /// unlimited.
     pub max_depth: Option<u32>,
     /// Russian roulette starts once this many bounces are done (Mitsuba's `rr_depth`).
     pub rr_depth: u32,
+    pub integrator: IntegratorDesc,
+    pub features: Features,
 }
 
 /// One named group of triangles with a material, as scene descriptions list them.
@@ -96,8 +274,9 @@ pub struct Shape<'a> {
 }
 
 impl World {
-    /// Build a world from shapes; validates indices, finite vertices and non-degenerate
-    /// triangles so that traversal never sees NaN normals.
+    /// A triangle-only world of diffuse materials (pinhole camera, black background, 16 spp,
+    /// unlimited depth): validates indices, finite vertices and non-degenerate triangles (a
+    /// zero-area triangle here is an error, not dropped).
     pub fn new(
         shapes: &[Shape],
         materials: Vec<Material>,
@@ -105,90 +284,387 @@ impl World {
         width: u32,
         height: u32,
     ) -> Result<Self> {
+        let desc = SceneDesc {
+            source: "world".into(),
+            base_dir: ".".into(),
+            film: super::desc::FilmDesc {
+                width,
+                height,
+                ..Default::default()
+            },
+            integrator: IntegratorDesc::default(),
+            camera: CameraDesc {
+                eye: [0.0, 0.0, 0.0],
+                look_at: [0.0, 0.0, -1.0],
+                up: [0.0, 1.0, 0.0],
+                fov_y_deg: 45.0,
+                lens: None,
+            },
+            background: Background::Constant([0.0; 3]),
+            materials: materials
+                .iter()
+                .enumerate()
+                .map(|(k, m)| m.to_desc(k))
+                .collect(),
+            shapes: shapes
+                .iter()
+                .map(|s| ShapeDesc {
+                    name: s.name.to_string(),
+                    material: s.material,
+                    geometry: Geometry::Triangles {
+                        positions: s.vertices.to_vec(),
+                        triangles: s.triangles.to_vec(),
+                        normals: None,
+                        source: s.name.to_string(),
+                    },
+                    to_world: Affine::IDENTITY,
+                })
+                .collect(),
+            point_lights: Vec::new(),
+        };
+        let mut w = Self::build(&desc, true)?;
+        w.camera = camera;
+        Ok(w)
+    }
+
+    /// The world a description asks for. Zero-area mesh triangles are dropped (counted in
+    /// `dropped_triangles`); everything else invalid is an error naming the shape.
+    pub fn from_desc(desc: &SceneDesc) -> Result<Self> {
+        Self::build(desc, false)
+    }
+
+    fn build(desc: &SceneDesc, strict: bool) -> Result<Self> {
+        let src = &desc.source;
+        let film = &desc.film;
+        if film.width == 0 || film.height == 0 {
+            return Err(Error::new(format!(
+                "{src}: image size {}x{} is empty",
+                film.width, film.height
+            )));
+        }
+        if film.spp == 0 {
+            return Err(Error::new(format!("{src}: spp must be at least 1")));
+        }
+        let camera = Camera::from_desc(&desc.camera, src)?;
         let mut w = World {
+            source: src.clone(),
             positions: Vec::new(),
+            vertex_normals: Vec::new(),
             triangles: Vec::new(),
             tri_material: Vec::new(),
-            materials,
+            tri_smooth: Vec::new(),
+            materials: desc.materials.clone(),
             p0: Vec::new(),
             e1: Vec::new(),
             e2: Vec::new(),
             normal: Vec::new(),
             area: Vec::new(),
+            analytic: Vec::new(),
+            dropped_triangles: 0,
             emitters: Vec::new(),
             emitter_cdf: Vec::new(),
             emitter_area: 0.0,
+            lights: Vec::new(),
+            light_cdf: Vec::new(),
+            prim_light: Vec::new(),
             camera,
-            background: [0.0; 3],
-            width,
-            height,
-            spp: 16,
-            max_depth: None,
-            rr_depth: 5,
+            background: desc.background,
+            width: film.width,
+            height: film.height,
+            spp: film.spp,
+            filter: film.filter,
+            sampler: film.sampler,
+            max_depth: desc.integrator.max_depth,
+            rr_depth: desc.integrator.rr_depth,
+            integrator: desc.integrator,
+            features: Features::default(),
         };
-        if width == 0 || height == 0 {
-            return Err(Error::new(format!("image size {width}x{height} is empty")));
-        }
-        for s in shapes {
+        for s in &desc.shapes {
             if s.material as usize >= w.materials.len() {
                 return Err(Error::new(format!(
-                    "shape '{}': material {} does not exist",
+                    "{src}: shape '{}': material {} does not exist",
                     s.name, s.material
                 )));
             }
-            let base = w.positions.len() as u32;
-            for v in s.vertices {
-                if v.iter().any(|c| !c.is_finite()) {
-                    return Err(Error::new(format!(
-                        "shape '{}': vertex {v:?} is not finite",
-                        s.name
-                    )));
+            match &s.geometry {
+                Geometry::Triangles {
+                    positions,
+                    triangles,
+                    normals,
+                    ..
+                } => w.add_triangles(s, positions, triangles, normals.as_deref(), strict)?,
+                g => {
+                    if s.to_world.inverse_linear().is_none()
+                        || s.to_world.translation.iter().any(|x| !x.is_finite())
+                    {
+                        return Err(Error::new(format!(
+                            "{src}: shape '{}': its transform is singular or not finite",
+                            s.name
+                        )));
+                    }
+                    if let Geometry::Polygon { vertices } = g {
+                        if vertices.len() < 3 {
+                            return Err(Error::new(format!(
+                                "{src}: shape '{}': a polygon needs at least 3 vertices",
+                                s.name
+                            )));
+                        }
+                    }
+                    w.analytic.push(AnalyticShape {
+                        name: s.name.clone(),
+                        geometry: g.clone(),
+                        to_world: s.to_world,
+                        material: s.material,
+                    });
                 }
-            }
-            w.positions.extend_from_slice(s.vertices);
-            for (k, t) in s.triangles.iter().enumerate() {
-                if t.iter().any(|&i| i as usize >= s.vertices.len()) {
-                    return Err(Error::new(format!(
-                        "shape '{}': triangle {k} indexes a vertex past {}",
-                        s.name,
-                        s.vertices.len()
-                    )));
-                }
-                let [a, b, c] = t.map(|i| v64(s.vertices[i as usize]));
-                let (e1, e2) = (sub(b, a), sub(c, a));
-                let n = cross(e1, e2);
-                let len = dot(n, n).sqrt();
-                if len.is_nan() || len <= 0.0 {
-                    return Err(Error::new(format!(
-                        "shape '{}': triangle {k} is degenerate (zero area)",
-                        s.name
-                    )));
-                }
-                w.triangles.push(t.map(|i| i + base));
-                w.tri_material.push(s.material);
-                w.p0.push(v32(a));
-                w.e1.push(v32(e1));
-                w.e2.push(v32(e2));
-                w.normal.push(v32([n[0] / len, n[1] / len, n[2] / len]));
-                w.area.push(0.5 * len);
             }
         }
-        // Emitters: every triangle whose material emits, picked with probability ∝ area.
+        w.collect_lights(desc)?;
+        w.features = w.find_features();
+        Ok(w)
+    }
+
+    fn add_triangles(
+        &mut self,
+        s: &ShapeDesc,
+        vertices: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+        normals: Option<&[[f32; 3]]>,
+        strict: bool,
+    ) -> Result<()> {
+        let src = &self.source;
+        let base = self.positions.len() as u32;
+        for v in vertices {
+            if v.iter().any(|c| !c.is_finite()) {
+                return Err(Error::new(format!(
+                    "{src}: shape '{}': vertex {v:?} is not finite",
+                    s.name
+                )));
+            }
+        }
+        let smooth = normals.is_some();
+        if let Some(n) = normals {
+            if n.len() != vertices.len() {
+                return Err(Error::new(format!(
+                    "{src}: shape '{}': {} normals for {} vertices",
+                    s.name,
+                    n.len(),
+                    vertices.len()
+                )));
+            }
+            for (k, v) in n.iter().enumerate() {
+                let l = dot(v64(*v), v64(*v)).sqrt();
+                if !(l > 0.0 && l.is_finite()) {
+                    return Err(Error::new(format!(
+                        "{src}: shape '{}': normal {k} {v:?} is zero or not finite",
+                        s.name
+                    )));
+                }
+                self.vertex_normals.push(v32(v64(*v).map(|c| c / l)));
+            }
+        } else {
+            self.vertex_normals
+                .extend(std::iter::repeat_n([0.0; 3], vertices.len()));
+        }
+        self.positions.extend_from_slice(vertices);
+        for (k, t) in triangles.iter().enumerate() {
+            if t.iter().any(|&i| i as usize >= vertices.len()) {
+                return Err(Error::new(format!(
+                    "{src}: shape '{}': triangle {k} indexes a vertex past {}",
+                    s.name,
+                    vertices.len()
+                )));
+            }
+            let [a, b, c] = t.map(|i| v64(vertices[i as usize]));
+            let (e1, e2) = (sub(b, a), sub(c, a));
+            let n = cross(e1, e2);
+            let len = dot(n, n).sqrt();
+            if len.is_nan() || len <= 0.0 {
+                if strict {
+                    return Err(Error::new(format!(
+                        "{src}: shape '{}': triangle {k} is degenerate (zero area)",
+                        s.name
+                    )));
+                }
+                self.dropped_triangles += 1;
+                continue;
+            }
+            self.triangles.push(t.map(|i| i + base));
+            self.tri_material.push(s.material);
+            self.tri_smooth.push(smooth);
+            self.p0.push(v32(a));
+            self.e1.push(v32(e1));
+            self.e2.push(v32(e2));
+            self.normal.push(v32([n[0] / len, n[1] / len, n[2] / len]));
+            self.area.push(0.5 * len);
+        }
+        Ok(())
+    }
+
+    /// Lights: every emissive triangle, emissive uniformly scaled sphere and emissive disk,
+    /// and the point lights, picked with probability ∝ power (π·A·mean(L_e) for area lights,
+    /// 4π·mean(I) for point lights). Emissive shapes of other kinds still emit when hit, but
+    /// are not light-sampled (their hits get full MIS weight, so the estimate stays
+    /// unbiased).
+    fn collect_lights(&mut self, desc: &SceneDesc) -> Result<()> {
+        let nt = self.triangles.len();
+        self.prim_light = vec![NO_LIGHT; nt + self.analytic.len()];
+        let mean = |c: [f32; 3]| (c[0] as f64 + c[1] as f64 + c[2] as f64) / 3.0;
         let mut acc = 0.0f64;
         let mut cum = Vec::new();
-        for (i, &m) in w.tri_material.iter().enumerate() {
-            if w.materials[m as usize].is_emissive() {
-                w.emitters.push(i as u32);
-                acc += w.area[i];
+        for i in 0..nt {
+            let m = &self.materials[self.tri_material[i] as usize];
+            if m.is_emissive() {
+                self.emitters.push(i as u32);
+                acc += self.area[i];
                 cum.push(acc);
+                self.prim_light[i] = self.lights.len() as u32;
+                self.lights.push(Light {
+                    kind: LightKind::Triangle { prim: i as u32 },
+                    radiance: m.emission,
+                    area: self.area[i],
+                    pick: std::f64::consts::PI * self.area[i] * mean(m.emission),
+                });
             }
         }
-        w.emitter_area = acc;
-        w.emitter_cdf = cum.iter().map(|&c| (c / acc) as f32).collect();
-        if let Some(last) = w.emitter_cdf.last_mut() {
+        self.emitter_area = acc;
+        self.emitter_cdf = cum.iter().map(|&c| (c / acc) as f32).collect();
+        if let Some(last) = self.emitter_cdf.last_mut() {
             *last = 1.0;
         }
-        Ok(w)
+        for (k, a) in self.analytic.iter().enumerate() {
+            let m = &self.materials[a.material as usize];
+            if !m.is_emissive() {
+                continue;
+            }
+            let prim = (nt + k) as u32;
+            let t = &a.to_world;
+            let col = |j: usize| [t.linear[0][j], t.linear[1][j], t.linear[2][j]];
+            let kind_area = match a.geometry {
+                Geometry::Sphere => uniform_scale(t).map(|r| {
+                    (
+                        LightKind::Sphere {
+                            prim,
+                            center: v32(t.translation),
+                            radius: r as f32,
+                        },
+                        4.0 * std::f64::consts::PI * r * r,
+                    )
+                }),
+                Geometry::Disk => {
+                    let (u, v) = (col(0), col(1));
+                    let n = cross(u, v);
+                    let len = dot(n, n).sqrt();
+                    Some((
+                        LightKind::Disk {
+                            prim,
+                            center: v32(t.translation),
+                            axis_u: v32(u),
+                            axis_v: v32(v),
+                            normal: v32(n.map(|c| c / len)),
+                        },
+                        std::f64::consts::PI * len,
+                    ))
+                }
+                _ => None,
+            };
+            if let Some((kind, area)) = kind_area {
+                self.prim_light[prim as usize] = self.lights.len() as u32;
+                self.lights.push(Light {
+                    kind,
+                    radiance: m.emission,
+                    area,
+                    pick: std::f64::consts::PI * area * mean(m.emission),
+                });
+            }
+        }
+        for p in &desc.point_lights {
+            if p.position.iter().any(|c| !c.is_finite())
+                || p.intensity.iter().any(|c| !(c.is_finite() && *c >= 0.0))
+            {
+                return Err(Error::new(format!(
+                    "{}: point light at {:?}: position and intensity must be finite (intensity >= 0)",
+                    self.source, p.position
+                )));
+            }
+            self.lights.push(Light {
+                kind: LightKind::Point {
+                    position: v32(p.position),
+                },
+                radiance: p.intensity,
+                area: 0.0,
+                pick: 4.0 * std::f64::consts::PI * mean(p.intensity),
+            });
+        }
+        let total: f64 = self.lights.iter().map(|l| l.pick).sum();
+        if total > 0.0 {
+            let mut c = 0.0;
+            for l in &mut self.lights {
+                l.pick /= total;
+                c += l.pick;
+                self.light_cdf.push(c as f32);
+            }
+            if let Some(last) = self.light_cdf.last_mut() {
+                *last = 1.0;
+            }
+        } else {
+            // Emitters with zero power (e.g. black point lights): nothing to sample.
+            self.lights.clear();
+            self.prim_light.fill(NO_LIGHT);
+        }
+        Ok(())
+    }
+
+    fn find_features(&self) -> Features {
+        let mut f = Features {
+            triangles: !self.triangles.is_empty(),
+            analytic: !self.analytic.is_empty(),
+            planes: self
+                .analytic
+                .iter()
+                .any(|a| matches!(a.geometry, Geometry::Plane)),
+            smooth_normals: self.tri_smooth.iter().any(|&s| s),
+            thin_lens: self.camera.lens_radius > 0.0,
+            background: match self.background {
+                Background::Constant(c) => c.iter().any(|&x| x != 0.0),
+                Background::Gradient { .. } => true,
+            },
+            ..Features::default()
+        };
+        // Only materials some primitive uses count.
+        let mut used = vec![false; self.materials.len()];
+        for &m in &self.tri_material {
+            used[m as usize] = true;
+        }
+        for a in &self.analytic {
+            used[a.material as usize] = true;
+        }
+        for (m, _) in self.materials.iter().zip(&used).filter(|x| *x.1) {
+            match m.kind {
+                MaterialKind::Diffuse { .. } => f.diffuse = true,
+                MaterialKind::Phong { .. } => f.phong = true,
+                MaterialKind::Mirror { .. } => f.mirror = true,
+                MaterialKind::Dielectric { .. } => f.dielectric = true,
+                MaterialKind::Glossy { .. } => f.glossy = true,
+                MaterialKind::Emissive => {}
+            }
+            f.emission |= m.is_emissive();
+        }
+        for l in &self.lights {
+            match l.kind {
+                LightKind::Point { .. } => f.point_lights = true,
+                LightKind::Sphere { .. } => {
+                    f.area_lights = true;
+                    f.sphere_lights = true
+                }
+                LightKind::Disk { .. } => {
+                    f.area_lights = true;
+                    f.disk_lights = true
+                }
+                LightKind::Triangle { .. } => f.area_lights = true,
+            }
+        }
+        f
     }
 
     /// Emitted radiance of triangle `prim`'s material.
@@ -196,9 +672,12 @@ impl World {
         self.materials[self.tri_material[prim as usize] as usize].emission
     }
 
-    /// Diffuse reflectance of triangle `prim`'s material.
+    /// Diffuse reflectance of triangle `prim`'s material (zero for non-diffuse kinds).
     pub fn reflectance(&self, prim: u32) -> [f32; 3] {
-        self.materials[self.tri_material[prim as usize] as usize].reflectance
+        match self.materials[self.tri_material[prim as usize] as usize].kind {
+            MaterialKind::Diffuse { reflectance } => reflectance,
+            _ => [0.0; 3],
+        }
     }
 
     /// Index into `emitters` of the emitter picked by `u` ∈ [0, 1) (probability ∝ area).
@@ -210,6 +689,26 @@ impl World {
     pub fn pixels(&self) -> usize {
         self.width as usize * self.height as usize
     }
+
+    /// Primitive count: triangles, then analytic shapes.
+    pub fn prims(&self) -> usize {
+        self.triangles.len() + self.analytic.len()
+    }
+}
+
+/// r when `t`'s linear part is r × a rotation (columns orthogonal with equal lengths, to 1e-9
+/// relative), else None.
+fn uniform_scale(t: &Affine) -> Option<f64> {
+    let col = |j: usize| [t.linear[0][j], t.linear[1][j], t.linear[2][j]];
+    let (a, b, c) = (col(0), col(1), col(2));
+    let r2 = dot(a, a);
+    let tol = 1e-9 * r2;
+    let ok = (dot(b, b) - r2).abs() <= tol
+        && (dot(c, c) - r2).abs() <= tol
+        && dot(a, b).abs() <= tol
+        && dot(a, c).abs() <= tol
+        && dot(b, c).abs() <= tol;
+    ok.then(|| r2.sqrt())
 }
 
 fn v64(a: [f32; 3]) -> [f64; 3] {

@@ -1,5 +1,5 @@
-//! Stage `generate_camera_rays`: one pinhole camera ray per path slot, and the path rows that
-//! travel with them.
+//! Stage `generate_camera_rays`: one camera ray per path slot (pinhole or thin lens, the film
+//! position from the pixel sampler and filter), and the path rows that travel with them.
 //!
 //! Random numbers are `luch_kernels::rng`'s counter-based hash keyed by (seed, pixel, sample,
 //! bounce, dimension): the same key gives the same number whatever thread, tile or wave
@@ -11,7 +11,9 @@
 
 use super::paths::{PathRows, PathState};
 use super::queue::RayQueue;
-use crate::render::world::Camera;
+use crate::render::desc::{Filter, PixelSampler};
+use crate::render::world::{Camera, World};
+use luch_kernels::emitters::{filter_gaussian, filter_tent, lens_point};
 use luch_kernels::lanes::V3;
 use luch_kernels::rng::{hash_prefix_lanes, hash_step_lanes, uniform_dim_lanes};
 use luch_kernels::simd::{lane_index, load, load_u, store, store_u, Vf, Vu, LANES};
@@ -19,6 +21,8 @@ use luch_kernels::simd::{lane_index, load, load_u, store, store_u, Vf, Vu, LANES
 /// Random dimensions of the camera ray (bounce key 0).
 pub const DIM_FILM_X: u32 = 0;
 pub const DIM_FILM_Y: u32 = 1;
+pub const DIM_LENS_U: u32 = 2;
+pub const DIM_LENS_V: u32 = 3;
 
 /// The RNG seed word: the CLI's u64 seed folded into the kernels' 32-bit key word once, as
 /// `(s ^ (s >> 32)) as u32`, so seeds below 2^32 are used unchanged and the high half still
@@ -28,19 +32,83 @@ pub fn seed_word(seed: u64) -> u32 {
     (seed ^ (seed >> 32)) as u32
 }
 
+/// How camera rays are made: camera, film size, pixel sampler and filter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilmSampling {
+    pub camera: Camera,
+    pub width: u32,
+    pub height: u32,
+    pub filter: Filter,
+    pub sampler: PixelSampler,
+}
+
+impl FilmSampling {
+    pub fn of(w: &World) -> Self {
+        Self {
+            camera: w.camera,
+            width: w.width,
+            height: w.height,
+            filter: w.filter,
+            sampler: w.sampler,
+        }
+    }
+}
+
+/// Film offsets inside the pixel (in pixels, from its corner) of LANES samples: the sampler
+/// gives a point of the unit square (random, the centre of subpixel s of the n×n grid, or a
+/// jittered point in it), the filter maps it by importance sampling (box: unchanged; tent:
+/// per axis; Gaussian: radially). The grid is the seed's regular 2×2 (or n×n) subpixel
+/// supersampling: its points are subpixel centres with weight 1/n², so no filter applies.
+#[inline(always)]
+fn film_offsets(fs: &FilmSampling, sample: Vu, jx: Vf, jy: Vf) -> (Vf, Vf) {
+    let (ux, uy) = match fs.sampler {
+        PixelSampler::Random => (jx, jy),
+        PixelSampler::Grid { n } | PixelSampler::Stratified { n } => {
+            let n = n.max(1);
+            let mut sx = [0.0f32; LANES];
+            let mut sy = [0.0f32; LANES];
+            for (i, &s) in sample.as_array().iter().enumerate() {
+                let s = s % (n * n);
+                sx[i] = (s % n) as f32;
+                sy[i] = (s / n) as f32;
+            }
+            let (jx, jy) = if matches!(fs.sampler, PixelSampler::Grid { .. }) {
+                (Vf::splat(0.5), Vf::splat(0.5))
+            } else {
+                (jx, jy)
+            };
+            let inv = Vf::splat(1.0 / n as f32);
+            ((Vf::new(sx) + jx) * inv, (Vf::new(sy) + jy) * inv)
+        }
+    };
+    if matches!(fs.sampler, PixelSampler::Grid { .. }) {
+        return (ux, uy);
+    }
+    let half = Vf::splat(0.5);
+    match fs.filter {
+        Filter::Box => (ux, uy),
+        Filter::Tent { radius } => (
+            half + filter_tent(ux, radius),
+            half + filter_tent(uy, radius),
+        ),
+        Filter::Gaussian { sigma } => {
+            let (gx, gy) = filter_gaussian(ux, uy, sigma);
+            (half + gx, half + gy)
+        }
+    }
+}
+
 /// Write one camera ray per path slot `0..n` of `paths` (whose `pixel`, `sample`, `px`, `py`
 /// the wave set) into `rays` row for row (`rays.path[i] = i`), and the fresh path rows (unit
-/// throughput, depth 0, the path's RNG prefix) into `rows`. The ray is jittered uniformly inside
-/// the pixel (box filter of one pixel, as the reference).
+/// throughput, depth 0, the path's RNG prefix) into `rows`.
 ///
-/// Pinhole model: for pixel (x, y) and jitter (u, v), the direction is
+/// Pinhole model: for pixel (x, y) and film offset (u, v), the direction is
 /// normalize(forward + ((2(x+u)/W − 1)·a·t)·right + ((1 − 2(y+v)/H)·t)·up) with t = tan(fov/2)
-/// and a = W/H; row 0 is the top of the image.
-#[allow(clippy::too_many_arguments)]
+/// and a = W/H; row 0 is the top of the image. Thin lens (Kolb et al. 1995): the ray starts at
+/// a point of the lens disk (eye + l_x·right + l_y·up) and goes through the pinhole ray's point
+/// on the plane of focus, at distance `focus_distance` along `forward`.
 pub fn generate_camera_rays(
-    camera: &Camera,
-    width: u32,
-    height: u32,
+    fs: &FilmSampling,
     seed: u32,
     paths: &PathState,
     n: usize,
@@ -49,6 +117,8 @@ pub fn generate_camera_rays(
 ) {
     rays.set_len(n);
     rows.set_len(n);
+    let camera = &fs.camera;
+    let (width, height) = (fs.width, fs.height);
     let t = camera.tan_half_fov;
     let aspect = width as f32 / height as f32;
     let sx = Vf::splat(2.0 * aspect * t / width as f32);
@@ -57,6 +127,9 @@ pub fn generate_camera_rays(
     let f = V3::splat(camera.forward);
     let r = V3::splat(camera.right);
     let u = V3::splat(camera.up);
+    let eye = V3::splat(camera.eye);
+    let lens = camera.lens_radius > 0.0;
+    let focus = Vf::splat(camera.focus_distance);
     let (zero, one) = (Vf::splat(0.0), Vf::splat(1.0));
     for base in (0..n).step_by(LANES) {
         let pixel = load_u(&paths.pixel[base..]);
@@ -65,14 +138,28 @@ pub fn generate_camera_rays(
         let h0 = hash_step_lanes(prefix, Vu::splat(0));
         let jx = uniform_dim_lanes(h0, DIM_FILM_X);
         let jy = uniform_dim_lanes(h0, DIM_FILM_Y);
-        let x = (load(&paths.px[base..]) + jx).mul_add(sx, -ax);
-        let y = ay - (load(&paths.py[base..]) + jy) * sy;
+        let (ox, oy) = film_offsets(fs, sample, jx, jy);
+        let x = (load(&paths.px[base..]) + ox).mul_add(sx, -ax);
+        let y = ay - (load(&paths.py[base..]) + oy) * sy;
         let d = r.mul_add(x, u.mul_add(y, f));
+        let (o, d) = if lens {
+            let (lx, ly) = lens_point(
+                uniform_dim_lanes(h0, DIM_LENS_U),
+                uniform_dim_lanes(h0, DIM_LENS_V),
+                camera.lens_radius,
+            );
+            let o = r.mul_add(lx, u.mul_add(ly, eye));
+            // d has unit forward component, so eye + focus·d lies on the plane of focus.
+            let target = d.mul_add(focus, eye);
+            (o, target - o)
+        } else {
+            (eye, d)
+        };
         let inv = one / d.length_squared().sqrt();
         let d = d * inv;
-        store(&mut rays.ox[base..], Vf::splat(camera.eye[0]));
-        store(&mut rays.oy[base..], Vf::splat(camera.eye[1]));
-        store(&mut rays.oz[base..], Vf::splat(camera.eye[2]));
+        store(&mut rays.ox[base..], o.x);
+        store(&mut rays.oy[base..], o.y);
+        store(&mut rays.oz[base..], o.z);
         store(&mut rays.dx[base..], d.x);
         store(&mut rays.dy[base..], d.y);
         store(&mut rays.dz[base..], d.z);

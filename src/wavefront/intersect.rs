@@ -6,8 +6,11 @@
 //! competitive with a tree; it is also the oracle a BVH can be checked against.
 
 use super::queue::{HitQueue, RayQueue, NO_HIT};
+use crate::accel::analytic::{AnalyticKind, AnalyticSet};
 use crate::accel::{BuildOptions, Bvh, Traversal, TriTest};
+use crate::render::desc::Geometry;
 use crate::render::world::World;
+use crate::{Error, Result};
 use luch_kernels::lanes::V3;
 use luch_kernels::simd::{load, mask_f, mask_u, store, store_u, Vb, Vf, Vu, LANES};
 
@@ -196,6 +199,44 @@ impl Tracer for TriangleSoup {
     }
 }
 
+/// The world's analytic shapes as the accelerator and the shading stage use them (shape k of
+/// `world.analytic` is entry k).
+pub fn analytic_set(world: &World) -> Result<AnalyticSet> {
+    let mut set = AnalyticSet::new();
+    for a in &world.analytic {
+        let (kind, poly): (AnalyticKind, &[[f32; 2]]) = match &a.geometry {
+            Geometry::Sphere => (AnalyticKind::Sphere, &[]),
+            Geometry::Plane => (AnalyticKind::Plane, &[]),
+            Geometry::Disk => (AnalyticKind::Disk, &[]),
+            Geometry::Box => (AnalyticKind::Box, &[]),
+            Geometry::Cone {
+                r0,
+                r1,
+                cap_bottom,
+                cap_top,
+            } => (
+                AnalyticKind::Cone {
+                    r0: *r0,
+                    r1: *r1,
+                    caps: u32::from(*cap_bottom) | (u32::from(*cap_top) << 1),
+                },
+                &[],
+            ),
+            Geometry::Polygon { vertices } => (
+                AnalyticKind::Polygon {
+                    first: 0,
+                    count: vertices.len() as u32,
+                },
+                vertices.as_slice(),
+            ),
+            Geometry::Triangles { .. } => unreachable!("triangles are not analytic"),
+        };
+        set.push(kind, &a.to_world, poly)
+            .map_err(|e| Error::new(format!("{}: shape '{}': {e}", world.source, a.name)))?;
+    }
+    Ok(set)
+}
+
 /// The project's wide BVH (`crate::accel`) as a [`Tracer`]: `Auto` traversal (packet for
 /// coherent LANES groups such as camera rays, single-ray otherwise, decided per group).
 pub struct BvhTracer {
@@ -204,13 +245,19 @@ pub struct BvhTracer {
 }
 
 impl BvhTracer {
-    /// Build over all triangles of the world (they were validated non-degenerate).
+    /// Build over all triangles (validated non-degenerate) and analytic shapes of the world,
+    /// in one tree.
     pub fn new(world: &World, test: TriTest) -> Self {
         let opts = BuildOptions {
             tri_test: test,
             ..BuildOptions::default()
         };
-        let (bvh, _) = Bvh::build(&world.positions, &world.triangles, |_| true, &opts);
+        let (bvh, _) = if world.analytic.is_empty() {
+            Bvh::build(&world.positions, &world.triangles, |_| true, &opts)
+        } else {
+            let set = analytic_set(world).expect("the world validated its analytic shapes");
+            Bvh::build_scene(&world.positions, &world.triangles, |_| true, &set, &opts)
+        };
         Self {
             bvh,
             traversal: Traversal::Auto,

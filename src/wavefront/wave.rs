@@ -9,12 +9,12 @@
 
 use super::extend::{compact_paths, compact_shadow_rays};
 use super::generate::generate_camera_rays;
+use super::generate::FilmSampling;
 use super::intersect::{intersect_closest, Tracer};
 use super::occlude::trace_shadow_rays;
 use super::paths::{PathRows, PathState, ShadowQueue};
 use super::queue::{HitQueue, RayQueue};
-use super::shade::{shade_hits, ShadeIo, ShadeParams, ShadeTables};
-use crate::render::world::Camera;
+use super::shade::{shade_hits, ShadeCounts, ShadeIo, ShadeParams, ShadeTables};
 use std::ops::Range;
 use std::time::Instant;
 
@@ -35,6 +35,8 @@ pub struct StageStats {
     pub samples: u64,
     /// Samples whose radiance was not finite (dropped; should stay 0).
     pub non_finite: u64,
+    /// What the shading stage ran (per material kind, light samples, analytic normals, ...).
+    pub shade: ShadeCounts,
 }
 
 impl StageStats {
@@ -56,6 +58,7 @@ impl StageStats {
         }
         self.samples += o.samples;
         self.non_finite += o.non_finite;
+        self.shade.merge(&o.shade);
     }
 
     /// Sum of the stage times (worker-seconds).
@@ -73,7 +76,7 @@ impl StageStats {
 pub struct WaveContext<'a> {
     pub tracer: &'a dyn Tracer,
     pub tables: &'a ShadeTables,
-    pub camera: Camera,
+    pub film: FilmSampling,
     pub width: u32,
     pub height: u32,
     pub shade: ShadeParams,
@@ -171,9 +174,7 @@ impl Wave {
         p.lg[..n].fill(0.0);
         p.lb[..n].fill(0.0);
         generate_camera_rays(
-            &ctx.camera,
-            ctx.width,
-            ctx.height,
+            &ctx.film,
             ctx.shade.seed,
             &self.paths,
             n,
@@ -211,6 +212,7 @@ impl Wave {
                     next: &mut self.next,
                     next_rows: &mut self.next_rows,
                     shadow: &mut self.candidates,
+                    counts: &mut stats.shade,
                 },
             );
             let tc = Instant::now();

@@ -1,0 +1,226 @@
+//! Light sampling for next-event estimation and the light pdf of emitter hits (for MIS).
+//!
+//! A light is picked with probability `pick` (∝ power, `World::collect_lights`), then a point
+//! on it: uniform by area on triangles and disks (area pdf 1/A, converted to solid angle by
+//! d²/cos θ_l), uniform in the cone a sphere subtends (solid-angle pdf), or the point light's
+//! position (a delta: no MIS, contribution I/d²).
+
+use super::tables::{LightRow, ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE};
+use crate::render::world::NO_LIGHT;
+use luch_kernels::emitters::{
+    concentric_disk, sphere_light_pdf_at, sphere_light_sample, triangle_point,
+};
+use luch_kernels::lanes::V3;
+use luch_kernels::simd::{mask_f, mask_u, Vb, Vf, Vu, LANES};
+
+/// Up to this many lights, a lane's light is chosen by LANES-wide compares and selects over
+/// all of them (no per-lane lookups); past it, by a per-lane binary search and lookup.
+pub const SELECT_LIGHTS: usize = 8;
+
+/// LANES lights.
+#[derive(Clone, Copy, Debug)]
+pub struct Lights {
+    pub kind: Vu,
+    pub p: V3,
+    pub u: V3,
+    pub v: V3,
+    pub n: V3,
+    pub le: V3,
+    pub radius: Vf,
+    pub inv_area: Vf,
+    pub pick: Vf,
+}
+
+impl Lights {
+    fn splat(l: &LightRow) -> Self {
+        Self {
+            kind: Vu::splat(l.kind),
+            p: V3::splat(l.p),
+            u: V3::splat(l.u),
+            v: V3::splat(l.v),
+            n: V3::splat(l.n),
+            le: V3::splat(l.le),
+            radius: Vf::splat(l.radius),
+            inv_area: Vf::splat(l.inv_area),
+            pick: Vf::splat(l.pick),
+        }
+    }
+
+    fn select(m: Vb, a: &Self, b: &Self) -> Self {
+        Self {
+            kind: mask_u(m).select(a.kind, b.kind),
+            p: V3::select(m, a.p, b.p),
+            u: V3::select(m, a.u, b.u),
+            v: V3::select(m, a.v, b.v),
+            n: V3::select(m, a.n, b.n),
+            le: V3::select(m, a.le, b.le),
+            radius: m.select(a.radius, b.radius),
+            inv_area: m.select(a.inv_area, b.inv_area),
+            pick: m.select(a.pick, b.pick),
+        }
+    }
+
+    #[inline(always)]
+    pub fn is(&self, kind: u32) -> Vb {
+        mask_f(self.kind.simd_eq(Vu::splat(kind)))
+    }
+}
+
+/// The lights of LANES indices (lanes outside `m` read light 0).
+pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
+    let idx = mask_u(m).select(idx, Vu::splat(0));
+    let mut f = [[0.0f32; LANES]; 18];
+    let mut kind = [0u32; LANES];
+    for (i, &k) in idx.as_array().iter().enumerate() {
+        let l = &t[k as usize];
+        kind[i] = l.kind;
+        for (j, v) in [l.p, l.u, l.v, l.n, l.le].iter().enumerate() {
+            for c in 0..3 {
+                f[3 * j + c][i] = v[c];
+            }
+        }
+        f[15][i] = l.radius;
+        f[16][i] = l.inv_area;
+        f[17][i] = l.pick;
+    }
+    let v = |c: usize| V3::new(Vf::new(f[c]), Vf::new(f[c + 1]), Vf::new(f[c + 2]));
+    Lights {
+        kind: Vu::new(kind),
+        p: v(0),
+        u: v(3),
+        v: v(6),
+        n: v(9),
+        le: v(12),
+        radius: Vf::new(f[15]),
+        inv_area: Vf::new(f[16]),
+        pick: Vf::new(f[17]),
+    }
+}
+
+/// The light each lane picks with `u` (the number of cdf entries <= u, at most len − 1).
+pub fn pick_lights(t: &ShadeTables, u: Vf) -> Lights {
+    let nl = t.lights.len();
+    if nl <= SELECT_LIGHTS {
+        let mut pick = Vu::splat(0);
+        for &c in &t.light_cdf[..nl - 1] {
+            pick += mask_u(Vf::splat(c).simd_le(u)) & Vu::splat(1);
+        }
+        let mut out = Lights::splat(&t.lights[0]);
+        for (k, l) in t.lights.iter().enumerate().skip(1) {
+            let m = mask_f(pick.simd_eq(Vu::splat(k as u32)));
+            if m.to_bitmask() != 0 {
+                out = Lights::select(m, &Lights::splat(l), &out);
+            }
+        }
+        out
+    } else {
+        let mut idx = [0u32; LANES];
+        for (i, &ui) in u.as_array().iter().enumerate() {
+            idx[i] = t.light_cdf.partition_point(|&c| c <= ui).min(nl - 1) as u32;
+        }
+        gather_lights(&t.lights, Vu::new(idx), mask_f(Vu::splat(u32::MAX)))
+    }
+}
+
+/// A light sample seen from p.
+pub struct LightSample {
+    /// The point on the light (for the shadow ray) and the light's unit normal there (zero for
+    /// point lights).
+    pub q: V3,
+    pub nl: V3,
+    /// Unit direction p → q and the squared distance.
+    pub wi: V3,
+    pub dist2: Vf,
+    /// Radiance arriving along wi (I/d² for point lights).
+    pub li: V3,
+    /// Solid-angle pdf of the sample including the pick probability (for point lights the
+    /// pick probability alone: divide by it, no MIS).
+    pub pdf: Vf,
+    /// Point lights: a delta sample (MIS weight 1).
+    pub delta: Vb,
+    pub valid: Vb,
+}
+
+/// Sample each lane's light `l` from p with uniforms (u1, u2), for lanes `m`.
+pub fn sample_lights(t: &ShadeTables, l: &Lights, p: &V3, u1: Vf, u2: Vf, m: Vb) -> LightSample {
+    let f = &t.features;
+    let zero = Vf::splat(0.0);
+    // Triangles and disks: uniform by area, then the same conversion to solid angle.
+    let mut q = triangle_point(&l.p, &l.u, &l.v, u1, u2);
+    let mut nl = l.n;
+    if f.disk_lights {
+        let k = m & l.is(LIGHT_DISK);
+        if k.to_bitmask() != 0 {
+            let (x, y) = concentric_disk(u1, u2);
+            q = V3::select(k, l.u.mul_add(x, l.v.mul_add(y, l.p)), q);
+        }
+    }
+    let w = q - *p;
+    let mut dist2 = w.length_squared();
+    let mut wi = w * (Vf::splat(1.0) / dist2.sqrt());
+    let cos_l = -nl.dot(wi);
+    // Area pdf 1/A → solid angle: d² / (cos θ_l · A).
+    let mut pdf = l.pick * l.inv_area * dist2 / cos_l;
+    let mut valid = m & cos_l.simd_gt(zero) & dist2.simd_gt(zero);
+    let mut li = l.le;
+    let mut delta = mask_f(Vu::splat(0));
+    if f.sphere_lights {
+        let k = m & l.is(LIGHT_SPHERE);
+        if k.to_bitmask() != 0 {
+            let s = sphere_light_sample(p, &l.p, l.radius, u1, u2);
+            let w = s.point - *p;
+            let d2 = w.length_squared();
+            q = V3::select(k, s.point, q);
+            nl = V3::select(k, s.normal, nl);
+            dist2 = k.select(d2, dist2);
+            wi = V3::select(k, w * (Vf::splat(1.0) / d2.sqrt()), wi);
+            pdf = k.select(l.pick * s.pdf, pdf);
+            valid = k.select(s.valid & d2.simd_gt(zero) & s.pdf.simd_gt(zero), valid);
+        }
+    }
+    if f.point_lights {
+        let k = m & l.is(LIGHT_POINT);
+        if k.to_bitmask() != 0 {
+            let w = l.p - *p;
+            let d2 = w.length_squared();
+            q = V3::select(k, l.p, q);
+            nl = V3::select(k, V3::splat([0.0; 3]), nl);
+            dist2 = k.select(d2, dist2);
+            wi = V3::select(k, w * (Vf::splat(1.0) / d2.sqrt()), wi);
+            li = V3::select(k, l.le * (Vf::splat(1.0) / d2), li);
+            pdf = k.select(l.pick, pdf);
+            valid = k.select(d2.simd_gt(zero), valid);
+            delta |= k;
+        }
+    }
+    LightSample {
+        q,
+        nl,
+        wi,
+        dist2,
+        li,
+        pdf,
+        delta,
+        valid: valid & pdf.simd_gt(zero),
+    }
+}
+
+/// Light-sampling pdf (solid angle, pick included) of reaching the emitter hit by a ray from
+/// `o` at distance `t` (hit point `p`) with cosine `cos_o` at the emitter, for lanes `m` whose primitive is
+/// light `light` (NO_LIGHT: not light-sampled, pdf 0 → full MIS weight).
+pub fn emitter_pdf(tables: &ShadeTables, light: Vu, o: &V3, p: &V3, t: Vf, cos_o: Vf, m: Vb) -> Vf {
+    let sampled = m & mask_f(light.simd_ne(Vu::splat(NO_LIGHT)));
+    if sampled.to_bitmask() == 0 {
+        return Vf::splat(0.0);
+    }
+    let l = gather_lights(&tables.lights, light, sampled);
+    let mut pdf = l.pick * l.inv_area * t * t / cos_o;
+    if tables.features.sphere_lights {
+        let k = sampled & l.is(LIGHT_SPHERE);
+        if k.to_bitmask() != 0 {
+            // The pdf at the hit point p: also right when o is inside the sphere.
+            pdf = k.select(l.pick * sphere_light_pdf_at(o, &l.p, l.radius, p), pdf);
+        }
+    }
+    sampled.select(pdf, Vf::splat(0.0))
+}

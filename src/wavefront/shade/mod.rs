@@ -1,0 +1,496 @@
+//! Stage `shade_hits`: for every (ray, hit) row, evaluate the surface hit: emission seen by
+//! this ray (MIS-weighted), a next-event light sample (a shadow-ray candidate carrying its
+//! unoccluded contribution) for non-delta BSDFs, and a BSDF sample (the next ray, after Russian
+//! roulette). Outputs are written row for row (row i of `next` and `shadow` belongs to ray i);
+//! routing them into dense queues is `extend`'s job, not this stage's.
+//!
+//! Estimator (Veach, "Robust Monte Carlo Methods for Light Transport Simulation", 1997, ch. 9,
+//! power heuristic β = 2; as Mitsuba 3's `path` integrator):
+//! - emitter hit after a BSDF sample with solid-angle pdf p_b: weight p_b² / (p_b² + p_l²) with
+//!   p_l the light-sampling pdf of that point (`lights::emitter_pdf`); camera rays, delta
+//!   BSDF samples and emitters that are not light-sampled: weight 1;
+//! - light sample: f·L_i·cos θ_s / p_l · p_l² / (p_l² + p_b²); point lights (a delta): weight 1;
+//! - BSDF sample: throughput ·= f cos / p_b (the kernel's `weight`);
+//! - Russian roulette once `rr_depth` bounces are done: survive with q = min(max(throughput),
+//!   0.95), throughput /= q.
+//!
+//! Sidedness as in Mitsuba: a ray reaching a one-sided surface from its back sees black (no
+//! emission, no reflection), so the path ends there. Two-sided materials flip the normal to
+//! the ray's side; dielectrics see both sides (the kernel is told which by the sign of wo·n).
+//! Emission is always one-sided (front only).
+//!
+//! Only what the scene has runs: each material kind's kernel runs only if the scene has it
+//! (`Features`) and some lane of the group uses it; light sampling only with lights and
+//! non-delta materials; analytic normals and smooth-normal interpolation only with such
+//! primitives. `ShadeCounts` records what ran.
+
+use super::paths::{PathRows, PathState, ShadowQueue};
+use super::queue::{HitQueue, RayQueue, NO_HIT};
+use luch_kernels::lanes::V3;
+use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
+use luch_kernels::sampling::{local_to_world, onb};
+use luch_kernels::simd::{
+    f_from_bits, i_as_u, lane_index, load, load_u, mask_f, mask_none, mask_u, store, store_u,
+    to_bits, u_as_i, Vb, Vf, Vu, LANES,
+};
+
+pub mod lights;
+pub mod materials;
+pub mod tables;
+
+use crate::render::desc::Background;
+use lights::{emitter_pdf, pick_lights, sample_lights};
+use materials::{gather_materials, Mats};
+pub use tables::ShadeTables;
+use tables::{PrimRow, MAT_BLACK, MAT_DIELECTRIC, PRIM_ANALYTIC, PRIM_SMOOTH};
+
+/// Marks a row with nothing in it (dead path, or no shadow ray).
+pub const NO_PATH: u32 = u32::MAX;
+
+/// Random dimensions per vertex (bounce key = vertex number, 1-based).
+pub const DIM_LIGHT_PICK: u32 = 0;
+pub const DIM_LIGHT_U: u32 = 1;
+pub const DIM_LIGHT_V: u32 = 2;
+pub const DIM_BSDF_U: u32 = 3;
+pub const DIM_BSDF_V: u32 = 4;
+pub const DIM_RR: u32 = 5;
+/// Lobe choice (Phong diffuse/specular, dielectric reflect/refract).
+pub const DIM_BSDF_LOBE: u32 = 6;
+
+/// Settings the shading stage needs.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadeParams {
+    /// The RNG seed word (`generate::seed_word` of the CLI seed).
+    pub seed: u32,
+    /// Mitsuba's max_depth (u32::MAX = unlimited): a vertex k (0-based) continues the path
+    /// (light sample and BSDF sample) only if k + 1 < max_depth.
+    pub max_depth: u32,
+    pub rr_depth: u32,
+}
+
+/// Wächter & Binder, "A Fast and Robust Method for Avoiding Self-Intersection" (Ray Tracing
+/// Gems, ch. 6, 2019): move `p` off its surface along the normal `n` (pointing to the side the
+/// new ray leaves from) by a fixed number of ulps of each coordinate (scale-aware: the error of
+/// a computed hit point grows with |p|), or by a small absolute step near the origin where ulps
+/// vanish. Constants as in the chapter: origin 1/32, float scale 1/65536, int scale 256.
+#[inline(always)]
+pub fn offset_ray_origin(p: V3, n: V3) -> V3 {
+    #[inline(always)]
+    fn one(p: Vf, n: Vf) -> Vf {
+        let of_i = (Vf::splat(256.0) * n).trunc_int();
+        let neg = u_as_i(mask_u(p.simd_lt(Vf::splat(0.0))));
+        // Step the bits away from zero in the direction of n: -of_i for negative p.
+        let step = (neg & -of_i) | (!neg & of_i);
+        let p_i = f_from_bits(i_as_u(u_as_i(to_bits(p)) + step));
+        let near = p.abs().simd_lt(Vf::splat(1.0 / 32.0));
+        near.select(n.mul_add(Vf::splat(1.0 / 65536.0), p), p_i)
+    }
+    V3::new(one(p.x, n.x), one(p.y, n.y), one(p.z, n.z))
+}
+
+/// Add `c` to the slot radiance of each lane in `m` (lanes in slot order of one path each, so
+/// per path the additions happen in bounce order).
+#[inline(always)]
+fn add_radiance(paths: &mut PathState, slot: Vu, m: Vb, c: V3) {
+    let mut bits = m.to_bitmask();
+    let (s, r, g, b) = (
+        slot.as_array(),
+        c.x.as_array(),
+        c.y.as_array(),
+        c.z.as_array(),
+    );
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let k = s[i] as usize;
+        paths.lr[k] += r[i];
+        paths.lg[k] += g[i];
+        paths.lb[k] += b[i];
+    }
+}
+
+fn vmax3(v: V3) -> Vf {
+    v.x.max(v.y).max(v.z)
+}
+
+fn vmul(a: V3, b: V3) -> V3 {
+    V3::new(a.x * b.x, a.y * b.y, a.z * b.z)
+}
+
+fn normalize(v: V3) -> V3 {
+    v * (Vf::splat(1.0) / v.length_squared().sqrt())
+}
+
+/// What shading did, in lanes (summed into the stage statistics): proof of which kernels
+/// ran.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ShadeCounts {
+    /// Surface hits per material kind (tables::MAT_*).
+    pub by_material: [u64; 6],
+    /// Hits on analytic shapes (their normals evaluated).
+    pub analytic: u64,
+    /// Hits on smooth triangles (normals interpolated).
+    pub smooth: u64,
+    /// Light samples taken.
+    pub light_samples: u64,
+    /// Misses that looked up the background.
+    pub background: u64,
+}
+
+impl ShadeCounts {
+    pub fn merge(&mut self, o: &ShadeCounts) {
+        for (a, b) in self.by_material.iter_mut().zip(o.by_material) {
+            *a += b;
+        }
+        self.analytic += o.analytic;
+        self.smooth += o.smooth;
+        self.light_samples += o.light_samples;
+        self.background += o.background;
+    }
+}
+
+/// The queues one shading pass reads and writes.
+pub struct ShadeIo<'a> {
+    /// The rays just traced, their hits, and the path rows that travel with them.
+    pub rays: &'a RayQueue,
+    pub hits: &'a HitQueue,
+    pub rows: &'a PathRows,
+    /// Radiance by slot (emitter hits and misses add here).
+    pub paths: &'a mut PathState,
+    /// Row i: the continuation of ray i (`path = NO_PATH` if the path ended) and its path row.
+    pub next: &'a mut RayQueue,
+    pub next_rows: &'a mut PathRows,
+    /// Row i: a light-sample ray from ray i's hit and its contribution (`path = NO_PATH` if
+    /// none).
+    pub shadow: &'a mut ShadowQueue,
+    pub counts: &'a mut ShadeCounts,
+}
+
+/// The background radiance seen along unit directions d.
+#[inline(always)]
+fn background(b: &Background, d: &V3) -> V3 {
+    match *b {
+        Background::Constant(c) => V3::splat(c),
+        Background::Gradient { top, bottom } => {
+            let s = (d.y + Vf::splat(1.0)) * Vf::splat(0.5);
+            let (t, b) = (V3::splat(top), V3::splat(bottom));
+            (t - b).mul_add(s, b)
+        }
+    }
+}
+
+/// The surface data of LANES hits: geometric normal (front side), shading normal, material
+/// index, light index, and the hit point. Triangles read their record and (if smooth)
+/// interpolate vertex normals with the hit's barycentrics; analytic shapes evaluate their
+/// normal and point in local space (`AnalyticSet::surface1`).
+struct Surfaces {
+    ng: V3,
+    ns: V3,
+    material: Vu,
+    light: Vu,
+    p: V3,
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn surfaces(
+    t: &ShadeTables,
+    prim: Vu,
+    hit: Vb,
+    o: &V3,
+    d: &V3,
+    tt: Vf,
+    hits: &HitQueue,
+    base: usize,
+    counts: &mut ShadeCounts,
+) -> Surfaces {
+    let p_ray = d.mul_add(tt, *o);
+    let idx = mask_u(hit).select(prim, Vu::splat(0));
+    let idx = idx.as_array();
+    let mut a = [[0.0f32; LANES]; 9];
+    let mut mat = [0u32; LANES];
+    let mut light = [0u32; LANES];
+    let mut flags = [0u32; LANES];
+    let table: &[PrimRow] = &t.prims;
+    for (i, &k) in idx.iter().enumerate() {
+        let s = &table[k as usize];
+        for (row, &x) in a.iter_mut().zip(&s.normal) {
+            row[i] = x;
+        }
+        mat[i] = s.material;
+        light[i] = s.light;
+        flags[i] = s.flags;
+    }
+    let hit_bits = hit.to_bitmask();
+    let f = &t.features;
+    if f.analytic {
+        let (ox, oy, oz) = (o.x.as_array(), o.y.as_array(), o.z.as_array());
+        let (dx, dy, dz) = (d.x.as_array(), d.y.as_array(), d.z.as_array());
+        let ta = tt.as_array();
+        let set = t.analytic.as_ref().expect("analytic features imply a set");
+        for i in 0..LANES {
+            if hit_bits & (1 << i) != 0 && flags[i] & PRIM_ANALYTIC != 0 {
+                let k = idx[i] - t.analytic_base;
+                let part = hits.u[base + i] as u32;
+                let (n, p) =
+                    set.surface1(k, [ox[i], oy[i], oz[i]], [dx[i], dy[i], dz[i]], ta[i], part);
+                for c in 0..3 {
+                    a[c][i] = n[c];
+                    a[3 + c][i] = p[c];
+                }
+                flags[i] |= 1 << 8;
+                counts.analytic += 1;
+            }
+        }
+    }
+    let ng = V3::new(Vf::new(a[0]), Vf::new(a[1]), Vf::new(a[2]));
+    let analytic_lanes = mask_f(Vu::new(flags) & Vu::splat(1 << 8)).to_bitmask();
+    let p = if analytic_lanes != 0 {
+        let m = mask_f(Vu::new(flags) & Vu::splat(1 << 8));
+        V3::select(
+            m,
+            V3::new(Vf::new(a[3]), Vf::new(a[4]), Vf::new(a[5])),
+            p_ray,
+        )
+    } else {
+        p_ray
+    };
+    let mut ns = ng;
+    if f.smooth_normals {
+        let sm = hit & mask_f(Vu::new(flags) & Vu::splat(PRIM_SMOOTH));
+        let bits = sm.to_bitmask();
+        if bits != 0 {
+            let mut nn = [[0.0f32; LANES]; 3];
+            let (u, v) = (load(&hits.u[base..]), load(&hits.v[base..]));
+            let (ua, va) = (u.as_array(), v.as_array());
+            for i in 0..LANES {
+                if bits & (1 << i) != 0 {
+                    let vn = &t.vertex_normals[idx[i] as usize];
+                    let (b1, b2) = (ua[i], va[i]);
+                    let b0 = 1.0 - b1 - b2;
+                    for c in 0..3 {
+                        nn[c][i] = b0 * vn[0][c] + b1 * vn[1][c] + b2 * vn[2][c];
+                    }
+                    counts.smooth += 1;
+                }
+            }
+            let interp = normalize(V3::new(Vf::new(nn[0]), Vf::new(nn[1]), Vf::new(nn[2])));
+            ns = V3::select(sm, interp, ns);
+        }
+    }
+    Surfaces {
+        ng,
+        ns,
+        material: Vu::new(mat),
+        light: Vu::new(light),
+        p,
+    }
+}
+
+/// Shade every row of `rays`/`hits`, LANES rows at a time over contiguous columns: add the
+/// emission seen (MIS-weighted) to the slot radiance, and write row i of `next`/`next_rows`
+/// and of `shadow`.
+pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
+    let ShadeIo {
+        rays,
+        hits,
+        rows,
+        paths,
+        next,
+        next_rows,
+        shadow,
+        counts,
+    } = io;
+    let n = rays.len();
+    next.set_len(n);
+    next_rows.set_len(n);
+    shadow.set_len(n);
+    let f = tables.features;
+    let zero = Vf::splat(0.0);
+    let one = Vf::splat(1.0);
+    let nee = f.nee();
+    let have_prims = !tables.prims.is_empty();
+    let no_path = Vu::splat(NO_PATH);
+    for base in (0..n).step_by(LANES) {
+        let slot = load_u(&rays.path[base..]);
+        let active = mask_f(slot.simd_ne(no_path))
+            & mask_f(lane_index().simd_lt(Vu::splat((n - base) as u32)));
+        let prim = load_u(&hits.prim[base..]);
+        let hit = active & mask_f(prim.simd_ne(Vu::splat(NO_HIT)));
+
+        let thr = V3::new(
+            load(&rows.tr[base..]),
+            load(&rows.tg[base..]),
+            load(&rows.tb[base..]),
+        );
+        let depth = load_u(&rows.depth[base..]);
+        let last_pdf = load(&rows.last_pdf[base..]);
+        let prefix = load_u(&rows.rng[base..]);
+        let bounce = depth + Vu::splat(1);
+        let o = V3::new(
+            load(&rays.ox[base..]),
+            load(&rays.oy[base..]),
+            load(&rays.oz[base..]),
+        );
+        let d = V3::new(
+            load(&rays.dx[base..]),
+            load(&rays.dy[base..]),
+            load(&rays.dz[base..]),
+        );
+
+        // Misses see the background (not light-sampled, so full weight).
+        let miss = active & !hit;
+        if f.background && miss.to_bitmask() != 0 {
+            counts.background += miss.to_bitmask().count_ones() as u64;
+            add_radiance(
+                paths,
+                slot,
+                miss,
+                vmul(thr, background(&tables.background, &d)),
+            );
+        }
+        if !have_prims || hit.to_bitmask() == 0 {
+            store_u(&mut next.path[base..], no_path);
+            store_u(&mut shadow.rays.path[base..], no_path);
+            continue;
+        }
+
+        let t = hit.select(load(&hits.t[base..]), zero);
+        let s = surfaces(tables, prim, hit, &o, &d, t, hits, base, counts);
+        let mat: Mats = gather_materials(&tables.materials, s.material, hit);
+        for (k, c) in counts.by_material.iter_mut().enumerate() {
+            *c += mat.is(k as u32, hit).to_bitmask().count_ones() as u64;
+        }
+        let cos_o = -d.dot(s.ng);
+        let front = hit & cos_o.simd_gt(zero);
+        let dielectric = if f.dielectric {
+            mat.is(MAT_DIELECTRIC, hit)
+        } else {
+            mask_none()
+        };
+        // Two-sided (non-dielectric) surfaces turn their normals to the ray.
+        let flip = hit & !front & mat.two_sided & !dielectric;
+        let ng = V3::select(flip, -s.ng, s.ng);
+        let ns = V3::select(flip, -s.ns, s.ns);
+        let surface = front | flip | dielectric;
+
+        // Emission seen by this ray, MIS-weighted against the light sample of the previous
+        // vertex (t = distance: ray directions are unit length).
+        if f.emission {
+            let emissive = front & vmax3(mat.emission).simd_gt(zero);
+            if emissive.to_bitmask() != 0 {
+                let w = if nee {
+                    let pl = emitter_pdf(tables, s.light, &o, &s.p, t, cos_o, emissive);
+                    let pb2 = last_pdf * last_pdf;
+                    (last_pdf.simd_eq(zero) | pl.simd_eq(zero)).select(one, pb2 / (pb2 + pl * pl))
+                } else {
+                    one
+                };
+                add_radiance(paths, slot, emissive, vmul(thr, mat.emission) * w);
+            }
+        }
+
+        let mut cont = surface & !mat.is(MAT_BLACK, hit);
+        if params.max_depth != u32::MAX {
+            cont &= mask_f(bounce.simd_lt(Vu::splat(params.max_depth)));
+        }
+        let hb = hash_step_lanes(prefix, bounce);
+        // The shading frame (normal = +z) and the outgoing direction in it.
+        let (t1, t2) = onb(&ns);
+        let wo_w = -d;
+        let wo = V3::new(wo_w.dot(t1), wo_w.dot(t2), wo_w.dot(ns));
+
+        // Next-event estimation for non-delta materials.
+        let mut shadow_ok = mask_none();
+        let sampled = cont & !mat.delta(&f, cont);
+        if nee && sampled.to_bitmask() != 0 {
+            let u0 = uniform_dim_lanes(hb, DIM_LIGHT_PICK);
+            let u1 = uniform_dim_lanes(hb, DIM_LIGHT_U);
+            let u2 = uniform_dim_lanes(hb, DIM_LIGHT_V);
+            let lp = pick_lights(tables, u0);
+            let ls = sample_lights(tables, &lp, &s.p, u1, u2, sampled);
+            counts.light_samples += sampled.to_bitmask().count_ones() as u64;
+            let wi = V3::new(ls.wi.dot(t1), ls.wi.dot(t2), ls.wi.dot(ns));
+            let (fc, pb) = materials::eval(&f, &mat, &wo, &wi, sampled);
+            // The geometric side must agree with the shading side (no light leaks through
+            // interpolated normals).
+            let ok = sampled & ls.valid & ng.dot(ls.wi).simd_gt(zero) & wi.z.simd_gt(zero);
+            let pl = ls.pdf;
+            let mis = ls.delta.select(one, pl * pl / (pl * pl + pb * pb));
+            let scale = mis / pl;
+            let c = vmul(vmul(thr, fc), ls.li) * scale;
+            let po = offset_ray_origin(s.p, ng);
+            // The segment ends just in front of the light (its own offset point), so t = 1
+            // is before the light's surface: anything hit in (0, 1) is a real blocker.
+            let qo = V3::select(ls.delta, ls.q, offset_ray_origin(ls.q, ls.nl));
+            let sd = qo - po;
+            shadow_ok = ok & vmax3(c).simd_gt(zero);
+            let sp = mask_u(shadow_ok).select(slot, no_path);
+            let sr = &mut shadow.rays;
+            store(&mut sr.ox[base..], po.x);
+            store(&mut sr.oy[base..], po.y);
+            store(&mut sr.oz[base..], po.z);
+            store(&mut sr.dx[base..], sd.x);
+            store(&mut sr.dy[base..], sd.y);
+            store(&mut sr.dz[base..], sd.z);
+            store(&mut sr.tmin[base..], zero);
+            store(&mut sr.tmax[base..], shadow_ok.select(one, Vf::splat(-1.0)));
+            store_u(&mut sr.path[base..], sp);
+            store(&mut shadow.payload.cr[base..], c.x);
+            store(&mut shadow.payload.cg[base..], c.y);
+            store(&mut shadow.payload.cb[base..], c.z);
+        }
+        if shadow_ok.to_bitmask() == 0 {
+            store_u(&mut shadow.rays.path[base..], no_path);
+        }
+
+        // BSDF sample, then Russian roulette.
+        let u = [
+            uniform_dim_lanes(hb, DIM_BSDF_LOBE),
+            uniform_dim_lanes(hb, DIM_BSDF_U),
+            uniform_dim_lanes(hb, DIM_BSDF_V),
+        ];
+        let bs = materials::sample(&f, &mat, &wo, u, cont);
+        let wi = local_to_world(&bs.wi, &t1, &t2, &ns);
+        // The new direction must leave on the geometric side the sample meant: the side of
+        // wo for reflection, the other one for transmission.
+        let side = ng.dot(wi) * ng.dot(wo_w);
+        let same = side.simd_gt(zero);
+        let through = side.simd_lt(zero);
+        let mut alive = bs.valid & bs.transmitted.select(through, same);
+        let mut thr_new = vmul(thr, bs.weight);
+        let rr_on = mask_f(bounce.simd_ge(Vu::splat(params.rr_depth)));
+        if (rr_on & alive).to_bitmask() != 0 {
+            let q = vmax3(thr_new).min(Vf::splat(0.95));
+            let u5 = uniform_dim_lanes(hb, DIM_RR);
+            alive &= !rr_on | u5.simd_lt(q);
+            let inv_q = rr_on.select(one / q, one);
+            thr_new = thr_new * inv_q;
+        }
+        alive &= vmax3(thr_new).simd_gt(zero);
+        // Leave from the side wi goes to.
+        let off_n = V3::select(ng.dot(wi).simd_lt(zero), -ng, ng);
+        let po = offset_ray_origin(s.p, off_n);
+        store(&mut next.ox[base..], po.x);
+        store(&mut next.oy[base..], po.y);
+        store(&mut next.oz[base..], po.z);
+        store(&mut next.dx[base..], wi.x);
+        store(&mut next.dy[base..], wi.y);
+        store(&mut next.dz[base..], wi.z);
+        store(&mut next.tmin[base..], zero);
+        store(
+            &mut next.tmax[base..],
+            alive.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
+        );
+        store_u(&mut next.path[base..], mask_u(alive).select(slot, no_path));
+        store(&mut next_rows.tr[base..], thr_new.x);
+        store(&mut next_rows.tg[base..], thr_new.y);
+        store(&mut next_rows.tb[base..], thr_new.z);
+        store_u(&mut next_rows.depth[base..], bounce);
+        store(&mut next_rows.last_pdf[base..], bs.pdf);
+        store_u(&mut next_rows.rng[base..], prefix);
+    }
+    next.set_len(n);
+    next_rows.set_len(n);
+    shadow.set_len(n);
+}

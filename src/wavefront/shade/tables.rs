@@ -1,0 +1,225 @@
+//! The read-only tables shading gathers from, built once per render from the world: one record
+//! per primitive (geometric normal, material, light), one per material, one per light. Records
+//! are small and flat so a lane's lookup touches one cache line.
+
+use crate::accel::analytic::AnalyticSet;
+use crate::render::desc::{Background, MaterialKind};
+use crate::render::world::{Features, LightKind, World, NO_LIGHT};
+
+/// Material kinds as the lanes carry them.
+pub const MAT_DIFFUSE: u32 = 0;
+pub const MAT_PHONG: u32 = 1;
+pub const MAT_MIRROR: u32 = 2;
+pub const MAT_DIELECTRIC: u32 = 3;
+pub const MAT_GLOSSY: u32 = 4;
+/// Black: emits (if it does) and ends the path.
+pub const MAT_BLACK: u32 = 5;
+
+/// Light kinds as the lanes carry them.
+pub const LIGHT_TRIANGLE: u32 = 0;
+pub const LIGHT_SPHERE: u32 = 1;
+pub const LIGHT_DISK: u32 = 2;
+pub const LIGHT_POINT: u32 = 3;
+
+/// Set in `PrimRow::flags` for analytic shapes.
+pub const PRIM_ANALYTIC: u32 = 1;
+/// Set for triangles with vertex normals.
+pub const PRIM_SMOOTH: u32 = 2;
+
+/// What shading needs of one primitive.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PrimRow {
+    /// Unit geometric normal (front side) of a triangle; unused for analytic shapes (their
+    /// normal depends on the hit point).
+    pub normal: [f32; 3],
+    pub material: u32,
+    /// Index into the light table, or NO_LIGHT.
+    pub light: u32,
+    pub flags: u32,
+}
+
+/// One material, flattened: `a` is the diffuse reflectance (diffuse), k_d (phong), the
+/// reflectance (mirror) or F0 (glossy); `b` is k_s (phong); `s` the exponent (phong), α
+/// (glossy) or η_inside/η_outside (dielectric).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MaterialRow {
+    pub kind: u32,
+    pub two_sided: u32,
+    pub a: [f32; 3],
+    pub b: [f32; 3],
+    pub s: f32,
+    pub emission: [f32; 3],
+}
+
+/// One light: `p` is the triangle's corner, the sphere's or disk's centre, or the point
+/// light's position; `u`, `v` the triangle's edges or the disk's axes; `n` the unit normal
+/// (triangle, disk); `le` radiance (intensity for point lights).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LightRow {
+    pub kind: u32,
+    pub p: [f32; 3],
+    pub u: [f32; 3],
+    pub v: [f32; 3],
+    pub n: [f32; 3],
+    pub le: [f32; 3],
+    pub radius: f32,
+    pub inv_area: f32,
+    /// Probability that light sampling picks this light.
+    pub pick: f32,
+}
+
+pub struct ShadeTables {
+    pub prims: Vec<PrimRow>,
+    pub materials: Vec<MaterialRow>,
+    /// Per triangle: its three unit vertex normals (only when some triangle is smooth).
+    pub vertex_normals: Vec<[[f32; 3]; 3]>,
+    /// The analytic shapes (for their normals), primitive id = `analytic_base + k`.
+    pub analytic: Option<AnalyticSet>,
+    pub analytic_base: u32,
+    pub lights: Vec<LightRow>,
+    pub light_cdf: Vec<f32>,
+    pub background: Background,
+    pub features: Features,
+}
+
+impl ShadeTables {
+    pub fn new(w: &World) -> Self {
+        let nt = w.triangles.len();
+        let mut prims: Vec<PrimRow> = (0..nt)
+            .map(|p| PrimRow {
+                normal: w.normal[p],
+                material: w.tri_material[p],
+                light: w.prim_light[p],
+                flags: if w.tri_smooth[p] { PRIM_SMOOTH } else { 0 },
+            })
+            .collect();
+        prims.extend(w.analytic.iter().enumerate().map(|(k, a)| PrimRow {
+            normal: [0.0; 3],
+            material: a.material,
+            light: w.prim_light[nt + k],
+            flags: PRIM_ANALYTIC,
+        }));
+        let materials = w
+            .materials
+            .iter()
+            .map(|m| {
+                let mut r = MaterialRow {
+                    emission: m.emission,
+                    two_sided: m.two_sided as u32,
+                    ..Default::default()
+                };
+                match m.kind {
+                    MaterialKind::Diffuse { reflectance } => {
+                        r.kind = MAT_DIFFUSE;
+                        r.a = reflectance;
+                    }
+                    MaterialKind::Phong {
+                        diffuse,
+                        specular,
+                        exponent,
+                        ..
+                    } => {
+                        r.kind = MAT_PHONG;
+                        r.a = diffuse;
+                        r.b = specular;
+                        r.s = exponent;
+                    }
+                    MaterialKind::Mirror { reflectance } => {
+                        r.kind = MAT_MIRROR;
+                        r.a = reflectance;
+                    }
+                    MaterialKind::Dielectric { ior, ext_ior } => {
+                        r.kind = MAT_DIELECTRIC;
+                        r.s = ior / ext_ior;
+                    }
+                    MaterialKind::Glossy {
+                        reflectance,
+                        roughness,
+                    } => {
+                        r.kind = MAT_GLOSSY;
+                        r.a = reflectance;
+                        r.s = roughness;
+                    }
+                    MaterialKind::Emissive => r.kind = MAT_BLACK,
+                }
+                r
+            })
+            .collect();
+        let vertex_normals = if w.features.smooth_normals {
+            w.triangles
+                .iter()
+                .map(|t| t.map(|i| w.vertex_normals[i as usize]))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let analytic = (!w.analytic.is_empty()).then(|| {
+            crate::wavefront::intersect::analytic_set(w)
+                .expect("the world validated its analytic shapes")
+        });
+        let lights = w
+            .lights
+            .iter()
+            .map(|l| {
+                let mut r = LightRow {
+                    le: l.radiance,
+                    pick: l.pick as f32,
+                    inv_area: if l.area > 0.0 {
+                        (1.0 / l.area) as f32
+                    } else {
+                        0.0
+                    },
+                    ..Default::default()
+                };
+                match l.kind {
+                    LightKind::Triangle { prim } => {
+                        let p = prim as usize;
+                        r.kind = LIGHT_TRIANGLE;
+                        r.p = w.p0[p];
+                        r.u = w.e1[p];
+                        r.v = w.e2[p];
+                        r.n = w.normal[p];
+                    }
+                    LightKind::Sphere { center, radius, .. } => {
+                        r.kind = LIGHT_SPHERE;
+                        r.p = center;
+                        r.radius = radius;
+                    }
+                    LightKind::Disk {
+                        center,
+                        axis_u,
+                        axis_v,
+                        normal,
+                        ..
+                    } => {
+                        r.kind = LIGHT_DISK;
+                        r.p = center;
+                        r.u = axis_u;
+                        r.v = axis_v;
+                        r.n = normal;
+                    }
+                    LightKind::Point { position } => {
+                        r.kind = LIGHT_POINT;
+                        r.p = position;
+                    }
+                }
+                r
+            })
+            .collect();
+        debug_assert!(w
+            .prim_light
+            .iter()
+            .all(|&l| l == NO_LIGHT || (l as usize) < w.lights.len()));
+        Self {
+            prims,
+            materials,
+            vertex_normals,
+            analytic,
+            analytic_base: nt as u32,
+            lights,
+            light_cdf: w.light_cdf.clone(),
+            background: w.background,
+            features: w.features,
+        }
+    }
+}
