@@ -137,12 +137,14 @@ pub enum LightKind {
     Point { position: [f32; 3] },
 }
 
-/// One light: its kind, radiance (intensity for point lights), area (0 for points) and the
-/// probability that light sampling picks it.
+/// One light: its kind, radiance (intensity for point lights), area (0 for points), whether
+/// it emits from both sides (its material is two-sided), and the probability that light
+/// sampling picks it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Light {
     pub kind: LightKind,
     pub radiance: [f32; 3],
+    pub two_sided: bool,
     pub area: f64,
     pub pick: f64,
 }
@@ -522,6 +524,7 @@ impl World {
                 self.lights.push(Light {
                     kind: LightKind::Triangle { prim: i as u32 },
                     radiance: m.emission,
+                    two_sided: m.two_sided,
                     area: self.area[i],
                     pick: std::f64::consts::PI * self.area[i] * mean(m.emission),
                 });
@@ -573,6 +576,7 @@ impl World {
                 self.lights.push(Light {
                     kind,
                     radiance: m.emission,
+                    two_sided: m.two_sided,
                     area,
                     pick: std::f64::consts::PI * area * mean(m.emission),
                 });
@@ -592,6 +596,7 @@ impl World {
                     position: v32(p.position),
                 },
                 radiance: p.intensity,
+                two_sided: false,
                 area: 0.0,
                 pick: 4.0 * std::f64::consts::PI * mean(p.intensity),
             });

@@ -8,7 +8,7 @@
 use super::tables::{LightRow, ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE};
 use crate::render::world::NO_LIGHT;
 use luch_kernels::emitters::{
-    concentric_disk, sphere_light_pdf_at, sphere_light_sample, triangle_point,
+    concentric_disk, sphere_light_in_shell, sphere_light_pdf, sphere_light_sample, triangle_point,
 };
 use luch_kernels::lanes::V3;
 use luch_kernels::simd::{mask_f, mask_u, Vb, Vf, Vu, LANES};
@@ -29,6 +29,7 @@ pub struct Lights {
     pub radius: Vf,
     pub inv_area: Vf,
     pub pick: Vf,
+    pub two_sided: Vb,
 }
 
 impl Lights {
@@ -43,6 +44,7 @@ impl Lights {
             radius: Vf::splat(l.radius),
             inv_area: Vf::splat(l.inv_area),
             pick: Vf::splat(l.pick),
+            two_sided: mask_f(Vu::splat(l.two_sided)),
         }
     }
 
@@ -57,6 +59,7 @@ impl Lights {
             radius: m.select(a.radius, b.radius),
             inv_area: m.select(a.inv_area, b.inv_area),
             pick: m.select(a.pick, b.pick),
+            two_sided: m.select(a.two_sided, b.two_sided),
         }
     }
 
@@ -71,9 +74,11 @@ pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
     let idx = mask_u(m).select(idx, Vu::splat(0));
     let mut f = [[0.0f32; LANES]; 18];
     let mut kind = [0u32; LANES];
+    let mut two = [0u32; LANES];
     for (i, &k) in idx.as_array().iter().enumerate() {
         let l = &t[k as usize];
         kind[i] = l.kind;
+        two[i] = l.two_sided;
         for (j, v) in [l.p, l.u, l.v, l.n, l.le].iter().enumerate() {
             for c in 0..3 {
                 f[3 * j + c][i] = v[c];
@@ -94,6 +99,7 @@ pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
         radius: Vf::new(f[15]),
         inv_area: Vf::new(f[16]),
         pick: Vf::new(f[17]),
+        two_sided: mask_f(Vu::new(two)),
     }
 }
 
@@ -158,7 +164,9 @@ pub fn sample_lights(t: &ShadeTables, l: &Lights, p: &V3, u1: Vf, u2: Vf, m: Vb)
     let w = q - *p;
     let mut dist2 = w.length_squared();
     let mut wi = w * (Vf::splat(1.0) / dist2.sqrt());
+    // Two-sided emitters light both sides.
     let cos_l = -nl.dot(wi);
+    let cos_l = l.two_sided.select(cos_l.abs(), cos_l);
     // Area pdf 1/A → solid angle: d² / (cos θ_l · A).
     let mut pdf = l.pick * l.inv_area * dist2 / cos_l;
     let mut valid = m & cos_l.simd_gt(zero) & dist2.simd_gt(zero);
@@ -170,12 +178,26 @@ pub fn sample_lights(t: &ShadeTables, l: &Lights, p: &V3, u1: Vf, u2: Vf, m: Vb)
             let s = sphere_light_sample(p, &l.p, l.radius, u1, u2);
             let w = s.point - *p;
             let d2 = w.length_squared();
+            let wi_s = w * (Vf::splat(1.0) / d2.sqrt());
+            // The kernel's `valid` means "faces p" for points outside the sphere (its cone
+            // samples always do). Decided here instead, for both kinds of emitter: a one-sided
+            // sphere emits outward (the point's outward normal must face p), a two-sided one
+            // both ways; whether the sphere itself blocks the segment is the shadow ray's job.
+            // (p on the sphere's surface is common: a shading point on the emitter itself.)
+            let faces = (-s.normal.dot(wi_s)).simd_gt(zero);
+            let lit = l.two_sided | faces;
             q = V3::select(k, s.point, q);
             nl = V3::select(k, s.normal, nl);
             dist2 = k.select(d2, dist2);
-            wi = V3::select(k, w * (Vf::splat(1.0) / d2.sqrt()), wi);
-            pdf = k.select(l.pick * s.pdf, pdf);
-            valid = k.select(s.valid & d2.simd_gt(zero) & s.pdf.simd_gt(zero), valid);
+            wi = V3::select(k, wi_s, wi);
+            // Inside or on the sphere (the shell), the kernel samples uniformly by area but
+            // zeroes the pdf of points that do not face p; a two-sided emitter needs the pdf
+            // of every point: d² / (|cos θ_q| A), as `emitter_pdf` computes it for hits.
+            let shell = sphere_light_in_shell(p, &l.p, l.radius);
+            let pa = l.inv_area * d2 / s.normal.dot(wi_s).abs();
+            let ps = shell.select(pa, s.pdf);
+            pdf = k.select(l.pick * ps, pdf);
+            valid = k.select(lit & d2.simd_gt(zero) & ps.simd_gt(zero), valid);
         }
     }
     if f.point_lights {
@@ -206,20 +228,25 @@ pub fn sample_lights(t: &ShadeTables, l: &Lights, p: &V3, u1: Vf, u2: Vf, m: Vb)
 }
 
 /// Light-sampling pdf (solid angle, pick included) of reaching the emitter hit by a ray from
-/// `o` at distance `t` (hit point `p`) with cosine `cos_o` at the emitter, for lanes `m` whose primitive is
+/// `o` at distance `t` with cosine `cos_o` at the emitter, for lanes `m` whose primitive is
 /// light `light` (NO_LIGHT: not light-sampled, pdf 0 → full MIS weight).
-pub fn emitter_pdf(tables: &ShadeTables, light: Vu, o: &V3, p: &V3, t: Vf, cos_o: Vf, m: Vb) -> Vf {
+pub fn emitter_pdf(tables: &ShadeTables, light: Vu, o: &V3, t: Vf, cos_o: Vf, m: Vb) -> Vf {
     let sampled = m & mask_f(light.simd_ne(Vu::splat(NO_LIGHT)));
     if sampled.to_bitmask() == 0 {
         return Vf::splat(0.0);
     }
     let l = gather_lights(&tables.lights, light, sampled);
-    let mut pdf = l.pick * l.inv_area * t * t / cos_o;
+    let mut pdf = l.pick * l.inv_area * t * t / cos_o.abs();
     if tables.features.sphere_lights {
         let k = sampled & l.is(LIGHT_SPHERE);
         if k.to_bitmask() != 0 {
-            // The pdf at the hit point p: also right when o is inside the sphere.
-            pdf = k.select(l.pick * sphere_light_pdf_at(o, &l.p, l.radius, p), pdf);
+            // From the shell (o inside or on the sphere) sampling was by area (the pdf above);
+            // from outside, uniform in the cone.
+            let shell = sphere_light_in_shell(o, &l.p, l.radius);
+            pdf = k.select(
+                shell.select(pdf, l.pick * sphere_light_pdf(o, &l.p, l.radius)),
+                pdf,
+            );
         }
     }
     sampled.select(pdf, Vf::splat(0.0))

@@ -377,10 +377,11 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         // Emission seen by this ray, MIS-weighted against the light sample of the previous
         // vertex (t = distance: ray directions are unit length).
         if f.emission {
-            let emissive = front & vmax3(mat.emission).simd_gt(zero);
+            // Front side only, unless the material is two-sided.
+            let emissive = (front | (hit & mat.two_sided)) & vmax3(mat.emission).simd_gt(zero);
             if emissive.to_bitmask() != 0 {
                 let w = if nee {
-                    let pl = emitter_pdf(tables, s.light, &o, &s.p, t, cos_o, emissive);
+                    let pl = emitter_pdf(tables, s.light, &o, t, cos_o, emissive);
                     let pb2 = last_pdf * last_pdf;
                     (last_pdf.simd_eq(zero) | pl.simd_eq(zero)).select(one, pb2 / (pb2 + pl * pl))
                 } else {
@@ -422,7 +423,10 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             let po = offset_ray_origin(s.p, ng);
             // The segment ends just in front of the light (its own offset point), so t = 1
             // is before the light's surface: anything hit in (0, 1) is a real blocker.
-            let qo = V3::select(ls.delta, ls.q, offset_ray_origin(ls.q, ls.nl));
+            // Offset q towards p's side of the light (for a sphere lit from inside, the side
+            // opposite its outward normal).
+            let nq = V3::select(ls.nl.dot(ls.wi).simd_gt(zero), -ls.nl, ls.nl);
+            let qo = V3::select(ls.delta, ls.q, offset_ray_origin(ls.q, nq));
             let sd = qo - po;
             shadow_ok = ok & vmax3(c).simd_gt(zero);
             let sp = mask_u(shadow_ok).select(slot, no_path);

@@ -38,7 +38,8 @@ pub struct PrimRow {
     pub flags: u32,
 }
 
-/// One material, flattened: `a` is the diffuse reflectance (diffuse), k_d (phong), the
+/// One material, flattened (`two_sided`: all bits set when the material reflects and emits
+/// from both sides): `a` is the diffuse reflectance (diffuse), k_d (phong), the
 /// reflectance (mirror) or F0 (glossy); `b` is k_s (phong); `s` the exponent (phong), α
 /// (glossy) or η_inside/η_outside (dielectric).
 #[derive(Clone, Copy, Debug, Default)]
@@ -63,6 +64,8 @@ pub struct LightRow {
     pub n: [f32; 3],
     pub le: [f32; 3],
     pub radius: f32,
+    /// Emits from both sides (all bits set) or the front only (0).
+    pub two_sided: u32,
     pub inv_area: f32,
     /// Probability that light sampling picks this light.
     pub pick: f32,
@@ -163,6 +166,7 @@ impl ShadeTables {
             .map(|l| {
                 let mut r = LightRow {
                     le: l.radiance,
+                    two_sided: (l.two_sided as u32).wrapping_neg(),
                     pick: l.pick as f32,
                     inv_area: if l.area > 0.0 {
                         (1.0 / l.area) as f32
