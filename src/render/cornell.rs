@@ -7,6 +7,10 @@
 // compiler's, to nearest).
 #![allow(clippy::excessive_precision)]
 
+use super::desc::{
+    Affine, Background, CameraDesc, FilmDesc, Geometry, IntegratorDesc, MaterialDesc, MaterialKind,
+    SceneDesc, ShapeDesc,
+};
 use super::world::{Camera, Material, Shape, World};
 
 /// One part of the box: (name, vertices, triangles, material id, the file's face normals).
@@ -94,6 +98,58 @@ pub fn world() -> World {
     w.rr_depth = 5;
     w.background = [0.0; 3];
     w
+}
+
+/// The Cornell box as a scene description: the same parts, materials (names white, green, red,
+/// light: the light also reflects as white diffuse), camera and settings as `world()`; each
+/// part is one flat-shaded `Triangles` shape in world space.
+pub fn desc() -> SceneDesc {
+    let diffuse = |name: &str, reflectance, emission| MaterialDesc {
+        name: name.to_string(),
+        kind: MaterialKind::Diffuse { reflectance },
+        emission,
+        two_sided: false,
+    };
+    let materials = vec![
+        diffuse("white", WHITE, [0.0; 3]),
+        diffuse("green", GREEN, [0.0; 3]),
+        diffuse("red", RED, [0.0; 3]),
+        diffuse("light", WHITE, LIGHT_RADIANCE),
+    ];
+    let shapes = parts()
+        .iter()
+        .map(|&(name, vertices, triangles, material, _)| ShapeDesc {
+            name: name.to_string(),
+            material,
+            geometry: Geometry::Triangles {
+                positions: vertices.to_vec(),
+                triangles: triangles.to_vec(),
+                normals: None,
+                source: "builtin:cornell".to_string(),
+            },
+            to_world: Affine::IDENTITY,
+        })
+        .collect();
+    SceneDesc {
+        source: "builtin:cornell".to_string(),
+        base_dir: std::path::PathBuf::from("."),
+        film: FilmDesc {
+            spp: 16,
+            ..FilmDesc::default()
+        },
+        integrator: IntegratorDesc::default(),
+        camera: CameraDesc {
+            eye: [0.0, 0.0, 3.9],
+            look_at: [0.0; 3],
+            up: [0.0, 1.0, 0.0],
+            fov_y_deg: 39.3077,
+            lens: None,
+        },
+        background: Background::Constant([0.0; 3]),
+        materials,
+        shapes,
+        point_lights: Vec::new(),
+    }
 }
 
 const FLOOR_V: [[f32; 3]; 4] = [

@@ -3,6 +3,7 @@
 pub mod cornell;
 pub mod desc;
 pub mod scene_file;
+pub mod toml;
 pub mod world;
 
 pub use world::World;

@@ -1,5 +1,9 @@
-//! A minimal scene-file loader: `key = value` lines (a TOML subset: integers, quoted strings,
-//! `#` comments), naming a built-in scene and overriding its render settings:
+//! Scene files: the TOML scene format (`parse_scene_desc`, `load_scene_desc` → `SceneDesc`,
+//! specified in docs/scene-format.md), and the older minimal loader (`parse_scene`,
+//! `load_scene` → `World`) that the renderer still uses until it is switched to `SceneDesc`.
+//!
+//! The older format: `key = value` lines (integers, quoted strings, `#` comments), naming a
+//! built-in scene and overriding its render settings:
 //!
 //! ```toml
 //! builtin = "cornell"   # the only built-in so far
@@ -9,13 +13,18 @@
 //! max_depth = -1        # -1 = unlimited (Mitsuba's convention)
 //! rr_depth = 5
 //! ```
-//! Every error names the file, the line and the key, and says what was expected. The
-//! scene-file issue replaces this with the full format.
+//! Every error names the file, the line and the key, and says what was expected.
 
 use super::cornell;
+use super::desc::{
+    Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, IntegratorKind,
+    MaterialDesc, MaterialKind, PixelSampler, PointLight, SceneDesc, ShapeDesc, ThinLens,
+};
+use super::toml::{self, Tbl, Val};
 use super::world::World;
+use crate::scene::load_mesh;
 use crate::{Error, Result};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 enum Value {
     Int(i64),
@@ -154,6 +163,1104 @@ pub fn load_scene(scene: &str) -> Result<World> {
     let text = std::fs::read_to_string(p)
         .map_err(|e| Error::new(format!("{scene}: cannot read scene file: {e}")))?;
     parse_scene(scene, &text)
+}
+
+// ---------------------------------------------------------------------------------------------
+// The TOML scene format → SceneDesc.
+
+/// Names accepted by `builtin = "…"` and by `load_scene_desc`.
+pub const BUILTIN_SCENES: &[&str] = &["cornell"];
+
+/// A built-in scene's description by name.
+pub fn builtin_desc(name: &str) -> Option<SceneDesc> {
+    match name {
+        "cornell" => Some(cornell::desc()),
+        _ => None,
+    }
+}
+
+/// Load `scene`: a TOML scene file, or the name of a built-in scene (when no such file exists).
+/// Mesh paths in the file are relative to the file's directory.
+pub fn load_scene_desc(scene: &str) -> Result<SceneDesc> {
+    let p = Path::new(scene);
+    if !p.exists() {
+        if let Some(d) = builtin_desc(scene) {
+            return Ok(d);
+        }
+    }
+    let text = std::fs::read_to_string(p).map_err(|e| {
+        Error::new(format!(
+            "{scene}: cannot read scene file: {e} (built-in scenes: {})",
+            BUILTIN_SCENES.join(", ")
+        ))
+    })?;
+    let base = p.parent().filter(|d| !d.as_os_str().is_empty());
+    parse_scene_desc(scene, &text, base.unwrap_or(Path::new(".")))
+}
+
+/// Parse a TOML scene (docs/scene-format.md). `name` prefixes every error
+/// (`name:line:column: key.path: …`); mesh files are looked up relative to `base_dir`.
+pub fn parse_scene_desc(name: &str, text: &str, base_dir: &Path) -> Result<SceneDesc> {
+    let doc = toml::parse(name, text)?;
+    let root = doc.root();
+    root.keys(&[
+        "builtin",
+        "film",
+        "integrator",
+        "camera",
+        "background",
+        "materials",
+        "shapes",
+        "lights",
+    ])?;
+    let base = match root.get("builtin") {
+        Some(v) => {
+            let s = v.str()?;
+            Some(builtin_desc(s).ok_or_else(|| {
+                v.fail(format!(
+                    "unknown built-in scene {s:?} (expected one of: {})",
+                    BUILTIN_SCENES.join(", ")
+                ))
+            })?)
+        }
+        None => None,
+    };
+    let camera = match (root.get("camera"), &base) {
+        (Some(v), b) => read_camera(&v.table()?, b.as_ref().map(|b| &b.camera))?,
+        (None, Some(b)) => b.camera,
+        (None, None) => {
+            return Err(root.fail("missing table 'camera' ([camera] eye, look_at, fov)"))
+        }
+    };
+    let mut desc = base.unwrap_or_else(|| SceneDesc {
+        source: String::new(),
+        base_dir: PathBuf::new(),
+        film: FilmDesc::default(),
+        integrator: IntegratorDesc::default(),
+        camera,
+        background: Background::Constant([0.0; 3]),
+        materials: Vec::new(),
+        shapes: Vec::new(),
+        point_lights: Vec::new(),
+    });
+    desc.source = name.to_string();
+    desc.base_dir = base_dir.to_path_buf();
+    desc.camera = camera;
+    if let Some(v) = root.get("film") {
+        desc.film = read_film(&v.table()?, desc.film)?;
+    }
+    if let Some(v) = root.get("integrator") {
+        desc.integrator = read_integrator(&v.table()?, desc.integrator)?;
+    }
+    if let Some(v) = root.get("background") {
+        desc.background = read_background(&v.table()?)?;
+    }
+    if let Some(v) = root.get("materials") {
+        let t = v.table()?;
+        for (key, mv) in t.entries() {
+            let m = read_material(key, &mv.table()?)?;
+            match desc.materials.iter_mut().find(|x| x.name == m.name) {
+                // A built-in's material of the same name is replaced (its shapes keep it).
+                Some(old) => *old = m,
+                None => desc.materials.push(m),
+            }
+        }
+    }
+    if let Some(v) = root.get("shapes") {
+        for (i, sv) in v.array()?.iter().enumerate() {
+            let shape = read_shape(&sv.table()?, i, &desc.materials, base_dir)?;
+            desc.shapes.push(shape);
+        }
+    }
+    if let Some(v) = root.get("lights") {
+        for lv in v.array()? {
+            desc.point_lights.push(read_light(&lv.table()?)?);
+        }
+    }
+    root.finish()?;
+    Ok(desc)
+}
+
+/// A string among `options`, else `expected one of: …`.
+fn one_of<'a>(v: &Val<'a>, what: &str, options: &[&str]) -> Result<&'a str> {
+    let s = v.str()?;
+    if options.contains(&s) {
+        Ok(s)
+    } else {
+        Err(v.fail(format!(
+            "unknown {what} {s:?} (expected one of: {})",
+            options.join(", ")
+        )))
+    }
+}
+
+/// An integer in `lo..=hi`, else `expected {what}`.
+fn int_in(v: &Val, lo: i64, hi: i64, what: &str) -> Result<i64> {
+    match v.int() {
+        Ok(i) if (lo..=hi).contains(&i) => Ok(i),
+        _ => Err(v.expected(what)),
+    }
+}
+
+fn read_film(t: &Tbl, base: FilmDesc) -> Result<FilmDesc> {
+    t.keys(&["width", "height", "spp", "filter", "sampler"])?;
+    let mut f = base;
+    let size = "an integer in 1..=65536";
+    if let Some(v) = t.get("width") {
+        f.width = int_in(&v, 1, 65536, size)? as u32;
+    }
+    if let Some(v) = t.get("height") {
+        f.height = int_in(&v, 1, 65536, size)? as u32;
+    }
+    if let Some(v) = t.get("spp") {
+        f.spp = int_in(&v, 1, u32::MAX.into(), "a positive integer")? as u32;
+    }
+    if let Some(v) = t.get("filter") {
+        f.filter = read_filter(&v)?;
+    }
+    let sampler = t.get("sampler");
+    let kind = match &sampler {
+        Some(v) => one_of(v, "sampler", &["random", "grid", "stratified"])?,
+        None => match f.sampler {
+            PixelSampler::Random => "random",
+            PixelSampler::Grid { .. } => "grid",
+            PixelSampler::Stratified { .. } => "stratified",
+        },
+    };
+    // grid/stratified: n×n subpixels, so spp must be a square.
+    let n = (f64::from(f.spp).sqrt().round()) as u32;
+    let square = n.checked_mul(n) == Some(f.spp);
+    f.sampler = match kind {
+        "random" => PixelSampler::Random,
+        _ if !square => {
+            let msg = format!(
+                "sampler {kind:?} needs spp = n² (1, 4, 9, 16, 25, …), found spp = {}",
+                f.spp
+            );
+            return Err(match sampler.or_else(|| t.get("spp")) {
+                Some(v) => v.fail(msg),
+                None => t.fail(msg),
+            });
+        }
+        "grid" => PixelSampler::Grid { n },
+        _ => PixelSampler::Stratified { n },
+    };
+    t.finish()?;
+    Ok(f)
+}
+
+fn read_filter(v: &Val) -> Result<Filter> {
+    let kinds = ["box", "tent", "gaussian"];
+    if !v.is_table() {
+        return match one_of(v, "filter", &kinds)? {
+            "box" => Ok(Filter::Box),
+            "tent" => Ok(Filter::Tent { radius: 1.0 }),
+            _ => Ok(Filter::Gaussian { sigma: 0.5 }),
+        };
+    }
+    let t = v.table()?;
+    let kind = one_of(&t.req("type")?, "filter", &kinds)?;
+    let f = match kind {
+        "box" => {
+            t.keys(&["type"])?;
+            Filter::Box
+        }
+        "tent" => {
+            t.keys(&["type", "radius"])?;
+            let radius = t.get("radius").map_or(Ok(1.0), |r| r.positive())?;
+            Filter::Tent {
+                radius: radius as f32,
+            }
+        }
+        _ => {
+            t.keys(&["type", "sigma"])?;
+            let sigma = t.get("sigma").map_or(Ok(0.5), |r| r.positive())?;
+            Filter::Gaussian {
+                sigma: sigma as f32,
+            }
+        }
+    };
+    t.finish()?;
+    Ok(f)
+}
+
+/// Whitted's default depth when a file switches to it without saying (unlimited depth would
+/// only end on `min_weight`, which a perfect mirror pair never reaches).
+const WHITTED_DEFAULT_DEPTH: u32 = 8;
+
+fn read_integrator(t: &Tbl, base: IntegratorDesc) -> Result<IntegratorDesc> {
+    t.keys(&["type", "max_depth", "rr_depth", "ambient", "min_weight"])?;
+    let mut d = base;
+    if let Some(v) = t.get("type") {
+        let kind = match one_of(&v, "integrator", &["path", "whitted"])? {
+            "path" => IntegratorKind::Path,
+            _ => IntegratorKind::Whitted,
+        };
+        if kind == IntegratorKind::Whitted && d.kind != kind {
+            d.max_depth = Some(WHITTED_DEFAULT_DEPTH);
+        }
+        d.kind = kind;
+    }
+    if let Some(v) = t.get("max_depth") {
+        let what = "-1 (unlimited) or a positive integer";
+        d.max_depth = match int_in(&v, -1, u32::MAX.into(), what)? {
+            -1 => None,
+            0 => return Err(v.expected(what)),
+            k => Some(k as u32),
+        };
+    }
+    let only = |key: &str, kind: IntegratorKind, name: &str| -> Result<()> {
+        match t.get(key) {
+            Some(v) if d.kind != kind => Err(v.fail(format!(
+                "only used by type = \"{name}\" (this integrator is {:?})",
+                format!("{:?}", d.kind).to_lowercase()
+            ))),
+            _ => Ok(()),
+        }
+    };
+    only("rr_depth", IntegratorKind::Path, "path")?;
+    only("ambient", IntegratorKind::Whitted, "whitted")?;
+    only("min_weight", IntegratorKind::Whitted, "whitted")?;
+    if let Some(v) = t.get("rr_depth") {
+        d.rr_depth = int_in(&v, 0, u32::MAX.into(), "a non-negative integer")? as u32;
+    }
+    if let Some(v) = t.get("ambient") {
+        d.ambient = v.color(false)?;
+    }
+    if let Some(v) = t.get("min_weight") {
+        d.min_weight = v.finite_where("a number in [0, 1]", |x| (0.0..=1.0).contains(&x))? as f32;
+    }
+    t.finish()?;
+    Ok(d)
+}
+
+fn read_camera(t: &Tbl, base: Option<&CameraDesc>) -> Result<CameraDesc> {
+    t.keys(&[
+        "eye",
+        "look_at",
+        "up",
+        "fov",
+        "aperture_radius",
+        "focus_distance",
+    ])?;
+    // A key is required unless a built-in scene supplies it.
+    let field = |key: &str, from_base: Option<[f64; 3]>| -> Result<[f64; 3]> {
+        match (t.get(key), from_base) {
+            (Some(v), _) => v.vec3(),
+            (None, Some(b)) => Ok(b),
+            (None, None) => Err(t.fail(format!("missing key '{key}'"))),
+        }
+    };
+    let eye = field("eye", base.map(|b| b.eye))?;
+    let look_at = field("look_at", base.map(|b| b.look_at))?;
+    let up = field("up", Some(base.map_or([0.0, 1.0, 0.0], |b| b.up)))?;
+    let fov_y_deg = match (t.get("fov"), base) {
+        (Some(v), _) => v
+            .finite_where("a vertical field of view in degrees, 0 < fov < 180", |x| {
+                x > 0.0 && x < 180.0
+            })?,
+        (None, Some(b)) => b.fov_y_deg,
+        (None, None) => return Err(t.fail("missing key 'fov'")),
+    };
+    let forward = sub(look_at, eye);
+    if norm(forward) == 0.0 {
+        let msg = "look_at must differ from eye";
+        return Err(match t.get("look_at") {
+            Some(v) => v.fail(msg),
+            None => t.fail(msg),
+        });
+    }
+    // The frame needs up × forward ≠ 0 (relative test: the angle must exceed ~1e-6 rad).
+    if norm(cross(up, forward)) <= 1e-6 * norm(up) * norm(forward) {
+        let msg = "up must not be zero or parallel to the view direction (look_at − eye)";
+        return Err(match t.get("up") {
+            Some(v) => v.fail(msg),
+            None => t.fail(msg),
+        });
+    }
+    let aperture = match t.get("aperture_radius") {
+        Some(v) => v.non_negative()?,
+        None => base
+            .and_then(|b| b.lens)
+            .map_or(0.0, |l| l.aperture_radius.into()),
+    };
+    let focus = match t.get("focus_distance") {
+        Some(v) => Some(v.positive()?),
+        None => base.and_then(|b| b.lens).map(|l| l.focus_distance.into()),
+    };
+    let lens = if aperture > 0.0 {
+        let focus = focus.ok_or_else(|| {
+            t.fail("missing key 'focus_distance' (required when aperture_radius > 0)")
+        })?;
+        Some(ThinLens {
+            aperture_radius: aperture as f32,
+            focus_distance: focus as f32,
+        })
+    } else {
+        None
+    };
+    t.finish()?;
+    Ok(CameraDesc {
+        eye,
+        look_at,
+        up,
+        fov_y_deg,
+        lens,
+    })
+}
+
+fn read_background(t: &Tbl) -> Result<Background> {
+    t.keys(&["color", "top", "bottom"])?;
+    let bg = match (t.get("color"), t.get("top"), t.get("bottom")) {
+        (Some(c), None, None) => Background::Constant(c.color(false)?),
+        (None, Some(top), Some(bottom)) => Background::Gradient {
+            top: top.color(false)?,
+            bottom: bottom.color(false)?,
+        },
+        (Some(c), _, _) => return Err(c.fail("give either color or top and bottom, not both")),
+        _ => return Err(t.fail("expected color = [r, g, b], or top and bottom (a gradient)")),
+    };
+    t.finish()?;
+    Ok(bg)
+}
+
+const MATERIAL_TYPES: &[&str] = &[
+    "diffuse",
+    "phong",
+    "mirror",
+    "dielectric",
+    "glossy",
+    "emissive",
+];
+
+fn read_material(name: &str, t: &Tbl) -> Result<MaterialDesc> {
+    let kind_v = t.req("type")?;
+    let kind = one_of(&kind_v, "material type", MATERIAL_TYPES)?;
+    let own: &[&str] = match kind {
+        "diffuse" | "mirror" => &["reflectance"],
+        "phong" => &["ambient", "diffuse", "specular", "exponent"],
+        "dielectric" => &["ior", "ext_ior"],
+        "glossy" => &["reflectance", "roughness"],
+        _ => &[],
+    };
+    let keys: Vec<&str> = ["type"]
+        .iter()
+        .chain(own)
+        .chain(&["emission", "two_sided"])
+        .copied()
+        .collect();
+    t.keys(&keys)?;
+    let reflectance = |key: &str| t.req(key)?.color(true);
+    let kind = match kind {
+        "diffuse" => MaterialKind::Diffuse {
+            reflectance: reflectance("reflectance")?,
+        },
+        "phong" => {
+            let diffuse = reflectance("diffuse")?;
+            MaterialKind::Phong {
+                ambient: t.get("ambient").map_or(Ok(diffuse), |v| v.color(true))?,
+                diffuse,
+                specular: reflectance("specular")?,
+                exponent: t.req("exponent")?.non_negative()? as f32,
+            }
+        }
+        "mirror" => MaterialKind::Mirror {
+            reflectance: t
+                .get("reflectance")
+                .map_or(Ok([1.0; 3]), |v| v.color(true))?,
+        },
+        "dielectric" => MaterialKind::Dielectric {
+            ior: t.req("ior")?.positive()? as f32,
+            ext_ior: t.get("ext_ior").map_or(Ok(1.0), |v| v.positive())? as f32,
+        },
+        "glossy" => MaterialKind::Glossy {
+            reflectance: reflectance("reflectance")?,
+            roughness: t
+                .req("roughness")?
+                .finite_where("a roughness in (0, 1]", |x| x > 0.0 && x <= 1.0)?
+                as f32,
+        },
+        _ => MaterialKind::Emissive,
+    };
+    let emission = match t.get("emission") {
+        Some(v) => {
+            let e = v.color(false)?;
+            if kind == MaterialKind::Emissive && e == [0.0; 3] {
+                return Err(v.expected("a non-zero emission for an emissive material"));
+            }
+            e
+        }
+        None if kind == MaterialKind::Emissive => return Err(t.fail("missing key 'emission'")),
+        None => [0.0; 3],
+    };
+    let two_sided = t.get("two_sided").map_or(Ok(false), |v| v.bool())?;
+    t.finish()?;
+    Ok(MaterialDesc {
+        name: name.to_string(),
+        kind,
+        emission,
+        two_sided,
+    })
+}
+
+const SHAPE_TYPES: &[&str] = &[
+    "sphere",
+    "ellipsoid",
+    "plane",
+    "disk",
+    "cylinder",
+    "cone",
+    "box",
+    "polygon",
+    "quad",
+    "triangles",
+    "mesh",
+];
+
+/// Planarity tolerance of polygons, relative to their diameter.
+pub const POLYGON_PLANARITY: f64 = 1e-5;
+
+fn read_shape(
+    t: &Tbl,
+    index: usize,
+    materials: &[MaterialDesc],
+    base_dir: &Path,
+) -> Result<ShapeDesc> {
+    let kind_v = t.req("type")?;
+    let kind = one_of(&kind_v, "shape type", SHAPE_TYPES)?;
+    let own: &[&str] = match kind {
+        "sphere" => &["center", "radius"],
+        "ellipsoid" => &["center", "radii"],
+        "plane" => &["point", "normal"],
+        "disk" => &["center", "normal", "radius"],
+        "cylinder" => &["base", "top", "radius", "caps"],
+        "cone" => &["base", "top", "radius", "top_radius", "caps"],
+        "box" => &["min", "max"],
+        "polygon" => &["vertices"],
+        "quad" => &["corner", "edge1", "edge2"],
+        "triangles" => &["vertices", "indices", "normals", "shading"],
+        _ => &["file", "shading"],
+    };
+    let keys: Vec<&str> = ["type"]
+        .iter()
+        .chain(own)
+        .chain(&["material", "name", "transform"])
+        .copied()
+        .collect();
+    t.keys(&keys)?;
+    let name = match t.get("name") {
+        Some(v) => v.str()?.to_string(),
+        None => format!("shapes[{index}]"),
+    };
+    let mv = t.req("material")?;
+    let mname = mv.str()?;
+    let material = materials
+        .iter()
+        .position(|m| m.name == mname)
+        .ok_or_else(|| {
+            let defined: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+            mv.fail(format!(
+                "unknown material {mname:?} (defined: {})",
+                if defined.is_empty() {
+                    "none".to_string()
+                } else {
+                    defined.join(", ")
+                }
+            ))
+        })? as u32;
+    let user = match t.get("transform") {
+        Some(v) => Some((read_transform(&v)?, v)),
+        None => None,
+    };
+    let vec3 = |key: &str| t.req(key)?.vec3();
+    let dir = |key: &str| t.req(key)?.direction();
+    let positive = |key: &str| t.req(key)?.positive();
+    let (geometry, placement) = match kind {
+        "sphere" => {
+            let c = vec3("center")?;
+            let r = positive("radius")?;
+            (Geometry::Sphere, place(c, diag([r, r, r])))
+        }
+        "ellipsoid" => {
+            let c = vec3("center")?;
+            let rv = t.req("radii")?;
+            let r = rv.vec3()?;
+            if r.iter().any(|&x| x <= 0.0) {
+                return Err(rv.expected("3 positive radii [rx, ry, rz]"));
+            }
+            (Geometry::Sphere, place(c, diag(r)))
+        }
+        "plane" => {
+            let p = vec3("point")?;
+            let n = dir("normal")?;
+            (Geometry::Plane, place(p, frame(n)))
+        }
+        "disk" => {
+            let c = vec3("center")?;
+            let n = dir("normal")?;
+            let r = positive("radius")?;
+            (Geometry::Disk, place(c, mul(frame(n), diag([r, r, 1.0]))))
+        }
+        "cylinder" | "cone" => {
+            let b = vec3("base")?;
+            let topv = t.req("top")?;
+            let axis = sub(topv.vec3()?, b);
+            let h = norm(axis);
+            if h == 0.0 {
+                return Err(topv.fail("top must differ from base"));
+            }
+            let r0 = t.req("radius")?;
+            let (r0, r1) = if kind == "cylinder" {
+                let r = r0.positive()?;
+                (r, r)
+            } else {
+                let r0v = r0;
+                let r0 = r0v.non_negative()?;
+                let r1 = t.get("top_radius").map_or(Ok(0.0), |v| v.non_negative())?;
+                if r0 == 0.0 && r1 == 0.0 {
+                    return Err(r0v.fail("radius and top_radius cannot both be zero"));
+                }
+                (r0, r1)
+            };
+            let (bottom, top) = match t.get("caps") {
+                None => (true, true),
+                Some(v) if !matches!(v.value(), toml::Value::Str(_)) => {
+                    let b = v
+                        .bool()
+                        .map_err(|_| v.expected("true, false, \"bottom\" or \"top\""))?;
+                    (b, b)
+                }
+                Some(v) => match v.str()? {
+                    "bottom" => (true, false),
+                    "top" => (false, true),
+                    _ => return Err(v.expected("true, false, \"bottom\" or \"top\"")),
+                },
+            };
+            let geometry = Geometry::Cone {
+                r0: r0 as f32,
+                r1: r1 as f32,
+                // A cap of radius zero is a point: there is nothing to close.
+                cap_bottom: bottom && r0 > 0.0,
+                cap_top: top && r1 > 0.0,
+            };
+            let axis = [axis[0] / h, axis[1] / h, axis[2] / h];
+            (geometry, place(b, mul(frame(axis), diag([1.0, 1.0, h]))))
+        }
+        "box" => {
+            let lo = vec3("min")?;
+            let hv = t.req("max")?;
+            let hi = hv.vec3()?;
+            if (0..3).any(|k| hi[k] <= lo[k]) {
+                return Err(hv.fail("max must exceed min in every coordinate"));
+            }
+            let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
+            let half = [0, 1, 2].map(|k| 0.5 * (hi[k] - lo[k]));
+            (Geometry::Box, place(c, diag(half)))
+        }
+        "polygon" => read_polygon(&t.req("vertices")?)?,
+        "quad" => {
+            let c = vec3("corner")?;
+            let e1 = vec3("edge1")?;
+            let e2v = t.req("edge2")?;
+            let e2 = e2v.vec3()?;
+            if norm(cross(e1, e2)) == 0.0 {
+                return Err(e2v.fail("degenerate quad: edge1 and edge2 are parallel or zero"));
+            }
+            let p = [c, add(c, e1), add(add(c, e1), e2), add(c, e2)];
+            let tris = Geometry::Triangles {
+                positions: p.iter().map(|&q| f32x3(q)).collect(),
+                triangles: vec![[0, 1, 2], [0, 2, 3]],
+                normals: None,
+                source: "inline".into(),
+            };
+            (tris, Affine::IDENTITY)
+        }
+        "triangles" => (read_triangles(t)?, Affine::IDENTITY),
+        _ => {
+            let fv = t.req("file")?;
+            let spec = fv.str()?;
+            let path = if spec.starts_with("builtin:") {
+                spec.to_string()
+            } else {
+                base_dir.join(spec).to_string_lossy().into_owned()
+            };
+            let mesh = load_mesh(&path).map_err(|e| fv.fail(format!("cannot load mesh: {e}")))?;
+            let smooth = match t.get("shading") {
+                Some(v) => one_of(&v, "shading", &["flat", "smooth"])? == "smooth",
+                None => mesh.normals.is_some(),
+            };
+            let normals = if smooth { mesh.normals } else { None };
+            let tris = Geometry::Triangles {
+                positions: mesh.positions,
+                triangles: mesh.triangles,
+                normals,
+                source: spec.to_string(),
+            };
+            // `smooth` without normals in the file: computed after the transform, below.
+            let tris = if smooth { mark_smooth(tris) } else { tris };
+            (tris, Affine::IDENTITY)
+        }
+    };
+    let (to_world, at) = match &user {
+        Some((m, v)) => (m.then_after(&placement), Some(v)),
+        None => (placement, None),
+    };
+    let singular = |msg: &str| match at {
+        Some(v) => v.fail(msg),
+        None => t.fail(msg),
+    };
+    if to_world.inverse_linear().is_none() {
+        return Err(singular(
+            "the shape's transform is singular (not invertible)",
+        ));
+    }
+    let (geometry, to_world) = match geometry {
+        Geometry::Triangles {
+            positions,
+            triangles,
+            normals,
+            source,
+        } => {
+            let g = bake(positions, triangles, normals, source, &to_world)
+                .ok_or_else(|| singular("a transformed vertex or normal is not finite in f32"))?;
+            (g, Affine::IDENTITY)
+        }
+        g => (g, to_world),
+    };
+    t.finish()?;
+    Ok(ShapeDesc {
+        name,
+        material,
+        geometry,
+        to_world,
+    })
+}
+
+/// Marker for "smooth, normals to be computed": an empty normal list (never valid otherwise,
+/// since a shape has vertices); `bake` replaces it.
+fn mark_smooth(g: Geometry) -> Geometry {
+    match g {
+        Geometry::Triangles {
+            positions,
+            triangles,
+            normals: None,
+            source,
+        } => Geometry::Triangles {
+            positions,
+            triangles,
+            normals: Some(Vec::new()),
+            source,
+        },
+        g => g,
+    }
+}
+
+fn read_triangles(t: &Tbl) -> Result<Geometry> {
+    let vv = t.req("vertices")?;
+    let verts = vv.array()?;
+    if verts.len() < 3 {
+        return Err(vv.expected("at least 3 vertices [[x, y, z], …]"));
+    }
+    let positions = verts
+        .iter()
+        .map(|v| v.vec3().map(f32x3))
+        .collect::<Result<Vec<_>>>()?;
+    let n = positions.len();
+    let iv = t.req("indices")?;
+    let tris = iv.array()?;
+    if tris.is_empty() {
+        return Err(iv.expected("at least one triangle [[i, j, k], …]"));
+    }
+    let mut triangles = Vec::with_capacity(tris.len());
+    for tv in &tris {
+        let idx = tv.array()?;
+        if idx.len() != 3 {
+            return Err(tv.expected("3 vertex indices [i, j, k]"));
+        }
+        let mut tri = [0u32; 3];
+        for (o, v) in tri.iter_mut().zip(&idx) {
+            *o = int_in(
+                v,
+                0,
+                n as i64 - 1,
+                &format!("a vertex index in 0..={}", n - 1),
+            )? as u32;
+        }
+        triangles.push(tri);
+    }
+    let given = match t.get("normals") {
+        Some(nv) => {
+            let ns = nv.array()?;
+            if ns.len() != n {
+                return Err(nv.expected(format!("{n} normals (one per vertex)")));
+            }
+            Some(
+                ns.iter()
+                    .map(|v| v.direction().map(f32x3))
+                    .collect::<Result<Vec<_>>>()?,
+            )
+        }
+        None => None,
+    };
+    let smooth = match t.get("shading") {
+        Some(v) => one_of(&v, "shading", &["flat", "smooth"])? == "smooth",
+        None => given.is_some(),
+    };
+    let g = Geometry::Triangles {
+        positions,
+        triangles,
+        normals: if smooth { given } else { None },
+        source: "inline".into(),
+    };
+    Ok(if smooth { mark_smooth(g) } else { g })
+}
+
+/// A planar polygon: its Newell normal, the planarity check, and its 2-D vertices in the frame
+/// of that normal at vertex 0.
+fn read_polygon(vv: &Val) -> Result<(Geometry, Affine)> {
+    let verts = vv.array()?;
+    if verts.len() < 3 {
+        return Err(vv.expected("at least 3 vertices [[x, y, z], …]"));
+    }
+    let p = verts.iter().map(|v| v.vec3()).collect::<Result<Vec<_>>>()?;
+    // Newell's method: the normal's components are the signed areas of the projections.
+    let mut nn = [0.0f64; 3];
+    for (i, a) in p.iter().enumerate() {
+        let b = p[(i + 1) % p.len()];
+        nn[0] += (a[1] - b[1]) * (a[2] + b[2]);
+        nn[1] += (a[2] - b[2]) * (a[0] + b[0]);
+        nn[2] += (a[0] - b[0]) * (a[1] + b[1]);
+    }
+    let len = norm(nn);
+    if !len.is_finite() || len <= 0.0 {
+        return Err(vv.fail("degenerate polygon: zero area (its Newell normal is zero)"));
+    }
+    let n = [nn[0] / len, nn[1] / len, nn[2] / len];
+    let k = 1.0 / p.len() as f64;
+    let centroid = p
+        .iter()
+        .fold([0.0; 3], |c, q| add(c, [q[0] * k, q[1] * k, q[2] * k]));
+    let diameter = p
+        .iter()
+        .flat_map(|a| p.iter().map(move |b| norm(sub(*a, *b))))
+        .fold(0.0, f64::max);
+    let (worst, dist) = p
+        .iter()
+        .map(|q| dot(sub(*q, centroid), n).abs())
+        .enumerate()
+        .fold((0, 0.0), |m, (i, d)| if d > m.1 { (i, d) } else { m });
+    let limit = POLYGON_PLANARITY * diameter;
+    if dist > limit {
+        return Err(verts[worst].fail(format!(
+            "polygon is not planar: vertex {worst} is {dist:.3e} from the plane of its Newell \
+             normal (allowed: {POLYGON_PLANARITY:e} × diameter = {limit:.3e})"
+        )));
+    }
+    let r = frame(n);
+    let o = p[0];
+    // Local = Rᵀ (q − o): R is orthonormal.
+    let vertices = p
+        .iter()
+        .map(|q| {
+            let d = sub(*q, o);
+            let x = (0..3).map(|i| r[i][0] * d[i]).sum::<f64>();
+            let y = (0..3).map(|i| r[i][1] * d[i]).sum::<f64>();
+            [x as f32, y as f32]
+        })
+        .collect();
+    Ok((Geometry::Polygon { vertices }, place(o, r)))
+}
+
+/// `transform = [ {scale = …}, {rotate = {axis, angle}}, {translate = …}, {matrix = …} ]`,
+/// applied in the order listed: the result is T_n ∘ … ∘ T_1.
+fn read_transform(v: &Val) -> Result<Affine> {
+    let mut m = Affine::IDENTITY;
+    for op in v.array()? {
+        let t = op.table()?;
+        let ops = ["scale", "rotate", "translate", "matrix"];
+        t.keys(&ops)?;
+        let given: Vec<&str> = ops.iter().copied().filter(|k| t.has(k)).collect();
+        if given.len() != 1 {
+            return Err(op.fail(format!(
+                "expected exactly one of scale, rotate, translate, matrix per entry, found {}",
+                if given.is_empty() {
+                    "none".to_string()
+                } else {
+                    given.join(" and ")
+                }
+            )));
+        }
+        let a = match given[0] {
+            "scale" => {
+                let s = t.req("scale")?;
+                let d = if s.is_number() {
+                    let x = s.finite()?;
+                    [x; 3]
+                } else {
+                    s.numbers::<3>("a number or 3 numbers [sx, sy, sz]")?
+                };
+                Affine {
+                    linear: diag(d),
+                    ..Affine::IDENTITY
+                }
+            }
+            "rotate" => {
+                let r = t.req("rotate")?.table()?;
+                r.keys(&["axis", "angle"])?;
+                let axis = r.req("axis")?.direction()?;
+                let angle = r.req("angle")?.finite()?;
+                r.finish()?;
+                Affine {
+                    linear: rotation(axis, angle),
+                    ..Affine::IDENTITY
+                }
+            }
+            "translate" => Affine {
+                translation: t.req("translate")?.vec3()?,
+                ..Affine::IDENTITY
+            },
+            _ => read_matrix(&t.req("matrix")?)?,
+        };
+        if a.inverse_linear().is_none() {
+            return Err(op.fail("singular transform (not invertible)"));
+        }
+        t.finish()?;
+        m = a.then_after(&m);
+    }
+    Ok(m)
+}
+
+fn read_matrix(v: &Val) -> Result<Affine> {
+    let rows = v.array()?;
+    if rows.len() != 3 && rows.len() != 4 {
+        return Err(v.expected("3 or 4 rows of 4 numbers"));
+    }
+    let mut r = [[0.0; 4]; 3];
+    for (o, row) in r.iter_mut().zip(&rows) {
+        *o = row.numbers::<4>("a row of 4 numbers")?;
+    }
+    if let Some(last) = rows.get(3) {
+        if last.numbers::<4>("a row of 4 numbers")? != [0.0, 0.0, 0.0, 1.0] {
+            return Err(last.expected("[0, 0, 0, 1] (affine transforms only)"));
+        }
+    }
+    Ok(Affine {
+        linear: r.map(|row| [row[0], row[1], row[2]]),
+        translation: [r[0][3], r[1][3], r[2][3]],
+    })
+}
+
+fn read_light(t: &Tbl) -> Result<PointLight> {
+    let kv = t.req("type")?;
+    if kv.str()? != "point" {
+        return Err(kv.fail(format!(
+            "unknown light type {:?} (expected \"point\"; area lights are shapes with an \
+             emissive material)",
+            kv.str()?
+        )));
+    }
+    t.keys(&["type", "position", "intensity"])?;
+    let light = PointLight {
+        position: t.req("position")?.vec3()?,
+        intensity: t.req("intensity")?.color(false)?,
+    };
+    t.finish()?;
+    Ok(light)
+}
+
+/// Bake `m` into world-space triangles: positions by `m`, given normals by its inverse
+/// transpose; a mirroring `m` (det < 0) reverses the winding so the front side stays on the
+/// same side of the surface. An empty normal list (`mark_smooth`) means "compute smooth
+/// normals": the normalised sum of the adjacent faces' unit normals, in world space. None if a
+/// result is not finite in f32.
+fn bake(
+    positions: Vec<[f32; 3]>,
+    mut triangles: Vec<[u32; 3]>,
+    normals: Option<Vec<[f32; 3]>>,
+    source: String,
+    m: &Affine,
+) -> Option<Geometry> {
+    let inv = m.inverse_linear()?;
+    let identity = *m == Affine::IDENTITY;
+    let positions: Vec<[f32; 3]> = if identity {
+        positions
+    } else {
+        positions
+            .iter()
+            .map(|&p| f32x3(m.point(f64x3(p))))
+            .collect()
+    };
+    if positions.iter().flatten().any(|x| !x.is_finite()) {
+        return None;
+    }
+    if m.determinant() < 0.0 {
+        for t in &mut triangles {
+            t.swap(1, 2);
+        }
+    }
+    let normals = match normals {
+        None => None,
+        Some(ns) if ns.is_empty() => Some(smooth_normals(&positions, &triangles)),
+        Some(ns) => Some(
+            ns.iter()
+                .map(|&n| {
+                    let n = f64x3(n);
+                    // Inverse transpose: (M⁻ᵀ n)_i = Σ_k inv[k][i] n_k.
+                    let w = [0, 1, 2].map(|i| (0..3).map(|k| inv[k][i] * n[k]).sum::<f64>());
+                    // A zero normal (an OBJ's unreferenced vertex) stays zero.
+                    let l = norm(w);
+                    f32x3(if l > 0.0 {
+                        [w[0] / l, w[1] / l, w[2] / l]
+                    } else {
+                        w
+                    })
+                })
+                .collect(),
+        ),
+    };
+    if normals.iter().flatten().flatten().any(|x| !x.is_finite()) {
+        return None;
+    }
+    Some(Geometry::Triangles {
+        positions,
+        triangles,
+        normals,
+        source,
+    })
+}
+
+/// The seed's smooth normals: per vertex, the normalised sum of the unit normals of the
+/// non-degenerate faces around it (a vertex whose sum cancels takes its first face's normal; a
+/// vertex on no face gets +z, never used).
+fn smooth_normals(p: &[[f32; 3]], tris: &[[u32; 3]]) -> Vec<[f32; 3]> {
+    let mut sum = vec![[0.0f64; 3]; p.len()];
+    let mut first = vec![None; p.len()];
+    for t in tris {
+        let [a, b, c] = t.map(|i| f64x3(p[i as usize]));
+        let n = cross(sub(b, a), sub(c, a));
+        let len = norm(n);
+        if len.is_nan() || len <= 0.0 {
+            continue;
+        }
+        let n = [n[0] / len, n[1] / len, n[2] / len];
+        for &i in t {
+            let i = i as usize;
+            sum[i] = add(sum[i], n);
+            first[i].get_or_insert(n);
+        }
+    }
+    sum.iter()
+        .zip(&first)
+        .map(|(s, f)| {
+            let l = norm(*s);
+            let n = if l > 1e-9 {
+                [s[0] / l, s[1] / l, s[2] / l]
+            } else {
+                f.unwrap_or([0.0, 0.0, 1.0])
+            };
+            f32x3(n)
+        })
+        .collect()
+}
+
+/// A rotation taking +z to the unit vector `n` (its columns: tangent, bitangent, n), from Duff
+/// et al. 2017, "Building an Orthonormal Basis, Revisited" (JCGT 6(1)); right-handed, and
+/// continuous except across n_z = 0's sign flip.
+pub fn frame(n: [f64; 3]) -> [[f64; 3]; 3] {
+    let n = normalize(n);
+    let s = 1.0f64.copysign(n[2]);
+    let a = -1.0 / (s + n[2]);
+    let b = n[0] * n[1] * a;
+    let t = [1.0 + s * n[0] * n[0] * a, s * b, -s * n[0]];
+    let bt = [b, s + n[1] * n[1] * a, -n[1]];
+    [
+        [t[0], bt[0], n[0]],
+        [t[1], bt[1], n[1]],
+        [t[2], bt[2], n[2]],
+    ]
+}
+
+/// Rotation by `deg` degrees about `axis`, counter-clockwise looking down the axis towards the
+/// origin (right-hand rule; Rodrigues' formula).
+pub fn rotation(axis: [f64; 3], deg: f64) -> [[f64; 3]; 3] {
+    let k = normalize(axis);
+    let (s, c) = deg.to_radians().sin_cos();
+    let t = 1.0 - c;
+    [
+        [
+            c + t * k[0] * k[0],
+            t * k[0] * k[1] - s * k[2],
+            t * k[0] * k[2] + s * k[1],
+        ],
+        [
+            t * k[1] * k[0] + s * k[2],
+            c + t * k[1] * k[1],
+            t * k[1] * k[2] - s * k[0],
+        ],
+        [
+            t * k[2] * k[0] - s * k[1],
+            t * k[2] * k[1] + s * k[0],
+            c + t * k[2] * k[2],
+        ],
+    ]
+}
+
+fn place(translation: [f64; 3], linear: [[f64; 3]; 3]) -> Affine {
+    Affine {
+        linear,
+        translation,
+    }
+}
+
+fn diag(d: [f64; 3]) -> [[f64; 3]; 3] {
+    [[d[0], 0.0, 0.0], [0.0, d[1], 0.0], [0.0, 0.0, d[2]]]
+}
+
+fn mul(a: [[f64; 3]; 3], b: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let mut m = [[0.0; 3]; 3];
+    for (i, row) in m.iter_mut().enumerate() {
+        for (j, x) in row.iter_mut().enumerate() {
+            *x = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    m
+}
+
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+fn normalize(a: [f64; 3]) -> [f64; 3] {
+    let l = norm(a);
+    [a[0] / l, a[1] / l, a[2] / l]
+}
+
+fn f32x3(a: [f64; 3]) -> [f32; 3] {
+    a.map(|x| x as f32)
+}
+
+fn f64x3(a: [f32; 3]) -> [f64; 3] {
+    a.map(f64::from)
 }
 
 #[cfg(test)]
