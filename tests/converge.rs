@@ -143,7 +143,7 @@ fn small_cornell(dir: &Path, size: u32) -> String {
     let p = dir.join("cornell.toml");
     std::fs::write(
         &p,
-        format!("builtin = \"cornell\"\nwidth = {size}\nheight = {size}\nmax_depth = -1\n"),
+        format!("builtin = \"cornell\"\n[film]\nwidth = {size}\nheight = {size}\n[integrator]\nmax_depth = -1\n"),
     )
     .unwrap();
     p.to_str().unwrap().to_string()
