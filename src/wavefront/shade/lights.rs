@@ -69,9 +69,20 @@ impl Lights {
     }
 }
 
-/// The lights of LANES indices (lanes outside `m` read light 0).
+/// The lights of LANES indices (lanes outside `m` read light 0); by selects over all lights
+/// when there are few (see `materials::SELECT_MATERIALS` for why).
 pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
     let idx = mask_u(m).select(idx, Vu::splat(0));
+    if t.len() <= SELECT_LIGHTS {
+        let mut out = Lights::splat(&t[0]);
+        for (k, l) in t.iter().enumerate().skip(1) {
+            let mk = mask_f(idx.simd_eq(Vu::splat(k as u32)));
+            if mk.to_bitmask() != 0 {
+                out = Lights::select(mk, &Lights::splat(l), &out);
+            }
+        }
+        return out;
+    }
     let mut f = [[0.0f32; LANES]; 18];
     let mut kind = [0u32; LANES];
     let mut two = [0u32; LANES];

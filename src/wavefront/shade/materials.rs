@@ -44,10 +44,50 @@ impl Mats {
     }
 }
 
+/// Up to this many materials, a lane's material is assembled by LANES-wide compares and
+/// selects over all of them; past it, by per-lane lookups. Per-lane lookups write the lanes
+/// one scalar at a time and then read them back as a vector, which stalls store-to-load
+/// forwarding (it was the hottest spot of shading in the Cornell profile).
+pub const SELECT_MATERIALS: usize = 8;
+
+impl Mats {
+    fn splat(r: &MaterialRow) -> Self {
+        Self {
+            kind: Vu::splat(r.kind),
+            two_sided: mask_f(Vu::splat(r.two_sided.wrapping_neg())),
+            a: V3::splat(r.a),
+            b: V3::splat(r.b),
+            s: Vf::splat(r.s),
+            emission: V3::splat(r.emission),
+        }
+    }
+
+    fn select(m: Vb, x: &Self, y: &Self) -> Self {
+        Self {
+            kind: mask_u(m).select(x.kind, y.kind),
+            two_sided: m.select(x.two_sided, y.two_sided),
+            a: V3::select(m, x.a, y.a),
+            b: V3::select(m, x.b, y.b),
+            s: m.select(x.s, y.s),
+            emission: V3::select(m, x.emission, y.emission),
+        }
+    }
+}
+
 /// The materials of LANES lanes (`idx` read only where `m`; other lanes read material 0).
 #[inline(always)]
 pub fn gather_materials(t: &[MaterialRow], idx: Vu, m: Vb) -> Mats {
     let idx = mask_u(m).select(idx, Vu::splat(0));
+    if t.len() <= SELECT_MATERIALS {
+        let mut out = Mats::splat(&t[0]);
+        for (k, r) in t.iter().enumerate().skip(1) {
+            let mk = mask_f(idx.simd_eq(Vu::splat(k as u32)));
+            if mk.to_bitmask() != 0 {
+                out = Mats::select(mk, &Mats::splat(r), &out);
+            }
+        }
+        return out;
+    }
     let mut f = [[0.0f32; LANES]; 10];
     let mut kind = [0u32; LANES];
     let mut two = [0u32; LANES];

@@ -38,8 +38,8 @@ pub struct PrimRow {
     pub flags: u32,
 }
 
-/// One material, flattened (`two_sided`: all bits set when the material reflects and emits
-/// from both sides): `a` is the diffuse reflectance (diffuse), k_d (phong), the
+/// One material, flattened (`two_sided`: 1 when the material reflects and emits from both
+/// sides): `a` is the diffuse reflectance (diffuse), k_d (phong), the
 /// reflectance (mirror) or F0 (glossy); `b` is k_s (phong); `s` the exponent (phong), α
 /// (glossy) or η_inside/η_outside (dielectric).
 #[derive(Clone, Copy, Debug, Default)]
