@@ -41,12 +41,14 @@ macro_rules! pack_group {
 }
 
 /// Pack the live rows of `from` (path != NO_PATH) and their path rows into `to`/`to_rows`;
-/// returns how many.
+/// returns how many. `carry_eta`: also the `eta2` column (only scenes with dielectrics use
+/// it).
 pub fn compact_paths(
     from: &RayQueue,
     from_rows: &PathRows,
     to: &mut RayQueue,
     to_rows: &mut PathRows,
+    carry_eta: bool,
 ) -> usize {
     let n = from.len();
     // k <= base, so a whole-group copy at k stays inside the padded length of n.
@@ -55,6 +57,10 @@ pub fn compact_paths(
     let mut k = 0;
     for base in (0..n).step_by(LANES) {
         let bits = live_bits(&from.path, base);
+        if carry_eta {
+            // Same bits, base and k as the main copy below, so the rows land together.
+            pack_group!(bits, base, k, [(from_rows.eta2, to_rows.eta2)]);
+        }
         k = pack_group!(
             bits,
             base,

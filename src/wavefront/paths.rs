@@ -39,6 +39,11 @@ soa! {
         pub depth: u32 = 0,
         pub last_pdf: f32 = 0.0,
         pub rng: u32 = 0,
+        /// Π η² over the refractions so far (Russian roulette survives with
+        /// throughput·η², as Mitsuba: the 1/η² radiance scaling inside glass must not make
+        /// roulette kill those paths). Read, written and compacted only in scenes with
+        /// dielectrics; 1 elsewhere.
+        pub eta2: f32 = 1.0,
     }
 }
 

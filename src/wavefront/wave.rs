@@ -181,6 +181,10 @@ impl Wave {
             &mut self.rays,
             &mut self.rows,
         );
+        if ctx.tables.features.dielectric {
+            // Fresh paths have refracted nowhere yet (the column is only used with glass).
+            self.rows.eta2[..n].fill(1.0);
+        }
         stats.rays_primary += n as u64;
         stats.samples += n as u64;
         let t1 = Instant::now();
@@ -226,7 +230,13 @@ impl Wave {
             );
             stats.rays_shadow += ns as u64;
             let te = Instant::now();
-            compact_paths(&self.next, &self.next_rows, &mut self.rays, &mut self.rows);
+            compact_paths(
+                &self.next,
+                &self.next_rows,
+                &mut self.rays,
+                &mut self.rows,
+                ctx.tables.features.dielectric,
+            );
             let tf = Instant::now();
             stats.t_intersect += (tb - ta).as_secs_f64();
             stats.t_shade += (tc - tb).as_secs_f64();

@@ -11,8 +11,8 @@
 //!   BSDF samples and emitters that are not light-sampled: weight 1;
 //! - light sample: f·L_i·cos θ_s / p_l · p_l² / (p_l² + p_b²); point lights (a delta): weight 1;
 //! - BSDF sample: throughput ·= f cos / p_b (the kernel's `weight`);
-//! - Russian roulette once `rr_depth` bounces are done: survive with q = min(max(throughput),
-//!   0.95), throughput /= q.
+//! - Russian roulette once `rr_depth` bounces are done: survive with
+//!   q = min(max(throughput)·η², 0.95), throughput /= q (η² = 1 without refractions).
 //!
 //! Sidedness as in Mitsuba: a ray reaching a one-sided surface from its back sees black (no
 //! emission, no reflection), so the path ends there. Two-sided materials flip the normal to
@@ -463,9 +463,19 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         let through = side.simd_lt(zero);
         let mut alive = bs.valid & bs.transmitted.select(through, same);
         let mut thr_new = vmul(thr, bs.weight);
+        // η² across refractions: a refraction's weight is exactly 1/η_rel² (the kernel's
+        // radiance scaling), so η² picks up its reciprocal.
+        let eta2 = if f.dielectric {
+            let e = load(&rows.eta2[base..]);
+            let e = (alive & bs.transmitted).select(e / bs.weight.x, e);
+            store(&mut next_rows.eta2[base..], e);
+            e
+        } else {
+            one
+        };
         let rr_on = mask_f(bounce.simd_ge(Vu::splat(params.rr_depth)));
         if (rr_on & alive).to_bitmask() != 0 {
-            let q = vmax3(thr_new).min(Vf::splat(0.95));
+            let q = (vmax3(thr_new) * eta2).min(Vf::splat(0.95));
             let u5 = uniform_dim_lanes(hb, DIM_RR);
             alive &= !rr_on | u5.simd_lt(q);
             let inv_q = rr_on.select(one / q, one);
