@@ -209,7 +209,16 @@ pub fn converge_with(
         s.pass_spp = spp;
         s.seed = opts.seed;
         s.threads = opts.threads;
-        let r = render(&world, tracer.as_ref(), &s, None)?;
+        let r = if world.integrator.kind == crate::render::desc::IntegratorKind::Whitted {
+            let mut ws = crate::integrator::whitted::WhittedSettings::for_world(&world);
+            ws.spp = spp;
+            ws.pass_spp = spp;
+            ws.seed = opts.seed;
+            ws.threads = opts.threads;
+            crate::integrator::whitted::render(&world, tracer.as_ref(), &ws, None)?.rendered
+        } else {
+            render(&world, tracer.as_ref(), &s, None)?
+        };
         threads = r.threads;
         let img = r.film.mean();
         let error = error_metrics(&img, &reference.pixels)?;

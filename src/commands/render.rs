@@ -4,6 +4,8 @@
 use crate::accel::TriTest;
 use crate::film::Film;
 use crate::integrator::path::{render, Observer, PathSettings, Rendered};
+use crate::integrator::whitted::{self, WhittedSettings};
+use crate::render::desc::IntegratorKind;
 use crate::render::scene_file::load_scene;
 use crate::render::World;
 use crate::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
@@ -186,6 +188,9 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
         }
     }
     let (tracer, kind) = make_tracer(&world, kind)?;
+    if world.integrator.kind == IntegratorKind::Whitted {
+        return run_whitted(opts, &world, tracer.as_ref(), kind);
+    }
     let mut settings = PathSettings::for_world(&world);
     settings.seed = opts.seed;
     settings.threads = opts.threads;
@@ -234,6 +239,43 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
     }
     if let Some(p) = &opts.stats {
         write_stats_json(p, &r, &opts.scene)?;
+    }
+    Ok(())
+}
+
+/// `luch render` of a scene whose integrator is `whitted`: the same outputs, plus the rays per
+/// kind per depth.
+fn run_whitted(opts: &RenderOptions, world: &World, tracer: &dyn Tracer, kind: &str) -> Result<()> {
+    let mut settings = WhittedSettings::for_world(world);
+    settings.seed = opts.seed;
+    settings.threads = opts.threads;
+    let progress = Progress::new(opts.quiet);
+    let tile_done = |d: usize, t: usize| progress.update(d, t);
+    let mut pass_done = |_: &Film, _: &StageStats| {};
+    let r = whitted::render(
+        world,
+        tracer,
+        &settings,
+        Some(Observer {
+            tile_done: &tile_done,
+            pass_done: &mut pass_done,
+        }),
+    )?;
+    progress.finish();
+    r.rendered.film.write(&opts.out)?;
+    let label =
+        world_label(&opts.scene, world).replacen("max depth", "whitted, max hits per chain", 1);
+    if !opts.quiet {
+        let table = stats_table(&r.rendered, &label);
+        println!("{table}\n{}ray queries: {kind}", r.rays.table());
+        let skipped = whitted::unsupported_lights(world);
+        if skipped > 0 {
+            println!("note: {skipped} emissive triangles/disks are not Whitted lights (they only emit when seen)");
+        }
+        println!("wrote {}", opts.out.display());
+    }
+    if let Some(p) = &opts.stats {
+        write_stats_json(p, &r.rendered, &opts.scene)?;
     }
     Ok(())
 }

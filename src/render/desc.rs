@@ -306,6 +306,144 @@ impl Default for IntegratorDesc {
     }
 }
 
+/// Whitted-mode scene data (issue 6), kept beside [`SceneDesc`] so the path tracer's types stay
+/// as they are: the scene-file loader returns it with the description
+/// (`scene_file::parse_scene_full`) and `World::from_desc_whitted` stores it in the world.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WhittedDesc {
+    /// Per material of `SceneDesc::materials` (same index): the coefficients a `whitted`
+    /// material gave; None = derived from the material's kind (`WhittedMaterial::of_kind`).
+    pub materials: Vec<Option<WhittedMaterial>>,
+    /// A sky that replaces the background in Whitted mode.
+    pub sky: Option<Sky>,
+    /// Lights that are a random point of a parallelogram per shading point (Kensler's card).
+    pub square_lights: Vec<SquareLight>,
+    /// Compatibility rules of a reference program.
+    pub compat: Compat,
+    /// The camera's aperture is a square of half side `aperture_radius` (in the camera's
+    /// right/up plane) instead of a disk.
+    pub square_aperture: bool,
+    /// Secondary rays start exactly at the hit point with this tmin (no offset), instead of the
+    /// scale-aware origin offset.
+    pub ray_epsilon: Option<f32>,
+}
+
+/// Which reference program's rules the Whitted integrator follows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Compat {
+    #[default]
+    None,
+    /// Heckbert's minray (1987): samples at integer pixel offsets (no half-pixel shift) and
+    /// sphere lights without distance falloff (E = L_e·cos θ; the shadow ray is aimed at the
+    /// centre, as for every sphere light). Refraction needs no switch: minray's N points
+    /// inward, so its η is the physical n_i/n_t (1/ir entering), not "ir on entry".
+    Heckbert,
+}
+
+/// The Whitted material of the seed and of the business cards:
+/// L = e + C⊙k_a⊙L_a + Σ_lights vis·E_l⊙(C⊙k_d·max(0, n·l) + k_spec·max(0, r·l)^b)
+///     + k_s⊙L(reflected) + k_t⊙L(refracted),
+/// with C the colour (or the checker's colour at the hit), e the material's emission. With
+/// `fresnel`, the transmitted part k_t is split by the exact dielectric Fresnel factor F into
+/// F·k_t reflected and (1 − F)·k_t refracted (all of it reflected under total internal
+/// reflection); without it, k_s and k_t are fixed and total internal reflection adds nothing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WhittedMaterial {
+    pub color: [f32; 3],
+    pub checker: Option<Checker>,
+    pub ka: [f32; 3],
+    pub kd: [f32; 3],
+    pub ks: [f32; 3],
+    pub kt: [f32; 3],
+    pub specular: [f32; 3],
+    pub exponent: f32,
+    /// Relative index of refraction inside/outside.
+    pub ior: f32,
+    pub fresnel: bool,
+}
+
+impl WhittedMaterial {
+    /// The Whitted reading of a path-tracer material: diffuse ρ → C = ρ, k_a = 1, k_d = 1/π (a
+    /// point light then gives ρ/π·I·cos/d², as in the path tracer); Phong as written (k_a, k_d,
+    /// k_s of the seed's formula, no 1/π); mirror and glossy → k_s = reflectance; dielectric →
+    /// k_t = 1 with Fresnel; emissive → black.
+    pub fn of_kind(kind: &MaterialKind) -> Self {
+        let base = WhittedMaterial {
+            color: [1.0; 3],
+            checker: None,
+            ka: [0.0; 3],
+            kd: [0.0; 3],
+            ks: [0.0; 3],
+            kt: [0.0; 3],
+            specular: [0.0; 3],
+            exponent: 1.0,
+            ior: 1.0,
+            fresnel: false,
+        };
+        match *kind {
+            MaterialKind::Diffuse { reflectance } => WhittedMaterial {
+                color: reflectance,
+                ka: [1.0; 3],
+                kd: [std::f32::consts::FRAC_1_PI; 3],
+                ..base
+            },
+            MaterialKind::Phong {
+                ambient,
+                diffuse,
+                specular,
+                exponent,
+            } => WhittedMaterial {
+                ka: ambient,
+                kd: diffuse,
+                specular,
+                exponent,
+                ..base
+            },
+            MaterialKind::Mirror { reflectance } | MaterialKind::Glossy { reflectance, .. } => {
+                WhittedMaterial {
+                    ks: reflectance,
+                    ..base
+                }
+            }
+            MaterialKind::Dielectric { ior, ext_ior } => WhittedMaterial {
+                kt: [1.0; 3],
+                ior: ior / ext_ior,
+                fresnel: true,
+                ..base
+            },
+            MaterialKind::Emissive => base,
+        }
+    }
+}
+
+/// A checkerboard in world x and y (squares of side `size`): Kensler's rule, square
+/// (ceil(x/size) + ceil(y/size)) odd → `odd`, else `even`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Checker {
+    pub size: f32,
+    pub odd: [f32; 3],
+    pub even: [f32; 3],
+}
+
+/// L(d) = color·(1 − d·up)^exponent (Kensler's sky: (0.7, 0.6, 1)·(1 − d_z)^4).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sky {
+    pub color: [f32; 3],
+    pub exponent: f32,
+    pub up: [f32; 3],
+}
+
+/// A light at a uniformly random point corner + ξ₁·edge1 + ξ₂·edge2, drawn anew at every
+/// shading point; irradiance I·cos θ/d² (`falloff`) or I·cos θ (no falloff, Kensler's card).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SquareLight {
+    pub corner: [f64; 3],
+    pub edge1: [f64; 3],
+    pub edge2: [f64; 3],
+    pub intensity: [f32; 3],
+    pub falloff: bool,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,6 +7,7 @@ use super::desc::{
     Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, IntegratorKind,
     MaterialDesc, MaterialKind, PixelSampler, PointLight, SceneDesc, ShapeDesc, ThinLens,
 };
+use super::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
 use super::toml::{self, Tbl, Val};
 use super::world::World;
 use crate::scene::load_mesh;
@@ -15,7 +16,8 @@ use std::path::{Path, PathBuf};
 
 /// Load `scene`: a scene file path, or the name of a built-in scene.
 pub fn load_scene(scene: &str) -> Result<World> {
-    World::from_desc(&load_scene_desc(scene)?)
+    let (desc, whitted) = load_scene_full(scene)?;
+    World::from_desc_whitted(&desc, whitted)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -35,10 +37,15 @@ pub fn builtin_desc(name: &str) -> Option<SceneDesc> {
 /// Load `scene`: a TOML scene file, or the name of a built-in scene (when no such file exists).
 /// Mesh paths in the file are relative to the file's directory.
 pub fn load_scene_desc(scene: &str) -> Result<SceneDesc> {
+    Ok(load_scene_full(scene)?.0)
+}
+
+/// [`load_scene_desc`] with the Whitted-mode extras of the file.
+pub fn load_scene_full(scene: &str) -> Result<(SceneDesc, WhittedDesc)> {
     let p = Path::new(scene);
     if !p.exists() {
         if let Some(d) = builtin_desc(scene) {
-            return Ok(d);
+            return Ok((d, WhittedDesc::default()));
         }
     }
     let text = std::fs::read_to_string(p).map_err(|e| {
@@ -48,12 +55,23 @@ pub fn load_scene_desc(scene: &str) -> Result<SceneDesc> {
         ))
     })?;
     let base = p.parent().filter(|d| !d.as_os_str().is_empty());
-    parse_scene_desc(scene, &text, base.unwrap_or(Path::new(".")))
+    parse_scene_full(scene, &text, base.unwrap_or(Path::new(".")))
 }
 
 /// Parse a TOML scene (docs/scene-format.md). `name` prefixes every error
 /// (`name:line:column: key.path: …`); mesh files are looked up relative to `base_dir`.
 pub fn parse_scene_desc(name: &str, text: &str, base_dir: &Path) -> Result<SceneDesc> {
+    Ok(parse_scene_full(name, text, base_dir)?.0)
+}
+
+/// [`parse_scene_desc`] with the Whitted-mode extras (docs/scene-format.md, "Whitted mode"):
+/// `whitted` materials, the sky, square lights, the square aperture, compat rules.
+pub fn parse_scene_full(
+    name: &str,
+    text: &str,
+    base_dir: &Path,
+) -> Result<(SceneDesc, WhittedDesc)> {
+    let mut wd = WhittedDesc::default();
     let doc = toml::parse(name, text)?;
     let root = doc.root();
     root.keys(&[
@@ -79,7 +97,7 @@ pub fn parse_scene_desc(name: &str, text: &str, base_dir: &Path) -> Result<Scene
         None => None,
     };
     let camera = match (root.get("camera"), &base) {
-        (Some(v), b) => read_camera(&v.table()?, b.as_ref().map(|b| &b.camera))?,
+        (Some(v), b) => read_camera(&v.table()?, b.as_ref().map(|b| &b.camera), &mut wd)?,
         (None, Some(b)) => b.camera,
         (None, None) => {
             return Err(root.fail("missing table 'camera' ([camera] eye, look_at, fov)"))
@@ -103,19 +121,26 @@ pub fn parse_scene_desc(name: &str, text: &str, base_dir: &Path) -> Result<Scene
         desc.film = read_film(&v.table()?, desc.film)?;
     }
     if let Some(v) = root.get("integrator") {
-        desc.integrator = read_integrator(&v.table()?, desc.integrator)?;
+        desc.integrator = read_integrator(&v.table()?, desc.integrator, &mut wd)?;
     }
     if let Some(v) = root.get("background") {
-        desc.background = read_background(&v.table()?)?;
+        desc.background = read_background(&v.table()?, &mut wd)?;
     }
     if let Some(v) = root.get("materials") {
         let t = v.table()?;
         for (key, mv) in t.entries() {
-            let m = read_material(key, &mv.table()?)?;
-            match desc.materials.iter_mut().find(|x| x.name == m.name) {
+            let (m, wm) = read_material(key, &mv.table()?)?;
+            wd.materials.resize(desc.materials.len(), None);
+            match desc.materials.iter().position(|x| x.name == m.name) {
                 // A built-in's material of the same name is replaced (its shapes keep it).
-                Some(old) => *old = m,
-                None => desc.materials.push(m),
+                Some(k) => {
+                    desc.materials[k] = m;
+                    wd.materials[k] = wm;
+                }
+                None => {
+                    desc.materials.push(m);
+                    wd.materials.push(wm);
+                }
             }
         }
     }
@@ -127,11 +152,36 @@ pub fn parse_scene_desc(name: &str, text: &str, base_dir: &Path) -> Result<Scene
     }
     if let Some(v) = root.get("lights") {
         for lv in v.array()? {
-            desc.point_lights.push(read_light(&lv.table()?)?);
+            let t = lv.table()?;
+            if t.get("type").and_then(|k| k.str().ok()) == Some("square") {
+                if desc.integrator.kind != IntegratorKind::Whitted {
+                    return Err(
+                        lv.fail("square lights are only used by [integrator] type = \"whitted\"")
+                    );
+                }
+                wd.square_lights.push(read_square_light(&t)?);
+            } else {
+                desc.point_lights.push(read_light(&t)?);
+            }
         }
     }
     root.finish()?;
-    Ok(desc)
+    wd.materials.resize(desc.materials.len(), None);
+    Ok((desc, wd))
+}
+
+/// `[[lights]] type = "square"`: corner, edge1, edge2, intensity, falloff (default true).
+fn read_square_light(t: &Tbl) -> Result<SquareLight> {
+    t.keys(&["type", "corner", "edge1", "edge2", "intensity", "falloff"])?;
+    let light = SquareLight {
+        corner: t.req("corner")?.vec3()?,
+        edge1: t.req("edge1")?.vec3()?,
+        edge2: t.req("edge2")?.vec3()?,
+        intensity: t.req("intensity")?.color(false)?,
+        falloff: t.get("falloff").map_or(Ok(true), |v| v.bool())?,
+    };
+    t.finish()?;
+    Ok(light)
 }
 
 /// A string among `options`, else `expected one of: …`.
@@ -241,8 +291,16 @@ fn read_filter(v: &Val) -> Result<Filter> {
 /// only end on `min_weight`, which a perfect mirror pair never reaches).
 const WHITTED_DEFAULT_DEPTH: u32 = 8;
 
-fn read_integrator(t: &Tbl, base: IntegratorDesc) -> Result<IntegratorDesc> {
-    t.keys(&["type", "max_depth", "rr_depth", "ambient", "min_weight"])?;
+fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Result<IntegratorDesc> {
+    t.keys(&[
+        "type",
+        "max_depth",
+        "rr_depth",
+        "ambient",
+        "min_weight",
+        "compat",
+        "ray_epsilon",
+    ])?;
     let mut d = base;
     if let Some(v) = t.get("type") {
         let kind = match one_of(&v, "integrator", &["path", "whitted"])? {
@@ -274,6 +332,17 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc) -> Result<IntegratorDesc> {
     only("rr_depth", IntegratorKind::Path, "path")?;
     only("ambient", IntegratorKind::Whitted, "whitted")?;
     only("min_weight", IntegratorKind::Whitted, "whitted")?;
+    only("compat", IntegratorKind::Whitted, "whitted")?;
+    only("ray_epsilon", IntegratorKind::Whitted, "whitted")?;
+    if let Some(v) = t.get("compat") {
+        wd.compat = match one_of(&v, "compat", &["none", "heckbert"])? {
+            "heckbert" => Compat::Heckbert,
+            _ => Compat::None,
+        };
+    }
+    if let Some(v) = t.get("ray_epsilon") {
+        wd.ray_epsilon = Some(v.positive()? as f32);
+    }
     if let Some(v) = t.get("rr_depth") {
         d.rr_depth = int_in(&v, 0, u32::MAX.into(), "a non-negative integer")? as u32;
     }
@@ -287,7 +356,7 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc) -> Result<IntegratorDesc> {
     Ok(d)
 }
 
-fn read_camera(t: &Tbl, base: Option<&CameraDesc>) -> Result<CameraDesc> {
+fn read_camera(t: &Tbl, base: Option<&CameraDesc>, wd: &mut WhittedDesc) -> Result<CameraDesc> {
     t.keys(&[
         "eye",
         "look_at",
@@ -295,7 +364,11 @@ fn read_camera(t: &Tbl, base: Option<&CameraDesc>) -> Result<CameraDesc> {
         "fov",
         "aperture_radius",
         "focus_distance",
+        "aperture",
     ])?;
+    if let Some(v) = t.get("aperture") {
+        wd.square_aperture = one_of(&v, "aperture", &["disk", "square"])? == "square";
+    }
     // A key is required unless a built-in scene supplies it.
     let field = |key: &str, from_base: Option<[f64; 3]>| -> Result<[f64; 3]> {
         match (t.get(key), from_base) {
@@ -362,8 +435,30 @@ fn read_camera(t: &Tbl, base: Option<&CameraDesc>) -> Result<CameraDesc> {
     })
 }
 
-fn read_background(t: &Tbl) -> Result<Background> {
-    t.keys(&["color", "top", "bottom"])?;
+fn read_background(t: &Tbl, wd: &mut WhittedDesc) -> Result<Background> {
+    t.keys(&["color", "top", "bottom", "sky"])?;
+    if let Some(v) = t.get("sky") {
+        let st = v.table()?;
+        st.keys(&["color", "exponent", "up"])?;
+        let color = st.req("color")?.color(false)?;
+        let up = st
+            .get("up")
+            .map_or(Ok([0.0, 0.0, 1.0]), |u| u.direction())?;
+        let l = norm(up);
+        let sky = Sky {
+            color,
+            exponent: st.req("exponent")?.non_negative()? as f32,
+            up: f32x3(up.map(|c| c / l)),
+        };
+        st.finish()?;
+        if t.get("color").is_some() || t.get("top").is_some() {
+            return Err(v.fail("give either sky, color, or top and bottom"));
+        }
+        wd.sky = Some(sky);
+        t.finish()?;
+        // The path tracer sees the sky's colour as a constant background.
+        return Ok(Background::Constant(color));
+    }
     let bg = match (t.get("color"), t.get("top"), t.get("bottom")) {
         (Some(c), None, None) => Background::Constant(c.color(false)?),
         (None, Some(top), Some(bottom)) => Background::Gradient {
@@ -384,11 +479,74 @@ const MATERIAL_TYPES: &[&str] = &[
     "dielectric",
     "glossy",
     "emissive",
+    "whitted",
 ];
 
-fn read_material(name: &str, t: &Tbl) -> Result<MaterialDesc> {
+/// A `whitted` material (docs/scene-format.md): its coefficients, and the Phong material the
+/// path tracer uses in its place (k_a·C, k_d·C, specular, exponent; emission k_l·C).
+fn read_whitted_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, WhittedMaterial)> {
+    t.keys(&[
+        "type", "color", "checker", "ka", "kd", "ks", "kt", "kl", "ir", "specular", "exponent",
+        "fresnel",
+    ])?;
+    let coef = |key: &str, default: f64| -> Result<f32> {
+        t.get(key)
+            .map_or(Ok(default), |v| v.non_negative())
+            .map(|x| x as f32)
+    };
+    let color = t.get("color").map_or(Ok([1.0; 3]), |v| v.color(false))?;
+    let checker = match t.get("checker") {
+        Some(v) => {
+            let c = v.table()?;
+            c.keys(&["size", "odd", "even"])?;
+            let ch = Checker {
+                size: c.req("size")?.positive()? as f32,
+                odd: c.req("odd")?.color(false)?,
+                even: c.req("even")?.color(false)?,
+            };
+            c.finish()?;
+            Some(ch)
+        }
+        None => None,
+    };
+    let kd = coef("kd", 0.0)?;
+    let ka = coef("ka", kd as f64)?;
+    let kl = coef("kl", 0.0)?;
+    let wm = WhittedMaterial {
+        color,
+        checker,
+        ka: [ka; 3],
+        kd: [kd; 3],
+        ks: [coef("ks", 0.0)?; 3],
+        kt: [coef("kt", 0.0)?; 3],
+        specular: [coef("specular", 0.0)?; 3],
+        exponent: coef("exponent", 1.0)?,
+        ior: t.get("ir").map_or(Ok(1.0), |v| v.positive())? as f32,
+        fresnel: t.get("fresnel").map_or(Ok(false), |v| v.bool())?,
+    };
+    t.finish()?;
+    let c = checker.map_or(color, |c| c.even);
+    let clamp = |k: f32| c.map(|x| (k * x).min(1.0));
+    let md = MaterialDesc {
+        name: name.to_string(),
+        kind: MaterialKind::Phong {
+            ambient: clamp(ka),
+            diffuse: clamp(kd),
+            specular: wm.specular.map(|x| x.min(1.0)),
+            exponent: wm.exponent,
+        },
+        emission: color.map(|x| kl * x),
+        two_sided: false,
+    };
+    Ok((md, wm))
+}
+
+fn read_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, Option<WhittedMaterial>)> {
     let kind_v = t.req("type")?;
     let kind = one_of(&kind_v, "material type", MATERIAL_TYPES)?;
+    if kind == "whitted" {
+        return read_whitted_material(name, t).map(|(m, w)| (m, Some(w)));
+    }
     let own: &[&str] = match kind {
         "diffuse" | "mirror" => &["reflectance"],
         "phong" => &["ambient", "diffuse", "specular", "exponent"],
@@ -448,12 +606,15 @@ fn read_material(name: &str, t: &Tbl) -> Result<MaterialDesc> {
     };
     let two_sided = t.get("two_sided").map_or(Ok(false), |v| v.bool())?;
     t.finish()?;
-    Ok(MaterialDesc {
-        name: name.to_string(),
-        kind,
-        emission,
-        two_sided,
-    })
+    Ok((
+        MaterialDesc {
+            name: name.to_string(),
+            kind,
+            emission,
+            two_sided,
+        },
+        None,
+    ))
 }
 
 const SHAPE_TYPES: &[&str] = &[

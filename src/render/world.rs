@@ -6,7 +6,7 @@
 
 use super::desc::{
     Affine, Background, CameraDesc, Filter, Geometry, IntegratorDesc, MaterialDesc, MaterialKind,
-    PixelSampler, SceneDesc, ShapeDesc,
+    PixelSampler, SceneDesc, ShapeDesc, WhittedDesc,
 };
 use crate::{Error, Result};
 
@@ -265,6 +265,8 @@ pub struct World {
     pub rr_depth: u32,
     pub integrator: IntegratorDesc,
     pub features: Features,
+    /// Whitted-mode extras (materials' coefficients, sky, square lights, compat rules).
+    pub whitted: WhittedDesc,
 }
 
 /// One named group of triangles with a material, as scene descriptions list them.
@@ -335,6 +337,16 @@ impl World {
         Self::build(desc, false)
     }
 
+    /// [`World::from_desc`] with the Whitted-mode extras the scene file gave.
+    pub fn from_desc_whitted(desc: &SceneDesc, whitted: WhittedDesc) -> Result<Self> {
+        let mut w = Self::build(desc, false)?;
+        if whitted.square_aperture {
+            w.features.thin_lens = w.camera.lens_radius > 0.0;
+        }
+        w.whitted = whitted;
+        Ok(w)
+    }
+
     fn build(desc: &SceneDesc, strict: bool) -> Result<Self> {
         let src = &desc.source;
         let film = &desc.film;
@@ -380,6 +392,7 @@ impl World {
             rr_depth: desc.integrator.rr_depth,
             integrator: desc.integrator,
             features: Features::default(),
+            whitted: WhittedDesc::default(),
         };
         for s in &desc.shapes {
             if s.material as usize >= w.materials.len() {
