@@ -15,7 +15,6 @@ use luch::integrator::path::{render, PathSettings};
 use luch::render::scene_file::load_scene;
 use std::path::Path;
 
-const REF_SPP: f64 = 22016.0;
 const SIZE: usize = 128;
 
 fn data(name: &str) -> std::path::PathBuf {

@@ -612,6 +612,9 @@ fn twin_t_bound(grad: [f64; 3], o: [f64; 3], d: [f64; 3], t: f64) -> f64 {
     g16 * norm(grad) * (norm(o) + t.abs() * norm(d) + 1.0) / gd
 }
 
+/// The gradient of a shape's implicit function at a local point, for a part, in f64.
+type Gradient = Box<dyn Fn([f64; 3], u32) -> [f64; 3]>;
+
 #[test]
 fn quadrics_through_the_set_match_f64_twins() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -649,24 +652,23 @@ fn quadrics_through_the_set_match_f64_twins() {
         let lr = set.to_local(k).rays(&RayLanes::splat(&r));
         let lo64 = [s::lane(lr.o.x, 0), s::lane(lr.o.y, 0), s::lane(lr.o.z, 0)].map(f64::from);
         let ld64 = [s::lane(lr.d.x, 0), s::lane(lr.d.y, 0), s::lane(lr.d.z, 0)].map(f64::from);
-        let (want, grad_at): (Option<(f64, u32)>, Box<dyn Fn([f64; 3], u32) -> [f64; 3]>) =
-            match set.kind(k) {
-                AnalyticKind::Sphere => (
-                    sphere_hit_ref(lo64, ld64, 0.0, f64::INFINITY),
-                    Box::new(|p: [f64; 3], _| p),
-                ),
-                AnalyticKind::Cone { r0, r1, caps } => {
-                    let (r0, r1) = (r0 as f64, r1 as f64);
-                    (
-                        cone_hit_ref(lo64, ld64, 0.0, f64::INFINITY, r0, r1, caps),
-                        Box::new(move |p: [f64; 3], part| match part {
-                            0 => [p[0], p[1], -(r1 - r0) * (r0 + (r1 - r0) * p[2])],
-                            _ => [0.0, 0.0, 1.0],
-                        }),
-                    )
-                }
-                _ => unreachable!(),
-            };
+        let (want, grad_at): (Option<(f64, u32)>, Gradient) = match set.kind(k) {
+            AnalyticKind::Sphere => (
+                sphere_hit_ref(lo64, ld64, 0.0, f64::INFINITY),
+                Box::new(|p: [f64; 3], _| p),
+            ),
+            AnalyticKind::Cone { r0, r1, caps } => {
+                let (r0, r1) = (r0 as f64, r1 as f64);
+                (
+                    cone_hit_ref(lo64, ld64, 0.0, f64::INFINITY, r0, r1, caps),
+                    Box::new(move |p: [f64; 3], part| match part {
+                        0 => [p[0], p[1], -(r1 - r0) * (r0 + (r1 - r0) * p[2])],
+                        _ => [0.0, 0.0, 1.0],
+                    }),
+                )
+            }
+            _ => unreachable!(),
+        };
         // Classify the reference's answer: grazing, or within the bound of a rim/edge.
         let near_edge = |t: f64, part: u32| -> bool {
             let p = [0, 1, 2].map(|a| lo64[a] + t * ld64[a]);

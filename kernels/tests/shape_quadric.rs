@@ -20,8 +20,9 @@
 //! certainly fails, one is in the band) or absent. Then, asserted for every ray:
 //! - a kernel hit matches a candidate: same part and |t − t_c| <= e_c (even in the band: a
 //!   reported t is always right), and no sure candidate is certainly nearer;
-//! - a kernel miss means there is no sure candidate;
-//! so a ray without maybe candidates must agree exactly with the twin. Rays with a maybe
+//! - a kernel miss means there is no sure candidate.
+//!
+//! So a ray without maybe candidates must agree exactly with the twin. Rays with a maybe
 //! candidate are the band: their hit/miss disagreements with the twin are counted, printed and
 //! asserted to be a small share.
 
@@ -343,7 +344,7 @@ fn cone_cands(r: &Ray, r0: f32, r1: f32, caps: u32) -> (Vec<Cand>, E) {
         if exact_zero(b) {
             return decide(c, zero, true);
         }
-        let Some(tl) = t_cq else { return None };
+        let tl = t_cq?;
         ite3(
             decide(b, zero, false),
             decide(t, tl, true),
@@ -354,7 +355,7 @@ fn cone_cands(r: &Ray, r0: f32, r1: f32, caps: u32) -> (Vec<Cand>, E) {
         let Some(tq) = t_qa else {
             return lin_rule(t); // A = 0 exactly
         };
-        let Some(tl) = t_cq else { return None };
+        let tl = t_cq?;
         if huge(&tq) {
             return if below_big(t) && real == Some(true) {
                 lin_rule(t)
@@ -529,8 +530,8 @@ fn run_kernel(shape: Shape, rays: &[Ray], g: &mut SplitMix) -> Vec<Option<(f32, 
         let full = call(mask_from_bools([true; LANES]));
         let some: [bool; LANES] = core::array::from_fn(|_| g.chance(0.5));
         let part = call(mask_from_bools(some));
-        for i in 0..LANES {
-            if some[i] {
+        for (i, &on) in some.iter().enumerate() {
+            if on {
                 assert_eq!(lane_true(part.mask, i), lane_true(full.mask, i));
                 assert_eq!(lane(part.t, i).to_bits(), lane(full.t, i).to_bits());
             } else {
@@ -1129,6 +1130,9 @@ struct NormalStats {
     max_ratio: f64,
 }
 
+/// An implicit function F of a shape (F = 0 on the surface), evaluated in f64.
+type Implicit = Box<dyn Fn([f64; 3]) -> f64>;
+
 impl NormalStats {
     /// Kernel normal at the f32 point p vs the normalised central-difference gradient of F at
     /// the same point, in f64. F is quadratic, so central differences are exact but for f64
@@ -1140,7 +1144,7 @@ impl NormalStats {
     /// not turn n). The twin's normal is checked too.
     fn check(&mut self, shape: Shape, p: [f32; 3], part: u32) {
         let pv = V3::splat(p);
-        let (nk, nt, f): (V3, [f64; 3], Box<dyn Fn([f64; 3]) -> f64>) = match shape {
+        let (nk, nt, f): (V3, [f64; 3], Implicit) = match shape {
             Shape::Sphere => (
                 sphere_normal(&pv),
                 rf::sphere_normal_ref(f64v(p)),
@@ -1149,7 +1153,7 @@ impl NormalStats {
             Shape::Cone(r0, r1, _) => {
                 let (r0, r1d) = (r0 as f64, r1 as f64);
                 let k = r1d - r0;
-                let f: Box<dyn Fn([f64; 3]) -> f64> = match part {
+                let f: Implicit = match part {
                     PART_BOTTOM => Box::new(|q: [f64; 3]| -q[2]),
                     PART_TOP => Box::new(|q: [f64; 3]| q[2]),
                     _ => Box::new(move |q: [f64; 3]| {

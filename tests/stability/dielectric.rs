@@ -71,9 +71,14 @@ fn critical_angle() {
                     fails += 1;
                 }
                 // The exact decision (integers), counted where the f32 rule differs. It may
-                // differ only inside the rounding band of g² (the kernel's g² is off by at most
-                // ε = γ(4)·(|1 − η²| + (η c)²), see kernels/tests/bsdf.rs fresnel_bound),
-                // which around the critical angle spans ~4/c ulps of c: outside it, a failure.
+                // differ only inside the rounding band of g² = fl(fl(ηc)² + fl((1 − η)(1 + η))):
+                // fl(ηc), fl(1 + η) and the product round once each, 1 − η is exact (Sterbenz)
+                // and the sum rounds once; with FMA fl(ηc)² is not rounded (γ(3) per term),
+                // without it (x86-64 baseline: wide's mul_add is a·b + c) once more, so
+                // ε = γ(4)·(|1 − η²| + (η c)²) bounds both builds (as kernels/tests/bsdf.rs
+                // fresnel_bound). At the critical angle (η²c² = η² − 1, dg²/dc = 2η²c) the band
+                // is ±4c ulps of c (c ∈ [0.5, 0.87): 2 to 3.5 ulps), so most of these inputs lie
+                // in it and the count differs by build (FMA or not): outside it, a failure.
                 let ex = exact_g2_sign(eta[i], c[i]);
                 if (ex <= 0) != tir {
                     disagree += 1;

@@ -149,46 +149,38 @@ fn mt_hit(o: [f32; 3], d: [f32; 3], tmax: f32, v: &[[f32; 3]; 3]) -> Option<f32>
     mt_scalar(&r, v[0], sub32(v[1], v[0]), sub32(v[2], v[0])).map(|h| h.0)
 }
 
-/// Does a ray from `o` hit the parallel triangle at height h above the exact point `pe`
-/// (spanned by the unit in-plane t1, t2, half-size about (s + 40 h))?
-fn near_hit(
-    o: [f32; 3],
-    d: [f32; 3],
+/// Where a ray met a triangle: the exact point `pe`, the unit normal `n` on the side the next
+/// ray leaves to, the unit in-plane `t1`, `t2` and the triangle's size `s`.
+struct HitFrame {
     pe: [f64; 3],
     n: [f64; 3],
     t1: [f64; 3],
     t2: [f64; 3],
-    h: f64,
     s: f64,
-) -> bool {
-    let base = add(pe, n, h);
-    let big = s + 40.0 * h;
-    let w = [
-        f32v(add(add(base, t1, -big), t2, -big)),
-        f32v(add(base, t1, 2.0 * big)),
-        f32v(add(add(base, t1, -big), t2, 2.0 * big)),
-    ];
-    wt_hit(o, d, f32::INFINITY, &w).is_some()
 }
 
-fn near_hit_mt(
-    o: [f32; 3],
-    d: [f32; 3],
-    pe: [f64; 3],
-    n: [f64; 3],
-    t1: [f64; 3],
-    t2: [f64; 3],
-    h: f64,
-    s: f64,
-) -> bool {
-    let base = add(pe, n, h);
-    let big = s + 40.0 * h;
-    let w = [
-        f32v(add(add(base, t1, -big), t2, -big)),
-        f32v(add(base, t1, 2.0 * big)),
-        f32v(add(add(base, t1, -big), t2, 2.0 * big)),
-    ];
-    mt_hit(o, d, f32::INFINITY, &w).is_some()
+impl HitFrame {
+    /// The triangle parallel to the hit one at height h above `pe` (half-size about s + 40 h),
+    /// rounded to f32.
+    fn near_tri(&self, h: f64) -> [[f32; 3]; 3] {
+        let base = add(self.pe, self.n, h);
+        let big = self.s + 40.0 * h;
+        [
+            f32v(add(add(base, self.t1, -big), self.t2, -big)),
+            f32v(add(base, self.t1, 2.0 * big)),
+            f32v(add(add(base, self.t1, -big), self.t2, 2.0 * big)),
+        ]
+    }
+}
+
+/// Does a ray from `o` hit the parallel triangle at height h (watertight test)?
+fn near_hit(o: [f32; 3], d: [f32; 3], f: &HitFrame, h: f64) -> bool {
+    wt_hit(o, d, f32::INFINITY, &f.near_tri(h)).is_some()
+}
+
+/// The same with Möller-Trumbore.
+fn near_hit_mt(o: [f32; 3], d: [f32; 3], f: &HitFrame, h: f64) -> bool {
+    mt_hit(o, d, f32::INFINITY, &f.near_tri(h)).is_some()
 }
 
 #[test]
@@ -258,12 +250,13 @@ fn case2_secondary_rays_do_not_self_intersect() {
         let n32 = f32v(gn);
         let pm = p_td.iter().fold(0f32, |a, x| a.max(x.abs()));
         let delta_a = 2f64.powi(-14) * pm as f64 + 2f64.powi(-16);
-        for kind in 0..6 {
+        // Each kind of outgoing ray, with its count of (b) rays hitting their own triangle.
+        for (kind, self_hits) in diag[axis.is_some() as usize].iter_mut().enumerate() {
             let (dir, up, tmax) = direction(&mut g, kind, f64v(d), n, s);
             let oa = origin_a(p_td, f32v(n.map(|x| x * up)));
             let (ob, db) = origin_b(&v, b1, b2, n32, dir);
             if wt_hit(ob, dir, tmax, &v).is_some() {
-                diag[axis.is_some() as usize][kind] += 1;
+                *self_hits += 1;
             }
             for (tal, orig) in [(&mut ta, oa), (&mut tb, ob)] {
                 tal.rays += 1;
@@ -277,18 +270,24 @@ fn case2_secondary_rays_do_not_self_intersect() {
                 if dot(f64v(dir), n) * up < 0.05 {
                     continue;
                 }
-                let nu = n.map(|x| x * up);
+                let frame = HitFrame {
+                    pe,
+                    n: n.map(|x| x * up),
+                    t1,
+                    t2,
+                    s,
+                };
                 let pmb = pe.iter().fold(0f64, |a, x| a.max(x.abs())) as f32;
                 // The near triangle's vertices reach |pe| + 3(s + 40 h): their rounding counts too.
                 let hb = 2.0 * db + 4.0 * ulp(pmb + (3.0 * (s + 80.0 * db)) as f32);
                 let hs = [(2.0 * delta_a, oa, &mut ta), (hb, ob, &mut tb)];
                 for (h, orig, tal) in hs {
                     tal.near += 1;
-                    tal.near_miss += !near_hit(orig, dir, pe, nu, t1, t2, h, s) as usize;
+                    tal.near_miss += !near_hit(orig, dir, &frame, h) as usize;
                 }
                 // How tight: (b) at the offset's length alone (not asserted).
-                tb_tight += !near_hit(ob, dir, pe, nu, t1, t2, db, s) as usize;
-                diag_near_mt += !near_hit_mt(ob, dir, pe, nu, t1, t2, hb, s) as usize;
+                tb_tight += !near_hit(ob, dir, &frame, db) as usize;
+                diag_near_mt += !near_hit_mt(ob, dir, &frame, hb) as usize;
             }
         }
     }
