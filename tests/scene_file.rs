@@ -705,7 +705,7 @@ fn unknown_keys_list_the_expected_ones() {
     assert_prefix(
         "[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov_deg = 40\n",
         "t.toml:4:1: camera: unknown key 'fov_deg' (expected one of: eye, look_at, up, fov, \
-         aperture_radius, focus_distance)",
+         aperture_radius, focus_distance, aperture)",
     );
     assert_prefix(
         &with_shape("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nradus = 2\n"),
@@ -836,7 +836,7 @@ fn unknown_names_and_types() {
     assert_prefix(
         &format!("{CAM}[materials.x]\ntype = \"metal\"\n"),
         "t.toml:9:8: materials.x.type: unknown material type \"metal\" (expected one of: \
-         diffuse, phong, mirror, dielectric, glossy, emissive)",
+         diffuse, phong, mirror, dielectric, glossy, emissive, whitted)",
     );
     assert_prefix(
         &format!("{CAM}[[lights]]\ntype = \"area\"\n"),
