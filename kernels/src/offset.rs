@@ -466,7 +466,7 @@ mod tests {
                     _ => [0; 3].map(|_| (g.f() * s * 1e-5) as f32),
                 };
                 // True unit normal m (axis-aligned a quarter of the time), n = fl(m).
-                let m = if g.next() % 4 == 0 {
+                let m = if g.next().is_multiple_of(4) {
                     let mut a = [0.0; 3];
                     a[(g.next() % 3) as usize] = if g.f() < 0.5 { 1.0 } else { -1.0 };
                     a

@@ -140,14 +140,20 @@ fn assert_uniform(name: &str, counts: &[u64]) {
 fn uniforms(g: &mut SplitMix) -> (Vf, Vf) {
     let special = [0.0, TOP, 0.5, 0.25, 0.75, 1.0 / 16_777_216.0];
     let pick = |g: &mut SplitMix| {
-        if g.next() % 16 == 0 {
+        if g.next().is_multiple_of(16) {
             special[(g.next() % special.len() as u64) as usize]
         } else {
             g.u()
         }
     };
     let a: [f32; LANES] = core::array::from_fn(|_| pick(g));
-    let b: [f32; LANES] = core::array::from_fn(|i| if g.next() % 8 == 0 { a[i] } else { pick(g) });
+    let b: [f32; LANES] = core::array::from_fn(|i| {
+        if g.next().is_multiple_of(8) {
+            a[i]
+        } else {
+            pick(g)
+        }
+    });
     (vf(|i| a[i]), vf(|i| b[i]))
 }
 
@@ -454,7 +460,7 @@ fn area_pdf_bound(p: [f64; 3], rf: &SphereSampleRef, r: f64, e_n: f64) -> (f64, 
 /// A random sphere light and shading points around it: (c, r, p per lane).
 fn sphere_case(g: &mut SplitMix) -> ([f32; 3], f32, [[f32; 3]; LANES]) {
     let scale = 2f64.powf(g.range(-10.0, 10.0));
-    let far = if g.next() % 4 == 0 {
+    let far = if g.next().is_multiple_of(4) {
         g.range(0.0, 1000.0)
     } else {
         0.0

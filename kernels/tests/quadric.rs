@@ -742,7 +742,7 @@ fn sphere_matches_reference_on_random_and_hard_cases() {
             let o = add(c, n, r + height);
             // Toward the surface (d·n < 0) or grazing away from it.
             let mut d = g.unit();
-            if dot(d, n) > 0.0 && g.next() % 4 != 0 {
+            if dot(d, n) > 0.0 && !g.next().is_multiple_of(4) {
                 d = d.map(|x| -x);
             }
             let (tmin, tmax) = window(&mut g, 100.0);

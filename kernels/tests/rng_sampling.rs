@@ -346,7 +346,7 @@ fn wide_sin_cos_is_accurate_on_the_sampling_range() {
         // Half evenly spaced (endpoints included), half random.
         let x = vf(|i| {
             let j = k * LANES + i;
-            if j % 2 == 0 {
+            if j.is_multiple_of(2) {
                 (-quarter + 2.0 * quarter * j as f64 / (n - 2) as f64) as f32
             } else {
                 ((g.f64() * 2.0 - 1.0) * quarter) as f32
