@@ -16,7 +16,7 @@ mkdir -p "$OUT"
 rm -f "$OUT"/*.csv
 for r in $(seq 1 "$ROUNDS"); do
   target/release/luch converge scenes/cornell.toml --reference "$CREF" --spp 64 --threads 2 --seed "$r" --csv "$OUT/cornell_luch.csv" | tail -3
-  "$PY" benches/peers/mitsuba.py --spp 64 --variants llvm_ad_rgb --threads 2 --seed "$r" --csv "$OUT/cornell_mitsuba.csv" | grep "spp:"
+  "$PY" benches/peers/mitsuba.py --spp 64 --variants llvm_ad_rgb --threads 2 --seed "$r" --csv "$OUT/cornell_mitsuba.csv" 2>&1 | tail -2
   target/release/luch converge scenes/glass.toml --reference "$GREF" --spp 64 --threads 2 --seed "$r" --csv "$OUT/glass_luch.csv" | tail -3
-  "$PY" benches/peers/mitsuba.py --scene glass --spp 64 --variants llvm_ad_rgb --threads 2 --seed "$r" --csv "$OUT/glass_mitsuba.csv" | grep "spp:"
+  "$PY" benches/peers/mitsuba.py --scene glass --spp 64 --variants llvm_ad_rgb --threads 2 --seed "$r" --csv "$OUT/glass_mitsuba.csv" 2>&1 | tail -2
 done

@@ -1,0 +1,62 @@
+#!/bin/bash
+# Issue 8's target, measured directly: the error Mitsuba 3's best variant (llvm_ad_rgb) reaches in
+# about 60 s of wall time, and the wall time luch needs to reach the same error, on the same
+# 2 threads, in one session (Mitsuba first, then luch, then Mitsuba again to see drift).
+# Usage: benches/peers/time_to_error.sh [cornell|glass128]
+#   cornell : scenes/cornell.toml, 512x512, against ../shared/data/cornell/cornell_box_ref.exr
+#   glass128: scenes/glass.toml at 128x128, against tests/data/glass_ref_128.exr (22016 spp)
+# Needs target/release/luch and the venv of benches/peers/mitsuba.py (the script makes it).
+# Env: SPP_M (Mitsuba's sample count, default chosen for ~60 s), LUCH_SPP (luch's list),
+# OUT (CSV directory, default /tmp/luch-target).
+set -eu
+cd "$(dirname "$0")/../.."
+SCENE=${1:-cornell}
+OUT=${OUT:-/tmp/luch-target}
+PY=${PY:-/tmp/luch-peers-venv/bin/python}
+[ -x "$PY" ] || PY=python3
+mkdir -p "$OUT"
+case "$SCENE" in
+  cornell)
+    REF=../shared/data/cornell/cornell_box_ref.exr
+    LUCH_SCENE=scenes/cornell.toml
+    MARGS=(--scene cornell)
+    SPP_M=${SPP_M:-256}
+    LUCH_SPP=${LUCH_SPP:-192,224,256,288,320}
+    ;;
+  glass128)
+    REF=tests/data/glass_ref_128.exr
+    LUCH_SCENE="$OUT/glass128.toml"
+    sed 's/^width = 512/width = 128/; s/^height = 512/height = 128/' scenes/glass.toml >"$LUCH_SCENE"
+    MARGS=(--scene glass --resolution 128 --reference "$REF")
+    SPP_M=${SPP_M:-2560}
+    LUCH_SPP=${LUCH_SPP:-1792,2560,3328}
+    ;;
+  *) echo "unknown scene '$SCENE' (cornell or glass128)" >&2; exit 2 ;;
+esac
+# luch converge reads the scene's relative paths from the scene's own directory; glass.toml has none.
+rm -f "$OUT/${SCENE}_luch.csv" "$OUT/${SCENE}_mitsuba.csv"
+"$PY" benches/peers/mitsuba.py "${MARGS[@]}" --spp "$SPP_M" --variants llvm_ad_rgb --threads 2 \
+  --seed 1 --csv "$OUT/${SCENE}_mitsuba.csv" 2>&1 | tail -2
+target/release/luch converge "$LUCH_SCENE" --reference "$REF" --spp "$LUCH_SPP" --threads 2 \
+  --seed 1 --csv "$OUT/${SCENE}_luch.csv"
+"$PY" benches/peers/mitsuba.py "${MARGS[@]}" --spp "$SPP_M" --variants llvm_ad_rgb --threads 2 \
+  --seed 2 --csv "$OUT/${SCENE}_mitsuba.csv" 2>&1 | tail -2
+# luch's time at Mitsuba's RMSE: log-log interpolation between the bracketing luch points.
+python3 - "$OUT/${SCENE}_mitsuba.csv" "$OUT/${SCENE}_luch.csv" <<'PYEOF'
+import csv, math, sys
+m = list(csv.DictReader(open(sys.argv[1])))
+l = sorted(csv.DictReader(open(sys.argv[2])), key=lambda r: float(r["seconds"]))
+for r in m:
+    target, ms = float(r["rmse"]), float(r["seconds"])
+    pts = [(float(x["seconds"]), float(x["rmse"])) for x in l]
+    t = None
+    for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
+        if e0 >= target >= e1:
+            f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
+            t = math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
+    if t is None:
+        print(f"Mitsuba seed {r['seed']}: RMSE {target:.5g} in {ms:.1f} s; luch's points do not bracket it")
+    else:
+        print(f"Mitsuba seed {r['seed']}: RMSE {target:.5g} in {ms:.1f} s; luch reaches it in {t:.1f} s "
+              f"(ratio {ms / t:.2f}x; scaled to a 60-s Mitsuba run: {60 * t / ms:.1f} s)")
+PYEOF
