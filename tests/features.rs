@@ -6,74 +6,13 @@
 //! Scenes are built as `SceneDesc` values here, so these tests do not depend on the file
 //! format (tests/scene_file.rs covers that).
 
-use luch::commands::render::{make_tracer, TracerKind};
-use luch::integrator::path::{render, PathSettings, Rendered};
+use luch::integrator::path::Rendered;
 use luch::render::desc::{
-    Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, MaterialDesc,
-    MaterialKind, PixelSampler, PointLight, SceneDesc, ShapeDesc, ThinLens,
+    Affine, Background, Geometry, MaterialKind, PixelSampler, PointLight, SceneDesc, ThinLens,
 };
-use luch::render::world::World;
 
-fn scale_translate(s: [f64; 3], t: [f64; 3]) -> Affine {
-    Affine {
-        linear: [[s[0], 0.0, 0.0], [0.0, s[1], 0.0], [0.0, 0.0, s[2]]],
-        translation: t,
-    }
-}
-
-fn mat(name: &str, kind: MaterialKind, emission: [f32; 3]) -> MaterialDesc {
-    MaterialDesc {
-        name: name.into(),
-        kind,
-        emission,
-        two_sided: false,
-    }
-}
-
-fn shape(name: &str, material: u32, geometry: Geometry, to_world: Affine) -> ShapeDesc {
-    ShapeDesc {
-        name: name.into(),
-        material,
-        geometry,
-        to_world,
-    }
-}
-
-/// A scene seen by a pinhole at `eye` looking at `look_at`, `size`² pixels.
-fn scene(eye: [f64; 3], look_at: [f64; 3], fov: f64, size: u32, spp: u32) -> SceneDesc {
-    SceneDesc {
-        source: "test".into(),
-        base_dir: ".".into(),
-        film: FilmDesc {
-            width: size,
-            height: size,
-            spp,
-            filter: Filter::Box,
-            sampler: PixelSampler::Random,
-        },
-        integrator: IntegratorDesc::default(),
-        camera: CameraDesc {
-            eye,
-            look_at,
-            up: [0.0, 1.0, 0.0],
-            fov_y_deg: fov,
-            lens: None,
-        },
-        background: Background::Constant([0.0; 3]),
-        materials: Vec::new(),
-        shapes: Vec::new(),
-        point_lights: Vec::new(),
-    }
-}
-
-fn run(desc: &SceneDesc, seed: u64) -> (World, Rendered) {
-    let w = World::from_desc(desc).expect("valid scene");
-    let (tracer, _) = make_tracer(&w, TracerKind::Auto).expect("tracer");
-    let mut s = PathSettings::for_world(&w);
-    s.seed = seed;
-    let r = render(&w, tracer.as_ref(), &s, None).expect("render");
-    (w, r)
-}
+mod common;
+use common::scene_builders::{mat, run, scale_translate, scene, shape};
 
 /// Mean and standard error of channel c over the pixels `sel` (per-pixel means are
 /// independent, each the mean of spp samples).

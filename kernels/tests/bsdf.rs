@@ -14,36 +14,12 @@ use luch_kernels::lanes::V3;
 use luch_kernels::reference::bsdf::*;
 use luch_kernels::simd::{lane, lane_true, Vf, LANES};
 
+mod common;
+use common::{gamma, SplitMix};
+
 const U: f64 = 1.0 / 16_777_216.0;
 
-fn gamma(n: f64) -> f64 {
-    n * U / (1.0 - n * U)
-}
-
-/// SplitMix64 (Steele, Lea, Flood 2014): the tests' fixed-seed input generator.
-struct SplitMix(u64);
-
 impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn f(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// A 24-bit uniform in [0, 1) (what the renderer's RNG produces), exact in f32.
-    fn u24(&mut self) -> f32 {
-        (self.next() >> 40) as f32 / 16_777_216.0
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.f()
-    }
-    fn chance(&mut self, p: f64) -> bool {
-        self.f() < p
-    }
     /// A unit direction in the upper hemisphere, rounded to f32 per component; 10% grazing
     /// (z in [1e-5, 1e-2]), 5% within 1e-3 of the normal.
     fn upper(&mut self) -> [f32; 3] {

@@ -30,6 +30,9 @@ use luch_kernels::reference::emitters::{
 use luch_kernels::reference::sampling::onb_ref;
 use luch_kernels::simd::{lane, lane_true, Vf, LANES};
 
+mod common;
+use common::{gamma, SplitMix};
+
 const U: f64 = 1.0 / 16_777_216.0;
 const TRIG_ERR: f64 = 1.2e-7;
 /// Per-component error of the concentric map relative to ρ (see the module doc).
@@ -40,45 +43,6 @@ const XY_ERR: f64 = 4.5 * U + TRIG_ERR;
 const XI_ERR: f64 = 6.0 * U + 2.0 * core::f64::consts::SQRT_2 * TRIG_ERR;
 /// The largest uniform (24-bit grid).
 const TOP: f32 = 1.0 - 1.0 / 16_777_216.0;
-
-fn gamma(n: f64) -> f64 {
-    n * U / (1.0 - n * U)
-}
-
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform on the 24-bit grid of [0, 1), as the renderer's RNG produces.
-    fn u(&mut self) -> f32 {
-        (self.next() >> 40) as f32 * (1.0 / 16_777_216.0)
-    }
-    fn f(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.f()
-    }
-    fn unit(&mut self) -> [f64; 3] {
-        loop {
-            let v = [
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-            ];
-            let l = norm(v);
-            if l > 0.1 && l <= 1.0 {
-                return v.map(|x| x / l);
-            }
-        }
-    }
-}
 
 fn vf(f: impl FnMut(usize) -> f32) -> Vf {
     Vf::new(core::array::from_fn(f))
@@ -143,7 +107,7 @@ fn uniforms(g: &mut SplitMix) -> (Vf, Vf) {
         if g.next().is_multiple_of(16) {
             special[(g.next() % special.len() as u64) as usize]
         } else {
-            g.u()
+            g.u24()
         }
     };
     let a: [f32; LANES] = core::array::from_fn(|_| pick(g));
@@ -222,8 +186,8 @@ fn triangle_point_is_uniform_over_equal_area_cells() {
     let (d11, d12, d22) = (dot(e1f, e1f), dot(e1f, e2f), dot(e2f, e2f));
     let det = d11 * d22 - d12 * d12;
     for _ in 0..(1 << 20) / LANES {
-        let u1 = vf(|_| g.u());
-        let u2 = vf(|_| g.u());
+        let u1 = vf(|_| g.u24());
+        let u2 = vf(|_| g.u24());
         let q = triangle_point(&V3::splat(p0), &V3::splat(e1), &V3::splat(e2), u1, u2);
         for i in 0..LANES {
             let w = sub(get(&q, i), p0f);
@@ -305,10 +269,10 @@ fn disk_and_lens_points_are_uniform() {
     let mut lens = vec![0u64; 256];
     let radius = 0.37f32;
     for _ in 0..(1 << 20) / LANES {
-        let u1 = vf(|_| g.u());
-        let u2 = vf(|_| g.u());
+        let u1 = vf(|_| g.u24());
+        let u2 = vf(|_| g.u24());
         let (x, y) = concentric_disk(u1, u2);
-        let (lx, ly) = lens_point(u1, vf(|_| g.u()), radius);
+        let (lx, ly) = lens_point(u1, vf(|_| g.u24()), radius);
         for i in 0..LANES {
             disk[disk_cell(lane(x, i) as f64, lane(y, i) as f64)] += 1;
             let r = radius as f64;
@@ -703,8 +667,8 @@ fn sphere_samples(p: [f32; 3], c: [f32; 3], r: f32, n: usize, seed: u64) -> Vec<
     let mut g = SplitMix(seed);
     let mut out = Vec::with_capacity(n);
     for _ in 0..n / LANES {
-        let u1 = vf(|_| g.u());
-        let u2 = vf(|_| g.u());
+        let u1 = vf(|_| g.u24());
+        let u2 = vf(|_| g.u24());
         let s = sphere_light_sample(&V3::splat(p), &V3::splat(c), Vf::splat(r), u1, u2);
         for i in 0..LANES {
             let q = get(&s.point, i);
@@ -990,7 +954,7 @@ fn tent_filter_matches_reference_stays_in_support_and_follows_the_tent() {
                 ][i % 8]
             })
         } else {
-            vf(|_| g.u())
+            vf(|_| g.u24())
         };
         let x = filter_tent(u, radius);
         for i in 0..LANES {
@@ -1085,7 +1049,7 @@ fn gaussian_filter_matches_reference_stays_within_3_sigma_and_is_gaussian() {
         let (u1, u2) = if k < 64 {
             uniforms(&mut g)
         } else {
-            (vf(|_| g.u()), vf(|_| g.u()))
+            (vf(|_| g.u24()), vf(|_| g.u24()))
         };
         let (x, y) = filter_gaussian(u1, u2, sigma);
         for i in 0..LANES {

@@ -25,55 +25,11 @@ use luch_kernels::reference::quadric::{
 };
 use luch_kernels::simd::{bits, lane, lane_true, mask_all, mask_from_bools, Vb, Vf, LANES};
 
+mod common;
+use common::{gamma, SplitMix};
+
 const U: f64 = 1.0 / 16_777_216.0;
 const REF: f64 = 1.0 + 1.0 / 536_870_912.0; // 1 + 2^-29
-
-fn gamma(n: f64) -> f64 {
-    n * U / (1.0 - n * U)
-}
-
-/// SplitMix64 (Steele, Lea, Flood 2014): the tests' input generator.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn f64(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.f64()
-    }
-    /// 10^U(lo, hi).
-    fn log(&mut self, lo: f64, hi: f64) -> f64 {
-        10f64.powf(self.range(lo, hi))
-    }
-    fn sign(&mut self) -> f64 {
-        if self.next() & 1 == 0 {
-            1.0
-        } else {
-            -1.0
-        }
-    }
-    fn unit(&mut self) -> [f64; 3] {
-        loop {
-            let v = [
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-            ];
-            let n = dot(v, v).sqrt();
-            if n > 0.1 && n <= 1.0 {
-                return v.map(|x| x / n);
-            }
-        }
-    }
-}
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -625,7 +581,7 @@ fn sphere_matches_reference_on_random_and_hard_cases() {
                 g.range(-20.0, 20.0),
             ];
             let dir = if g.next() & 1 == 0 {
-                let target = add(c, g.unit(), 1.5 * r * g.f64());
+                let target = add(c, g.unit(), 1.5 * r * g.f());
                 let v = add(target, o, -1.0);
                 let n = dot(v, v).sqrt();
                 v.map(|x| x / n)
@@ -682,7 +638,7 @@ fn sphere_matches_reference_on_random_and_hard_cases() {
                 let n = dot(v, v).sqrt();
                 let dir = v.map(|x| x / n);
                 let off = perp(dir, &mut g);
-                let target = add(c, off, 1.5 * r * g.f64());
+                let target = add(c, off, 1.5 * r * g.f());
                 let v = add(target, o, -1.0);
                 let n = dot(v, v).sqrt();
                 ray(o, v.map(|x| x / n), 0.0, f64::INFINITY)
@@ -796,7 +752,7 @@ fn sphere_matches_reference_on_random_and_hard_cases() {
                 if on_surface {
                     r
                 } else {
-                    r * g.f64().sqrt() * 0.999
+                    r * g.f().sqrt() * 0.999
                 },
             );
             // tmin 0 (the root at ~0 is then a boundary case) or a small offset.

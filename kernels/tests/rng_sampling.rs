@@ -14,32 +14,10 @@ use luch_kernels::rng::{
 use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
 use luch_kernels::simd::{lane, lane_u, Vf, Vu, LANES};
 
+mod common;
+use common::{gamma, SplitMix};
+
 const U: f64 = 1.0 / 16_777_216.0;
-
-fn gamma(n: f64) -> f64 {
-    n * U / (1.0 - n * U)
-}
-
-/// SplitMix64 (Steele, Lea, Flood 2014): the tests' own input generator, independent of the
-/// hash under test.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn u32(&mut self) -> u32 {
-        (self.next() >> 32) as u32
-    }
-    /// Uniform f64 in [0, 1).
-    fn f64(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 fn vu(f: impl FnMut(usize) -> u32) -> Vu {
     Vu::new(core::array::from_fn(f))
@@ -349,7 +327,7 @@ fn wide_sin_cos_is_accurate_on_the_sampling_range() {
             if j.is_multiple_of(2) {
                 (-quarter + 2.0 * quarter * j as f64 / (n - 2) as f64) as f32
             } else {
-                ((g.f64() * 2.0 - 1.0) * quarter) as f32
+                ((g.f() * 2.0 - 1.0) * quarter) as f32
             }
         });
         let (s, c) = x.sin_cos();
@@ -428,8 +406,8 @@ fn cosine_hemisphere_matches_reference() {
     // Arbitrary f32 (not on the 2^-24 grid: 2u - 1 rounds below 1/4).
     let mut g = SplitMix(6);
     for _ in 0..(1 << 16) / LANES {
-        let u1 = vf(|_| g.f64() as f32 * 0.999_999);
-        let u2 = vf(|_| g.f64() as f32 * 0.999_999);
+        let u1 = vf(|_| g.f() as f32 * 0.999_999);
+        let u2 = vf(|_| g.f() as f32 * 0.999_999);
         hemisphere_case(u1, u2, &mut worst);
         n += LANES;
     }
@@ -554,7 +532,7 @@ fn onb_case(normals: [[f32; 3]; LANES], g: &mut SplitMix) -> (f64, f64) {
     let (t, b) = onb(&n);
     // A random local direction to check local_to_world too.
     let l = to_v3(core::array::from_fn(|_| {
-        let v = [g.f64() - 0.5, g.f64() - 0.5, g.f64()];
+        let v = [g.f() - 0.5, g.f() - 0.5, g.f()];
         let s = norm(v);
         v.map(|x| (x / s) as f32)
     }));
@@ -628,11 +606,7 @@ fn onb_is_orthonormal_everywhere() {
     // Random unit normals (f64-normalised, then rounded to f32).
     for _ in 0..(1 << 17) / LANES {
         let ns = core::array::from_fn(|_| {
-            unit([
-                g.f64() * 2.0 - 1.0,
-                g.f64() * 2.0 - 1.0,
-                g.f64() * 2.0 - 1.0,
-            ])
+            unit([g.f() * 2.0 - 1.0, g.f() * 2.0 - 1.0, g.f() * 2.0 - 1.0])
         });
         let (c, o) = onb_case(ns, &mut g);
         (wc, wo) = (wc.max(c), wo.max(o));

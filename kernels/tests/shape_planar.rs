@@ -42,51 +42,16 @@ use luch_kernels::shape_planar::{
 };
 use luch_kernels::simd::{lane, lane_true, lane_u, mask_all, mask_from_bools, Vb, Vf, Vu, LANES};
 
+mod common;
+use common::{gamma, SplitMix};
+
 // ---------------------------------------------------------------- generator and helpers
-
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn f(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.f()
-    }
-    fn chance(&mut self, p: f64) -> bool {
-        self.f() < p
-    }
-    fn unit(&mut self) -> [f64; 3] {
-        loop {
-            let v = [
-                self.range(-1., 1.),
-                self.range(-1., 1.),
-                self.range(-1., 1.),
-            ];
-            let l = len(v);
-            if l > 0.1 && l <= 1.0 {
-                return v.map(|x| x / l);
-            }
-        }
-    }
-}
 
 const U: f64 = 1.0 / 16_777_216.0; // 2^-24
 const ABS: f64 = 1.401298464324817e-45; // 2^-149
                                         // Active lanes are ~80% of the cases and about a quarter are adversarial: 200k cases leave
                                         // > 100k checked rays in general position.
 const N_RANDOM: usize = 200_000;
-
-fn gamma(n: f64) -> f64 {
-    n * U / (1.0 - n * U)
-}
 
 fn len(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()

@@ -33,53 +33,12 @@ use luch_kernels::shape_quadric::{
 };
 use luch_kernels::simd::{lane, lane_true, lane_u, mask_from_bools, Vf, Vu, LANES};
 
+mod common;
+use common::SplitMix;
+
 const U: f64 = 1.0 / 16_777_216.0;
 const REF: f64 = 1.0 + 1.0 / 1_048_576.0;
 const TINY: f64 = 1.401_298_464_324_817e-45; // 2^-149, the f32 underflow quantum
-
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn f(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.f()
-    }
-    fn log(&mut self, lo: f64, hi: f64) -> f64 {
-        10f64.powf(self.range(lo, hi))
-    }
-    fn chance(&mut self, p: f64) -> bool {
-        self.f() < p
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-    fn unit(&mut self) -> [f64; 3] {
-        loop {
-            let v = [
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-            ];
-            let n = len(v);
-            if n > 0.1 && n <= 1.0 {
-                return v.map(|x| x / n);
-            }
-        }
-    }
-    fn ball(&mut self, r: f64) -> [f64; 3] {
-        let s = self.f().cbrt() * r;
-        self.unit().map(|x| x * s)
-    }
-}
 
 fn len(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()

@@ -1,11 +1,12 @@
-//! Helpers shared by the ray/triangle kernel tests (triangle.rs, watertight.rs): a seeded
-//! generator, f64 vector helpers, closed test meshes and ray builders.
+//! Helpers shared by the kernel tests: a seeded generator (every test file), and for the
+//! ray/triangle tests (triangle.rs, watertight.rs) f64 vector helpers, closed test meshes and ray builders.
 #![allow(dead_code)]
 
 use luch_kernels::lanes::{Ray1, RayLanes, V3};
 use luch_kernels::simd::{lane, lane_true, mask_from_bools, Vb, Vf, LANES};
 use luch_kernels::triangle::TriHit;
 
+/// SplitMix64 (Steele, Lea, Flood 2014): the tests' fixed-seed input generator.
 pub struct SplitMix(pub u64);
 
 impl SplitMix {
@@ -25,6 +26,34 @@ impl SplitMix {
     }
     pub fn chance(&mut self, p: f64) -> bool {
         self.f() < p
+    }
+    /// A 24-bit uniform in [0, 1) (what the renderer's RNG produces), exact in f32.
+    pub fn u24(&mut self) -> f32 {
+        (self.next() >> 40) as f32 / 16_777_216.0
+    }
+    pub fn u32(&mut self) -> u32 {
+        (self.next() >> 32) as u32
+    }
+    /// 10^U(lo, hi).
+    pub fn log(&mut self, lo: f64, hi: f64) -> f64 {
+        10f64.powf(self.range(lo, hi))
+    }
+    /// ±1 with equal probability.
+    pub fn sign(&mut self) -> f64 {
+        if self.next() & 1 == 0 {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+    /// Uniform in 0..n.
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+    /// Uniform in the ball of radius r.
+    pub fn ball(&mut self, r: f64) -> [f64; 3] {
+        let s = self.f().cbrt() * r;
+        self.unit().map(|x| x * s)
     }
     pub fn unit(&mut self) -> [f64; 3] {
         loop {

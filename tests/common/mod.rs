@@ -1,0 +1,2 @@
+//! Helpers shared by the renderer's integration tests.
+pub mod scene_builders;
