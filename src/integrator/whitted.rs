@@ -329,23 +329,8 @@ impl Wave {
     ) {
         let np = pixels.len();
         let t0 = Instant::now();
-        self.paths.set_len(n);
-        let (mut j, mut sample) = (first % np, sample0 + (first / np) as u32);
-        let p = &mut self.paths;
-        for k in 0..n {
-            p.pixel[k] = pixels[j];
-            p.sample[k] = sample;
-            p.px[k] = self.tile_x[j];
-            p.py[k] = self.tile_y[j];
-            j += 1;
-            if j == np {
-                j = 0;
-                sample += 1;
-            }
-        }
-        p.lr[..n].fill(0.0);
-        p.lg[..n].fill(0.0);
-        p.lb[..n].fill(0.0);
+        self.paths
+            .start_samples(pixels, &self.tile_x, &self.tile_y, sample0, first, n);
         // Stage generate: camera rays (into queue 0), then the square lens if asked.
         let primary = &mut self.queues[0];
         primary.clear();

@@ -26,6 +26,39 @@ soa! {
     }
 }
 
+impl PathState {
+    /// Start `n` fresh camera samples: slot k is tile pixel j = (first + k) mod np of sample
+    /// sample0 + (first + k) / np (np = pixels.len(); `tile_x`/`tile_y` the pixels' column
+    /// and row), counted up without a division per slot; radiance zero.
+    pub fn start_samples(
+        &mut self,
+        pixels: &[u32],
+        tile_x: &[f32],
+        tile_y: &[f32],
+        sample0: u32,
+        first: usize,
+        n: usize,
+    ) {
+        let np = pixels.len();
+        self.set_len(n);
+        let (mut j, mut sample) = (first % np, sample0 + (first / np) as u32);
+        for k in 0..n {
+            self.pixel[k] = pixels[j];
+            self.sample[k] = sample;
+            self.px[k] = tile_x[j];
+            self.py[k] = tile_y[j];
+            j += 1;
+            if j == np {
+                j = 0;
+                sample += 1;
+            }
+        }
+        self.lr[..n].fill(0.0);
+        self.lg[..n].fill(0.0);
+        self.lb[..n].fill(0.0);
+    }
+}
+
 soa! {
     /// What the path of ray row i carries: throughput, vertices found so far (0 while the
     /// camera ray is in flight), the BSDF pdf (solid angle) of the direction that left the
