@@ -8,7 +8,7 @@ use crate::wavefront::generate::{seed_word, FilmSampling};
 use crate::wavefront::intersect::Tracer;
 use crate::wavefront::shade::{ShadeParams, ShadeTables};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
-use crate::{Error, Result};
+use crate::Result;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -68,13 +68,7 @@ pub fn render(
     s: &PathSettings,
     observer: Option<Observer>,
 ) -> Result<Rendered> {
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = s.threads {
-        pool = pool.num_threads(n.max(1));
-    }
-    let pool = pool
-        .build()
-        .map_err(|e| Error::new(format!("cannot start worker threads: {e}")))?;
+    let pool = super::worker_pool(s.threads)?;
     let tables = ShadeTables::new(world);
     let ctx = WaveContext {
         tracer,

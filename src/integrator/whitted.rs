@@ -37,7 +37,7 @@ use crate::wavefront::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::wavefront::shade::offset_ray_origin;
 use crate::wavefront::shade::tables::{ShadeTables, PRIM_ANALYTIC};
 use crate::wavefront::wave::{PixelSums, StageStats};
-use crate::{Error, Result};
+use crate::Result;
 use luch_kernels::lanes::V3;
 use luch_kernels::rng::{hash_step, unit_from_bits1};
 use luch_kernels::simd::lane;
@@ -194,13 +194,7 @@ pub fn render(
     s: &WhittedSettings,
     observer: Option<Observer>,
 ) -> Result<WhittedRendered> {
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = s.threads {
-        pool = pool.num_threads(n.max(1));
-    }
-    let pool = pool
-        .build()
-        .map_err(|e| Error::new(format!("cannot start worker threads: {e}")))?;
+    let pool = super::worker_pool(s.threads)?;
     let mats = world
         .materials
         .iter()
@@ -327,7 +321,6 @@ impl Wave {
         stats: &mut StageStats,
         rc: &mut RayCounts,
     ) {
-        let np = pixels.len();
         let t0 = Instant::now();
         self.paths
             .start_samples(pixels, &self.tile_x, &self.tile_y, sample0, first, n);
@@ -433,24 +426,7 @@ impl Wave {
         }
 
         let tg = Instant::now();
-        let mut j = first % np;
-        let p = &self.paths;
-        for k in 0..n {
-            let l = [p.lr[k] as f64, p.lg[k] as f64, p.lb[k] as f64];
-            if l.iter().all(|x| x.is_finite()) {
-                let a = &mut acc[j];
-                for (c, &x) in l.iter().enumerate() {
-                    a.sum[c] += x;
-                    a.sum_sq[c] += x * x;
-                }
-            } else {
-                stats.non_finite += 1;
-            }
-            j += 1;
-            if j == np {
-                j = 0;
-            }
-        }
+        stats.non_finite += self.paths.accumulate(first, n, acc);
         stats.t_accumulate += tg.elapsed().as_secs_f64();
     }
 }

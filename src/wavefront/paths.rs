@@ -9,6 +9,7 @@
 //! bounce order per path, whatever the queue layout.
 
 use super::queue::RayQueue;
+use super::wave::PixelSums;
 use crate::soa;
 
 soa! {
@@ -56,6 +57,32 @@ impl PathState {
         self.lr[..n].fill(0.0);
         self.lg[..n].fill(0.0);
         self.lb[..n].fill(0.0);
+    }
+
+    /// Add the radiances of slots 0..n to the tile sums `acc` (slot k belongs to tile pixel
+    /// (first + k) mod acc.len(), as `start_samples` laid them out), in slot order, i.e. in
+    /// sample order per pixel. Returns how many samples were not finite (left out).
+    pub fn accumulate(&self, first: usize, n: usize, acc: &mut [PixelSums]) -> u64 {
+        let np = acc.len();
+        let mut non_finite = 0;
+        let mut j = first % np;
+        for k in 0..n {
+            let l = [self.lr[k] as f64, self.lg[k] as f64, self.lb[k] as f64];
+            if l.iter().all(|x| x.is_finite()) {
+                let a = &mut acc[j];
+                for (c, &x) in l.iter().enumerate() {
+                    a.sum[c] += x;
+                    a.sum_sq[c] += x * x;
+                }
+            } else {
+                non_finite += 1;
+            }
+            j += 1;
+            if j == np {
+                j = 0;
+            }
+        }
+        non_finite
     }
 }
 

@@ -152,7 +152,6 @@ impl Wave {
         acc: &mut [PixelSums],
         stats: &mut StageStats,
     ) {
-        let np = pixels.len();
         let t0 = Instant::now();
         self.paths
             .start_samples(pixels, &self.tile_x, &self.tile_y, sample0, first, n);
@@ -230,24 +229,7 @@ impl Wave {
 
         // Add the wave's radiances to the pixels, in slot order (= sample order per pixel).
         let tg = Instant::now();
-        let mut j = first % np;
-        let p = &self.paths;
-        for k in 0..n {
-            let l = [p.lr[k] as f64, p.lg[k] as f64, p.lb[k] as f64];
-            if l.iter().all(|x| x.is_finite()) {
-                let a = &mut acc[j];
-                for (c, &x) in l.iter().enumerate() {
-                    a.sum[c] += x;
-                    a.sum_sq[c] += x * x;
-                }
-            } else {
-                stats.non_finite += 1;
-            }
-            j += 1;
-            if j == np {
-                j = 0;
-            }
-        }
+        stats.non_finite += self.paths.accumulate(first, n, acc);
         stats.t_accumulate += tg.elapsed().as_secs_f64();
     }
 }
