@@ -83,7 +83,8 @@ pub const COMMANDS: &[Subcommand] = &[
         name: "render",
         summary: "render a scene with the wavefront path tracer, write PNG or EXR",
         usage: "luch render SCENE [--spp N] [--width W --height H] [--max-depth D] [--seed S] \
-                [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] [--quiet]",
+                [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] [--quiet] \
+                [--aov depth|prim --out FILE.exr|FILE.npy]",
         details:
             "  SCENE                 a scene file (scenes/cornell.toml) or a built-in name (cornell)
   --spp N               samples per pixel (default: the scene's)
@@ -94,7 +95,15 @@ pub const COMMANDS: &[Subcommand] = &[
   --out FILE            output image, .png (sRGB 8-bit) or .exr (linear float) (default render.png)
   --progressive SECONDS write the image so far every SECONDS seconds
   --stats FILE.json     also write the stats table as JSON
-  --quiet               no progress bar and no stats table",
+  --quiet               no progress bar and no stats table
+  --aov depth|prim      instead of rendering, write a primary-hit image: one camera ray per
+                        pixel centre (no jitter, lens centre) through the renderer's own camera
+                        and intersect stages; depth = distance to the first hit (+inf on a
+                        miss), prim = its primitive id (triangles in scene order, then analytic
+                        shapes). --out FILE.exr (float, the value in R, G and B; a missed prim
+                        is -1) or FILE.npy (H x W float32 depth or uint32 ids, miss 4294967295).
+                        Takes --width/--height/--threads/--quiet; not --spp, --max-depth,
+                        --seed, --progressive, --stats",
         parse: parse_render,
     },
     Subcommand {
@@ -398,9 +407,17 @@ fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
     let (mut seed, mut threads, mut out, mut progressive, mut stats) =
         (None, None, None, None, None);
     let mut quiet = false;
+    let mut aov = None;
     while let Some(arg) = a.next() {
         match arg {
             Arg::Positional(v) => positional(a, &mut scene, "SCENE", v)?,
+            Arg::Flag(f @ "--aov", i) => {
+                const WHAT: &str = "'depth' or 'prim'";
+                let v = a.value(f, i, WHAT)?;
+                let x = crate::integrator::aov::Aov::parse(v)
+                    .ok_or_else(|| a.err(format!("{f} expects {WHAT}, got '{v}'")))?;
+                once(a, &mut aov, f, x)?
+            }
             Arg::Flag(f @ "--spp", i) => {
                 let v = a.positive(f, i)?;
                 once(a, &mut spp, f, v)?
@@ -444,6 +461,24 @@ fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
             Arg::Flag(f, _) => return Err(a.unknown(f)),
         }
     }
+    if aov.is_some() {
+        // One ray per pixel centre: sampling and path flags would be silently meaningless.
+        let unused = [
+            ("--spp", spp.is_some()),
+            ("--max-depth", depth.is_some()),
+            ("--seed", seed.is_some()),
+            ("--progressive", progressive.is_some()),
+            ("--stats", stats.is_some()),
+        ];
+        if let Some((f, _)) = unused.iter().find(|x| x.1) {
+            return Err(a.err(format!(
+                "{f} does not apply to --aov (one ray per pixel centre)"
+            )));
+        }
+        if out.is_none() {
+            return Err(a.err("--aov needs --out FILE.exr or FILE.npy"));
+        }
+    }
     Ok(Command::Render(RenderOptions {
         scene: scene.ok_or_else(|| a.err("missing SCENE (a scene file or built-in name)"))?,
         spp,
@@ -456,6 +491,7 @@ fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
         progressive,
         stats,
         quiet,
+        aov,
     }))
 }
 

@@ -2,7 +2,8 @@
 //! stats table (and optionally write it as JSON).
 
 use crate::accel::TriTest;
-use crate::film::Film;
+use crate::film::{write_image, Film};
+use crate::integrator::aov::{primary_hits, Aov};
 use crate::integrator::path::{render, Observer, PathSettings, Rendered};
 use crate::integrator::whitted::{self, WhittedSettings};
 use crate::render::desc::IntegratorKind;
@@ -31,6 +32,8 @@ pub struct RenderOptions {
     pub progressive: Option<f64>,
     pub stats: Option<PathBuf>,
     pub quiet: bool,
+    /// Write this primary-hit image (`.exr` or `.npy`) instead of rendering.
+    pub aov: Option<Aov>,
 }
 
 /// A progress line on stderr with ETA, redrawn at most 4 times a second; silent when stderr
@@ -171,6 +174,9 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
     if world.width == 0 || world.height == 0 {
         return Err(Error::new("image width and height must be positive"));
     }
+    if let Some(aov) = opts.aov {
+        return run_aov(opts, &world, aov, kind);
+    }
     // Check the output format before spending time on the render.
     match opts
         .out
@@ -276,6 +282,68 @@ fn run_whitted(opts: &RenderOptions, world: &World, tracer: &dyn Tracer, kind: &
     }
     if let Some(p) = &opts.stats {
         write_stats_json(p, &r.rendered, &opts.scene)?;
+    }
+    Ok(())
+}
+
+/// `luch render --aov`: one camera ray per pixel centre through the renderer's generate and
+/// intersect stages; the depth or primitive-id image as `.exr` (float, the value in R, G and B;
+/// miss: depth +inf, id -1) or `.npy` (H×W float32 depth, or uint32 ids with 4294967295 for a
+/// miss, exact for any id).
+fn run_aov(opts: &RenderOptions, world: &World, aov: Aov, kind: TracerKind) -> Result<()> {
+    let ext = opts
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    if ext != "exr" && ext != "npy" {
+        return Err(Error::new(format!(
+            "{}: --aov writes .exr or .npy (float values), not '{ext}'",
+            opts.out.display()
+        )));
+    }
+    // f32 holds every integer up to 2^24 exactly; past that an EXR id could name the wrong
+    // primitive.
+    if aov == Aov::Prim && ext == "exr" && world.prims() > 1 << 24 {
+        return Err(Error::new(format!(
+            "{}: {} primitives do not all have an exact float id: write .npy",
+            opts.out.display(),
+            world.prims()
+        )));
+    }
+    let (tracer, kind) = make_tracer(world, kind)?;
+    let start = Instant::now();
+    let h = primary_hits(world, tracer.as_ref(), opts.threads)?;
+    let secs = start.elapsed().as_secs_f64();
+    let (w, ht) = (world.width, world.height);
+    if ext == "exr" {
+        write_image(&opts.out, w, ht, &h.rgb(aov))?;
+    } else {
+        let shape = [ht as usize, w as usize];
+        let r = match aov {
+            Aov::Depth => crate::io::npy::write_npy_file(&opts.out, &shape, &h.depth),
+            Aov::Prim => crate::io::npy::write_npy_file(&opts.out, &shape, &h.prim),
+        };
+        r.map_err(|e| Error::new(e.to_string()))?;
+    }
+    if !opts.quiet {
+        let hits = h
+            .prim
+            .iter()
+            .filter(|&&p| p != crate::wavefront::queue::NO_HIT)
+            .count();
+        println!(
+            "{}: {w}x{ht}, {} AOV, one ray per pixel centre: {hits} hits, {} misses, {secs:.3} s\n\
+             ray queries: {kind}\nwrote {}",
+            opts.scene,
+            match aov {
+                Aov::Depth => "depth",
+                Aov::Prim => "primitive-id",
+            },
+            h.prim.len() - hits,
+            opts.out.display()
+        );
     }
     Ok(())
 }

@@ -98,6 +98,51 @@ impl Affine {
     }
 }
 
+/// `p + t`, in f64.
+fn moved(p: [f64; 3], t: [f64; 3]) -> [f64; 3] {
+    [p[0] + t[0], p[1] + t[1], p[2] + t[2]]
+}
+
+impl SceneDesc {
+    /// The same scene moved by `t` (issue 7, case 9): every shape's map gets `t` added to its
+    /// translation (rounded to f32 only when the world is built, as a file's transform is),
+    /// world-space mesh vertices become the f32 nearest to `v + t` (so they land on the f32
+    /// grid at the new position, as a translated file's vertices would), and point lights, the
+    /// camera's eye and look-at move; directions (up, normals, shape axes) stay as they are.
+    pub fn translated(&self, t: [f64; 3]) -> SceneDesc {
+        let mut d = self.clone();
+        for s in &mut d.shapes {
+            match &mut s.geometry {
+                Geometry::Triangles { positions, .. } => {
+                    for v in positions.iter_mut() {
+                        *v = moved(v.map(f64::from), t).map(|x| x as f32);
+                    }
+                }
+                _ => s.to_world.translation = moved(s.to_world.translation, t),
+            }
+        }
+        for l in &mut d.point_lights {
+            l.position = moved(l.position, t);
+        }
+        d.camera.eye = moved(d.camera.eye, t);
+        d.camera.look_at = moved(d.camera.look_at, t);
+        d
+    }
+}
+
+impl WhittedDesc {
+    /// The Whitted extras moved by `t` with their scene ([`SceneDesc::translated`]): the square
+    /// lights' corners move. A checker is a function of absolute world x and y with no offset
+    /// of its own, so its pattern does not move (it changes colours, not depth or hits).
+    pub fn translated(&self, t: [f64; 3]) -> WhittedDesc {
+        let mut d = self.clone();
+        for l in &mut d.square_lights {
+            l.corner = moved(l.corner, t);
+        }
+        d
+    }
+}
+
 /// Pixel reconstruction filter, applied by filter importance sampling (each sample's film
 /// position is drawn from the filter; all weights equal).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -447,6 +492,84 @@ pub struct SquareLight {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn translation_moves_every_position_and_keeps_directions() {
+        let t = [1e5, -1e5, 1e5];
+        let tri = ShapeDesc {
+            name: "tri".into(),
+            material: 0,
+            geometry: Geometry::Triangles {
+                positions: vec![[0.1, 0.2, 0.3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+                triangles: vec![[0, 1, 2]],
+                normals: Some(vec![[0.0, 0.0, 1.0]; 3]),
+                source: "inline".into(),
+            },
+            to_world: Affine::IDENTITY,
+        };
+        let sphere = ShapeDesc {
+            name: "ball".into(),
+            material: 0,
+            geometry: Geometry::Sphere,
+            to_world: Affine {
+                linear: [[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]],
+                translation: [0.5, 0.25, -3.6],
+            },
+        };
+        let desc = SceneDesc {
+            source: "test".into(),
+            base_dir: ".".into(),
+            film: FilmDesc::default(),
+            integrator: IntegratorDesc::default(),
+            camera: CameraDesc {
+                eye: [0.0, 3.5, 11.0],
+                look_at: [0.0, 0.6, 0.0],
+                up: [0.0, 1.0, 0.0],
+                fov_y_deg: 40.0,
+                lens: None,
+            },
+            background: Background::Constant([0.0; 3]),
+            materials: Vec::new(),
+            shapes: vec![tri, sphere],
+            point_lights: vec![PointLight {
+                position: [1.0, 2.0, 3.0],
+                intensity: [1.0; 3],
+            }],
+        };
+        let m = desc.translated(t);
+        let Geometry::Triangles {
+            positions, normals, ..
+        } = &m.shapes[0].geometry
+        else {
+            panic!("triangles stay triangles")
+        };
+        // 0.1 + 1e5 rounds to the f32 grid of spacing 2^-7 there: 100000.1015625.
+        assert_eq!(
+            positions[0],
+            [100_000.1015625, -99_999.796875, 100_000.296875]
+        );
+        assert_eq!(positions[1], [100_001.0, -100_000.0, 100_000.0]);
+        assert_eq!(normals.as_ref().unwrap()[0], [0.0, 0.0, 1.0]);
+        assert_eq!(m.shapes[0].to_world, Affine::IDENTITY);
+        assert_eq!(m.shapes[1].to_world.linear, desc.shapes[1].to_world.linear);
+        assert_eq!(
+            m.shapes[1].to_world.translation,
+            [0.5 + 1e5, 0.25 - 1e5, -3.6 + 1e5]
+        );
+        assert_eq!(
+            m.point_lights[0].position,
+            [1.0 + 1e5, 2.0 - 1e5, 3.0 + 1e5]
+        );
+        assert_eq!(m.camera.eye, [1e5, 3.5 - 1e5, 11.0 + 1e5]);
+        assert_eq!(m.camera.look_at, [1e5, 0.6 - 1e5, 1e5]);
+        assert_eq!(m.camera.up, desc.camera.up);
+        // Translating back by -t restores the analytic shapes and the camera (f64, exact here
+        // up to the last bit of the sums).
+        let back = m.translated([-1e5, 1e5, -1e5]);
+        for (a, b) in back.camera.eye.iter().zip(desc.camera.eye) {
+            assert!((a - b).abs() <= 1e-10);
+        }
+    }
 
     #[test]
     fn affine_inverse_and_composition() {

@@ -1,0 +1,194 @@
+//! Primary-hit images (AOVs, "arbitrary output values"): per pixel centre, the closest hit of
+//! one camera ray — its depth t (distance from the eye along the unit ray, +inf on a miss) and
+//! the primitive id (`World` numbering: triangles, then analytic shapes; `NO_HIT` = u32::MAX on
+//! a miss). Built from the renderer's own stages, so the image shows exactly what the path
+//! tracer's first bounce sees: `generate_camera_rays` with the subpixel centre (the 1×1 grid
+//! sampler: no jitter, no filter) and the lens centre (a thin lens's central ray is the
+//! pinhole ray), then `intersect_closest` on whichever `Tracer` the caller built
+//! (`commands::render::make_tracer`). Used by `luch render --aov` and by the translation case of
+//! the stability suite (tests/stability/translation.rs).
+
+use crate::camera::tile_shape;
+use crate::render::desc::{Filter, PixelSampler};
+use crate::render::World;
+use crate::wavefront::generate::{generate_camera_rays, FilmSampling};
+use crate::wavefront::intersect::{intersect_closest, Tracer};
+use crate::wavefront::paths::{PathRows, PathState};
+use crate::wavefront::queue::{HitQueue, RayQueue};
+use crate::{Error, Result};
+use rayon::prelude::*;
+
+/// Pixels per work item: big enough that a chunk amortises its queues, small enough that two
+/// cores share a 128² image evenly.
+const CHUNK_PIXELS: usize = 4096;
+
+/// Which primary-hit image `luch render --aov` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Aov {
+    /// Depth t of the first hit (+inf where the ray misses).
+    Depth,
+    /// Primitive id of the first hit (miss: u32::MAX in .npy, −1 in .exr).
+    Prim,
+}
+
+impl Aov {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "depth" => Some(Self::Depth),
+            "prim" => Some(Self::Prim),
+            _ => None,
+        }
+    }
+}
+
+/// The primary hits of every pixel, in image order (row 0 = top, row-major).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrimaryHits {
+    pub width: u32,
+    pub height: u32,
+    /// Per pixel: the ray the camera stage made for its centre (origin, unit direction).
+    pub origin: Vec<[f32; 3]>,
+    pub dir: Vec<[f32; 3]>,
+    /// Per pixel: hit distance (+inf on a miss).
+    pub depth: Vec<f32>,
+    /// Per pixel: primitive id (`NO_HIT` on a miss).
+    pub prim: Vec<u32>,
+    /// Per pixel: the hit's `HitQueue` u and v (a triangle's barycentric weights of v1 and v2;
+    /// for an analytic shape u is its part: sphere 0, box face 0..5, cone side/bottom/top).
+    pub u: Vec<f32>,
+    pub v: Vec<f32>,
+}
+
+/// The pixels in the order their rays are traced: tiles of `tile_shape()` (LANES pixels), so
+/// each LANES group of a queue is a compact, coherent tile for packet traversal.
+fn trace_order(width: u32, height: u32) -> Vec<u32> {
+    let (tw, th) = tile_shape();
+    let mut order = Vec::with_capacity(width as usize * height as usize);
+    for ty in (0..height).step_by(th as usize) {
+        for tx in (0..width).step_by(tw as usize) {
+            for y in ty..(ty + th).min(height) {
+                for x in tx..(tx + tw).min(width) {
+                    order.push(y * width + x);
+                }
+            }
+        }
+    }
+    order
+}
+
+/// Trace one camera ray per pixel centre of `world` with `tracer` (on `threads` workers, None =
+/// all cores).
+pub fn primary_hits(
+    world: &World,
+    tracer: &dyn Tracer,
+    threads: Option<usize>,
+) -> Result<PrimaryHits> {
+    let (width, height) = (world.width, world.height);
+    if width == 0 || height == 0 {
+        return Err(Error::new("image width and height must be positive"));
+    }
+    let mut film = FilmSampling::of(world);
+    // Subpixel 0 of a 1×1 grid is the pixel centre (0.5, 0.5); the grid applies no filter.
+    film.sampler = PixelSampler::Grid { n: 1 };
+    film.filter = Filter::Box;
+    film.camera.lens_radius = 0.0;
+    let order = trace_order(width, height);
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        pool = pool.num_threads(n.max(1));
+    }
+    let pool = pool
+        .build()
+        .map_err(|e| Error::new(format!("cannot start worker threads: {e}")))?;
+    let chunks: Vec<(RayQueue, HitQueue)> = pool.install(|| {
+        order
+            .par_chunks(CHUNK_PIXELS)
+            .map(|pixels| trace_chunk(&film, tracer, pixels))
+            .collect()
+    });
+    let n = order.len();
+    let mut out = PrimaryHits {
+        width,
+        height,
+        origin: vec![[0.0; 3]; n],
+        dir: vec![[0.0; 3]; n],
+        depth: vec![f32::INFINITY; n],
+        prim: vec![crate::wavefront::queue::NO_HIT; n],
+        u: vec![0.0; n],
+        v: vec![0.0; n],
+    };
+    for (pixels, (rays, hits)) in order.chunks(CHUNK_PIXELS).zip(&chunks) {
+        for (k, &p) in pixels.iter().enumerate() {
+            let p = p as usize;
+            out.origin[p] = [rays.ox[k], rays.oy[k], rays.oz[k]];
+            out.dir[p] = [rays.dx[k], rays.dy[k], rays.dz[k]];
+            out.depth[p] = hits.t[k];
+            out.prim[p] = hits.prim[k];
+            out.u[p] = hits.u[k];
+            out.v[p] = hits.v[k];
+        }
+    }
+    Ok(out)
+}
+
+/// Camera rays for `pixels` (sample 0, seed 0: the grid sampler draws no random number) and
+/// their closest hits; row k of both belongs to `pixels[k]`.
+fn trace_chunk(film: &FilmSampling, tracer: &dyn Tracer, pixels: &[u32]) -> (RayQueue, HitQueue) {
+    let n = pixels.len();
+    let mut paths = PathState::with_capacity(n);
+    paths.set_len(n);
+    let w = film.width;
+    for (k, &p) in pixels.iter().enumerate() {
+        paths.pixel[k] = p;
+        paths.sample[k] = 0;
+        paths.px[k] = (p % w) as f32;
+        paths.py[k] = (p / w) as f32;
+    }
+    let mut rays = RayQueue::with_capacity(n);
+    let mut rows = PathRows::with_capacity(n);
+    generate_camera_rays(film, 0, &paths, n, &mut rays, &mut rows);
+    let mut hits = HitQueue::with_capacity(n);
+    intersect_closest(tracer, &rays, &mut hits);
+    (rays, hits)
+}
+
+impl PrimaryHits {
+    /// One AOV as linear float RGB pixels (the value in all three channels) for an EXR: depth
+    /// as is (+inf on a miss), the primitive id as f32 (−1 on a miss; exact below 2^24, which
+    /// the caller checks).
+    pub fn rgb(&self, aov: Aov) -> Vec<[f32; 3]> {
+        match aov {
+            Aov::Depth => self.depth.iter().map(|&t| [t; 3]).collect(),
+            Aov::Prim => self
+                .prim
+                .iter()
+                .map(|&p| {
+                    let x = if p == crate::wavefront::queue::NO_HIT {
+                        -1.0
+                    } else {
+                        p as f32
+                    };
+                    [x; 3]
+                })
+                .collect(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trace_order_visits_every_pixel_once() {
+        for (w, h) in [(1, 1), (5, 3), (16, 9), (37, 21)] {
+            let o = trace_order(w, h);
+            let mut seen = vec![false; (w * h) as usize];
+            for &p in &o {
+                assert!(!seen[p as usize]);
+                seen[p as usize] = true;
+            }
+            assert!(seen.iter().all(|&s| s), "{w}x{h}");
+        }
+    }
+}
