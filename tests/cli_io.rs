@@ -328,6 +328,77 @@ fn a_failing_command_exits_1_with_one_line() {
     assert_eq!(err.lines().count(), 1, "{err}");
 }
 
+/// `luch render --aov`: the files hold exactly what `integrator::aov::primary_hits` computes
+/// for the same world and tracer (bit for bit: .npy and EXR store f32/u32 as they are), and the
+/// flags that make no sense for one ray per pixel centre are refused.
+#[test]
+fn render_aov_writes_the_primary_hit_images() {
+    use luch::commands::render::{make_tracer, DEFAULT_TRACER};
+    use luch::integrator::aov::primary_hits;
+    const R: &str = "luch render SCENE";
+    let dir = scratch("aov");
+    let (prim, depth) = (dir.join("p.npy"), dir.join("d.exr"));
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/primitives.toml");
+    for (aov, out) in [("prim", &prim), ("depth", &depth)] {
+        let o = luch(&[
+            "render",
+            scene,
+            "--aov",
+            aov,
+            "--width",
+            "40",
+            "--height",
+            "30",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{aov}: {}", text(&o.stderr));
+    }
+    let mut world = luch::render::scene_file::load_scene(scene).unwrap();
+    (world.width, world.height) = (40, 30);
+    let (tracer, _) = make_tracer(&world, DEFAULT_TRACER).unwrap();
+    let h = primary_hits(&world, tracer.as_ref(), Some(1)).unwrap();
+    let p = read_npy(&std::fs::read(&prim).unwrap()).unwrap();
+    assert_eq!(p.shape, vec![30, 40]);
+    assert_eq!(p.to_vec::<u32>().unwrap(), h.prim);
+    // The scene has sky and several shapes: misses and more than one id.
+    assert!(h.prim.contains(&u32::MAX));
+    let ids: std::collections::BTreeSet<u32> = h.prim.iter().copied().collect();
+    assert!(ids.len() >= 4, "{ids:?}");
+    let (w, ht, rgb) = luch::film::read_image(&depth).unwrap();
+    assert_eq!((w, ht), (40, 30));
+    for (px, t) in rgb.iter().zip(&h.depth) {
+        assert_eq!(px.map(f32::to_bits), [t.to_bits(); 3]);
+    }
+    let d = dir.join("d.exr");
+    let d = d.to_str().unwrap();
+    assert_usage_error(
+        &["render", "cornell", "--aov", "depth"],
+        "render: --aov needs --out FILE.exr or FILE.npy",
+        R,
+    );
+    assert_usage_error(
+        &["render", "cornell", "--aov", "normal", "--out", d],
+        "render: --aov expects 'depth' or 'prim', got 'normal'",
+        R,
+    );
+    assert_usage_error(
+        &[
+            "render", "cornell", "--aov", "depth", "--spp", "4", "--out", d,
+        ],
+        "render: --spp does not apply to --aov (one ray per pixel centre)",
+        R,
+    );
+    let o = luch(&["render", "cornell", "--aov", "depth", "--out", "d.png"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("--aov writes .exr or .npy"),
+        "{}",
+        text(&o.stderr)
+    );
+}
+
 #[test]
 fn parsed_options_and_defaults() {
     let args = |s: &str| s.split_whitespace().map(String::from).collect::<Vec<_>>();

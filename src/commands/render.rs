@@ -321,11 +321,10 @@ fn run_aov(opts: &RenderOptions, world: &World, aov: Aov, kind: TracerKind) -> R
         write_image(&opts.out, w, ht, &h.rgb(aov))?;
     } else {
         let shape = [ht as usize, w as usize];
-        let r = match aov {
-            Aov::Depth => crate::io::npy::write_npy_file(&opts.out, &shape, &h.depth),
-            Aov::Prim => crate::io::npy::write_npy_file(&opts.out, &shape, &h.prim),
-        };
-        r.map_err(|e| Error::new(e.to_string()))?;
+        match aov {
+            Aov::Depth => crate::io::npy::write_npy_file(&opts.out, &shape, &h.depth)?,
+            Aov::Prim => crate::io::npy::write_npy_file(&opts.out, &shape, &h.prim)?,
+        }
     }
     if !opts.quiet {
         let hits = h

@@ -543,11 +543,9 @@ mod tests {
         else {
             panic!("triangles stay triangles")
         };
-        // 0.1 + 1e5 rounds to the f32 grid of spacing 2^-7 there: 100000.1015625.
-        assert_eq!(
-            positions[0],
-            [100_000.1015625, -99_999.796875, 100_000.296875]
-        );
+        // 0.1 + 1e5 rounds to the f32 grid of spacing 2^-7 there: 12800013/128 = 100000.1015625.
+        let grid = [12_800_013, -12_799_974, 12_800_038].map(|k: i32| k as f32 / 128.0);
+        assert_eq!(positions[0], grid);
         assert_eq!(positions[1], [100_001.0, -100_000.0, 100_000.0]);
         assert_eq!(normals.as_ref().unwrap()[0], [0.0, 0.0, 1.0]);
         assert_eq!(m.shapes[0].to_world, Affine::IDENTITY);

@@ -188,6 +188,8 @@ struct HitInfo {
     tol: Option<f64>,
     /// The hit is within ℓ_max of its part's boundary (or grazing).
     near_boundary: bool,
+    /// The primitive's kind, for the per-kind summary.
+    kind: &'static str,
 }
 
 /// One world's view of its hits: the analytic set as the tracer built it.
@@ -229,7 +231,7 @@ impl Scene<'_> {
         let nt = w.triangles.len() as u32;
         // Normal, curvature, the kernel's coordinate size D and condition number, the
         // boundary distance (world lower bound; +inf without a boundary), the part.
-        let (normal, kappa, size, cond, boundary, part) = if prim < nt {
+        let (normal, kappa, size, cond, boundary, part, kind) = if prim < nt {
             let k = prim as usize;
             let vs = w.triangles[k].map(|i| v64(w.positions[i as usize]));
             let e = [sub(vs[2], vs[1]), sub(vs[0], vs[2]), sub(vs[1], vs[0])];
@@ -244,7 +246,7 @@ impl Scene<'_> {
                 .map(|j| bary[j].max(0.0) * area2 / len(e[j]))
                 .fold(f64::INFINITY, f64::min);
             let size: f64 = vs.iter().map(|x| len(sub(*x, o64))).sum();
-            (n.map(|x| x / area2), 0.0, size, 1.0, edge, 0)
+            (n.map(|x| x / area2), 0.0, size, 1.0, edge, 0, "triangle")
         } else {
             let k = prim - nt;
             let part = u as u32;
@@ -256,17 +258,17 @@ impl Scene<'_> {
             let pl: [f64; 3] = std::array::from_fn(|i| dot(v64(m.linear[i]), rel));
             let (nw, _) = self.set.surface1(k, o, d, t, part);
             let r_xy = (pl[0] * pl[0] + pl[1] * pl[1]).sqrt();
-            let (kappa_local, boundary_local) = match self.set.kind(k) {
-                AnalyticKind::Sphere => (1.0, f64::INFINITY),
-                AnalyticKind::Plane => (0.0, f64::INFINITY),
-                AnalyticKind::Disk => (0.0, 1.0 - r_xy),
+            let (kappa_local, boundary_local, kind) = match self.set.kind(k) {
+                AnalyticKind::Sphere => (1.0, f64::INFINITY, "sphere/ellipsoid"),
+                AnalyticKind::Plane => (0.0, f64::INFINITY, "plane"),
+                AnalyticKind::Disk => (0.0, 1.0 - r_xy, "disk"),
                 AnalyticKind::Box => {
                     let axis = (part / 2) as usize;
                     let rim = (0..3)
                         .filter(|&j| j != axis)
                         .map(|j| 1.0 - pl[j].abs())
                         .fold(f64::INFINITY, f64::min);
-                    (0.0, rim)
+                    (0.0, rim, "box")
                 }
                 AnalyticKind::Cone { r0, r1, .. } => {
                     let (r0, r1) = (f64::from(r0), f64::from(r1));
@@ -274,10 +276,10 @@ impl Scene<'_> {
                         PART_SIDE => {
                             let r = r0 + (r1 - r0) * pl[2].clamp(0.0, 1.0);
                             let kl = (1.0 + (r1 - r0).powi(2)).sqrt() / r;
-                            (kl, pl[2].min(1.0 - pl[2]))
+                            (kl, pl[2].min(1.0 - pl[2]), "cone side")
                         }
-                        PART_BOTTOM => (0.0, r0 - r_xy),
-                        PART_TOP => (0.0, r1 - r_xy),
+                        PART_BOTTOM => (0.0, r0 - r_xy, "cone cap"),
+                        PART_TOP => (0.0, r1 - r_xy, "cone cap"),
                         _ => panic!("cone part {part}"),
                     }
                 }
@@ -292,7 +294,7 @@ impl Scene<'_> {
                             seg_dist(q, a, b)
                         })
                         .fold(f64::INFINITY, f64::min);
-                    (0.0, rim)
+                    (0.0, rim, "polygon")
                 }
             };
             let size = len(sub(o64, origin)) + len(rel);
@@ -303,6 +305,7 @@ impl Scene<'_> {
                 smax / smin,
                 boundary_local.max(0.0) * smin,
                 part,
+                kind,
             )
         };
         let c = dot(normal, d64).abs();
@@ -332,6 +335,7 @@ impl Scene<'_> {
             t: t64,
             tol,
             near_boundary,
+            kind,
         })
     }
 }
@@ -351,6 +355,12 @@ struct Tally {
     /// Different part, both hits, within the contact allowance.
     diff_contact: usize,
     failures: Vec<String>,
+    /// Per primitive kind: same-part pixels, max |Δt|, max |Δt|/t, max |Δt|/tol.
+    by_kind: std::collections::BTreeMap<&'static str, (usize, f64, f64, f64)>,
+    /// Same-part grazing pixels per kind.
+    grazing: std::collections::BTreeMap<&'static str, usize>,
+    /// Different part or hit/miss, per kind of the untranslated hit ("miss" if none).
+    different: std::collections::BTreeMap<&'static str, usize>,
 }
 
 fn compare(name: &str, desc: &SceneDesc, kind: TracerKind) -> Tally {
@@ -396,6 +406,11 @@ fn compare(name: &str, desc: &SceneDesc, kind: TracerKind) -> Tally {
                         tally.same += 1;
                         tally.max_dt = tally.max_dt.max(dt);
                         tally.max_ratio = tally.max_ratio.max(dt / tol);
+                        let e = tally.by_kind.entry(a.kind).or_default();
+                        e.0 += 1;
+                        e.1 = e.1.max(dt);
+                        e.2 = e.2.max(dt / a.t);
+                        e.3 = e.3.max(dt / tol);
                         if dt > tol {
                             tally.failures.push(format!(
                                 "{name}: pixel {p} prim {:?}: t {} vs {} (|dt| {dt:.3e} > tol {tol:.3e})",
@@ -403,10 +418,17 @@ fn compare(name: &str, desc: &SceneDesc, kind: TracerKind) -> Tally {
                             ));
                         }
                     }
-                    None => tally.same_grazing += 1,
+                    None => {
+                        tally.same_grazing += 1;
+                        *tally.grazing.entry(a.kind).or_default() += 1;
+                    }
                 }
             }
             (a, c) => {
+                *tally
+                    .different
+                    .entry(a.map_or("miss", |x| x.kind))
+                    .or_default() += 1;
                 let near = a.is_some_and(|x| x.near_boundary) || c.is_some_and(|x| x.near_boundary);
                 let contact = match (a, c) {
                     (Some(a), Some(c)) => match (a.tol, c.tol) {
@@ -480,8 +502,7 @@ fn case9_image_translation_by_1e5() {
         println!(
             "case 9 (image) | {name} translated by (1e5, -1e5, 1e5) | {} pixels, {} both miss, \
              same prim {} (max |dt| {:.2e}, max |dt|/tol {:.2}), same prim grazing {}, \
-             different {} near an edge/silhouette + {} at contacts, all within band; \
-             failures {}",
+             different {} near an edge/silhouette + {} at contacts, {}",
             t.pixels,
             t.both_miss,
             t.same,
@@ -490,7 +511,21 @@ fn case9_image_translation_by_1e5() {
             t.same_grazing,
             t.diff_boundary,
             t.diff_contact,
-            t.failures.len()
+            if t.failures.is_empty() {
+                "all within band".to_string()
+            } else {
+                format!("{} FAILURES", t.failures.len())
+            }
+        );
+        for (kind, (n, dt, rel, ratio)) in &t.by_kind {
+            println!(
+                "  {kind:<16} {n:>6} same-part pixels, max |dt| {dt:.2e}, max |dt|/t {rel:.2e}, \
+                 max |dt|/tol {ratio:.2}"
+            );
+        }
+        println!(
+            "  same part, grazing: {:?}; different part or hit/miss: {:?}",
+            t.grazing, t.different
         );
         for f in t.failures.iter().take(10) {
             println!("  {f}");
