@@ -363,11 +363,11 @@ struct Tally {
     different: std::collections::BTreeMap<&'static str, usize>,
 }
 
-fn compare(name: &str, desc: &SceneDesc, kind: TracerKind) -> Tally {
-    let moved = desc.translated(T);
+/// Compare `desc` with `moved` (its translation by T, or a deliberately wrong one).
+fn compare(name: &str, desc: &SceneDesc, moved: &SceneDesc, kind: TracerKind) -> Tally {
     let b = bounds(desc);
     let w0 = World::from_desc(desc).expect("scene builds");
-    let w1 = World::from_desc(&moved).expect("translated scene builds");
+    let w1 = World::from_desc(moved).expect("translated scene builds");
     // Primitive ids name the same shapes only if both worlds kept the same triangles.
     assert_eq!(w0.prims(), w1.prims(), "{name}: primitive counts differ");
     assert_eq!(w0.dropped_triangles, w1.dropped_triangles, "{name}");
@@ -498,7 +498,7 @@ fn case9_image_translation_by_1e5() {
     for (file, kind) in cases {
         let desc = scene(file, 256);
         let name = format!("{file} {}x{} {kind:?}", desc.film.width, desc.film.height);
-        let t = compare(&name, &desc, kind);
+        let t = compare(&name, &desc, &desc.translated(T), kind);
         println!(
             "case 9 (image) | {name} translated by (1e5, -1e5, 1e5) | {} pixels, {} both miss, \
              same prim {} (max |dt| {:.2e}, max |dt|/tol {:.2}), same prim grazing {}, \
@@ -541,5 +541,35 @@ fn case9_image_translation_by_1e5() {
         "{} failures, first: {}",
         failures.len(),
         failures[0]
+    );
+}
+
+/// The check is not vacuous: the same comparison with the geometry (not the camera) moved by a
+/// further 4ε along z, an error the tolerance does not allow, reports failures on the Cornell
+/// box's walls facing the camera (|Δt| ≈ 4ε/cos θ there, against a tolerance of about ε/cos θ).
+#[test]
+fn case9_image_detects_a_wrong_translation() {
+    let desc = scene("cornell.toml", 64);
+    let b = bounds(&desc);
+    let mut moved = desc.translated(T);
+    moved.shapes = desc
+        .translated([0.0, 0.0, 4.0 * b.eps])
+        .translated(T)
+        .shapes;
+    let t = compare(
+        "cornell.toml 64x64, geometry off by 4 eps",
+        &desc,
+        &moved,
+        TracerKind::Auto,
+    );
+    println!(
+        "case 9 (image) | negative control: geometry moved by a further 4 eps: {} of {} pixels fail",
+        t.failures.len(),
+        t.pixels
+    );
+    assert!(
+        t.failures.len() > t.pixels / 4,
+        "{} failures",
+        t.failures.len()
     );
 }
