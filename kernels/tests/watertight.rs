@@ -19,6 +19,14 @@
 //! exact U, V, W are E_0, E_1, E_2 of the reference divided by -|d_kz|. Outside the borderline
 //! band hit/miss must equal the exact one. The f64 values used are computed by the same
 //! formulas (own error ≈ 2⁻²⁹ of the f32 bound): bounds widened by 1 + 2⁻²⁰.
+//!
+//! The kernel's conservative t test (`t_error_bound` in watertight.rs) keeps a hit only if
+//! t > Δt = Z_m(3(1 + 2⁻¹⁸)e_E/|det| + 11u), e_E = 2(γ2 X_m Y_m + X_m e_y + Y_m e_x + e_x e_y),
+//! e_x = γ6(X_m + 2|d_kx|Z_m), from its *computed* sheared values. Here an upper bound of that
+//! Δt is formed from the exact values (X_m + ex, |det| - eDet, ...; ×(1 + 2⁻¹⁶) for Δt's own
+//! f32 evaluation, ≤ 15 roundings): an exact hit outside the borderline band may be missed only
+//! where t is within that bound ("conservative rejections", counted). Every reported hit must
+//! have an exactly positive t and a non-zero exact det (asserted with the exact signs).
 
 use luch_kernels::lanes::{Ray1, RayLanes, V3};
 use luch_kernels::reference::triangle::{f64v, tri_exact, tri_ref};
@@ -81,6 +89,22 @@ fn check(r: &Ray1, v: [[f32; 3]; 3], got: Option<(f32, f32, f32)>, st: &mut Stat
         ((e + x.abs() * ed) / (det.abs() - ed) * (1.0 + gamma(2.)) + gamma(2.) * x.abs()) * REF
     };
     let (tmin, tmax) = (r.tmin as f64, r.tmax as f64);
+    // Upper bound of the kernel's Δt (module doc); +inf when det is not surely non-zero.
+    let dt_hi = if det_ok {
+        let m = |k: usize, e: f64| a.0[k].abs().max(b.0[k].abs()).max(c.0[k].abs()) + e;
+        let e_x = a.1[0].max(b.1[0]).max(c.1[0]);
+        let e_y = a.1[1].max(b.1[1]).max(c.1[1]);
+        let (xm, ym) = (m(0, e_x), m(1, e_y));
+        let zm = m(2, 0.0) * (1.0 + gamma(4.));
+        let kex = gamma(6.) * (xm + 2.0 * d[k.kx].abs() * zm);
+        let key = gamma(6.) * (ym + 2.0 * d[k.ky].abs() * zm);
+        let e_e = 2.0 * (gamma(2.) * xm * ym + xm * key + ym * kex + kex * key)
+            + f64::from(f32::from_bits(16));
+        zm * (3.0 * (1.0 + 2f64.powi(-18)) * e_e / (det.abs() - ed) + 11.0 * U32)
+            * (1.0 + 2f64.powi(-16))
+    } else {
+        f64::INFINITY
+    };
     let border = !det_ok
         || uu.abs() <= eu
         || vv.abs() <= ev
@@ -97,6 +121,11 @@ fn check(r: &Ray1, v: [[f32; 3]; 3], got: Option<(f32, f32, f32)>, st: &mut Stat
             tk > r.tmin && tk < r.tmax,
             "hit outside (tmin, tmax): {got:?} {r:?}"
         );
+        // The conservative t test's guarantee, in exact signs.
+        assert!(
+            ex.s != 0 && ex.t > 0,
+            "hit with exact det 0 or exact t <= 0: {r:?} {v:?} {got:?} {ex:?}"
+        );
     }
     // The exact edge functions and the sheared ones have opposite signs (U = -E0/|d_kz|).
     if !border {
@@ -111,11 +140,14 @@ fn check(r: &Ray1, v: [[f32; 3]; 3], got: Option<(f32, f32, f32)>, st: &mut Stat
     if border {
         st.borderline += 1;
         st.disagree += (got.is_some() != truth) as usize;
+    } else if truth && got.is_none() && t <= dt_hi {
+        st.conservative += 1;
     } else {
         assert_eq!(
             got.is_some(),
             truth,
-            "hit/miss differs from exact: {r:?} {v:?} got {got:?} exact {ex:?} t {t}"
+            "hit/miss differs from exact: {r:?} {v:?} got {got:?} exact {ex:?} t {t} \
+             (Δt bound {dt_hi:e})"
         );
         let rf = tri_ref(r.o, r.d, r.tmin, r.tmax, v[0], v[1], v[2]);
         assert_eq!(
@@ -436,6 +468,89 @@ fn wt_degenerate_in_plane_grazing_and_nan() {
             assert!(wt_all(&good, t2).is_none());
         }
     }
+}
+
+/// The conservative t test: a ray leaving a point *exactly* on an axis-aligned triangle (exact
+/// plane distance t = 0, so with tmin = 0 it must miss) along a grazing direction, cos 1e-8 …
+/// 0.3 to the plane, either side, never re-hits it. Before the t > Δt test the computed t of
+/// these rays was rounding noise of either sign (the sheared vertices' rounding tilts the
+/// plane by ~u·size, amplified by 1/cos), and the stability suite's spawn points on
+/// axis-aligned planes re-hit their triangle 6,907 times (docs/robustness.md, case 2).
+/// Control: the same ray started `s` back along -d must hit where the exact test says so
+/// (outside the borderline band of `check`), so the rejection is not a blanket one.
+#[test]
+fn wt_grazing_rays_from_exact_points_never_rehit() {
+    let mut rng = SplitMix(0x6772_617a_65);
+    let (mut n, mut through, mut st) = (0usize, 0usize, Stats::default());
+    for _ in 0..40_000 {
+        let k = (rng.next() % 3) as usize;
+        let s = 2f64.powi(rng.range(-10.0, 10.0) as i32);
+        let mut centre: [f64; 3] = core::array::from_fn(|_| rng.range(-1e3, 1e3) * s);
+        // The plane x_k = 0 or an f32 constant: every point below has that coordinate exactly.
+        let plane = if rng.chance(0.3) {
+            0.0
+        } else {
+            centre[k] as f32
+        };
+        centre[k] = plane as f64;
+        let on_plane = |p: [f64; 3]| {
+            let mut q = f32v(p);
+            q[k] = plane;
+            q
+        };
+        let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+        let v: [[f32; 3]; 3] = core::array::from_fn(|_| {
+            let mut p = centre;
+            p[i] += s * rng.range(-1.0, 1.0);
+            p[j] += s * rng.range(-1.0, 1.0);
+            on_plane(p)
+        });
+        // An interior point (weights >= 0.05), rounded in-plane: exactly on the plane.
+        let w: [f64; 3] = core::array::from_fn(|_| rng.range(0.05, 1.0));
+        let ws = w[0] + w[1] + w[2];
+        let o = on_plane(core::array::from_fn(|c| {
+            (0..3).map(|q| w[q] / ws * v[q][c] as f64).sum::<f64>()
+        }));
+        // Grazing: a unit in-plane direction tilted by ±10^-g (g in [0.5, 8]), or in the plane.
+        let a = rng.range(0.0, core::f64::consts::TAU);
+        let mut dir = [0.0; 3];
+        dir[i] = a.cos();
+        dir[j] = a.sin();
+        if !rng.chance(0.1) {
+            let tilt = 10f64.powf(-rng.range(0.5, 8.0));
+            dir[k] = if rng.chance(0.5) { tilt } else { -tilt };
+        }
+        let l = len(dir);
+        let d = f32v(dir.map(|x| x / l));
+        let r = Ray1 {
+            o,
+            d,
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        };
+        let ex = tri_exact(o, d, &[v[0]], &[v[1]], &[v[2]]);
+        if ex.s == 0 && d[k] != 0.0 {
+            continue; // the rounded triangle collapsed
+        }
+        n += 1;
+        through += ex.line_hits() as usize;
+        assert_eq!(ex.t, 0, "origin not exactly on the plane: {r:?} {v:?}");
+        let got = wt_all(&r, v);
+        assert!(
+            got.is_none(),
+            "re-hit from an exact point: {r:?} {v:?} {got:?}"
+        );
+        // Control, judged by the exact classification and the derived bounds.
+        let back = f32v(core::array::from_fn(|c| o[c] as f64 - s * d[c] as f64));
+        let rc = Ray1 { o: back, ..r };
+        let gc = wt_all(&rc, v);
+        check(&rc, v, gc, &mut st);
+    }
+    st.print("wt grazing control (started s back)");
+    println!("wt grazing from exact points: {n} rays, {through} with the line through the triangle, 0 re-hits");
+    assert!(n >= 35_000 && through >= n / 2, "{n} {through}");
+    assert!(st.hits >= n / 4, "{st:?}");
+    assert!(st.disagree <= n / 100, "{st:?}");
 }
 
 #[test]

@@ -50,9 +50,9 @@ fn kept_triangles(
     keep: impl Fn(usize) -> bool,
 ) -> (Vec<u32>, Vec<Triangle>) {
     // kept[k] = input index of the k-th triangle handed to obvhs.
-    // Zero-area triangles never enter the tree, whatever `keep` says: the watertight test can
-    // report hits on exactly collinear triangles (docs/robustness.md, case 4), and no
-    // ray should hit a triangle with no area.
+    // Zero-area triangles never enter the tree, whatever `keep` says: no ray should hit a
+    // triangle with no area (both tests miss exactly degenerate ones, the watertight test by
+    // its conservative t test: docs/robustness.md, case 4), and they would cost traversal work.
     let kept: Vec<u32> = (0..triangles.len())
         .filter(|&i| {
             let [a, b, c] = triangles[i];

@@ -3,9 +3,7 @@
 //! tmin, tmax); an empty interval (tmin >= tmax).
 //!
 //! Expected (defined behaviour, asserted for every kernel entry point):
-//! * ray/triangle (MT and watertight, packet, 1xN, scalar): **miss**, never NaN in a hit —
-//!   except that the watertight kernel may report a finite hit on an exactly collinear
-//!   triangle when the ray passes through the segment (counted; see the assertion below);
+//! * ray/triangle (MT and watertight, packet, 1xN, scalar): **miss**, never NaN in a hit;
 //! * ray/sphere: **miss** with t = +inf;
 //! * slab: a box is never *culled* wrongly, and the entry t of a reported hit is never NaN.
 //!   With a NaN in the ray the slab has nothing to compare against: it may report the box hit
@@ -305,15 +303,13 @@ fn case4_degenerate_triangles_and_rays() {
     println!("case 4 | slab reports the box hit (conservative) for: {slab_hits:?}");
     // MT: det = d·(e1 × e2) is exactly 0 for every exactly degenerate triangle → always a miss.
     // Watertight: zero-area and repeated-vertex triangles miss (the sheared vertices repeat
-    // bitwise), but an exactly *collinear* triangle's sheared 2-D vertices are rounded
-    // independently, so det = U + V + W need not be 0 and a ray through the segment can report
-    // a (finite, non-NaN) hit: measured and documented, and the reason the renderer must drop
-    // exactly degenerate triangles (`Mesh::is_degenerate`) before building the BVH.
+    // bitwise, det = 0). An exactly *collinear* triangle's sheared 2-D vertices are rounded
+    // independently, so the computed det need not be 0, but its exact det is, and the
+    // conservative t test rejects every hit whose det's sign is not certain (watertight.rs,
+    // `t_error_bound`): before that test 2,230 + 2,240 of these 32,000 rays reported a hit.
     for r in &rows {
         assert_eq!(r.2, 0, "MT hit a degenerate case: {}", r.0);
-        if !r.0.starts_with("collinear") {
-            assert_eq!(r.3, 0, "watertight hit a degenerate case: {}", r.0);
-        }
+        assert_eq!(r.3, 0, "watertight hit a degenerate case: {}", r.0);
     }
     assert!(rows.iter().map(|r| r.1).sum::<usize>() >= 90_000);
 }

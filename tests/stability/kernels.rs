@@ -9,6 +9,7 @@ mod analytic;
 mod common;
 mod degenerate;
 mod dielectric;
+mod grazing;
 mod quadric;
 mod slab;
 mod sliver;

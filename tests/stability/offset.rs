@@ -317,12 +317,12 @@ fn case2_secondary_rays_do_not_self_intersect() {
     assert!(tb.rays >= 150_000, "{}", tb.rays);
     // (b)'s origin is past the error box (MT, whose t is the plane distance, never re-hits).
     assert_eq!(tb.self_mt, 0, "(b) must never self-hit (MT)");
-    // KNOWN FAILURE (reported): the watertight kernel computes t = Σ b_i z_i from sheared
-    // vertices, whose rounding (~u·size/cos, no pbrt-style t > Δt test) exceeds the offset on
-    // axis-aligned planes at exact coordinates (err ~ 0 along n there). Random orientations: 0.
+    // The watertight kernel's conservative t test (t > Δt, watertight.rs `t_error_bound`) makes
+    // it as safe as MT here: before it, 6,907 (b) rays re-hit axis-aligned triangles, whose
+    // spawn points are exact (err ~ 0 along n) while the sheared t erred by ~u·size/cos.
     assert_eq!(
-        diag[0], [0; 6],
-        "(b), watertight, randomly oriented triangles"
+        tb.self_wt, 0,
+        "(b) must never self-hit (watertight): {diag:?}"
     );
     assert!(tb.near >= 50_000);
     // Near surfaces: counted, not yet zero (reported); bounded by twice the (a) method's count.

@@ -127,6 +127,8 @@ pub struct Stats {
     pub hits: usize,
     pub borderline: usize,
     pub disagree: usize,
+    /// Exact hits outside the borderline band that a conservative t test rejected (watertight).
+    pub conservative: usize,
     pub max_t_ratio: f64,
     pub max_u_ratio: f64,
     pub max_t_rel: f64,
@@ -136,12 +138,14 @@ pub struct Stats {
 impl Stats {
     pub fn print(&self, name: &str) {
         println!(
-            "{name}: {} cases, {} hits, {} borderline, {} borderline disagreements, \
-             max err/bound t {:.3e} u,v {:.3e}, max rel t err {:.3e}, max abs u,v err {:.3e}",
+            "{name}: {} cases, {} hits, {} borderline, {} borderline disagreements, {} \
+             conservative t rejections, max err/bound t {:.3e} u,v {:.3e}, max rel t err {:.3e}, \
+             max abs u,v err {:.3e}",
             self.n,
             self.hits,
             self.borderline,
             self.disagree,
+            self.conservative,
             self.max_t_ratio,
             self.max_u_ratio,
             self.max_t_rel,
