@@ -299,11 +299,13 @@ fn t_positive_f64(o: [f32; 3], d: [f32; 3], v0: [f32; 3], v1: [f32; 3], v2: [f32
 ///    |Σ Ũ_i| ≤ (1 + γ2)|det̃| (det̃ sums them with two roundings, no cancellation).
 /// 5. The kernel's t̃ = Σ fl(Ũ_i·r) Z̃_i takes ≤ 5 roundings per term (fused or not), so
 ///    |t̃ − T̃/det̃| ≤ γ5 Z_m Σ|Ũ_i|/|det̃| ≤ γ5(1 + γ2) Z_m; in particular |t̃| ≤ (1 + γ7) Z_m.
+///
 /// So if det and det̃ share their sign and t ≤ 0: sign(det̃)·T̃ ≤ |T̃ − T|, and t̃ ≤ Z_m(3(1 +
 /// γ4) e_E/|det̃| + γ10) ((γ4 + γ5)(1 + γ2) ≤ γ10). If they do not (or det = 0: an exactly
 /// collinear triangle): |det̃| ≤ |det̃ − det| ≤ γ2(1 + γ2)|det̃| + 3 e_E gives |det̃| ≤
 /// 3 e_E/(1 − γ3), and with 3(1 + 16u) in place of 3(1 + γ4) the limit is ≥ Z_m(1 + 16u)(1 −
 /// γ3) > (1 + γ7) Z_m ≥ t̃. So Δt := Z_m(3(1 + 16u) e_E/|det̃| + γ10) proves the claim.
+///
 /// Evaluation: Δt is a sum of products of non-negative f32 values along ≤ 15 roundings
 /// (r included), so it may come out low by (1 − u)^15: the constants 3(1 + 2^-18) ≥ 3(1 +
 /// 16u)(1 + γ15) and 11u ≥ γ10(1 + γ15) cover that. e_E·|r| ≥ γ2/3 (|det̃| ≤ 6(1+γ2)X_m Y_m)

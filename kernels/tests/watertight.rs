@@ -480,7 +480,7 @@ fn wt_degenerate_in_plane_grazing_and_nan() {
 /// (outside the borderline band of `check`), so the rejection is not a blanket one.
 #[test]
 fn wt_grazing_rays_from_exact_points_never_rehit() {
-    let mut rng = SplitMix(0x6772_617a_65);
+    let mut rng = SplitMix(0x0067_7261_7a65);
     let (mut n, mut through, mut st) = (0usize, 0usize, Stats::default());
     for _ in 0..40_000 {
         let k = (rng.next() % 3) as usize;
