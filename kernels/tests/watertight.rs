@@ -20,9 +20,10 @@
 //! band hit/miss must equal the exact one. The f64 values used are computed by the same
 //! formulas (own error ≈ 2⁻²⁹ of the f32 bound): bounds widened by 1 + 2⁻²⁰.
 //!
-//! The kernel's conservative t test (`t_error_bound` in watertight.rs) keeps a hit only if
+//! The kernel's conservative t test (`t_error_bound` in watertight.rs) keeps a hit if
 //! t > Δt = Z_m(3(1 + 2⁻¹⁸)e_E/|det| + 11u), e_E = 2(γ2 X_m Y_m + X_m e_y + Y_m e_x + e_x e_y),
-//! e_x = γ6(X_m + 2|d_kx|Z_m), from its *computed* sheared values. Here an upper bound of that
+//! e_x = γ6(X_m + 2|d_kx|Z_m), from its *computed* sheared values, and otherwise only if its
+//! f64 certification (`t_positive_f64`) proves t > 0. Here an upper bound of that
 //! Δt is formed from the exact values (X_m + ex, |det| - eDet, ...; ×(1 + 2⁻¹⁶) for Δt's own
 //! f32 evaluation, ≤ 15 roundings): an exact hit outside the borderline band may be missed only
 //! where t is within that bound ("conservative rejections", counted). Every reported hit must
