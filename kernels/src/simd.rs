@@ -181,6 +181,46 @@ pub fn lane_u(v: Vu, i: usize) -> u32 {
     v.as_array()[i]
 }
 
+/// Words in a gathered record: 64 bytes, one cache line.
+pub const ROW_WORDS: usize = 16;
+
+/// A 16-word record of a table that lanes gather from by index; `align(64)` makes each record
+/// exactly one cache line. Words are raw bits: f32 fields go through [`f_from_bits`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(C, align(64))]
+pub struct Row16(pub [u32; ROW_WORDS]);
+
+/// Gather LANES records by index: lane i of `out[w]` is word w of `table[idx[i]]`.
+///
+/// Each record is read as two 8-word vectors and every 8 × 8 block (8 lanes × 8 words) is
+/// transposed in registers (`wide`'s `u32x8::transpose`: 24 shuffles on AVX2, a scalar copy on
+/// the SSE2/array fallback); at 16 lanes the two 8-lane halves of each word are joined. The
+/// alternative, one scalar store per word and lane into a stack array followed by vector loads,
+/// stalls: a vector load that spans several smaller pending stores cannot be forwarded from
+/// them and waits until they retire.
+///
+/// Panics if an index is out of bounds (callers map inactive lanes to a valid row).
+#[inline(always)]
+pub fn gather_rows16(table: &[Row16], idx: &[u32; LANES]) -> [Vu; ROW_WORDS] {
+    use wide::u32x8;
+    const BLOCKS: usize = LANES / 8;
+    let rows: [&Row16; LANES] = core::array::from_fn(|i| &table[idx[i] as usize]);
+    let half = |r: &Row16, h: usize| -> u32x8 {
+        let a: [u32; 8] = r.0[8 * h..8 * h + 8].try_into().expect("8 words");
+        u32x8::new(a)
+    };
+    // t[b][h][w]: word 8h + w of lanes 8b .. 8b + 8.
+    let t: [[[u32x8; 8]; 2]; BLOCKS] = core::array::from_fn(|b| {
+        core::array::from_fn(|h| {
+            u32x8::transpose(core::array::from_fn(|i| half(rows[8 * b + i], h)))
+        })
+    });
+    core::array::from_fn(|w| {
+        let parts: [u32x8; BLOCKS] = core::array::from_fn(|b| t[b][w / 8][w % 8]);
+        wide::bytemuck::cast(parts)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -212,6 +252,39 @@ mod tests {
         b[1] = true;
         b[LANES - 1] = true;
         assert_eq!(bits(mask_from_bools(b)), 2 | (1 << (LANES - 1)));
+    }
+
+    /// The gather against its scalar twin, bit for bit: random words (any bit pattern, NaNs
+    /// included), repeated indices, the first and last row, at whatever width this build has.
+    #[test]
+    fn gather_rows16_matches_twin() {
+        let mut state = 0x5eed_0016_u64;
+        let mut next = || {
+            // SplitMix64.
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        };
+        let n = 257;
+        let table: Vec<Row16> = (0..n)
+            .map(|_| Row16(core::array::from_fn(|_| next() as u32)))
+            .collect();
+        let words: Vec<[u32; ROW_WORDS]> = table.iter().map(|r| r.0).collect();
+        for round in 0..2000 {
+            let idx: [u32; LANES] = core::array::from_fn(|i| match (round + i) % 7 {
+                0 => 0,
+                1 => n as u32 - 1,
+                2 => (round % n) as u32,
+                _ => (next() % n as u64) as u32,
+            });
+            let got = gather_rows16(&table, &idx);
+            let want = crate::reference::gather::gather_rows16(&words, &idx);
+            for w in 0..ROW_WORDS {
+                assert_eq!(got[w].to_array(), want[w], "word {w}, indices {idx:?}");
+            }
+        }
     }
 
     #[test]

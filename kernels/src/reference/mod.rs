@@ -3,6 +3,7 @@
 
 pub mod bsdf;
 pub mod emitters;
+pub mod gather;
 pub mod offset;
 pub mod quadric;
 pub mod rng;
