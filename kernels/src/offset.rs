@@ -62,16 +62,26 @@ pub fn triangle_point_with_error(v0: &V3, v1: &V3, v2: &V3, b1: Vf, b2: Vf) -> (
     let e1 = *v1 - *v0;
     let e2 = *v2 - *v0;
     let p = e1.mul_add(b1, e2.mul_add(b2, *v0));
+    (p, triangle_point_error(v0, &e1, &e2, b1, b2))
+}
+
+/// The error bound of [`triangle_point_with_error`] for a point evaluated from given edges as
+/// `e1.mul_add(b1, e2.mul_add(b2, v0))` (e.g. a sampled light point): the exact
+/// `v0 + b1 e1 + b2 e2` lies within it per component. With exact edges the evaluation takes
+/// fewer roundings than the derivation above allows for (≤ 3 on any term: γ(3)·S suffices), so
+/// γ(7) holds with room. S grows with |b1|, |b2|: passing upper bounds of them (such as 1 for
+/// barycentrics of a sample) gives a valid, larger bound.
+#[inline]
+pub fn triangle_point_error(v0: &V3, e1: &V3, e2: &V3, b1: Vf, b2: Vf) -> V3 {
     let (ab1, ab2) = (b1.abs(), b2.abs());
-    let s = abs3(&e1).mul_add(ab1, abs3(&e2).mul_add(ab2, abs3(v0)));
+    let s = abs3(e1).mul_add(ab1, abs3(e2).mul_add(ab2, abs3(v0)));
     let g = Vf::splat(gamma(7.0));
     let tiny = Vf::splat(TINY);
-    let err = V3::new(
+    V3::new(
         s.x.mul_add(g, tiny),
         s.y.mul_add(g, tiny),
         s.z.mul_add(g, tiny),
-    );
-    (p, err)
+    )
 }
 
 /// Error bound of p = o + t d computed in f32 as `d.mul_add(t, o)` (shade.rs), per component:
@@ -293,6 +303,58 @@ mod tests {
         }
         println!("triangle_point_with_error: {n} points, max |error|/bound {worst:.3}");
         assert!(worst > 0.0, "the bound is exercised");
+    }
+
+    /// Given edges (a light sample's form): the exact v0 + b1 e1 + b2 e2 is within the bound,
+    /// both for the actual b and for the upper bound b = 1 the renderer passes for samples.
+    #[test]
+    fn triangle_point_from_edges_within_bound() {
+        let mut g = Rng(0x0ff5_e706);
+        let (mut n, mut worst) = (0usize, 0f64);
+        while n < 120_000 {
+            let mut vs = [[[0f32; 3]; 3]; LANES];
+            let mut bs = [[0f32; 2]; LANES];
+            for l in 0..LANES {
+                let s = g.log(-6.0, 6.0);
+                let base = if g.f() < 0.2 { 0.0 } else { g.log(-3.0, 7.0) };
+                vs[l][0] = [0; 3].map(|_| g.coord(s, base) as f32);
+                vs[l][1] = [0; 3].map(|_| g.coord(s, 0.0) as f32);
+                vs[l][2] = [0; 3].map(|_| g.coord(s, 0.0) as f32);
+                // Barycentrics of a triangle sample, or disk coordinates in [-1, 1].
+                bs[l] = if g.f() < 0.5 {
+                    [g.f() as f32, g.f() as f32 * 0.5]
+                } else {
+                    [g.range(-1.0, 1.0) as f32, g.range(-1.0, 1.0) as f32]
+                };
+            }
+            let (v0, e1, e2) = (
+                gather(&vs.map(|v| v[0])),
+                gather(&vs.map(|v| v[1])),
+                gather(&vs.map(|v| v[2])),
+            );
+            let (b1, b2) = (gather1(&bs.map(|b| b[0])), gather1(&bs.map(|b| b[1])));
+            let p = e1.mul_add(b1, e2.mul_add(b2, v0));
+            let err = triangle_point_error(&v0, &e1, &e2, b1, b2);
+            let one = Vf::splat(1.0);
+            let err1 = triangle_point_error(&v0, &e1, &e2, one, one);
+            for l in 0..LANES {
+                let [a, e, f] = vs[l].map(|v| v.map(f64::from));
+                let (x, y) = (bs[l][0] as f64, bs[l][1] as f64);
+                let (pl, el, el1) = (lanes_of(&p, l), lanes_of(&err, l), lanes_of(&err1, l));
+                for k in 0..3 {
+                    let exact = a[k] + x * e[k] + y * f[k];
+                    let d = (pl[k] as f64 - exact).abs();
+                    assert!(d <= el[k] as f64, "{d:e} > {:e}", el[k]);
+                    assert!(el[k] <= el1[k]);
+                    if d > 0.0 {
+                        worst = worst.max(d / el[k] as f64);
+                    }
+                }
+                n += 1;
+            }
+        }
+        println!("triangle_point_error (edges): {n} points, max |error|/bound {worst:.3}");
+        assert!(worst > 0.0);
     }
 
     /// Which barycentric form is more accurate: distance of the rounded point from the plane
