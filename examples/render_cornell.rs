@@ -22,6 +22,7 @@ fn main() {
         progressive: None,
         stats: None,
         quiet: false,
+        offset: Default::default(),
     };
     let kind = args.get(3).map_or(DEFAULT_TRACER, |s| {
         TracerKind::parse(s).expect("tracer: auto, bvh, bvh-watertight or soup")

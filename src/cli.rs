@@ -11,6 +11,7 @@ use crate::commands::bench::BenchOptions;
 use crate::commands::converge::ConvergeOptions;
 use crate::commands::render::RenderOptions;
 use crate::commands::trace::TraceOptions;
+use crate::wavefront::shade::SpawnOffset;
 use std::fmt;
 use std::io::Write;
 use std::path::PathBuf;
@@ -83,7 +84,8 @@ pub const COMMANDS: &[Subcommand] = &[
         name: "render",
         summary: "render a scene with the wavefront path tracer, write PNG or EXR",
         usage: "luch render SCENE [--spp N] [--width W --height H] [--max-depth D] [--seed S] \
-                [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] [--quiet]",
+                [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] [--quiet] \
+                [--offset scale-aware|error-bound]",
         details:
             "  SCENE                 a scene file (scenes/cornell.toml) or a built-in name (cornell)
   --spp N               samples per pixel (default: the scene's)
@@ -94,7 +96,12 @@ pub const COMMANDS: &[Subcommand] = &[
   --out FILE            output image, .png (sRGB 8-bit) or .exr (linear float) (default render.png)
   --progressive SECONDS write the image so far every SECONDS seconds
   --stats FILE.json     also write the stats table as JSON
-  --quiet               no progress bar and no stats table",
+  --quiet               no progress bar and no stats table
+  --offset METHOD       how secondary rays leave a surface: error-bound (default: past a
+                        bound on the hit point's error, from barycentrics on triangles,
+                        reprojected on spheres; other analytic shapes step scale-aware) or
+                        scale-aware (Waechter & Binder's step from o + t*d); see
+                        docs/robustness.md",
         parse: parse_render,
     },
     Subcommand {
@@ -398,9 +405,17 @@ fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
     let (mut seed, mut threads, mut out, mut progressive, mut stats) =
         (None, None, None, None, None);
     let mut quiet = false;
+    let mut offset = None;
     while let Some(arg) = a.next() {
         match arg {
             Arg::Positional(v) => positional(a, &mut scene, "SCENE", v)?,
+            Arg::Flag(f @ "--offset", i) => {
+                const WHAT: &str = "scale-aware or error-bound";
+                let v = a.value(f, i, WHAT)?;
+                let m = SpawnOffset::parse(v)
+                    .ok_or_else(|| a.err(format!("{f} expects {WHAT}, got '{v}'")))?;
+                once(a, &mut offset, f, m)?
+            }
             Arg::Flag(f @ "--spp", i) => {
                 let v = a.positive(f, i)?;
                 once(a, &mut spp, f, v)?
@@ -456,6 +471,7 @@ fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
         progressive,
         stats,
         quiet,
+        offset: offset.unwrap_or_default(),
     }))
 }
 

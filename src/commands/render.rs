@@ -9,6 +9,7 @@ use crate::render::desc::IntegratorKind;
 use crate::render::scene_file::load_scene;
 use crate::render::World;
 use crate::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
+use crate::wavefront::shade::SpawnOffset;
 use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
 use std::io::{IsTerminal, Write};
@@ -31,6 +32,8 @@ pub struct RenderOptions {
     pub progressive: Option<f64>,
     pub stats: Option<PathBuf>,
     pub quiet: bool,
+    /// How spawned rays leave their surface (path tracer).
+    pub offset: SpawnOffset,
 }
 
 /// A progress line on stderr with ETA, redrawn at most 4 times a second; silent when stderr
@@ -194,6 +197,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
     let mut settings = PathSettings::for_world(&world);
     settings.seed = opts.seed;
     settings.threads = opts.threads;
+    settings.offset = opts.offset;
     if let Some(secs) = opts.progressive {
         if secs.is_nan() || secs <= 0.0 {
             return Err(Error::new(

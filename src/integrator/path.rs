@@ -6,7 +6,7 @@ use crate::film::Film;
 use crate::render::world::World;
 use crate::wavefront::generate::{seed_word, FilmSampling};
 use crate::wavefront::intersect::Tracer;
-use crate::wavefront::shade::{ShadeParams, ShadeTables};
+use crate::wavefront::shade::{ShadeParams, ShadeTables, SpawnOffset};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -29,6 +29,8 @@ pub struct PathSettings {
     pub wave_paths: usize,
     /// Samples per pass: the film is complete (and can be written) after each pass.
     pub pass_spp: u32,
+    /// How spawned rays leave their surface.
+    pub offset: SpawnOffset,
 }
 
 impl PathSettings {
@@ -42,6 +44,7 @@ impl PathSettings {
             tile: 16,
             wave_paths: 4096,
             pass_spp: w.spp,
+            offset: SpawnOffset::default(),
         }
     }
 }
@@ -86,6 +89,7 @@ pub fn render(
             seed: seed_word(s.seed),
             max_depth: s.max_depth.unwrap_or(u32::MAX),
             rr_depth: s.rr_depth,
+            offset: s.offset,
         },
         wave_paths: s.wave_paths,
     };

@@ -546,7 +546,7 @@ fn shade_queue(
             continue;
         }
         let t = hits.t[i];
-        let row = &ctx.tables.prims[prim as usize];
+        let row = ctx.tables.prim(prim);
         let (mut n, p) = if row.flags & PRIM_ANALYTIC != 0 {
             let set = ctx
                 .tables

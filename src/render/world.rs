@@ -716,7 +716,7 @@ impl World {
 
 /// r when `t`'s linear part is r × a rotation (columns orthogonal with equal lengths, to 1e-9
 /// relative), else None.
-fn uniform_scale(t: &Affine) -> Option<f64> {
+pub fn uniform_scale(t: &Affine) -> Option<f64> {
     let col = |j: usize| [t.linear[0][j], t.linear[1][j], t.linear[2][j]];
     let (a, b, c) = (col(0), col(1), col(2));
     let r2 = dot(a, a);

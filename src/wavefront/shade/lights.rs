@@ -6,11 +6,13 @@
 //! position (a delta: no MIS, contribution I/d²).
 
 use super::tables::{LightRow, ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE};
+use crate::render::world::Features;
 use crate::render::world::NO_LIGHT;
 use luch_kernels::emitters::{
     concentric_disk, sphere_light_in_shell, sphere_light_pdf, sphere_light_sample, triangle_point,
 };
 use luch_kernels::lanes::V3;
+use luch_kernels::offset::{sphere_point_with_error, triangle_point_error};
 use luch_kernels::simd::{mask_f, mask_u, Vb, Vf, Vu, LANES};
 
 /// Up to this many lights, a lane's light is chosen by LANES-wide compares and selects over
@@ -261,4 +263,25 @@ pub fn emitter_pdf(tables: &ShadeTables, light: Vu, o: &V3, t: Vf, cos_o: Vf, m:
         }
     }
     sampled.select(pdf, Vf::splat(0.0))
+}
+
+/// The sampled light point of `ls` and a per-component bound on its error, for the
+/// error-bound offset of a shadow ray's far end (lanes of `m`; point lights are not moved).
+/// Triangle and disk lights evaluate q = p + b1·u + b2·v as `triangle_point_error`'s form with
+/// |b1|, |b2| ≤ 1 (barycentrics of a sample; the concentric map's x, y exceed 1 by a few ulps
+/// at most, far inside the γ(7) constant's slack), so the bound with b = 1 covers them. Sphere
+/// lights reproject q onto the sphere with the reprojection's bound.
+pub fn light_point_with_error(f: &Features, l: &Lights, ls: &LightSample, m: Vb) -> (V3, V3) {
+    let one = Vf::splat(1.0);
+    let mut q = ls.q;
+    let mut err = triangle_point_error(&l.p, &l.u, &l.v, one, one);
+    if f.sphere_lights {
+        let k = m & l.is(LIGHT_SPHERE);
+        if k.to_bitmask() != 0 {
+            let (qs, es) = sphere_point_with_error(&ls.q, &l.p, k.select(l.radius, one));
+            q = V3::select(k, qs, q);
+            err = V3::select(k, es, err);
+        }
+    }
+    (q, err)
 }

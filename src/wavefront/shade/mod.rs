@@ -27,11 +27,12 @@
 use super::paths::{PathRows, PathState, ShadowQueue};
 use super::queue::{HitQueue, RayQueue, NO_HIT};
 use luch_kernels::lanes::V3;
+use luch_kernels::offset::{offset_origin, sphere_point_with_error, triangle_point_with_error};
 use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
 use luch_kernels::sampling::{local_to_world, onb};
 use luch_kernels::simd::{
-    f_from_bits, i_as_u, lane_index, load, load_u, mask_f, mask_none, mask_u, store, store_u,
-    to_bits, u_as_i, Vb, Vf, Vu, LANES,
+    f_from_bits, gather_rows16, i_as_u, lane_index, load, load_u, mask_f, mask_none, mask_u, store,
+    store_u, to_bits, u_as_i, Vb, Vf, Vu, LANES,
 };
 
 pub mod lights;
@@ -39,10 +40,13 @@ pub mod materials;
 pub mod tables;
 
 use crate::render::desc::Background;
-use lights::{emitter_pdf, pick_lights, sample_lights};
+use lights::{emitter_pdf, light_point_with_error, pick_lights, sample_lights};
 use materials::{gather_materials, Mats};
 pub use tables::ShadeTables;
-use tables::{PrimRow, MAT_BLACK, MAT_DIELECTRIC, PRIM_ANALYTIC, PRIM_SMOOTH};
+use tables::{
+    MAT_BLACK, MAT_DIELECTRIC, PRIM_ANALYTIC, PRIM_SMOOTH, PRIM_SPHERE, W_FLAGS, W_LIGHT,
+    W_MATERIAL, W_NORMAL, W_V0, W_V1, W_V2,
+};
 
 /// Marks a row with nothing in it (dead path, or no shadow ray).
 pub const NO_PATH: u32 = u32::MAX;
@@ -66,6 +70,38 @@ pub struct ShadeParams {
     /// (light sample and BSDF sample) only if k + 1 < max_depth.
     pub max_depth: u32,
     pub rr_depth: u32,
+    /// How spawned rays (BSDF continuations, shadow rays at both ends) leave their surface.
+    pub offset: SpawnOffset,
+}
+
+/// How a spawned ray's origin is moved off its surface (docs/robustness.md, "ray origin
+/// offset": self-hits and cost of each).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SpawnOffset {
+    /// Wächter & Binder's step from p = o + t·d ([`offset_ray_origin`]).
+    ScaleAware,
+    /// Past a conservative box around the hit point (`luch_kernels::offset`): triangles take
+    /// the point from the barycentrics with its γ(7) bound, uniformly scaled spheres reproject
+    /// it; other analytic shapes keep the scale-aware step.
+    #[default]
+    ErrorBound,
+}
+
+impl SpawnOffset {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "scale-aware" => Some(Self::ScaleAware),
+            "error-bound" => Some(Self::ErrorBound),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::ScaleAware => "scale-aware",
+            Self::ErrorBound => "error-bound",
+        }
+    }
 }
 
 /// Wächter & Binder, "A Fast and Robust Method for Avoiding Self-Intersection" (Ray Tracing
@@ -180,21 +216,30 @@ fn background(b: &Background, d: &V3) -> V3 {
 }
 
 /// The surface data of LANES hits: geometric normal (front side), shading normal, material
-/// index, light index, and the hit point. Triangles read their record and (if smooth)
-/// interpolate vertex normals with the hit's barycentrics; analytic shapes evaluate their
-/// normal and point in local space (`AnalyticSet::surface1`).
+/// index, light index, the hit point and, where `bounded`, a per-component bound on the hit
+/// point's error (`err`). Triangles read their record (one gathered cache line), take the point
+/// from the barycentrics when the error-bound offset is on, and (if smooth) interpolate vertex
+/// normals; analytic shapes evaluate their normal in local space (`AnalyticSet::surface1`),
+/// and uniformly scaled spheres reproject their point onto the sphere.
 struct Surfaces {
     ng: V3,
     ns: V3,
     material: Vu,
     light: Vu,
     p: V3,
+    err: V3,
+    /// Lanes whose `err` bounds `p` (the error-bound offset applies); the others take the
+    /// scale-aware offset.
+    bounded: Vb,
+    /// Whether some hit lane is not `bounded` (the scale-aware offset is needed at all).
+    any_unbounded: bool,
 }
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn surfaces(
     t: &ShadeTables,
+    offset: SpawnOffset,
     prim: Vu,
     hit: Vb,
     o: &V3,
@@ -205,63 +250,77 @@ fn surfaces(
     counts: &mut ShadeCounts,
 ) -> Surfaces {
     let p_ray = d.mul_add(tt, *o);
-    let idx = mask_u(hit).select(prim, Vu::splat(0));
-    let idx = idx.as_array();
-    let mut a = [[0.0f32; LANES]; 9];
-    let mut mat = [0u32; LANES];
-    let mut light = [0u32; LANES];
-    let mut flags = [0u32; LANES];
-    let table: &[PrimRow] = &t.prims;
-    for (i, &k) in idx.iter().enumerate() {
-        let s = &table[k as usize];
-        for (row, &x) in a.iter_mut().zip(&s.normal) {
-            row[i] = x;
-        }
-        mat[i] = s.material;
-        light[i] = s.light;
-        flags[i] = s.flags;
-    }
-    let hit_bits = hit.to_bitmask();
+    let idx = mask_u(hit).select(prim, Vu::splat(0)).to_array();
+    let row = gather_rows16(&t.prims, &idx);
+    let word = |w: usize| f_from_bits(row[w]);
+    let v3 = |w: usize| V3::new(word(w), word(w + 1), word(w + 2));
+    let flags = row[W_FLAGS];
+    let has = |flag: u32| hit & mask_f((flags & Vu::splat(flag)).simd_ne(Vu::splat(0)));
+    let mut ng = v3(W_NORMAL);
+    let mut p = p_ray;
+    let mut err = V3::splat([0.0; 3]);
+    let mut bounded = mask_none();
     let f = &t.features;
-    if f.analytic {
+    let analytic = if f.analytic {
+        has(PRIM_ANALYTIC)
+    } else {
+        mask_none()
+    };
+    let (u, v) = (load(&hits.u[base..]), load(&hits.v[base..]));
+    if offset == SpawnOffset::ErrorBound {
+        // Triangles: the point from the hit's barycentrics, whose exact value lies on the
+        // triangle's plane, with its γ(7) box (p = o + t·d errs by the ray's length instead).
+        let tri = hit & !analytic;
+        if tri.to_bitmask() != 0 {
+            let (pt, et) = triangle_point_with_error(&v3(W_V0), &v3(W_V1), &v3(W_V2), u, v);
+            p = V3::select(tri, pt, p);
+            err = V3::select(tri, et, err);
+            bounded = tri;
+        }
+    }
+    let abits = analytic.to_bitmask();
+    if abits != 0 {
         let (ox, oy, oz) = (o.x.as_array(), o.y.as_array(), o.z.as_array());
         let (dx, dy, dz) = (d.x.as_array(), d.y.as_array(), d.z.as_array());
         let ta = tt.as_array();
         let set = t.analytic.as_ref().expect("analytic features imply a set");
-        for i in 0..LANES {
-            if hit_bits & (1 << i) != 0 && flags[i] & PRIM_ANALYTIC != 0 {
-                let k = idx[i] - t.analytic_base;
+        let mut nn = [ng.x.to_array(), ng.y.to_array(), ng.z.to_array()];
+        for (i, &k) in idx.iter().enumerate() {
+            if abits & (1 << i) != 0 {
                 let part = hits.u[base + i] as u32;
-                let (n, p) =
-                    set.surface1(k, [ox[i], oy[i], oz[i]], [dx[i], dy[i], dz[i]], ta[i], part);
+                let (n, _) = set.surface1(
+                    k - t.analytic_base,
+                    [ox[i], oy[i], oz[i]],
+                    [dx[i], dy[i], dz[i]],
+                    ta[i],
+                    part,
+                );
                 for c in 0..3 {
-                    a[c][i] = n[c];
-                    a[3 + c][i] = p[c];
+                    nn[c][i] = n[c];
                 }
-                flags[i] |= 1 << 8;
-                counts.analytic += 1;
+            }
+        }
+        counts.analytic += abits.count_ones() as u64;
+        ng = V3::new(Vf::new(nn[0]), Vf::new(nn[1]), Vf::new(nn[2]));
+        if offset == SpawnOffset::ErrorBound {
+            // Spheres: p = o + t·d reprojected onto the sphere, with the reprojection's
+            // bound. Other analytic shapes keep the scale-aware offset.
+            let sph = has(PRIM_SPHERE);
+            if sph.to_bitmask() != 0 {
+                let r = sph.select(word(W_V1), Vf::splat(1.0));
+                let (ps, es) = sphere_point_with_error(&p_ray, &v3(W_V0), r);
+                p = V3::select(sph, ps, p);
+                err = V3::select(sph, es, err);
+                bounded |= sph;
             }
         }
     }
-    let ng = V3::new(Vf::new(a[0]), Vf::new(a[1]), Vf::new(a[2]));
-    let analytic_lanes = mask_f(Vu::new(flags) & Vu::splat(1 << 8)).to_bitmask();
-    let p = if analytic_lanes != 0 {
-        let m = mask_f(Vu::new(flags) & Vu::splat(1 << 8));
-        V3::select(
-            m,
-            V3::new(Vf::new(a[3]), Vf::new(a[4]), Vf::new(a[5])),
-            p_ray,
-        )
-    } else {
-        p_ray
-    };
     let mut ns = ng;
     if f.smooth_normals {
-        let sm = hit & mask_f(Vu::new(flags) & Vu::splat(PRIM_SMOOTH));
+        let sm = has(PRIM_SMOOTH);
         let bits = sm.to_bitmask();
         if bits != 0 {
             let mut nn = [[0.0f32; LANES]; 3];
-            let (u, v) = (load(&hits.u[base..]), load(&hits.v[base..]));
             let (ua, va) = (u.as_array(), v.as_array());
             for i in 0..LANES {
                 if bits & (1 << i) != 0 {
@@ -271,9 +330,9 @@ fn surfaces(
                     for c in 0..3 {
                         nn[c][i] = b0 * vn[0][c] + b1 * vn[1][c] + b2 * vn[2][c];
                     }
-                    counts.smooth += 1;
                 }
             }
+            counts.smooth += bits.count_ones() as u64;
             let interp = normalize(V3::new(Vf::new(nn[0]), Vf::new(nn[1]), Vf::new(nn[2])));
             ns = V3::select(sm, interp, ns);
         }
@@ -281,10 +340,32 @@ fn surfaces(
     Surfaces {
         ng,
         ns,
-        material: Vu::new(mat),
-        light: Vu::new(light),
+        material: row[W_MATERIAL],
+        light: row[W_LIGHT],
         p,
+        err,
+        bounded,
+        any_unbounded: (hit & !bounded).to_bitmask() != 0,
     }
+}
+
+/// A spawned ray's origin off the surface at `s`'s points, on the side of direction `w` of
+/// the geometric normal `ng`: past the error box along `ng` for `bounded` lanes
+/// (`luch_kernels::offset::offset_origin`), Wächter & Binder's scale-aware step otherwise.
+#[inline(always)]
+fn spawn_origin(s: &Surfaces, ng: V3, w: &V3) -> V3 {
+    let scale_aware = || {
+        let side = V3::select(ng.dot(*w).simd_lt(Vf::splat(0.0)), -ng, ng);
+        offset_ray_origin(s.p, side)
+    };
+    if s.bounded.to_bitmask() == 0 {
+        return scale_aware();
+    }
+    let bounded = offset_origin(&s.p, &s.err, &ng, w);
+    if !s.any_unbounded {
+        return bounded;
+    }
+    V3::select(s.bounded, bounded, scale_aware())
 }
 
 /// Shade every row of `rays`/`hits`, LANES rows at a time over contiguous columns: add the
@@ -356,7 +437,18 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         }
 
         let t = hit.select(load(&hits.t[base..]), zero);
-        let s = surfaces(tables, prim, hit, &o, &d, t, hits, base, counts);
+        let s = surfaces(
+            tables,
+            params.offset,
+            prim,
+            hit,
+            &o,
+            &d,
+            t,
+            hits,
+            base,
+            counts,
+        );
         let mat: Mats = gather_materials(&tables.materials, s.material, hit);
         for (k, c) in counts.by_material.iter_mut().enumerate() {
             *c += mat.is(k as u32, hit).to_bitmask().count_ones() as u64;
@@ -401,6 +493,10 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         let wo_w = -d;
         let wo = V3::new(wo_w.dot(t1), wo_w.dot(t2), wo_w.dot(ns));
 
+        // Origins of spawned rays on the front of ng (where light samples and reflections
+        // leave), computed once for both.
+        let po_front = spawn_origin(&s, ng, &ng);
+
         // Next-event estimation for non-delta materials.
         let mut shadow_ok = mask_none();
         let sampled = cont & !mat.delta(&f, cont);
@@ -420,13 +516,20 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             let mis = ls.delta.select(one, pl * pl / (pl * pl + pb * pb));
             let scale = mis / pl;
             let c = vmul(vmul(thr, fc), ls.li) * scale;
-            let po = offset_ray_origin(s.p, ng);
+            // ok requires ng·wi > 0: the front origin.
+            let po = po_front;
             // The segment ends just in front of the light (its own offset point), so t = 1
             // is before the light's surface: anything hit in (0, 1) is a real blocker.
             // Offset q towards p's side of the light (for a sphere lit from inside, the side
             // opposite its outward normal).
-            let nq = V3::select(ls.nl.dot(ls.wi).simd_gt(zero), -ls.nl, ls.nl);
-            let qo = V3::select(ls.delta, ls.q, offset_ray_origin(ls.q, nq));
+            let qo = if params.offset == SpawnOffset::ErrorBound {
+                let (q, eq) = light_point_with_error(&f, &lp, &ls, sampled);
+                offset_origin(&q, &eq, &ls.nl, &-ls.wi)
+            } else {
+                let nq = V3::select(ls.nl.dot(ls.wi).simd_gt(zero), -ls.nl, ls.nl);
+                offset_ray_origin(ls.q, nq)
+            };
+            let qo = V3::select(ls.delta, ls.q, qo);
             let sd = qo - po;
             shadow_ok = ok & vmax3(c).simd_gt(zero);
             let sp = mask_u(shadow_ok).select(slot, no_path);
@@ -482,9 +585,14 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             thr_new = thr_new * inv_q;
         }
         alive &= vmax3(thr_new).simd_gt(zero);
-        // Leave from the side wi goes to.
-        let off_n = V3::select(ng.dot(wi).simd_lt(zero), -ng, ng);
-        let po = offset_ray_origin(s.p, off_n);
+        // Leave from the side wi goes to: the back only for dielectrics (reflection inside,
+        // or transmission); every other live path leaves on the side of wo, the front of ng.
+        let back = alive & ng.dot(wi).simd_lt(zero);
+        let po = if back.to_bitmask() != 0 {
+            V3::select(back, spawn_origin(&s, ng, &-ng), po_front)
+        } else {
+            po_front
+        };
         store(&mut next.ox[base..], po.x);
         store(&mut next.oy[base..], po.y);
         store(&mut next.oz[base..], po.z);

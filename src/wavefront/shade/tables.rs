@@ -3,8 +3,10 @@
 //! are small and flat so a lane's lookup touches one cache line.
 
 use crate::accel::analytic::AnalyticSet;
+use crate::render::desc::Geometry;
 use crate::render::desc::{Background, MaterialKind};
-use crate::render::world::{Features, LightKind, World, NO_LIGHT};
+use crate::render::world::{uniform_scale, Features, LightKind, World, NO_LIGHT};
+use luch_kernels::simd::Row16;
 
 /// Material kinds as the lanes carry them.
 pub const MAT_DIFFUSE: u32 = 0;
@@ -25,17 +27,59 @@ pub const LIGHT_POINT: u32 = 3;
 pub const PRIM_ANALYTIC: u32 = 1;
 /// Set for triangles with vertex normals.
 pub const PRIM_SMOOTH: u32 = 2;
+/// Set for analytic spheres of uniform scale (`PrimRow::v` holds centre and radius): their hit
+/// points can be reprojected with an error bound (`luch_kernels::offset`).
+pub const PRIM_SPHERE: u32 = 4;
 
 /// What shading needs of one primitive.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PrimRow {
     /// Unit geometric normal (front side) of a triangle; unused for analytic shapes (their
     /// normal depends on the hit point).
     pub normal: [f32; 3],
+    /// A triangle's vertices in the order the hit's barycentrics (u, v) refer to (for the
+    /// hit point from barycentrics); an analytic sphere's centre in `v[0]` and radius in
+    /// `v[1][0]`; zero otherwise.
+    pub v: [[f32; 3]; 3],
     pub material: u32,
     /// Index into the light table, or NO_LIGHT.
     pub light: u32,
     pub flags: u32,
+}
+
+/// Word offsets of the fields in a packed `PrimRow` (`luch_kernels::simd::Row16`: one cache
+/// line, so the lanes gather it with whole-vector loads and a transpose).
+pub const W_NORMAL: usize = 0;
+pub const W_V0: usize = 3;
+pub const W_V1: usize = 6;
+pub const W_V2: usize = 9;
+pub const W_MATERIAL: usize = 12;
+pub const W_LIGHT: usize = 13;
+pub const W_FLAGS: usize = 14;
+
+impl PrimRow {
+    pub fn pack(&self) -> Row16 {
+        let mut w = [0u32; 16];
+        let f = [self.normal, self.v[0], self.v[1], self.v[2]];
+        for (k, x) in f.iter().flatten().enumerate() {
+            w[k] = x.to_bits();
+        }
+        w[W_MATERIAL] = self.material;
+        w[W_LIGHT] = self.light;
+        w[W_FLAGS] = self.flags;
+        Row16(w)
+    }
+
+    pub fn unpack(r: &Row16) -> Self {
+        let v3 = |at: usize| [0, 1, 2].map(|c| f32::from_bits(r.0[at + c]));
+        Self {
+            normal: v3(W_NORMAL),
+            v: [v3(W_V0), v3(W_V1), v3(W_V2)],
+            material: r.0[W_MATERIAL],
+            light: r.0[W_LIGHT],
+            flags: r.0[W_FLAGS],
+        }
+    }
 }
 
 /// One material, flattened (`two_sided`: 1 when the material reflects and emits from both
@@ -72,7 +116,8 @@ pub struct LightRow {
 }
 
 pub struct ShadeTables {
-    pub prims: Vec<PrimRow>,
+    /// Per primitive (triangles, then analytic shapes): its `PrimRow`, packed.
+    pub prims: Vec<Row16>,
     pub materials: Vec<MaterialRow>,
     /// Per triangle: its three unit vertex normals (only when some triangle is smooth).
     pub vertex_normals: Vec<[[f32; 3]; 3]>,
@@ -86,21 +131,43 @@ pub struct ShadeTables {
 }
 
 impl ShadeTables {
+    /// Primitive `k`'s record, unpacked (for scalar users such as the Whitted integrator).
+    pub fn prim(&self, k: u32) -> PrimRow {
+        PrimRow::unpack(&self.prims[k as usize])
+    }
+
     pub fn new(w: &World) -> Self {
         let nt = w.triangles.len();
-        let mut prims: Vec<PrimRow> = (0..nt)
-            .map(|p| PrimRow {
-                normal: w.normal[p],
-                material: w.tri_material[p],
-                light: w.prim_light[p],
-                flags: if w.tri_smooth[p] { PRIM_SMOOTH } else { 0 },
+        let mut prims: Vec<Row16> = (0..nt)
+            .map(|p| {
+                PrimRow {
+                    normal: w.normal[p],
+                    v: w.triangles[p].map(|i| w.positions[i as usize]),
+                    material: w.tri_material[p],
+                    light: w.prim_light[p],
+                    flags: if w.tri_smooth[p] { PRIM_SMOOTH } else { 0 },
+                }
+                .pack()
             })
             .collect();
-        prims.extend(w.analytic.iter().enumerate().map(|(k, a)| PrimRow {
-            normal: [0.0; 3],
-            material: a.material,
-            light: w.prim_light[nt + k],
-            flags: PRIM_ANALYTIC,
+        prims.extend(w.analytic.iter().enumerate().map(|(k, a)| {
+            let sphere = match a.geometry {
+                Geometry::Sphere => uniform_scale(&a.to_world),
+                _ => None,
+            };
+            let mut v = [[0.0; 3]; 3];
+            if let Some(r) = sphere {
+                v[0] = a.to_world.translation.map(|x| x as f32);
+                v[1][0] = r as f32;
+            }
+            PrimRow {
+                normal: [0.0; 3],
+                v,
+                material: a.material,
+                light: w.prim_light[nt + k],
+                flags: PRIM_ANALYTIC | if sphere.is_some() { PRIM_SPHERE } else { 0 },
+            }
+            .pack()
         }));
         let materials = w
             .materials
