@@ -97,11 +97,11 @@ pub const COMMANDS: &[Subcommand] = &[
   --progressive SECONDS write the image so far every SECONDS seconds
   --stats FILE.json     also write the stats table as JSON
   --quiet               no progress bar and no stats table
-  --offset METHOD       how secondary rays leave a surface: error-bound (default: past a
-                        bound on the hit point's error, from barycentrics on triangles,
-                        reprojected on spheres; other analytic shapes step scale-aware) or
-                        scale-aware (Waechter & Binder's step from o + t*d); see
-                        docs/robustness.md",
+  --offset METHOD       how secondary rays leave a surface: scale-aware (default: Waechter
+                        & Binder's step from o + t*d) or error-bound (past a bound on the hit
+                        point's error, from barycentrics on triangles, reprojected on
+                        spheres; other analytic shapes step scale-aware; no self-hits, costs
+                        3-11 %); see docs/robustness.md",
         parse: parse_render,
     },
     Subcommand {

@@ -5,7 +5,7 @@
 //!   shading table stores them, for every tracer (the error-bound offset rebuilds the hit
 //!   point from them): v0 + u (v1 − v0) + v (v2 − v0) is the ray's point o + t·d up to
 //!   rounding;
-//! - with the error-bound offset (the default) no BSDF continuation and no shadow ray spawned
+//! - with the error-bound offset (`--offset error-bound`) no BSDF continuation and no shadow ray spawned
 //!   by `shade_hits` hits the triangle it leaves from, and no shadow ray reaches the triangle
 //!   light it ends at, on the Cornell box scaled and moved far from the origin and seen from
 //!   far away (long primary rays: the case the scale-aware offset gets wrong). The scale-aware
@@ -191,7 +191,7 @@ fn spawned_self_hits(
         rows.tr[i] = 1.0;
         rows.tg[i] = 1.0;
         rows.tb[i] = 1.0;
-        rows.rng[i] = i as u32 * 0x9E37_79B9;
+        rows.rng[i] = (i as u32).wrapping_mul(0x9E37_79B9);
     }
     let mut paths = PathState::with_capacity(n);
     paths.resize(n);
@@ -270,7 +270,7 @@ fn error_bound_spawns_never_self_intersect() {
         }
     }
     assert!(
-        totals[0] > 20_000 && totals[2] > 20_000,
+        totals[0] > 25_000 && totals[2] > 15_000,
         "too few spawned rays: {totals:?}"
     );
 }

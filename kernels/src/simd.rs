@@ -202,23 +202,30 @@ pub struct Row16(pub [u32; ROW_WORDS]);
 /// Panics if an index is out of bounds (callers map inactive lanes to a valid row).
 #[inline(always)]
 pub fn gather_rows16(table: &[Row16], idx: &[u32; LANES]) -> [Vu; ROW_WORDS] {
+    let blocks = gather_rows16_blocks::<{ LANES / 8 }>(table, idx);
+    // [u32x8; LANES / 8] and Vu have the same lanes in the same memory order.
+    core::array::from_fn(|w| wide::bytemuck::cast(blocks[w]))
+}
+
+/// `gather_rows16` as `B` blocks of 8 lanes per word (lanes 8b .. 8b + 8 of word w in
+/// `out[w][b]`), for any `B` whatever the build's width, so that the 16-lane composition is
+/// tested on 8-lane machines too. `idx` holds 8·B indices.
+#[inline(always)]
+fn gather_rows16_blocks<const B: usize>(
+    table: &[Row16],
+    idx: &[u32],
+) -> [[wide::u32x8; B]; ROW_WORDS] {
     use wide::u32x8;
-    const BLOCKS: usize = LANES / 8;
-    let rows: [&Row16; LANES] = core::array::from_fn(|i| &table[idx[i] as usize]);
-    let half = |r: &Row16, h: usize| -> u32x8 {
+    let half = |i: usize, h: usize| -> u32x8 {
+        let r = &table[idx[i] as usize];
         let a: [u32; 8] = r.0[8 * h..8 * h + 8].try_into().expect("8 words");
         u32x8::new(a)
     };
     // t[b][h][w]: word 8h + w of lanes 8b .. 8b + 8.
-    let t: [[[u32x8; 8]; 2]; BLOCKS] = core::array::from_fn(|b| {
-        core::array::from_fn(|h| {
-            u32x8::transpose(core::array::from_fn(|i| half(rows[8 * b + i], h)))
-        })
+    let t: [[[u32x8; 8]; 2]; B] = core::array::from_fn(|b| {
+        core::array::from_fn(|h| u32x8::transpose(core::array::from_fn(|i| half(8 * b + i, h))))
     });
-    core::array::from_fn(|w| {
-        let parts: [u32x8; BLOCKS] = core::array::from_fn(|b| t[b][w / 8][w % 8]);
-        wide::bytemuck::cast(parts)
-    })
+    core::array::from_fn(|w| core::array::from_fn(|b| t[b][w / 8][w % 8]))
 }
 
 #[cfg(test)]
@@ -283,6 +290,15 @@ mod tests {
             let want = crate::reference::gather::gather_rows16(&words, &idx);
             for w in 0..ROW_WORDS {
                 assert_eq!(got[w].to_array(), want[w], "word {w}, indices {idx:?}");
+            }
+            // The 16-lane composition (two 8-lane blocks per word), at any build width.
+            let idx16: [u32; 16] =
+                core::array::from_fn(|i| (idx[i % LANES] + (i / LANES) as u32) % n as u32);
+            let got16 = gather_rows16_blocks::<2>(&table, &idx16);
+            let want16 = crate::reference::gather::gather_rows16(&words, &idx16);
+            for w in 0..ROW_WORDS {
+                let lanes: Vec<u32> = got16[w].iter().flat_map(|b| b.to_array()).collect();
+                assert_eq!(lanes, want16[w], "16 lanes, word {w}, indices {idx16:?}");
             }
         }
     }

@@ -78,12 +78,16 @@ pub struct ShadeParams {
 /// offset": self-hits and cost of each).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SpawnOffset {
-    /// Wächter & Binder's step from p = o + t·d ([`offset_ray_origin`]).
+    /// Wächter & Binder's step from p = o + t·d ([`offset_ray_origin`]). The default: the
+    /// error-bound offset measured +3 % (Cornell box) and +11 % (glass scene) user time over
+    /// it on this project's 8-lane AVX2 machine (docs/robustness.md), above the 5 % the
+    /// switch was allowed to cost.
+    #[default]
     ScaleAware,
     /// Past a conservative box around the hit point (`luch_kernels::offset`): triangles take
     /// the point from the barycentrics with its γ(7) bound, uniformly scaled spheres reproject
-    /// it; other analytic shapes keep the scale-aware step.
-    #[default]
+    /// it; other analytic shapes keep the scale-aware step. No self-hits with the renderer's
+    /// Möller–Trumbore test (tests/spawn_offset.rs, tests/stability/offset.rs).
     ErrorBound,
 }
 
