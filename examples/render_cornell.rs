@@ -23,6 +23,7 @@ fn main() {
         stats: None,
         quiet: false,
         aov: None,
+        offset: Default::default(),
     };
     let kind = args.get(3).map_or(DEFAULT_TRACER, |s| {
         TracerKind::parse(s).expect("tracer: auto, bvh, bvh-watertight or soup")

@@ -11,6 +11,7 @@ use crate::commands::bench::BenchOptions;
 use crate::commands::converge::ConvergeOptions;
 use crate::commands::render::RenderOptions;
 use crate::commands::trace::TraceOptions;
+use crate::wavefront::shade::SpawnOffset;
 use std::fmt;
 use std::io::Write;
 use std::path::PathBuf;
@@ -84,7 +85,7 @@ pub const COMMANDS: &[Subcommand] = &[
         summary: "render a scene with the wavefront path tracer, write PNG or EXR",
         usage: "luch render SCENE [--spp N] [--width W --height H] [--max-depth D] [--seed S] \
                 [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] [--quiet] \
-                [--aov depth|prim --out FILE.exr|FILE.npy]",
+                [--aov depth|prim --out FILE.exr|FILE.npy] [--offset scale-aware|error-bound]",
         details:
             "  SCENE                 a scene file (scenes/cornell.toml) or a built-in name (cornell)
   --spp N               samples per pixel (default: the scene's)
@@ -103,7 +104,12 @@ pub const COMMANDS: &[Subcommand] = &[
                         shapes). --out FILE.exr (float, the value in R, G and B; a missed prim
                         is -1) or FILE.npy (H x W float32 depth or uint32 ids, miss 4294967295).
                         Takes --width/--height/--threads/--quiet; not --spp, --max-depth,
-                        --seed, --progressive, --stats",
+                        --seed, --progressive, --stats, --offset
+  --offset METHOD       how secondary rays leave a surface: scale-aware (default: Waechter
+                        & Binder's step from o + t*d) or error-bound (past a bound on the hit
+                        point's error, from barycentrics on triangles, reprojected on
+                        spheres; other analytic shapes step scale-aware; no self-hits, costs
+                        3-11 %); see docs/robustness.md",
         parse: parse_render,
     },
     Subcommand {
@@ -407,6 +413,7 @@ fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
     let (mut seed, mut threads, mut out, mut progressive, mut stats) =
         (None, None, None, None, None);
     let mut quiet = false;
+    let mut offset = None;
     let mut aov = None;
     while let Some(arg) = a.next() {
         match arg {
@@ -417,6 +424,13 @@ fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
                 let x = crate::integrator::aov::Aov::parse(v)
                     .ok_or_else(|| a.err(format!("{f} expects {WHAT}, got '{v}'")))?;
                 once(a, &mut aov, f, x)?
+            }
+            Arg::Flag(f @ "--offset", i) => {
+                const WHAT: &str = "scale-aware or error-bound";
+                let v = a.value(f, i, WHAT)?;
+                let m = SpawnOffset::parse(v)
+                    .ok_or_else(|| a.err(format!("{f} expects {WHAT}, got '{v}'")))?;
+                once(a, &mut offset, f, m)?
             }
             Arg::Flag(f @ "--spp", i) => {
                 let v = a.positive(f, i)?;
@@ -469,6 +483,7 @@ fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
             ("--seed", seed.is_some()),
             ("--progressive", progressive.is_some()),
             ("--stats", stats.is_some()),
+            ("--offset", offset.is_some()),
         ];
         if let Some((f, _)) = unused.iter().find(|x| x.1) {
             return Err(a.err(format!(
@@ -492,6 +507,7 @@ fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
         stats,
         quiet,
         aov,
+        offset: offset.unwrap_or_default(),
     }))
 }
 

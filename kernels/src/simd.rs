@@ -181,6 +181,53 @@ pub fn lane_u(v: Vu, i: usize) -> u32 {
     v.as_array()[i]
 }
 
+/// Words in a gathered record: 64 bytes, one cache line.
+pub const ROW_WORDS: usize = 16;
+
+/// A 16-word record of a table that lanes gather from by index; `align(64)` makes each record
+/// exactly one cache line. Words are raw bits: f32 fields go through [`f_from_bits`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(C, align(64))]
+pub struct Row16(pub [u32; ROW_WORDS]);
+
+/// Gather LANES records by index: lane i of `out[w]` is word w of `table[idx[i]]`.
+///
+/// Each record is read as two 8-word vectors and every 8 × 8 block (8 lanes × 8 words) is
+/// transposed in registers (`wide`'s `u32x8::transpose`: 24 shuffles on AVX2, a scalar copy on
+/// the SSE2/array fallback); at 16 lanes the two 8-lane halves of each word are joined. The
+/// alternative, one scalar store per word and lane into a stack array followed by vector loads,
+/// stalls: a vector load that spans several smaller pending stores cannot be forwarded from
+/// them and waits until they retire.
+///
+/// Panics if an index is out of bounds (callers map inactive lanes to a valid row).
+#[inline(always)]
+pub fn gather_rows16(table: &[Row16], idx: &[u32; LANES]) -> [Vu; ROW_WORDS] {
+    let blocks = gather_rows16_blocks::<{ LANES / 8 }>(table, idx);
+    // [u32x8; LANES / 8] and Vu have the same lanes in the same memory order.
+    core::array::from_fn(|w| wide::bytemuck::cast(blocks[w]))
+}
+
+/// `gather_rows16` as `B` blocks of 8 lanes per word (lanes 8b .. 8b + 8 of word w in
+/// `out[w][b]`), for any `B` whatever the build's width, so that the 16-lane composition is
+/// tested on 8-lane machines too. `idx` holds 8·B indices.
+#[inline(always)]
+fn gather_rows16_blocks<const B: usize>(
+    table: &[Row16],
+    idx: &[u32],
+) -> [[wide::u32x8; B]; ROW_WORDS] {
+    use wide::u32x8;
+    let half = |i: usize, h: usize| -> u32x8 {
+        let r = &table[idx[i] as usize];
+        let a: [u32; 8] = r.0[8 * h..8 * h + 8].try_into().expect("8 words");
+        u32x8::new(a)
+    };
+    // t[b][h][w]: word 8h + w of lanes 8b .. 8b + 8.
+    let t: [[[u32x8; 8]; 2]; B] = core::array::from_fn(|b| {
+        core::array::from_fn(|h| u32x8::transpose(core::array::from_fn(|i| half(8 * b + i, h))))
+    });
+    core::array::from_fn(|w| core::array::from_fn(|b| t[b][w / 8][w % 8]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -212,6 +259,48 @@ mod tests {
         b[1] = true;
         b[LANES - 1] = true;
         assert_eq!(bits(mask_from_bools(b)), 2 | (1 << (LANES - 1)));
+    }
+
+    /// The gather against its scalar twin, bit for bit: random words (any bit pattern, NaNs
+    /// included), repeated indices, the first and last row, at whatever width this build has.
+    #[test]
+    fn gather_rows16_matches_twin() {
+        let mut state = 0x5eed_0016_u64;
+        let mut next = || {
+            // SplitMix64.
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        };
+        let n = 257;
+        let table: Vec<Row16> = (0..n)
+            .map(|_| Row16(core::array::from_fn(|_| next() as u32)))
+            .collect();
+        let words: Vec<[u32; ROW_WORDS]> = table.iter().map(|r| r.0).collect();
+        for round in 0..2000 {
+            let idx: [u32; LANES] = core::array::from_fn(|i| match (round + i) % 7 {
+                0 => 0,
+                1 => n as u32 - 1,
+                2 => (round % n) as u32,
+                _ => (next() % n as u64) as u32,
+            });
+            let got = gather_rows16(&table, &idx);
+            let want = crate::reference::gather::gather_rows16(&words, &idx);
+            for w in 0..ROW_WORDS {
+                assert_eq!(got[w].to_array(), want[w], "word {w}, indices {idx:?}");
+            }
+            // The 16-lane composition (two 8-lane blocks per word), at any build width.
+            let idx16: [u32; 16] =
+                core::array::from_fn(|i| (idx[i % LANES] + (i / LANES) as u32) % n as u32);
+            let got16 = gather_rows16_blocks::<2>(&table, &idx16);
+            let want16 = crate::reference::gather::gather_rows16(&words, &idx16);
+            for w in 0..ROW_WORDS {
+                let lanes: Vec<u32> = got16[w].iter().flat_map(|b| b.to_array()).collect();
+                assert_eq!(lanes, want16[w], "16 lanes, word {w}, indices {idx16:?}");
+            }
+        }
     }
 
     #[test]

@@ -10,6 +10,7 @@ use crate::render::desc::IntegratorKind;
 use crate::render::scene_file::load_scene;
 use crate::render::World;
 use crate::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
+use crate::wavefront::shade::SpawnOffset;
 use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
 use std::io::{IsTerminal, Write};
@@ -34,6 +35,8 @@ pub struct RenderOptions {
     pub quiet: bool,
     /// Write this primary-hit image (`.exr` or `.npy`) instead of rendering.
     pub aov: Option<Aov>,
+    /// How spawned rays leave their surface (path tracer).
+    pub offset: SpawnOffset,
 }
 
 /// A progress line on stderr with ETA, redrawn at most 4 times a second; silent when stderr
@@ -200,6 +203,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
     let mut settings = PathSettings::for_world(&world);
     settings.seed = opts.seed;
     settings.threads = opts.threads;
+    settings.offset = opts.offset;
     if let Some(secs) = opts.progressive {
         if secs.is_nan() || secs <= 0.0 {
             return Err(Error::new(
