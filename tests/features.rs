@@ -326,3 +326,64 @@ fn grid_sampler_is_the_seeds_regular_supersampling() {
     let mean = a.film.mean();
     assert!(mean.iter().all(|p| p.iter().all(|c| c.is_finite())));
 }
+
+#[test]
+fn smooth_triangles_shade_with_their_interpolated_normals() {
+    // A floor of two triangles whose vertex normals are all tilted by a = 40° about y: with
+    // smooth shading every hit's shading normal is n_s = (sin a, 0, cos a) (the interpolation
+    // of equal normals, renormalised), so the point light's closed form becomes
+    // L = ρ/π · I · max(0, n_s·l̂) / d² (the geometric side, ng·l̂ > 0, holds everywhere here).
+    // The flat floor gives the inverse-square law with ng = +z. Deterministic (grid 1×1,
+    // black background), so compared to f32 rounding; the stats count the smooth hits.
+    let (rho, i, h, a) = (0.6f32, 5.0f32, 2.0f64, 40f64.to_radians());
+    let ns = [a.sin(), 0.0, a.cos()];
+    let floor = |normals: Option<Vec<[f32; 3]>>| {
+        let mut d = receiver(rho);
+        d.film.sampler = PixelSampler::Grid { n: 1 };
+        d.film.spp = 1;
+        d.shapes[0].geometry = Geometry::Triangles {
+            positions: vec![
+                [-10.0, -10.0, 0.0],
+                [10.0, -10.0, 0.0],
+                [10.0, 10.0, 0.0],
+                [-10.0, 10.0, 0.0],
+            ],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            normals,
+            source: "inline".into(),
+        };
+        d.shapes[0].to_world = Affine::IDENTITY;
+        d.point_lights.push(PointLight {
+            position: [0.3, -0.2, h],
+            intensity: [i; 3],
+        });
+        d
+    };
+    let tilted = vec![ns.map(|x| x as f32); 4];
+    for (normals, n, smooth_hits) in [(None, [0.0, 0.0, 1.0], 0), (Some(tilted), ns, 256)] {
+        let (w, r) = run(&floor(normals), 1);
+        assert_eq!(r.stats.shade.smooth, smooth_hits);
+        let img = r.film.mean();
+        let cam = w.camera;
+        for (k, px) in img.iter().enumerate() {
+            let (x, y) = ((k % 16) as f64 + 0.5, (k / 16) as f64 + 0.5);
+            let t = cam.tan_half_fov as f64;
+            let sx = (2.0 * x / 16.0 - 1.0) * t;
+            let sy = (1.0 - 2.0 * y / 16.0) * t;
+            let dir: Vec<f64> = (0..3)
+                .map(|c| cam.forward[c] as f64 + sx * cam.right[c] as f64 + sy * cam.up[c] as f64)
+                .collect();
+            let s = 4.0 / -dir[2];
+            let p = [dir[0] * s, dir[1] * s, 0.0];
+            let l = [0.3 - p[0], -0.2 - p[1], h];
+            let d2 = l[0] * l[0] + l[1] * l[1] + l[2] * l[2];
+            let cos = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0) / d2.sqrt();
+            let want = rho as f64 / std::f64::consts::PI * i as f64 * cos / d2;
+            assert!(
+                (px[0] as f64 - want).abs() <= 1e-5 * want,
+                "pixel {k} (smooth hits {smooth_hits}): {} vs {want}",
+                px[0]
+            );
+        }
+    }
+}
