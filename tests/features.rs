@@ -173,6 +173,20 @@ fn receiver(rho: f32) -> SceneDesc {
     d
 }
 
+/// Where the centre ray of pixel k of `receiver`'s 16×16 image meets the floor z = 0 (the eye
+/// is at z = 4), in f64.
+fn receiver_point(cam: &luch::render::world::Camera, k: usize) -> [f64; 3] {
+    let (x, y) = ((k % 16) as f64 + 0.5, (k / 16) as f64 + 0.5);
+    let t = cam.tan_half_fov as f64;
+    let sx = (2.0 * x / 16.0 - 1.0) * t;
+    let sy = (1.0 - 2.0 * y / 16.0) * t;
+    let dir: Vec<f64> = (0..3)
+        .map(|c| cam.forward[c] as f64 + sx * cam.right[c] as f64 + sy * cam.up[c] as f64)
+        .collect();
+    let s = 4.0 / -dir[2];
+    [dir[0] * s, dir[1] * s, 0.0]
+}
+
 #[test]
 fn point_light_gives_the_inverse_square_law_exactly() {
     // L = ρ/π · I cos θ / d² at the point seen; one sample per pixel at its centre (grid 1×1),
@@ -193,15 +207,7 @@ fn point_light_gives_the_inverse_square_law_exactly() {
     let mut checked = 0;
     for (k, px) in img.iter().enumerate() {
         // The pixel centre's ray and its hit on z = 0.
-        let (x, y) = ((k % 16) as f64 + 0.5, (k / 16) as f64 + 0.5);
-        let t = cam.tan_half_fov as f64;
-        let sx = (2.0 * x / 16.0 - 1.0) * t;
-        let sy = (1.0 - 2.0 * y / 16.0) * t;
-        let dir: Vec<f64> = (0..3)
-            .map(|c| cam.forward[c] as f64 + sx * cam.right[c] as f64 + sy * cam.up[c] as f64)
-            .collect();
-        let s = 4.0 / -dir[2];
-        let p = [dir[0] * s, dir[1] * s, 0.0];
+        let p = receiver_point(&cam, k);
         let l = [0.3 - p[0], -0.2 - p[1], h];
         let d2 = l[0] * l[0] + l[1] * l[1] + l[2] * l[2];
         let cos = h / d2.sqrt();
@@ -366,15 +372,7 @@ fn smooth_triangles_shade_with_their_interpolated_normals() {
         let img = r.film.mean();
         let cam = w.camera;
         for (k, px) in img.iter().enumerate() {
-            let (x, y) = ((k % 16) as f64 + 0.5, (k / 16) as f64 + 0.5);
-            let t = cam.tan_half_fov as f64;
-            let sx = (2.0 * x / 16.0 - 1.0) * t;
-            let sy = (1.0 - 2.0 * y / 16.0) * t;
-            let dir: Vec<f64> = (0..3)
-                .map(|c| cam.forward[c] as f64 + sx * cam.right[c] as f64 + sy * cam.up[c] as f64)
-                .collect();
-            let s = 4.0 / -dir[2];
-            let p = [dir[0] * s, dir[1] * s, 0.0];
+            let p = receiver_point(&cam, k);
             let l = [0.3 - p[0], -0.2 - p[1], h];
             let d2 = l[0] * l[0] + l[1] * l[1] + l[2] * l[2];
             let cos = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0) / d2.sqrt();
