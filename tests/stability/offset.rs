@@ -224,6 +224,11 @@ fn case2_secondary_rays_do_not_self_intersect() {
         if !gn.iter().all(|x| x.is_finite()) {
             continue; // collapsed by rounding
         }
+        // In-plane directions of the rounded triangle (not the designed t1, t2: a small
+        // triangle far from the origin is turned by its vertices' rounding), so that the near
+        // surface below is parallel to the plane the ray actually left.
+        let q1 = norm(sub(f64v(v[1]), f64v(v[0])));
+        let q2 = cross(gn, q1);
         let aim = add(
             add(c, t1, 0.3 * s * g.range(-1.0, 1.0)),
             t2,
@@ -273,8 +278,8 @@ fn case2_secondary_rays_do_not_self_intersect() {
                 let frame = HitFrame {
                     pe,
                     n: n.map(|x| x * up),
-                    t1,
-                    t2,
+                    t1: q1,
+                    t2: q2,
                     s,
                 };
                 let pmb = pe.iter().fold(0f64, |a, x| a.max(x.abs())) as f32;
@@ -325,8 +330,8 @@ fn case2_secondary_rays_do_not_self_intersect() {
         "(b) must never self-hit (watertight): {diag:?}"
     );
     assert!(tb.near >= 50_000);
-    // Near surfaces: counted, not yet zero (reported); bounded by twice the (a) method's count.
-    assert!(tb.near_miss <= 2 * ta.near_miss.max(50));
+    // Near surfaces: a surface 2d + 4 ulp in front of the exact hit point is always hit.
+    assert_eq!(tb.near_miss, 0, "(b) missed near surfaces");
     // (a) is the known failure (docs/robustness.md): it does self-hit here.
     assert!(ta.self_wt > 0);
 }
