@@ -20,12 +20,7 @@ const N: usize = 4096;
 struct Rng(u64);
 impl Rng {
     fn f(&mut self) -> f32 {
-        // splitmix64
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+        (luch_kernels::rng::splitmix64(&mut self.0) >> 40) as f32 / (1u64 << 24) as f32
     }
     fn v(&mut self, s: f32) -> [f32; 3] {
         [

@@ -197,11 +197,7 @@ mod tests {
     impl Rng {
         fn next(&mut self) -> u64 {
             // SplitMix64.
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^ (z >> 31)
+            crate::rng::splitmix64(&mut self.0)
         }
         fn f(&mut self) -> f64 {
             (self.next() >> 11) as f64 / (1u64 << 53) as f64

@@ -136,3 +136,15 @@ pub fn hash_step_lanes(h: Vu, word: Vu) -> Vu {
 pub fn uniform_dim_lanes(h: Vu, dim: u32) -> Vf {
     unit_from_bits(mix(h ^ Vu::splat(dim)))
 }
+
+/// One step of SplitMix64 (Steele, Lea & Flood 2014): advance `state` and return 64 mixed bits.
+/// The fixed-seed input generator of the tests and benches (not the renderer's sampler, which is
+/// the counter-based hash above).
+#[inline]
+pub fn splitmix64(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}

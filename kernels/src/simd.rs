@@ -266,14 +266,7 @@ mod tests {
     #[test]
     fn gather_rows16_matches_twin() {
         let mut state = 0x5eed_0016_u64;
-        let mut next = || {
-            // SplitMix64.
-            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^ (z >> 31)
-        };
+        let mut next = || crate::rng::splitmix64(&mut state);
         let n = 257;
         let table: Vec<Row16> = (0..n)
             .map(|_| Row16(core::array::from_fn(|_| next() as u32)))
