@@ -22,22 +22,32 @@ pub struct Film {
     pub spp: u32,
 }
 
+/// The pixel indices (y·width + x) of each tw×th tile of a width×height image, tiles in row
+/// order, pixels in row order inside each (edge tiles clipped).
+pub fn tile_pixels(width: u32, height: u32, tw: u32, th: u32) -> impl Iterator<Item = Vec<u32>> {
+    let (tw, th) = (tw.max(1), th.max(1));
+    (0..height).step_by(th as usize).flat_map(move |ty| {
+        (0..width).step_by(tw as usize).map(move |tx| {
+            let mut pixels = Vec::with_capacity((tw * th) as usize);
+            for y in ty..(ty + th).min(height) {
+                for x in tx..(tx + tw).min(width) {
+                    pixels.push(y * width + x);
+                }
+            }
+            pixels
+        })
+    })
+}
+
 impl Film {
     pub fn new(width: u32, height: u32, tile: u32) -> Self {
         let tile = tile.max(1);
-        let mut tiles = Vec::new();
-        for ty in (0..height).step_by(tile as usize) {
-            for tx in (0..width).step_by(tile as usize) {
-                let mut pixels = Vec::new();
-                for y in ty..(ty + tile).min(height) {
-                    for x in tx..(tx + tile).min(width) {
-                        pixels.push(y * width + x);
-                    }
-                }
+        let tiles = tile_pixels(width, height, tile, tile)
+            .map(|pixels| {
                 let sums = vec![PixelSums::default(); pixels.len()];
-                tiles.push(Tile { pixels, sums });
-            }
-        }
+                Tile { pixels, sums }
+            })
+            .collect();
         Self {
             width,
             height,

@@ -63,17 +63,9 @@ pub struct PrimaryHits {
 /// each LANES group of a queue is a compact, coherent tile for packet traversal.
 fn trace_order(width: u32, height: u32) -> Vec<u32> {
     let (tw, th) = tile_shape();
-    let mut order = Vec::with_capacity(width as usize * height as usize);
-    for ty in (0..height).step_by(th as usize) {
-        for tx in (0..width).step_by(tw as usize) {
-            for y in ty..(ty + th).min(height) {
-                for x in tx..(tx + tw).min(width) {
-                    order.push(y * width + x);
-                }
-            }
-        }
-    }
-    order
+    crate::film::tile_pixels(width, height, tw, th)
+        .flatten()
+        .collect()
 }
 
 /// Trace one camera ray per pixel centre of `world` with `tracer` (on `threads` workers, None =
@@ -93,13 +85,7 @@ pub fn primary_hits(
     film.filter = Filter::Box;
     film.camera.lens_radius = 0.0;
     let order = trace_order(width, height);
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        pool = pool.num_threads(n.max(1));
-    }
-    let pool = pool
-        .build()
-        .map_err(|e| Error::new(format!("cannot start worker threads: {e}")))?;
+    let pool = super::worker_pool(threads)?;
     let chunks: Vec<(RayQueue, HitQueue)> = pool.install(|| {
         order
             .par_chunks(CHUNK_PIXELS)
