@@ -7,7 +7,7 @@
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use luch::accel::{BuildOptions, Bvh, Traversal};
 use luch::commands::bench::make_batches;
-use luch::wavefront::queue::HitQueue;
+use luch::ray::queue::HitQueue;
 use std::time::Duration;
 
 fn traversal(c: &mut Criterion) {

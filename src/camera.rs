@@ -1,7 +1,7 @@
 //! A pinhole camera that frames a bounding box, and primary rays generated in screen tiles of
 //! LANES pixels (so each LANES group of the queue is one compact tile: coherent for packets).
 
-use crate::wavefront::queue::RayQueue;
+use crate::ray::queue::RayQueue;
 use glam::Vec3;
 use luch_kernels::simd::LANES;
 

@@ -12,7 +12,7 @@ pub mod error;
 pub mod film;
 pub mod integrator;
 pub mod io;
-pub mod render;
+pub mod ray;
 pub mod report;
 pub mod scene;
 pub mod wavefront;

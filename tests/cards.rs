@@ -10,8 +10,8 @@
 
 use luch::commands::render::{make_tracer, TracerKind};
 use luch::integrator::whitted::{render, WhittedRendered, WhittedSettings};
-use luch::render::scene_file::load_scene;
-use luch::render::world::World;
+use luch::scene::format::toml::load_scene;
+use luch::scene::world::World;
 use std::path::{Path, PathBuf};
 
 fn cards_dir(card: &str) -> Option<PathBuf> {

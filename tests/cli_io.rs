@@ -351,7 +351,7 @@ fn render_aov_writes_the_primary_hit_images() {
         ]);
         assert!(o.status.success(), "{aov}: {}", text(&o.stderr));
     }
-    let mut world = luch::render::scene_file::load_scene(scene).unwrap();
+    let mut world = luch::scene::format::toml::load_scene(scene).unwrap();
     (world.width, world.height) = (40, 30);
     let (tracer, _) = make_tracer(&world, DEFAULT_TRACER).unwrap();
     let h = primary_hits(&world, tracer.as_ref(), Some(1)).unwrap();

@@ -4,10 +4,10 @@ use luch::cli::{parse, Command};
 use luch::commands::converge::{chart, converge, ConvergeOptions};
 use luch::integrator::path::{render, PathSettings};
 use luch::io::pfm::{decode_pfm, encode_pfm, read_pfm, write_pfm};
-use luch::render::scene_file::load_scene;
 use luch::report::csv::{append_rows, iso8601, parse_rows, read_rows, Row, COLUMNS};
 use luch::report::plot::{draw, PALETTE};
 use luch::report::{error_metrics, load_reference, RELMSE_EPSILON};
+use luch::scene::format::toml::load_scene;
 use luch::wavefront::intersect::TriangleSoup;
 use std::path::{Path, PathBuf};
 

@@ -12,7 +12,7 @@
 use luch::commands::render::{make_tracer, TracerKind};
 use luch::film::read_image;
 use luch::integrator::path::{render, PathSettings};
-use luch::render::scene_file::load_scene;
+use luch::scene::format::toml::load_scene;
 use std::path::Path;
 
 const SIZE: usize = 128;

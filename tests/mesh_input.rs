@@ -4,9 +4,10 @@
 
 use std::path::{Path, PathBuf};
 
+use luch::scene::format::{obj, ply};
 use luch::scene::mesh::{At, Fault};
 use luch::scene::procedural::{builtin, builtin_names};
-use luch::scene::{load_mesh, obj, ply, Mesh, MeshError};
+use luch::scene::{load_mesh, Mesh, MeshError};
 
 // ---------------------------------------------------------------------------------------------
 // The reference quad-and-triangle mesh, and its encodings.

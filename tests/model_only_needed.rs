@@ -5,7 +5,7 @@
 
 use luch::commands::render::{make_tracer, TracerKind};
 use luch::integrator::path::{render, PathSettings};
-use luch::render::desc::{Affine, Background, Geometry, MaterialKind, PointLight};
+use luch::scene::desc::{Affine, Background, Geometry, MaterialKind, PointLight};
 
 mod common;
 use common::scene_builders::{mat, run, scene, shape};
@@ -17,7 +17,7 @@ use luch::wavefront::shade::tables::{
 fn only_what_the_scene_needs_runs() {
     // 1. A triangle-only scene (the Cornell box): no analytic kernel is ever called.
     let _ = luch::accel::counters::take_analytic();
-    let w = luch::render::cornell::world();
+    let w = luch::scene::cornell::world();
     let (tracer, _) = make_tracer(&w, TracerKind::Bvh).unwrap();
     let mut s = PathSettings::for_world(&w);
     s.spp = 1;

@@ -7,8 +7,8 @@
 
 use luch::film::{read_image, Film};
 use luch::integrator::path::{render, PathSettings};
-use luch::render::cornell;
-use luch::render::world::{Camera, Material, Shape, World};
+use luch::scene::cornell;
+use luch::scene::world::{Camera, Material, Shape, World};
 use luch::wavefront::intersect::TriangleSoup;
 use std::path::Path;
 

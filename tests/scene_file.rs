@@ -2,10 +2,10 @@
 //! gives its exact `file:line:column: key.path: …` prefix, the shipped scenes parse (and
 //! `scenes/cornell.toml` is the built-in Cornell box), and no input panics.
 
-use luch::render::cornell;
-use luch::render::desc::*;
-use luch::render::scene_file::{frame, load_scene_desc, parse_scene_desc, rotation};
-use luch::render::toml;
+use luch::scene::cornell;
+use luch::scene::desc::*;
+use luch::scene::format::toml::{frame, load_scene_desc, parse_scene_desc, rotation};
+use luch::scene::format::toml_reader as toml;
 use std::path::Path;
 
 fn parse(text: &str) -> SceneDesc {

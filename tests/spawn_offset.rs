@@ -12,13 +12,13 @@
 //!   offset's count on the same rays is printed for comparison.
 
 use luch::accel::TriTest;
-use luch::render::desc::{Geometry, SceneDesc};
-use luch::render::scene_file::builtin_desc;
-use luch::render::world::NO_LIGHT;
-use luch::render::World;
+use luch::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use luch::scene::desc::{Geometry, SceneDesc};
+use luch::scene::format::toml::builtin_desc;
+use luch::scene::world::NO_LIGHT;
+use luch::scene::World;
 use luch::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
 use luch::wavefront::paths::{PathRows, PathState, ShadowQueue};
-use luch::wavefront::queue::{HitQueue, RayQueue, NO_HIT};
 use luch::wavefront::shade::{
     shade_hits, ShadeCounts, ShadeIo, ShadeParams, ShadeTables, SpawnOffset, NO_PATH,
 };

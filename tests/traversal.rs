@@ -18,7 +18,7 @@
 use luch::accel::reference::{brute_force, judge, judge_any, Candidate, Verdict};
 use luch::accel::{BuildOptions, Bvh, Preset, Traversal, TriTest};
 use luch::camera::Camera;
-use luch::wavefront::queue::{HitQueue, RayQueue, NO_HIT};
+use luch::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use luch_kernels::lanes::Ray1;
 use luch_kernels::simd::LANES;
 use rayon::prelude::*;

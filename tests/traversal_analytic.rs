@@ -16,8 +16,8 @@
 
 use luch::accel::analytic::{AnalyticKind, AnalyticSet};
 use luch::accel::{BuildOptions, Bvh, Preset, Traversal, TriTest};
-use luch::render::desc::Affine;
-use luch::wavefront::queue::{HitQueue, RayQueue, NO_HIT};
+use luch::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use luch::scene::desc::Affine;
 use luch_kernels::lanes::{Ray1, RayLanes, V3};
 use luch_kernels::reference::shape_quadric::{cone_hit_ref, sphere_hit_ref};
 use luch_kernels::simd::{self as s, LANES};

@@ -7,7 +7,7 @@
 //! with [`WorldToLocal`] (local = linear·(world − origin), directions not renormalised), so a
 //! kernel's t is the world t and no conversion is needed on the way back.
 
-use crate::render::desc::Affine;
+use crate::scene::desc::Affine;
 use luch_kernels::lanes::{Ray1, RayLanes, ShapeHit, WorldToLocal, V3};
 use luch_kernels::shape_planar::{box_hit, box_normal, disk_hit, plane_hit, polygon_hit};
 use luch_kernels::shape_quadric::{cone_hit, cone_normal, sphere_hit, sphere_normal};

@@ -18,8 +18,8 @@
 use super::analytic::AnalyticSet;
 use super::layout::{analytic_leaf_ref, leaf_ref, Node, TriBlock, EMPTY};
 use super::{BuildOptions, BuildStats, Bvh, Preset};
+use crate::ray::queue::NO_HIT;
 use crate::scene::mesh::triangle_area_is_zero;
-use crate::wavefront::queue::NO_HIT;
 use glam::Vec3A;
 use luch_kernels::simd::LANES;
 use obvhs::aabb::Aabb;

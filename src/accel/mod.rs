@@ -19,8 +19,8 @@ pub mod packet;
 pub mod reference;
 pub mod single;
 
-use crate::wavefront::column::padded;
-use crate::wavefront::queue::{HitQueue, RayQueue, NO_HIT};
+use crate::ray::column::padded;
+use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use analytic::AnalyticSet;
 use layout::{analytic_run, is_analytic, is_leaf, leaf_block, Node, TriBlock, EMPTY};
 use luch_kernels::lanes::{Ray1, RayLanes, V3};

@@ -17,7 +17,7 @@
 use super::layout::{analytic_run, is_analytic, is_leaf, leaf_block, EMPTY};
 use super::single::{any1, closest1, Tester};
 use super::{ray_of, Bvh, Entry1, EntryP, Hit1};
-use crate::wavefront::queue::NO_HIT;
+use crate::ray::queue::NO_HIT;
 use luch_kernels::lanes::RayLanes;
 use luch_kernels::simd::{self as s, Vb, Vf, Vu, LANES};
 use luch_kernels::slab::{slab_packet, SlabRays};

@@ -13,11 +13,11 @@
 
 use crate::commands::render::{make_tracer, DEFAULT_TRACER};
 use crate::integrator::path::{render, PathSettings};
-use crate::render::scene_file::load_scene;
 use crate::report::csv::{append_rows, read_rows, utc_now, Row};
 use crate::report::metrics::{error_metrics, ErrorMetrics, RELMSE_EPSILON};
 use crate::report::plot::{write_png, Chart, Panel};
 use crate::report::reference::load_reference;
+use crate::scene::format::toml::load_scene;
 use crate::{Error, Result};
 use std::io::Write;
 use std::path::PathBuf;
@@ -209,7 +209,7 @@ pub fn converge_with(
         s.pass_spp = spp;
         s.seed = opts.seed;
         s.threads = opts.threads;
-        let r = if world.integrator.kind == crate::render::desc::IntegratorKind::Whitted {
+        let r = if world.integrator.kind == crate::scene::desc::IntegratorKind::Whitted {
             let mut ws = crate::integrator::whitted::WhittedSettings::for_world(&world);
             ws.spp = spp;
             ws.pass_spp = spp;

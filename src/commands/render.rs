@@ -6,9 +6,9 @@ use crate::film::{write_image, Film};
 use crate::integrator::aov::{primary_hits, Aov};
 use crate::integrator::path::{render, Observer, PathSettings, Rendered};
 use crate::integrator::whitted::{self, WhittedSettings};
-use crate::render::desc::IntegratorKind;
-use crate::render::scene_file::load_scene;
-use crate::render::World;
+use crate::scene::desc::IntegratorKind;
+use crate::scene::format::toml::load_scene;
+use crate::scene::World;
 use crate::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
 use crate::wavefront::shade::SpawnOffset;
 use crate::wavefront::wave::StageStats;
@@ -334,7 +334,7 @@ fn run_aov(opts: &RenderOptions, world: &World, aov: Aov, kind: TracerKind) -> R
         let hits = h
             .prim
             .iter()
-            .filter(|&&p| p != crate::wavefront::queue::NO_HIT)
+            .filter(|&&p| p != crate::ray::queue::NO_HIT)
             .count();
         println!(
             "{}: {w}x{ht}, {} AOV, one ray per pixel centre: {hits} hits, {} misses, {secs:.3} s\n\

@@ -6,7 +6,7 @@
 use crate::accel::{BuildOptions, Bvh, Traversal};
 use crate::io::npy::read_f32_matrix;
 use crate::io::npz::NpzWriter;
-use crate::wavefront::queue::{HitQueue, RayQueue};
+use crate::ray::queue::{HitQueue, RayQueue};
 use std::path::PathBuf;
 use std::time::Instant;
 

@@ -1,9 +1,15 @@
 //! The film: per-pixel sums of samples (f64), owned tile by tile so that workers write
 //! disjoint pixels without locks, and PNG (sRGB 8-bit) / EXR (linear float) output.
 
-use crate::wavefront::wave::PixelSums;
 use crate::{Error, Result};
 use std::path::Path;
+
+/// Per-pixel sums of a tile: Σ L and Σ L² per channel, in f64.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PixelSums {
+    pub sum: [f64; 3],
+    pub sum_sq: [f64; 3],
+}
 
 /// One tile: the film pixels it owns (row-major inside the tile) and their sums.
 #[derive(Clone, Debug)]

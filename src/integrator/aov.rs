@@ -9,12 +9,12 @@
 //! the stability suite (tests/stability/translation.rs).
 
 use crate::camera::tile_shape;
-use crate::render::desc::{Filter, PixelSampler};
-use crate::render::World;
+use crate::ray::queue::{HitQueue, RayQueue};
+use crate::scene::desc::{Filter, PixelSampler};
+use crate::scene::World;
 use crate::wavefront::generate::{generate_camera_rays, FilmSampling};
 use crate::wavefront::intersect::{intersect_closest, Tracer};
 use crate::wavefront::paths::{PathRows, PathState};
-use crate::wavefront::queue::{HitQueue, RayQueue};
 use crate::{Error, Result};
 use rayon::prelude::*;
 
@@ -99,7 +99,7 @@ pub fn primary_hits(
         origin: vec![[0.0; 3]; n],
         dir: vec![[0.0; 3]; n],
         depth: vec![f32::INFINITY; n],
-        prim: vec![crate::wavefront::queue::NO_HIT; n],
+        prim: vec![crate::ray::queue::NO_HIT; n],
         u: vec![0.0; n],
         v: vec![0.0; n],
     };
@@ -149,7 +149,7 @@ impl PrimaryHits {
                 .prim
                 .iter()
                 .map(|&p| {
-                    let x = if p == crate::wavefront::queue::NO_HIT {
+                    let x = if p == crate::ray::queue::NO_HIT {
                         -1.0
                     } else {
                         p as f32

@@ -3,7 +3,7 @@
 //! and MIS, Russian roulette, Mitsuba's depth convention (see `wavefront::shade`).
 
 use crate::film::Film;
-use crate::render::world::World;
+use crate::scene::world::World;
 use crate::wavefront::generate::{seed_word, FilmSampling};
 use crate::wavefront::intersect::Tracer;
 use crate::wavefront::shade::{ShadeParams, ShadeTables, SpawnOffset};

@@ -28,15 +28,16 @@
 
 use super::path::{Observer, Rendered};
 use crate::film::Film;
-use crate::render::desc::{Background, Compat, WhittedMaterial};
-use crate::render::world::{LightKind, World};
+use crate::film::PixelSums;
+use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use crate::scene::desc::{Background, Compat, WhittedMaterial};
+use crate::scene::world::{LightKind, World};
 use crate::wavefront::generate::{generate_camera_rays, seed_word, FilmSampling};
 use crate::wavefront::intersect::Tracer;
 use crate::wavefront::paths::{PathRows, PathState};
-use crate::wavefront::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::wavefront::shade::offset_ray_origin;
 use crate::wavefront::shade::tables::{ShadeTables, PRIM_ANALYTIC};
-use crate::wavefront::wave::{PixelSums, StageStats};
+use crate::wavefront::wave::StageStats;
 use crate::Result;
 use luch_kernels::lanes::V3;
 use luch_kernels::rng::{hash_step, unit_from_bits1};

@@ -195,8 +195,8 @@ pub fn load_mesh(spec: &str) -> Result<Mesh, MeshError> {
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
     let parse = match ext.as_deref() {
-        Some("ply") => super::ply::parse,
-        Some("obj") => super::obj::parse,
+        Some("ply") => super::format::ply::parse,
+        Some("obj") => super::format::obj::parse,
         _ => {
             return Err(MeshError::UnknownExtension {
                 file: spec.to_string(),

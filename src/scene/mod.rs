@@ -1,9 +1,13 @@
-//! Scene input: triangle meshes from PLY and OBJ files or built-in procedural meshes, validated
-//! before anything is built from them.
+//! The one home of the scene: its description (`desc`), its front ends (`format`: the TOML
+//! scene format, PLY and OBJ meshes), the built-in scenes (`cornell`, `procedural` meshes), the
+//! mesh validation (`mesh`) and the renderable world compiled from a description (`world`).
 
+pub mod cornell;
+pub mod desc;
+pub mod format;
 pub mod mesh;
-pub mod obj;
-pub mod ply;
 pub mod procedural;
+pub mod world;
 
 pub use mesh::{load_mesh, Mesh, MeshError, MeshStats};
+pub use world::World;

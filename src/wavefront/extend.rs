@@ -8,8 +8,8 @@
 //! over its set bits only.
 
 use super::paths::{PathRows, ShadowQueue};
-use super::queue::RayQueue;
 use super::shade::NO_PATH;
+use crate::ray::queue::RayQueue;
 use luch_kernels::simd::{load_u, mask_f, Vu, LANES};
 
 /// One bit per live row (`path != NO_PATH`) of the group starting at `base`.

@@ -10,9 +10,9 @@
 //! (kernels/tests/rng_sampling.rs proves it equals `hash_key` bit for bit).
 
 use super::paths::{PathRows, PathState};
-use super::queue::RayQueue;
-use crate::render::desc::{Filter, PixelSampler};
-use crate::render::world::{Camera, World};
+use crate::ray::queue::RayQueue;
+use crate::scene::desc::{Filter, PixelSampler};
+use crate::scene::world::{Camera, World};
 use luch_kernels::emitters::{filter_gaussian, filter_tent, lens_point};
 use luch_kernels::lanes::V3;
 use luch_kernels::rng::{hash_prefix_lanes, hash_step_lanes, uniform_dim_lanes};

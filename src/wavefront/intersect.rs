@@ -5,11 +5,11 @@
 //! against one triangle at a time, every triangle. For the 36-triangle Cornell box that is
 //! competitive with a tree; it is also the oracle a BVH can be checked against.
 
-use super::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::accel::analytic::{AnalyticKind, AnalyticSet};
 use crate::accel::{BuildOptions, Bvh, Traversal, TriTest};
-use crate::render::desc::Geometry;
-use crate::render::world::World;
+use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use crate::scene::desc::Geometry;
+use crate::scene::world::World;
 use crate::{Error, Result};
 use luch_kernels::lanes::V3;
 use luch_kernels::simd::{load, mask_f, mask_u, store, store_u, Vb, Vf, Vu, LANES};

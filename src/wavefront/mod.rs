@@ -1,11 +1,10 @@
 //! The wavefront: SoA queues and the stages that pass them along.
 
-pub mod column;
 pub mod extend;
 pub mod generate;
 pub mod intersect;
 pub mod occlude;
 pub mod paths;
-pub mod queue;
+
 pub mod shade;
 pub mod wave;

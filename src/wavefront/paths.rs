@@ -8,8 +8,8 @@
 //! arrives from three places (emitter hits, misses, unoccluded shadow rays) and is summed in
 //! bounce order per path, whatever the queue layout.
 
-use super::queue::RayQueue;
-use super::wave::PixelSums;
+use crate::film::PixelSums;
+use crate::ray::queue::RayQueue;
 use crate::soa;
 
 soa! {

@@ -13,8 +13,9 @@ use super::generate::FilmSampling;
 use super::intersect::{intersect_closest, Tracer};
 use super::occlude::trace_shadow_rays;
 use super::paths::{PathRows, PathState, ShadowQueue};
-use super::queue::{HitQueue, RayQueue};
 use super::shade::{shade_hits, ShadeCounts, ShadeIo, ShadeParams, ShadeTables};
+use crate::film::PixelSums;
+use crate::ray::queue::{HitQueue, RayQueue};
 use std::ops::Range;
 use std::time::Instant;
 
@@ -82,13 +83,6 @@ pub struct WaveContext<'a> {
     pub shade: ShadeParams,
     /// Path slots per wave (queue capacity).
     pub wave_paths: usize,
-}
-
-/// Per-pixel sums of a tile: Σ L and Σ L² per channel, in f64.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PixelSums {
-    pub sum: [f64; 3],
-    pub sum_sq: [f64; 3],
 }
 
 /// One worker's queues, reused wave after wave (no allocation once they have grown).

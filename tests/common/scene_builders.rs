@@ -6,11 +6,11 @@
 
 use luch::commands::render::{make_tracer, TracerKind};
 use luch::integrator::path::{render, PathSettings, Rendered};
-use luch::render::desc::{
+use luch::scene::desc::{
     Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, MaterialDesc,
     MaterialKind, PixelSampler, SceneDesc, ShapeDesc,
 };
-use luch::render::world::World;
+use luch::scene::world::World;
 
 pub fn scale_translate(s: [f64; 3], t: [f64; 3]) -> Affine {
     Affine {

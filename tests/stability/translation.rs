@@ -56,9 +56,9 @@ use luch::accel::analytic::{AnalyticKind, AnalyticSet};
 use luch::commands::render::{make_tracer, TracerKind};
 use luch::integrator::aov::{primary_hits, PrimaryHits};
 use luch::kernels::shape_quadric::{PART_BOTTOM, PART_SIDE, PART_TOP};
-use luch::render::desc::{Geometry, SceneDesc};
-use luch::render::scene_file::load_scene_desc;
-use luch::render::World;
+use luch::scene::desc::{Geometry, SceneDesc};
+use luch::scene::format::toml::load_scene_desc;
+use luch::scene::World;
 use luch::wavefront::intersect::analytic_set;
 
 const T: [f64; 3] = [1e5, -1e5, 1e5];

@@ -6,8 +6,8 @@
 //! position (a delta: no MIS, contribution I/d²).
 
 use super::tables::{LightRow, ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE};
-use crate::render::world::Features;
-use crate::render::world::NO_LIGHT;
+use crate::scene::world::Features;
+use crate::scene::world::NO_LIGHT;
 use luch_kernels::emitters::{
     concentric_disk, sphere_light_in_shell, sphere_light_pdf, sphere_light_sample, triangle_point,
 };

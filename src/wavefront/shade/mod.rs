@@ -25,7 +25,7 @@
 //! primitives. `ShadeCounts` records what ran.
 
 use super::paths::{PathRows, PathState, ShadowQueue};
-use super::queue::{HitQueue, RayQueue, NO_HIT};
+use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use luch_kernels::lanes::V3;
 use luch_kernels::offset::{offset_origin, sphere_point_with_error, triangle_point_with_error};
 use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
@@ -39,7 +39,7 @@ pub mod lights;
 pub mod materials;
 pub mod tables;
 
-use crate::render::desc::Background;
+use crate::scene::desc::Background;
 use lights::{emitter_pdf, light_point_with_error, pick_lights, sample_lights};
 use materials::{gather_materials, Mats};
 pub use tables::ShadeTables;

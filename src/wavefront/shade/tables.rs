@@ -3,9 +3,9 @@
 //! are small and flat so a lane's lookup touches one cache line.
 
 use crate::accel::analytic::AnalyticSet;
-use crate::render::desc::Geometry;
-use crate::render::desc::{Background, MaterialKind};
-use crate::render::world::{uniform_scale, Features, LightKind, World, NO_LIGHT};
+use crate::scene::desc::Geometry;
+use crate::scene::desc::{Background, MaterialKind};
+use crate::scene::world::{uniform_scale, Features, LightKind, World, NO_LIGHT};
 use luch_kernels::simd::Row16;
 
 /// Material kinds as the lanes carry them.

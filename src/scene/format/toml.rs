@@ -2,15 +2,15 @@
 //! specified in docs/scene-format.md), and `load_scene`, which builds the renderable `World`
 //! from it.
 
-use super::cornell;
-use super::desc::{
+use super::toml_reader::{self as toml, Tbl, Val};
+use crate::scene::cornell;
+use crate::scene::desc::{
     Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, IntegratorKind,
     MaterialDesc, MaterialKind, PixelSampler, PointLight, SceneDesc, ShapeDesc, ThinLens,
 };
-use super::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
-use super::toml::{self, Tbl, Val};
-use super::world::World;
+use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
 use crate::scene::load_mesh;
+use crate::scene::world::World;
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 

@@ -150,7 +150,7 @@ macro_rules! soa {
         #[derive(Default, Debug)]
         pub struct $name {
             len: usize,
-            $( $(#[$fm])* pub $f: $crate::wavefront::column::Column<$t>, )*
+            $( $(#[$fm])* pub $f: $crate::ray::column::Column<$t>, )*
         }
 
         impl $name {
@@ -174,7 +174,7 @@ macro_rules! soa {
             /// inert fill values.
             pub fn resize(&mut self, n: usize) {
                 // Padding lanes of the old length become live: refill them.
-                let old_padded = $crate::wavefront::column::padded(self.len);
+                let old_padded = $crate::ray::column::padded(self.len);
                 $(
                     self.$f.resize(self.len, $fill);
                     for x in self.$f[self.len..old_padded].iter_mut() { *x = $fill; }

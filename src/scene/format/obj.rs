@@ -10,7 +10,7 @@
 //! positions get a zero normal); otherwise they are dropped and smooth shading can recompute
 //! them from the triangles.
 
-use super::mesh::{check_finite_at, file_name, At, Attribute, Fault, Mesh, MeshError};
+use crate::scene::mesh::{check_finite_at, file_name, At, Attribute, Fault, Mesh, MeshError};
 
 /// Read an OBJ file's bytes; `file` names it in errors.
 pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {

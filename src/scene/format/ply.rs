@@ -9,7 +9,7 @@
 //! header gives an error, not an out-of-memory abort; a short body is reported at the record
 //! where it ends. Data after the last element is ignored.
 
-use super::mesh::{check_finite_at, file_name, At, Attribute, Fault, Mesh, MeshError};
+use crate::scene::mesh::{check_finite_at, file_name, At, Attribute, Fault, Mesh, MeshError};
 
 /// Read a PLY file's bytes; `file` names it in errors.
 pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
