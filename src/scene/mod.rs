@@ -2,6 +2,7 @@
 //! scene format, PLY and OBJ meshes), the built-in scenes (`cornell`, `procedural` meshes), the
 //! mesh validation (`mesh`) and the renderable world compiled from a description (`world`).
 
+pub mod camera;
 pub mod cornell;
 pub mod desc;
 pub mod format;
@@ -9,5 +10,6 @@ pub mod mesh;
 pub mod procedural;
 pub mod world;
 
+pub use camera::Camera;
 pub use mesh::{load_mesh, Mesh, MeshError, MeshStats};
 pub use world::World;

@@ -4,6 +4,7 @@
 //! camera, the background, the film and integrator settings, and the [`Features`] the scene
 //! uses, from which the renderer decides which stages and kernels run.
 
+pub use super::camera::Camera;
 use super::desc::{
     Affine, Background, CameraDesc, Filter, Geometry, IntegratorDesc, MaterialDesc, MaterialKind,
     PixelSampler, SceneDesc, ShapeDesc, WhittedDesc,
@@ -34,71 +35,6 @@ impl Material {
             emission: self.emission,
             two_sided: false,
         }
-    }
-}
-
-/// A camera in Mitsuba's `look_at` convention, with the image frame precomputed: `right`
-/// points along increasing image column, `up` along decreasing image row. A thin lens when
-/// `lens_radius > 0` (focused at `focus_distance` along `forward`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Camera {
-    pub eye: [f32; 3],
-    pub forward: [f32; 3],
-    pub right: [f32; 3],
-    pub up: [f32; 3],
-    /// tan(vertical fov / 2).
-    pub tan_half_fov: f32,
-    pub lens_radius: f32,
-    pub focus_distance: f32,
-}
-
-impl Camera {
-    /// `look_at(eye, target, up)` with a vertical field of view in degrees, pinhole. Computed in
-    /// f64 so the frame is orthonormal to f32 rounding.
-    pub fn look_at(eye: [f32; 3], target: [f32; 3], up: [f32; 3], fov_y_deg: f64) -> Self {
-        let e = v64(eye);
-        let f = norm(sub(v64(target), e));
-        // Mitsuba: camera +x = left = normalize(up × forward); the image's right is its negation.
-        let left = norm(cross(v64(up), f));
-        let true_up = cross(f, left);
-        Self {
-            eye,
-            forward: v32(f),
-            right: v32([-left[0], -left[1], -left[2]]),
-            up: v32(true_up),
-            tan_half_fov: (fov_y_deg.to_radians() * 0.5).tan() as f32,
-            lens_radius: 0.0,
-            focus_distance: 1.0,
-        }
-    }
-
-    /// The camera a description asks for; errors when its frame is undefined.
-    pub fn from_desc(c: &CameraDesc, source: &str) -> Result<Self> {
-        let f = sub(c.look_at, c.eye);
-        let side = cross(c.up, f);
-        let bad = |what: &str| Err(Error::new(format!("{source}: camera: {what}")));
-        if dot(f, f).sqrt() <= 0.0 || !dot(f, f).is_finite() {
-            return bad("eye and look_at coincide (no viewing direction)");
-        }
-        let s2 = dot(side, side);
-        if s2.is_nan() || s2 <= 1e-24 * dot(f, f) * dot(c.up, c.up) {
-            return bad("up is parallel to the viewing direction");
-        }
-        if !(c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0) {
-            return bad(&format!("fov {} is outside (0, 180) degrees", c.fov_y_deg));
-        }
-        let mut cam = Camera::look_at(v32(c.eye), v32(c.look_at), v32(c.up), c.fov_y_deg);
-        if let Some(l) = c.lens {
-            if !(l.aperture_radius >= 0.0 && l.aperture_radius.is_finite()) {
-                return bad("aperture_radius must be a finite number >= 0");
-            }
-            if !(l.focus_distance > 0.0 && l.focus_distance.is_finite()) {
-                return bad("focus_distance must be a positive finite number");
-            }
-            cam.lens_radius = l.aperture_radius;
-            cam.focus_distance = l.focus_distance;
-        }
-        Ok(cam)
     }
 }
 
@@ -747,8 +683,4 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
     ]
-}
-fn norm(a: [f64; 3]) -> [f64; 3] {
-    let l = dot(a, a).sqrt();
-    [a[0] / l, a[1] / l, a[2] / l]
 }
