@@ -4,6 +4,7 @@
 //! kernels live in the `luch-kernels` crate (`kernels/`). See ARCHITECTURE.md.
 
 pub mod accel;
+pub mod api;
 pub mod camera;
 pub mod cli;
 pub mod commands;
@@ -17,5 +18,6 @@ pub mod report;
 pub mod scene;
 pub mod wavefront;
 
+pub use api::load_scene;
 pub use error::{Error, Result};
 pub use luch_kernels as kernels;

@@ -9,8 +9,9 @@
 #![allow(clippy::needless_range_loop)]
 
 use luch::commands::render::{make_tracer, TracerKind};
-use luch::integrator::whitted::{render, WhittedRendered, WhittedSettings};
-use luch::scene::format::toml::load_scene;
+use luch::integrator::whitted::{render, WhittedRendered};
+use luch::integrator::RenderSettings;
+use luch::load_scene;
 use luch::scene::world::World;
 use std::path::{Path, PathBuf};
 
@@ -29,18 +30,23 @@ fn cards_dir(card: &str) -> Option<PathBuf> {
     }
 }
 
-fn scene(name: &str) -> World {
+fn scene(name: &str) -> (World, RenderSettings) {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("scenes")
         .join(name);
     load_scene(p.to_str().unwrap()).expect("scene loads")
 }
 
-fn render_world(w: &World, spp: u32, seed: u64, threads: Option<usize>) -> WhittedRendered {
+fn render_world(
+    (w, s): &(World, RenderSettings),
+    spp: u32,
+    seed: u64,
+    threads: Option<usize>,
+) -> WhittedRendered {
     let (tracer, _) = make_tracer(w, TracerKind::Auto).expect("tracer");
-    let mut s = WhittedSettings::for_world(w);
+    let mut s = s.clone();
     s.spp = spp;
-    s.pass_spp = spp;
+    s.pass_spp = Some(spp);
     s.seed = seed;
     s.threads = threads;
     render(w, tracer.as_ref(), &s, None).expect("render")
@@ -152,8 +158,8 @@ fn kensler_aek_matches_the_reference_mean() {
     const F: usize = 4;
     let (w, h) = (128usize, 128usize);
     let mut world = scene("kensler-aek.toml");
-    world.width = w as u32;
-    world.height = h as u32;
+    world.1.width = w as u32;
+    world.1.height = h as u32;
     let spp = 256;
     let t0 = std::time::Instant::now();
     let r = render_world(&world, spp, 1, None);

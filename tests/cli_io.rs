@@ -351,10 +351,10 @@ fn render_aov_writes_the_primary_hit_images() {
         ]);
         assert!(o.status.success(), "{aov}: {}", text(&o.stderr));
     }
-    let mut world = luch::scene::format::toml::load_scene(scene).unwrap();
-    (world.width, world.height) = (40, 30);
+    let (world, mut settings) = luch::load_scene(scene).unwrap();
+    (settings.width, settings.height, settings.threads) = (40, 30, Some(1));
     let (tracer, _) = make_tracer(&world, DEFAULT_TRACER).unwrap();
-    let h = primary_hits(&world, tracer.as_ref(), Some(1)).unwrap();
+    let h = primary_hits(&world, tracer.as_ref(), &settings).unwrap();
     let p = read_npy(&std::fs::read(&prim).unwrap()).unwrap();
     assert_eq!(p.shape, vec![30, 40]);
     assert_eq!(p.to_vec::<u32>().unwrap(), h.prim);

@@ -2,12 +2,12 @@
 
 use luch::cli::{parse, Command};
 use luch::commands::converge::{chart, converge, ConvergeOptions};
-use luch::integrator::path::{render, PathSettings};
+use luch::integrator::path::render;
 use luch::io::pfm::{decode_pfm, encode_pfm, read_pfm, write_pfm};
+use luch::load_scene;
 use luch::report::csv::{append_rows, iso8601, parse_rows, read_rows, Row, COLUMNS};
 use luch::report::plot::{draw, PALETTE};
 use luch::report::{error_metrics, load_reference, RELMSE_EPSILON};
-use luch::scene::format::toml::load_scene;
 use luch::wavefront::intersect::TriangleSoup;
 use std::path::{Path, PathBuf};
 
@@ -262,9 +262,8 @@ fn a_tiny_converge_run_reduces_error_and_writes_csv_and_plot() {
     let dir = scratch("run");
     let scene = small_cornell(&dir, 24);
     // A reference from luch itself at 2048 spp with another seed (independent samples).
-    let world = load_scene(&scene).unwrap();
-    let mut s = PathSettings::for_world(&world);
-    (s.spp, s.pass_spp, s.seed, s.threads) = (2048, 2048, 12345, Some(2));
+    let (world, mut s) = load_scene(&scene).unwrap();
+    (s.spp, s.pass_spp, s.seed, s.threads) = (2048, Some(2048), 12345, Some(2));
     let r = render(&world, &TriangleSoup::new(&world), &s, None).unwrap();
     let reference = dir.join("ref.exr");
     r.film.write(&reference).unwrap();

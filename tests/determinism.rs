@@ -2,22 +2,25 @@
 //! tile size, any wave (queue) size and any split of the samples into passes.
 
 use luch::film::PixelSums;
-use luch::integrator::path::{render, PathSettings};
+use luch::integrator::path::render;
+use luch::integrator::RenderSettings;
 use luch::scene::cornell;
 use luch::wavefront::intersect::TriangleSoup;
 
 fn sums(threads: usize, tile: u32, wave_paths: usize, pass_spp: u32, seed: u64) -> Vec<PixelSums> {
-    let mut w = cornell::world();
-    w.width = 48;
-    w.height = 40;
+    let w = cornell::world();
     let tracer = TriangleSoup::new(&w);
-    let mut s = PathSettings::for_world(&w);
+    let mut s = RenderSettings {
+        width: 48,
+        height: 40,
+        ..RenderSettings::default()
+    };
     s.spp = 6;
     s.seed = seed;
     s.threads = Some(threads);
     s.tile = tile;
     s.wave_paths = wave_paths;
-    s.pass_spp = pass_spp;
+    s.pass_spp = Some(pass_spp);
     render(&w, &tracer, &s, None).unwrap().film.sums()
 }
 

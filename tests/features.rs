@@ -8,11 +8,11 @@
 
 use luch::integrator::path::Rendered;
 use luch::scene::desc::{
-    Affine, Background, Geometry, MaterialKind, PixelSampler, PointLight, SceneDesc, ThinLens,
+    Affine, Background, Geometry, MaterialKind, PixelSampler, PointLight, ThinLens,
 };
 
 mod common;
-use common::scene_builders::{mat, run, scale_translate, scene, shape};
+use common::scene_builders::{mat, run, scale_translate, scene, shape, TestScene};
 
 /// Mean and standard error of channel c over the pixels `sel` (per-pixel means are
 /// independent, each the mean of spp samples).
@@ -154,7 +154,7 @@ fn inside_an_emitting_sphere_radiance_is_le_over_one_minus_rho() {
 
 /// A diffuse disk of albedo ρ at z = 0 facing +z, seen straight down from height 4 through a
 /// narrow field: the centre pixels see the disk's centre region.
-fn receiver(rho: f32) -> SceneDesc {
+fn receiver(rho: f32) -> TestScene {
     let mut d = scene([0.0, 0.0, 4.0], [0.0; 3], 5.0, 16, 16);
     d.camera.up = [0.0, 1.0, 0.0];
     d.materials.push(mat(

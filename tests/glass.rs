@@ -11,8 +11,8 @@
 
 use luch::commands::render::{make_tracer, TracerKind};
 use luch::film::read_image;
-use luch::integrator::path::{render, PathSettings};
-use luch::scene::format::toml::load_scene;
+use luch::integrator::path::render;
+use luch::load_scene;
 use std::path::Path;
 
 const SIZE: usize = 128;
@@ -45,14 +45,13 @@ struct Run {
 
 fn run(spp: u32, seed: u64) -> Run {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glass.toml");
-    let mut w = load_scene(scene.to_str().unwrap()).unwrap();
-    w.width = SIZE as u32;
-    w.height = SIZE as u32;
+    let (w, mut s) = load_scene(scene.to_str().unwrap()).unwrap();
+    s.width = SIZE as u32;
+    s.height = SIZE as u32;
     assert!(w.features.dielectric && w.features.mirror && w.features.analytic);
     let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
-    let mut s = PathSettings::for_world(&w);
     s.spp = spp;
-    s.pass_spp = spp;
+    s.pass_spp = Some(spp);
     s.seed = seed;
     let r = render(&w, tracer.as_ref(), &s, None).unwrap();
     assert_eq!(r.stats.non_finite, 0);

@@ -4,7 +4,8 @@
 //! parallel).
 
 use luch::commands::render::{make_tracer, TracerKind};
-use luch::integrator::path::{render, PathSettings};
+use luch::integrator::path::render;
+use luch::integrator::RenderSettings;
 use luch::scene::desc::{Affine, Background, Geometry, MaterialKind, PointLight};
 
 mod common;
@@ -19,11 +20,13 @@ fn only_what_the_scene_needs_runs() {
     let _ = luch::accel::counters::take_analytic();
     let w = luch::scene::cornell::world();
     let (tracer, _) = make_tracer(&w, TracerKind::Bvh).unwrap();
-    let mut s = PathSettings::for_world(&w);
-    s.spp = 1;
-    let mut small = w.clone();
-    small.width = 32;
-    small.height = 32;
+    let s = RenderSettings {
+        spp: 1,
+        width: 32,
+        height: 32,
+        ..RenderSettings::default()
+    };
+    let small = w.clone();
     let r = render(&small, tracer.as_ref(), &s, None).unwrap();
     assert_eq!(
         luch::accel::counters::take_analytic(),

@@ -6,28 +6,30 @@
 #![allow(clippy::needless_range_loop)]
 
 use luch::film::{read_image, Film};
-use luch::integrator::path::{render, PathSettings};
+use luch::integrator::path::render;
+use luch::integrator::RenderSettings;
 use luch::scene::cornell;
-use luch::scene::world::{Camera, Material, Shape, World};
+use luch::scene::world::{Camera, LightKind, Material, Shape, World};
 use luch::wavefront::intersect::TriangleSoup;
 use std::path::Path;
 
-fn render_world(world: &World, spp: u32, seed: u64) -> Film {
+/// Render `world` on a `size`² film.
+fn render_world(world: &World, size: u32, spp: u32, seed: u64) -> Film {
     let tracer = TriangleSoup::new(world);
-    let mut s = PathSettings::for_world(world);
-    s.spp = spp;
-    s.pass_spp = spp;
-    s.seed = seed;
+    let s = RenderSettings {
+        width: size,
+        height: size,
+        spp,
+        seed,
+        ..RenderSettings::default()
+    };
     render(world, &tracer, &s, None).expect("render").film
 }
 
-/// A cornell box at a smaller size: the same camera, so a pixel of a `512/k` image covers
-/// exactly k×k pixels of the 512² reference.
-fn cornell_at(size: u32) -> World {
-    let mut w = cornell::world();
-    w.width = size;
-    w.height = size;
-    w
+/// The Cornell box, to be rendered at a smaller size: the same camera, so a pixel of a `512/k`
+/// image covers exactly k×k pixels of the 512² reference.
+fn cornell_at(_size: u32) -> World {
+    cornell::world()
 }
 
 #[test]
@@ -49,9 +51,18 @@ fn cornell_geometry_is_the_files() {
         }
     }
     // The light: two triangles of the 0.46 × 0.38 quad, facing down.
-    assert_eq!(w.emitters.len(), 2);
-    assert!((w.emitter_area - 0.46 * 0.38).abs() < 1e-6);
-    for &e in &w.emitters {
+    let emitters: Vec<u32> = w
+        .lights
+        .iter()
+        .filter_map(|l| match l.kind {
+            LightKind::Triangle { prim } => Some(prim),
+            _ => None,
+        })
+        .collect();
+    assert_eq!((emitters.len(), w.lights.len()), (2, 2));
+    let area: f64 = w.lights.iter().map(|l| l.area).sum();
+    assert!((area - 0.46 * 0.38).abs() < 1e-6);
+    for &e in &emitters {
         assert_eq!(w.normal[e as usize], [0.0, -1.0, 0.0]);
     }
     // Camera frame: image right is world +x (red wall, x = -1, on the left).
@@ -62,6 +73,9 @@ fn cornell_geometry_is_the_files() {
 
 // ---------------------------------------------------------------------------------------------
 // White furnace
+
+/// The furnace images are 32² pixels.
+const FURNACE_SIZE: u32 = 32;
 
 /// A closed box [-1,1]³, normals inward, every face diffuse with albedo ρ and emitting L_e.
 fn furnace(rho: [f32; 3], le: [f32; 3]) -> World {
@@ -121,7 +135,7 @@ fn furnace(rho: [f32; 3], le: [f32; 3]) -> World {
         reflectance: rho,
         emission: le,
     }];
-    let w = World::new(&shapes, mats, cam, 32, 32).unwrap();
+    let w = World::new(&shapes, mats, cam).unwrap();
     for (k, n) in w.normal.iter().enumerate() {
         let c = w.p0[k];
         let to_center = -(c[0] * n[0] + c[1] * n[1] + c[2] * n[2]);
@@ -138,7 +152,7 @@ fn white_furnace_radiance_is_le_over_one_minus_rho() {
     let le = [1.0f32, 0.5, 2.0];
     let w = furnace(rho, le);
     let spp = 64;
-    let film = render_world(&w, spp, 7);
+    let film = render_world(&w, FURNACE_SIZE, spp, 7);
     let sums = film.sums();
     let n = (sums.len() as u64 * spp as u64) as f64;
     for c in 0..3 {
@@ -170,11 +184,11 @@ fn furnace_without_emission_is_black_and_back_faces_are_black() {
     // Same box seen from outside: every ray meets a back face first (one-sided BSDF: black).
     let mut w = furnace([0.5; 3], [1.0; 3]);
     w.camera = Camera::look_at([0.0, 0.0, 4.0], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0], 30.0);
-    let film = render_world(&w, 2, 1);
+    let film = render_world(&w, FURNACE_SIZE, 2, 1);
     assert!(film.mean().iter().all(|p| *p == [0.0; 3]));
     // Inside with no emission anywhere: black.
     let w = furnace([0.9; 3], [0.0; 3]);
-    let film = render_world(&w, 2, 1);
+    let film = render_world(&w, FURNACE_SIZE, 2, 1);
     assert!(film.mean().iter().all(|p| *p == [0.0; 3]));
 }
 
@@ -287,8 +301,8 @@ fn cornell_matches_mitsuba_reference() {
     };
     let w = cornell_at(size);
     let n = 16;
-    let a = render_world(&w, n, 1);
-    let b = render_world(&w, 4 * n, 2);
+    let a = render_world(&w, size, n, 1);
+    let b = render_world(&w, size, 4 * n, 2);
     let (ea, sa, refp) = relmse(&a.mean(), &r);
     let (eb, sb, _) = relmse(&b.mean(), &r);
     // Expected relMSE of an unbiased image at N spp = mean of (σ²_1 / N + var_ref) / den,
@@ -625,7 +639,7 @@ fn wavefront_matches_scalar_recursive_reference() {
         }
     }
     let w = cornell_at(size);
-    let film = render_world(&w, spp, 11);
+    let film = render_world(&w, size, spp, 11);
     let ours = film.sums();
     // Compare 4×4-pixel blocks (64 blocks × 3 channels), each the mean of 4096 samples per
     // renderer, so the CLT holds well even for the skewed ceiling pixels. z uses both

@@ -4,12 +4,22 @@
 
 use luch::scene::cornell;
 use luch::scene::desc::*;
-use luch::scene::format::toml::{frame, load_scene_desc, parse_scene_desc, rotation};
+use luch::scene::format::toml::{
+    frame, load_scene_desc, load_scene_file, parse_scene_desc, parse_scene_file, rotation,
+};
 use luch::scene::format::toml_reader as toml;
 use std::path::Path;
 
 fn parse(text: &str) -> SceneDesc {
     match parse_scene_desc("t.toml", text, Path::new("tests/data/scenes")) {
+        Ok(d) => d,
+        Err(e) => panic!("{e}\n--- input:\n{text}"),
+    }
+}
+
+/// The scene and the file's settings tables.
+fn parse_file(text: &str) -> SceneFile {
+    match parse_scene_file("t.toml", text, Path::new("tests/data/scenes")) {
         Ok(d) => d,
         Err(e) => panic!("{e}\n--- input:\n{text}"),
     }
@@ -95,8 +105,13 @@ fn every_shipped_scene_parses() {
 
 #[test]
 fn cornell_toml_is_the_builtin_cornell_box() {
-    let file = load_scene_desc("scenes/cornell.toml").unwrap();
-    let builtin = cornell::desc();
+    let SceneFile {
+        scene: file,
+        film,
+        integrator,
+    } = load_scene_file("scenes/cornell.toml").unwrap();
+    let builtin_file = cornell::scene_file();
+    let builtin = builtin_file.scene;
     assert_eq!(file.materials, builtin.materials);
     assert_eq!(file.shapes.len(), builtin.shapes.len());
     for (a, b) in file.shapes.iter().zip(&builtin.shapes) {
@@ -127,15 +142,15 @@ fn cornell_toml_is_the_builtin_cornell_box() {
         }
     }
     assert_eq!(file.camera, builtin.camera);
-    assert_eq!(file.integrator, builtin.integrator);
+    assert_eq!(integrator, builtin_file.integrator);
     assert_eq!(file.background, builtin.background);
     assert_eq!(file.point_lights, builtin.point_lights);
     assert_eq!(
-        (file.film.width, file.film.height, file.film.filter),
+        (film.width, film.height, film.filter),
         (512, 512, Filter::Box)
     );
-    assert_eq!(file.film.sampler, PixelSampler::Random);
-    assert_eq!(file.film.spp, 64);
+    assert_eq!(film.sampler, PixelSampler::Random);
+    assert_eq!(film.spp, 64);
     assert_eq!(file.base_dir, Path::new("scenes"));
 }
 
@@ -210,14 +225,14 @@ impl Positions for ShapeDesc {
 #[test]
 fn builtin_names_load_and_builtin_key_overrides() {
     assert_eq!(load_scene_desc("cornell").unwrap(), cornell::desc());
-    let d = parse(
+    let SceneFile { scene: d, film, .. } = parse_file(
         "builtin = \"cornell\"\n[film]\nspp = 9\nsampler = \"grid\"\n[camera]\nfov = 50\n\
          [materials.red]\ntype = \"diffuse\"\nreflectance = [0.9, 0.0, 0.0]\n\
          [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 0.2\nmaterial = \"red\"\n",
     );
     let cb = cornell::desc();
-    assert_eq!(d.film.sampler, PixelSampler::Grid { n: 3 });
-    assert_eq!((d.film.spp, d.film.width), (9, 512));
+    assert_eq!(film.sampler, PixelSampler::Grid { n: 3 });
+    assert_eq!((film.spp, film.width), (9, 512));
     assert_eq!(d.camera.fov_y_deg, 50.0);
     assert_eq!(d.camera.eye, cb.camera.eye);
     // Same name: replaced in place, so the red wall turns to the new red.
@@ -238,14 +253,18 @@ fn builtin_names_load_and_builtin_key_overrides() {
 
 #[test]
 fn film_integrator_camera_background_and_lights() {
-    let d = parse(&format!(
+    let SceneFile {
+        scene: d,
+        film,
+        integrator,
+    } = parse_file(&format!(
         "{CAM}[film]\nwidth = 320\nheight = 2_40\nspp = 16\nfilter = {{ type = \"gaussian\", sigma = 0.75 }}\n\
          sampler = \"stratified\"\n[integrator]\ntype = \"whitted\"\nambient = [0.1, 0.2, 0.3]\n\
          min_weight = 0.01\n[background]\ntop = 1\nbottom = [0, 0, 0.5]\n\
          [[lights]]\ntype = \"point\"\nposition = [1, 2, 3]\nintensity = 5\n"
     ));
     assert_eq!(
-        d.film,
+        film,
         FilmDesc {
             width: 320,
             height: 240,
@@ -255,7 +274,7 @@ fn film_integrator_camera_background_and_lights() {
         }
     );
     assert_eq!(
-        d.integrator,
+        integrator,
         IntegratorDesc {
             kind: IntegratorKind::Whitted,
             max_depth: Some(8),
@@ -288,7 +307,7 @@ fn film_integrator_camera_background_and_lights() {
             lens: None
         }
     );
-    let d = parse(&format!(
+    let d = parse_file(&format!(
         "{CAM}[film]\nfilter = \"tent\"\n[integrator]\nmax_depth = -1\nrr_depth = 0\n"
     ));
     assert_eq!(d.film.filter, Filter::Tent { radius: 1.0 });
@@ -1004,7 +1023,7 @@ fn grid_and_stratified_need_a_square_spp() {
         "t.toml:10:11: film.sampler: sampler \"stratified\" needs spp = n²",
     );
     assert_eq!(
-        parse(&format!("{CAM}[film]\nspp = 1\nsampler = \"grid\"\n"))
+        parse_file(&format!("{CAM}[film]\nspp = 1\nsampler = \"grid\"\n"))
             .film
             .sampler,
         PixelSampler::Grid { n: 1 }

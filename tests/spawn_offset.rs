@@ -53,7 +53,7 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 /// The built-in Cornell box with every vertex mapped to `scale`·x + `at` (in f64, then f32).
 fn cornell_at(scale: f64, at: [f64; 3]) -> World {
-    let mut desc: SceneDesc = builtin_desc("cornell").expect("built-in cornell");
+    let mut desc: SceneDesc = builtin_desc("cornell").expect("built-in cornell").scene;
     for s in &mut desc.shapes {
         if let Geometry::Triangles { positions, .. } = &mut s.geometry {
             for p in positions.iter_mut() {

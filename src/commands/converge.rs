@@ -12,12 +12,13 @@
 //! the points are nested, as in one progressive render.
 
 use crate::commands::render::{make_tracer, DEFAULT_TRACER};
-use crate::integrator::path::{render, PathSettings};
+use crate::integrator::path::render;
+use crate::integrator::RenderSettings;
+use crate::load_scene;
 use crate::report::csv::{append_rows, read_rows, utc_now, Row};
 use crate::report::metrics::{error_metrics, ErrorMetrics, RELMSE_EPSILON};
 use crate::report::plot::{write_png, Chart, Panel};
 use crate::report::reference::load_reference;
-use crate::scene::format::toml::load_scene;
 use crate::{Error, Result};
 use std::io::Write;
 use std::path::PathBuf;
@@ -162,12 +163,14 @@ pub fn converge_with(
             )));
         }
     }
-    let world = load_scene(&opts.scene)?;
-    if world.width == 0 || world.height == 0 {
+    let (world, mut settings) = load_scene(&opts.scene)?;
+    settings.seed = opts.seed;
+    settings.threads = opts.threads;
+    if settings.width == 0 || settings.height == 0 {
         return Err(Error::new("image width and height must be positive"));
     }
     let reference = load_reference(&opts.reference)?;
-    reference.check_size(&opts.reference, world.width, world.height)?;
+    reference.check_size(&opts.reference, settings.width, settings.height)?;
     let mut peers = Vec::new();
     for p in &opts.peer_csv {
         peers.extend(read_rows(p)?);
@@ -186,7 +189,7 @@ pub fn converge_with(
             .collect(),
     };
     let variant = format!("path-{}lanes-{tracer_name}", crate::kernels::simd::LANES);
-    let pixels = world.width as f64 * world.height as f64;
+    let pixels = settings.width as f64 * settings.height as f64;
     let mut points = Vec::new();
     let mut rows = Vec::new();
     let mut threads = 0;
@@ -204,18 +207,13 @@ pub fn converge_with(
                 break;
             }
         }
-        let mut s = PathSettings::for_world(&world);
-        s.spp = spp;
-        s.pass_spp = spp;
-        s.seed = opts.seed;
-        s.threads = opts.threads;
-        let r = if world.integrator.kind == crate::scene::desc::IntegratorKind::Whitted {
-            let mut ws = crate::integrator::whitted::WhittedSettings::for_world(&world);
-            ws.spp = spp;
-            ws.pass_spp = spp;
-            ws.seed = opts.seed;
-            ws.threads = opts.threads;
-            crate::integrator::whitted::render(&world, tracer.as_ref(), &ws, None)?.rendered
+        let s = RenderSettings {
+            spp,
+            pass_spp: Some(spp),
+            ..settings.clone()
+        };
+        let r = if s.integrator == crate::scene::desc::IntegratorKind::Whitted {
+            crate::integrator::whitted::render(&world, tracer.as_ref(), &s, None)?.rendered
         } else {
             render(&world, tracer.as_ref(), &s, None)?
         };
@@ -238,8 +236,8 @@ pub fn converge_with(
             renderer: "luch".into(),
             variant: variant.clone(),
             scene: opts.scene.clone(),
-            width: world.width,
-            height: world.height,
+            width: settings.width,
+            height: settings.height,
             spp,
             threads,
             seed: opts.seed,
@@ -264,8 +262,8 @@ pub fn converge_with(
         points,
         rows,
         peers,
-        width: world.width,
-        height: world.height,
+        width: settings.width,
+        height: settings.height,
         threads,
         tracer: tracer_name,
         build_seconds,

@@ -4,10 +4,11 @@
 use crate::accel::TriTest;
 use crate::film::{write_image, Film};
 use crate::integrator::aov::{primary_hits, Aov};
-use crate::integrator::path::{render, Observer, PathSettings, Rendered};
-use crate::integrator::whitted::{self, WhittedSettings};
+use crate::integrator::path::{render, Observer, Rendered};
+use crate::integrator::whitted;
+use crate::integrator::RenderSettings;
+use crate::load_scene;
 use crate::scene::desc::IntegratorKind;
-use crate::scene::format::toml::load_scene;
 use crate::scene::World;
 use crate::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
 use crate::wavefront::shade::SpawnOffset;
@@ -37,6 +38,27 @@ pub struct RenderOptions {
     pub aov: Option<Aov>,
     /// How spawned rays leave their surface (path tracer).
     pub offset: SpawnOffset,
+}
+
+impl RenderOptions {
+    /// The command line's choices over the file's settings (a flag wins over the file).
+    pub fn apply(&self, s: &mut RenderSettings) {
+        if let Some(v) = self.spp {
+            s.spp = v.max(1);
+        }
+        if let Some(v) = self.width {
+            s.width = v;
+        }
+        if let Some(v) = self.height {
+            s.height = v;
+        }
+        if self.max_depth.is_some() {
+            s.max_depth = self.max_depth;
+        }
+        s.seed = self.seed;
+        s.threads = self.threads;
+        s.offset = self.offset;
+    }
 }
 
 /// A progress line on stderr with ETA, redrawn at most 4 times a second; silent when stderr
@@ -161,24 +183,13 @@ pub fn run(opts: &RenderOptions) -> Result<()> {
 
 /// `run` with an explicit ray-query engine.
 pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
-    let mut world = load_scene(&opts.scene)?;
-    if let Some(v) = opts.spp {
-        world.spp = v.max(1);
-    }
-    if let Some(v) = opts.width {
-        world.width = v;
-    }
-    if let Some(v) = opts.height {
-        world.height = v;
-    }
-    if opts.max_depth.is_some() {
-        world.max_depth = opts.max_depth;
-    }
-    if world.width == 0 || world.height == 0 {
+    let (world, mut settings) = load_scene(&opts.scene)?;
+    opts.apply(&mut settings);
+    if settings.width == 0 || settings.height == 0 {
         return Err(Error::new("image width and height must be positive"));
     }
     if let Some(aov) = opts.aov {
-        return run_aov(opts, &world, aov, kind);
+        return run_aov(opts, &world, &settings, aov, kind);
     }
     // Check the output format before spending time on the render.
     match opts
@@ -197,13 +208,9 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
         }
     }
     let (tracer, kind) = make_tracer(&world, kind)?;
-    if world.integrator.kind == IntegratorKind::Whitted {
-        return run_whitted(opts, &world, tracer.as_ref(), kind);
+    if settings.integrator == IntegratorKind::Whitted {
+        return run_whitted(opts, &world, &settings, tracer.as_ref(), kind);
     }
-    let mut settings = PathSettings::for_world(&world);
-    settings.seed = opts.seed;
-    settings.threads = opts.threads;
-    settings.offset = opts.offset;
     if let Some(secs) = opts.progressive {
         if secs.is_nan() || secs <= 0.0 {
             return Err(Error::new(
@@ -211,7 +218,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
             ));
         }
         // Small passes so that an image exists every few seconds.
-        settings.pass_spp = 1.max(world.spp / 64).min(world.spp);
+        settings.pass_spp = Some(1.max(settings.spp / 64).min(settings.spp));
     }
     let progress = Progress::new(opts.quiet);
     let tile_done = |d: usize, t: usize| progress.update(d, t);
@@ -242,7 +249,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
         return Err(e);
     }
     r.film.write(&opts.out)?;
-    let table = stats_table(&r, &world_label(&opts.scene, &world));
+    let table = stats_table(&r, &world_label(&opts.scene, &world, &settings));
     if !opts.quiet {
         println!("{table}\nray queries: {kind}");
         println!("wrote {}", opts.out.display());
@@ -255,17 +262,20 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
 
 /// `luch render` of a scene whose integrator is `whitted`: the same outputs, plus the rays per
 /// kind per depth.
-fn run_whitted(opts: &RenderOptions, world: &World, tracer: &dyn Tracer, kind: &str) -> Result<()> {
-    let mut settings = WhittedSettings::for_world(world);
-    settings.seed = opts.seed;
-    settings.threads = opts.threads;
+fn run_whitted(
+    opts: &RenderOptions,
+    world: &World,
+    settings: &RenderSettings,
+    tracer: &dyn Tracer,
+    kind: &str,
+) -> Result<()> {
     let progress = Progress::new(opts.quiet);
     let tile_done = |d: usize, t: usize| progress.update(d, t);
     let mut pass_done = |_: &Film, _: &StageStats| {};
     let r = whitted::render(
         world,
         tracer,
-        &settings,
+        settings,
         Some(Observer {
             tile_done: &tile_done,
             pass_done: &mut pass_done,
@@ -273,8 +283,11 @@ fn run_whitted(opts: &RenderOptions, world: &World, tracer: &dyn Tracer, kind: &
     )?;
     progress.finish();
     r.rendered.film.write(&opts.out)?;
-    let label =
-        world_label(&opts.scene, world).replacen("max depth", "whitted, max hits per chain", 1);
+    let label = world_label(&opts.scene, world, settings).replacen(
+        "max depth",
+        "whitted, max hits per chain",
+        1,
+    );
     if !opts.quiet {
         let table = stats_table(&r.rendered, &label);
         println!("{table}\n{}ray queries: {kind}", r.rays.table());
@@ -294,7 +307,13 @@ fn run_whitted(opts: &RenderOptions, world: &World, tracer: &dyn Tracer, kind: &
 /// intersect stages; the depth or primitive-id image as `.exr` (float, the value in R, G and B;
 /// miss: depth +inf, id -1) or `.npy` (H×W float32 depth, or uint32 ids with 4294967295 for a
 /// miss, exact for any id).
-fn run_aov(opts: &RenderOptions, world: &World, aov: Aov, kind: TracerKind) -> Result<()> {
+fn run_aov(
+    opts: &RenderOptions,
+    world: &World,
+    settings: &RenderSettings,
+    aov: Aov,
+    kind: TracerKind,
+) -> Result<()> {
     let ext = opts
         .out
         .extension()
@@ -318,9 +337,9 @@ fn run_aov(opts: &RenderOptions, world: &World, aov: Aov, kind: TracerKind) -> R
     }
     let (tracer, kind) = make_tracer(world, kind)?;
     let start = Instant::now();
-    let h = primary_hits(world, tracer.as_ref(), opts.threads)?;
+    let h = primary_hits(world, tracer.as_ref(), settings)?;
     let secs = start.elapsed().as_secs_f64();
-    let (w, ht) = (world.width, world.height);
+    let (w, ht) = (settings.width, settings.height);
     if ext == "exr" {
         write_image(&opts.out, w, ht, &h.rgb(aov))?;
     } else {
@@ -351,13 +370,13 @@ fn run_aov(opts: &RenderOptions, world: &World, aov: Aov, kind: TracerKind) -> R
     Ok(())
 }
 
-fn world_label(scene: &str, w: &World) -> String {
+fn world_label(scene: &str, w: &World, s: &RenderSettings) -> String {
     format!(
         "{scene}: {}x{}, {} spp, max depth {}\nscene uses: {}",
-        w.width,
-        w.height,
-        w.spp,
-        w.max_depth
+        s.width,
+        s.height,
+        s.spp,
+        s.max_depth
             .map_or("unlimited".to_string(), |d| d.to_string()),
         w.features.names().join(", ")
     )

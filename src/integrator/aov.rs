@@ -8,6 +8,7 @@
 //! (`commands::render::make_tracer`). Used by `luch render --aov` and by the translation case of
 //! the stability suite (tests/stability/translation.rs).
 
+use super::settings::RenderSettings;
 use crate::camera::tile_shape;
 use crate::ray::queue::{HitQueue, RayQueue};
 use crate::scene::desc::{Filter, PixelSampler};
@@ -68,24 +69,24 @@ fn trace_order(width: u32, height: u32) -> Vec<u32> {
         .collect()
 }
 
-/// Trace one camera ray per pixel centre of `world` with `tracer` (on `threads` workers, None =
-/// all cores).
+/// Trace one camera ray per pixel centre of `world`'s `settings.width × settings.height` film
+/// with `tracer` (on `settings.threads` workers).
 pub fn primary_hits(
     world: &World,
     tracer: &dyn Tracer,
-    threads: Option<usize>,
+    settings: &RenderSettings,
 ) -> Result<PrimaryHits> {
-    let (width, height) = (world.width, world.height);
+    let (width, height) = (settings.width, settings.height);
     if width == 0 || height == 0 {
         return Err(Error::new("image width and height must be positive"));
     }
-    let mut film = FilmSampling::of(world);
+    let mut film = settings.film_sampling(world);
     // Subpixel 0 of a 1×1 grid is the pixel centre (0.5, 0.5); the grid applies no filter.
     film.sampler = PixelSampler::Grid { n: 1 };
     film.filter = Filter::Box;
     film.camera.lens_radius = 0.0;
     let order = trace_order(width, height);
-    let pool = super::worker_pool(threads)?;
+    let pool = super::worker_pool(settings.threads)?;
     let chunks: Vec<(RayQueue, HitQueue)> = pool.install(|| {
         order
             .par_chunks(CHUNK_PIXELS)

@@ -5,7 +5,10 @@
 pub mod aov;
 
 pub mod path;
+pub mod settings;
 pub mod whitted;
+
+pub use settings::RenderSettings;
 
 use crate::{Error, Result};
 

@@ -2,52 +2,17 @@
 //! `Wave` (set of queues) per worker. Unidirectional path tracing with next-event estimation
 //! and MIS, Russian roulette, Mitsuba's depth convention (see `wavefront::shade`).
 
+use super::settings::RenderSettings;
 use crate::film::Film;
 use crate::scene::world::World;
-use crate::wavefront::generate::{seed_word, FilmSampling};
+use crate::wavefront::generate::seed_word;
 use crate::wavefront::intersect::Tracer;
-use crate::wavefront::shade::{ShadeParams, ShadeTables, SpawnOffset};
+use crate::wavefront::shade::{ShadeParams, ShadeTables};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
 use crate::Result;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
-
-/// How to render (defaults: the scene's spp and depth, 16×16 tiles, 4096 paths per wave).
-#[derive(Clone, Debug)]
-pub struct PathSettings {
-    pub spp: u32,
-    /// Mitsuba's max_depth; None = unlimited.
-    pub max_depth: Option<u32>,
-    pub rr_depth: u32,
-    pub seed: u64,
-    /// Worker threads (None = rayon's default: all cores).
-    pub threads: Option<usize>,
-    /// Tile edge in pixels.
-    pub tile: u32,
-    /// Path slots per wave (queue capacity per worker).
-    pub wave_paths: usize,
-    /// Samples per pass: the film is complete (and can be written) after each pass.
-    pub pass_spp: u32,
-    /// How spawned rays leave their surface.
-    pub offset: SpawnOffset,
-}
-
-impl PathSettings {
-    pub fn for_world(w: &World) -> Self {
-        Self {
-            spp: w.spp,
-            max_depth: w.max_depth,
-            rr_depth: w.rr_depth,
-            seed: 0,
-            threads: None,
-            tile: 16,
-            wave_paths: 4096,
-            pass_spp: w.spp,
-            offset: SpawnOffset::default(),
-        }
-    }
-}
 
 /// A finished render: the film, the per-stage statistics and the wall-clock time.
 pub struct Rendered {
@@ -68,17 +33,18 @@ pub struct Observer<'a> {
 pub fn render(
     world: &World,
     tracer: &dyn Tracer,
-    s: &PathSettings,
+    s: &RenderSettings,
     observer: Option<Observer>,
 ) -> Result<Rendered> {
+    s.validate(&world.source)?;
     let pool = super::worker_pool(s.threads)?;
     let tables = ShadeTables::new(world);
     let ctx = WaveContext {
         tracer,
         tables: &tables,
-        film: FilmSampling::of(world),
-        width: world.width,
-        height: world.height,
+        film: s.film_sampling(world),
+        width: s.width,
+        height: s.height,
         shade: ShadeParams {
             seed: seed_word(s.seed),
             max_depth: s.max_depth.unwrap_or(u32::MAX),
@@ -87,10 +53,10 @@ pub fn render(
         },
         wave_paths: s.wave_paths,
     };
-    let mut film = Film::new(world.width, world.height, s.tile);
+    let mut film = Film::new(s.width, s.height, s.tile);
     let mut stats = StageStats::default();
     let start = Instant::now();
-    let pass = s.pass_spp.clamp(1, s.spp.max(1));
+    let pass = s.pass();
     let passes = s.spp.div_ceil(pass) as usize;
     let total_tiles = film.tiles.len() * passes;
     let done = AtomicUsize::new(0);

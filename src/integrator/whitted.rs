@@ -27,6 +27,7 @@
 //! traversal (see the stats line `shade`); a lane version is future work.
 
 use super::path::{Observer, Rendered};
+use super::settings::RenderSettings;
 use crate::film::Film;
 use crate::film::PixelSums;
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
@@ -60,36 +61,6 @@ const DIM_SQUARE_V: u32 = 1;
 /// Lens dimensions of the square aperture (camera key, as the thin lens's).
 const DIM_LENS_U: u32 = crate::wavefront::generate::DIM_LENS_U;
 const DIM_LENS_V: u32 = crate::wavefront::generate::DIM_LENS_V;
-
-/// Settings (defaults from the scene: spp, max depth = 8 hits, the integrator's min_weight).
-#[derive(Clone, Debug)]
-pub struct WhittedSettings {
-    pub spp: u32,
-    /// Surface hits per ray chain (Heckbert's level); None = 8.
-    pub max_depth: Option<u32>,
-    pub min_weight: f32,
-    pub seed: u64,
-    pub threads: Option<usize>,
-    pub tile: u32,
-    /// Camera samples per wave (queue capacity per worker).
-    pub wave_paths: usize,
-    pub pass_spp: u32,
-}
-
-impl WhittedSettings {
-    pub fn for_world(w: &World) -> Self {
-        Self {
-            spp: w.spp,
-            max_depth: w.max_depth,
-            min_weight: w.integrator.min_weight,
-            seed: 0,
-            threads: None,
-            tile: 16,
-            wave_paths: 4096,
-            pass_spp: w.spp,
-        }
-    }
-}
 
 /// Rays traced per kind (`KIND_*`) per depth (0 = camera rays and the shadow rays of their
 /// hits).
@@ -149,6 +120,7 @@ struct Ctx<'a> {
     seed: u32,
     max_depth: u32,
     min_weight: f32,
+    ambient: [f32; 3],
     wave_paths: usize,
 }
 
@@ -192,9 +164,10 @@ struct Wave {
 pub fn render(
     world: &World,
     tracer: &dyn Tracer,
-    s: &WhittedSettings,
+    s: &RenderSettings,
     observer: Option<Observer>,
 ) -> Result<WhittedRendered> {
+    s.validate(&world.source)?;
     let pool = super::worker_pool(s.threads)?;
     let mats = world
         .materials
@@ -210,14 +183,14 @@ pub fn render(
                 .unwrap_or_else(|| WhittedMaterial::of_kind(&m.kind))
         })
         .collect();
-    let mut film = FilmSampling::of(world);
+    let mut film = s.film_sampling(world);
     if world.whitted.compat == Compat::Heckbert {
         // Samples at integer offsets: the film maps offset 0.5 (the grid's centre) to where
         // offset 0 would be by moving the image plane half a pixel (forward need not be unit).
         let c = &mut film.camera;
         let t = c.tan_half_fov;
-        let sx = 2.0 * (world.width as f32 / world.height as f32) * t / world.width as f32;
-        let sy = 2.0 * t / world.height as f32;
+        let sx = 2.0 * (s.width as f32 / s.height as f32) * t / s.width as f32;
+        let sy = 2.0 * t / s.height as f32;
         for i in 0..3 {
             c.forward[i] += -0.5 * sx * c.right[i] + 0.5 * sy * c.up[i];
         }
@@ -235,13 +208,14 @@ pub fn render(
         seed: seed_word(s.seed),
         max_depth: s.max_depth.unwrap_or(8).max(1),
         min_weight: s.min_weight,
+        ambient: s.ambient,
         wave_paths: s.wave_paths.max(1),
     };
-    let mut film = Film::new(world.width, world.height, s.tile);
+    let mut film = Film::new(s.width, s.height, s.tile);
     let mut stats = StageStats::default();
     let mut rays = RayCounts::default();
     let start = Instant::now();
-    let pass = s.pass_spp.clamp(1, s.spp.max(1));
+    let pass = s.pass();
     let passes = s.spp.div_ceil(pass) as usize;
     let total_tiles = film.tiles.len() * passes;
     let done = AtomicUsize::new(0);
@@ -296,7 +270,7 @@ impl Wave {
         stats: &mut StageStats,
         rc: &mut RayCounts,
     ) {
-        let w = ctx.world.width.max(1);
+        let w = ctx.film.width.max(1);
         self.tile_x.clear();
         self.tile_y.clear();
         self.tile_x.extend(pixels.iter().map(|&p| (p % w) as f32));
@@ -490,7 +464,7 @@ fn shade_queue(
     let world = ctx.world;
     let wd = &world.whitted;
     let heckbert = wd.compat == Compat::Heckbert;
-    let la = world.integrator.ambient;
+    let la = ctx.ambient;
     for i in 0..q.rays.len() {
         let slot = q.rays.path[i] as usize;
         let w = q.w[i];

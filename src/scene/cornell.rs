@@ -9,7 +9,7 @@
 
 use super::desc::{
     Affine, Background, CameraDesc, FilmDesc, Geometry, IntegratorDesc, MaterialDesc, MaterialKind,
-    SceneDesc, ShapeDesc,
+    SceneDesc, SceneFile, ShapeDesc, WhittedDesc,
 };
 use super::world::{Camera, Material, Shape, World};
 
@@ -60,7 +60,8 @@ pub fn parts() -> [Part; 8] {
     ]
 }
 
-/// The Cornell box world at 512×512, 16 spp by default, unlimited depth, RR from depth 5.
+/// The Cornell box world (its settings, 512×512, 16 spp, unlimited depth, RR from depth 5,
+/// are `RenderSettings::default()`; [`scene_file`] states them).
 pub fn world() -> World {
     let materials = vec![
         Material {
@@ -91,11 +92,8 @@ pub fn world() -> World {
             material,
         })
         .collect();
-    let mut w = World::new(&shapes, materials, camera(), 512, 512)
-        .expect("the built-in Cornell box is valid");
-    w.spp = 16;
-    w.max_depth = None;
-    w.rr_depth = 5;
+    let mut w =
+        World::new(&shapes, materials, camera()).expect("the built-in Cornell box is valid");
     w.background = super::desc::Background::Constant([0.0; 3]);
     w
 }
@@ -133,11 +131,6 @@ pub fn desc() -> SceneDesc {
     SceneDesc {
         source: "builtin:cornell".to_string(),
         base_dir: std::path::PathBuf::from("."),
-        film: FilmDesc {
-            spp: 16,
-            ..FilmDesc::default()
-        },
-        integrator: IntegratorDesc::default(),
         camera: CameraDesc {
             eye: [0.0, 0.0, 3.9],
             look_at: [0.0; 3],
@@ -149,6 +142,20 @@ pub fn desc() -> SceneDesc {
         materials,
         shapes,
         point_lights: Vec::new(),
+        whitted: WhittedDesc::default(),
+    }
+}
+
+/// The Cornell box as a scene file gives it: [`desc`] and the file's settings (512×512,
+/// 16 spp, the path tracer with unlimited depth and RR from depth 5).
+pub fn scene_file() -> SceneFile {
+    SceneFile {
+        scene: desc(),
+        film: FilmDesc {
+            spp: 16,
+            ..FilmDesc::default()
+        },
+        integrator: IntegratorDesc::default(),
     }
 }
 

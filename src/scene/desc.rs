@@ -126,6 +126,7 @@ impl SceneDesc {
         }
         d.camera.eye = moved(d.camera.eye, t);
         d.camera.look_at = moved(d.camera.look_at, t);
+        d.whitted = self.whitted.translated(t);
         d
     }
 }
@@ -318,13 +319,24 @@ pub struct SceneDesc {
     pub source: String,
     /// The directory mesh paths are relative to.
     pub base_dir: PathBuf,
-    pub film: FilmDesc,
-    pub integrator: IntegratorDesc,
     pub camera: CameraDesc,
     pub background: Background,
     pub materials: Vec<MaterialDesc>,
     pub shapes: Vec<ShapeDesc>,
     pub point_lights: Vec<PointLight>,
+    /// The Whitted-mode extras (materials' coefficients, sky, square lights, compat rules).
+    pub whitted: WhittedDesc,
+}
+
+/// A scene as a front end reads it: the scene, and what its file says about rendering it (the
+/// `[film]` and `[integrator]` tables). Those are settings, not scene: they become the defaults
+/// of `integrator::RenderSettings`, which the command line overrides; the scene never holds
+/// them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneFile {
+    pub scene: SceneDesc,
+    pub film: FilmDesc,
+    pub integrator: IntegratorDesc,
 }
 
 impl Default for FilmDesc {
@@ -351,9 +363,8 @@ impl Default for IntegratorDesc {
     }
 }
 
-/// Whitted-mode scene data (issue 6), kept beside [`SceneDesc`] so the path tracer's types stay
-/// as they are: the scene-file loader returns it with the description
-/// (`scene_file::parse_scene_full`) and `World::from_desc_whitted` stores it in the world.
+/// Whitted-mode scene data (issue 6): the part of a [`SceneDesc`] only the `whitted`
+/// integrator reads.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct WhittedDesc {
     /// Per material of `SceneDesc::materials` (same index): the coefficients a `whitted`
@@ -519,8 +530,6 @@ mod tests {
         let desc = SceneDesc {
             source: "test".into(),
             base_dir: ".".into(),
-            film: FilmDesc::default(),
-            integrator: IntegratorDesc::default(),
             camera: CameraDesc {
                 eye: [0.0, 3.5, 11.0],
                 look_at: [0.0, 0.6, 0.0],
@@ -535,6 +544,7 @@ mod tests {
                 position: [1.0, 2.0, 3.0],
                 intensity: [1.0; 3],
             }],
+            whitted: WhittedDesc::default(),
         };
         let m = desc.translated(t);
         let Geometry::Triangles {

@@ -6,8 +6,8 @@
 
 pub use super::camera::Camera;
 use super::desc::{
-    Affine, Background, CameraDesc, Filter, Geometry, IntegratorDesc, MaterialDesc, MaterialKind,
-    PixelSampler, SceneDesc, ShapeDesc, WhittedDesc,
+    Affine, Background, CameraDesc, Geometry, MaterialDesc, MaterialKind, SceneDesc, ShapeDesc,
+    WhittedDesc,
 };
 use crate::{Error, Result};
 
@@ -176,11 +176,6 @@ pub struct World {
     pub analytic: Vec<AnalyticShape>,
     /// Zero-area triangles of meshes that were left out.
     pub dropped_triangles: usize,
-    /// Emissive triangles and the cumulative area fractions over them (triangle-only view).
-    pub emitters: Vec<u32>,
-    pub emitter_cdf: Vec<f32>,
-    /// Total emitting triangle area.
-    pub emitter_area: f64,
     /// Every light (triangle, sphere, disk and point lights) and the cumulative pick CDF.
     pub lights: Vec<Light>,
     pub light_cdf: Vec<f32>,
@@ -188,18 +183,6 @@ pub struct World {
     pub prim_light: Vec<u32>,
     pub camera: Camera,
     pub background: Background,
-    pub width: u32,
-    pub height: u32,
-    /// Default render settings of the scene (overridable on the command line).
-    pub spp: u32,
-    pub filter: Filter,
-    pub sampler: PixelSampler,
-    /// Maximum path depth in Mitsuba's convention (1 = only directly seen emitters); None =
-    /// unlimited.
-    pub max_depth: Option<u32>,
-    /// Russian roulette starts once this many bounces are done (Mitsuba's `rr_depth`).
-    pub rr_depth: u32,
-    pub integrator: IntegratorDesc,
     pub features: Features,
     /// Whitted-mode extras (materials' coefficients, sky, square lights, compat rules).
     pub whitted: WhittedDesc,
@@ -217,22 +200,10 @@ impl World {
     /// A triangle-only world of diffuse materials (pinhole camera, black background, 16 spp,
     /// unlimited depth): validates indices, finite vertices and non-degenerate triangles (a
     /// zero-area triangle here is an error, not dropped).
-    pub fn new(
-        shapes: &[Shape],
-        materials: Vec<Material>,
-        camera: Camera,
-        width: u32,
-        height: u32,
-    ) -> Result<Self> {
+    pub fn new(shapes: &[Shape], materials: Vec<Material>, camera: Camera) -> Result<Self> {
         let desc = SceneDesc {
             source: "world".into(),
             base_dir: ".".into(),
-            film: super::desc::FilmDesc {
-                width,
-                height,
-                ..Default::default()
-            },
-            integrator: IntegratorDesc::default(),
             camera: CameraDesc {
                 eye: [0.0, 0.0, 0.0],
                 look_at: [0.0, 0.0, -1.0],
@@ -261,6 +232,7 @@ impl World {
                 })
                 .collect(),
             point_lights: Vec::new(),
+            whitted: WhittedDesc::default(),
         };
         let mut w = Self::build(&desc, true)?;
         w.camera = camera;
@@ -273,28 +245,8 @@ impl World {
         Self::build(desc, false)
     }
 
-    /// [`World::from_desc`] with the Whitted-mode extras the scene file gave.
-    pub fn from_desc_whitted(desc: &SceneDesc, whitted: WhittedDesc) -> Result<Self> {
-        let mut w = Self::build(desc, false)?;
-        if whitted.square_aperture {
-            w.features.thin_lens = w.camera.lens_radius > 0.0;
-        }
-        w.whitted = whitted;
-        Ok(w)
-    }
-
     fn build(desc: &SceneDesc, strict: bool) -> Result<Self> {
         let src = &desc.source;
-        let film = &desc.film;
-        if film.width == 0 || film.height == 0 {
-            return Err(Error::new(format!(
-                "{src}: image size {}x{} is empty",
-                film.width, film.height
-            )));
-        }
-        if film.spp == 0 {
-            return Err(Error::new(format!("{src}: spp must be at least 1")));
-        }
         let camera = Camera::from_desc(&desc.camera, src)?;
         let mut w = World {
             source: src.clone(),
@@ -311,24 +263,13 @@ impl World {
             area: Vec::new(),
             analytic: Vec::new(),
             dropped_triangles: 0,
-            emitters: Vec::new(),
-            emitter_cdf: Vec::new(),
-            emitter_area: 0.0,
             lights: Vec::new(),
             light_cdf: Vec::new(),
             prim_light: Vec::new(),
             camera,
             background: desc.background,
-            width: film.width,
-            height: film.height,
-            spp: film.spp,
-            filter: film.filter,
-            sampler: film.sampler,
-            max_depth: desc.integrator.max_depth,
-            rr_depth: desc.integrator.rr_depth,
-            integrator: desc.integrator,
             features: Features::default(),
-            whitted: WhittedDesc::default(),
+            whitted: desc.whitted.clone(),
         };
         for s in &desc.shapes {
             if s.material as usize >= w.materials.len() {
@@ -461,14 +402,9 @@ impl World {
         let nt = self.triangles.len();
         self.prim_light = vec![NO_LIGHT; nt + self.analytic.len()];
         let mean = |c: [f32; 3]| (c[0] as f64 + c[1] as f64 + c[2] as f64) / 3.0;
-        let mut acc = 0.0f64;
-        let mut cum = Vec::new();
         for i in 0..nt {
             let m = &self.materials[self.tri_material[i] as usize];
             if m.is_emissive() {
-                self.emitters.push(i as u32);
-                acc += self.area[i];
-                cum.push(acc);
                 self.prim_light[i] = self.lights.len() as u32;
                 self.lights.push(Light {
                     kind: LightKind::Triangle { prim: i as u32 },
@@ -478,11 +414,6 @@ impl World {
                     pick: std::f64::consts::PI * self.area[i] * mean(m.emission),
                 });
             }
-        }
-        self.emitter_area = acc;
-        self.emitter_cdf = cum.iter().map(|&c| (c / acc) as f32).collect();
-        if let Some(last) = self.emitter_cdf.last_mut() {
-            *last = 1.0;
         }
         for (k, a) in self.analytic.iter().enumerate() {
             let m = &self.materials[a.material as usize];
@@ -632,16 +563,6 @@ impl World {
             MaterialKind::Diffuse { reflectance } => reflectance,
             _ => [0.0; 3],
         }
-    }
-
-    /// Index into `emitters` of the emitter picked by `u` ∈ [0, 1) (probability ∝ area).
-    pub fn pick_emitter(&self, u: f32) -> usize {
-        let k = self.emitter_cdf.partition_point(|&c| c <= u);
-        k.min(self.emitter_cdf.len().saturating_sub(1))
-    }
-
-    pub fn pixels(&self) -> usize {
-        self.width as usize * self.height as usize
     }
 
     /// Primitive count: triangles, then analytic shapes.

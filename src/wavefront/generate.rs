@@ -12,7 +12,7 @@
 use super::paths::{PathRows, PathState};
 use crate::ray::queue::RayQueue;
 use crate::scene::desc::{Filter, PixelSampler};
-use crate::scene::world::{Camera, World};
+use crate::scene::world::Camera;
 use luch_kernels::emitters::{filter_gaussian, filter_tent, lens_point};
 use luch_kernels::lanes::V3;
 use luch_kernels::rng::{hash_prefix_lanes, hash_step_lanes, uniform_dim_lanes};
@@ -40,18 +40,6 @@ pub struct FilmSampling {
     pub height: u32,
     pub filter: Filter,
     pub sampler: PixelSampler,
-}
-
-impl FilmSampling {
-    pub fn of(w: &World) -> Self {
-        Self {
-            camera: w.camera,
-            width: w.width,
-            height: w.height,
-            filter: w.filter,
-            sampler: w.sampler,
-        }
-    }
 }
 
 /// Film offsets inside the pixel (in pixels, from its corner) of LANES samples: the sampler

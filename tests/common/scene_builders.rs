@@ -5,7 +5,8 @@
 #![allow(dead_code)]
 
 use luch::commands::render::{make_tracer, TracerKind};
-use luch::integrator::path::{render, PathSettings, Rendered};
+use luch::integrator::path::{render, Rendered};
+use luch::integrator::RenderSettings;
 use luch::scene::desc::{
     Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, MaterialDesc,
     MaterialKind, PixelSampler, SceneDesc, ShapeDesc,
@@ -37,19 +38,37 @@ pub fn shape(name: &str, material: u32, geometry: Geometry, to_world: Affine) ->
     }
 }
 
+/// A scene and its film: derefs to the scene, so tests edit `d.shapes` and `d.film` alike.
+pub struct TestScene {
+    pub desc: SceneDesc,
+    pub film: FilmDesc,
+}
+
+impl std::ops::Deref for TestScene {
+    type Target = SceneDesc;
+    fn deref(&self) -> &SceneDesc {
+        &self.desc
+    }
+}
+
+impl std::ops::DerefMut for TestScene {
+    fn deref_mut(&mut self) -> &mut SceneDesc {
+        &mut self.desc
+    }
+}
+
 /// A scene seen by a pinhole at `eye` looking at `look_at`, `size`² pixels.
-pub fn scene(eye: [f64; 3], look_at: [f64; 3], fov: f64, size: u32, spp: u32) -> SceneDesc {
-    SceneDesc {
+pub fn scene(eye: [f64; 3], look_at: [f64; 3], fov: f64, size: u32, spp: u32) -> TestScene {
+    let film = FilmDesc {
+        width: size,
+        height: size,
+        spp,
+        filter: Filter::Box,
+        sampler: PixelSampler::Random,
+    };
+    let desc = SceneDesc {
         source: "test".into(),
         base_dir: ".".into(),
-        film: FilmDesc {
-            width: size,
-            height: size,
-            spp,
-            filter: Filter::Box,
-            sampler: PixelSampler::Random,
-        },
-        integrator: IntegratorDesc::default(),
         camera: CameraDesc {
             eye,
             look_at,
@@ -61,13 +80,15 @@ pub fn scene(eye: [f64; 3], look_at: [f64; 3], fov: f64, size: u32, spp: u32) ->
         materials: Vec::new(),
         shapes: Vec::new(),
         point_lights: Vec::new(),
-    }
+        whitted: Default::default(),
+    };
+    TestScene { desc, film }
 }
 
-pub fn run(desc: &SceneDesc, seed: u64) -> (World, Rendered) {
-    let w = World::from_desc(desc).expect("valid scene");
+pub fn run(d: &TestScene, seed: u64) -> (World, Rendered) {
+    let w = World::from_desc(&d.desc).expect("valid scene");
     let (tracer, _) = make_tracer(&w, TracerKind::Auto).expect("tracer");
-    let mut s = PathSettings::for_world(&w);
+    let mut s = RenderSettings::from_file(&d.film, &IntegratorDesc::default());
     s.seed = seed;
     let r = render(&w, tracer.as_ref(), &s, None).expect("render");
     (w, r)

@@ -55,9 +55,10 @@ use crate::common::{gamma, U};
 use luch::accel::analytic::{AnalyticKind, AnalyticSet};
 use luch::commands::render::{make_tracer, TracerKind};
 use luch::integrator::aov::{primary_hits, PrimaryHits};
+use luch::integrator::RenderSettings;
 use luch::kernels::shape_quadric::{PART_BOTTOM, PART_SIDE, PART_TOP};
 use luch::scene::desc::{Geometry, SceneDesc};
-use luch::scene::format::toml::load_scene_desc;
+use luch::scene::format::toml::load_scene_file;
 use luch::scene::World;
 use luch::wavefront::intersect::analytic_set;
 
@@ -137,7 +138,7 @@ struct Bounds {
     alpha: f64,
 }
 
-fn bounds(desc: &SceneDesc) -> Bounds {
+fn bounds(desc: &SceneDesc, film: &RenderSettings) -> Bounds {
     let c = &desc.camera;
     let eye: [f64; 3] = std::array::from_fn(|i| moved_rounding(c.eye[i], T[i]));
     let at: [f64; 3] = std::array::from_fn(|i| moved_rounding(c.look_at[i], T[i]));
@@ -169,7 +170,7 @@ fn bounds(desc: &SceneDesc) -> Bounds {
     let phi_l = 2.0 * up * phi_f / (2.0 * side - up * phi_f);
     let phi_u = phi_f + phi_l;
     let tan = (c.fov_y_deg.to_radians() * 0.5).tan();
-    let aspect = f64::from(desc.film.width) / f64::from(desc.film.height);
+    let aspect = f64::from(film.width) / f64::from(film.height);
     let (x, y) = (aspect * tan, tan);
     let s = 1.0 + x + y;
     let d = phi_f + x * phi_l + y * phi_u + 2.0 * U * s + 2.0 * gamma(2.0) * s;
@@ -364,8 +365,13 @@ struct Tally {
 }
 
 /// Compare `desc` with `moved` (its translation by T, or a deliberately wrong one).
-fn compare(name: &str, desc: &SceneDesc, moved: &SceneDesc, kind: TracerKind) -> Tally {
-    let b = bounds(desc);
+fn compare(
+    name: &str,
+    (desc, film): (&SceneDesc, &RenderSettings),
+    moved: &SceneDesc,
+    kind: TracerKind,
+) -> Tally {
+    let b = bounds(desc, film);
     let w0 = World::from_desc(desc).expect("scene builds");
     let w1 = World::from_desc(moved).expect("translated scene builds");
     // Primitive ids name the same shapes only if both worlds kept the same triangles.
@@ -374,8 +380,8 @@ fn compare(name: &str, desc: &SceneDesc, moved: &SceneDesc, kind: TracerKind) ->
     let (tr0, k0) = make_tracer(&w0, kind).unwrap();
     let (tr1, k1) = make_tracer(&w1, kind).unwrap();
     assert_eq!(k0, k1);
-    let h0 = primary_hits(&w0, tr0.as_ref(), None).unwrap();
-    let h1 = primary_hits(&w1, tr1.as_ref(), None).unwrap();
+    let h0 = primary_hits(&w0, tr0.as_ref(), film).unwrap();
+    let h1 = primary_hits(&w1, tr1.as_ref(), film).unwrap();
     let s0 = Scene {
         world: &w0,
         set: analytic_set(&w0).unwrap(),
@@ -476,13 +482,14 @@ fn check_rays(name: &str, b: &Bounds, h0: &PrimaryHits, h1: &PrimaryHits) {
     );
 }
 
-fn scene(file: &str, width: u32) -> SceneDesc {
+/// The scene of `file` and its settings at `width` pixels wide (the file's aspect kept).
+fn scene(file: &str, width: u32) -> (SceneDesc, RenderSettings) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/").to_string() + file;
-    let mut d = load_scene_desc(&path).expect("scene file");
-    let h = (u64::from(width) * u64::from(d.film.height) / u64::from(d.film.width)) as u32;
-    d.film.width = width;
-    d.film.height = h;
-    d
+    let f = load_scene_file(&path).expect("scene file");
+    let mut s = RenderSettings::from_file(&f.film, &f.integrator);
+    s.height = (u64::from(width) * u64::from(s.height) / u64::from(s.width)) as u32;
+    s.width = width;
+    (f.scene, s)
 }
 
 #[test]
@@ -496,9 +503,9 @@ fn case9_image_translation_by_1e5() {
     ];
     let mut failures = Vec::new();
     for (file, kind) in cases {
-        let desc = scene(file, 256);
-        let name = format!("{file} {}x{} {kind:?}", desc.film.width, desc.film.height);
-        let t = compare(&name, &desc, &desc.translated(T), kind);
+        let (desc, film) = scene(file, 256);
+        let name = format!("{file} {}x{} {kind:?}", film.width, film.height);
+        let t = compare(&name, (&desc, &film), &desc.translated(T), kind);
         println!(
             "case 9 (image) | {name} translated by (1e5, -1e5, 1e5) | {} pixels, {} both miss, \
              same prim {} (max |dt| {:.2e}, max |dt|/tol {:.2}), same prim grazing {}, \
@@ -549,8 +556,8 @@ fn case9_image_translation_by_1e5() {
 /// box's walls facing the camera (|Δt| ≈ 4ε/cos θ there, against a tolerance of about ε/cos θ).
 #[test]
 fn case9_image_detects_a_wrong_translation() {
-    let desc = scene("cornell.toml", 64);
-    let b = bounds(&desc);
+    let (desc, film) = scene("cornell.toml", 64);
+    let b = bounds(&desc, &film);
     let mut moved = desc.translated(T);
     moved.shapes = desc
         .translated([0.0, 0.0, 4.0 * b.eps])
@@ -558,7 +565,7 @@ fn case9_image_detects_a_wrong_translation() {
         .shapes;
     let t = compare(
         "cornell.toml 64x64, geometry off by 4 eps",
-        &desc,
+        (&desc, &film),
         &moved,
         TracerKind::Auto,
     );

@@ -1,24 +1,18 @@
-//! Scene files: the TOML scene format (`parse_scene_desc`, `load_scene_desc` → `SceneDesc`,
-//! specified in docs/scene-format.md), and `load_scene`, which builds the renderable `World`
-//! from it.
+//! The TOML scene format (specified in docs/scene-format.md): `parse_scene_file`,
+//! `load_scene_file` → a [`SceneFile`] (the scene and the file's film and integrator tables);
+//! `parse_scene_desc`, `load_scene_desc` → the scene alone.
 
 use super::toml_reader::{self as toml, Tbl, Val};
 use crate::scene::cornell;
 use crate::scene::desc::{
     Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, IntegratorKind,
-    MaterialDesc, MaterialKind, PixelSampler, PointLight, SceneDesc, ShapeDesc, ThinLens,
+    MaterialDesc, MaterialKind, PixelSampler, PointLight, SceneDesc, SceneFile, ShapeDesc,
+    ThinLens,
 };
 use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
 use crate::scene::load_mesh;
-use crate::scene::world::World;
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
-
-/// Load `scene`: a scene file path, or the name of a built-in scene.
-pub fn load_scene(scene: &str) -> Result<World> {
-    let (desc, whitted) = load_scene_full(scene)?;
-    World::from_desc_whitted(&desc, whitted)
-}
 
 // ---------------------------------------------------------------------------------------------
 // The TOML scene format → SceneDesc.
@@ -26,10 +20,10 @@ pub fn load_scene(scene: &str) -> Result<World> {
 /// Names accepted by `builtin = "…"` and by `load_scene_desc`.
 pub const BUILTIN_SCENES: &[&str] = &["cornell"];
 
-/// A built-in scene's description by name.
-pub fn builtin_desc(name: &str) -> Option<SceneDesc> {
+/// A built-in scene (with its film and integrator settings) by name.
+pub fn builtin_desc(name: &str) -> Option<SceneFile> {
     match name {
-        "cornell" => Some(cornell::desc()),
+        "cornell" => Some(cornell::scene_file()),
         _ => None,
     }
 }
@@ -37,15 +31,15 @@ pub fn builtin_desc(name: &str) -> Option<SceneDesc> {
 /// Load `scene`: a TOML scene file, or the name of a built-in scene (when no such file exists).
 /// Mesh paths in the file are relative to the file's directory.
 pub fn load_scene_desc(scene: &str) -> Result<SceneDesc> {
-    Ok(load_scene_full(scene)?.0)
+    Ok(load_scene_file(scene)?.scene)
 }
 
-/// [`load_scene_desc`] with the Whitted-mode extras of the file.
-pub fn load_scene_full(scene: &str) -> Result<(SceneDesc, WhittedDesc)> {
+/// [`load_scene_desc`] with the file's film and integrator tables.
+pub fn load_scene_file(scene: &str) -> Result<SceneFile> {
     let p = Path::new(scene);
     if !p.exists() {
         if let Some(d) = builtin_desc(scene) {
-            return Ok((d, WhittedDesc::default()));
+            return Ok(d);
         }
     }
     let text = std::fs::read_to_string(p).map_err(|e| {
@@ -55,22 +49,19 @@ pub fn load_scene_full(scene: &str) -> Result<(SceneDesc, WhittedDesc)> {
         ))
     })?;
     let base = p.parent().filter(|d| !d.as_os_str().is_empty());
-    parse_scene_full(scene, &text, base.unwrap_or(Path::new(".")))
+    parse_scene_file(scene, &text, base.unwrap_or(Path::new(".")))
 }
 
 /// Parse a TOML scene (docs/scene-format.md). `name` prefixes every error
 /// (`name:line:column: key.path: …`); mesh files are looked up relative to `base_dir`.
 pub fn parse_scene_desc(name: &str, text: &str, base_dir: &Path) -> Result<SceneDesc> {
-    Ok(parse_scene_full(name, text, base_dir)?.0)
+    Ok(parse_scene_file(name, text, base_dir)?.scene)
 }
 
-/// [`parse_scene_desc`] with the Whitted-mode extras (docs/scene-format.md, "Whitted mode"):
-/// `whitted` materials, the sky, square lights, the square aperture, compat rules.
-pub fn parse_scene_full(
-    name: &str,
-    text: &str,
-    base_dir: &Path,
-) -> Result<(SceneDesc, WhittedDesc)> {
+/// [`parse_scene_desc`] with the file's film and integrator tables (the scene holds the
+/// Whitted-mode extras, docs/scene-format.md, "Whitted mode": `whitted` materials, the sky,
+/// square lights, the square aperture, compat rules).
+pub fn parse_scene_file(name: &str, text: &str, base_dir: &Path) -> Result<SceneFile> {
     let mut wd = WhittedDesc::default();
     let doc = toml::parse(name, text)?;
     let root = doc.root();
@@ -97,31 +88,38 @@ pub fn parse_scene_full(
         None => None,
     };
     let camera = match (root.get("camera"), &base) {
-        (Some(v), b) => read_camera(&v.table()?, b.as_ref().map(|b| &b.camera), &mut wd)?,
-        (None, Some(b)) => b.camera,
+        (Some(v), b) => read_camera(&v.table()?, b.as_ref().map(|b| &b.scene.camera), &mut wd)?,
+        (None, Some(b)) => b.scene.camera,
         (None, None) => {
             return Err(root.fail("missing table 'camera' ([camera] eye, look_at, fov)"))
         }
     };
-    let mut desc = base.unwrap_or_else(|| SceneDesc {
-        source: String::new(),
-        base_dir: PathBuf::new(),
+    let SceneFile {
+        scene: mut desc,
+        mut film,
+        mut integrator,
+    } = base.unwrap_or_else(|| SceneFile {
+        scene: SceneDesc {
+            source: String::new(),
+            base_dir: PathBuf::new(),
+            camera,
+            background: Background::Constant([0.0; 3]),
+            materials: Vec::new(),
+            shapes: Vec::new(),
+            point_lights: Vec::new(),
+            whitted: WhittedDesc::default(),
+        },
         film: FilmDesc::default(),
         integrator: IntegratorDesc::default(),
-        camera,
-        background: Background::Constant([0.0; 3]),
-        materials: Vec::new(),
-        shapes: Vec::new(),
-        point_lights: Vec::new(),
     });
     desc.source = name.to_string();
     desc.base_dir = base_dir.to_path_buf();
     desc.camera = camera;
     if let Some(v) = root.get("film") {
-        desc.film = read_film(&v.table()?, desc.film)?;
+        film = read_film(&v.table()?, film)?;
     }
     if let Some(v) = root.get("integrator") {
-        desc.integrator = read_integrator(&v.table()?, desc.integrator, &mut wd)?;
+        integrator = read_integrator(&v.table()?, integrator, &mut wd)?;
     }
     if let Some(v) = root.get("background") {
         desc.background = read_background(&v.table()?, &mut wd)?;
@@ -154,7 +152,7 @@ pub fn parse_scene_full(
         for lv in v.array()? {
             let t = lv.table()?;
             if t.get("type").and_then(|k| k.str().ok()) == Some("square") {
-                if desc.integrator.kind != IntegratorKind::Whitted {
+                if integrator.kind != IntegratorKind::Whitted {
                     return Err(
                         lv.fail("square lights are only used by [integrator] type = \"whitted\"")
                     );
@@ -167,7 +165,12 @@ pub fn parse_scene_full(
     }
     root.finish()?;
     wd.materials.resize(desc.materials.len(), None);
-    Ok((desc, wd))
+    desc.whitted = wd;
+    Ok(SceneFile {
+        scene: desc,
+        film,
+        integrator,
+    })
 }
 
 /// `[[lights]] type = "square"`: corner, edge1, edge2, intensity, falloff (default true).
