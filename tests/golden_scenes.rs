@@ -1,0 +1,132 @@
+//! Every shipped scene (scenes/*.toml) renders the same image, bit for bit, as before the
+//! architecture rework of issue 12 (World split into scene and settings, one driver, crates
+//! for the plumbing): `luch render SCENE --width 96 --height 64 --spp 4 --seed 7 --threads 2`
+//! (the path or Whitted integrator the file names) and `--aov prim` (primitive ids at pixel
+//! centres). The recorded values are CRC-32s of the decoded pixels (f32 bits, little-endian)
+//! and of the ids, taken from renders of commit 9a30339 (before the rework).
+//!
+//! Floating-point results depend on the instruction set: `wide` fuses multiply-adds when the
+//! build has FMA and not otherwise, so the values hold for builds with FMA at 8 lanes (the
+//! AVX2 machines, and AVX-512 machines built with `--features lanes8`). Other builds skip
+//! with a message saying why; their determinism is covered by tests/determinism.rs.
+
+use luch::io::read_npy;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// (scene file, CRC-32 of the 96×64 image's f32 pixels, CRC-32 of the primitive-id image).
+const GOLDEN: &[(&str, u32, u32)] = &[
+    ("cornell.toml", 0xF17D_29AD, 0x2C4F_8940),
+    ("dof.toml", 0x41F5_072E, 0x44AA_2DFE),
+    ("glass.toml", 0x87E7_E7D6, 0xAA06_47CA),
+    ("heckbert.toml", 0x95DF_28B8, 0x957E_4F27),
+    ("kensler-aek.toml", 0x3D53_E2CB, 0x0591_E565),
+    ("knot.toml", 0xCE2D_DC96, 0x4B71_B294),
+    ("primitives.toml", 0xB3B6_17F1, 0x0BFD_E250),
+];
+
+fn crc_f32(values: impl Iterator<Item = f32>) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    for v in values {
+        h.update(&v.to_le_bytes());
+    }
+    h.finalize()
+}
+
+fn crc_u32(values: &[u32]) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    for v in values {
+        h.update(&v.to_le_bytes());
+    }
+    h.finalize()
+}
+
+fn scratch() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("luch-golden-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn luch(args: &[&str]) {
+    let o = Command::new(env!("CARGO_BIN_EXE_luch"))
+        .args(args)
+        .output()
+        .expect("run luch");
+    assert!(
+        o.status.success(),
+        "luch {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// The image and id CRCs of `scene` as this build renders it.
+fn render_crcs(dir: &Path, scene: &str) -> (u32, u32) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(scene);
+    let path = path.to_str().unwrap();
+    let exr = dir.join(format!("{scene}.exr"));
+    let npy = dir.join(format!("{scene}.npy"));
+    let size = ["--width", "96", "--height", "64"];
+    luch(
+        &[
+            &["render", path][..],
+            &size,
+            &["--spp", "4", "--seed", "7", "--threads", "2", "--quiet"],
+            &["--out", exr.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    luch(
+        &[
+            &["render", path][..],
+            &size,
+            &["--aov", "prim", "--quiet", "--out", npy.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    let (w, h, px) = luch::film::read_image(&exr).expect("image");
+    assert_eq!((w, h), (96, 64), "{scene}");
+    let ids = read_npy(&std::fs::read(&npy).unwrap())
+        .expect("ids")
+        .to_vec::<u32>()
+        .expect("u32 ids");
+    (crc_f32(px.iter().flatten().copied()), crc_u32(&ids))
+}
+
+#[test]
+fn shipped_scenes_render_the_images_they_rendered_before() {
+    let lanes = luch::kernels::simd::LANES;
+    let fma = cfg!(target_feature = "fma");
+    // Every scene file is listed: a new one must get its values here.
+    let mut files: Vec<String> = std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    files.sort();
+    let listed: Vec<&str> = GOLDEN.iter().map(|g| g.0).collect();
+    assert_eq!(files, listed, "scenes/*.toml and GOLDEN differ");
+    if !(lanes == 8 && fma) {
+        eprintln!(
+            "SKIPPED: the golden values are for 8-lane builds with FMA; this build has {lanes} \
+             lanes, FMA {fma} (build with --features lanes8 on an AVX-512 machine to check)"
+        );
+        return;
+    }
+    let dir = scratch();
+    let mut wrong = Vec::new();
+    for &(scene, img, ids) in GOLDEN {
+        let got = render_crcs(&dir, scene);
+        println!("{scene}: image {:#010X}, ids {:#010X}", got.0, got.1);
+        if got != (img, ids) {
+            wrong.push(format!(
+                "{scene}: image {:#010X} (want {img:#010X}), ids {:#010X} (want {ids:#010X})",
+                got.0, got.1
+            ));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(wrong.is_empty(), "changed images:\n{}", wrong.join("\n"));
+}
