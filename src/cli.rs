@@ -1,21 +1,25 @@
-//! The `luch` command line: a small hand-written parser (no dependency) and the dispatch to
+//! The `luch` command line: the clap (derive) definition of every subcommand, the conversion of
+//! clap's parsed values into the commands' option structs, and the dispatch to
 //! `crate::commands`.
 //!
-//! Each subcommand is one row of [`COMMANDS`]: its name, a one-line summary, its usage text and
-//! a parse function from its arguments to a [`Command`]. A new subcommand (`render`,
-//! `converge`) is a new row, a new `Command` variant and its parse function; the flag scanner
-//! ([`Args`]) and the error reporting are shared. Flags take their value as the next argument
-//! or after `=` (`--threads 2`, `--threads=2`).
+//! Each subcommand is one variant of [`Sub`] with an argument struct; a new subcommand is a new
+//! variant, a new [`Command`] variant and its conversion in [`parse`]. Flags take their value as
+//! the next argument or after `=` (`--threads 2`, `--threads=2`). clap's own error text is not
+//! printed: [`usage_error`] turns its error kind and context into luch's one-line
+//! [`UsageError`] (exit code 2, the message, then a usage hint), so every command shares the
+//! same wording, including clap's did-you-mean suggestions.
 
 use crate::commands::bench::BenchOptions;
 use crate::commands::converge::ConvergeOptions;
 use crate::commands::render::RenderOptions;
 use crate::commands::trace::TraceOptions;
+use crate::integrator::aov::Aov;
 use crate::wavefront::shade::SpawnOffset;
+use clap::error::{ContextKind, ContextValue, ErrorKind};
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use std::fmt;
 use std::io::Write;
 use std::path::PathBuf;
-use std::str::FromStr;
 
 /// A parsed command line.
 #[derive(Debug)]
@@ -48,10 +52,10 @@ impl UsageError {
 
     /// The line after the message: the usage and where to read more.
     pub fn hint(&self) -> String {
-        match self.command.and_then(find) {
-            Some(c) => format!(
-                "usage: {} (run 'luch {} --help' for details)",
-                c.usage, c.name
+        match self.command.and_then(usage_of) {
+            Some(usage) => format!(
+                "usage: {usage} (run 'luch {} --help' for details)",
+                self.command.unwrap_or_default()
             ),
             None => "usage: luch <command> [args] (run 'luch help' for the commands)".into(),
         }
@@ -67,132 +71,390 @@ impl fmt::Display for UsageError {
     }
 }
 
-/// One subcommand of `luch`.
-pub struct Subcommand {
-    pub name: &'static str,
-    pub summary: &'static str,
-    /// The synopsis line (`luch trace MESH --rays RAYS.npy ...`).
-    pub usage: &'static str,
-    /// The flag list shown by `--help`.
-    pub details: &'static str,
-    parse: fn(&mut Args) -> Result<Command, UsageError>,
+/// Every subcommand, in the order `luch help` lists them.
+pub const COMMANDS: &[&str] = &["render", "trace", "bench", "converge", "version", "help"];
+
+// The synopsis lines: clap would list every flag in its generated usage; these keep the
+// required ones first and the flags grouped as the docs write them.
+const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--width W --height H] [--max-depth D] \
+    [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] \
+    [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] [--offset scale-aware|error-bound]";
+const TRACE_USAGE: &str =
+    "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
+const BENCH_USAGE: &str = "luch bench MESH [--json] [--threads N] [--width W --height H] \
+    [--runs N] [--dump-rays DIR]";
+const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
+    [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
+    [--seed S]";
+
+/// The synopsis line of subcommand `name`.
+fn usage_of(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "render" => RENDER_USAGE,
+        "trace" => TRACE_USAGE,
+        "bench" => BENCH_USAGE,
+        "converge" => CONVERGE_USAGE,
+        "version" => "luch version",
+        "help" => "luch help [COMMAND]",
+        _ => return None,
+    })
 }
 
-/// Every subcommand, in the order `luch help` lists them.
-pub const COMMANDS: &[Subcommand] = &[
-    Subcommand {
-        name: "render",
-        summary: "render a scene with the wavefront path tracer, write PNG or EXR",
-        usage: "luch render SCENE [--spp N] [--width W --height H] [--max-depth D] [--seed S] \
-                [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] [--quiet] \
-                [--aov depth|prim --out FILE.exr|FILE.npy] [--offset scale-aware|error-bound]",
-        details:
-            "  SCENE                 a scene file (scenes/cornell.toml) or a built-in name (cornell)
-  --spp N               samples per pixel (default: the scene's)
-  --width W, --height H image size in pixels (default: the scene's)
-  --max-depth D         longest path in bounces (default: the scene's; unlimited for cornell)
-  --seed S              random seed (default 0); same seed, same image, any thread count
-  --threads N           worker threads (default: all cores)
-  --out FILE            output image, .png (sRGB 8-bit) or .exr (linear float) (default render.png)
-  --progressive SECONDS write the image so far every SECONDS seconds
-  --stats FILE.json     also write the stats table as JSON
-  --quiet               no progress bar and no stats table
-  --aov depth|prim      instead of rendering, write a primary-hit image: one camera ray per
-                        pixel centre (no jitter, lens centre) through the renderer's own camera
-                        and intersect stages; depth = distance to the first hit (+inf on a
-                        miss), prim = its primitive id (triangles in scene order, then analytic
-                        shapes). --out FILE.exr (float, the value in R, G and B; a missed prim
-                        is -1) or FILE.npy (H x W float32 depth or uint32 ids, miss 4294967295).
-                        Takes --width/--height/--threads/--quiet; not --spp, --max-depth,
-                        --seed, --progressive, --stats, --offset
-  --offset METHOD       how secondary rays leave a surface: scale-aware (default: Waechter
-                        & Binder's step from o + t*d) or error-bound (past a bound on the hit
-                        point's error, from barycentrics on triangles, reprojected on
-                        spheres; other analytic shapes step scale-aware; no self-hits, costs
-                        3-11 %); see docs/robustness.md",
-        parse: parse_render,
-    },
-    Subcommand {
-        name: "trace",
-        summary: "trace rays from a .npy file against a mesh, write hits to a .npz",
-        usage: "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]",
-        details: "  MESH              the mesh or scene to trace against
-  --rays RAYS.npy   float32 array (N, 8): ox oy oz dx dy dz tmin tmax
-  --out HITS.npz    where to write the hits (t, prim, u, v; or occluded)
-  --occluded        any-hit occlusion queries instead of closest hits
-  --threads N       worker threads (default: all cores)",
-        parse: parse_trace,
-    },
-    Subcommand {
-        name: "bench",
-        summary: "measure ray throughput (rays/s) on a mesh or scene",
-        usage: "luch bench MESH [--json] [--threads N] [--width W --height H] [--runs N] \
-                [--dump-rays DIR]",
-        details: "  MESH              the mesh or scene to benchmark
-  --json            print the results as JSON instead of a table
-  --threads N       worker threads (default: 1 and all cores)
-  --width W         image width in pixels (default 1024)
-  --height H        image height in pixels (default 1024)
-  --runs N          timed runs per figure; the median is reported (default 5)
-  --dump-rays DIR   also write the benchmark's rays as .npy files into DIR",
-        parse: parse_bench,
-    },
-    Subcommand {
-        name: "converge",
-        summary: "speed against error: render at increasing spp, compare with a reference",
-        usage: "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] [--time-budget SECONDS] \
-                [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] [--seed S]",
-        details: "  SCENE                 a scene file or a built-in name (cornell)
-  --reference REF       the reference image, linear float: .exr, or .pfm (float32, bottom row
-                        first); the scene's size (make one with luch render --spp N --out ref.exr)
-  --spp 1,2,4,...       sample counts to render, in order (default 1,2,4,...,64)
-  --time-budget SECONDS render 1, 2, 4, ... spp (or the --spp list) while the predicted total
-                        time stays within SECONDS
-  --csv FILE            append one row per point to FILE (the columns of benches/peers/*.py)
-  --plot FILE.png       write a log-log plot of RMSE and relMSE against wall time
-  --peer-csv FILE       also plot the rows of FILE (e.g. benches/peers/mitsuba.py --csv); repeatable
-  --threads N           worker threads (default: all cores)
-  --seed S              random seed (default 0)
-  Error metrics over all pixels and channels: RMSE, relMSE = mean((img-ref)^2/(ref^2+0.01)), MAE.",
-        parse: parse_converge,
-    },
-    Subcommand {
-        name: "version",
-        summary: "print the version and the SIMD build (ISA, lanes)",
-        usage: "luch version",
-        details: "",
-        parse: parse_version,
-    },
-    Subcommand {
-        name: "help",
-        summary: "show this overview, or a command's flags: luch help COMMAND",
-        usage: "luch help [COMMAND]",
-        details: "",
-        parse: parse_help,
-    },
-];
+const SUB_TEMPLATE: &str = "usage: {usage}\n\n{about}\n\n{all-args}{after-help}\n";
 
-fn find(name: &str) -> Option<&'static Subcommand> {
-    COMMANDS.iter().find(|c| c.name == name)
+/// The command line as clap sees it.
+#[derive(Parser, Debug)]
+#[command(
+    name = "luch",
+    version,
+    about = "a data-oriented SIMD wavefront ray tracer",
+    override_usage = "luch <command> [args]",
+    // luch's own `help` and `version` subcommands and `-V` print what luch wants (the SIMD
+    // build in the version line), so clap's built-in ones are off.
+    disable_help_subcommand = true,
+    disable_version_flag = true,
+    help_template = "{name} {version}: {about}\n\nusage: {usage}\n\ncommands:\n{subcommands}\n\n\
+                     options:\n{options}\n\nrun 'luch <command> --help' for a command's flags\n"
+)]
+struct Cli {
+    /// print the version and the SIMD build (ISA, lanes)
+    #[arg(short = 'V', long)]
+    version: bool,
+    #[command(subcommand)]
+    command: Option<Sub>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Sub {
+    /// render a scene with the wavefront path tracer, write PNG or EXR
+    #[command(override_usage = RENDER_USAGE, help_template = SUB_TEMPLATE)]
+    Render(RenderArgs),
+    /// trace rays from a .npy file against a mesh, write hits to a .npz
+    #[command(override_usage = TRACE_USAGE, help_template = SUB_TEMPLATE)]
+    Trace(TraceArgs),
+    /// measure ray throughput (rays/s) on a mesh or scene
+    #[command(override_usage = BENCH_USAGE, help_template = SUB_TEMPLATE)]
+    Bench(BenchArgs),
+    /// speed against error: render at increasing spp, compare with a reference
+    #[command(
+        override_usage = CONVERGE_USAGE,
+        help_template = SUB_TEMPLATE,
+        after_help = "Error metrics over all pixels and channels: RMSE, \
+                      relMSE = mean((img-ref)^2/(ref^2+0.01)), MAE."
+    )]
+    Converge(ConvergeArgs),
+    /// print the version and the SIMD build (ISA, lanes)
+    #[command(override_usage = "luch version", help_template = SUB_TEMPLATE)]
+    Version,
+    /// show this overview, or a command's flags: luch help COMMAND
+    #[command(override_usage = "luch help [COMMAND]", help_template = SUB_TEMPLATE)]
+    Help(HelpArgs),
+}
+
+/// `--aov` on the command line (mapped to [`Aov`]).
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum AovArg {
+    Depth,
+    Prim,
+}
+
+impl From<AovArg> for Aov {
+    fn from(a: AovArg) -> Self {
+        match a {
+            AovArg::Depth => Aov::Depth,
+            AovArg::Prim => Aov::Prim,
+        }
+    }
+}
+
+/// `--offset` on the command line (mapped to [`SpawnOffset`]).
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum OffsetArg {
+    ScaleAware,
+    ErrorBound,
+}
+
+impl From<OffsetArg> for SpawnOffset {
+    fn from(a: OffsetArg) -> Self {
+        match a {
+            OffsetArg::ScaleAware => SpawnOffset::ScaleAware,
+            OffsetArg::ErrorBound => SpawnOffset::ErrorBound,
+        }
+    }
+}
+
+// Every value-taking flag accepts values that start with '-' (`--threads -3` is a bad number,
+// not an unknown flag `-3`); the parsers below refuse `--...`, so a forgotten value followed
+// by the next flag is reported as such. Positionals are `Option` (and extra ones collected)
+// so that a missing or repeated one gets luch's message, not clap's.
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+struct RenderArgs {
+    /// a scene file (scenes/cornell.toml) or a built-in name (cornell)
+    #[arg(value_name = "SCENE")]
+    scene: Option<String>,
+    #[arg(hide = true)]
+    extra: Vec<String>,
+    /// samples per pixel (default: the scene's)
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = positive_u32)]
+    spp: Option<u32>,
+    /// image width in pixels (default: the scene's)
+    #[arg(long, value_name = "W", allow_hyphen_values = true, value_parser = positive_u32)]
+    width: Option<u32>,
+    /// image height in pixels (default: the scene's)
+    #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = positive_u32)]
+    height: Option<u32>,
+    /// longest path in bounces (default: the scene's; unlimited for cornell)
+    #[arg(long, value_name = "D", allow_hyphen_values = true, value_parser = positive_u32)]
+    max_depth: Option<u32>,
+    /// random seed (default 0); same seed, same image, any thread count
+    #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = natural_u64)]
+    seed: Option<u64>,
+    /// worker threads (default: all cores)
+    #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
+          value_parser = positive_usize)]
+    threads: Option<usize>,
+    /// output image, .png (sRGB 8-bit) or .exr (linear float) (default render.png)
+    #[arg(short, long, value_name = "FILE", allow_hyphen_values = true, value_parser = path)]
+    out: Option<PathBuf>,
+    /// write the image so far every SECONDS seconds
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true, value_parser = seconds)]
+    progressive: Option<f64>,
+    /// also write the stats table as JSON
+    #[arg(long, value_name = "FILE.json", allow_hyphen_values = true, value_parser = path)]
+    stats: Option<PathBuf>,
+    /// no progress bar and no stats table
+    #[arg(short, long)]
+    quiet: bool,
+    #[arg(
+        long,
+        value_name = "depth|prim",
+        allow_hyphen_values = true,
+        hide_possible_values = true,
+        help = "instead of rendering, write a primary-hit image: one camera ray per\n\
+                pixel centre (no jitter, lens centre) through the renderer's own camera\n\
+                and intersect stages; depth = distance to the first hit (+inf on a\n\
+                miss), prim = its primitive id (triangles in scene order, then analytic\n\
+                shapes). --out FILE.exr (float, the value in R, G and B; a missed prim\n\
+                is -1) or FILE.npy (H x W float32 depth or uint32 ids, miss 4294967295).\n\
+                Takes --width/--height/--threads/--quiet; not --spp, --max-depth,\n\
+                --seed, --progressive, --stats, --offset"
+    )]
+    aov: Option<AovArg>,
+    #[arg(
+        long,
+        value_name = "METHOD",
+        allow_hyphen_values = true,
+        hide_possible_values = true,
+        help = "how secondary rays leave a surface: scale-aware (default: Waechter\n\
+                & Binder's step from o + t*d) or error-bound (past a bound on the hit\n\
+                point's error, from barycentrics on triangles, reprojected on\n\
+                spheres; other analytic shapes step scale-aware; no self-hits, costs\n\
+                3-11 %); see docs/robustness.md"
+    )]
+    offset: Option<OffsetArg>,
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+struct TraceArgs {
+    /// the mesh or scene to trace against
+    #[arg(value_name = "MESH")]
+    mesh: Option<String>,
+    #[arg(hide = true)]
+    extra: Vec<String>,
+    /// float32 array (N, 8): ox oy oz dx dy dz tmin tmax
+    #[arg(long, value_name = "RAYS.npy", allow_hyphen_values = true, value_parser = path)]
+    rays: Option<PathBuf>,
+    /// where to write the hits (t, prim, u, v; or occluded)
+    #[arg(short, long, value_name = "HITS.npz", allow_hyphen_values = true, value_parser = path)]
+    out: Option<PathBuf>,
+    /// any-hit occlusion queries instead of closest hits
+    #[arg(long)]
+    occluded: bool,
+    /// worker threads (default: all cores)
+    #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
+          value_parser = positive_usize)]
+    threads: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+struct BenchArgs {
+    /// the mesh or scene to benchmark
+    #[arg(value_name = "MESH")]
+    mesh: Option<String>,
+    #[arg(hide = true)]
+    extra: Vec<String>,
+    /// print the results as JSON instead of a table
+    #[arg(long)]
+    json: bool,
+    /// worker threads (default: 1 and all cores)
+    #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
+          value_parser = positive_usize)]
+    threads: Option<usize>,
+    /// image width in pixels
+    #[arg(long, value_name = "W", default_value_t = 1024, allow_hyphen_values = true,
+          value_parser = positive_u32)]
+    width: u32,
+    /// image height in pixels
+    #[arg(long, value_name = "H", default_value_t = 1024, allow_hyphen_values = true,
+          value_parser = positive_u32)]
+    height: u32,
+    /// timed runs per figure; the median is reported
+    #[arg(long, value_name = "N", default_value_t = 5, allow_hyphen_values = true,
+          value_parser = positive_usize)]
+    runs: usize,
+    /// also write the benchmark's rays as .npy files into DIR
+    #[arg(long, value_name = "DIR", allow_hyphen_values = true, value_parser = path)]
+    dump_rays: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+struct ConvergeArgs {
+    /// a scene file or a built-in name (cornell)
+    #[arg(value_name = "SCENE")]
+    scene: Option<String>,
+    #[arg(hide = true)]
+    extra: Vec<String>,
+    #[arg(
+        long,
+        value_name = "REF",
+        allow_hyphen_values = true,
+        value_parser = path,
+        help = "the reference image, linear float: .exr, or .pfm (float32, bottom row\n\
+                first); the scene's size (make one with luch render --spp N --out ref.exr)"
+    )]
+    reference: Option<PathBuf>,
+    /// sample counts to render, in order (default 1,2,4,...,64)
+    #[arg(long, value_name = "1,2,4,...", allow_hyphen_values = true, value_parser = spp_list)]
+    spp: Option<SppList>,
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        allow_hyphen_values = true,
+        value_parser = seconds,
+        help = "render 1, 2, 4, ... spp (or the --spp list) while the predicted total\n\
+                time stays within SECONDS"
+    )]
+    time_budget: Option<f64>,
+    /// append one row per point to FILE (the columns of benches/peers/*.py)
+    #[arg(long, value_name = "FILE", allow_hyphen_values = true, value_parser = path)]
+    csv: Option<PathBuf>,
+    /// write a log-log plot of RMSE and relMSE against wall time
+    #[arg(long, value_name = "FILE.png", allow_hyphen_values = true, value_parser = path)]
+    plot: Option<PathBuf>,
+    /// also plot the rows of FILE (e.g. benches/peers/mitsuba.py --csv); repeatable
+    #[arg(long, value_name = "FILE", allow_hyphen_values = true, value_parser = path)]
+    peer_csv: Vec<PathBuf>,
+    /// worker threads (default: all cores)
+    #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
+          value_parser = positive_usize)]
+    threads: Option<usize>,
+    /// random seed (default 0)
+    #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = natural_u64)]
+    seed: Option<u64>,
+}
+
+#[derive(Args, Debug)]
+struct HelpArgs {
+    /// the command whose flags to show
+    #[arg(value_name = "COMMAND")]
+    command: Option<String>,
+}
+
+/// `--spp 1,2,4` of converge. A newtype because clap reads a bare `Vec<u32>` field as a
+/// repeated flag.
+#[derive(Clone, Debug)]
+struct SppList(Vec<u32>);
+
+// The value parsers only decide; the message ("--flag expects WHAT, got ...") is built in
+// `usage_error` from `expects`, so a value clap itself refuses reads the same.
+
+/// A value that is really the next flag (`--rays --out h.npz`).
+fn not_a_flag(v: &str) -> Result<&str, String> {
+    if v.starts_with("--") {
+        Err("a flag".into())
+    } else {
+        Ok(v)
+    }
+}
+
+fn positive<T: std::str::FromStr + PartialOrd + From<u8>>(v: &str) -> Result<T, String> {
+    match not_a_flag(v)?.parse::<T>() {
+        Ok(n) if n >= T::from(1) => Ok(n),
+        _ => Err("not a positive integer".into()),
+    }
+}
+
+fn positive_u32(v: &str) -> Result<u32, String> {
+    positive(v)
+}
+
+fn positive_usize(v: &str) -> Result<usize, String> {
+    positive(v)
+}
+
+fn natural_u64(v: &str) -> Result<u64, String> {
+    not_a_flag(v)?
+        .parse()
+        .map_err(|_| "not a non-negative integer".into())
+}
+
+fn seconds(v: &str) -> Result<f64, String> {
+    match not_a_flag(v)?.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err("not a positive number".into()),
+    }
+}
+
+fn path(v: &str) -> Result<PathBuf, String> {
+    match not_a_flag(v)? {
+        "" => Err("empty".into()),
+        p => Ok(PathBuf::from(p)),
+    }
+}
+
+fn spp_list(v: &str) -> Result<SppList, String> {
+    crate::commands::converge::parse_spp_list(not_a_flag(v)?)
+        .map(SppList)
+        .ok_or_else(|| "not a list of positive integers".into())
+}
+
+/// What flag `flag` of subcommand `sub` expects, as the error messages say it.
+fn expects(sub: &str, flag: &str) -> &'static str {
+    match (sub, flag) {
+        (_, "--spp") if sub == "converge" => "a list of positive integers (1,2,4)",
+        (_, "--spp" | "--width" | "--height" | "--max-depth" | "--threads" | "--runs") => {
+            "a positive integer"
+        }
+        (_, "--seed") => "a non-negative integer",
+        (_, "--progressive" | "--time-budget") => "a positive number of seconds",
+        ("render", "--out") => "an output image (.png or .exr)",
+        ("trace", "--out") => "an output file (HITS.npz)",
+        (_, "--stats") => "a JSON file (FILE.json)",
+        (_, "--aov") => "'depth' or 'prim'",
+        (_, "--offset") => "scale-aware or error-bound",
+        (_, "--rays") => "a ray file (RAYS.npy)",
+        (_, "--dump-rays") => "a directory (DIR)",
+        (_, "--reference") => "a reference image (.exr or .pfm)",
+        (_, "--csv" | "--peer-csv") => "a CSV file",
+        (_, "--plot") => "a PNG file (FILE.png)",
+        _ => "a value",
+    }
 }
 
 /// The overview (`luch help`) or one command's help (`luch help trace`).
 pub fn help_text(command: Option<&str>) -> String {
-    match command.and_then(find) {
-        Some(c) if c.details.is_empty() => format!("usage: {}\n\n{}\n", c.usage, c.summary),
-        Some(c) => format!("usage: {}\n\n{}\n\n{}\n", c.usage, c.summary, c.details),
-        None => {
-            let mut s = format!(
-                "luch {}: a data-oriented SIMD wavefront ray tracer\n\n\
-                 usage: luch <command> [args]\n\ncommands:\n",
-                env!("CARGO_PKG_VERSION")
-            );
-            for c in COMMANDS {
-                s += &format!("  {:<9} {}\n", c.name, c.summary);
-            }
-            s += "\nrun 'luch <command> --help' for a command's flags\n";
-            s
-        }
+    let Some(name) = command.filter(|n| COMMANDS.contains(n)) else {
+        return Cli::command().render_help().to_string();
+    };
+    // clap renders a subcommand's help with its parent's context only while parsing it.
+    match Cli::command().try_get_matches_from(["luch", name, "--help"]) {
+        Err(e) if e.kind() == ErrorKind::DisplayHelp => e.render().to_string(),
+        _ => unreachable!("'luch {name} --help' displays help"),
     }
 }
 
@@ -213,33 +475,198 @@ pub fn collect_args(
         .collect()
 }
 
+/// The subcommand `args` start with, if they start with one.
+fn subcommand_of(args: &[String]) -> Option<&'static str> {
+    let first = args.first()?;
+    COMMANDS.iter().copied().find(|c| *c == first.as_str())
+}
+
 /// Parse the arguments after the program name.
 pub fn parse(args: &[String]) -> Result<Command, UsageError> {
-    let Some(first) = args.first() else {
-        return Err(UsageError::new(None, "missing command"));
-    };
-    let sub = match first.as_str() {
-        "-h" | "--help" => return Ok(Command::Help(None)),
-        "-V" | "--version" => return Ok(Command::Version),
-        name => find(name).ok_or_else(|| {
-            let msg = if name.starts_with('-') {
-                format!("unknown option '{name}' (expected a command first)")
-            } else {
-                format!("unknown command '{name}'")
-            };
-            UsageError::new(None, msg)
-        })?,
-    };
-    let mut a = Args {
-        command: sub.name,
-        items: &args[1..],
-        pos: 0,
-    };
-    // `--help` anywhere after the command wins, so `luch trace --rays --help` still helps.
-    if sub.name != "help" && a.items.iter().any(|s| s == "--help" || s == "-h") {
-        return Ok(Command::Help(Some(sub.name)));
+    let sub = subcommand_of(args);
+    // `--help` anywhere after the command wins, so `luch trace --rays --help` still helps
+    // (clap would take `--help` as the value of `--rays`).
+    if let Some(name) = sub.filter(|&n| n != "help") {
+        if args[1..].iter().any(|s| s == "--help" || s == "-h") {
+            return Ok(Command::Help(Some(name)));
+        }
     }
-    (sub.parse)(&mut a)
+    let matches = Cli::command()
+        .try_get_matches_from(std::iter::once("luch").chain(args.iter().map(String::as_str)));
+    let cli = match matches.and_then(|m| Cli::from_arg_matches(&m)) {
+        Ok(cli) => cli,
+        Err(e) if e.kind() == ErrorKind::DisplayHelp => return Ok(Command::Help(sub)),
+        Err(e) => return Err(usage_error(&e, sub, args)),
+    };
+    let err = |message: String| UsageError::new(sub, message);
+    let single = |what: &str, first: Option<String>, extra: &[String]| match (first, extra) {
+        (Some(first), [v, ..]) => Err(err(format!(
+            "unexpected argument '{v}' ({what} is already '{first}')"
+        ))),
+        (Some(first), []) => Ok(first),
+        (None, _) => Err(err(format!("missing {}", describe(what)))),
+    };
+    let cmd = match cli.command {
+        _ if cli.version => Command::Version,
+        None => return Err(err("missing command".into())),
+        Some(Sub::Version) => Command::Version,
+        Some(Sub::Help(h)) => match h.command {
+            None => Command::Help(None),
+            Some(name) => match COMMANDS.iter().find(|c| **c == name) {
+                Some(c) => Command::Help(Some(*c)),
+                None => return Err(err(format!("unknown command '{name}'"))),
+            },
+        },
+        Some(Sub::Render(a)) => {
+            if a.aov.is_some() {
+                // One ray per pixel centre: sampling and path flags would be silently
+                // meaningless.
+                let unused = [
+                    ("--spp", a.spp.is_some()),
+                    ("--max-depth", a.max_depth.is_some()),
+                    ("--seed", a.seed.is_some()),
+                    ("--progressive", a.progressive.is_some()),
+                    ("--stats", a.stats.is_some()),
+                    ("--offset", a.offset.is_some()),
+                ];
+                if let Some((f, _)) = unused.iter().find(|x| x.1) {
+                    return Err(err(format!(
+                        "{f} does not apply to --aov (one ray per pixel centre)"
+                    )));
+                }
+                if a.out.is_none() {
+                    return Err(err("--aov needs --out FILE.exr or FILE.npy".into()));
+                }
+            }
+            Command::Render(RenderOptions {
+                scene: single("SCENE", a.scene, &a.extra)?,
+                spp: a.spp,
+                width: a.width,
+                height: a.height,
+                max_depth: a.max_depth,
+                seed: a.seed.unwrap_or(0),
+                threads: a.threads,
+                out: a.out.unwrap_or_else(|| PathBuf::from("render.png")),
+                progressive: a.progressive,
+                stats: a.stats,
+                quiet: a.quiet,
+                aov: a.aov.map(Aov::from),
+                offset: a.offset.map(SpawnOffset::from).unwrap_or_default(),
+            })
+        }
+        Some(Sub::Trace(a)) => Command::Trace(TraceOptions {
+            mesh: single("MESH", a.mesh, &a.extra)?,
+            rays: a
+                .rays
+                .ok_or_else(|| err("missing --rays RAYS.npy".into()))?,
+            out: a.out.ok_or_else(|| err("missing --out HITS.npz".into()))?,
+            occluded: a.occluded,
+            threads: a.threads,
+        }),
+        Some(Sub::Bench(a)) => Command::Bench(BenchOptions {
+            mesh: single("MESH", a.mesh, &a.extra)?,
+            json: a.json,
+            threads: a.threads,
+            width: a.width,
+            height: a.height,
+            runs: a.runs,
+            dump_rays: a.dump_rays,
+        }),
+        Some(Sub::Converge(a)) => Command::Converge(ConvergeOptions {
+            scene: single("SCENE", a.scene, &a.extra)?,
+            reference: a
+                .reference
+                .ok_or_else(|| err("missing --reference REF.exr".into()))?,
+            spp: a.spp.map(|l| l.0),
+            time_budget: a.time_budget,
+            csv: a.csv,
+            plot: a.plot,
+            peer_csv: a.peer_csv,
+            threads: a.threads,
+            seed: a.seed.unwrap_or(0),
+        }),
+    };
+    Ok(cmd)
+}
+
+/// A positional's name with what it is, for "missing ..." messages.
+fn describe(what: &str) -> &'static str {
+    match what {
+        "MESH" => "MESH (the mesh or scene file)",
+        _ => "SCENE (a scene file or built-in name)",
+    }
+}
+
+/// clap's refusal of the command line `args` as luch's one-line [`UsageError`]; `sub` is the
+/// subcommand the arguments start with.
+fn usage_error(e: &clap::Error, sub: Option<&'static str>, args: &[String]) -> UsageError {
+    let context = |kind| match e.get(kind) {
+        Some(ContextValue::String(s)) => Some(s.clone()),
+        Some(ContextValue::Strings(v)) => v.first().cloned(),
+        _ => None,
+    };
+    // clap names an argument as `--rays <RAYS.npy>`: keep the flag.
+    let flag = context(ContextKind::InvalidArg)
+        .map(|a| a.split([' ', '=']).next().unwrap_or_default().to_string())
+        .unwrap_or_default();
+    let did_you_mean = |kind| {
+        context(kind)
+            .map(|s| format!(" (did you mean '{s}'?)"))
+            .unwrap_or_default()
+    };
+    let message = match e.kind() {
+        ErrorKind::InvalidSubcommand => format!(
+            "unknown command '{}'{}",
+            context(ContextKind::InvalidSubcommand).unwrap_or_default(),
+            did_you_mean(ContextKind::SuggestedSubcommand)
+        ),
+        ErrorKind::UnknownArgument if sub.is_none() && flag.starts_with('-') => {
+            format!("unknown option '{flag}' (expected a command first)")
+        }
+        ErrorKind::UnknownArgument if flag.starts_with('-') => format!(
+            "unknown flag '{flag}'{}",
+            did_you_mean(ContextKind::SuggestedArg)
+        ),
+        ErrorKind::UnknownArgument => format!("unexpected argument '{flag}'"),
+        ErrorKind::InvalidValue | ErrorKind::ValueValidation => {
+            let what = expects(sub.unwrap_or_default(), &flag);
+            let given = |a: &String| a == &flag || a.starts_with(&format!("{flag}="));
+            let flag = if flag == "--threads" && !args.iter().any(given) {
+                // The value came from the environment.
+                format!("LUCH_THREADS (the default of {flag})")
+            } else {
+                flag.clone()
+            };
+            let inline_empty = args.iter().any(|a| *a == format!("{flag}="));
+            match context(ContextKind::InvalidValue) {
+                // clap's "no value" (the flag came last), unless it was `--flag=`.
+                Some(v) if v.is_empty() && e.kind() == ErrorKind::InvalidValue && !inline_empty => {
+                    format!("{flag} expects {what}, got nothing")
+                }
+                Some(v) if v.starts_with("--") => {
+                    format!("{flag} expects {what}, got the flag '{v}'")
+                }
+                Some(v) => format!("{flag} expects {what}, got '{v}'"),
+                None => format!("{flag} expects {what}, got nothing"),
+            }
+        }
+        ErrorKind::TooManyValues => format!(
+            "{flag} takes no value, got '{}'",
+            context(ContextKind::InvalidValue).unwrap_or_default()
+        ),
+        ErrorKind::ArgumentConflict
+            if context(ContextKind::PriorArg) == context(ContextKind::InvalidArg) =>
+        {
+            format!("{flag} given twice")
+        }
+        // Not expected from luch's definition; clap's own first line, without its prefix.
+        _ => {
+            let text = e.render().to_string();
+            let line = text.lines().next().unwrap_or_default();
+            line.strip_prefix("error: ").unwrap_or(line).to_string()
+        }
+    };
+    UsageError::new(sub, message)
 }
 
 /// Run a parsed command. Output that cannot be written (a closed pipe) is ignored.
@@ -265,407 +692,11 @@ pub fn run(cmd: Command) -> crate::Result<()> {
     }
 }
 
-/// One argument as the scanner sees it.
-enum Arg<'a> {
-    /// `--name` with its `=value` part, if any.
-    Flag(&'a str, Option<&'a str>),
-    Positional(&'a str),
-}
-
-/// A cursor over one subcommand's arguments.
-pub struct Args<'a> {
-    command: &'static str,
-    items: &'a [String],
-    pos: usize,
-}
-
-impl<'a> Args<'a> {
-    fn err(&self, message: impl Into<String>) -> UsageError {
-        UsageError::new(Some(self.command), message)
-    }
-
-    fn next(&mut self) -> Option<Arg<'a>> {
-        let s = self.items.get(self.pos)?.as_str();
-        self.pos += 1;
-        Some(match s.strip_prefix("--") {
-            Some(body) if !body.is_empty() => match body.split_once('=') {
-                Some((name, v)) => Arg::Flag(&s[..2 + name.len()], Some(v)),
-                None => Arg::Flag(s, None),
-            },
-            _ if s.len() > 1 && s.starts_with('-') && !is_number(s) => Arg::Flag(s, None),
-            _ => Arg::Positional(s),
-        })
-    }
-
-    /// The value of `flag`: its `=value`, else the next argument unless that is a flag.
-    fn value(
-        &mut self,
-        flag: &str,
-        inline: Option<&'a str>,
-        what: &str,
-    ) -> Result<&'a str, UsageError> {
-        if let Some(v) = inline {
-            return Ok(v);
-        }
-        match self.items.get(self.pos) {
-            Some(v) if !v.starts_with("--") => {
-                self.pos += 1;
-                Ok(v)
-            }
-            Some(v) => Err(self.err(format!("{flag} expects {what}, got the flag '{v}'"))),
-            None => Err(self.err(format!("{flag} expects {what}, got nothing"))),
-        }
-    }
-
-    /// A positive integer value of `flag`.
-    fn positive<T: FromStr + PartialOrd + From<u8>>(
-        &mut self,
-        flag: &str,
-        inline: Option<&'a str>,
-    ) -> Result<T, UsageError> {
-        const WHAT: &str = "a positive integer";
-        let v = self.value(flag, inline, WHAT)?;
-        match v.parse::<T>() {
-            Ok(n) if n >= T::from(1) => Ok(n),
-            _ => Err(self.err(format!("{flag} expects {WHAT}, got '{v}'"))),
-        }
-    }
-
-    /// A non-negative integer value of `flag`.
-    fn natural<T: FromStr>(
-        &mut self,
-        flag: &str,
-        inline: Option<&'a str>,
-    ) -> Result<T, UsageError> {
-        const WHAT: &str = "a non-negative integer";
-        let v = self.value(flag, inline, WHAT)?;
-        v.parse::<T>()
-            .map_err(|_| self.err(format!("{flag} expects {WHAT}, got '{v}'")))
-    }
-
-    /// A positive, finite number of seconds.
-    fn seconds(&mut self, flag: &str, inline: Option<&'a str>) -> Result<f64, UsageError> {
-        const WHAT: &str = "a positive number of seconds";
-        let v = self.value(flag, inline, WHAT)?;
-        match v.parse::<f64>() {
-            Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
-            _ => Err(self.err(format!("{flag} expects {WHAT}, got '{v}'"))),
-        }
-    }
-
-    /// A path value of `flag`.
-    fn path(
-        &mut self,
-        flag: &str,
-        inline: Option<&'a str>,
-        what: &str,
-    ) -> Result<PathBuf, UsageError> {
-        let v = self.value(flag, inline, what)?;
-        if v.is_empty() {
-            return Err(self.err(format!("{flag} expects {what}, got ''")));
-        }
-        Ok(PathBuf::from(v))
-    }
-
-    fn unknown(&self, flag: &str) -> UsageError {
-        self.err(format!("unknown flag '{flag}'"))
-    }
-
-    fn no_value(&self, flag: &str, inline: Option<&str>) -> Result<(), UsageError> {
-        match inline {
-            Some(v) => Err(self.err(format!("{flag} takes no value, got '{v}'"))),
-            None => Ok(()),
-        }
-    }
-}
-
-/// `-1`, `-0.5`: values that start with '-' but are not flags.
-fn is_number(s: &str) -> bool {
-    s.parse::<f64>().is_ok()
-}
-
-/// Store `v` into `slot`, refusing a flag given twice.
-fn once<T>(a: &Args, slot: &mut Option<T>, flag: &str, v: T) -> Result<(), UsageError> {
-    if slot.is_some() {
-        return Err(a.err(format!("{flag} given twice")));
-    }
-    *slot = Some(v);
-    Ok(())
-}
-
-/// Store the single positional argument `what`.
-fn positional(a: &Args, slot: &mut Option<String>, what: &str, v: &str) -> Result<(), UsageError> {
-    match slot {
-        Some(first) => Err(a.err(format!(
-            "unexpected argument '{v}' ({what} is already '{first}')"
-        ))),
-        None => {
-            *slot = Some(v.to_string());
-            Ok(())
-        }
-    }
-}
-
-const MESH: &str = "MESH (the mesh or scene file)";
-
-fn parse_render(a: &mut Args) -> Result<Command, UsageError> {
-    let (mut scene, mut spp, mut width, mut height, mut depth) = (None, None, None, None, None);
-    let (mut seed, mut threads, mut out, mut progressive, mut stats) =
-        (None, None, None, None, None);
-    let mut quiet = false;
-    let mut offset = None;
-    let mut aov = None;
-    while let Some(arg) = a.next() {
-        match arg {
-            Arg::Positional(v) => positional(a, &mut scene, "SCENE", v)?,
-            Arg::Flag(f @ "--aov", i) => {
-                const WHAT: &str = "'depth' or 'prim'";
-                let v = a.value(f, i, WHAT)?;
-                let x = crate::integrator::aov::Aov::parse(v)
-                    .ok_or_else(|| a.err(format!("{f} expects {WHAT}, got '{v}'")))?;
-                once(a, &mut aov, f, x)?
-            }
-            Arg::Flag(f @ "--offset", i) => {
-                const WHAT: &str = "scale-aware or error-bound";
-                let v = a.value(f, i, WHAT)?;
-                let m = SpawnOffset::parse(v)
-                    .ok_or_else(|| a.err(format!("{f} expects {WHAT}, got '{v}'")))?;
-                once(a, &mut offset, f, m)?
-            }
-            Arg::Flag(f @ "--spp", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut spp, f, v)?
-            }
-            Arg::Flag(f @ "--width", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut width, f, v)?
-            }
-            Arg::Flag(f @ "--height", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut height, f, v)?
-            }
-            Arg::Flag(f @ "--max-depth", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut depth, f, v)?
-            }
-            Arg::Flag(f @ "--seed", i) => {
-                let v = a.natural(f, i)?;
-                once(a, &mut seed, f, v)?
-            }
-            Arg::Flag(f @ "--threads", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut threads, f, v)?
-            }
-            Arg::Flag(f @ "--out", i) => {
-                let v = a.path(f, i, "an output image (.png or .exr)")?;
-                once(a, &mut out, f, v)?
-            }
-            Arg::Flag(f @ "--progressive", i) => {
-                let v = a.seconds(f, i)?;
-                once(a, &mut progressive, f, v)?
-            }
-            Arg::Flag(f @ "--stats", i) => {
-                let v = a.path(f, i, "a JSON file (FILE.json)")?;
-                once(a, &mut stats, f, v)?
-            }
-            Arg::Flag(f @ "--quiet", i) => {
-                a.no_value(f, i)?;
-                quiet = true;
-            }
-            Arg::Flag(f, _) => return Err(a.unknown(f)),
-        }
-    }
-    if aov.is_some() {
-        // One ray per pixel centre: sampling and path flags would be silently meaningless.
-        let unused = [
-            ("--spp", spp.is_some()),
-            ("--max-depth", depth.is_some()),
-            ("--seed", seed.is_some()),
-            ("--progressive", progressive.is_some()),
-            ("--stats", stats.is_some()),
-            ("--offset", offset.is_some()),
-        ];
-        if let Some((f, _)) = unused.iter().find(|x| x.1) {
-            return Err(a.err(format!(
-                "{f} does not apply to --aov (one ray per pixel centre)"
-            )));
-        }
-        if out.is_none() {
-            return Err(a.err("--aov needs --out FILE.exr or FILE.npy"));
-        }
-    }
-    Ok(Command::Render(RenderOptions {
-        scene: scene.ok_or_else(|| a.err("missing SCENE (a scene file or built-in name)"))?,
-        spp,
-        width,
-        height,
-        max_depth: depth,
-        seed: seed.unwrap_or(0),
-        threads,
-        out: out.unwrap_or_else(|| PathBuf::from("render.png")),
-        progressive,
-        stats,
-        quiet,
-        aov,
-        offset: offset.unwrap_or_default(),
-    }))
-}
-
-fn parse_trace(a: &mut Args) -> Result<Command, UsageError> {
-    let (mut mesh, mut rays, mut out, mut threads) = (None, None, None, None);
-    let mut occluded = false;
-    while let Some(arg) = a.next() {
-        match arg {
-            Arg::Positional(v) => positional(a, &mut mesh, "MESH", v)?,
-            Arg::Flag(f @ "--rays", i) => {
-                let v = a.path(f, i, "a ray file (RAYS.npy)")?;
-                once(a, &mut rays, f, v)?
-            }
-            Arg::Flag(f @ "--out", i) => {
-                let v = a.path(f, i, "an output file (HITS.npz)")?;
-                once(a, &mut out, f, v)?
-            }
-            Arg::Flag(f @ "--threads", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut threads, f, v)?
-            }
-            Arg::Flag(f @ "--occluded", i) => {
-                a.no_value(f, i)?;
-                occluded = true;
-            }
-            Arg::Flag(f, _) => return Err(a.unknown(f)),
-        }
-    }
-    Ok(Command::Trace(TraceOptions {
-        mesh: mesh.ok_or_else(|| a.err(format!("missing {MESH}")))?,
-        rays: rays.ok_or_else(|| a.err("missing --rays RAYS.npy"))?,
-        out: out.ok_or_else(|| a.err("missing --out HITS.npz"))?,
-        occluded,
-        threads,
-    }))
-}
-
-fn parse_bench(a: &mut Args) -> Result<Command, UsageError> {
-    let (mut mesh, mut threads, mut width, mut height, mut runs, mut dump) =
-        (None, None, None, None, None, None);
-    let mut json = false;
-    while let Some(arg) = a.next() {
-        match arg {
-            Arg::Positional(v) => positional(a, &mut mesh, "MESH", v)?,
-            Arg::Flag(f @ "--json", i) => {
-                a.no_value(f, i)?;
-                json = true;
-            }
-            Arg::Flag(f @ "--threads", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut threads, f, v)?
-            }
-            Arg::Flag(f @ "--width", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut width, f, v)?
-            }
-            Arg::Flag(f @ "--height", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut height, f, v)?
-            }
-            Arg::Flag(f @ "--runs", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut runs, f, v)?
-            }
-            Arg::Flag(f @ "--dump-rays", i) => {
-                let v = a.path(f, i, "a directory (DIR)")?;
-                once(a, &mut dump, f, v)?
-            }
-            Arg::Flag(f, _) => return Err(a.unknown(f)),
-        }
-    }
-    Ok(Command::Bench(BenchOptions {
-        mesh: mesh.ok_or_else(|| a.err(format!("missing {MESH}")))?,
-        json,
-        threads,
-        width: width.unwrap_or(1024),
-        height: height.unwrap_or(1024),
-        runs: runs.unwrap_or(5),
-        dump_rays: dump,
-    }))
-}
-
-fn parse_converge(a: &mut Args) -> Result<Command, UsageError> {
-    let (mut scene, mut reference, mut spp, mut budget, mut csv, mut plot) =
-        (None, None, None, None, None, None);
-    let (mut threads, mut seed) = (None, None);
-    let mut peer_csv = Vec::new();
-    while let Some(arg) = a.next() {
-        match arg {
-            Arg::Positional(v) => positional(a, &mut scene, "SCENE", v)?,
-            Arg::Flag(f @ "--reference", i) => {
-                let v = a.path(f, i, "a reference image (.exr or .pfm)")?;
-                once(a, &mut reference, f, v)?
-            }
-            Arg::Flag(f @ "--spp", i) => {
-                const WHAT: &str = "a list of positive integers (1,2,4)";
-                let v = a.value(f, i, WHAT)?;
-                let list = crate::commands::converge::parse_spp_list(v)
-                    .ok_or_else(|| a.err(format!("{f} expects {WHAT}, got '{v}'")))?;
-                once(a, &mut spp, f, list)?
-            }
-            Arg::Flag(f @ "--time-budget", i) => {
-                let v = a.seconds(f, i)?;
-                once(a, &mut budget, f, v)?
-            }
-            Arg::Flag(f @ "--csv", i) => {
-                let v = a.path(f, i, "a CSV file")?;
-                once(a, &mut csv, f, v)?
-            }
-            Arg::Flag(f @ "--plot", i) => {
-                let v = a.path(f, i, "a PNG file (FILE.png)")?;
-                once(a, &mut plot, f, v)?
-            }
-            Arg::Flag(f @ "--peer-csv", i) => peer_csv.push(a.path(f, i, "a CSV file")?),
-            Arg::Flag(f @ "--threads", i) => {
-                let v = a.positive(f, i)?;
-                once(a, &mut threads, f, v)?
-            }
-            Arg::Flag(f @ "--seed", i) => {
-                let v = a.natural(f, i)?;
-                once(a, &mut seed, f, v)?
-            }
-            Arg::Flag(f, _) => return Err(a.unknown(f)),
-        }
-    }
-    Ok(Command::Converge(ConvergeOptions {
-        scene: scene.ok_or_else(|| a.err("missing SCENE (a scene file or built-in name)"))?,
-        reference: reference.ok_or_else(|| a.err("missing --reference REF.exr"))?,
-        spp,
-        time_budget: budget,
-        csv,
-        plot,
-        peer_csv,
-        threads,
-        seed: seed.unwrap_or(0),
-    }))
-}
-
-fn parse_version(a: &mut Args) -> Result<Command, UsageError> {
-    match a.next() {
-        None => Ok(Command::Version),
-        Some(Arg::Flag(f, _)) => Err(a.unknown(f)),
-        Some(Arg::Positional(v)) => Err(a.err(format!("unexpected argument '{v}'"))),
-    }
-}
-
-fn parse_help(a: &mut Args) -> Result<Command, UsageError> {
-    let topic = match a.next() {
-        None => return Ok(Command::Help(None)),
-        Some(Arg::Positional(name)) => find(name)
-            .map(|c| c.name)
-            .ok_or_else(|| a.err(format!("unknown command '{name}'")))?,
-        Some(Arg::Flag("--help" | "-h", None)) => return Ok(Command::Help(Some("help"))),
-        Some(Arg::Flag(f, _)) => return Err(a.unknown(f)),
-    };
-    match a.next() {
-        None => Ok(Command::Help(Some(topic))),
-        Some(Arg::Flag(f, _)) => Err(a.unknown(f)),
-        Some(Arg::Positional(v)) => Err(a.err(format!("unexpected argument '{v}'"))),
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_clap_definition_is_consistent() {
+        use clap::CommandFactory;
+        super::Cli::command().debug_assert();
     }
 }

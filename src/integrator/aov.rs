@@ -31,16 +31,6 @@ pub enum Aov {
     Prim,
 }
 
-impl Aov {
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "depth" => Some(Self::Depth),
-            "prim" => Some(Self::Prim),
-            _ => None,
-        }
-    }
-}
-
 /// The primary hits of every pixel, in image order (row 0 = top, row-major).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PrimaryHits {

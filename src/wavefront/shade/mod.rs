@@ -92,14 +92,6 @@ pub enum SpawnOffset {
 }
 
 impl SpawnOffset {
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "scale-aware" => Some(Self::ScaleAware),
-            "error-bound" => Some(Self::ErrorBound),
-            _ => None,
-        }
-    }
-
     pub fn name(self) -> &'static str {
         match self {
             Self::ScaleAware => "scale-aware",
