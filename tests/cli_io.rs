@@ -451,6 +451,314 @@ fn parsed_options_and_defaults() {
     assert!(matches!(parse(&args("version")), Ok(Command::Version)));
 }
 
+#[test]
+fn short_flags_o_and_q() {
+    let args = |s: &str| s.split_whitespace().map(String::from).collect::<Vec<_>>();
+    match parse(&args("render cornell -o x.exr -q")).unwrap() {
+        Command::Render(o) => {
+            assert_eq!(o.out, PathBuf::from("x.exr"));
+            assert!(o.quiet);
+        }
+        c => panic!("{c:?}"),
+    }
+    match parse(&args("render cornell")).unwrap() {
+        Command::Render(o) => {
+            assert_eq!(o.out, PathBuf::from("render.png"));
+            assert!(!o.quiet);
+        }
+        c => panic!("{c:?}"),
+    }
+    match parse(&args("trace m --rays r -o h.npz")).unwrap() {
+        Command::Trace(o) => assert_eq!(o.out, PathBuf::from("h.npz")),
+        c => panic!("{c:?}"),
+    }
+    // -o and --out are one flag.
+    assert_usage_error(
+        &["render", "cornell", "-o", "a.png", "--out", "b.png"],
+        "render: --out given twice",
+        "luch render SCENE",
+    );
+    // -q is render's only; bench has neither.
+    assert_usage_error(
+        &["bench", "m", "-q"],
+        "bench: unknown flag '-q'",
+        "luch bench MESH",
+    );
+}
+
+#[test]
+fn mistyped_commands_and_flags_get_a_suggestion() {
+    assert_usage_error(
+        &["rendr", "cornell"],
+        "unknown command 'rendr' (did you mean 'render'?)",
+        "luch <command>",
+    );
+    assert_usage_error(
+        &["bench", "m", "--jsn"],
+        "bench: unknown flag '--jsn' (did you mean '--json'?)",
+        "luch bench MESH",
+    );
+    assert_usage_error(
+        &["render", "cornell", "--max-dept", "3"],
+        "render: unknown flag '--max-dept' (did you mean '--max-depth'?)",
+        "luch render SCENE",
+    );
+    assert_usage_error(
+        &["converge", "cornell", "--referense", "r.exr"],
+        "converge: unknown flag '--referense' (did you mean '--reference'?)",
+        "luch converge SCENE",
+    );
+}
+
+/// A tiny render whose `--stats` JSON (parsed with serde_json) reports the thread count.
+fn render_threads(env: Option<&str>, flag: Option<&str>, name: &str) -> (Output, PathBuf) {
+    let d = scratch(name);
+    let (img, stats) = (d.join("i.png"), d.join("s.json"));
+    let mut p = Proc::new(env!("CARGO_BIN_EXE_luch"));
+    p.args([
+        "render", "cornell", "--width", "16", "--height", "8", "--spp", "1", "-q",
+    ])
+    .args([
+        "-o",
+        img.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+    ])
+    .env_remove("LUCH_THREADS");
+    if let Some(v) = env {
+        p.env("LUCH_THREADS", v);
+    }
+    if let Some(v) = flag {
+        p.args(["--threads", v]);
+    }
+    (p.output().unwrap(), stats)
+}
+
+fn stats_threads(out: &Output, stats: &Path) -> u64 {
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(stats).unwrap()).unwrap();
+    j["threads"].as_u64().unwrap()
+}
+
+#[test]
+fn luch_threads_is_the_default_of_threads_and_the_flag_wins() {
+    let (o, s) = render_threads(Some("1"), None, "env1");
+    assert_eq!(stats_threads(&o, &s), 1);
+    let (o, s) = render_threads(Some("1"), Some("2"), "env1flag2");
+    assert_eq!(stats_threads(&o, &s), 2);
+    let (o, s) = render_threads(Some("2"), Some("1"), "env2flag1");
+    assert_eq!(stats_threads(&o, &s), 1);
+    // A bad environment value is a usage error naming the variable, unless the flag is given.
+    let bad = luch_env("x", &["trace", "m", "--rays", "r", "--out", "o"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert_eq!(
+        text(&bad.stderr).lines().next().unwrap(),
+        "luch: trace: LUCH_THREADS (the default of --threads) expects a positive integer, got 'x'"
+    );
+    let flag_wins = luch_env(
+        "0",
+        &[
+            "trace",
+            "no-such.obj",
+            "--rays",
+            "r",
+            "--out",
+            "o",
+            "--threads",
+            "1",
+        ],
+    );
+    assert_eq!(
+        flag_wins.status.code(),
+        Some(1),
+        "{}",
+        text(&flag_wins.stderr)
+    );
+    // The help names the variable.
+    let h = text(&luch(&["render", "--help"]).stdout);
+    assert!(h.contains("[env: LUCH_THREADS"), "{h}");
+}
+
+fn luch_env(threads: &str, args: &[&str]) -> Output {
+    Proc::new(env!("CARGO_BIN_EXE_luch"))
+        .args(args)
+        .env("LUCH_THREADS", threads)
+        .output()
+        .unwrap()
+}
+
+/// `--stats` and `bench --json` are JSON that serde_json reads back with the same figures,
+/// including a zero wall time (its rates are `null`, not `inf`).
+#[test]
+fn stats_and_bench_json_parse() {
+    use luch::commands::bench::{bench_json, BenchJson, Row};
+    use luch::commands::render::stats_json;
+    use luch::integrator::path::Rendered;
+    use serde_json::{json, Value};
+    let mut stats = luch::wavefront::wave::StageStats {
+        samples: 12,
+        rays_primary: 12,
+        rays_secondary: 5,
+        rays_shadow: 7,
+        t_shade: 0.5,
+        alive_per_bounce: vec![12, 5],
+        ..Default::default()
+    };
+    stats.non_finite = 1;
+    let mut r = Rendered {
+        film: luch::film::Film::new(4, 3, 8),
+        stats,
+        wall_seconds: 0.0,
+        threads: 2,
+    };
+    r.film.spp = 1;
+    let scene = "a \"quoted\" \\ scene";
+    let j: Value = serde_json::from_str(&stats_json(&r, scene)).unwrap();
+    assert_eq!(j["scene"], scene);
+    assert_eq!(
+        (j["width"].as_u64(), j["height"].as_u64()),
+        (Some(4), Some(3))
+    );
+    assert_eq!(
+        (j["spp"].as_u64(), j["threads"].as_u64()),
+        (Some(1), Some(2))
+    );
+    assert_eq!(j["wall_seconds"].as_f64(), Some(0.0));
+    assert_eq!(j["samples"].as_u64(), Some(12));
+    assert!(j["samples_per_s"].is_null(), "12 samples / 0 s: {j}");
+    assert_eq!(j["mrays_per_s"].as_f64(), Some(0.0));
+    assert_eq!(
+        j["rays"],
+        json!({"primary": 12, "secondary": 5, "shadow": 7})
+    );
+    assert_eq!(
+        j["stages"]["shade"],
+        json!({"worker_seconds": 0.5, "rays": 17, "mrays_per_s": 17.0 / 0.5 / 1e6})
+    );
+    assert_eq!(j["stages"]["generate"]["mrays_per_s"].as_f64(), Some(0.0));
+    let keys: Vec<&str> = j["stages"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(|k| k.as_str())
+        .collect();
+    let mut want = [
+        "generate",
+        "intersect",
+        "shade",
+        "occlude",
+        "extend",
+        "accumulate",
+    ];
+    want.sort();
+    assert_eq!(keys, want);
+    assert_eq!(j["paths_alive_per_bounce"], json!([12, 5]));
+    assert_eq!(j["non_finite_samples"].as_u64(), Some(1));
+    r.wall_seconds = 2.0;
+    let j: Value = serde_json::from_str(&stats_json(&r, scene)).unwrap();
+    assert_eq!(j["samples_per_s"].as_f64(), Some(6.0));
+    assert_eq!(j["mrays_per_s"].as_f64(), Some(24.0 / 2.0 / 1e6));
+
+    let build = luch::accel::BuildStats {
+        nodes: 3,
+        bytes_per_triangle: 41.256,
+        ..Default::default()
+    };
+    let rows = [
+        Row {
+            batch: "primary",
+            variant: "single".into(),
+            threads: 1,
+            rays: 100,
+            median: 1.234_56,
+            min: 1.0,
+            max: f64::INFINITY,
+        },
+        Row {
+            batch: "shadow",
+            variant: "a\"b".into(),
+            threads: 2,
+            rays: 7,
+            median: f64::NAN,
+            min: 0.0,
+            max: 2.5,
+        },
+    ];
+    let report = BenchJson {
+        mesh: "m\\n.obj",
+        triangles: 10,
+        kept_triangles: 9,
+        isa: "avx2",
+        lanes: 8,
+        width: 64,
+        height: 32,
+        runs: 5,
+        load_s: 0.123_456,
+        stats: &build,
+        rows: &rows,
+    };
+    let line = bench_json(&report);
+    assert!(!line.contains('\n'), "one line: {line}");
+    let j: Value = serde_json::from_str(&line).unwrap();
+    assert_eq!(j["mesh"], "m\\n.obj");
+    assert_eq!(j["load_s"].as_f64(), Some(0.1235));
+    assert_eq!(j["build"]["nodes"].as_u64(), Some(3));
+    assert_eq!(j["build"]["bytes_per_triangle"].as_f64(), Some(41.26));
+    assert_eq!(
+        j["results"][0],
+        json!({"batch": "primary", "variant": "single", "threads": 1, "rays": 100,
+               "mrays_median": 1.2346, "mrays_min": 1.0, "mrays_max": null})
+    );
+    assert_eq!(j["results"][1]["variant"], "a\"b");
+    assert!(j["results"][1]["mrays_median"].is_null());
+    assert_eq!(j["results"].as_array().unwrap().len(), 2);
+}
+
+/// The real `luch bench --json` on a small built-in mesh parses and holds the figures it ran.
+#[test]
+fn bench_json_output_parses() {
+    let o = Proc::new(env!("CARGO_BIN_EXE_luch"))
+        .args([
+            "bench",
+            "builtin:cube",
+            "--json",
+            "--width",
+            "16",
+            "--height",
+            "8",
+        ])
+        .args(["--threads", "1"])
+        .env("LUCH_BENCH_ONLY", "primary/single/1 shadow/auto/1")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let j: serde_json::Value = serde_json::from_str(text(&o.stdout).trim()).unwrap();
+    assert_eq!(j["mesh"], "builtin:cube");
+    assert_eq!(
+        (j["width"].as_u64(), j["height"].as_u64()),
+        (Some(16), Some(8))
+    );
+    assert_eq!(j["lanes"].as_u64(), Some(luch::kernels::simd::LANES as u64));
+    let res = j["results"].as_array().unwrap();
+    let names: Vec<String> = res
+        .iter()
+        .map(|r| {
+            format!(
+                "{}/{}/{}",
+                r["batch"].as_str().unwrap(),
+                r["variant"].as_str().unwrap(),
+                r["threads"]
+            )
+        })
+        .collect();
+    assert_eq!(names, ["primary/single/1", "shadow/auto/1"]);
+    assert_eq!(res[0]["rays"].as_u64(), Some(16 * 8));
+    for r in res {
+        assert!(r["mrays_median"].as_f64().unwrap() > 0.0, "{r}");
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // .npy
 

@@ -200,8 +200,107 @@ pub fn measure(
     (rates[rates.len() / 2], rates[0], rates[rates.len() - 1])
 }
 
-fn json_str(s: &str) -> String {
-    format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\""))
+/// What `luch bench --json` prints: the mesh, the build and one entry per [`Row`].
+pub struct BenchJson<'a> {
+    pub mesh: &'a str,
+    pub triangles: usize,
+    pub kept_triangles: usize,
+    pub isa: &'a str,
+    pub lanes: usize,
+    pub width: u32,
+    pub height: u32,
+    pub runs: usize,
+    /// Seconds to load the mesh.
+    pub load_s: f64,
+    pub stats: &'a BuildStats,
+    pub rows: &'a [Row],
+}
+
+/// `report` as one line of JSON. Times and rates keep the table's precision (4 decimals,
+/// bytes per triangle 2); a non-finite number (none is expected: rates divide by at least
+/// 1 ns) is written as `null`, which is how serde_json writes NaN and infinities.
+pub fn bench_json(report: &BenchJson) -> String {
+    use serde::Serialize;
+    #[derive(Serialize)]
+    struct Build {
+        obvhs_s: f64,
+        flatten_s: f64,
+        nodes: usize,
+        blocks: usize,
+        bytes: usize,
+        bytes_per_triangle: f64,
+        branch: usize,
+        leaf: usize,
+    }
+    #[derive(Serialize)]
+    struct Figure<'a> {
+        batch: &'a str,
+        variant: &'a str,
+        threads: usize,
+        rays: usize,
+        mrays_median: f64,
+        mrays_min: f64,
+        mrays_max: f64,
+    }
+    #[derive(Serialize)]
+    struct Report<'a> {
+        mesh: &'a str,
+        triangles: usize,
+        kept_triangles: usize,
+        isa: &'a str,
+        lanes: usize,
+        width: u32,
+        height: u32,
+        runs: usize,
+        load_s: f64,
+        build: Build,
+        results: Vec<Figure<'a>>,
+    }
+    let s = report.stats;
+    let r = Report {
+        mesh: report.mesh,
+        triangles: report.triangles,
+        kept_triangles: report.kept_triangles,
+        isa: report.isa,
+        lanes: report.lanes,
+        width: report.width,
+        height: report.height,
+        runs: report.runs,
+        load_s: decimals(report.load_s, 4),
+        build: Build {
+            obvhs_s: decimals(s.obvhs_time.as_secs_f64(), 4),
+            flatten_s: decimals(s.flatten_time.as_secs_f64(), 4),
+            nodes: s.nodes,
+            blocks: s.blocks,
+            bytes: s.bytes,
+            bytes_per_triangle: decimals(s.bytes_per_triangle, 2),
+            branch: s.branch,
+            leaf: s.leaf,
+        },
+        results: report
+            .rows
+            .iter()
+            .map(|r| Figure {
+                batch: r.batch,
+                variant: &r.variant,
+                threads: r.threads,
+                rays: r.rays,
+                mrays_median: decimals(r.median, 4),
+                mrays_min: decimals(r.min, 4),
+                mrays_max: decimals(r.max, 4),
+            })
+            .collect(),
+    };
+    serde_json::to_string(&r).expect("plain structs of numbers and strings serialise")
+}
+
+/// `x` rounded as `format!("{x:.n$}")` prints it (the precision the hand-written JSON had).
+fn decimals(x: f64, n: usize) -> f64 {
+    if x.is_finite() {
+        format!("{x:.n$}").parse().unwrap_or(x)
+    } else {
+        x
+    }
 }
 
 pub fn run(opts: &BenchOptions) -> crate::Result<()> {
@@ -275,38 +374,20 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
         }
     }
     if opts.json {
-        let rs: Vec<String> = rows
-            .iter()
-            .map(|r| {
-                format!(
-                    "{{\"batch\":{},\"variant\":{},\"threads\":{},\"rays\":{},\"mrays_median\":{:.4},\"mrays_min\":{:.4},\"mrays_max\":{:.4}}}",
-                    json_str(r.batch), json_str(&r.variant), r.threads, r.rays, r.median, r.min, r.max
-                )
-            })
-            .collect();
-        println!(
-            "{{\"mesh\":{},\"triangles\":{},\"kept_triangles\":{},\"isa\":{},\"lanes\":{},\"width\":{},\"height\":{},\"runs\":{},\
-             \"load_s\":{:.4},\"build\":{{\"obvhs_s\":{:.4},\"flatten_s\":{:.4},\"nodes\":{},\"blocks\":{},\"bytes\":{},\"bytes_per_triangle\":{:.2},\"branch\":{},\"leaf\":{}}},\
-             \"results\":[{}]}}",
-            json_str(&mesh.name),
-            mesh.triangles.len(),
-            stats.kept_triangles,
-            json_str(luch_kernels::simd::ISA),
-            luch_kernels::simd::LANES,
-            opts.width,
-            opts.height,
+        let report = BenchJson {
+            mesh: &mesh.name,
+            triangles: mesh.triangles.len(),
+            kept_triangles: stats.kept_triangles,
+            isa: luch_kernels::simd::ISA,
+            lanes: luch_kernels::simd::LANES,
+            width: opts.width,
+            height: opts.height,
             runs,
-            load,
-            stats.obvhs_time.as_secs_f64(),
-            stats.flatten_time.as_secs_f64(),
-            stats.nodes,
-            stats.blocks,
-            stats.bytes,
-            stats.bytes_per_triangle,
-            stats.branch,
-            stats.leaf,
-            rs.join(",")
-        );
+            load_s: load,
+            stats: &stats,
+            rows: &rows,
+        };
+        println!("{}", bench_json(&report));
     } else {
         println!(
             "{}: {} triangles ({} in BVH), {}, {} lanes; load {:.2} s; build {:.3} s (obvhs {:.3} s + flatten {:.3} s), {:.1} bytes/triangle",

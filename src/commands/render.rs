@@ -449,40 +449,86 @@ pub fn shade_line(s: &StageStats) -> String {
     format!("shaded: {}", parts.join(", "))
 }
 
-/// The same figures as `stats_table`, as JSON.
+/// The same figures as `stats_table`, as JSON (pretty-printed, one key a line). A rate over a
+/// zero wall time is written as `null` (serde_json's NaN and infinity), so the file always
+/// parses; stage rates over a zero stage time are 0, as in the table.
 pub fn stats_json(r: &Rendered, scene: &str) -> String {
+    use serde::Serialize;
+    #[derive(Serialize)]
+    struct Stage {
+        worker_seconds: f64,
+        rays: u64,
+        mrays_per_s: f64,
+    }
+    #[derive(Serialize)]
+    struct Rays {
+        primary: u64,
+        secondary: u64,
+        shadow: u64,
+    }
+    #[derive(Serialize)]
+    struct Stages {
+        generate: Stage,
+        intersect: Stage,
+        shade: Stage,
+        occlude: Stage,
+        extend: Stage,
+        accumulate: Stage,
+    }
+    #[derive(Serialize)]
+    struct Stats<'a> {
+        scene: &'a str,
+        width: u32,
+        height: u32,
+        spp: u32,
+        threads: usize,
+        wall_seconds: f64,
+        samples: u64,
+        samples_per_s: f64,
+        mrays_per_s: f64,
+        rays: Rays,
+        stages: Stages,
+        paths_alive_per_bounce: &'a [u64],
+        non_finite_samples: u64,
+    }
     let s = &r.stats;
     let rays = s.rays_primary + s.rays_secondary + s.rays_shadow;
-    let stage = |t: f64, n: u64| {
-        format!(
-            "{{\"worker_seconds\": {t}, \"rays\": {n}, \"mrays_per_s\": {}}}",
-            mrays(n, t)
-        )
+    let stage = |t: f64, n: u64| Stage {
+        worker_seconds: t,
+        rays: n,
+        mrays_per_s: mrays(n, t),
     };
-    let alive: Vec<String> = s.alive_per_bounce.iter().map(|a| a.to_string()).collect();
-    let scene = scene.replace('\\', "\\\\").replace('"', "\\\"");
-    format!(
-        "{{\n  \"scene\": \"{scene}\",\n  \"width\": {},\n  \"height\": {},\n  \"spp\": {},\n  \"threads\": {},\n  \"wall_seconds\": {},\n  \"samples\": {},\n  \"samples_per_s\": {},\n  \"mrays_per_s\": {},\n  \"rays\": {{\"primary\": {}, \"secondary\": {}, \"shadow\": {}}},\n  \"stages\": {{\n    \"generate\": {},\n    \"intersect\": {},\n    \"shade\": {},\n    \"occlude\": {},\n    \"extend\": {},\n    \"accumulate\": {}\n  }},\n  \"paths_alive_per_bounce\": [{}],\n  \"non_finite_samples\": {}\n}}\n",
-        r.film.width,
-        r.film.height,
-        r.film.spp,
-        r.threads,
-        r.wall_seconds,
-        s.samples,
-        s.samples as f64 / r.wall_seconds,
-        mrays(rays, r.wall_seconds),
-        s.rays_primary,
-        s.rays_secondary,
-        s.rays_shadow,
-        stage(s.t_generate, s.rays_primary),
-        stage(s.t_intersect, s.rays_primary + s.rays_secondary),
-        stage(s.t_shade, s.rays_primary + s.rays_secondary),
-        stage(s.t_occlude, s.rays_shadow),
-        stage(s.t_extend, s.rays_primary + s.rays_secondary),
-        stage(s.t_accumulate, s.samples),
-        alive.join(", "),
-        s.non_finite
-    )
+    let hit_rays = s.rays_primary + s.rays_secondary;
+    let stats = Stats {
+        scene,
+        width: r.film.width,
+        height: r.film.height,
+        spp: r.film.spp,
+        threads: r.threads,
+        wall_seconds: r.wall_seconds,
+        samples: s.samples,
+        samples_per_s: s.samples as f64 / r.wall_seconds,
+        mrays_per_s: mrays(rays, r.wall_seconds),
+        rays: Rays {
+            primary: s.rays_primary,
+            secondary: s.rays_secondary,
+            shadow: s.rays_shadow,
+        },
+        stages: Stages {
+            generate: stage(s.t_generate, s.rays_primary),
+            intersect: stage(s.t_intersect, hit_rays),
+            shade: stage(s.t_shade, hit_rays),
+            occlude: stage(s.t_occlude, s.rays_shadow),
+            extend: stage(s.t_extend, hit_rays),
+            accumulate: stage(s.t_accumulate, s.samples),
+        },
+        paths_alive_per_bounce: &s.alive_per_bounce,
+        non_finite_samples: s.non_finite,
+    };
+    let mut text =
+        serde_json::to_string_pretty(&stats).expect("plain structs of numbers and strings");
+    text.push('\n');
+    text
 }
 
 fn write_stats_json(p: &Path, r: &Rendered, scene: &str) -> Result<()> {
