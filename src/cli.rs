@@ -2,10 +2,10 @@
 //! clap's parsed values into the commands' option structs, and the dispatch to
 //! `crate::commands`.
 //!
-//! Each subcommand is one variant of [`Sub`] with an argument struct; a new subcommand is a new
+//! Each subcommand is one variant of `Sub` with an argument struct; a new subcommand is a new
 //! variant, a new [`Command`] variant and its conversion in [`parse`]. Flags take their value as
 //! the next argument or after `=` (`--threads 2`, `--threads=2`). clap's own error text is not
-//! printed: [`usage_error`] turns its error kind and context into luch's one-line
+//! printed: `usage_error` turns its error kind and context into luch's one-line
 //! [`UsageError`] (exit code 2, the message, then a usage hint), so every command shares the
 //! same wording, including clap's did-you-mean suggestions.
 

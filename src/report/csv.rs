@@ -259,7 +259,7 @@ pub fn utc_now() -> String {
 }
 
 /// Seconds since 1970-01-01 UTC as ISO 8601. Days to a civil date by Hinnant's
-/// `civil_from_days` (http://howardhinnant.github.io/date_algorithms.html).
+/// `civil_from_days` (<http://howardhinnant.github.io/date_algorithms.html>).
 pub fn iso8601(unix_seconds: u64) -> String {
     let days = (unix_seconds / 86_400) as i64;
     let sod = unix_seconds % 86_400;
@@ -278,4 +278,22 @@ pub fn iso8601(unix_seconds: u64) -> String {
         sod / 60 % 60,
         sod % 60
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The two behaviours the `csv` crate would change (ARCHITECTURE.md, "Plumbing crates").
+    #[test]
+    fn errors_name_the_line_in_crlf_files_and_unclosed_quotes_are_refused() {
+        let header = COLUMNS.join(",");
+        let crlf = format!("{header}\r\nluch,x,s,1,1,1,1,0,fast,1,,1,1,1,1,d\r\n");
+        let e = parse_rows(&crlf).unwrap_err();
+        assert!(e.0.starts_with("2: column 'seconds'"), "{e}");
+        let ok = crlf.replace("fast", "1.5");
+        assert_eq!(parse_rows(&ok).unwrap()[0].seconds, 1.5);
+        let e = parse_rows(&format!("{header}\n\"luch,x\n")).unwrap_err();
+        assert_eq!(e.0, "2: a quoted field is not closed");
+    }
 }
