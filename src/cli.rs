@@ -185,14 +185,14 @@ impl From<OffsetArg> for SpawnOffset {
 
 // Every value-taking flag accepts values that start with '-' (`--threads -3` is a bad number,
 // not an unknown flag `-3`); the parsers below refuse `--...`, so a forgotten value followed
-// by the next flag is reported as such. Positionals are `Option` (and extra ones collected)
-// so that a missing or repeated one gets luch's message, not clap's.
+// by the next flag is reported as such. Extra positionals are collected (hidden) so that a
+// repeated one gets luch's message, which names the first.
 
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
 struct RenderArgs {
     /// a scene file (scenes/cornell.toml) or a built-in name (cornell)
-    #[arg(value_name = "SCENE")]
+    #[arg(value_name = "SCENE", required = true)]
     scene: Option<String>,
     #[arg(hide = true)]
     extra: Vec<String>,
@@ -260,7 +260,7 @@ struct RenderArgs {
 #[command(allow_negative_numbers = true)]
 struct TraceArgs {
     /// the mesh or scene to trace against
-    #[arg(value_name = "MESH")]
+    #[arg(value_name = "MESH", required = true)]
     mesh: Option<String>,
     #[arg(hide = true)]
     extra: Vec<String>,
@@ -283,7 +283,7 @@ struct TraceArgs {
 #[command(allow_negative_numbers = true)]
 struct BenchArgs {
     /// the mesh or scene to benchmark
-    #[arg(value_name = "MESH")]
+    #[arg(value_name = "MESH", required = true)]
     mesh: Option<String>,
     #[arg(hide = true)]
     extra: Vec<String>,
@@ -315,7 +315,7 @@ struct BenchArgs {
 #[command(allow_negative_numbers = true)]
 struct ConvergeArgs {
     /// a scene file or a built-in name (cornell)
-    #[arg(value_name = "SCENE")]
+    #[arg(value_name = "SCENE", required = true)]
     scene: Option<String>,
     #[arg(hide = true)]
     extra: Vec<String>,
@@ -650,6 +650,11 @@ fn usage_error(e: &clap::Error, sub: Option<&'static str>, args: &[String]) -> U
                 None => format!("{flag} expects {what}, got nothing"),
             }
         }
+        // The positional (SCENE, MESH): clap names it `<MESH>`.
+        ErrorKind::MissingRequiredArgument => format!(
+            "missing {}",
+            describe(flag.trim_matches(|c| c == '<' || c == '>'))
+        ),
         ErrorKind::TooManyValues => format!(
             "{flag} takes no value, got '{}'",
             context(ContextKind::InvalidValue).unwrap_or_default()
