@@ -1027,46 +1027,126 @@ fn duplicate_keys_and_tables() {
     );
     assert_prefix(
         "[camera]\neye = [0, 0, 5]\nfov = 1\nlook_at = {x = 1, x = 2}\n",
-        "t.toml:4:19: x: duplicate key (first defined at 4:12)",
+        "t.toml:4:19: camera.look_at.x: duplicate key (first defined at 4:12)",
     );
 }
 
 #[test]
 fn bad_toml_syntax() {
+    let mut wrong = Vec::new();
     for (text, want) in [
-        ("[camera\n", "t.toml:1:8: expected ']' to close the table header, found the end of the line"),
-        ("[[shapes]\n", "t.toml:1:10: expected ']]' to close the table header"),
-        ("a = \n", "t.toml:1:5: expected a value (string, number, boolean, array or inline table), found the end of the line"),
-        ("a = \"abc\n", "t.toml:1:5: unterminated string"),
-        ("a = [1, 2\nb = 3\n", "t.toml:2:1: expected ',' or ']' in the array opened at 1:5, found 'b'"),
-        ("a = {b = 1\n", "t.toml:1:11: an inline table (opened at 1:5) must be on one line"),
-        ("a 1\n", "t.toml:1:3: expected '=' after the key, found '1'"),
-        ("= 1\n", "t.toml:1:1: expected a key"),
-        ("a = 1979-05-27T07:32:00Z\n", "t.toml:1:5: dates and times are not supported"),
-        ("a = \"\"\"x\n\"\"\"\n", "t.toml:1:5: multi-line strings (\"\"\") are not supported"),
-        ("a = '''x'''\n", "t.toml:1:5: multi-line strings (''') are not supported"),
-        ("a = 0x1f\n", "t.toml:1:5: hexadecimal, octal and binary integers are not supported"),
-        ("a = 1.\n", "t.toml:1:5: invalid number 1."),
-        ("a = .5\n", "t.toml:1:5: invalid number .5"),
-        ("a = 1e\n", "t.toml:1:5: invalid number 1e"),
-        ("a = 007\n", "t.toml:1:5: leading zeros are not allowed"),
-        ("a = yes\n", "t.toml:1:5: invalid value yes (strings must be quoted: \"yes\")"),
-        ("a = \"\\x41\"\n", "t.toml:1:6: invalid escape \\x"),
-        ("a = \"\\uD800\"\n", "t.toml:1:6: \\uD800 is not a Unicode scalar value"),
-        ("a = 1\r\n\rb = 2\n", "t.toml:2:1: a carriage return must be followed by a line feed"),
-        ("a = 1 2\n", "t.toml:1:7: expected a newline after a value, found '2'"),
-        ("[a]\nb = 1\n[a.b]\n", "t.toml:3:4: a.b: cannot be a table: already defined at 2:5"),
-        ("a = [1]\n[[a]]\n", "t.toml:2:3: a: cannot be an array of tables: already defined at 1:5"),
-        ("a.b = 1\na = 2\n", "t.toml:2:1: a: duplicate key (first defined at 1:1)"),
-        ("a = 1\na.b = 2\n", "t.toml:2:1: a: already defined at 1:5, cannot add dotted keys to it"),
-        ("# comment \u{1}\n", "t.toml:1:11: control character '\\u{1}' in a comment"),
+        // Syntax messages are the toml crate's (positions as before, except where noted in
+        // docs/scene-format.md); duplicates are ours, with the key path and first definition.
+        ("[camera\n", "t.toml:1:8: unclosed table, expected `]`"),
+        (
+            "[[shapes]\n",
+            "t.toml:1:10: unclosed array table, expected `]`",
+        ),
+        (
+            "a = \n",
+            "t.toml:1:5: expected a value (string, number, boolean, date, array or inline table)",
+        ),
+        (
+            "a = \"abc\n",
+            "t.toml:1:9: invalid basic string, expected `\"`",
+        ),
+        (
+            "a = [1, 2\nb = 3\n",
+            "t.toml:2:1: missing comma between array elements, expected `,`",
+        ),
+        (
+            "a = {b = 1\n",
+            "t.toml:1:11: unclosed inline table, expected `}`",
+        ),
+        ("a 1\n", "t.toml:1:3: key with no value, expected `=`"),
+        ("= 1\n", "t.toml:1:1: unquoted keys cannot be empty"),
+        ("a = 1.\n", "t.toml:1:7: invalid fraction, expected digits"),
+        ("a = .5\n", "t.toml:1:5: invalid mantissa, expected digits"),
+        ("a = 1e\n", "t.toml:1:7: invalid exponent, expected digits"),
+        ("a = 007\n", "t.toml:1:5: unexpected leading zero"),
+        ("a = 0x\n", "t.toml:1:5: invalid integer 0x"),
+        (
+            "a = -0x1f\n",
+            "t.toml:1:5: integers with a radix cannot be signed",
+        ),
+        (
+            "a = yes\n",
+            "t.toml:1:5: invalid value yes (strings must be quoted: \"yes\")",
+        ),
+        (
+            "a = \"\\q\"\n",
+            "t.toml:1:7: missing escaped value, expected `b`, `e`",
+        ),
+        (
+            "a = \"\\uD800\"\n",
+            "t.toml:1:8: invalid value, expected unicode hexadecimal value",
+        ),
+        (
+            "a = 1\r\n\rb = 2\n",
+            "t.toml:2:2: carriage return must be followed by newline",
+        ),
+        (
+            "a = 1 2\n",
+            "t.toml:1:5: invalid value 1 2 (strings must be quoted",
+        ),
+        (
+            "a = 99999999999999999999\n",
+            "t.toml:1:5: integer 99999999999999999999 is out of range (64-bit)",
+        ),
+        (
+            "a = 0xffff_ffff_ffff_ffff\n",
+            "t.toml:1:5: integer 0xffff_ffff_ffff_ffff is out of range (64-bit)",
+        ),
+        (
+            "[a]\nb = 1\n[a.b]\n",
+            "t.toml:3:4: a.b: cannot be a table: already defined at 2:5",
+        ),
+        (
+            "a = [1]\n[[a]]\n",
+            "t.toml:2:3: a: cannot be an array of tables: already defined at 1:5",
+        ),
+        (
+            "a.b = 1\na = 2\n",
+            "t.toml:2:1: a: duplicate key (first defined at 1:1)",
+        ),
+        (
+            "a = 1\na.b = 2\n",
+            "t.toml:2:1: a: already defined at 1:5, cannot add dotted keys to it",
+        ),
+        (
+            "x = {a = 1}\n[x.b]\n",
+            "t.toml:2:2: x: cannot add to an inline table (defined at 1:5)",
+        ),
+        (
+            "[a]\nb.c = 1\n[a.b]\n",
+            "t.toml:3:4: a.b: table already defined by dotted keys at 2:1",
+        ),
+        (
+            "[t]\n[t]\n",
+            "t.toml:2:2: t: table defined twice (first at 1:1)",
+        ),
+        (
+            "[[s]]\nx = 1\n[[s]]\nx = 1\nx = 2\n",
+            "t.toml:5:1: s[1].x: duplicate key (first defined at 4:1)",
+        ),
+        (
+            "[a]\n\"q k\" = 1\n'q k' = 2\n",
+            "t.toml:3:1: a.\"q k\": duplicate key (first defined at 2:1)",
+        ),
+        (
+            "# comment \u{1}\n",
+            "t.toml:1:11: invalid comment character",
+        ),
     ] {
         let e = toml::parse("t.toml", text).err().map(|e| e.0);
-        let e = e.unwrap_or_else(|| panic!("no error for {text:?}"));
-        assert!(e.starts_with(want), "\ninput {text:?}\n  got: {e}\n want: {want}…");
+        let e = e.unwrap_or_else(|| format!("no error for {text:?}"));
+        if !e.starts_with(want) {
+            wrong.push(format!("input {text:?}\n  got: {e}\n want: {want}…"));
+        }
     }
+    assert!(wrong.is_empty(), "\n{}", wrong.join("\n"));
     // And through the scene loader, unchanged.
-    assert_prefix("[camera\n", "t.toml:1:8: expected ']'");
+    assert_prefix("[camera\n", "t.toml:1:8: unclosed table, expected `]`");
 }
 
 #[test]
@@ -1134,6 +1214,160 @@ fn toml_subset_accepts_what_it_documents() {
     assert_eq!(t2.get("v").unwrap().path(), "arr[1].v");
     t2.finish().unwrap();
     r.finish().unwrap();
+}
+
+#[test]
+fn toml_1_0_forms_load_as_the_plain_scene() {
+    let plain = "[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n\
+                 [film]\nwidth = 255\nheight = 16\nspp = 4\n\
+                 [materials.m]\ntype = \"diffuse\"\nreflectance = 0.5\n\
+                 [materials.\"two words\"]\ntype = \"mirror\"\n\
+                 [[shapes]]\ntype = \"sphere\"\nmaterial = \"m\"\nname = \"ball\"\n\
+                 center = [0, 0, 0]\nradius = 1\n\
+                 [[shapes]]\ntype = \"box\"\nmaterial = \"two words\"\nmin = [-1, -1, -1]\n\
+                 max = [1, 1, 1]\n";
+    // Inline tables, dotted keys (at the root and in a header table), hexadecimal, octal and
+    // binary integers, underscores, multi-line basic and literal strings (a newline right
+    // after the opening quotes is dropped; a line-ending backslash joins lines).
+    let fancy = "camera = { eye = [0, 0, 0x5], look_at = [0, 0, 0], fov = 4_0 }\n\
+                 film.width = 0xff\nfilm.height = 0o20\nfilm.spp = 0b100\n\
+                 materials.m.type = \"\"\"\ndiffuse\"\"\"\n\
+                 materials.m.reflectance = 5e-1\n\
+                 materials.'two words'.type = '''mirror'''\n\
+                 [[shapes]]\ntype = 'sphere'\nmaterial = \"\"\"m\"\"\"\n\
+                 name = \"\"\"\\\n      ball\"\"\"\n\
+                 center = [0, 0b0, -0]\nradius = 1_0e-1\n\
+                 [[shapes]]\ntype = \"box\"\nmaterial = \"two words\"\n\
+                 min.x = 1 # not a box key: replaced below\n";
+    // `min` must be an array: the dotted form is rejected with its path and position.
+    assert_prefix(
+        fancy,
+        "t.toml:19:1: shapes[1].min: expected 3 numbers [x, y, z], found a table",
+    );
+    let fancy = fancy.replace(
+        "min.x = 1 # not a box key: replaced below\n",
+        "min = [\n  -1,\n  -1,\n  -1, # trailing comma\n]\nmax = [1, 1, 1]\n",
+    );
+    assert_eq!(parse(&fancy), parse(plain));
+    // A date where a number is expected is a schema error that shows it.
+    assert_prefix(
+        "[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 1979-05-27\n",
+        "t.toml:4:7: camera.fov: expected a number, found 1979-05-27",
+    );
+    assert_prefix(
+        "[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\nup = 07:32:00\n",
+        "t.toml:5:6: camera.up: expected 3 numbers [x, y, z], found 07:32:00",
+    );
+}
+
+#[test]
+fn all_unknown_keys_are_reported() {
+    let e = error("[camera]\neye = [0, 0, 5]\nlok_at = [0, 0, 0]\nfov = 40\nfocus = 2\n");
+    let want = "t.toml:3:1: camera: unknown key 'lok_at' (expected one of: eye, look_at, up, \
+                fov, aperture_radius, focus_distance, aperture)\n\
+                t.toml:5:1: camera: unknown key 'focus' (expected one of: eye, look_at, up, \
+                fov, aperture_radius, focus_distance, aperture)";
+    assert_eq!(e, want);
+}
+
+/// Parse `text` with the reader, print how long it took (a measurement, not a bound).
+fn timed(what: &str, text: &str) -> luch::Result<toml::Doc> {
+    let t = std::time::Instant::now();
+    let r = toml::parse("t.toml", text);
+    println!(
+        "{what}: {} bytes, {} in {:.1} ms",
+        text.len(),
+        if r.is_ok() { "parsed" } else { "rejected" },
+        t.elapsed().as_secs_f64() * 1e3
+    );
+    r
+}
+
+#[test]
+fn large_and_deep_inputs_parse_or_fail_cleanly() {
+    // 100,000 keys in one table: parsed; lookups find each; the scene reader lists the first
+    // unknown keys and counts the rest.
+    let n = 100_000;
+    let text: String = (0..n).map(|i| format!("k{i} = {i}\n")).collect();
+    let d = timed("100,000-key table", &text).unwrap();
+    let r = d.root();
+    assert_eq!(r.entries().len(), n);
+    for i in [0, 1, 4_999, 77_777, n - 1] {
+        let v = r.get(&format!("k{i}")).unwrap();
+        assert_eq!(v.int().unwrap(), i as i64);
+        assert_eq!(
+            v.pos(),
+            toml::Pos {
+                line: i as u32 + 1,
+                col: format!("k{i} = ").len() as u32 + 1
+            }
+        );
+    }
+    let e = error(&text);
+    assert!(
+        e.starts_with("t.toml:1:1: unknown key 'k0' (expected one of: builtin,"),
+        "{e}"
+    );
+    assert!(
+        e.ends_with(&format!(
+            "… and {} more unknown keys",
+            n - toml::MAX_REPORTED
+        )),
+        "{e:.200}"
+    );
+    assert_eq!(e.lines().count(), toml::MAX_REPORTED + 1);
+
+    // Nesting: MAX_DEPTH levels are accepted, one more is an error at the level that exceeds
+    // it, whether the levels are arrays, inline tables, dotted-key parts or header parts.
+    let m = toml::MAX_DEPTH;
+    let arrays = |k: usize| format!("x = {}1{}\n", "[".repeat(k), "]".repeat(k));
+    let inline = |k: usize| format!("x = {}1{}\n", "{a = ".repeat(k), "}".repeat(k));
+    // k parts: k - 1 tables.
+    let dotted = |k: usize| format!("{} = 1\n", vec!["a"; k].join("."));
+    let header = |k: usize| format!("[{}]\nb = 1\n", vec!["a"; k].join("."));
+    let deep = format!("nested deeper than {m} levels");
+    for (what, text, col) in [
+        ("arrays", arrays(m), None),
+        ("arrays", arrays(m + 1), Some(5 + m)),
+        ("inline tables", inline(m), None),
+        ("inline tables", inline(m + 1), Some(5 + 5 * m)),
+        ("dotted key", dotted(m + 1), None),
+        ("dotted key", dotted(m + 2), Some(1 + 2 * m)),
+        ("header", header(m), None),
+        // The table a header defines stands at its `[` (a prefix table at its key part).
+        ("header", header(m + 1), Some(1)),
+    ] {
+        match toml::parse("t.toml", &text) {
+            Ok(_) => assert!(col.is_none(), "{what}: accepted {text}"),
+            Err(e) => {
+                let want = format!("t.toml:1:{}: {deep}", col.unwrap_or(0));
+                assert!(
+                    e.0.starts_with(&want),
+                    "{what}:\n got: {}\nwant: {want}",
+                    e.0
+                );
+            }
+        }
+    }
+    // Far past the limit: a clean error (the crate stops at its recursion limit), no stack
+    // overflow, no quadratic path.
+    let k = 50_000;
+    for (what, text) in [
+        ("50,000 nested arrays", arrays(k)),
+        ("50,000 nested inline tables", inline(k)),
+        ("30,000-part dotted key", dotted(30_000)),
+        ("30,000-part header", header(30_000)),
+    ] {
+        let e = timed(what, &text).unwrap_err().0;
+        assert!(
+            e.starts_with("t.toml:1:") && e.contains(&deep),
+            "{what}: {e}"
+        );
+    }
+    let e = timed("50,000 '[' header", &format!("{}\n", "[".repeat(k)))
+        .unwrap_err()
+        .0;
+    assert!(e.starts_with("t.toml:1:3: "), "{e}");
 }
 
 // -------------------------------------------------------------------------------------------

@@ -1,26 +1,23 @@
-//! A strict TOML subset with positions, and a typed access layer for the scene-file schema.
+//! TOML documents with positions, and a typed access layer for the scene-file schema.
 //!
-//! The subset (TOML 1.0 rules unless said otherwise; see docs/scene-format.md):
-//! - comments `# …`, blank lines, LF or CRLF line ends;
-//! - `[table]`, `[a.b]`, `[[array of tables]]`, bare (`A-Za-z0-9_-`) and quoted keys, dotted
-//!   keys (`a.b = 1`);
-//! - basic strings `"…"` with the escapes `\b \t \n \f \r \" \\ \uXXXX \UXXXXXXXX`, literal
-//!   strings `'…'`;
-//! - decimal integers (`_` between digits), floats (fraction and/or exponent, `inf`, `nan`, with
-//!   an optional sign), booleans;
-//! - arrays (any types, multi-line, trailing comma, comments inside), inline tables (one line,
-//!   no trailing comma, closed to later additions).
+//! Parsing is the `toml` crate's (`toml::de::DeTable`: all of TOML 1.0 — multi-line and literal
+//! strings, dotted keys, inline tables, arrays of tables, hexadecimal/octal/binary integers,
+//! dates and times — with byte spans on every key and value). This module turns its tree into
+//! [`Doc`]: tables in file order with a sorted key index, byte offsets kept and turned into
+//! 1-based line:column (columns count characters) only when a message needs one.
 //!
-//! Not supported, each a clear error: multi-line strings, dates and times, hexadecimal, octal
-//! and binary integers. Duplicate keys and tables defined twice are errors, as in TOML.
-//!
-//! Every value and every key keeps its 1-based line and column (columns count characters).
-//! Errors read `file:line:column: message`; the access layer adds the key path:
+//! Errors read `file:line:column: message`; duplicate keys and tables name their key path and
+//! where it was first defined; the access layer adds the key path to schema errors:
 //! `scene.toml:12:9: shapes[3].radius: expected a positive number, found -1`.
+//!
+//! Limits: nesting (arrays, inline and header tables, each part of a dotted key) deeper than
+//! [`MAX_DEPTH`] levels is an error (the crate itself refuses input nested past its recursion
+//! limit, so no input can overflow the stack); integers must fit i64.
 
 use crate::{Error, Result};
 use std::cell::{Cell, RefCell};
 use std::fmt;
+use toml::de::{DeTable, DeValue};
 
 /// A 1-based line and column (in characters).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,97 +38,367 @@ pub enum Value {
     Int(i64),
     Float(f64),
     Bool(bool),
-    /// `headers`: built by `[[name]]` headers (may be appended to), not an array literal.
-    Array {
-        items: Vec<Item>,
-        headers: bool,
-    },
+    /// A TOML date, time or date-time, as written (the schema has no use for one: messages show
+    /// it as found).
+    Datetime(String),
+    Array(Vec<Item>),
     Table(Table),
 }
 
-/// A value and where it starts.
+/// A value and the byte offset where it starts.
 #[derive(Clone, Debug)]
 pub struct Item {
     pub value: Value,
-    pub pos: Pos,
-    /// The source text of a number or boolean (for messages: `found 1e400`); empty otherwise.
+    pub offset: usize,
+    /// The source text of a number, boolean or date (for messages: `found 1e400`); empty
+    /// otherwise.
     pub raw: String,
-}
-
-/// How a table came to be: decides whether a later header or dotted key may add to it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Kind {
-    Root,
-    /// Created as a prefix of a header (`[a.b]` creates `a`): a later `[a]` may define it.
-    Implicit,
-    /// Defined by its own `[header]` (or as an element of `[[header]]`).
-    Header,
-    /// Created by a dotted key (`a.b = 1` creates `a`).
-    Dotted,
-    /// `{ … }`: complete as written.
-    Inline,
 }
 
 #[derive(Clone, Debug)]
 pub struct Entry {
     pub key: String,
-    pub key_pos: Pos,
+    /// Byte offset of the key (of its last part, for a dotted key).
+    pub key_offset: usize,
     pub item: Item,
     /// Set when the access layer reads the key (unknown keys are the unread ones).
     used: Cell<bool>,
 }
 
-/// A table: entries in file order.
-#[derive(Clone, Debug)]
+/// A table: entries in file order, and their indices sorted by key (for lookups in O(log n)).
+#[derive(Clone, Debug, Default)]
 pub struct Table {
     pub entries: Vec<Entry>,
-    kind: Kind,
+    by_key: Vec<u32>,
 }
 
 impl Table {
-    fn new(kind: Kind) -> Self {
+    pub fn get(&self, key: &str) -> Option<&Entry> {
+        let k = self
+            .by_key
+            .binary_search_by(|&i| self.entries[i as usize].key.as_str().cmp(key))
+            .ok()?;
+        Some(&self.entries[self.by_key[k] as usize])
+    }
+}
+
+/// The source text's name and line starts: turns byte offsets into line:column.
+#[derive(Clone, Debug)]
+pub struct Source {
+    pub name: String,
+    text: String,
+    line_starts: Vec<usize>,
+}
+
+impl Source {
+    fn new(name: &str, text: &str) -> Self {
+        let line_starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect();
         Self {
-            entries: Vec::new(),
-            kind,
+            name: name.to_string(),
+            text: text.to_string(),
+            line_starts,
         }
     }
 
-    pub fn get(&self, key: &str) -> Option<&Entry> {
-        self.entries.iter().find(|e| e.key == key)
+    /// Line and column (in characters, a leading byte-order mark not counted) of byte `offset`.
+    pub fn pos(&self, offset: usize) -> Pos {
+        let offset = offset.min(self.text.len());
+        let line = self.line_starts.partition_point(|&s| s <= offset) - 1;
+        let start = self.line_starts[line];
+        // A span may end inside a character only if the crate's were; stay on a boundary.
+        let mut end = offset;
+        while !self.text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let mut col = self.text[start..end].chars().count();
+        if line == 0 && self.text.starts_with('\u{feff}') && end > 0 {
+            col -= 1;
+        }
+        Pos {
+            line: line as u32 + 1,
+            col: col as u32 + 1,
+        }
     }
 
-    fn index(&self, key: &str) -> Option<usize> {
-        self.entries.iter().position(|e| e.key == key)
+    fn err(&self, offset: usize, msg: impl fmt::Display) -> Error {
+        Error::new(format!("{}:{}: {msg}", self.name, self.pos(offset)))
     }
 }
 
-/// A parsed document: its name (for messages) and root table.
+/// A parsed document: its source (for messages) and root table.
 #[derive(Clone, Debug)]
 pub struct Doc {
-    pub name: String,
+    pub src: Source,
     pub root: Table,
 }
 
-/// Nesting limit of arrays and inline tables (deeper input is an error, not a stack overflow).
-const MAX_DEPTH: u32 = 64;
+/// Nesting limit: arrays, inline tables, header tables and dotted-key parts each add a level.
+pub const MAX_DEPTH: usize = 64;
+
+/// Unknown keys listed in one error (a generated file may have thousands: the rest are counted).
+pub const MAX_REPORTED: usize = 20;
 
 /// Parse `text`; `name` (usually the file path) prefixes every error.
 pub fn parse(name: &str, text: &str) -> Result<Doc> {
-    let mut p = Parser {
-        name,
-        chars: text.chars().collect(),
-        i: 0,
-        line: 1,
-        col: 1,
+    let src = Source::new(name, text);
+    let de = match DeTable::parse(text) {
+        Ok(t) => t,
+        Err(e) => return Err(syntax_error(&src, &e)),
     };
-    if p.peek() == Some('\u{feff}') {
-        p.i += 1;
+    let root = convert_table(&src, de.get_ref(), 0)?;
+    Ok(Doc { src, root })
+}
+
+fn convert_table(src: &Source, t: &DeTable, depth: usize) -> Result<Table> {
+    let mut entries = Vec::with_capacity(t.len());
+    for (k, v) in t.iter() {
+        entries.push(Entry {
+            key: k.get_ref().to_string(),
+            key_offset: k.span().start,
+            item: convert_value(src, v.get_ref(), v.span(), depth + 1)?,
+            used: Cell::new(false),
+        });
     }
-    let root = p.document()?;
-    Ok(Doc {
-        name: name.to_string(),
-        root,
+    // File order is key position order (the crate's map order is not file order).
+    entries.sort_by_key(|e| e.key_offset);
+    let mut by_key: Vec<u32> = (0..entries.len() as u32).collect();
+    by_key.sort_by(|&a, &b| entries[a as usize].key.cmp(&entries[b as usize].key));
+    Ok(Table { entries, by_key })
+}
+
+fn convert_value(
+    src: &Source,
+    v: &DeValue,
+    span: std::ops::Range<usize>,
+    depth: usize,
+) -> Result<Item> {
+    let offset = span.start;
+    let raw = || src.text.get(span.clone()).unwrap_or_default().to_string();
+    let deep = || -> Result<()> {
+        if depth > MAX_DEPTH {
+            return Err(src.err(
+                offset,
+                format!("nested deeper than {MAX_DEPTH} levels{DEPTH_NOTE}"),
+            ));
+        }
+        Ok(())
+    };
+    let container = |value| Item {
+        value,
+        offset,
+        raw: String::new(),
+    };
+    match v {
+        DeValue::String(s) => Ok(Item {
+            value: Value::Str(s.to_string()),
+            offset,
+            raw: String::new(),
+        }),
+        DeValue::Integer(i) => {
+            let raw = raw();
+            let value = i64::from_str_radix(i.as_str(), i.radix()).map_err(|e| {
+                use std::num::IntErrorKind::{NegOverflow, PosOverflow};
+                let msg = if matches!(e.kind(), PosOverflow | NegOverflow) {
+                    format!("integer {raw} is out of range (64-bit)")
+                } else {
+                    // The crate lets a bare `0x` through with no digits.
+                    format!("invalid integer {raw}")
+                };
+                src.err(offset, msg)
+            })?;
+            Ok(Item {
+                value: Value::Int(value),
+                offset,
+                raw,
+            })
+        }
+        DeValue::Float(x) => {
+            let raw = raw();
+            let value = x
+                .as_str()
+                .parse::<f64>()
+                .map_err(|_| src.err(offset, format!("invalid number {raw}")))?;
+            Ok(Item {
+                value: Value::Float(value),
+                offset,
+                raw,
+            })
+        }
+        DeValue::Boolean(b) => Ok(Item {
+            value: Value::Bool(*b),
+            offset,
+            raw: raw(),
+        }),
+        DeValue::Datetime(d) => Ok(Item {
+            value: Value::Datetime(d.to_string()),
+            offset,
+            raw: raw(),
+        }),
+        DeValue::Array(a) => {
+            deep()?;
+            let items = a
+                .iter()
+                .map(|x| convert_value(src, x.get_ref(), x.span(), depth + 1))
+                .collect::<Result<_>>()?;
+            Ok(container(Value::Array(items)))
+        }
+        DeValue::Table(t) => {
+            deep()?;
+            Ok(container(Value::Table(convert_table(src, t, depth)?)))
+        }
+    }
+}
+
+/// `file:line:col: message` for a parse error; duplicate keys and tables get their key path
+/// and first definition ([`duplicate`]).
+fn syntax_error(src: &Source, e: &toml::de::Error) -> Error {
+    let span = e.span().unwrap_or(0..0);
+    let msg = e.message();
+    if msg == "duplicate key" || msg.starts_with("cannot extend value of type") {
+        if let Some(m) = duplicate(src, span.clone()) {
+            return src.err(span.start, m);
+        }
+    }
+    // The crate's wording where ours said more.
+    if msg.starts_with("cannot recurse further") {
+        return src.err(
+            span.start,
+            format!("nested deeper than {MAX_DEPTH} levels{DEPTH_NOTE}"),
+        );
+    }
+    if msg.starts_with("string values must be quoted") {
+        let raw = src.text.get(span.clone()).unwrap_or_default();
+        return src.err(
+            span.start,
+            if raw.trim().is_empty() {
+                "expected a value (string, number, boolean, date, array or inline table)"
+                    .to_string()
+            } else {
+                format!("invalid value {raw} (strings must be quoted: \"{raw}\")")
+            },
+        );
+    }
+    src.err(span.start, msg)
+}
+
+const DEPTH_NOTE: &str = " (arrays, tables and dotted-key parts each count)";
+
+/// What a key redefines: found by parsing the text again with that key renamed to a fresh
+/// name, then reading the renamed key's table (its path) and the original key there (its first
+/// definition). None when that does not work out (the caller keeps the crate's message).
+fn duplicate(src: &Source, key: std::ops::Range<usize>) -> Option<String> {
+    let text = &src.text;
+    let raw = text.get(key.clone())?;
+    let mut fresh = String::from("luch-renamed-key");
+    while text.contains(&fresh) {
+        fresh.push('_');
+    }
+    let renamed = format!("{}\"{fresh}\"{}", &text[..key.start], &text[key.end..]);
+    // The key's own name, unquoted as TOML reads it.
+    let probe = format!("{raw} = 0");
+    let name = DeTable::parse(&probe)
+        .ok()?
+        .get_ref()
+        .keys()
+        .next()?
+        .get_ref()
+        .to_string();
+    let (de, _) = DeTable::parse_recoverable(&renamed);
+    let mut path = String::new();
+    let parent = find_key(de.get_ref(), &fresh, &mut path, 0)?;
+    let (first_key, first) = parent.get_key_value(name.as_str())?;
+    let path = join(&path, &name);
+    let first_pos = src.pos(first.span().start);
+    let first_key_pos = src.pos(first_key.span().start);
+
+    // Where the key stands: a header (`[a.b]`, `[[a]]`) or a `key = value` line; the last
+    // part of its key or a prefix (followed by `.`).
+    let line_start = text[..key.start].rfind('\n').map_or(0, |i| i + 1);
+    let before = &text[line_start..key.start];
+    let lead = before.trim_start();
+    let header = lead.starts_with('[') && !before.contains(['=', '{']);
+    let array = lead.starts_with("[[");
+    let prefix = text[key.end..].trim_start().starts_with('.');
+    // How the first definition was made: by a header (its span starts a line), an inline
+    // table (`{`), or dotted keys (its span is its key).
+    let first_text = &text[first.span().start..];
+    let first_line = text[..first.span().start].rfind('\n').map_or(0, |i| i + 1);
+    let first_header =
+        first_text.starts_with('[') && text[first_line..first.span().start].trim().is_empty();
+    let first_inline = first_text.starts_with('{');
+    let first_is_table = first.get_ref().is_table();
+    let first_is_aot = first_header && first_text.starts_with("[[");
+
+    Some(match (header, prefix) {
+        (false, false) => format!("{path}: duplicate key (first defined at {first_key_pos})"),
+        _ if first_inline => {
+            format!("{path}: cannot add to an inline table (defined at {first_pos})")
+        }
+        (false, true) => {
+            format!("{path}: already defined at {first_pos}, cannot add dotted keys to it")
+        }
+        (true, true) if first_is_table || first_is_aot => return None,
+        (true, true) => format!("{path}: is a value (defined at {first_pos}), not a table"),
+        (true, false) if first_is_table && !first_header => {
+            format!("{path}: table already defined by dotted keys at {first_pos}")
+        }
+        (true, false) if first_is_table && !array => {
+            format!("{path}: table defined twice (first at {first_pos})")
+        }
+        (true, false) => {
+            let what = if array {
+                "an array of tables"
+            } else {
+                "a table"
+            };
+            format!("{path}: cannot be {what}: already defined at {first_pos}")
+        }
     })
+}
+
+/// The table holding `key`, its display path appended to `path` (an array of tables steps
+/// into the element that holds it). Depth is bounded by the crate's recursion limit.
+fn find_key<'t, 'i>(
+    t: &'t DeTable<'i>,
+    key: &str,
+    path: &mut String,
+    depth: usize,
+) -> Option<&'t DeTable<'i>> {
+    if t.contains_key(key) {
+        return Some(t);
+    }
+    if depth > 2 * MAX_DEPTH {
+        return None;
+    }
+    let len = path.len();
+    let base = path.clone();
+    for (k, v) in t.iter() {
+        *path = join(&base, k.get_ref());
+        match v.get_ref() {
+            DeValue::Table(tt) => {
+                if let Some(found) = find_key(tt, key, path, depth + 1) {
+                    return Some(found);
+                }
+            }
+            DeValue::Array(a) => {
+                let at = path.len();
+                for (i, x) in a.iter().enumerate() {
+                    if let DeValue::Table(tt) = x.get_ref() {
+                        path.truncate(at);
+                        path.push_str(&format!("[{i}]"));
+                        if let Some(found) = find_key(tt, key, path, depth + 1) {
+                            return Some(found);
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    path.truncate(len);
+    None
 }
 
 /// Display form of a key in a path: bare keys as they are, others quoted.
@@ -156,752 +423,6 @@ fn is_bare(c: char) -> bool {
     c.is_ascii_alphanumeric() || c == '_' || c == '-'
 }
 
-struct Parser<'s> {
-    name: &'s str,
-    chars: Vec<char>,
-    i: usize,
-    line: u32,
-    col: u32,
-}
-
-/// One step from a table to a child table: the entry index (an array of tables steps into its
-/// last element).
-type Steps = Vec<usize>;
-
-impl Parser<'_> {
-    fn peek(&self) -> Option<char> {
-        self.chars.get(self.i).copied()
-    }
-
-    fn peek_at(&self, k: usize) -> Option<char> {
-        self.chars.get(self.i + k).copied()
-    }
-
-    fn pos(&self) -> Pos {
-        Pos {
-            line: self.line,
-            col: self.col,
-        }
-    }
-
-    fn bump(&mut self) -> Option<char> {
-        let c = self.peek()?;
-        self.i += 1;
-        if c == '\n' {
-            self.line += 1;
-            self.col = 1;
-        } else {
-            self.col += 1;
-        }
-        Some(c)
-    }
-
-    fn err(&self, pos: Pos, msg: impl fmt::Display) -> Error {
-        Error::new(format!("{}:{pos}: {msg}", self.name))
-    }
-
-    fn found(&self) -> String {
-        match self.peek() {
-            None => "the end of the file".into(),
-            Some('\n') | Some('\r') => "the end of the line".into(),
-            Some(c) => format!("{c:?}"),
-        }
-    }
-
-    fn skip_ws(&mut self) {
-        while matches!(self.peek(), Some(' ' | '\t')) {
-            self.bump();
-        }
-    }
-
-    /// A comment (if any) then a newline or the end of the file.
-    fn end_of_line(&mut self, after: &str) -> Result<()> {
-        self.skip_ws();
-        if self.peek() == Some('#') {
-            self.comment()?;
-        }
-        match self.peek() {
-            None => Ok(()),
-            Some('\n' | '\r') => self.newline(),
-            _ => Err(self.err(
-                self.pos(),
-                format!("expected a newline after {after}, found {}", self.found()),
-            )),
-        }
-    }
-
-    fn newline(&mut self) -> Result<()> {
-        let pos = self.pos();
-        match self.bump() {
-            Some('\n') => Ok(()),
-            Some('\r') if self.peek() == Some('\n') => {
-                self.bump();
-                Ok(())
-            }
-            _ => Err(self.err(pos, "a carriage return must be followed by a line feed")),
-        }
-    }
-
-    fn comment(&mut self) -> Result<()> {
-        while let Some(c) = self.peek() {
-            if c == '\n' || c == '\r' {
-                break;
-            }
-            if is_control(c) {
-                return Err(self.err(self.pos(), format!("control character {c:?} in a comment")));
-            }
-            self.bump();
-        }
-        Ok(())
-    }
-
-    /// Whitespace, newlines and comments (inside arrays).
-    fn skip_ws_nl(&mut self) -> Result<()> {
-        loop {
-            match self.peek() {
-                Some(' ' | '\t') => {
-                    self.bump();
-                }
-                Some('\n' | '\r') => self.newline()?,
-                Some('#') => self.comment()?,
-                _ => return Ok(()),
-            }
-        }
-    }
-
-    fn document(&mut self) -> Result<Table> {
-        let mut root = Table::new(Kind::Root);
-        let mut cur: Steps = Vec::new();
-        let mut cur_path = String::new();
-        loop {
-            self.skip_ws();
-            match self.peek() {
-                None => return Ok(root),
-                Some('#') => {
-                    self.comment()?;
-                    if self.peek().is_some() {
-                        self.newline()?;
-                    }
-                }
-                Some('\n' | '\r') => self.newline()?,
-                Some('[') => {
-                    (cur, cur_path) = self.header(&mut root)?;
-                }
-                Some(_) => {
-                    let table = table_at(&mut root, &cur);
-                    self.key_value(table, &cur_path, 0)?;
-                    self.end_of_line("a value")?;
-                }
-            }
-        }
-    }
-
-    /// A dotted key: its parts with their positions.
-    fn key_path(&mut self) -> Result<Vec<(String, Pos)>> {
-        let mut parts = Vec::new();
-        loop {
-            self.skip_ws();
-            let pos = self.pos();
-            let key = match self.peek() {
-                Some('"') => self.basic_string(pos)?,
-                Some('\'') => self.literal_string(pos)?,
-                Some(c) if is_bare(c) => {
-                    let mut s = String::new();
-                    while let Some(c) = self.peek().filter(|&c| is_bare(c)) {
-                        s.push(c);
-                        self.bump();
-                    }
-                    s
-                }
-                _ => {
-                    return Err(self.err(
-                        pos,
-                        format!(
-                            "expected a key (letters, digits, '_', '-', or a quoted string), \
-                             found {}",
-                            self.found()
-                        ),
-                    ))
-                }
-            };
-            parts.push((key, pos));
-            self.skip_ws();
-            if self.peek() == Some('.') {
-                self.bump();
-            } else {
-                return Ok(parts);
-            }
-        }
-    }
-
-    /// `[a.b]` or `[[a.b]]`: returns the steps to the table it opens and its display path.
-    fn header(&mut self, root: &mut Table) -> Result<(Steps, String)> {
-        let pos = self.pos();
-        self.bump();
-        let array = self.peek() == Some('[');
-        if array {
-            self.bump();
-        }
-        let parts = self.key_path()?;
-        for _ in 0..1 + usize::from(array) {
-            if self.peek() != Some(']') {
-                let want = if array { "']]'" } else { "']'" };
-                return Err(self.err(
-                    self.pos(),
-                    format!(
-                        "expected {want} to close the table header, found {}",
-                        self.found()
-                    ),
-                ));
-            }
-            self.bump();
-        }
-        self.end_of_line("a table header")?;
-
-        let mut steps = Vec::new();
-        let mut path = String::new();
-        let mut t = root;
-        let (last, prefix) = parts.split_last().expect("a key path has a part");
-        for (key, kpos) in prefix {
-            let idx = match t.index(key) {
-                Some(i) => i,
-                None => {
-                    t.entries.push(Entry {
-                        key: key.clone(),
-                        key_pos: *kpos,
-                        item: Item {
-                            value: Value::Table(Table::new(Kind::Implicit)),
-                            pos,
-                            raw: String::new(),
-                        },
-                        used: Cell::new(false),
-                    });
-                    t.entries.len() - 1
-                }
-            };
-            path = join(&path, key);
-            steps.push(idx);
-            t = self.descend(t, idx, &mut path, *kpos)?;
-        }
-        let (key, kpos) = last;
-        path = join(&path, key);
-        match t.index(key) {
-            None => {
-                let table = Item {
-                    value: Value::Table(Table::new(Kind::Header)),
-                    pos,
-                    raw: String::new(),
-                };
-                let item = if array {
-                    path.push_str("[0]");
-                    Item {
-                        value: Value::Array {
-                            items: vec![table],
-                            headers: true,
-                        },
-                        pos,
-                        raw: String::new(),
-                    }
-                } else {
-                    table
-                };
-                t.entries.push(Entry {
-                    key: key.clone(),
-                    key_pos: *kpos,
-                    item,
-                    used: Cell::new(false),
-                });
-                steps.push(t.entries.len() - 1);
-            }
-            Some(idx) => {
-                let e = &mut t.entries[idx];
-                let first = e.item.pos;
-                match (&mut e.item.value, array) {
-                    (Value::Table(tt), false) if tt.kind == Kind::Implicit => {
-                        tt.kind = Kind::Header;
-                        e.item.pos = pos;
-                    }
-                    (Value::Array { items, headers }, true) if *headers => {
-                        path.push_str(&format!("[{}]", items.len()));
-                        items.push(Item {
-                            value: Value::Table(Table::new(Kind::Header)),
-                            pos,
-                            raw: String::new(),
-                        });
-                    }
-                    (Value::Table(tt), _) if tt.kind == Kind::Dotted => {
-                        return Err(self.err(
-                            *kpos,
-                            format!("{path}: table already defined by dotted keys at {first}"),
-                        ))
-                    }
-                    (Value::Table(_), false) => {
-                        return Err(self.err(
-                            *kpos,
-                            format!("{path}: table defined twice (first at {first})"),
-                        ))
-                    }
-                    _ => {
-                        let what = if array {
-                            "an array of tables"
-                        } else {
-                            "a table"
-                        };
-                        return Err(self.err(
-                            *kpos,
-                            format!("{path}: cannot be {what}: already defined at {first}"),
-                        ));
-                    }
-                }
-                steps.push(idx);
-            }
-        }
-        Ok((steps, path))
-    }
-
-    /// Step into entry `idx` of `t` as a header prefix.
-    fn descend<'t>(
-        &self,
-        t: &'t mut Table,
-        idx: usize,
-        path: &mut String,
-        kpos: Pos,
-    ) -> Result<&'t mut Table> {
-        let e = &mut t.entries[idx];
-        let first = e.item.pos;
-        match &mut e.item.value {
-            Value::Table(tt) if tt.kind != Kind::Inline => Ok(tt),
-            Value::Array {
-                items,
-                headers: true,
-            } => {
-                path.push_str(&format!("[{}]", items.len() - 1));
-                match &mut items
-                    .last_mut()
-                    .expect("arrays of tables are never empty")
-                    .value
-                {
-                    Value::Table(tt) => Ok(tt),
-                    _ => unreachable!("arrays of tables hold tables"),
-                }
-            }
-            Value::Table(_) => Err(self.err(
-                kpos,
-                format!("{path}: cannot add to an inline table (defined at {first})"),
-            )),
-            _ => Err(self.err(
-                kpos,
-                format!("{path}: is a value (defined at {first}), not a table"),
-            )),
-        }
-    }
-
-    /// `key = value` into `t` (dotted keys create tables).
-    fn key_value(&mut self, t: &mut Table, table_path: &str, depth: u32) -> Result<()> {
-        let parts = self.key_path()?;
-        if self.peek() != Some('=') {
-            return Err(self.err(
-                self.pos(),
-                format!("expected '=' after the key, found {}", self.found()),
-            ));
-        }
-        self.bump();
-        self.skip_ws();
-        let value = self.value(depth)?;
-        let mut path = table_path.to_string();
-        let mut t = t;
-        let (last, prefix) = parts.split_last().expect("a key path has a part");
-        for (key, kpos) in prefix {
-            path = join(&path, key);
-            let idx = match t.index(key) {
-                Some(i) => i,
-                None => {
-                    t.entries.push(Entry {
-                        key: key.clone(),
-                        key_pos: *kpos,
-                        item: Item {
-                            value: Value::Table(Table::new(Kind::Dotted)),
-                            pos: *kpos,
-                            raw: String::new(),
-                        },
-                        used: Cell::new(false),
-                    });
-                    t.entries.len() - 1
-                }
-            };
-            let e = &mut t.entries[idx];
-            let first = e.item.pos;
-            t = match &mut e.item.value {
-                Value::Table(tt) if tt.kind == Kind::Dotted => tt,
-                _ => {
-                    return Err(self.err(
-                        *kpos,
-                        format!("{path}: already defined at {first}, cannot add dotted keys to it"),
-                    ))
-                }
-            };
-        }
-        let (key, kpos) = last;
-        path = join(&path, key);
-        if let Some(e) = t.get(key) {
-            return Err(self.err(
-                *kpos,
-                format!("{path}: duplicate key (first defined at {})", e.key_pos),
-            ));
-        }
-        t.entries.push(Entry {
-            key: key.clone(),
-            key_pos: *kpos,
-            item: value,
-            used: Cell::new(false),
-        });
-        Ok(())
-    }
-
-    fn value(&mut self, depth: u32) -> Result<Item> {
-        let pos = self.pos();
-        if depth >= MAX_DEPTH {
-            return Err(self.err(pos, format!("nested deeper than {MAX_DEPTH} levels")));
-        }
-        let scalar = |value| Item {
-            value,
-            pos,
-            raw: String::new(),
-        };
-        match self.peek() {
-            Some('"') => Ok(scalar(Value::Str(self.basic_string(pos)?))),
-            Some('\'') => Ok(scalar(Value::Str(self.literal_string(pos)?))),
-            Some('[') => self.array(pos, depth),
-            Some('{') => self.inline_table(pos, depth),
-            Some(c) if c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '_' | '.') => {
-                let mut raw = String::new();
-                while let Some(c) = self.peek().filter(|&c| {
-                    c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '_' | '.' | ':')
-                }) {
-                    raw.push(c);
-                    self.bump();
-                }
-                let value = match raw.as_str() {
-                    "true" => Value::Bool(true),
-                    "false" => Value::Bool(false),
-                    _ => number(&raw).map_err(|m| self.err(pos, m))?,
-                };
-                Ok(Item { value, pos, raw })
-            }
-            _ => Err(self.err(
-                pos,
-                format!(
-                    "expected a value (string, number, boolean, array or inline table), found {}",
-                    self.found()
-                ),
-            )),
-        }
-    }
-
-    fn array(&mut self, pos: Pos, depth: u32) -> Result<Item> {
-        self.bump();
-        let mut items = Vec::new();
-        loop {
-            self.skip_ws_nl()?;
-            if self.peek() == Some(']') {
-                break;
-            }
-            items.push(self.value(depth + 1)?);
-            self.skip_ws_nl()?;
-            match self.peek() {
-                Some(',') => {
-                    self.bump();
-                }
-                Some(']') => break,
-                _ => {
-                    return Err(self.err(
-                        self.pos(),
-                        format!(
-                            "expected ',' or ']' in the array opened at {pos}, found {}",
-                            self.found()
-                        ),
-                    ))
-                }
-            }
-        }
-        self.bump();
-        Ok(Item {
-            value: Value::Array {
-                items,
-                headers: false,
-            },
-            pos,
-            raw: String::new(),
-        })
-    }
-
-    fn inline_table(&mut self, pos: Pos, depth: u32) -> Result<Item> {
-        self.bump();
-        let mut t = Table::new(Kind::Inline);
-        self.skip_ws();
-        if self.peek() == Some('}') {
-            self.bump();
-        } else {
-            loop {
-                if matches!(self.peek(), Some('\n' | '\r')) {
-                    return Err(self.err(
-                        self.pos(),
-                        format!("an inline table (opened at {pos}) must be on one line"),
-                    ));
-                }
-                self.key_value(&mut t, "", depth + 1)?;
-                self.skip_ws();
-                match self.peek() {
-                    Some(',') => {
-                        self.bump();
-                        self.skip_ws();
-                        if self.peek() == Some('}') {
-                            return Err(self.err(
-                                self.pos(),
-                                "a trailing comma is not allowed in an inline table",
-                            ));
-                        }
-                    }
-                    Some('}') => {
-                        self.bump();
-                        break;
-                    }
-                    Some('\n' | '\r') => {
-                        return Err(self.err(
-                            self.pos(),
-                            format!("an inline table (opened at {pos}) must be on one line"),
-                        ))
-                    }
-                    _ => {
-                        return Err(self.err(
-                            self.pos(),
-                            format!(
-                            "expected ',' or '}}' in the inline table opened at {pos}, found {}",
-                            self.found()
-                        ),
-                        ))
-                    }
-                }
-            }
-        }
-        Ok(Item {
-            value: Value::Table(t),
-            pos,
-            raw: String::new(),
-        })
-    }
-
-    fn basic_string(&mut self, pos: Pos) -> Result<String> {
-        if self.peek_at(1) == Some('"') && self.peek_at(2) == Some('"') {
-            return Err(self.err(pos, "multi-line strings (\"\"\") are not supported"));
-        }
-        self.bump();
-        let mut s = String::new();
-        loop {
-            let cpos = self.pos();
-            match self.bump() {
-                None | Some('\n') | Some('\r') => {
-                    return Err(self.err(pos, "unterminated string (strings end on their line)"))
-                }
-                Some('"') => return Ok(s),
-                Some('\\') => {
-                    let c = match self.bump() {
-                        Some('b') => '\u{8}',
-                        Some('t') => '\t',
-                        Some('n') => '\n',
-                        Some('f') => '\u{c}',
-                        Some('r') => '\r',
-                        Some('"') => '"',
-                        Some('\\') => '\\',
-                        Some(u @ ('u' | 'U')) => {
-                            let n = if u == 'u' { 4 } else { 8 };
-                            let mut code = 0u32;
-                            for _ in 0..n {
-                                let d =
-                                    self.peek().and_then(|c| c.to_digit(16)).ok_or_else(|| {
-                                        self.err(
-                                            cpos,
-                                            format!("\\{u} needs {n} hexadecimal digits"),
-                                        )
-                                    })?;
-                                self.bump();
-                                code = code * 16 + d;
-                            }
-                            char::from_u32(code).ok_or_else(|| {
-                                self.err(
-                                    cpos,
-                                    format!("\\{u}{code:X} is not a Unicode scalar value"),
-                                )
-                            })?
-                        }
-                        other => {
-                            let what =
-                                other.map_or("the end of the file".into(), |c| format!("{c:?}"));
-                            return Err(self.err(
-                                cpos,
-                                format!(
-                                    "invalid escape \\{} (expected one of \\b \\t \\n \\f \\r \\\" \\\\ \\uXXXX \\UXXXXXXXX)",
-                                    what.trim_matches('\'')
-                                ),
-                            ));
-                        }
-                    };
-                    s.push(c);
-                }
-                Some(c) if is_control(c) => {
-                    return Err(self.err(cpos, format!("control character {c:?} in a string")))
-                }
-                Some(c) => s.push(c),
-            }
-        }
-    }
-
-    fn literal_string(&mut self, pos: Pos) -> Result<String> {
-        if self.peek_at(1) == Some('\'') && self.peek_at(2) == Some('\'') {
-            return Err(self.err(pos, "multi-line strings (''') are not supported"));
-        }
-        self.bump();
-        let mut s = String::new();
-        loop {
-            let cpos = self.pos();
-            match self.bump() {
-                None | Some('\n') | Some('\r') => {
-                    return Err(self.err(pos, "unterminated string (strings end on their line)"))
-                }
-                Some('\'') => return Ok(s),
-                Some(c) if is_control(c) => {
-                    return Err(self.err(cpos, format!("control character {c:?} in a string")))
-                }
-                Some(c) => s.push(c),
-            }
-        }
-    }
-}
-
-/// TOML forbids control characters other than tab in strings and comments.
-fn is_control(c: char) -> bool {
-    (c < ' ' && c != '\t') || c == '\u{7f}'
-}
-
-/// The table `steps` lead to from `root`.
-fn table_at<'t>(root: &'t mut Table, steps: &[usize]) -> &'t mut Table {
-    let mut t = root;
-    for &i in steps {
-        t = match &mut t.entries[i].item.value {
-            Value::Table(tt) => tt,
-            Value::Array { items, .. } => match &mut items.last_mut().expect("non-empty").value {
-                Value::Table(tt) => tt,
-                _ => unreachable!("arrays of tables hold tables"),
-            },
-            _ => unreachable!("steps lead through tables"),
-        };
-    }
-    t
-}
-
-/// Digits with single underscores between them; returns the digits.
-fn digits(s: &str) -> Option<String> {
-    let b = s.as_bytes();
-    if b.is_empty() || !b[0].is_ascii_digit() || !b[b.len() - 1].is_ascii_digit() {
-        return None;
-    }
-    let mut out = String::with_capacity(s.len());
-    for (k, &c) in b.iter().enumerate() {
-        match c {
-            b'0'..=b'9' => out.push(c as char),
-            b'_' if b[k + 1].is_ascii_digit() && b[k - 1].is_ascii_digit() => {}
-            _ => return None,
-        }
-    }
-    Some(out)
-}
-
-/// A number token (or a clear error for what looks like a date or another unsupported form).
-fn number(raw: &str) -> std::result::Result<Value, String> {
-    let b = raw.as_bytes();
-    let looks_like_date =
-        raw.contains(':') || (b.len() > 4 && b[..4].iter().all(u8::is_ascii_digit) && b[4] == b'-');
-    if looks_like_date {
-        return Err(format!("dates and times are not supported (found {raw})"));
-    }
-    let (sign, body) = match b.first() {
-        Some(b'+') => ("", &raw[1..]),
-        Some(b'-') => ("-", &raw[1..]),
-        _ => ("", raw),
-    };
-    match body {
-        "inf" => {
-            return Ok(Value::Float(if sign == "-" {
-                f64::NEG_INFINITY
-            } else {
-                f64::INFINITY
-            }))
-        }
-        "nan" => return Ok(Value::Float(f64::NAN)),
-        _ => {}
-    }
-    let bad = || {
-        if raw
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-            && raw.starts_with(|c: char| c.is_ascii_alphabetic())
-        {
-            format!("invalid value {raw} (strings must be quoted: \"{raw}\")")
-        } else {
-            format!("invalid number {raw}")
-        }
-    };
-    if body.starts_with("0x") || body.starts_with("0o") || body.starts_with("0b") {
-        return Err(format!(
-            "hexadecimal, octal and binary integers are not supported (found {raw})"
-        ));
-    }
-    // Split mantissa and exponent, then integer and fraction parts.
-    let (mant, exp) = match body.find(['e', 'E']) {
-        Some(k) => (&body[..k], Some(&body[k + 1..])),
-        None => (body, None),
-    };
-    let (int, frac) = match mant.find('.') {
-        Some(k) => (&mant[..k], Some(&mant[k + 1..])),
-        None => (mant, None),
-    };
-    let int = digits(int).ok_or_else(bad)?;
-    if int.len() > 1 && int.starts_with('0') {
-        return Err(format!("leading zeros are not allowed (found {raw})"));
-    }
-    let frac = match frac {
-        Some(f) => Some(digits(f).ok_or_else(bad)?),
-        None => None,
-    };
-    let exp = match exp {
-        Some(e) => {
-            let (es, ed) = match e.as_bytes().first() {
-                Some(b'+') => ("", &e[1..]),
-                Some(b'-') => ("-", &e[1..]),
-                _ => ("", e),
-            };
-            Some(format!("{es}{}", digits(ed).ok_or_else(bad)?))
-        }
-        None => None,
-    };
-    if frac.is_none() && exp.is_none() {
-        return format!("{sign}{int}")
-            .parse::<i64>()
-            .map(Value::Int)
-            .map_err(|_| format!("integer {raw} is out of range (64-bit)"));
-    }
-    let mut s = format!("{sign}{int}");
-    if let Some(f) = frac {
-        s.push('.');
-        s.push_str(&f);
-    }
-    if let Some(e) = exp {
-        s.push('e');
-        s.push_str(&e);
-    }
-    s.parse::<f64>().map(Value::Float).map_err(|_| bad())
-}
-
 // ---------------------------------------------------------------------------------------------
 // Typed access.
 
@@ -909,9 +430,9 @@ impl Doc {
     /// The root table, for schema reads.
     pub fn root(&self) -> Tbl<'_> {
         Tbl {
-            file: &self.name,
+            src: &self.src,
             table: &self.root,
-            pos: Pos { line: 1, col: 1 },
+            offset: 0,
             path: String::new(),
             allowed: RefCell::new(Vec::new()),
         }
@@ -921,9 +442,9 @@ impl Doc {
 /// A table being read by the schema: knows its file, position and key path, marks the keys it
 /// reads, and reports unknown ones with the list of keys it expects.
 pub struct Tbl<'a> {
-    file: &'a str,
+    src: &'a Source,
     table: &'a Table,
-    pos: Pos,
+    offset: usize,
     path: String,
     allowed: RefCell<Vec<String>>,
 }
@@ -931,22 +452,22 @@ pub struct Tbl<'a> {
 /// A value being read by the schema, with its file, position and key path.
 #[derive(Clone)]
 pub struct Val<'a> {
-    file: &'a str,
+    src: &'a Source,
     item: &'a Item,
     path: String,
 }
 
-fn located(file: &str, pos: Pos, path: &str, msg: impl fmt::Display) -> Error {
+fn located(src: &Source, offset: usize, path: &str, msg: impl fmt::Display) -> Error {
     if path.is_empty() {
-        Error::new(format!("{file}:{pos}: {msg}"))
+        src.err(offset, msg)
     } else {
-        Error::new(format!("{file}:{pos}: {path}: {msg}"))
+        src.err(offset, format!("{path}: {msg}"))
     }
 }
 
 impl<'a> Tbl<'a> {
     pub fn pos(&self) -> Pos {
-        self.pos
+        self.src.pos(self.offset)
     }
 
     pub fn path(&self) -> &str {
@@ -955,37 +476,52 @@ impl<'a> Tbl<'a> {
 
     /// An error at the table (its header, or `{`).
     pub fn fail(&self, msg: impl fmt::Display) -> Error {
-        located(self.file, self.pos, &self.path, msg)
+        located(self.src, self.offset, &self.path, msg)
     }
 
-    fn unknown(&self, e: &Entry) -> Error {
+    /// One error for all of `unknown` (at most [`MAX_REPORTED`] lines, then their count) (in file order, one line each), if any.
+    fn unknown<'e>(&self, unknown: impl Iterator<Item = &'e Entry>) -> Result<()> {
         let allowed = self.allowed.borrow();
         let list = if allowed.is_empty() {
             "this table takes no keys".to_string()
         } else {
             format!("expected one of: {}", allowed.join(", "))
         };
-        located(
-            self.file,
-            e.key_pos,
-            &self.path,
-            format!("unknown key '{}' ({list})", key_display(&e.key)),
-        )
+        let unknown: Vec<&Entry> = unknown.collect();
+        let count = unknown.len();
+        let mut lines: Vec<String> = unknown
+            .iter()
+            .take(MAX_REPORTED)
+            .map(|e| {
+                located(
+                    self.src,
+                    e.key_offset,
+                    &self.path,
+                    format!("unknown key '{}' ({list})", key_display(&e.key)),
+                )
+                .0
+            })
+            .collect();
+        if count > MAX_REPORTED {
+            lines.push(format!("… and {} more unknown keys", count - MAX_REPORTED));
+        }
+        if lines.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::new(lines.join("\n")))
+        }
     }
 
-    /// Declare the keys this table may hold (in the order shown in messages); the first key not
-    /// among them is an error at its position.
+    /// Declare the keys this table may hold (in the order shown in messages); keys not among
+    /// them are an error at their positions (all of them, one line each).
     pub fn keys(&self, allowed: &[&str]) -> Result<()> {
         *self.allowed.borrow_mut() = allowed.iter().map(|s| s.to_string()).collect();
-        match self
-            .table
-            .entries
-            .iter()
-            .find(|e| !allowed.contains(&e.key.as_str()))
-        {
-            Some(e) => Err(self.unknown(e)),
-            None => Ok(()),
-        }
+        self.unknown(
+            self.table
+                .entries
+                .iter()
+                .filter(|e| !allowed.contains(&e.key.as_str())),
+        )
     }
 
     pub fn has(&self, key: &str) -> bool {
@@ -997,7 +533,7 @@ impl<'a> Tbl<'a> {
         let e = self.table.get(key)?;
         e.used.set(true);
         Some(Val {
-            file: self.file,
+            src: self.src,
             item: &e.item,
             path: join(&self.path, key),
         })
@@ -1019,7 +555,7 @@ impl<'a> Tbl<'a> {
                 (
                     e.key.as_str(),
                     Val {
-                        file: self.file,
+                        src: self.src,
                         item: &e.item,
                         path: join(&self.path, &e.key),
                     },
@@ -1028,18 +564,15 @@ impl<'a> Tbl<'a> {
             .collect()
     }
 
-    /// Error on the first key that was never read (schema code calls this last).
+    /// Error on the keys that were never read (schema code calls this last).
     pub fn finish(&self) -> Result<()> {
-        match self.table.entries.iter().find(|e| !e.used.get()) {
-            Some(e) => Err(self.unknown(e)),
-            None => Ok(()),
-        }
+        self.unknown(self.table.entries.iter().filter(|e| !e.used.get()))
     }
 }
 
 impl<'a> Val<'a> {
     pub fn pos(&self) -> Pos {
-        self.item.pos
+        self.src.pos(self.item.offset)
     }
 
     pub fn path(&self) -> &str {
@@ -1052,7 +585,7 @@ impl<'a> Val<'a> {
 
     /// An error at this value: `file:l:c: path: msg`.
     pub fn fail(&self, msg: impl fmt::Display) -> Error {
-        located(self.file, self.item.pos, &self.path, msg)
+        located(self.src, self.item.offset, &self.path, msg)
     }
 
     /// `expected {what}, found {this value}`.
@@ -1070,9 +603,11 @@ impl<'a> Val<'a> {
                 }
                 format!("{t:?}")
             }
-            Value::Int(_) | Value::Float(_) | Value::Bool(_) => self.item.raw.clone(),
-            Value::Array { items, .. } if items.is_empty() => "an empty array".into(),
-            Value::Array { items, .. } => format!("an array of {} values", items.len()),
+            Value::Int(_) | Value::Float(_) | Value::Bool(_) | Value::Datetime(_) => {
+                self.item.raw.clone()
+            }
+            Value::Array(items) if items.is_empty() => "an empty array".into(),
+            Value::Array(items) => format!("an array of {} values", items.len()),
             Value::Table(_) => "a table".into(),
         }
     }
@@ -1147,11 +682,11 @@ impl<'a> Val<'a> {
 
     pub fn array(&self) -> Result<Vec<Val<'a>>> {
         match &self.item.value {
-            Value::Array { items, .. } => Ok(items
+            Value::Array(items) => Ok(items
                 .iter()
                 .enumerate()
                 .map(|(i, item)| Val {
-                    file: self.file,
+                    src: self.src,
                     item,
                     path: format!("{}[{i}]", self.path),
                 })
@@ -1165,7 +700,7 @@ impl<'a> Val<'a> {
     }
 
     pub fn is_array(&self) -> bool {
-        matches!(self.item.value, Value::Array { .. })
+        matches!(self.item.value, Value::Array(_))
     }
 
     pub fn is_number(&self) -> bool {
@@ -1175,9 +710,9 @@ impl<'a> Val<'a> {
     pub fn table(&self) -> Result<Tbl<'a>> {
         match &self.item.value {
             Value::Table(t) => Ok(Tbl {
-                file: self.file,
+                src: self.src,
                 table: t,
-                pos: self.item.pos,
+                offset: self.item.offset,
                 path: self.path.clone(),
                 allowed: RefCell::new(Vec::new()),
             }),
@@ -1188,13 +723,13 @@ impl<'a> Val<'a> {
     /// Exactly `N` finite numbers.
     pub fn numbers<const N: usize>(&self, what: &str) -> Result<[f64; N]> {
         let items = match &self.item.value {
-            Value::Array { items, .. } if items.len() == N => items,
+            Value::Array(items) if items.len() == N => items,
             _ => return Err(self.expected(what)),
         };
         let mut out = [0.0; N];
         for (i, (o, item)) in out.iter_mut().zip(items).enumerate() {
             let v = Val {
-                file: self.file,
+                src: self.src,
                 item,
                 path: format!("{}[{i}]", self.path),
             };
@@ -1231,78 +766,18 @@ impl<'a> Val<'a> {
             return Ok([x as f32; 3]);
         }
         let items = match &self.item.value {
-            Value::Array { items, .. } if items.len() == 3 => items,
+            Value::Array(items) if items.len() == 3 => items,
             _ => return Err(self.expected(what)),
         };
         let mut out = [0.0f32; 3];
         for (i, (o, item)) in out.iter_mut().zip(items).enumerate() {
             let v = Val {
-                file: self.file,
+                src: self.src,
                 item,
                 path: format!("{}[{i}]", self.path),
             };
             *o = v.finite_where(what, ok)? as f32;
         }
         Ok(out)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn err(text: &str) -> String {
-        parse("t.toml", text).unwrap_err().0
-    }
-
-    #[test]
-    fn values_keep_positions_and_types() {
-        let d = parse(
-            "t.toml",
-            "a = 1_000 # c\n[t]\n  b = 'lit'\n  c.d = [1, 2.5e-1,\n   -inf, ]\n[[arr]]\nx = { y = true }\n[[arr]]\n",
-        )
-        .unwrap();
-        let r = d.root();
-        let a = r.get("a").unwrap();
-        assert_eq!((a.int().unwrap(), a.pos()), (1000, Pos { line: 1, col: 5 }));
-        let t = r.get("t").unwrap().table().unwrap();
-        assert_eq!(t.pos(), Pos { line: 2, col: 1 });
-        assert_eq!(t.get("b").unwrap().str().unwrap(), "lit");
-        let c = t.get("c").unwrap().table().unwrap();
-        let d_ = c.get("d").unwrap().array().unwrap();
-        assert_eq!(d_[1].number().unwrap(), 0.25);
-        assert_eq!(d_[2].number().unwrap(), f64::NEG_INFINITY);
-        assert_eq!(d_[2].pos(), Pos { line: 5, col: 4 });
-        assert_eq!(d_[2].path(), "t.c.d[2]");
-        let arr = r.get("arr").unwrap().array().unwrap();
-        assert_eq!(arr.len(), 2);
-        assert_eq!(arr[1].pos(), Pos { line: 8, col: 1 });
-        let x = arr[0].table().unwrap().get("x").unwrap().table().unwrap();
-        assert!(x.get("y").unwrap().bool().unwrap());
-    }
-
-    #[test]
-    fn syntax_errors_are_located() {
-        assert!(err("a = 1\na = 2\n")
-            .starts_with("t.toml:2:1: a: duplicate key (first defined at 1:1)"));
-        assert!(err("[t]\n[t]\n").starts_with("t.toml:2:2: t: table defined twice"));
-        assert!(err("a = \"\"\"x\"\"\"\n").starts_with("t.toml:1:5: multi-line strings"));
-        assert!(err("d = 1979-05-27\n").starts_with("t.toml:1:5: dates and times"));
-        assert!(err("x = red\n").contains("strings must be quoted"));
-        assert!(err("x = 01\n").contains("leading zeros"));
-        assert!(err("x = 1__0\n").contains("invalid number"));
-        assert!(err("x = {a = 1,}\n").contains("trailing comma"));
-        assert!(err("x = {a = 1\n}\n").contains("must be on one line"));
-        assert!(err("x = [1 2]\n").starts_with("t.toml:1:8: expected ',' or ']'"));
-        assert!(err("x = 1 y\n").starts_with("t.toml:1:7: expected a newline"));
-        assert!(err("x = \"a\\q\"\n").starts_with("t.toml:1:7: invalid escape"));
-        assert!(err("x = 'abc\n").starts_with("t.toml:1:5: unterminated string"));
-        assert!(err("x = {a = 1}\n[x.b]\n").contains("cannot add to an inline table"));
-        assert!(err(
-            "x = [[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[]]]\n"
-        )
-        .contains("nested deeper"));
-        assert!(err("[a]\nb.c = 1\n[a.b]\n").contains("already defined by dotted keys"));
-        assert!(err("x = 99999999999999999999\n").contains("out of range"));
     }
 }
