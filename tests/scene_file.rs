@@ -1270,6 +1270,28 @@ fn all_unknown_keys_are_reported() {
     assert_eq!(e, want);
 }
 
+#[test]
+fn positions_count_characters_after_a_bom_and_across_crlf() {
+    // Columns count characters (é, ü and 😀 are one each); a byte-order mark is not a column;
+    // a CR before LF is part of its line.
+    let d = toml::parse(
+        "t.toml",
+        "\u{feff}a = 1\r\n\"é\" = 'ü' # \u{1F600}\r\nb = [\"😀\", 2]\r\n",
+    )
+    .unwrap();
+    let r = d.root();
+    assert_eq!(r.get("a").unwrap().pos(), toml::Pos { line: 1, col: 5 });
+    assert_eq!(r.get("é").unwrap().pos(), toml::Pos { line: 2, col: 7 });
+    let b = r.get("b").unwrap().array().unwrap();
+    assert_eq!(b[1].pos(), toml::Pos { line: 3, col: 11 });
+    assert_eq!(
+        r.keys(&[]).unwrap_err().0,
+        "t.toml:1:1: unknown key 'a' (this table takes no keys)\n\
+         t.toml:2:1: unknown key '\"é\"' (this table takes no keys)\n\
+         t.toml:3:1: unknown key 'b' (this table takes no keys)"
+    );
+}
+
 /// Parse `text` with the reader, print how long it took (a measurement, not a bound).
 fn timed(what: &str, text: &str) -> luch::Result<toml::Doc> {
     let t = std::time::Instant::now();

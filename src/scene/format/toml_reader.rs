@@ -161,10 +161,28 @@ fn convert_table(src: &Source, t: &DeTable, depth: usize) -> Result<Table> {
             used: Cell::new(false),
         });
     }
-    // File order is key position order (the crate's map order is not file order).
-    entries.sort_by_key(|e| e.key_offset);
-    let mut by_key: Vec<u32> = (0..entries.len() as u32).collect();
-    by_key.sort_by(|&a, &b| entries[a as usize].key.cmp(&entries[b as usize].key));
+    // The crate's map iterates in key order (checked: a feature of the crate could change
+    // that), which gives the key index; file order is key position order.
+    let n = entries.len() as u32;
+    let mut by_key: Vec<u32> = (0..n).collect();
+    if !entries.is_sorted_by(|a, b| a.key < b.key) {
+        by_key.sort_unstable_by(|&a, &b| entries[a as usize].key.cmp(&entries[b as usize].key));
+    }
+    let mut file_order: Vec<u32> = (0..n).collect();
+    file_order.sort_unstable_by_key(|&i| entries[i as usize].key_offset);
+    // rank[i] = where entry i lands in file order.
+    let mut rank = vec![0u32; entries.len()];
+    for (r, &i) in file_order.iter().enumerate() {
+        rank[i as usize] = r as u32;
+    }
+    for k in &mut by_key {
+        *k = rank[*k as usize];
+    }
+    let mut slots: Vec<Option<Entry>> = entries.into_iter().map(Some).collect();
+    let entries = file_order
+        .iter()
+        .map(|&i| slots[i as usize].take().expect("each entry moves once"))
+        .collect();
     Ok(Table { entries, by_key })
 }
 
