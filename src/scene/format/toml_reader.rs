@@ -327,6 +327,11 @@ fn duplicate(src: &Source, key: std::ops::Range<usize>) -> Option<String> {
     let mut path = String::new();
     let parent = find_key(de.get_ref(), &fresh, &mut path, 0)?;
     let (first_key, first) = parent.get_key_value(name.as_str())?;
+    // Spans are into `renamed`; those before the renamed key are the same in `text`, and the
+    // first definition comes before it.
+    if first.span().start >= key.start || first_key.span().start >= key.start {
+        return None;
+    }
     let path = join(&path, &name);
     let first_pos = src.pos(first.span().start);
     let first_key_pos = src.pos(first_key.span().start);
