@@ -1,7 +1,8 @@
 //! Render the Cornell box through `commands::render::run` (for manual runs until the CLI
 //! wires `luch render`): `cargo run --release --example render_cornell -- [SPP] [OUT] [THREADS] [auto|bvh|bvh-watertight|soup]`.
 
-use luch::commands::render::{run_with, RenderOptions, TracerKind, DEFAULT_TRACER};
+use luch::accel::tracer::{TracerKind, DEFAULT_TRACER};
+use luch::commands::render::{run_with, RenderOptions};
 use std::path::PathBuf;
 
 fn main() {

@@ -8,7 +8,7 @@
 // Per-channel loops index several parallel arrays at once.
 #![allow(clippy::needless_range_loop)]
 
-use luch::commands::render::{make_tracer, TracerKind};
+use luch::accel::tracer::{make_tracer, TracerKind};
 use luch::integrator::whitted::{render, WhittedRendered, WhittedSettings};
 use luch::scene::format::toml::load_scene;
 use luch::scene::world::World;

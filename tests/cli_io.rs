@@ -329,7 +329,7 @@ fn a_failing_command_exits_1_with_one_line() {
 /// flags that make no sense for one ray per pixel centre are refused.
 #[test]
 fn render_aov_writes_the_primary_hit_images() {
-    use luch::commands::render::{make_tracer, DEFAULT_TRACER};
+    use luch::accel::tracer::{make_tracer, DEFAULT_TRACER};
     use luch::integrator::aov::primary_hits;
     const R: &str = "luch render SCENE";
     let dir = scratch("aov");

@@ -1,5 +1,6 @@
 //! `luch converge` and its parts: error metrics, PFM, references, the CSV, the plot, the CLI.
 
+use luch::accel::soup::TriangleSoup;
 use luch::cli::{parse, Command};
 use luch::commands::converge::{chart, converge, ConvergeOptions};
 use luch::integrator::path::{render, PathSettings};
@@ -8,7 +9,6 @@ use luch::report::csv::{append_rows, iso8601, parse_rows, read_rows, Row, COLUMN
 use luch::report::plot::{draw, PALETTE};
 use luch::report::{error_metrics, load_reference, RELMSE_EPSILON};
 use luch::scene::format::toml::load_scene;
-use luch::wavefront::intersect::TriangleSoup;
 use std::path::{Path, PathBuf};
 
 /// A fresh scratch directory for one test.

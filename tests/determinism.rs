@@ -1,10 +1,10 @@
 //! The image is a function of (scene, seed, spp) only: bit-identical for 1 or 2 threads, any
 //! tile size, any wave (queue) size and any split of the samples into passes.
 
+use luch::accel::soup::TriangleSoup;
 use luch::film::PixelSums;
 use luch::integrator::path::{render, PathSettings};
 use luch::scene::cornell;
-use luch::wavefront::intersect::TriangleSoup;
 
 fn sums(threads: usize, tile: u32, wave_paths: usize, pass_spp: u32, seed: u64) -> Vec<PixelSums> {
     let mut w = cornell::world();

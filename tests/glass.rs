@@ -9,7 +9,7 @@
 //! per-sample distribution is very heavy-tailed: the checks are the unbiased relMSE
 //! prediction and the mean per-pixel z, both with bounds from the CLT, plus the dark tail.
 
-use luch::commands::render::{make_tracer, TracerKind};
+use luch::accel::tracer::{make_tracer, TracerKind};
 use luch::film::read_image;
 use luch::integrator::path::{render, PathSettings};
 use luch::scene::format::toml::load_scene;

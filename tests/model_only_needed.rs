@@ -3,7 +3,7 @@
 //! is its own test binary because that counter is global (tests in one binary run in
 //! parallel).
 
-use luch::commands::render::{make_tracer, TracerKind};
+use luch::accel::tracer::{make_tracer, TracerKind};
 use luch::integrator::path::{render, PathSettings};
 use luch::scene::desc::{Affine, Background, Geometry, MaterialKind, PointLight};
 

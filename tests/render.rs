@@ -5,11 +5,11 @@
 // Per-channel loops index several parallel arrays at once; indices read clearer here.
 #![allow(clippy::needless_range_loop)]
 
+use luch::accel::soup::TriangleSoup;
 use luch::film::{read_image, Film};
 use luch::integrator::path::{render, PathSettings};
 use luch::scene::cornell;
 use luch::scene::world::{Camera, Material, Shape, World};
-use luch::wavefront::intersect::TriangleSoup;
 use std::path::Path;
 
 fn render_world(world: &World, spp: u32, seed: u64) -> Film {

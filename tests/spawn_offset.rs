@@ -11,13 +11,14 @@
 //!   far away (long primary rays: the case the scale-aware offset gets wrong). The scale-aware
 //!   offset's count on the same rays is printed for comparison.
 
+use luch::accel::soup::TriangleSoup;
+use luch::accel::tracer::{BvhTracer, Tracer};
 use luch::accel::TriTest;
 use luch::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use luch::scene::desc::{Geometry, SceneDesc};
 use luch::scene::format::toml::builtin_desc;
 use luch::scene::world::NO_LIGHT;
 use luch::scene::World;
-use luch::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
 use luch::wavefront::paths::{PathRows, PathState, ShadowQueue};
 use luch::wavefront::shade::{
     shade_hits, ShadeCounts, ShadeIo, ShadeParams, ShadeTables, SpawnOffset, NO_PATH,

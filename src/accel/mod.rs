@@ -18,6 +18,8 @@ pub mod layout;
 pub mod packet;
 pub mod reference;
 pub mod single;
+pub mod soup;
+pub mod tracer;
 
 use crate::ray::column::padded;
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};

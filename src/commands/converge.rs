@@ -11,7 +11,7 @@
 //! (pixel, sample index), the image at N spp is the first N samples of the image at 2N spp:
 //! the points are nested, as in one progressive render.
 
-use crate::commands::render::{make_tracer, DEFAULT_TRACER};
+use crate::accel::tracer::{make_tracer, DEFAULT_TRACER};
 use crate::integrator::path::{render, PathSettings};
 use crate::report::csv::{append_rows, read_rows, utc_now, Row};
 use crate::report::metrics::{error_metrics, ErrorMetrics, RELMSE_EPSILON};

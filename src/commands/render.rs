@@ -1,7 +1,7 @@
 //! `luch render SCENE`: render a scene with the wavefront path tracer, write PNG/EXR, print a
 //! stats table (and optionally write it as JSON).
 
-use crate::accel::TriTest;
+use crate::accel::tracer::{make_tracer, Tracer, TracerKind, DEFAULT_TRACER};
 use crate::film::{write_image, Film};
 use crate::integrator::aov::{primary_hits, Aov};
 use crate::integrator::path::{render, Observer, PathSettings, Rendered};
@@ -9,7 +9,6 @@ use crate::integrator::whitted::{self, WhittedSettings};
 use crate::scene::desc::IntegratorKind;
 use crate::scene::format::toml::load_scene;
 use crate::scene::World;
-use crate::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
 use crate::wavefront::shade::SpawnOffset;
 use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
@@ -89,70 +88,6 @@ impl Progress {
             eprintln!();
         }
     }
-}
-
-/// Which ray-query engine renders: the wide BVH or the brute-force triangle loop.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TracerKind {
-    /// `crate::accel::Bvh`, Möller–Trumbore leaves.
-    Bvh,
-    /// `crate::accel::Bvh`, watertight leaves (Woop et al. 2013).
-    BvhWatertight,
-    /// Every ray against every triangle (for tiny scenes and as an oracle).
-    Soup,
-    /// Soup up to `SOUP_MAX_TRIANGLES` triangles, else the BVH.
-    Auto,
-}
-
-/// Measured on the 36-triangle Cornell box, 512², 16 spp, 2 threads (loaded machine): the
-/// brute-force loop 3.5 s, the BVH 5.9 s (Möller–Trumbore) / 7.4 s (watertight). Re-measured
-/// after the wavefront speed-up (docs/render-profile.md): 256², 16 spp, 1 thread, median user
-/// time of 5 interleaved runs, soup 0.27 s, BVH 0.65 s. The tree only pays once there are far
-/// more triangles than a few LANES groups.
-pub const SOUP_MAX_TRIANGLES: usize = 64;
-
-impl TracerKind {
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "bvh" => Some(Self::Bvh),
-            "bvh-watertight" => Some(Self::BvhWatertight),
-            "soup" => Some(Self::Soup),
-            "auto" => Some(Self::Auto),
-            _ => None,
-        }
-    }
-}
-
-/// The default engine (see BENCHMARKS.md for the measurement behind it).
-pub const DEFAULT_TRACER: TracerKind = TracerKind::Auto;
-
-/// The engine `kind` asks for, built for `world`, and its name. `Auto` picks the soup for
-/// small triangle-only scenes and the BVH otherwise; the soup cannot trace analytic shapes,
-/// so asking for it on a scene with them is an error, not an image without them.
-pub fn make_tracer(world: &World, kind: TracerKind) -> Result<(Box<dyn Tracer>, &'static str)> {
-    let analytic = !world.analytic.is_empty();
-    let kind = match kind {
-        TracerKind::Auto if !analytic && world.triangles.len() <= SOUP_MAX_TRIANGLES => {
-            TracerKind::Soup
-        }
-        TracerKind::Auto => TracerKind::Bvh,
-        TracerKind::Soup if analytic => {
-            return Err(Error::new(format!(
-                "{}: the triangle soup cannot trace the scene's {} analytic shapes (use the BVH)",
-                world.source,
-                world.analytic.len()
-            )))
-        }
-        k => k,
-    };
-    Ok(match kind {
-        TracerKind::Bvh => (Box::new(BvhTracer::new(world, TriTest::Fast)), "bvh"),
-        TracerKind::BvhWatertight => (
-            Box::new(BvhTracer::new(world, TriTest::Watertight)),
-            "bvh-watertight",
-        ),
-        TracerKind::Soup | TracerKind::Auto => (Box::new(TriangleSoup::new(world)), "soup"),
-    })
 }
 
 pub fn run(opts: &RenderOptions) -> Result<()> {

@@ -5,15 +5,16 @@
 //! tracer's first bounce sees: `generate_camera_rays` with the subpixel centre (the 1×1 grid
 //! sampler: no jitter, no filter) and the lens centre (a thin lens's central ray is the
 //! pinhole ray), then `intersect_closest` on whichever `Tracer` the caller built
-//! (`commands::render::make_tracer`). Used by `luch render --aov` and by the translation case of
+//! (`accel::tracer::make_tracer`). Used by `luch render --aov` and by the translation case of
 //! the stability suite (tests/stability/translation.rs).
 
+use crate::accel::tracer::Tracer;
 use crate::camera::tile_shape;
 use crate::ray::queue::{HitQueue, RayQueue};
 use crate::scene::desc::{Filter, PixelSampler};
 use crate::scene::World;
 use crate::wavefront::generate::{generate_camera_rays, FilmSampling};
-use crate::wavefront::intersect::{intersect_closest, Tracer};
+use crate::wavefront::intersect::intersect_closest;
 use crate::wavefront::paths::{PathRows, PathState};
 use crate::{Error, Result};
 use rayon::prelude::*;

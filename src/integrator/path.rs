@@ -2,10 +2,10 @@
 //! `Wave` (set of queues) per worker. Unidirectional path tracing with next-event estimation
 //! and MIS, Russian roulette, Mitsuba's depth convention (see `wavefront::shade`).
 
+use crate::accel::tracer::Tracer;
 use crate::film::Film;
 use crate::scene::world::World;
 use crate::wavefront::generate::{seed_word, FilmSampling};
-use crate::wavefront::intersect::Tracer;
 use crate::wavefront::shade::{ShadeParams, ShadeTables, SpawnOffset};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
 use crate::Result;

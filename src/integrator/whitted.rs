@@ -27,13 +27,13 @@
 //! traversal (see the stats line `shade`); a lane version is future work.
 
 use super::path::{Observer, Rendered};
+use crate::accel::tracer::Tracer;
 use crate::film::Film;
 use crate::film::PixelSums;
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::scene::desc::{Background, Compat, WhittedMaterial};
 use crate::scene::world::{LightKind, World};
 use crate::wavefront::generate::{generate_camera_rays, seed_word, FilmSampling};
-use crate::wavefront::intersect::Tracer;
 use crate::wavefront::paths::{PathRows, PathState};
 use crate::wavefront::shade::offset_ray_origin;
 use crate::wavefront::shade::tables::{ShadeTables, PRIM_ANALYTIC};

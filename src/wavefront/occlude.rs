@@ -1,8 +1,8 @@
 //! Stage `trace_shadow_rays`: any-hit over the dense shadow queue; every unoccluded shadow ray
 //! adds its payload to its path's radiance.
 
-use super::intersect::Tracer;
 use super::paths::{PathState, ShadowQueue};
+use crate::accel::tracer::Tracer;
 
 /// Trace `shadow` (dense: every row is a real shadow ray) and add the contributions of the
 /// unblocked ones to the slot radiance. `occluded` is scratch of at least the padded queue

@@ -10,10 +10,11 @@
 use super::extend::{compact_paths, compact_shadow_rays};
 use super::generate::generate_camera_rays;
 use super::generate::FilmSampling;
-use super::intersect::{intersect_closest, Tracer};
+use super::intersect::intersect_closest;
 use super::occlude::trace_shadow_rays;
 use super::paths::{PathRows, PathState, ShadowQueue};
 use super::shade::{shade_hits, ShadeCounts, ShadeIo, ShadeParams, ShadeTables};
+use crate::accel::tracer::Tracer;
 use crate::film::PixelSums;
 use crate::ray::queue::{HitQueue, RayQueue};
 use std::ops::Range;

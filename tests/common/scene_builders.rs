@@ -4,7 +4,7 @@
 // Each test binary that includes this module uses its own subset.
 #![allow(dead_code)]
 
-use luch::commands::render::{make_tracer, TracerKind};
+use luch::accel::tracer::{make_tracer, TracerKind};
 use luch::integrator::path::{render, PathSettings, Rendered};
 use luch::scene::desc::{
     Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, MaterialDesc,

@@ -1,6 +1,6 @@
 //! Case 9 (image part): a whole scene translated by T = (1e5, -1e5, 1e5) renders the same
 //! primary-hit images (depth and primitive id, `luch::integrator::aov`) as the untranslated
-//! scene, through the renderer's own camera stage and the tracer `make_tracer` builds, within a
+//! scene, through the renderer's own camera stage and the tracer `accel::tracer::make_tracer` builds, within a
 //! tolerance derived below. The translation is applied to the scene description
 //! (`SceneDesc::translated`) before the world is built, so mesh vertices, shape origins and the
 //! camera are rounded to f32 at the translated position, as in a user's translated scene.
@@ -53,13 +53,13 @@
 
 use crate::common::{gamma, U};
 use luch::accel::analytic::{AnalyticKind, AnalyticSet};
-use luch::commands::render::{make_tracer, TracerKind};
+use luch::accel::tracer::analytic_set;
+use luch::accel::tracer::{make_tracer, TracerKind};
 use luch::integrator::aov::{primary_hits, PrimaryHits};
 use luch::kernels::shape_quadric::{PART_BOTTOM, PART_SIDE, PART_TOP};
 use luch::scene::desc::{Geometry, SceneDesc};
 use luch::scene::format::toml::load_scene_desc;
 use luch::scene::World;
-use luch::wavefront::intersect::analytic_set;
 
 const T: [f64; 3] = [1e5, -1e5, 1e5];
 const NO_HIT: u32 = u32::MAX;

@@ -224,8 +224,7 @@ impl ShadeTables {
             Vec::new()
         };
         let analytic = (!w.analytic.is_empty()).then(|| {
-            crate::wavefront::intersect::analytic_set(w)
-                .expect("the world validated its analytic shapes")
+            crate::accel::tracer::analytic_set(w).expect("the world validated its analytic shapes")
         });
         let lights = w
             .lights
