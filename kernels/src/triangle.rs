@@ -103,6 +103,114 @@ pub fn mt_scalar(r: &Ray1, v0: [f32; 3], e1: [f32; 3], e2: [f32; 3]) -> Option<(
     (t > r.tmin && t < r.tmax).then_some((t, uu * inv, vv * inv))
 }
 
+/// Slack on [`mt_deferred`]'s barycentric edge tests, relative to |det|: a ray through the
+/// shared edge of two triangles must hit at least one of them (plain Möller–Trumbore rounds u,
+/// v and 1 − u − v independently per triangle, so a ray can slip through a closed mesh).
+/// 2^-20 of the edge length is far below a pixel's footprint and far above the few-ulp
+/// rounding of u and v for rays from a few triangle sizes away (the tests measure where it
+/// covers: kernels/tests/mt_deferred.rs). A power of two, so `-slack·|det|` is exact.
+pub const MT_EDGE_SLACK: f32 = 1.0 / 1_048_576.0;
+
+/// A triangle as [`mt_deferred`] takes it, one record per triangle (one bounds check, one
+/// cache line per test in a brute-force loop): `[p0, e1, e2, n]`, n = e1 × e2 hoisted out of
+/// the per-ray work. Build it with [`mt_deferred_record`].
+pub type MtRecord = [[f32; 3]; 4];
+
+/// The record of the triangle (p0, p0 + e1, p0 + e2): n = e1 × e2 in f32, in the operation
+/// order of [`V3::cross`] (so the lane kernel and its scalar twin see the same n).
+pub fn mt_deferred_record(p0: [f32; 3], e1: [f32; 3], e2: [f32; 3]) -> MtRecord {
+    [p0, e1, e2, cross1(e1, e2)]
+}
+
+/// One [`MtRecord`] broadcast to every lane.
+#[derive(Clone, Copy, Debug)]
+pub struct MtTri {
+    pub p0: V3,
+    pub e1: V3,
+    pub e2: V3,
+    pub n: V3,
+}
+
+impl MtTri {
+    #[inline(always)]
+    pub fn splat(t: &MtRecord) -> Self {
+        Self {
+            p0: V3::splat(t[0]),
+            e1: V3::splat(t[1]),
+            e2: V3::splat(t[2]),
+            n: V3::splat(t[3]),
+        }
+    }
+}
+
+/// The unnormalised result of [`mt_deferred`]: in lanes of `mask`, t = tt/det, u = uu/det,
+/// v = vv/det (u, v the barycentric weights of v1 and v2). Lanes not in `mask` hold
+/// unspecified values.
+#[derive(Clone, Copy, Debug)]
+pub struct MtDeferred {
+    pub mask: Vb,
+    pub tt: Vf,
+    pub uu: Vf,
+    pub vv: Vf,
+    pub det: Vf,
+}
+
+/// Möller & Trumbore (JGT 1997), LANES rays × 1 triangle, with the division deferred: the
+/// brute-force loop's test (`luch::accel::soup`), where most ray/triangle pairs miss.
+///
+/// Arranged as [`mt_packet`] (Cramer's rule around n = e1 × e2 and k = (p0 − o) × d, so
+/// det = d·n is exactly 0 for degenerate triangles; range tests on the unnormalised U, V with
+/// det's sign flipped in, exact). Changed from that kernel:
+/// * n comes precomputed in the record ([`MtRecord`]);
+/// * the t-interval test is also done unnormalised, tmin·|det| < T·sign(det) < tmax·|det|,
+///   so no division happens here: the caller divides only for lanes that hit (a division
+///   costs as much as a third of the test on AVX-512);
+/// * the edge tests are widened by [`MT_EDGE_SLACK`]·|det|: U, V ≥ −slack·|det| and
+///   U + V ≤ (1 + slack)·|det| (signs flipped by det's).
+///
+/// Two-sided (the caller decides what a back face means). A hit needs `active`; lanes with
+/// det = 0, or NaN anywhere, miss (|det| > 0 and every compare with NaN is false). The scalar
+/// twin is `reference::triangle::mt_deferred1` (bit-identical), the f64 decision
+/// `reference::triangle::mt_deferred_ref`.
+///
+/// Error bound (the tests use it; γ_m = m·2⁻²⁴/(1 − m·2⁻²⁴), bounds by absolute-value
+/// polynomials): det within γ5, U and V within γ6, T = (p0 − o)·n within γ6 (difference 1,
+/// the record's cross product 2, dot product 3).
+///
+/// Range: T scales with size³, whatever |d| (that is the price of the unnormalised t test; `mt_packet`
+/// divides first and reaches size³ only through n/det): with sizes and distances between
+/// ~1e-12 and ~1e12 it stays inside f32's range; beyond, T overflows or underflows and lanes
+/// miss. The soup serves scenes of at most `SOUP_MAX_TRIANGLES` triangles in the renderer's
+/// units, far inside it.
+#[inline(always)]
+pub fn mt_deferred(r: &RayLanes, tri: &MtTri, active: Vb) -> MtDeferred {
+    let det = r.d.dot(tri.n);
+    let a = tri.p0 - r.o;
+    let k = a.cross(r.d);
+    let uu = tri.e2.dot(k);
+    let vv = -tri.e1.dot(k);
+    let tt = a.dot(tri.n);
+    let sgn = det & Vf::splat(-0.0);
+    let (us, vs, ts) = (uu ^ sgn, vv ^ sgn, tt ^ sgn);
+    let ad = det.abs();
+    let lo = Vf::splat(-MT_EDGE_SLACK) * ad;
+    let hi = Vf::splat(1.0 + MT_EDGE_SLACK) * ad;
+    let mask = active
+        & us.simd_ge(lo)
+        & vs.simd_ge(lo)
+        & (us + vs).simd_le(hi)
+        & ad.simd_gt(Vf::splat(0.0))
+        & ts.simd_gt(r.tmin * ad)
+        & ts.simd_lt(r.tmax * ad);
+    MtDeferred {
+        mask,
+        tt,
+        uu,
+        vv,
+        det,
+    }
+}
+
 /// `a·b + c`, fused exactly when the lane types' `mul_add` fuses (the `fma` target feature), so
 /// scalar twins reproduce the lane kernels' rounding bit for bit.
 #[inline(always)]

@@ -376,3 +376,81 @@ mod tests {
         assert!(x.on_boundary() && x.hits_forward());
     }
 }
+
+/// Scalar f32 twin of [`crate::triangle::mt_deferred`] (bit-identical: the same operations in
+/// the same order, fused exactly where the lane kernel fuses): Some((tt, uu, vv, det)) for a
+/// hit, t = tt/det, u = uu/det, v = vv/det.
+pub fn mt_deferred1(r: &crate::lanes::Ray1, tri: &crate::triangle::MtRecord) -> Option<[f32; 4]> {
+    use crate::triangle::{cross1, dot1, sub1, MT_EDGE_SLACK};
+    let [p0, e1, e2, n] = *tri;
+    let det = dot1(r.d, n);
+    let a = sub1(p0, r.o);
+    let k = cross1(a, r.d);
+    let uu = dot1(e2, k);
+    let vv = -dot1(e1, k);
+    let tt = dot1(a, n);
+    // Multiply by sign(det): a sign-bit flip, as the lane kernel's `^ sgn`.
+    let flip = |x: f32| f32::from_bits(x.to_bits() ^ (det.to_bits() & 0x8000_0000));
+    let (us, vs, ts) = (flip(uu), flip(vv), flip(tt));
+    let ad = det.abs();
+    let lo = -MT_EDGE_SLACK * ad;
+    let hi = (1.0 + MT_EDGE_SLACK) * ad;
+    let hit =
+        us >= lo && vs >= lo && us + vs <= hi && ad > 0.0 && ts > r.tmin * ad && ts < r.tmax * ad;
+    hit.then_some([tt, uu, vv, det])
+}
+
+/// The quantities of [`crate::triangle::mt_deferred`]'s decision for f32 inputs, evaluated in
+/// f64 from the exact n = e1 × e2 (each within about 2^-50 relative of its absolute-value
+/// polynomial; the f32 kernel's bounds are γ5..γ6 ≈ 2^-21.7 of the same polynomials).
+#[derive(Clone, Copy, Debug)]
+pub struct MtDeferredRef {
+    /// d · n.
+    pub det: f64,
+    /// U = e2 · k, V = −e1 · k, k = (p0 − o) × d.
+    pub uu: f64,
+    pub vv: f64,
+    /// T = (p0 − o) · n.
+    pub tt: f64,
+    /// Whether the exact decision (on these values) is a hit: σU ≥ −s|det|, σV ≥ −s|det|,
+    /// σ(U + V) ≤ (1 + s)|det|, det ≠ 0, tmin < T/det < tmax (σ = sign det, s the slack).
+    pub hit: bool,
+}
+
+/// f64 twin of [`crate::triangle::mt_deferred`]'s decision (see [`MtDeferredRef`]); the
+/// triangle is given as p0 and edges e1, e2, like the kernel's record without n.
+pub fn mt_deferred_ref(
+    o: [f32; 3],
+    d: [f32; 3],
+    tmin: f32,
+    tmax: f32,
+    p0: [f32; 3],
+    e1: [f32; 3],
+    e2: [f32; 3],
+) -> MtDeferredRef {
+    let s = crate::triangle::MT_EDGE_SLACK as f64;
+    let (o, d, p0, e1, e2) = (f64v(o), f64v(d), f64v(p0), f64v(e1), f64v(e2));
+    let n = cross(e1, e2);
+    let det = dot(d, n);
+    let a = sub(p0, o);
+    let k = cross(a, d);
+    let uu = dot(e2, k);
+    let vv = -dot(e1, k);
+    let tt = dot(a, n);
+    let sg = det.signum();
+    let ad = det.abs();
+    let t = tt / det;
+    let hit = det != 0.0
+        && sg * uu >= -s * ad
+        && sg * vv >= -s * ad
+        && sg * (uu + vv) <= (1.0 + s) * ad
+        && t > tmin as f64
+        && t < tmax as f64;
+    MtDeferredRef {
+        det,
+        uu,
+        vv,
+        tt,
+        hit,
+    }
+}
