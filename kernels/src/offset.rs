@@ -20,12 +20,15 @@
 //!   rounded (componentwise error ≤ η = 2^-20, length within 2^-21 of 1) and the rounding of
 //!   d and of d·n (pbrt: d = |n|·err).
 //!
+//! Beside it, the renderer's default spawn step, Wächter & Binder's scale-aware offset
+//! ([`offset_ray_origin`]), which needs no error bound and guarantees none.
+//!
 //! These are value functions (no state is written): a caller keeps inactive lanes by selecting
 //! with its mask. No NaN is created from finite inputs; non-finite coordinates pass through
 //! unstepped.
 
 use crate::lanes::V3;
-use crate::simd::{f_from_bits, mask_u, to_bits, Vf, Vu};
+use crate::simd::{f_from_bits, i_as_u, mask_u, to_bits, u_as_i, Vf, Vu};
 
 /// f32 unit roundoff.
 const U: f32 = 1.0 / 16_777_216.0;
@@ -182,6 +185,30 @@ pub fn offset_origin(p: &V3, err: &V3, n: &V3, w: &V3) -> V3 {
         step_away(po.y, off.y),
         step_away(po.z, off.z),
     )
+}
+
+/// Wächter & Binder, "A Fast and Robust Method for Avoiding Self-Intersection" (Ray Tracing
+/// Gems, ch. 6, 2019): move `p` off its surface along the normal `n` (pointing to the side the
+/// new ray leaves from) by a fixed number of ulps of each coordinate (scale-aware: the error of
+/// a computed hit point grows with |p|), or by a small absolute step near the origin where ulps
+/// vanish. Constants as in the chapter: origin 1/32, float scale 1/65536, int scale 256.
+/// Cheaper than [`offset_origin`] and carries no error bound: the step is a fixed count of
+/// ulps, so it can fall short for points computed with a larger error (docs/robustness.md
+/// counts the self-hits). Scalar twin: `reference::offset::offset_ray_origin1` (bit-identical
+/// for |n| < 2^23 per component, the range where `trunc_int` and `as i32` agree).
+#[inline(always)]
+pub fn offset_ray_origin(p: V3, n: V3) -> V3 {
+    #[inline(always)]
+    fn one(p: Vf, n: Vf) -> Vf {
+        let of_i = (Vf::splat(256.0) * n).trunc_int();
+        let neg = u_as_i(mask_u(p.simd_lt(Vf::splat(0.0))));
+        // Step the bits away from zero in the direction of n: -of_i for negative p.
+        let step = (neg & -of_i) | (!neg & of_i);
+        let p_i = f_from_bits(i_as_u(u_as_i(to_bits(p)) + step));
+        let near = p.abs().simd_lt(Vf::splat(1.0 / 32.0));
+        near.select(n.mul_add(Vf::splat(1.0 / 65536.0), p), p_i)
+    }
+    V3::new(one(p.x, n.x), one(p.y, n.y), one(p.z, n.z))
 }
 
 #[cfg(test)]
@@ -614,6 +641,62 @@ mod tests {
                 lanes_of(&l, LANES - 1).map(f32::to_bits),
                 offset_origin_ref(p, z, n, w).map(f32::to_bits)
             );
+        }
+    }
+
+    /// The scale-aware offset against its scalar twin, bit for bit, on coordinates across
+    /// scales (including both sides of the 1/32 switch, zeros of both signs and the largest
+    /// finite values) and normals of every sign; and where it moves: each component a fixed
+    /// count of ulps (trunc(256 n)) away from zero along n far from the origin, n/65536 within
+    /// 1/32 of it.
+    #[test]
+    fn offset_ray_origin_matches_twin_and_moves_along_n() {
+        let mut rng = Rng(0x7762_6f66);
+        let mut ps = Vec::new();
+        let mut ns = Vec::new();
+        for _ in 0..64 * LANES {
+            let p: [f32; 3] = core::array::from_fn(|_| {
+                let x = match rng.next() % 8 {
+                    0 => 0.0,
+                    1 => -0.0,
+                    2 => (1.0f32 / 32.0) as f64,
+                    3 => ((1.0f32 / 32.0).next_down()) as f64,
+                    4 => f32::MAX as f64,
+                    _ => rng.log(-12.0, 12.0),
+                };
+                (if rng.next() & 1 == 0 { x } else { -x }) as f32
+            });
+            let n = rng.v(1.0).map(|x| x as f32);
+            ps.push(p);
+            ns.push(n);
+        }
+        for (pc, nc) in ps.chunks(LANES).zip(ns.chunks(LANES)) {
+            let o = offset_ray_origin(gather(pc), gather(nc));
+            for l in 0..LANES {
+                let (p, n) = (pc[l], nc[l]);
+                let got = lanes_of(&o, l);
+                let twin = offset_ray_origin1(p, n);
+                assert_eq!(
+                    got.map(f32::to_bits),
+                    twin.map(f32::to_bits),
+                    "p {p:?} n {n:?}"
+                );
+                for k in 0..3 {
+                    let (x, y) = (p[k], got[k]);
+                    if x.abs() < 1.0 / 32.0 {
+                        // n/65536 is exact (a power of two), so only the sum rounds.
+                        assert_eq!(y, x + n[k] / 65536.0, "near origin: {x} {n:?}");
+                    } else {
+                        let steps = (256.0 * n[k]) as i32;
+                        let moved = y.to_bits() as i64 - x.to_bits() as i64;
+                        let sign = if x < 0.0 { -1 } else { 1 };
+                        assert_eq!(moved, (sign * steps) as i64, "ulps: {x} {n:?}");
+                        if steps != 0 && y.is_finite() {
+                            assert_eq!(y > x, n[k] > 0.0, "not along n: {x} -> {y}, n {n:?}");
+                        }
+                    }
+                }
+            }
         }
     }
 }

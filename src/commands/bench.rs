@@ -84,22 +84,14 @@ fn cosine_dir(n: Vec3, u1: f32, u2: f32) -> Vec3 {
     (t * x + bt * y + n * z).normalize()
 }
 
-/// Wächter & Binder's offset of surface point `p` along unit normal `n` (see module docs).
+/// Wächter & Binder's offset of surface point `p` along unit normal `n` (see module docs): the
+/// renderer's kernel in its scalar form (`luch_kernels::reference::offset::offset_ray_origin1`,
+/// bit-identical to the lane kernel `luch_kernels::offset::offset_ray_origin`).
 pub fn offset_origin(p: Vec3, n: Vec3) -> Vec3 {
-    const ORIGIN: f32 = 1.0 / 32.0;
-    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-    const INT_SCALE: f32 = 256.0;
-    let one = |p: f32, n: f32| {
-        if p.abs() < ORIGIN {
-            p + FLOAT_SCALE * n
-        } else {
-            // Move by a number of ulps proportional to n: away from zero when n has p's sign.
-            let of = (INT_SCALE * n) as i32;
-            let bits = p.to_bits() as i32;
-            f32::from_bits(bits.wrapping_add(if p < 0.0 { -of } else { of }) as u32)
-        }
-    };
-    Vec3::new(one(p.x, n.x), one(p.y, n.y), one(p.z, n.z))
+    Vec3::from(luch_kernels::reference::offset::offset_ray_origin1(
+        p.into(),
+        n.into(),
+    ))
 }
 
 /// Generate the primary batch, trace it, and derive the diffuse and shadow batches from its

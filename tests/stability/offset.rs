@@ -1,6 +1,6 @@
 //! Case 2, self-intersection: secondary rays leaving hit points, two origin methods side by side.
 //!
-//! (a) the renderer's current one (`luch::wavefront::shade::offset_ray_origin`, Wächter &
+//! (a) the renderer's current one (`luch::kernels::offset::offset_ray_origin`, Wächter &
 //!     Binder, Ray Tracing Gems ch. 6: 256·n ulps per coordinate, or n/65536 absolute where
 //!     |p| < 1/32) from p = o + t·d in f32 (`d.mul_add(t, o)`, as shade.rs);
 //! (b) the error-bound offset (`luch::kernels::offset`, pbrt-v4 §6.8): p from the hit's
@@ -32,7 +32,8 @@
 use crate::common::*;
 use luch::kernels::lanes::{Ray1, V3};
 use luch::kernels::offset::{
-    offset_origin, ray_point_error, sphere_point_with_error, triangle_point_with_error,
+    offset_origin, offset_ray_origin, ray_point_error, sphere_point_with_error,
+    triangle_point_with_error,
 };
 use luch::kernels::quadric::sphere_scalar;
 use luch::kernels::reference::offset::triangle_point_ref;
@@ -40,7 +41,6 @@ use luch::kernels::reference::quadric::sphere_quantities;
 use luch::kernels::simd::{lane, Vf};
 use luch::kernels::triangle::mt_scalar;
 use luch::kernels::watertight::wt_scalar;
-use luch::wavefront::shade::offset_ray_origin;
 
 const ETA: f64 = 1.0 / 1_048_576.0;
 

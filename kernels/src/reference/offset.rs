@@ -1,5 +1,5 @@
-//! Twins of `offset.rs`: the exact points the error bounds are about, in f64, and a scalar f32
-//! twin of the offset (same operations, same fusing, so the bits agree).
+//! Twins of `offset.rs`: the exact points the error bounds are about, in f64, and scalar f32
+//! twins of the two offsets (same operations, same fusing, so the bits agree).
 //!
 //! Precision statement: the inputs are f32, so v_k − v0 is exact in f64 (24-bit operands whose
 //! exponents differ by < 29), b·e has ≤ 49 significant bits (exact), and each point below is
@@ -70,6 +70,24 @@ pub fn offset_origin_ref(p: [f32; 3], err: [f32; 3], n: [f32; 3], w: [f32; 3]) -
             } else {
                 f32::from_bits(x.to_bits() - 1)
             }
+        }
+    })
+}
+
+/// Scalar f32 twin of `offset::offset_ray_origin` (Wächter & Binder's scale-aware step),
+/// bit-identical for |n_k| < 2^23 (beyond, the lanes' `trunc_int` and `as i32` saturate
+/// differently; unit normals are far inside). Also what `luch bench` spawns its secondary
+/// rays with.
+pub fn offset_ray_origin1(p: [f32; 3], n: [f32; 3]) -> [f32; 3] {
+    core::array::from_fn(|k| {
+        let (p, n) = (p[k], n[k]);
+        if p.abs() < 1.0 / 32.0 {
+            fmadd1(n, 1.0 / 65536.0, p)
+        } else {
+            // A number of ulps proportional to n: away from zero when n has p's sign.
+            let of = (256.0 * n) as i32;
+            let step = if p < 0.0 { of.wrapping_neg() } else { of };
+            f32::from_bits((p.to_bits() as i32).wrapping_add(step) as u32)
         }
     })
 }

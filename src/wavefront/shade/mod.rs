@@ -27,12 +27,14 @@
 use super::paths::{PathRows, PathState, ShadowQueue};
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use luch_kernels::lanes::V3;
-use luch_kernels::offset::{offset_origin, sphere_point_with_error, triangle_point_with_error};
+use luch_kernels::offset::{
+    offset_origin, offset_ray_origin, sphere_point_with_error, triangle_point_with_error,
+};
 use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
 use luch_kernels::sampling::{local_to_world, onb};
 use luch_kernels::simd::{
-    f_from_bits, gather_rows16, i_as_u, lane_index, load, load_u, mask_f, mask_none, mask_u, store,
-    store_u, to_bits, u_as_i, Vb, Vf, Vu, LANES,
+    f_from_bits, gather_rows16, lane_index, load, load_u, mask_f, mask_none, mask_u, store,
+    store_u, Vb, Vf, Vu, LANES,
 };
 
 pub mod lights;
@@ -78,7 +80,7 @@ pub struct ShadeParams {
 /// offset": self-hits and cost of each).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SpawnOffset {
-    /// Wächter & Binder's step from p = o + t·d ([`offset_ray_origin`]). The default: the
+    /// Wächter & Binder's step from p = o + t·d (`luch_kernels::offset::offset_ray_origin`). The default: the
     /// error-bound offset measured +3 % (Cornell box) and +11 % (glass scene) user time over
     /// it on this project's 8-lane AVX2 machine (docs/robustness.md), above the 5 % the
     /// switch was allowed to cost.
@@ -106,26 +108,6 @@ impl SpawnOffset {
             Self::ErrorBound => "error-bound",
         }
     }
-}
-
-/// Wächter & Binder, "A Fast and Robust Method for Avoiding Self-Intersection" (Ray Tracing
-/// Gems, ch. 6, 2019): move `p` off its surface along the normal `n` (pointing to the side the
-/// new ray leaves from) by a fixed number of ulps of each coordinate (scale-aware: the error of
-/// a computed hit point grows with |p|), or by a small absolute step near the origin where ulps
-/// vanish. Constants as in the chapter: origin 1/32, float scale 1/65536, int scale 256.
-#[inline(always)]
-pub fn offset_ray_origin(p: V3, n: V3) -> V3 {
-    #[inline(always)]
-    fn one(p: Vf, n: Vf) -> Vf {
-        let of_i = (Vf::splat(256.0) * n).trunc_int();
-        let neg = u_as_i(mask_u(p.simd_lt(Vf::splat(0.0))));
-        // Step the bits away from zero in the direction of n: -of_i for negative p.
-        let step = (neg & -of_i) | (!neg & of_i);
-        let p_i = f_from_bits(i_as_u(u_as_i(to_bits(p)) + step));
-        let near = p.abs().simd_lt(Vf::splat(1.0 / 32.0));
-        near.select(n.mul_add(Vf::splat(1.0 / 65536.0), p), p_i)
-    }
-    V3::new(one(p.x, n.x), one(p.y, n.y), one(p.z, n.z))
 }
 
 /// Add `c` to the slot radiance of each lane in `m` (lanes in slot order of one path each, so
