@@ -9,6 +9,7 @@
 //!   1,000,000; 500 × 50: 50,000), with analytic tube normals.
 //! - `cube`: [-1, 1]³, 8 vertices, 12 triangles, no normals.
 
+use glam::DVec3;
 use std::collections::HashMap;
 use std::f64::consts::TAU;
 
@@ -41,13 +42,13 @@ pub fn builtin(name: &str) -> Option<Mesh> {
 /// The 12 vertices of an icosahedron (cyclic permutations of (0, ±1, ±φ)) and its 20 faces,
 /// found as the vertex triples at pairwise edge distance 2 and oriented outward — derived here
 /// rather than typed in, so no face can be mistyped.
-fn icosahedron() -> ([[f64; 3]; 12], Vec<[usize; 3]>) {
+fn icosahedron() -> ([DVec3; 12], Vec<[usize; 3]>) {
     let phi = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v = [[0.0; 3]; 12];
+    let mut v = [DVec3::ZERO; 12];
     let mut n = 0;
     for axis in 0..3 {
         for (a, b) in [(-1.0, -phi), (-1.0, phi), (1.0, -phi), (1.0, phi)] {
-            let mut p = [0.0; 3];
+            let mut p = DVec3::ZERO;
             p[(axis + 1) % 3] = a;
             p[(axis + 2) % 3] = b;
             v[n] = p;
@@ -63,11 +64,8 @@ fn icosahedron() -> ([[f64; 3]; 12], Vec<[usize; 3]>) {
             for k in j + 1..12 {
                 if edge(i, j) && edge(j, k) && edge(i, k) {
                     let (a, b, c) = (v[i], v[j], v[k]);
-                    let nrm = cross(sub(b, a), sub(c, a));
-                    let out = dot(
-                        nrm,
-                        [a[0] + b[0] + c[0], a[1] + b[1] + c[1], a[2] + b[2] + c[2]],
-                    );
+                    let nrm = (b - a).cross(c - a);
+                    let out = nrm.dot(a + b + c);
                     faces.push(if out > 0.0 { [i, j, k] } else { [i, k, j] });
                 }
             }
@@ -87,14 +85,14 @@ fn icosphere(n: u32) -> Mesh {
         let mut key: Vec<(usize, u32)> = ids.iter().copied().zip(w).filter(|e| e.1 > 0).collect();
         key.sort_unstable();
         let make = |positions: &mut Vec<[f32; 3]>| {
-            let mut p = [0.0f64; 3];
+            let mut p = DVec3::ZERO;
             for &(id, wt) in &key {
-                for k in 0..3 {
-                    p[k] += corners[id][k] * wt as f64;
-                }
+                p += corners[id] * wt as f64;
             }
-            let len = dot(p, p).sqrt();
-            positions.push(p.map(|c| (c / len) as f32));
+            // Divided by the length (not multiplied by its reciprocal, as `normalize` does):
+            // the vertices keep their bits.
+            let len = p.length();
+            positions.push((p / len).as_vec3().to_array());
             positions.len() as u32 - 1
         };
         if key.len() == 3 {
@@ -141,20 +139,20 @@ fn icosphere(n: u32) -> Mesh {
 }
 
 /// Point on the (p, q) = (2, 3) torus knot and its derivative.
-fn knot_curve(t: f64) -> ([f64; 3], [f64; 3]) {
+fn knot_curve(t: f64) -> (DVec3, DVec3) {
     let (big_r, r, p, q) = (1.0, 0.4, 2.0, 3.0);
     let ring = big_r + r * (q * t).cos();
     let d_ring = -r * q * (q * t).sin();
-    let pos = [
+    let pos = DVec3::new(
         ring * (p * t).cos(),
         ring * (p * t).sin(),
         r * (q * t).sin(),
-    ];
-    let der = [
+    );
+    let der = DVec3::new(
         d_ring * (p * t).cos() - ring * p * (p * t).sin(),
         d_ring * (p * t).sin() + ring * p * (p * t).cos(),
         r * q * (q * t).cos(),
-    ];
+    );
     (pos, der)
 }
 
@@ -170,18 +168,19 @@ fn torus_knot(segments: u32, sides: u32) -> Mesh {
     for i in 0..segments {
         let t = TAU * i as f64 / segments as f64;
         let (c, d) = knot_curve(t);
-        let tan = normalize(d);
+        // glam's normalize multiplies by 1/|d|, as the helper it replaces did.
+        let tan = d.normalize();
         // Frame: N from the vector between the torus core circle and the curve (never parallel
         // to the tangent here), made orthogonal to T; B = T × N.
-        let core = [(2.0 * t).cos(), (2.0 * t).sin(), 0.0];
-        let u = sub(c, core);
-        let nrm = normalize(sub(u, scale(tan, dot(u, tan))));
-        let bin = cross(tan, nrm);
+        let core = DVec3::new((2.0 * t).cos(), (2.0 * t).sin(), 0.0);
+        let u = c - core;
+        let nrm = (u - tan * u.dot(tan)).normalize();
+        let bin = tan.cross(nrm);
         for j in 0..sides {
             let phi = TAU * j as f64 / sides as f64;
-            let out = add(scale(nrm, phi.cos()), scale(bin, phi.sin()));
-            positions.push(add(c, scale(out, KNOT_TUBE)).map(|x| x as f32));
-            normals.push(out.map(|x| x as f32));
+            let out = nrm * phi.cos() + bin * phi.sin();
+            positions.push((c + out * KNOT_TUBE).as_vec3().to_array());
+            normals.push(out.as_vec3().to_array());
         }
     }
     let id = |i: u32, j: u32| (i % segments) * sides + (j % sides);
@@ -219,29 +218,6 @@ fn cube() -> Mesh {
     Mesh::new("builtin:cube", positions, None, triangles)
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
-    a.map(|x| x * s)
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn normalize(a: [f64; 3]) -> [f64; 3] {
-    scale(a, 1.0 / dot(a, a).sqrt())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -251,8 +227,8 @@ mod tests {
         let (v, f) = icosahedron();
         assert_eq!(f.len(), 20);
         for t in &f {
-            let n = cross(sub(v[t[1]], v[t[0]]), sub(v[t[2]], v[t[0]]));
-            assert!(dot(n, v[t[0]]) > 0.0);
+            let n = (v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]);
+            assert!(n.dot(v[t[0]]) > 0.0);
         }
     }
 
@@ -261,24 +237,23 @@ mod tests {
         // Points of the curve more than 1/8 of the period apart (other strands) must be more
         // than two tube radii apart, and the radius of curvature must exceed the tube radius.
         let n = 2000;
-        let pts: Vec<[f64; 3]> = (0..n)
+        let pts: Vec<DVec3> = (0..n)
             .map(|i| knot_curve(TAU * i as f64 / n as f64).0)
             .collect();
         let mut min_far = f64::INFINITY;
         for i in 0..n {
             for j in i + 1..n {
                 if (j - i).min(n - (j - i)) > n / 8 {
-                    let d = sub(pts[i], pts[j]);
-                    min_far = min_far.min(dot(d, d).sqrt());
+                    min_far = min_far.min((pts[i] - pts[j]).length());
                 }
             }
         }
         let mut min_curv = f64::INFINITY;
         for i in 0..n {
             let (a, b, c) = (pts[(i + n - 1) % n], pts[i], pts[(i + 1) % n]);
-            let (ab, bc, ca) = (sub(b, a), sub(c, b), sub(a, c));
-            let area2 = dot(cross(ab, bc), cross(ab, bc)).sqrt();
-            let circum = (dot(ab, ab) * dot(bc, bc) * dot(ca, ca)).sqrt() / (2.0 * area2);
+            let (ab, bc, ca) = (b - a, c - b, a - c);
+            let area2 = ab.cross(bc).length();
+            let circum = (ab.dot(ab) * bc.dot(bc) * ca.dot(ca)).sqrt() / (2.0 * area2);
             min_curv = min_curv.min(circum);
         }
         println!("knot: strand distance {min_far:.4}, curvature radius {min_curv:.4}");
