@@ -33,6 +33,7 @@
 //! Both: t against (tmin, tmax) is ambiguous within Δt of either end.
 
 use super::TriTest;
+use glam::{DVec3, Vec3};
 use luch_kernels::lanes::Ray1;
 
 const U: f64 = 1.0 / 16_777_216.0 + 1.0 / 9_007_199_254_740_992.0;
@@ -64,35 +65,20 @@ pub struct Candidate {
     pub class: Class,
 }
 
-type P = [f64; 3];
+type P = DVec3;
 
+/// The f32 input in f64 (exact).
 fn f(a: [f32; 3]) -> P {
-    [a[0] as f64, a[1] as f64, a[2] as f64]
-}
-fn sub(a: P, b: P) -> P {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: P, b: P) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: P, b: P) -> P {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn abs3(a: P) -> P {
-    [a[0].abs(), a[1].abs(), a[2].abs()]
+    Vec3::from(a).as_dvec3()
 }
 /// |a| ×⁺ |b|.
 fn cross_abs(a: P, b: P) -> P {
-    let (a, b) = (abs3(a), abs3(b));
-    [
-        a[1] * b[2] + a[2] * b[1],
-        a[2] * b[0] + a[0] * b[2],
-        a[0] * b[1] + a[1] * b[0],
-    ]
+    let (a, b) = (a.abs(), b.abs());
+    DVec3::new(
+        a.y * b.z + a.z * b.y,
+        a.z * b.x + a.x * b.z,
+        a.x * b.y + a.y * b.x,
+    )
 }
 
 /// Classify an exact value `x` with error bound `e` against `x > 0` (Some(true) surely
@@ -123,44 +109,41 @@ fn in_range(t: f64, err: f64, r: &Ray1) -> Option<bool> {
 pub fn classify(ray: &Ray1, v: [[f32; 3]; 3], prim: u32, test: TriTest) -> Option<Candidate> {
     let o = f(ray.o);
     let d = f(ray.d);
-    if d.iter().any(|x| !x.is_finite()) || o.iter().any(|x| !x.is_finite()) {
+    if !d.is_finite() || !o.is_finite() {
         return None;
     }
     let (v0, v1, v2) = (f(v[0]), f(v[1]), f(v[2]));
-    let e1 = sub(v1, v0);
-    let e2 = sub(v2, v0);
-    let n = cross(e1, e2);
-    let a = sub(v0, o);
-    let det = dot(d, n);
+    let e1 = v1 - v0;
+    let e2 = v2 - v0;
+    let n = e1.cross(e2);
+    let a = v0 - o;
+    let det = d.dot(n);
     let nabs = cross_abs(e1, e2);
-    let det_abs = dot(abs3(d), nabs);
+    let det_abs = d.abs().dot(nabs);
     match test {
         TriTest::Fast => {
             let det_err = gamma(6) * det_abs;
             if det_abs == 0.0 {
                 return None; // zero-area or zero direction: the kernel's det is exactly 0
             }
-            let k = cross(a, d);
+            let k = a.cross(d);
             let kabs = cross_abs(a, d);
-            let (uu, vv) = (dot(e2, k), -dot(e1, k));
-            let (ue, ve) = (
-                gamma(6) * dot(abs3(e2), kabs),
-                gamma(6) * dot(abs3(e1), kabs),
-            );
+            let (uu, vv) = (e2.dot(k), -e1.dot(k));
+            let (ue, ve) = (gamma(6) * e2.abs().dot(kabs), gamma(6) * e1.abs().dot(kabs));
             let s = if det < 0.0 { -1.0 } else { 1.0 };
             let w = det.abs() - s * (uu + vv);
-            let we = gamma(7) * (dot(abs3(e2), kabs) + dot(abs3(e1), kabs)) + det_err;
+            let we = gamma(7) * (e2.abs().dot(kabs) + e1.abs().dot(kabs)) + det_err;
             let tests = [sign(s * uu, ue), sign(s * vv, ve), sign(w, we)];
             if tests.contains(&Some(false)) {
                 return None;
             }
             let parallel = det.abs() <= det_err;
-            let t = dot(a, n) / det;
+            let t = a.dot(n) / det;
             let beta = det_err / det.abs();
             let t_err = if parallel || beta >= 1.0 {
                 f64::INFINITY
             } else {
-                (gamma(9) * dot(abs3(a), nabs) / det.abs() + t.abs() * beta) / (1.0 - beta)
+                (gamma(9) * a.abs().dot(nabs) / det.abs() + t.abs() * beta) / (1.0 - beta)
             };
             let range = if parallel {
                 None
@@ -184,7 +167,7 @@ pub fn classify(ray: &Ray1, v: [[f32; 3]; 3], prim: u32, test: TriTest) -> Optio
 
 fn watertight(ray: &Ray1, v: [P; 3], d: P, det_geo: f64, n: P, prim: u32) -> Option<Candidate> {
     let o = f(ray.o);
-    let ad = abs3(d);
+    let ad = d.abs();
     let kz = if ad[2] >= ad[0] && ad[2] >= ad[1] {
         2
     } else if ad[1] >= ad[0] {
@@ -204,7 +187,7 @@ fn watertight(ray: &Ray1, v: [P; 3], d: P, det_geo: f64, n: P, prim: u32) -> Opt
     let mut p = [[0.0f64; 3]; 3];
     let mut pe = [[0.0f64; 3]; 3];
     for i in 0..3 {
-        let q = sub(v[i], o);
+        let q = v[i] - o;
         let (x, y, z) = (q[kx], q[ky], q[kz]);
         p[i] = [x - sx * z, y - sy * z, sz * z];
         pe[i] = [
@@ -237,7 +220,7 @@ fn watertight(ray: &Ray1, v: [P; 3], d: P, det_geo: f64, n: P, prim: u32) -> Opt
     let det_e = ue + ve + we + gamma(2) * (uu.abs() + vv.abs() + ww.abs() + ue + ve + we);
     if det.abs() <= det_e {
         // Near-parallel (or zero-area): the kernel may report anything in range.
-        if det_geo == 0.0 && dot(n, n) == 0.0 {
+        if det_geo == 0.0 && n.dot(n) == 0.0 {
             return None;
         }
         return Some(Candidate {
