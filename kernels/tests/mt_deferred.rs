@@ -223,7 +223,7 @@ fn frame36(rng: &mut SplitMix) -> ([f64; 3], f64) {
 /// within the derived bounds of the f64 decision.
 #[test]
 fn mt_deferred_random_against_twin_and_reference() {
-    let mut rng = SplitMix(0x6d74_6465_6665_72);
+    let mut rng = SplitMix(0x006d_7464_6566_6572);
     let mut st = Stats::default();
     for _ in 0..PAIRS / LANES {
         let (c, s) = frame36(&mut rng);
@@ -373,16 +373,18 @@ fn mt_deferred_shared_edges_do_not_leak() {
             );
         }
     }
-    println!("shared edges: {n} forward rays, {covered} covered by the slack, {plain_leaks} leak without it");
-    let mut leaks = 0;
-    let _ = &mut leaks;
+    println!("shared edges: {n} forward rays, {covered} covered by the slack");
+    assert!(
+        covered * 2 > n,
+        "the slack covers too few: {covered} of {n}"
+    );
 }
 
 /// Exactly degenerate triangles (zero edges, repeated vertices, e2 = ±2^k·e1) and rays in the
 /// triangle's plane: det is exactly 0, so they miss, whatever the slack.
 #[test]
 fn mt_deferred_degenerate_and_in_plane_miss() {
-    let mut rng = SplitMix(0x6465_6765_6e);
+    let mut rng = SplitMix(0x0064_6567_656e);
     let mut st = Stats::default();
     for _ in 0..20_000 {
         let (c, s) = frame36(&mut rng);
