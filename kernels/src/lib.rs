@@ -2,7 +2,7 @@
 //!
 //! Rules of this crate: no allocation, no threads, no scene types. Each kernel takes an active
 //! mask where it works on LANES rays, leaves inactive lanes untouched, and has a scalar twin in
-//! [`reference`] (f64 where precision is the point) that the tests compare it against.
+//! [`reference`](mod@reference) (f64 where precision is the point) that the tests compare it against.
 //! Only [`simd`] names `wide`.
 
 pub mod bsdf;

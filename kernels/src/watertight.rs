@@ -53,7 +53,7 @@ const C_Z: f32 = 11.0 * U;
 const TINY: f32 = f32::from_bits(8);
 
 /// One ray prepared once: axis permutation kx, ky, kz (kz = largest |d| component, swap kx,ky
-/// if d[kz] < 0 to keep winding), shear Sx, Sy, Sz, and 2|d[kx]|, 2|d[ky]| for the t bound.
+/// if d\[kz\] < 0 to keep winding), shear Sx, Sy, Sz, and 2|d\[kx\]|, 2|d\[ky\]| for the t bound.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WtRay1 {
     pub o: [f32; 3],
