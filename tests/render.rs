@@ -5,12 +5,12 @@
 // Per-channel loops index several parallel arrays at once; indices read clearer here.
 #![allow(clippy::needless_range_loop)]
 
+use luch::accel::soup::TriangleSoup;
 use luch::film::{read_image, Film};
 use luch::integrator::path::render;
 use luch::integrator::RenderSettings;
 use luch::scene::cornell;
 use luch::scene::world::{Camera, LightKind, Material, Shape, World};
-use luch::wavefront::intersect::TriangleSoup;
 use std::path::Path;
 
 /// Render `world` on a `size`² film.

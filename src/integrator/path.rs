@@ -3,10 +3,10 @@
 //! and MIS, Russian roulette, Mitsuba's depth convention (see `wavefront::shade`).
 
 use super::settings::RenderSettings;
+use crate::accel::tracer::Tracer;
 use crate::film::Film;
 use crate::scene::world::World;
 use crate::wavefront::generate::seed_word;
-use crate::wavefront::intersect::Tracer;
 use crate::wavefront::shade::{ShadeParams, ShadeTables};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
 use crate::Result;

@@ -6,7 +6,7 @@
 //! ([`RenderSettings::from_file`]), and then what the command line says; a flag never changes
 //! a field of the scene.
 
-use crate::commands::render::TracerKind;
+use crate::accel::tracer::TracerKind;
 use crate::scene::desc::{FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler};
 use crate::scene::World;
 use crate::wavefront::generate::FilmSampling;
@@ -77,7 +77,7 @@ impl RenderSettings {
             seed: 0,
             threads: None,
             offset: SpawnOffset::default(),
-            tracer: crate::commands::render::DEFAULT_TRACER,
+            tracer: crate::accel::tracer::DEFAULT_TRACER,
             pass_spp: None,
             tile: 16,
             wave_paths: 4096,

@@ -1,0 +1,107 @@
+//! [`TriangleSoup`], the brute-force ray-query engine: LANES rays against one triangle at a
+//! time, every triangle. For the 36-triangle Cornell box that is competitive with a tree
+//! (`super::tracer::SOUP_MAX_TRIANGLES`); it is also the oracle a BVH can be checked against.
+//! The ray/triangle test is `luch_kernels::triangle::mt_deferred` (the division deferred to
+//! the lanes that hit).
+
+use super::tracer::Tracer;
+use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use crate::scene::world::World;
+use luch_kernels::lanes::{RayLanes, V3};
+use luch_kernels::simd::{
+    load, mask_all, mask_f, mask_first, mask_none, mask_u, store, store_u, Vf, Vu, LANES,
+};
+use luch_kernels::triangle::{mt_deferred, mt_deferred_record, MtRecord, MtTri};
+
+/// All triangles, each tested against LANES rays at once.
+pub struct TriangleSoup {
+    /// Per triangle, the kernel's record: corner, edges, and n = e1 × e2 (hoisted out of the
+    /// per-ray work).
+    tris: Vec<MtRecord>,
+}
+
+impl TriangleSoup {
+    pub fn new(world: &World) -> Self {
+        let tris = (0..world.p0.len())
+            .map(|k| mt_deferred_record(world.p0[k], world.e1[k], world.e2[k]))
+            .collect();
+        Self { tris }
+    }
+
+    fn rays_at(rays: &RayQueue, base: usize) -> RayLanes {
+        let o = V3::new(
+            load(&rays.ox[base..]),
+            load(&rays.oy[base..]),
+            load(&rays.oz[base..]),
+        );
+        let d = V3::new(
+            load(&rays.dx[base..]),
+            load(&rays.dy[base..]),
+            load(&rays.dz[base..]),
+        );
+        RayLanes {
+            o,
+            d,
+            tmin: load(&rays.tmin[base..]),
+            tmax: load(&rays.tmax[base..]),
+        }
+    }
+}
+
+impl Tracer for TriangleSoup {
+    fn intersect_closest(&self, rays: &RayQueue, hits: &mut HitQueue) {
+        let n = rays.len();
+        hits.set_len(n);
+        let one = Vf::splat(1.0);
+        for base in (0..n).step_by(LANES) {
+            let mut r = Self::rays_at(rays, base);
+            let mut prim = Vu::splat(NO_HIT);
+            // The closest hit's unnormalised barycentrics and det: divided once at the end.
+            let (mut bu, mut bv, mut bdet) = (Vf::splat(0.0), Vf::splat(0.0), one);
+            for (k, tri) in self.tris.iter().enumerate() {
+                let c = mt_deferred(&r, &MtTri::splat(tri), mask_all());
+                if c.mask.to_bitmask() == 0 {
+                    continue;
+                }
+                // Shrinking tmax keeps only closer hits for the following triangles.
+                let m = c.mask;
+                r.tmax = m.select(c.tt / c.det, r.tmax);
+                bu = m.select(c.uu, bu);
+                bv = m.select(c.vv, bv);
+                bdet = m.select(c.det, bdet);
+                prim = mask_u(m).select(Vu::splat(k as u32), prim);
+            }
+            let hit = mask_f(prim.simd_ne(Vu::splat(NO_HIT)));
+            let inv = one / bdet;
+            store(
+                &mut hits.t[base..],
+                hit.select(r.tmax, Vf::splat(f32::INFINITY)),
+            );
+            store_u(&mut hits.prim[base..], prim);
+            store(&mut hits.u[base..], bu * inv);
+            store(&mut hits.v[base..], bv * inv);
+        }
+        // The last group wrote padding rows: make them inert misses again.
+        hits.set_len(n);
+    }
+
+    fn occluded(&self, rays: &RayQueue, occluded: &mut [u8]) {
+        let n = rays.len();
+        for base in (0..n).step_by(LANES) {
+            let r = Self::rays_at(rays, base);
+            let mut occ = mask_none();
+            let all = mask_first(n - base).to_bitmask();
+            for tri in &self.tris {
+                occ |= mt_deferred(&r, &MtTri::splat(tri), mask_all()).mask;
+                // Any-hit: stop once every live ray is blocked.
+                if occ.to_bitmask() & all == all {
+                    break;
+                }
+            }
+            let bits = occ.to_bitmask();
+            for (i, o) in occluded[base..base + LANES].iter_mut().enumerate() {
+                *o = ((bits >> i) & 1) as u8;
+            }
+        }
+    }
+}
