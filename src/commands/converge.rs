@@ -12,7 +12,7 @@
 //! the points are nested, as in one progressive render.
 
 use crate::commands::render::{make_tracer, DEFAULT_TRACER};
-use crate::integrator::path::{render, PathSettings};
+use crate::integrator::{self, RunOptions};
 use crate::report::csv::{append_rows, read_rows, utc_now, Row};
 use crate::report::metrics::{error_metrics, ErrorMetrics, RELMSE_EPSILON};
 use crate::report::plot::{write_png, Chart, Panel};
@@ -204,21 +204,13 @@ pub fn converge_with(
                 break;
             }
         }
-        let mut s = PathSettings::for_world(&world);
-        s.spp = spp;
-        s.pass_spp = spp;
-        s.seed = opts.seed;
-        s.threads = opts.threads;
-        let r = if world.integrator.kind == crate::scene::desc::IntegratorKind::Whitted {
-            let mut ws = crate::integrator::whitted::WhittedSettings::for_world(&world);
-            ws.spp = spp;
-            ws.pass_spp = spp;
-            ws.seed = opts.seed;
-            ws.threads = opts.threads;
-            crate::integrator::whitted::render(&world, tracer.as_ref(), &ws, None)?.rendered
-        } else {
-            render(&world, tracer.as_ref(), &s, None)?
+        let run_opts = RunOptions {
+            seed: opts.seed,
+            threads: opts.threads,
+            spp: Some(spp),
+            ..RunOptions::default()
         };
+        let r = integrator::render(&world, tracer.as_ref(), &run_opts, None)?.rendered;
         threads = r.threads;
         let img = r.film.mean();
         let error = error_metrics(&img, &reference.pixels)?;

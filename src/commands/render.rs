@@ -4,9 +4,9 @@
 use crate::accel::TriTest;
 use crate::film::{write_image, Film};
 use crate::integrator::aov::{primary_hits, Aov};
-use crate::integrator::path::{render, Observer, PathSettings, Rendered};
-use crate::integrator::whitted::{self, WhittedSettings};
-use crate::scene::desc::IntegratorKind;
+use crate::integrator::path::Rendered;
+use crate::integrator::whitted;
+use crate::integrator::{self, Observer, RunOptions};
 use crate::scene::format::toml::load_scene;
 use crate::scene::World;
 use crate::wavefront::intersect::{BvhTracer, Tracer, TriangleSoup};
@@ -197,22 +197,20 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
         }
     }
     let (tracer, kind) = make_tracer(&world, kind)?;
-    if world.integrator.kind == IntegratorKind::Whitted {
-        return run_whitted(opts, &world, tracer.as_ref(), kind);
-    }
-    let mut settings = PathSettings::for_world(&world);
-    settings.seed = opts.seed;
-    settings.threads = opts.threads;
-    settings.offset = opts.offset;
     if let Some(secs) = opts.progressive {
         if secs.is_nan() || secs <= 0.0 {
             return Err(Error::new(
                 "--progressive needs a positive number of seconds",
             ));
         }
-        // Small passes so that an image exists every few seconds.
-        settings.pass_spp = 1.max(world.spp / 64).min(world.spp);
     }
+    let run_opts = RunOptions {
+        seed: opts.seed,
+        threads: opts.threads,
+        offset: opts.offset,
+        spp: None,
+        progressive: opts.progressive.is_some(),
+    };
     let progress = Progress::new(opts.quiet);
     let tile_done = |d: usize, t: usize| progress.update(d, t);
     let mut last_write = Instant::now();
@@ -228,64 +226,43 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
             }
         }
     };
-    let r = render(
+    let run = integrator::render(
         &world,
         tracer.as_ref(),
-        &settings,
+        &run_opts,
         Some(Observer {
             tile_done: &tile_done,
             pass_done: &mut pass_done,
+            cancel: None,
         }),
     )?;
     progress.finish();
     if let Some(e) = write_err {
         return Err(e);
     }
+    let r = &run.rendered;
     r.film.write(&opts.out)?;
-    let table = stats_table(&r, &world_label(&opts.scene, &world));
-    if !opts.quiet {
-        println!("{table}\nray queries: {kind}");
-        println!("wrote {}", opts.out.display());
+    let mut label = world_label(&opts.scene, &world);
+    if run.rays.is_some() {
+        label = label.replacen("max depth", "whitted, max hits per chain", 1);
     }
-    if let Some(p) = &opts.stats {
-        write_stats_json(p, &r, &opts.scene)?;
-    }
-    Ok(())
-}
-
-/// `luch render` of a scene whose integrator is `whitted`: the same outputs, plus the rays per
-/// kind per depth.
-fn run_whitted(opts: &RenderOptions, world: &World, tracer: &dyn Tracer, kind: &str) -> Result<()> {
-    let mut settings = WhittedSettings::for_world(world);
-    settings.seed = opts.seed;
-    settings.threads = opts.threads;
-    let progress = Progress::new(opts.quiet);
-    let tile_done = |d: usize, t: usize| progress.update(d, t);
-    let mut pass_done = |_: &Film, _: &StageStats| {};
-    let r = whitted::render(
-        world,
-        tracer,
-        &settings,
-        Some(Observer {
-            tile_done: &tile_done,
-            pass_done: &mut pass_done,
-        }),
-    )?;
-    progress.finish();
-    r.rendered.film.write(&opts.out)?;
-    let label =
-        world_label(&opts.scene, world).replacen("max depth", "whitted, max hits per chain", 1);
     if !opts.quiet {
-        let table = stats_table(&r.rendered, &label);
-        println!("{table}\n{}ray queries: {kind}", r.rays.table());
-        let skipped = whitted::unsupported_lights(world);
-        if skipped > 0 {
-            println!("note: {skipped} emissive triangles/disks are not Whitted lights (they only emit when seen)");
+        let table = stats_table(r, &label);
+        match &run.rays {
+            // Whitted: also the rays per kind per depth.
+            Some(rays) => {
+                println!("{table}\n{}ray queries: {kind}", rays.table());
+                let skipped = whitted::unsupported_lights(&world);
+                if skipped > 0 {
+                    println!("note: {skipped} emissive triangles/disks are not Whitted lights (they only emit when seen)");
+                }
+            }
+            None => println!("{table}\nray queries: {kind}"),
         }
         println!("wrote {}", opts.out.display());
     }
     if let Some(p) = &opts.stats {
-        write_stats_json(p, &r.rendered, &opts.scene)?;
+        write_stats_json(p, r, &opts.scene)?;
     }
     Ok(())
 }

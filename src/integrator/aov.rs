@@ -8,15 +8,17 @@
 //! (`commands::render::make_tracer`). Used by `luch render --aov` and by the translation case of
 //! the stability suite (tests/stability/translation.rs).
 
+use super::driver::{drive, DriverSettings, Integrator, Pass};
 use crate::camera::tile_shape;
+use crate::film::{Film, Tile};
 use crate::ray::queue::{HitQueue, RayQueue};
 use crate::scene::desc::{Filter, PixelSampler};
 use crate::scene::World;
 use crate::wavefront::generate::{generate_camera_rays, FilmSampling};
 use crate::wavefront::intersect::{intersect_closest, Tracer};
 use crate::wavefront::paths::{PathRows, PathState};
+use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
-use rayon::prelude::*;
 
 /// Pixels per work item: big enough that a chunk amortises its queues, small enough that two
 /// cores share a 128² image evenly.
@@ -68,6 +70,63 @@ fn trace_order(width: u32, height: u32) -> Vec<u32> {
         .collect()
 }
 
+/// The AOV pass as an [`Integrator`]: one pass of one sample, the film's tiles are chunks of
+/// the trace order (no sums: each chunk reports its rays and hits, scattered into the image in
+/// `end_pass`).
+struct PrimaryPass<'a> {
+    film: FilmSampling,
+    tracer: &'a dyn Tracer,
+    order: Vec<u32>,
+    out: PrimaryHits,
+    stats: StageStats,
+}
+
+impl Integrator for PrimaryPass<'_> {
+    type Worker = ();
+    type TileOut = (RayQueue, HitQueue);
+
+    fn film(&self) -> Film {
+        Film {
+            width: self.film.width,
+            height: self.film.height,
+            tiles: self
+                .order
+                .chunks(CHUNK_PIXELS)
+                .map(|pixels| Tile {
+                    pixels: pixels.to_vec(),
+                    sums: Vec::new(),
+                })
+                .collect(),
+            spp: 0,
+        }
+    }
+
+    fn worker(&self) {}
+
+    fn render_tile(&self, _: &mut (), _: &Pass, tile: &mut Tile) -> (RayQueue, HitQueue) {
+        trace_chunk(&self.film, self.tracer, &tile.pixels)
+    }
+
+    fn end_pass(&mut self, _: &Pass, film: &mut Film, outs: Vec<(RayQueue, HitQueue)>) {
+        let out = &mut self.out;
+        for (tile, (rays, hits)) in film.tiles.iter().zip(&outs) {
+            for (k, &p) in tile.pixels.iter().enumerate() {
+                let p = p as usize;
+                out.origin[p] = [rays.ox[k], rays.oy[k], rays.oz[k]];
+                out.dir[p] = [rays.dx[k], rays.dy[k], rays.dz[k]];
+                out.depth[p] = hits.t[k];
+                out.prim[p] = hits.prim[k];
+                out.u[p] = hits.u[k];
+                out.v[p] = hits.v[k];
+            }
+        }
+    }
+
+    fn stats(&self) -> &StageStats {
+        &self.stats
+    }
+}
+
 /// Trace one camera ray per pixel centre of `world` with `tracer` (on `threads` workers, None =
 /// all cores).
 pub fn primary_hits(
@@ -75,46 +134,39 @@ pub fn primary_hits(
     tracer: &dyn Tracer,
     threads: Option<usize>,
 ) -> Result<PrimaryHits> {
-    let (width, height) = (world.width, world.height);
+    let mut film = FilmSampling::of(world);
+    let (width, height) = (film.width, film.height);
     if width == 0 || height == 0 {
         return Err(Error::new("image width and height must be positive"));
     }
-    let mut film = FilmSampling::of(world);
     // Subpixel 0 of a 1×1 grid is the pixel centre (0.5, 0.5); the grid applies no filter.
     film.sampler = PixelSampler::Grid { n: 1 };
     film.filter = Filter::Box;
     film.camera.lens_radius = 0.0;
-    let order = trace_order(width, height);
-    let pool = super::worker_pool(threads)?;
-    let chunks: Vec<(RayQueue, HitQueue)> = pool.install(|| {
-        order
-            .par_chunks(CHUNK_PIXELS)
-            .map(|pixels| trace_chunk(&film, tracer, pixels))
-            .collect()
-    });
-    let n = order.len();
-    let mut out = PrimaryHits {
-        width,
-        height,
-        origin: vec![[0.0; 3]; n],
-        dir: vec![[0.0; 3]; n],
-        depth: vec![f32::INFINITY; n],
-        prim: vec![crate::ray::queue::NO_HIT; n],
-        u: vec![0.0; n],
-        v: vec![0.0; n],
+    let n = width as usize * height as usize;
+    let mut pass = PrimaryPass {
+        film,
+        tracer,
+        order: trace_order(width, height),
+        out: PrimaryHits {
+            width,
+            height,
+            origin: vec![[0.0; 3]; n],
+            dir: vec![[0.0; 3]; n],
+            depth: vec![f32::INFINITY; n],
+            prim: vec![crate::ray::queue::NO_HIT; n],
+            u: vec![0.0; n],
+            v: vec![0.0; n],
+        },
+        stats: StageStats::default(),
     };
-    for (pixels, (rays, hits)) in order.chunks(CHUNK_PIXELS).zip(&chunks) {
-        for (k, &p) in pixels.iter().enumerate() {
-            let p = p as usize;
-            out.origin[p] = [rays.ox[k], rays.oy[k], rays.oz[k]];
-            out.dir[p] = [rays.dx[k], rays.dy[k], rays.dz[k]];
-            out.depth[p] = hits.t[k];
-            out.prim[p] = hits.prim[k];
-            out.u[p] = hits.u[k];
-            out.v[p] = hits.v[k];
-        }
-    }
-    Ok(out)
+    let one = DriverSettings {
+        spp: 1,
+        pass_spp: 1,
+        threads,
+    };
+    drive(&mut pass, &one, None)?;
+    Ok(pass.out)
 }
 
 /// Camera rays for `pixels` (sample 0, seed 0: the grid sampler draws no random number) and

@@ -1,17 +1,17 @@
-//! The wavefront path tracer over a whole film: passes of samples, rayon over tiles, one
-//! `Wave` (set of queues) per worker. Unidirectional path tracing with next-event estimation
-//! and MIS, Russian roulette, Mitsuba's depth convention (see `wavefront::shade`).
+//! The wavefront path tracer as an [`Integrator`]: one `Wave` (set of queues) per worker, a
+//! tile's pixels × a pass's samples per call. Unidirectional path tracing with next-event
+//! estimation and MIS, Russian roulette, Mitsuba's depth convention (see `wavefront::shade`).
 
-use crate::film::Film;
+use super::driver::{drive, DriverSettings, Integrator, Pass};
+use crate::film::{Film, Tile};
 use crate::scene::world::World;
 use crate::wavefront::generate::{seed_word, FilmSampling};
 use crate::wavefront::intersect::Tracer;
 use crate::wavefront::shade::{ShadeParams, ShadeTables, SpawnOffset};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
 use crate::Result;
-use rayon::prelude::*;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
+
+pub use super::driver::Observer;
 
 /// How to render (defaults: the scene's spp and depth, 16×16 tiles, 4096 paths per wave).
 #[derive(Clone, Debug)]
@@ -47,6 +47,15 @@ impl PathSettings {
             offset: SpawnOffset::default(),
         }
     }
+
+    /// The driver's part of the settings.
+    pub fn driver(&self) -> DriverSettings {
+        DriverSettings {
+            spp: self.spp,
+            pass_spp: self.pass_spp,
+            threads: self.threads,
+        }
+    }
 }
 
 /// A finished render: the film, the per-stage statistics and the wall-clock time.
@@ -55,13 +64,50 @@ pub struct Rendered {
     pub stats: StageStats,
     pub wall_seconds: f64,
     pub threads: usize,
+    /// The observer cancelled the render: `film` holds the passes done before.
+    pub cancelled: bool,
 }
 
-/// Progress callbacks: `tile_done(done, total)` from workers, `pass_done(film, stats)` on the
-/// calling thread between passes (for progressive output).
-pub struct Observer<'a> {
-    pub tile_done: &'a (dyn Fn(usize, usize) + Sync),
-    pub pass_done: &'a mut dyn FnMut(&Film, &StageStats),
+/// The path tracer over one film.
+struct PathTracer<'a> {
+    ctx: WaveContext<'a>,
+    tile: u32,
+    stats: StageStats,
+}
+
+impl Integrator for PathTracer<'_> {
+    type Worker = Wave;
+    type TileOut = StageStats;
+
+    fn film(&self) -> Film {
+        Film::new(self.ctx.width, self.ctx.height, self.tile)
+    }
+
+    fn worker(&self) -> Wave {
+        Wave::new()
+    }
+
+    fn render_tile(&self, wave: &mut Wave, pass: &Pass, tile: &mut Tile) -> StageStats {
+        let mut st = StageStats::default();
+        wave.render_tile(
+            &self.ctx,
+            &tile.pixels,
+            pass.samples.clone(),
+            &mut tile.sums,
+            &mut st,
+        );
+        st
+    }
+
+    fn end_pass(&mut self, _: &Pass, _: &mut Film, outs: Vec<StageStats>) {
+        for st in &outs {
+            self.stats.merge(st);
+        }
+    }
+
+    fn stats(&self) -> &StageStats {
+        &self.stats
+    }
 }
 
 /// Render `world` with `tracer` answering ray queries.
@@ -71,61 +117,32 @@ pub fn render(
     s: &PathSettings,
     observer: Option<Observer>,
 ) -> Result<Rendered> {
-    let pool = super::worker_pool(s.threads)?;
     let tables = ShadeTables::new(world);
-    let ctx = WaveContext {
-        tracer,
-        tables: &tables,
-        film: FilmSampling::of(world),
-        width: world.width,
-        height: world.height,
-        shade: ShadeParams {
-            seed: seed_word(s.seed),
-            max_depth: s.max_depth.unwrap_or(u32::MAX),
-            rr_depth: s.rr_depth,
-            offset: s.offset,
+    let film = FilmSampling::of(world);
+    let mut it = PathTracer {
+        ctx: WaveContext {
+            tracer,
+            tables: &tables,
+            film,
+            width: film.width,
+            height: film.height,
+            shade: ShadeParams {
+                seed: seed_word(s.seed),
+                max_depth: s.max_depth.unwrap_or(u32::MAX),
+                rr_depth: s.rr_depth,
+                offset: s.offset,
+            },
+            wave_paths: s.wave_paths,
         },
-        wave_paths: s.wave_paths,
+        tile: s.tile,
+        stats: StageStats::default(),
     };
-    let mut film = Film::new(world.width, world.height, s.tile);
-    let mut stats = StageStats::default();
-    let start = Instant::now();
-    let pass = s.pass_spp.clamp(1, s.spp.max(1));
-    let passes = s.spp.div_ceil(pass) as usize;
-    let total_tiles = film.tiles.len() * passes;
-    let done = AtomicUsize::new(0);
-    let mut observer = observer;
-    let tile_done = observer.as_ref().map(|o| o.tile_done);
-    let mut s0 = 0u32;
-    while s0 < s.spp {
-        let s1 = (s0 + pass).min(s.spp);
-        let per_tile: Vec<StageStats> = pool.install(|| {
-            film.tiles
-                .par_iter_mut()
-                .map_init(Wave::new, |wave, tile| {
-                    let mut st = StageStats::default();
-                    wave.render_tile(&ctx, &tile.pixels, s0..s1, &mut tile.sums, &mut st);
-                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    if let Some(f) = tile_done {
-                        f(d, total_tiles);
-                    }
-                    st
-                })
-                .collect()
-        });
-        for st in &per_tile {
-            stats.merge(st);
-        }
-        film.spp = s1;
-        if let Some(o) = observer.as_mut() {
-            (o.pass_done)(&film, &stats);
-        }
-        s0 = s1;
-    }
+    let d = drive(&mut it, &s.driver(), observer)?;
     Ok(Rendered {
-        film,
-        stats,
-        wall_seconds: start.elapsed().as_secs_f64(),
-        threads: pool.current_num_threads(),
+        film: d.film,
+        stats: it.stats,
+        wall_seconds: d.wall_seconds,
+        threads: d.threads,
+        cancelled: d.cancelled,
     })
 }

@@ -26,25 +26,26 @@
 //! SIMD tracer's). Measured on the Kensler card it is a small share of the time next to
 //! traversal (see the stats line `shade`); a lane version is future work.
 
-use super::path::{Observer, Rendered};
-use crate::film::Film;
-use crate::film::PixelSums;
+use super::driver::{drive, DriverSettings, Integrator, Observer, Pass};
+use super::path::Rendered;
+use crate::film::{Film, PixelSums, Tile};
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
-use crate::scene::desc::{Background, Compat, WhittedMaterial};
+use crate::scene::desc::{Background, Compat, Sky, SquareLight, WhittedMaterial};
 use crate::scene::world::{LightKind, World};
+use crate::soa;
 use crate::wavefront::generate::{generate_camera_rays, seed_word, FilmSampling};
-use crate::wavefront::intersect::Tracer;
-use crate::wavefront::paths::{PathRows, PathState};
+use crate::wavefront::intersect::{intersect_closest, Tracer};
+use crate::wavefront::occlude::trace_shadow_rays;
+use crate::wavefront::paths::{PathRows, PathState, ShadowQueue};
 use crate::wavefront::shade::offset_ray_origin;
-use crate::wavefront::shade::tables::{ShadeTables, PRIM_ANALYTIC};
+use crate::wavefront::shade::tables::ShadeTables;
 use crate::wavefront::wave::StageStats;
 use crate::Result;
+use luch_kernels::bsdf::fresnel_dielectric;
 use luch_kernels::lanes::V3;
 use luch_kernels::rng::{hash_step, unit_from_bits1};
-use luch_kernels::simd::lane;
-use rayon::prelude::*;
+use luch_kernels::simd::{lane, Vf};
 use std::ops::Range;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Ray kinds, in the order of the per-depth statistics.
@@ -61,11 +62,15 @@ const DIM_SQUARE_V: u32 = 1;
 const DIM_LENS_U: u32 = crate::wavefront::generate::DIM_LENS_U;
 const DIM_LENS_V: u32 = crate::wavefront::generate::DIM_LENS_V;
 
-/// Settings (defaults from the scene: spp, max depth = 8 hits, the integrator's min_weight).
+/// Surface hits per chain when the scene names no max depth (Heckbert's level).
+pub const DEFAULT_MAX_DEPTH: u32 = 8;
+
+/// Settings (defaults from the scene: spp, max depth = `DEFAULT_MAX_DEPTH` hits, the
+/// integrator's min_weight).
 #[derive(Clone, Debug)]
 pub struct WhittedSettings {
     pub spp: u32,
-    /// Surface hits per ray chain (Heckbert's level); None = 8.
+    /// Surface hits per ray chain (Heckbert's level); None = `DEFAULT_MAX_DEPTH`.
     pub max_depth: Option<u32>,
     pub min_weight: f32,
     pub seed: u64,
@@ -87,6 +92,15 @@ impl WhittedSettings {
             tile: 16,
             wave_paths: 4096,
             pass_spp: w.spp,
+        }
+    }
+
+    /// The driver's part of the settings.
+    pub fn driver(&self) -> DriverSettings {
+        DriverSettings {
+            spp: self.spp,
+            pass_spp: self.pass_spp,
+            threads: self.threads,
         }
     }
 }
@@ -141,35 +155,113 @@ pub struct WhittedRendered {
 
 /// Everything a wave reads.
 struct Ctx<'a> {
+    /// The scene: lights, background, materials' emission, the camera (square lens).
     world: &'a World,
     tracer: &'a dyn Tracer,
     tables: ShadeTables,
     film: FilmSampling,
     mats: Vec<WhittedMaterial>,
+    /// Whitted's options (from the scene's `whitted` side channel and `integrator` table).
+    ambient: [f32; 3],
+    heckbert: bool,
+    square_aperture: bool,
+    ray_epsilon: Option<f32>,
+    sky: Option<Sky>,
+    square_lights: Vec<SquareLight>,
     seed: u32,
     max_depth: u32,
     min_weight: f32,
     wave_paths: usize,
 }
 
-/// Rays of one queue with their weights and ray-tree RNG node.
+impl<'a> Ctx<'a> {
+    fn new(world: &'a World, tracer: &'a dyn Tracer, s: &WhittedSettings) -> Self {
+        let wd = &world.whitted;
+        let mats = world
+            .materials
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                wd.materials
+                    .get(k)
+                    .copied()
+                    .flatten()
+                    .unwrap_or_else(|| WhittedMaterial::of_kind(&m.kind))
+            })
+            .collect();
+        let mut film = FilmSampling::of(world);
+        let heckbert = wd.compat == Compat::Heckbert;
+        if heckbert {
+            // Samples at integer offsets: the film maps offset 0.5 (the grid's centre) to
+            // where offset 0 would be by moving the image plane half a pixel (forward need
+            // not be unit).
+            let (w, h) = (film.width, film.height);
+            let c = &mut film.camera;
+            let t = c.tan_half_fov;
+            let sx = 2.0 * (w as f32 / h as f32) * t / w as f32;
+            let sy = 2.0 * t / h as f32;
+            for i in 0..3 {
+                c.forward[i] += -0.5 * sx * c.right[i] + 0.5 * sy * c.up[i];
+            }
+        }
+        if wd.square_aperture {
+            // Pinhole rays from the generator; the square lens is applied afterwards.
+            film.camera.lens_radius = 0.0;
+        }
+        Ctx {
+            world,
+            tracer,
+            tables: ShadeTables::new(world),
+            film,
+            mats,
+            ambient: world.integrator.ambient,
+            heckbert,
+            square_aperture: wd.square_aperture,
+            ray_epsilon: wd.ray_epsilon,
+            sky: wd.sky,
+            square_lights: wd.square_lights.clone(),
+            seed: seed_word(s.seed),
+            max_depth: s.max_depth.unwrap_or(DEFAULT_MAX_DEPTH).max(1),
+            min_weight: s.min_weight,
+            wave_paths: s.wave_paths.max(1),
+        }
+    }
+}
+
+soa! {
+    /// What a Whitted ray of row i carries beside its ray: its RGB weight and its ray-tree
+    /// RNG node.
+    pub struct WhittedRows {
+        pub wr: f32 = 0.0,
+        pub wg: f32 = 0.0,
+        pub wb: f32 = 0.0,
+        pub node: u32 = 0,
+    }
+}
+
+/// Rays of one queue with their rows (row i of both belongs together).
 #[derive(Default)]
 struct Queue {
     rays: RayQueue,
-    w: Vec<[f32; 3]>,
-    node: Vec<u32>,
+    rows: WhittedRows,
 }
 
 impl Queue {
+    fn len(&self) -> usize {
+        self.rays.len()
+    }
     fn clear(&mut self) {
         self.rays.clear();
-        self.w.clear();
-        self.node.clear();
+        self.rows.clear();
     }
     fn push(&mut self, o: [f32; 3], d: [f32; 3], tmin: f32, slot: u32, w: [f32; 3], node: u32) {
+        let i = self.rows.len();
         self.rays.push(o, d, tmin, f32::INFINITY, slot);
-        self.w.push(w);
-        self.node.push(node);
+        self.rows.resize(i + 1);
+        self.rows.wr[i] = w[0];
+        self.rows.wg[i] = w[1];
+        self.rows.wb[i] = w[2];
+        self.rows.node[i] = node;
     }
 }
 
@@ -181,11 +273,56 @@ struct Wave {
     queues: [Queue; 3],
     next: [Queue; 2],
     hits: HitQueue,
-    shadow: RayQueue,
-    shadow_c: Vec<[f32; 3]>,
+    shadow: ShadowQueue,
     occluded: Vec<u8>,
     tile_x: Vec<f32>,
     tile_y: Vec<f32>,
+}
+
+/// The Whitted integrator over one film: totals merged pass by pass.
+struct Whitted<'a> {
+    ctx: Ctx<'a>,
+    tile: u32,
+    stats: StageStats,
+    rays: RayCounts,
+}
+
+impl Integrator for Whitted<'_> {
+    type Worker = Wave;
+    type TileOut = (StageStats, RayCounts);
+
+    fn film(&self) -> Film {
+        Film::new(self.ctx.film.width, self.ctx.film.height, self.tile)
+    }
+
+    fn worker(&self) -> Wave {
+        Wave::default()
+    }
+
+    fn render_tile(&self, wave: &mut Wave, pass: &Pass, tile: &mut Tile) -> Self::TileOut {
+        let mut st = StageStats::default();
+        let mut rc = RayCounts::default();
+        wave.render_tile(
+            &self.ctx,
+            &tile.pixels,
+            pass.samples.clone(),
+            &mut tile.sums,
+            &mut st,
+            &mut rc,
+        );
+        (st, rc)
+    }
+
+    fn end_pass(&mut self, _: &Pass, _: &mut Film, outs: Vec<Self::TileOut>) {
+        for (st, rc) in &outs {
+            self.stats.merge(st);
+            self.rays.merge(rc);
+        }
+    }
+
+    fn stats(&self) -> &StageStats {
+        &self.stats
+    }
 }
 
 /// Render `world` in Whitted mode with `tracer` answering ray queries.
@@ -195,94 +332,22 @@ pub fn render(
     s: &WhittedSettings,
     observer: Option<Observer>,
 ) -> Result<WhittedRendered> {
-    let pool = super::worker_pool(s.threads)?;
-    let mats = world
-        .materials
-        .iter()
-        .enumerate()
-        .map(|(k, m)| {
-            world
-                .whitted
-                .materials
-                .get(k)
-                .copied()
-                .flatten()
-                .unwrap_or_else(|| WhittedMaterial::of_kind(&m.kind))
-        })
-        .collect();
-    let mut film = FilmSampling::of(world);
-    if world.whitted.compat == Compat::Heckbert {
-        // Samples at integer offsets: the film maps offset 0.5 (the grid's centre) to where
-        // offset 0 would be by moving the image plane half a pixel (forward need not be unit).
-        let c = &mut film.camera;
-        let t = c.tan_half_fov;
-        let sx = 2.0 * (world.width as f32 / world.height as f32) * t / world.width as f32;
-        let sy = 2.0 * t / world.height as f32;
-        for i in 0..3 {
-            c.forward[i] += -0.5 * sx * c.right[i] + 0.5 * sy * c.up[i];
-        }
-    }
-    if world.whitted.square_aperture {
-        // Pinhole rays from the generator; the square lens is applied afterwards.
-        film.camera.lens_radius = 0.0;
-    }
-    let ctx = Ctx {
-        world,
-        tracer,
-        tables: ShadeTables::new(world),
-        film,
-        mats,
-        seed: seed_word(s.seed),
-        max_depth: s.max_depth.unwrap_or(8).max(1),
-        min_weight: s.min_weight,
-        wave_paths: s.wave_paths.max(1),
+    let mut it = Whitted {
+        ctx: Ctx::new(world, tracer, s),
+        tile: s.tile,
+        stats: StageStats::default(),
+        rays: RayCounts::default(),
     };
-    let mut film = Film::new(world.width, world.height, s.tile);
-    let mut stats = StageStats::default();
-    let mut rays = RayCounts::default();
-    let start = Instant::now();
-    let pass = s.pass_spp.clamp(1, s.spp.max(1));
-    let passes = s.spp.div_ceil(pass) as usize;
-    let total_tiles = film.tiles.len() * passes;
-    let done = AtomicUsize::new(0);
-    let mut observer = observer;
-    let tile_done = observer.as_ref().map(|o| o.tile_done);
-    let mut s0 = 0u32;
-    while s0 < s.spp {
-        let s1 = (s0 + pass).min(s.spp);
-        let per_tile: Vec<(StageStats, RayCounts)> = pool.install(|| {
-            film.tiles
-                .par_iter_mut()
-                .map_init(Wave::default, |wave, tile| {
-                    let mut st = StageStats::default();
-                    let mut rc = RayCounts::default();
-                    wave.render_tile(&ctx, &tile.pixels, s0..s1, &mut tile.sums, &mut st, &mut rc);
-                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    if let Some(f) = tile_done {
-                        f(d, total_tiles);
-                    }
-                    (st, rc)
-                })
-                .collect()
-        });
-        for (st, rc) in &per_tile {
-            stats.merge(st);
-            rays.merge(rc);
-        }
-        film.spp = s1;
-        if let Some(o) = observer.as_mut() {
-            (o.pass_done)(&film, &stats);
-        }
-        s0 = s1;
-    }
+    let d = drive(&mut it, &s.driver(), observer)?;
     Ok(WhittedRendered {
         rendered: Rendered {
-            film,
-            stats,
-            wall_seconds: start.elapsed().as_secs_f64(),
-            threads: pool.current_num_threads(),
+            film: d.film,
+            stats: it.stats,
+            wall_seconds: d.wall_seconds,
+            threads: d.threads,
+            cancelled: d.cancelled,
         },
-        rays,
+        rays: it.rays,
     })
 }
 
@@ -296,7 +361,7 @@ impl Wave {
         stats: &mut StageStats,
         rc: &mut RayCounts,
     ) {
-        let w = ctx.world.width.max(1);
+        let w = ctx.film.width.max(1);
         self.tile_x.clear();
         self.tile_y.clear();
         self.tile_x.extend(pixels.iter().map(|&p| (p % w) as f32));
@@ -336,13 +401,16 @@ impl Wave {
             &mut primary.rays,
             &mut self.cam_rows,
         );
-        primary.w.resize(n, [1.0; 3]);
-        primary.node.resize(n, 0);
+        let rows = &mut primary.rows;
+        rows.set_len(n);
+        rows.wr[..n].fill(1.0);
+        rows.wg[..n].fill(1.0);
+        rows.wb[..n].fill(1.0);
         for k in 0..n {
             // Ray-tree node of the primary hit (the camera used bounce word 0).
-            primary.node[k] = hash_step(self.cam_rows.rng[k], 1);
+            rows.node[k] = hash_step(self.cam_rows.rng[k], 1);
         }
-        if ctx.world.whitted.square_aperture && ctx.world.camera.lens_radius > 0.0 {
+        if ctx.square_aperture && ctx.world.camera.lens_radius > 0.0 {
             square_lens(ctx, &mut primary.rays, &self.cam_rows, n);
         }
         self.queues[1].clear();
@@ -353,24 +421,18 @@ impl Wave {
 
         let mut depth = 0u32;
         loop {
-            let live: usize = self.queues.iter().map(|q| q.rays.len()).sum();
+            let live: usize = self.queues.iter().map(Queue::len).sum();
             if live == 0 {
                 break;
             }
-            if (depth as usize) < 64 {
-                if stats.alive_per_bounce.len() <= depth as usize {
-                    stats.alive_per_bounce.resize(depth as usize + 1, 0);
-                }
-                stats.alive_per_bounce[depth as usize] += live as u64;
-            }
+            stats.count_alive(depth as usize, live as u64);
             self.next[0].clear();
             self.next[1].clear();
             self.shadow.clear();
-            self.shadow_c.clear();
             let spawn = depth + 1 < ctx.max_depth;
             for kind in 0..3 {
                 let q = &self.queues[kind];
-                let nq = q.rays.len();
+                let nq = q.len();
                 if nq == 0 {
                     continue;
                 }
@@ -383,7 +445,7 @@ impl Wave {
                     stats.rays_secondary += nq as u64;
                 }
                 let ta = Instant::now();
-                ctx.tracer.intersect_closest(&q.rays, &mut self.hits);
+                intersect_closest(ctx.tracer, &q.rays, &mut self.hits);
                 let tb = Instant::now();
                 shade_queue(
                     ctx,
@@ -393,7 +455,6 @@ impl Wave {
                     &mut self.paths,
                     &mut self.next,
                     &mut self.shadow,
-                    &mut self.shadow_c,
                 );
                 stats.t_intersect += (tb - ta).as_secs_f64();
                 stats.t_shade += tb.elapsed().as_secs_f64();
@@ -402,18 +463,7 @@ impl Wave {
             let ns = self.shadow.len();
             if ns > 0 {
                 let tc = Instant::now();
-                self.occluded.clear();
-                self.occluded.resize(self.shadow.ox.len().max(ns), 0);
-                ctx.tracer.occluded(&self.shadow, &mut self.occluded);
-                for i in 0..ns {
-                    if self.occluded[i] == 0 {
-                        let k = self.shadow.path[i] as usize;
-                        let c = self.shadow_c[i];
-                        self.paths.lr[k] += c[0];
-                        self.paths.lg[k] += c[1];
-                        self.paths.lb[k] += c[2];
-                    }
-                }
+                trace_shadow_rays(ctx.tracer, &self.shadow, &mut self.occluded, &mut self.paths);
                 stats.rays_shadow += ns as u64;
                 rc.add(depth as usize, KIND_SHADOW, ns as u64);
                 stats.t_occlude += tc.elapsed().as_secs_f64();
@@ -459,7 +509,7 @@ fn square_lens(ctx: &Ctx, rays: &mut RayQueue, rows: &PathRows, n: usize) {
 }
 
 fn background(ctx: &Ctx, d: [f32; 3]) -> [f32; 3] {
-    if let Some(s) = &ctx.world.whitted.sky {
+    if let Some(s) = &ctx.sky {
         let base = (1.0 - dot(d, s.up)).max(0.0);
         let f = base.powf(s.exponent);
         return s.color.map(|c| c * f);
@@ -484,47 +534,27 @@ fn shade_queue(
     spawn: bool,
     paths: &mut PathState,
     next: &mut [Queue; 2],
-    shadow: &mut RayQueue,
-    shadow_c: &mut Vec<[f32; 3]>,
+    shadow: &mut ShadowQueue,
 ) {
     let world = ctx.world;
-    let wd = &world.whitted;
-    let heckbert = wd.compat == Compat::Heckbert;
-    let la = world.integrator.ambient;
-    for i in 0..q.rays.len() {
+    let la = ctx.ambient;
+    for i in 0..q.len() {
         let slot = q.rays.path[i] as usize;
-        let w = q.w[i];
+        let w = [q.rows.wr[i], q.rows.wg[i], q.rows.wb[i]];
         let o = [q.rays.ox[i], q.rays.oy[i], q.rays.oz[i]];
         let d = [q.rays.dx[i], q.rays.dy[i], q.rays.dz[i]];
-        let add = |c: [f32; 3], paths: &mut PathState| {
-            paths.lr[slot] += c[0];
-            paths.lg[slot] += c[1];
-            paths.lb[slot] += c[2];
-        };
         let prim = hits.prim[i];
         if prim == NO_HIT {
             let b = background(ctx, d);
-            add(mul(w, b), paths);
+            paths.add_radiance(slot, mul(w, b));
             continue;
         }
-        let t = hits.t[i];
-        let row = ctx.tables.prim(prim);
-        let (mut n, p) = if row.flags & PRIM_ANALYTIC != 0 {
-            let set = ctx
-                .tables
-                .analytic
-                .as_ref()
-                .expect("analytic prims imply a set");
-            let k = prim - ctx.tables.analytic_base;
-            set.surface1(k, o, d, t, hits.u[i] as u32)
-        } else {
-            (row.normal, [0, 1, 2].map(|c| o[c] + t * d[c]))
-        };
+        let (mut n, p, material) = ctx.tables.surface_at(prim, o, d, hits.t[i], hits.u[i]);
         if !n.iter().all(|x| x.is_finite()) {
             continue;
         }
-        let m = &ctx.mats[row.material as usize];
-        let emission = world.materials[row.material as usize].emission;
+        let m = &ctx.mats[material as usize];
+        let emission = world.materials[material as usize].emission;
         // Face the normal toward the incoming ray; `entering` = the ray came from outside.
         let mut cos_i = -dot(d, n);
         let entering = cos_i >= 0.0;
@@ -545,10 +575,10 @@ fn shade_queue(
         };
         // Emission and ambient.
         let local = [0, 1, 2].map(|c| emission[c] + color[c] * m.ka[c] * la[c]);
-        add(mul(w, local), paths);
+        paths.add_radiance(slot, mul(w, local));
         // Secondary origin: the hit point with a fixed tmin, or offset off the surface.
         let origin = |side: [f32; 3]| -> ([f32; 3], f32) {
-            match wd.ray_epsilon {
+            match ctx.ray_epsilon {
                 Some(eps) => (p, eps),
                 None => {
                     let pv = offset_ray_origin(V3::splat(p), V3::splat(side));
@@ -572,8 +602,7 @@ fn shade_queue(
                 if c.iter().all(|&x| x <= 0.0) {
                     return;
                 }
-                shadow.push(so, l, stmin, dist, slot as u32);
-                shadow_c.push(c);
+                shadow.push(so, l, stmin, dist, slot as u32, c);
             };
             for lt in &world.lights {
                 match lt.kind {
@@ -591,7 +620,7 @@ fn shade_queue(
                         if dist <= radius {
                             continue;
                         }
-                        let f = if heckbert {
+                        let f = if ctx.heckbert {
                             1.0
                         } else {
                             std::f32::consts::PI * radius * radius / d2
@@ -603,8 +632,8 @@ fn shade_queue(
                     _ => {}
                 }
             }
-            for (li, sq) in wd.square_lights.iter().enumerate() {
-                let key = hash_step(q.node[i], 16 + li as u32);
+            for (li, sq) in ctx.square_lights.iter().enumerate() {
+                let key = hash_step(q.rows.node[i], 16 + li as u32);
                 let u = unit_from_bits1(hash_step(key, DIM_SQUARE_U));
                 let v = unit_from_bits1(hash_step(key, DIM_SQUARE_V));
                 let pos = [0, 1, 2].map(|k| {
@@ -637,7 +666,7 @@ fn shade_queue(
                 let cos_t = k.sqrt();
                 tdir = normalize([0, 1, 2].map(|c| eta * d[c] + (eta * cos_i - cos_t) * n[c]));
                 if m.fresnel {
-                    let f = fresnel(cos_i, cos_t, eta);
+                    let f = fresnel(cos_i, entering, m.ior);
                     wr = [0, 1, 2].map(|c| wr[c] + f * m.kt[c]);
                     wt = m.kt.map(|x| (1.0 - f) * x);
                 } else {
@@ -648,7 +677,7 @@ fn shade_queue(
                 wr = [0, 1, 2].map(|c| wr[c] + m.kt[c]);
             }
         }
-        let node = q.node[i];
+        let node = q.rows.node[i];
         let wr = mul(w, wr);
         let mx = wr[0].max(wr[1]).max(wr[2]);
         if mx > 0.0 && mx >= ctx.min_weight {
@@ -664,14 +693,15 @@ fn shade_queue(
     }
 }
 
-/// Unpolarised Fresnel reflectance of a smooth dielectric (Born & Wolf; as pbrt's
-/// FrDielectric) from cos θ_i, cos θ_t and η = n_i/n_t: the mean of
-/// r_s = (η cos_i − cos_t)/(η cos_i + cos_t) squared and r_p = (cos_i − η cos_t)/(cos_i + η cos_t)
-/// squared.
-fn fresnel(cos_i: f32, cos_t: f32, eta: f32) -> f32 {
-    let rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    let rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    0.5 * (rs * rs + rp * rp)
+/// Unpolarised Fresnel reflectance of the smooth dielectric interface at incidence cosine
+/// `cos_i` (≥ 0), the ray `entering` the medium of relative index `ior` (inside/outside) or
+/// leaving it: the kernels' `fresnel_dielectric` (the path tracer's dielectric), lane 0. Its
+/// total-internal-reflection rule (g² ≤ 0) can differ from the caller's k > 0 only within
+/// rounding of the critical angle, where R = 1 and the transmitted weight is 0 either way.
+fn fresnel(cos_i: f32, entering: bool, ior: f32) -> f32 {
+    // The kernel's η is η_t/η_i.
+    let eta = if entering { ior } else { 1.0 / ior };
+    lane(fresnel_dielectric(Vf::splat(cos_i), Vf::splat(eta)), 0)
 }
 
 /// How many of the world's lights Whitted mode does not use (emissive triangles and disks:

@@ -28,10 +28,10 @@ pub fn trace_shadow_rays(
     let pay = &shadow.payload;
     for (i, &occ) in occluded[..n].iter().enumerate() {
         if occ == 0 {
-            let s = shadow.rays.path[i] as usize;
-            paths.lr[s] += pay.cr[i];
-            paths.lg[s] += pay.cg[i];
-            paths.lb[s] += pay.cb[i];
+            paths.add_radiance(
+                shadow.rays.path[i] as usize,
+                [pay.cr[i], pay.cg[i], pay.cb[i]],
+            );
         }
     }
 }

@@ -59,6 +59,14 @@ impl PathState {
         self.lb[..n].fill(0.0);
     }
 
+    /// Add `c` to the radiance gathered by slot `slot`.
+    #[inline]
+    pub fn add_radiance(&mut self, slot: usize, c: [f32; 3]) {
+        self.lr[slot] += c[0];
+        self.lg[slot] += c[1];
+        self.lb[slot] += c[2];
+    }
+
     /// Add the radiances of slots 0..n to the tile sums `acc` (slot k belongs to tile pixel
     /// (first + k) mod acc.len(), as `start_samples` laid them out), in slot order, i.e. in
     /// sample order per pixel. Returns how many samples were not finite (left out).
@@ -143,5 +151,23 @@ impl ShadowQueue {
     pub fn set_len(&mut self, n: usize) {
         self.rays.set_len(n);
         self.payload.set_len(n);
+    }
+
+    /// Append one shadow ray from `o` along unit `d` over (tmin, tmax) for path slot `slot`,
+    /// adding `c` to that slot if unoccluded (for scalar producers; the path tracer's shade
+    /// stage writes candidate rows in bulk and compacts them).
+    pub fn push(&mut self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32, slot: u32, c: [f32; 3]) {
+        let i = self.payload.len();
+        self.rays.push(o, d, tmin, tmax, slot);
+        self.payload.resize(i + 1);
+        self.payload.cr[i] = c[0];
+        self.payload.cg[i] = c[1];
+        self.payload.cb[i] = c[2];
+    }
+
+    /// Empty both parts (capacity kept).
+    pub fn clear(&mut self) {
+        self.rays.clear();
+        self.payload.clear();
     }
 }

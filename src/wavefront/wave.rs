@@ -62,6 +62,18 @@ impl StageStats {
         self.shade.merge(&o.shade);
     }
 
+    /// Count `alive` paths (or rays) entering intersect at bounce (depth) `bounce`; bounces
+    /// from `MAX_TRACKED_BOUNCES` on are not tracked (the histogram stays bounded however
+    /// deep a chain goes).
+    pub fn count_alive(&mut self, bounce: usize, alive: u64) {
+        if bounce < MAX_TRACKED_BOUNCES {
+            if self.alive_per_bounce.len() <= bounce {
+                self.alive_per_bounce.resize(bounce + 1, 0);
+            }
+            self.alive_per_bounce[bounce] += alive;
+        }
+    }
+
     /// Sum of the stage times (worker-seconds).
     pub fn t_stages(&self) -> f64 {
         self.t_generate
@@ -102,7 +114,8 @@ pub struct Wave {
     tile_y: Vec<f32>,
 }
 
-const MAX_TRACKED_BOUNCES: usize = 64;
+/// Bounces (depths) tracked in `StageStats::alive_per_bounce`, for every integrator.
+pub const MAX_TRACKED_BOUNCES: usize = 64;
 
 impl Wave {
     pub fn new() -> Self {
@@ -169,12 +182,7 @@ impl Wave {
         let mut bounce = 0usize;
         while !self.rays.is_empty() {
             let alive = self.rays.len() as u64;
-            if bounce < MAX_TRACKED_BOUNCES {
-                if stats.alive_per_bounce.len() <= bounce {
-                    stats.alive_per_bounce.resize(bounce + 1, 0);
-                }
-                stats.alive_per_bounce[bounce] += alive;
-            }
+            stats.count_alive(bounce, alive);
             if bounce > 0 {
                 stats.rays_secondary += alive;
             }

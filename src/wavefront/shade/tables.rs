@@ -136,6 +136,31 @@ impl ShadeTables {
         PrimRow::unpack(&self.prims[k as usize])
     }
 
+    /// The surface at a closest hit, for scalar shading (the Whitted integrator): the unit
+    /// geometric normal (front side; NaN where an analytic normal is undefined), the hit point
+    /// and the material of primitive `prim`, hit at distance `t` along the ray (o, d) with the
+    /// `HitQueue` u (an analytic shape's part). A triangle's point is o + t·d.
+    pub fn surface_at(
+        &self,
+        prim: u32,
+        o: [f32; 3],
+        d: [f32; 3],
+        t: f32,
+        u: f32,
+    ) -> ([f32; 3], [f32; 3], u32) {
+        let row = self.prim(prim);
+        let (n, p) = if row.flags & PRIM_ANALYTIC != 0 {
+            let set = self
+                .analytic
+                .as_ref()
+                .expect("analytic prims imply a set");
+            set.surface1(prim - self.analytic_base, o, d, t, u as u32)
+        } else {
+            (row.normal, [0, 1, 2].map(|c| o[c] + t * d[c]))
+        };
+        (n, p, row.material)
+    }
+
     pub fn new(w: &World) -> Self {
         let nt = w.triangles.len();
         let mut prims: Vec<Row16> = (0..nt)
