@@ -1,0 +1,322 @@
+//! The render driver (`luch::integrator::driver`): its pass plan, the order in which it hands
+//! tile outputs to an integrator (what makes splatting deterministic), and its cancel flag, on
+//! a toy integrator written against the public trait and on the real path and Whitted
+//! integrators.
+
+use luch::film::{Film, PixelSums, Tile};
+use luch::integrator::driver::{drive, DriverSettings, Integrator, Observer, Pass};
+use luch::integrator::path::{render, PathSettings};
+use luch::integrator::whitted::{self, WhittedSettings};
+use luch::integrator::{self as integ, RunOptions};
+use luch::scene::cornell;
+use luch::scene::format::toml::load_scene;
+use luch::wavefront::intersect::TriangleSoup;
+use luch::wavefront::wave::StageStats;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+fn bits(s: &[PixelSums]) -> Vec<[u64; 6]> {
+    s.iter()
+        .map(|p| {
+            let mut b = [0u64; 6];
+            for c in 0..3 {
+                b[c] = p.sum[c].to_bits();
+                b[3 + c] = p.sum_sq[c].to_bits();
+            }
+            b
+        })
+        .collect()
+}
+
+#[test]
+fn passes_cut_the_samples_into_runs() {
+    let plan = |spp, pass_spp| {
+        DriverSettings {
+            spp,
+            pass_spp,
+            threads: None,
+        }
+        .passes()
+        .into_iter()
+        .map(|p| (p.index, p.samples))
+        .collect::<Vec<_>>()
+    };
+    assert_eq!(plan(10, 4), vec![(0, 0..4), (1, 4..8), (2, 8..10)]);
+    assert_eq!(plan(3, 3), vec![(0, 0..3)]);
+    // pass_spp is clamped to 1..=spp.
+    assert_eq!(plan(2, 0), vec![(0, 0..1), (1, 1..2)]);
+    assert_eq!(plan(2, 9), vec![(0, 0..2)]);
+    assert_eq!(plan(0, 4), vec![]);
+}
+
+/// A light-tracer-shaped toy: every sample of pixel p "splats" a value to pixel
+/// (7p + s) mod n (an arbitrary pixel, usually in another tile), carried out of the tile in
+/// its output and added to the film in `end_pass`. The values are chosen so that f64 addition
+/// order matters (1/3 and powers of ten), so a merge in thread order would show.
+struct Splatter {
+    width: u32,
+    height: u32,
+    /// (pass index, tile count) at each begin_pass and end_pass.
+    log: Mutex<Vec<String>>,
+    stats: StageStats,
+}
+
+impl Integrator for Splatter {
+    type Worker = usize;
+    type TileOut = Vec<(u32, f64)>;
+
+    fn film(&self) -> Film {
+        Film::new(self.width, self.height, 3)
+    }
+
+    fn worker(&self) -> usize {
+        0
+    }
+
+    fn begin_pass(&mut self, pass: &Pass, pool: &rayon::ThreadPool) -> luch::Result<()> {
+        assert!(pool.current_num_threads() >= 1);
+        self.log
+            .lock()
+            .unwrap()
+            .push(format!("begin {} {:?}", pass.index, pass.samples));
+        Ok(())
+    }
+
+    fn render_tile(&self, tiles_done: &mut usize, pass: &Pass, tile: &mut Tile) -> Self::TileOut {
+        *tiles_done += 1;
+        let n = self.width * self.height;
+        let mut out = Vec::new();
+        for (j, &p) in tile.pixels.iter().enumerate() {
+            for s in pass.samples.clone() {
+                let x = 1.0 / 3.0 + 10f64.powi((p % 7) as i32) * (s + 1) as f64;
+                tile.sums[j].sum[0] += x;
+                out.push(((7 * p + s) % n, x / 7.0));
+            }
+        }
+        out
+    }
+
+    fn end_pass(&mut self, pass: &Pass, film: &mut Film, outs: Vec<Self::TileOut>) {
+        assert_eq!(film.spp, pass.samples.end);
+        assert_eq!(outs.len(), film.tiles.len());
+        let mut at = vec![(0usize, 0usize); (self.width * self.height) as usize];
+        for (t, tile) in film.tiles.iter().enumerate() {
+            for (j, &p) in tile.pixels.iter().enumerate() {
+                at[p as usize] = (t, j);
+            }
+        }
+        for out in &outs {
+            for &(p, x) in out {
+                let (t, j) = at[p as usize];
+                film.tiles[t].sums[j].sum[1] += x;
+            }
+        }
+        self.stats.samples += outs.iter().map(|o| o.len() as u64).sum::<u64>();
+        self.log
+            .lock()
+            .unwrap()
+            .push(format!("end {} {:?}", pass.index, pass.samples));
+    }
+
+    fn stats(&self) -> &StageStats {
+        &self.stats
+    }
+}
+
+fn splatter() -> Splatter {
+    Splatter {
+        width: 11,
+        height: 7,
+        log: Mutex::new(Vec::new()),
+        stats: StageStats::default(),
+    }
+}
+
+#[test]
+fn splats_merge_in_tile_order_whatever_the_threads() {
+    let run = |threads| {
+        let mut it = splatter();
+        let s = DriverSettings {
+            spp: 5,
+            pass_spp: 2,
+            threads: Some(threads),
+        };
+        let d = drive(&mut it, &s, None).unwrap();
+        assert!(!d.cancelled);
+        assert_eq!(d.film.spp, 5);
+        assert_eq!(it.stats.samples, 77 * 5);
+        assert_eq!(
+            *it.log.lock().unwrap(),
+            [
+                "begin 0 0..2",
+                "end 0 0..2",
+                "begin 1 2..4",
+                "end 1 2..4",
+                "begin 2 4..5",
+                "end 2 4..5"
+            ]
+        );
+        bits(&d.film.sums())
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(3));
+    // The splats went where they were sent, in tile order: recompute serially.
+    let mut want = vec![[0.0f64; 2]; 77];
+    for s0 in [0u32, 2, 4] {
+        let s1 = (s0 + 2).min(5);
+        let mut splats = Vec::new();
+        for tile in luch::film::tile_pixels(11, 7, 3, 3) {
+            for &p in &tile {
+                for s in s0..s1 {
+                    let x = 1.0 / 3.0 + 10f64.powi((p % 7) as i32) * (s + 1) as f64;
+                    want[p as usize][0] += x;
+                    splats.push(((7 * p + s) % 77, x / 7.0));
+                }
+            }
+        }
+        for (p, x) in splats {
+            want[p as usize][1] += x;
+        }
+    }
+    let want: Vec<[u64; 2]> = want
+        .iter()
+        .map(|w| [w[0].to_bits(), w[1].to_bits()])
+        .collect();
+    let got: Vec<[u64; 2]> = one.iter().map(|b| [b[0], b[1]]).collect();
+    assert_eq!(got, want);
+}
+
+#[test]
+fn cancel_stops_between_passes() {
+    let mut it = splatter();
+    let cancel = AtomicBool::new(false);
+    let tiles = AtomicUsize::new(0);
+    let tile_done = |_: usize, total: usize| {
+        assert_eq!(total, 12 * 3);
+        tiles.fetch_add(1, Ordering::Relaxed);
+    };
+    let mut passes = 0;
+    let mut pass_done = |film: &Film, _: &StageStats| {
+        passes += 1;
+        assert_eq!(film.spp, 2);
+        // Asked during pass 0: pass 1 never starts.
+        cancel.store(true, Ordering::Relaxed);
+    };
+    let s = DriverSettings {
+        spp: 5,
+        pass_spp: 2,
+        threads: Some(2),
+    };
+    let d = drive(
+        &mut it,
+        &s,
+        Some(Observer {
+            tile_done: &tile_done,
+            pass_done: &mut pass_done,
+            cancel: Some(&cancel),
+        }),
+    )
+    .unwrap();
+    assert!(d.cancelled);
+    assert_eq!(d.film.spp, 2);
+    assert_eq!(passes, 1);
+    assert_eq!(tiles.load(Ordering::Relaxed), 12);
+    assert_eq!(*it.log.lock().unwrap(), ["begin 0 0..2", "end 0 0..2"]);
+    // Cancelled before the first pass: an empty film.
+    let mut it = splatter();
+    let cancel = AtomicBool::new(true);
+    let mut nothing = |_: &Film, _: &StageStats| panic!("no pass may run");
+    let d = drive(
+        &mut it,
+        &s,
+        Some(Observer {
+            tile_done: &|_, _| panic!("no tile may run"),
+            pass_done: &mut nothing,
+            cancel: Some(&cancel),
+        }),
+    )
+    .unwrap();
+    assert!(d.cancelled);
+    assert_eq!(d.film.spp, 0);
+    assert!(d.film.sums().iter().all(|p| *p == PixelSums::default()));
+}
+
+#[test]
+fn a_cancelled_path_render_is_the_render_of_its_passes() {
+    let mut w = cornell::world();
+    w.width = 24;
+    w.height = 20;
+    let tracer = TriangleSoup::new(&w);
+    let mut s = PathSettings::for_world(&w);
+    s.spp = 6;
+    s.pass_spp = 2;
+    s.seed = 3;
+    s.threads = Some(2);
+    let cancel = AtomicBool::new(false);
+    let mut pass_done = |film: &Film, _: &StageStats| {
+        if film.spp == 4 {
+            cancel.store(true, Ordering::Relaxed);
+        }
+    };
+    let r = render(
+        &w,
+        &tracer,
+        &s,
+        Some(Observer {
+            tile_done: &|_, _| {},
+            pass_done: &mut pass_done,
+            cancel: Some(&cancel),
+        }),
+    )
+    .unwrap();
+    assert!(r.cancelled);
+    assert_eq!(r.film.spp, 4);
+    assert_eq!(r.stats.samples, 24 * 20 * 4);
+    s.spp = 4;
+    let full = render(&w, &tracer, &s, None).unwrap();
+    assert!(!full.cancelled);
+    assert_eq!(bits(&r.film.sums()), bits(&full.film.sums()));
+}
+
+#[test]
+fn whitted_passes_and_the_dispatch_give_the_same_film() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/kensler-aek.toml");
+    let mut w = load_scene(p.to_str().unwrap()).unwrap();
+    w.width = 24;
+    w.height = 24;
+    let (tracer, _) = luch::commands::render::make_tracer(
+        &w,
+        luch::commands::render::TracerKind::Auto,
+    )
+    .unwrap();
+    let mut s = WhittedSettings::for_world(&w);
+    s.spp = 3;
+    s.pass_spp = 3;
+    s.seed = 5;
+    s.threads = Some(1);
+    let whole = whitted::render(&w, tracer.as_ref(), &s, None).unwrap();
+    s.pass_spp = 1;
+    s.threads = Some(2);
+    let passes = whitted::render(&w, tracer.as_ref(), &s, None).unwrap();
+    assert_eq!(
+        bits(&whole.rendered.film.sums()),
+        bits(&passes.rendered.film.sums())
+    );
+    assert_eq!(whole.rays, passes.rays);
+    // The one dispatch picks Whitted for this scene, with the same film and ray counts.
+    let o = RunOptions {
+        seed: 5,
+        threads: Some(2),
+        spp: Some(3),
+        ..RunOptions::default()
+    };
+    let run = integ::render(&w, tracer.as_ref(), &o, None).unwrap();
+    assert_eq!(run.rays.as_ref(), Some(&whole.rays));
+    assert_eq!(
+        bits(&run.rendered.film.sums()),
+        bits(&whole.rendered.film.sums())
+    );
+    assert!(run.rays.unwrap().total(whitted::KIND_SHADOW) > 0);
+}
