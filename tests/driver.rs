@@ -286,11 +286,8 @@ fn whitted_passes_and_the_dispatch_give_the_same_film() {
     let mut w = load_scene(p.to_str().unwrap()).unwrap();
     w.width = 24;
     w.height = 24;
-    let (tracer, _) = luch::commands::render::make_tracer(
-        &w,
-        luch::commands::render::TracerKind::Auto,
-    )
-    .unwrap();
+    let (tracer, _) =
+        luch::commands::render::make_tracer(&w, luch::commands::render::TracerKind::Auto).unwrap();
     let mut s = WhittedSettings::for_world(&w);
     s.spp = 3;
     s.pass_spp = 3;

@@ -463,7 +463,12 @@ impl Wave {
             let ns = self.shadow.len();
             if ns > 0 {
                 let tc = Instant::now();
-                trace_shadow_rays(ctx.tracer, &self.shadow, &mut self.occluded, &mut self.paths);
+                trace_shadow_rays(
+                    ctx.tracer,
+                    &self.shadow,
+                    &mut self.occluded,
+                    &mut self.paths,
+                );
                 stats.rays_shadow += ns as u64;
                 rc.add(depth as usize, KIND_SHADOW, ns as u64);
                 stats.t_occlude += tc.elapsed().as_secs_f64();

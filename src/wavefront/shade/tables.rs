@@ -150,10 +150,7 @@ impl ShadeTables {
     ) -> ([f32; 3], [f32; 3], u32) {
         let row = self.prim(prim);
         let (n, p) = if row.flags & PRIM_ANALYTIC != 0 {
-            let set = self
-                .analytic
-                .as_ref()
-                .expect("analytic prims imply a set");
+            let set = self.analytic.as_ref().expect("analytic prims imply a set");
             set.surface1(prim - self.analytic_base, o, d, t, u as u32)
         } else {
             (row.normal, [0, 1, 2].map(|c| o[c] + t * d[c]))
