@@ -257,7 +257,8 @@ impl Queue {
     fn push(&mut self, o: [f32; 3], d: [f32; 3], tmin: f32, slot: u32, w: [f32; 3], node: u32) {
         let i = self.rows.len();
         self.rays.push(o, d, tmin, f32::INFINITY, slot);
-        self.rows.resize(i + 1);
+        // Row i is written below; set_len only refills the padding (no per-push memset).
+        self.rows.set_len(i + 1);
         self.rows.wr[i] = w[0];
         self.rows.wg[i] = w[1];
         self.rows.wb[i] = w[2];

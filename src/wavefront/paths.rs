@@ -159,7 +159,8 @@ impl ShadowQueue {
     pub fn push(&mut self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32, slot: u32, c: [f32; 3]) {
         let i = self.payload.len();
         self.rays.push(o, d, tmin, tmax, slot);
-        self.payload.resize(i + 1);
+        // Row i is written below; set_len only refills the padding.
+        self.payload.set_len(i + 1);
         self.payload.cr[i] = c[0];
         self.payload.cg[i] = c[1];
         self.payload.cb[i] = c[2];
