@@ -611,6 +611,7 @@ fn stats_and_bench_json_parse() {
         stats,
         wall_seconds: 0.0,
         threads: 2,
+        cancelled: false,
     };
     r.film.spp = 1;
     let scene = "a \"quoted\" \\ scene";

@@ -12,8 +12,7 @@
 //! the points are nested, as in one progressive render.
 
 use crate::accel::tracer::{make_tracer, DEFAULT_TRACER};
-use crate::integrator::path::render;
-use crate::integrator::RenderSettings;
+use crate::integrator::{self, RenderSettings};
 use crate::load_scene;
 use crate::report::csv::{append_rows, read_rows, utc_now, Row};
 use crate::report::metrics::{error_metrics, ErrorMetrics, RELMSE_EPSILON};
@@ -212,11 +211,7 @@ pub fn converge_with(
             pass_spp: Some(spp),
             ..settings.clone()
         };
-        let r = if s.integrator == crate::scene::desc::IntegratorKind::Whitted {
-            crate::integrator::whitted::render(&world, tracer.as_ref(), &s, None)?.rendered
-        } else {
-            render(&world, tracer.as_ref(), &s, None)?
-        };
+        let r = integrator::render(&world, tracer.as_ref(), &s, None)?.rendered;
         threads = r.threads;
         let img = r.film.mean();
         let error = error_metrics(&img, &reference.pixels)?;

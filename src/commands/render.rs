@@ -1,14 +1,13 @@
 //! `luch render SCENE`: render a scene with the wavefront path tracer, write PNG/EXR, print a
 //! stats table (and optionally write it as JSON).
 
-use crate::accel::tracer::{make_tracer, Tracer, TracerKind, DEFAULT_TRACER};
+use crate::accel::tracer::{make_tracer, TracerKind, DEFAULT_TRACER};
 use crate::film::{write_image, Film};
 use crate::integrator::aov::{primary_hits, Aov};
-use crate::integrator::path::{render, Observer, Rendered};
+use crate::integrator::path::Rendered;
 use crate::integrator::whitted;
-use crate::integrator::RenderSettings;
+use crate::integrator::{self, Observer, RenderSettings};
 use crate::load_scene;
-use crate::scene::desc::IntegratorKind;
 use crate::scene::World;
 use crate::wavefront::shade::SpawnOffset;
 use crate::wavefront::wave::StageStats;
@@ -143,9 +142,6 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
         }
     }
     let (tracer, kind) = make_tracer(&world, kind)?;
-    if settings.integrator == IntegratorKind::Whitted {
-        return run_whitted(opts, &world, &settings, tracer.as_ref(), kind);
-    }
     if let Some(secs) = opts.progressive {
         if secs.is_nan() || secs <= 0.0 {
             return Err(Error::new(
@@ -170,70 +166,43 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
             }
         }
     };
-    let r = render(
+    let run = integrator::render(
         &world,
         tracer.as_ref(),
         &settings,
         Some(Observer {
             tile_done: &tile_done,
             pass_done: &mut pass_done,
+            cancel: None,
         }),
     )?;
     progress.finish();
     if let Some(e) = write_err {
         return Err(e);
     }
+    let r = &run.rendered;
     r.film.write(&opts.out)?;
-    let table = stats_table(&r, &world_label(&opts.scene, &world, &settings));
-    if !opts.quiet {
-        println!("{table}\nray queries: {kind}");
-        println!("wrote {}", opts.out.display());
+    let mut label = world_label(&opts.scene, &world, &settings);
+    if run.rays.is_some() {
+        label = label.replacen("max depth", "whitted, max hits per chain", 1);
     }
-    if let Some(p) = &opts.stats {
-        write_stats_json(p, &r, &opts.scene)?;
-    }
-    Ok(())
-}
-
-/// `luch render` of a scene whose integrator is `whitted`: the same outputs, plus the rays per
-/// kind per depth.
-fn run_whitted(
-    opts: &RenderOptions,
-    world: &World,
-    settings: &RenderSettings,
-    tracer: &dyn Tracer,
-    kind: &str,
-) -> Result<()> {
-    let progress = Progress::new(opts.quiet);
-    let tile_done = |d: usize, t: usize| progress.update(d, t);
-    let mut pass_done = |_: &Film, _: &StageStats| {};
-    let r = whitted::render(
-        world,
-        tracer,
-        settings,
-        Some(Observer {
-            tile_done: &tile_done,
-            pass_done: &mut pass_done,
-        }),
-    )?;
-    progress.finish();
-    r.rendered.film.write(&opts.out)?;
-    let label = world_label(&opts.scene, world, settings).replacen(
-        "max depth",
-        "whitted, max hits per chain",
-        1,
-    );
     if !opts.quiet {
-        let table = stats_table(&r.rendered, &label);
-        println!("{table}\n{}ray queries: {kind}", r.rays.table());
-        let skipped = whitted::unsupported_lights(world);
-        if skipped > 0 {
-            println!("note: {skipped} emissive triangles/disks are not Whitted lights (they only emit when seen)");
+        let table = stats_table(r, &label);
+        match &run.rays {
+            // Whitted: also the rays per kind per depth.
+            Some(rays) => {
+                println!("{table}\n{}ray queries: {kind}", rays.table());
+                let skipped = whitted::unsupported_lights(&world);
+                if skipped > 0 {
+                    println!("note: {skipped} emissive triangles/disks are not Whitted lights (they only emit when seen)");
+                }
+            }
+            None => println!("{table}\nray queries: {kind}"),
         }
         println!("wrote {}", opts.out.display());
     }
     if let Some(p) = &opts.stats {
-        write_stats_json(p, &r.rendered, &opts.scene)?;
+        write_stats_json(p, r, &opts.scene)?;
     }
     Ok(())
 }

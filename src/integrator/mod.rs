@@ -1,16 +1,23 @@
-//! Integrators: how radiance estimates are formed. `path` is the wavefront path tracer,
-//! `whitted` the seed's backward ray tracer (issue 6), `aov` the primary-hit images (depth and
-//! primitive id per pixel centre).
+//! Integrators: how radiance estimates are formed. `driver` runs any of them over a film
+//! (pool, tiles, passes, progress, cancel); `path` is the wavefront path tracer, `whitted`
+//! the seed's backward ray tracer (issue 6), `aov` the primary-hit images (depth and
+//! primitive id per pixel centre). `settings` holds [`RenderSettings`], how to render, apart
+//! from the scene. [`render`] runs the integrator the settings name.
 
 pub mod aov;
-
+pub mod driver;
 pub mod path;
 pub mod settings;
 pub mod whitted;
 
-pub use settings::RenderSettings;
-
+use crate::accel::tracer::Tracer;
+use crate::scene::desc::IntegratorKind;
+use crate::scene::world::World;
 use crate::{Error, Result};
+pub use driver::Observer;
+use path::Rendered;
+pub use settings::RenderSettings;
+use whitted::RayCounts;
 
 /// The rayon pool a render runs on: `threads` workers (at least 1), or one per core.
 pub fn worker_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
@@ -20,4 +27,33 @@ pub fn worker_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     }
     pool.build()
         .map_err(|e| Error::new(format!("cannot start worker threads: {e}")))
+}
+
+/// A finished render of either integrator; `rays` holds Whitted's rays per kind per depth.
+pub struct Run {
+    pub rendered: Rendered,
+    pub rays: Option<RayCounts>,
+}
+
+/// Render `world` with `tracer` answering ray queries, by the integrator `s` names (the one
+/// place that dispatches on it).
+pub fn render(
+    world: &World,
+    tracer: &dyn Tracer,
+    s: &RenderSettings,
+    observer: Option<Observer>,
+) -> Result<Run> {
+    match s.integrator {
+        IntegratorKind::Path => Ok(Run {
+            rendered: path::render(world, tracer, s, observer)?,
+            rays: None,
+        }),
+        IntegratorKind::Whitted => {
+            let r = whitted::render(world, tracer, s, observer)?;
+            Ok(Run {
+                rendered: r.rendered,
+                rays: Some(r.rays),
+            })
+        }
+    }
 }

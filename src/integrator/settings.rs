@@ -6,6 +6,7 @@
 //! ([`RenderSettings::from_file`]), and then what the command line says; a flag never changes
 //! a field of the scene.
 
+use super::driver::DriverSettings;
 use crate::accel::tracer::TracerKind;
 use crate::scene::desc::{FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler};
 use crate::scene::World;
@@ -117,6 +118,15 @@ impl RenderSettings {
             height: self.height,
             filter: self.filter,
             sampler: self.sampler,
+        }
+    }
+
+    /// The driver's part: samples, pass size, threads.
+    pub fn driver(&self) -> DriverSettings {
+        DriverSettings {
+            spp: self.spp,
+            pass_spp: self.pass(),
+            threads: self.threads,
         }
     }
 
