@@ -28,6 +28,14 @@ pub struct Film {
     pub spp: u32,
 }
 
+/// The shape (width, height) of a ray tile, width × height = LANES (4 × 4 at 16 lanes, 4 × 2
+/// at 8): rays traced in [`tile_pixels`] order of this shape fill each LANES group of a queue
+/// with one compact tile, coherent for packet traversal (the AOV pass, `luch bench`).
+pub fn tile_shape() -> (u32, u32) {
+    let w = 4u32;
+    (w, (luch_kernels::simd::LANES as u32 / w).max(1))
+}
+
 /// The pixel indices (y·width + x) of each tw×th tile of a width×height image, tiles in row
 /// order, pixels in row order inside each (edge tiles clipped).
 pub fn tile_pixels(width: u32, height: u32, tw: u32, th: u32) -> impl Iterator<Item = Vec<u32>> {

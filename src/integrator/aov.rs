@@ -8,7 +8,7 @@
 //! (`commands::render::make_tracer`). Used by `luch render --aov` and by the translation case of
 //! the stability suite (tests/stability/translation.rs).
 
-use crate::camera::tile_shape;
+use crate::film::tile_shape;
 use crate::ray::queue::{HitQueue, RayQueue};
 use crate::scene::desc::{Filter, PixelSampler};
 use crate::scene::World;

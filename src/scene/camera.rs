@@ -1,5 +1,6 @@
 //! The one camera: Mitsuba's `look_at` convention with the image frame precomputed, pinhole or
-//! thin lens. The renderer's generate stage, `luch bench` and the AOV pass all use it.
+//! thin lens. The renderer's generate stage, `luch bench` (which frames its mesh with
+//! [`Camera::framing`]) and the AOV pass all use it.
 
 use super::desc::CameraDesc;
 use crate::{Error, Result};
@@ -52,6 +53,31 @@ impl Camera {
             lens_radius: 0.0,
             focus_distance: 1.0,
         }
+    }
+
+    /// A pinhole camera that frames the box `bmin..bmax`: it looks at the box's centre from
+    /// direction `from` (need not be unit), far enough that the box's bounding sphere fills
+    /// the vertical field of view `fov_y_deg` with a 5 % margin, with +y up (+z when `from` is
+    /// along ±y). An empty or non-finite box frames the unit sphere at the origin. Used by
+    /// `luch bench` to look at an arbitrary mesh (`integrator::batches`).
+    pub fn framing(bmin: [f32; 3], bmax: [f32; 3], from: [f32; 3], fov_y_deg: f64) -> Self {
+        let (lo, hi) = (d3(bmin), d3(bmax));
+        let ok = lo.is_finite() && hi.is_finite() && lo.cmple(hi).all();
+        let (center, radius) = if ok {
+            ((lo + hi) * 0.5, ((hi - lo).length() * 0.5).max(1e-6))
+        } else {
+            (DVec3::ZERO, 1.0)
+        };
+        // The half angle is kept away from 0 so that the distance stays finite.
+        let half = (fov_y_deg.to_radians() * 0.5).max(1e-3);
+        let dist = radius * 1.05 / half.sin();
+        let dir = d3(from).try_normalize().unwrap_or(DVec3::Z);
+        let up = if dir.cross(DVec3::Y).length_squared() < 1e-6 {
+            DVec3::Z
+        } else {
+            DVec3::Y
+        };
+        Camera::look_at(f3(center + dir * dist), f3(center), f3(up), fov_y_deg)
     }
 
     /// The camera a description asks for; errors when its frame is undefined.
