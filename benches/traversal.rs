@@ -1,12 +1,13 @@
 //! Traversal throughput (rays/s) on the built-in procedural meshes: primary, diffuse and shadow
-//! batches (as `luch bench` makes them) with each traversal variant, on rayon's global pool.
+//! batches (as `luch bench` makes them, `integrator::batches`) with each traversal variant, on
+//! rayon's global pool.
 //!
 //! `cargo bench --bench traversal`; `LUCH_BENCH_MESHES="builtin:sphere builtin:knot"` (the
 //! default) picks the meshes, `LUCH_BENCH_SIZE=512` the image side.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use luch::accel::{BuildOptions, Bvh, Traversal};
-use luch::commands::bench::make_batches;
+use luch::integrator::batches::make_batches;
 use luch::ray::queue::HitQueue;
 use std::time::Duration;
 

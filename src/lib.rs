@@ -4,7 +4,6 @@
 //! kernels live in the `luch-kernels` crate (`kernels/`). See ARCHITECTURE.md.
 
 pub mod accel;
-pub mod camera;
 pub mod cli;
 pub mod commands;
 pub mod cpu;

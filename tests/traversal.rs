@@ -17,8 +17,9 @@
 
 use luch::accel::reference::{brute_force, judge, judge_any, Candidate, Verdict};
 use luch::accel::{BuildOptions, Bvh, Preset, Traversal, TriTest};
-use luch::camera::Camera;
+use luch::integrator::batches::primary_rays;
 use luch::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use luch::scene::Camera;
 use luch_kernels::lanes::Ray1;
 use luch_kernels::simd::LANES;
 use rayon::prelude::*;
@@ -199,7 +200,7 @@ fn random_rays(m: &Mesh, n: usize, rng: &mut Rng) -> Vec<Ray1> {
 
 fn camera_rays(m: &Mesh, w: u32, h: u32) -> Vec<Ray1> {
     let (lo, hi) = m.bounds();
-    let q = Camera::framing(lo, hi, [0.4, 0.8, 1.0], w, h, 50.0).primary_rays();
+    let q = primary_rays(&Camera::framing(lo, hi, [0.4, 0.8, 1.0], 50.0), w, h);
     queue_rays(&q)
 }
 
@@ -632,7 +633,7 @@ fn cpu_seconds() -> f64 {
 #[test]
 #[ignore]
 fn sweep() {
-    use luch::commands::bench::make_batches;
+    use luch::integrator::batches::make_batches;
     let meshes = std::env::var("LUCH_SWEEP").unwrap_or_else(|_| "builtin:sphere".into());
     let size: u32 = std::env::var("LUCH_SWEEP_SIZE")
         .ok()

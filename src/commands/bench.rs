@@ -1,16 +1,7 @@
 //! `luch bench MESH [--json] [--threads N] [--width W --height H] [--runs R] [--dump-rays DIR]`:
-//! the throughput profile. Three batches, built once with a fixed seed:
-//! * primary: one ray per pixel through a pinhole camera framing the mesh's bounds, in tiles of
-//!   LANES pixels (camera.rs);
-//! * diffuse: at each primary hit, a cosine-distributed direction about the geometric normal
-//!   (facing the incoming ray), from a per-pixel counter-based generator (seed ^ pixel);
-//! * shadow: from each primary hit toward a point light above the mesh (tmax = the distance).
-//!
-//! Secondary origins are the barycentric hit point pushed off the surface along the normal
-//! with Wächter & Binder's scale-aware offset ("A Fast and Robust Method for Avoiding
-//! Self-Intersection", Ray Tracing Gems ch. 6): a fixed number of ulps (256 × n, per component,
-//! on the float's integer representation) far from the origin, a small absolute step
-//! (n / 65536) within 1/32 of it, where ulps get too small. tmin = 0.
+//! the throughput profile. Three batches, built once by `integrator::batches` with the
+//! renderer's camera, sampling and spawn offset: primary rays through every pixel centre,
+//! diffuse bounces and point-light shadow rays from their hits (see that module).
 //!
 //! Each batch is traced with each traversal variant at 1 thread and at all threads, `runs`
 //! times (at least 5); the table reports Mrays/s median, min and max. The environment variable
@@ -19,13 +10,10 @@
 
 use super::trace::pool;
 use crate::accel::{BuildOptions, BuildStats, Bvh, Traversal, TriTest};
-use crate::camera::Camera;
-use crate::io::npy::write_npy_file;
+use crate::integrator::batches::{make_batches, write_rays};
 use crate::io::npz::NpzWriter;
-use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
-use crate::scene::Mesh;
-use glam::Vec3;
-use std::path::{Path, PathBuf};
+use crate::ray::queue::{HitQueue, RayQueue};
+use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -37,128 +25,6 @@ pub struct BenchOptions {
     pub height: u32,
     pub runs: usize,
     pub dump_rays: Option<PathBuf>,
-}
-
-/// The three ray batches of a bench.
-pub struct Batches {
-    pub primary: RayQueue,
-    pub diffuse: RayQueue,
-    pub shadow: RayQueue,
-}
-
-/// The bench's camera: the mesh's bounds framed from above front-right, 45° vertical FOV.
-pub fn bench_camera(mesh: &Mesh, width: u32, height: u32) -> Camera {
-    let (lo, hi) = mesh.bounds();
-    Camera::framing(lo, hi, [0.45, 0.55, 1.0], width, height, 45.0)
-}
-
-/// SplitMix64 finaliser (Steele, Lea & Flood 2014): a counter-based generator, keyed by pixel.
-fn mix(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// Two uniforms in [0, 1) for key `k`.
-fn uniform2(k: u64) -> (f32, f32) {
-    let a = mix(k.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1));
-    let b = mix(a ^ 0xD1B5_4A32_D192_ED03);
-    (
-        (a >> 40) as f32 / (1u64 << 24) as f32,
-        (b >> 40) as f32 / (1u64 << 24) as f32,
-    )
-}
-
-/// Cosine-weighted direction about unit `n` (Malley's method: uniform disk, projected up), in
-/// the branchless orthonormal basis of Duff et al. 2017 ("Building an Orthonormal Basis,
-/// Revisited", JCGT 6(1)).
-fn cosine_dir(n: Vec3, u1: f32, u2: f32) -> Vec3 {
-    let r = u1.sqrt();
-    let phi = std::f32::consts::TAU * u2;
-    let (x, y, z) = (r * phi.cos(), r * phi.sin(), (1.0 - u1).max(0.0).sqrt());
-    let sign = 1f32.copysign(n.z);
-    let a = -1.0 / (sign + n.z);
-    let b = n.x * n.y * a;
-    let t = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
-    let bt = Vec3::new(b, sign + n.y * n.y * a, -n.y);
-    (t * x + bt * y + n * z).normalize()
-}
-
-/// Wächter & Binder's offset of surface point `p` along unit normal `n` (see module docs).
-pub fn offset_origin(p: Vec3, n: Vec3) -> Vec3 {
-    const ORIGIN: f32 = 1.0 / 32.0;
-    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-    const INT_SCALE: f32 = 256.0;
-    let one = |p: f32, n: f32| {
-        if p.abs() < ORIGIN {
-            p + FLOAT_SCALE * n
-        } else {
-            // Move by a number of ulps proportional to n: away from zero when n has p's sign.
-            let of = (INT_SCALE * n) as i32;
-            let bits = p.to_bits() as i32;
-            f32::from_bits(bits.wrapping_add(if p < 0.0 { -of } else { of }) as u32)
-        }
-    };
-    Vec3::new(one(p.x, n.x), one(p.y, n.y), one(p.z, n.z))
-}
-
-/// Generate the primary batch, trace it, and derive the diffuse and shadow batches from its
-/// hits (in the primary order, compacted: one secondary ray per primary hit).
-pub fn make_batches(mesh: &Mesh, bvh: &Bvh, width: u32, height: u32) -> Batches {
-    let cam = bench_camera(mesh, width, height);
-    let primary = cam.primary_rays();
-    let mut hits = HitQueue::default();
-    bvh.intersect(&primary, &mut hits, Traversal::Auto);
-    let (lo, hi) = mesh.bounds();
-    let (lo, hi) = (Vec3::from(lo), Vec3::from(hi));
-    let center = (lo + hi) * 0.5;
-    let radius = ((hi - lo).length() * 0.5).max(1e-6);
-    let light = center + Vec3::new(0.3, 2.5, 0.2) * radius;
-    let mut diffuse = RayQueue::with_capacity(primary.len());
-    let mut shadow = RayQueue::with_capacity(primary.len());
-    for i in 0..primary.len() {
-        let p = hits.prim[i];
-        if p == NO_HIT {
-            continue;
-        }
-        let [a, b, c] = mesh.triangles[p as usize].map(|j| Vec3::from(mesh.positions[j as usize]));
-        let (u, v) = (hits.u[i], hits.v[i]);
-        let x = a * (1.0 - u - v) + b * u + c * v;
-        let d = Vec3::new(primary.dx[i], primary.dy[i], primary.dz[i]);
-        let mut n = (b - a).cross(c - a).normalize_or_zero();
-        if n == Vec3::ZERO {
-            continue;
-        }
-        if n.dot(d) > 0.0 {
-            n = -n;
-        }
-        let o = offset_origin(x, n);
-        let pix = primary.path[i];
-        let (u1, u2) = uniform2(0x6c75_6368 ^ ((pix as u64) << 8));
-        let dd = cosine_dir(n, u1, u2);
-        diffuse.push(o.into(), dd.into(), 0.0, f32::INFINITY, pix);
-        let to_l = light - o;
-        let dist = to_l.length();
-        shadow.push(o.into(), (to_l / dist).into(), 0.0, dist, pix);
-    }
-    Batches {
-        primary,
-        diffuse,
-        shadow,
-    }
-}
-
-/// Write a queue as float32 (N, 8): ox, oy, oz, dx, dy, dz, tmin, tmax.
-pub fn write_rays(path: &Path, q: &RayQueue) -> crate::Result<()> {
-    let n = q.len();
-    let mut rows = Vec::with_capacity(n * 8);
-    for i in 0..n {
-        rows.extend_from_slice(&[
-            q.ox[i], q.oy[i], q.oz[i], q.dx[i], q.dy[i], q.dz[i], q.tmin[i], q.tmax[i],
-        ]);
-    }
-    write_npy_file(path, &[n, 8], &rows)?;
-    Ok(())
 }
 
 /// One measured configuration.

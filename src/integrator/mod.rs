@@ -3,6 +3,7 @@
 //! primitive id per pixel centre).
 
 pub mod aov;
+pub mod batches;
 
 pub mod path;
 pub mod whitted;
