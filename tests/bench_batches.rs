@@ -1,0 +1,306 @@
+//! `luch bench`'s ray batches (`integrator::batches`) are the renderer's rays: the render
+//! camera framing the mesh, the camera stage's pixel-centre rays in LANES-pixel tiles, the
+//! path tracer's first diffuse bounce (kernels' cosine sampling keyed by (seed, pixel, sample,
+//! bounce, dimension), its spawn offset) and shadow rays toward the bench light from where the
+//! renderer would sample it; and the ray files `--dump-rays` writes.
+
+use glam::Vec3;
+use luch::accel::{BuildOptions, Bvh, Traversal};
+use luch::film::tile_shape;
+use luch::integrator::batches::{
+    bench_camera, bench_light, make_batches, primary_rays, write_rays, Batches, BENCH_FOV_Y_DEG,
+    BENCH_SEED, BENCH_VIEW_FROM,
+};
+use luch::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use luch::scene::{load_mesh, Camera, Mesh};
+use luch::wavefront::generate::seed_word;
+use luch::wavefront::shade::{offset_ray_origin, DIM_BSDF_U, DIM_BSDF_V};
+use luch_kernels::lanes::V3;
+use luch_kernels::rng::uniform;
+use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
+use luch_kernels::simd::{Vf, LANES};
+
+fn v(a: [f32; 3]) -> Vec3 {
+    Vec3::from(a)
+}
+
+fn ray(q: &RayQueue, i: usize) -> (Vec3, Vec3) {
+    (
+        Vec3::new(q.ox[i], q.oy[i], q.oz[i]),
+        Vec3::new(q.dx[i], q.dy[i], q.dz[i]),
+    )
+}
+
+fn lane0(a: &V3) -> [f32; 3] {
+    [a.x.to_array()[0], a.y.to_array()[0], a.z.to_array()[0]]
+}
+
+fn built(spec: &str) -> (Mesh, Bvh) {
+    let mesh = load_mesh(spec).expect("built-in mesh");
+    let (bvh, _) = Bvh::build(
+        &mesh.positions,
+        &mesh.triangles,
+        |i| !mesh.is_degenerate(i),
+        &BuildOptions::default(),
+    );
+    (mesh, bvh)
+}
+
+/// The geometric normal of a hit triangle as the renderer's world has it (f64, rounded), turned
+/// to face the ray direction `d`.
+fn facing_normal(mesh: &Mesh, prim: u32, d: Vec3) -> Vec3 {
+    let [a, b, c] = mesh.triangles[prim as usize].map(|j| v(mesh.positions[j as usize]).as_dvec3());
+    let n = (b - a).cross(c - a);
+    let n = (n / n.dot(n).sqrt()).as_vec3();
+    if d.dot(n) < 0.0 {
+        n
+    } else {
+        -n
+    }
+}
+
+#[test]
+fn framing_looks_at_the_box_centre_and_fits_its_bounding_sphere() {
+    let (lo, hi, from) = ([-1.0; 3], [3.0; 3], [0.3, 0.5, 1.0]);
+    let c = Camera::framing(lo, hi, from, 45.0);
+    let centre = Vec3::splat(1.0);
+    let radius = 12f32.sqrt();
+    let half = 22.5f32.to_radians();
+    let eye = v(c.eye);
+    // Distance: the bounding sphere (radius √12) fills the half angle with a 5 % margin.
+    let want = radius * 1.05 / half.sin();
+    assert!(((eye - centre).length() - want).abs() <= 1e-5 * want);
+    let dir = v(from).normalize();
+    assert!((v(c.forward) + dir).length() < 1e-6, "{:?}", c.forward);
+    assert!((c.tan_half_fov - half.tan()).abs() < 1e-6);
+    assert!(v(c.up).y > 0.0 && v(c.right).dot(v(c.up)).abs() < 1e-6);
+    // The ray through the centre pixel of an odd-sized image goes through the box centre.
+    let (w, h) = (37, 21);
+    let q = primary_rays(&c, w, h);
+    let i = (0..q.len()).find(|&i| q.path[i] == 10 * w + 18).unwrap();
+    let (o, d) = ray(&q, i);
+    assert!(d.dot((centre - o).normalize()) > 1.0 - 1e-6, "{d:?}");
+    // Every corner of the box is inside the image (|NDC| < 1 on both axes).
+    let t = c.tan_half_fov;
+    let aspect = w as f32 / h as f32;
+    for k in 0..8 {
+        let p = Vec3::new(
+            [lo[0], hi[0]][k & 1],
+            [lo[1], hi[1]][(k >> 1) & 1],
+            [lo[2], hi[2]][k >> 2],
+        );
+        let r = p - eye;
+        let z = r.dot(v(c.forward));
+        let (x, y) = (r.dot(v(c.right)) / z / (t * aspect), r.dot(v(c.up)) / z / t);
+        assert!(x.abs() < 1.0 && y.abs() < 1.0, "corner {p} at ({x}, {y})");
+    }
+    // Straight down +y: +z is up; an empty box frames the unit sphere at the origin.
+    let c = Camera::framing(lo, hi, [0.0, 2.0, 0.0], 45.0);
+    assert!(c.right.iter().chain(&c.up).all(|x| x.is_finite()));
+    assert!((v(c.forward) + Vec3::Y).length() < 1e-6 && v(c.up).dot(Vec3::Z) > 0.999);
+    let c = Camera::framing([f32::INFINITY; 3], [f32::NEG_INFINITY; 3], from, 45.0);
+    assert!((v(c.eye).length() - 1.05 / half.sin()).abs() < 1e-5);
+}
+
+#[test]
+fn primary_rays_are_pixel_centres_in_tiles_of_lanes_pixels() {
+    let (tw, th) = tile_shape();
+    assert_eq!((tw * th) as usize, LANES);
+    let c = Camera::framing([-1.0; 3], [3.0; 3], [0.3, 0.5, 1.0], 50.0);
+    for (w, h) in [(37, 21), (16, 8), (1, 1)] {
+        let q = primary_rays(&c, w, h);
+        assert_eq!(q.len(), (w * h) as usize);
+        let mut seen = vec![false; (w * h) as usize];
+        for i in 0..q.len() {
+            let p = q.path[i];
+            assert!(!seen[p as usize], "pixel {p} twice");
+            seen[p as usize] = true;
+            // The pinhole model of generate_camera_rays at the pixel centre.
+            let (x, y) = ((p % w) as f32 + 0.5, (p / w) as f32 + 0.5);
+            let (t, a) = (c.tan_half_fov, w as f32 / h as f32);
+            let want = (v(c.forward)
+                + v(c.right) * ((2.0 * x / w as f32 - 1.0) * a * t)
+                + v(c.up) * ((1.0 - 2.0 * y / h as f32) * t))
+                .normalize();
+            let (o, d) = ray(&q, i);
+            assert_eq!(o, v(c.eye));
+            assert!((d - want).length() < 1e-6, "pixel {p}: {d} vs {want}");
+            assert!((q.tmin[i], q.tmax[i]) == (0.0, f32::INFINITY));
+        }
+        assert!(seen.iter().all(|&s| s), "{w}x{h}");
+        // Tile-aligned images: each LANES group of the queue is one tw × th tile.
+        if w % tw == 0 && h % th == 0 {
+            for g in q.path[..q.len()].chunks(LANES) {
+                let (x0, y0) = (g[0] % w, g[0] / w);
+                assert!(x0 % tw == 0 && y0 % th == 0);
+                assert!(g.iter().all(|&p| p % w - x0 < tw && p / w - y0 < th));
+            }
+        }
+    }
+}
+
+/// The primary hits of `b` (traced again: the batches keep only rays).
+fn primary_hits(bvh: &Bvh, b: &Batches) -> HitQueue {
+    let mut hits = HitQueue::default();
+    bvh.intersect(&b.primary, &mut hits, Traversal::Auto);
+    hits
+}
+
+#[test]
+fn diffuse_rays_are_the_path_tracers_first_bounce() {
+    let (mesh, bvh) = built("builtin:sphere");
+    let (w, h) = (96, 64);
+    let b = make_batches(&mesh, &bvh, w, h);
+    let cam = bench_camera(&mesh);
+    let (lo, hi) = mesh.bounds();
+    assert_eq!(
+        cam,
+        Camera::framing(lo, hi, BENCH_VIEW_FROM, BENCH_FOV_Y_DEG)
+    );
+    // The primary batch is the camera's.
+    let q = primary_rays(&cam, w, h);
+    for (a, b) in [
+        (&q.ox, &b.primary.ox),
+        (&q.dx, &b.primary.dx),
+        (&q.dy, &b.primary.dy),
+        (&q.dz, &b.primary.dz),
+    ] {
+        assert_eq!(a[..q.len()], b[..q.len()]);
+    }
+    let hits = primary_hits(&bvh, &b);
+    let hit_rows: Vec<usize> = (0..q.len()).filter(|&i| hits.prim[i] != NO_HIT).collect();
+    assert!(hit_rows.len() > q.len() / 4, "the mesh fills the view");
+    // One diffuse ray per hit, in primary order (a sample is rejected only at the exact rim of
+    // the disk: probability 2^-24 per ray).
+    assert_eq!(b.diffuse.len(), hit_rows.len());
+    let seed = seed_word(BENCH_SEED);
+    let mut sum_cos = 0.0f64;
+    for (j, &i) in hit_rows.iter().enumerate() {
+        let pix = b.primary.path[i];
+        assert_eq!(b.diffuse.path[j], pix);
+        let (o, d) = ray(&b.primary, i);
+        let n = facing_normal(&mesh, hits.prim[i], d);
+        // The renderer's spawn origin: its scale-aware offset of o + t·d along the normal.
+        let p = V3::splat(d.into()).mul_add(Vf::splat(hits.t[i]), V3::splat(o.into()));
+        let po = lane0(&offset_ray_origin(p, V3::splat(n.into())));
+        let (od, dd) = ray(&b.diffuse, j);
+        assert_eq!(od, v(po), "pixel {pix}");
+        assert!((od - v(lane0(&p))).dot(n) > 0.0, "pixel {pix}: origin behind the surface");
+        // Its random numbers: the scalar hash of (seed, pixel, sample 0, bounce 1, dimension).
+        let u1 = uniform(seed, pix, 0, 1, DIM_BSDF_U);
+        let u2 = uniform(seed, pix, 0, 1, DIM_BSDF_V);
+        let (local, _) = cosine_hemisphere(Vf::splat(u1), Vf::splat(u2));
+        let nn = V3::splat(n.into());
+        let (t1, t2) = onb(&nn);
+        assert_eq!(dd, v(lane0(&local_to_world(&local, &t1, &t2, &nn))), "pixel {pix}");
+        assert!((dd.length() - 1.0).abs() < 1e-5);
+        let cos = dd.dot(n);
+        assert!(cos > 0.0, "pixel {pix}: diffuse ray below the surface");
+        sum_cos += cos as f64;
+        assert!((b.diffuse.tmin[j], b.diffuse.tmax[j]) == (0.0, f32::INFINITY));
+    }
+    // Cosine-distributed: E[cos θ] = 2/3, Var = 1/2 − 4/9 = 1/18; five standard errors.
+    let m = hit_rows.len() as f64;
+    let mean = sum_cos / m;
+    assert!(
+        (mean - 2.0 / 3.0).abs() < 5.0 * (1.0f64 / 18.0).sqrt() / m.sqrt(),
+        "mean cos {mean}"
+    );
+}
+
+#[test]
+fn shadow_rays_go_to_the_light_from_the_lit_side() {
+    let (mesh, bvh) = built("builtin:sphere");
+    let b = make_batches(&mesh, &bvh, 96, 64);
+    let hits = primary_hits(&bvh, &b);
+    let light = v(bench_light(&mesh));
+    let (lo, hi) = mesh.bounds();
+    let (centre, radius) = ((v(lo) + v(hi)) * 0.5, (v(hi) - v(lo)).length() * 0.5);
+    assert!((light - centre - Vec3::new(0.3, 2.5, 0.2) * radius).length() < 1e-5 * radius);
+    let (mut j, mut lit, mut unlit) = (0, 0, 0);
+    for i in 0..b.primary.len() {
+        if hits.prim[i] == NO_HIT {
+            continue;
+        }
+        let (o, d) = ray(&b.primary, i);
+        let n = facing_normal(&mesh, hits.prim[i], d);
+        let p = o + d * hits.t[i];
+        let side = n.dot(light - p);
+        let has = j < b.shadow.len() && b.shadow.path[j] == b.primary.path[i];
+        // Away from the terminator (where rounding may decide either way) the light is
+        // sampled exactly where it is in front of the surface.
+        if side.abs() > 1e-4 * radius {
+            assert_eq!(has, side > 0.0, "pixel {}: side {side}", b.primary.path[i]);
+        }
+        if !has {
+            unlit += 1;
+            continue;
+        }
+        lit += 1;
+        let (os, ds) = ray(&b.shadow, j);
+        // The diffuse ray of the same hit leaves from the same origin.
+        let k = (0..b.diffuse.len())
+            .find(|&k| b.diffuse.path[k] == b.shadow.path[j])
+            .unwrap();
+        assert_eq!(os, ray(&b.diffuse, k).0);
+        assert!((ds.length() - 1.0).abs() < 1e-5);
+        assert!((os + ds * b.shadow.tmax[j] - light).length() < 1e-4 * radius);
+        assert_eq!(b.shadow.tmin[j], 0.0);
+        j += 1;
+    }
+    assert_eq!(j, b.shadow.len(), "shadow rays out of primary order");
+    assert!(lit > 0 && unlit > 0, "lit {lit}, unlit {unlit}");
+}
+
+#[test]
+fn batches_are_deterministic_across_thread_counts() {
+    let (mesh, bvh) = built("builtin:knot");
+    let make = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| make_batches(&mesh, &bvh, 64, 48))
+    };
+    let (a, b) = (make(1), make(2));
+    for (x, y) in [
+        (&a.primary, &b.primary),
+        (&a.diffuse, &b.diffuse),
+        (&a.shadow, &b.shadow),
+    ] {
+        assert_eq!(x.len(), y.len());
+        let n = x.len();
+        for (c, d) in [
+            (&x.ox, &y.ox),
+            (&x.oy, &y.oy),
+            (&x.oz, &y.oz),
+            (&x.dx, &y.dx),
+            (&x.dy, &y.dy),
+            (&x.dz, &y.dz),
+            (&x.tmax, &y.tmax),
+        ] {
+            assert!(c[..n].iter().zip(&d[..n]).all(|(p, q)| p.to_bits() == q.to_bits()));
+        }
+        assert_eq!(x.path[..n], y.path[..n]);
+    }
+}
+
+#[test]
+fn ray_files_hold_origin_direction_and_interval() {
+    let (mesh, bvh) = built("builtin:sphere");
+    let b = make_batches(&mesh, &bvh, 32, 24);
+    let dir = std::env::temp_dir().join(format!("luch-bench-batches-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("shadow.npy");
+    write_rays(&path, &b.shadow).unwrap();
+    let (rows, n) = luch::io::npy::read_f32_matrix(&path, 8).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let q = &b.shadow;
+    assert_eq!(n, q.len());
+    for i in 0..n {
+        let want = [
+            q.ox[i], q.oy[i], q.oz[i], q.dx[i], q.dy[i], q.dz[i], q.tmin[i], q.tmax[i],
+        ];
+        assert_eq!(rows[i * 8..i * 8 + 8], want, "row {i}");
+    }
+}
