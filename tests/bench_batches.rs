@@ -169,7 +169,10 @@ fn diffuse_rays_are_the_path_tracers_first_bounce() {
     }
     let hits = primary_hits(&bvh, &b);
     let hit_rows: Vec<usize> = (0..q.len()).filter(|&i| hits.prim[i] != NO_HIT).collect();
-    assert!(hit_rows.len() > q.len() / 4, "the mesh fills the view");
+    // The unit sphere seen from 1.05·√3 / sin(22.5°) = 4.75 subtends 12.2° of the 22.5° half
+    // field: π (tan 12.2° / tan 22.5°)² / (4 · 1.5) = 14 % of a 3:2 image.
+    let frac = hit_rows.len() as f64 / q.len() as f64;
+    assert!((0.12..0.16).contains(&frac), "{frac}");
     // One diffuse ray per hit, in primary order (a sample is rejected only at the exact rim of
     // the disk: probability 2^-24 per ray).
     assert_eq!(b.diffuse.len(), hit_rows.len());
@@ -185,14 +188,21 @@ fn diffuse_rays_are_the_path_tracers_first_bounce() {
         let po = lane0(&offset_ray_origin(p, V3::splat(n.into())));
         let (od, dd) = ray(&b.diffuse, j);
         assert_eq!(od, v(po), "pixel {pix}");
-        assert!((od - v(lane0(&p))).dot(n) > 0.0, "pixel {pix}: origin behind the surface");
+        assert!(
+            (od - v(lane0(&p))).dot(n) > 0.0,
+            "pixel {pix}: origin behind the surface"
+        );
         // Its random numbers: the scalar hash of (seed, pixel, sample 0, bounce 1, dimension).
         let u1 = uniform(seed, pix, 0, 1, DIM_BSDF_U);
         let u2 = uniform(seed, pix, 0, 1, DIM_BSDF_V);
         let (local, _) = cosine_hemisphere(Vf::splat(u1), Vf::splat(u2));
         let nn = V3::splat(n.into());
         let (t1, t2) = onb(&nn);
-        assert_eq!(dd, v(lane0(&local_to_world(&local, &t1, &t2, &nn))), "pixel {pix}");
+        assert_eq!(
+            dd,
+            v(lane0(&local_to_world(&local, &t1, &t2, &nn))),
+            "pixel {pix}"
+        );
         assert!((dd.length() - 1.0).abs() < 1e-5);
         let cos = dd.dot(n);
         assert!(cos > 0.0, "pixel {pix}: diffuse ray below the surface");
@@ -279,7 +289,10 @@ fn batches_are_deterministic_across_thread_counts() {
             (&x.dz, &y.dz),
             (&x.tmax, &y.tmax),
         ] {
-            assert!(c[..n].iter().zip(&d[..n]).all(|(p, q)| p.to_bits() == q.to_bits()));
+            assert!(c[..n]
+                .iter()
+                .zip(&d[..n])
+                .all(|(p, q)| p.to_bits() == q.to_bits()));
         }
         assert_eq!(x.path[..n], y.path[..n]);
     }
