@@ -17,6 +17,15 @@
 //!   tmax = the distance.
 //!
 //! Secondary batches keep the primary order, compacted (at most one ray per primary hit).
+//!
+//! The scale-aware offset moves p by ulps of p's own coordinates, while p = o + t·d errs by
+//! ulps of the eye's coordinates and t: where a primary ray travels far to a coordinate near
+//! (but above 1/32 of) zero, the step is too short and the secondary ray hits its own triangle
+//! at t ≈ 1e-6. The batches keep those rays because the renderer traces them (spaceship.ply at
+//! 256²: 3,452 of 12,781 diffuse rays hit their own triangle, all of them triangle 5 at
+//! y ≈ 0.036 seen from 154 units, and 3,574 of 12,755 shadow rays are occluded, against 33
+//! with the barycentric point the bench used before; `SpawnOffset::ErrorBound` is the
+//! renderer's remedy).
 
 use crate::accel::{Bvh, Traversal};
 use crate::film::{tile_pixels, tile_shape};
@@ -38,9 +47,9 @@ use std::path::Path;
 /// The render seed whose random numbers the diffuse batch uses (the CLI's default).
 pub const BENCH_SEED: u64 = 0;
 
-/// The direction the bench camera looks from (above, front, right of the mesh) and its
-/// vertical field of view in degrees.
+/// The direction the bench camera looks from: above, in front of and right of the mesh.
 pub const BENCH_VIEW_FROM: [f32; 3] = [0.45, 0.55, 1.0];
+/// The bench camera's vertical field of view in degrees.
 pub const BENCH_FOV_Y_DEG: f64 = 45.0;
 
 /// The three ray batches of a bench.
