@@ -5,7 +5,6 @@
 
 pub mod accel;
 pub mod api;
-pub mod camera;
 pub mod cli;
 pub mod commands;
 pub mod cpu;

@@ -11,8 +11,7 @@
 use super::driver::{drive, DriverSettings, Integrator, Pass};
 use super::settings::RenderSettings;
 use crate::accel::tracer::Tracer;
-use crate::camera::tile_shape;
-use crate::film::{Film, Tile};
+use crate::film::{tile_shape, Film, Tile};
 use crate::ray::queue::{HitQueue, RayQueue};
 use crate::scene::desc::{Filter, PixelSampler};
 use crate::scene::World;

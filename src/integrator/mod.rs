@@ -5,6 +5,7 @@
 //! from the scene. [`render`] runs the integrator the settings name.
 
 pub mod aov;
+pub mod batches;
 pub mod driver;
 pub mod path;
 pub mod settings;
