@@ -12,7 +12,7 @@ use luch::accel::tracer::{make_tracer, TracerKind};
 use luch::integrator::whitted::{render, WhittedRendered};
 use luch::integrator::RenderSettings;
 use luch::load_scene;
-use luch::scene::world::World;
+use luch::scene::compiled::CompiledScene;
 use std::path::{Path, PathBuf};
 
 fn cards_dir(card: &str) -> Option<PathBuf> {
@@ -30,7 +30,7 @@ fn cards_dir(card: &str) -> Option<PathBuf> {
     }
 }
 
-fn scene(name: &str) -> (World, RenderSettings) {
+fn scene(name: &str) -> (CompiledScene, RenderSettings) {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("scenes")
         .join(name);
@@ -38,7 +38,7 @@ fn scene(name: &str) -> (World, RenderSettings) {
 }
 
 fn render_world(
-    (w, s): &(World, RenderSettings),
+    (w, s): &(CompiledScene, RenderSettings),
     spp: u32,
     seed: u64,
     threads: Option<usize>,

@@ -175,7 +175,7 @@ fn receiver(rho: f32) -> TestScene {
 
 /// Where the centre ray of pixel k of `receiver`'s 16×16 image meets the floor z = 0 (the eye
 /// is at z = 4), in f64.
-fn receiver_point(cam: &luch::scene::world::Camera, k: usize) -> [f64; 3] {
+fn receiver_point(cam: &luch::scene::compiled::Camera, k: usize) -> [f64; 3] {
     let (x, y) = ((k % 16) as f64 + 0.5, (k / 16) as f64 + 0.5);
     let t = cam.tan_half_fov as f64;
     let sx = (2.0 * x / 16.0 - 1.0) * t;

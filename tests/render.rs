@@ -9,12 +9,12 @@ use luch::accel::soup::TriangleSoup;
 use luch::film::{read_image, Film};
 use luch::integrator::path::render;
 use luch::integrator::RenderSettings;
+use luch::scene::compiled::{Camera, CompiledScene, LightKind, Material, Shape};
 use luch::scene::cornell;
-use luch::scene::world::{Camera, LightKind, Material, Shape, World};
 use std::path::Path;
 
 /// Render `world` on a `size`² film.
-fn render_world(world: &World, size: u32, spp: u32, seed: u64) -> Film {
+fn render_world(world: &CompiledScene, size: u32, spp: u32, seed: u64) -> Film {
     let tracer = TriangleSoup::new(world);
     let s = RenderSettings {
         width: size,
@@ -28,7 +28,7 @@ fn render_world(world: &World, size: u32, spp: u32, seed: u64) -> Film {
 
 /// The Cornell box, to be rendered at a smaller size: the same camera, so a pixel of a `512/k`
 /// image covers exactly k×k pixels of the 512² reference.
-fn cornell_at(_size: u32) -> World {
+fn cornell_at(_size: u32) -> CompiledScene {
     cornell::world()
 }
 
@@ -78,7 +78,7 @@ fn cornell_geometry_is_the_files() {
 const FURNACE_SIZE: u32 = 32;
 
 /// A closed box [-1,1]³, normals inward, every face diffuse with albedo ρ and emitting L_e.
-fn furnace(rho: [f32; 3], le: [f32; 3]) -> World {
+fn furnace(rho: [f32; 3], le: [f32; 3]) -> CompiledScene {
     // Each face: corner order chosen so that (v1 − v0) × (v2 − v0) points into the box.
     let faces: [[[f32; 3]; 4]; 6] = [
         [
@@ -135,7 +135,7 @@ fn furnace(rho: [f32; 3], le: [f32; 3]) -> World {
         reflectance: rho,
         emission: le,
     }];
-    let w = World::new(&shapes, mats, cam).unwrap();
+    let w = CompiledScene::new(&shapes, mats, cam).unwrap();
     for (k, n) in w.normal.iter().enumerate() {
         let c = w.p0[k];
         let to_center = -(c[0] * n[0] + c[1] * n[1] + c[2] * n[2]);

@@ -15,10 +15,10 @@ use luch::accel::soup::TriangleSoup;
 use luch::accel::tracer::{BvhTracer, Tracer};
 use luch::accel::TriTest;
 use luch::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use luch::scene::compiled::NO_LIGHT;
 use luch::scene::desc::{Geometry, SceneDesc};
 use luch::scene::format::toml::builtin_desc;
-use luch::scene::world::NO_LIGHT;
-use luch::scene::World;
+use luch::scene::CompiledScene;
 use luch::wavefront::paths::{PathRows, PathState, ShadowQueue};
 use luch::wavefront::shade::{
     shade_hits, ShadeCounts, ShadeIo, ShadeParams, ShadeTables, SpawnOffset, NO_PATH,
@@ -53,7 +53,7 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 /// The built-in Cornell box with every vertex mapped to `scale`·x + `at` (in f64, then f32).
-fn cornell_at(scale: f64, at: [f64; 3]) -> World {
+fn cornell_at(scale: f64, at: [f64; 3]) -> CompiledScene {
     let mut desc: SceneDesc = builtin_desc("cornell").expect("built-in cornell").scene;
     for s in &mut desc.shapes {
         if let Geometry::Triangles { positions, .. } = &mut s.geometry {
@@ -62,11 +62,11 @@ fn cornell_at(scale: f64, at: [f64; 3]) -> World {
             }
         }
     }
-    World::from_desc(&desc).expect("valid scene")
+    CompiledScene::from_desc(&desc).expect("valid scene")
 }
 
 /// Bounds (lo, hi) of the world's vertices.
-fn bounds(w: &World) -> ([f64; 3], [f64; 3]) {
+fn bounds(w: &CompiledScene) -> ([f64; 3], [f64; 3]) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for p in &w.positions {
@@ -80,7 +80,7 @@ fn bounds(w: &World) -> ([f64; 3], [f64; 3]) {
 
 /// `n` rays from a sphere of radius `far`·(box diagonal) around the box, aimed at random
 /// points inside it (about half enter through the open front and hit walls from inside).
-fn rays_from_afar(w: &World, far: f64, n: usize, rng: &mut Rng) -> RayQueue {
+fn rays_from_afar(w: &CompiledScene, far: f64, n: usize, rng: &mut Rng) -> RayQueue {
     let (lo, hi) = bounds(w);
     let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
     let diag = dot(
@@ -172,7 +172,7 @@ fn barycentrics_name_the_stored_vertices() {
 /// that hit the triangle they leave, shadow rays traced, shadow rays that hit their own
 /// triangle or the light triangle they end at).
 fn spawned_self_hits(
-    w: &World,
+    w: &CompiledScene,
     rays: &RayQueue,
     offset: SpawnOffset,
 ) -> (usize, usize, usize, usize) {

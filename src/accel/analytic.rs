@@ -203,7 +203,7 @@ impl AnalyticSet {
         }
     }
 
-    /// World-space unit geometric normal (outward / front side) and the hit point at distance
+    /// CompiledScene-space unit geometric normal (outward / front side) and the hit point at distance
     /// t along the world ray (o, d) for part `part`, returned as `(normal, point)`: the normal
     /// is evaluated in local space at o_l + t·d_l, mapped by `WorldToLocal::normal_to_world`
     /// and normalised; the point is o + t·d (world). A zero-length normal (t not at the

@@ -6,7 +6,7 @@
 
 use super::tracer::Tracer;
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
-use crate::scene::world::World;
+use crate::scene::compiled::CompiledScene;
 use luch_kernels::lanes::{RayLanes, V3};
 use luch_kernels::simd::{
     load, mask_all, mask_f, mask_first, mask_none, mask_u, store, store_u, Vf, Vu, LANES,
@@ -21,7 +21,7 @@ pub struct TriangleSoup {
 }
 
 impl TriangleSoup {
-    pub fn new(world: &World) -> Self {
+    pub fn new(world: &CompiledScene) -> Self {
         let tris = (0..world.p0.len())
             .map(|k| mt_deferred_record(world.p0[k], world.e1[k], world.e2[k]))
             .collect();

@@ -7,8 +7,8 @@ use super::analytic::{AnalyticKind, AnalyticSet};
 use super::soup::TriangleSoup;
 use super::{BuildOptions, Bvh, Traversal, TriTest};
 use crate::ray::queue::{HitQueue, RayQueue};
+use crate::scene::compiled::CompiledScene;
 use crate::scene::desc::Geometry;
-use crate::scene::world::World;
 use crate::{Error, Result};
 
 /// Closest-hit and any-hit queries over a whole queue.
@@ -23,7 +23,7 @@ pub trait Tracer: Sync {
 
 /// The world's analytic shapes as the accelerator and the shading stage use them (shape k of
 /// `world.analytic` is entry k).
-pub fn analytic_set(world: &World) -> Result<AnalyticSet> {
+pub fn analytic_set(world: &CompiledScene) -> Result<AnalyticSet> {
     let mut set = AnalyticSet::new();
     for a in &world.analytic {
         let (kind, poly): (AnalyticKind, &[[f32; 2]]) = match &a.geometry {
@@ -69,7 +69,7 @@ pub struct BvhTracer {
 impl BvhTracer {
     /// Build over all triangles (validated non-degenerate) and analytic shapes of the world,
     /// in one tree.
-    pub fn new(world: &World, test: TriTest) -> Self {
+    pub fn new(world: &CompiledScene, test: TriTest) -> Self {
         let opts = BuildOptions {
             tri_test: test,
             ..BuildOptions::default()
@@ -135,7 +135,10 @@ pub const DEFAULT_TRACER: TracerKind = TracerKind::Auto;
 /// The engine `kind` asks for, built for `world`, and its name. `Auto` picks the soup for
 /// small triangle-only scenes and the BVH otherwise; the soup cannot trace analytic shapes,
 /// so asking for it on a scene with them is an error, not an image without them.
-pub fn make_tracer(world: &World, kind: TracerKind) -> Result<(Box<dyn Tracer>, &'static str)> {
+pub fn make_tracer(
+    world: &CompiledScene,
+    kind: TracerKind,
+) -> Result<(Box<dyn Tracer>, &'static str)> {
     let analytic = !world.analytic.is_empty();
     let kind = match kind {
         TracerKind::Auto if !analytic && world.triangles.len() <= SOUP_MAX_TRIANGLES => {

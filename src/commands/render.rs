@@ -8,7 +8,7 @@ use crate::integrator::path::Rendered;
 use crate::integrator::whitted;
 use crate::integrator::{self, Observer, RenderSettings};
 use crate::load_scene;
-use crate::scene::World;
+use crate::scene::CompiledScene;
 use crate::wavefront::shade::SpawnOffset;
 use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
@@ -213,7 +213,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
 /// miss, exact for any id).
 fn run_aov(
     opts: &RenderOptions,
-    world: &World,
+    world: &CompiledScene,
     settings: &RenderSettings,
     aov: Aov,
     kind: TracerKind,
@@ -274,7 +274,7 @@ fn run_aov(
     Ok(())
 }
 
-fn world_label(scene: &str, w: &World, s: &RenderSettings) -> String {
+fn world_label(scene: &str, w: &CompiledScene, s: &RenderSettings) -> String {
     format!(
         "{scene}: {}x{}, {} spp, max depth {}\nscene uses: {}",
         s.width,

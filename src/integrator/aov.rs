@@ -1,6 +1,6 @@
 //! Primary-hit images (AOVs, "arbitrary output values"): per pixel centre, the closest hit of
 //! one camera ray — its depth t (distance from the eye along the unit ray, +inf on a miss) and
-//! the primitive id (`World` numbering: triangles, then analytic shapes; `NO_HIT` = u32::MAX on
+//! the primitive id (`CompiledScene` numbering: triangles, then analytic shapes; `NO_HIT` = u32::MAX on
 //! a miss). Built from the renderer's own stages, so the image shows exactly what the path
 //! tracer's first bounce sees: `generate_camera_rays` with the subpixel centre (the 1×1 grid
 //! sampler: no jitter, no filter) and the lens centre (a thin lens's central ray is the
@@ -14,7 +14,7 @@ use crate::accel::tracer::Tracer;
 use crate::film::{tile_shape, Film, Tile};
 use crate::ray::queue::{HitQueue, RayQueue};
 use crate::scene::desc::{Filter, PixelSampler};
-use crate::scene::World;
+use crate::scene::CompiledScene;
 use crate::wavefront::generate::{generate_camera_rays, FilmSampling};
 use crate::wavefront::intersect::intersect_closest;
 use crate::wavefront::paths::{PathRows, PathState};
@@ -131,7 +131,7 @@ impl Integrator for PrimaryPass<'_> {
 /// Trace one camera ray per pixel centre of `world`'s `settings.width × settings.height` film
 /// with `tracer` (on `settings.threads` workers).
 pub fn primary_hits(
-    world: &World,
+    world: &CompiledScene,
     tracer: &dyn Tracer,
     settings: &RenderSettings,
 ) -> Result<PrimaryHits> {

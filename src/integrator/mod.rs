@@ -12,8 +12,8 @@ pub mod settings;
 pub mod whitted;
 
 use crate::accel::tracer::Tracer;
+use crate::scene::compiled::CompiledScene;
 use crate::scene::desc::IntegratorKind;
-use crate::scene::world::World;
 use crate::{Error, Result};
 pub use driver::Observer;
 use path::Rendered;
@@ -39,7 +39,7 @@ pub struct Run {
 /// Render `world` with `tracer` answering ray queries, by the integrator `s` names (the one
 /// place that dispatches on it).
 pub fn render(
-    world: &World,
+    world: &CompiledScene,
     tracer: &dyn Tracer,
     s: &RenderSettings,
     observer: Option<Observer>,

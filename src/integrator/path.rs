@@ -6,7 +6,7 @@ use super::driver::{drive, Integrator, Pass};
 use super::settings::RenderSettings;
 use crate::accel::tracer::Tracer;
 use crate::film::{Film, Tile};
-use crate::scene::world::World;
+use crate::scene::compiled::CompiledScene;
 use crate::wavefront::generate::seed_word;
 use crate::wavefront::shade::{ShadeParams, ShadeTables};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
@@ -68,7 +68,7 @@ impl Integrator for PathTracer<'_> {
 
 /// Render `world` with `tracer` answering ray queries.
 pub fn render(
-    world: &World,
+    world: &CompiledScene,
     tracer: &dyn Tracer,
     s: &RenderSettings,
     observer: Option<Observer>,

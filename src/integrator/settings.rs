@@ -9,7 +9,7 @@
 use super::driver::DriverSettings;
 use crate::accel::tracer::TracerKind;
 use crate::scene::desc::{FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler};
-use crate::scene::World;
+use crate::scene::CompiledScene;
 use crate::wavefront::generate::FilmSampling;
 use crate::wavefront::shade::SpawnOffset;
 use crate::{Error, Result};
@@ -111,7 +111,7 @@ impl RenderSettings {
     }
 
     /// How camera rays are made: the scene's camera with this film size, filter and sampler.
-    pub fn film_sampling(&self, world: &World) -> FilmSampling {
+    pub fn film_sampling(&self, world: &CompiledScene) -> FilmSampling {
         FilmSampling {
             camera: world.camera,
             width: self.width,

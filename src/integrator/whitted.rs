@@ -32,8 +32,8 @@ use super::settings::RenderSettings;
 use crate::accel::tracer::Tracer;
 use crate::film::{Film, PixelSums, Tile};
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use crate::scene::compiled::{CompiledScene, LightKind};
 use crate::scene::desc::{Background, Compat, Sky, SquareLight, WhittedMaterial};
-use crate::scene::world::{LightKind, World};
 use crate::soa;
 use crate::wavefront::generate::{generate_camera_rays, seed_word, FilmSampling};
 use crate::wavefront::intersect::intersect_closest;
@@ -118,7 +118,7 @@ pub struct WhittedRendered {
 /// Everything a wave reads.
 struct Ctx<'a> {
     /// The scene: lights, background, materials' emission, the camera (square lens).
-    world: &'a World,
+    world: &'a CompiledScene,
     tracer: &'a dyn Tracer,
     tables: ShadeTables,
     film: FilmSampling,
@@ -137,7 +137,7 @@ struct Ctx<'a> {
 }
 
 impl<'a> Ctx<'a> {
-    fn new(world: &'a World, tracer: &'a dyn Tracer, s: &RenderSettings) -> Self {
+    fn new(world: &'a CompiledScene, tracer: &'a dyn Tracer, s: &RenderSettings) -> Self {
         let wd = &world.whitted;
         let mats = world
             .materials
@@ -290,7 +290,7 @@ impl Integrator for Whitted<'_> {
 
 /// Render `world` in Whitted mode with `tracer` answering ray queries.
 pub fn render(
-    world: &World,
+    world: &CompiledScene,
     tracer: &dyn Tracer,
     s: &RenderSettings,
     observer: Option<Observer>,
@@ -675,7 +675,7 @@ fn fresnel(cos_i: f32, entering: bool, ior: f32) -> f32 {
 
 /// How many of the world's lights Whitted mode does not use (emissive triangles and disks:
 /// they still emit when seen).
-pub fn unsupported_lights(world: &World) -> usize {
+pub fn unsupported_lights(world: &CompiledScene) -> usize {
     world
         .lights
         .iter()

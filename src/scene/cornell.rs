@@ -7,11 +7,11 @@
 // compiler's, to nearest).
 #![allow(clippy::excessive_precision)]
 
+use super::compiled::{Camera, CompiledScene, Material, Shape};
 use super::desc::{
     Affine, Background, CameraDesc, FilmDesc, Geometry, IntegratorDesc, MaterialDesc, MaterialKind,
     SceneDesc, SceneFile, ShapeDesc, WhittedDesc,
 };
-use super::world::{Camera, Material, Shape, World};
 
 /// One part of the box: (name, vertices, triangles, material id, the file's face normals).
 pub type Part = (
@@ -62,7 +62,7 @@ pub fn parts() -> [Part; 8] {
 
 /// The Cornell box world (its settings, 512×512, 16 spp, unlimited depth, RR from depth 5,
 /// are `RenderSettings::default()`; [`scene_file`] states them).
-pub fn world() -> World {
+pub fn world() -> CompiledScene {
     let materials = vec![
         Material {
             reflectance: WHITE,
@@ -92,8 +92,8 @@ pub fn world() -> World {
             material,
         })
         .collect();
-    let mut w =
-        World::new(&shapes, materials, camera()).expect("the built-in Cornell box is valid");
+    let mut w = CompiledScene::new(&shapes, materials, camera())
+        .expect("the built-in Cornell box is valid");
     w.background = super::desc::Background::Constant([0.0; 3]);
     w
 }

@@ -1,6 +1,6 @@
 //! The scene description: everything a scene file (or a built-in scene) says, validated and in
 //! canonical form, before anything is built from it. The scene-file loader produces it;
-//! `World::from_desc` turns it into the tables the stages read.
+//! `CompiledScene::from_desc` turns it into the tables the stages read.
 //!
 //! Canonical shapes (local space; a shape's `to_world` maps local to world):
 //! - `Sphere`: |p| = 1. An ellipsoid is a sphere with a non-uniform scale.

@@ -1,15 +1,17 @@
-//! The one home of the scene: its description (`desc`), its front ends (`format`: the TOML
-//! scene format, PLY and OBJ meshes), the built-in scenes (`cornell`, `procedural` meshes), the
-//! mesh validation (`mesh`) and the renderable world compiled from a description (`world`).
+//! The one home of the scene: its description (`desc`: what a scene is, whatever file it came
+//! from), its front ends (`format`: the TOML scene format, PLY and OBJ meshes), the one camera
+//! (`camera`), the built-in scenes (`cornell`, `procedural` meshes), the mesh validation
+//! (`mesh`) and the compile step (`compiled`: a description turned into the tables the stages
+//! read). How to render is not here: that is `integrator::RenderSettings`.
 
 pub mod camera;
+pub mod compiled;
 pub mod cornell;
 pub mod desc;
 pub mod format;
 pub mod mesh;
 pub mod procedural;
-pub mod world;
 
 pub use camera::Camera;
+pub use compiled::CompiledScene;
 pub use mesh::{load_mesh, Mesh, MeshError, MeshStats};
-pub use world::World;

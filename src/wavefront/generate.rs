@@ -11,8 +11,8 @@
 
 use super::paths::{PathRows, PathState};
 use crate::ray::queue::RayQueue;
+use crate::scene::compiled::Camera;
 use crate::scene::desc::{Filter, PixelSampler};
-use crate::scene::world::Camera;
 use luch_kernels::emitters::{filter_gaussian, filter_tent, lens_point};
 use luch_kernels::lanes::V3;
 use luch_kernels::rng::{hash_prefix_lanes, hash_step_lanes, uniform_dim_lanes};

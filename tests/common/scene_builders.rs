@@ -7,11 +7,11 @@
 use luch::accel::tracer::{make_tracer, TracerKind};
 use luch::integrator::path::{render, Rendered};
 use luch::integrator::RenderSettings;
+use luch::scene::compiled::CompiledScene;
 use luch::scene::desc::{
     Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, MaterialDesc,
     MaterialKind, PixelSampler, SceneDesc, ShapeDesc,
 };
-use luch::scene::world::World;
 
 pub fn scale_translate(s: [f64; 3], t: [f64; 3]) -> Affine {
     Affine {
@@ -85,8 +85,8 @@ pub fn scene(eye: [f64; 3], look_at: [f64; 3], fov: f64, size: u32, spp: u32) ->
     TestScene { desc, film }
 }
 
-pub fn run(d: &TestScene, seed: u64) -> (World, Rendered) {
-    let w = World::from_desc(&d.desc).expect("valid scene");
+pub fn run(d: &TestScene, seed: u64) -> (CompiledScene, Rendered) {
+    let w = CompiledScene::from_desc(&d.desc).expect("valid scene");
     let (tracer, _) = make_tracer(&w, TracerKind::Auto).expect("tracer");
     let mut s = RenderSettings::from_file(&d.film, &IntegratorDesc::default());
     s.seed = seed;

@@ -60,7 +60,7 @@ use luch::integrator::RenderSettings;
 use luch::kernels::shape_quadric::{PART_BOTTOM, PART_SIDE, PART_TOP};
 use luch::scene::desc::{Geometry, SceneDesc};
 use luch::scene::format::toml::load_scene_file;
-use luch::scene::World;
+use luch::scene::CompiledScene;
 
 const T: [f64; 3] = [1e5, -1e5, 1e5];
 const NO_HIT: u32 = u32::MAX;
@@ -195,7 +195,7 @@ struct HitInfo {
 
 /// One world's view of its hits: the analytic set as the tracer built it.
 struct Scene<'a> {
-    world: &'a World,
+    world: &'a CompiledScene,
     set: AnalyticSet,
 }
 
@@ -372,8 +372,8 @@ fn compare(
     kind: TracerKind,
 ) -> Tally {
     let b = bounds(desc, film);
-    let w0 = World::from_desc(desc).expect("scene builds");
-    let w1 = World::from_desc(moved).expect("translated scene builds");
+    let w0 = CompiledScene::from_desc(desc).expect("scene builds");
+    let w1 = CompiledScene::from_desc(moved).expect("translated scene builds");
     // Primitive ids name the same shapes only if both worlds kept the same triangles.
     assert_eq!(w0.prims(), w1.prims(), "{name}: primitive counts differ");
     assert_eq!(w0.dropped_triangles, w1.dropped_triangles, "{name}");

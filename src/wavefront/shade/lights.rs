@@ -1,13 +1,13 @@
 //! Light sampling for next-event estimation and the light pdf of emitter hits (for MIS).
 //!
-//! A light is picked with probability `pick` (∝ power, `World::collect_lights`), then a point
+//! A light is picked with probability `pick` (∝ power, `CompiledScene::collect_lights`), then a point
 //! on it: uniform by area on triangles and disks (area pdf 1/A, converted to solid angle by
 //! d²/cos θ_l), uniform in the cone a sphere subtends (solid-angle pdf), or the point light's
 //! position (a delta: no MIS, contribution I/d²).
 
 use super::tables::{LightRow, ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE};
-use crate::scene::world::Features;
-use crate::scene::world::NO_LIGHT;
+use crate::scene::compiled::Features;
+use crate::scene::compiled::NO_LIGHT;
 use luch_kernels::emitters::{
     concentric_disk, sphere_light_in_shell, sphere_light_pdf, sphere_light_sample, triangle_point,
 };

@@ -4,7 +4,7 @@
 //! All directions are in the local shading frame (normal = +z).
 
 use super::tables::{MaterialRow, MAT_DIELECTRIC, MAT_DIFFUSE, MAT_GLOSSY, MAT_MIRROR, MAT_PHONG};
-use crate::scene::world::Features;
+use crate::scene::compiled::Features;
 use luch_kernels::bsdf::{
     dielectric_sample, ggx_eval, ggx_sample, lambert_eval, lambert_sample, mirror_sample,
     phong_eval, phong_sample, BsdfSample,

@@ -3,9 +3,9 @@
 //! are small and flat so a lane's lookup touches one cache line.
 
 use crate::accel::analytic::AnalyticSet;
+use crate::scene::compiled::{uniform_scale, CompiledScene, Features, LightKind, NO_LIGHT};
 use crate::scene::desc::Geometry;
 use crate::scene::desc::{Background, MaterialKind};
-use crate::scene::world::{uniform_scale, Features, LightKind, World, NO_LIGHT};
 use luch_kernels::simd::Row16;
 
 /// Material kinds as the lanes carry them.
@@ -158,7 +158,7 @@ impl ShadeTables {
         (n, p, row.material)
     }
 
-    pub fn new(w: &World) -> Self {
+    pub fn new(w: &CompiledScene) -> Self {
         let nt = w.triangles.len();
         let mut prims: Vec<Row16> = (0..nt)
             .map(|p| {

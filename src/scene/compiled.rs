@@ -1,8 +1,10 @@
-//! The renderable scene, built from a [`SceneDesc`]: triangles (world space, with material ids,
-//! precomputed corner/edges/normal, optional vertex normals), analytic shapes (canonical form +
-//! transform, for `accel::analytic`), materials, the light list with its selection CDF, the
-//! camera, the background, the film and integrator settings, and the [`Features`] the scene
-//! uses, from which the renderer decides which stages and kernels run.
+//! The compiled scene: a [`SceneDesc`] turned once into what the stages read — triangles (world
+//! space, with material ids, precomputed corner/edges/normal, optional vertex normals),
+//! analytic shapes (canonical form + transform, for `accel::analytic`), materials, the one
+//! light list with its selection CDF, the camera, the background, the Whitted extras, and the
+//! [`Features`] the scene uses, from which the renderer decides which stages and kernels run.
+//! It holds no render settings (film size, samples, depth, integrator: those are
+//! `integrator::RenderSettings`), and nothing changes it after [`CompiledScene::from_desc`].
 
 pub use super::camera::Camera;
 use super::desc::{
@@ -12,7 +14,7 @@ use super::desc::{
 use crate::{Error, Result};
 
 /// A one-sided Lambertian surface that may also emit: the input of the triangle-only
-/// [`World::new`] (tests and the built-in box use it).
+/// [`CompiledScene::new`] (tests and the built-in box use it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Material {
     /// Diffuse reflectance ρ per RGB channel (linear).
@@ -85,7 +87,7 @@ pub struct Light {
     pub pick: f64,
 }
 
-/// Marks "no light" in `World::prim_light`.
+/// Marks "no light" in `CompiledScene::prim_light`.
 pub const NO_LIGHT: u32 = u32::MAX;
 
 /// What a scene uses: the renderer runs only the stages and kernels these name.
@@ -149,9 +151,9 @@ impl Features {
     }
 }
 
-/// The scene as the renderer sees it.
+/// The scene as the stages see it (immutable once built; shared by every worker).
 #[derive(Clone, Debug)]
-pub struct World {
+pub struct CompiledScene {
     /// Where it came from (file or `builtin:NAME`), for messages.
     pub source: String,
     /// Vertex positions (for the BVH build and the tests).
@@ -196,7 +198,7 @@ pub struct Shape<'a> {
     pub material: u32,
 }
 
-impl World {
+impl CompiledScene {
     /// A triangle-only world of diffuse materials (pinhole camera, black background, 16 spp,
     /// unlimited depth): validates indices, finite vertices and non-degenerate triangles (a
     /// zero-area triangle here is an error, not dropped).
@@ -248,7 +250,7 @@ impl World {
     fn build(desc: &SceneDesc, strict: bool) -> Result<Self> {
         let src = &desc.source;
         let camera = Camera::from_desc(&desc.camera, src)?;
-        let mut w = World {
+        let mut w = CompiledScene {
             source: src.clone(),
             positions: Vec::new(),
             vertex_normals: Vec::new(),
