@@ -6,7 +6,7 @@ use crate::film::{write_image, Film};
 use crate::integrator::aov::{primary_hits, Aov};
 use crate::integrator::path::Rendered;
 use crate::integrator::whitted;
-use crate::integrator::{self, Observer, RenderSettings};
+use crate::integrator::{Observer, RenderSettings};
 use crate::load_scene;
 use crate::scene::CompiledScene;
 use crate::wavefront::shade::SpawnOffset;
@@ -141,7 +141,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
             )))
         }
     }
-    let (tracer, kind) = make_tracer(&world, kind)?;
+    settings.tracer = kind;
     if let Some(secs) = opts.progressive {
         if secs.is_nan() || secs <= 0.0 {
             return Err(Error::new(
@@ -166,9 +166,8 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
             }
         }
     };
-    let run = integrator::render(
+    let run = crate::render(
         &world,
-        tracer.as_ref(),
         &settings,
         Some(Observer {
             tile_done: &tile_done,
@@ -180,7 +179,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
     if let Some(e) = write_err {
         return Err(e);
     }
-    let r = &run.rendered;
+    let (r, kind) = (&run.rendered, run.tracer);
     r.film.write(&opts.out)?;
     let mut label = world_label(&opts.scene, &world, &settings);
     if run.rays.is_some() {
