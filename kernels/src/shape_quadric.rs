@@ -1,5 +1,5 @@
 //! Ray / canonical quadric shapes in local space: the unit sphere and the truncated cone
-//! (cylinder, cone, frustum) with optional caps. See `src/render/desc.rs` for the canonical
+//! (cylinder, cone, frustum) with optional caps. See `src/scene/desc.rs` for the canonical
 //! forms. Rays come from [`crate::lanes::WorldToLocal::rays`]: directions have any length and t
 //! is the world-space t.
 //!

@@ -1,4 +1,4 @@
-//! Analytic shapes in the BVH: each kept in its canonical local form (src/render/desc.rs) with a
+//! Analytic shapes in the BVH: each kept in its canonical local form (src/scene/desc.rs) with a
 //! world → local map, tested by the lane kernels of `luch_kernels::shape_quadric` and
 //! `luch_kernels::shape_planar` on rays carried into local space.
 //!
@@ -13,7 +13,7 @@ use luch_kernels::shape_planar::{box_hit, box_normal, disk_hit, plane_hit, polyg
 use luch_kernels::shape_quadric::{cone_hit, cone_normal, sphere_hit, sphere_normal};
 use luch_kernels::simd::{self as s, Vb, Vf, Vu};
 
-/// A canonical shape (see src/render/desc.rs for each one's local form).
+/// A canonical shape (see src/scene/desc.rs for each one's local form).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AnalyticKind {
     /// |p| = 1.
@@ -58,7 +58,7 @@ impl AnalyticSet {
         Self::default()
     }
 
-    /// Add a shape with its local → world map (f64, from src/render/desc.rs::Affine); computes
+    /// Add a shape with its local → world map (f64, from src/scene/desc.rs::Affine); computes
     /// the f32 WorldToLocal (origin = to_world's translation, linear = inverse linear part) and
     /// conservative world bounds (None for the plane). Err(String) if the map is singular or
     /// not finite, or polygon vertices < 3. Returns the shape's index k.
