@@ -12,6 +12,7 @@ use super::desc::{
     WhittedDesc,
 };
 use crate::{Error, Result};
+use glam::DVec3;
 
 /// A one-sided Lambertian surface that may also emit: the input of the triangle-only
 /// [`CompiledScene::new`] (tests and the built-in box use it).
@@ -347,14 +348,15 @@ impl CompiledScene {
                 )));
             }
             for (k, v) in n.iter().enumerate() {
-                let l = dot(v64(*v), v64(*v)).sqrt();
+                let v64 = d3(*v);
+                let l = v64.dot(v64).sqrt();
                 if !(l > 0.0 && l.is_finite()) {
                     return Err(Error::new(format!(
                         "{src}: shape '{}': normal {k} {v:?} is zero or not finite",
                         s.name
                     )));
                 }
-                self.vertex_normals.push(v32(v64(*v).map(|c| c / l)));
+                self.vertex_normals.push(f3(v64 / l));
             }
         } else {
             self.vertex_normals
@@ -369,10 +371,10 @@ impl CompiledScene {
                     vertices.len()
                 )));
             }
-            let [a, b, c] = t.map(|i| v64(vertices[i as usize]));
-            let (e1, e2) = (sub(b, a), sub(c, a));
-            let n = cross(e1, e2);
-            let len = dot(n, n).sqrt();
+            let [a, b, c] = t.map(|i| d3(vertices[i as usize]));
+            let (e1, e2) = (b - a, c - a);
+            let n = e1.cross(e2);
+            let len = n.dot(n).sqrt();
             if len.is_nan() || len <= 0.0 {
                 if strict {
                     return Err(Error::new(format!(
@@ -386,10 +388,10 @@ impl CompiledScene {
             self.triangles.push(t.map(|i| i + base));
             self.tri_material.push(s.material);
             self.tri_smooth.push(smooth);
-            self.p0.push(v32(a));
-            self.e1.push(v32(e1));
-            self.e2.push(v32(e2));
-            self.normal.push(v32([n[0] / len, n[1] / len, n[2] / len]));
+            self.p0.push(f3(a));
+            self.e1.push(f3(e1));
+            self.e2.push(f3(e2));
+            self.normal.push(f3(n / len));
             self.area.push(0.5 * len);
         }
         Ok(())
@@ -424,13 +426,13 @@ impl CompiledScene {
             }
             let prim = (nt + k) as u32;
             let t = &a.to_world;
-            let col = |j: usize| [t.linear[0][j], t.linear[1][j], t.linear[2][j]];
+            let col = |j: usize| DVec3::new(t.linear[0][j], t.linear[1][j], t.linear[2][j]);
             let kind_area = match a.geometry {
                 Geometry::Sphere => uniform_scale(t).map(|r| {
                     (
                         LightKind::Sphere {
                             prim,
-                            center: v32(t.translation),
+                            center: f3(DVec3::from(t.translation)),
                             radius: r as f32,
                         },
                         4.0 * std::f64::consts::PI * r * r,
@@ -438,15 +440,15 @@ impl CompiledScene {
                 }),
                 Geometry::Disk => {
                     let (u, v) = (col(0), col(1));
-                    let n = cross(u, v);
-                    let len = dot(n, n).sqrt();
+                    let n = u.cross(v);
+                    let len = n.dot(n).sqrt();
                     Some((
                         LightKind::Disk {
                             prim,
-                            center: v32(t.translation),
-                            axis_u: v32(u),
-                            axis_v: v32(v),
-                            normal: v32(n.map(|c| c / len)),
+                            center: f3(DVec3::from(t.translation)),
+                            axis_u: f3(u),
+                            axis_v: f3(v),
+                            normal: f3(n / len),
                         },
                         std::f64::consts::PI * len,
                     ))
@@ -475,7 +477,7 @@ impl CompiledScene {
             }
             self.lights.push(Light {
                 kind: LightKind::Point {
-                    position: v32(p.position),
+                    position: f3(DVec3::from(p.position)),
                 },
                 radiance: p.intensity,
                 two_sided: false,
@@ -576,34 +578,24 @@ impl CompiledScene {
 /// r when `t`'s linear part is r × a rotation (columns orthogonal with equal lengths, to 1e-9
 /// relative), else None.
 pub fn uniform_scale(t: &Affine) -> Option<f64> {
-    let col = |j: usize| [t.linear[0][j], t.linear[1][j], t.linear[2][j]];
+    let col = |j: usize| DVec3::new(t.linear[0][j], t.linear[1][j], t.linear[2][j]);
     let (a, b, c) = (col(0), col(1), col(2));
-    let r2 = dot(a, a);
+    let r2 = a.dot(a);
     let tol = 1e-9 * r2;
-    let ok = (dot(b, b) - r2).abs() <= tol
-        && (dot(c, c) - r2).abs() <= tol
-        && dot(a, b).abs() <= tol
-        && dot(a, c).abs() <= tol
-        && dot(b, c).abs() <= tol;
+    let ok = (b.dot(b) - r2).abs() <= tol
+        && (c.dot(c) - r2).abs() <= tol
+        && a.dot(b).abs() <= tol
+        && a.dot(c).abs() <= tol
+        && b.dot(c).abs() <= tol;
     ok.then(|| r2.sqrt())
 }
 
-fn v64(a: [f32; 3]) -> [f64; 3] {
-    a.map(f64::from)
+/// f32 → f64 (exact).
+fn d3(a: [f32; 3]) -> DVec3 {
+    DVec3::new(a[0].into(), a[1].into(), a[2].into())
 }
-fn v32(a: [f64; 3]) -> [f32; 3] {
-    a.map(|x| x as f32)
-}
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+
+/// f64 → f32, each component rounded to nearest.
+fn f3(a: DVec3) -> [f32; 3] {
+    [a.x as f32, a.y as f32, a.z as f32]
 }

@@ -12,6 +12,7 @@ use crate::scene::desc::{
 use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
 use crate::scene::load_mesh;
 use crate::{Error, Result};
+use glam::DVec3;
 use std::path::{Path, PathBuf};
 
 // ---------------------------------------------------------------------------------------------
@@ -391,8 +392,8 @@ fn read_camera(t: &Tbl, base: Option<&CameraDesc>, wd: &mut WhittedDesc) -> Resu
         (None, Some(b)) => b.fov_y_deg,
         (None, None) => return Err(t.fail("missing key 'fov'")),
     };
-    let forward = sub(look_at, eye);
-    if norm(forward) == 0.0 {
+    let forward = dv(look_at) - dv(eye);
+    if forward.length() == 0.0 {
         let msg = "look_at must differ from eye";
         return Err(match t.get("look_at") {
             Some(v) => v.fail(msg),
@@ -400,7 +401,7 @@ fn read_camera(t: &Tbl, base: Option<&CameraDesc>, wd: &mut WhittedDesc) -> Resu
         });
     }
     // The frame needs up × forward ≠ 0 (relative test: the angle must exceed ~1e-6 rad).
-    if norm(cross(up, forward)) <= 1e-6 * norm(up) * norm(forward) {
+    if dv(up).cross(forward).length() <= 1e-6 * dv(up).length() * forward.length() {
         let msg = "up must not be zero or parallel to the view direction (look_at − eye)";
         return Err(match t.get("up") {
             Some(v) => v.fail(msg),
@@ -447,7 +448,7 @@ fn read_background(t: &Tbl, wd: &mut WhittedDesc) -> Result<Background> {
         let up = st
             .get("up")
             .map_or(Ok([0.0, 0.0, 1.0]), |u| u.direction())?;
-        let l = norm(up);
+        let l = dv(up).length();
         let sky = Sky {
             color,
             exponent: st.req("exponent")?.non_negative()? as f32,
@@ -721,8 +722,8 @@ fn read_shape(
         "cylinder" | "cone" => {
             let b = vec3("base")?;
             let topv = t.req("top")?;
-            let axis = sub(topv.vec3()?, b);
-            let h = norm(axis);
+            let axis = dv(topv.vec3()?) - dv(b);
+            let h = axis.length();
             if h == 0.0 {
                 return Err(topv.fail("top must differ from base"));
             }
@@ -760,7 +761,7 @@ fn read_shape(
                 cap_bottom: bottom && r0 > 0.0,
                 cap_top: top && r1 > 0.0,
             };
-            let axis = [axis[0] / h, axis[1] / h, axis[2] / h];
+            let axis = (axis / h).to_array();
             (geometry, place(b, mul(frame(axis), diag([1.0, 1.0, h]))))
         }
         "box" => {
@@ -780,10 +781,11 @@ fn read_shape(
             let e1 = vec3("edge1")?;
             let e2v = t.req("edge2")?;
             let e2 = e2v.vec3()?;
-            if norm(cross(e1, e2)) == 0.0 {
+            if dv(e1).cross(dv(e2)).length() == 0.0 {
                 return Err(e2v.fail("degenerate quad: edge1 and edge2 are parallel or zero"));
             }
-            let p = [c, add(c, e1), add(add(c, e1), e2), add(c, e2)];
+            let (cv, e1, e2) = (dv(c), dv(e1), dv(e2));
+            let p = [cv, cv + e1, cv + e1 + e2, cv + e2].map(|q| q.to_array());
             let tris = Geometry::Triangles {
                 positions: p.iter().map(|&q| f32x3(q)).collect(),
                 triangles: vec![[0, 1, 2], [0, 2, 3]],
@@ -948,22 +950,20 @@ fn read_polygon(vv: &Val) -> Result<(Geometry, Affine)> {
         nn[1] += (a[2] - b[2]) * (a[0] + b[0]);
         nn[2] += (a[0] - b[0]) * (a[1] + b[1]);
     }
-    let len = norm(nn);
+    let len = dv(nn).length();
     if !len.is_finite() || len <= 0.0 {
         return Err(vv.fail("degenerate polygon: zero area (its Newell normal is zero)"));
     }
-    let n = [nn[0] / len, nn[1] / len, nn[2] / len];
+    let n = dv(nn) / len;
     let k = 1.0 / p.len() as f64;
-    let centroid = p
-        .iter()
-        .fold([0.0; 3], |c, q| add(c, [q[0] * k, q[1] * k, q[2] * k]));
+    let centroid = p.iter().fold(DVec3::ZERO, |c, q| c + dv(*q) * k);
     let diameter = p
         .iter()
-        .flat_map(|a| p.iter().map(move |b| norm(sub(*a, *b))))
+        .flat_map(|a| p.iter().map(move |b| (dv(*a) - dv(*b)).length()))
         .fold(0.0, f64::max);
     let (worst, dist) = p
         .iter()
-        .map(|q| dot(sub(*q, centroid), n).abs())
+        .map(|q| (dv(*q) - centroid).dot(n).abs())
         .enumerate()
         .fold((0, 0.0), |m, (i, d)| if d > m.1 { (i, d) } else { m });
     let limit = POLYGON_PLANARITY * diameter;
@@ -973,13 +973,13 @@ fn read_polygon(vv: &Val) -> Result<(Geometry, Affine)> {
              normal (allowed: {POLYGON_PLANARITY:e} × diameter = {limit:.3e})"
         )));
     }
-    let r = frame(n);
+    let r = frame(n.to_array());
     let o = p[0];
     // Local = Rᵀ (q − o): R is orthonormal.
     let vertices = p
         .iter()
         .map(|q| {
-            let d = sub(*q, o);
+            let d = dv(*q) - dv(o);
             let x = (0..3).map(|i| r[i][0] * d[i]).sum::<f64>();
             let y = (0..3).map(|i| r[i][1] * d[i]).sum::<f64>();
             [x as f32, y as f32]
@@ -1125,7 +1125,7 @@ fn bake(
                     // Inverse transpose: (M⁻ᵀ n)_i = Σ_k inv[k][i] n_k.
                     let w = [0, 1, 2].map(|i| (0..3).map(|k| inv[k][i] * n[k]).sum::<f64>());
                     // A zero normal (an OBJ's unreferenced vertex) stays zero.
-                    let l = norm(w);
+                    let l = dv(w).length();
                     f32x3(if l > 0.0 {
                         [w[0] / l, w[1] / l, w[2] / l]
                     } else {
@@ -1150,28 +1150,28 @@ fn bake(
 /// non-degenerate faces around it (a vertex whose sum cancels takes its first face's normal; a
 /// vertex on no face gets +z, never used).
 fn smooth_normals(p: &[[f32; 3]], tris: &[[u32; 3]]) -> Vec<[f32; 3]> {
-    let mut sum = vec![[0.0f64; 3]; p.len()];
+    let mut sum = vec![DVec3::ZERO; p.len()];
     let mut first = vec![None; p.len()];
     for t in tris {
-        let [a, b, c] = t.map(|i| f64x3(p[i as usize]));
-        let n = cross(sub(b, a), sub(c, a));
-        let len = norm(n);
+        let [a, b, c] = t.map(|i| dv(f64x3(p[i as usize])));
+        let n = (b - a).cross(c - a);
+        let len = n.length();
         if len.is_nan() || len <= 0.0 {
             continue;
         }
-        let n = [n[0] / len, n[1] / len, n[2] / len];
+        let n = n / len;
         for &i in t {
             let i = i as usize;
-            sum[i] = add(sum[i], n);
-            first[i].get_or_insert(n);
+            sum[i] += n;
+            first[i].get_or_insert(n.to_array());
         }
     }
     sum.iter()
         .zip(&first)
         .map(|(s, f)| {
-            let l = norm(*s);
+            let l = s.length();
             let n = if l > 1e-9 {
-                [s[0] / l, s[1] / l, s[2] / l]
+                (*s / l).to_array()
             } else {
                 f.unwrap_or([0.0, 0.0, 1.0])
             };
@@ -1184,7 +1184,7 @@ fn smooth_normals(p: &[[f32; 3]], tris: &[[u32; 3]]) -> Vec<[f32; 3]> {
 /// et al. 2017, "Building an Orthonormal Basis, Revisited" (JCGT 6(1)); right-handed, and
 /// continuous except across n_z = 0's sign flip.
 pub fn frame(n: [f64; 3]) -> [[f64; 3]; 3] {
-    let n = normalize(n);
+    let n = unit(n);
     let s = 1.0f64.copysign(n[2]);
     let a = -1.0 / (s + n[2]);
     let b = n[0] * n[1] * a;
@@ -1200,7 +1200,7 @@ pub fn frame(n: [f64; 3]) -> [[f64; 3]; 3] {
 /// Rotation by `deg` degrees about `axis`, counter-clockwise looking down the axis towards the
 /// origin (right-hand rule; Rodrigues' formula).
 pub fn rotation(axis: [f64; 3], deg: f64) -> [[f64; 3]; 3] {
-    let k = normalize(axis);
+    let k = unit(axis);
     let (s, c) = deg.to_radians().sin_cos();
     let t = 1.0 - c;
     [
@@ -1243,33 +1243,14 @@ fn mul(a: [[f64; 3]; 3], b: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
     m
 }
 
-fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+fn dv(a: [f64; 3]) -> DVec3 {
+    DVec3::from(a)
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-
-fn normalize(a: [f64; 3]) -> [f64; 3] {
-    let l = norm(a);
-    [a[0] / l, a[1] / l, a[2] / l]
+/// `a / |a|`, dividing each component (the rounding the scene format always had).
+fn unit(a: [f64; 3]) -> [f64; 3] {
+    let a = dv(a);
+    (a / a.length()).to_array()
 }
 
 fn f32x3(a: [f64; 3]) -> [f32; 3] {
