@@ -203,19 +203,7 @@ const PAIRS: usize = 131_072;
 
 /// `common::frame` with the scale exponent in ±36 instead of ±50 (see the module doc).
 fn frame36(rng: &mut SplitMix) -> ([f64; 3], f64) {
-    let r = rng.f();
-    if r < 0.6 {
-        ([0.0; 3], 1.0)
-    } else if r < 0.8 {
-        let s = 2f64.powf(rng.range(-36.0, 36.0));
-        let c = rng.unit();
-        let k = rng.range(0.0, 4.0) * s;
-        ([c[0] * k, c[1] * k, c[2] * k], s)
-    } else {
-        let c = rng.unit();
-        let k = rng.range(0.0, 1000.0);
-        ([c[0] * k, c[1] * k, c[2] * k], 1.0)
-    }
+    frame_within(rng, 36.0)
 }
 
 /// LANES different rays against one triangle per call, with a random active mask: every lane
@@ -395,17 +383,7 @@ fn mt_deferred_degenerate_and_in_plane_miss() {
         let mut r = ray_towards(&mut rng, aim, s);
         r.tmin = 0.0;
         r.tmax = f32::INFINITY;
-        let zero = [0.0f32; 3];
-        let twice = e.map(|x| x * 2.0);
-        let minus_half = e.map(|x| x * -0.5);
-        for (e1, e2) in [
-            (zero, zero),
-            (e, zero),
-            (zero, e),
-            (e, e),
-            (e, twice),
-            (minus_half, e),
-        ] {
+        for (e1, e2) in degenerate_edge_pairs(e) {
             assert!(
                 run(&r, a, e1, e2).is_none(),
                 "degenerate hit: {r:?} {a:?} {e1:?} {e2:?}"

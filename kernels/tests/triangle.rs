@@ -365,17 +365,7 @@ fn mt_degenerate_triangles_miss_and_never_nan() {
         r.tmin = 0.0;
         r.tmax = f32::INFINITY;
         // Exactly degenerate as given to MT: zero area, repeated vertices, e2 = ±2^k·e1.
-        let zero = [0.0f32; 3];
-        let twice = e.map(|x| x * 2.0);
-        let minus_half = e.map(|x| x * -0.5);
-        for (e1, e2) in [
-            (zero, zero),
-            (e, zero),
-            (zero, e),
-            (e, e),
-            (e, twice),
-            (minus_half, e),
-        ] {
+        for (e1, e2) in degenerate_edge_pairs(e) {
             assert!(
                 mt_all(&r, a, e1, e2).is_none(),
                 "degenerate hit: {r:?} {a:?} {e1:?} {e2:?}"
@@ -401,7 +391,7 @@ fn mt_degenerate_triangles_miss_and_never_nan() {
             tmin: 0.0,
             tmax: f32::INFINITY,
         };
-        for (e1, e2) in [(e, zero), (e, e), (e, twice)] {
+        for (e1, e2) in [(e, [0.0f32; 3]), (e, e), (e, e.map(|x| x * 2.0))] {
             assert!(mt_all(&along, a, e1, e2).is_none());
         }
     }

@@ -80,13 +80,18 @@ pub fn sub32(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 
 // ---------------------------------------------------------------- case generation
 
-/// A scene frame: centre and size.
+/// A scene frame: centre and size (size 2^±50 in a fifth of the cases).
 pub fn frame(rng: &mut SplitMix) -> ([f64; 3], f64) {
+    frame_within(rng, 50.0)
+}
+
+/// [`frame`] with the size's binary exponent within ±`max_exp`.
+pub fn frame_within(rng: &mut SplitMix, max_exp: f64) -> ([f64; 3], f64) {
     let r = rng.f();
     if r < 0.6 {
         ([0.0; 3], 1.0)
     } else if r < 0.8 {
-        let s = 2f64.powf(rng.range(-50.0, 50.0));
+        let s = 2f64.powf(rng.range(-max_exp, max_exp));
         let c = rng.unit();
         let k = rng.range(0.0, 4.0) * s;
         ([c[0] * k, c[1] * k, c[2] * k], s)
@@ -216,4 +221,20 @@ pub fn v3_from(vs: &[[f32; 3]; LANES]) -> V3 {
 pub fn random_mask(rng: &mut SplitMix) -> ([bool; LANES], Vb) {
     let b: [bool; LANES] = core::array::from_fn(|_| rng.chance(0.75));
     (b, mask_from_bools(b))
+}
+
+/// Edge pairs (e1, e2) that make an exactly degenerate triangle from one edge `e`: zero edges,
+/// repeated vertices, e2 = ±2^k·e1 (scaling by a power of two is exact, so det is exactly 0).
+pub fn degenerate_edge_pairs(e: [f32; 3]) -> [([f32; 3], [f32; 3]); 6] {
+    let zero = [0.0f32; 3];
+    let twice = e.map(|x| x * 2.0);
+    let minus_half = e.map(|x| x * -0.5);
+    [
+        (zero, zero),
+        (e, zero),
+        (zero, e),
+        (e, e),
+        (e, twice),
+        (minus_half, e),
+    ]
 }
