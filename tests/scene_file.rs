@@ -1570,3 +1570,44 @@ fn fuzz_no_panics() {
         "the corpus must exercise both outcomes: {ok} ok, {err} errors"
     );
 }
+
+/// A scene with 100,000 materials and 100,000 shapes that use them by name: every shape gets
+/// the material it names (the schema's name lookups are hashed, so this is linear; the time is
+/// printed, not asserted — BENCHMARKS.md records it), and an unknown name lists only the first
+/// 20 defined ones.
+#[test]
+fn a_hundred_thousand_materials_and_shapes_resolve_by_name() {
+    let n = 100_000;
+    let mut text = String::from(CAM);
+    text += &(0..n)
+        .map(|i| format!("[materials.x{i}]\ntype = \"diffuse\"\nreflectance = 0.5\n"))
+        .collect::<String>();
+    text += &(0..n)
+        .map(|i| {
+            let m = (i * 7919) % n;
+            format!("[[shapes]]\ntype = \"sphere\"\ncenter = [{i}, 0, 0]\nradius = 0.25\nmaterial = \"x{m}\"\n")
+        })
+        .collect::<String>();
+    let t = std::time::Instant::now();
+    let d = parse(&text);
+    println!(
+        "{n} materials + {n} shapes: {} bytes parsed in {:.1} ms",
+        text.len(),
+        t.elapsed().as_secs_f64() * 1e3
+    );
+    // CAM defines material "m" first.
+    assert_eq!((d.materials.len(), d.shapes.len()), (n + 1, n));
+    for i in [0, 1, 4_999, 77_777, n - 1] {
+        let m = (i * 7919) % n;
+        let k = d.shapes[i].material as usize;
+        assert_eq!(d.materials[k].name, format!("x{m}"), "shape {i}");
+    }
+    let e = error(&format!(
+        "{text}[[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"nope\"\n"
+    ));
+    assert!(
+        e.contains("unknown material \"nope\" (defined: m, x0, x1,"),
+        "{e:.300}"
+    );
+    assert!(e.ends_with("x18, …)"), "{e:.300}");
+}

@@ -13,6 +13,7 @@ use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, Whitted
 use crate::scene::load_mesh;
 use crate::{Error, Result};
 use glam::DVec3;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 // ---------------------------------------------------------------------------------------------
@@ -125,18 +126,24 @@ pub fn parse_scene_file(name: &str, text: &str, base_dir: &Path) -> Result<Scene
     if let Some(v) = root.get("background") {
         desc.background = read_background(&v.table()?, &mut wd)?;
     }
+    // Material names → index (a built-in's first): lookups stay O(1) however many there are.
+    let mut material_index: HashMap<String, usize> = HashMap::new();
+    for (k, m) in desc.materials.iter().enumerate() {
+        material_index.entry(m.name.clone()).or_insert(k);
+    }
     if let Some(v) = root.get("materials") {
         let t = v.table()?;
         for (key, mv) in t.entries() {
             let (m, wm) = read_material(key, &mv.table()?)?;
             wd.materials.resize(desc.materials.len(), None);
-            match desc.materials.iter().position(|x| x.name == m.name) {
+            match material_index.get(&m.name).copied() {
                 // A built-in's material of the same name is replaced (its shapes keep it).
                 Some(k) => {
                     desc.materials[k] = m;
                     wd.materials[k] = wm;
                 }
                 None => {
+                    material_index.insert(m.name.clone(), desc.materials.len());
                     desc.materials.push(m);
                     wd.materials.push(wm);
                 }
@@ -145,7 +152,7 @@ pub fn parse_scene_file(name: &str, text: &str, base_dir: &Path) -> Result<Scene
     }
     if let Some(v) = root.get("shapes") {
         for (i, sv) in v.array()?.iter().enumerate() {
-            let shape = read_shape(&sv.table()?, i, &desc.materials, base_dir)?;
+            let shape = read_shape(&sv.table()?, i, &desc.materials, &material_index, base_dir)?;
             desc.shapes.push(shape);
         }
     }
@@ -642,6 +649,7 @@ fn read_shape(
     t: &Tbl,
     index: usize,
     materials: &[MaterialDesc],
+    material_index: &HashMap<String, usize>,
     base_dir: &Path,
 ) -> Result<ShapeDesc> {
     let kind_v = t.req("type")?;
@@ -672,20 +680,26 @@ fn read_shape(
     };
     let mv = t.req("material")?;
     let mname = mv.str()?;
-    let material = materials
-        .iter()
-        .position(|m| m.name == mname)
-        .ok_or_else(|| {
-            let defined: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
-            mv.fail(format!(
-                "unknown material {mname:?} (defined: {})",
-                if defined.is_empty() {
-                    "none".to_string()
-                } else {
-                    defined.join(", ")
-                }
-            ))
-        })? as u32;
+    let material = material_index.get(mname).copied().ok_or_else(|| {
+        // Name at most 20 of them: a file may define thousands.
+        const SHOWN: usize = 20;
+        let mut defined: Vec<&str> = materials
+            .iter()
+            .take(SHOWN)
+            .map(|m| m.name.as_str())
+            .collect();
+        if materials.len() > SHOWN {
+            defined.push("…");
+        }
+        mv.fail(format!(
+            "unknown material {mname:?} (defined: {})",
+            if defined.is_empty() {
+                "none".to_string()
+            } else {
+                defined.join(", ")
+            }
+        ))
+    })? as u32;
     let user = match t.get("transform") {
         Some(v) => Some((read_transform(&v)?, v)),
         None => None,
