@@ -1,4 +1,4 @@
-//! A scene built in code, not read from a file: a glossy sphere on a diffuse floor under a
+//! A scene built in code, not read from a file: a diffuse sphere on a diffuse disk under a
 //! point light and a sky gradient, compiled once and rendered with two settings (a quick
 //! preview and a final image) — the scene never changes, only the settings do.
 //! `cargo run --release --example scene_in_code -- [OUT.png]`
