@@ -1281,3 +1281,40 @@ np.savez_compressed({c:?}, t=np.zeros(3, dtype=np.float32))
     let e = read_npz(&d.join("np_comp.npz")).unwrap_err().to_string();
     assert!(e.ends_with("np_comp.npz[t.npy]: member is deflate-compressed (np.savez_compressed); luch reads only stored members: write it with np.savez"), "{e}");
 }
+
+/// The command line overrides the file's settings, flag by flag, and nothing else: what a flag
+/// does not name keeps the file's value, and the scene itself is not touched (settings are a
+/// separate value).
+#[test]
+fn render_flags_override_the_files_settings_and_only_those() {
+    let args = |s: &str| s.split_whitespace().map(String::from).collect::<Vec<_>>();
+    let (scene, file_settings) = luch::load_scene("scenes/kensler-aek.toml").unwrap();
+    let before = format!("{scene:?}");
+    let Command::Render(o) = parse(&args(
+        "render scenes/kensler-aek.toml --spp 3 --width 40 --seed 9 --threads 1 --max-depth 2",
+    ))
+    .unwrap() else {
+        panic!("not a render command")
+    };
+    let mut s = file_settings.clone();
+    o.apply(&mut s);
+    assert_eq!((s.spp, s.width, s.seed), (3, 40, 9));
+    assert_eq!((s.threads, s.max_depth), (Some(1), Some(2)));
+    // Not named on the command line: the file's.
+    assert_eq!(s.height, file_settings.height);
+    assert_eq!(
+        (s.integrator, s.sampler, s.filter),
+        (
+            file_settings.integrator,
+            file_settings.sampler,
+            file_settings.filter
+        )
+    );
+    assert_eq!(
+        (s.ambient, s.min_weight),
+        (file_settings.ambient, file_settings.min_weight)
+    );
+    // The file really is a Whitted scene, so the check above is not vacuous.
+    assert_eq!(s.integrator, luch::scene::desc::IntegratorKind::Whitted);
+    assert_eq!(format!("{scene:?}"), before);
+}

@@ -165,6 +165,37 @@ mod tests {
     }
 
     #[test]
+    fn from_file_takes_every_film_and_integrator_field() {
+        let film = FilmDesc {
+            width: 320,
+            height: 240,
+            spp: 9,
+            filter: Filter::Gaussian { sigma: 0.75 },
+            sampler: PixelSampler::Grid { n: 3 },
+        };
+        let integrator = IntegratorDesc {
+            kind: IntegratorKind::Whitted,
+            max_depth: Some(4),
+            rr_depth: 2,
+            ambient: [0.1, 0.2, 0.3],
+            min_weight: 0.01,
+        };
+        let s = RenderSettings::from_file(&film, &integrator);
+        assert_eq!((s.width, s.height, s.spp), (320, 240, 9));
+        assert_eq!(s.filter, Filter::Gaussian { sigma: 0.75 });
+        assert_eq!(s.sampler, PixelSampler::Grid { n: 3 });
+        assert_eq!(s.integrator, IntegratorKind::Whitted);
+        assert_eq!((s.max_depth, s.rr_depth), (Some(4), 2));
+        assert_eq!((s.ambient, s.min_weight), ([0.1, 0.2, 0.3], 0.01));
+        // What a file cannot say keeps its default.
+        let d = RenderSettings::default();
+        assert_eq!((s.seed, s.threads, s.tracer), (d.seed, d.threads, d.tracer));
+        assert_eq!((s.pass_spp, s.tile, s.wave_paths), (None, 16, 4096));
+        let ds = s.driver();
+        assert_eq!((ds.spp, ds.pass_spp, ds.threads), (9, 9, None));
+    }
+
+    #[test]
     fn pass_is_clamped_to_the_samples() {
         let mut s = RenderSettings {
             spp: 10,
