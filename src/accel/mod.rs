@@ -731,20 +731,7 @@ fn with_stack<E: Copy, R>(need: usize, fill: E, f: impl FnOnce(&mut [E]) -> R) -
 /// and with a non-empty interval tmin < tmax (false for NaN bounds).
 #[inline(always)]
 fn load_group(q: &RayQueue, i0: usize, n: usize) -> (RayLanes, Vb) {
-    let rl = RayLanes {
-        o: V3::new(
-            s::load(&q.ox[i0..]),
-            s::load(&q.oy[i0..]),
-            s::load(&q.oz[i0..]),
-        ),
-        d: V3::new(
-            s::load(&q.dx[i0..]),
-            s::load(&q.dy[i0..]),
-            s::load(&q.dz[i0..]),
-        ),
-        tmin: s::load(&q.tmin[i0..]),
-        tmax: s::load(&q.tmax[i0..]),
-    };
+    let rl = q.lanes(i0);
     let live = s::mask_first(n.saturating_sub(i0)) & rl.tmin.simd_lt(rl.tmax);
     (rl, live)
 }

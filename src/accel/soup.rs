@@ -7,9 +7,8 @@
 use super::tracer::Tracer;
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::scene::compiled::CompiledScene;
-use luch_kernels::lanes::{RayLanes, V3};
 use luch_kernels::simd::{
-    load, mask_all, mask_f, mask_first, mask_none, mask_u, store, store_u, Vf, Vu, LANES,
+    mask_all, mask_f, mask_first, mask_none, mask_u, store, store_u, Vf, Vu, LANES,
 };
 use luch_kernels::triangle::{mt_deferred, mt_deferred_record, MtRecord, MtTri};
 
@@ -27,25 +26,6 @@ impl TriangleSoup {
             .collect();
         Self { tris }
     }
-
-    fn rays_at(rays: &RayQueue, base: usize) -> RayLanes {
-        let o = V3::new(
-            load(&rays.ox[base..]),
-            load(&rays.oy[base..]),
-            load(&rays.oz[base..]),
-        );
-        let d = V3::new(
-            load(&rays.dx[base..]),
-            load(&rays.dy[base..]),
-            load(&rays.dz[base..]),
-        );
-        RayLanes {
-            o,
-            d,
-            tmin: load(&rays.tmin[base..]),
-            tmax: load(&rays.tmax[base..]),
-        }
-    }
 }
 
 impl Tracer for TriangleSoup {
@@ -54,7 +34,7 @@ impl Tracer for TriangleSoup {
         hits.set_len(n);
         let one = Vf::splat(1.0);
         for base in (0..n).step_by(LANES) {
-            let mut r = Self::rays_at(rays, base);
+            let mut r = rays.lanes(base);
             let mut prim = Vu::splat(NO_HIT);
             // The closest hit's unnormalised barycentrics and det: divided once at the end.
             let (mut bu, mut bv, mut bdet) = (Vf::splat(0.0), Vf::splat(0.0), one);
@@ -88,7 +68,7 @@ impl Tracer for TriangleSoup {
     fn occluded(&self, rays: &RayQueue, occluded: &mut [u8]) {
         let n = rays.len();
         for base in (0..n).step_by(LANES) {
-            let r = Self::rays_at(rays, base);
+            let r = rays.lanes(base);
             let mut occ = mask_none();
             let all = mask_first(n - base).to_bitmask();
             for tri in &self.tris {

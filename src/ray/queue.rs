@@ -1,6 +1,8 @@
 //! The work-item queues, declared once with `soa!`.
 
 use crate::soa;
+use luch_kernels::lanes::{RayLanes, V3};
+use luch_kernels::simd::load;
 
 soa! {
     /// Rays to trace: origin, direction, the open interval (tmin, tmax), and the path (or
@@ -32,6 +34,27 @@ soa! {
 pub const NO_HIT: u32 = u32::MAX;
 
 impl RayQueue {
+    /// The LANES rays starting at `base` as lanes (origin, direction, interval). `base` is a
+    /// multiple of LANES: columns are padded to a multiple of LANES, so the load stays in
+    /// bounds, and padding rows are inert (empty interval).
+    #[inline(always)]
+    pub fn lanes(&self, base: usize) -> RayLanes {
+        RayLanes {
+            o: V3::new(
+                load(&self.ox[base..]),
+                load(&self.oy[base..]),
+                load(&self.oz[base..]),
+            ),
+            d: V3::new(
+                load(&self.dx[base..]),
+                load(&self.dy[base..]),
+                load(&self.dz[base..]),
+            ),
+            tmin: load(&self.tmin[base..]),
+            tmax: load(&self.tmax[base..]),
+        }
+    }
+
     /// Append one ray (grows the queue by one; padding kept inert).
     pub fn push(&mut self, o: [f32; 3], d: [f32; 3], tmin: f32, tmax: f32, path: u32) {
         let i = self.len();

@@ -26,7 +26,7 @@
 
 use super::paths::{PathRows, PathState, ShadowQueue};
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
-use luch_kernels::lanes::V3;
+use luch_kernels::lanes::{RayLanes, V3};
 use luch_kernels::offset::{
     offset_origin, offset_ray_origin, sphere_point_with_error, triangle_point_with_error,
 };
@@ -386,16 +386,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         let last_pdf = load(&rows.last_pdf[base..]);
         let prefix = load_u(&rows.rng[base..]);
         let bounce = depth + Vu::splat(1);
-        let o = V3::new(
-            load(&rays.ox[base..]),
-            load(&rays.oy[base..]),
-            load(&rays.oz[base..]),
-        );
-        let d = V3::new(
-            load(&rays.dx[base..]),
-            load(&rays.dy[base..]),
-            load(&rays.dz[base..]),
-        );
+        let RayLanes { o, d, .. } = rays.lanes(base);
 
         // Misses see the background (not light-sampled, so full weight).
         let miss = active & !hit;
