@@ -594,6 +594,15 @@ impl<'a> Tbl<'a> {
 }
 
 impl<'a> Val<'a> {
+    /// Element `i` of this array value, `item`, named `path[i]` in messages.
+    fn element(&self, i: usize, item: &'a Item) -> Val<'a> {
+        Val {
+            src: self.src,
+            item,
+            path: format!("{}[{i}]", self.path),
+        }
+    }
+
     pub fn pos(&self) -> Pos {
         self.src.pos(self.item.offset)
     }
@@ -708,11 +717,7 @@ impl<'a> Val<'a> {
             Value::Array(items) => Ok(items
                 .iter()
                 .enumerate()
-                .map(|(i, item)| Val {
-                    src: self.src,
-                    item,
-                    path: format!("{}[{i}]", self.path),
-                })
+                .map(|(i, item)| self.element(i, item))
                 .collect()),
             _ => Err(self.expected("an array")),
         }
@@ -751,11 +756,7 @@ impl<'a> Val<'a> {
         };
         let mut out = [0.0; N];
         for (i, (o, item)) in out.iter_mut().zip(items).enumerate() {
-            let v = Val {
-                src: self.src,
-                item,
-                path: format!("{}[{i}]", self.path),
-            };
+            let v = self.element(i, item);
             *o = v.finite()?;
         }
         Ok(out)
@@ -794,11 +795,7 @@ impl<'a> Val<'a> {
         };
         let mut out = [0.0f32; 3];
         for (i, (o, item)) in out.iter_mut().zip(items).enumerate() {
-            let v = Val {
-                src: self.src,
-                item,
-                path: format!("{}[{i}]", self.path),
-            };
+            let v = self.element(i, item);
             *o = v.finite_where(what, ok)? as f32;
         }
         Ok(out)
