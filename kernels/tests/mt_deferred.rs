@@ -506,35 +506,5 @@ fn mt_deferred_t_at_tmin_and_tmax() {
 /// NaN and infinite inputs never hit; a zero direction never hits.
 #[test]
 fn mt_deferred_nan_and_infinite_inputs_never_hit() {
-    let tri = ([0.0f32, 0.0, 1.0], [1.0f32, 0.0, 0.0], [0.0f32, 1.0, 0.0]);
-    let good = Ray1 {
-        o: [0.2, 0.2, 0.0],
-        d: [0.0, 0.0, 1.0],
-        tmin: 0.0,
-        tmax: f32::INFINITY,
-    };
-    assert!(run(&good, tri.0, tri.1, tri.2).is_some());
-    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
-        for i in 0..3 {
-            let mut r = good;
-            r.d[i] = bad;
-            assert!(run(&r, tri.0, tri.1, tri.2).is_none(), "{r:?}");
-            let mut r = good;
-            r.o[i] = bad;
-            assert!(run(&r, tri.0, tri.1, tri.2).is_none(), "{r:?}");
-            let mut e = tri.1;
-            e[i] = bad;
-            assert!(run(&good, tri.0, e, tri.2).is_none());
-        }
-    }
-    assert!(run(
-        &Ray1 {
-            d: [0.0; 3],
-            ..good
-        },
-        tri.0,
-        tri.1,
-        tri.2
-    )
-    .is_none());
+    assert_non_finite_inputs_never_hit(run);
 }

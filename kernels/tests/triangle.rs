@@ -519,36 +519,5 @@ fn mt_t_at_tmin_and_tmax() {
 
 #[test]
 fn mt_nan_and_infinite_inputs_never_hit() {
-    let tri = ([0.0f32, 0.0, 1.0], [1.0f32, 0.0, 0.0], [0.0f32, 1.0, 0.0]);
-    let good = Ray1 {
-        o: [0.2, 0.2, 0.0],
-        d: [0.0, 0.0, 1.0],
-        tmin: 0.0,
-        tmax: f32::INFINITY,
-    };
-    assert!(mt_all(&good, tri.0, tri.1, tri.2).is_some());
-    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
-        for i in 0..3 {
-            let mut r = good;
-            r.d[i] = bad;
-            assert!(mt_all(&r, tri.0, tri.1, tri.2).is_none(), "{r:?}");
-            let mut r = good;
-            r.o[i] = bad;
-            assert!(mt_all(&r, tri.0, tri.1, tri.2).is_none(), "{r:?}");
-            let mut e = tri.1;
-            e[i] = bad;
-            assert!(mt_all(&good, tri.0, e, tri.2).is_none());
-        }
-    }
-    // A zero direction never hits.
-    assert!(mt_all(
-        &Ray1 {
-            d: [0.0; 3],
-            ..good
-        },
-        tri.0,
-        tri.1,
-        tri.2
-    )
-    .is_none());
+    assert_non_finite_inputs_never_hit(mt_all);
 }

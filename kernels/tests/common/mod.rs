@@ -238,3 +238,37 @@ pub fn degenerate_edge_pairs(e: [f32; 3]) -> [([f32; 3], [f32; 3]); 6] {
         (minus_half, e),
     ]
 }
+
+/// A ray/triangle test `hit(ray, v0, e1, e2)` hits a plain case and misses once any ray or edge
+/// component is NaN or ±inf, or the direction is zero (every comparison with NaN is false, so
+/// a kernel that lets one through has a branch that does not compare).
+pub fn assert_non_finite_inputs_never_hit<T: std::fmt::Debug>(
+    hit: impl Fn(&Ray1, [f32; 3], [f32; 3], [f32; 3]) -> Option<T>,
+) {
+    let tri = ([0.0f32, 0.0, 1.0], [1.0f32, 0.0, 0.0], [0.0f32, 1.0, 0.0]);
+    let good = Ray1 {
+        o: [0.2, 0.2, 0.0],
+        d: [0.0, 0.0, 1.0],
+        tmin: 0.0,
+        tmax: f32::INFINITY,
+    };
+    assert!(hit(&good, tri.0, tri.1, tri.2).is_some());
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        for i in 0..3 {
+            let mut r = good;
+            r.d[i] = bad;
+            assert!(hit(&r, tri.0, tri.1, tri.2).is_none(), "{r:?}");
+            let mut r = good;
+            r.o[i] = bad;
+            assert!(hit(&r, tri.0, tri.1, tri.2).is_none(), "{r:?}");
+            let mut e = tri.1;
+            e[i] = bad;
+            assert!(hit(&good, tri.0, e, tri.2).is_none());
+        }
+    }
+    let still = Ray1 {
+        d: [0.0; 3],
+        ..good
+    };
+    assert!(hit(&still, tri.0, tri.1, tri.2).is_none());
+}
