@@ -129,11 +129,6 @@ impl RenderSettings {
             threads: self.threads,
         }
     }
-
-    /// Film pixels.
-    pub fn pixels(&self) -> usize {
-        self.width as usize * self.height as usize
-    }
 }
 
 #[cfg(test)]
