@@ -18,6 +18,7 @@ fn main() -> luch::Result<()> {
         kind,
         emission: [0.0; 3],
         two_sided: false,
+        emits_both_sides: false,
     };
     let desc = SceneDesc {
         source: "scene_in_code".into(),
@@ -57,6 +58,7 @@ fn main() -> luch::Result<()> {
                     linear: [[5.0, 0.0, 0.0], [0.0, 0.0, 5.0], [0.0, -5.0, 0.0]],
                     translation: [0.0, 0.0, 0.0],
                 },
+                flip_normals: false,
             },
             ShapeDesc {
                 name: "ball".into(),
@@ -66,6 +68,7 @@ fn main() -> luch::Result<()> {
                     linear: [[0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 0.5]],
                     translation: [0.0, 0.5, 0.0],
                 },
+                flip_normals: false,
             },
         ],
         point_lights: vec![PointLight {

@@ -53,7 +53,7 @@ use crate::film::Film;
 use crate::integrator::path::Rendered;
 use crate::integrator::whitted::RayCounts;
 use crate::integrator::{self, RenderSettings};
-use crate::scene::format::toml::load_scene_file;
+use crate::scene::format::load_scene_file;
 use crate::scene::CompiledScene;
 use crate::wavefront::wave::StageStats;
 use crate::Result;

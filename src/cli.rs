@@ -247,11 +247,12 @@ struct RenderArgs {
         value_name = "METHOD",
         allow_hyphen_values = true,
         hide_possible_values = true,
-        help = "how secondary rays leave a surface: scale-aware (default: Waechter\n\
-                & Binder's step from o + t*d) or error-bound (past a bound on the hit\n\
-                point's error, from barycentrics on triangles, reprojected on\n\
-                spheres; other analytic shapes step scale-aware; no self-hits, costs\n\
-                3-11 %); see docs/robustness.md"
+        help = "how secondary rays leave a surface: error-bound (default: past a\n\
+                bound on the hit point's error, from barycentrics on triangles,\n\
+                reprojected on spheres; other analytic shapes step scale-aware; no\n\
+                self-hits) or scale-aware (Waechter & Binder's step from o + t*d:\n\
+                3-11 % cheaper, but self-shadows where the hit point's error exceeds\n\
+                the step); see docs/robustness.md"
     )]
     offset: Option<OffsetArg>,
 }

@@ -37,6 +37,7 @@ impl Material {
             },
             emission: self.emission,
             two_sided: false,
+            emits_both_sides: false,
         }
     }
 }
@@ -50,6 +51,8 @@ pub struct AnalyticShape {
     pub geometry: Geometry,
     pub to_world: Affine,
     pub material: u32,
+    /// The front side is the other one (Mitsuba's `flip_normals`).
+    pub flip_normals: bool,
 }
 
 /// What a light is, for sampling.
@@ -84,6 +87,8 @@ pub struct Light {
     pub kind: LightKind,
     pub radiance: [f32; 3],
     pub two_sided: bool,
+    /// A sphere light whose front (emitting) side is the inside.
+    pub inward: bool,
     pub area: f64,
     pub pick: f64,
 }
@@ -105,6 +110,14 @@ pub struct Features {
     pub mirror: bool,
     pub dielectric: bool,
     pub glossy: bool,
+    /// Mitsuba's BSDFs (issue 13): smooth and rough conductors, smooth and rough plastics,
+    /// rough and thin dielectrics.
+    pub conductor: bool,
+    pub rough_conductor: bool,
+    pub plastic: bool,
+    pub rough_plastic: bool,
+    pub rough_dielectric: bool,
+    pub thin_dielectric: bool,
     /// Any surface emits (emission is looked up on hits).
     pub emission: bool,
     /// Light sampling (next-event estimation) has something to sample.
@@ -119,7 +132,13 @@ pub struct Features {
 impl Features {
     /// Whether any non-delta BSDF exists (only those take light samples).
     pub fn light_sampled_bsdfs(&self) -> bool {
-        self.diffuse || self.phong || self.glossy
+        self.diffuse
+            || self.phong
+            || self.glossy
+            || self.rough_conductor
+            || self.plastic
+            || self.rough_plastic
+            || self.rough_dielectric
     }
 
     /// Whether next-event estimation runs.
@@ -232,6 +251,7 @@ impl CompiledScene {
                         source: s.name.to_string(),
                     },
                     to_world: Affine::IDENTITY,
+                    flip_normals: false,
                 })
                 .collect(),
             point_lights: Vec::new(),
@@ -310,6 +330,7 @@ impl CompiledScene {
                         geometry: g.clone(),
                         to_world: s.to_world,
                         material: s.material,
+                        flip_normals: s.flip_normals,
                     });
                 }
             }
@@ -413,7 +434,8 @@ impl CompiledScene {
                 self.lights.push(Light {
                     kind: LightKind::Triangle { prim: i as u32 },
                     radiance: m.emission,
-                    two_sided: m.two_sided,
+                    two_sided: m.emits_both_sides,
+                    inward: false,
                     area: self.area[i],
                     pick: std::f64::consts::PI * self.area[i] * mean(m.emission),
                 });
@@ -448,7 +470,7 @@ impl CompiledScene {
                             center: f3(DVec3::from(t.translation)),
                             axis_u: f3(u),
                             axis_v: f3(v),
-                            normal: f3(n / len),
+                            normal: f3(if a.flip_normals { -n / len } else { n / len }),
                         },
                         std::f64::consts::PI * len,
                     ))
@@ -460,7 +482,8 @@ impl CompiledScene {
                 self.lights.push(Light {
                     kind,
                     radiance: m.emission,
-                    two_sided: m.two_sided,
+                    two_sided: m.emits_both_sides,
+                    inward: a.flip_normals,
                     area,
                     pick: std::f64::consts::PI * area * mean(m.emission),
                 });
@@ -481,6 +504,7 @@ impl CompiledScene {
                 },
                 radiance: p.intensity,
                 two_sided: false,
+                inward: false,
                 area: 0.0,
                 pick: 4.0 * std::f64::consts::PI * mean(p.intensity),
             });
@@ -536,6 +560,12 @@ impl CompiledScene {
                 MaterialKind::Dielectric { .. } => f.dielectric = true,
                 MaterialKind::Glossy { .. } => f.glossy = true,
                 MaterialKind::Emissive => {}
+                MaterialKind::Conductor { .. } => f.conductor = true,
+                MaterialKind::RoughConductor { .. } => f.rough_conductor = true,
+                MaterialKind::Plastic { .. } => f.plastic = true,
+                MaterialKind::RoughPlastic { .. } => f.rough_plastic = true,
+                MaterialKind::RoughDielectric { .. } => f.rough_dielectric = true,
+                MaterialKind::ThinDielectric { .. } => f.thin_dielectric = true,
             }
             f.emission |= m.is_emissive();
         }

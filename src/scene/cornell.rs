@@ -107,6 +107,7 @@ pub fn desc() -> SceneDesc {
         kind: MaterialKind::Diffuse { reflectance },
         emission,
         two_sided: false,
+        emits_both_sides: false,
     };
     let materials = vec![
         diffuse("white", WHITE, [0.0; 3]),
@@ -126,6 +127,7 @@ pub fn desc() -> SceneDesc {
                 source: "builtin:cornell".to_string(),
             },
             to_world: Affine::IDENTITY,
+            flip_normals: false,
         })
         .collect();
     SceneDesc {

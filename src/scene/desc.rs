@@ -250,6 +250,69 @@ pub enum MaterialKind {
     },
     /// Black surface that only emits (its `emission`).
     Emissive,
+    /// Mitsuba's `conductor`: perfect specular reflection scaled by the exact conductor
+    /// Fresnel term of complex IOR η + ik (relative to the outside), times `specular`.
+    Conductor {
+        eta: [f32; 3],
+        k: [f32; 3],
+        specular: [f32; 3],
+    },
+    /// Mitsuba's `roughconductor`: microfacet reflection (GGX or Beckmann, anisotropic α_u
+    /// along the shading frame's first tangent) with the conductor Fresnel term.
+    RoughConductor {
+        eta: [f32; 3],
+        k: [f32; 3],
+        specular: [f32; 3],
+        alpha_u: f32,
+        alpha_v: f32,
+        beckmann: bool,
+    },
+    /// Mitsuba's `plastic`: a smooth dielectric coat (relative IOR `eta`) over a diffuse base
+    /// with internal scattering; `nonlinear` is Mitsuba's flag of the same name.
+    Plastic {
+        diffuse: [f32; 3],
+        specular: [f32; 3],
+        eta: f32,
+        nonlinear: bool,
+    },
+    /// Mitsuba's `roughplastic`: the same with a microfacet coat of roughness α.
+    RoughPlastic {
+        diffuse: [f32; 3],
+        specular: [f32; 3],
+        eta: f32,
+        nonlinear: bool,
+        alpha: f32,
+        beckmann: bool,
+    },
+    /// Mitsuba's `roughdielectric`: microfacet reflection and refraction, relative IOR `eta`
+    /// (inside over outside).
+    RoughDielectric {
+        eta: f32,
+        alpha_u: f32,
+        alpha_v: f32,
+        beckmann: bool,
+        specular_r: [f32; 3],
+        specular_t: [f32; 3],
+    },
+    /// Mitsuba's `thindielectric`: a thin slab (reflection, or straight pass-through).
+    ThinDielectric {
+        eta: f32,
+        specular_r: [f32; 3],
+        specular_t: [f32; 3],
+    },
+}
+
+impl MaterialKind {
+    /// Whether the BSDF transmits (light crosses the surface): such surfaces never flip their
+    /// normal towards the ray, the side decides the IOR.
+    pub fn transmits(&self) -> bool {
+        matches!(
+            self,
+            MaterialKind::Dielectric { .. }
+                | MaterialKind::RoughDielectric { .. }
+                | MaterialKind::ThinDielectric { .. }
+        )
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -261,6 +324,10 @@ pub struct MaterialDesc {
     /// Reflect from the back side too (the normal flips to face the ray). Default false: the
     /// back of a one-sided surface is black, as in Mitsuba.
     pub two_sided: bool,
+    /// Emit from the back side too. The TOML format ties it to `two_sided`; Mitsuba's area
+    /// emitters are one-sided whatever the BSDF (a `twosided` BSDF reflects on both sides but
+    /// emits on the front only).
+    pub emits_both_sides: bool,
 }
 
 impl MaterialDesc {
@@ -304,6 +371,9 @@ pub struct ShapeDesc {
     pub geometry: Geometry,
     /// Local → world (identity for `Triangles`, whose vertices are already in world space).
     pub to_world: Affine,
+    /// The front side is the other one (Mitsuba's `flip_normals`) for analytic shapes; a
+    /// loader flips triangles itself (winding and normals), so it is false for `Triangles`.
+    pub flip_normals: bool,
 }
 
 /// A point light of radiant intensity `intensity` (W/sr per channel): irradiance I·cos/d².
@@ -468,6 +538,28 @@ impl WhittedMaterial {
                 ..base
             },
             MaterialKind::Emissive => base,
+            // Mitsuba's materials read as their nearest Whitted terms: a conductor reflects
+            // its specular tint, a plastic is its diffuse base, a dielectric refracts.
+            MaterialKind::Conductor { specular, .. }
+            | MaterialKind::RoughConductor { specular, .. } => WhittedMaterial {
+                ks: specular,
+                ..base
+            },
+            MaterialKind::Plastic { diffuse, .. } | MaterialKind::RoughPlastic { diffuse, .. } => {
+                WhittedMaterial {
+                    color: diffuse,
+                    ka: [1.0; 3],
+                    kd: [std::f32::consts::FRAC_1_PI; 3],
+                    ..base
+                }
+            }
+            MaterialKind::RoughDielectric { eta, .. }
+            | MaterialKind::ThinDielectric { eta, .. } => WhittedMaterial {
+                kt: [1.0; 3],
+                ior: eta,
+                fresnel: true,
+                ..base
+            },
         }
     }
 }
@@ -517,6 +609,7 @@ mod tests {
                 source: "inline".into(),
             },
             to_world: Affine::IDENTITY,
+            flip_normals: false,
         };
         let sphere = ShapeDesc {
             name: "ball".into(),
@@ -526,6 +619,7 @@ mod tests {
                 linear: [[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]],
                 translation: [0.5, 0.25, -3.6],
             },
+            flip_normals: false,
         };
         let desc = SceneDesc {
             source: "test".into(),

@@ -26,6 +26,7 @@ pub fn mat(name: &str, kind: MaterialKind, emission: [f32; 3]) -> MaterialDesc {
         kind,
         emission,
         two_sided: false,
+        emits_both_sides: false,
     }
 }
 
@@ -35,6 +36,7 @@ pub fn shape(name: &str, material: u32, geometry: Geometry, to_world: Affine) ->
         material,
         geometry,
         to_world,
+        flip_normals: false,
     }
 }
 

@@ -548,6 +548,7 @@ fn read_whitted_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, WhittedMa
         },
         emission: color.map(|x| kl * x),
         two_sided: false,
+        emits_both_sides: false,
     };
     Ok((md, wm))
 }
@@ -623,6 +624,7 @@ fn read_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, Option<WhittedMat
             kind,
             emission,
             two_sided,
+            emits_both_sides: two_sided,
         },
         None,
     ))
@@ -866,6 +868,7 @@ fn read_shape(
         material,
         geometry,
         to_world,
+        flip_normals: false,
     })
 }
 
@@ -1104,7 +1107,7 @@ fn read_light(t: &Tbl) -> Result<PointLight> {
 /// same side of the surface. An empty normal list (`mark_smooth`) means "compute smooth
 /// normals": the normalised sum of the adjacent faces' unit normals, in world space. None if a
 /// result is not finite in f32.
-fn bake(
+pub(crate) fn bake(
     positions: Vec<[f32; 3]>,
     mut triangles: Vec<[u32; 3]>,
     normals: Option<Vec<[f32; 3]>>,

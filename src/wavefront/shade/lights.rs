@@ -32,6 +32,8 @@ pub struct Lights {
     pub inv_area: Vf,
     pub pick: Vf,
     pub two_sided: Vb,
+    /// Sphere lights whose front side is the inside (Mitsuba's `flip_normals`).
+    pub inward: Vb,
 }
 
 impl Lights {
@@ -47,6 +49,7 @@ impl Lights {
             inv_area: Vf::splat(l.inv_area),
             pick: Vf::splat(l.pick),
             two_sided: mask_f(Vu::splat(l.two_sided)),
+            inward: mask_f(Vu::splat(l.inward)),
         }
     }
 
@@ -62,6 +65,7 @@ impl Lights {
             inv_area: m.select(a.inv_area, b.inv_area),
             pick: m.select(a.pick, b.pick),
             two_sided: m.select(a.two_sided, b.two_sided),
+            inward: m.select(a.inward, b.inward),
         }
     }
 
@@ -88,10 +92,12 @@ pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
     let mut f = [[0.0f32; LANES]; 18];
     let mut kind = [0u32; LANES];
     let mut two = [0u32; LANES];
+    let mut inward = [0u32; LANES];
     for (i, &k) in idx.as_array().iter().enumerate() {
         let l = &t[k as usize];
         kind[i] = l.kind;
         two[i] = l.two_sided;
+        inward[i] = l.inward;
         for (j, v) in [l.p, l.u, l.v, l.n, l.le].iter().enumerate() {
             for c in 0..3 {
                 f[3 * j + c][i] = v[c];
@@ -113,6 +119,7 @@ pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
         inv_area: Vf::new(f[16]),
         pick: Vf::new(f[17]),
         two_sided: mask_f(Vu::new(two)),
+        inward: mask_f(Vu::new(inward)),
     }
 }
 
@@ -197,10 +204,12 @@ pub fn sample_lights(t: &ShadeTables, l: &Lights, p: &V3, u1: Vf, u2: Vf, m: Vb)
             // sphere emits outward (the point's outward normal must face p), a two-sided one
             // both ways; whether the sphere itself blocks the segment is the shadow ray's job.
             // (p on the sphere's surface is common: a shading point on the emitter itself.)
-            let faces = (-s.normal.dot(wi_s)).simd_gt(zero);
+            // The emitting side's normal: outward, or inward for a flipped sphere.
+            let front_n = V3::select(l.inward, -s.normal, s.normal);
+            let faces = (-front_n.dot(wi_s)).simd_gt(zero);
             let lit = l.two_sided | faces;
             q = V3::select(k, s.point, q);
-            nl = V3::select(k, s.normal, nl);
+            nl = V3::select(k, front_n, nl);
             dist2 = k.select(d2, dist2);
             wi = V3::select(k, wi_s, wi);
             // Inside or on the sphere (the shell), the kernel samples uniformly by area but

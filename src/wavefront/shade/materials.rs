@@ -3,7 +3,10 @@
 //! (`Features`) and only when some lane of the group has that kind, merging results by mask.
 //! All directions are in the local shading frame (normal = +z).
 
-use super::tables::{MaterialRow, MAT_DIELECTRIC, MAT_DIFFUSE, MAT_GLOSSY, MAT_MIRROR, MAT_PHONG};
+use super::tables::{
+    MaterialRow, MAT_CONDUCTOR, MAT_DIELECTRIC, MAT_DIFFUSE, MAT_GLOSSY, MAT_MIRROR, MAT_PHONG,
+    MAT_ROUGH_DIELECTRIC, MAT_THIN_DIELECTRIC,
+};
 use crate::scene::compiled::Features;
 use luch_kernels::bsdf::{
     dielectric_sample, ggx_eval, ggx_sample, lambert_eval, lambert_sample, mirror_sample,
@@ -12,14 +15,23 @@ use luch_kernels::bsdf::{
 use luch_kernels::lanes::V3;
 use luch_kernels::simd::{mask_f, mask_none, mask_u, Vb, Vf, Vu, LANES};
 
-/// LANES materials.
+/// LANES materials: `MaterialRow`'s fields as lanes (its table says which field holds what
+/// for each kind).
 #[derive(Clone, Copy, Debug)]
 pub struct Mats {
     pub kind: Vu,
     pub two_sided: Vb,
+    pub emits_back: Vb,
+    pub flags: Vu,
+    pub table: Vu,
     pub a: V3,
     pub b: V3,
+    pub c: V3,
     pub s: Vf,
+    pub t: Vf,
+    pub u: Vf,
+    pub w: Vf,
+    pub x: Vf,
     pub emission: V3,
 }
 
@@ -28,6 +40,12 @@ impl Mats {
     #[inline(always)]
     pub fn is(&self, kind: u32, m: Vb) -> Vb {
         m & mask_f(self.kind.simd_eq(Vu::splat(kind)))
+    }
+
+    /// Lanes whose `flags` have `flag`.
+    #[inline(always)]
+    pub fn has(&self, flag: u32) -> Vb {
+        mask_f((self.flags & Vu::splat(flag)).simd_ne(Vu::splat(0)))
     }
 
     /// Lanes with a delta BSDF (no light sampling, no MIS).
@@ -40,6 +58,29 @@ impl Mats {
         if f.dielectric {
             d |= self.is(MAT_DIELECTRIC, m);
         }
+        if f.conductor {
+            d |= self.is(MAT_CONDUCTOR, m);
+        }
+        if f.thin_dielectric {
+            d |= self.is(MAT_THIN_DIELECTRIC, m);
+        }
+        d
+    }
+
+    /// Lanes whose BSDF transmits (their normal never flips to the ray: the side is the
+    /// medium).
+    #[inline(always)]
+    pub fn transmits(&self, f: &Features, m: Vb) -> Vb {
+        let mut d = mask_none();
+        if f.dielectric {
+            d |= self.is(MAT_DIELECTRIC, m);
+        }
+        if f.rough_dielectric {
+            d |= self.is(MAT_ROUGH_DIELECTRIC, m);
+        }
+        if f.thin_dielectric {
+            d |= self.is(MAT_THIN_DIELECTRIC, m);
+        }
         d
     }
 }
@@ -50,25 +91,71 @@ impl Mats {
 /// forwarding (it was the hottest spot of shading in the Cornell profile).
 pub const SELECT_MATERIALS: usize = 8;
 
+/// Scalar fields of a row in the order the per-lane gather writes them.
+const ROW_FLOATS: usize = 17;
+
+fn row_floats(r: &MaterialRow) -> [f32; ROW_FLOATS] {
+    let mut f = [0.0; ROW_FLOATS];
+    f[0..3].copy_from_slice(&r.a);
+    f[3..6].copy_from_slice(&r.b);
+    f[6..9].copy_from_slice(&r.c);
+    f[9..12].copy_from_slice(&r.emission);
+    f[12..].copy_from_slice(&[r.s, r.t, r.u, r.w, r.x]);
+    f
+}
+
+fn row_words(r: &MaterialRow) -> [u32; 5] {
+    [
+        r.kind,
+        r.two_sided.wrapping_neg(),
+        r.emits_back.wrapping_neg(),
+        r.flags,
+        r.table,
+    ]
+}
+
 impl Mats {
-    fn splat(r: &MaterialRow) -> Self {
+    fn from_lanes(f: &[Vf; ROW_FLOATS], w: &[Vu; 5]) -> Self {
+        let v = |k: usize| V3::new(f[k], f[k + 1], f[k + 2]);
         Self {
-            kind: Vu::splat(r.kind),
-            two_sided: mask_f(Vu::splat(r.two_sided.wrapping_neg())),
-            a: V3::splat(r.a),
-            b: V3::splat(r.b),
-            s: Vf::splat(r.s),
-            emission: V3::splat(r.emission),
+            kind: w[0],
+            two_sided: mask_f(w[1]),
+            emits_back: mask_f(w[2]),
+            flags: w[3],
+            table: w[4],
+            a: v(0),
+            b: v(3),
+            c: v(6),
+            emission: v(9),
+            s: f[12],
+            t: f[13],
+            u: f[14],
+            w: f[15],
+            x: f[16],
         }
     }
 
+    fn splat(r: &MaterialRow) -> Self {
+        let (f, w) = (row_floats(r), row_words(r));
+        Self::from_lanes(&f.map(Vf::splat), &w.map(Vu::splat))
+    }
+
     fn select(m: Vb, x: &Self, y: &Self) -> Self {
+        let mu = mask_u(m);
         Self {
-            kind: mask_u(m).select(x.kind, y.kind),
+            kind: mu.select(x.kind, y.kind),
             two_sided: m.select(x.two_sided, y.two_sided),
+            emits_back: m.select(x.emits_back, y.emits_back),
+            flags: mu.select(x.flags, y.flags),
+            table: mu.select(x.table, y.table),
             a: V3::select(m, x.a, y.a),
             b: V3::select(m, x.b, y.b),
+            c: V3::select(m, x.c, y.c),
             s: m.select(x.s, y.s),
+            t: m.select(x.t, y.t),
+            u: m.select(x.u, y.u),
+            w: m.select(x.w, y.w),
+            x: m.select(x.x, y.x),
             emission: V3::select(m, x.emission, y.emission),
         }
     }
@@ -88,29 +175,18 @@ pub fn gather_materials(t: &[MaterialRow], idx: Vu, m: Vb) -> Mats {
         }
         return out;
     }
-    let mut f = [[0.0f32; LANES]; 10];
-    let mut kind = [0u32; LANES];
-    let mut two = [0u32; LANES];
+    let mut f = [[0.0f32; LANES]; ROW_FLOATS];
+    let mut w = [[0u32; LANES]; 5];
     for (i, &k) in idx.as_array().iter().enumerate() {
         let r = &t[k as usize];
-        kind[i] = r.kind;
-        two[i] = r.two_sided.wrapping_neg();
-        for c in 0..3 {
-            f[c][i] = r.a[c];
-            f[3 + c][i] = r.b[c];
-            f[6 + c][i] = r.emission[c];
+        for (j, x) in row_floats(r).into_iter().enumerate() {
+            f[j][i] = x;
         }
-        f[9][i] = r.s;
+        for (j, x) in row_words(r).into_iter().enumerate() {
+            w[j][i] = x;
+        }
     }
-    let v = |c: usize| V3::new(Vf::new(f[c]), Vf::new(f[c + 1]), Vf::new(f[c + 2]));
-    Mats {
-        kind: Vu::new(kind),
-        two_sided: mask_f(Vu::new(two)),
-        a: v(0),
-        b: v(3),
-        s: Vf::new(f[9]),
-        emission: v(6),
-    }
+    Mats::from_lanes(&f.map(Vf::new), &w.map(Vu::new))
 }
 
 /// f·cos θi and the solid-angle pdf of `wi` for the non-delta materials of lanes `m` (zero on

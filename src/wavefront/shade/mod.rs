@@ -46,8 +46,8 @@ use lights::{emitter_pdf, light_point_with_error, pick_lights, sample_lights};
 use materials::{gather_materials, Mats};
 pub use tables::ShadeTables;
 use tables::{
-    MAT_BLACK, MAT_DIELECTRIC, PRIM_ANALYTIC, PRIM_SMOOTH, PRIM_SPHERE, W_FLAGS, W_LIGHT,
-    W_MATERIAL, W_NORMAL, W_V0, W_V1, W_V2,
+    MAT_BLACK, PRIM_ANALYTIC, PRIM_FLIP, PRIM_SMOOTH, PRIM_SPHERE, W_FLAGS, W_LIGHT, W_MATERIAL,
+    W_NORMAL, W_V0, W_V1, W_V2,
 };
 
 /// Marks a row with nothing in it (dead path, or no shadow ray).
@@ -80,16 +80,18 @@ pub struct ShadeParams {
 /// offset": self-hits and cost of each).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SpawnOffset {
-    /// Wächter & Binder's step from p = o + t·d (`luch_kernels::offset::offset_ray_origin`). The default: the
-    /// error-bound offset measured +3 % (Cornell box) and +11 % (glass scene) user time over
-    /// it on this project's 8-lane AVX2 machine (docs/robustness.md), above the 5 % the
-    /// switch was allowed to cost.
-    #[default]
+    /// Wächter & Binder's step from p = o + t·d (`luch_kernels::offset::offset_ray_origin`).
+    /// Cheaper, but biased where the hit point's rounding error (which grows with the ray's
+    /// origin, not the surface's coordinates) exceeds the step: on the Mitsuba Cornell box
+    /// (wall at x = 0 seen from x ≈ 278) it shadowed the green wall's direct light by 29 %
+    /// (docs/robustness.md). Kept for comparisons (`--offset scale-aware`).
     ScaleAware,
     /// Past a conservative box around the hit point (`luch_kernels::offset`): triangles take
     /// the point from the barycentrics with its γ(7) bound, uniformly scaled spheres reproject
     /// it; other analytic shapes keep the scale-aware step. No self-hits with the renderer's
-    /// Möller–Trumbore test (tests/spawn_offset.rs, tests/stability/offset.rs).
+    /// Möller–Trumbore test (tests/spawn_offset.rs, tests/stability/offset.rs). The default
+    /// since issue 13: correctness first (it measured +3 % Cornell, +11 % glass user time).
+    #[default]
     ErrorBound,
 }
 
@@ -280,6 +282,10 @@ fn surfaces(
         }
         counts.analytic += abits.count_ones() as u64;
         ng = V3::new(Vf::new(nn[0]), Vf::new(nn[1]), Vf::new(nn[2]));
+        let flip = has(PRIM_FLIP);
+        if flip.to_bitmask() != 0 {
+            ng = V3::select(flip, -ng, ng);
+        }
         if offset == SpawnOffset::ErrorBound {
             // Spheres: p = o + t·d reprojected onto the sphere, with the reprojection's
             // bound. Other analytic shapes keep the scale-aware offset.
@@ -424,11 +430,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         }
         let cos_o = -d.dot(s.ng);
         let front = hit & cos_o.simd_gt(zero);
-        let dielectric = if f.dielectric {
-            mat.is(MAT_DIELECTRIC, hit)
-        } else {
-            mask_none()
-        };
+        let dielectric = mat.transmits(&f, hit);
         // Two-sided (non-dielectric) surfaces turn their normals to the ray.
         let flip = hit & !front & mat.two_sided & !dielectric;
         let ng = V3::select(flip, -s.ng, s.ng);
@@ -439,7 +441,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         // vertex (t = distance: ray directions are unit length).
         if f.emission {
             // Front side only, unless the material is two-sided.
-            let emissive = (front | (hit & mat.two_sided)) & vmax3(mat.emission).simd_gt(zero);
+            let emissive = (front | (hit & mat.emits_back)) & vmax3(mat.emission).simd_gt(zero);
             if emissive.to_bitmask() != 0 {
                 let w = if nee {
                     let pl = emitter_pdf(tables, s.light, &o, t, cos_o, emissive);

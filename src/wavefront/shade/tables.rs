@@ -8,6 +8,15 @@ use crate::scene::desc::Geometry;
 use crate::scene::desc::{Background, MaterialKind};
 use luch_kernels::simd::Row16;
 
+// TEMPORARY until the plastic kernels merge (same session).
+const ROUGH_T_RES: usize = 64;
+fn plastic_setup(_: [f32; 3], _: [f32; 3], _: f32) -> (f32, f32) {
+    (0.0, 0.0)
+}
+fn roughplastic_tables(_: f32, _: bool, _: f32, _: &mut [f32; ROUGH_T_RES]) -> f32 {
+    0.0
+}
+
 /// Material kinds as the lanes carry them.
 pub const MAT_DIFFUSE: u32 = 0;
 pub const MAT_PHONG: u32 = 1;
@@ -16,6 +25,18 @@ pub const MAT_DIELECTRIC: u32 = 3;
 pub const MAT_GLOSSY: u32 = 4;
 /// Black: emits (if it does) and ends the path.
 pub const MAT_BLACK: u32 = 5;
+/// Mitsuba's BSDFs (issue 13).
+pub const MAT_CONDUCTOR: u32 = 6;
+pub const MAT_ROUGH_CONDUCTOR: u32 = 7;
+pub const MAT_PLASTIC: u32 = 8;
+pub const MAT_ROUGH_PLASTIC: u32 = 9;
+pub const MAT_ROUGH_DIELECTRIC: u32 = 10;
+pub const MAT_THIN_DIELECTRIC: u32 = 11;
+
+/// `MaterialRow::flags`: Beckmann microfacets (else GGX).
+pub const MATF_BECKMANN: u32 = 1;
+/// `MaterialRow::flags`: Mitsuba's `nonlinear` plastic.
+pub const MATF_NONLINEAR: u32 = 2;
 
 /// Light kinds as the lanes carry them.
 pub const LIGHT_TRIANGLE: u32 = 0;
@@ -27,6 +48,9 @@ pub const LIGHT_POINT: u32 = 3;
 pub const PRIM_ANALYTIC: u32 = 1;
 /// Set for triangles with vertex normals.
 pub const PRIM_SMOOTH: u32 = 2;
+/// Set for analytic shapes whose front side is the other one (Mitsuba's `flip_normals`):
+/// the normal is negated.
+pub const PRIM_FLIP: u32 = 8;
 /// Set for analytic spheres of uniform scale (`PrimRow::v` holds centre and radius): their hit
 /// points can be reprojected with an error bound (`luch_kernels::offset`).
 pub const PRIM_SPHERE: u32 = 4;
@@ -82,17 +106,40 @@ impl PrimRow {
     }
 }
 
-/// One material, flattened (`two_sided`: 1 when the material reflects and emits from both
-/// sides): `a` is the diffuse reflectance (diffuse), k_d (phong), the
-/// reflectance (mirror) or F0 (glossy); `b` is k_s (phong); `s` the exponent (phong), α
-/// (glossy) or η_inside/η_outside (dielectric).
+/// One material, flattened (`two_sided`: 1 when the material reflects from both sides,
+/// `emits_back` when it emits from both). The colours and scalars per kind:
+///
+/// | kind | a | b | c | s | t | u | w | x |
+/// | --- | --- | --- | --- | --- | --- | --- | --- | --- |
+/// | diffuse | ρ | | | | | | | |
+/// | phong | k_d | k_s | | exponent | | | | |
+/// | mirror | reflectance | | | | | | | |
+/// | dielectric | | | | η | | | | |
+/// | glossy | F0 | | | α | | | | |
+/// | conductor | η | k | specular | | | | | |
+/// | rough conductor | η | k | specular | α_u | α_v | | | |
+/// | plastic | diffuse | specular | | η | | | fdr_int | spec. weight |
+/// | rough plastic | diffuse | specular | | η | α | | internal refl. | spec. weight |
+/// | rough dielectric | | specular_r | specular_t | η | α_u | α_v | | |
+/// | thin dielectric | | specular_r | specular_t | η | | | | |
+///
+/// η is inside over outside; `flags` holds MATF_*; `table` indexes
+/// `ShadeTables::rough_transmittance` (rough plastic).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct MaterialRow {
     pub kind: u32,
     pub two_sided: u32,
+    pub emits_back: u32,
+    pub flags: u32,
+    pub table: u32,
     pub a: [f32; 3],
     pub b: [f32; 3],
+    pub c: [f32; 3],
     pub s: f32,
+    pub t: f32,
+    pub u: f32,
+    pub w: f32,
+    pub x: f32,
     pub emission: [f32; 3],
 }
 
@@ -110,6 +157,8 @@ pub struct LightRow {
     pub radius: f32,
     /// Emits from both sides (all bits set) or the front only (0).
     pub two_sided: u32,
+    /// A sphere whose front (emitting) side is the inside (all bits set) or not (0).
+    pub inward: u32,
     pub inv_area: f32,
     /// Probability that light sampling picks this light.
     pub pick: f32,
@@ -119,6 +168,8 @@ pub struct ShadeTables {
     /// Per primitive (triangles, then analytic shapes): its `PrimRow`, packed.
     pub prims: Vec<Row16>,
     pub materials: Vec<MaterialRow>,
+    /// Rough plastics' external transmittance tables (`MaterialRow::table` indexes them).
+    pub rough_transmittance: Vec<[f32; ROUGH_T_RES]>,
     /// Per triangle: its three unit vertex normals (only when some triangle is smooth).
     pub vertex_normals: Vec<[[f32; 3]; 3]>,
     /// The analytic shapes (for their normals), primitive id = `analytic_base + k`.
@@ -187,10 +238,13 @@ impl ShadeTables {
                 v,
                 material: a.material,
                 light: w.prim_light[nt + k],
-                flags: PRIM_ANALYTIC | if sphere.is_some() { PRIM_SPHERE } else { 0 },
+                flags: PRIM_ANALYTIC
+                    | if sphere.is_some() { PRIM_SPHERE } else { 0 }
+                    | if a.flip_normals { PRIM_FLIP } else { 0 },
             }
             .pack()
         }));
+        let mut rough_transmittance: Vec<[f32; ROUGH_T_RES]> = Vec::new();
         let materials = w
             .materials
             .iter()
@@ -198,8 +252,11 @@ impl ShadeTables {
                 let mut r = MaterialRow {
                     emission: m.emission,
                     two_sided: m.two_sided as u32,
+                    emits_back: m.emits_both_sides as u32,
                     ..Default::default()
                 };
+                let beckmann = |b: bool| if b { MATF_BECKMANN } else { 0 };
+                let nonlinear = |b: bool| if b { MATF_NONLINEAR } else { 0 };
                 match m.kind {
                     MaterialKind::Diffuse { reflectance } => {
                         r.kind = MAT_DIFFUSE;
@@ -233,6 +290,71 @@ impl ShadeTables {
                         r.s = roughness;
                     }
                     MaterialKind::Emissive => r.kind = MAT_BLACK,
+                    MaterialKind::Conductor { eta, k, specular } => {
+                        r.kind = MAT_CONDUCTOR;
+                        (r.a, r.b, r.c) = (eta, k, specular);
+                    }
+                    MaterialKind::RoughConductor {
+                        eta,
+                        k,
+                        specular,
+                        alpha_u,
+                        alpha_v,
+                        beckmann: bk,
+                    } => {
+                        r.kind = MAT_ROUGH_CONDUCTOR;
+                        (r.a, r.b, r.c) = (eta, k, specular);
+                        (r.s, r.t) = (alpha_u, alpha_v);
+                        r.flags = beckmann(bk);
+                    }
+                    MaterialKind::Plastic {
+                        diffuse,
+                        specular,
+                        eta,
+                        nonlinear: nl,
+                    } => {
+                        r.kind = MAT_PLASTIC;
+                        (r.a, r.b, r.s) = (diffuse, specular, eta);
+                        (r.w, r.x) = plastic_setup(diffuse, specular, eta);
+                        r.flags = nonlinear(nl);
+                    }
+                    MaterialKind::RoughPlastic {
+                        diffuse,
+                        specular,
+                        eta,
+                        nonlinear: nl,
+                        alpha,
+                        beckmann: bk,
+                    } => {
+                        r.kind = MAT_ROUGH_PLASTIC;
+                        (r.a, r.b, r.s, r.t) = (diffuse, specular, eta, alpha);
+                        let mut table = [0.0; ROUGH_T_RES];
+                        r.w = roughplastic_tables(alpha, bk, eta, &mut table);
+                        r.x = plastic_setup(diffuse, specular, eta).1;
+                        r.table = rough_transmittance.len() as u32;
+                        rough_transmittance.push(table);
+                        r.flags = nonlinear(nl) | beckmann(bk);
+                    }
+                    MaterialKind::RoughDielectric {
+                        eta,
+                        alpha_u,
+                        alpha_v,
+                        beckmann: bk,
+                        specular_r,
+                        specular_t,
+                    } => {
+                        r.kind = MAT_ROUGH_DIELECTRIC;
+                        (r.b, r.c, r.s, r.t, r.u) = (specular_r, specular_t, eta, alpha_u, alpha_v);
+                        r.flags = beckmann(bk);
+                    }
+                    MaterialKind::ThinDielectric {
+                        eta,
+                        specular_r,
+                        specular_t,
+                    } => {
+                        r.kind = MAT_THIN_DIELECTRIC;
+                        (r.b, r.c, r.s) = (specular_r, specular_t, eta);
+                    }
                 }
                 r
             })
@@ -255,6 +377,7 @@ impl ShadeTables {
                 let mut r = LightRow {
                     le: l.radiance,
                     two_sided: (l.two_sided as u32).wrapping_neg(),
+                    inward: (l.inward as u32).wrapping_neg(),
                     pick: l.pick as f32,
                     inv_area: if l.area > 0.0 {
                         (1.0 / l.area) as f32
@@ -305,6 +428,7 @@ impl ShadeTables {
         Self {
             prims,
             materials,
+            rough_transmittance,
             vertex_normals,
             analytic,
             analytic_base: nt as u32,

@@ -1,0 +1,1254 @@
+//! Mitsuba plugins → luch's scene description and settings: sensors and films, the
+//! integrator, shapes with their BSDFs and area emitters, and the scene-wide emitters. Every
+//! plugin and parameter luch supports is listed in docs/mitsuba-import.md; anything else is an
+//! error naming the file, line, column, plugin and what is supported.
+//!
+//! Conventions follow Mitsuba 3 so that the same file gives the same expected image:
+//! - one-sided BSDFs (the back of a surface is black unless the BSDF is `twosided`) and
+//!   one-sided area emitters (they emit on the front only, whatever the BSDF);
+//! - a shape without a BSDF gets `diffuse` with reflectance 0.5;
+//! - `rectangle` is [−1, 1]² in z = 0 with normal +z, `disk` the unit disk there, `cube`
+//!   [−1, 1]³, `cylinder` the open tube of `radius` from `p0` to `p1`;
+//! - meshes without normals (or with `face_normals`) are flat unless they carry normals;
+//!   `face_normals = false` on a mesh without normals computes angle-weighted vertex normals
+//!   as Mitsuba does (Thürmer & Wüthrich 1998);
+//! - the camera looks along its local +z with +y up and +x to the image's left; `fov` is
+//!   along `fov_axis` (default x);
+//! - colours are linear RGB; spectra are reduced as Mitsuba's RGB mode reduces them
+//!   (`spectrum.rs`).
+
+use super::props::Props;
+use super::spectrum::ColorUse;
+use super::xml::{Document, Elem};
+use crate::scene::desc::{
+    Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, IntegratorKind,
+    MaterialDesc, MaterialKind, PixelSampler, PointLight, SceneDesc, SceneFile, ShapeDesc,
+    ThinLens, WhittedDesc,
+};
+use crate::scene::format::toml::bake;
+use crate::Result;
+use glam::DVec3;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Mitsuba's default outside IOR (air at standard conditions).
+const AIR: f64 = 1.000277;
+
+/// The named IORs Mitsuba accepts for `int_ior`/`ext_ior` (its documentation's table).
+const NAMED_IOR: &[(&str, f64)] = &[
+    ("vacuum", 1.0),
+    ("helium", 1.000036),
+    ("hydrogen", 1.000132),
+    ("air", 1.000277),
+    ("carbon dioxide", 1.00045),
+    ("water", 1.3330),
+    ("acetone", 1.36),
+    ("ethanol", 1.361),
+    ("carbon tetrachloride", 1.461),
+    ("glycerol", 1.4729),
+    ("benzene", 1.501),
+    ("silicone oil", 1.52045),
+    ("bromine", 1.661),
+    ("water ice", 1.31),
+    ("fused quartz", 1.458),
+    ("pyrex", 1.470),
+    ("acrylic glass", 1.49),
+    ("polypropylene", 1.49),
+    ("bk7", 1.5046),
+    ("sodium chloride", 1.544),
+    ("amber", 1.55),
+    ("pet", 1.5750),
+    ("diamond", 2.419),
+];
+
+/// Build the scene file (scene + its film and integrator settings) of a parsed document.
+pub fn build(doc: &Document, source: &str, base_dir: &Path) -> Result<SceneFile> {
+    let mut b = Builder {
+        ids: HashMap::new(),
+        materials: Vec::new(),
+        material_keys: HashMap::new(),
+        shapes: Vec::new(),
+        point_lights: Vec::new(),
+        background: None,
+        bsdf_cache: HashMap::new(),
+    };
+    index_ids(&doc.root, &mut b.ids)?;
+    let root = &doc.root;
+    root.only_attrs(&["version"])?;
+    let mut sensor = None;
+    let mut integrator = None;
+    for e in &root.children {
+        match e.tag.as_str() {
+            "sensor" => {
+                if let Some((_, first)) = &sensor {
+                    return Err(e.loc.fail(format!(
+                        "a second <sensor> (the first is at {first}); luch renders one sensor"
+                    )));
+                }
+                sensor = Some((read_sensor(e)?, e.loc.clone()));
+            }
+            "integrator" => {
+                if integrator.is_some() {
+                    return Err(e.loc.fail("a second <integrator>"));
+                }
+                integrator = Some(read_integrator(e)?);
+            }
+            "shape" => b.shape(e)?,
+            "emitter" => b.scene_emitter(e)?,
+            // Top-level BSDFs and textures are instantiated where they are referenced (and
+            // checked here so that a broken unused one is still reported, as Mitsuba does).
+            "bsdf" => {
+                b.bsdf(e)?;
+            }
+            "texture" => {
+                return Err(e.loc.fail(
+                    "textures are not supported yet (bitmap and checkerboard textures come \
+                     with issue 14)",
+                ))
+            }
+            "medium" | "phase" | "volume" => {
+                return Err(e.loc.fail(format!(
+                    "<{}>: participating media are not supported (luch renders surfaces only)",
+                    e.tag
+                )))
+            }
+            "ref" => return Err(e.loc.fail("<ref> at the top level refers to nothing")),
+            other => {
+                return Err(e.loc.fail(format!(
+                    "unknown tag <{other}> in <scene> (expected sensor, integrator, shape, \
+                     emitter, bsdf, texture, default, include)"
+                )))
+            }
+        }
+    }
+    let ((camera, film), _) = sensor.ok_or_else(|| {
+        root.loc
+            .fail("the scene has no <sensor> (luch needs a perspective or thinlens camera)")
+    })?;
+    let integrator = integrator.unwrap_or_else(|| IntegratorDesc {
+        // Mitsuba's default integrator is `path` with max_depth −1 (unlimited).
+        max_depth: None,
+        ..IntegratorDesc::default()
+    });
+    Ok(SceneFile {
+        scene: SceneDesc {
+            source: source.to_string(),
+            base_dir: base_dir.to_path_buf(),
+            camera,
+            background: b.background.unwrap_or(Background::Constant([0.0; 3])),
+            materials: b.materials,
+            shapes: b.shapes,
+            point_lights: b.point_lights,
+            whitted: WhittedDesc::default(),
+        },
+        film,
+        integrator,
+    })
+}
+
+/// Every element with an `id`, document-wide (ids are global in Mitsuba).
+fn index_ids<'a>(e: &'a Elem, ids: &mut HashMap<String, &'a Elem>) -> Result<()> {
+    for c in &e.children {
+        if c.tag != "ref" {
+            if let Some(id) = c.attr("id") {
+                if let Some(prev) = ids.insert(id.to_string(), c) {
+                    return Err(c
+                        .loc
+                        .fail(format!("id \"{id}\" is used twice (first at {})", prev.loc)));
+                }
+            }
+        }
+        index_ids(c, ids)?;
+    }
+    Ok(())
+}
+
+struct Builder<'a> {
+    ids: HashMap<String, &'a Elem>,
+    materials: Vec<MaterialDesc>,
+    /// Material index by its content (kind, sidedness, emission), so shapes sharing a BSDF
+    /// and an emission share one material.
+    material_keys: HashMap<String, u32>,
+    shapes: Vec<ShapeDesc>,
+    point_lights: Vec<PointLight>,
+    background: Option<Background>,
+    /// Built BSDFs by element position (a BSDF referenced many times is read once).
+    bsdf_cache: HashMap<(String, u32, u32), Bsdf>,
+}
+
+/// A BSDF as luch models it: the material kind and whether it is two-sided.
+#[derive(Clone, Debug, PartialEq)]
+struct Bsdf {
+    kind: MaterialKind,
+    two_sided: bool,
+    name: String,
+}
+
+impl<'a> Builder<'a> {
+    fn resolve(&self, r: &'a Elem) -> Result<&'a Elem> {
+        r.only_attrs(&["id", "name"])?;
+        let id = r.req("id")?;
+        self.ids.get(id).copied().ok_or_else(|| {
+            r.loc
+                .fail(format!("<ref id=\"{id}\">: no object has id \"{id}\""))
+        })
+    }
+
+    fn bsdf(&mut self, e: &'a Elem) -> Result<Bsdf> {
+        let key = (e.loc.file.to_string(), e.loc.line, e.loc.col);
+        if let Some(b) = self.bsdf_cache.get(&key) {
+            return Ok(b.clone());
+        }
+        let b = self.read_bsdf(e, 0)?;
+        self.bsdf_cache.insert(key, b.clone());
+        Ok(b)
+    }
+
+    fn read_bsdf(&mut self, e: &'a Elem, depth: usize) -> Result<Bsdf> {
+        if depth > 8 {
+            return Err(e.loc.fail("BSDFs nest deeper than 8 levels"));
+        }
+        let p = Props::new(e)?;
+        let name = e
+            .attr("id")
+            .map(str::to_string)
+            .unwrap_or_else(|| format!("{}@{}:{}", p.kind, e.loc.line, e.loc.col));
+        let kind = match p.kind {
+            "twosided" => {
+                let inner = p.objects();
+                let mut bs = Vec::new();
+                for o in inner {
+                    let o = if o.tag == "ref" { self.resolve(o)? } else { o };
+                    if o.tag != "bsdf" {
+                        return Err(o.loc.fail(format!(
+                            "<{}> inside a twosided BSDF (expected <bsdf>)",
+                            o.tag
+                        )));
+                    }
+                    bs.push(self.read_bsdf(o, depth + 1)?);
+                }
+                p.finish(&[])?;
+                let b = match bs.as_slice() {
+                    [b] => b.clone(),
+                    [f, back] if f.kind == back.kind => f.clone(),
+                    [_, _] => {
+                        return Err(e.loc.fail(
+                            "a twosided BSDF with different front and back BSDFs is not \
+                             supported (luch shades both sides with one BSDF)",
+                        ))
+                    }
+                    _ => {
+                        return Err(e
+                            .loc
+                            .fail("a twosided BSDF needs one nested <bsdf> (or two)"))
+                    }
+                };
+                if b.kind.transmits() {
+                    return Err(e.loc.fail(
+                        "twosided around a transmitting BSDF (dielectrics are two-sided \
+                         already; Mitsuba refuses it too)",
+                    ));
+                }
+                return Ok(Bsdf {
+                    two_sided: true,
+                    name,
+                    ..b
+                });
+            }
+            "diffuse" => {
+                let reflectance = p.color("reflectance", [0.5; 3], ColorUse::Reflectance)?;
+                p.finish(&["reflectance"])?;
+                MaterialKind::Diffuse {
+                    reflectance: f3(reflectance),
+                }
+            }
+            "conductor" | "roughconductor" => {
+                let (eta, k) = conductor_ior(&p)?;
+                let specular = p.color("specular_reflectance", [1.0; 3], ColorUse::Reflectance)?;
+                let mut names = vec!["material", "eta", "k", "ext_eta", "specular_reflectance"];
+                let kind = if p.kind == "conductor" {
+                    MaterialKind::Conductor {
+                        eta: f3(eta),
+                        k: f3(k),
+                        specular: f3(specular),
+                    }
+                } else {
+                    let (alpha_u, alpha_v, beckmann) = microfacet(&p, true)?;
+                    names.extend([
+                        "distribution",
+                        "alpha",
+                        "alpha_u",
+                        "alpha_v",
+                        "sample_visible",
+                    ]);
+                    MaterialKind::RoughConductor {
+                        eta: f3(eta),
+                        k: f3(k),
+                        specular: f3(specular),
+                        alpha_u,
+                        alpha_v,
+                        beckmann,
+                    }
+                };
+                p.finish(&names)?;
+                kind
+            }
+            "plastic" | "roughplastic" => {
+                let eta = ior_ratio(&p, 1.49)?;
+                let diffuse = p.color("diffuse_reflectance", [0.5; 3], ColorUse::Reflectance)?;
+                let specular = p.color("specular_reflectance", [1.0; 3], ColorUse::Reflectance)?;
+                let nonlinear = p.bool("nonlinear", false)?;
+                let mut names = vec![
+                    "int_ior",
+                    "ext_ior",
+                    "diffuse_reflectance",
+                    "specular_reflectance",
+                    "nonlinear",
+                ];
+                let kind = if p.kind == "plastic" {
+                    MaterialKind::Plastic {
+                        diffuse: f3(diffuse),
+                        specular: f3(specular),
+                        eta,
+                        nonlinear,
+                    }
+                } else {
+                    let (alpha, _, beckmann) = microfacet(&p, false)?;
+                    names.extend(["distribution", "alpha", "sample_visible"]);
+                    MaterialKind::RoughPlastic {
+                        diffuse: f3(diffuse),
+                        specular: f3(specular),
+                        eta,
+                        nonlinear,
+                        alpha,
+                        beckmann,
+                    }
+                };
+                p.finish(&names)?;
+                kind
+            }
+            "dielectric" | "roughdielectric" | "thindielectric" => {
+                let eta = ior_ratio(&p, 1.5046)?;
+                let specular_r =
+                    p.color("specular_reflectance", [1.0; 3], ColorUse::Reflectance)?;
+                let specular_t =
+                    p.color("specular_transmittance", [1.0; 3], ColorUse::Reflectance)?;
+                let mut names = vec![
+                    "int_ior",
+                    "ext_ior",
+                    "specular_reflectance",
+                    "specular_transmittance",
+                ];
+                let kind = match p.kind {
+                    "dielectric" => {
+                        if specular_r != [1.0; 3] || specular_t != [1.0; 3] {
+                            // The smooth dielectric kernel has no tint; the rough one at its
+                            // smallest α would not be the same BSDF.
+                            return Err(e.loc.fail(
+                                "dielectric with specular_reflectance or specular_transmittance \
+                                 other than 1 is not supported yet",
+                            ));
+                        }
+                        MaterialKind::Dielectric {
+                            ior: eta,
+                            ext_ior: 1.0,
+                        }
+                    }
+                    "thindielectric" => MaterialKind::ThinDielectric {
+                        eta,
+                        specular_r: f3(specular_r),
+                        specular_t: f3(specular_t),
+                    },
+                    _ => {
+                        let (alpha_u, alpha_v, beckmann) = microfacet(&p, true)?;
+                        names.extend([
+                            "distribution",
+                            "alpha",
+                            "alpha_u",
+                            "alpha_v",
+                            "sample_visible",
+                        ]);
+                        MaterialKind::RoughDielectric {
+                            eta,
+                            alpha_u,
+                            alpha_v,
+                            beckmann,
+                            specular_r: f3(specular_r),
+                            specular_t: f3(specular_t),
+                        }
+                    }
+                };
+                p.finish(&names)?;
+                kind
+            }
+            other => {
+                return Err(e.loc.fail(format!(
+                    "BSDF \"{other}\" is not supported (supported: diffuse, conductor, \
+                     roughconductor, plastic, roughplastic, dielectric, roughdielectric, \
+                     thindielectric, twosided)"
+                )))
+            }
+        };
+        Ok(Bsdf {
+            kind,
+            two_sided: false,
+            name,
+        })
+    }
+
+    /// The material index for a BSDF with an emission (shared by content).
+    fn material(&mut self, b: &Bsdf, emission: [f32; 3]) -> u32 {
+        let key = format!("{:?}|{}|{:?}", b.kind, b.two_sided, emission);
+        if let Some(&k) = self.material_keys.get(&key) {
+            return k;
+        }
+        let k = self.materials.len() as u32;
+        let name = if emission.iter().any(|&x| x > 0.0) {
+            format!("{}+emitter", b.name)
+        } else {
+            b.name.clone()
+        };
+        self.materials.push(MaterialDesc {
+            name,
+            kind: b.kind,
+            emission,
+            two_sided: b.two_sided,
+            emits_both_sides: false,
+        });
+        self.material_keys.insert(key, k);
+        k
+    }
+
+    fn shape(&mut self, e: &'a Elem) -> Result<()> {
+        let p = Props::new(e)?;
+        let to_world = p.transform("to_world")?;
+        let flip = p.bool("flip_normals", false)?;
+        let mut bsdf = None;
+        let mut emission = None;
+        for o in p.objects() {
+            let (o, via_ref) = if o.tag == "ref" {
+                (self.resolve(o)?, true)
+            } else {
+                (o, false)
+            };
+            match o.tag.as_str() {
+                "bsdf" => {
+                    if bsdf.is_some() {
+                        return Err(o.loc.fail("a shape with two BSDFs"));
+                    }
+                    bsdf = Some(self.bsdf(o)?);
+                }
+                "emitter" => {
+                    if emission.is_some() {
+                        return Err(o.loc.fail("a shape with two emitters"));
+                    }
+                    emission = Some(area_emitter(o)?);
+                }
+                "medium" => {
+                    return Err(o.loc.fail(
+                        "media (interior/exterior) are not supported (luch renders surfaces \
+                         only)",
+                    ))
+                }
+                t => {
+                    return Err(o.loc.fail(format!(
+                        "<{t}>{} inside a shape (expected <bsdf>, <emitter> or a <ref> to a BSDF)",
+                        if via_ref { " (by reference)" } else { "" }
+                    )))
+                }
+            }
+        }
+        let bsdf = match bsdf {
+            Some(b) => b,
+            None => Bsdf {
+                kind: MaterialKind::Diffuse {
+                    reflectance: [0.5; 3],
+                },
+                two_sided: false,
+                name: "default-diffuse".into(),
+            },
+        };
+        let emission = emission.unwrap_or([0.0; 3]);
+        let material = self.material(&bsdf, emission);
+        let name = e
+            .attr("id")
+            .map(str::to_string)
+            .unwrap_or_else(|| format!("{}@{}:{}", p.kind, e.loc.line, e.loc.col));
+        let common = ["to_world", "flip_normals"];
+        let (geometry, local): (Geometry, Affine) = match p.kind {
+            "obj" | "ply" | "serialized" => {
+                let file = p.string("filename", "")?;
+                if file.is_empty() {
+                    return Err(e
+                        .loc
+                        .fail(format!("<shape type=\"{}\"> needs a 'filename'", p.kind)));
+                }
+                let face_normals = p.bool("face_normals", false)?;
+                let _ = p.bool("flip_tex_coords", true)?;
+                let mut names = vec!["filename", "face_normals", "flip_tex_coords"];
+                let path = e.dir.join(&file);
+                let mesh = if p.kind == "serialized" {
+                    names.push("shape_index");
+                    let idx = p.int("shape_index", 0)?;
+                    if idx < 0 || idx > u32::MAX as i64 {
+                        return Err(e.loc.fail(format!("shape_index {idx} is out of range")));
+                    }
+                    return Err(e.loc.fail(
+                        "serialized meshes are not supported yet (the reader is being added)",
+                    ));
+                } else {
+                    crate::scene::load_mesh(&path.to_string_lossy())
+                        .map_err(|err| e.loc.fail(format!("<shape type=\"{}\">: {err}", p.kind)))?
+                };
+                p.finish(&[&common[..], &names[..]].concat())?;
+                let geometry = mesh_geometry(mesh, face_normals, flip, &to_world)
+                    .ok_or_else(|| e.loc.fail("the mesh is not finite after to_world"))?;
+                self.shapes.push(ShapeDesc {
+                    name,
+                    material,
+                    geometry,
+                    to_world: Affine::IDENTITY,
+                    flip_normals: false,
+                });
+                return Ok(());
+            }
+            "rectangle" => {
+                p.finish(&common)?;
+                let positions = vec![
+                    [-1.0, -1.0, 0.0],
+                    [1.0, -1.0, 0.0],
+                    [1.0, 1.0, 0.0],
+                    [-1.0, 1.0, 0.0],
+                ];
+                let triangles = vec![[0, 1, 2], [2, 3, 0]];
+                (
+                    Geometry::Triangles {
+                        positions,
+                        triangles,
+                        normals: None,
+                        source: name.clone(),
+                    },
+                    Affine::IDENTITY,
+                )
+            }
+            "cube" => {
+                p.finish(&common)?;
+                let (positions, triangles) = cube();
+                (
+                    Geometry::Triangles {
+                        positions,
+                        triangles,
+                        normals: None,
+                        source: name.clone(),
+                    },
+                    Affine::IDENTITY,
+                )
+            }
+            "disk" => {
+                p.finish(&common)?;
+                (Geometry::Disk, Affine::IDENTITY)
+            }
+            "sphere" => {
+                let c = p.vec3("center", [0.0; 3])?;
+                let r = p.float("radius", 1.0)?;
+                p.finish(&[&common[..], &["center", "radius"][..]].concat())?;
+                if r.is_nan() || r <= 0.0 {
+                    return Err(e.loc.fail(format!("sphere radius {r} must be positive")));
+                }
+                (
+                    Geometry::Sphere,
+                    Affine {
+                        linear: [[r, 0.0, 0.0], [0.0, r, 0.0], [0.0, 0.0, r]],
+                        translation: c,
+                    },
+                )
+            }
+            "cylinder" => {
+                let p0 = DVec3::from(p.vec3("p0", [0.0; 3])?);
+                let p1 = DVec3::from(p.vec3("p1", [0.0, 0.0, 1.0])?);
+                let r = p.float("radius", 1.0)?;
+                p.finish(&[&common[..], &["p0", "p1", "radius"][..]].concat())?;
+                let axis = p1 - p0;
+                if r.is_nan() || r <= 0.0 || axis.length() == 0.0 {
+                    return Err(e
+                        .loc
+                        .fail("cylinder needs a positive radius and distinct end points p0, p1"));
+                }
+                // Local z along p0 → p1, x and y of length r.
+                let f = crate::scene::format::toml::frame(axis.normalize().to_array());
+                let col = |j: usize| DVec3::new(f[0][j], f[1][j], f[2][j]);
+                let (x, y) = (col(0) * r, col(1) * r);
+                (
+                    Geometry::Cone {
+                        r0: 1.0,
+                        r1: 1.0,
+                        cap_bottom: false,
+                        cap_top: false,
+                    },
+                    Affine {
+                        linear: [0, 1, 2].map(|i| [x[i], y[i], axis[i]]),
+                        translation: p0.to_array(),
+                    },
+                )
+            }
+            other => {
+                return Err(e.loc.fail(format!(
+                    "shape \"{other}\" is not supported (supported: obj, ply, serialized, \
+                     rectangle, cube, disk, sphere, cylinder)"
+                )))
+            }
+        };
+        let m = to_world.then_after(&local);
+        if m.inverse_linear().is_none() {
+            return Err(e
+                .loc
+                .fail("to_world is singular (a collapsed axis) or not finite"));
+        }
+        let shape = match geometry {
+            Geometry::Triangles {
+                positions,
+                triangles,
+                source,
+                ..
+            } => {
+                let mesh = crate::scene::Mesh::new(source, positions, None, triangles);
+                ShapeDesc {
+                    name,
+                    material,
+                    geometry: mesh_geometry(mesh, true, flip, &m)
+                        .ok_or_else(|| e.loc.fail("the shape is not finite after to_world"))?,
+                    to_world: Affine::IDENTITY,
+                    flip_normals: false,
+                }
+            }
+            g => ShapeDesc {
+                name,
+                material,
+                geometry: g,
+                to_world: m,
+                flip_normals: flip,
+            },
+        };
+        self.shapes.push(shape);
+        Ok(())
+    }
+
+    fn scene_emitter(&mut self, e: &'a Elem) -> Result<()> {
+        let p = Props::new(e)?;
+        match p.kind {
+            "point" => {
+                let to_world = p.transform("to_world")?;
+                let pos = p.vec3("position", [0.0; 3])?;
+                let intensity = p.color("intensity", [1.0; 3], ColorUse::Emission)?;
+                p.finish(&["position", "intensity", "to_world"])?;
+                self.point_lights.push(PointLight {
+                    position: to_world.point(pos),
+                    intensity: f3(intensity),
+                });
+            }
+            "constant" => {
+                let radiance = p.color("radiance", [1.0; 3], ColorUse::Emission)?;
+                p.finish(&["radiance"])?;
+                if self.background.is_some() {
+                    return Err(e.loc.fail("a second environment emitter"));
+                }
+                self.background = Some(Background::Constant(f3(radiance)));
+            }
+            "area" => {
+                return Err(e.loc.fail(
+                    "an area emitter must be inside the <shape> that emits (it has no shape here)",
+                ))
+            }
+            other => {
+                return Err(e.loc.fail(format!(
+                    "emitter \"{other}\" is not supported (supported: area inside a shape, \
+                     point, constant)"
+                )))
+            }
+        }
+        Ok(())
+    }
+}
+
+/// An `area` emitter's radiance.
+fn area_emitter(e: &Elem) -> Result<[f32; 3]> {
+    let p = Props::new(e)?;
+    if p.kind != "area" {
+        return Err(e.loc.fail(format!(
+            "emitter \"{}\" inside a shape (only \"area\" emitters attach to shapes)",
+            p.kind
+        )));
+    }
+    let l = p.color("radiance", [1.0; 3], ColorUse::Emission)?;
+    p.finish(&["radiance"])?;
+    Ok(f3(l))
+}
+
+/// The microfacet parameters: (α_u, α_v, beckmann). `anisotropic` allows alpha_u/alpha_v.
+fn microfacet(p: &Props, anisotropic: bool) -> Result<(f32, f32, bool)> {
+    let dist = p.choice("distribution", "beckmann", &["beckmann", "ggx"])?;
+    let _ = p.bool("sample_visible", true)?;
+    let (au, av) = if anisotropic && (p.has("alpha_u") || p.has("alpha_v")) {
+        if p.has("alpha") {
+            let e = p.get("alpha").unwrap();
+            return Err(e
+                .loc
+                .fail("give either 'alpha' or 'alpha_u' and 'alpha_v', not both"));
+        }
+        (p.float("alpha_u", 0.1)?, p.float("alpha_v", 0.1)?)
+    } else {
+        let a = p.float("alpha", 0.1)?;
+        (a, a)
+    };
+    for (n, a) in [("alpha", au), ("alpha", av)] {
+        if a.is_nan() || a < 0.0 {
+            return Err(p
+                .elem
+                .loc
+                .fail(format!("{n} {a} must be a non-negative number")));
+        }
+    }
+    Ok((au as f32, av as f32, dist == "beckmann"))
+}
+
+/// int_ior / ext_ior, each a number or one of Mitsuba's named materials.
+fn ior_ratio(p: &Props, int_default: f64) -> Result<f32> {
+    let ior = |name: &str, default: f64| -> Result<f64> {
+        let Some(e) = p.get(name) else {
+            return Ok(default);
+        };
+        let v = match e.tag.as_str() {
+            "float" | "integer" => super::props::number(e, e.req("value")?)?,
+            "string" => {
+                let s = e.req("value")?;
+                NAMED_IOR
+                    .iter()
+                    .find(|(n, _)| *n == s)
+                    .map(|(_, v)| *v)
+                    .ok_or_else(|| {
+                        e.loc.fail(format!(
+                            "unknown IOR name {s:?} (known: {})",
+                            NAMED_IOR
+                                .iter()
+                                .map(|(n, _)| *n)
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ))
+                    })?
+            }
+            t => {
+                return Err(e
+                    .loc
+                    .fail(format!("'{name}' must be a float or a name, found <{t}>")))
+            }
+        };
+        if v.is_nan() || v <= 0.0 {
+            return Err(e.loc.fail(format!("{name} {v} must be positive")));
+        }
+        Ok(v)
+    };
+    let (i, x) = (ior("int_ior", int_default)?, ior("ext_ior", AIR)?);
+    Ok((i / x) as f32)
+}
+
+/// A conductor's η and k: given (`eta`, `k`), or by `material` name; relative to `ext_eta`.
+fn conductor_ior(p: &Props) -> Result<([f64; 3], [f64; 3])> {
+    let (eta, k) = if p.has("eta") || p.has("k") {
+        if p.has("material") {
+            let e = p.get("material").unwrap();
+            return Err(e
+                .loc
+                .fail("give either 'material' or 'eta' and 'k', not both"));
+        }
+        (
+            p.color("eta", [0.0; 3], ColorUse::Unbounded)?,
+            p.color("k", [1.0; 3], ColorUse::Unbounded)?,
+        )
+    } else {
+        let name = p.string("material", "none")?;
+        super::spectrum::named_conductor(&name).ok_or_else(|| {
+            let at = p
+                .get("material")
+                .map(|e| e.loc.clone())
+                .unwrap_or(p.elem.loc.clone());
+            at.fail(format!(
+                "unknown conductor material {name:?} (known: {})",
+                super::spectrum::NAMED_CONDUCTORS
+                    .iter()
+                    .map(|c| c.0)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })?
+    };
+    // Mitsuba 0.5's exterior IOR of a conductor: the relative η and k are divided by it.
+    let ext = p.float("ext_eta", 1.0)?;
+    if ext.is_nan() || ext <= 0.0 {
+        return Err(p.elem.loc.fail(format!("ext_eta {ext} must be positive")));
+    }
+    Ok((eta.map(|x| x / ext), k.map(|x| x / ext)))
+}
+
+/// Triangles in world space from a mesh: `to_world` baked in; flat (`face_normals`, or no
+/// normals in the file and Mitsuba's default of computed vertex normals below) or smooth.
+fn mesh_geometry(
+    mesh: crate::scene::Mesh,
+    face_normals: bool,
+    flip: bool,
+    to_world: &Affine,
+) -> Option<Geometry> {
+    let given = if face_normals { None } else { mesh.normals };
+    let compute = !face_normals && given.is_none();
+    let mut triangles = mesh.triangles;
+    if flip {
+        for t in &mut triangles {
+            t.swap(1, 2);
+        }
+    }
+    let given = given.map(|ns| {
+        if flip {
+            ns.iter().map(|n| n.map(|x| -x)).collect()
+        } else {
+            ns
+        }
+    });
+    let g = bake(mesh.positions, triangles, given, mesh.name, to_world)?;
+    Some(match g {
+        Geometry::Triangles {
+            positions,
+            triangles,
+            normals,
+            source,
+        } => {
+            let normals = if compute {
+                Some(angle_weighted_normals(&positions, &triangles))
+            } else {
+                normals
+            };
+            Geometry::Triangles {
+                positions,
+                triangles,
+                normals,
+                source,
+            }
+        }
+        g => g,
+    })
+}
+
+/// Vertex normals as Mitsuba computes them when a mesh has none: the sum of the adjacent
+/// faces' unit normals weighted by the face's angle at the vertex (Thürmer & Wüthrich,
+/// "Computing Vertex Normals from Polygonal Facets", JGT 3(1), 1998). A vertex whose sum
+/// vanishes gets its first face's normal (+z if on no face).
+fn angle_weighted_normals(p: &[[f32; 3]], tris: &[[u32; 3]]) -> Vec<[f32; 3]> {
+    let d = |i: u32| DVec3::from(p[i as usize].map(f64::from));
+    let mut sum = vec![DVec3::ZERO; p.len()];
+    let mut first: Vec<Option<DVec3>> = vec![None; p.len()];
+    for t in tris {
+        let v = t.map(d);
+        let n = (v[1] - v[0]).cross(v[2] - v[0]);
+        let len = n.length();
+        if len.is_nan() || len <= 0.0 {
+            continue;
+        }
+        let n = n / len;
+        for k in 0..3 {
+            let e1 = (v[(k + 1) % 3] - v[k]).normalize();
+            let e2 = (v[(k + 2) % 3] - v[k]).normalize();
+            let angle = e1.dot(e2).clamp(-1.0, 1.0).acos();
+            let i = t[k] as usize;
+            sum[i] += n * angle;
+            first[i].get_or_insert(n);
+        }
+    }
+    sum.iter()
+        .zip(&first)
+        .map(|(s, f)| {
+            let l = s.length();
+            let n = if l > 1e-12 {
+                *s / l
+            } else {
+                f.unwrap_or(DVec3::Z)
+            };
+            [n.x as f32, n.y as f32, n.z as f32]
+        })
+        .collect()
+}
+
+/// [−1, 1]³ as 12 outward-facing triangles.
+fn cube() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    // For each axis and sign: the face's corners counter-clockwise seen from outside.
+    for axis in 0..3 {
+        for s in [-1.0f32, 1.0] {
+            let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+            let base = positions.len() as u32;
+            for (u, v) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                let mut q = [0.0f32; 3];
+                q[axis] = s;
+                q[a] = u;
+                q[b] = v * s; // reversing one axis on the negative face keeps it outward
+                positions.push(q);
+            }
+            triangles.push([base, base + 1, base + 2]);
+            triangles.push([base + 2, base + 3, base]);
+        }
+    }
+    (positions, triangles)
+}
+
+type Sensor = (CameraDesc, FilmDesc);
+
+fn read_sensor(e: &Elem) -> Result<Sensor> {
+    let p = Props::new(e)?;
+    if !matches!(p.kind, "perspective" | "thinlens") {
+        return Err(e.loc.fail(format!(
+            "sensor \"{}\" is not supported (supported: perspective, thinlens)",
+            p.kind
+        )));
+    }
+    let mut film = FilmDesc {
+        width: 768,
+        height: 576,
+        spp: 4,
+        ..FilmDesc::default()
+    };
+    let mut have_film = false;
+    for o in p.objects() {
+        match o.tag.as_str() {
+            "film" => {
+                read_film(o, &mut film)?;
+                have_film = true;
+            }
+            "sampler" => read_sampler(o, &mut film)?,
+            t => {
+                return Err(o.loc.fail(format!(
+                    "<{t}> inside a sensor (expected <film> or <sampler>)"
+                )))
+            }
+        }
+    }
+    let _ = have_film;
+    let to_world = p.transform("to_world")?;
+    let fov = p.float("fov", f64::NAN)?;
+    let fov = if fov.is_nan() {
+        if p.has("focal_length") {
+            let f = p.string("focal_length", "50mm")?;
+            focal_length_to_fov(e, &f)?
+        } else {
+            // Mitsuba's default: focal_length 50mm on a 36 mm film, along x.
+            focal_length_to_fov(e, "50mm")?
+        }
+    } else {
+        fov
+    };
+    if !(fov > 0.0 && fov < 180.0) {
+        return Err(e.loc.fail(format!("fov {fov} must be in (0, 180) degrees")));
+    }
+    let axis = p.choice(
+        "fov_axis",
+        "x",
+        &["x", "y", "diagonal", "smaller", "larger"],
+    )?;
+    let _near = p.float("near_clip", 1e-2)?;
+    let _far = p.float("far_clip", 1e4)?;
+    let focus = p.float("focus_distance", 0.0)?;
+    let (w, h) = (film.width as f64, film.height as f64);
+    let t = (fov.to_radians() / 2.0).tan();
+    let t_y = match axis.as_str() {
+        "y" => t,
+        "x" => t * h / w,
+        "diagonal" => t * h / (w * w + h * h).sqrt(),
+        "smaller" if w < h => t * h / w,
+        "smaller" => t,
+        "larger" if w > h => t * h / w,
+        _ => t,
+    };
+    let fov_y_deg = 2.0 * t_y.atan().to_degrees();
+    let lens = if p.kind == "thinlens" {
+        let r = p.float("aperture_radius", 0.0)?;
+        if r.is_nan() || r < 0.0 || focus.is_nan() || focus <= 0.0 {
+            return Err(e
+                .loc
+                .fail("thinlens needs aperture_radius >= 0 and focus_distance > 0"));
+        }
+        Some(ThinLens {
+            aperture_radius: r as f32,
+            focus_distance: focus as f32,
+        })
+    } else {
+        None
+    };
+    let mut names = vec![
+        "to_world",
+        "fov",
+        "focal_length",
+        "fov_axis",
+        "near_clip",
+        "far_clip",
+        "focus_distance",
+    ];
+    if p.kind == "thinlens" {
+        names.push("aperture_radius");
+    }
+    p.finish(&names)?;
+    // Mitsuba's camera frame: local +z forward, +y up, +x = the image's left.
+    let o = DVec3::from(to_world.point([0.0; 3]));
+    let fwd = DVec3::from(to_world.vector([0.0, 0.0, 1.0]));
+    let up = DVec3::from(to_world.vector([0.0, 1.0, 0.0]));
+    let left = DVec3::from(to_world.vector([1.0, 0.0, 0.0]));
+    if fwd.length() == 0.0 || up.length() == 0.0 || !fwd.is_finite() {
+        return Err(e.loc.fail("the sensor's to_world is singular"));
+    }
+    // luch's camera derives the image's left as up × forward: a to_world whose x axis points
+    // the other way would mirror the image.
+    if up.cross(fwd).dot(left) <= 0.0 {
+        return Err(e.loc.fail(
+            "the sensor's to_world mirrors the image (its x axis is not up × forward); \
+             mirrored cameras are not supported",
+        ));
+    }
+    let camera = CameraDesc {
+        eye: o.to_array(),
+        look_at: (o + fwd.normalize()).to_array(),
+        up: up.normalize().to_array(),
+        fov_y_deg,
+        lens,
+    };
+    Ok((camera, film))
+}
+
+/// Mitsuba's `focal_length` ("50mm") → horizontal fov for a 36 mm wide film.
+fn focal_length_to_fov(e: &Elem, f: &str) -> Result<f64> {
+    let v = f.trim().trim_end_matches("mm");
+    let mm: f64 = v
+        .trim()
+        .parse()
+        .ok()
+        .filter(|x: &f64| *x > 0.0 && x.is_finite())
+        .ok_or_else(|| {
+            e.loc
+                .fail(format!("focal_length {f:?} is not a length such as 50mm"))
+        })?;
+    Ok(2.0 * (18.0 / mm).atan().to_degrees())
+}
+
+fn read_film(e: &Elem, film: &mut FilmDesc) -> Result<()> {
+    let p = Props::new(e)?;
+    if !matches!(p.kind, "hdrfilm" | "ldrfilm") {
+        return Err(e.loc.fail(format!(
+            "film \"{}\" is not supported (supported: hdrfilm, ldrfilm)",
+            p.kind
+        )));
+    }
+    let w = p.int("width", 768)?;
+    let h = p.int("height", 576)?;
+    if !(1..=1 << 16).contains(&w) || !(1..=1 << 16).contains(&h) {
+        return Err(e
+            .loc
+            .fail(format!("film size {w}×{h}: each side must be 1 to 65536")));
+    }
+    let cx = p.int("crop_offset_x", 0)?;
+    let cy = p.int("crop_offset_y", 0)?;
+    let cw = p.int("crop_width", w)?;
+    let ch = p.int("crop_height", h)?;
+    if (cx, cy, cw, ch) != (0, 0, w, h) {
+        return Err(e.loc.fail(
+            "a crop window is not supported yet (crop_offset_x/y, crop_width/height must \
+             cover the film)",
+        ));
+    }
+    for (n, d) in [
+        ("file_format", "openexr"),
+        ("pixel_format", "rgb"),
+        ("component_format", "float16"),
+        ("tonemap_method", "gamma"),
+    ] {
+        let _ = p.string(n, d)?;
+    }
+    for n in [
+        "banner",
+        "high_quality_edges",
+        "attach_log",
+        "sample_border",
+    ] {
+        let _ = p.bool(n, false)?;
+    }
+    let _ = p.float("gamma", -1.0)?;
+    let _ = p.float("exposure", 0.0)?;
+    film.width = w as u32;
+    film.height = h as u32;
+    // Mitsuba's default reconstruction filter.
+    film.filter = Filter::Gaussian { sigma: 0.5 };
+    for o in p.objects() {
+        if o.tag != "rfilter" {
+            return Err(o
+                .loc
+                .fail(format!("<{}> inside a film (expected <rfilter>)", o.tag)));
+        }
+        let f = Props::new(o)?;
+        film.filter = match f.kind {
+            "box" => {
+                f.finish(&[])?;
+                Filter::Box
+            }
+            "tent" => {
+                let r = f.float("radius", 1.0)?;
+                f.finish(&["radius"])?;
+                if !(r > 0.0 && r.is_finite()) {
+                    return Err(o.loc.fail(format!("tent radius {r} must be positive")));
+                }
+                Filter::Tent { radius: r as f32 }
+            }
+            "gaussian" => {
+                let s = f.float("stddev", 0.5)?;
+                f.finish(&["stddev"])?;
+                if !(s > 0.0 && s.is_finite()) {
+                    return Err(o.loc.fail(format!("gaussian stddev {s} must be positive")));
+                }
+                Filter::Gaussian { sigma: s as f32 }
+            }
+            other => {
+                return Err(o.loc.fail(format!(
+                    "rfilter \"{other}\" is not supported (supported: box, tent, gaussian)"
+                )))
+            }
+        };
+    }
+    p.finish(&[
+        "width",
+        "height",
+        "crop_offset_x",
+        "crop_offset_y",
+        "crop_width",
+        "crop_height",
+        "file_format",
+        "pixel_format",
+        "component_format",
+        "tonemap_method",
+        "banner",
+        "high_quality_edges",
+        "attach_log",
+        "sample_border",
+        "gamma",
+        "exposure",
+    ])?;
+    Ok(())
+}
+
+fn read_sampler(e: &Elem, film: &mut FilmDesc) -> Result<()> {
+    let p = Props::new(e)?;
+    const SAMPLERS: &[&str] = &[
+        "independent",
+        "stratified",
+        "multijitter",
+        "orthogonal",
+        "ldsampler",
+        "sobol",
+        "zsobol",
+        "halton",
+        "hammersley",
+    ];
+    if !SAMPLERS.contains(&p.kind) {
+        return Err(e.loc.fail(format!(
+            "sampler \"{}\" is not known (known: {})",
+            p.kind,
+            SAMPLERS.join(", ")
+        )));
+    }
+    let n = p.int("sample_count", 4)?;
+    if !(1..=1 << 24).contains(&n) {
+        return Err(e
+            .loc
+            .fail(format!("sample_count {n} must be 1 to 16777216")));
+    }
+    let _ = p.int("seed", 0)?;
+    let _ = p.bool("jitter", true)?;
+    let _ = p.bool("randomize", true)?;
+    let _ = p.int("dimension", 0)?;
+    let _ = p.int("scramble_type", 0)?;
+    p.finish(&[
+        "sample_count",
+        "seed",
+        "jitter",
+        "randomize",
+        "dimension",
+        "scramble_type",
+    ])?;
+    // Every sampler is unbiased, so luch's own independent sampler gives the same expected
+    // image (the noise differs).
+    film.spp = n as u32;
+    film.sampler = PixelSampler::Random;
+    Ok(())
+}
+
+fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
+    let p = Props::new(e)?;
+    let max_depth = |p: &Props| -> Result<Option<u32>> {
+        let d = p.int("max_depth", -1)?;
+        match d {
+            -1 => Ok(None),
+            d if (0..=u32::MAX as i64 - 1).contains(&d) => Ok(Some(d as u32)),
+            d => Err(p.get("max_depth").unwrap().loc.fail(format!(
+                "max_depth {d}: expected −1 (unlimited) or a depth >= 0"
+            ))),
+        }
+    };
+    let d = match p.kind {
+        // volpath without media is the path tracer.
+        "path" | "volpath" | "volpathmis" => {
+            let max_depth = max_depth(&p)?;
+            let rr = p.int("rr_depth", 5)?;
+            let hide = p.bool("hide_emitters", false)?;
+            if hide {
+                return Err(p.get("hide_emitters").unwrap().loc.fail(
+                    "hide_emitters = true is not supported yet (directly seen emitters are \
+                     always rendered)",
+                ));
+            }
+            if !(0..=u32::MAX as i64).contains(&rr) {
+                return Err(e.loc.fail(format!("rr_depth {rr} must be >= 0")));
+            }
+            p.finish(&["max_depth", "rr_depth", "hide_emitters"])?;
+            IntegratorDesc {
+                kind: IntegratorKind::Path,
+                max_depth,
+                rr_depth: rr as u32,
+                ..IntegratorDesc::default()
+            }
+        }
+        // Direct illumination: emitters seen directly and one bounce of light, both with MIS,
+        // which is the path tracer stopped at depth 2 (same expectation, any sample counts).
+        "direct" => {
+            let _ = p.int("emitter_samples", 1)?;
+            let _ = p.int("bsdf_samples", 1)?;
+            let hide = p.bool("hide_emitters", false)?;
+            if hide {
+                return Err(p
+                    .get("hide_emitters")
+                    .unwrap()
+                    .loc
+                    .fail("hide_emitters = true is not supported yet"));
+            }
+            p.finish(&["emitter_samples", "bsdf_samples", "hide_emitters"])?;
+            IntegratorDesc {
+                kind: IntegratorKind::Path,
+                max_depth: Some(2),
+                rr_depth: u32::MAX,
+                ..IntegratorDesc::default()
+            }
+        }
+        other => {
+            return Err(e.loc.fail(format!(
+                "integrator \"{other}\" is not supported (supported: path, volpath without \
+                 media, direct)"
+            )))
+        }
+    };
+    Ok(d)
+}
+
+fn f3(c: [f64; 3]) -> [f32; 3] {
+    c.map(|x| x as f32)
+}
