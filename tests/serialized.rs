@@ -670,13 +670,15 @@ fn layouts_the_flags_do_not_describe_are_errors() {
         0,
         &["ends inside the normal of vertex 1 of the 3"],
     );
-    // No triangles.
-    let p = Payload::default().u32(0x1000).name(b"").u64(0).u64(0);
-    assert_err(
-        &file(4, &[&p], true),
-        0,
-        &["(decompressed offset 13)", "the mesh has no triangles"],
-    );
+    // No triangles: read as it is (Mitsuba 3.9.1 loads it too).
+    let p = Payload::default()
+        .u32(0x1000)
+        .name(b"")
+        .u64(1)
+        .u64(0)
+        .f32s(&[1.0, 2.0, 3.0]);
+    let m = parse_serialized(&file(4, &[&p], true), 0, "t").unwrap();
+    assert_eq!((m.positions, m.triangles), (vec![[1.0, 2.0, 3.0]], vec![]));
     // The stream ends inside the header.
     let p = Payload::default().u32(0x1000).name(b"abc").u32(7);
     assert_err(
@@ -704,7 +706,6 @@ fn layouts_the_flags_do_not_describe_are_errors() {
 /// Whatever a mutation did, an `Ok` mesh must be one luch can use.
 fn assert_usable(m: &SerializedMesh) {
     let n = m.positions.len();
-    assert!(!m.triangles.is_empty());
     assert!(m.triangles.iter().flatten().all(|&i| (i as usize) < n));
     assert!(m.positions.iter().flatten().all(|x| x.is_finite()));
     if let Some(v) = &m.normals {

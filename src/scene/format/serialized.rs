@@ -18,14 +18,20 @@
 //! As in Mitsuba, mesh 0 is read from byte 4 without consulting the end-of-file dictionary (so
 //! a single-mesh file without one loads), and any other index through the dictionary; the
 //! floats are `f64` when flag 0x2000 is set and `f32` otherwise. Vertex colors are skipped
-//! (luch has no use for them). Stricter than Mitsuba, because each of these is a damaged or
-//! misread file rather than a mesh: both precision flags at once; an index equal to the mesh
-//! count (Mitsuba's check is `>`); a dictionary offset that does not point at a mesh header; a
-//! zlib stream that holds more or fewer bytes than the flags and counts describe (that is also
-//! how an unknown layout flag such as 0x0004 tangents shows up), or whose Adler-32 checksum
-//! fails; a triangle index ≥ the vertex count; a position, normal or texcoord that is not a
-//! finite `f32` (a double beyond the `f32` range included); a mesh with no triangles (as the
-//! PLY and OBJ readers); more than 2^32 − 1 vertices (u32 indices cannot address them).
+//! (luch has no use for them). A mesh with no triangles is returned as it is (Mitsuba 3.9.1
+//! loads and renders such a file; the caller decides). `shape_index` equal to the mesh count is
+//! an error (Mitsuba checks `>` and then fails on a short read). Stricter than Mitsuba, because
+//! each of these is a damaged or misread file rather than a mesh: both precision flags at once;
+//! a dictionary offset that does not point at a mesh header; a zlib stream that holds more or
+//! fewer bytes than the flags and counts describe (that is also how an unknown layout flag such
+//! as 0x0004 tangents shows up), or whose Adler-32 checksum fails; a triangle index ≥ the vertex
+//! count; a position, normal or texcoord that is not a finite `f32` (a double beyond the `f32`
+//! range included); more than 2^32 − 1 vertices (u32 indices cannot address them).
+//!
+//! Checked against Mitsuba 3.9.1 (PyPI `mitsuba`, `scalar_rgb`): files from `write_serialized`
+//! (single and double, every attribute combination, four meshes) load there with bit-identical
+//! positions, faces and texcoords, and hand-made version-3 and dictionary-less files read the
+//! same in both.
 //!
 //! Memory follows the data, not the header: arrays grow as decompressed records arrive, so a
 //! header claiming 2^60 triangles costs only the bytes the stream really holds before the error.
@@ -60,7 +66,8 @@ const WINDOW: usize = 1 << 15;
 /// Records decoded per chunk of an array.
 const RECORDS: usize = 4096;
 
-/// One mesh of a `.serialized` file, as stored (no `to_world`, no computed normals).
+/// One mesh of a `.serialized` file, as stored: no `to_world` applied, no normals computed
+/// (Mitsuba 3 computes smooth vertex normals when a mesh has none, unless `face_normals`).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SerializedMesh {
     /// The stored name (version 4); empty for version 3, which stores none.
@@ -71,7 +78,9 @@ pub struct SerializedMesh {
     /// Per-vertex texture coordinates, when flag 0x0002 is set.
     pub uvs: Option<Vec<[f32; 2]>>,
     pub triangles: Vec<[u32; 3]>,
-    /// Flag 0x0010: the file asks for face normals (as `face_normals = true` on the shape).
+    /// Flag 0x0010: the file asks for face normals. Mitsuba 0.5 obeyed it; Mitsuba 3 ignores
+    /// it (3.9.1 computes vertex normals for such a mesh unless the shape says
+    /// `face_normals = true`), so a front end matching Mitsuba 3 ignores it too.
     pub face_normals_hint: bool,
 }
 
@@ -583,9 +592,6 @@ fn read_mesh(z: &mut Inflater, version: u16, ctx: &Ctx) -> Result<SerializedMesh
             counts_at,
             format!("{vertices} vertices is more than 32-bit indices can address"),
         ));
-    }
-    if triangles == 0 {
-        return Err(ctx.inside(z.start, counts_at + 8, "the mesh has no triangles"));
     }
 
     let fsize = if double { 8 } else { 4 };
