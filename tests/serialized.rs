@@ -358,6 +358,23 @@ fn loads_from_disk_and_names_the_path() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The writer refuses meshes the format cannot hold as given (caller bugs, documented panics).
+#[test]
+#[should_panic(expected = "one normal per position")]
+fn writer_refuses_normals_of_another_length() {
+    let mut m = full_mesh();
+    m.normals.as_mut().unwrap().pop();
+    write_serialized(&[m], false);
+}
+
+#[test]
+#[should_panic(expected = "a name cannot contain NUL")]
+fn writer_refuses_a_nul_in_a_name() {
+    let mut m = full_mesh();
+    m.name = "a\0b".to_string();
+    write_serialized(&[m], true);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Faults
 

@@ -117,6 +117,21 @@ pub fn parse_serialized(bytes: &[u8], shape_index: u32, source: &str) -> Result<
 /// Write `meshes` as one version-4 `.serialized` file with its end-of-file dictionary, floats in
 /// `f64` when `double` (exact: every `f32` is an `f64`), else `f32`.
 ///
+/// ```
+/// use luch::scene::format::serialized::{parse_serialized, write_serialized, SerializedMesh};
+/// let tri = SerializedMesh {
+///     name: "tri".into(),
+///     positions: vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+///     triangles: vec![[0, 1, 2]],
+///     ..Default::default()
+/// };
+/// let bytes = write_serialized(&[tri.clone()], false);
+/// assert_eq!(parse_serialized(&bytes, 0, "tri.serialized")?, tri);
+/// let e = parse_serialized(&bytes, 1, "tri.serialized").unwrap_err();
+/// assert!(e.to_string().starts_with("tri.serialized: mesh 1: byte "));
+/// # Ok::<(), luch::Error>(())
+/// ```
+///
 /// # Panics
 /// If a mesh's `normals` or `uvs` differ in length from its `positions`, or its name contains
 /// a NUL byte (the format ends names at NUL); these are caller bugs, not file contents.
