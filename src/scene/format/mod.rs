@@ -1,9 +1,11 @@
 //! Scene front ends: the TOML scene format, Mitsuba's XML scenes, and the mesh files (PLY,
-//! OBJ) they reference. `load_scene_file` picks the front end by extension.
+//! OBJ, Mitsuba `.serialized`) they reference. `load_scene_file` picks the front end by
+//! extension.
 
 pub mod mitsuba;
 pub mod obj;
 pub mod ply;
+pub mod serialized;
 pub mod toml;
 pub mod toml_reader;
 
