@@ -53,7 +53,7 @@ use crate::film::Film;
 use crate::integrator::path::Rendered;
 use crate::integrator::whitted::RayCounts;
 use crate::integrator::{self, RenderSettings};
-use crate::scene::format::load_scene_file;
+use crate::scene::format::load_scene_file_with;
 use crate::scene::CompiledScene;
 use crate::wavefront::wave::StageStats;
 use crate::Result;
@@ -65,7 +65,16 @@ pub use crate::integrator::Observer;
 /// compile it: the scene the stages read, and the render settings its file asks for (the
 /// defaults where it says nothing), ready to be overridden.
 pub fn load_scene(scene: &str) -> Result<(CompiledScene, RenderSettings)> {
-    let file = load_scene_file(scene)?;
+    load_scene_with(scene, &[])
+}
+
+/// [`load_scene`] with `$name` parameters for a Mitsuba XML scene (they override its
+/// `<default>`s, as Mitsuba's `-D name=value` does).
+pub fn load_scene_with(
+    scene: &str,
+    params: &[(String, String)],
+) -> Result<(CompiledScene, RenderSettings)> {
+    let file = load_scene_file_with(scene, params)?;
     let settings = RenderSettings::from_file(&file.film, &file.integrator);
     settings.validate(&file.scene.source)?;
     Ok((CompiledScene::from_desc(&file.scene)?, settings))

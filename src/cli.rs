@@ -191,11 +191,14 @@ impl From<OffsetArg> for SpawnOffset {
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
 struct RenderArgs {
-    /// a scene file (scenes/cornell.toml) or a built-in name (cornell)
+    /// a scene file (scenes/cornell.toml, a Mitsuba scene.xml) or a built-in name (cornell)
     #[arg(value_name = "SCENE", required = true)]
     scene: Option<String>,
     #[arg(hide = true)]
     extra: Vec<String>,
+    /// a parameter of a Mitsuba XML scene (its $NAME; overrides the file's <default>); repeat
+    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE", value_parser = define)]
+    define: Vec<(String, String)>,
     /// samples per pixel (default: the scene's)
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = positive_u32)]
     spp: Option<u32>,
@@ -394,6 +397,18 @@ fn positive_u32(v: &str) -> Result<u32, String> {
     positive(v)
 }
 
+/// `NAME=VALUE` of `-D`.
+fn define(v: &str) -> Result<(String, String), String> {
+    match v.split_once('=') {
+        Some((k, val))
+            if !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') =>
+        {
+            Ok((k.to_string(), val.to_string()))
+        }
+        _ => Err("expected NAME=VALUE (NAME: letters, digits, _)".into()),
+    }
+}
+
 fn positive_usize(v: &str) -> Result<usize, String> {
     positive(v)
 }
@@ -541,6 +556,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             }
             Command::Render(RenderOptions {
                 scene: single("SCENE", a.scene, &a.extra)?,
+                define: a.define,
                 spp: a.spp,
                 width: a.width,
                 height: a.height,

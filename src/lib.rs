@@ -1,6 +1,6 @@
 //! luch: a data-oriented SIMD wavefront ray tracer.
 //!
-//! The library a Rust program calls: [`load_scene`] (a TOML scene file or a built-in) gives a
+//! The library a Rust program calls: [`load_scene`] (a TOML or Mitsuba XML scene file, or a built-in) gives a
 //! [`CompiledScene`] and the [`RenderSettings`] its file asks for; change any setting, then
 //! [`render`] (with an optional [`Observer`] for progress and cancel) gives an [`Image`].
 //!
@@ -34,7 +34,7 @@ pub mod report;
 pub mod scene;
 pub mod wavefront;
 
-pub use api::{load_scene, render, Image, Observer};
+pub use api::{load_scene, load_scene_with, render, Image, Observer};
 pub use error::{Error, Result};
 pub use integrator::RenderSettings;
 pub use luch_kernels as kernels;

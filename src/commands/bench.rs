@@ -175,7 +175,7 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
     let nthreads = all.current_num_threads();
     let runs = opts.runs.max(5);
     let t0 = Instant::now();
-    let mesh = crate::scene::load_mesh(&opts.mesh)?;
+    let mesh = crate::scene::format::load_triangles(&opts.mesh)?;
     let load = t0.elapsed().as_secs_f64();
     let (bvh, stats): (Bvh, BuildStats) = all.install(|| {
         Bvh::build(

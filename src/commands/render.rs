@@ -7,7 +7,7 @@ use crate::integrator::aov::{primary_hits, Aov};
 use crate::integrator::path::Rendered;
 use crate::integrator::whitted;
 use crate::integrator::{Observer, RenderSettings};
-use crate::load_scene;
+use crate::load_scene_with;
 use crate::scene::CompiledScene;
 use crate::wavefront::shade::SpawnOffset;
 use crate::wavefront::wave::StageStats;
@@ -21,6 +21,8 @@ use std::time::Instant;
 #[derive(Clone, Debug)]
 pub struct RenderOptions {
     pub scene: String,
+    /// `-D name=value`: parameters of a Mitsuba XML scene.
+    pub define: Vec<(String, String)>,
     pub spp: Option<u32>,
     pub width: Option<u32>,
     pub height: Option<u32>,
@@ -117,7 +119,7 @@ pub fn run(opts: &RenderOptions) -> Result<()> {
 
 /// `run` with an explicit ray-query engine.
 pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
-    let (world, mut settings) = load_scene(&opts.scene)?;
+    let (world, mut settings) = load_scene_with(&opts.scene, &opts.define)?;
     opts.apply(&mut settings);
     if settings.width == 0 || settings.height == 0 {
         return Err(Error::new("image width and height must be positive"));

@@ -50,7 +50,7 @@ pub fn queue_from_rows(data: &[f32], n: usize) -> RayQueue {
 pub fn run(opts: &TraceOptions) -> crate::Result<()> {
     let pool = pool(opts.threads)?;
     let t0 = Instant::now();
-    let mesh = crate::scene::load_mesh(&opts.mesh)?;
+    let mesh = crate::scene::format::load_triangles(&opts.mesh)?;
     let (rows, n) = read_f32_matrix(&opts.rays, 8)?;
     let load = t0.elapsed();
     let (bvh, stats) = pool.install(|| {

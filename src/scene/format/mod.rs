@@ -15,11 +15,57 @@ use std::path::Path;
 
 /// Load a scene: a Mitsuba XML file (`.xml`), a TOML scene file, or a built-in scene's name.
 pub fn load_scene_file(scene: &str) -> Result<SceneFile> {
+    load_scene_file_with(scene, &[])
+}
+
+/// [`load_scene_file`] with `$name` parameters for a Mitsuba scene (`luch render -D
+/// name=value`: they override the file's `<default>`s).
+pub fn load_scene_file_with(scene: &str, params: &[(String, String)]) -> Result<SceneFile> {
     let p = Path::new(scene);
     let xml = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml"));
     if xml {
-        mitsuba::load_scene_file(p, &[])
+        mitsuba::load_scene_file(p, params)
+    } else if let Some((k, _)) = params.first() {
+        Err(crate::Error::new(format!(
+            "{scene}: -D {k}=…: parameters apply to Mitsuba XML scenes only"
+        )))
     } else {
         toml::load_scene_file(scene)
     }
+}
+
+/// The triangles of a mesh file, or of every triangle shape of a scene file (`.xml`, `.toml`)
+/// in world space, as one mesh, for the commands that measure ray queries on triangles
+/// (`luch bench`, `luch trace`). A scene's analytic shapes are not triangles: they are left
+/// out, and the message on stderr says how many.
+pub fn load_triangles(spec: &str) -> Result<crate::scene::Mesh> {
+    let ext = Path::new(spec)
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    if !matches!(ext.as_deref(), Some("xml" | "toml")) {
+        return Ok(crate::scene::load_mesh(spec)?);
+    }
+    let file = load_scene_file(spec)?;
+    let (mut positions, mut triangles) = (Vec::new(), Vec::new());
+    let mut analytic = 0;
+    for s in &file.scene.shapes {
+        match &s.geometry {
+            crate::scene::desc::Geometry::Triangles {
+                positions: p,
+                triangles: t,
+                ..
+            } => {
+                let base = positions.len() as u32;
+                positions.extend_from_slice(p);
+                triangles.extend(t.iter().map(|tri| tri.map(|i| i + base)));
+            }
+            _ => analytic += 1,
+        }
+    }
+    if analytic > 0 {
+        eprintln!("{spec}: {analytic} analytic shape(s) left out (only triangles are measured)");
+    }
+    let name = crate::scene::mesh::file_name(spec);
+    Ok(crate::scene::Mesh::new(name, positions, None, triangles))
 }

@@ -493,9 +493,11 @@ impl<'a> Builder<'a> {
                     if idx < 0 || idx > u32::MAX as i64 {
                         return Err(e.loc.fail(format!("shape_index {idx} is out of range")));
                     }
-                    return Err(e.loc.fail(
-                        "serialized meshes are not supported yet (the reader is being added)",
-                    ));
+                    let m = crate::scene::format::serialized::load_serialized(&path, idx as u32)
+                        .map_err(|err| e.loc.fail(format!("<shape type=\"serialized\">: {err}")))?;
+                    // Mitsuba 3 ignores the file's face-normals hint: only the shape's
+                    // `face_normals` decides.
+                    crate::scene::Mesh::new(m.name, m.positions, m.normals, m.triangles)
                 } else {
                     crate::scene::load_mesh(&path.to_string_lossy())
                         .map_err(|err| e.loc.fail(format!("<shape type=\"{}\">: {err}", p.kind)))?
