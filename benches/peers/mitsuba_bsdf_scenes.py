@@ -1,0 +1,311 @@
+#!/usr/bin/env python3
+"""Write the one-object Mitsuba 3 scenes of issue 13 to tests/data/mitsuba/NAME.xml.
+
+Every file has the same layout and differs only in the object (and, for `spectrum`, in how the
+colours are given), so a mismatch with Mitsuba points at the one plugin the file is about:
+
+- camera: `perspective`, fov 40 (Mitsuba's default fov_axis "x"), `to_world` `lookat` from
+  (0, 2.2, 6.5) at (0, 0.8, 0); `hdrfilm` 64x48 with a `box` rfilter (Mitsuba's default radius
+  0.5: one pixel) and sample_border off (default); `independent` sampler with `$spp` samples
+  (`<default name="spp" value="64"/>`, so `mi.load_file(path, spp=N)` and luch's `$param`
+  substitution set it);
+- integrator `path` with `max_depth` 6 (Mitsuba counts the camera ray's vertex as depth 1: 6 is
+  direct light plus 4 more bounces) and the default `rr_depth` 5;
+- floor: a `rectangle` scaled 4 (8x8) rotated -90 deg about x so its normal is +y, at y = 0,
+  diffuse 0.5 grey;
+- light: one `rectangle` area emitter of 1.5x1.5 at (3, 5, 2) facing (0, 1, 0) (`lookat` maps the
+  rectangle's +z normal, its emitting side, onto the direction to the target), radiance 30,
+  with an explicit black diffuse BSDF so that it reflects nothing (a shape without a BSDF gets
+  Mitsuba's default diffuse 0.5: see facts.json);
+- object: a unit sphere at (0, 1, 0) resting on the floor, except the `twosided` case (a tilted
+  rectangle seen from its back side) and the shape cases (`disk`, `cylinder`, `cube`);
+- nothing else: no constant emitter (the background is black), so every pixel that sees no
+  surface is exactly 0.
+
+The light sits to the right of and behind the camera (+x): a mirrored image in the loader
+shows as a wrong reference, not a symmetric coincidence. Run with any python3 (no Mitsuba
+needed): `python3 benches/peers/mitsuba_bsdf_scenes.py [--out-dir DIR]`.
+"""
+
+import argparse
+import os
+import textwrap
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+OUT_DIR = os.path.join(REPO, "tests", "data", "mitsuba")
+
+HEADER = """<?xml version="1.0" encoding="utf-8"?>
+<!-- luch issue 13, one-object BSDF scene "{name}" (written by benches/peers/mitsuba_bsdf_scenes.py;
+     reference: ref/{name}.exr by benches/peers/mitsuba_bsdf_refs.py).
+{what}
+     Shared layout: camera at (0,2.2,6.5) looking at (0,0.8,0), fov 40 (x), 64x48 box filter;
+     path integrator max_depth 6; 8x8 grey (0.5) diffuse floor at y=0; one 1.5x1.5 area light
+     at (3,5,2) facing (0,1,0); no environment light. -->
+<scene version="3.0.0">
+    <default name="spp" value="64"/>
+
+    <integrator type="path">
+        <integer name="max_depth" value="6"/>
+    </integrator>
+
+    <sensor type="perspective">
+        <float name="fov" value="40"/>
+        <transform name="to_world">
+            <lookat origin="0, 2.2, 6.5" target="0, 0.8, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent">
+            <integer name="sample_count" value="$spp"/>
+        </sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="64"/>
+            <integer name="height" value="48"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+
+    <!-- floor: rectangle [-1,1]^2 in z=0 with normal +z, scaled to 8x8, turned to normal +y -->
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale value="4"/>
+            <rotate x="1" angle="-90"/>
+        </transform>
+        <bsdf type="diffuse">
+            {floor_reflectance}
+        </bsdf>
+    </shape>
+
+    <!-- light: emits from its +z side only; lookat turns +z toward the target -->
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale value="0.75"/>
+            <lookat origin="3, 5, 2" target="0, 1, 0" up="0, 1, 0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0, 0, 0"/>
+        </bsdf>
+        <emitter type="area">
+            {radiance}
+        </emitter>
+    </shape>
+
+"""
+
+FLOOR_RGB = '<rgb name="reflectance" value="0.5, 0.5, 0.5"/>'
+RADIANCE_RGB = '<rgb name="radiance" value="30, 30, 30"/>'
+
+SPHERE = """    <shape type="sphere">
+        <point name="center" x="0" y="1" z="0"/>
+        <float name="radius" value="1"/>
+{bsdf}
+    </shape>
+"""
+
+
+def indent(text, n):
+    pad = " " * n
+    return "\n".join(pad + line if line.strip() else line for line in text.strip("\n").split("\n"))
+
+
+def sphere(bsdf):
+    return SPHERE.format(bsdf=indent(bsdf, 8))
+
+
+DIFFUSE_RGB = """<bsdf type="diffuse">
+    <rgb name="reflectance" value="0.2, 0.5, 0.8"/>
+</bsdf>"""
+
+# name -> (what it tests, object XML)
+CASES = {
+    "diffuse": (
+        "diffuse (Lambert) with an rgb reflectance 0.2,0.5,0.8.",
+        sphere(DIFFUSE_RGB)),
+    "conductor_au": (
+        "smooth conductor by material name Au (Mitsuba's RGB eta/k from its spectral data, "
+        "see facts.json conductors.Au); specular_reflectance default 1.",
+        sphere("""<bsdf type="conductor">
+    <string name="material" value="Au"/>
+</bsdf>""")),
+    "roughconductor_ggx_cu": (
+        "rough conductor, GGX, isotropic alpha 0.3, material Cu; sample_visible default true.",
+        sphere("""<bsdf type="roughconductor">
+    <string name="distribution" value="ggx"/>
+    <float name="alpha" value="0.3"/>
+    <string name="material" value="Cu"/>
+</bsdf>""")),
+    "roughconductor_beckmann_aniso": (
+        "rough conductor, Beckmann, anisotropic alpha_u 0.05 alpha_v 0.4 (u, v = the sphere's "
+        "dp/du, dp/dv tangent frame), eta and k given as rgb.",
+        sphere("""<bsdf type="roughconductor">
+    <string name="distribution" value="beckmann"/>
+    <float name="alpha_u" value="0.05"/>
+    <float name="alpha_v" value="0.4"/>
+    <rgb name="eta" value="0.2, 0.9, 1.1"/>
+    <rgb name="k" value="3.9, 2.4, 2.2"/>
+</bsdf>""")),
+    "plastic": (
+        "smooth plastic (specular dielectric coat over diffuse 0.3,0.1,0.05 with internal "
+        "scattering), int_ior/ext_ior left at Mitsuba's defaults (polypropylene 1.49 / air "
+        "1.000277), nonlinear default false.",
+        sphere("""<bsdf type="plastic">
+    <rgb name="diffuse_reflectance" value="0.3, 0.1, 0.05"/>
+</bsdf>""")),
+    "roughplastic_ggx_nonlinear": (
+        "rough plastic, GGX alpha 0.2, nonlinear true (the diffuse colour shifts with internal "
+        "scattering), diffuse 0.1,0.3,0.5, int_ior 1.5 ext_ior 1.0.",
+        sphere("""<bsdf type="roughplastic">
+    <string name="distribution" value="ggx"/>
+    <float name="alpha" value="0.2"/>
+    <boolean name="nonlinear" value="true"/>
+    <rgb name="diffuse_reflectance" value="0.1, 0.3, 0.5"/>
+    <float name="int_ior" value="1.5"/>
+    <float name="ext_ior" value="1.0"/>
+</bsdf>""")),
+    "roughplastic_beckmann_linear": (
+        "rough plastic, Beckmann alpha 0.4, nonlinear false, diffuse 0.5,0.3,0.1, int_ior given "
+        "by name (\"bk7\" = 1.5046), ext_ior 1.0.",
+        sphere("""<bsdf type="roughplastic">
+    <string name="distribution" value="beckmann"/>
+    <float name="alpha" value="0.4"/>
+    <boolean name="nonlinear" value="false"/>
+    <rgb name="diffuse_reflectance" value="0.5, 0.3, 0.1"/>
+    <string name="int_ior" value="bk7"/>
+    <float name="ext_ior" value="1.0"/>
+</bsdf>""")),
+    "dielectric": (
+        "smooth dielectric glass sphere, int_ior 1.5, ext_ior exactly 1.0 (Mitsuba's default "
+        "ext_ior is air, 1.000277); caustic on the floor through max_depth 6.",
+        sphere("""<bsdf type="dielectric">
+    <float name="int_ior" value="1.5"/>
+    <float name="ext_ior" value="1.0"/>
+</bsdf>""")),
+    "roughdielectric_ggx": (
+        "rough dielectric, GGX alpha 0.2, int_ior 1.5, ext_ior 1.0 (reflection and "
+        "transmission through microfacets).",
+        sphere("""<bsdf type="roughdielectric">
+    <string name="distribution" value="ggx"/>
+    <float name="alpha" value="0.2"/>
+    <float name="int_ior" value="1.5"/>
+    <float name="ext_ior" value="1.0"/>
+</bsdf>""")),
+    "thindielectric": (
+        "thin dielectric (a pane: reflection with multiple inter-reflection, straight "
+        "transmission) on the sphere, int_ior 1.5, ext_ior 1.0.",
+        sphere("""<bsdf type="thindielectric">
+    <float name="int_ior" value="1.5"/>
+    <float name="ext_ior" value="1.0"/>
+</bsdf>""")),
+    "twosided_roughplastic": (
+        "twosided wrapping roughplastic (GGX alpha 0.3, diffuse 0.2,0.4,0.6) on an open "
+        "rectangle whose front (+z) normal points away from both the camera and the light, so "
+        "the image shows its back side: black without twosided (Mitsuba's BSDFs are "
+        "one-sided).",
+        """    <!-- a 2x2 rectangle centred at (0,1.1,0); lookat turns its front normal to
+         (-0.4,-0.3,-1), away from the camera and the light -->
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale value="0.95"/>
+            <lookat origin="0, 1.1, 0" target="-0.4, 0.8, -1" up="0, 1, 0"/>
+        </transform>
+        <bsdf type="twosided">
+            <bsdf type="roughplastic">
+                <string name="distribution" value="ggx"/>
+                <float name="alpha" value="0.3"/>
+                <rgb name="diffuse_reflectance" value="0.2, 0.4, 0.6"/>
+                <float name="int_ior" value="1.5"/>
+                <float name="ext_ior" value="1.0"/>
+            </bsdf>
+        </bsdf>
+    </shape>
+"""),
+    "blendbsdf": (
+        "blendbsdf weight 0.3: 0.7 x the first nested BSDF (diffuse 0.2,0.5,0.8) + 0.3 x the "
+        "second (roughconductor GGX alpha 0.2, Au).",
+        sphere("""<bsdf type="blendbsdf">
+    <float name="weight" value="0.3"/>
+    <bsdf type="diffuse">
+        <rgb name="reflectance" value="0.2, 0.5, 0.8"/>
+    </bsdf>
+    <bsdf type="roughconductor">
+        <string name="distribution" value="ggx"/>
+        <float name="alpha" value="0.2"/>
+        <string name="material" value="Au"/>
+    </bsdf>
+</bsdf>""")),
+    "spectrum": (
+        "spectrum to RGB: the sphere's diffuse reflectance and the light's radiance are "
+        "<spectrum> wavelength:value lists (RGB mode integrates them against CIE 1931: "
+        "reflectances bounded and with the D65 factor, emitters unbounded and without it), "
+        "the floor's 0.5 is a uniform <spectrum> (stays 0.5). The RGB values Mitsuba makes of "
+        "them are in facts.json (spectrum_scene).",
+        sphere("""<bsdf type="diffuse">
+    <spectrum name="reflectance" value="400:0.1, 450:0.2, 500:0.6, 550:0.8, 600:0.5, 650:0.3, 700:0.2"/>
+</bsdf>""")),
+    "disk": (
+        "the disk shape (unit radius in z=0, normal +z, one-sided) tilted toward the camera "
+        "and the light, diffuse 0.2,0.5,0.8.",
+        """    <!-- unit disk centred at (0,1,0); lookat turns its normal to (0.4,0.3,1) -->
+    <shape type="disk">
+        <transform name="to_world">
+            <lookat origin="0, 1, 0" target="0.4, 1.3, 1" up="0, 1, 0"/>
+        </transform>
+""" + indent(DIFFUSE_RGB, 8) + """
+    </shape>
+"""),
+    "cylinder": (
+        "the cylinder shape given by p0, p1, radius (open: no caps; normals point outward, so "
+        "its inside, seen through the open end, is a back face and black with a one-sided "
+        "diffuse), diffuse 0.2,0.5,0.8.",
+        """    <!-- axis from (-1.2,0.6,-0.4) to (0.9,0.6,0.8), radius 0.6: lying on the floor,
+         the camera looks into its open right end -->
+    <shape type="cylinder">
+        <point name="p0" x="-1.2" y="0.6" z="-0.4"/>
+        <point name="p1" x="0.9" y="0.6" z="0.8"/>
+        <float name="radius" value="0.6"/>
+""" + indent(DIFFUSE_RGB, 8) + """
+    </shape>
+"""),
+    "cube": (
+        "the cube shape ([-1,1]^3) with a to_world of scale, rotate, translate applied in the "
+        "order written (each one left-multiplies), diffuse 0.2,0.5,0.8.",
+        """    <!-- a 1.4-wide cube turned 30 deg about y, resting on the floor -->
+    <shape type="cube">
+        <transform name="to_world">
+            <scale value="0.7"/>
+            <rotate y="1" angle="30"/>
+            <translate x="0" y="0.7" z="0"/>
+        </transform>
+""" + indent(DIFFUSE_RGB, 8) + """
+    </shape>
+"""),
+}
+
+# The spectrum case gives the floor and the light as spectra too.
+SPECTRUM_FLOOR = '<spectrum name="reflectance" value="0.5"/>'
+SPECTRUM_RADIANCE = '<spectrum name="radiance" value="400:20, 500:30, 600:35, 700:40"/>'
+
+
+def scene_xml(name):
+    what, obj = CASES[name]
+    spectral = name == "spectrum"
+    head = HEADER.format(
+        name=name,
+        what=textwrap.fill(what, 100, initial_indent="     Tests: ", subsequent_indent="       "),
+        floor_reflectance=SPECTRUM_FLOOR if spectral else FLOOR_RGB,
+        radiance=SPECTRUM_RADIANCE if spectral else RADIANCE_RGB)
+    return head + "    <!-- the object -->\n" + obj + "</scene>\n"
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--out-dir", default=OUT_DIR, help=f"where to write (default {OUT_DIR})")
+    args = p.parse_args()
+    os.makedirs(args.out_dir, exist_ok=True)
+    for name in CASES:
+        path = os.path.join(args.out_dir, name + ".xml")
+        with open(path, "w") as f:
+            f.write(scene_xml(name))
+        print(path)
+
+
+if __name__ == "__main__":
+    main()
