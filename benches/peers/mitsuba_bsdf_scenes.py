@@ -19,6 +19,8 @@ colours are given), so a mismatch with Mitsuba points at the one plugin the file
   Mitsuba's default diffuse 0.5: see facts.json);
 - object: a unit sphere at (0, 1, 0) resting on the floor, except the `twosided` case (a tilted
   rectangle seen from its back side) and the shape cases (`disk`, `cylinder`, `cube`);
+- ids: the sensor is "camera", the shapes "floor", "light" and "object" (Mitsuba's traverse
+  names parameters by them: facts.json scene_parameters);
 - nothing else: no constant emitter (the background is black), so every pixel that sees no
   surface is exactly 0.
 
@@ -48,7 +50,7 @@ HEADER = """<?xml version="1.0" encoding="utf-8"?>
         <integer name="max_depth" value="6"/>
     </integrator>
 
-    <sensor type="perspective">
+    <sensor type="perspective" id="camera">
         <float name="fov" value="40"/>
         <transform name="to_world">
             <lookat origin="0, 2.2, 6.5" target="0, 0.8, 0" up="0, 1, 0"/>
@@ -64,7 +66,7 @@ HEADER = """<?xml version="1.0" encoding="utf-8"?>
     </sensor>
 
     <!-- floor: rectangle [-1,1]^2 in z=0 with normal +z, scaled to 8x8, turned to normal +y -->
-    <shape type="rectangle">
+    <shape type="rectangle" id="floor">
         <transform name="to_world">
             <scale value="4"/>
             <rotate x="1" angle="-90"/>
@@ -75,7 +77,7 @@ HEADER = """<?xml version="1.0" encoding="utf-8"?>
     </shape>
 
     <!-- light: emits from its +z side only; lookat turns +z toward the target -->
-    <shape type="rectangle">
+    <shape type="rectangle" id="light">
         <transform name="to_world">
             <scale value="0.75"/>
             <lookat origin="3, 5, 2" target="0, 1, 0" up="0, 1, 0"/>
@@ -93,7 +95,7 @@ HEADER = """<?xml version="1.0" encoding="utf-8"?>
 FLOOR_RGB = '<rgb name="reflectance" value="0.5, 0.5, 0.5"/>'
 RADIANCE_RGB = '<rgb name="radiance" value="30, 30, 30"/>'
 
-SPHERE = """    <shape type="sphere">
+SPHERE = """    <shape type="sphere" id="object">
         <point name="center" x="0" y="1" z="0"/>
         <float name="radius" value="1"/>
 {bsdf}
@@ -201,7 +203,7 @@ CASES = {
         "one-sided).",
         """    <!-- a 2x2 rectangle centred at (0,1.1,0); lookat turns its front normal to
          (-0.4,-0.3,-1), away from the camera and the light -->
-    <shape type="rectangle">
+    <shape type="rectangle" id="object">
         <transform name="to_world">
             <scale value="0.95"/>
             <lookat origin="0, 1.1, 0" target="-0.4, 0.8, -1" up="0, 1, 0"/>
@@ -244,7 +246,7 @@ CASES = {
         "the disk shape (unit radius in z=0, normal +z, one-sided) tilted toward the camera "
         "and the light, diffuse 0.2,0.5,0.8.",
         """    <!-- unit disk centred at (0,1,0); lookat turns its normal to (0.4,0.3,1) -->
-    <shape type="disk">
+    <shape type="disk" id="object">
         <transform name="to_world">
             <lookat origin="0, 1, 0" target="0.4, 1.3, 1" up="0, 1, 0"/>
         </transform>
@@ -257,7 +259,7 @@ CASES = {
         "diffuse), diffuse 0.2,0.5,0.8.",
         """    <!-- axis from (-1.2,0.6,-0.4) to (0.9,0.6,0.8), radius 0.6: lying on the floor,
          the camera looks into its open right end -->
-    <shape type="cylinder">
+    <shape type="cylinder" id="object">
         <point name="p0" x="-1.2" y="0.6" z="-0.4"/>
         <point name="p1" x="0.9" y="0.6" z="0.8"/>
         <float name="radius" value="0.6"/>
@@ -268,7 +270,7 @@ CASES = {
         "the cube shape ([-1,1]^3) with a to_world of scale, rotate, translate applied in the "
         "order written (each one left-multiplies), diffuse 0.2,0.5,0.8.",
         """    <!-- a 1.4-wide cube turned 30 deg about y, resting on the floor -->
-    <shape type="cube">
+    <shape type="cube" id="object">
         <transform name="to_world">
             <scale value="0.7"/>
             <rotate y="1" angle="30"/>

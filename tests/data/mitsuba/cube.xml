@@ -13,7 +13,7 @@
         <integer name="max_depth" value="6"/>
     </integrator>
 
-    <sensor type="perspective">
+    <sensor type="perspective" id="camera">
         <float name="fov" value="40"/>
         <transform name="to_world">
             <lookat origin="0, 2.2, 6.5" target="0, 0.8, 0" up="0, 1, 0"/>
@@ -29,7 +29,7 @@
     </sensor>
 
     <!-- floor: rectangle [-1,1]^2 in z=0 with normal +z, scaled to 8x8, turned to normal +y -->
-    <shape type="rectangle">
+    <shape type="rectangle" id="floor">
         <transform name="to_world">
             <scale value="4"/>
             <rotate x="1" angle="-90"/>
@@ -40,7 +40,7 @@
     </shape>
 
     <!-- light: emits from its +z side only; lookat turns +z toward the target -->
-    <shape type="rectangle">
+    <shape type="rectangle" id="light">
         <transform name="to_world">
             <scale value="0.75"/>
             <lookat origin="3, 5, 2" target="0, 1, 0" up="0, 1, 0"/>
@@ -55,7 +55,7 @@
 
     <!-- the object -->
     <!-- a 1.4-wide cube turned 30 deg about y, resting on the floor -->
-    <shape type="cube">
+    <shape type="cube" id="object">
         <transform name="to_world">
             <scale value="0.7"/>
             <rotate y="1" angle="30"/>

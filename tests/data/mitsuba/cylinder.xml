@@ -14,7 +14,7 @@
         <integer name="max_depth" value="6"/>
     </integrator>
 
-    <sensor type="perspective">
+    <sensor type="perspective" id="camera">
         <float name="fov" value="40"/>
         <transform name="to_world">
             <lookat origin="0, 2.2, 6.5" target="0, 0.8, 0" up="0, 1, 0"/>
@@ -30,7 +30,7 @@
     </sensor>
 
     <!-- floor: rectangle [-1,1]^2 in z=0 with normal +z, scaled to 8x8, turned to normal +y -->
-    <shape type="rectangle">
+    <shape type="rectangle" id="floor">
         <transform name="to_world">
             <scale value="4"/>
             <rotate x="1" angle="-90"/>
@@ -41,7 +41,7 @@
     </shape>
 
     <!-- light: emits from its +z side only; lookat turns +z toward the target -->
-    <shape type="rectangle">
+    <shape type="rectangle" id="light">
         <transform name="to_world">
             <scale value="0.75"/>
             <lookat origin="3, 5, 2" target="0, 1, 0" up="0, 1, 0"/>
@@ -57,7 +57,7 @@
     <!-- the object -->
     <!-- axis from (-1.2,0.6,-0.4) to (0.9,0.6,0.8), radius 0.6: lying on the floor,
          the camera looks into its open right end -->
-    <shape type="cylinder">
+    <shape type="cylinder" id="object">
         <point name="p0" x="-1.2" y="0.6" z="-0.4"/>
         <point name="p1" x="0.9" y="0.6" z="0.8"/>
         <float name="radius" value="0.6"/>

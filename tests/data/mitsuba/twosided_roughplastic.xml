@@ -14,7 +14,7 @@
         <integer name="max_depth" value="6"/>
     </integrator>
 
-    <sensor type="perspective">
+    <sensor type="perspective" id="camera">
         <float name="fov" value="40"/>
         <transform name="to_world">
             <lookat origin="0, 2.2, 6.5" target="0, 0.8, 0" up="0, 1, 0"/>
@@ -30,7 +30,7 @@
     </sensor>
 
     <!-- floor: rectangle [-1,1]^2 in z=0 with normal +z, scaled to 8x8, turned to normal +y -->
-    <shape type="rectangle">
+    <shape type="rectangle" id="floor">
         <transform name="to_world">
             <scale value="4"/>
             <rotate x="1" angle="-90"/>
@@ -41,7 +41,7 @@
     </shape>
 
     <!-- light: emits from its +z side only; lookat turns +z toward the target -->
-    <shape type="rectangle">
+    <shape type="rectangle" id="light">
         <transform name="to_world">
             <scale value="0.75"/>
             <lookat origin="3, 5, 2" target="0, 1, 0" up="0, 1, 0"/>
@@ -57,7 +57,7 @@
     <!-- the object -->
     <!-- a 2x2 rectangle centred at (0,1.1,0); lookat turns its front normal to
          (-0.4,-0.3,-1), away from the camera and the light -->
-    <shape type="rectangle">
+    <shape type="rectangle" id="object">
         <transform name="to_world">
             <scale value="0.95"/>
             <lookat origin="0, 1.1, 0" target="-0.4, 0.8, -1" up="0, 1, 0"/>
