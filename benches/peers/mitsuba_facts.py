@@ -430,6 +430,17 @@ DEFAULT_PROBES = {
                                     ("hide_emitters", False, True)],
                "shading_samples sets both"),
     "independent": ({"type": "independent"}, [("sample_count", 4, 16), ("seed", 0, 7)], ""),
+    "sphere": ({"type": "sphere"}, [("center", [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+                                    ("radius", 1.0, 2.0), ("flip_normals", False, True)],
+               "center/radius become to_world (scale radius, translate center)"),
+    "rectangle": ({"type": "rectangle"}, [("flip_normals", False, True)], "[-1,1]^2 in z=0"),
+    "disk": ({"type": "disk"}, [("flip_normals", False, True)], "unit disk in z=0"),
+    "cylinder": ({"type": "cylinder"}, [("radius", 1.0, 2.0), ("p0", [0.0, 0.0, 0.0],
+                                                                  [0.0, 0.0, -1.0]),
+                                        ("p1", [0.0, 0.0, 1.0], [0.0, 0.0, 2.0]),
+                                        ("flip_normals", False, True)],
+                 "open tube (no caps) from p0 to p1"),
+    "cube": ({"type": "cube"}, [("flip_normals", False, True)], "[-1,1]^3, 12 triangles"),
 }
 
 
@@ -541,6 +552,7 @@ def derived_conventions():
     res["cube_bbox"] = [js(mi.load_dict({"type": "cube"}).bbox().min),
                         js(mi.load_dict({"type": "cube"}).bbox().max)]
     res["thindielectric"] = thindielectric_probe()
+    res["shape_hits"] = shape_hits()
     res["ldrfilm"] = "not a Mitsuba 3 plugin: load_dict({'type': 'ldrfilm'}) fails: " + \
         _error_of({"type": "ldrfilm"})
     res["blendbsdf_without_weight"] = _error_of({"type": "blendbsdf", "a": {"type": "diffuse"},
@@ -551,6 +563,47 @@ def derived_conventions():
     res["rgb_reflectance_above_1"] = _error_of({"type": "diffuse", "reflectance":
                                                 {"type": "rgb", "value": [1.5, 0.5, 0.5]}})
     return res
+
+
+def shape_hits():
+    """Where rays hit each analytic shape (default placement) and the local frame Mitsuba
+    builds there: geometric normal n, shading frame s/n, uv, dp/du, dp/dv; with flip_normals
+    too. The shading tangent s (= normalised dp/du) is the x axis of the BSDF frame, so it
+    orients anisotropic roughness (alpha_u along s). The area emitter's side: eval of an
+    `area` emitter on a rectangle seen from +z and from -z."""
+    rays = {
+        "sphere": [((0, 0, 3), (0, 0, -1)), ((3, 0, 0), (-1, 0, 0)), ((0, 3, 0.5), (0, -1, 0)),
+                   ((0.3, -3, 0.2), (0, 1, 0))],
+        "rectangle": [((0.3, 0.2, 2), (0, 0, -1)), ((0.3, 0.2, -2), (0, 0, 1))],
+        "disk": [((0.3, 0.2, 2), (0, 0, -1)), ((0.3, 0.2, -2), (0, 0, 1))],
+        "cylinder": [((3, 0, 0.5), (-1, 0, 0)), ((0, 3, 0.25), (0, -1, 0)),
+                     ((0, 0, 0.5), (1, 0, 0))],
+        "cube": [((0.2, 0.3, 3), (0, 0, -1)), ((3, 0.2, 0.3), (-1, 0, 0))],
+    }
+    out = {}
+    for shape, rs in rays.items():
+        for flip in (False, True):
+            sc = mi.load_dict({"type": "scene", "s": {"type": shape, "flip_normals": flip}})
+            hits = []
+            for o, d in rs:
+                si = sc.ray_intersect(mi.Ray3f(mi.Point3f(*o), mi.Vector3f(*d)))
+                if not si.is_valid():
+                    hits.append({"o": list(o), "d": list(d), "hit": False})
+                    continue
+                hits.append({"o": list(o), "d": list(d), "t": float(si.t), "p": js(si.p),
+                             "n": js(si.n), "sh_n": js(si.sh_frame.n), "sh_s": js(si.sh_frame.s),
+                             "uv": js(si.uv), "dp_du": js(si.dp_du), "dp_dv": js(si.dp_dv),
+                             "wi_local": js(si.wi)})
+            out[f"{shape}{' flip_normals' if flip else ''}"] = hits
+    sc = mi.load_dict({"type": "scene", "s": {"type": "rectangle", "emitter": {
+        "type": "area", "radiance": {"type": "rgb", "value": [1.0, 2.0, 3.0]}}}})
+    side = {}
+    for label, z, dz in (("seen_from_+z", 2.0, -1.0), ("seen_from_-z", -2.0, 1.0)):
+        si = sc.ray_intersect(mi.Ray3f(mi.Point3f(0.1, 0.2, z), mi.Vector3f(0, 0, dz)))
+        side[label] = js(si.emitter(sc).eval(si))
+    out["area_emitter_on_rectangle_radiance_rgb_1_2_3"] = side
+    out["note"] = " ".join(shape_hits.__doc__.split())
+    return out
 
 
 def thindielectric_probe():
