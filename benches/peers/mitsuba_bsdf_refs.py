@@ -81,12 +81,62 @@ def render_scene(mi, np, path, index, passes, pass_spp):
     return mean, var_of_mean, half_a - half_b, seconds, seeds
 
 
+def variant_check(mi, dr, np, args):
+    """Independent renders against the stored references: `llvm_ad_rgb` again with other seeds
+    (the references' own consistency), or `scalar_rgb` (no JIT: another code path and sampler
+    seeding), in 32 passes. For an unbiased, independent pair E[(S-R)^2] = var_S + var_R, so
+    `mse_over_expected` should be near 1 and the channel means' z-scores within a few units."""
+    if args.check_variant not in ("scalar_rgb", "llvm_ad_rgb"):
+        sys.exit("mitsuba_bsdf_refs.py: --check-variant must be scalar_rgb or llvm_ad_rgb")
+    mi.set_variant(args.check_variant)
+    dr.set_thread_count(args.threads)
+    passes = 32
+    if args.check % passes:
+        sys.exit("mitsuba_bsdf_refs.py: --check SPP must be a multiple of 32")
+    json_path = os.path.join(REF_DIR, "refs.json")
+    with open(json_path) as f:
+        info = json.load(f)
+    all_names = sorted(info["scenes"])
+    names = all_names if not args.scenes else [s.strip() for s in args.scenes.split(",")]
+    for name in names:
+        ref = np.array(mi.Bitmap(os.path.join(REF_DIR, name + ".exr"))).astype(np.float64)[:, :, :3]
+        ref_var = np.load(os.path.join(REF_DIR, name + "_var.npy")).astype(np.float64)
+        # Seeds far from the references' (7000000 + ...): independent samples.
+        mean, var, _, seconds, seeds = render_scene(
+            mi, np, os.path.join(SCENE_DIR, name + ".xml"), all_names.index(name) + 500,
+            passes, args.check // passes)
+        d = mean - ref
+        expected = var + ref_var
+        n = d.shape[0] * d.shape[1]
+        z = [float(d[:, :, c].sum() / np.sqrt(expected[:, :, c].sum())) for c in range(3)]
+        rec = {"spp": args.check, "passes": passes, "first_seed": seeds[0],
+               "seconds": round(seconds, 2),
+               "mse_over_expected": float(np.mean(d * d) / np.mean(expected)),
+               "mean_z_rgb": z,
+               "mean_rel_diff_rgb": [float(d[:, :, c].sum() / ref[:, :, c].sum()) for c in range(3)],
+               "pixels_beyond_4_sigma": int(np.sum(np.abs(d) > 4 * np.sqrt(expected + 1e-30))),
+               "values": n * 3}
+        info["scenes"][name].setdefault("checks", {})[args.check_variant] = rec
+        print(f"{name:32s} {args.check_variant} {args.check} spp {seconds:6.1f} s  MSE/E[MSE] "
+              f"{rec['mse_over_expected']:.3f}  z " + " ".join(f"{v:+.2f}" for v in z),
+              file=sys.stderr)
+        with open(json_path, "w") as f:
+            json.dump(info, f, indent=1)
+            f.write("\n")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenes", help="comma-separated scene names (default: every *.xml)")
     ap.add_argument("--passes", type=int, default=32, help="independent passes (default 32)")
     ap.add_argument("--pass-spp", type=int, default=256, help="samples per pass (default 256)")
     ap.add_argument("--threads", type=int, default=2, help="drjit threads (default 2)")
+    ap.add_argument("--check", type=int, metavar="SPP",
+                    help="instead of rendering references: render each scene with --check-variant "
+                    "at SPP samples (32 passes, seeds unlike the references') and compare with the "
+                    "stored reference; the result goes into refs.json as scenes.NAME.checks.VARIANT")
+    ap.add_argument("--check-variant", default="scalar_rgb",
+                    help="variant for --check: scalar_rgb (default) or llvm_ad_rgb")
     args = ap.parse_args()
     if args.passes < 2 or args.passes % 2 or args.pass_spp < 1:
         sys.exit("mitsuba_bsdf_refs.py: --passes must be even and >= 2, --pass-spp >= 1")
@@ -98,6 +148,9 @@ def main():
     import mitsuba as mi
     import numpy as np
 
+    if args.check:
+        variant_check(mi, dr, np, args)
+        return
     mi.set_variant(VARIANT)
     dr.set_thread_count(args.threads)
     all_names = sorted(os.path.splitext(os.path.basename(f))[0]
