@@ -26,7 +26,9 @@ except the inputs: every value is what Mitsuba returned. Sections:
   loader must reproduce: eta = int_ior/ext_ior, alpha, RGB values, transforms);
 - `bsdf_points`: eval/pdf at fixed (wi, wo) pairs and `sample` at fixed random numbers for
   the BSDFs of the scenes and a few more (GGX/Beckmann, anisotropic, conductor Fresnel,
-  rough dielectric reflection and transmission).
+  rough dielectric reflection and transmission);
+- `albedo`: the directional albedo of each of those BSDFs at a few incident angles, from
+  2^22 of Mitsuba's own samples (in llvm_ad_rgb, to vectorise), with standard errors.
 
 Run: `python3 benches/peers/mitsuba_facts.py` (installs Mitsuba first through
 install-mitsuba.sh and re-runs itself in its venv).
@@ -44,6 +46,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
 DATA = os.path.join(REPO, "tests", "data", "mitsuba")
 VENV = os.environ.get("LUCH_PEERS_VENV", "/tmp/luch-peers-venv")
+LLVM_PATH = "/usr/lib/x86_64-linux-gnu/libLLVM-19.so"
 
 
 def shared_dir():
@@ -56,11 +59,13 @@ def shared_dir():
 
 
 def ensure_env():
-    if os.path.realpath(sys.prefix) == os.path.realpath(VENV):
+    if (os.path.realpath(sys.prefix) == os.path.realpath(VENV)
+            and os.environ.get("DRJIT_LIBLLVM_PATH") == LLVM_PATH):
         return
     subprocess.check_call(["bash", os.path.join(HERE, "install-mitsuba.sh")],
                           stdout=subprocess.DEVNULL)
     py = os.path.join(VENV, "bin", "python")
+    os.environ["DRJIT_LIBLLVM_PATH"] = LLVM_PATH  # the albedos use llvm_ad_rgb
     os.execv(py, [py, os.path.abspath(__file__), *sys.argv[1:]])
 
 
@@ -553,6 +558,7 @@ def derived_conventions():
                         js(mi.load_dict({"type": "cube"}).bbox().max)]
     res["thindielectric"] = thindielectric_probe()
     res["shape_hits"] = shape_hits()
+    res["vndf_edge_case"] = vndf_edge_case()
     res["ldrfilm"] = "not a Mitsuba 3 plugin: load_dict({'type': 'ldrfilm'}) fails: " + \
         _error_of({"type": "ldrfilm"})
     res["blendbsdf_without_weight"] = _error_of({"type": "blendbsdf", "a": {"type": "diffuse"},
@@ -563,6 +569,23 @@ def derived_conventions():
     res["rgb_reflectance_above_1"] = _error_of({"type": "diffuse", "reflectance":
                                                 {"type": "rgb", "value": [1.5, 0.5, 0.5]}})
     return res
+
+
+def vndf_edge_case():
+    """Mitsuba 3.9.1's visible-normal sampling at exactly normal incidence, wi = (0, 0, 1),
+    with sample2.y == 0 (a value a float32 uniform generator can return) gives wo and pdf NaN
+    (the albedo probe met one such sample in blendbsdf's GGX lobe). A kernel should not copy
+    that: its result there is a test case, not a reference."""
+    out = {"note": " ".join(vndf_edge_case.__doc__.split()), "cases": []}
+    for dist in ("ggx", "beckmann"):
+        b = mi.load_dict({"type": "roughconductor", "distribution": dist, "alpha": 0.2})
+        for wi in ((0.0, 0.0, 1.0), (0.01, 0.0, math.sqrt(1 - 1e-4))):
+            for s2 in ((0.5, 0.0), (0.5, 1e-7)):
+                bs, w = b.sample(mi.BSDFContext(), interaction(wi), 0.5, mi.Point2f(*s2))
+                out["cases"].append({"distribution": dist, "wi": list(wi), "sample2": list(s2),
+                                     "wo": [str(x) for x in js(bs.wo)], "pdf": str(float(bs.pdf)),
+                                     "weight": [str(x) for x in js(w)]})
+    return out
 
 
 def shape_hits():
@@ -834,6 +857,65 @@ def check_conventions():
             "cos_over_pi": c / math.pi}
 
 
+ALBEDO_SAMPLES = 1 << 22
+ALBEDO_THETAS = (0, 30, 60, 80, 89)
+ALBEDO_THETAS_INSIDE = (150, 170)
+
+
+def albedos():
+    """Directional albedo a(wi) = integral of eval(wi, wo) dwo (eval includes the cosine) =
+    E[sample weight], per RGB channel, by Mitsuba's own sample() over 2^22 independent uniform
+    (sample1, sample2) triples (numpy default_rng(seed 1)); in llvm_ad_rgb to vectorise (same
+    plugins as scalar_rgb). With its standard error (sample std / sqrt(N)). For a kernel: the
+    white-furnace-style check a(wi) against these values, within a few standard errors plus the
+    kernel's own. Transmissive BSDFs also from inside (theta 150, 170)."""
+    import numpy as np
+    mi.set_variant("llvm_ad_rgb")
+    dr.set_thread_count(2)
+    rng = np.random.default_rng(1)
+    n = ALBEDO_SAMPLES
+    out = {"how": " ".join(albedos.__doc__.split()), "samples": n, "phi_deg": 0,
+           "bsdfs": {}}
+    for name, d in BSDFS.items():
+        b = mi.load_dict(d)
+        trans = bool(int(b.flags()) & (int(mi.BSDFFlags.Transmission) | int(mi.BSDFFlags.Null)))
+        rec = {}
+        for theta in ALBEDO_THETAS + (ALBEDO_THETAS_INSIDE if trans else ()):
+            si = dr.zeros(mi.SurfaceInteraction3f, n)
+            si.n = mi.Normal3f(0, 0, 1)
+            si.sh_frame = mi.Frame3f(mi.Vector3f(1, 0, 0), mi.Vector3f(0, 1, 0),
+                                     mi.Vector3f(0, 0, 1))
+            si.uv = mi.Point2f(0.5, 0.5)
+            wi = sph(theta, 0)
+            si.wi = mi.Vector3f(*wi)
+            u1 = rng.random(n, dtype=np.float32)
+            u2, u3 = rng.random(n, dtype=np.float32), rng.random(n, dtype=np.float32)
+            bs, w = b.sample(mi.BSDFContext(), si, mi.Float(u1), mi.Point2f(u2, u3))
+            w = np.array(w).astype(np.float64)
+            if w.shape[0] != 3:
+                w = w.T
+            bad = ~np.isfinite(w).all(axis=0)
+            r = {"wi": wi}
+            if bad.any():
+                # Kept apart (counted as 0 in the albedo) and shown: an edge case of Mitsuba's.
+                i = int(np.nonzero(bad)[0][0])
+                wo = np.array(bs.wo)
+                wo = wo if wo.shape[0] == 3 else wo.T
+                r["non_finite_samples"] = int(bad.sum())
+                r["first_non_finite"] = {"sample1": float(u1[i]), "sample2": [float(u2[i]),
+                                                                             float(u3[i])],
+                                         "weight": [str(x) for x in w[:, i]],
+                                         "wo": [float(x) for x in wo[:, i]],
+                                         "pdf": float(np.array(bs.pdf).reshape(-1)[i])}
+                w[:, bad] = 0.0
+            r["albedo_rgb"] = [float(w[c].mean()) for c in range(3)]
+            r["stderr_rgb"] = [float(w[c].std() / math.sqrt(n)) for c in range(3)]
+            rec[str(theta)] = r
+        out["bsdfs"][name] = rec
+    mi.set_variant("scalar_rgb")
+    return out
+
+
 def main():
     table = cie_table()
     matrix = xyz_to_srgb_matrix()
@@ -856,6 +938,7 @@ def main():
         "defaults": defaults(),
         "scene_parameters": scene_parameters(),
         "bsdf_points": bsdf_points(),
+        "albedo": albedos(),
     }
     path = os.path.join(DATA, "facts.json")
     with open(path, "w") as f:
