@@ -458,8 +458,16 @@ impl<'a> Builder<'a> {
                 }
             }
         }
+        // Mitsuba's default BSDF: black on an emitter, diffuse 0.5 elsewhere.
         let bsdf = match bsdf {
             Some(b) => b,
+            None if emission.is_some() => Bsdf {
+                kind: MaterialKind::Diffuse {
+                    reflectance: [0.0; 3],
+                },
+                two_sided: false,
+                name: "default-black".into(),
+            },
             None => Bsdf {
                 kind: MaterialKind::Diffuse {
                     reflectance: [0.5; 3],
@@ -725,7 +733,7 @@ fn ior_ratio(p: &Props, int_default: f64) -> Result<f32> {
                 let s = e.req("value")?;
                 NAMED_IOR
                     .iter()
-                    .find(|(n, _)| *n == s)
+                    .find(|(n, _)| n.eq_ignore_ascii_case(s))
                     .map(|(_, v)| *v)
                     .ok_or_else(|| {
                         e.loc.fail(format!(
