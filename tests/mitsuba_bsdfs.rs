@@ -1,0 +1,93 @@
+//! Each BSDF (and shape convention) against Mitsuba 3.9.1 on a one-object scene: the Mitsuba
+//! XML files of tests/data/mitsuba (a sphere or other shape on a grey floor under one
+//! rectangle light, 64×48, path tracing to depth 6), rendered by luch from the same file and
+//! compared with Mitsuba's 65,536-spp reference (benches/peers/mitsuba_bsdf_refs.py;
+//! tests/data/mitsuba/README.md).
+//!
+//! The statistic is a z-score of means, not a per-pixel error (caustic scenes have heavy-tailed
+//! pixels: H3's independent Mitsuba re-renders put per-pixel MSE ratios at 0.67–2.8 there,
+//! while block means stay Gaussian): z = (Σ luch − Σ ref) / sqrt(Σ var_luch + Σ var_ref) over
+//! the whole image and over each 8×8 block, per channel, with luch's variance of the mean
+//! from its own samples. A correct renderer gives |z| > 5 with probability 6e-7 per test;
+//! a 1 % bias in a diffuse-only scene gives z ≈ 17 at this sample count.
+
+mod common;
+use common::reference;
+use std::path::{Path, PathBuf};
+
+const SPP: u32 = 256;
+const REF_SPP: f64 = 65536.0;
+
+fn dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mitsuba")
+}
+
+/// (z of the image mean per channel, the largest |z| over 8×8 blocks and channels, how
+/// many block tests exceed 5).
+fn compare(name: &str) -> ([f64; 3], f64, usize) {
+    let file = dir().join(format!("{name}.xml"));
+    let (world, mut settings) = luch::load_scene(file.to_str().unwrap()).unwrap();
+    settings.spp = SPP;
+    settings.seed = 29;
+    let image = luch::render(&world, &settings, None).unwrap();
+    let (w, h) = (image.width() as usize, image.height() as usize);
+    let r = reference::load(
+        &dir().join(format!("ref/{name}.exr")),
+        &dir().join(format!("ref/{name}_var.npy")),
+        REF_SPP,
+        w,
+    );
+    let img = image.film().mean();
+    let var = image.film().variance_of_mean();
+    assert!(
+        img.iter().flatten().all(|x| x.is_finite()),
+        "{name}: non-finite pixels"
+    );
+    let z_of = |pixels: &mut dyn Iterator<Item = usize>| -> [f64; 3] {
+        let (mut d, mut v) = ([0.0; 3], [0.0; 3]);
+        for i in pixels {
+            for c in 0..3 {
+                d[c] += img[i][c] as f64 - r.mean[i][c];
+                v[c] += var[i][c] + r.var[i][c];
+            }
+        }
+        [0, 1, 2].map(|c| if v[c] > 0.0 { d[c] / v[c].sqrt() } else { 0.0 })
+    };
+    let z_all = z_of(&mut (0..w * h));
+    let (mut zmax, mut over) = (0.0f64, 0);
+    for by in 0..h / 8 {
+        for bx in 0..w / 8 {
+            let z = z_of(&mut (0..64).map(|k| (by * 8 + k / 8) * w + bx * 8 + k % 8));
+            for zc in z {
+                zmax = zmax.max(zc.abs());
+                over += usize::from(zc.abs() > 5.0);
+            }
+        }
+    }
+    println!("{name}: image z {z_all:+.2?}, block |z| max {zmax:.2}, {over} blocks beyond 5");
+    (z_all, zmax, over)
+}
+
+fn assert_matches(name: &str) {
+    let (z, _, over) = compare(name);
+    for (c, zc) in z.iter().enumerate() {
+        assert!(
+            zc.abs() < 5.0,
+            "{name}: channel {c} image mean z = {zc:+.2}"
+        );
+    }
+    assert_eq!(over, 0, "{name}: {over} 8×8 block means beyond 5 sigma");
+}
+
+macro_rules! cases {
+    ($($name:ident),* $(,)?) => {
+        $(
+            #[test]
+            fn $name() {
+                assert_matches(stringify!($name));
+            }
+        )*
+    };
+}
+
+cases!(diffuse, disk, cylinder, cube, spectrum);
