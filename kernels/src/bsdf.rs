@@ -33,6 +33,9 @@ pub struct BsdfSample {
     pub valid: Vb,
     /// Lanes where wi went through the surface (dielectric refraction).
     pub transmitted: Vb,
+    /// Relative index of refraction η_t/η_i crossed by wi (Mitsuba's `bs.eta`): 1 for
+    /// reflection and for lanes that produced no direction.
+    pub eta: Vf,
 }
 
 /// Smallest GGX roughness used: α below this is raised to it (α² stays far from underflow and
@@ -95,6 +98,7 @@ pub fn lambert_sample(rho: &V3, u1: Vf, u2: Vf) -> BsdfSample {
         pdf: valid.select(pdf, splat(0.0)),
         valid,
         transmitted: mask_none(),
+        eta: splat(1.0),
     }
 }
 
@@ -174,6 +178,7 @@ pub fn phong_sample(kd: &V3, ks: &V3, b: Vf, wo: &V3, u0: Vf, u1: Vf, u2: Vf) ->
         pdf: valid.select(pdf, zero),
         valid,
         transmitted: mask_none(),
+        eta: splat(1.0),
     }
 }
 
@@ -191,6 +196,7 @@ pub fn mirror_sample(r: &V3, wo: &V3) -> BsdfSample {
         pdf: splat(0.0),
         valid,
         transmitted: mask_none(),
+        eta: splat(1.0),
     }
 }
 
@@ -278,6 +284,8 @@ pub fn dielectric_sample(eta: Vf, wo: &V3, u: Vf) -> BsdfSample {
         pdf: zero,
         valid,
         transmitted: valid & !reflect,
+        // η_t/η_i of the crossing: eta entering, 1/eta leaving.
+        eta: (valid & !reflect).select(inside.select(one / eta, eta), one),
     }
 }
 
@@ -398,5 +406,6 @@ pub fn ggx_sample(f0: &V3, alpha: Vf, wo: &V3, u1: Vf, u2: Vf) -> BsdfSample {
         pdf: valid.select(pdf, zero),
         valid,
         transmitted: mask_none(),
+        eta: splat(1.0),
     }
 }

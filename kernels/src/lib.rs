@@ -8,6 +8,7 @@
 pub mod bsdf;
 pub mod emitters;
 pub mod lanes;
+pub mod microfacet;
 pub mod offset;
 pub mod quadric;
 pub mod reference;

@@ -13,6 +13,8 @@ pub struct BsdfSampleRef {
     pub pdf: f64,
     pub valid: bool,
     pub transmitted: bool,
+    /// η_t/η_i crossed by wi: 1 for reflection.
+    pub eta: f64,
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -44,6 +46,7 @@ fn invalid(wi: [f64; 3]) -> BsdfSampleRef {
         pdf: 0.0,
         valid: false,
         transmitted: false,
+        eta: 1.0,
     }
 }
 
@@ -69,6 +72,7 @@ pub fn lambert_sample_ref(rho: [f64; 3], u1: f64, u2: f64) -> BsdfSampleRef {
         pdf: p,
         valid: true,
         transmitted: false,
+        eta: 1.0,
     }
 }
 
@@ -152,6 +156,7 @@ pub fn phong_sample_ref(
         pdf: p,
         valid: true,
         transmitted: false,
+        eta: 1.0,
     }
 }
 
@@ -166,6 +171,7 @@ pub fn mirror_sample_ref(r: [f64; 3], wo: [f64; 3]) -> BsdfSampleRef {
         pdf: 0.0,
         valid,
         transmitted: false,
+        eta: 1.0,
     }
 }
 
@@ -218,6 +224,7 @@ pub fn dielectric_sample_ref(eta: f64, wo: [f64; 3], u: f64) -> BsdfSampleRef {
             pdf: 0.0,
             valid: true,
             transmitted: false,
+            eta: 1.0,
         };
     }
     // Snell: wi = −wo/η + (cos i/η − cos t)·n_f, n_f the normal on wo's side.
@@ -232,6 +239,7 @@ pub fn dielectric_sample_ref(eta: f64, wo: [f64; 3], u: f64) -> BsdfSampleRef {
         pdf: 0.0,
         valid: true,
         transmitted: true,
+        eta: eta_rel,
     }
 }
 
@@ -331,5 +339,6 @@ pub fn ggx_sample_ref(f0: [f64; 3], alpha: f64, wo: [f64; 3], u1: f64, u2: f64) 
         pdf: p,
         valid: true,
         transmitted: false,
+        eta: 1.0,
     }
 }

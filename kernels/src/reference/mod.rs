@@ -4,6 +4,7 @@
 pub mod bsdf;
 pub mod emitters;
 pub mod gather;
+pub mod microfacet;
 pub mod offset;
 pub mod quadric;
 pub mod rng;

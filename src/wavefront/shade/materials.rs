@@ -154,6 +154,7 @@ pub fn sample(f: &Features, mat: &Mats, wo: &V3, u: [Vf; 3], m: Vb) -> BsdfSampl
         pdf: Vf::splat(0.0),
         valid: mask_none(),
         transmitted: mask_none(),
+        eta: Vf::splat(1.0),
     };
     let mut merge = |k: Vb, s: BsdfSample| {
         out.wi = V3::select(k, s.wi, out.wi);

@@ -1,0 +1,697 @@
+//! Microfacet kernels (`microfacet.rs`) against their f64 twins, plus statistical tests:
+//! D's normalisation, the visible-normal pdf's normalisation, chi-square of the samplers
+//! against their pdfs, white furnaces and reciprocity.
+//!
+//! Notation: u = 2^-24 (f32 unit roundoff), γ(n) = n·u/(1 − n·u). Statistical thresholds:
+//! chi-square at significance 1e-4 (Wilson–Hilferty quantile), Monte Carlo means at k = 5
+//! standard errors (two-sided normal tail 5.7e-7). Every roughness pair is anisotropic
+//! (α_u ≠ α_v) unless a test says otherwise.
+
+#![allow(clippy::needless_range_loop)]
+
+use luch_kernels::lanes::V3;
+use luch_kernels::microfacet::*;
+use luch_kernels::reference::microfacet::*;
+use luch_kernels::simd::{lane, mask_from_bools, Vf, LANES};
+
+mod common;
+use common::SplitMix;
+
+const U: f64 = 1.0 / 16_777_216.0;
+
+fn d3(v: [f32; 3]) -> [f64; 3] {
+    v.map(|x| x as f64)
+}
+
+fn v3(a: &[[f32; 3]]) -> V3 {
+    V3::new(
+        Vf::new(core::array::from_fn(|i| a[i][0])),
+        Vf::new(core::array::from_fn(|i| a[i][1])),
+        Vf::new(core::array::from_fn(|i| a[i][2])),
+    )
+}
+
+fn vf(a: &[f32]) -> Vf {
+    Vf::new(core::array::from_fn(|i| a[i]))
+}
+
+fn get(v: &V3, i: usize) -> [f64; 3] {
+    [lane(v.x, i), lane(v.y, i), lane(v.z, i)].map(|x| x as f64)
+}
+
+fn dir(c: f64, phi: f64) -> [f64; 3] {
+    let s = (1.0 - c * c).max(0.0).sqrt();
+    [s * phi.cos(), s * phi.sin(), c]
+}
+
+/// Worst ratio error/bound seen, for the report lines.
+#[derive(Default)]
+struct Worst {
+    ratio: f64,
+    err: f64,
+    n: usize,
+}
+
+impl Worst {
+    fn check(&mut self, err: f64, bound: f64, ctx: &dyn Fn() -> String) {
+        assert!(
+            err.is_finite() && err <= bound,
+            "{}: error {err:e} > bound {bound:e}",
+            ctx()
+        );
+        self.n += 1;
+        self.err = self.err.max(err);
+        if bound > 0.0 {
+            self.ratio = self.ratio.max(err / bound);
+        }
+    }
+}
+
+impl SplitMix {
+    /// A unit direction in the upper hemisphere, rounded to f32; 10% grazing (z in
+    /// [1e-4, 1e-2]), 5% within 1e-3 of the normal, a few exactly at the pole.
+    fn upper(&mut self) -> [f32; 3] {
+        if self.chance(0.01) {
+            return [0.0, 0.0, 1.0];
+        }
+        let z = if self.chance(0.1) {
+            10f64.powf(self.range(-4.0, -2.0))
+        } else if self.chance(0.05) {
+            1.0 - 10f64.powf(self.range(-7.0, -3.0))
+        } else {
+            self.f().max(1e-3)
+        };
+        let s = (1.0 - z * z).sqrt();
+        let phi = self.range(0.0, std::f64::consts::TAU);
+        [(s * phi.cos()) as f32, (s * phi.sin()) as f32, z as f32]
+    }
+    fn sphere(&mut self) -> [f32; 3] {
+        let w = self.upper();
+        if self.chance(0.5) {
+            [w[0], w[1], -w[2]]
+        } else {
+            w
+        }
+    }
+    /// A roughness: log-uniform in [0.02, 1], sometimes an end or below ALPHA_MIN.
+    fn alpha(&mut self) -> f32 {
+        match self.next() % 10 {
+            0 => 1.0,
+            1 => 0.05,
+            2 => 1e-5,
+            _ => 10f64.powf(self.range(-1.7, 0.0)) as f32,
+        }
+    }
+}
+
+/// LANES random distributions: anisotropic α pairs (one in eight isotropic), half Beckmann.
+fn random_mf(g: &mut SplitMix) -> (Microfacet, Vec<MicrofacetRef>) {
+    let au: Vec<f32> = (0..LANES).map(|_| g.alpha()).collect();
+    let av: Vec<f32> = (0..LANES)
+        .map(|i| if g.chance(0.125) { au[i] } else { g.alpha() })
+        .collect();
+    let b: Vec<bool> = (0..LANES).map(|_| g.chance(0.5)).collect();
+    let mf = Microfacet {
+        alpha_u: vf(&au),
+        alpha_v: vf(&av),
+        beckmann: mask_from_bools(core::array::from_fn(|i| b[i])),
+    };
+    let r = (0..LANES)
+        .map(|i| MicrofacetRef::new(au[i] as f64, av[i] as f64, b[i]))
+        .collect();
+    (mf, r)
+}
+
+fn one_mf(au: f32, av: f32, beckmann: bool) -> Microfacet {
+    Microfacet {
+        alpha_u: Vf::splat(au),
+        alpha_v: Vf::splat(av),
+        beckmann: mask_from_bools([beckmann; LANES]),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Quadrature and chi-square machinery (as in tests/bsdf.rs)
+
+/// Adaptive Simpson on [a, b] to absolute tolerance `tol` (Lyness 1969), after `split` equal
+/// pieces so that narrow lobes are seen.
+fn integrate(f: &dyn Fn(f64) -> f64, a: f64, b: f64, tol: f64, split: usize) -> f64 {
+    #[allow(clippy::too_many_arguments)]
+    fn rec(
+        f: &dyn Fn(f64) -> f64,
+        a: f64,
+        b: f64,
+        fa: f64,
+        fm: f64,
+        fb: f64,
+        whole: f64,
+        tol: f64,
+        depth: u32,
+    ) -> f64 {
+        let m = 0.5 * (a + b);
+        let (lm, rm) = (0.5 * (a + m), 0.5 * (m + b));
+        let (flm, frm) = (f(lm), f(rm));
+        let left = (m - a) / 6.0 * (fa + 4.0 * flm + fm);
+        let right = (b - m) / 6.0 * (fm + 4.0 * frm + fb);
+        if depth == 0 || (left + right - whole).abs() <= 15.0 * tol {
+            left + right + (left + right - whole) / 15.0
+        } else {
+            rec(f, a, m, fa, flm, fm, left, tol / 2.0, depth - 1)
+                + rec(f, m, b, fm, frm, fb, right, tol / 2.0, depth - 1)
+        }
+    }
+    let h = (b - a) / split as f64;
+    (0..split)
+        .map(|k| {
+            let (x0, x1) = (a + k as f64 * h, a + (k + 1) as f64 * h);
+            let (f0, fm, f1) = (f(x0), f(0.5 * (x0 + x1)), f(x1));
+            let whole = h / 6.0 * (f0 + 4.0 * fm + f1);
+            rec(f, x0, x1, f0, fm, f1, whole, tol / split as f64, 18)
+        })
+        .sum()
+}
+
+/// ∫ over the sphere of f by adaptive quadrature in (θ, φ), θ split at θ_c (the lobe's
+/// extent for lobes about +z) so that the lobe is resolved: for the f64 twins.
+fn sphere_integral(f: &dyn Fn([f64; 3]) -> f64, theta_c: f64, tol: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let ring = |th: f64| {
+        let s = th.sin();
+        s * integrate(&|phi| f(dir(th.cos(), phi)), 0.0, TAU, tol, 16)
+    };
+    integrate(&ring, 0.0, theta_c, tol, 32) + integrate(&ring, theta_c, PI, tol, 32)
+}
+
+/// ∫ over the sphere of a kernel's lanes by a fixed rule (adaptive quadrature would chase the
+/// f32 rounding noise forever): composite Simpson in θ with 4096 intervals on [0, θ_c] and
+/// 1024 on [θ_c, π], the periodic trapezoid rule with 512 points in φ (spectrally accurate for
+/// smooth periodic integrands), LANES points per call.
+fn sphere_grid(f: &dyn Fn(&V3) -> Vf, theta_c: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let np = 512;
+    let ring = |th: f64| -> f64 {
+        let (s, c) = th.sin_cos();
+        let mut sum = 0.0;
+        let mut buf = [[0f32; 3]; LANES];
+        let mut k = 0;
+        for j in 0..np {
+            let phi = TAU * (j as f64 + 0.5) / np as f64;
+            buf[k] = [(s * phi.cos()) as f32, (s * phi.sin()) as f32, c as f32];
+            k += 1;
+            if k == LANES || j == np - 1 {
+                let r = f(&v3(&buf));
+                for i in 0..k {
+                    sum += lane(r, i) as f64;
+                }
+                k = 0;
+            }
+        }
+        s * sum * TAU / np as f64
+    };
+    let simpson = |a: f64, b: f64, n: usize| {
+        let h = (b - a) / n as f64;
+        let mut acc = ring(a) + ring(b);
+        for i in 1..n {
+            acc += ring(a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        acc * h / 3.0
+    };
+    simpson(0.0, theta_c, 4096) + simpson(theta_c, PI, 1024)
+}
+
+/// A twin function evaluated per lane on the f32 directions of `m` (for `sphere_grid`).
+fn lanes_of(f: &dyn Fn([f64; 3]) -> f64, m: &V3) -> Vf {
+    Vf::new(core::array::from_fn(|i| f(get(m, i)) as f32))
+}
+
+/// Upper p-quantile of chi-square with k degrees of freedom (Wilson–Hilferty).
+fn chi2_quantile(k: f64, z: f64) -> f64 {
+    let v = 2.0 / (9.0 * k);
+    k * (1.0 - v + z * v.sqrt()).powi(3)
+}
+/// Standard normal upper 1e-4 quantile.
+const Z_1E4: f64 = 3.719_016;
+
+/// Pearson's statistic of observed against expected counts, the smallest cells pooled until
+/// each expects ≥ 5; asserts it is below the 1e-4 quantile.
+fn chi2_assert(name: &str, expected: &[f64], counts: &[f64]) {
+    let mut cells: Vec<(f64, f64)> = expected
+        .iter()
+        .copied()
+        .zip(counts.iter().copied())
+        .collect();
+    cells.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
+    let mut pooled: Vec<(f64, f64)> = Vec::new();
+    let mut acc = (0.0, 0.0);
+    for c in cells {
+        if c.0 >= 5.0 && acc.0 == 0.0 {
+            pooled.push(c);
+        } else {
+            acc = (acc.0 + c.0, acc.1 + c.1);
+            if acc.0 >= 5.0 {
+                pooled.push(acc);
+                acc = (0.0, 0.0);
+            }
+        }
+    }
+    if acc.0 > 0.0 || acc.1 > 0.0 {
+        if let Some(last) = pooled.last_mut() {
+            last.0 += acc.0;
+            last.1 += acc.1;
+        }
+    }
+    let stat: f64 = pooled.iter().map(|(e, o)| (o - e) * (o - e) / e).sum();
+    let dof = (pooled.len() - 1) as f64;
+    let q = chi2_quantile(dof, Z_1E4);
+    println!(
+        "chi2 {name}: {} cells, stat {stat:.1} < {q:.1}",
+        pooled.len()
+    );
+    assert!(stat < q, "{name}: chi-square {stat} >= {q} (dof {dof})");
+}
+
+/// Bins directions on the sphere in (θ, φ): NT bins of θ over [0, θ_c] (θ_c the lobe's
+/// extent), NT over [θ_c, π], NP of φ. Returns the bin of w.
+const NT: usize = 10;
+const NP: usize = 16;
+fn bin_of(w: [f64; 3], theta_c: f64) -> usize {
+    use std::f64::consts::{PI, TAU};
+    let l = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    let th = (w[2] / l).clamp(-1.0, 1.0).acos();
+    let i = if th < theta_c {
+        ((th / theta_c * NT as f64) as usize).min(NT - 1)
+    } else {
+        NT + (((th - theta_c) / (PI - theta_c) * NT as f64) as usize).min(NT - 1)
+    };
+    let phi = w[1].atan2(w[0]).rem_euclid(TAU);
+    let j = ((phi / TAU * NP as f64) as usize).min(NP - 1);
+    i * NP + j
+}
+
+/// Expected probability of each bin of `bin_of` under density `pdf` (solid angle), and their
+/// sum (the pdf's integral over the sphere).
+fn bin_probs(pdf: &dyn Fn([f64; 3]) -> f64, theta_c: f64) -> (Vec<f64>, f64) {
+    use std::f64::consts::{PI, TAU};
+    let tol = 1e-10;
+    let mut p = vec![0.0; 2 * NT * NP];
+    for i in 0..2 * NT {
+        let (t0, t1) = if i < NT {
+            (
+                theta_c * i as f64 / NT as f64,
+                theta_c * (i + 1) as f64 / NT as f64,
+            )
+        } else {
+            let k = (i - NT) as f64;
+            (
+                theta_c + (PI - theta_c) * k / NT as f64,
+                theta_c + (PI - theta_c) * (k + 1.0) / NT as f64,
+            )
+        };
+        for j in 0..NP {
+            let (p0, p1) = (TAU * j as f64 / NP as f64, TAU * (j + 1) as f64 / NP as f64);
+            p[i * NP + j] = integrate(
+                &|th| th.sin() * integrate(&|phi| pdf(dir(th.cos(), phi)), p0, p1, tol, 4),
+                t0,
+                t1,
+                tol,
+                4,
+            );
+        }
+    }
+    let total = p.iter().sum();
+    (p, total)
+}
+
+/// Draws `n` directions from `sample` (LANES per call, from fresh uniforms u0, u1, u2), bins
+/// them and checks them against `pdf` by chi-square; also asserts ∫ pdf = `mass` within
+/// `mass_tol` (1 for a sampler that never fails; less where samples are lost).
+#[allow(clippy::too_many_arguments)]
+fn chi2_sampler(
+    name: &str,
+    g: &mut SplitMix,
+    n: usize,
+    theta_c: f64,
+    sample: &dyn Fn(Vf, Vf, Vf) -> (V3, luch_kernels::simd::Vb),
+    pdf: &dyn Fn([f64; 3]) -> f64,
+) -> f64 {
+    let mut counts = vec![0.0; 2 * NT * NP];
+    let mut lost = 0usize;
+    for _ in 0..n / LANES {
+        let u: Vec<Vec<f32>> = (0..3)
+            .map(|_| (0..LANES).map(|_| g.u24()).collect())
+            .collect();
+        let (w, valid) = sample(vf(&u[0]), vf(&u[1]), vf(&u[2]));
+        for i in 0..LANES {
+            if luch_kernels::simd::lane_true(valid, i) {
+                counts[bin_of(get(&w, i), theta_c)] += 1.0;
+            } else {
+                lost += 1;
+            }
+        }
+    }
+    let (probs, total) = bin_probs(pdf, theta_c);
+    let n_eff = (n / LANES * LANES) as f64;
+    let expected: Vec<f64> = probs.iter().map(|p| p * n_eff).collect();
+    // Invalid samples form one more cell, expected (1 − ∫pdf)·N.
+    let mut e2 = expected.clone();
+    let mut c2 = counts.clone();
+    e2.push((1.0 - total).max(0.0) * n_eff);
+    c2.push(lost as f64);
+    println!(
+        "{name}: ∫pdf {total:.7}, invalid fraction {:.5}",
+        lost as f64 / n_eff
+    );
+    chi2_assert(name, &e2, &c2);
+    total
+}
+
+// ---------------------------------------------------------------------------------------------
+// 1. erf, erfc, erfinv
+
+#[test]
+fn erf_family_matches_reference() {
+    let mut g = SplitMix(101);
+    let (mut we, mut wc, mut wi) = (Worst::default(), Worst::default(), Worst::default());
+    for _ in 0..200_000 / LANES {
+        let x: Vec<f32> = (0..LANES)
+            .map(|_| match g.next() % 4 {
+                0 => g.range(-6.0, 6.0) as f32,
+                1 => (g.sign() * g.log(-8.0, 0.0)) as f32,
+                _ => g.range(-2.0, 2.0) as f32,
+            })
+            .collect();
+        let y: Vec<f32> = (0..LANES)
+            .map(|_| match g.next() % 3 {
+                0 => (g.sign() * (1.0 - g.log(-7.0, 0.0))) as f32,
+                _ => g.range(-1.0, 1.0) as f32,
+            })
+            .collect();
+        let e = erf(vf(&x));
+        let c = erfc_pos(vf(&x).abs());
+        let ei = erfinv(vf(&y));
+        for i in 0..LANES {
+            let xr = x[i] as f64;
+            let er = erf_ref(xr);
+            // erf: the fits' own error (Taylor tail 1.1e-9 relative; NR's erfcc 1.2e-7 relative
+            // to erfc ≤ 0.16 for |x| ≥ 1) and ~12 roundings of a result ≤ 1: 2e-8 + γ(12)·|erf|
+            // + γ(4)·erfc.
+            let cr = erfc_ref(xr.abs());
+            we.check(
+                (lane(e, i) as f64 - er).abs(),
+                2e-8 + gamma(12.0) * er.abs() + 1.3e-7 * cr,
+                &|| format!("erf({})", x[i]),
+            );
+            // erfc relative: 1.2e-7 (fit) + exp's and the polynomial's roundings (~20 u) above
+            // 1; 1 − erf(x) below 1, whose absolute error γ(12) is relative to erfc ≥ 0.157.
+            wc.check(
+                (lane(c, i) as f64 - cr).abs(),
+                (1.3e-7 + 24.0 * U) * cr + gamma(12.0),
+                &|| format!("erfc({})", x[i].abs()),
+            );
+            // erfinv after one Newton step: the residual is erf's absolute error (2e-8 +
+            // γ(12)) and the input's rounding, divided by erf's derivative 2/√π e^{−y²}
+            // at the root, plus the step's own roundings (relative ~8u).
+            let yr = y[i] as f64;
+            let ir = erfinv_ref(yr);
+            if ir.is_finite() && ir.abs() < 3.5 {
+                let deriv = 2.0 / std::f64::consts::PI.sqrt() * (-ir * ir).exp();
+                let b =
+                    (2e-8 + gamma(12.0) + 1.3e-7 * erfc_ref(ir.abs())) / deriv + 8.0 * U * ir.abs();
+                wi.check((lane(ei, i) as f64 - ir).abs(), b, &|| {
+                    format!("erfinv({})", y[i])
+                });
+            }
+        }
+    }
+    println!(
+        "erf max err {:.2e} (err/bound {:.3}), erfc {:.2e} ({:.3}), erfinv {:.2e} ({:.3})",
+        we.err, we.ratio, wc.err, wc.ratio, wi.err, wi.ratio
+    );
+}
+
+fn gamma(m: f64) -> f64 {
+    m * U / (1.0 - m * U)
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2. The distribution against its twin
+
+/// Relative error bound of the kernel's D against the twin's, for unit-ish m: GGX's
+/// q = x²/α_u² + y²/α_v² + z² (the twin's z²(1 + tan²θ·(cos²φ/α_u² + sin²φ/α_v²)) is the same
+/// sum) takes 2 divisions and 3 fused/plain roundings, 1/(π α_u α_v q²) 5 more: γ(12).
+/// Beckmann: the exponent E = s²/z² carries γ(5) relative, i.e. E·γ(5) absolute into exp
+/// (whose own error is ≤ 2u here), the normalisation γ(6).
+fn d_bound(mr: &MicrofacetRef, m: [f64; 3], d: f64) -> f64 {
+    if !mr.beckmann {
+        return gamma(12.0) * d;
+    }
+    let e = (m[0] * m[0] / (mr.alpha_u * mr.alpha_u) + m[1] * m[1] / (mr.alpha_v * mr.alpha_v))
+        / (m[2] * m[2]);
+    (gamma(10.0) + e * gamma(5.0)) * d
+}
+
+/// Absolute error bound of the kernel's G1: GGX 2|z|/(|z| + sqrt(z² + α²ρ²)), all positive
+/// terms: γ(8)·G1. Beckmann: Λ = (T − erfc a)/2 with T = e^{−a²}/(a√π); T carries γ(8)
+/// relative (a's 4 roundings enter as dΛ/da·Δa = T/2·γ(4)), erfc its fit's 1.3e-7 relative
+/// (γ(12) absolute below 1); G1 = 1/(1 + Λ) turns ΔΛ into G1²·ΔΛ, plus its own γ(2).
+fn g1_bound(mr: &MicrofacetRef, v: [f64; 3], g1: f64) -> f64 {
+    if !mr.beckmann {
+        return gamma(8.0) * g1;
+    }
+    let r2 = v[0] * v[0] + v[1] * v[1];
+    if r2 == 0.0 {
+        return 0.0;
+    }
+    let xy2 = mr.alpha_u * mr.alpha_u * v[0] * v[0] + mr.alpha_v * mr.alpha_v * v[1] * v[1];
+    let a = v[2].abs() / xy2.sqrt();
+    let t = (-a * a).exp() / (a * std::f64::consts::PI.sqrt());
+    let dl = gamma(8.0) * t + 1.3e-7 * erfc_ref(a) + if a < 1.0 { gamma(12.0) } else { 0.0 };
+    gamma(2.0) * g1 + g1 * g1 * dl
+}
+
+#[test]
+fn distribution_matches_reference() {
+    let mut g = SplitMix(102);
+    let (mut wd, mut wg, mut wp) = (Worst::default(), Worst::default(), Worst::default());
+    let mut skipped = 0usize;
+    for _ in 0..200_000 / LANES {
+        let (mf, mr) = random_mf(&mut g);
+        let m: Vec<[f32; 3]> = (0..LANES).map(|_| g.upper()).collect();
+        let w: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let (mk, wk) = (v3(&m), v3(&w));
+        let d = mf.d(&mk);
+        let g1 = mf.smith_g1(&wk, &mk);
+        let gg = mf.g(&wk, &mk, &mk);
+        let p = mf.pdf_visible(&wk, &mk);
+        for i in 0..LANES {
+            let (m64, w64, r) = (d3(m[i]), d3(w[i]), &mr[i]);
+            let ctx = || format!("{r:?} m {:?} w {:?}", m[i], w[i]);
+            let dr = r.d(m64);
+            let db = d_bound(r, m64, dr);
+            // Mitsuba's cut-off D·cos θm > 1e-20 may fall either way within the bound.
+            if (dr * m64[2] - 1e-20).abs() <= 2.0 * db * m64[2] + 1e-30 {
+                skipped += 1;
+                continue;
+            }
+            wd.check((lane(d, i) as f64 - dr).abs(), db, &ctx);
+            // The orientation test (w·m)·w.z > 0: the kernel's fused dot product is within
+            // γ(3) of the exact one.
+            let wm = m64[0] * w64[0] + m64[1] * w64[1] + m64[2] * w64[2];
+            if wm.abs() <= gamma(3.0) {
+                skipped += 1;
+                continue;
+            }
+            let gr = r.smith_g1(w64, m64);
+            let gb = g1_bound(r, w64, gr);
+            wg.check((lane(g1, i) as f64 - gr).abs(), gb, &ctx);
+            // G = G1(w)·G1(m) (m as its own direction: G1(m, m) exercises the pole too).
+            let gm = r.smith_g1(m64, m64);
+            let ggr = gr * gm;
+            let ggb = gb * gm + gr * g1_bound(r, m64, gm) + gamma(1.0) * ggr;
+            wg.check((lane(gg, i) as f64 - ggr).abs(), ggb, &ctx);
+            // pdf = D·G1·(w·m)/w.z: the three relative errors, (w·m)'s γ(3) absolute and
+            // two roundings.
+            let pr = r.pdf_visible(w64, m64);
+            if pr > 0.0 {
+                let rel = db / dr + gb / gr + gamma(3.0) / wm.abs() + gamma(3.0);
+                wp.check((lane(p, i) as f64 - pr).abs(), rel * pr + 1e-35, &ctx);
+            } else {
+                assert_eq!(lane(p, i), 0.0, "{}", ctx());
+            }
+        }
+    }
+    println!(
+        "distribution: {} D (max err/bound {:.3}), {} G (err/bound {:.3}), {} pdf (err/bound {:.3}); skipped at a decision {skipped}",
+        wd.n, wd.ratio, wg.n, wg.ratio, wp.n, wp.ratio
+    );
+    assert!(skipped < 200_000 / 500);
+}
+
+/// ∫ D(m) cos θm dω = 1: the twin by adaptive quadrature to 1e-6, and the kernel's D by a
+/// fixed rule equals the twin's by the same rule within 1e-6 (the rule's own error cancels;
+/// the kernel's relative error is ≤ γ(12) + the Beckmann exponent term, ~1e-6 on the lobe).
+#[test]
+fn d_is_normalised() {
+    for beckmann in [false, true] {
+        for (au, av) in [(0.1f32, 0.4f32), (0.5, 0.05), (1.0, 0.3), (0.02, 0.02)] {
+            let r = MicrofacetRef::new(au as f64, av as f64, beckmann);
+            let mf = one_mf(au, av, beckmann);
+            let th = (8.0 * au.max(av) as f64).atan();
+            let twin = sphere_integral(&|m| r.d(m) * m[2].max(0.0), th, 1e-9);
+            let kern = sphere_grid(&|m| mf.d(m) * m.z.max(Vf::splat(0.0)), th);
+            let grid = sphere_grid(&|m| lanes_of(&|m| r.d(m) * m[2].max(0.0), m), th);
+            println!("∫D cos: beckmann {beckmann} α ({au}, {av}): twin {twin:.9}, kernel {kern:.9} (twin by the same rule {grid:.9})");
+            assert!((twin - 1.0).abs() < 1e-6, "twin D integrates to {twin}");
+            assert!((kern - grid).abs() < 1e-6, "kernel D integrates to {kern}");
+        }
+    }
+}
+
+/// ∫ D_w(m) dm = 1 for views from the pole to grazing (the visible-normal pdf is a density:
+/// this is what needs the exact Smith G1): the twin to 1e-6 by adaptive quadrature, the
+/// kernel against the twin under the same fixed rule within 2e-6 (their pointwise bound, from
+/// `distribution_matches_reference`, is a few 1e-7 relative away from (w·m) = 0).
+#[test]
+fn visible_pdf_is_normalised() {
+    for beckmann in [false, true] {
+        for (au, av) in [(0.1f32, 0.4f32), (0.6, 0.15), (1.0, 0.5)] {
+            for theta in [0.0f64, 35.0, 70.0, 87.0] {
+                let t = theta.to_radians();
+                let w = [t.sin() * 0.7f64.cos(), t.sin() * 0.7f64.sin(), t.cos()];
+                let w32 = w.map(|x| x as f32);
+                let w64 = d3(w32);
+                let r = MicrofacetRef::new(au as f64, av as f64, beckmann);
+                let mf = one_mf(au, av, beckmann);
+                let th = (8.0 * au.max(av) as f64).atan();
+                let twin = sphere_integral(&|m| r.pdf_visible(w64, m), th, 1e-9);
+                let kern = sphere_grid(&|m| mf.pdf_visible(&V3::splat(w32), m), th);
+                let grid = sphere_grid(&|m| lanes_of(&|m| r.pdf_visible(w64, m), m), th);
+                println!("∫D_w: beckmann {beckmann} α ({au}, {av}) θ {theta}: twin {twin:.9}, kernel {kern:.9} (twin by the same rule {grid:.9})");
+                assert!((twin - 1.0).abs() < 1e-6, "twin D_w integrates to {twin}");
+                assert!(
+                    (kern - grid).abs() < 2e-6,
+                    "kernel D_w integrates to {kern}"
+                );
+            }
+        }
+    }
+}
+
+const N_CHI: usize = 400_000;
+
+/// The sampled visible normals against `pdf_visible` (the twin's) by chi-square, binned in
+/// (θ, φ) with θ's bins concentrated on the lobe.
+#[test]
+fn chi2_sample_visible() {
+    let mut g = SplitMix(103);
+    for beckmann in [false, true] {
+        for (au, av) in [(0.1f32, 0.4f32), (0.6, 0.15), (1.0, 0.5), (0.3, 0.3)] {
+            for theta in [0.0f64, 40.0, 75.0, 88.0] {
+                let t = theta.to_radians();
+                let w = [t.sin() * 0.7f64.cos(), t.sin() * 0.7f64.sin(), t.cos()];
+                let w32 = w.map(|x| x as f32);
+                let w64 = d3(w32);
+                let r = MicrofacetRef::new(au as f64, av as f64, beckmann);
+                let mf = one_mf(au, av, beckmann);
+                let th = (4.0 * au.max(av) as f64).atan();
+                let name = format!("vndf beckmann {beckmann} α ({au}, {av}) θ {theta}");
+                let total = chi2_sampler(
+                    &name,
+                    &mut g,
+                    N_CHI,
+                    th,
+                    &|_, u1, u2| {
+                        let (m, p) = mf.sample_visible(&V3::splat(w32), u1, u2);
+                        (m, p.simd_gt(Vf::splat(0.0)))
+                    },
+                    &|m| r.pdf_visible(w64, m),
+                );
+                assert!((total - 1.0).abs() < 1e-6);
+            }
+        }
+    }
+}
+
+/// The sampled normal against the twin's for the same uniforms, and the returned pdf against
+/// the twin's pdf at the kernel's normal.
+#[test]
+fn sample_visible_matches_reference() {
+    let mut g = SplitMix(104);
+    let (mut wg, mut wb, mut wp) = (Worst::default(), Worst::default(), Worst::default());
+    for _ in 0..200_000 / LANES {
+        let (mf, mr) = random_mf(&mut g);
+        let w: Vec<[f32; 3]> = (0..LANES).map(|_| g.upper()).collect();
+        let u1: Vec<f32> = (0..LANES).map(|_| g.u24()).collect();
+        let u2: Vec<f32> = (0..LANES).map(|_| g.u24()).collect();
+        let (m, p) = mf.sample_visible(&v3(&w), vf(&u1), vf(&u2));
+        for i in 0..LANES {
+            let r = &mr[i];
+            let w64 = d3(w[i]);
+            let (mref, _) = r.sample_visible(w64, u1[i] as f64, u2[i] as f64);
+            let mk = get(&m, i);
+            let e = (0..3).map(|k| (mk[k] - mref[k]).abs()).fold(0.0, f64::max);
+            let amin = r.alpha_u.min(r.alpha_v);
+            let amax = r.alpha_u.max(r.alpha_v);
+            let ctx = || format!("{r:?} w {:?} u {} {}", w[i], u1[i], u2[i]);
+            if r.beckmann {
+                // Slope error: the CDF's error in the erf domain (erf's 2e-7 absolute, the
+                // target's roundings) over its derivative 1 − s·tan θ, mapped to slopes by
+                // erfinv's derivative (√π/2)e^{s²}; the cross slope likewise. A normal
+                // (−αx, −αy, 1)/|…| moves by at most α_max·Δs.
+                let vh = {
+                    let v = [r.alpha_u * w64[0], r.alpha_v * w64[1], w64[2]];
+                    let l = dot(v, v).sqrt();
+                    v.map(|x| x / l)
+                };
+                let (c, s) = (vh[2], (vh[0] * vh[0] + vh[1] * vh[1]).sqrt());
+                let (sx, sy) = beckmann_slopes_11_ref(c, s, u1[i] as f64, u2[i] as f64);
+                let sp = std::f64::consts::PI.sqrt() / 2.0;
+                // The CDF's values are ~ its total mass 1 + erf(cot θ) + tan θ e^{−cot²θ}/√π,
+                // whose roundings (≲ 8u of it) add to erf's absolute error.
+                let mass = 2.0 + s / c * (-(c / s).powi(2)).exp() / std::f64::consts::PI.sqrt();
+                let eps = 4e-7 + 8.0 * U * mass;
+                let dx = eps / (1.0 - sx * s / c).max(1e-3) * sp * (sx * sx).exp();
+                let dy = 4e-7 * sp * (sy * sy).exp();
+                let b = amax * (dx + dy) + 16.0 * U;
+                wb.check(e, b, &ctx);
+            } else {
+                // As tests/bsdf.rs's GGX direction budget: ≲ 24u in the stretched normal plus
+                // the disk rim's Δpz, divided by the unstretched length ≥ α_min.
+                let pz = {
+                    let v = [r.alpha_u * w64[0], r.alpha_v * w64[1], w64[2]];
+                    let l = dot(v, v).sqrt();
+                    let vz = v[2] / l;
+                    let rr = (u1[i] as f64).sqrt();
+                    let phi = std::f64::consts::TAU * u2[i] as f64;
+                    let (p1, p2) = (rr * phi.cos(), rr * phi.sin());
+                    let sh = 0.5 * (1.0 + vz);
+                    let p2 = (1.0 - sh) * (1.0 - p1 * p1).max(0.0).sqrt() + sh * p2;
+                    (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt()
+                };
+                let dpz = (2.0 * U / pz).min(2.0 * U.sqrt());
+                let b = 16.0 * U + 2.0 * (24.0 * U + dpz) / amin;
+                wg.check(e, b, &ctx);
+            }
+            // The returned pdf is the kernel's pdf_visible at its own m: against the twin's
+            // there, at the distribution_matches_reference bounds.
+            let pr = r.pdf_visible(w64, mk);
+            let pk = lane(p, i) as f64;
+            if pr > 0.0 {
+                let wm = dot(w64, mk);
+                let dr = r.d(mk);
+                let gr = r.smith_g1(w64, mk);
+                let rel = d_bound(r, mk, dr) / dr
+                    + g1_bound(r, w64, gr) / gr
+                    + gamma(3.0) / wm.abs()
+                    + gamma(3.0)
+                    // m is unit only to f32 rounding: D and w·m see |m|² = 1 ± 3u.
+                    + 12.0 * U * (1.0 + dr.ln().abs());
+                wp.check((pk - pr).abs(), rel * pr + 1e-30, &ctx);
+            }
+        }
+    }
+    println!(
+        "sample_visible: GGX max |dm| {:.2e} (err/bound {:.3}), Beckmann {:.2e} ({:.3}); pdf err/bound {:.3}",
+        wg.err, wg.ratio, wb.err, wb.ratio, wp.ratio
+    );
+}
