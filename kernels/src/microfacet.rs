@@ -382,8 +382,9 @@ fn beckmann_slopes_11(c: Vf, s: Vf, u1: Vf, u2: Vf) -> (Vf, Vf) {
 /// a = sqrt((A + t)/2), R_s = (A + c² − 2ac)/(A + c² + 2ac) and
 /// R_p = R_s·(A c² + s⁴ − 2acs²)/(A c² + s⁴ + 2acs²), R = (R_s + R_p)/2. cos_i is clamped to
 /// [0, 1] (light from outside the metal, as Mitsuba assumes). s² = (1 − c)(1 + c) keeps its
-/// relative precision at normal incidence. k = 0 is the dielectric Fresnel of η (tested), and
-/// η = 1, k = 0 gives R = 0.
+/// relative precision at normal incidence, and t is formed as (η − 1)(η + 1) − k² + c² so that
+/// η² and s² never cancel. k = 0 is the dielectric Fresnel of η (tested), and η = 1, k = 0
+/// gives R = 0 (R = 1 at exactly cos θ = 0, the grazing limit).
 #[inline]
 pub fn fresnel_conductor(cos_i: Vf, eta: &V3, k: &V3) -> V3 {
     let one = splat(1.0);
@@ -392,13 +393,18 @@ pub fn fresnel_conductor(cos_i: Vf, eta: &V3, k: &V3) -> V3 {
     let s2 = (one - c) * (one + c);
     let s4 = s2 * s2;
     let chan = |e: Vf, kk: Vf| {
-        let t = e.mul_add(e, -(kk * kk)) - s2;
+        // t = η² − k² − s² as (η − 1)(η + 1) − k² + c²: no cancellation of η² against s² ≈ 1
+        // (η = 1, k = 0 gives t = c², R = 0 down to grazing).
+        let t = ((e - one) * (e + one)).mul_add(one, -(kk * kk)) + c2;
         let ek = e * kk;
         let a2b2 = t.mul_add(t, splat(4.0) * ek * ek).sqrt();
         let a = (splat(0.5) * (a2b2 + t)).max(splat(0.0)).sqrt();
         let t1 = a2b2 + c2;
         let t2 = splat(2.0) * c * a;
-        let rs = (t1 - t2) / (t1 + t2);
+        // t1 + t2 = 0 only for n² = sin²θ = 1 (η = 1, k = 0 at grazing): R = 1 there, the
+        // grazing limit and what `bsdf::fresnel_dielectric` returns for η = 1 at cos θ = 0.
+        let den = t1 + t2;
+        let rs = den.simd_gt(splat(0.0)).select((t1 - t2) / den, splat(1.0));
         let t3 = a2b2.mul_add(c2, s4);
         let t4 = t2 * s2;
         let rp = rs * (t3 - t4) / (t3 + t4);

@@ -12,7 +12,7 @@
 use luch_kernels::lanes::V3;
 use luch_kernels::microfacet::*;
 use luch_kernels::reference::microfacet::*;
-use luch_kernels::simd::{lane, mask_from_bools, Vf, LANES};
+use luch_kernels::simd::{lane, lane_true, mask_from_bools, Vf, LANES};
 
 mod common;
 use common::SplitMix;
@@ -694,4 +694,501 @@ fn sample_visible_matches_reference() {
         "sample_visible: GGX max |dm| {:.2e} (err/bound {:.3}), Beckmann {:.2e} ({:.3}); pdf err/bound {:.3}",
         wg.err, wg.ratio, wb.err, wb.ratio, wp.ratio
     );
+}
+
+// ---------------------------------------------------------------------------------------------
+// 3. Conductors
+
+/// A conductor channel: η in [0.05, 5] and k in [0, 10] (metals' RGB values lie inside:
+/// Au (0.14, 0.38, 1.4) + i (3.9, 2.4, 1.6) roughly), a few k = 0 and η = 1.
+fn eta_k(g: &mut SplitMix) -> (f32, f32) {
+    match g.next() % 8 {
+        0 => (g.range(0.2, 3.0) as f32, 0.0),
+        1 => (1.0, 0.0),
+        _ => (g.log(-1.3, 0.7) as f32, g.range(0.0, 10.0) as f32),
+    }
+}
+
+/// Absolute error budget of `fresnel_conductor` for R in [0, 1]: about 30 roundings in the
+/// closed form, amplified where it cancels: a = sqrt((A + t)/2) loses |t|/(A + t) relative
+/// when t = η² − k² − s² < 0 (A + t is then the small 4η²k²/(A − t)), and R_s, R_p's
+/// numerators A + c² − 2ac lose (A + c²)/(numerator). Stated as γ(32) times those two
+/// condition numbers (computed exactly here from the f64 twin's intermediate values).
+fn fresnel_conductor_bound(c: f64, eta: f64, k: f64) -> f64 {
+    let s2 = 1.0 - c * c;
+    let t = eta * eta - k * k - s2;
+    let a2b2 = (t * t + 4.0 * eta * eta * k * k).sqrt();
+    let a = (0.5 * (a2b2 + t)).max(0.0).sqrt();
+    let cond_a = if a2b2 + t > 0.0 {
+        1.0 + t.abs() / (a2b2 + t)
+    } else {
+        1.0
+    };
+    let n1 = a2b2 + c * c;
+    let d1 = (n1 - 2.0 * a * c).abs().max(1e-300);
+    let cond_s = 1.0 + n1 / d1.max(n1 * 1e-30);
+    // t's own rounding (≲ γ(4)·(|η² − 1| + k² + c²) absolute: the kernel forms it as
+    // (η − 1)(η + 1) − k² + c²) is what near the critical angle of
+    // a k ≈ 0 channel (t ≈ 0, where R has an infinite derivative) dominates: taken as the
+    // spread of the exact R over cos θ values whose s² moves by that much.
+    let et = gamma(4.0) * ((eta * eta - 1.0).abs() + k * k + c * c);
+    let r0 = fresnel_conductor_ref(c, eta, k);
+    let spread = [-et, et]
+        .iter()
+        .map(|d| {
+            let c2 = (c * c + d).clamp(0.0, 1.0);
+            (fresnel_conductor_ref(c2.sqrt(), eta, k) - r0).abs()
+        })
+        .fold(0.0, f64::max);
+    gamma(32.0) * cond_a * cond_s.min(1e6) + gamma(8.0) + spread
+}
+
+#[test]
+fn fresnel_conductor_matches_reference() {
+    let mut g = SplitMix(201);
+    let mut w = Worst::default();
+    let (mut wk0, mut wn) = (0.0f64, 0.0f64);
+    for _ in 0..200_000 / LANES {
+        let ek: Vec<[(f32, f32); 3]> = (0..LANES)
+            .map(|_| [eta_k(&mut g), eta_k(&mut g), eta_k(&mut g)])
+            .collect();
+        let c: Vec<f32> = (0..LANES)
+            .map(|_| match g.next() % 8 {
+                0 => 1.0,
+                1 => 0.0,
+                2 => g.log(-5.0, -1.0) as f32,
+                _ => g.f() as f32,
+            })
+            .collect();
+        let eta = v3(&ek
+            .iter()
+            .map(|e| [e[0].0, e[1].0, e[2].0])
+            .collect::<Vec<_>>());
+        let k = v3(&ek
+            .iter()
+            .map(|e| [e[0].1, e[1].1, e[2].1])
+            .collect::<Vec<_>>());
+        let r = fresnel_conductor(vf(&c), &eta, &k);
+        let rd = luch_kernels::bsdf::fresnel_dielectric(vf(&c), eta.x);
+        for i in 0..LANES {
+            let rk = get(&r, i);
+            let ci = c[i] as f64;
+            for j in 0..3 {
+                let (e, kk) = (ek[i][j].0 as f64, ek[i][j].1 as f64);
+                let rr = fresnel_conductor_ref(ci, e, kk);
+                assert!(
+                    (0.0..=1.0 + 1e-12).contains(&rr),
+                    "twin R {rr} at cos {ci} η {e} k {kk}"
+                );
+                w.check(
+                    (rk[j] - rr).abs(),
+                    fresnel_conductor_bound(ci, e, kk),
+                    &|| format!("F_c(cos {}, η {e}, k {kk})", c[i]),
+                );
+                if kk == 0.0 && j == 0 {
+                    // k = 0: the dielectric Fresnel of η, twin against twin (1e-12) and kernel
+                    // against kernel (both within their bounds of the same R).
+                    let rdr = luch_kernels::reference::bsdf::fresnel_dielectric_ref(ci, e);
+                    wk0 = wk0.max((rr - rdr).abs());
+                    assert!((rr - rdr).abs() <= 1e-12, "k = 0: {rr} vs {rdr}");
+                    assert!(
+                        (rk[0] - lane(rd, i) as f64).abs()
+                            <= fresnel_conductor_bound(ci, e, 0.0) + 1e-5,
+                        "kernel k = 0 vs dielectric: {} {}",
+                        rk[0],
+                        lane(rd, i)
+                    );
+                }
+                if c[i] == 1.0 {
+                    // Normal incidence: ((η − 1)² + k²)/((η + 1)² + k²).
+                    let n = ((e - 1.0).powi(2) + kk * kk) / ((e + 1.0).powi(2) + kk * kk);
+                    wn = wn.max((rr - n).abs());
+                    assert!((rr - n).abs() <= 1e-13, "normal incidence {rr} vs {n}");
+                }
+            }
+        }
+    }
+    println!(
+        "fresnel_conductor: max err {:.2e} (err/bound {:.3}); twin k = 0 vs dielectric {wk0:.1e}, normal incidence {wn:.1e}",
+        w.err, w.ratio
+    );
+}
+
+fn random_conductor(g: &mut SplitMix) -> (Conductor, Vec<ConductorRef>) {
+    let ek: Vec<[(f32, f32); 3]> = (0..LANES).map(|_| [eta_k(g), eta_k(g), eta_k(g)]).collect();
+    let spec: Vec<[f32; 3]> = (0..LANES)
+        .map(|_| {
+            if g.chance(0.5) {
+                [1.0; 3]
+            } else {
+                [g.f() as f32, g.f() as f32, g.f() as f32]
+            }
+        })
+        .collect();
+    let c = Conductor {
+        eta: v3(&ek
+            .iter()
+            .map(|e| [e[0].0, e[1].0, e[2].0])
+            .collect::<Vec<_>>()),
+        k: v3(&ek
+            .iter()
+            .map(|e| [e[0].1, e[1].1, e[2].1])
+            .collect::<Vec<_>>()),
+        specular: v3(&spec),
+    };
+    let r = (0..LANES)
+        .map(|i| ConductorRef {
+            eta: core::array::from_fn(|j| ek[i][j].0 as f64),
+            k: core::array::from_fn(|j| ek[i][j].1 as f64),
+            specular: d3(spec[i]),
+        })
+        .collect();
+    (c, r)
+}
+
+/// Sum over h's components of |∂f/∂h_i|·Δ, by central differences of the twin (the error the
+/// kernel's normalised half vector, off by Δ per component, carries into f).
+fn h_sensitivity(f: &dyn Fn([f64; 3]) -> f64, h: [f64; 3], delta: f64) -> f64 {
+    let e = 1e-7;
+    (0..3)
+        .map(|i| {
+            let mut a = h;
+            let mut b = h;
+            a[i] += e;
+            b[i] -= e;
+            ((f(a) - f(b)) / (2.0 * e)).abs() * delta
+        })
+        .sum()
+}
+
+#[test]
+fn conductors_match_reference() {
+    let mut g = SplitMix(202);
+    let (mut we, mut wp, mut ws) = (Worst::default(), Worst::default(), Worst::default());
+    let mut samples = 0usize;
+    for _ in 0..200_000 / LANES {
+        let (c, cr) = random_conductor(&mut g);
+        let (mf, mr) = random_mf(&mut g);
+        let wo: Vec<[f32; 3]> = (0..LANES).map(|_| g.upper()).collect();
+        let wi: Vec<[f32; 3]> = (0..LANES)
+            .map(|_| {
+                let w = g.upper();
+                if g.chance(0.1) {
+                    [w[0], w[1], -w[2]]
+                } else {
+                    w
+                }
+            })
+            .collect();
+        let (u1, u2): (Vec<f32>, Vec<f32>) = (0..LANES).map(|_| (g.u24(), g.u24())).unzip();
+        let (fk, pk) = roughconductor_eval(&c, &mf, &v3(&wo), &v3(&wi));
+        let s = roughconductor_sample(&c, &mf, &v3(&wo), vf(&u1), vf(&u2));
+        let sm = conductor_sample(&c, &v3(&wo));
+        for i in 0..LANES {
+            let (r, m, wo64, wi64) = (&cr[i], &mr[i], d3(wo[i]), d3(wi[i]));
+            let ctx = || format!("{r:?} {m:?} wo {:?} wi {:?}", wo[i], wi[i]);
+            // Smooth conductor: the exact mirror, weight within the Fresnel bound.
+            let smr = conductor_sample_ref(r, wo64);
+            assert_eq!(get(&sm.wi, i), smr.wi);
+            assert_eq!(lane(sm.eta, i), 1.0);
+            for j in 0..3 {
+                let b = fresnel_conductor_bound(wo64[2], r.eta[j], r.k[j]) + gamma(1.0);
+                assert!(
+                    (get(&sm.weight, i)[j] - smr.weight[j]).abs() <= b,
+                    "{}",
+                    ctx()
+                );
+            }
+            // Rough: eval against the twin. Pieces: F (its bound), D, G1, G1 (their bounds),
+            // the kernel's h off by ≤ 4u per component (its sensitivity by differences), the
+            // products and quotients γ(8), the f32 inputs' non-unit length (≤ 3u) through
+            // h.
+            let (fr, pr) = roughconductor_eval_ref(r, m, wo64, wi64);
+            if pr == 0.0 {
+                assert_eq!(lane(pk, i), 0.0, "{}", ctx());
+                continue;
+            }
+            let hr = {
+                let s = [wo64[0] + wi64[0], wo64[1] + wi64[1], wo64[2] + wi64[2]];
+                let l = dot(s, s).sqrt();
+                s.map(|x| x / l)
+            };
+            let dr = m.d(hr);
+            let (g1o, g1i) = (m.smith_g1(wo64, hr), m.smith_g1(wi64, hr));
+            // The kernel's decisions (D's cut-off, the G1 orientation) at a boundary: skip.
+            if (dr * hr[2] - 1e-20).abs() <= 1e-6 * dr * hr[2] + 1e-30 {
+                continue;
+            }
+            let dh = 8.0 * U;
+            let q = |h: [f64; 3]| m.d(h) * m.smith_g1(wo64, h) / (4.0 * wo64[2]);
+            let rel_q = d_bound(m, hr, dr) / dr + g1_bound(m, wo64, g1o) / g1o + gamma(4.0);
+            let pb = rel_q * pr + h_sensitivity(&q, hr, dh);
+            wp.check((lane(pk, i) as f64 - pr).abs(), pb, &ctx);
+            let fk3 = get(&fk, i);
+            for j in 0..3 {
+                let fj = |h: [f64; 3]| {
+                    r.specular[j]
+                        * fresnel_conductor_ref(dot(wo64, h), r.eta[j], r.k[j])
+                        * m.d(h)
+                        * m.g(wo64, wi64, h)
+                        / (4.0 * wo64[2])
+                };
+                let fres = fresnel_conductor_ref(dot(wo64, hr), r.eta[j], r.k[j]);
+                let sc = r.specular[j] * dr * g1o * g1i / (4.0 * wo64[2]);
+                let b = fr[j] * (rel_q + g1_bound(m, wi64, g1i) / g1i + gamma(4.0))
+                    + sc * fresnel_conductor_bound(dot(wo64, hr), r.eta[j], r.k[j])
+                    + h_sensitivity(&fj, hr, dh)
+                    + 1e-30;
+                let _ = fres;
+                we.check((fk3[j] - fr[j]).abs(), b, &ctx);
+            }
+            // The sample: its weight against the twin's eval/pdf at the kernel's own wi (the
+            // direction itself is the reflection of sample_visible's m, tested above).
+            let wik = get(&s.wi, i);
+            let (fq, pq) = roughconductor_eval_ref(r, m, wo64, wik);
+            if lane_true(s.valid, i) && pq > 0.0 {
+                samples += 1;
+                let wgt = get(&s.weight, i);
+                let mk = {
+                    let sm = [wo64[0] + wik[0], wo64[1] + wik[1], wo64[2] + wik[2]];
+                    let l = dot(sm, sm).sqrt();
+                    sm.map(|x| x / l)
+                };
+                let g1 = m.smith_g1(wik, mk);
+                for j in 0..3 {
+                    let want = fq[j] / pq;
+                    // weight = spec·F·G1(wi): F's bound, G1's, and the kernel's m (its own
+                    // sample, not the half vector of its rounded wi: wo + wi = 2(wo·m)m plus
+                    // wi's roundings (≲ 4u), so ≲ 16u + 8u/(wo·m) apart) through F and G1 by
+                    // differences.
+                    let wf = |h: [f64; 3]| {
+                        r.specular[j]
+                            * fresnel_conductor_ref(dot(wo64, h), r.eta[j], r.k[j])
+                            * m.smith_g1(wik, h)
+                    };
+                    let b = r.specular[j]
+                        * (fresnel_conductor_bound(dot(wo64, mk), r.eta[j], r.k[j])
+                            + g1_bound(m, wik, g1))
+                        + h_sensitivity(&wf, mk, 16.0 * U + 8.0 * U / dot(wo64, mk).abs())
+                        + gamma(4.0) * want
+                        + 1e-30;
+                    ws.check((wgt[j] - want).abs(), b, &ctx);
+                }
+            }
+        }
+    }
+    println!(
+        "roughconductor: {} evals, f err/bound {:.3}, pdf err/bound {:.3}; {samples} samples, weight err/bound {:.3}",
+        we.n / 3, we.ratio, wp.ratio, ws.ratio
+    );
+}
+
+fn wo_at(theta_deg: f64) -> [f32; 3] {
+    let t = theta_deg.to_radians();
+    [
+        (t.sin() * 0.6f64.cos()) as f32,
+        (t.sin() * 0.6f64.sin()) as f32,
+        t.cos() as f32,
+    ]
+}
+
+/// Gold-like RGB conductor (η, k per channel) and a white perfect reflector (k = 10⁴: F = 1
+/// to f32 precision, checked below).
+const GOLD: ([f32; 3], [f32; 3]) = ([0.143, 0.374, 1.442], [3.983, 2.386, 1.603]);
+
+fn conductor(eta: [f32; 3], k: [f32; 3], spec: f32) -> (Conductor, ConductorRef) {
+    (
+        Conductor {
+            eta: V3::splat(eta),
+            k: V3::splat(k),
+            specular: V3::splat([spec; 3]),
+        },
+        ConductorRef {
+            eta: d3(eta),
+            k: d3(k),
+            specular: [spec as f64; 3],
+        },
+    )
+}
+
+#[test]
+fn chi2_roughconductor() {
+    let mut g = SplitMix(203);
+    let (c, cr) = conductor(GOLD.0, GOLD.1, 1.0);
+    for beckmann in [false, true] {
+        for (au, av) in [(0.1f32, 0.4f32), (0.6, 0.15), (1.0, 0.5)] {
+            for theta in [0.0f64, 45.0, 80.0] {
+                let wo = wo_at(theta);
+                let r = MicrofacetRef::new(au as f64, av as f64, beckmann);
+                let mf = one_mf(au, av, beckmann);
+                let name = format!("roughconductor beckmann {beckmann} α ({au}, {av}) θo {theta}");
+                chi2_sampler(
+                    &name,
+                    &mut g,
+                    N_CHI,
+                    std::f64::consts::FRAC_PI_2,
+                    &|_, u1, u2| {
+                        let s = roughconductor_sample(&c, &mf, &V3::splat(wo), u1, u2);
+                        (s.wi, s.valid)
+                    },
+                    &|w| roughconductor_eval_ref(&cr, &r, d3(wo), w).1,
+                );
+            }
+        }
+    }
+}
+
+/// ∫ f·cos dωi over the upper hemisphere by adaptive quadrature, φ about wo's azimuth.
+fn albedo_quad(f: &dyn Fn([f64; 3]) -> f64) -> f64 {
+    use std::f64::consts::TAU;
+    integrate(
+        &|c| integrate(&|phi| f(dir(c, phi)), 0.0, TAU, 1e-8, 64),
+        0.0,
+        1.0,
+        1e-8,
+        64,
+    )
+}
+
+/// Mean and standard error of the sampled weight's channel `ch` (invalid samples count 0).
+fn furnace(n: usize, g: &mut SplitMix, ch: usize, sample: &dyn Fn(Vf, Vf, Vf) -> V3) -> (f64, f64) {
+    let (mut s1, mut s2) = (0.0, 0.0);
+    for _ in 0..n / LANES {
+        let u: Vec<Vec<f32>> = (0..3)
+            .map(|_| (0..LANES).map(|_| g.u24()).collect())
+            .collect();
+        let w = sample(vf(&u[0]), vf(&u[1]), vf(&u[2]));
+        for i in 0..LANES {
+            let x = get(&w, i)[ch];
+            assert!(x.is_finite() && x >= 0.0);
+            s1 += x;
+            s2 += x * x;
+        }
+    }
+    let n = (n / LANES * LANES) as f64;
+    let m = s1 / n;
+    (m, ((s2 / n - m * m) / n).sqrt())
+}
+
+/// White furnace: with F = 1 (k = 10⁴, specular 1) the sampler's mean weight is the G-only
+/// energy ∫ D·G/(4 cos θo) dωi ≤ 1 (quadrature of the twin, k = 5 standard errors); with gold
+/// it is the twin's ∫ f·cos (the weight is unbiased for the albedo, channel by channel).
+#[test]
+fn white_furnace_roughconductor() {
+    let mut g = SplitMix(204);
+    let n = 400_000;
+    let k = 5.0;
+    // F = 1 to f32 precision for the perfect reflector, every angle.
+    let big = V3::splat([1e4; 3]);
+    for i in 0..=1000 {
+        let f = fresnel_conductor(Vf::splat(i as f32 / 1000.0), &V3::splat([1.0; 3]), &big);
+        assert!(lane(f.x, 0) >= 1.0 - 1e-6 && lane(f.x, 0) <= 1.0);
+    }
+    let (white, _) = conductor([1.0; 3], [1e4; 3], 1.0);
+    let (gold, goldr) = conductor(GOLD.0, GOLD.1, 0.8);
+    for beckmann in [false, true] {
+        for (au, av) in [(0.1f32, 0.4f32), (0.6, 0.15), (1.0, 0.5)] {
+            for theta in [0.0f64, 45.0, 80.0] {
+                let wo = wo_at(theta);
+                let wo64 = d3(wo);
+                let r = MicrofacetRef::new(au as f64, av as f64, beckmann);
+                let mf = one_mf(au, av, beckmann);
+                let energy = albedo_quad(&|wi| {
+                    if wi[2] <= 0.0 {
+                        return 0.0;
+                    }
+                    let s = [wo64[0] + wi[0], wo64[1] + wi[1], wo64[2] + wi[2]];
+                    let l = dot(s, s).sqrt();
+                    let h = s.map(|x| x / l);
+                    r.d(h) * r.g(wo64, wi, h) / (4.0 * wo64[2])
+                });
+                let (mean, se) = furnace(n, &mut g, 0, &|_, u1, u2| {
+                    roughconductor_sample(&white, &mf, &V3::splat(wo), u1, u2).weight
+                });
+                println!("furnace roughconductor F = 1, beckmann {beckmann} α ({au}, {av}) θo {theta}: MC {mean:.5} ± {se:.1e}, G-only energy {energy:.5}");
+                assert!(energy <= 1.0 + 1e-6 && mean <= 1.0 + k * se);
+                assert!((mean - energy).abs() <= k * se + 1e-6 + 1e-6 * energy);
+                for ch in [0, 2] {
+                    let q = albedo_quad(&|wi| roughconductor_eval_ref(&goldr, &r, wo64, wi).0[ch]);
+                    let (mean, se) = furnace(n / 4, &mut g, ch, &|_, u1, u2| {
+                        roughconductor_sample(&gold, &mf, &V3::splat(wo), u1, u2).weight
+                    });
+                    assert!(
+                        (mean - q).abs() <= k * se + 1e-6,
+                        "gold channel {ch}: MC {mean} ± {se} vs {q}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// f(wo, wi) = f(wi, wo): the kernel in both orders (h, D bit for bit alike; G1·G1 and the
+/// divisions round differently, γ(8) each side; F at wo·h vs wi·h, equal for unit inputs and
+/// off here by the dot products' roundings and the f32 inputs' lengths, through F's slope by
+/// differences), and the twin on renormalised inputs to 1e-9 relative (F's square-root
+/// singularity at a k ≈ 0 channel's critical angle turns f64 roundings of wo·h − wi·h into
+/// up to ~1e-10; measured worst printed).
+#[test]
+fn roughconductor_reciprocity() {
+    let mut g = SplitMix(205);
+    let mut worst = 0.0f64;
+    for _ in 0..200_000 / LANES {
+        let (c, cr) = random_conductor(&mut g);
+        let (mf, mr) = random_mf(&mut g);
+        let wo: Vec<[f32; 3]> = (0..LANES).map(|_| g.upper()).collect();
+        let wi: Vec<[f32; 3]> = (0..LANES).map(|_| g.upper()).collect();
+        let (f1, _) = roughconductor_eval(&c, &mf, &v3(&wo), &v3(&wi));
+        let (f2, _) = roughconductor_eval(&c, &mf, &v3(&wi), &v3(&wo));
+        for i in 0..LANES {
+            let (wo64, wi64, r, m) = (d3(wo[i]), d3(wi[i]), &cr[i], &mr[i]);
+            let s = [wo64[0] + wi64[0], wo64[1] + wi64[1], wo64[2] + wi64[2]];
+            let l = dot(s, s).sqrt();
+            let h = s.map(|x| x / l);
+            let dc = gamma(4.0) + (dot(wo64, wo64) - dot(wi64, wi64)).abs() / l;
+            for j in 0..3 {
+                let x = get(&f1, i)[j] / wi64[2];
+                let y = get(&f2, i)[j] / wo64[2];
+                let fr = |cc: f64| fresnel_conductor_ref(cc, r.eta[j], r.k[j]);
+                let oh = dot(wo64, h);
+                let slope = (fr((oh + 1e-7).min(1.0)) - fr((oh - 1e-7).max(0.0))).abs() / 2e-7;
+                let rest = r.specular[j] * m.d(h) * m.g(wo64, wi64, h) / (4.0 * wo64[2] * wi64[2]);
+                let b = 2.0 * gamma(8.0) * x.abs().max(y.abs())
+                    + rest * (slope * dc + 2.0 * fresnel_conductor_bound(oh, r.eta[j], r.k[j]))
+                    + 2f64.powi(-149) / wo64[2].min(wi64[2]);
+                assert!(
+                    (x - y).abs() <= b,
+                    "reciprocity {r:?} {m:?} wo {:?} wi {:?}: {x} vs {y}",
+                    wo[i],
+                    wi[i]
+                );
+                if x.max(y) > 1e-20 && fr(oh) > 1e-3 {
+                    worst = worst.max((x - y).abs() / x.max(y));
+                }
+                let nz = |v: [f64; 3]| {
+                    let l = dot(v, v).sqrt();
+                    v.map(|x| x / l)
+                };
+                let (a, b2) = (nz(wo64), nz(wi64));
+                // Mitsuba's cut-off D·cos θh > 1e-20 may fall either way for the two f64 h.
+                if (m.d(h) * h[2] - 1e-20).abs() <= 1e-26 {
+                    continue;
+                }
+                let t1 = roughconductor_eval_ref(r, m, a, b2).0[j] / b2[2];
+                let t2 = roughconductor_eval_ref(r, m, b2, a).0[j] / a[2];
+                // F's slope (infinite at a k ≈ 0 channel's critical angle) times the f64
+                // difference of wo·h and wi·h (≲ 1e-15); R ≲ 1e-28 is rounding noise of the
+                // twin's complex form where R = 0 (η = 1, k = 0).
+                assert!(
+                    (t1 - t2).abs()
+                        <= 1e-9 * t1.abs().max(t2.abs()) + rest * (slope * 1e-14 + 1e-28),
+                    "twin reciprocity {t1} vs {t2}: {m:?} wo {a:?} wi {b2:?} D {} g {} {}",
+                    m.d(h),
+                    m.smith_g1(a, h),
+                    m.smith_g1(b2, h)
+                );
+            }
+        }
+    }
+    println!("roughconductor reciprocity: max relative |f(wo,wi) − f(wi,wo)| {worst:.2e} (where F > 1e-3)");
 }

@@ -260,8 +260,8 @@ pub fn beckmann_slopes_11_ref(c: f64, s: f64, u1: f64, u2: f64) -> (f64, f64) {
 // Conductors
 
 /// Unpolarised reflectance of a conductor of complex IOR n = η + ik, in complex arithmetic
-/// (Born & Wolf §14.2): cos θt = sqrt(1 − sin²θi/n²), r_s = (cos i − n cos t)/(cos i + n cos t),
-/// r_p = (n cos i − cos t)/(n cos i + cos t), R = (|r_s|² + |r_p|²)/2.
+/// (Born & Wolf §14.2): with w = n cos θt = sqrt(n² − sin²θi), r_s = (cos i − w)/(cos i + w),
+/// r_p = (n² cos i − w)/(n² cos i + w), R = (|r_s|² + |r_p|²)/2.
 pub fn fresnel_conductor_ref(cos_i: f64, eta: f64, k: f64) -> f64 {
     #[derive(Clone, Copy)]
     struct C(f64, f64);
@@ -278,15 +278,20 @@ pub fn fresnel_conductor_ref(cos_i: f64, eta: f64, k: f64) -> f64 {
         C(re, im)
     };
     let c = cos_i.clamp(0.0, 1.0);
-    let n = C(eta, k);
-    let s2 = 1.0 - c * c;
-    let n2 = mul(n, n);
-    let q = div(C(s2, 0.0), n2);
-    let ct = sqrt(C(1.0 - q.0, -q.1));
-    let nct = mul(n, ct);
-    let nci = C(n.0 * c, n.1 * c);
-    let rs = div(C(c - nct.0, -nct.1), C(c + nct.0, nct.1));
-    let rp = div(C(nci.0 - ct.0, nci.1 - ct.1), C(nci.0 + ct.0, nci.1 + ct.1));
+    let n2 = mul(C(eta, k), C(eta, k));
+    // w = n cos θt = sqrt(n² − sin²θi): Im(n² − sin²) = 2ηk ≥ 0, so the principal root has
+    // Im ≥ 0, the decaying (physical) wave.
+    // n² − sin²θi with its real part as (η − 1)(η + 1) − k² + cos²θi (no cancellation of
+    // η² against sin²θi ≈ 1).
+    let w = sqrt(C((eta - 1.0) * (eta + 1.0) - k * k + c * c, n2.1));
+    if c == 0.0 && w.0 == 0.0 && w.1 == 0.0 {
+        // n² = sin²θi = 1: η = 1, k = 0 at grazing; the grazing limit 1, as
+        // `fresnel_dielectric_ref`.
+        return 1.0;
+    }
+    let rs = div(C(c - w.0, -w.1), C(c + w.0, w.1));
+    let n2c = C(n2.0 * c, n2.1 * c);
+    let rp = div(C(n2c.0 - w.0, n2c.1 - w.1), C(n2c.0 + w.0, n2c.1 + w.1));
     0.5 * (rs.0 * rs.0 + rs.1 * rs.1 + rp.0 * rp.0 + rp.1 * rp.1)
 }
 
