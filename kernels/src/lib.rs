@@ -9,6 +9,7 @@ pub mod bsdf;
 pub mod emitters;
 pub mod lanes;
 pub mod offset;
+pub mod plastic;
 pub mod quadric;
 pub mod reference;
 pub mod rng;

@@ -5,6 +5,7 @@ pub mod bsdf;
 pub mod emitters;
 pub mod gather;
 pub mod offset;
+pub mod plastic;
 pub mod quadric;
 pub mod rng;
 pub mod sampling;
