@@ -25,8 +25,9 @@
 
 use crate::bsdf::{fresnel_dielectric, BsdfSample};
 use crate::lanes::V3;
+use crate::microfacet::Microfacet;
 use crate::sampling::cosine_hemisphere;
-use crate::simd::{mask_none, Vb, Vf};
+use crate::simd::{bits, mask_all, mask_none, Vb, Vf, Vu, LANES};
 use core::f32::consts::FRAC_1_PI;
 
 /// Per-lane plastic parameters. `fdr_int`: internal diffuse Fresnel reflectance (Mitsuba:
@@ -187,6 +188,7 @@ pub fn plastic_sample(p: &Plastic, wo: &V3, u0: Vf, u1: Vf, u2: Vf) -> BsdfSampl
         pdf: (valid & !spec).select(cos_pdf * pd, zero),
         valid,
         transmitted: mask_none(),
+        eta: splat(1.0),
     }
 }
 
@@ -231,5 +233,297 @@ pub fn gauss_legendre(nodes: &mut [f64], weights: &mut [f64]) {
     }
     if n % 2 == 1 {
         nodes[n / 2] = 0.0;
+    }
+}
+
+// ------------------------------------------------------------------------------------------
+// Rough plastic: the tables
+
+/// Resolution of the external-transmittance table over cos θ (Mitsuba's
+/// `MI_ROUGH_TRANSMITTANCE_RES`): entry i holds T(μ_i), μ_i = max(1e-6, i/63).
+pub const ROUGH_T_RES: usize = 64;
+
+/// Largest Gauss–Legendre rule the tables use.
+const GL_MAX: usize = 128;
+
+/// Points per axis of the product rule for the external transmittance at relative index η:
+/// Mitsuba's `eval_transmittance` resolution, 32 where η > 1, else 128 (the η < 1 side has
+/// total internal reflection, a kink in the integrand).
+pub fn rough_t_rule(eta: f32) -> usize {
+    if eta > 1.0 {
+        32
+    } else {
+        128
+    }
+}
+
+/// Points per axis for the internal reflectance (`eval_reflectance` at 1/η): 32 where 1/η > 1
+/// as Mitsuba, else 64 where Mitsuba takes 128. Changed for speed (the 128² rule is 94% of
+/// the setup's work: 94 ms → 22 ms per material on a loaded 2-core machine); the internal
+/// reflectance moves by ≤ 6e-5 against the 128² rule and stays within 5e-5 of Mitsuba 3.9.1's
+/// own value for GGX (3e-5 with 128²), measured in tests/plastic.rs — the base's albedo
+/// ρ/(1 − r) by ≤ 1.2e-4 relative.
+pub fn rough_r_rule(eta: f32) -> usize {
+    if 1.0 / eta > 1.0 {
+        32
+    } else {
+        64
+    }
+}
+
+/// The `n`-point rule of Mitsuba's `eval_reflectance`/`eval_transmittance` on [0, 1]: nodes
+/// mapped in f32 (`fmadd(node, .5, .5)`), weights halved per axis (the product rule's
+/// w_j·w_k/4).
+fn gl_rule(n: usize, u: &mut [f32; GL_MAX], w: &mut [f32; GL_MAX]) {
+    let (mut x, mut wx) = ([0.0f64; GL_MAX], [0.0f64; GL_MAX]);
+    gauss_legendre(&mut x[..n], &mut wx[..n]);
+    for j in 0..n {
+        u[j] = (x[j] as f32).mul_add(0.5, 0.5);
+        w[j] = (wx[j] * 0.5) as f32;
+    }
+}
+
+/// Fresnel reflectance at incidence cosine c ≥ 0 into relative index η and the refracted
+/// direction's cos θt = −sqrt(1 − (1 − c²)/η²) (≤ 0: below the interface; 0 under TIR),
+/// for Mitsuba's `refract(wi, m, cos_theta_t, eta_ti)`.
+#[inline(always)]
+fn fresnel_cos_t(c: Vf, eta: Vf) -> (Vf, Vf) {
+    let one = splat(1.0);
+    let f = fresnel_dielectric(c, eta);
+    let s2 = (one - c * c) / (eta * eta);
+    (f, -(one - s2).max(splat(0.0)).sqrt())
+}
+
+/// Mitsuba's `eval_transmittance(distr, wi, eta)` (microfacet.h) for one direction: the
+/// product Gauss–Legendre rule over the visible-normal sampler's unit square of
+/// G1(wt, m)·(1 − F(wi·m)), wt the refraction of wi through the sampled m, counted where wt
+/// leaves on the other side. The integral is the coat's transmittance into the base, masking
+/// of the refracted ray included (the visible-normal density carries G1(wi) and wi·m/cos θi).
+/// LANES nodes per call, one row of the grid's second coordinate at a time, each row's sum
+/// added in f64.
+fn transmittance_quad(mf: &Microfacet, wi: [f32; 3], eta: f32, u: &[f32], w: &[f32]) -> f64 {
+    let n = u.len();
+    let zero = splat(0.0);
+    let wv = V3::splat(wi);
+    let (eta_v, eta_ti) = (splat(eta), splat(1.0 / eta));
+    let mut total = 0.0f64;
+    for k in 0..n {
+        let (u2, w2) = (splat(u[k]), splat(w[k]));
+        let mut row = zero;
+        for j in (0..n).step_by(LANES) {
+            let u1 = crate::simd::load(&u[j..]);
+            let w1 = crate::simd::load(&w[j..]);
+            let (m, _) = mf.sample_visible(&wv, u1, u2);
+            let c = wv.dot(m);
+            let (f, cos_t) = fresnel_cos_t(c, eta_v);
+            // refract(wi, m, cos θt, η_ti) = m·(c·η_ti + cos θt) − wi·η_ti.
+            let wt = m.mul_add(c.mul_add(eta_ti, cos_t), -(wv * eta_ti));
+            let val = mf.smith_g1(&wt, &m) * (splat(1.0) - f);
+            let val = (wt.z * wv.z).simd_lt(zero).select(val, zero);
+            row = val.mul_add(w1, row);
+        }
+        total += (row * w2).as_array().iter().map(|&x| x as f64).sum::<f64>();
+    }
+    total
+}
+
+/// Mitsuba's `eval_reflectance(distr, wi, eta)` for one direction: the same rule over
+/// G1(wr, m)·F(wi·m), wr the mirror of wi about m, counted where wr is above the surface.
+fn reflectance_quad(mf: &Microfacet, wi: [f32; 3], eta: f32, u: &[f32], w: &[f32]) -> f64 {
+    let n = u.len();
+    let zero = splat(0.0);
+    let wv = V3::splat(wi);
+    let eta_v = splat(eta);
+    let mut total = 0.0f64;
+    for k in 0..n {
+        let (u2, w2) = (splat(u[k]), splat(w[k]));
+        let mut row = zero;
+        for j in (0..n).step_by(LANES) {
+            let u1 = crate::simd::load(&u[j..]);
+            let w1 = crate::simd::load(&w[j..]);
+            let (m, _) = mf.sample_visible(&wv, u1, u2);
+            let c = wv.dot(m);
+            let wr = m.mul_add(c + c, -wv);
+            let val = mf.smith_g1(&wr, &m) * fresnel_dielectric(c, eta_v);
+            let val = wr.z.simd_gt(zero).select(val, zero);
+            row = val.mul_add(w1, row);
+        }
+        total += (row * w2).as_array().iter().map(|&x| x as f64).sum::<f64>();
+    }
+    total
+}
+
+/// The table's cosines, Mitsuba's `max(1e-6, linspace(0, 1, 64))` in f32.
+#[inline]
+pub fn rough_table_mu(i: usize) -> f32 {
+    (i as f32 * (1.0 / (ROUGH_T_RES - 1) as f32)).max(1e-6)
+}
+
+/// Setup (scalar, per material, at scene load; no allocation: fills `external_t`): returns the
+/// internal reflectance (Mitsuba's `m_internal_reflectance`) and fills the table
+/// (`m_external_transmittance`), as roughplastic.cpp's `parameters_changed`:
+/// T(μ_i) = eval_transmittance(wi_i, η) for wi_i = (sqrt(1 − μ_i²), 0, μ_i), and
+/// r = 2·mean_i(eval_reflectance(wi_i, 1/η)·μ_i) — Mitsuba's 64-point average of the
+/// coat's internal reflectance over cos θ, kept as it is (not a better quadrature of the
+/// same integral) because the image must match Mitsuba's; the inner rule of that average is
+/// smaller than Mitsuba's ([`rough_r_rule`]). α is raised to 1e-4 as Mitsuba's
+/// `MicrofacetDistribution` does.
+///
+/// The sampler is `Microfacet::sample_visible`: for Beckmann that is Mitsuba's own map of
+/// the unit square (Jakob's inversion), for GGX Heitz 2018's polar form where Mitsuba uses
+/// its concentric variant, so GGX tables differ from Mitsuba's by the two rules' quadrature
+/// errors only (≤ 3.6e-4 at α 0.2–0.4, Mitsuba's concentric map being the less accurate rule;
+/// measured in tests/plastic.rs). Beckmann tables differ from Mitsuba's by its G1 too: Mitsuba
+/// uses Walter's rational fit, `Microfacet::smith_g1` the exact form (≤ 2.5e-4 at α 0.3, 1e-6
+/// at α ≤ 0.2). Cost: 64 × (32² + 64²) visible-normal samples for η > 1, LANES at a time.
+pub fn roughplastic_tables(
+    alpha: f32,
+    beckmann: bool,
+    eta: f32,
+    external_t: &mut [f32; ROUGH_T_RES],
+) -> f32 {
+    let a = splat(alpha.max(1e-4));
+    let mf = Microfacet {
+        alpha_u: a,
+        alpha_v: a,
+        beckmann: if beckmann { mask_all() } else { mask_none() },
+    };
+    let (mut ut, mut wt) = ([0.0f32; GL_MAX], [0.0f32; GL_MAX]);
+    let nt = rough_t_rule(eta);
+    gl_rule(nt, &mut ut, &mut wt);
+    let inv_eta = 1.0 / eta;
+    let (mut ur, mut wr) = ([0.0f32; GL_MAX], [0.0f32; GL_MAX]);
+    let nr = rough_r_rule(eta);
+    gl_rule(nr, &mut ur, &mut wr);
+    let mut r_sum = 0.0f64;
+    for (i, t) in external_t.iter_mut().enumerate() {
+        let mu = rough_table_mu(i);
+        let wi = [(1.0 - mu * mu).sqrt(), 0.0, mu];
+        *t = transmittance_quad(&mf, wi, eta, &ut[..nt], &wt[..nt]) as f32;
+        r_sum += reflectance_quad(&mf, wi, inv_eta, &ur[..nr], &wr[..nr]) * mu as f64;
+    }
+    (r_sum / ROUGH_T_RES as f64 * 2.0) as f32
+}
+
+// ------------------------------------------------------------------------------------------
+// Rough plastic: eval and sample
+
+/// Mitsuba's `lerp_gather` of the lane's table at cosine c: x = 63c, i = min(⌊x⌋, 62),
+/// T = lerp(T_i, T_{i+1}, x − i). c is clamped to [0, 1] first (garbage lanes stay in
+/// bounds; for the valid cosines it changes nothing). One scalar load pair per lane.
+#[inline(always)]
+fn lerp_table(tables: &[[f32; ROUGH_T_RES]], table: Vu, c: Vf) -> Vf {
+    let x = c.max(splat(0.0)).min(splat(1.0)) * splat((ROUGH_T_RES - 1) as f32);
+    let xs = x.to_array();
+    let ts = table.to_array();
+    let out: [f32; LANES] = core::array::from_fn(|l| {
+        let k = (xs[l] as usize).min(ROUGH_T_RES - 2);
+        let t = &tables[ts[l] as usize];
+        let f = xs[l] - k as f32;
+        (t[k + 1] - t[k]).mul_add(f, t[k])
+    });
+    Vf::new(out)
+}
+
+/// Both lobes of roughplastic at (wo, wi), with the viewer's transmittance t_o already
+/// looked up: (f·cos θi, pdf). Mitsuba `roughplastic::eval_pdf`.
+#[inline(always)]
+fn rough_eval_with(
+    p: &Plastic,
+    mf: &Microfacet,
+    tables: &[[f32; ROUGH_T_RES]],
+    table: Vu,
+    t_o: Vf,
+    wo: &V3,
+    wi: &V3,
+) -> (V3, Vf) {
+    let zero = splat(0.0);
+    let one = splat(1.0);
+    let up = wo.z.simd_gt(zero) & wi.z.simd_gt(zero);
+    let (ps, pd, _) = lobe_probs(one - t_o, p.spec_weight);
+    // The coat: F·D·G/(4 cos θo), G = G1(wo)·G1(wi) (Mitsuba's separable `G`).
+    let hs = *wo + *wi;
+    let h = hs * (one / hs.length_squared().sqrt());
+    let d = mf.d(&h);
+    let g1o = mf.smith_g1(wo, &h);
+    let g1i = mf.smith_g1(wi, &h);
+    let f = fresnel_dielectric(wo.dot(h), p.eta);
+    let q = d * g1o / (splat(4.0) * wo.z);
+    let spec = v3_scale(&p.specular, f * g1i * q);
+    // The base: ρ'·(1/π)(1/η²)·cos θi·t_o·t_i.
+    let t_i = lerp_table(tables, table, wi.z);
+    let cos_pdf = wi.z * splat(FRAC_1_PI);
+    let diff = v3_scale(&base_albedo(p), cos_pdf / (p.eta * p.eta) * (t_o * t_i));
+    let pdf = ps.mul_add(q, pd * cos_pdf);
+    (V3::select(up, spec + diff, v3_zero()), up.select(pdf, zero))
+}
+
+/// Rough plastic (Mitsuba `roughplastic`, `eval_pdf` with `sample_visible = true`): f·cos θi
+/// is the coat's specular·F(wo·h)·D(h)·G1(wo, h)·G1(wi, h)/(4 cos θo) plus the base's
+/// ρ'·cos θi/π·(1/η²)·T(θo)·T(θi), h = normalize(wo + wi), T the lane's external-transmittance
+/// table (`tables[table[lane]]`, a gather; lanes of other materials pass a valid index, e.g.
+/// 0), ρ' with `p.fdr_int` = the internal reflectance from [`roughplastic_tables`]. The pdf is
+/// prob_specular·D(h)·G1(wo, h)/(4 cos θo) plus prob_diffuse·cos θi/π, with prob_specular ∝
+/// (1 − T(θo))·w and prob_diffuse ∝ T(θo)·(1 − w). Both 0 unless wo.z > 0 and wi.z > 0.
+#[inline]
+pub fn roughplastic_eval(
+    p: &Plastic,
+    mf: &Microfacet,
+    tables: &[[f32; ROUGH_T_RES]],
+    table: Vu,
+    wo: &V3,
+    wi: &V3,
+) -> (V3, Vf) {
+    let t_o = lerp_table(tables, table, wo.z);
+    rough_eval_with(p, mf, tables, table, t_o, wo, wi)
+}
+
+/// Samples rough plastic (Mitsuba `roughplastic::sample`): the coat's visible normals
+/// (`Microfacet::sample_visible(wo, u1, u2)`, wi the mirror of wo about m) with probability
+/// prob_specular (u0 < it), else the cosine-weighted hemisphere (u1, u2); pdf and weight are
+/// the mixture's (`roughplastic_eval` at the drawn wi: weight = f·cos/pdf). Samples under the
+/// horizon are invalid (weight 0), as in Mitsuba where their pdf is 0.
+#[allow(clippy::too_many_arguments)] // The API the shading stage calls: material, tables, wo, uniforms.
+#[inline]
+pub fn roughplastic_sample(
+    p: &Plastic,
+    mf: &Microfacet,
+    tables: &[[f32; ROUGH_T_RES]],
+    table: Vu,
+    wo: &V3,
+    u0: Vf,
+    u1: Vf,
+    u2: Vf,
+) -> BsdfSample {
+    let zero = splat(0.0);
+    let one = splat(1.0);
+    let front = wo.z.simd_gt(zero);
+    let t_o = lerp_table(tables, table, wo.z);
+    let (ps, _, _) = lobe_probs(one - t_o, p.spec_weight);
+    let spec = u0.simd_lt(ps) & front;
+    // Each lobe's sampler runs only if some lane takes it (as Mitsuba's `any_or` branches).
+    let ws = if bits(spec) != 0 {
+        let (m, _) = mf.sample_visible(wo, u1, u2);
+        let c = wo.dot(m);
+        m.mul_add(c + c, -*wo)
+    } else {
+        v3_zero()
+    };
+    let wd = if bits(!spec) != 0 {
+        cosine_hemisphere(u1, u2).0
+    } else {
+        v3_zero()
+    };
+    let wi = V3::select(spec, ws, wd);
+    let (f, pdf) = rough_eval_with(p, mf, tables, table, t_o, wo, &wi);
+    let valid = front & pdf.simd_gt(zero);
+    let weight = V3::new(f.x / pdf, f.y / pdf, f.z / pdf);
+    BsdfSample {
+        wi,
+        weight: V3::select(valid, weight, v3_zero()),
+        pdf: valid.select(pdf, zero),
+        valid,
+        transmitted: mask_none(),
+        eta: splat(1.0),
     }
 }
