@@ -4,9 +4,8 @@
 //!
 //! The model is Mitsuba 3's (`src/bsdfs/plastic.cpp`, `src/bsdfs/roughplastic.cpp`; the tables
 //! of `include/mitsuba/render/microfacet.h`, `eval_reflectance`/`eval_transmittance`, and
-//! `fresnel_diffuse_reflectance` of `include/mitsuba/render/fresnel.h`), which follows Weidlich
-//! and Wilkie 2007 ("Arbitrarily layered micro-facet surfaces") and Mitsuba 0.5's plugins. The
-//! diffuse lobe of both is
+//! `fresnel_diffuse_reflectance` of `include/mitsuba/render/fresnel.h`), carried over from
+//! Mitsuba 0.5's plugins of the same names. The diffuse lobe of both is
 //!
 //! f·cos θi = ρ' · (1/π) · (1/η²) · cos θi · T(θo) · T(θi),   ρ' = ρ / (1 − r·(nonlinear ? ρ : 1))
 //!
@@ -258,11 +257,12 @@ pub fn rough_t_rule(eta: f32) -> usize {
 }
 
 /// Points per axis for the internal reflectance (`eval_reflectance` at 1/η): 32 where 1/η > 1
-/// as Mitsuba, else 64 where Mitsuba takes 128. Changed for speed (the 128² rule is 94% of
-/// the setup's work: 94 ms → 22 ms per material on a loaded 2-core machine); the internal
-/// reflectance moves by ≤ 6e-5 against the 128² rule and stays within 5e-5 of Mitsuba 3.9.1's
-/// own value for GGX (3e-5 with 128²), measured in tests/plastic.rs — the base's albedo
-/// ρ/(1 − r) by ≤ 1.2e-4 relative.
+/// as Mitsuba, else 64 where Mitsuba takes 128. Changed for speed: the 128² rule is 94% of
+/// the setup's work, and with 64² a material's tables take 10–13 ms of CPU time (measured in
+/// tests/plastic.rs on the project's AVX-512 machine; about 3.5× that with 128²). The internal
+/// reflectance stays within 3e-5 of the brute-force value and of Mitsuba 3.9.1's own for GGX
+/// (5e-5), measured in tests/plastic.rs: the base's albedo ρ/(1 − r) moves by ≤ 1e-4
+/// relative.
 pub fn rough_r_rule(eta: f32) -> usize {
     if 1.0 / eta > 1.0 {
         32

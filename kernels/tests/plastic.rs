@@ -609,7 +609,25 @@ fn plastic_reciprocity() {
 // public BSDF::eval: with specular_reflectance 0 and nonlinear, eval(wi = +z, wo at μ_j) =
 // ρ/(1 − ρr)·μ_j·T(1)T(μ_j)/(πη²); the ratio of eval at ρ = 1 and ρ = 1/2 at μ = 1 gives r,
 // then T(1) and each T(μ_j) (μ_j = j/63, the table's own nodes, where its lerp returns the
-// entry). 7 digits printed; the recovery's own rounding is ~1e-7.
+// entry). 7 digits printed; the recovery's own rounding is ~1e-7. The script (Python, run with
+// `pip install mitsuba==3.9.1`):
+//
+//     import math, mitsuba as mi
+//     mi.set_variant('scalar_rgb')
+//     def bsdf(dist, alpha, eta, rho):
+//         return mi.load_dict({'type': 'roughplastic', 'distribution': dist, 'alpha': alpha,
+//             'int_ior': eta, 'ext_ior': 1.0, 'nonlinear': True,
+//             'diffuse_reflectance': {'type': 'rgb', 'value': rho},
+//             'specular_reflectance': {'type': 'rgb', 'value': 0.0}})
+//     def ev(b, mu_i, mu_o):
+//         si = mi.SurfaceInteraction3f(); si.sh_frame = mi.Frame3f([0, 0, 1])
+//         si.wi = [math.sqrt(max(0, 1 - mu_i**2)), 0, mu_i]
+//         return b.eval(mi.BSDFContext(), si, [math.sqrt(max(0, 1 - mu_o**2)), 0, mu_o])[0]
+//     b1, bh = bsdf(dist, alpha, eta, 1.0), bsdf(dist, alpha, eta, 0.5)
+//     q = ev(b1, 1, 1) / ev(bh, 1, 1); r = (q - 2) / (q - 1)
+//     t1 = math.sqrt(ev(b1, 1, 1) * (1 - r) * math.pi * eta * eta)
+//     t = [ev(b1, 1, max(1e-6, j / 63)) * (1 - r) * math.pi * eta**2 / max(1e-6, j / 63) / t1
+//          for j in range(64)]
 /// Mitsuba 3.9.1 roughplastic, beckmann α 0.3, int_ior 1.5, ext_ior 1: (T(μ_i), internal reflectance).
 const MI_BECKMANN_03: ([f64; 64], f64) = (
     [
@@ -1498,6 +1516,8 @@ fn roughplastic_reciprocity() {
 /// diffuse_reflectance (0.2, 0.5, 0.8), int_ior 1.5, ext_ior 1, no specular_reflectance: rows
 /// (material, [θ, φ of si.wi = our wo, θ, φ of Mitsuba's wo = our wi] in degrees, eval, pdf).
 /// Materials: plastic (linear, nonlinear), roughplastic GGX α 0.3 nonlinear, Beckmann α 0.2.
+/// Made with `b.eval(mi.BSDFContext(), si, wo)` and `b.pdf(...)`, si as in the tables' script
+/// above with si.wi and wo at the listed angles.
 #[rustfmt::skip]
 const MI_EVAL: [(&str, [f64; 4], [f64; 3], f64); 24] = [
     ("plastic", [0.0, 0.0, 0.0, 0.0], [6.46742582e-02, 1.61685631e-01, 2.58697033e-01], 2.93824494e-01),
