@@ -258,7 +258,7 @@ pub fn rough_t_rule(eta: f32) -> usize {
 
 /// Points per axis for the internal reflectance (`eval_reflectance` at 1/η): 32 where 1/η > 1
 /// as Mitsuba, else 64 where Mitsuba takes 128. Changed for speed: the 128² rule is 94% of
-/// the setup's work, and with 64² a material's tables take 10–13 ms of CPU time (measured in
+/// the setup's work, and with 64² a material's tables take 10–16 ms of CPU time (measured in
 /// tests/plastic.rs on the project's AVX-512 machine; about 3.5× that with 128²). The internal
 /// reflectance stays within 3e-5 of the brute-force value and of Mitsuba 3.9.1's own for GGX
 /// (5e-5), measured in tests/plastic.rs: the base's albedo ρ/(1 − r) moves by ≤ 1e-4
@@ -294,63 +294,62 @@ fn fresnel_cos_t(c: Vf, eta: Vf) -> (Vf, Vf) {
     (f, -(one - s2).max(splat(0.0)).sqrt())
 }
 
-/// Mitsuba's `eval_transmittance(distr, wi, eta)` (microfacet.h) for one direction: the
-/// product Gauss–Legendre rule over the visible-normal sampler's unit square of
-/// G1(wt, m)·(1 − F(wi·m)), wt the refraction of wi through the sampled m, counted where wt
-/// leaves on the other side. The integral is the coat's transmittance into the base, masking
-/// of the refracted ray included (the visible-normal density carries G1(wi) and wi·m/cos θi).
-/// LANES nodes per call, one row of the grid's second coordinate at a time, each row's sum
-/// added in f64.
-fn transmittance_quad(mf: &Microfacet, wi: [f32; 3], eta: f32, u: &[f32], w: &[f32]) -> f64 {
+/// The product Gauss–Legendre rule (nodes `u`, weights `w` per axis) over the visible-normal
+/// sampler's unit square for direction wi: Σ_jk w_j w_k·f(m_jk, wi·m_jk), m_jk =
+/// `sample_visible(wi, u_j, u_k)` — the loop of Mitsuba's `eval_reflectance` and
+/// `eval_transmittance` (microfacet.h). LANES nodes per call along the first coordinate, one
+/// row of the second at a time, each row's f32 sum (≤ 128/LANES terms) added in f64.
+#[inline(always)]
+fn visible_normal_quad(
+    mf: &Microfacet,
+    wi: &V3,
+    u: &[f32],
+    w: &[f32],
+    f: impl Fn(&V3, Vf) -> Vf,
+) -> f64 {
     let n = u.len();
-    let zero = splat(0.0);
-    let wv = V3::splat(wi);
-    let (eta_v, eta_ti) = (splat(eta), splat(1.0 / eta));
     let mut total = 0.0f64;
     for k in 0..n {
-        let (u2, w2) = (splat(u[k]), splat(w[k]));
-        let mut row = zero;
+        let mut row = splat(0.0);
         for j in (0..n).step_by(LANES) {
-            let u1 = crate::simd::load(&u[j..]);
-            let w1 = crate::simd::load(&w[j..]);
-            let (m, _) = mf.sample_visible(&wv, u1, u2);
-            let c = wv.dot(m);
-            let (f, cos_t) = fresnel_cos_t(c, eta_v);
-            // refract(wi, m, cos θt, η_ti) = m·(c·η_ti + cos θt) − wi·η_ti.
-            let wt = m.mul_add(c.mul_add(eta_ti, cos_t), -(wv * eta_ti));
-            let val = mf.smith_g1(&wt, &m) * (splat(1.0) - f);
-            let val = (wt.z * wv.z).simd_lt(zero).select(val, zero);
-            row = val.mul_add(w1, row);
+            let (m, _) = mf.sample_visible(wi, crate::simd::load(&u[j..]), splat(u[k]));
+            row = f(&m, wi.dot(m)).mul_add(crate::simd::load(&w[j..]), row);
         }
-        total += (row * w2).as_array().iter().map(|&x| x as f64).sum::<f64>();
+        total += (row * splat(w[k]))
+            .as_array()
+            .iter()
+            .map(|&x| x as f64)
+            .sum::<f64>();
     }
     total
 }
 
-/// Mitsuba's `eval_reflectance(distr, wi, eta)` for one direction: the same rule over
+/// Mitsuba's `eval_transmittance(distr, wi, eta)` for one direction: the rule over
+/// G1(wt, m)·(1 − F(wi·m)), wt the refraction of wi through the sampled m, counted where wt
+/// leaves on the other side. The integral is the coat's transmittance into the base, masking
+/// of the refracted ray included (the visible-normal density carries G1(wi) and wi·m/cos θi).
+fn transmittance_quad(mf: &Microfacet, wi: [f32; 3], eta: f32, u: &[f32], w: &[f32]) -> f64 {
+    let wv = V3::splat(wi);
+    let (eta_v, eta_ti) = (splat(eta), splat(1.0 / eta));
+    visible_normal_quad(mf, &wv, u, w, |m, c| {
+        let (f, cos_t) = fresnel_cos_t(c, eta_v);
+        // refract(wi, m, cos θt, η_ti) = m·(c·η_ti + cos θt) − wi·η_ti.
+        let wt = m.mul_add(c.mul_add(eta_ti, cos_t), -(wv * eta_ti));
+        let val = mf.smith_g1(&wt, m) * (splat(1.0) - f);
+        (wt.z * wv.z).simd_lt(splat(0.0)).select(val, splat(0.0))
+    })
+}
+
+/// Mitsuba's `eval_reflectance(distr, wi, eta)` for one direction: the rule over
 /// G1(wr, m)·F(wi·m), wr the mirror of wi about m, counted where wr is above the surface.
 fn reflectance_quad(mf: &Microfacet, wi: [f32; 3], eta: f32, u: &[f32], w: &[f32]) -> f64 {
-    let n = u.len();
-    let zero = splat(0.0);
     let wv = V3::splat(wi);
     let eta_v = splat(eta);
-    let mut total = 0.0f64;
-    for k in 0..n {
-        let (u2, w2) = (splat(u[k]), splat(w[k]));
-        let mut row = zero;
-        for j in (0..n).step_by(LANES) {
-            let u1 = crate::simd::load(&u[j..]);
-            let w1 = crate::simd::load(&w[j..]);
-            let (m, _) = mf.sample_visible(&wv, u1, u2);
-            let c = wv.dot(m);
-            let wr = m.mul_add(c + c, -wv);
-            let val = mf.smith_g1(&wr, &m) * fresnel_dielectric(c, eta_v);
-            let val = wr.z.simd_gt(zero).select(val, zero);
-            row = val.mul_add(w1, row);
-        }
-        total += (row * w2).as_array().iter().map(|&x| x as f64).sum::<f64>();
-    }
-    total
+    visible_normal_quad(mf, &wv, u, w, |m, c| {
+        let wr = m.mul_add(c + c, -wv);
+        let val = mf.smith_g1(&wr, m) * fresnel_dielectric(c, eta_v);
+        wr.z.simd_gt(splat(0.0)).select(val, splat(0.0))
+    })
 }
 
 /// The table's cosines, Mitsuba's `max(1e-6, linspace(0, 1, 64))` in f32.
