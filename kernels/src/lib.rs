@@ -10,6 +10,7 @@ pub mod emitters;
 pub mod lanes;
 pub mod microfacet;
 pub mod offset;
+pub mod plastic;
 pub mod quadric;
 pub mod reference;
 pub mod rng;

@@ -6,6 +6,7 @@ pub mod emitters;
 pub mod gather;
 pub mod microfacet;
 pub mod offset;
+pub mod plastic;
 pub mod quadric;
 pub mod rng;
 pub mod sampling;
