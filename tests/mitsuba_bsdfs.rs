@@ -8,7 +8,8 @@
 //! pixels: H3's independent Mitsuba re-renders put per-pixel MSE ratios at 0.67–2.8 there,
 //! while block means stay Gaussian): z = (Σ luch − Σ ref) / sqrt(Σ var_luch + Σ var_ref) over
 //! the whole image and over each 8×8 block, per channel, with luch's variance of the mean
-//! from its own samples. A correct renderer gives |z| > 5 with probability 6e-7 per test;
+//! from its own samples (or Mitsuba's per-sample variance, where larger: see `compare`). A
+//! correct renderer gives |z| > 5 with probability 6e-7 per test;
 //! a 1 % bias in a diffuse-only scene gives z ≈ 17 at this sample count.
 
 mod common;
@@ -48,7 +49,13 @@ fn compare(name: &str) -> ([f64; 3], f64, usize) {
         for i in pixels {
             for c in 0..3 {
                 d[c] += img[i][c] as f64 - r.mean[i][c];
-                v[c] += var[i][c] + r.var[i][c];
+                // luch's variance of the mean from its own samples, or, where that is
+                // smaller, Mitsuba's per-sample variance over luch's spp: rare bright paths
+                // (a light seen through glass) that 256 samples miss make the sample
+                // variance too small, never too large, and the same paths are sampled with
+                // the same strategy by both renderers.
+                let predicted = r.sample_var[i][c] / SPP as f64;
+                v[c] += var[i][c].max(predicted) + r.var[i][c];
             }
         }
         [0, 1, 2].map(|c| if v[c] > 0.0 { d[c] / v[c].sqrt() } else { 0.0 })
@@ -90,4 +97,20 @@ macro_rules! cases {
     };
 }
 
-cases!(diffuse, disk, cylinder, cube, spectrum);
+cases!(
+    diffuse,
+    disk,
+    cylinder,
+    cube,
+    spectrum,
+    conductor_au,
+    roughconductor_ggx_cu,
+    roughconductor_beckmann_aniso,
+    plastic,
+    roughplastic_ggx_nonlinear,
+    roughplastic_beckmann_linear,
+    dielectric,
+    roughdielectric_ggx,
+    thindielectric,
+    twosided_roughplastic,
+);

@@ -141,6 +141,11 @@ impl Features {
             || self.rough_dielectric
     }
 
+    /// Whether any BSDF transmits (paths then carry η² for Russian roulette).
+    pub fn transmission(&self) -> bool {
+        self.dielectric || self.rough_dielectric || self.thin_dielectric
+    }
+
     /// Whether next-event estimation runs.
     pub fn nee(&self) -> bool {
         (self.area_lights || self.point_lights) && self.light_sampled_bsdfs()
@@ -158,6 +163,12 @@ impl Features {
             (self.mirror, "mirror"),
             (self.dielectric, "dielectric"),
             (self.glossy, "glossy"),
+            (self.conductor, "conductor"),
+            (self.rough_conductor, "roughconductor"),
+            (self.plastic, "plastic"),
+            (self.rough_plastic, "roughplastic"),
+            (self.rough_dielectric, "roughdielectric"),
+            (self.thin_dielectric, "thindielectric"),
             (self.emission, "emission"),
             (self.area_lights, "area-lights"),
             (self.point_lights, "point-lights"),

@@ -171,7 +171,7 @@ impl Wave {
             &mut self.rays,
             &mut self.rows,
         );
-        if ctx.tables.features.dielectric {
+        if ctx.tables.features.transmission() {
             // Fresh paths have refracted nowhere yet (the column is only used with glass).
             self.rows.eta2[..n].fill(1.0);
         }
@@ -220,7 +220,7 @@ impl Wave {
                 &self.next_rows,
                 &mut self.rays,
                 &mut self.rows,
-                ctx.tables.features.dielectric,
+                ctx.tables.features.transmission(),
             );
             let tf = Instant::now();
             stats.t_intersect += (tb - ta).as_secs_f64();

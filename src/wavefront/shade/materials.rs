@@ -4,8 +4,9 @@
 //! All directions are in the local shading frame (normal = +z).
 
 use super::tables::{
-    MaterialRow, MAT_CONDUCTOR, MAT_DIELECTRIC, MAT_DIFFUSE, MAT_GLOSSY, MAT_MIRROR, MAT_PHONG,
-    MAT_ROUGH_DIELECTRIC, MAT_THIN_DIELECTRIC,
+    MaterialRow, MATF_BECKMANN, MATF_NONLINEAR, MAT_CONDUCTOR, MAT_DIELECTRIC, MAT_DIFFUSE,
+    MAT_GLOSSY, MAT_MIRROR, MAT_PHONG, MAT_PLASTIC, MAT_ROUGH_CONDUCTOR, MAT_ROUGH_DIELECTRIC,
+    MAT_ROUGH_PLASTIC, MAT_THIN_DIELECTRIC,
 };
 use crate::scene::compiled::Features;
 use luch_kernels::bsdf::{
@@ -13,6 +14,13 @@ use luch_kernels::bsdf::{
     phong_eval, phong_sample, BsdfSample,
 };
 use luch_kernels::lanes::V3;
+use luch_kernels::microfacet::{
+    conductor_sample, roughconductor_eval, roughconductor_sample, roughdielectric_eval,
+    roughdielectric_sample, thindielectric_sample, Conductor, Dielectric, Microfacet,
+};
+use luch_kernels::plastic::{
+    plastic_eval, plastic_sample, roughplastic_eval, roughplastic_sample, Plastic, ROUGH_T_RES,
+};
 use luch_kernels::simd::{mask_f, mask_none, mask_u, Vb, Vf, Vu, LANES};
 
 /// LANES materials: `MaterialRow`'s fields as lanes (its table says which field holds what
@@ -189,10 +197,55 @@ pub fn gather_materials(t: &[MaterialRow], idx: Vu, m: Vb) -> Mats {
     Mats::from_lanes(&f.map(Vf::new), &w.map(Vu::new))
 }
 
+impl Mats {
+    fn microfacet(&self, alpha_u: Vf, alpha_v: Vf) -> Microfacet {
+        Microfacet {
+            alpha_u,
+            alpha_v,
+            beckmann: self.has(MATF_BECKMANN),
+        }
+    }
+
+    fn conductor(&self) -> Conductor {
+        Conductor {
+            eta: self.a,
+            k: self.b,
+            specular: self.c,
+        }
+    }
+
+    fn plastic(&self) -> Plastic {
+        Plastic {
+            diffuse: self.a,
+            specular: self.b,
+            eta: self.s,
+            nonlinear: self.has(MATF_NONLINEAR),
+            fdr_int: self.w,
+            spec_weight: self.x,
+        }
+    }
+
+    fn dielectric(&self) -> Dielectric {
+        Dielectric {
+            eta: self.s,
+            specular_r: self.b,
+            specular_t: self.c,
+        }
+    }
+}
+
 /// f·cos θi and the solid-angle pdf of `wi` for the non-delta materials of lanes `m` (zero on
-/// other lanes, and for directions below the horizon).
+/// other lanes, and for directions below the horizon; rough dielectrics on both sides).
+/// `rough_t`: the rough plastics' transmittance tables.
 #[inline(always)]
-pub fn eval(f: &Features, mat: &Mats, wo: &V3, wi: &V3, m: Vb) -> (V3, Vf) {
+pub fn eval(
+    f: &Features,
+    mat: &Mats,
+    rough_t: &[[f32; ROUGH_T_RES]],
+    wo: &V3,
+    wi: &V3,
+    m: Vb,
+) -> (V3, Vf) {
     let zero = V3::splat([0.0; 3]);
     let (mut fc, mut pdf) = (zero, Vf::splat(0.0));
     let mut merge = |k: Vb, (c, p): (V3, Vf)| {
@@ -217,12 +270,50 @@ pub fn eval(f: &Features, mat: &Mats, wo: &V3, wi: &V3, m: Vb) -> (V3, Vf) {
             merge(k, ggx_eval(&mat.a, mat.s, wo, wi));
         }
     }
+    if f.rough_conductor {
+        let k = mat.is(MAT_ROUGH_CONDUCTOR, m);
+        if k.to_bitmask() != 0 {
+            let mf = mat.microfacet(mat.s, mat.t);
+            merge(k, roughconductor_eval(&mat.conductor(), &mf, wo, wi));
+        }
+    }
+    if f.plastic {
+        let k = mat.is(MAT_PLASTIC, m);
+        if k.to_bitmask() != 0 {
+            merge(k, plastic_eval(&mat.plastic(), wo, wi));
+        }
+    }
+    if f.rough_plastic {
+        let k = mat.is(MAT_ROUGH_PLASTIC, m);
+        if k.to_bitmask() != 0 {
+            let mf = mat.microfacet(mat.t, mat.t);
+            let table = mask_u(k).select(mat.table, Vu::splat(0));
+            merge(
+                k,
+                roughplastic_eval(&mat.plastic(), &mf, rough_t, table, wo, wi),
+            );
+        }
+    }
+    if f.rough_dielectric {
+        let k = mat.is(MAT_ROUGH_DIELECTRIC, m);
+        if k.to_bitmask() != 0 {
+            let mf = mat.microfacet(mat.t, mat.u);
+            merge(k, roughdielectric_eval(&mat.dielectric(), &mf, wo, wi));
+        }
+    }
     (fc, pdf)
 }
 
 /// A BSDF sample for every lane of `m`, from uniforms (u0: lobe choice, u1, u2).
 #[inline(always)]
-pub fn sample(f: &Features, mat: &Mats, wo: &V3, u: [Vf; 3], m: Vb) -> BsdfSample {
+pub fn sample(
+    f: &Features,
+    mat: &Mats,
+    rough_t: &[[f32; ROUGH_T_RES]],
+    wo: &V3,
+    u: [Vf; 3],
+    m: Vb,
+) -> BsdfSample {
     let [u0, u1, u2] = u;
     let mut out = BsdfSample {
         wi: V3::splat([0.0, 0.0, 1.0]),
@@ -238,6 +329,7 @@ pub fn sample(f: &Features, mat: &Mats, wo: &V3, u: [Vf; 3], m: Vb) -> BsdfSampl
         out.pdf = k.select(s.pdf, out.pdf);
         out.valid = k.select(s.valid, out.valid);
         out.transmitted = k.select(s.transmitted, out.transmitted);
+        out.eta = k.select(s.eta, out.eta);
     };
     if f.diffuse {
         let k = mat.is(MAT_DIFFUSE, m);
@@ -267,6 +359,52 @@ pub fn sample(f: &Features, mat: &Mats, wo: &V3, u: [Vf; 3], m: Vb) -> BsdfSampl
         let k = mat.is(MAT_DIELECTRIC, m);
         if k.to_bitmask() != 0 {
             merge(k, dielectric_sample(mat.s, wo, u0));
+        }
+    }
+    if f.conductor {
+        let k = mat.is(MAT_CONDUCTOR, m);
+        if k.to_bitmask() != 0 {
+            merge(k, conductor_sample(&mat.conductor(), wo));
+        }
+    }
+    if f.rough_conductor {
+        let k = mat.is(MAT_ROUGH_CONDUCTOR, m);
+        if k.to_bitmask() != 0 {
+            let mf = mat.microfacet(mat.s, mat.t);
+            merge(k, roughconductor_sample(&mat.conductor(), &mf, wo, u1, u2));
+        }
+    }
+    if f.plastic {
+        let k = mat.is(MAT_PLASTIC, m);
+        if k.to_bitmask() != 0 {
+            merge(k, plastic_sample(&mat.plastic(), wo, u0, u1, u2));
+        }
+    }
+    if f.rough_plastic {
+        let k = mat.is(MAT_ROUGH_PLASTIC, m);
+        if k.to_bitmask() != 0 {
+            let mf = mat.microfacet(mat.t, mat.t);
+            let table = mask_u(k).select(mat.table, Vu::splat(0));
+            merge(
+                k,
+                roughplastic_sample(&mat.plastic(), &mf, rough_t, table, wo, u0, u1, u2),
+            );
+        }
+    }
+    if f.rough_dielectric {
+        let k = mat.is(MAT_ROUGH_DIELECTRIC, m);
+        if k.to_bitmask() != 0 {
+            let mf = mat.microfacet(mat.t, mat.u);
+            merge(
+                k,
+                roughdielectric_sample(&mat.dielectric(), &mf, wo, u0, u1, u2),
+            );
+        }
+    }
+    if f.thin_dielectric {
+        let k = mat.is(MAT_THIN_DIELECTRIC, m);
+        if k.to_bitmask() != 0 {
+            merge(k, thindielectric_sample(&mat.dielectric(), wo, u0));
         }
     }
     out.valid &= m;

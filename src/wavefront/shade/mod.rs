@@ -46,8 +46,8 @@ use lights::{emitter_pdf, light_point_with_error, pick_lights, sample_lights};
 use materials::{gather_materials, Mats};
 pub use tables::ShadeTables;
 use tables::{
-    MAT_BLACK, PRIM_ANALYTIC, PRIM_FLIP, PRIM_SMOOTH, PRIM_SPHERE, W_FLAGS, W_LIGHT, W_MATERIAL,
-    W_NORMAL, W_V0, W_V1, W_V2,
+    MAT_BLACK, MAT_ROUGH_DIELECTRIC, PRIM_ANALYTIC, PRIM_FLIP, PRIM_SMOOTH, PRIM_SPHERE, W_FLAGS,
+    W_LIGHT, W_MATERIAL, W_NORMAL, W_V0, W_V1, W_V2,
 };
 
 /// Marks a row with nothing in it (dead path, or no shadow ray).
@@ -479,16 +479,32 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             let ls = sample_lights(tables, &lp, &s.p, u1, u2, sampled);
             counts.light_samples += sampled.to_bitmask().count_ones() as u64;
             let wi = V3::new(ls.wi.dot(t1), ls.wi.dot(t2), ls.wi.dot(ns));
-            let (fc, pb) = materials::eval(&f, &mat, &wo, &wi, sampled);
+            let (fc, pb) =
+                materials::eval(&f, &mat, &tables.rough_transmittance, &wo, &wi, sampled);
             // The geometric side must agree with the shading side (no light leaks through
-            // interpolated normals).
-            let ok = sampled & ls.valid & ng.dot(ls.wi).simd_gt(zero) & wi.z.simd_gt(zero);
+            // interpolated normals). Reflection lobes take lights in front of ng; rough
+            // dielectrics also behind it (transmission, or reflection inside).
+            let ngw = ng.dot(ls.wi);
+            let mut ok = ngw.simd_gt(zero) & wi.z.simd_gt(zero);
+            let behind = if f.rough_dielectric {
+                let b =
+                    mat.is(MAT_ROUGH_DIELECTRIC, sampled) & ngw.simd_lt(zero) & wi.z.simd_lt(zero);
+                ok |= b;
+                b
+            } else {
+                mask_none()
+            };
+            let ok = sampled & ls.valid & ok;
             let pl = ls.pdf;
             let mis = ls.delta.select(one, pl * pl / (pl * pl + pb * pb));
             let scale = mis / pl;
             let c = vmul(vmul(thr, fc), ls.li) * scale;
-            // ok requires ng·wi > 0: the front origin.
-            let po = po_front;
+            // The origin on the light's side of ng.
+            let po = if behind.to_bitmask() != 0 {
+                V3::select(behind, spawn_origin(&s, ng, &-ng), po_front)
+            } else {
+                po_front
+            };
             // The segment ends just in front of the light (its own offset point), so t = 1
             // is before the light's surface: anything hit in (0, 1) is a real blocker.
             // Offset q towards p's side of the light (for a sphere lit from inside, the side
@@ -528,7 +544,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             uniform_dim_lanes(hb, DIM_BSDF_U),
             uniform_dim_lanes(hb, DIM_BSDF_V),
         ];
-        let bs = materials::sample(&f, &mat, &wo, u, cont);
+        let bs = materials::sample(&f, &mat, &tables.rough_transmittance, &wo, u, cont);
         let wi = local_to_world(&bs.wi, &t1, &t2, &ns);
         // The new direction must leave on the geometric side the sample meant: the side of
         // wo for reflection, the other one for transmission.
@@ -537,11 +553,11 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         let through = side.simd_lt(zero);
         let mut alive = bs.valid & bs.transmitted.select(through, same);
         let mut thr_new = vmul(thr, bs.weight);
-        // η² across refractions: a refraction's weight is exactly 1/η_rel² (the kernel's
-        // radiance scaling), so η² picks up its reciprocal.
-        let eta2 = if f.dielectric {
+        // η² across refractions (Mitsuba's `eta *= bs.eta`, squared): Russian roulette weighs
+        // the throughput by it, since radiance scales by 1/η² on entering.
+        let eta2 = if f.transmission() {
             let e = load(&rows.eta2[base..]);
-            let e = (alive & bs.transmitted).select(e / bs.weight.x, e);
+            let e = (alive & bs.transmitted).select(e * bs.eta * bs.eta, e);
             store(&mut next_rows.eta2[base..], e);
             e
         } else {

@@ -6,16 +6,8 @@ use crate::accel::analytic::AnalyticSet;
 use crate::scene::compiled::{uniform_scale, CompiledScene, Features, LightKind, NO_LIGHT};
 use crate::scene::desc::Geometry;
 use crate::scene::desc::{Background, MaterialKind};
+use luch_kernels::plastic::{plastic_setup, roughplastic_tables, ROUGH_T_RES};
 use luch_kernels::simd::Row16;
-
-// TEMPORARY until the plastic kernels merge (same session).
-const ROUGH_T_RES: usize = 64;
-fn plastic_setup(_: [f32; 3], _: [f32; 3], _: f32) -> (f32, f32) {
-    (0.0, 0.0)
-}
-fn roughplastic_tables(_: f32, _: bool, _: f32, _: &mut [f32; ROUGH_T_RES]) -> f32 {
-    0.0
-}
 
 /// Material kinds as the lanes carry them.
 pub const MAT_DIFFUSE: u32 = 0;
@@ -202,7 +194,9 @@ impl ShadeTables {
         let row = self.prim(prim);
         let (n, p) = if row.flags & PRIM_ANALYTIC != 0 {
             let set = self.analytic.as_ref().expect("analytic prims imply a set");
-            set.surface1(prim - self.analytic_base, o, d, t, u as u32)
+            let (n, p) = set.surface1(prim - self.analytic_base, o, d, t, u as u32);
+            let flip = row.flags & PRIM_FLIP != 0;
+            (if flip { n.map(|x| -x) } else { n }, p)
         } else {
             (row.normal, [0, 1, 2].map(|c| o[c] + t * d[c]))
         };
