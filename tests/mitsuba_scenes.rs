@@ -40,11 +40,18 @@ fn check(scene: &str, name: &str, width: usize, spp: u32) {
     assert_eq!(bad, 0, "{name}: non-finite pixel values");
     let (m, mr) = (mean_rgb(&img), r.mean_rgb());
     let bias = [0, 1, 2].map(|c| m[c] / mr[c] - 1.0);
+    // The standard error of each channel's image mean (relative), from the reference's
+    // per-sample variance at this spp.
+    let n = (r.width * r.height) as f64;
+    let se = [0, 1, 2].map(|c| {
+        let v: f64 = r.sample_var.iter().map(|s| s[c] / spp as f64).sum();
+        v.sqrt() / n / mr[c]
+    });
     let (e, refpart) = r.relmse(&img);
     let ours = e - refpart;
     let peer = r.peer_relmse(spp);
     println!(
-        "{name} {}x{} {spp} spp: mean {m:.5?} vs {mr:.5?} (bias {bias:+.4?}); relMSE {e:.4e} − \
+        "{name} {}x{} {spp} spp: mean {m:.5?} vs {mr:.5?} (bias {bias:+.4?}, se {se:.4?}); relMSE {e:.4e} − \
          reference part {refpart:.2e} = {ours:.4e}; Mitsuba at {spp} spp: {peer:.4e} (ratio {:.3})",
         r.width,
         r.height,
@@ -61,5 +68,12 @@ fn check(scene: &str, name: &str, width: usize, spp: u32) {
 
 #[test]
 fn cbox_matches_mitsuba() {
-    check("cbox", "cbox", 128, 64);
+    check("cbox", "cbox", 128, 128);
+}
+
+#[test]
+fn spaceship_matches_mitsuba() {
+    // 128 spp: at 64 the image mean's standard error is about 0.3 %, too close to the 1 %
+    // bound; relMSE is compared with Mitsuba's at the same 128 spp.
+    check("spaceship", "spaceship", 160, 128);
 }

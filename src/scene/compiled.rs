@@ -195,6 +195,8 @@ pub struct CompiledScene {
     pub triangles: Vec<[u32; 3]>,
     /// Material of each triangle.
     pub tri_material: Vec<u32>,
+    /// The description's shape each triangle came from (an emitter, for light selection).
+    pub tri_shape: Vec<u32>,
     /// Whether triangle i interpolates vertex normals.
     pub tri_smooth: Vec<bool>,
     pub materials: Vec<MaterialDesc>,
@@ -288,6 +290,7 @@ impl CompiledScene {
             vertex_normals: Vec::new(),
             triangles: Vec::new(),
             tri_material: Vec::new(),
+            tri_shape: Vec::new(),
             tri_smooth: Vec::new(),
             materials: desc.materials.clone(),
             p0: Vec::new(),
@@ -305,7 +308,7 @@ impl CompiledScene {
             features: Features::default(),
             whitted: desc.whitted.clone(),
         };
-        for s in &desc.shapes {
+        for (shape_index, s) in desc.shapes.iter().enumerate() {
             if s.material as usize >= w.materials.len() {
                 return Err(Error::new(format!(
                     "{src}: shape '{}': material {} does not exist",
@@ -318,7 +321,14 @@ impl CompiledScene {
                     triangles,
                     normals,
                     ..
-                } => w.add_triangles(s, positions, triangles, normals.as_deref(), strict)?,
+                } => w.add_triangles(
+                    s,
+                    shape_index as u32,
+                    positions,
+                    triangles,
+                    normals.as_deref(),
+                    strict,
+                )?,
                 g => {
                     if s.to_world.inverse_linear().is_none()
                         || s.to_world.translation.iter().any(|x| !x.is_finite())
@@ -354,6 +364,7 @@ impl CompiledScene {
     fn add_triangles(
         &mut self,
         s: &ShapeDesc,
+        shape_index: u32,
         vertices: &[[f32; 3]],
         triangles: &[[u32; 3]],
         normals: Option<&[[f32; 3]]>,
@@ -419,6 +430,7 @@ impl CompiledScene {
             }
             self.triangles.push(t.map(|i| i + base));
             self.tri_material.push(s.material);
+            self.tri_shape.push(shape_index);
             self.tri_smooth.push(smooth);
             self.p0.push(f3(a));
             self.e1.push(f3(e1));
@@ -430,8 +442,9 @@ impl CompiledScene {
     }
 
     /// Lights: every emissive triangle, emissive uniformly scaled sphere and emissive disk,
-    /// and the point lights, picked with probability ∝ power (π·A·mean(L_e) for area lights,
-    /// 4π·mean(I) for point lights). Emissive shapes of other kinds still emit when hit, but
+    /// and the point lights, picked uniformly over emitters and by area within one (lights
+    /// with zero power are dropped: π·A·mean(L_e) for area lights, 4π·mean(I) for point
+    /// lights). Emissive shapes of other kinds still emit when hit, but
     /// are not light-sampled (their hits get full MIS weight, so the estimate stays
     /// unbiased).
     fn collect_lights(&mut self, desc: &SceneDesc) -> Result<()> {
@@ -522,10 +535,38 @@ impl CompiledScene {
         }
         let total: f64 = self.lights.iter().map(|l| l.pick).sum();
         if total > 0.0 {
+            // Uniformly over emitters, then by area within one (Mitsuba's choice). Power
+            // (π·A·mean L_e, the classic choice, still in `pick` here) starves small bright
+            // lights next to a huge dim one: the Spaceship's sky sphere of radius 100 had
+            // 99.7 % of the power and its rectangle lights, which light the floor, 0.1 %
+            // each (6–13× Mitsuba's error there); half power, half uniform still left 2.5–3×.
+            // An emitter is a shape (its triangles, or an analytic shape) or a point light.
+            let group = |l: &Light| -> (u8, u32) {
+                match l.kind {
+                    LightKind::Triangle { prim } => (0, self.tri_shape[prim as usize]),
+                    LightKind::Sphere { prim, .. } | LightKind::Disk { prim, .. } => (1, prim),
+                    LightKind::Point { .. } => (2, 0),
+                }
+            };
+            let mut groups: std::collections::HashMap<(u8, u32), f64> = Default::default();
+            for (k, l) in self.lights.iter().enumerate() {
+                let key = match l.kind {
+                    LightKind::Point { .. } => (2, k as u32),
+                    _ => group(l),
+                };
+                *groups.entry(key).or_default() += l.area.max(1.0e-300);
+            }
+            let n = groups.len() as f64;
             let mut c = 0.0;
-            for l in &mut self.lights {
-                l.pick /= total;
-                c += l.pick;
+            for k in 0..self.lights.len() {
+                let l = &self.lights[k];
+                let key = match l.kind {
+                    LightKind::Point { .. } => (2, k as u32),
+                    _ => group(l),
+                };
+                let pick = l.area.max(1.0e-300) / groups[&key] / n;
+                self.lights[k].pick = pick;
+                c += pick;
                 self.light_cdf.push(c as f32);
             }
             if let Some(last) = self.light_cdf.last_mut() {
