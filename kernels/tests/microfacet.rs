@@ -1192,3 +1192,261 @@ fn roughconductor_reciprocity() {
     }
     println!("roughconductor reciprocity: max relative |f(wo,wi) − f(wi,wo)| {worst:.2e} (where F > 1e-3)");
 }
+
+// ---------------------------------------------------------------------------------------------
+// 4. Dielectrics
+
+fn dielectric(eta: f32, sr: f32, st: f32) -> (Dielectric, DielectricRef) {
+    (
+        Dielectric {
+            eta: Vf::splat(eta),
+            specular_r: V3::splat([sr; 3]),
+            specular_t: V3::splat([st; 3]),
+        },
+        DielectricRef {
+            eta: eta as f64,
+            specular_r: [sr as f64; 3],
+            specular_t: [st as f64; 3],
+        },
+    )
+}
+
+/// Chi-square of roughdielectric_sample's wi over the whole sphere against the twin's pdf
+/// (both lobes), from outside and from inside, η above and below 1 (TIR from the denser side).
+#[test]
+fn chi2_roughdielectric() {
+    let mut g = SplitMix(301);
+    for eta in [1.5f32, 0.7] {
+        let (d, dr) = dielectric(eta, 1.0, 1.0);
+        for beckmann in [false, true] {
+            for (au, av) in [(0.15f32, 0.4f32), (0.8, 0.3)] {
+                for theta in [0.0f64, 50.0, 85.0, 130.0, 170.0] {
+                    let wo = wo_at(theta);
+                    let r = MicrofacetRef::new(au as f64, av as f64, beckmann);
+                    let mf = one_mf(au, av, beckmann);
+                    let name = format!(
+                        "roughdielectric η {eta} beckmann {beckmann} α ({au}, {av}) θo {theta}"
+                    );
+                    chi2_sampler(
+                        &name,
+                        &mut g,
+                        N_CHI,
+                        std::f64::consts::FRAC_PI_2,
+                        &|u0, u1, u2| {
+                            let s = roughdielectric_sample(&d, &mf, &V3::splat(wo), u0, u1, u2);
+                            (s.wi, s.valid)
+                        },
+                        &|w| roughdielectric_eval_ref(&dr, &r, d3(wo), w).1,
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// ∫ over the sphere (both hemispheres) by adaptive quadrature in cos θ and φ.
+fn sphere_quad(f: &dyn Fn([f64; 3]) -> f64) -> f64 {
+    use std::f64::consts::TAU;
+    let ring = |c: f64| integrate(&|phi| f(dir(c, phi)), 0.0, TAU, 1e-8, 32);
+    integrate(&ring, -1.0, 0.0, 1e-8, 48) + integrate(&ring, 0.0, 1.0, 1e-8, 48)
+}
+
+/// Furnace: the sampler's mean weight equals the twin's ∫ f·|cos θi| over the sphere (the
+/// weight is unbiased), and with the radiance factor undone (weight·η_it² on refraction, the
+/// energy actually carried) the total is ≤ 1: reflected + transmitted energy of a lossless
+/// interface, short of 1 by the masking-shadowing loss only. k = 5 standard errors.
+#[test]
+fn white_furnace_roughdielectric() {
+    let mut g = SplitMix(302);
+    let n = 200_000;
+    let k = 5.0;
+    for eta in [1.5f32, 0.7] {
+        let (d, dr) = dielectric(eta, 1.0, 1.0);
+        for beckmann in [false, true] {
+            for (au, av) in [(0.15f32, 0.4f32), (0.8, 0.3)] {
+                for theta in [0.0f64, 50.0, 85.0, 130.0] {
+                    let wo = wo_at(theta);
+                    let wo64 = d3(wo);
+                    let r = MicrofacetRef::new(au as f64, av as f64, beckmann);
+                    let mf = one_mf(au, av, beckmann);
+                    // η_t/η_i of a refraction from wo's side.
+                    let e_rel = if wo64[2] > 0.0 {
+                        eta as f64
+                    } else {
+                        1.0 / eta as f64
+                    };
+                    let q = sphere_quad(&|w| roughdielectric_eval_ref(&dr, &r, wo64, w).0[0]);
+                    let qe = sphere_quad(&|w| {
+                        let f = roughdielectric_eval_ref(&dr, &r, wo64, w).0[0];
+                        if w[2] * wo64[2] < 0.0 {
+                            f * e_rel * e_rel
+                        } else {
+                            f
+                        }
+                    });
+                    let (mut s1, mut s2, mut e1, mut e2) = (0.0, 0.0, 0.0, 0.0);
+                    for _ in 0..n / LANES {
+                        let u: Vec<Vec<f32>> = (0..3)
+                            .map(|_| (0..LANES).map(|_| g.u24()).collect())
+                            .collect();
+                        let s = roughdielectric_sample(
+                            &d,
+                            &mf,
+                            &V3::splat(wo),
+                            vf(&u[0]),
+                            vf(&u[1]),
+                            vf(&u[2]),
+                        );
+                        for i in 0..LANES {
+                            let w = lane(s.weight.x, i) as f64;
+                            assert!(w.is_finite() && w >= 0.0);
+                            let et = lane(s.eta, i) as f64;
+                            if lane_true(s.transmitted, i) {
+                                assert!((et - e_rel).abs() <= gamma(1.0) * e_rel);
+                            } else {
+                                assert_eq!(et, 1.0);
+                            }
+                            let we = w * et * et;
+                            s1 += w;
+                            s2 += w * w;
+                            e1 += we;
+                            e2 += we * we;
+                        }
+                    }
+                    let nn = (n / LANES * LANES) as f64;
+                    let (m, me) = (s1 / nn, e1 / nn);
+                    let se = ((s2 / nn - m * m) / nn).sqrt();
+                    let see = ((e2 / nn - me * me) / nn).sqrt();
+                    println!("furnace roughdielectric η {eta} beckmann {beckmann} α ({au}, {av}) θo {theta}: weight MC {m:.5} ± {se:.1e} vs ∫f·cos {q:.5}; energy MC {me:.5} ± {see:.1e} vs {qe:.5}");
+                    assert!((m - q).abs() <= k * se + 1e-5, "weight mean {m} vs {q}");
+                    assert!((me - qe).abs() <= k * see + 1e-5, "energy {me} vs {qe}");
+                    assert!(qe <= 1.0 + 1e-5 && me <= 1.0 + k * see);
+                }
+            }
+        }
+    }
+}
+
+/// Generalised reciprocity of the radiance-mode BSDF (Veach 1997, §5.2):
+/// f(wo, wi)/η_o² = f(wi, wo)/η_i², with η_o, η_i the refractive indices of the media wo and
+/// wi lie in (outside 1, inside η); f = (f·|cos θi|)/|cos θi|. Twin: 1e-9 relative (F's
+/// square-root singularity near TIR amplifies f64 roundings, as for conductors); kernel:
+/// 1e-5 relative plus twice the sensitivities of D and of F (or 1 − F) to the kernel's
+/// rounding of h and of the cosines (steep lobes, the critical angle; by differences of the
+/// twin), where f > 1e-6.
+#[test]
+fn roughdielectric_reciprocity() {
+    let mut g = SplitMix(303);
+    let (mut worst, mut worst_t, mut cnt) = (0.0f64, 0.0f64, 0usize);
+    let (mut worst_ratio, mut worst_plain) = (0.0f64, 0.0f64);
+    for _ in 0..100_000 / LANES {
+        let (mf, mr) = random_mf(&mut g);
+        let eta: Vec<f32> = (0..LANES)
+            .map(|_| if g.chance(0.5) { g.range(1.05, 2.5) } else { g.range(0.4, 0.95) } as f32)
+            .collect();
+        let d = Dielectric {
+            eta: vf(&eta),
+            specular_r: V3::splat([1.0; 3]),
+            specular_t: V3::splat([1.0; 3]),
+        };
+        let wo: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let wi: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let (f1, _) = roughdielectric_eval(&d, &mf, &v3(&wo), &v3(&wi));
+        let (f2, _) = roughdielectric_eval(&d, &mf, &v3(&wi), &v3(&wo));
+        for i in 0..LANES {
+            let (wo64, wi64) = (d3(wo[i]), d3(wi[i]));
+            let n_of = |w: [f64; 3]| if w[2] > 0.0 { 1.0 } else { eta[i] as f64 };
+            let (no, ni) = (n_of(wo64), n_of(wi64));
+            let x = lane(f1.x, i) as f64 / wi64[2].abs() / (no * no);
+            let y = lane(f2.x, i) as f64 / wo64[2].abs() / (ni * ni);
+            let dr = DielectricRef {
+                eta: eta[i] as f64,
+                specular_r: [1.0; 3],
+                specular_t: [1.0; 3],
+            };
+            let nz = |v: [f64; 3]| {
+                let l = dot(v, v).sqrt();
+                v.map(|x| x / l)
+            };
+            let (a, b) = (nz(wo64), nz(wi64));
+            let t1 = roughdielectric_eval_ref(&dr, &mr[i], a, b).0[0] / b[2].abs() / (no * no);
+            let t2 = roughdielectric_eval_ref(&dr, &mr[i], b, a).0[0] / a[2].abs() / (ni * ni);
+            if t1.max(t2) < 1e-6 {
+                continue;
+            }
+            // The side filters may differ where a facet is seen edge-on: skip those.
+            if t1 == 0.0 || t2 == 0.0 {
+                continue;
+            }
+            let rt = (t1 - t2).abs() / t1.max(t2);
+            worst_t = worst_t.max(rt);
+            assert!(
+                rt <= 1e-9,
+                "twin reciprocity {t1} vs {t2}: {:?} η {} wo {a:?} wi {b:?}",
+                mr[i],
+                eta[i]
+            );
+            if x == 0.0 || y == 0.0 {
+                continue;
+            }
+            cnt += 1;
+            let rk = (x - y).abs() / x.max(y);
+            worst = worst.max(rk);
+            // Each order's h is off by ≲ 8u·(1 + η_r)/|wo + η_r wi| per component (the sum's
+            // and the normalisation's roundings over its length); D's relative change for
+            // that, by differences of the twin, is what dominates in steep lobes (Beckmann's
+            // tails); the rest (F, G1, the products) ≲ 1e-5.
+            let e_r = if a[2] > 0.0 {
+                eta[i] as f64
+            } else {
+                1.0 / eta[i] as f64
+            };
+            let refl = a[2] * b[2] > 0.0;
+            let k_r = if refl { 1.0 } else { e_r };
+            let hs: [f64; 3] = core::array::from_fn(|j| a[j] + k_r * b[j]);
+            let hl = dot(hs, hs).sqrt();
+            let h = hs.map(|x| x / hl * hs[2].signum());
+            let dh = 8.0 * U * (1.0 + k_r) / hl;
+            let dd = mr[i].d(h);
+            let sens = h_sensitivity(&|h| mr[i].d(h), h, dh) / dd;
+            // F (or 1 − F) at either side's cosine, off by ≲ 8u + dh: its relative change by
+            // differences (1 − F's derivative is infinite at the critical angle).
+            let fsens = [a, b]
+                .iter()
+                .map(|w| {
+                    let c = dot(*w, h);
+                    let e_side = if c * w[2] > 0.0 && w[2] > 0.0 {
+                        eta[i] as f64
+                    } else {
+                        1.0 / eta[i] as f64
+                    };
+                    let fr = |c: f64| {
+                        use luch_kernels::reference::bsdf::fresnel_dielectric_ref;
+                        let f = fresnel_dielectric_ref(c.abs(), e_side);
+                        if refl {
+                            f
+                        } else {
+                            1.0 - f
+                        }
+                    };
+                    let dc = 8.0 * U + dh;
+                    (fr(c.abs() + dc) - fr((c.abs() - dc).max(0.0))).abs() / fr(c.abs()).max(1e-300)
+                })
+                .fold(0.0, f64::max);
+            let bound = 1e-5 + 2.0 * (sens + fsens);
+            worst_ratio = worst_ratio.max(rk / bound);
+            if fsens < 1e-4 && sens < 1e-4 {
+                worst_plain = worst_plain.max(rk);
+            }
+            assert!(
+                rk <= bound,
+                "kernel reciprocity {x} vs {y}: {:?} η {} wo {:?} wi {:?}",
+                mr[i],
+                eta[i],
+                wo[i],
+                wi[i]
+            );
+        }
+    }
+    println!("roughdielectric reciprocity: {cnt} pairs, max relative difference kernel {worst:.2e} (err/bound {worst_ratio:.3}; {worst_plain:.2e} where both sensitivities < 1e-4), twin {worst_t:.2e}");
+}
