@@ -586,8 +586,11 @@ pub fn roughdielectric_sample(
     let reflect = u0.simd_le(f);
     // Refraction (Mitsuba's `fresnel` cos θt with the sign of the far side, then `refract`).
     let eta_ti = one / eta_it;
-    let ct2 = (one - om * om) * (eta_ti * eta_ti);
-    let ct = (one - ct2).max(zero).sqrt();
+    // cos²θt = 1 − (1 − (wo·m)²)/η_it², formed as (1 − 1/η_it)(1 + 1/η_it) + ((wo·m)/η_it)²:
+    // no cancellation of 1 against sin²θt (η_it = 1 gives cos θt = |wo·m| and wi = −wo).
+    let om_t = om * eta_ti;
+    let ct2 = ((one - eta_ti) * (one + eta_ti)).mul_add(one, om_t * om_t);
+    let ct = ct2.max(zero).sqrt();
     let ct = -ct.copysign(om);
     let wt = m.mul_add(om.mul_add(eta_ti, ct), -(*wo * eta_ti));
     let wr = m.mul_add(splat(2.0) * om, -*wo);

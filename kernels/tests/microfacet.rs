@@ -846,6 +846,21 @@ fn random_conductor(g: &mut SplitMix) -> (Conductor, Vec<ConductorRef>) {
     (c, r)
 }
 
+/// Σ_i max_± |f(h ± Δ e_i) − f(h)|: like `h_sensitivity` but by the perturbation itself, not
+/// the derivative (at a lobe's peak the derivative vanishes while f still drops over Δ).
+fn h_spread(f: &dyn Fn([f64; 3]) -> f64, h: [f64; 3], delta: f64) -> f64 {
+    let f0 = f(h);
+    (0..3)
+        .map(|i| {
+            let mut a = h;
+            let mut b = h;
+            a[i] += delta;
+            b[i] -= delta;
+            (f(a) - f0).abs().max((f(b) - f0).abs())
+        })
+        .sum()
+}
+
 /// Sum over h's components of |∂f/∂h_i|·Δ, by central differences of the twin (the error the
 /// kernel's normalised half vector, off by Δ per component, carries into f).
 fn h_sensitivity(f: &dyn Fn([f64; 3]) -> f64, h: [f64; 3], delta: f64) -> f64 {
@@ -1408,7 +1423,7 @@ fn roughdielectric_reciprocity() {
             let h = hs.map(|x| x / hl * hs[2].signum());
             let dh = 8.0 * U * (1.0 + k_r) / hl;
             let dd = mr[i].d(h);
-            let sens = h_sensitivity(&|h| mr[i].d(h), h, dh) / dd;
+            let sens = h_spread(&|h| mr[i].d(h), h, dh) / dd;
             // F (or 1 − F) at either side's cosine, off by ≲ 8u + dh: its relative change by
             // differences (1 − F's derivative is infinite at the critical angle).
             let fsens = [a, b]
@@ -1449,4 +1464,230 @@ fn roughdielectric_reciprocity() {
         }
     }
     println!("roughdielectric reciprocity: {cnt} pairs, max relative difference kernel {worst:.2e} (err/bound {worst_ratio:.3}; {worst_plain:.2e} where both sensitivities < 1e-4), twin {worst_t:.2e}");
+}
+
+/// Relative error budget of `roughdielectric_eval` at (wo, wi) against the twin: the kernel's
+/// h is off by ≲ 8u·(1 + η_r)/|wo + η_r wi| per component, which moves D and F (or 1 − F)
+/// (their relative sensitivities by differences of the twin: steep lobes, the critical
+/// angle); den = wo·h + η_r wi·h (= |wo + η_r wi| exactly) sums opposite signs, losing
+/// 4u·(|wo·h| + η_r|wi·h|)/|hs| relative, twice (squared); G1's bounds; ~30 roundings.
+fn dielectric_bound(m: &MicrofacetRef, eta: f64, a: [f64; 3], b: [f64; 3], extra: bool) -> f64 {
+    use luch_kernels::reference::bsdf::fresnel_dielectric_ref;
+    let refl = a[2] * b[2] > 0.0;
+    let e_r = if a[2] > 0.0 { eta } else { 1.0 / eta };
+    let k_r = if refl { 1.0 } else { e_r };
+    let hs: [f64; 3] = core::array::from_fn(|j| a[j] + k_r * b[j]);
+    let hl = dot(hs, hs).sqrt();
+    let h = hs.map(|x| x / hl * hs[2].signum());
+    let oh = dot(a, h);
+    // `extra`: h is a sampler's m, and (wo, wi) its reflection/refraction rounded: the half
+    // vector of the rounded pair is ≲ 16u/|wo·m| further off.
+    let dh = 8.0 * U * (1.0 + k_r) / hl + if extra { 16.0 * U / oh.abs() } else { 0.0 };
+    let dd = m.d(h);
+    let sens = h_spread(&|h| m.d(h), h, dh) / dd;
+    let ih = dot(b, h);
+    let e_side = if oh >= 0.0 { eta } else { 1.0 / eta };
+    let fr = |c: f64| {
+        let f = fresnel_dielectric_ref(c.abs(), e_side);
+        if refl {
+            f
+        } else {
+            1.0 - f
+        }
+    };
+    let dc = 8.0 * U + dh;
+    let fsens = (fr(oh.abs() + dc) - fr((oh.abs() - dc).max(0.0))).abs() / fr(oh).max(1e-300);
+    let den = if refl {
+        0.0
+    } else {
+        8.0 * U * (oh.abs() + k_r * ih.abs()) / hl
+    };
+    let g1o = m.smith_g1(a, h);
+    let g1i = m.smith_g1(b, h);
+    let ag = |v: [f64; 3]| [v[0], v[1], v[2].abs()];
+    let gb = g1_bound(m, ag(a), g1o) / g1o.max(1e-300) + g1_bound(m, ag(b), g1i) / g1i.max(1e-300);
+    gamma(30.0) + sens + fsens + den + 2.0 * gb + d_bound(m, h, dd) / dd.max(1e-300)
+}
+
+/// Values below this are compared absolutely: deep in Beckmann's tails (exp(−E), E ≳ 60) the
+/// relative bound E·γ(5) is itself meaningless and f·cos ≲ 1e-20 carries no energy.
+const FLOOR: f64 = 1e-20;
+
+#[test]
+fn roughdielectric_matches_reference() {
+    let mut g = SplitMix(304);
+    let (mut wf, mut wp, mut ww) = (Worst::default(), Worst::default(), Worst::default());
+    let (mut skipped, mut ill, mut samples, mut refracted) = (0usize, 0usize, 0usize, 0usize);
+    for _ in 0..200_000 / LANES {
+        let (mf, mr) = random_mf(&mut g);
+        let eta: Vec<f32> = (0..LANES)
+            .map(|_| match g.next() % 6 {
+                0 => 1.0,
+                1 | 2 => g.range(0.4, 0.95) as f32,
+                _ => g.range(1.05, 2.5) as f32,
+            })
+            .collect();
+        let sr: Vec<[f32; 3]> = (0..LANES).map(|_| [g.f() as f32, 1.0, 0.5]).collect();
+        let st: Vec<[f32; 3]> = (0..LANES).map(|_| [1.0, g.f() as f32, 0.25]).collect();
+        let d = Dielectric {
+            eta: vf(&eta),
+            specular_r: v3(&sr),
+            specular_t: v3(&st),
+        };
+        let wo: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let wi: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let u: Vec<[f32; 3]> = (0..LANES).map(|_| [g.u24(), g.u24(), g.u24()]).collect();
+        let (fk, pk) = roughdielectric_eval(&d, &mf, &v3(&wo), &v3(&wi));
+        let s = roughdielectric_sample(
+            &d,
+            &mf,
+            &v3(&wo),
+            Vf::new(core::array::from_fn(|i| u[i][0])),
+            Vf::new(core::array::from_fn(|i| u[i][1])),
+            Vf::new(core::array::from_fn(|i| u[i][2])),
+        );
+        for i in 0..LANES {
+            let (m, wo64, wi64) = (&mr[i], d3(wo[i]), d3(wi[i]));
+            let dr = DielectricRef {
+                eta: eta[i] as f64,
+                specular_r: d3(sr[i]),
+                specular_t: d3(st[i]),
+            };
+            let ctx = || format!("{m:?} η {} wo {:?} wi {:?}", eta[i], wo[i], wi[i]);
+            let (fr, pr) = roughdielectric_eval_ref(&dr, m, wo64, wi64);
+            if pr == 0.0 || fr[0] == 0.0 {
+                // Zero in the twin: the kernel is zero too unless a side filter or D's cut-off
+                // is at its boundary (counted).
+                if lane(pk, i) != 0.0 {
+                    skipped += 1;
+                }
+            } else {
+                let rel = dielectric_bound(m, eta[i] as f64, wo64, wi64, false);
+                if !(rel <= 0.1) {
+                    ill += 1;
+                } else {
+                    let fk3 = get(&fk, i);
+                    for j in 0..3 {
+                        wf.check((fk3[j] - fr[j]).abs(), rel * fr[j] + FLOOR, &ctx);
+                    }
+                    wp.check((lane(pk, i) as f64 - pr).abs(), rel * pr + FLOOR, &ctx);
+                }
+            }
+            // The sample, against the twin's eval/pdf at the kernel's own wi.
+            if lane_true(s.valid, i) {
+                let wik = get(&s.wi, i);
+                let tr = lane_true(s.transmitted, i);
+                assert_eq!(tr, wik[2] * wo64[2] < 0.0, "{}", ctx());
+                let e_rel = if wo64[2] > 0.0 { eta[i] } else { 1.0 / eta[i] };
+                assert_eq!(lane(s.eta, i), if tr { e_rel } else { 1.0 }, "{}", ctx());
+                if eta[i] == 1.0 && tr {
+                    // Index matched: refraction is the straight pass wi = −wo, the generalised
+                    // half vector is undefined (wo + wi = 0) and the pdf is that of a delta
+                    // (infinite or huge): nothing for eval to compare against.
+                    let e = (0..3).map(|k| (wik[k] + wo64[k]).abs()).fold(0.0, f64::max);
+                    assert!(e <= 8.0 * U, "{}: η = 1 refraction {wik:?}", ctx());
+                    continue;
+                }
+                let (_, pq) = roughdielectric_eval_ref(&dr, m, wo64, wik);
+                let rel = dielectric_bound(m, eta[i] as f64, wo64, wik, true);
+                if pq == 0.0 {
+                    skipped += 1;
+                    continue;
+                }
+                if !(rel <= 0.1) {
+                    ill += 1;
+                    continue;
+                }
+                samples += 1;
+                refracted += tr as usize;
+                // weight = specular·G1(wi, m)·(1/η_r² on refraction): against the twin's G1 at
+                // the pair's half vector (G1 depends on it only through the side test), within
+                // G1's bound and 4 roundings.
+                let hs: [f64; 3] = core::array::from_fn(|k| {
+                    wo64[k] + if tr { e_rel as f64 } else { 1.0 } * wik[k]
+                });
+                let hl = dot(hs, hs).sqrt();
+                let h = hs.map(|x| x / hl * hs[2].signum());
+                let g1 = m.smith_g1(wik, h);
+                let ag = [wik[0], wik[1], wik[2].abs()];
+                let wgt = get(&s.weight, i);
+                for j in 0..3 {
+                    let spec = if tr {
+                        dr.specular_t[j]
+                    } else {
+                        dr.specular_r[j]
+                    };
+                    let fac = if tr {
+                        1.0 / (e_rel as f64 * e_rel as f64)
+                    } else {
+                        1.0
+                    };
+                    let want = spec * g1 * fac;
+                    let b = spec * fac * g1_bound(m, ag, g1) + gamma(6.0) * want + 1e-30;
+                    ww.check((wgt[j] - want).abs(), b, &ctx);
+                }
+                wp.check((lane(s.pdf, i) as f64 - pq).abs(), rel * pq + FLOOR, &ctx);
+            }
+        }
+    }
+    println!(
+        "roughdielectric: {} evals, f err/bound {:.3}, pdf err/bound {:.3}; {samples} samples ({refracted} refracted), weight err/bound {:.3}; skipped: {skipped} at a side/cut-off boundary, {ill} with a relative bound > 0.1 (lobes steeper than h's rounding: α ≲ 1e-3, grazing)",
+        wp.n, wf.ratio, wp.ratio, ww.ratio
+    );
+    assert!(skipped < 200_000 / 200 && ill < 200_000 / 20);
+}
+
+/// thindielectric: the reflection frequency is R' = 2R/(1 + R) (binomial, k = 5), each lane
+/// against the twin exactly (directions are negations, weights the specular factors).
+#[test]
+fn thindielectric_matches_reference() {
+    let mut g = SplitMix(305);
+    let mut boundary = 0usize;
+    for eta in [1.5f32, 1.33, 0.7, 1.0] {
+        let (mut refl, mut rsum, mut cnt) = (0usize, 0.0, 0usize);
+        let d = Dielectric {
+            eta: Vf::splat(eta),
+            specular_r: V3::splat([0.9, 1.0, 0.5]),
+            specular_t: V3::splat([1.0, 0.8, 0.25]),
+        };
+        let dr = DielectricRef {
+            eta: eta as f64,
+            specular_r: [0.9f32 as f64, 1.0, 0.5],
+            specular_t: [1.0, 0.8f32 as f64, 0.25],
+        };
+        for _ in 0..200_000 / LANES {
+            let wo: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+            let u: Vec<f32> = (0..LANES).map(|_| g.u24()).collect();
+            let s = thindielectric_sample(&d, &v3(&wo), vf(&u));
+            for i in 0..LANES {
+                let wo64 = d3(wo[i]);
+                let rp = thin_reflectance_ref(wo64[2], eta as f64);
+                rsum += rp;
+                cnt += 1;
+                assert!(lane_true(s.valid, i));
+                assert_eq!(lane(s.pdf, i), 0.0);
+                assert_eq!(lane(s.eta, i), 1.0);
+                let r = lane_true(s.transmitted, i);
+                refl += (!r) as usize;
+                // R' has the dielectric Fresnel's error (tests/bsdf.rs) plus 3 roundings:
+                // decisions within 1e-5 of u may go either way.
+                if (u[i] as f64 - rp).abs() <= 1e-5 {
+                    boundary += 1;
+                    continue;
+                }
+                let sr = thindielectric_sample_ref(&dr, wo64, u[i] as f64);
+                assert_eq!(r, sr.transmitted);
+                assert_eq!(get(&s.wi, i), sr.wi);
+                assert_eq!(get(&s.weight, i), sr.weight);
+            }
+        }
+        let p = rsum / cnt as f64;
+        let f = refl as f64 / cnt as f64;
+        let se = (p * (1.0 - p) / cnt as f64).sqrt();
+        println!("thindielectric η {eta}: reflected {f:.5}, mean R' {p:.5} ± {se:.1e}");
+        assert!((f - p).abs() <= 5.0 * se + 1e-6);
+    }
+    assert!(boundary < 100);
+    // Normal incidence, η = 1.5: R = 0.04, R' = 0.08/1.04.
+    assert!((thin_reflectance_ref(1.0, 1.5) - 0.08 / 1.04).abs() < 1e-15);
 }
