@@ -1563,7 +1563,7 @@ fn roughdielectric_matches_reference() {
                 }
             } else {
                 let rel = dielectric_bound(m, eta[i] as f64, wo64, wi64, false);
-                if !(rel <= 0.1) {
+                if rel.is_nan() || rel > 0.1 {
                     ill += 1;
                 } else {
                     let fk3 = get(&fk, i);
@@ -1594,7 +1594,7 @@ fn roughdielectric_matches_reference() {
                     skipped += 1;
                     continue;
                 }
-                if !(rel <= 0.1) {
+                if rel.is_nan() || rel > 0.1 {
                     ill += 1;
                     continue;
                 }
