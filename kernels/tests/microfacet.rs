@@ -1691,3 +1691,39 @@ fn thindielectric_matches_reference() {
     // Normal incidence, η = 1.5: R = 0.04, R' = 0.08/1.04.
     assert!((thin_reflectance_ref(1.0, 1.5) - 0.08 / 1.04).abs() < 1e-15);
 }
+
+/// `BsdfSample::eta` of the existing kernels (bsdf.rs): η_t/η_i of a refraction, exactly the
+/// f32 eta entering and 1/eta leaving (Mitsuba's `bs.eta`), 1 for reflection and for every
+/// reflection-only lobe.
+#[test]
+fn bsdf_sample_eta() {
+    use luch_kernels::bsdf::*;
+    let mut g = SplitMix(306);
+    let one = V3::splat([1.0; 3]);
+    for _ in 0..20_000 / LANES {
+        let eta: Vec<f32> = (0..LANES).map(|_| g.range(0.5, 2.5) as f32).collect();
+        let wo: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let u: Vec<f32> = (0..LANES).map(|_| g.u24()).collect();
+        let s = dielectric_sample(vf(&eta), &v3(&wo), vf(&u));
+        for i in 0..LANES {
+            let want = if !lane_true(s.transmitted, i) {
+                1.0
+            } else if wo[i][2] > 0.0 {
+                eta[i]
+            } else {
+                1.0 / eta[i]
+            };
+            assert_eq!(lane(s.eta, i), want);
+        }
+        let w = v3(&wo);
+        let (u1, u2) = (vf(&u), vf(&u).mul_add(Vf::splat(0.5), Vf::splat(0.25)));
+        for e in [
+            lambert_sample(&one, u1, u2).eta,
+            phong_sample(&one, &one, Vf::splat(10.0), &w, u1, u1, u2).eta,
+            mirror_sample(&one, &w).eta,
+            ggx_sample(&one, Vf::splat(0.3), &w, u1, u2).eta,
+        ] {
+            assert!((0..LANES).all(|i| lane(e, i) == 1.0));
+        }
+    }
+}
