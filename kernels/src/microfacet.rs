@@ -353,7 +353,8 @@ fn beckmann_slopes_11(c: Vf, s: Vf, u1: Vf, u2: Vf) -> (Vf, Vf) {
     let maxval = erf(cot);
     let tail = splat(INV_SQRT_PI) * tan * (-(cot * cot)).exp();
     let tail = s.simd_gt(splat(0.0)).select(tail, splat(0.0));
-    // Initial guess: the exact solution at θ = π/2 (C(x) = e^{−x²}/(2√π)·..., Jakob §3).
+    // Initial guess (Jakob 2014, as Mitsuba): exact in the limit θ → π/2, where the CDF is
+    // dominated by its e^{−x²} term.
     let mut x = maxval - (maxval + one) * erf((-u1.ln()).sqrt());
     // The CDF scaled by its total mass 1 + maxval + tail (C is in units of 2·C here).
     let target = u1 * (one + maxval + tail);
