@@ -353,7 +353,8 @@ fn beckmann_slopes_11(c: Vf, s: Vf, u1: Vf, u2: Vf) -> (Vf, Vf) {
     let maxval = erf(cot);
     let tail = splat(INV_SQRT_PI) * tan * (-(cot * cot)).exp();
     let tail = s.simd_gt(splat(0.0)).select(tail, splat(0.0));
-    // Initial guess: the exact solution at θ = π/2 (C(x) = e^{−x²}/(2√π)·..., Jakob §3).
+    // Initial guess (Jakob 2014, as Mitsuba): exact in the limit θ → π/2, where the CDF is
+    // dominated by its e^{−x²} term.
     let mut x = maxval - (maxval + one) * erf((-u1.ln()).sqrt());
     // The CDF scaled by its total mass 1 + maxval + tail (C is in units of 2·C here).
     let target = u1 * (one + maxval + tail);
@@ -586,8 +587,11 @@ pub fn roughdielectric_sample(
     let reflect = u0.simd_le(f);
     // Refraction (Mitsuba's `fresnel` cos θt with the sign of the far side, then `refract`).
     let eta_ti = one / eta_it;
-    let ct2 = (one - om * om) * (eta_ti * eta_ti);
-    let ct = (one - ct2).max(zero).sqrt();
+    // cos²θt = 1 − (1 − (wo·m)²)/η_it², formed as (1 − 1/η_it)(1 + 1/η_it) + ((wo·m)/η_it)²:
+    // no cancellation of 1 against sin²θt (η_it = 1 gives cos θt = |wo·m| and wi = −wo).
+    let om_t = om * eta_ti;
+    let ct2 = ((one - eta_ti) * (one + eta_ti)).mul_add(one, om_t * om_t);
+    let ct = ct2.max(zero).sqrt();
     let ct = -ct.copysign(om);
     let wt = m.mul_add(om.mul_add(eta_ti, ct), -(*wo * eta_ti));
     let wr = m.mul_add(splat(2.0) * om, -*wo);

@@ -846,6 +846,21 @@ fn random_conductor(g: &mut SplitMix) -> (Conductor, Vec<ConductorRef>) {
     (c, r)
 }
 
+/// Σ_i max_± |f(h ± Δ e_i) − f(h)|: like `h_sensitivity` but by the perturbation itself, not
+/// the derivative (at a lobe's peak the derivative vanishes while f still drops over Δ).
+fn h_spread(f: &dyn Fn([f64; 3]) -> f64, h: [f64; 3], delta: f64) -> f64 {
+    let f0 = f(h);
+    (0..3)
+        .map(|i| {
+            let mut a = h;
+            let mut b = h;
+            a[i] += delta;
+            b[i] -= delta;
+            (f(a) - f0).abs().max((f(b) - f0).abs())
+        })
+        .sum()
+}
+
 /// Sum over h's components of |∂f/∂h_i|·Δ, by central differences of the twin (the error the
 /// kernel's normalised half vector, off by Δ per component, carries into f).
 fn h_sensitivity(f: &dyn Fn([f64; 3]) -> f64, h: [f64; 3], delta: f64) -> f64 {
@@ -1191,4 +1206,524 @@ fn roughconductor_reciprocity() {
         }
     }
     println!("roughconductor reciprocity: max relative |f(wo,wi) − f(wi,wo)| {worst:.2e} (where F > 1e-3)");
+}
+
+// ---------------------------------------------------------------------------------------------
+// 4. Dielectrics
+
+fn dielectric(eta: f32, sr: f32, st: f32) -> (Dielectric, DielectricRef) {
+    (
+        Dielectric {
+            eta: Vf::splat(eta),
+            specular_r: V3::splat([sr; 3]),
+            specular_t: V3::splat([st; 3]),
+        },
+        DielectricRef {
+            eta: eta as f64,
+            specular_r: [sr as f64; 3],
+            specular_t: [st as f64; 3],
+        },
+    )
+}
+
+/// Chi-square of roughdielectric_sample's wi over the whole sphere against the twin's pdf
+/// (both lobes), from outside and from inside, η above and below 1 (TIR from the denser side).
+#[test]
+fn chi2_roughdielectric() {
+    let mut g = SplitMix(301);
+    for eta in [1.5f32, 0.7] {
+        let (d, dr) = dielectric(eta, 1.0, 1.0);
+        for beckmann in [false, true] {
+            for (au, av) in [(0.15f32, 0.4f32), (0.8, 0.3)] {
+                for theta in [0.0f64, 50.0, 85.0, 130.0, 170.0] {
+                    let wo = wo_at(theta);
+                    let r = MicrofacetRef::new(au as f64, av as f64, beckmann);
+                    let mf = one_mf(au, av, beckmann);
+                    let name = format!(
+                        "roughdielectric η {eta} beckmann {beckmann} α ({au}, {av}) θo {theta}"
+                    );
+                    chi2_sampler(
+                        &name,
+                        &mut g,
+                        N_CHI,
+                        std::f64::consts::FRAC_PI_2,
+                        &|u0, u1, u2| {
+                            let s = roughdielectric_sample(&d, &mf, &V3::splat(wo), u0, u1, u2);
+                            (s.wi, s.valid)
+                        },
+                        &|w| roughdielectric_eval_ref(&dr, &r, d3(wo), w).1,
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// ∫ over the sphere (both hemispheres) by adaptive quadrature in cos θ and φ.
+fn sphere_quad(f: &dyn Fn([f64; 3]) -> f64) -> f64 {
+    use std::f64::consts::TAU;
+    let ring = |c: f64| integrate(&|phi| f(dir(c, phi)), 0.0, TAU, 1e-8, 32);
+    integrate(&ring, -1.0, 0.0, 1e-8, 48) + integrate(&ring, 0.0, 1.0, 1e-8, 48)
+}
+
+/// Furnace: the sampler's mean weight equals the twin's ∫ f·|cos θi| over the sphere (the
+/// weight is unbiased), and with the radiance factor undone (weight·η_it² on refraction, the
+/// energy actually carried) the total is ≤ 1: reflected + transmitted energy of a lossless
+/// interface, short of 1 by the masking-shadowing loss only. k = 5 standard errors.
+#[test]
+fn white_furnace_roughdielectric() {
+    let mut g = SplitMix(302);
+    let n = 200_000;
+    let k = 5.0;
+    for eta in [1.5f32, 0.7] {
+        let (d, dr) = dielectric(eta, 1.0, 1.0);
+        for beckmann in [false, true] {
+            for (au, av) in [(0.15f32, 0.4f32), (0.8, 0.3)] {
+                for theta in [0.0f64, 50.0, 85.0, 130.0] {
+                    let wo = wo_at(theta);
+                    let wo64 = d3(wo);
+                    let r = MicrofacetRef::new(au as f64, av as f64, beckmann);
+                    let mf = one_mf(au, av, beckmann);
+                    // η_t/η_i of a refraction from wo's side.
+                    let e_rel = if wo64[2] > 0.0 {
+                        eta as f64
+                    } else {
+                        1.0 / eta as f64
+                    };
+                    let q = sphere_quad(&|w| roughdielectric_eval_ref(&dr, &r, wo64, w).0[0]);
+                    let qe = sphere_quad(&|w| {
+                        let f = roughdielectric_eval_ref(&dr, &r, wo64, w).0[0];
+                        if w[2] * wo64[2] < 0.0 {
+                            f * e_rel * e_rel
+                        } else {
+                            f
+                        }
+                    });
+                    let (mut s1, mut s2, mut e1, mut e2) = (0.0, 0.0, 0.0, 0.0);
+                    for _ in 0..n / LANES {
+                        let u: Vec<Vec<f32>> = (0..3)
+                            .map(|_| (0..LANES).map(|_| g.u24()).collect())
+                            .collect();
+                        let s = roughdielectric_sample(
+                            &d,
+                            &mf,
+                            &V3::splat(wo),
+                            vf(&u[0]),
+                            vf(&u[1]),
+                            vf(&u[2]),
+                        );
+                        for i in 0..LANES {
+                            let w = lane(s.weight.x, i) as f64;
+                            assert!(w.is_finite() && w >= 0.0);
+                            let et = lane(s.eta, i) as f64;
+                            if lane_true(s.transmitted, i) {
+                                assert!((et - e_rel).abs() <= gamma(1.0) * e_rel);
+                            } else {
+                                assert_eq!(et, 1.0);
+                            }
+                            let we = w * et * et;
+                            s1 += w;
+                            s2 += w * w;
+                            e1 += we;
+                            e2 += we * we;
+                        }
+                    }
+                    let nn = (n / LANES * LANES) as f64;
+                    let (m, me) = (s1 / nn, e1 / nn);
+                    let se = ((s2 / nn - m * m) / nn).sqrt();
+                    let see = ((e2 / nn - me * me) / nn).sqrt();
+                    println!("furnace roughdielectric η {eta} beckmann {beckmann} α ({au}, {av}) θo {theta}: weight MC {m:.5} ± {se:.1e} vs ∫f·cos {q:.5}; energy MC {me:.5} ± {see:.1e} vs {qe:.5}");
+                    assert!((m - q).abs() <= k * se + 1e-5, "weight mean {m} vs {q}");
+                    assert!((me - qe).abs() <= k * see + 1e-5, "energy {me} vs {qe}");
+                    assert!(qe <= 1.0 + 1e-5 && me <= 1.0 + k * see);
+                }
+            }
+        }
+    }
+}
+
+/// Generalised reciprocity of the radiance-mode BSDF (Veach 1997, §5.2):
+/// f(wo, wi)/η_o² = f(wi, wo)/η_i², with η_o, η_i the refractive indices of the media wo and
+/// wi lie in (outside 1, inside η); f = (f·|cos θi|)/|cos θi|. Twin: 1e-9 relative (F's
+/// square-root singularity near TIR amplifies f64 roundings, as for conductors); kernel:
+/// 1e-5 relative plus twice the sensitivities of D and of F (or 1 − F) to the kernel's
+/// rounding of h and of the cosines (steep lobes, the critical angle; by differences of the
+/// twin), where f > 1e-6.
+#[test]
+fn roughdielectric_reciprocity() {
+    let mut g = SplitMix(303);
+    let (mut worst, mut worst_t, mut cnt) = (0.0f64, 0.0f64, 0usize);
+    let (mut worst_ratio, mut worst_plain) = (0.0f64, 0.0f64);
+    for _ in 0..100_000 / LANES {
+        let (mf, mr) = random_mf(&mut g);
+        let eta: Vec<f32> = (0..LANES)
+            .map(|_| if g.chance(0.5) { g.range(1.05, 2.5) } else { g.range(0.4, 0.95) } as f32)
+            .collect();
+        let d = Dielectric {
+            eta: vf(&eta),
+            specular_r: V3::splat([1.0; 3]),
+            specular_t: V3::splat([1.0; 3]),
+        };
+        let wo: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let wi: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let (f1, _) = roughdielectric_eval(&d, &mf, &v3(&wo), &v3(&wi));
+        let (f2, _) = roughdielectric_eval(&d, &mf, &v3(&wi), &v3(&wo));
+        for i in 0..LANES {
+            let (wo64, wi64) = (d3(wo[i]), d3(wi[i]));
+            let n_of = |w: [f64; 3]| if w[2] > 0.0 { 1.0 } else { eta[i] as f64 };
+            let (no, ni) = (n_of(wo64), n_of(wi64));
+            let x = lane(f1.x, i) as f64 / wi64[2].abs() / (no * no);
+            let y = lane(f2.x, i) as f64 / wo64[2].abs() / (ni * ni);
+            let dr = DielectricRef {
+                eta: eta[i] as f64,
+                specular_r: [1.0; 3],
+                specular_t: [1.0; 3],
+            };
+            let nz = |v: [f64; 3]| {
+                let l = dot(v, v).sqrt();
+                v.map(|x| x / l)
+            };
+            let (a, b) = (nz(wo64), nz(wi64));
+            let t1 = roughdielectric_eval_ref(&dr, &mr[i], a, b).0[0] / b[2].abs() / (no * no);
+            let t2 = roughdielectric_eval_ref(&dr, &mr[i], b, a).0[0] / a[2].abs() / (ni * ni);
+            if t1.max(t2) < 1e-6 {
+                continue;
+            }
+            // The side filters may differ where a facet is seen edge-on: skip those.
+            if t1 == 0.0 || t2 == 0.0 {
+                continue;
+            }
+            let rt = (t1 - t2).abs() / t1.max(t2);
+            worst_t = worst_t.max(rt);
+            assert!(
+                rt <= 1e-9,
+                "twin reciprocity {t1} vs {t2}: {:?} η {} wo {a:?} wi {b:?}",
+                mr[i],
+                eta[i]
+            );
+            if x == 0.0 || y == 0.0 {
+                continue;
+            }
+            cnt += 1;
+            let rk = (x - y).abs() / x.max(y);
+            worst = worst.max(rk);
+            // Each order's h is off by ≲ 8u·(1 + η_r)/|wo + η_r wi| per component (the sum's
+            // and the normalisation's roundings over its length); D's relative change for
+            // that, by differences of the twin, is what dominates in steep lobes (Beckmann's
+            // tails); the rest (F, G1, the products) ≲ 1e-5.
+            let e_r = if a[2] > 0.0 {
+                eta[i] as f64
+            } else {
+                1.0 / eta[i] as f64
+            };
+            let refl = a[2] * b[2] > 0.0;
+            let k_r = if refl { 1.0 } else { e_r };
+            let hs: [f64; 3] = core::array::from_fn(|j| a[j] + k_r * b[j]);
+            let hl = dot(hs, hs).sqrt();
+            let h = hs.map(|x| x / hl * hs[2].signum());
+            let dh = 8.0 * U * (1.0 + k_r) / hl;
+            let dd = mr[i].d(h);
+            let sens = h_spread(&|h| mr[i].d(h), h, dh) / dd;
+            // F (or 1 − F) at either side's cosine, off by ≲ 8u + dh: its relative change by
+            // differences (1 − F's derivative is infinite at the critical angle).
+            let fsens = [a, b]
+                .iter()
+                .map(|w| {
+                    let c = dot(*w, h);
+                    let e_side = if c * w[2] > 0.0 && w[2] > 0.0 {
+                        eta[i] as f64
+                    } else {
+                        1.0 / eta[i] as f64
+                    };
+                    let fr = |c: f64| {
+                        use luch_kernels::reference::bsdf::fresnel_dielectric_ref;
+                        let f = fresnel_dielectric_ref(c.abs(), e_side);
+                        if refl {
+                            f
+                        } else {
+                            1.0 - f
+                        }
+                    };
+                    let dc = 8.0 * U + dh;
+                    (fr(c.abs() + dc) - fr((c.abs() - dc).max(0.0))).abs() / fr(c.abs()).max(1e-300)
+                })
+                .fold(0.0, f64::max);
+            let bound = 1e-5 + 2.0 * (sens + fsens);
+            worst_ratio = worst_ratio.max(rk / bound);
+            if fsens < 1e-4 && sens < 1e-4 {
+                worst_plain = worst_plain.max(rk);
+            }
+            assert!(
+                rk <= bound,
+                "kernel reciprocity {x} vs {y}: {:?} η {} wo {:?} wi {:?}",
+                mr[i],
+                eta[i],
+                wo[i],
+                wi[i]
+            );
+        }
+    }
+    println!("roughdielectric reciprocity: {cnt} pairs, max relative difference kernel {worst:.2e} (err/bound {worst_ratio:.3}; {worst_plain:.2e} where both sensitivities < 1e-4), twin {worst_t:.2e}");
+}
+
+/// Relative error budget of `roughdielectric_eval` at (wo, wi) against the twin: the kernel's
+/// h is off by ≲ 8u·(1 + η_r)/|wo + η_r wi| per component, which moves D and F (or 1 − F)
+/// (their relative sensitivities by differences of the twin: steep lobes, the critical
+/// angle); den = wo·h + η_r wi·h (= |wo + η_r wi| exactly) sums opposite signs, losing
+/// 4u·(|wo·h| + η_r|wi·h|)/|hs| relative, twice (squared); G1's bounds; ~30 roundings.
+fn dielectric_bound(m: &MicrofacetRef, eta: f64, a: [f64; 3], b: [f64; 3], extra: bool) -> f64 {
+    use luch_kernels::reference::bsdf::fresnel_dielectric_ref;
+    let refl = a[2] * b[2] > 0.0;
+    let e_r = if a[2] > 0.0 { eta } else { 1.0 / eta };
+    let k_r = if refl { 1.0 } else { e_r };
+    let hs: [f64; 3] = core::array::from_fn(|j| a[j] + k_r * b[j]);
+    let hl = dot(hs, hs).sqrt();
+    let h = hs.map(|x| x / hl * hs[2].signum());
+    let oh = dot(a, h);
+    // `extra`: h is a sampler's m, and (wo, wi) its reflection/refraction rounded: the half
+    // vector of the rounded pair is ≲ 16u/|wo·m| further off.
+    let dh = 8.0 * U * (1.0 + k_r) / hl + if extra { 16.0 * U / oh.abs() } else { 0.0 };
+    let dd = m.d(h);
+    let sens = h_spread(&|h| m.d(h), h, dh) / dd;
+    let ih = dot(b, h);
+    let e_side = if oh >= 0.0 { eta } else { 1.0 / eta };
+    let fr = |c: f64| {
+        let f = fresnel_dielectric_ref(c.abs(), e_side);
+        if refl {
+            f
+        } else {
+            1.0 - f
+        }
+    };
+    let dc = 8.0 * U + dh;
+    let fsens = (fr(oh.abs() + dc) - fr((oh.abs() - dc).max(0.0))).abs() / fr(oh).max(1e-300);
+    let den = if refl {
+        0.0
+    } else {
+        8.0 * U * (oh.abs() + k_r * ih.abs()) / hl
+    };
+    let g1o = m.smith_g1(a, h);
+    let g1i = m.smith_g1(b, h);
+    let ag = |v: [f64; 3]| [v[0], v[1], v[2].abs()];
+    let gb = g1_bound(m, ag(a), g1o) / g1o.max(1e-300) + g1_bound(m, ag(b), g1i) / g1i.max(1e-300);
+    gamma(30.0) + sens + fsens + den + 2.0 * gb + d_bound(m, h, dd) / dd.max(1e-300)
+}
+
+/// Values below this are compared absolutely: deep in Beckmann's tails (exp(−E), E ≳ 60) the
+/// relative bound E·γ(5) is itself meaningless and f·cos ≲ 1e-20 carries no energy.
+const FLOOR: f64 = 1e-20;
+
+#[test]
+fn roughdielectric_matches_reference() {
+    let mut g = SplitMix(304);
+    let (mut wf, mut wp, mut ww) = (Worst::default(), Worst::default(), Worst::default());
+    let (mut skipped, mut ill, mut samples, mut refracted) = (0usize, 0usize, 0usize, 0usize);
+    for _ in 0..200_000 / LANES {
+        let (mf, mr) = random_mf(&mut g);
+        let eta: Vec<f32> = (0..LANES)
+            .map(|_| match g.next() % 6 {
+                0 => 1.0,
+                1 | 2 => g.range(0.4, 0.95) as f32,
+                _ => g.range(1.05, 2.5) as f32,
+            })
+            .collect();
+        let sr: Vec<[f32; 3]> = (0..LANES).map(|_| [g.f() as f32, 1.0, 0.5]).collect();
+        let st: Vec<[f32; 3]> = (0..LANES).map(|_| [1.0, g.f() as f32, 0.25]).collect();
+        let d = Dielectric {
+            eta: vf(&eta),
+            specular_r: v3(&sr),
+            specular_t: v3(&st),
+        };
+        let wo: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let wi: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let u: Vec<[f32; 3]> = (0..LANES).map(|_| [g.u24(), g.u24(), g.u24()]).collect();
+        let (fk, pk) = roughdielectric_eval(&d, &mf, &v3(&wo), &v3(&wi));
+        let s = roughdielectric_sample(
+            &d,
+            &mf,
+            &v3(&wo),
+            Vf::new(core::array::from_fn(|i| u[i][0])),
+            Vf::new(core::array::from_fn(|i| u[i][1])),
+            Vf::new(core::array::from_fn(|i| u[i][2])),
+        );
+        for i in 0..LANES {
+            let (m, wo64, wi64) = (&mr[i], d3(wo[i]), d3(wi[i]));
+            let dr = DielectricRef {
+                eta: eta[i] as f64,
+                specular_r: d3(sr[i]),
+                specular_t: d3(st[i]),
+            };
+            let ctx = || format!("{m:?} η {} wo {:?} wi {:?}", eta[i], wo[i], wi[i]);
+            let (fr, pr) = roughdielectric_eval_ref(&dr, m, wo64, wi64);
+            if pr == 0.0 || fr[0] == 0.0 {
+                // Zero in the twin: the kernel is zero too unless a side filter or D's cut-off
+                // is at its boundary (counted).
+                if lane(pk, i) != 0.0 {
+                    skipped += 1;
+                }
+            } else {
+                let rel = dielectric_bound(m, eta[i] as f64, wo64, wi64, false);
+                if rel.is_nan() || rel > 0.1 {
+                    ill += 1;
+                } else {
+                    let fk3 = get(&fk, i);
+                    for j in 0..3 {
+                        wf.check((fk3[j] - fr[j]).abs(), rel * fr[j] + FLOOR, &ctx);
+                    }
+                    wp.check((lane(pk, i) as f64 - pr).abs(), rel * pr + FLOOR, &ctx);
+                }
+            }
+            // The sample, against the twin's eval/pdf at the kernel's own wi.
+            if lane_true(s.valid, i) {
+                let wik = get(&s.wi, i);
+                let tr = lane_true(s.transmitted, i);
+                assert_eq!(tr, wik[2] * wo64[2] < 0.0, "{}", ctx());
+                let e_rel = if wo64[2] > 0.0 { eta[i] } else { 1.0 / eta[i] };
+                assert_eq!(lane(s.eta, i), if tr { e_rel } else { 1.0 }, "{}", ctx());
+                if eta[i] == 1.0 && tr {
+                    // Index matched: refraction is the straight pass wi = −wo, the generalised
+                    // half vector is undefined (wo + wi = 0) and the pdf is that of a delta
+                    // (infinite or huge): nothing for eval to compare against.
+                    let e = (0..3).map(|k| (wik[k] + wo64[k]).abs()).fold(0.0, f64::max);
+                    assert!(e <= 8.0 * U, "{}: η = 1 refraction {wik:?}", ctx());
+                    continue;
+                }
+                let (_, pq) = roughdielectric_eval_ref(&dr, m, wo64, wik);
+                let rel = dielectric_bound(m, eta[i] as f64, wo64, wik, true);
+                if pq == 0.0 {
+                    skipped += 1;
+                    continue;
+                }
+                if rel.is_nan() || rel > 0.1 {
+                    ill += 1;
+                    continue;
+                }
+                samples += 1;
+                refracted += tr as usize;
+                // weight = specular·G1(wi, m)·(1/η_r² on refraction): against the twin's G1 at
+                // the pair's half vector (G1 depends on it only through the side test), within
+                // G1's bound and 4 roundings.
+                let hs: [f64; 3] = core::array::from_fn(|k| {
+                    wo64[k] + if tr { e_rel as f64 } else { 1.0 } * wik[k]
+                });
+                let hl = dot(hs, hs).sqrt();
+                let h = hs.map(|x| x / hl * hs[2].signum());
+                let g1 = m.smith_g1(wik, h);
+                let ag = [wik[0], wik[1], wik[2].abs()];
+                let wgt = get(&s.weight, i);
+                for j in 0..3 {
+                    let spec = if tr {
+                        dr.specular_t[j]
+                    } else {
+                        dr.specular_r[j]
+                    };
+                    let fac = if tr {
+                        1.0 / (e_rel as f64 * e_rel as f64)
+                    } else {
+                        1.0
+                    };
+                    let want = spec * g1 * fac;
+                    let b = spec * fac * g1_bound(m, ag, g1) + gamma(6.0) * want + 1e-30;
+                    ww.check((wgt[j] - want).abs(), b, &ctx);
+                }
+                wp.check((lane(s.pdf, i) as f64 - pq).abs(), rel * pq + FLOOR, &ctx);
+            }
+        }
+    }
+    println!(
+        "roughdielectric: {} evals, f err/bound {:.3}, pdf err/bound {:.3}; {samples} samples ({refracted} refracted), weight err/bound {:.3}; skipped: {skipped} at a side/cut-off boundary, {ill} with a relative bound > 0.1 (lobes steeper than h's rounding: α ≲ 1e-3, grazing)",
+        wp.n, wf.ratio, wp.ratio, ww.ratio
+    );
+    assert!(skipped < 200_000 / 200 && ill < 200_000 / 20);
+}
+
+/// thindielectric: the reflection frequency is R' = 2R/(1 + R) (binomial, k = 5), each lane
+/// against the twin exactly (directions are negations, weights the specular factors).
+#[test]
+fn thindielectric_matches_reference() {
+    let mut g = SplitMix(305);
+    let mut boundary = 0usize;
+    for eta in [1.5f32, 1.33, 0.7, 1.0] {
+        let (mut refl, mut rsum, mut cnt) = (0usize, 0.0, 0usize);
+        let d = Dielectric {
+            eta: Vf::splat(eta),
+            specular_r: V3::splat([0.9, 1.0, 0.5]),
+            specular_t: V3::splat([1.0, 0.8, 0.25]),
+        };
+        let dr = DielectricRef {
+            eta: eta as f64,
+            specular_r: [0.9f32 as f64, 1.0, 0.5],
+            specular_t: [1.0, 0.8f32 as f64, 0.25],
+        };
+        for _ in 0..200_000 / LANES {
+            let wo: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+            let u: Vec<f32> = (0..LANES).map(|_| g.u24()).collect();
+            let s = thindielectric_sample(&d, &v3(&wo), vf(&u));
+            for i in 0..LANES {
+                let wo64 = d3(wo[i]);
+                let rp = thin_reflectance_ref(wo64[2], eta as f64);
+                rsum += rp;
+                cnt += 1;
+                assert!(lane_true(s.valid, i));
+                assert_eq!(lane(s.pdf, i), 0.0);
+                assert_eq!(lane(s.eta, i), 1.0);
+                let r = lane_true(s.transmitted, i);
+                refl += (!r) as usize;
+                // R' has the dielectric Fresnel's error (tests/bsdf.rs) plus 3 roundings:
+                // decisions within 1e-5 of u may go either way.
+                if (u[i] as f64 - rp).abs() <= 1e-5 {
+                    boundary += 1;
+                    continue;
+                }
+                let sr = thindielectric_sample_ref(&dr, wo64, u[i] as f64);
+                assert_eq!(r, sr.transmitted);
+                assert_eq!(get(&s.wi, i), sr.wi);
+                assert_eq!(get(&s.weight, i), sr.weight);
+            }
+        }
+        let p = rsum / cnt as f64;
+        let f = refl as f64 / cnt as f64;
+        let se = (p * (1.0 - p) / cnt as f64).sqrt();
+        println!("thindielectric η {eta}: reflected {f:.5}, mean R' {p:.5} ± {se:.1e}");
+        assert!((f - p).abs() <= 5.0 * se + 1e-6);
+    }
+    assert!(boundary < 100);
+    // Normal incidence, η = 1.5: R = 0.04, R' = 0.08/1.04.
+    assert!((thin_reflectance_ref(1.0, 1.5) - 0.08 / 1.04).abs() < 1e-15);
+}
+
+/// `BsdfSample::eta` of the existing kernels (bsdf.rs): η_t/η_i of a refraction, exactly the
+/// f32 eta entering and 1/eta leaving (Mitsuba's `bs.eta`), 1 for reflection and for every
+/// reflection-only lobe.
+#[test]
+fn bsdf_sample_eta() {
+    use luch_kernels::bsdf::*;
+    let mut g = SplitMix(306);
+    let one = V3::splat([1.0; 3]);
+    for _ in 0..20_000 / LANES {
+        let eta: Vec<f32> = (0..LANES).map(|_| g.range(0.5, 2.5) as f32).collect();
+        let wo: Vec<[f32; 3]> = (0..LANES).map(|_| g.sphere()).collect();
+        let u: Vec<f32> = (0..LANES).map(|_| g.u24()).collect();
+        let s = dielectric_sample(vf(&eta), &v3(&wo), vf(&u));
+        for i in 0..LANES {
+            let want = if !lane_true(s.transmitted, i) {
+                1.0
+            } else if wo[i][2] > 0.0 {
+                eta[i]
+            } else {
+                1.0 / eta[i]
+            };
+            assert_eq!(lane(s.eta, i), want);
+        }
+        let w = v3(&wo);
+        let (u1, u2) = (vf(&u), vf(&u).mul_add(Vf::splat(0.5), Vf::splat(0.25)));
+        for e in [
+            lambert_sample(&one, u1, u2).eta,
+            phong_sample(&one, &one, Vf::splat(10.0), &w, u1, u1, u2).eta,
+            mirror_sample(&one, &w).eta,
+            ggx_sample(&one, Vf::splat(0.3), &w, u1, u2).eta,
+        ] {
+            assert!((0..LANES).all(|i| lane(e, i) == 1.0));
+        }
+    }
 }
