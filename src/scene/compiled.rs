@@ -118,6 +118,9 @@ pub struct Features {
     pub rough_plastic: bool,
     pub rough_dielectric: bool,
     pub thin_dielectric: bool,
+    /// Some microfacet BSDF is anisotropic (α_u ≠ α_v): its tangent frame must follow the
+    /// surface's parameterisation (Mitsuba's dp/du), not an arbitrary basis.
+    pub anisotropic: bool,
     /// Any surface emits (emission is looked up on hits).
     pub emission: bool,
     /// Light sampling (next-event estimation) has something to sample.
@@ -613,10 +616,20 @@ impl CompiledScene {
                 MaterialKind::Glossy { .. } => f.glossy = true,
                 MaterialKind::Emissive => {}
                 MaterialKind::Conductor { .. } => f.conductor = true,
-                MaterialKind::RoughConductor { .. } => f.rough_conductor = true,
+                MaterialKind::RoughConductor {
+                    alpha_u, alpha_v, ..
+                } => {
+                    f.rough_conductor = true;
+                    f.anisotropic |= alpha_u != alpha_v;
+                }
                 MaterialKind::Plastic { .. } => f.plastic = true,
                 MaterialKind::RoughPlastic { .. } => f.rough_plastic = true,
-                MaterialKind::RoughDielectric { .. } => f.rough_dielectric = true,
+                MaterialKind::RoughDielectric {
+                    alpha_u, alpha_v, ..
+                } => {
+                    f.rough_dielectric = true;
+                    f.anisotropic |= alpha_u != alpha_v;
+                }
                 MaterialKind::ThinDielectric { .. } => f.thin_dielectric = true,
             }
             f.emission |= m.is_emissive();

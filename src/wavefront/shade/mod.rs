@@ -213,6 +213,10 @@ struct Surfaces {
     bounded: Vb,
     /// Whether some hit lane is not `bounded` (the scale-aware offset is needed at all).
     any_unbounded: bool,
+    /// Lanes with a parameterised tangent (spheres, when some BSDF is anisotropic) and that
+    /// tangent: Mitsuba's dp/du direction, along the parallels about the sphere's local z.
+    has_tangent: Vb,
+    tangent: V3,
 }
 
 #[inline(always)]
@@ -321,7 +325,22 @@ fn surfaces(
             ns = V3::select(sm, interp, ns);
         }
     }
+    // Spheres: u = φ/2π about the local z axis (Mitsuba's parameterisation), so dp/du is
+    // along axis × n; it matters only to anisotropic BSDFs.
+    let (mut has_tangent, mut tangent) = (mask_none(), ns);
+    if f.anisotropic && f.analytic {
+        let sph = has(PRIM_SPHERE);
+        if sph.to_bitmask() != 0 {
+            let tv = v3(W_V2).cross(ns);
+            let l2 = tv.length_squared();
+            let ok = sph & l2.simd_gt(Vf::splat(1e-12));
+            tangent = tv * (Vf::splat(1.0) / ok.select(l2, Vf::splat(1.0)).sqrt());
+            has_tangent = ok;
+        }
+    }
     Surfaces {
+        has_tangent,
+        tangent,
         ng,
         ns,
         material: row[W_MATERIAL],
@@ -460,7 +479,15 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         }
         let hb = hash_step_lanes(prefix, bounce);
         // The shading frame (normal = +z) and the outgoing direction in it.
-        let (t1, t2) = onb(&ns);
+        let (mut t1, mut t2) = onb(&ns);
+        if s.has_tangent.to_bitmask() != 0 {
+            // Gram–Schmidt of dp/du against the (possibly flipped) shading normal, then
+            // t2 = n × t1 (Mitsuba's sh_frame).
+            let tt = s.tangent - ns * s.tangent.dot(ns);
+            let tt = tt * (one / tt.length_squared().sqrt());
+            t1 = V3::select(s.has_tangent, tt, t1);
+            t2 = V3::select(s.has_tangent, ns.cross(tt), t2);
+        }
         let wo_w = -d;
         let wo = V3::new(wo_w.dot(t1), wo_w.dot(t2), wo_w.dot(ns));
 

@@ -54,8 +54,8 @@ pub struct PrimRow {
     /// normal depends on the hit point).
     pub normal: [f32; 3],
     /// A triangle's vertices in the order the hit's barycentrics (u, v) refer to (for the
-    /// hit point from barycentrics); an analytic sphere's centre in `v[0]` and radius in
-    /// `v[1][0]`; zero otherwise.
+    /// hit point from barycentrics); an analytic sphere's centre in `v[0]`, radius in
+    /// `v[1][0]` and unit polar axis (local z) in `v[2]`; zero otherwise.
     pub v: [[f32; 3]; 3],
     pub material: u32,
     /// Index into the light table, or NO_LIGHT.
@@ -226,6 +226,9 @@ impl ShadeTables {
             if let Some(r) = sphere {
                 v[0] = a.to_world.translation.map(|x| x as f32);
                 v[1][0] = r as f32;
+                // The local z axis (the poles), for the tangent along the parallels.
+                let l = &a.to_world.linear;
+                v[2] = [0, 1, 2].map(|i| (l[i][2] / r) as f32);
             }
             PrimRow {
                 normal: [0.0; 3],
