@@ -4,6 +4,8 @@
 //! (ref² + 0.01)).
 // Each test binary that includes this module uses its own subset.
 #![allow(dead_code)]
+// Pixels index several per-pixel arrays by channel in step.
+#![allow(clippy::needless_range_loop)]
 
 use luch::film::read_image;
 use luch::io::npy::read_npy;
