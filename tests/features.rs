@@ -123,32 +123,40 @@ fn inside_an_emitting_sphere_radiance_is_le_over_one_minus_rho() {
     // The analytic twin of render.rs's box furnace: inside a closed emitting diffuse sphere of
     // albedo ρ, L = L_e / (1 − ρ) everywhere. The sphere is also a light, sampled from inside
     // (the area fallback of the cone sampler) and MIS-weighted on BSDF hits: any error in the
-    // pdfs shows up as a biased mean.
+    // pdfs shows up as a biased mean. Twice: a two-sided material (reflects and emits on its
+    // inner side too), and a one-sided one on a sphere with flipped normals (its inside is
+    // the front: Mitsuba's sky sphere).
     let rho = [0.5f32, 0.25, 0.75];
     let le = [1.0f32, 2.0, 0.5];
-    let mut d = scene([0.2, -0.1, 0.3], [1.0, 0.5, -2.0], 70.0, 16, 64);
-    d.materials
-        .push(mat("wall", MaterialKind::Diffuse { reflectance: rho }, le));
-    // Two-sided: it reflects and emits on its inner side too.
-    d.materials[0].two_sided = true;
-    d.shapes.push(shape(
-        "shell",
-        0,
-        Geometry::Sphere,
-        scale_translate([3.0; 3], [0.0; 3]),
-    ));
-    let (w, r) = run(&d, 11);
-    assert!(w.features.sphere_lights && w.features.nee());
-    let all: Vec<usize> = (0..256).collect();
-    for c in 0..3 {
-        let exact = le[c] as f64 / (1.0 - rho[c] as f64);
-        let (m, se) = region_mean(&r, &all, c);
-        println!("sphere furnace channel {c}: {m:.5} ± {se:.2e}, exact {exact:.5}");
-        assert!(se > 0.0);
-        assert!(
-            (m - exact).abs() <= 5.0 * se,
-            "channel {c}: {m} ± {se} vs {exact}"
+    for flip in [false, true] {
+        let mut d = scene([0.2, -0.1, 0.3], [1.0, 0.5, -2.0], 70.0, 16, 64);
+        d.materials
+            .push(mat("wall", MaterialKind::Diffuse { reflectance: rho }, le));
+        d.materials[0].two_sided = !flip;
+        d.materials[0].emits_both_sides = !flip;
+        let mut s = shape(
+            "shell",
+            0,
+            Geometry::Sphere,
+            scale_translate([3.0; 3], [0.0; 3]),
         );
+        s.flip_normals = flip;
+        d.shapes.push(s);
+        let (w, r) = run(&d, 11);
+        assert!(w.features.sphere_lights && w.features.nee());
+        let all: Vec<usize> = (0..256).collect();
+        for c in 0..3 {
+            let exact = le[c] as f64 / (1.0 - rho[c] as f64);
+            let (m, se) = region_mean(&r, &all, c);
+            println!(
+                "sphere furnace (flipped: {flip}) channel {c}: {m:.5} ± {se:.2e}, exact {exact:.5}"
+            );
+            assert!(se > 0.0);
+            assert!(
+                (m - exact).abs() <= 5.0 * se,
+                "flipped {flip}, channel {c}: {m} ± {se} vs {exact}"
+            );
+        }
     }
 }
 

@@ -113,4 +113,5 @@ cases!(
     roughdielectric_ggx,
     thindielectric,
     twosided_roughplastic,
+    blendbsdf,
 );

@@ -121,6 +121,8 @@ pub struct Features {
     /// Some microfacet BSDF is anisotropic (α_u ≠ α_v): its tangent frame must follow the
     /// surface's parameterisation (Mitsuba's dp/du), not an arbitrary basis.
     pub anisotropic: bool,
+    /// Some material is a blend of two (picked per vertex).
+    pub blend: bool,
     /// Any surface emits (emission is looked up on hits).
     pub emission: bool,
     /// Light sampling (next-event estimation) has something to sample.
@@ -172,6 +174,7 @@ impl Features {
             (self.rough_plastic, "roughplastic"),
             (self.rough_dielectric, "roughdielectric"),
             (self.thin_dielectric, "thindielectric"),
+            (self.blend, "blendbsdf"),
             (self.emission, "emission"),
             (self.area_lights, "area-lights"),
             (self.point_lights, "point-lights"),
@@ -607,6 +610,21 @@ impl CompiledScene {
         for a in &self.analytic {
             used[a.material as usize] = true;
         }
+        // A blend's components are used where it is (blends may nest; each pass marks one
+        // more level, and a level can only add materials).
+        loop {
+            let mut more = false;
+            for (k, m) in self.materials.iter().enumerate() {
+                if let (true, MaterialKind::Blend { first, second, .. }) = (used[k], m.kind) {
+                    for c in [first, second] {
+                        more |= !std::mem::replace(&mut used[c as usize], true);
+                    }
+                }
+            }
+            if !more {
+                break;
+            }
+        }
         for (m, _) in self.materials.iter().zip(&used).filter(|x| *x.1) {
             match m.kind {
                 MaterialKind::Diffuse { .. } => f.diffuse = true,
@@ -631,6 +649,7 @@ impl CompiledScene {
                     f.anisotropic |= alpha_u != alpha_v;
                 }
                 MaterialKind::ThinDielectric { .. } => f.thin_dielectric = true,
+                MaterialKind::Blend { .. } => f.blend = true,
             }
             f.emission |= m.is_emissive();
         }

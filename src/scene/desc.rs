@@ -300,6 +300,15 @@ pub enum MaterialKind {
         specular_r: [f32; 3],
         specular_t: [f32; 3],
     },
+    /// Mitsuba's `blendbsdf`: (1 − weight)·`first` + weight·`second` (indices into
+    /// `SceneDesc::materials`; their emission and sidedness are not used). Shading picks one
+    /// of the two per vertex with those probabilities (unbiased: the vertex then uses that
+    /// BSDF for both its light sample and its continuation).
+    Blend {
+        weight: f32,
+        first: u32,
+        second: u32,
+    },
 }
 
 impl MaterialKind {
@@ -553,6 +562,7 @@ impl WhittedMaterial {
                     ..base
                 }
             }
+            MaterialKind::Blend { .. } => base,
             MaterialKind::RoughDielectric { eta, .. }
             | MaterialKind::ThinDielectric { eta, .. } => WhittedMaterial {
                 kt: [1.0; 3],

@@ -148,6 +148,11 @@ impl Mats {
         Self::from_lanes(&f.map(Vf::splat), &w.map(Vu::splat))
     }
 
+    /// `x` where `m`, else `y`.
+    pub fn select_material(m: Vb, x: &Self, y: &Self) -> Self {
+        Self::select(m, x, y)
+    }
+
     fn select(m: Vb, x: &Self, y: &Self) -> Self {
         let mu = mask_u(m);
         Self {

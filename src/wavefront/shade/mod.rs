@@ -46,12 +46,15 @@ use lights::{emitter_pdf, light_point_with_error, pick_lights, sample_lights};
 use materials::{gather_materials, Mats};
 pub use tables::ShadeTables;
 use tables::{
-    MAT_BLACK, MAT_ROUGH_DIELECTRIC, PRIM_ANALYTIC, PRIM_FLIP, PRIM_SMOOTH, PRIM_SPHERE, W_FLAGS,
-    W_LIGHT, W_MATERIAL, W_NORMAL, W_V0, W_V1, W_V2,
+    MAT_BLACK, MAT_BLEND, MAT_ROUGH_DIELECTRIC, PRIM_ANALYTIC, PRIM_FLIP, PRIM_SMOOTH, PRIM_SPHERE,
+    W_FLAGS, W_LIGHT, W_MATERIAL, W_NORMAL, W_V0, W_V1, W_V2,
 };
 
 /// Marks a row with nothing in it (dead path, or no shadow ray).
 pub const NO_PATH: u32 = u32::MAX;
+
+/// Blends nested deeper than this are not resolved (the front end refuses them).
+pub const MAX_BLEND_DEPTH: usize = 8;
 
 /// Random dimensions per vertex (bounce key = vertex number, 1-based).
 pub const DIM_LIGHT_PICK: u32 = 0;
@@ -62,6 +65,8 @@ pub const DIM_BSDF_V: u32 = 4;
 pub const DIM_RR: u32 = 5;
 /// Lobe choice (Phong diffuse/specular, dielectric reflect/refract).
 pub const DIM_BSDF_LOBE: u32 = 6;
+/// Component choice of a blended material (nested blends reuse it, rescaled).
+pub const DIM_BLEND: u32 = 7;
 
 /// Settings the shading stage needs.
 #[derive(Clone, Copy, Debug)]
@@ -443,7 +448,30 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             base,
             counts,
         );
-        let mat: Mats = gather_materials(&tables.materials, s.material, hit);
+        let hb = hash_step_lanes(prefix, bounce);
+        let mut mat: Mats = gather_materials(&tables.materials, s.material, hit);
+        if f.blend {
+            // Replace each blend by one of its components, picked with its weight; the
+            // emission and sidedness stay the blend's own (they belong to the surface).
+            let mut u = uniform_dim_lanes(hb, DIM_BLEND);
+            for _ in 0..MAX_BLEND_DEPTH {
+                let k = mat.is(MAT_BLEND, hit);
+                if k.to_bitmask() == 0 {
+                    break;
+                }
+                let second = u.simd_lt(mat.s);
+                // Reuse the uniform within the chosen interval (stays uniform on [0, 1)).
+                u = second.select(u / mat.s, (u - mat.s) / (Vf::splat(1.0) - mat.s));
+                u = u.max(Vf::splat(0.0)).min(Vf::splat(0.99999994));
+                let idx = mask_u(second).select(mat.flags, mat.table);
+                let c = gather_materials(&tables.materials, idx, k);
+                let mut merged = Mats::select_material(k, &c, &mat);
+                merged.emission = mat.emission;
+                merged.two_sided = mat.two_sided;
+                merged.emits_back = mat.emits_back;
+                mat = merged;
+            }
+        }
         for (k, c) in counts.by_material.iter_mut().enumerate() {
             *c += mat.is(k as u32, hit).to_bitmask().count_ones() as u64;
         }
@@ -477,7 +505,6 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         if params.max_depth != u32::MAX {
             cont &= mask_f(bounce.simd_lt(Vu::splat(params.max_depth)));
         }
-        let hb = hash_step_lanes(prefix, bounce);
         // The shading frame (normal = +z) and the outgoing direction in it.
         let (mut t1, mut t2) = onb(&ns);
         if s.has_tangent.to_bitmask() != 0 {

@@ -24,6 +24,8 @@ pub const MAT_PLASTIC: u32 = 8;
 pub const MAT_ROUGH_PLASTIC: u32 = 9;
 pub const MAT_ROUGH_DIELECTRIC: u32 = 10;
 pub const MAT_THIN_DIELECTRIC: u32 = 11;
+/// A blend of two materials (`table` = first, `flags` = second, `s` = the second's weight).
+pub const MAT_BLEND: u32 = 12;
 
 /// `MaterialRow::flags`: Beckmann microfacets (else GGX).
 pub const MATF_BECKMANN: u32 = 1;
@@ -114,6 +116,7 @@ impl PrimRow {
 /// | rough plastic | diffuse | specular | | η | α | | internal refl. | spec. weight |
 /// | rough dielectric | | specular_r | specular_t | η | α_u | α_v | | |
 /// | thin dielectric | | specular_r | specular_t | η | | | | |
+/// | blend | | | | weight of the second | | | | |
 ///
 /// η is inside over outside; `flags` holds MATF_*; `table` indexes
 /// `ShadeTables::rough_transmittance` (rough plastic).
@@ -351,6 +354,14 @@ impl ShadeTables {
                     } => {
                         r.kind = MAT_THIN_DIELECTRIC;
                         (r.b, r.c, r.s) = (specular_r, specular_t, eta);
+                    }
+                    MaterialKind::Blend {
+                        weight,
+                        first,
+                        second,
+                    } => {
+                        r.kind = MAT_BLEND;
+                        (r.table, r.flags, r.s) = (first, second, weight);
                     }
                 }
                 r

@@ -255,6 +255,44 @@ impl<'a> Builder<'a> {
                     ..b
                 });
             }
+            "blendbsdf" => {
+                let w = p.float("weight", f64::NAN)?;
+                if !(0.0..=1.0).contains(&w) {
+                    return Err(e.loc.fail(format!(
+                        "blendbsdf needs a 'weight' in [0, 1] (a number; textures come with \
+                         issue 14), found {w}"
+                    )));
+                }
+                let mut parts = Vec::new();
+                for o in p.objects() {
+                    let o = if o.tag == "ref" { self.resolve(o)? } else { o };
+                    if o.tag != "bsdf" {
+                        return Err(o
+                            .loc
+                            .fail(format!("<{}> inside a blendbsdf (expected <bsdf>)", o.tag)));
+                    }
+                    let b = self.read_bsdf(o, depth + 1)?;
+                    if b.two_sided || b.kind.transmits() {
+                        return Err(o.loc.fail(
+                            "a twosided or transmitting BSDF inside blendbsdf is not supported \
+                             (put twosided around the blend)",
+                        ));
+                    }
+                    parts.push(self.material(&b, [0.0; 3]));
+                }
+                p.finish(&["weight"])?;
+                let [first, second] = parts[..] else {
+                    return Err(e.loc.fail(format!(
+                        "blendbsdf needs exactly two nested BSDFs, found {}",
+                        parts.len()
+                    )));
+                };
+                MaterialKind::Blend {
+                    weight: w as f32,
+                    first,
+                    second,
+                }
+            }
             "diffuse" => {
                 let reflectance = p.color("reflectance", [0.5; 3], ColorUse::Reflectance)?;
                 p.finish(&["reflectance"])?;
@@ -385,7 +423,7 @@ impl<'a> Builder<'a> {
                 return Err(e.loc.fail(format!(
                     "BSDF \"{other}\" is not supported (supported: diffuse, conductor, \
                      roughconductor, plastic, roughplastic, dielectric, roughdielectric, \
-                     thindielectric, twosided)"
+                     thindielectric, twosided, blendbsdf)"
                 )))
             }
         };
