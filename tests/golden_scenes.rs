@@ -15,14 +15,16 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// (scene file, CRC-32 of the 96×64 image's f32 pixels, CRC-32 of the primitive-id image).
+/// Issue 13 changed the path-traced images on purpose (ids and Whitted images unchanged): the
+/// error-bound spawn offset became the default and lights are picked uniformly per emitter.
 const GOLDEN: &[(&str, u32, u32)] = &[
-    ("cornell.toml", 0xF17D_29AD, 0x2C4F_8940),
-    ("dof.toml", 0x41F5_072E, 0x44AA_2DFE),
-    ("glass.toml", 0x87E7_E7D6, 0xAA06_47CA),
+    ("cornell.toml", 0x6BC4_DC19, 0x2C4F_8940),
+    ("dof.toml", 0x7A4E_8CE8, 0x44AA_2DFE),
+    ("glass.toml", 0x80B1_2587, 0xAA06_47CA),
     ("heckbert.toml", 0x95DF_28B8, 0x957E_4F27),
     ("kensler-aek.toml", 0x3D53_E2CB, 0x0591_E565),
-    ("knot.toml", 0xCE2D_DC96, 0x4B71_B294),
-    ("primitives.toml", 0xB3B6_17F1, 0x0BFD_E250),
+    ("knot.toml", 0x1E0D_8523, 0x4B71_B294),
+    ("primitives.toml", 0x8753_2273, 0x0BFD_E250),
 ];
 
 fn crc_f32(values: impl Iterator<Item = f32>) -> u32 {
