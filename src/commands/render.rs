@@ -345,14 +345,7 @@ pub fn stats_table(r: &Rendered, label: &str) -> String {
 /// What shading ran: hits per material kind, light samples, analytic and smooth normals,
 /// background lookups (zero counts are left out: those kernels never ran).
 pub fn shade_line(s: &StageStats) -> String {
-    const NAMES: [&str; 6] = [
-        "diffuse",
-        "phong",
-        "mirror",
-        "dielectric",
-        "glossy",
-        "black",
-    ];
+    use crate::wavefront::shade::tables::MATERIAL_NAMES as NAMES;
     let c = &s.shade;
     let mut parts: Vec<String> = NAMES
         .iter()

@@ -46,8 +46,8 @@ use lights::{emitter_pdf, light_point_with_error, pick_lights, sample_lights};
 use materials::{gather_materials, Mats};
 pub use tables::ShadeTables;
 use tables::{
-    MAT_BLACK, MAT_BLEND, MAT_ROUGH_DIELECTRIC, PRIM_ANALYTIC, PRIM_FLIP, PRIM_SMOOTH, PRIM_SPHERE,
-    W_FLAGS, W_LIGHT, W_MATERIAL, W_NORMAL, W_V0, W_V1, W_V2,
+    MATERIAL_KINDS, MAT_BLACK, MAT_BLEND, MAT_ROUGH_DIELECTRIC, PRIM_ANALYTIC, PRIM_FLIP,
+    PRIM_SMOOTH, PRIM_SPHERE, W_FLAGS, W_LIGHT, W_MATERIAL, W_NORMAL, W_V0, W_V1, W_V2,
 };
 
 /// Marks a row with nothing in it (dead path, or no shadow ray).
@@ -146,8 +146,9 @@ fn normalize(v: V3) -> V3 {
 /// ran.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ShadeCounts {
-    /// Surface hits per material kind (tables::MAT_*).
-    pub by_material: [u64; 6],
+    /// Surface hits per material kind (tables::MAT_*; a blend counts as the component it
+    /// picked).
+    pub by_material: [u64; MATERIAL_KINDS],
     /// Hits on analytic shapes (their normals evaluated).
     pub analytic: u64,
     /// Hits on smooth triangles (normals interpolated).

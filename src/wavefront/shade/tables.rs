@@ -26,6 +26,24 @@ pub const MAT_ROUGH_DIELECTRIC: u32 = 10;
 pub const MAT_THIN_DIELECTRIC: u32 = 11;
 /// A blend of two materials (`table` = first, `flags` = second, `s` = the second's weight).
 pub const MAT_BLEND: u32 = 12;
+/// How many kinds there are (`ShadeCounts::by_material` has one count per kind).
+pub const MATERIAL_KINDS: usize = 13;
+/// The kinds' names, in MAT_* order, for statistics.
+pub const MATERIAL_NAMES: [&str; MATERIAL_KINDS] = [
+    "diffuse",
+    "phong",
+    "mirror",
+    "dielectric",
+    "glossy",
+    "black",
+    "conductor",
+    "roughconductor",
+    "plastic",
+    "roughplastic",
+    "roughdielectric",
+    "thindielectric",
+    "blendbsdf",
+];
 
 /// `MaterialRow::flags`: Beckmann microfacets (else GGX).
 pub const MATF_BECKMANN: u32 = 1;
