@@ -29,6 +29,7 @@ fn main() -> luch::Result<()> {
             up: [0.0, 1.0, 0.0],
             fov_y_deg: 40.0,
             lens: None,
+            clip: None,
         },
         background: Background::Gradient {
             top: [0.6, 0.7, 1.0],

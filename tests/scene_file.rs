@@ -304,7 +304,8 @@ fn film_integrator_camera_background_and_lights() {
             look_at: [0.0; 3],
             up: [0.0, 1.0, 0.0],
             fov_y_deg: 40.0,
-            lens: None
+            lens: None,
+            clip: None
         }
     );
     let d = parse_file(&format!(

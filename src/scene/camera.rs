@@ -33,6 +33,9 @@ pub struct Camera {
     pub tan_half_fov: f32,
     pub lens_radius: f32,
     pub focus_distance: f32,
+    /// Near and far clip distances along `forward` (0 and ∞ without clipping).
+    pub near: f32,
+    pub far: f32,
 }
 
 impl Camera {
@@ -52,6 +55,8 @@ impl Camera {
             tan_half_fov: (fov_y_deg.to_radians() * 0.5).tan() as f32,
             lens_radius: 0.0,
             focus_distance: 1.0,
+            near: 0.0,
+            far: f32::INFINITY,
         }
     }
 
@@ -110,6 +115,14 @@ impl Camera {
             }
             cam.lens_radius = l.aperture_radius;
             cam.focus_distance = l.focus_distance;
+        }
+        if let Some([near, far]) = c.clip {
+            if !(near >= 0.0 && far > near) || near.is_nan() {
+                return bad(&format!(
+                    "clip distances {near}, {far}: need 0 <= near < far"
+                ));
+            }
+            (cam.near, cam.far) = (near as f32, far as f32);
         }
         Ok(cam)
     }

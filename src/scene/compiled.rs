@@ -251,6 +251,7 @@ impl CompiledScene {
                 up: [0.0, 1.0, 0.0],
                 fov_y_deg: 45.0,
                 lens: None,
+                clip: None,
             },
             background: Background::Constant([0.0; 3]),
             materials: materials

@@ -139,6 +139,7 @@ pub fn desc() -> SceneDesc {
             up: [0.0, 1.0, 0.0],
             fov_y_deg: 39.3077,
             lens: None,
+            clip: None,
         },
         background: Background::Constant([0.0; 3]),
         materials,

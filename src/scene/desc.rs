@@ -212,6 +212,9 @@ pub struct CameraDesc {
     pub up: [f64; 3],
     pub fov_y_deg: f64,
     pub lens: Option<ThinLens>,
+    /// Mitsuba's near and far clip distances, measured along the view direction: camera rays
+    /// start at the near plane and end at the far one. None = from the eye, unbounded.
+    pub clip: Option<[f64; 2]>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -640,6 +643,7 @@ mod tests {
                 up: [0.0, 1.0, 0.0],
                 fov_y_deg: 40.0,
                 lens: None,
+                clip: None,
             },
             background: Background::Constant([0.0; 3]),
             materials: Vec::new(),

@@ -118,6 +118,8 @@ pub fn generate_camera_rays(
     let eye = V3::splat(camera.eye);
     let lens = camera.lens_radius > 0.0;
     let focus = Vf::splat(camera.focus_distance);
+    let clip = camera.near > 0.0 || camera.far < f32::INFINITY;
+    let (near, far) = (Vf::splat(camera.near), Vf::splat(camera.far));
     let (zero, one) = (Vf::splat(0.0), Vf::splat(1.0));
     for base in (0..n).step_by(LANES) {
         let pixel = load_u(&paths.pixel[base..]);
@@ -145,14 +147,21 @@ pub fn generate_camera_rays(
         };
         let inv = one / d.length_squared().sqrt();
         let d = d * inv;
+        // Clip planes are distances along the view direction: t = distance / cos.
+        let (tmin, tmax) = if clip {
+            let c = d.dot(f);
+            (near / c, far / c)
+        } else {
+            (zero, Vf::splat(f32::INFINITY))
+        };
         store(&mut rays.ox[base..], o.x);
         store(&mut rays.oy[base..], o.y);
         store(&mut rays.oz[base..], o.z);
         store(&mut rays.dx[base..], d.x);
         store(&mut rays.dy[base..], d.y);
         store(&mut rays.dz[base..], d.z);
-        store(&mut rays.tmin[base..], zero);
-        store(&mut rays.tmax[base..], Vf::splat(f32::INFINITY));
+        store(&mut rays.tmin[base..], tmin);
+        store(&mut rays.tmax[base..], tmax);
         store_u(
             &mut rays.path[base..],
             lane_index() + Vu::splat(base as u32),

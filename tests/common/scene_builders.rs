@@ -77,6 +77,7 @@ pub fn scene(eye: [f64; 3], look_at: [f64; 3], fov: f64, size: u32, spp: u32) ->
             up: [0.0, 1.0, 0.0],
             fov_y_deg: fov,
             lens: None,
+            clip: None,
         },
         background: Background::Constant([0.0; 3]),
         materials: Vec::new(),

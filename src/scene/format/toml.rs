@@ -443,6 +443,7 @@ fn read_camera(t: &Tbl, base: Option<&CameraDesc>, wd: &mut WhittedDesc) -> Resu
         up,
         fov_y_deg,
         lens,
+        clip: None,
     })
 }
 

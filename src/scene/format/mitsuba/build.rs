@@ -999,8 +999,13 @@ fn read_sensor(e: &Elem) -> Result<Sensor> {
         "x",
         &["x", "y", "diagonal", "smaller", "larger"],
     )?;
-    let _near = p.float("near_clip", 1e-2)?;
-    let _far = p.float("far_clip", 1e4)?;
+    let near = p.float("near_clip", 1e-2)?;
+    let far = p.float("far_clip", 1e4)?;
+    if !(near >= 0.0 && far > near) {
+        return Err(e.loc.fail(format!(
+            "near_clip {near} and far_clip {far}: need 0 <= near_clip < far_clip"
+        )));
+    }
     let focus = p.float("focus_distance", 0.0)?;
     let (w, h) = (film.width as f64, film.height as f64);
     let t = (fov.to_radians() / 2.0).tan();
@@ -1063,6 +1068,7 @@ fn read_sensor(e: &Elem) -> Result<Sensor> {
         up: up.normalize().to_array(),
         fov_y_deg,
         lens,
+        clip: Some([near, far]),
     };
     Ok((camera, film))
 }
