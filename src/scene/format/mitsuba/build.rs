@@ -421,7 +421,7 @@ impl<'a> Builder<'a> {
 
     fn shape(&mut self, e: &'a Elem) -> Result<()> {
         let p = Props::new(e)?;
-        let to_world = p.transform("to_world")?;
+        let to_world = p.invertible_transform("to_world")?;
         let flip = p.bool("flip_normals", false)?;
         let mut bsdf = None;
         let mut emission = None;
@@ -499,7 +499,8 @@ impl<'a> Builder<'a> {
                     names.push("shape_index");
                     let idx = p.int("shape_index", 0)?;
                     if idx < 0 || idx > u32::MAX as i64 {
-                        return Err(e.loc.fail(format!("shape_index {idx} is out of range")));
+                        let at = p.get("shape_index").map_or(&e.loc, |i| &i.loc);
+                        return Err(at.fail(format!("shape_index {idx} is out of range")));
                     }
                     let m = crate::scene::format::serialized::load_serialized(&path, idx as u32)
                         .map_err(|err| e.loc.fail(format!("<shape type=\"serialized\">: {err}")))?;
@@ -940,7 +941,7 @@ fn read_sensor(e: &Elem) -> Result<Sensor> {
         }
     }
     let _ = have_film;
-    let to_world = p.transform("to_world")?;
+    let to_world = p.invertible_transform("to_world")?;
     let fov = p.float("fov", f64::NAN)?;
     let fov = if fov.is_nan() {
         if p.has("focal_length") {

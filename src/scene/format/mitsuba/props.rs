@@ -254,6 +254,21 @@ impl<'a> Props<'a> {
         }
     }
 
+    /// A `<transform name=…>` that must be invertible (a shape's or a sensor's placement):
+    /// a singular one is refused at the `<transform>`, naming the plugin.
+    pub fn invertible_transform(&self, name: &str) -> Result<Affine> {
+        let m = self.transform(name)?;
+        if m.inverse_linear().is_none() {
+            let at = self.get(name).map_or(&self.elem.loc, |e| &e.loc);
+            return Err(at.fail(format!(
+                "{name} of {} is singular (determinant {:e}: an axis collapses to zero)",
+                self.what(),
+                m.determinant()
+            )));
+        }
+        Ok(m)
+    }
+
     /// A nested object or `<ref>` whose `name` attribute is `name`.
     fn named_object(&self, name: &str) -> Option<(&'a Elem, &Cell<bool>)> {
         self.objects
@@ -277,8 +292,11 @@ impl<'a> Props<'a> {
     pub fn finish(&self, supported: &[&str]) -> Result<()> {
         for (e, name, used) in &self.props {
             if !used.get() {
+                let hint = suggestion(name, supported)
+                    .map(|s| format!("; did you mean '{s}'?"))
+                    .unwrap_or_default();
                 return Err(e.loc.fail(format!(
-                    "unknown parameter '{name}' of {} (supported: {})",
+                    "unknown parameter '{name}' of {}{hint} (supported: {})",
                     self.what(),
                     if supported.is_empty() {
                         "none".to_string()
@@ -290,6 +308,19 @@ impl<'a> Props<'a> {
         }
         for (o, used) in &self.objects {
             if !used.get() {
+                if o.tag == "texture" {
+                    // Otherwise a texture given for a float parameter (a roughness) would
+                    // read as a stray object.
+                    return Err(o.loc.fail(format!(
+                        "<texture> in {}{}: textures are not supported yet (give a <float>, \
+                         <rgb> or <spectrum>; bitmap and checkerboard textures come with \
+                         issue 14)",
+                        self.what(),
+                        o.attr("name")
+                            .map(|n| format!(" (parameter '{n}')"))
+                            .unwrap_or_default()
+                    )));
+                }
                 return Err(o.loc.fail(format!(
                     "<{}> is not expected inside {}",
                     o.tag,
@@ -315,13 +346,54 @@ fn check_color(e: &Elem, name: &str, c: [f64; 3], _use: ColorUse) -> Result<[f64
     Ok(c)
 }
 
-/// A finite number.
+/// A finite number. Errors name the parameter (`parameter 'alpha': …`) or, for elements
+/// without a name such as `<matrix>` or `<translate>`, the tag.
 pub fn number(e: &Elem, v: &str) -> Result<f64> {
+    let what = match e.attr("name") {
+        Some(n) if PROPERTY_TAGS.contains(&e.tag.as_str()) => format!("parameter '{n}'"),
+        _ => format!("<{}>", e.tag),
+    };
     match v.trim().parse::<f64>() {
         Ok(x) if x.is_finite() => Ok(x),
-        Ok(_) => Err(e.loc.fail(format!("{v:?} is not finite"))),
-        Err(_) => Err(e.loc.fail(format!("{v:?} is not a number"))),
+        Ok(_) => Err(e.loc.fail(format!("{what}: {v:?} is not finite"))),
+        Err(_) => Err(e.loc.fail(format!("{what}: {v:?} is not a number"))),
     }
+}
+
+/// The supported name closest to `name` when it is a likely misspelling: at most one edit
+/// (insertion, deletion, substitution or a swap of neighbours) per three characters.
+fn suggestion<'s>(name: &str, supported: &[&'s str]) -> Option<&'s str> {
+    let limit = (name.chars().count() / 3).max(1);
+    supported
+        .iter()
+        .map(|s| (edit_distance(name, s), *s))
+        .filter(|&(d, _)| d <= limit)
+        .min_by_key(|&(d, _)| d)
+        .map(|(_, s)| s)
+}
+
+/// Optimal-string-alignment distance (Levenshtein plus transpositions of neighbours).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    let w = b.len() + 1;
+    let mut d = vec![0usize; (a.len() + 1) * w];
+    for i in 0..=a.len() {
+        for j in 0..=b.len() {
+            d[i * w + j] = if i == 0 || j == 0 {
+                i + j
+            } else {
+                let cost = usize::from(a[i - 1] != b[j - 1]);
+                let mut v = (d[(i - 1) * w + j] + 1)
+                    .min(d[i * w + j - 1] + 1)
+                    .min(d[(i - 1) * w + j - 1] + cost);
+                if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                    v = v.min(d[(i - 2) * w + j - 2] + 1);
+                }
+                v
+            };
+        }
+    }
+    d[a.len() * w + b.len()]
 }
 
 /// Numbers separated by commas and/or whitespace.

@@ -137,11 +137,16 @@ fn read_text(path: &Path, at: Option<&Loc>) -> Result<String> {
         }
     })?;
     String::from_utf8(bytes).map_err(|e| {
-        Error::new(format!(
-            "{}: not UTF-8 text (byte {})",
-            path.display(),
-            e.utf8_error().valid_up_to()
-        ))
+        // The position of the first bad byte, as roxmltree would count it (characters).
+        let k = e.utf8_error().valid_up_to();
+        let valid = std::str::from_utf8(&e.as_bytes()[..k]).unwrap_or_default();
+        let line = valid.matches('\n').count() + 1;
+        let col = valid[valid.rfind('\n').map_or(0, |i| i + 1)..].chars().count() + 1;
+        let msg = format!("{}:{line}:{col}: not UTF-8 text (byte {k})", path.display());
+        match at {
+            Some(l) => l.fail(format!("in the included file: {msg}")),
+            None => Error::new(msg),
+        }
     })
 }
 
@@ -260,8 +265,8 @@ impl Expander {
                 }
                 "include" => {
                     e.only_attrs(&["filename"])?;
-                    let f = dir.join(e.req("filename")?);
-                    children.extend(self.include(&f, &e.loc)?);
+                    let name = e.req("filename")?;
+                    children.extend(self.include(name, &dir.join(name), &e.loc)?);
                 }
                 _ => children.push(e),
             }
@@ -275,13 +280,24 @@ impl Expander {
         })
     }
 
-    /// The children of the included file's `<scene>`, spliced in place of the `<include>`.
-    fn include(&mut self, path: &Path, at: &Loc) -> Result<Vec<Elem>> {
+    /// The children of the included file's `<scene>`, spliced in place of the `<include>`
+    /// (`name` as written in it, `path` resolved).
+    fn include(&mut self, name: &str, path: &Path, at: &Loc) -> Result<Vec<Elem>> {
         let key = canonical(path);
-        if self.stack.contains(&key) {
+        if let Some(i) = self.stack.iter().position(|p| *p == key) {
+            if i + 1 == self.stack.len() {
+                return Err(at.fail(format!(
+                    "<include filename=\"{name}\"> includes itself (a cycle of includes)"
+                )));
+            }
+            let chain: Vec<String> = self.stack[i..]
+                .iter()
+                .chain([&key])
+                .map(|p| p.display().to_string())
+                .collect();
             return Err(at.fail(format!(
-                "<include filename=\"{}\"> includes itself (a cycle of includes)",
-                path.display()
+                "<include filename=\"{name}\"> closes a cycle of includes: {}",
+                chain.join(" → ")
             )));
         }
         if self.stack.len() > MAX_INCLUDE_DEPTH {
