@@ -113,13 +113,7 @@ fn check(dir: &Path, body: &str, needle: &str, words: &[&str]) -> (String, Strin
 }
 
 #[track_caller]
-fn check_nth(
-    dir: &Path,
-    body: &str,
-    needle: &str,
-    n: usize,
-    words: &[&str],
-) -> (String, String) {
+fn check_nth(dir: &Path, body: &str, needle: &str, n: usize, words: &[&str]) -> (String, String) {
     let text = scene(body);
     let path = put(dir, "scene.xml", &text);
     let msg = assert_fails_at(&path, &path, pos_nth(&text, needle, n), words);
@@ -142,7 +136,11 @@ fn assert_cli_fails(dir: &Path, path: &str, message: &str) {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "stderr: {err}");
     assert_eq!(err, format!("luch: {message}\n"));
-    assert!(out.stdout.is_empty(), "{:?}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        out.stdout.is_empty(),
+        "{:?}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     assert!(!dir.join("out.png").exists(), "no image on failure");
 }
 
@@ -190,7 +188,12 @@ fn an_unquoted_attribute_is_malformed_xml() {
     let text = scene("    <shape type=sphere/>");
     let path = put(&dir, "scene.xml", &text);
     // roxmltree points at the character where a quote was expected.
-    assert_fails_at(&path, &path, pos(&text, "sphere/>"), &["malformed XML", "quote"]);
+    assert_fails_at(
+        &path,
+        &path,
+        pos(&text, "sphere/>"),
+        &["malformed XML", "quote"],
+    );
 }
 
 #[test]
@@ -215,15 +218,29 @@ fn non_utf8_text_names_the_line_and_column_of_the_bad_byte() {
     let at = bytes.iter().position(|&b| b == b'@').unwrap();
     bytes[at] = 0xff;
     let path = put(&dir, "scene.xml", &bytes);
-    let msg = assert_fails_at(&path, &path, (line, col), &["not UTF-8", &format!("byte {at}")]);
+    let msg = assert_fails_at(
+        &path,
+        &path,
+        (line, col),
+        &["not UTF-8", &format!("byte {at}")],
+    );
     assert_cli_fails(&dir, &path, &msg);
 }
 
 #[test]
 fn a_wrong_root_element_is_refused() {
     let dir = scratch("root");
-    let path = put(&dir, "scene.xml", "<?xml version=\"1.0\"?>\n<scen version=\"3.0.0\"/>\n");
-    assert_fails_at(&path, &path, (2, 1), &["root element is <scen>", "expected <scene>"]);
+    let path = put(
+        &dir,
+        "scene.xml",
+        "<?xml version=\"1.0\"?>\n<scen version=\"3.0.0\"/>\n",
+    );
+    assert_fails_at(
+        &path,
+        &path,
+        (2, 1),
+        &["root element is <scen>", "expected <scene>"],
+    );
 }
 
 #[test]
@@ -249,7 +266,10 @@ fn an_unknown_top_level_tag_is_refused() {
         &dir,
         "    <shapes type=\"sphere\"/>",
         "<shapes",
-        &["unknown tag <shapes> in <scene>", "expected sensor, integrator, shape"],
+        &[
+            "unknown tag <shapes> in <scene>",
+            "expected sensor, integrator, shape",
+        ],
     );
 }
 
@@ -263,7 +283,10 @@ fn an_unknown_bsdf_names_the_plugin_and_the_supported_ones() {
         &dir,
         "    <bsdf type=\"velvet\" id=\"v\"/>",
         "<bsdf type=\"velvet\"",
-        &["BSDF \"velvet\" is not supported", "supported: diffuse, conductor"],
+        &[
+            "BSDF \"velvet\" is not supported",
+            "supported: diffuse, conductor",
+        ],
     );
     // Nested in a shape, and in a twosided.
     check(
@@ -287,7 +310,10 @@ fn an_unknown_shape_is_refused() {
         &dir,
         "    <shape type=\"torus\"/>",
         "<shape type=\"torus\"",
-        &["shape \"torus\" is not supported", "supported: obj, ply, serialized"],
+        &[
+            "shape \"torus\" is not supported",
+            "supported: obj, ply, serialized",
+        ],
     );
     assert_cli_fails(&dir, &path, &msg);
 }
@@ -318,7 +344,10 @@ fn an_unknown_sensor_is_refused() {
         &path,
         &path,
         pos(&text, "<sensor"),
-        &["sensor \"orthographic\" is not supported", "perspective, thinlens"],
+        &[
+            "sensor \"orthographic\" is not supported",
+            "perspective, thinlens",
+        ],
     );
 }
 
@@ -336,13 +365,19 @@ fn an_unknown_film_rfilter_or_sampler_is_refused() {
             "\"box\"",
             "\"lanczos\"",
             "<rfilter",
-            &["rfilter \"lanczos\" is not supported", "box, tent, gaussian"][..],
+            &[
+                "rfilter \"lanczos\" is not supported",
+                "box, tent, gaussian",
+            ][..],
         ),
         (
             "independent",
             "sobolev",
             "<sampler",
-            &["sampler \"sobolev\" is not known", "independent, stratified"][..],
+            &[
+                "sampler \"sobolev\" is not known",
+                "independent, stratified",
+            ][..],
         ),
     ] {
         let text = scene(SPHERE).replace(from, to);
@@ -425,7 +460,10 @@ fn a_parameter_of_the_wrong_type_is_refused() {
         &dir,
         "    <shape type=\"sphere\">\n        <rgb name=\"radius\" value=\"1\"/>\n    </shape>",
         "<rgb",
-        &["parameter 'radius' of <shape type=\"sphere\">", "found <rgb>"],
+        &[
+            "parameter 'radius' of <shape type=\"sphere\">",
+            "found <rgb>",
+        ],
     );
     check(
         &dir,
@@ -502,10 +540,23 @@ fn a_nan_or_inf_in_a_matrix_is_refused() {
 fn a_matrix_with_15_numbers_is_refused() {
     let dir = scratch("matrix15");
     let body = "    <shape type=\"sphere\">\n        <transform name=\"to_world\">\n            <matrix value=\"1 0 0 0 0 1 0 0 0 0 1 0 0 0 0\"/>\n        </transform>\n    </shape>";
-    check(&dir, body, "<matrix", &["<matrix> needs 16 (or 9) numbers, found 15"]);
+    check(
+        &dir,
+        body,
+        "<matrix",
+        &["<matrix> needs 16 (or 9) numbers, found 15"],
+    );
     let body = body.replace("0 0 0 0\"", "0 0 0 2\"");
-    let body = body.replace("1 0 0 0 0 1 0 0 0 0 1 0 0 0 2", "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 2");
-    check(&dir, &body, "<matrix", &["last row is [0.0, 0.0, 0.0, 2.0]", "projective"]);
+    let body = body.replace(
+        "1 0 0 0 0 1 0 0 0 0 1 0 0 0 2",
+        "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 2",
+    );
+    check(
+        &dir,
+        &body,
+        "<matrix",
+        &["last row is [0.0, 0.0, 0.0, 2.0]", "projective"],
+    );
 }
 
 #[test]
@@ -524,11 +575,7 @@ fn a_singular_to_world_is_refused_on_every_kind_of_object() {
         );
     }
     // A mesh.
-    std::fs::write(
-        dir.join("tri.obj"),
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
-    )
-    .unwrap();
+    std::fs::write(dir.join("tri.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     let body = format!(
         "    <shape type=\"obj\">\n        <string name=\"filename\" value=\"tri.obj\"/>\n{flat}    </shape>"
     );
@@ -583,7 +630,10 @@ fn a_duplicate_id_names_both_places() {
         &["id \"a\" is used twice"],
     );
     let msg = load_err(&path);
-    assert!(msg.ends_with(&format!("(first at {path}:{l}:{c})")), "{msg}");
+    assert!(
+        msg.ends_with(&format!("(first at {path}:{l}:{c})")),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -593,7 +643,11 @@ fn an_undefined_parameter_is_refused() {
         &dir,
         "    <shape type=\"sphere\">\n        <float name=\"radius\" value=\"$r\"/>\n    </shape>",
         "<float name=\"radius\"",
-        &["parameter $r is not defined", "<default name=\"r\"", "-D r="],
+        &[
+            "parameter $r is not defined",
+            "<default name=\"r\"",
+            "-D r=",
+        ],
     );
     let _ = msg;
     check(
@@ -618,7 +672,10 @@ fn an_include_of_a_missing_file_is_refused() {
         "<include",
         &["cannot read", "absent.xml"],
     );
-    assert!(msg.contains(&dir.join("parts/absent.xml").display().to_string()), "{msg}");
+    assert!(
+        msg.contains(&dir.join("parts/absent.xml").display().to_string()),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -630,9 +687,18 @@ fn an_include_cycle_is_refused_and_its_files_named() {
     let pa = put(&dir, "a.xml", a);
     // The include that closes the cycle, in b.xml, is where it is reported.
     let pb = dir.join("b.xml").to_str().unwrap().to_string();
-    assert_fails_at(&pa, &pb, (3, 5), &["cycle of includes", "a.xml → ", "b.xml → ", "a.xml"]);
+    assert_fails_at(
+        &pa,
+        &pb,
+        (3, 5),
+        &["cycle of includes", "a.xml → ", "b.xml → ", "a.xml"],
+    );
     // A file that includes itself.
-    let pc = put(&dir, "c.xml", "<scene version=\"3.0.0\"><include filename=\"c.xml\"/></scene>");
+    let pc = put(
+        &dir,
+        "c.xml",
+        "<scene version=\"3.0.0\"><include filename=\"c.xml\"/></scene>",
+    );
     assert_fails_at(&pc, &pc, (1, 24), &["includes itself"]);
 }
 
@@ -645,11 +711,19 @@ fn faults_inside_an_included_file_name_that_file() {
     let path = put(&dir, "scene.xml", &text);
     assert_fails_at(&path, &pp, (2, 5), &["BSDF \"velvet\" is not supported"]);
     // Malformed XML in the included file: the include's position, then the file's own.
-    put(&dir, "part.xml", "<scene version=\"3.0.0\">\n    <bsdf type=\"diffuse\">\n</scene>\n");
+    put(
+        &dir,
+        "part.xml",
+        "<scene version=\"3.0.0\">\n    <bsdf type=\"diffuse\">\n</scene>\n",
+    );
     let msg = assert_fails_at(&path, &path, pos(&text, "<include"), &["malformed XML"]);
     assert!(msg.contains(&format!("{pp}:3:")), "{msg}");
     // Non-UTF-8 included file: both positions.
-    put(&dir, "part.xml", b"<scene version=\"3.0.0\">\n  <!-- \xfe -->\n</scene>\n");
+    put(
+        &dir,
+        "part.xml",
+        b"<scene version=\"3.0.0\">\n  <!-- \xfe -->\n</scene>\n",
+    );
     let msg = assert_fails_at(&path, &path, pos(&text, "<include"), &["not UTF-8"]);
     assert!(msg.contains(&format!("{pp}:2:8: not UTF-8")), "{msg}");
 }
@@ -707,7 +781,10 @@ fn a_truncated_or_corrupt_serialized_file_is_refused() {
             &dir,
             body,
             "<shape",
-            &["<shape type=\"serialized\">", &format!("{mesh}: mesh 0: byte ")],
+            &[
+                "<shape type=\"serialized\">",
+                &format!("{mesh}: mesh 0: byte "),
+            ],
         );
     }
     // A flipped byte inside the compressed stream.
@@ -717,7 +794,12 @@ fn a_truncated_or_corrupt_serialized_file_is_refused() {
     check(&dir, body, "<shape", &[&format!("{mesh}: mesh 0: byte ")]);
     // Not a .serialized file at all.
     std::fs::write(dir.join("m.serialized"), b"ply\nformat ascii 1.0\n").unwrap();
-    check(&dir, body, "<shape", &[&format!("{mesh}: mesh 0: byte 0"), "0x041C"]);
+    check(
+        &dir,
+        body,
+        "<shape",
+        &[&format!("{mesh}: mesh 0: byte 0"), "0x041C"],
+    );
 }
 
 #[test]
@@ -731,13 +813,28 @@ fn a_mesh_index_out_of_range_is_refused() {
         format!("    <shape type=\"serialized\">\n        <string name=\"filename\" value=\"m.serialized\"/>\n        <integer name=\"shape_index\" value=\"{i}\"/>\n    </shape>")
     };
     luch::load_scene(&put(&dir, "scene.xml", scene(&body(1)))).unwrap();
-    check(&dir, &body(2), "<shape", &[&format!("{mesh}: mesh 2: byte "), "2 meshes"]);
-    check(&dir, &body(-1), "<integer name=\"shape_index\"", &["shape_index -1 is out of range"]);
+    check(
+        &dir,
+        &body(2),
+        "<shape",
+        &[&format!("{mesh}: mesh 2: byte "), "2 meshes"],
+    );
+    check(
+        &dir,
+        &body(-1),
+        "<integer name=\"shape_index\"",
+        &["shape_index -1 is out of range"],
+    );
     // A triangle index ≥ the vertex count inside a .serialized mesh.
     let mut m = triangle_mesh("bad");
     m.triangles[1] = [2, 1, 4];
     std::fs::write(dir.join("m.serialized"), write_serialized(&[m], false)).unwrap();
-    check(&dir, &body(0), "<shape", &[&format!("{mesh}: mesh 0: "), "4", "vertex"]);
+    check(
+        &dir,
+        &body(0),
+        "<shape",
+        &[&format!("{mesh}: mesh 0: "), "4", "vertex"],
+    );
     // An OBJ face index out of range.
     std::fs::write(dir.join("bad.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n").unwrap();
     let body = "    <shape type=\"obj\">\n        <string name=\"filename\" value=\"bad.obj\"/>\n    </shape>";
@@ -745,7 +842,12 @@ fn a_mesh_index_out_of_range_is_refused() {
         &dir,
         body,
         "<shape",
-        &["<shape type=\"obj\">", "bad.obj: line 4: ", "vertex index 4", "3 vertices"],
+        &[
+            "<shape type=\"obj\">",
+            "bad.obj: line 4: ",
+            "vertex index 4",
+            "3 vertices",
+        ],
     );
 }
 
@@ -825,19 +927,77 @@ impl Rng {
 
 /// Strings that matter to the grammar and to the semantic layer, inserted at random.
 const SPICE: &[&str] = &[
-    "<", ">", "/>", "</", "\"", "'", "=", "&", "&amp;", "&#0;", "&#x110000;", "<!--", "-->",
-    "<![CDATA[", "]]>", "<?", "?>", "$", "$spp", " ", "\n", ",", ":", "nan", "inf", "-1",
-    "1e400", "0", "-0", "<ref id=\"x\"/>", "<shape type=\"sphere\"/>",
-    "<include filename=\"nope.xml\"/>", "<default name=\"a\" value=\"$a\"/>",
-    "<transform name=\"to_world\"><scale value=\"0\"/></transform>", "\u{feff}", "é",
+    "<",
+    ">",
+    "/>",
+    "</",
+    "\"",
+    "'",
+    "=",
+    "&",
+    "&amp;",
+    "&#0;",
+    "&#x110000;",
+    "<!--",
+    "-->",
+    "<![CDATA[",
+    "]]>",
+    "<?",
+    "?>",
+    "$",
+    "$spp",
+    " ",
+    "\n",
+    ",",
+    ":",
+    "nan",
+    "inf",
+    "-1",
+    "1e400",
+    "0",
+    "-0",
+    "<ref id=\"x\"/>",
+    "<shape type=\"sphere\"/>",
+    "<include filename=\"nope.xml\"/>",
+    "<default name=\"a\" value=\"$a\"/>",
+    "<transform name=\"to_world\"><scale value=\"0\"/></transform>",
+    "\u{feff}",
+    "é",
 ];
 
 /// Tag names to rename elements to.
 const TAGS: &[&str] = &[
-    "scene", "shape", "bsdf", "emitter", "sensor", "film", "rfilter", "sampler", "integrator",
-    "texture", "medium", "ref", "float", "integer", "boolean", "string", "rgb", "spectrum",
-    "point", "vector", "transform", "matrix", "lookat", "translate", "rotate", "scale",
-    "default", "include", "lookAt", "srgb", "x",
+    "scene",
+    "shape",
+    "bsdf",
+    "emitter",
+    "sensor",
+    "film",
+    "rfilter",
+    "sampler",
+    "integrator",
+    "texture",
+    "medium",
+    "ref",
+    "float",
+    "integer",
+    "boolean",
+    "string",
+    "rgb",
+    "spectrum",
+    "point",
+    "vector",
+    "transform",
+    "matrix",
+    "lookat",
+    "translate",
+    "rotate",
+    "scale",
+    "default",
+    "include",
+    "lookAt",
+    "srgb",
+    "x",
 ];
 
 /// One random edit of `v`.
@@ -920,7 +1080,16 @@ fn replace_number(rng: &mut Rng, v: &mut Vec<u8>) {
         .iter()
         .position(|b| !(b.is_ascii_digit() || *b == b'.' || *b == b'e' || *b == b'-'))
         .unwrap_or(v.len() - s);
-    let with = ["nan", "1e400", "-1", "inf", "0", "-nan", "1e-400", "4294967296"][rng.below(8)];
+    let with = [
+        "nan",
+        "1e400",
+        "-1",
+        "inf",
+        "0",
+        "-nan",
+        "1e-400",
+        "4294967296",
+    ][rng.below(8)];
     v.splice(s..e, with.bytes());
 }
 
@@ -939,9 +1108,160 @@ fn rename_tag(rng: &mut Rng, v: &mut Vec<u8>) {
     v.splice(s..e, TAGS[rng.below(TAGS.len())].bytes());
 }
 
-/// The shared Cornell box (`../shared/data/scenes/cbox/cbox.xml`), if it is mounted.
+/// A scene that uses every plugin and feature the front end has (includes, defaults, refs,
+/// every shape including `.serialized` and OBJ meshes, every BSDF, emitter, sensor, film,
+/// rfilter and transform operation), written with its files into `dir`, so that mutations
+/// reach every reader.
+fn kitchen_sink(dir: &Path) -> Vec<u8> {
+    let mesh = |n: &str| SerializedMesh {
+        name: n.into(),
+        positions: vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        normals: Some(vec![[0.0, 0.0, 1.0]; 3]),
+        uvs: Some(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
+        triangles: vec![[0, 1, 2]],
+        ..Default::default()
+    };
+    std::fs::write(
+        dir.join("m.serialized"),
+        write_serialized(&[mesh("a"), mesh("b")], false),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("tri.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("part.xml"),
+        r#"<scene version="3.0.0">
+    <bsdf type="roughplastic" id="rp">
+        <float name="alpha" value="$r"/>
+        <string name="distribution" value="ggx"/>
+        <boolean name="nonlinear" value="true"/>
+        <rgb name="diffuse_reflectance" value="0.2, 0.3, 0.4"/>
+    </bsdf>
+</scene>
+"#,
+    )
+    .unwrap();
+    std::fs::write(dir.join("white.spd"), "# lambda value\n400 0.5\n700 0.6\n").unwrap();
+    r#"<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <default name="spp" value="4"/>
+    <default name="r" value="0.25"/>
+    <include filename="part.xml"/>
+    <integrator type="direct">
+        <integer name="emitter_samples" value="2"/>
+    </integrator>
+    <sensor type="thinlens">
+        <float name="fov" value="45"/>
+        <string name="fov_axis" value="diagonal"/>
+        <float name="aperture_radius" value="0.01"/>
+        <float name="focus_distance" value="5"/>
+        <transform name="to_world">
+            <scale x="1" y="1" z="1"/>
+            <rotate y="1" angle="10"/>
+            <translate x="0.1" y="0" z="0"/>
+            <matrix value="1 0 0 0  0 1 0 0  0 0 1 0  0 0 0 1"/>
+            <lookat origin="0, 1, 6" target="0, 0, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="stratified">
+            <integer name="sample_count" value="$spp"/>
+        </sampler>
+        <film type="ldrfilm">
+            <integer name="width" value="16"/>
+            <integer name="height" value="12"/>
+            <rfilter type="gaussian">
+                <float name="stddev" value="0.4"/>
+            </rfilter>
+        </film>
+    </sensor>
+    <bsdf type="twosided" id="ts">
+        <bsdf type="roughconductor">
+            <string name="material" value="Au"/>
+            <string name="distribution" value="ggx"/>
+            <float name="alpha_u" value="0.1"/>
+            <float name="alpha_v" value="0.3"/>
+        </bsdf>
+    </bsdf>
+    <bsdf type="dielectric" id="glass">
+        <string name="int_ior" value="bk7"/>
+        <float name="ext_ior" value="1.0"/>
+    </bsdf>
+    <shape type="serialized">
+        <string name="filename" value="m.serialized"/>
+        <integer name="shape_index" value="1"/>
+        <boolean name="face_normals" value="true"/>
+        <ref id="ts"/>
+    </shape>
+    <shape type="obj">
+        <string name="filename" value="tri.obj"/>
+        <boolean name="flip_normals" value="true"/>
+        <ref id="rp"/>
+        <emitter type="area">
+            <spectrum name="radiance" value="400:1, 500:2, 600:3, 700:4"/>
+        </emitter>
+    </shape>
+    <shape type="cylinder">
+        <point name="p0" x="0" y="0" z="0"/>
+        <point name="p1" value="0, 1, 0"/>
+        <float name="radius" value="0.2"/>
+        <bsdf type="thindielectric">
+            <float name="int_ior" value="1.33"/>
+        </bsdf>
+    </shape>
+    <shape type="disk">
+        <bsdf type="conductor">
+            <rgb name="eta" value="0.2, 0.9, 1.1"/>
+            <rgb name="k" value="3.9, 2.4, 2.2"/>
+        </bsdf>
+    </shape>
+    <shape type="cube">
+        <transform name="to_world">
+            <scale value="0.3"/>
+            <translate value="1, 0, 0"/>
+        </transform>
+        <bsdf type="plastic">
+            <spectrum name="diffuse_reflectance" filename="white.spd"/>
+        </bsdf>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="-1" y="0" z="0"/>
+        <float name="radius" value="0.4"/>
+        <ref id="glass"/>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world">
+            <rotate x="1" angle="90"/>
+            <translate y="3"/>
+        </transform>
+        <bsdf type="roughdielectric">
+            <float name="alpha" value="0.2"/>
+        </bsdf>
+        <emitter type="area">
+            <rgb name="radiance" value="5"/>
+        </emitter>
+    </shape>
+    <emitter type="point">
+        <point name="position" x="0" y="4" z="0"/>
+        <spectrum name="intensity" value="10"/>
+    </emitter>
+    <emitter type="constant">
+        <rgb name="radiance" value="0.1, 0.1, 0.2"/>
+    </emitter>
+</scene>
+"#
+    .as_bytes()
+    .to_vec()
+}
+
+/// The shared Cornell box (`../shared/data/scenes/cbox/cbox.xml`, or under `$LUCH_SHARED` when
+/// that names the shared directory elsewhere), if it is mounted.
 fn shared_cbox() -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/scenes/cbox/cbox.xml");
+    let shared = std::env::var_os("LUCH_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared"));
+    let p = shared.join("data/scenes/cbox/cbox.xml");
     if p.is_file() {
         Some(p)
     } else {
@@ -955,7 +1275,7 @@ fn shared_cbox() -> Option<PathBuf> {
 
 /// 20k mutations of every Mitsuba XML file of tests/data/mitsuba (and the shared Cornell box):
 /// each parses (and compiles) or fails with a message that starts with `NAME:LINE:COL: ` (NAME
-/// the name it was parsed as) or names a file it read; none panics.
+/// the name it was parsed as, or an included file); none panics.
 #[test]
 fn fuzz_mutated_scenes_never_panic() {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mitsuba");
@@ -968,8 +1288,13 @@ fn fuzz_mutated_scenes_never_panic() {
     }
     corpus.sort();
     assert!(corpus.len() >= 10, "tests/data/mitsuba has its scenes");
+    let sink = scratch("fuzz-sink");
+    corpus.push((sink.clone(), kitchen_sink(&sink)));
     if let Some(p) = shared_cbox() {
-        corpus.push((p.parent().unwrap().to_path_buf(), std::fs::read(&p).unwrap()));
+        corpus.push((
+            p.parent().unwrap().to_path_buf(),
+            std::fs::read(&p).unwrap(),
+        ));
     }
     // Every unmutated file parses and compiles, or (a plugin this front end does not have
     // yet) fails with a position; its mutations are fuzzed all the same.
@@ -978,9 +1303,13 @@ fn fuzz_mutated_scenes_never_panic() {
             Ok(s) => {
                 CompiledScene::from_desc(&s.scene).unwrap();
             }
+            Err(e) if *dir == sink => panic!("the kitchen-sink scene must load: {e}"),
             Err(e) => {
                 assert!(has_position(&e.0, "fuzz.xml"), "{e}");
-                println!("fuzz corpus: a file of {} does not load unmutated: {e}", dir.display());
+                println!(
+                    "fuzz corpus: a file of {} does not load unmutated: {e}",
+                    dir.display()
+                );
             }
         }
     }
@@ -1000,7 +1329,10 @@ fn fuzz_mutated_scenes_never_panic() {
                 .and_then(|s| CompiledScene::from_desc(&s.scene).map(|_| ()))
         });
         match r {
-            Err(_) => panic!("panic on mutation {i} of a file in {}:\n{text}", dir.display()),
+            Err(_) => panic!(
+                "panic on mutation {i} of a file in {}:\n{text}",
+                dir.display()
+            ),
             Ok(Ok(())) => ok += 1,
             Ok(Err(e)) => {
                 err += 1;
@@ -1010,16 +1342,19 @@ fn fuzz_mutated_scenes_never_panic() {
                 } else {
                     assert!(
                         names_a_file(m, dir),
-                        "mutation {i}: the error names no position and no file: {m:?}\n{text}"
+                        "mutation {i}: the error has no file:line:col: {m:?}\n{text}"
                     );
+                    if err - positioned <= 3 {
+                        println!("fuzz: an error in an included file: {m}");
+                    }
                 }
             }
         }
     }
     let secs = start.elapsed().as_secs_f64();
     println!(
-        "fuzz: {N} mutations of {} files in {secs:.2} s: {ok} Ok, {err} Err ({positioned} with \
-         fuzz.xml:line:col, {} naming another file), 0 panics",
+        "fuzz: {N} mutations of {} files in {secs:.2} s: {ok} Ok, {err} Err ({positioned} at \
+         fuzz.xml:line:col, {} at an included file's line:col), 0 panics",
         corpus.len(),
         err - positioned
     );
@@ -1037,9 +1372,12 @@ fn has_position(m: &str, name: &str) -> bool {
     num(it.next()) && num(it.next()) && it.next().is_some_and(|r| r.starts_with(' '))
 }
 
-/// The message starts with the path of a file under `dir` (a mesh or an include).
+/// The message starts with `FILE:LINE:COL: `, FILE a file under `dir` (an included file).
 fn names_a_file(m: &str, dir: &Path) -> bool {
-    m.starts_with(&dir.display().to_string())
+    let d = dir.display().to_string();
+    m.strip_prefix(&d)
+        .and_then(|rest| rest.find(':'))
+        .is_some_and(|i| has_position(m, &m[..d.len() + i]))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1089,7 +1427,8 @@ fn huge_attributes_are_handled_in_linear_time() {
 /// Entity expansion ("billion laughs") in a DTD is refused by roxmltree's limits, quickly.
 #[test]
 fn entity_expansion_is_bounded() {
-    let mut dtd = String::from("<?xml version=\"1.0\"?>\n<!DOCTYPE scene [\n<!ENTITY a0 \"lol\">\n");
+    let mut dtd =
+        String::from("<?xml version=\"1.0\"?>\n<!DOCTYPE scene [\n<!ENTITY a0 \"lol\">\n");
     for k in 1..10 {
         let refs = format!("&a{};", k - 1).repeat(10);
         dtd.push_str(&format!("<!ENTITY a{k} \"{refs}\">\n"));
@@ -1101,4 +1440,91 @@ fn entity_expansion_is_bounded() {
     println!("entity expansion: {:?} in {secs:.4} s", e.0);
     assert!(e.0.starts_with("lol.xml:"), "{e}");
     assert!(secs < 1.0, "{secs} s");
+}
+
+/// Six files, each including the next ten times, would expand 10^5 + … files: the scene is
+/// refused at the include past the limit (found here by walking the same include tree in the
+/// same order), quickly.
+#[test]
+fn an_include_fan_out_is_bounded() {
+    let dir = scratch("fanout");
+    let (levels, fan) = (6usize, 10usize);
+    for k in 0..levels {
+        let mut t = String::from("<scene version=\"3.0.0\">\n");
+        if k + 1 < levels {
+            for _ in 0..fan {
+                t.push_str(&format!("    <include filename=\"f{}.xml\"/>\n", k + 1));
+            }
+        }
+        t.push_str("</scene>\n");
+        put(&dir, &format!("f{k}.xml"), t);
+    }
+    let limit = luch::scene::format::mitsuba::xml::MAX_INCLUDES;
+    // Pre-order walk: the (file, line) of the include whose expansion is number limit + 1.
+    fn walk(
+        k: usize,
+        levels: usize,
+        fan: usize,
+        count: &mut usize,
+        limit: usize,
+    ) -> Option<(usize, usize)> {
+        if k + 1 == levels {
+            return None;
+        }
+        for i in 0..fan {
+            *count += 1;
+            if *count > limit {
+                return Some((k, 2 + i));
+            }
+            if let Some(hit) = walk(k + 1, levels, fan, count, limit) {
+                return Some(hit);
+            }
+        }
+        None
+    }
+    let (file, line) = walk(0, levels, fan, &mut 0, limit).unwrap();
+    let t = Instant::now();
+    let root = dir.join("f0.xml").to_str().unwrap().to_string();
+    let at = dir
+        .join(format!("f{file}.xml"))
+        .to_str()
+        .unwrap()
+        .to_string();
+    assert_fails_at(
+        &root,
+        &at,
+        (line as u32, 5),
+        &[&format!("more than {limit} <include>s in all")],
+    );
+    let secs = t.elapsed().as_secs_f64();
+    println!("include fan-out refused after {limit} includes in {secs:.3} s");
+    assert!(secs < 5.0, "{secs} s");
+}
+
+/// A 1 MiB `<default>` substituted into 300 attributes would write 300 MiB: the 257th use is
+/// refused (256 MiB is the limit), quickly.
+#[test]
+fn substitution_output_is_bounded() {
+    let limit = luch::scene::format::mitsuba::xml::MAX_SUBSTITUTED;
+    let big = "7".repeat(1 << 20);
+    let mut body = format!("    <default name=\"big\" value=\"{big}\"/>\n");
+    for _ in 0..300 {
+        body.push_str("    <float name=\"x\" value=\"$big\"/>\n");
+    }
+    let text = scene(&body);
+    let uses = limit / (1 << 20) + 1;
+    let t = Instant::now();
+    let e = parse_scene_file("subst.xml", &text, Path::new(".")).unwrap_err();
+    let secs = t.elapsed().as_secs_f64();
+    let (l, c) = pos_nth(&text, "<float name=\"x\"", uses - 1);
+    assert_eq!(
+        e.0,
+        format!(
+            "subst.xml:{l}:{c}: $big: parameter substitution writes more than {} MiB of \
+             attribute text in all",
+            limit >> 20
+        )
+    );
+    println!("substitution refused at use {uses} in {secs:.3} s");
+    assert!(secs < 5.0, "{secs} s");
 }

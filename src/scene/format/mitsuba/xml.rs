@@ -8,10 +8,16 @@
 //! `fov_axis`), and the `<lookAt>` and `<srgb>` tags become `<lookat>` and `<rgb>` (Mitsuba 3
 //! itself rejects `<lookAt>`; accepting it loses nothing).
 //!
-//! Limits: includes nest at most [`MAX_INCLUDE_DEPTH`] deep and may not form a cycle; elements
-//! nest at most [`MAX_ELEMENT_DEPTH`] deep (roxmltree refuses deeper input itself, so no file
-//! can overflow the stack); `$name` substitution does not recurse (a default's value is taken
-//! as written).
+//! Limits, so that no file can overflow the stack, hang or exhaust memory: includes nest at most
+//! [`MAX_INCLUDE_DEPTH`] deep, may not form a cycle, and a scene expands at most
+//! [`MAX_INCLUDES`] of them in all (a file that includes the next one ten times, sixteen deep,
+//! would otherwise expand 10^16 files); elements nest at most [`MAX_ELEMENT_DEPTH`] deep
+//! (roxmltree's parser is iterative and has no depth limit of its own, so this check, made
+//! before recursing, is what bounds the stack); `$name` substitution does not recurse (a
+//! default's value is taken as written) and writes at most [`MAX_SUBSTITUTED`] bytes in all
+//! (a huge `<default>` used in every attribute would otherwise grow quadratically).
+//! roxmltree itself bounds DTD entity expansion ("billion laughs" is refused as an entity
+//! reference loop).
 
 use crate::{Error, Result};
 use std::collections::HashMap;
@@ -23,6 +29,10 @@ use std::rc::Rc;
 pub const MAX_INCLUDE_DEPTH: usize = 16;
 /// Elements nested deeper than this are refused.
 pub const MAX_ELEMENT_DEPTH: usize = 64;
+/// Included files a scene may expand in all (counting each `<include>` expanded).
+pub const MAX_INCLUDES: usize = 4096;
+/// Bytes `$name` substitution may write into attributes, in all.
+pub const MAX_SUBSTITUTED: usize = 256 << 20;
 
 /// Where an element or attribute is: file, 1-based line and column.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -111,6 +121,8 @@ pub fn parse(name: &str, text: &str, dir: &Path, params: &[(String, String)]) ->
         from_command_line: params.iter().map(|(k, _)| k.clone()).collect(),
         stack: vec![canonical(Path::new(name))],
         version: None,
+        included: 0,
+        substituted: 0,
     };
     let root = cx.parse_file(name, text, dir, None)?;
     let version = cx.version.unwrap_or((3, 0, 0));
@@ -141,7 +153,10 @@ fn read_text(path: &Path, at: Option<&Loc>) -> Result<String> {
         let k = e.utf8_error().valid_up_to();
         let valid = std::str::from_utf8(&e.as_bytes()[..k]).unwrap_or_default();
         let line = valid.matches('\n').count() + 1;
-        let col = valid[valid.rfind('\n').map_or(0, |i| i + 1)..].chars().count() + 1;
+        let col = valid[valid.rfind('\n').map_or(0, |i| i + 1)..]
+            .chars()
+            .count()
+            + 1;
         let msg = format!("{}:{line}:{col}: not UTF-8 text (byte {k})", path.display());
         match at {
             Some(l) => l.fail(format!("in the included file: {msg}")),
@@ -159,6 +174,10 @@ struct Expander {
     stack: Vec<PathBuf>,
     /// The version of the outermost file.
     version: Option<(u32, u32, u32)>,
+    /// Includes expanded so far.
+    included: usize,
+    /// Bytes written by `$name` substitution so far.
+    substituted: usize,
 }
 
 impl Expander {
@@ -305,6 +324,12 @@ impl Expander {
                 "includes nest deeper than {MAX_INCLUDE_DEPTH} files"
             )));
         }
+        self.included += 1;
+        if self.included > MAX_INCLUDES {
+            return Err(at.fail(format!(
+                "the scene expands more than {MAX_INCLUDES} <include>s in all"
+            )));
+        }
         let text = read_text(path, Some(at))?;
         self.stack.push(key);
         let root = self.parse_file(&path.to_string_lossy(), &text, dir_of(path), Some(at));
@@ -313,7 +338,7 @@ impl Expander {
     }
 
     /// Replace every `$name` (name: letters, digits, `_`) by its parameter value.
-    fn substitute(&self, v: &str, loc: &Loc) -> Result<String> {
+    fn substitute(&mut self, v: &str, loc: &Loc) -> Result<String> {
         if !v.contains('$') {
             return Ok(v.to_string());
         }
@@ -330,7 +355,17 @@ impl Expander {
                 return Err(loc.fail(format!("'$' without a parameter name in {v:?}")));
             }
             match self.params.get(name) {
-                Some(p) => out.push_str(p),
+                Some(p) => {
+                    self.substituted += p.len();
+                    if self.substituted > MAX_SUBSTITUTED {
+                        return Err(loc.fail(format!(
+                            "${name}: parameter substitution writes more than {} MiB of \
+                             attribute text in all",
+                            MAX_SUBSTITUTED >> 20
+                        )));
+                    }
+                    out.push_str(p)
+                }
                 None => {
                     return Err(loc.fail(format!(
                         "parameter ${name} is not defined (give it with <default name=\"{name}\" \
