@@ -411,6 +411,81 @@ fn unknown_and_unsupported_integrators_are_refused() {
     );
 }
 
+#[test]
+fn a_misspelt_attribute_is_refused_with_a_suggestion() {
+    let dir = scratch("attrname");
+    check(
+        &dir,
+        "    <shape tpye=\"sphere\"/>",
+        "<shape tpye",
+        &[
+            "<shape>: unknown attribute 'tpye'; did you mean 'type'?",
+            "expected: type, id, name",
+        ],
+    );
+    check(
+        &dir,
+        "    <shape type=\"sphere\">\n        <float name=\"radius\" vlaue=\"2\"/>\n    </shape>",
+        "<float name=\"radius\"",
+        &["<float>: unknown attribute 'vlaue'; did you mean 'value'?"],
+    );
+}
+
+#[test]
+fn a_scene_needs_exactly_one_sensor() {
+    let dir = scratch("sensors");
+    let text = format!("<scene version=\"3.0.0\">\n{SPHERE}\n</scene>\n");
+    let path = put(&dir, "scene.xml", &text);
+    assert_fails_at(&path, &path, (1, 1), &["the scene has no <sensor>"]);
+    let text = scene(SENSOR);
+    let path = put(&dir, "scene.xml", &text);
+    let (l, c) = pos(&text, "<sensor");
+    let msg = assert_fails_at(
+        &path,
+        &path,
+        pos_nth(&text, "<sensor", 1),
+        &["a second <sensor>", "luch renders one sensor"],
+    );
+    assert!(
+        msg.contains(&format!("(the first is at {path}:{l}:{c})")),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_shape_with_two_bsdfs_or_a_ref_to_the_wrong_kind_is_refused_at_the_ref() {
+    let dir = scratch("shapeobjs");
+    let body = "    <bsdf type=\"diffuse\" id=\"d\"/>\n    <shape type=\"sphere\">\n        <bsdf type=\"diffuse\"/>\n        <ref id=\"d\"/>\n    </shape>";
+    check(&dir, body, "<ref", &["a shape with two BSDFs"]);
+    // A <ref> to a shape inside a shape: reported at the <ref>, not at the shape it names.
+    let body = "    <shape type=\"sphere\" id=\"s\"/>\n    <shape type=\"cube\">\n        <ref id=\"s\"/>\n    </shape>";
+    check(
+        &dir,
+        body,
+        "<ref",
+        &["<shape> (by reference) inside a shape", "expected <bsdf>"],
+    );
+    let body = "    <shape type=\"sphere\" id=\"s\"/>\n    <bsdf type=\"twosided\">\n        <ref id=\"s\"/>\n    </bsdf>";
+    check(
+        &dir,
+        body,
+        "<ref",
+        &["<shape> (by reference) inside a twosided BSDF"],
+    );
+}
+
+#[test]
+fn a_bsdf_that_refers_to_itself_is_refused() {
+    let dir = scratch("bsdfcycle");
+    let body = "    <bsdf type=\"twosided\" id=\"t\">\n        <ref id=\"t\"/>\n    </bsdf>";
+    check(
+        &dir,
+        body,
+        "<bsdf type=\"twosided\"",
+        &["BSDFs nest deeper than 8 levels", "refer back"],
+    );
+}
+
 // ---------------------------------------------------------------------------------------------
 // parameters
 

@@ -206,7 +206,10 @@ impl<'a> Builder<'a> {
 
     fn read_bsdf(&mut self, e: &'a Elem, depth: usize) -> Result<Bsdf> {
         if depth > 8 {
-            return Err(e.loc.fail("BSDFs nest deeper than 8 levels"));
+            return Err(e.loc.fail(
+                "BSDFs nest deeper than 8 levels (does a <ref> inside this BSDF refer back to \
+                 it?)",
+            ));
         }
         let p = Props::new(e)?;
         let name = e
@@ -218,10 +221,16 @@ impl<'a> Builder<'a> {
                 let inner = p.objects();
                 let mut bs = Vec::new();
                 for o in inner {
-                    let o = if o.tag == "ref" { self.resolve(o)? } else { o };
+                    // Faults are reported where the file says it: at the <ref>, if one.
+                    let at = &o.loc;
+                    let (o, via_ref) = if o.tag == "ref" {
+                        (self.resolve(o)?, " (by reference)")
+                    } else {
+                        (o, "")
+                    };
                     if o.tag != "bsdf" {
-                        return Err(o.loc.fail(format!(
-                            "<{}> inside a twosided BSDF (expected <bsdf>)",
+                        return Err(at.fail(format!(
+                            "<{}>{via_ref} inside a twosided BSDF (expected <bsdf>)",
                             o.tag
                         )));
                     }
@@ -426,6 +435,9 @@ impl<'a> Builder<'a> {
         let mut bsdf = None;
         let mut emission = None;
         for o in p.objects() {
+            // Faults of the shape's structure are reported at the <ref>, if one; faults of
+            // the object itself at the object.
+            let at = &o.loc;
             let (o, via_ref) = if o.tag == "ref" {
                 (self.resolve(o)?, true)
             } else {
@@ -434,24 +446,24 @@ impl<'a> Builder<'a> {
             match o.tag.as_str() {
                 "bsdf" => {
                     if bsdf.is_some() {
-                        return Err(o.loc.fail("a shape with two BSDFs"));
+                        return Err(at.fail("a shape with two BSDFs"));
                     }
                     bsdf = Some(self.bsdf(o)?);
                 }
                 "emitter" => {
                     if emission.is_some() {
-                        return Err(o.loc.fail("a shape with two emitters"));
+                        return Err(at.fail("a shape with two emitters"));
                     }
                     emission = Some(area_emitter(o)?);
                 }
                 "medium" => {
-                    return Err(o.loc.fail(
+                    return Err(at.fail(
                         "media (interior/exterior) are not supported (luch renders surfaces \
                          only)",
                     ))
                 }
                 t => {
-                    return Err(o.loc.fail(format!(
+                    return Err(at.fail(format!(
                         "<{t}>{} inside a shape (expected <bsdf>, <emitter> or a <ref> to a BSDF)",
                         if via_ref { " (by reference)" } else { "" }
                     )))

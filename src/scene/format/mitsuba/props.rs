@@ -49,11 +49,17 @@ pub struct Props<'a> {
 impl<'a> Props<'a> {
     /// The parameters of plugin element `e` (its `type` attribute is the plugin name).
     pub fn new(e: &'a Elem) -> Result<Self> {
+        // A misspelt attribute (`tpye`, `nmae`, `vlaue`) is refused as Mitsuba refuses it,
+        // rather than read as absent.
+        e.only_attrs(&["type", "id", "name"])?;
         let kind = e.req("type")?;
         let mut props: Vec<(&Elem, &str, Cell<bool>)> = Vec::new();
         let mut objects = Vec::new();
         for c in &e.children {
             if PROPERTY_TAGS.contains(&c.tag.as_str()) {
+                if matches!(c.tag.as_str(), "float" | "integer" | "boolean" | "string") {
+                    c.only_attrs(&["name", "value"])?;
+                }
                 let name = c.req("name")?;
                 if let Some((prev, _, _)) = props.iter().find(|(_, n, _)| *n == name) {
                     return Err(c.loc.fail(format!(
@@ -362,7 +368,7 @@ pub fn number(e: &Elem, v: &str) -> Result<f64> {
 
 /// The supported name closest to `name` when it is a likely misspelling: at most one edit
 /// (insertion, deletion, substitution or a swap of neighbours) per three characters.
-fn suggestion<'s>(name: &str, supported: &[&'s str]) -> Option<&'s str> {
+pub(crate) fn suggestion<'s>(name: &str, supported: &[&'s str]) -> Option<&'s str> {
     let limit = (name.chars().count() / 3).max(1);
     supported
         .iter()

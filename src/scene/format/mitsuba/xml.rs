@@ -87,8 +87,11 @@ impl Elem {
     pub fn only_attrs(&self, allowed: &[&str]) -> Result<()> {
         for (k, _) in &self.attrs {
             if !allowed.contains(&k.as_str()) {
+                let hint = super::props::suggestion(k, allowed)
+                    .map(|s| format!("; did you mean '{s}'?"))
+                    .unwrap_or_default();
                 return Err(self.loc.fail(format!(
-                    "<{}>: unknown attribute '{k}' (expected: {})",
+                    "<{}>: unknown attribute '{k}'{hint} (expected: {})",
                     self.tag,
                     allowed.join(", ")
                 )));
