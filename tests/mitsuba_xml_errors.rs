@@ -173,11 +173,11 @@ fn an_unclosed_tag_names_the_position_where_xml_breaks() {
     // <shape> is never closed: the parser notices at the </scene> that closes over it.
     let text = scene("    <shape type=\"sphere\">\n        <bsdf type=\"diffuse\"/>");
     let path = put(&dir, "scene.xml", &text);
-    let msg = assert_fails_at(
-        &path,
-        &path,
-        pos(&text, "</scene>"),
-        &["malformed XML", "shape", "scene"],
+    let (l, c) = pos(&text, "</scene>");
+    let msg = assert_fails_at(&path, &path, (l, c), &["malformed XML", "shape", "scene"]);
+    assert_eq!(
+        msg,
+        format!("{path}:{l}:{c}: malformed XML: expected 'shape' tag, not 'scene'")
     );
     assert_cli_fails(&dir, &path, &msg);
 }
@@ -205,7 +205,7 @@ fn a_duplicated_attribute_is_malformed_xml() {
         &path,
         &path,
         pos_nth(&text, "type=", 5),
-        &["malformed XML", "attribute 'type'", "already defined"],
+        &["malformed XML: attribute 'type' is already defined"],
     );
 }
 

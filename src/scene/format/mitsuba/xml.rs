@@ -192,7 +192,11 @@ impl Expander {
         };
         let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| {
             let p = e.pos();
-            let msg = format!("{name}:{}:{}: malformed XML: {e}", p.row, p.col);
+            // roxmltree's messages repeat the position ("… at 4:1"): it leads the line already.
+            let what = e
+                .to_string()
+                .replacen(&format!(" at {}:{}", p.row, p.col), "", 1);
+            let msg = format!("{name}:{}:{}: malformed XML: {what}", p.row, p.col);
             match at {
                 Some(l) => l.fail(format!("in the included file: {msg}")),
                 None => Error::new(msg),
