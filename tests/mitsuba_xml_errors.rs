@@ -1603,3 +1603,21 @@ fn substitution_output_is_bounded() {
     println!("substitution refused at use {uses} in {secs:.3} s");
     assert!(secs < 5.0, "{secs} s");
 }
+
+/// A UTF-8 byte-order mark (Windows editors write one) is not an error, and does not shift
+/// the columns of the first line.
+#[test]
+fn a_byte_order_mark_is_accepted() {
+    let dir = scratch("bom");
+    let text = scene(SPHERE);
+    let path = put(&dir, "scene.xml", format!("\u{feff}{text}"));
+    luch::load_scene(&path).unwrap();
+    let path = put(
+        &dir,
+        "scene.xml",
+        format!("\u{feff}<scen version=\"3.0.0\"/>"),
+    );
+    assert_fails_at(&path, &path, (1, 1), &["the root element is <scen>"]);
+    let path = put(&dir, "scene.xml", b"\xef\xbb\xbf<scene version=\"\xff\"/>");
+    assert_fails_at(&path, &path, (1, 17), &["not UTF-8 text (byte 19)"]);
+}

@@ -155,6 +155,7 @@ fn read_text(path: &Path, at: Option<&Loc>) -> Result<String> {
         // The position of the first bad byte, as roxmltree would count it (characters).
         let k = e.utf8_error().valid_up_to();
         let valid = std::str::from_utf8(&e.as_bytes()[..k]).unwrap_or_default();
+        let valid = valid.strip_prefix('\u{feff}').unwrap_or(valid);
         let line = valid.matches('\n').count() + 1;
         let col = valid[valid.rfind('\n').map_or(0, |i| i + 1)..]
             .chars()
@@ -186,6 +187,8 @@ struct Expander {
 impl Expander {
     fn parse_file(&mut self, name: &str, text: &str, dir: &Path, at: Option<&Loc>) -> Result<Elem> {
         let file: Rc<str> = Rc::from(name);
+        // A byte-order mark (Windows editors write one) would count as column 1 of line 1.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let opts = roxmltree::ParsingOptions {
             allow_dtd: true,
             ..Default::default()
