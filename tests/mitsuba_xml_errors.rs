@@ -1612,11 +1612,7 @@ fn a_byte_order_mark_is_accepted() {
     let text = scene(SPHERE);
     let path = put(&dir, "scene.xml", format!("\u{feff}{text}"));
     luch::load_scene(&path).unwrap();
-    let path = put(
-        &dir,
-        "scene.xml",
-        format!("\u{feff}<scen version=\"3.0.0\"/>"),
-    );
+    let path = put(&dir, "scene.xml", "\u{feff}<scen version=\"3.0.0\"/>");
     assert_fails_at(&path, &path, (1, 1), &["the root element is <scen>"]);
     let path = put(&dir, "scene.xml", b"\xef\xbb\xbf<scene version=\"\xff\"/>");
     assert_fails_at(&path, &path, (1, 17), &["not UTF-8 text (byte 19)"]);
