@@ -160,8 +160,8 @@ const SPHERE: &str = r#"    <shape type="sphere">
 fn the_scaffold_scene_loads() {
     let dir = scratch("scaffold");
     let path = put(&dir, "ok.xml", scene(SPHERE));
-    let (compiled, settings) = luch::load_scene(&path).unwrap();
-    let _ = (compiled, settings);
+    let (_, settings) = luch::load_scene(&path).unwrap();
+    assert_eq!((settings.width, settings.height, settings.spp), (8, 6, 1));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -714,7 +714,7 @@ fn a_duplicate_id_names_both_places() {
 #[test]
 fn an_undefined_parameter_is_refused() {
     let dir = scratch("param");
-    let (_, msg) = check(
+    let (path, msg) = check(
         &dir,
         "    <shape type=\"sphere\">\n        <float name=\"radius\" value=\"$r\"/>\n    </shape>",
         "<float name=\"radius\"",
@@ -724,7 +724,7 @@ fn an_undefined_parameter_is_refused() {
             "-D r=",
         ],
     );
-    let _ = msg;
+    assert_cli_fails(&dir, &path, &msg);
     check(
         &dir,
         "    <shape type=\"sphere\">\n        <float name=\"radius\" value=\"$\"/>\n    </shape>",
@@ -736,6 +736,14 @@ fn an_undefined_parameter_is_refused() {
     let path = put(&dir, "scene.xml", &text);
     assert!(luch::load_scene(&path).is_err());
     luch::load_scene_with(&path, &[("r".into(), "2".into())]).unwrap();
+    let out = luch_in(&dir, &["render", &path, "-D", "r=2", "-o", "ok.png", "-q"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(dir.join("ok.png").is_file());
 }
 
 #[test]
