@@ -975,6 +975,28 @@ fn textures_are_refused_with_a_pointer_to_issue_14() {
 }
 
 #[test]
+fn issue_14_plugins_point_at_issue_14() {
+    let dir = scratch("issue14");
+    check(
+        &dir,
+        "    <emitter type=\"envmap\">\n        <string name=\"filename\" value=\"sky.exr\"/>\n    </emitter>",
+        "<emitter",
+        &["emitter \"envmap\" is not supported", "environment maps come with issue 14"],
+    );
+    for kind in ["bumpmap", "normalmap", "mask"] {
+        check(
+            &dir,
+            &format!("    <bsdf type=\"{kind}\"/>"),
+            "<bsdf",
+            &[
+                &format!("BSDF \"{kind}\" is not supported"),
+                "come with issue 14",
+            ],
+        );
+    }
+}
+
+#[test]
 fn media_are_refused() {
     let dir = scratch("media");
     for tag in ["medium", "phase", "volume"] {

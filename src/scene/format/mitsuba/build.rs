@@ -391,11 +391,16 @@ impl<'a> Builder<'a> {
                 kind
             }
             other => {
+                let later = if matches!(other, "bumpmap" | "normalmap" | "mask") {
+                    "; bump and normal maps and alpha masks come with issue 14"
+                } else {
+                    ""
+                };
                 return Err(e.loc.fail(format!(
                     "BSDF \"{other}\" is not supported (supported: diffuse, conductor, \
                      roughconductor, plastic, roughplastic, dielectric, roughdielectric, \
-                     thindielectric, twosided)"
-                )))
+                     thindielectric, twosided{later})"
+                )));
             }
         };
         Ok(Bsdf {
@@ -683,10 +688,15 @@ impl<'a> Builder<'a> {
                 ))
             }
             other => {
+                let later = if other == "envmap" {
+                    "; environment maps come with issue 14"
+                } else {
+                    ""
+                };
                 return Err(e.loc.fail(format!(
                     "emitter \"{other}\" is not supported (supported: area inside a shape, \
-                     point, constant)"
-                )))
+                     point, constant{later})"
+                )));
             }
         }
         Ok(())
