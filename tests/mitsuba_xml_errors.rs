@@ -1421,8 +1421,12 @@ fn fuzz_mutated_scenes_never_panic() {
     let start = Instant::now();
     let mut rng = Rng(0x000D_EC0D_E5EE_D013);
     let (mut ok, mut err, mut positioned) = (0usize, 0usize, 0usize);
-    const N: usize = 20_000;
-    for i in 0..N {
+    // `LUCH_FUZZ_N` runs more (a long hunt, by hand); the test itself runs 20k.
+    let n: usize = std::env::var("LUCH_FUZZ_N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20_000);
+    for i in 0..n {
         let (dir, base) = &corpus[i % corpus.len()];
         let mut v = base.clone();
         for _ in 0..1 + rng.below(4) {
@@ -1458,7 +1462,7 @@ fn fuzz_mutated_scenes_never_panic() {
     }
     let secs = start.elapsed().as_secs_f64();
     println!(
-        "fuzz: {N} mutations of {} files in {secs:.2} s: {ok} Ok, {err} Err ({positioned} at \
+        "fuzz: {n} mutations of {} files in {secs:.2} s: {ok} Ok, {err} Err ({positioned} at \
          fuzz.xml:line:col, {} at an included file's line:col), 0 panics",
         corpus.len(),
         err - positioned
