@@ -206,7 +206,10 @@ impl<'a> Builder<'a> {
 
     fn read_bsdf(&mut self, e: &'a Elem, depth: usize) -> Result<Bsdf> {
         if depth > 8 {
-            return Err(e.loc.fail("BSDFs nest deeper than 8 levels"));
+            return Err(e.loc.fail(
+                "BSDFs nest deeper than 8 levels (does a <ref> inside this BSDF refer back to \
+                 it?)",
+            ));
         }
         let p = Props::new(e)?;
         let name = e
@@ -218,10 +221,16 @@ impl<'a> Builder<'a> {
                 let inner = p.objects();
                 let mut bs = Vec::new();
                 for o in inner {
-                    let o = if o.tag == "ref" { self.resolve(o)? } else { o };
+                    // Faults are reported where the file says it: at the <ref>, if one.
+                    let at = &o.loc;
+                    let (o, via_ref) = if o.tag == "ref" {
+                        (self.resolve(o)?, " (by reference)")
+                    } else {
+                        (o, "")
+                    };
                     if o.tag != "bsdf" {
-                        return Err(o.loc.fail(format!(
-                            "<{}> inside a twosided BSDF (expected <bsdf>)",
+                        return Err(at.fail(format!(
+                            "<{}>{via_ref} inside a twosided BSDF (expected <bsdf>)",
                             o.tag
                         )));
                     }
@@ -420,11 +429,16 @@ impl<'a> Builder<'a> {
                 kind
             }
             other => {
+                let later = if matches!(other, "bumpmap" | "normalmap" | "mask") {
+                    "; bump and normal maps and alpha masks come with issue 14"
+                } else {
+                    ""
+                };
                 return Err(e.loc.fail(format!(
                     "BSDF \"{other}\" is not supported (supported: diffuse, conductor, \
                      roughconductor, plastic, roughplastic, dielectric, roughdielectric, \
-                     thindielectric, twosided, blendbsdf)"
-                )))
+                     thindielectric, twosided, blendbsdf){later}"
+                )));
             }
         };
         Ok(Bsdf {
@@ -459,11 +473,14 @@ impl<'a> Builder<'a> {
 
     fn shape(&mut self, e: &'a Elem) -> Result<()> {
         let p = Props::new(e)?;
-        let to_world = p.transform("to_world")?;
+        let to_world = p.invertible_transform("to_world")?;
         let flip = p.bool("flip_normals", false)?;
         let mut bsdf = None;
         let mut emission = None;
         for o in p.objects() {
+            // Faults of the shape's structure are reported at the <ref>, if one; faults of
+            // the object itself at the object.
+            let at = &o.loc;
             let (o, via_ref) = if o.tag == "ref" {
                 (self.resolve(o)?, true)
             } else {
@@ -472,24 +489,24 @@ impl<'a> Builder<'a> {
             match o.tag.as_str() {
                 "bsdf" => {
                     if bsdf.is_some() {
-                        return Err(o.loc.fail("a shape with two BSDFs"));
+                        return Err(at.fail("a shape with two BSDFs"));
                     }
                     bsdf = Some(self.bsdf(o)?);
                 }
                 "emitter" => {
                     if emission.is_some() {
-                        return Err(o.loc.fail("a shape with two emitters"));
+                        return Err(at.fail("a shape with two emitters"));
                     }
                     emission = Some(area_emitter(o)?);
                 }
                 "medium" => {
-                    return Err(o.loc.fail(
+                    return Err(at.fail(
                         "media (interior/exterior) are not supported (luch renders surfaces \
                          only)",
                     ))
                 }
                 t => {
-                    return Err(o.loc.fail(format!(
+                    return Err(at.fail(format!(
                         "<{t}>{} inside a shape (expected <bsdf>, <emitter> or a <ref> to a BSDF)",
                         if via_ref { " (by reference)" } else { "" }
                     )))
@@ -537,7 +554,8 @@ impl<'a> Builder<'a> {
                     names.push("shape_index");
                     let idx = p.int("shape_index", 0)?;
                     if idx < 0 || idx > u32::MAX as i64 {
-                        return Err(e.loc.fail(format!("shape_index {idx} is out of range")));
+                        let at = p.get("shape_index").map_or(&e.loc, |i| &i.loc);
+                        return Err(at.fail(format!("shape_index {idx} is out of range")));
                     }
                     let m = crate::scene::format::serialized::load_serialized(&path, idx as u32)
                         .map_err(|err| e.loc.fail(format!("<shape type=\"serialized\">: {err}")))?;
@@ -708,10 +726,15 @@ impl<'a> Builder<'a> {
                 ))
             }
             other => {
+                let later = if other == "envmap" {
+                    "; environment maps come with issue 14"
+                } else {
+                    ""
+                };
                 return Err(e.loc.fail(format!(
                     "emitter \"{other}\" is not supported (supported: area inside a shape, \
-                     point, constant)"
-                )))
+                     point, constant{later})"
+                )));
             }
         }
         Ok(())
@@ -978,7 +1001,7 @@ fn read_sensor(e: &Elem) -> Result<Sensor> {
         }
     }
     let _ = have_film;
-    let to_world = p.transform("to_world")?;
+    let to_world = p.invertible_transform("to_world")?;
     let fov = p.float("fov", f64::NAN)?;
     let fov = if fov.is_nan() {
         if p.has("focal_length") {

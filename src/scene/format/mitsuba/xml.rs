@@ -8,10 +8,16 @@
 //! `fov_axis`), and the `<lookAt>` and `<srgb>` tags become `<lookat>` and `<rgb>` (Mitsuba 3
 //! itself rejects `<lookAt>`; accepting it loses nothing).
 //!
-//! Limits: includes nest at most [`MAX_INCLUDE_DEPTH`] deep and may not form a cycle; elements
-//! nest at most [`MAX_ELEMENT_DEPTH`] deep (roxmltree refuses deeper input itself, so no file
-//! can overflow the stack); `$name` substitution does not recurse (a default's value is taken
-//! as written).
+//! Limits, so that no file can overflow the stack, hang or exhaust memory: includes nest at most
+//! [`MAX_INCLUDE_DEPTH`] deep, may not form a cycle, and a scene expands at most
+//! [`MAX_INCLUDES`] of them in all (a file that includes the next one ten times, sixteen deep,
+//! would otherwise expand 10^16 files); elements nest at most [`MAX_ELEMENT_DEPTH`] deep
+//! (roxmltree's parser is iterative and has no depth limit of its own, so this check, made
+//! before recursing, is what bounds the stack); `$name` substitution does not recurse (a
+//! default's value is taken as written) and writes at most [`MAX_SUBSTITUTED`] bytes in all
+//! (a huge `<default>` used in every attribute would otherwise grow quadratically).
+//! roxmltree itself bounds DTD entity expansion ("billion laughs" is refused as an entity
+//! reference loop).
 
 use crate::{Error, Result};
 use std::collections::HashMap;
@@ -23,6 +29,10 @@ use std::rc::Rc;
 pub const MAX_INCLUDE_DEPTH: usize = 16;
 /// Elements nested deeper than this are refused.
 pub const MAX_ELEMENT_DEPTH: usize = 64;
+/// Included files a scene may expand in all (counting each `<include>` expanded).
+pub const MAX_INCLUDES: usize = 4096;
+/// Bytes `$name` substitution may write into attributes, in all.
+pub const MAX_SUBSTITUTED: usize = 256 << 20;
 
 /// Where an element or attribute is: file, 1-based line and column.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -77,8 +87,11 @@ impl Elem {
     pub fn only_attrs(&self, allowed: &[&str]) -> Result<()> {
         for (k, _) in &self.attrs {
             if !allowed.contains(&k.as_str()) {
+                let hint = super::props::suggestion(k, allowed)
+                    .map(|s| format!("; did you mean '{s}'?"))
+                    .unwrap_or_default();
                 return Err(self.loc.fail(format!(
-                    "<{}>: unknown attribute '{k}' (expected: {})",
+                    "<{}>: unknown attribute '{k}'{hint} (expected: {})",
                     self.tag,
                     allowed.join(", ")
                 )));
@@ -111,6 +124,8 @@ pub fn parse(name: &str, text: &str, dir: &Path, params: &[(String, String)]) ->
         from_command_line: params.iter().map(|(k, _)| k.clone()).collect(),
         stack: vec![canonical(Path::new(name))],
         version: None,
+        included: 0,
+        substituted: 0,
     };
     let root = cx.parse_file(name, text, dir, None)?;
     let version = cx.version.unwrap_or((3, 0, 0));
@@ -137,11 +152,20 @@ fn read_text(path: &Path, at: Option<&Loc>) -> Result<String> {
         }
     })?;
     String::from_utf8(bytes).map_err(|e| {
-        Error::new(format!(
-            "{}: not UTF-8 text (byte {})",
-            path.display(),
-            e.utf8_error().valid_up_to()
-        ))
+        // The position of the first bad byte, as roxmltree would count it (characters).
+        let k = e.utf8_error().valid_up_to();
+        let valid = std::str::from_utf8(&e.as_bytes()[..k]).unwrap_or_default();
+        let valid = valid.strip_prefix('\u{feff}').unwrap_or(valid);
+        let line = valid.matches('\n').count() + 1;
+        let col = valid[valid.rfind('\n').map_or(0, |i| i + 1)..]
+            .chars()
+            .count()
+            + 1;
+        let msg = format!("{}:{line}:{col}: not UTF-8 text (byte {k})", path.display());
+        match at {
+            Some(l) => l.fail(format!("in the included file: {msg}")),
+            None => Error::new(msg),
+        }
     })
 }
 
@@ -154,18 +178,28 @@ struct Expander {
     stack: Vec<PathBuf>,
     /// The version of the outermost file.
     version: Option<(u32, u32, u32)>,
+    /// Includes expanded so far.
+    included: usize,
+    /// Bytes written by `$name` substitution so far.
+    substituted: usize,
 }
 
 impl Expander {
     fn parse_file(&mut self, name: &str, text: &str, dir: &Path, at: Option<&Loc>) -> Result<Elem> {
         let file: Rc<str> = Rc::from(name);
+        // A byte-order mark (Windows editors write one) would count as column 1 of line 1.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let opts = roxmltree::ParsingOptions {
             allow_dtd: true,
             ..Default::default()
         };
         let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| {
             let p = e.pos();
-            let msg = format!("{name}:{}:{}: malformed XML: {e}", p.row, p.col);
+            // roxmltree's messages repeat the position ("… at 4:1"): it leads the line already.
+            let what = e
+                .to_string()
+                .replacen(&format!(" at {}:{}", p.row, p.col), "", 1);
+            let msg = format!("{name}:{}:{}: malformed XML: {what}", p.row, p.col);
             match at {
                 Some(l) => l.fail(format!("in the included file: {msg}")),
                 None => Error::new(msg),
@@ -260,8 +294,8 @@ impl Expander {
                 }
                 "include" => {
                     e.only_attrs(&["filename"])?;
-                    let f = dir.join(e.req("filename")?);
-                    children.extend(self.include(&f, &e.loc)?);
+                    let name = e.req("filename")?;
+                    children.extend(self.include(name, &dir.join(name), &e.loc)?);
                 }
                 _ => children.push(e),
             }
@@ -275,18 +309,35 @@ impl Expander {
         })
     }
 
-    /// The children of the included file's `<scene>`, spliced in place of the `<include>`.
-    fn include(&mut self, path: &Path, at: &Loc) -> Result<Vec<Elem>> {
+    /// The children of the included file's `<scene>`, spliced in place of the `<include>`
+    /// (`name` as written in it, `path` resolved).
+    fn include(&mut self, name: &str, path: &Path, at: &Loc) -> Result<Vec<Elem>> {
         let key = canonical(path);
-        if self.stack.contains(&key) {
+        if let Some(i) = self.stack.iter().position(|p| *p == key) {
+            if i + 1 == self.stack.len() {
+                return Err(at.fail(format!(
+                    "<include filename=\"{name}\"> includes itself (a cycle of includes)"
+                )));
+            }
+            let chain: Vec<String> = self.stack[i..]
+                .iter()
+                .chain([&key])
+                .map(|p| p.display().to_string())
+                .collect();
             return Err(at.fail(format!(
-                "<include filename=\"{}\"> includes itself (a cycle of includes)",
-                path.display()
+                "<include filename=\"{name}\"> closes a cycle of includes: {}",
+                chain.join(" → ")
             )));
         }
         if self.stack.len() > MAX_INCLUDE_DEPTH {
             return Err(at.fail(format!(
                 "includes nest deeper than {MAX_INCLUDE_DEPTH} files"
+            )));
+        }
+        self.included += 1;
+        if self.included > MAX_INCLUDES {
+            return Err(at.fail(format!(
+                "the scene expands more than {MAX_INCLUDES} <include>s in all"
             )));
         }
         let text = read_text(path, Some(at))?;
@@ -297,7 +348,7 @@ impl Expander {
     }
 
     /// Replace every `$name` (name: letters, digits, `_`) by its parameter value.
-    fn substitute(&self, v: &str, loc: &Loc) -> Result<String> {
+    fn substitute(&mut self, v: &str, loc: &Loc) -> Result<String> {
         if !v.contains('$') {
             return Ok(v.to_string());
         }
@@ -314,7 +365,17 @@ impl Expander {
                 return Err(loc.fail(format!("'$' without a parameter name in {v:?}")));
             }
             match self.params.get(name) {
-                Some(p) => out.push_str(p),
+                Some(p) => {
+                    self.substituted += p.len();
+                    if self.substituted > MAX_SUBSTITUTED {
+                        return Err(loc.fail(format!(
+                            "${name}: parameter substitution writes more than {} MiB of \
+                             attribute text in all",
+                            MAX_SUBSTITUTED >> 20
+                        )));
+                    }
+                    out.push_str(p)
+                }
                 None => {
                     return Err(loc.fail(format!(
                         "parameter ${name} is not defined (give it with <default name=\"{name}\" \
