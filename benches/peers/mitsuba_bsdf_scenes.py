@@ -48,7 +48,7 @@ HEADER = """<?xml version="1.0" encoding="utf-8"?>
 
     <integrator type="path">
         <integer name="max_depth" value="6"/>
-    </integrator>
+{integrator_extra}    </integrator>
 
     <sensor type="perspective" id="camera">
         <float name="fov" value="40"/>
@@ -76,7 +76,10 @@ HEADER = """<?xml version="1.0" encoding="utf-8"?>
         </bsdf>
     </shape>
 
-    <!-- light: emits from its +z side only; lookat turns +z toward the target -->
+{light}"""
+
+# The area light every case has unless it names another light.
+AREA_LIGHT = """    <!-- light: emits from its +z side only; lookat turns +z toward the target -->
     <shape type="rectangle" id="light">
         <transform name="to_world">
             <scale value="0.75"/>
@@ -281,19 +284,87 @@ CASES = {
 """),
 }
 
+# Emitter cases (issue 13, item 4): the diffuse sphere under another light. name -> (what,
+# object XML, light XML replacing the area light, extra integrator XML).
+EMITTER_CASES = {
+    "spot": (
+        "spot emitter instead of the area light: intensity 80 at (2,4,3) aimed at (0,0.5,0), "
+        "cutoff_angle 30, beam_width left at its default (cutoff x 3/4 = 22.5), so the smooth "
+        "falloff between 22.5 and 30 degrees crosses the floor and the sphere.",
+        sphere(DIFFUSE_RGB),
+        """    <!-- spot: at the origin of its frame, shining along +z; lookat aims +z -->
+    <emitter type="spot" id="light">
+        <transform name="to_world">
+            <lookat origin="2, 4, 3" target="0, 0.5, 0" up="0, 1, 0"/>
+        </transform>
+        <rgb name="intensity" value="80, 80, 80"/>
+        <float name="cutoff_angle" value="30"/>
+    </emitter>
+
+""",
+        ""),
+    "directional": (
+        "directional emitter instead of the area light: irradiance 3 travelling along "
+        "direction (-0.5,-1,-0.4) (a delta light at infinity: the sphere's shadow falls left "
+        "and back).",
+        sphere(DIFFUSE_RGB),
+        """    <!-- directional: light travels along `direction` -->
+    <emitter type="directional" id="light">
+        <vector name="direction" x="-0.5" y="-1" z="-0.4"/>
+        <rgb name="irradiance" value="3, 3, 3"/>
+    </emitter>
+
+""",
+        ""),
+    "hide_emitters": (
+        "path integrator hide_emitters true: the diffuse sphere lit by a 1x1 area light in "
+        "view instead of the shared one (right of the sphere at (1.7,1.9,-0.5), facing it and partly "
+        "the camera) and, unlike the shared layout, a "
+        "constant environment of 0.2. Mitsuba 3.9.1 passes camera rays through every area "
+        "emitter (the floor or environment behind it shows) and hides the environment from "
+        "camera rays; both still light the scene.",
+        sphere(DIFFUSE_RGB),
+        """    <!-- light: a 1x1 rectangle in view, emitting from +z toward the sphere -->
+    <shape type="rectangle" id="light">
+        <transform name="to_world">
+            <scale value="0.5"/>
+            <lookat origin="1.7, 1.9, -0.5" target="0, 1, 0" up="0, 1, 0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0, 0, 0"/>
+        </bsdf>
+        <emitter type="area">
+            <rgb name="radiance" value="30, 30, 30"/>
+        </emitter>
+    </shape>
+
+    <emitter type="constant" id="environment">
+        <rgb name="radiance" value="0.2, 0.2, 0.2"/>
+    </emitter>
+
+""",
+        '        <boolean name="hide_emitters" value="true"/>\n'),
+}
+
 # The spectrum case gives the floor and the light as spectra too.
 SPECTRUM_FLOOR = '<spectrum name="reflectance" value="0.5"/>'
 SPECTRUM_RADIANCE = '<spectrum name="radiance" value="400:20, 500:30, 600:35, 700:40"/>'
 
 
 def scene_xml(name):
-    what, obj = CASES[name]
     spectral = name == "spectrum"
+    if name in EMITTER_CASES:
+        what, obj, light, integrator_extra = EMITTER_CASES[name]
+    else:
+        what, obj = CASES[name]
+        light = AREA_LIGHT.format(radiance=SPECTRUM_RADIANCE if spectral else RADIANCE_RGB)
+        integrator_extra = ""
     head = HEADER.format(
         name=name,
         what=textwrap.fill(what, 100, initial_indent="     Tests: ", subsequent_indent="       "),
         floor_reflectance=SPECTRUM_FLOOR if spectral else FLOOR_RGB,
-        radiance=SPECTRUM_RADIANCE if spectral else RADIANCE_RGB)
+        light=light,
+        integrator_extra=integrator_extra)
     return head + "    <!-- the object -->\n" + obj + "</scene>\n"
 
 
@@ -302,7 +373,7 @@ def main():
     p.add_argument("--out-dir", default=OUT_DIR, help=f"where to write (default {OUT_DIR})")
     args = p.parse_args()
     os.makedirs(args.out_dir, exist_ok=True)
-    for name in CASES:
+    for name in [*CASES, *EMITTER_CASES]:
         path = os.path.join(args.out_dir, name + ".xml")
         with open(path, "w") as f:
             f.write(scene_xml(name))

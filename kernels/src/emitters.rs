@@ -300,3 +300,48 @@ pub fn lens_point(u1: Vf, u2: Vf, aperture_radius: f32) -> (Vf, Vf) {
     let r = Vf::splat(aperture_radius);
     (x * r, y * r)
 }
+
+/// A spot light's cone, as Mitsuba 3's `spot` emitter parameterises it: the cutoff angle γ
+/// (radians; black beyond it), the cosines of γ and of the beam width β ≤ γ (full intensity
+/// within β), and 1/(γ − β) (+∞ when β = γ: a hard edge).
+#[derive(Clone, Copy, Debug)]
+pub struct SpotCone {
+    pub cos_cutoff: Vf,
+    pub cos_beam: Vf,
+    pub cutoff: Vf,
+    pub inv_transition: Vf,
+}
+
+/// The falloff of a spot light towards `local` (the direction from the light, in the light's
+/// own frame where it shines along +z; any length): 1 within the beam (cos θ ≥ cos β), the
+/// ramp (γ − θ)/(γ − β) linear in the angle between the beam and the cutoff, 0 at and beyond
+/// the cutoff (cos θ ≤ cos γ), behind the light and for a zero or non-finite `local` (its cos θ
+/// is NaN, which fails both compares).
+///
+/// Mitsuba 3, `src/emitters/spot.cpp` (`falloff_curve`): the same profile and the same
+/// comparisons (≥ at the beam, strict > at the cutoff), so a light's cone edges fall where
+/// Mitsuba puts them. The ramp's select never lets acos see |cos θ| > 1 (rounding of the
+/// normalisation can give 1 + 1 ulp only inside the beam). The radiant intensity towards
+/// `local` is the light's intensity times this factor (no cosine: a point source).
+#[inline]
+pub fn spot_falloff(local: &V3, c: &SpotCone) -> Vf {
+    let cos_theta = local.z / local.length_squared().sqrt();
+    let ramp = (c.cutoff - cos_theta.acos()) * c.inv_transition;
+    let beam = cos_theta.simd_ge(c.cos_beam).select(Vf::splat(1.0), ramp);
+    cos_theta.simd_gt(c.cos_cutoff).select(beam, Vf::splat(0.0))
+}
+
+/// The f32 cone parameters (cos γ, cos β, γ, 1/(γ − β)) of a spot light with cutoff γ and beam
+/// width β ≤ γ given in degrees, as Mitsuba 3's `spot` computes them (angles converted to
+/// radians, then cosines and the inverse transition width; here each in f64 and rounded once).
+pub fn spot_cone_params(cutoff_deg: f32, beam_deg: f32) -> [f32; 4] {
+    let g = (cutoff_deg as f64).to_radians() as f32;
+    let b = (beam_deg as f64).to_radians() as f32;
+    let (gd, bd) = (g as f64, b as f64);
+    [
+        gd.cos() as f32,
+        bd.cos() as f32,
+        g,
+        (1.0 / (gd - bd)) as f32,
+    ]
+}

@@ -20,12 +20,14 @@
 use core::f64::consts::PI;
 use luch_kernels::emitters::{
     concentric_disk, filter_box, filter_gaussian, filter_tent, lens_point, sphere_light_in_shell,
-    sphere_light_pdf, sphere_light_pdf_at, sphere_light_sample, triangle_point, SPHERE_SHELL_EPS,
+    sphere_light_pdf, sphere_light_pdf_at, sphere_light_sample, spot_cone_params, spot_falloff,
+    triangle_point, SpotCone, SPHERE_SHELL_EPS,
 };
 use luch_kernels::lanes::V3;
 use luch_kernels::reference::emitters::{
     concentric_disk_ref, filter_box_ref, filter_gaussian_ref, filter_tent_ref, lens_point_ref,
-    sphere_light_pdf_at_ref, sphere_light_sample_ref, triangle_point_ref, SphereSampleRef,
+    sphere_light_pdf_at_ref, sphere_light_sample_ref, spot_falloff_ref, triangle_point_ref,
+    SphereSampleRef,
 };
 use luch_kernels::reference::sampling::onb_ref;
 use luch_kernels::simd::{lane, lane_true, Vf, LANES};
@@ -1088,4 +1090,218 @@ fn gaussian_filter_matches_reference_stays_within_3_sigma_and_is_gaussian() {
     }
     println!("gaussian: max err/bound {worst:.3}, max |offset|/sigma {max_r:.7}");
     assert_uniform("gaussian radial CDF x angle cells", &counts);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Spot light falloff
+
+/// `wide`'s f32 acos against f64 over [−1, 1] (pinned here, used by the spot bounds): at most
+/// this far from acos in absolute terms. Measured 3.0e-7 (about 1.25 ulp of π, near x = −1).
+const ACOS_ERR: f64 = 4.0e-7;
+
+#[test]
+fn acos_error_is_pinned() {
+    let n = 1 << 20;
+    let mut worst = 0.0f64;
+    let mut k = 0;
+    while k <= n {
+        let x = vf(|i| {
+            let j = (k + i).min(n);
+            (-1.0 + 2.0 * j as f64 / n as f64) as f32
+        });
+        let a = x.acos();
+        for i in 0..LANES {
+            let xi = lane(x, i) as f64;
+            worst = worst.max((lane(a, i) as f64 - xi.acos()).abs());
+        }
+        k += LANES;
+    }
+    for x in [1.0f32, -1.0, 0.0, 0.5, -0.5, 1.0 - 6e-8, -1.0 + 6e-8] {
+        let a = lane(Vf::splat(x).acos(), 0) as f64;
+        worst = worst.max((a - (x as f64).acos()).abs());
+    }
+    println!("acos: largest absolute error {worst:.3e}");
+    assert!(worst <= ACOS_ERR, "acos error {worst:e}");
+}
+
+fn cone_of(p: [f32; 4]) -> SpotCone {
+    SpotCone {
+        cos_cutoff: Vf::splat(p[0]),
+        cos_beam: Vf::splat(p[1]),
+        cutoff: Vf::splat(p[2]),
+        inv_transition: Vf::splat(p[3]),
+    }
+}
+
+/// The direction at angle θ from +z and azimuth φ, times `len`.
+fn spot_dir(theta: f64, phi: f64, len: f64) -> [f32; 3] {
+    [
+        (len * theta.sin() * phi.cos()) as f32,
+        (len * theta.sin() * phi.sin()) as f32,
+        (len * theta.cos()) as f32,
+    ]
+}
+
+/// Error bound of the kernel's falloff against the twin at the f32 direction `d` (f64 copy
+/// `d64`): the kernel's cos θ = z/sqrt(x² + y² + z²) is within 4U relative of the exact one
+/// (squares and sum 3U to first order, halved by the root, the root and the quotient one
+/// each: 3.5U), which moves θ by δθ = 4U|cos θ|/sin θ (acos's condition); acos adds ACOS_ERR,
+/// γ − acos rounds (U·γ), and the product rounds (U·|ramp|). Near the two compares the kernel
+/// and the twin may take different branches; the ramp is continuous there up to the jumps
+/// |1 − ramp(cos β)| and |ramp(cos γ)| of the f32 parameters, which are added.
+fn spot_bound(d64: [f64; 3], p: [f32; 4]) -> f64 {
+    let len = norm(d64);
+    let c = (d64[2] / len).clamp(-1.0, 1.0);
+    let s = (1.0 - c * c).sqrt().max(1e-300);
+    let inv = p[3] as f64;
+    if !inv.is_finite() {
+        // β = γ: a hard edge, 0 or 1; only a cos θ within 4U of cos γ may differ.
+        return if (c - p[0] as f64).abs() <= 4.0 * U * c.abs() + 1e-300 {
+            1.0
+        } else {
+            0.0
+        };
+    }
+    let ramp = |x: f64| (p[2] as f64 - x.clamp(-1.0, 1.0).acos()) * inv;
+    let jumps = (1.0 - ramp(p[1] as f64)).abs() + ramp(p[0] as f64).abs();
+    let dtheta = 4.0 * U * c.abs() / s;
+    1.05 * (inv * (dtheta + ACOS_ERR + U * p[2] as f64) + U) + jumps
+}
+
+#[test]
+fn spot_falloff_matches_reference() {
+    let mut g = SplitMix(0x5707_1157);
+    let mut worst = 0.0f64;
+    let mut ramp_lanes = 0usize;
+    for round in 0..4000 {
+        // Cutoffs from 0.5° to 170°, beams from 0 to the cutoff (Mitsuba's default 3/4 often).
+        let cutoff = g.range(0.5, 170.0) as f32;
+        let beam = match round % 4 {
+            0 => cutoff * 3.0 / 4.0,
+            1 => cutoff,
+            2 => 0.0,
+            _ => (g.f() * cutoff as f64) as f32,
+        };
+        let p = spot_cone_params(cutoff, beam);
+        let gamma_rad = p[2] as f64;
+        let dirs: [[f32; 3]; LANES] = core::array::from_fn(|_| {
+            let theta = if g.chance(0.8) {
+                g.range(0.0, (1.2 * gamma_rad).min(PI))
+            } else {
+                g.range(0.0, PI)
+            };
+            spot_dir(theta, g.range(0.0, 2.0 * PI), g.log(-3.0, 3.0))
+        });
+        let f = spot_falloff(&v3(dirs), &cone_of(p));
+        for (i, d) in dirs.iter().enumerate() {
+            let d64 = f64v(*d);
+            let want = spot_falloff_ref(d64, p[0], p[1], p[2], p[3]);
+            let got = lane(f, i) as f64;
+            let err = (got - want).abs();
+            let bound = spot_bound(d64, p);
+            assert!(
+                err <= bound,
+                "cutoff {cutoff} beam {beam} dir {d:?}: {got} vs {want} (bound {bound:e})"
+            );
+            assert!(
+                (0.0..=1.0 + 1e-6).contains(&got),
+                "falloff {got} out of [0, 1]"
+            );
+            if want > 0.0 && want < 1.0 {
+                ramp_lanes += 1;
+                worst = worst.max(err / bound);
+            }
+        }
+    }
+    println!("spot falloff: {ramp_lanes} lanes on the ramp, largest error/bound {worst:.3}");
+    assert!(ramp_lanes > 10_000);
+}
+
+#[test]
+fn spot_falloff_exact_values() {
+    // Mitsuba's default cone: cutoff 20°, beam 15°.
+    let p = spot_cone_params(20.0, 15.0);
+    let c = cone_of(p);
+    let at = |d: [f32; 3]| lane(spot_falloff(&V3::splat(d), &c), 0);
+    // Inside the beam: exactly 1, for any length.
+    for theta in [0.0f64, 1.0, 7.5, 14.9] {
+        for len in [1e-3, 1.0, 1e4] {
+            assert_eq!(at(spot_dir(theta.to_radians(), 0.7, len)), 1.0, "θ {theta}");
+        }
+    }
+    // At and beyond the cutoff, behind the light, and without a direction: exactly 0.
+    for theta in [20.1f64, 45.0, 90.0, 135.0, 180.0] {
+        assert_eq!(at(spot_dir(theta.to_radians(), 2.0, 3.0)), 0.0, "θ {theta}");
+    }
+    assert_eq!(at([0.0; 3]), 0.0);
+    assert_eq!(at([f32::NAN, 0.0, 1.0]), 0.0);
+    assert_eq!(at([0.0, 0.0, f32::INFINITY]), 0.0);
+    // The compares are Mitsuba's: cos θ = cos β exactly gives 1, cos θ = cos γ exactly 0
+    // (directions (√(1 − c²), 0, c) normalise to c within an ulp, so the compare is tested
+    // on the lane the kernel computes: a local direction of z = c and length 1).
+    let on = |c: f32| [((1.0 - c as f64 * c as f64).sqrt()) as f32, 0.0, c];
+    let cos_at = |d: [f32; 3]| {
+        let v = V3::splat(d);
+        lane(v.z / v.length_squared().sqrt(), 0)
+    };
+    if cos_at(on(p[1])) == p[1] {
+        assert_eq!(at(on(p[1])), 1.0);
+    }
+    if cos_at(on(p[0])) == p[0] {
+        assert_eq!(at(on(p[0])), 0.0);
+    }
+    // Linear in the angle: halfway through the transition, 1/2; a quarter in, 3/4.
+    for (theta, want) in [(17.5f64, 0.5), (16.25, 0.75), (18.75, 0.25)] {
+        let got = at(spot_dir(theta.to_radians(), 0.3, 2.0)) as f64;
+        assert!((got - want).abs() < 2e-5, "θ {theta}: {got} vs {want}");
+    }
+    // Beam = cutoff: a hard edge, only 0 and 1.
+    let hard = cone_of(spot_cone_params(30.0, 30.0));
+    for k in 0..=3000 {
+        let d = spot_dir((k as f64 * 0.02).to_radians(), 0.0, 1.0);
+        let f = lane(spot_falloff(&V3::splat(d), &hard), 0);
+        assert!(f == 0.0 || f == 1.0, "hard edge: {f} at step {k}");
+        assert_eq!(f == 1.0, k * 2 < 3000, "hard edge at step {k}");
+    }
+}
+
+/// The spot's radiant power over its intensity, ∫ falloff dω: 2π(1 − cos β) from the beam
+/// plus 2π/(γ − β) ∫_β^γ (γ − θ) sin θ dθ = 2π((γ − β) cos β + sin β − sin γ)/(γ − β) from the
+/// ramp, i.e. 2π(1 + (sin β − sin γ)/(γ − β)). Checked by midpoint quadrature in θ of the
+/// kernel (2·10⁵ steps: the rule's error at the two kinks is O(h²·|Δf'|) ≈ 1e-8 here, far
+/// below the f32 evaluation's ~1e-6 relative), at two azimuths (the profile must not depend
+/// on them) and for Mitsuba's default beam.
+#[test]
+fn spot_falloff_integrates_to_the_closed_form_power() {
+    for (cutoff, beam) in [
+        (20.0f32, 15.0f32),
+        (45.0, 10.0),
+        (90.0, 60.0),
+        (120.0, 90.0),
+    ] {
+        let p = spot_cone_params(cutoff, beam);
+        let c = cone_of(p);
+        let (g, b) = (p[2] as f64, (beam as f64).to_radians() as f32 as f64);
+        let want = 2.0 * PI * (1.0 + (b.sin() - g.sin()) / (g - b));
+        for phi in [0.3, 4.0] {
+            let n = 200_000;
+            let h = PI / n as f64;
+            let mut sum = 0.0;
+            let mut k = 0;
+            while k < n {
+                let dirs: [[f32; 3]; LANES] = core::array::from_fn(|i| {
+                    spot_dir(((k + i).min(n - 1) as f64 + 0.5) * h, phi, 1.0)
+                });
+                let f = spot_falloff(&v3(dirs), &c);
+                for i in 0..LANES.min(n - k) {
+                    let theta = ((k + i) as f64 + 0.5) * h;
+                    sum += lane(f, i) as f64 * theta.sin() * h;
+                }
+                k += LANES;
+            }
+            let got = 2.0 * PI * sum;
+            println!("spot {cutoff}/{beam} φ {phi}: power/I {got:.7} vs {want:.7}");
+            assert!((got - want).abs() <= 2e-6 * want, "{got} vs {want}");
+        }
+    }
 }

@@ -222,3 +222,23 @@ pub fn lens_point_ref(u1: f32, u2: f32, aperture_radius: f32) -> (f64, f64) {
     let (x, y) = concentric_disk_ref(u1, u2);
     (x * aperture_radius as f64, y * aperture_radius as f64)
 }
+
+/// Mitsuba's spot falloff in f64 from the kernel's f32 cone parameters: cos θ = z/|local|, 1
+/// for cos θ ≥ cos β, (γ − acos cos θ)/(γ − β) (by the given 1/(γ − β)) above cos γ, else 0.
+pub fn spot_falloff_ref(
+    local: [f64; 3],
+    cos_cutoff: f32,
+    cos_beam: f32,
+    cutoff: f32,
+    inv_transition: f32,
+) -> f64 {
+    let len = dot(local, local).sqrt();
+    let c = local[2] / len;
+    if !(c > cos_cutoff as f64) {
+        return 0.0;
+    }
+    if c >= cos_beam as f64 {
+        return 1.0;
+    }
+    (cutoff as f64 - c.min(1.0).acos()) * inv_transition as f64
+}
