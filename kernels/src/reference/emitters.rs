@@ -234,7 +234,8 @@ pub fn spot_falloff_ref(
 ) -> f64 {
     let len = dot(local, local).sqrt();
     let c = local[2] / len;
-    if !(c > cos_cutoff as f64) {
+    // A NaN cos θ (zero or non-finite `local`) is beyond the cutoff too.
+    if c.is_nan() || c <= cos_cutoff as f64 {
         return 0.0;
     }
     if c >= cos_beam as f64 {
