@@ -75,6 +75,7 @@ fn main() -> luch::Result<()> {
             position: [2.0, 3.0, 2.0],
             intensity: [20.0; 3],
         }],
+        delta_lights: Vec::new(),
         whitted: Default::default(),
     };
     let scene = CompiledScene::from_desc(&desc)?;

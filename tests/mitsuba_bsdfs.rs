@@ -113,4 +113,7 @@ cases!(
     roughdielectric_ggx,
     thindielectric,
     twosided_roughplastic,
+    spot,
+    directional,
+    hide_emitters,
 );

@@ -281,6 +281,7 @@ fn film_integrator_camera_background_and_lights() {
             rr_depth: 5,
             ambient: [0.1, 0.2, 0.3],
             min_weight: 0.01,
+            hide_emitters: false,
         }
     );
     assert_eq!(

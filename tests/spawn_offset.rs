@@ -201,6 +201,7 @@ fn spawned_self_hits(
         max_depth: u32::MAX,
         rr_depth: u32::MAX,
         offset,
+        hide_emitters: false,
     };
     shade_hits(
         &tables,

@@ -318,17 +318,18 @@ EMITTER_CASES = {
         ""),
     "hide_emitters": (
         "path integrator hide_emitters true: the diffuse sphere lit by a 1x1 area light in "
-        "view instead of the shared one (right of the sphere at (1.7,1.9,-0.5), facing it and partly "
-        "the camera) and, unlike the shared layout, a "
-        "constant environment of 0.2. Mitsuba 3.9.1 passes camera rays through every area "
-        "emitter (the floor or environment behind it shows) and hides the environment from "
-        "camera rays; both still light the scene.",
+        "view instead of the shared one (low, right of and in front of the sphere at "
+        "(1.2,0.6,-0.5), facing it and partly the camera, the floor behind it as the camera "
+        "sees it) and, unlike the shared layout, a constant environment of 0.2. Mitsuba 3.9.1 "
+        "passes camera rays through every area emitter (the floor behind the light shows, lit "
+        "by the environment only) and hides the environment from camera rays; both still "
+        "light the scene.",
         sphere(DIFFUSE_RGB),
         """    <!-- light: a 1x1 rectangle in view, emitting from +z toward the sphere -->
     <shape type="rectangle" id="light">
         <transform name="to_world">
             <scale value="0.5"/>
-            <lookat origin="1.7, 1.9, -0.5" target="0, 1, 0" up="0, 1, 0"/>
+            <lookat origin="1.2, 0.6, -0.5" target="0, 1, 0" up="0, 1, 0"/>
         </transform>
         <bsdf type="diffuse">
             <rgb name="reflectance" value="0, 0, 0"/>

@@ -88,6 +88,7 @@ pub fn render(
                 max_depth: s.max_depth.unwrap_or(u32::MAX),
                 rr_depth: s.rr_depth,
                 offset: s.offset,
+                hide_emitters: s.hide_emitters,
             },
             wave_paths: s.wave_paths,
         },

@@ -39,6 +39,10 @@ pub struct RenderSettings {
     pub ambient: [f32; 3],
     /// Whitted: a ray whose weight falls below this is not traced.
     pub min_weight: f32,
+    /// Path tracer: camera rays do not see emitters (Mitsuba 3's `hide_emitters`: they pass
+    /// through area emitters and see no environment; emitters still light the scene, and
+    /// are seen through delta surfaces).
+    pub hide_emitters: bool,
     /// Seed of every sample's random numbers (with pixel, sample and dimension).
     pub seed: u64,
     /// Worker threads (None: one per core).
@@ -75,6 +79,7 @@ impl RenderSettings {
             rr_depth: integrator.rr_depth,
             ambient: integrator.ambient,
             min_weight: integrator.min_weight,
+            hide_emitters: integrator.hide_emitters,
             seed: 0,
             threads: None,
             offset: SpawnOffset::default(),
@@ -174,6 +179,7 @@ mod tests {
             rr_depth: 2,
             ambient: [0.1, 0.2, 0.3],
             min_weight: 0.01,
+            hide_emitters: false,
         };
         let s = RenderSettings::from_file(&film, &integrator);
         assert_eq!((s.width, s.height, s.spp), (320, 240, 9));

@@ -8,8 +8,8 @@
 
 pub use super::camera::Camera;
 use super::desc::{
-    Affine, Background, CameraDesc, Geometry, MaterialDesc, MaterialKind, SceneDesc, ShapeDesc,
-    WhittedDesc,
+    Affine, Background, CameraDesc, DeltaLight, Geometry, MaterialDesc, MaterialKind, SceneDesc,
+    ShapeDesc, WhittedDesc,
 };
 use crate::{Error, Result};
 use glam::DVec3;
@@ -77,9 +77,21 @@ pub enum LightKind {
     },
     /// Point light.
     Point { position: [f32; 3] },
+    /// Spot light (Mitsuba's `spot`): at `position`; `to_local` holds the rows of the inverse
+    /// of its frame's linear part (a world direction d has local coordinates
+    /// (row0·d, row1·d, row2·d), the light shining along local +z); `cone` is
+    /// `luch_kernels::emitters::spot_cone_params` of its angles.
+    Spot {
+        position: [f32; 3],
+        to_local: [[f32; 3]; 3],
+        cone: [f32; 4],
+    },
+    /// Directional light (Mitsuba's `directional`): its light travels along unit `direction`.
+    Directional { direction: [f32; 3] },
 }
 
-/// One light: its kind, radiance (intensity for point lights), area (0 for points), whether
+/// One light: its kind, radiance (intensity for point and spot lights, irradiance for
+/// directional ones), area (0 for delta lights), whether
 /// it emits from both sides (its material is two-sided), and the probability that light
 /// sampling picks it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -123,6 +135,8 @@ pub struct Features {
     /// Light sampling (next-event estimation) has something to sample.
     pub area_lights: bool,
     pub point_lights: bool,
+    pub spot_lights: bool,
+    pub directional_lights: bool,
     pub sphere_lights: bool,
     pub disk_lights: bool,
     pub background: bool,
@@ -146,9 +160,14 @@ impl Features {
         self.dielectric || self.rough_dielectric || self.thin_dielectric
     }
 
+    /// Whether any delta light (point, spot, directional) exists.
+    pub fn delta_lights(&self) -> bool {
+        self.point_lights || self.spot_lights || self.directional_lights
+    }
+
     /// Whether next-event estimation runs.
     pub fn nee(&self) -> bool {
-        (self.area_lights || self.point_lights) && self.light_sampled_bsdfs()
+        (self.area_lights || self.delta_lights()) && self.light_sampled_bsdfs()
     }
 
     /// The names of what is on, for stats output.
@@ -172,6 +191,8 @@ impl Features {
             (self.emission, "emission"),
             (self.area_lights, "area-lights"),
             (self.point_lights, "point-lights"),
+            (self.spot_lights, "spot-lights"),
+            (self.directional_lights, "directional-lights"),
             (self.sphere_lights, "sphere-lights"),
             (self.disk_lights, "disk-lights"),
             (self.background, "background"),
@@ -268,6 +289,7 @@ impl CompiledScene {
                 })
                 .collect(),
             point_lights: Vec::new(),
+            delta_lights: Vec::new(),
             whitted: WhittedDesc::default(),
         };
         let mut w = Self::build(&desc, true)?;
@@ -442,9 +464,9 @@ impl CompiledScene {
     }
 
     /// Lights: every emissive triangle, emissive uniformly scaled sphere and emissive disk,
-    /// and the point lights, picked uniformly over emitters and by area within one (lights
+    /// and the point, spot and directional lights, picked uniformly over emitters and by area within one (lights
     /// with zero power are dropped: π·A·mean(L_e) for area lights, 4π·mean(I) for point
-    /// lights). Emissive shapes of other kinds still emit when hit, but
+    /// lights, mean(I) or mean(E) for spot and directional lights). Emissive shapes of other kinds still emit when hit, but
     /// are not light-sampled (their hits get full MIS weight, so the estimate stays
     /// unbiased).
     fn collect_lights(&mut self, desc: &SceneDesc) -> Result<()> {
@@ -533,6 +555,18 @@ impl CompiledScene {
                 pick: 4.0 * std::f64::consts::PI * mean(p.intensity),
             });
         }
+        for l in &desc.delta_lights {
+            let (kind, radiance) = self.delta_light(l)?;
+            self.lights.push(Light {
+                kind,
+                radiance,
+                two_sided: false,
+                inward: false,
+                area: 0.0,
+                // Only whether it is zero matters here (selection is uniform over emitters).
+                pick: mean(radiance),
+            });
+        }
         let total: f64 = self.lights.iter().map(|l| l.pick).sum();
         if total > 0.0 {
             // Uniformly over emitters, then by area within one (Mitsuba's choice). Power
@@ -545,13 +579,17 @@ impl CompiledScene {
                 match l.kind {
                     LightKind::Triangle { prim } => (0, self.tri_shape[prim as usize]),
                     LightKind::Sphere { prim, .. } | LightKind::Disk { prim, .. } => (1, prim),
-                    LightKind::Point { .. } => (2, 0),
+                    LightKind::Point { .. }
+                    | LightKind::Spot { .. }
+                    | LightKind::Directional { .. } => (2, 0),
                 }
             };
             let mut groups: std::collections::HashMap<(u8, u32), f64> = Default::default();
             for (k, l) in self.lights.iter().enumerate() {
                 let key = match l.kind {
-                    LightKind::Point { .. } => (2, k as u32),
+                    LightKind::Point { .. }
+                    | LightKind::Spot { .. }
+                    | LightKind::Directional { .. } => (2, k as u32),
                     _ => group(l),
                 };
                 *groups.entry(key).or_default() += l.area.max(1.0e-300);
@@ -561,7 +599,9 @@ impl CompiledScene {
             for k in 0..self.lights.len() {
                 let l = &self.lights[k];
                 let key = match l.kind {
-                    LightKind::Point { .. } => (2, k as u32),
+                    LightKind::Point { .. }
+                    | LightKind::Spot { .. }
+                    | LightKind::Directional { .. } => (2, k as u32),
                     _ => group(l),
                 };
                 let pick = l.area.max(1.0e-300) / groups[&key] / n;
@@ -578,6 +618,64 @@ impl CompiledScene {
             self.prim_light.fill(NO_LIGHT);
         }
         Ok(())
+    }
+
+    /// A spot or directional light of the description, checked, as a light kind and its
+    /// intensity (spot) or irradiance (directional).
+    fn delta_light(&self, l: &DeltaLight) -> Result<(LightKind, [f32; 3])> {
+        let src = &self.source;
+        match l {
+            DeltaLight::Spot(s) => {
+                let to_local = s.to_world.inverse_linear();
+                let finite = s.to_world.translation.iter().all(|x| x.is_finite())
+                    && to_local.is_some_and(|m| m.iter().flatten().all(|x| x.is_finite()));
+                let (g, b) = (s.cutoff_angle_deg, s.beam_width_deg);
+                if !finite
+                    || s.intensity.iter().any(|c| !(c.is_finite() && *c >= 0.0))
+                    || !(g > 0.0 && g <= 180.0 && b >= 0.0 && b <= g)
+                {
+                    return Err(Error::new(format!(
+                        "{src}: spot light at {:?}: needs a finite invertible to_world, a finite \
+                         intensity >= 0 and 0 <= beam_width <= cutoff_angle <= 180 (got {b}, {g})",
+                        s.to_world.translation
+                    )));
+                }
+                let m = to_local.expect("checked above");
+                Ok((
+                    LightKind::Spot {
+                        position: f3(DVec3::from(s.to_world.translation)),
+                        to_local: m.map(|r| f3(DVec3::from(r))),
+                        cone: luch_kernels::emitters::spot_cone_params(g, b),
+                    },
+                    s.intensity,
+                ))
+            }
+            DeltaLight::Directional(d) => {
+                let v = DVec3::from(d.direction);
+                if !v.is_finite()
+                    || (v.length() - 1.0).abs() > 1e-6
+                    || d.irradiance.iter().any(|c| !(c.is_finite() && *c >= 0.0))
+                {
+                    return Err(Error::new(format!(
+                        "{src}: directional light: needs a finite unit direction and a finite \
+                         irradiance >= 0 (got {:?}, {:?})",
+                        d.direction, d.irradiance
+                    )));
+                }
+                // Its shadow rays end beyond the scene's bounds, which a plane does not have.
+                if self
+                    .analytic
+                    .iter()
+                    .any(|a| matches!(a.geometry, Geometry::Plane))
+                {
+                    return Err(Error::new(format!(
+                        "{src}: a directional light needs a bounded scene (this one has an \
+                         infinite plane)"
+                    )));
+                }
+                Ok((LightKind::Directional { direction: f3(v) }, d.irradiance))
+            }
+        }
     }
 
     fn find_features(&self) -> Features {
@@ -624,6 +722,8 @@ impl CompiledScene {
         for l in &self.lights {
             match l.kind {
                 LightKind::Point { .. } => f.point_lights = true,
+                LightKind::Spot { .. } => f.spot_lights = true,
+                LightKind::Directional { .. } => f.directional_lights = true,
                 LightKind::Sphere { .. } => {
                     f.area_lights = true;
                     f.sphere_lights = true

@@ -144,6 +144,7 @@ pub fn desc() -> SceneDesc {
         materials,
         shapes,
         point_lights: Vec::new(),
+        delta_lights: Vec::new(),
         whitted: WhittedDesc::default(),
     }
 }

@@ -107,7 +107,7 @@ impl SceneDesc {
     /// The same scene moved by `t` (issue 7, case 9): every shape's map gets `t` added to its
     /// translation (rounded to f32 only when the world is built, as a file's transform is),
     /// world-space mesh vertices become the f32 nearest to `v + t` (so they land on the f32
-    /// grid at the new position, as a translated file's vertices would), and point lights, the
+    /// grid at the new position, as a translated file's vertices would), and point and spot lights, the
     /// camera's eye and look-at move; directions (up, normals, shape axes) stay as they are.
     pub fn translated(&self, t: [f64; 3]) -> SceneDesc {
         let mut d = self.clone();
@@ -123,6 +123,11 @@ impl SceneDesc {
         }
         for l in &mut d.point_lights {
             l.position = moved(l.position, t);
+        }
+        for l in &mut d.delta_lights {
+            if let DeltaLight::Spot(s) = l {
+                s.to_world.translation = moved(s.to_world.translation, t);
+            }
         }
         d.camera.eye = moved(d.camera.eye, t);
         d.camera.look_at = moved(d.camera.look_at, t);
@@ -195,6 +200,8 @@ pub struct IntegratorDesc {
     pub ambient: [f32; 3],
     /// Whitted mode: a ray whose weight falls below this is not traced.
     pub min_weight: f32,
+    /// Path tracer: emitters are not seen directly (Mitsuba's `hide_emitters`).
+    pub hide_emitters: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -383,6 +390,35 @@ pub struct PointLight {
     pub intensity: [f32; 3],
 }
 
+/// A spot light (Mitsuba 3's `spot`): at `to_world`'s origin, shining along its +z axis with
+/// radiant intensity `intensity` (W/sr per channel) at the centre, full within `beam_width_deg`
+/// of the axis, falling linearly in angle to 0 at `cutoff_angle_deg` (0 < beam ≤ cutoff; the
+/// angles are measured in the light's own frame: Mitsuba maps world directions back through
+/// `to_world`'s inverse, so a scaled frame narrows or widens the cone as it does there).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpotLight {
+    pub to_world: Affine,
+    pub intensity: [f32; 3],
+    pub cutoff_angle_deg: f32,
+    pub beam_width_deg: f32,
+}
+
+/// A directional light (Mitsuba 3's `directional`): a delta light at infinity whose light
+/// travels along the unit vector `direction`, with irradiance `irradiance` (W/m² per channel)
+/// on a surface facing it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DirectionalLight {
+    pub direction: [f64; 3],
+    pub irradiance: [f32; 3],
+}
+
+/// Delta lights other than point lights (issue 13: Mitsuba's `spot` and `directional`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DeltaLight {
+    Spot(SpotLight),
+    Directional(DirectionalLight),
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneDesc {
     /// The file it came from (or `builtin:NAME`), for messages.
@@ -394,6 +430,8 @@ pub struct SceneDesc {
     pub materials: Vec<MaterialDesc>,
     pub shapes: Vec<ShapeDesc>,
     pub point_lights: Vec<PointLight>,
+    /// Spot and directional lights.
+    pub delta_lights: Vec<DeltaLight>,
     /// The Whitted-mode extras (materials' coefficients, sky, square lights, compat rules).
     pub whitted: WhittedDesc,
 }
@@ -429,6 +467,7 @@ impl Default for IntegratorDesc {
             rr_depth: 5,
             ambient: [0.0; 3],
             min_weight: 1e-3,
+            hide_emitters: false,
         }
     }
 }
@@ -638,6 +677,7 @@ mod tests {
                 position: [1.0, 2.0, 3.0],
                 intensity: [1.0; 3],
             }],
+            delta_lights: Vec::new(),
             whitted: WhittedDesc::default(),
         };
         let m = desc.translated(t);

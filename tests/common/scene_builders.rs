@@ -82,6 +82,7 @@ pub fn scene(eye: [f64; 3], look_at: [f64; 3], fov: f64, size: u32, spp: u32) ->
         materials: Vec::new(),
         shapes: Vec::new(),
         point_lights: Vec::new(),
+        delta_lights: Vec::new(),
         whitted: Default::default(),
     };
     TestScene { desc, film }

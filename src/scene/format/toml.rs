@@ -109,6 +109,7 @@ pub fn parse_scene_file(name: &str, text: &str, base_dir: &Path) -> Result<Scene
             materials: Vec::new(),
             shapes: Vec::new(),
             point_lights: Vec::new(),
+            delta_lights: Vec::new(),
             whitted: WhittedDesc::default(),
         },
         film: FilmDesc::default(),

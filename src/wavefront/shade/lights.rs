@@ -2,14 +2,18 @@
 //!
 //! A light is picked with probability `pick` (∝ power, `CompiledScene::collect_lights`), then a point
 //! on it: uniform by area on triangles and disks (area pdf 1/A, converted to solid angle by
-//! d²/cos θ_l), uniform in the cone a sphere subtends (solid-angle pdf), or the point light's
-//! position (a delta: no MIS, contribution I/d²).
+//! d²/cos θ_l), uniform in the cone a sphere subtends (solid-angle pdf), the point or spot
+//! light's position (a delta: no MIS, contribution I/d², times the spot's falloff), or the
+//! direction a directional light comes from (a delta at infinity: contribution E).
 
-use super::tables::{LightRow, ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE};
+use super::tables::{
+    LightRow, ShadeTables, LIGHT_DIRECTIONAL, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE, LIGHT_SPOT,
+};
 use crate::scene::compiled::Features;
 use crate::scene::compiled::NO_LIGHT;
 use luch_kernels::emitters::{
-    concentric_disk, sphere_light_in_shell, sphere_light_pdf, sphere_light_sample, triangle_point,
+    concentric_disk, sphere_light_in_shell, sphere_light_pdf, sphere_light_sample, spot_falloff,
+    triangle_point, SpotCone,
 };
 use luch_kernels::lanes::V3;
 use luch_kernels::offset::{sphere_point_with_error, triangle_point_error};
@@ -34,6 +38,8 @@ pub struct Lights {
     pub two_sided: Vb,
     /// Sphere lights whose front side is the inside (Mitsuba's `flip_normals`).
     pub inward: Vb,
+    /// Spot lights' `LightRow::cone`.
+    pub cone: [Vf; 4],
 }
 
 impl Lights {
@@ -50,6 +56,7 @@ impl Lights {
             pick: Vf::splat(l.pick),
             two_sided: mask_f(Vu::splat(l.two_sided)),
             inward: mask_f(Vu::splat(l.inward)),
+            cone: l.cone.map(Vf::splat),
         }
     }
 
@@ -66,6 +73,7 @@ impl Lights {
             pick: m.select(a.pick, b.pick),
             two_sided: m.select(a.two_sided, b.two_sided),
             inward: m.select(a.inward, b.inward),
+            cone: [0, 1, 2, 3].map(|k| m.select(a.cone[k], b.cone[k])),
         }
     }
 
@@ -89,7 +97,7 @@ pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
         }
         return out;
     }
-    let mut f = [[0.0f32; LANES]; 18];
+    let mut f = [[0.0f32; LANES]; 22];
     let mut kind = [0u32; LANES];
     let mut two = [0u32; LANES];
     let mut inward = [0u32; LANES];
@@ -106,6 +114,9 @@ pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
         f[15][i] = l.radius;
         f[16][i] = l.inv_area;
         f[17][i] = l.pick;
+        for k in 0..4 {
+            f[18 + k][i] = l.cone[k];
+        }
     }
     let v = |c: usize| V3::new(Vf::new(f[c]), Vf::new(f[c + 1]), Vf::new(f[c + 2]));
     Lights {
@@ -120,6 +131,7 @@ pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
         pick: Vf::new(f[17]),
         two_sided: mask_f(Vu::new(two)),
         inward: mask_f(Vu::new(inward)),
+        cone: [0, 1, 2, 3].map(|k| Vf::new(f[18 + k])),
     }
 }
 
@@ -150,19 +162,20 @@ pub fn pick_lights(t: &ShadeTables, u: Vf) -> Lights {
 
 /// A light sample seen from p.
 pub struct LightSample {
-    /// The point on the light (for the shadow ray) and the light's unit normal there (zero for
-    /// point lights).
+    /// The point on the light (for the shadow ray; for a directional light a point beyond the
+    /// scene's bounding sphere) and the light's unit normal there (zero for delta lights).
     pub q: V3,
     pub nl: V3,
     /// Unit direction p → q and the squared distance.
     pub wi: V3,
     pub dist2: Vf,
-    /// Radiance arriving along wi (I/d² for point lights).
+    /// Radiance arriving along wi (I/d² for point lights, times the falloff for spot lights,
+    /// E for directional lights).
     pub li: V3,
     /// Solid-angle pdf of the sample including the pick probability (for point lights the
     /// pick probability alone: divide by it, no MIS).
     pub pdf: Vf,
-    /// Point lights: a delta sample (MIS weight 1).
+    /// Delta lights (point, spot, directional): MIS weight 1.
     pub delta: Vb,
     pub valid: Vb,
 }
@@ -234,6 +247,51 @@ pub fn sample_lights(t: &ShadeTables, l: &Lights, p: &V3, u1: Vf, u2: Vf, m: Vb)
             li = V3::select(k, l.le * (Vf::splat(1.0) / d2), li);
             pdf = k.select(l.pick, pdf);
             valid = k.select(d2.simd_gt(zero), valid);
+            delta |= k;
+        }
+    }
+    if f.spot_lights {
+        let k = m & l.is(LIGHT_SPOT);
+        if k.to_bitmask() != 0 {
+            // As a point light, times Mitsuba's falloff towards the shading point in the
+            // light's frame (`spot.cpp` sample_direction: local_d = to_world⁻¹ · (−ds.d)).
+            let w = l.p - *p;
+            let d2 = w.length_squared();
+            let wi_s = w * (Vf::splat(1.0) / d2.sqrt());
+            let local = V3::new(-l.u.dot(wi_s), -l.v.dot(wi_s), -l.n.dot(wi_s));
+            let cone = SpotCone {
+                cos_cutoff: l.cone[0],
+                cos_beam: l.cone[1],
+                cutoff: l.cone[2],
+                inv_transition: l.cone[3],
+            };
+            let fall = spot_falloff(&local, &cone);
+            q = V3::select(k, l.p, q);
+            nl = V3::select(k, V3::splat([0.0; 3]), nl);
+            dist2 = k.select(d2, dist2);
+            wi = V3::select(k, wi_s, wi);
+            li = V3::select(k, l.le * (fall / d2), li);
+            pdf = k.select(l.pick, pdf);
+            valid = k.select(d2.simd_gt(zero) & fall.simd_gt(zero), valid);
+            delta |= k;
+        }
+    }
+    if f.directional_lights {
+        let k = m & l.is(LIGHT_DIRECTIONAL);
+        if k.to_bitmask() != 0 {
+            // Towards where the light comes from, to 2·max(R, |p − c|) away: past the
+            // bounding sphere from any p (Mitsuba's `directional.cpp` sample_direction).
+            let wi_d = -l.n;
+            let c = V3::splat(t.bound_center);
+            let dist =
+                Vf::splat(2.0) * Vf::splat(t.bound_radius).max((*p - c).length_squared().sqrt());
+            q = V3::select(k, wi_d.mul_add(dist, *p), q);
+            nl = V3::select(k, V3::splat([0.0; 3]), nl);
+            dist2 = k.select(dist * dist, dist2);
+            wi = V3::select(k, wi_d, wi);
+            li = V3::select(k, l.le, li);
+            pdf = k.select(l.pick, pdf);
+            valid = k.select(mask_f(Vu::splat(u32::MAX)), valid);
             delta |= k;
         }
     }

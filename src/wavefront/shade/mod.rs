@@ -74,6 +74,11 @@ pub struct ShadeParams {
     pub rr_depth: u32,
     /// How spawned rays (BSDF continuations, shadow rays at both ends) leave their surface.
     pub offset: SpawnOffset,
+    /// Mitsuba 3's `hide_emitters` (path.cpp, "Hide area emitters"): a camera ray that hits
+    /// an emitting surface passes through it (and any further ones) to the first surface that
+    /// does not emit, and a camera ray that misses sees no background. Emitters still light
+    /// the scene and are seen after any bounce, delta ones included.
+    pub hide_emitters: bool,
 }
 
 /// How a spawned ray's origin is moved off its surface (docs/robustness.md, "ray origin
@@ -394,8 +399,13 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         let bounce = depth + Vu::splat(1);
         let RayLanes { o, d, .. } = rays.lanes(base);
 
-        // Misses see the background (not light-sampled, so full weight).
-        let miss = active & !hit;
+        // Misses see the background (not light-sampled, so full weight), camera rays not with
+        // hide_emitters.
+        let mut miss = active & !hit;
+        let camera = mask_f(depth.simd_eq(Vu::splat(0)));
+        if params.hide_emitters {
+            miss &= !camera;
+        }
         if f.background && miss.to_bitmask() != 0 {
             counts.background += miss.to_bitmask().count_ones() as u64;
             add_radiance(
@@ -437,11 +447,19 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         let ns = V3::select(flip, -s.ns, s.ns);
         let surface = front | flip | dielectric;
 
+        // hide_emitters: camera rays pass through emitting surfaces (either side), unshaded.
+        let skip = if params.hide_emitters && f.emission {
+            hit & camera & vmax3(mat.emission).simd_gt(zero)
+        } else {
+            mask_none()
+        };
+
         // Emission seen by this ray, MIS-weighted against the light sample of the previous
         // vertex (t = distance: ray directions are unit length).
         if f.emission {
             // Front side only, unless the material is two-sided.
-            let emissive = (front | (hit & mat.emits_back)) & vmax3(mat.emission).simd_gt(zero);
+            let emissive =
+                (front | (hit & mat.emits_back)) & vmax3(mat.emission).simd_gt(zero) & !skip;
             if emissive.to_bitmask() != 0 {
                 let w = if nee {
                     let pl = emitter_pdf(tables, s.light, &o, t, cos_o, emissive);
@@ -454,7 +472,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             }
         }
 
-        let mut cont = surface & !mat.is(MAT_BLACK, hit);
+        let mut cont = surface & !mat.is(MAT_BLACK, hit) & !skip;
         if params.max_depth != u32::MAX {
             cont &= mask_f(bounce.simd_lt(Vu::splat(params.max_depth)));
         }
@@ -571,9 +589,13 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             let inv_q = rr_on.select(one / q, one);
             thr_new = thr_new * inv_q;
         }
-        alive &= vmax3(thr_new).simd_gt(zero);
+        // Skipped emitters: the camera ray goes on unchanged from the far side.
+        let wi = V3::select(skip, d, wi);
+        let thr_new = V3::select(skip, thr, thr_new);
+        alive = (alive | skip) & vmax3(thr_new).simd_gt(zero);
         // Leave from the side wi goes to: the back only for dielectrics (reflection inside,
-        // or transmission); every other live path leaves on the side of wo, the front of ng.
+        // or transmission) and emitters skipped from their front; every other live path
+        // leaves on the side of wo, the front of ng.
         let back = alive & ng.dot(wi).simd_lt(zero);
         let po = if back.to_bitmask() != 0 {
             V3::select(back, spawn_origin(&s, ng, &-ng), po_front)
@@ -595,8 +617,14 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         store(&mut next_rows.tr[base..], thr_new.x);
         store(&mut next_rows.tg[base..], thr_new.y);
         store(&mut next_rows.tb[base..], thr_new.z);
-        store_u(&mut next_rows.depth[base..], bounce);
-        store(&mut next_rows.last_pdf[base..], bs.pdf);
+        store_u(
+            &mut next_rows.depth[base..],
+            mask_u(skip).select(depth, bounce),
+        );
+        store(
+            &mut next_rows.last_pdf[base..],
+            skip.select(last_pdf, bs.pdf),
+        );
         store_u(&mut next_rows.rng[base..], prefix);
     }
     next.set_len(n);

@@ -35,6 +35,8 @@ pub const LIGHT_TRIANGLE: u32 = 0;
 pub const LIGHT_SPHERE: u32 = 1;
 pub const LIGHT_DISK: u32 = 2;
 pub const LIGHT_POINT: u32 = 3;
+pub const LIGHT_SPOT: u32 = 4;
+pub const LIGHT_DIRECTIONAL: u32 = 5;
 
 /// Set in `PrimRow::flags` for analytic shapes.
 pub const PRIM_ANALYTIC: u32 = 1;
@@ -135,9 +137,12 @@ pub struct MaterialRow {
     pub emission: [f32; 3],
 }
 
-/// One light: `p` is the triangle's corner, the sphere's or disk's centre, or the point
-/// light's position; `u`, `v` the triangle's edges or the disk's axes; `n` the unit normal
-/// (triangle, disk); `le` radiance (intensity for point lights).
+/// One light: `p` is the triangle's corner, the sphere's or disk's centre, or the point or
+/// spot light's position; `u`, `v` the triangle's edges or the disk's axes; `n` the unit normal
+/// (triangle, disk) or the direction a directional light's light travels; for a spot light
+/// `u`, `v`, `n` are the rows of its world → local map and `cone` its
+/// `luch_kernels::emitters::spot_cone_params`; `le` radiance (intensity for point and spot
+/// lights, irradiance for directional ones).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct LightRow {
     pub kind: u32,
@@ -154,6 +159,8 @@ pub struct LightRow {
     pub inv_area: f32,
     /// Probability that light sampling picks this light.
     pub pick: f32,
+    /// Spot lights: (cos γ, cos β, γ, 1/(γ − β)).
+    pub cone: [f32; 4],
 }
 
 pub struct ShadeTables {
@@ -169,6 +176,11 @@ pub struct ShadeTables {
     pub analytic_base: u32,
     pub lights: Vec<LightRow>,
     pub light_cdf: Vec<f32>,
+    /// A sphere (centre, radius) holding every bounded primitive: a directional light's shadow
+    /// ray ends beyond it (Mitsuba's `directional` uses the scene's bounding sphere the same
+    /// way).
+    pub bound_center: [f32; 3],
+    pub bound_radius: f32,
     pub background: Background,
     pub features: Features,
 }
@@ -411,6 +423,20 @@ impl ShadeTables {
                         r.kind = LIGHT_POINT;
                         r.p = position;
                     }
+                    LightKind::Spot {
+                        position,
+                        to_local,
+                        cone,
+                    } => {
+                        r.kind = LIGHT_SPOT;
+                        r.p = position;
+                        [r.u, r.v, r.n] = to_local;
+                        r.cone = cone;
+                    }
+                    LightKind::Directional { direction } => {
+                        r.kind = LIGHT_DIRECTIONAL;
+                        r.n = direction;
+                    }
                 }
                 r
             })
@@ -419,6 +445,7 @@ impl ShadeTables {
             .prim_light
             .iter()
             .all(|&l| l == NO_LIGHT || (l as usize) < w.lights.len()));
+        let (bound_center, bound_radius) = bounding_sphere(w, analytic.as_ref());
         Self {
             prims,
             materials,
@@ -428,8 +455,43 @@ impl ShadeTables {
             analytic_base: nt as u32,
             lights,
             light_cdf: w.light_cdf.clone(),
+            bound_center,
+            bound_radius,
             background: w.background,
             features: w.features,
         }
     }
+}
+
+/// A sphere around the world's bounded primitives (triangle vertices, analytic shapes' world
+/// bounds; planes are unbounded and left out: `CompiledScene` refuses directional lights with
+/// them): the box's centre and half-diagonal, padded by 1e-3 relative (and 1e-6 absolute) so
+/// that f32 rounding of points on the box stays inside. An empty world gives the unit sphere.
+fn bounding_sphere(w: &CompiledScene, analytic: Option<&AnalyticSet>) -> ([f32; 3], f32) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    let mut add = |p: [f32; 3]| {
+        for c in 0..3 {
+            lo[c] = lo[c].min(p[c] as f64);
+            hi[c] = hi[c].max(p[c] as f64);
+        }
+    };
+    for t in &w.triangles {
+        for &i in t {
+            add(w.positions[i as usize]);
+        }
+    }
+    if let Some(a) = analytic {
+        for k in 0..a.len() as u32 {
+            if let Some((l, h)) = a.bounds(k) {
+                add(l);
+                add(h);
+            }
+        }
+    }
+    if lo[0] > hi[0] {
+        return ([0.0; 3], 1.0);
+    }
+    let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
+    let r = (0..3).map(|k| (hi[k] - c[k]).powi(2)).sum::<f64>().sqrt();
+    (c.map(|x| x as f32), (r * 1.001 + 1e-6) as f32)
 }

@@ -2,10 +2,11 @@
 <!-- luch issue 13, one-object BSDF scene "hide_emitters" (written by benches/peers/mitsuba_bsdf_scenes.py;
      reference: ref/hide_emitters.exr by benches/peers/mitsuba_bsdf_refs.py).
      Tests: path integrator hide_emitters true: the diffuse sphere lit by a 1x1 area light in view
-       instead of the shared one (right of the sphere at (1.7,1.9,-0.5), facing it and partly the
-       camera) and, unlike the shared layout, a constant environment of 0.2. Mitsuba 3.9.1 passes
-       camera rays through every area emitter (the floor or environment behind it shows) and hides
-       the environment from camera rays; both still light the scene.
+       instead of the shared one (low, right of and in front of the sphere at (1.2,0.6,-0.5), facing
+       it and partly the camera, the floor behind it as the camera sees it) and, unlike the shared
+       layout, a constant environment of 0.2. Mitsuba 3.9.1 passes camera rays through every area
+       emitter (the floor behind the light shows, lit by the environment only) and hides the
+       environment from camera rays; both still light the scene.
      Shared layout: camera at (0,2.2,6.5) looking at (0,0.8,0), fov 40 (x), 64x48 box filter;
      path integrator max_depth 6; 8x8 grey (0.5) diffuse floor at y=0; one 1.5x1.5 area light
      at (3,5,2) facing (0,1,0); no environment light. -->
@@ -47,7 +48,7 @@
     <shape type="rectangle" id="light">
         <transform name="to_world">
             <scale value="0.5"/>
-            <lookat origin="1.7, 1.9, -0.5" target="0, 1, 0" up="0, 1, 0"/>
+            <lookat origin="1.2, 0.6, -0.5" target="0, 1, 0" up="0, 1, 0"/>
         </transform>
         <bsdf type="diffuse">
             <rgb name="reflectance" value="0, 0, 0"/>

@@ -21,9 +21,9 @@ use super::props::Props;
 use super::spectrum::ColorUse;
 use super::xml::{Document, Elem};
 use crate::scene::desc::{
-    Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, IntegratorKind,
-    MaterialDesc, MaterialKind, PixelSampler, PointLight, SceneDesc, SceneFile, ShapeDesc,
-    ThinLens, WhittedDesc,
+    Affine, Background, CameraDesc, DeltaLight, DirectionalLight, FilmDesc, Filter, Geometry,
+    IntegratorDesc, IntegratorKind, MaterialDesc, MaterialKind, PixelSampler, PointLight,
+    SceneDesc, SceneFile, ShapeDesc, SpotLight, ThinLens, WhittedDesc,
 };
 use crate::scene::format::toml::bake;
 use crate::Result;
@@ -69,6 +69,7 @@ pub fn build(doc: &Document, source: &str, base_dir: &Path) -> Result<SceneFile>
         material_keys: HashMap::new(),
         shapes: Vec::new(),
         point_lights: Vec::new(),
+        delta_lights: Vec::new(),
         background: None,
         bsdf_cache: HashMap::new(),
     };
@@ -139,6 +140,7 @@ pub fn build(doc: &Document, source: &str, base_dir: &Path) -> Result<SceneFile>
             materials: b.materials,
             shapes: b.shapes,
             point_lights: b.point_lights,
+            delta_lights: b.delta_lights,
             whitted: WhittedDesc::default(),
         },
         film,
@@ -171,6 +173,7 @@ struct Builder<'a> {
     material_keys: HashMap<String, u32>,
     shapes: Vec<ShapeDesc>,
     point_lights: Vec<PointLight>,
+    delta_lights: Vec<DeltaLight>,
     background: Option<Background>,
     /// Built BSDFs by element position (a BSDF referenced many times is read once).
     bsdf_cache: HashMap<(String, u32, u32), Bsdf>,
@@ -656,6 +659,78 @@ impl<'a> Builder<'a> {
                     intensity: f3(intensity),
                 });
             }
+            "spot" => {
+                // Mitsuba 3 `spot.cpp`: intensity (default 1), cutoff_angle (default 20°),
+                // beam_width (default cutoff · 3/4), to_world; a projected texture is refused.
+                if let Some(t) = e
+                    .children
+                    .iter()
+                    .find(|c| c.attr("name") == Some("texture"))
+                {
+                    return Err(t.loc.fail(
+                        "spot: a projected texture is not supported (textures come with \
+                         issue 14)",
+                    ));
+                }
+                let to_world = p.transform("to_world")?;
+                let intensity = p.color("intensity", [1.0; 3], ColorUse::Emission)?;
+                let cutoff = p.float("cutoff_angle", 20.0)? as f32;
+                let beam = p.float("beam_width", (cutoff * 3.0 / 4.0) as f64)? as f32;
+                p.finish(&["intensity", "cutoff_angle", "beam_width", "to_world"])?;
+                if !(cutoff > 0.0 && cutoff <= 180.0 && beam >= 0.0 && beam <= cutoff) {
+                    return Err(e.loc.fail(format!(
+                        "spot: cutoff_angle {cutoff} and beam_width {beam} must satisfy \
+                         0 <= beam_width <= cutoff_angle <= 180 (degrees), cutoff_angle > 0"
+                    )));
+                }
+                if to_world.inverse_linear().is_none() {
+                    return Err(e.loc.fail("spot: to_world is singular"));
+                }
+                self.delta_lights.push(DeltaLight::Spot(SpotLight {
+                    to_world,
+                    intensity: f3(intensity),
+                    cutoff_angle_deg: cutoff,
+                    beam_width_deg: beam,
+                }));
+            }
+            "directional" => {
+                // Mitsuba 3 `directional.cpp`: irradiance (default 1) and either `direction`
+                // (normalised) or `to_world` (the light travels along its +z axis).
+                let irradiance = p.color("irradiance", [1.0; 3], ColorUse::Emission)?;
+                let d = if p.has("direction") {
+                    if p.has("to_world") {
+                        return Err(e.loc.fail(
+                            "directional: give either 'direction' or 'to_world', not both \
+                             (as Mitsuba requires)",
+                        ));
+                    }
+                    let v = DVec3::from(p.vec3("direction", [0.0, 0.0, 1.0])?);
+                    if !(v.length() > 0.0 && v.is_finite()) {
+                        return Err(e
+                            .loc
+                            .fail("directional: 'direction' must be finite and non-zero"));
+                    }
+                    v.normalize()
+                } else {
+                    // Mitsuba uses to_world·(0, 0, 1) unnormalised, which scales the light by
+                    // its length where a BSDF sees the direction: refused unless it is unit.
+                    let v = DVec3::from(p.transform("to_world")?.vector([0.0, 0.0, 1.0]));
+                    if !v.is_finite() || (v.length() - 1.0).abs() > 1e-5 {
+                        return Err(e.loc.fail(format!(
+                            "directional: to_world maps +z to a vector of length {} (Mitsuba \
+                             would scale the light by it; use a rotation or 'direction')",
+                            v.length()
+                        )));
+                    }
+                    v.normalize()
+                };
+                p.finish(&["irradiance", "direction", "to_world"])?;
+                self.delta_lights
+                    .push(DeltaLight::Directional(DirectionalLight {
+                        direction: d.to_array(),
+                        irradiance: f3(irradiance),
+                    }));
+            }
             "constant" => {
                 let radiance = p.color("radiance", [1.0; 3], ColorUse::Emission)?;
                 p.finish(&["radiance"])?;
@@ -672,7 +747,7 @@ impl<'a> Builder<'a> {
             other => {
                 return Err(e.loc.fail(format!(
                     "emitter \"{other}\" is not supported (supported: area inside a shape, \
-                     point, constant)"
+                     point, spot, directional, constant)"
                 )))
             }
         }
@@ -1211,12 +1286,6 @@ fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
             let max_depth = max_depth(&p)?;
             let rr = p.int("rr_depth", 5)?;
             let hide = p.bool("hide_emitters", false)?;
-            if hide {
-                return Err(p.get("hide_emitters").unwrap().loc.fail(
-                    "hide_emitters = true is not supported yet (directly seen emitters are \
-                     always rendered)",
-                ));
-            }
             if !(0..=u32::MAX as i64).contains(&rr) {
                 return Err(e.loc.fail(format!("rr_depth {rr} must be >= 0")));
             }
@@ -1225,6 +1294,7 @@ fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
                 kind: IntegratorKind::Path,
                 max_depth,
                 rr_depth: rr as u32,
+                hide_emitters: hide,
                 ..IntegratorDesc::default()
             }
         }
@@ -1233,19 +1303,15 @@ fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
         "direct" => {
             let _ = p.int("emitter_samples", 1)?;
             let _ = p.int("bsdf_samples", 1)?;
+            // Mitsuba's `direct` hides emitters by the same rule (camera rays skip area
+            // emitters, no environment).
             let hide = p.bool("hide_emitters", false)?;
-            if hide {
-                return Err(p
-                    .get("hide_emitters")
-                    .unwrap()
-                    .loc
-                    .fail("hide_emitters = true is not supported yet"));
-            }
             p.finish(&["emitter_samples", "bsdf_samples", "hide_emitters"])?;
             IntegratorDesc {
                 kind: IntegratorKind::Path,
                 max_depth: Some(2),
                 rr_depth: u32::MAX,
+                hide_emitters: hide,
                 ..IntegratorDesc::default()
             }
         }
