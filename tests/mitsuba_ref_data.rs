@@ -68,7 +68,7 @@ fn every_mitsuba_scene_has_a_whole_upright_reference() {
         .cloned()
         .collect();
     let names = scenes();
-    assert_eq!(names.len(), 16, "{names:?}");
+    assert_eq!(names.len(), 19, "{names:?}");
     assert_eq!(recorded, names, "refs.json scenes vs the XML files");
     assert_eq!(json["variant"], "llvm_ad_rgb");
     assert_eq!(json["mitsuba_version"], "3.9.1");
@@ -134,9 +134,13 @@ fn every_mitsuba_scene_has_a_whole_upright_reference() {
         );
         // Not mirrored: the light at x = +3 lights the right half of the near floor more (the
         // references show about 1.5 times; 1.2 leaves room for noise and the object's shadow).
+        // The emitter cases' lights are on the +x side too (spot 1.28×, hide_emitters 1.57×);
+        // the directional light lights the near floor evenly and casts the sphere's shadow to
+        // the left, so its whole image is compared (1.24×).
+        let y0 = if name == "directional" { 0 } else { H - 8 };
         let half = |x0: usize| {
             let mut s = 0.0f64;
-            for y in H - 8..H {
+            for y in y0..H {
                 for x in x0..x0 + W / 2 {
                     s += px[y * W + x].iter().map(|&v| v as f64).sum::<f64>();
                 }
