@@ -249,3 +249,61 @@ fn spot_light_is_full_in_the_beam_and_black_beyond_the_cutoff() {
     }
     assert!(black > 50, "{black} pixels beyond the cutoff");
 }
+
+/// `CompiledScene` checks delta lights given in code (not only through the XML front end):
+/// a non-unit or NaN direction, a negative intensity, a beam wider than the cutoff, and a
+/// directional light in a scene with an unbounded plane (its shadow rays end beyond the
+/// scene's bounding sphere, which a plane does not have) are refused, naming the light.
+#[test]
+fn compiled_scene_refuses_bad_delta_lights() {
+    use luch::scene::desc::{Affine, DirectionalLight, Geometry, ShapeDesc, SpotLight};
+    let base = parse(&scene("", "")).unwrap().scene;
+    let compile = |l: DeltaLight, plane: bool| {
+        let mut d = base.clone();
+        d.delta_lights.push(l);
+        if plane {
+            d.shapes.push(ShapeDesc {
+                name: "ground".into(),
+                material: 0,
+                geometry: Geometry::Plane,
+                to_world: Affine::IDENTITY,
+                flip_normals: false,
+            });
+        }
+        CompiledScene::from_desc(&d)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    };
+    let dir = |direction: [f64; 3]| {
+        DeltaLight::Directional(DirectionalLight {
+            direction,
+            irradiance: [1.0; 3],
+        })
+    };
+    let spot = |intensity: f32, cutoff: f32, beam: f32| {
+        DeltaLight::Spot(SpotLight {
+            to_world: Affine::IDENTITY,
+            intensity: [intensity; 3],
+            cutoff_angle_deg: cutoff,
+            beam_width_deg: beam,
+        })
+    };
+    assert_eq!(compile(dir([0.0, -1.0, 0.0]), false), Ok(()));
+    assert_eq!(compile(spot(1.0, 20.0, 15.0), false), Ok(()));
+    for bad in [dir([0.0, -2.0, 0.0]), dir([f64::NAN, 0.0, 1.0])] {
+        let e = compile(bad, false).unwrap_err();
+        assert!(e.contains("finite unit direction"), "{e}");
+    }
+    for bad in [
+        spot(-1.0, 20.0, 15.0),
+        spot(1.0, 20.0, 25.0),
+        spot(1.0, 0.0, 0.0),
+    ] {
+        let e = compile(bad, false).unwrap_err();
+        assert!(e.contains("spot light at"), "{e}");
+    }
+    let e = compile(dir([0.0, -1.0, 0.0]), true).unwrap_err();
+    assert!(e.contains("infinite plane"), "{e}");
+    // A spot light does not need bounds.
+    assert_eq!(compile(spot(1.0, 20.0, 15.0), true), Ok(()));
+}
