@@ -114,4 +114,7 @@ cases!(
     thindielectric,
     twosided_roughplastic,
     blendbsdf,
+    spot,
+    directional,
+    hide_emitters,
 );

@@ -325,7 +325,10 @@ fn an_unknown_emitter_is_refused_at_top_level_and_in_a_shape() {
         &dir,
         "    <emitter type=\"sunsky\"/>",
         "<emitter type=\"sunsky\"",
-        &["emitter \"sunsky\" is not supported", "point, constant"],
+        &[
+            "emitter \"sunsky\" is not supported",
+            "point, spot, directional, constant",
+        ],
     );
     check(
         &dir,
@@ -402,12 +405,12 @@ fn unknown_and_unsupported_integrators_are_refused() {
             ],
         );
     }
-    // A supported integrator with an option luch does not have.
+    // A supported integrator with an option of the wrong type.
     check(
         &dir,
-        "    <integrator type=\"path\">\n        <boolean name=\"hide_emitters\" value=\"true\"/>\n    </integrator>",
-        "<boolean",
-        &["hide_emitters = true is not supported"],
+        "    <integrator type=\"path\">\n        <string name=\"hide_emitters\" value=\"yes\"/>\n    </integrator>",
+        "<string",
+        &["hide_emitters", "must be <boolean>"],
     );
 }
 
