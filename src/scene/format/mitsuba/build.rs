@@ -1227,8 +1227,19 @@ fn read_film(e: &Elem, film: &mut FilmDesc) -> Result<()> {
     ] {
         let _ = p.bool(n, false)?;
     }
-    let _ = p.float("gamma", -1.0)?;
-    let _ = p.float("exposure", 0.0)?;
+    // ldrfilm's tone mapping: luch writes linear EXR or sRGB PNG by the output's extension;
+    // an exposure or a gamma other than sRGB's would change the image, so they are refused.
+    for (name, default) in [("gamma", -1.0), ("exposure", 0.0)] {
+        let v = p.float(name, default)?;
+        if v != default {
+            let at = p.get(name).map(|x| x.loc.clone()).unwrap_or(e.loc.clone());
+            return Err(at.fail(format!(
+                "{} {name} = {v} is not supported (luch writes linear EXR or sRGB PNG; give \
+                 the default {default} and tone-map afterwards)",
+                p.kind
+            )));
+        }
+    }
     film.width = w as u32;
     film.height = h as u32;
     // Mitsuba's default reconstruction filter.
