@@ -15,34 +15,8 @@ use luch_kernels::reference::microfacet::*;
 use luch_kernels::simd::{lane, lane_true, mask_from_bools, Vf, LANES};
 
 mod common;
+use common::bsdf_support::*;
 use common::SplitMix;
-
-const U: f64 = 1.0 / 16_777_216.0;
-
-fn d3(v: [f32; 3]) -> [f64; 3] {
-    v.map(|x| x as f64)
-}
-
-fn v3(a: &[[f32; 3]]) -> V3 {
-    V3::new(
-        Vf::new(core::array::from_fn(|i| a[i][0])),
-        Vf::new(core::array::from_fn(|i| a[i][1])),
-        Vf::new(core::array::from_fn(|i| a[i][2])),
-    )
-}
-
-fn vf(a: &[f32]) -> Vf {
-    Vf::new(core::array::from_fn(|i| a[i]))
-}
-
-fn get(v: &V3, i: usize) -> [f64; 3] {
-    [lane(v.x, i), lane(v.y, i), lane(v.z, i)].map(|x| x as f64)
-}
-
-fn dir(c: f64, phi: f64) -> [f64; 3] {
-    let s = (1.0 - c * c).max(0.0).sqrt();
-    [s * phi.cos(), s * phi.sin(), c]
-}
 
 /// Worst ratio error/bound seen, for the report lines.
 #[derive(Default)]
@@ -223,14 +197,6 @@ fn sphere_grid(f: &dyn Fn(&V3) -> Vf, theta_c: f64) -> f64 {
 fn lanes_of(f: &dyn Fn([f64; 3]) -> f64, m: &V3) -> Vf {
     Vf::new(core::array::from_fn(|i| f(get(m, i)) as f32))
 }
-
-/// Upper p-quantile of chi-square with k degrees of freedom (Wilson–Hilferty).
-fn chi2_quantile(k: f64, z: f64) -> f64 {
-    let v = 2.0 / (9.0 * k);
-    k * (1.0 - v + z * v.sqrt()).powi(3)
-}
-/// Standard normal upper 1e-4 quantile.
-const Z_1E4: f64 = 3.719_016;
 
 /// Pearson's statistic of observed against expected counts, the smallest cells pooled until
 /// each expects ≥ 5; asserts it is below the 1e-4 quantile.
@@ -996,15 +962,6 @@ fn conductors_match_reference() {
         "roughconductor: {} evals, f err/bound {:.3}, pdf err/bound {:.3}; {samples} samples, weight err/bound {:.3}",
         we.n / 3, we.ratio, wp.ratio, ws.ratio
     );
-}
-
-fn wo_at(theta_deg: f64) -> [f32; 3] {
-    let t = theta_deg.to_radians();
-    [
-        (t.sin() * 0.6f64.cos()) as f32,
-        (t.sin() * 0.6f64.sin()) as f32,
-        t.cos() as f32,
-    ]
 }
 
 /// Gold-like RGB conductor (η, k per channel) and a white perfect reflector (k = 10⁴: F = 1

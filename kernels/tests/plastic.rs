@@ -16,29 +16,8 @@ use luch_kernels::reference::plastic::*;
 use luch_kernels::simd::{lane, lane_true, mask_from_bools, Vf, LANES};
 
 mod common;
+use common::bsdf_support::*;
 use common::{gamma, SplitMix};
-
-const U: f64 = 1.0 / 16_777_216.0;
-
-fn d3(v: [f32; 3]) -> [f64; 3] {
-    v.map(|x| x as f64)
-}
-
-fn v3(a: &[[f32; 3]]) -> V3 {
-    V3::new(
-        Vf::new(core::array::from_fn(|i| a[i][0])),
-        Vf::new(core::array::from_fn(|i| a[i][1])),
-        Vf::new(core::array::from_fn(|i| a[i][2])),
-    )
-}
-
-fn vf(a: &[f32]) -> Vf {
-    Vf::new(core::array::from_fn(|i| a[i]))
-}
-
-fn get(v: &V3, i: usize) -> [f64; 3] {
-    [lane(v.x, i), lane(v.y, i), lane(v.z, i)].map(|x| x as f64)
-}
 
 /// A unit direction in the upper hemisphere, rounded to f32 per component; 10% grazing
 /// (z in [1e-5, 1e-2]), 5% within 1e-3 of the normal (as tests/bsdf.rs draws them).
@@ -79,8 +58,6 @@ impl Worst {
         }
     }
 }
-
-const N_RANDOM: usize = 200_000;
 
 // ---------------------------------------------------------------------------------------------
 // 1. Setup: Gauss–Legendre, the diffuse Fresnel reflectance fit
@@ -498,15 +475,6 @@ fn furnace(n: usize, g: &mut SplitMix, sample: &dyn Fn(Vf, Vf, Vf) -> BsdfSample
     }
     let m = s1 / n as f64;
     (m, ((s2 / n as f64 - m * m) / n as f64).sqrt())
-}
-
-fn wo_at(theta_deg: f64) -> [f32; 3] {
-    let t = theta_deg.to_radians();
-    [
-        (t.sin() * 0.6f64.cos()) as f32,
-        (t.sin() * 0.6f64.sin()) as f32,
-        t.cos() as f32,
-    ]
 }
 
 fn plastic_splat(kd: f32, ks: f32, eta: f32, nonlinear: bool) -> Plastic {
@@ -1154,69 +1122,6 @@ fn roughplastic_matches_reference() {
 // ---------------------------------------------------------------------------------------------
 // 6. Rough plastic: chi-square of the sampler, white furnace, reciprocity
 
-/// Adaptive Simpson on [a, b] to absolute tolerance `tol` (Lyness 1969), after `split` equal
-/// pieces (tests/bsdf.rs's integrator).
-fn integrate(f: &dyn Fn(f64) -> f64, a: f64, b: f64, tol: f64, split: usize) -> f64 {
-    #[allow(clippy::too_many_arguments)] // Simpson's recursion carries its evaluated points.
-    fn rec(
-        f: &dyn Fn(f64) -> f64,
-        a: f64,
-        b: f64,
-        fa: f64,
-        fm: f64,
-        fb: f64,
-        whole: f64,
-        tol: f64,
-        depth: u32,
-    ) -> f64 {
-        let m = 0.5 * (a + b);
-        let (lm, rm) = (0.5 * (a + m), 0.5 * (m + b));
-        let (flm, frm) = (f(lm), f(rm));
-        let left = (m - a) / 6.0 * (fa + 4.0 * flm + fm);
-        let right = (b - m) / 6.0 * (fm + 4.0 * frm + fb);
-        if depth == 0 || (left + right - whole).abs() <= 15.0 * tol {
-            left + right + (left + right - whole) / 15.0
-        } else {
-            rec(f, a, m, fa, flm, fm, left, tol / 2.0, depth - 1)
-                + rec(f, m, b, fm, frm, fb, right, tol / 2.0, depth - 1)
-        }
-    }
-    let h = (b - a) / split as f64;
-    (0..split)
-        .map(|k| {
-            let (x0, x1) = (a + k as f64 * h, a + (k + 1) as f64 * h);
-            let (f0, fm, f1) = (f(x0), f(0.5 * (x0 + x1)), f(x1));
-            rec(
-                f,
-                x0,
-                x1,
-                f0,
-                fm,
-                f1,
-                h / 6.0 * (f0 + 4.0 * fm + f1),
-                tol / split as f64,
-                18,
-            )
-        })
-        .sum()
-}
-
-fn dir(c: f64, phi: f64) -> [f64; 3] {
-    let s = (1.0 - c * c).max(0.0).sqrt();
-    [s * phi.cos(), s * phi.sin(), c]
-}
-
-const NC: usize = 20; // cos θ bins over [−1, 1]
-const NP: usize = 20; // φ bins over [0, 2π)
-
-/// Upper p-quantile of chi-square with k degrees of freedom (Wilson–Hilferty).
-fn chi2_quantile(k: f64, z: f64) -> f64 {
-    let v = 2.0 / (9.0 * k);
-    k * (1.0 - v + z * v.sqrt()).powi(3)
-}
-/// Standard normal upper 1e-4 quantile.
-const Z_1E4: f64 = 3.719_016;
-
 /// tests/bsdf.rs's chi-square: `n` sampled directions binned over the sphere against
 /// ∫_bin pdf (adaptive quadrature), bins pooled to expect ≥ 5, statistic below the 1e-4
 /// quantile; also ∫ pdf = 1 over the sphere.
@@ -1293,25 +1198,6 @@ fn chi2_check(
         "{name}: pdf integrates to {total}"
     );
     assert!(stat < q, "{name}: chi-square {stat} >= {q} (dof {dof})");
-}
-
-/// Runs `f` over batches of LANES samples with fresh uniforms, yielding lane k.
-fn batched<'a, F: FnMut(&[f32], &[f32], &[f32]) -> V3 + 'a>(
-    g: &'a mut SplitMix,
-    mut f: F,
-) -> impl FnMut(usize) -> [f32; 3] + 'a {
-    let mut cur: Option<V3> = None;
-    move |k| {
-        let i = k % LANES;
-        if i == 0 || cur.is_none() {
-            let u0: Vec<f32> = (0..LANES).map(|_| g.u24()).collect();
-            let u1: Vec<f32> = (0..LANES).map(|_| g.u24()).collect();
-            let u2: Vec<f32> = (0..LANES).map(|_| g.u24()).collect();
-            cur = Some(f(&u0, &u1, &u2));
-        }
-        let v = cur.unwrap();
-        [lane(v.x, i), lane(v.y, i), lane(v.z, i)]
-    }
 }
 
 fn rough_splat(
@@ -1392,18 +1278,6 @@ fn chi2_roughplastic() {
             }
         }
     }
-}
-
-/// ∫ f·cos dω over the upper hemisphere by adaptive quadrature (the albedo for wo).
-fn albedo_quad(f: &dyn Fn([f64; 3]) -> f64) -> f64 {
-    use std::f64::consts::TAU;
-    integrate(
-        &|c| integrate(&|phi| f(dir(c, phi)), 0.0, TAU, 1e-9, 64),
-        0.0,
-        1.0,
-        1e-9,
-        64,
-    )
 }
 
 #[test]

@@ -272,3 +272,4 @@ pub fn assert_non_finite_inputs_never_hit<T: std::fmt::Debug>(
     };
     assert!(hit(&still, tri.0, tri.1, tri.2).is_none());
 }
+pub mod bsdf_support;
