@@ -291,6 +291,51 @@ pub fn filter_gaussian(u1: Vf, u2: Vf, sigma: f32) -> (Vf, Vf) {
     (x * f, y * f)
 }
 
+/// Mitsuba 3's `gaussian` reconstruction filter, one axis, by importance sampling: the offset
+/// x ∈ [−4σ, 4σ] (pixels) with density ∝ f(x) = max(0, e^(−x²/2σ²) − e^(−8)), Mitsuba's
+/// windowed Gaussian (`src/rfilters/gaussian.cpp`: radius 4σ, the value at the radius
+/// subtracted); the film's filter is the product of two (separable, as Mitsuba evaluates it).
+/// By symmetry only the lower half is solved, v = min(u, 1 − u), x = ±that root: the CDF
+/// from the left edge, F(x) = σ√(π/2)(erfc(−x/σ√2) − erfc(2√2)) − e^(−8)(x + 4σ) for x ≤ 0,
+/// is a difference of small numbers there with no cancellation against 1, so the tail keeps
+/// its relative accuracy. Newton's method from the truncated Gaussian's quantile
+/// σ√2·erfinv((2v − 1)·erf(2√2)): 4 steps, each clamped to [−4σ, 0].
+#[inline]
+pub fn filter_gaussian_mitsuba(u: Vf, sigma: f32) -> Vf {
+    use crate::microfacet::{erfc_pos, erfinv};
+    let s = sigma as f64;
+    let r = 4.0 * s;
+    let b = (-8.0f64).exp();
+    let k = s * (core::f64::consts::PI / 2.0).sqrt();
+    let erfc_r = 6.334_248_366_623_977e-5; // erfc(2√2)
+    let half_z = k * (1.0 - erfc_r) - b * r; // F(0): half the filter's integral
+    let one = Vf::splat(1.0);
+    let upper = u.simd_gt(Vf::splat(0.5));
+    let v = upper.select(one - u, u);
+    let target = v * Vf::splat((2.0 * half_z) as f32);
+    let inv = Vf::splat((1.0 / (s * core::f64::consts::SQRT_2)) as f32);
+    let (lo, zero) = (Vf::splat(-r as f32), Vf::splat(0.0));
+    let e = 1.0 - erfc_r;
+    let mut x = (Vf::splat((s * core::f64::consts::SQRT_2) as f32)
+        * erfinv(v.mul_add(Vf::splat(2.0 * e as f32), Vf::splat(-e as f32))))
+    .max(lo)
+    .min(zero);
+    let (kk, bb, br) = (
+        Vf::splat(k as f32),
+        Vf::splat(b as f32),
+        Vf::splat((b * r) as f32),
+    );
+    let ke = Vf::splat((k * erfc_r) as f32);
+    let alpha = Vf::splat((-1.0 / (2.0 * s * s)) as f32);
+    for _ in 0..4 {
+        let g = kk * erfc_pos(-x * inv) - ke - bb * x - br - target;
+        let f = (alpha * x * x).exp() - bb;
+        let step = f.simd_gt(Vf::splat(1e-12)).select(g / f, zero);
+        x = (x - step).max(lo).min(zero);
+    }
+    upper.select(-x, x)
+}
+
 /// Thin lens (Kolb, Mitchell, Hanrahan, "A Realistic Camera Model for Computer Graphics",
 /// SIGGRAPH 1995; pbrt's `PerspectiveCamera`): a point on the lens disk of the aperture radius
 /// from (u1, u2) by the concentric map. Unchanged except for lanes.

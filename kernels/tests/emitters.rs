@@ -19,15 +19,15 @@
 
 use core::f64::consts::PI;
 use luch_kernels::emitters::{
-    concentric_disk, filter_box, filter_gaussian, filter_tent, lens_point, sphere_light_in_shell,
-    sphere_light_pdf, sphere_light_pdf_at, sphere_light_sample, spot_cone_params, spot_falloff,
-    triangle_point, SpotCone, SPHERE_SHELL_EPS,
+    concentric_disk, filter_box, filter_gaussian, filter_gaussian_mitsuba, filter_tent, lens_point,
+    sphere_light_in_shell, sphere_light_pdf, sphere_light_pdf_at, sphere_light_sample,
+    spot_cone_params, spot_falloff, triangle_point, SpotCone, SPHERE_SHELL_EPS,
 };
 use luch_kernels::lanes::V3;
 use luch_kernels::reference::emitters::{
-    concentric_disk_ref, filter_box_ref, filter_gaussian_ref, filter_tent_ref, lens_point_ref,
-    sphere_light_pdf_at_ref, sphere_light_sample_ref, spot_falloff_ref, triangle_point_ref,
-    SphereSampleRef,
+    concentric_disk_ref, filter_box_ref, filter_gaussian_mitsuba_ref, filter_gaussian_ref,
+    filter_tent_ref, lens_point_ref, sphere_light_pdf_at_ref, sphere_light_sample_ref,
+    spot_falloff_ref, triangle_point_ref, SphereSampleRef,
 };
 use luch_kernels::reference::sampling::onb_ref;
 use luch_kernels::simd::{lane, lane_true, Vf, LANES};
@@ -1304,4 +1304,97 @@ fn spot_falloff_integrates_to_the_closed_form_power() {
             assert!((got - want).abs() <= 2e-6 * want, "{got} vs {want}");
         }
     }
+}
+
+/// Mitsuba's windowed Gaussian filter sampler against its f64 twin (bisection of the same CDF)
+/// on random and edge uniforms, and its samples against the density by chi-square.
+#[test]
+fn mitsuba_gaussian_filter_matches_twin_and_density() {
+    let mut g = SplitMix(0x6a05_5151);
+    let mut worst = 0.0f64;
+    for sigma in [0.25f32, 0.5, 1.0, 2.0] {
+        for _ in 0..2000 {
+            let (u, _) = uniforms(&mut g);
+            let x = filter_gaussian_mitsuba(u, sigma);
+            for i in 0..LANES {
+                let r = filter_gaussian_mitsuba_ref(lane(u, i), sigma);
+                let k = lane(x, i) as f64;
+                assert!(k.abs() <= 4.0 * sigma as f64, "outside the support: {k}");
+                // f32 erfc (relative error ~1e-7) over the density f(x) ≥ 3e-4·… : the root
+                // errs by δF/f; within 3σ f ≥ e^(−4.5) and |F| ≤ 0.63σ, so 1e-7·0.63/0.011
+                // ≈ 6e-6 σ, bounded here by 2e-5 σ; beyond 3σ, where f falls to 0 at the
+                // window's edge and F is quadratic in the distance to it (Newton converges only
+                // linearly there), by 0.05 σ: the mass beyond 3σ is 2.4e-3 of the filter's,
+                // beyond 3.9σ 1e-6, so the sampled density's error there is immaterial.
+                let d = (k - r).abs() / sigma as f64;
+                let tail = r.abs() > 3.0 * sigma as f64;
+                assert!(
+                    d <= if tail { 5e-2 } else { 2e-5 },
+                    "sigma {sigma} u {}: {k} vs {r}",
+                    lane(u, i)
+                );
+                if !tail {
+                    worst = worst.max(d);
+                }
+            }
+        }
+    }
+    println!("mitsuba gaussian: worst |x − twin| / σ inside 3σ: {worst:.2e}");
+    // Chi-square: 40 equal-width bins over [−4σ, 4σ], expected counts from the exact CDF.
+    let sigma = 0.5f32;
+    let n_bins = 40;
+    let n = 400_000 / LANES;
+    let mut counts = vec![0u64; n_bins];
+    let r = 4.0 * sigma as f64;
+    for _ in 0..n {
+        let u = vf(|_| g.u24());
+        let x = filter_gaussian_mitsuba(u, sigma);
+        for i in 0..LANES {
+            let b = (((lane(x, i) as f64 + r) / (2.0 * r)) * n_bins as f64) as usize;
+            counts[b.min(n_bins - 1)] += 1;
+        }
+    }
+    let total = (n * LANES) as f64;
+    let cdf = |x: f64| {
+        // The bisection twin's CDF, normalised: u such that the twin returns x.
+        let (mut lo, mut hi) = (0.0f32, 1.0f32);
+        for _ in 0..40 {
+            let m = 0.5 * (lo + hi);
+            if filter_gaussian_mitsuba_ref(m, sigma) < x {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        0.5 * (lo + hi) as f64
+    };
+    let edges: Vec<f64> = (0..=n_bins)
+        .map(|k| cdf(-r + 2.0 * r * k as f64 / n_bins as f64))
+        .collect();
+    let expected: Vec<f64> = (0..n_bins)
+        .map(|k| (edges[k + 1] - edges[k]) * total)
+        .collect();
+    // Pool the tail bins with expected < 5 into their neighbours.
+    let (mut c2, mut e2) = (Vec::new(), Vec::new());
+    let (mut cc, mut ee) = (0u64, 0.0);
+    for k in 0..n_bins {
+        cc += counts[k];
+        ee += expected[k];
+        if ee >= 5.0 {
+            c2.push(cc);
+            e2.push(ee);
+            (cc, ee) = (0, 0.0);
+        }
+    }
+    if let (Some(lc), Some(le)) = (c2.last_mut(), e2.last_mut()) {
+        *lc += cc;
+        *le += ee;
+    }
+    let chi2 = chi_square(&c2, &e2);
+    let hi = chi2_upper(c2.len() as f64 - 1.0);
+    println!(
+        "mitsuba gaussian: chi-square {chi2:.1} over {} cells (accept < {hi:.1})",
+        c2.len()
+    );
+    assert!(chi2 < hi);
 }

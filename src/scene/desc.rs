@@ -159,6 +159,9 @@ pub enum Filter {
     Tent { radius: f32 },
     /// Gaussian of standard deviation `sigma` pixels, truncated at 3σ.
     Gaussian { sigma: f32 },
+    /// Mitsuba's `gaussian` rfilter: separable, each axis ∝ max(0, e^(−x²/2σ²) − e^(−8)) on
+    /// |x| ≤ 4σ (`luch_kernels::emitters::filter_gaussian_mitsuba`).
+    MitsubaGaussian { stddev: f32 },
 }
 
 /// Where in the pixel the samples go.

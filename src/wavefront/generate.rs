@@ -13,7 +13,7 @@ use super::paths::{PathRows, PathState};
 use crate::ray::queue::RayQueue;
 use crate::scene::compiled::Camera;
 use crate::scene::desc::{Filter, PixelSampler};
-use luch_kernels::emitters::{filter_gaussian, filter_tent, lens_point};
+use luch_kernels::emitters::{filter_gaussian, filter_gaussian_mitsuba, filter_tent, lens_point};
 use luch_kernels::lanes::V3;
 use luch_kernels::rng::{hash_prefix_lanes, hash_step_lanes, uniform_dim_lanes};
 use luch_kernels::simd::{lane_index, load, load_u, store, store_u, Vf, Vu, LANES};
@@ -83,6 +83,10 @@ fn film_offsets(fs: &FilmSampling, sample: Vu, jx: Vf, jy: Vf) -> (Vf, Vf) {
             let (gx, gy) = filter_gaussian(ux, uy, sigma);
             (half + gx, half + gy)
         }
+        Filter::MitsubaGaussian { stddev } => (
+            half + filter_gaussian_mitsuba(ux, stddev),
+            half + filter_gaussian_mitsuba(uy, stddev),
+        ),
     }
 }
 

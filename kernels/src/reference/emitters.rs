@@ -243,3 +243,29 @@ pub fn spot_falloff_ref(
     }
     (cutoff as f64 - c.min(1.0).acos()) * inv_transition as f64
 }
+
+/// Twin of `filter_gaussian_mitsuba`: the root of the same CDF by bisection in f64 (60 steps
+/// over [−4σ, 4σ], exact to the last bits of f64), with the f64 error function.
+pub fn filter_gaussian_mitsuba_ref(u: f32, sigma: f32) -> f64 {
+    use super::microfacet::erf_ref;
+    let s = sigma as f64;
+    let r = 4.0 * s;
+    let b = (-8.0f64).exp();
+    let cdf = |x: f64| {
+        s * (PI / 2.0).sqrt()
+            * (erf_ref(x / (s * core::f64::consts::SQRT_2))
+                + erf_ref(r / (s * core::f64::consts::SQRT_2)))
+            - b * (x + r)
+    };
+    let target = u as f64 * cdf(r);
+    let (mut lo, mut hi) = (-r, r);
+    for _ in 0..60 {
+        let m = 0.5 * (lo + hi);
+        if cdf(m) < target {
+            lo = m;
+        } else {
+            hi = m;
+        }
+    }
+    0.5 * (lo + hi)
+}

@@ -1243,7 +1243,7 @@ fn read_film(e: &Elem, film: &mut FilmDesc) -> Result<()> {
     film.width = w as u32;
     film.height = h as u32;
     // Mitsuba's default reconstruction filter.
-    film.filter = Filter::Gaussian { sigma: 0.5 };
+    film.filter = Filter::MitsubaGaussian { stddev: 0.5 };
     for o in p.objects() {
         if o.tag != "rfilter" {
             return Err(o
@@ -1270,7 +1270,7 @@ fn read_film(e: &Elem, film: &mut FilmDesc) -> Result<()> {
                 if !(s > 0.0 && s.is_finite()) {
                     return Err(o.loc.fail(format!("gaussian stddev {s} must be positive")));
                 }
-                Filter::Gaussian { sigma: s as f32 }
+                Filter::MitsubaGaussian { stddev: s as f32 }
             }
             other => {
                 return Err(o.loc.fail(format!(
