@@ -19,6 +19,7 @@ fn main() -> luch::Result<()> {
         emission: [0.0; 3],
         two_sided: false,
         emits_both_sides: false,
+        textures: Vec::new(),
     };
     let desc = SceneDesc {
         source: "scene_in_code".into(),

@@ -71,8 +71,45 @@ fn compare(name: &str) -> ([f64; 3], f64, usize) {
             }
         }
     }
-    println!("{name}: image z {z_all:+.2?}, block |z| max {zmax:.2}, {over} blocks beyond 5");
+    // Per pixel: textures are patterns a pixel wide, which block means could average away
+    // (a checkerboard shifted by one square has the same mean); so also count single pixel
+    // values beyond 5σ and the mean of z² (1 for a correct renderer, up to the variance
+    // estimate's own noise).
+    // Values with no variance on either side (black: no surface, or a surface no light
+    // reaches) are exactly equal and left out of the mean.
+    let (mut pix_over, mut z2, mut n2) = (0, 0.0, 0);
+    for (i, (vl, vr)) in var.iter().zip(&r.var).enumerate() {
+        let z = z_of(&mut std::iter::once(i));
+        for (c, zc) in z.into_iter().enumerate() {
+            pix_over += usize::from(zc.abs() > 5.0);
+            if vl[c] > 0.0 || vr[c] > 0.0 {
+                z2 += zc * zc;
+                n2 += 1;
+            }
+        }
+    }
+    let z2 = z2 / n2.max(1) as f64;
+    println!(
+        "{name}: image z {z_all:+.2?}, block |z| max {zmax:.2}, {over} blocks beyond 5; \
+         {pix_over} pixel values beyond 5, mean z² {z2:.3}"
+    );
+    PIXEL_STATS.with(|c| c.set((pix_over, z2)));
     (z_all, zmax, over)
+}
+
+thread_local! {
+    /// The last `compare`'s per-pixel statistics (values beyond 5σ, mean z²).
+    static PIXEL_STATS: std::cell::Cell<(usize, f64)> = const { std::cell::Cell::new((0, 0.0)) };
+}
+
+/// `assert_matches`, and per pixel: at most 2 of the 9,216 values beyond 5σ (a correct
+/// renderer expects 0.006; 2 allows a rare firefly) and mean z² under 1.3 (a UV error puts
+/// whole squares' edges at z of tens).
+fn assert_matches_per_pixel(name: &str) {
+    assert_matches(name);
+    let (over, z2) = PIXEL_STATS.with(|c| c.get());
+    assert!(over <= 2, "{name}: {over} pixel values beyond 5 sigma");
+    assert!(z2 < 1.3, "{name}: mean z² {z2:.3} over pixels");
 }
 
 fn assert_matches(name: &str) {
@@ -117,4 +154,22 @@ cases!(
     spot,
     directional,
     hide_emitters,
+);
+
+macro_rules! texture_cases {
+    ($($name:ident),* $(,)?) => {
+        $(
+            #[test]
+            fn $name() {
+                assert_matches_per_pixel(stringify!($name));
+            }
+        )*
+    };
+}
+
+texture_cases!(
+    checker_sphere,
+    checker_shapes,
+    checker_obj_plastic,
+    checker_conductor,
 );

@@ -952,28 +952,79 @@ fn an_area_emitter_at_top_level_is_refused() {
 }
 
 #[test]
-fn textures_are_refused_with_a_pointer_to_issue_14() {
+fn textures_other_than_checkerboard_are_refused_with_a_pointer_to_issue_14() {
     let dir = scratch("texture");
     // At top level.
     check(
         &dir,
         "    <texture type=\"bitmap\" id=\"t\">\n        <string name=\"filename\" value=\"t.png\"/>\n    </texture>",
         "<texture",
-        &["textures are not supported yet", "issue 14"],
+        &["texture \"bitmap\" is not supported yet", "issue 14"],
     );
     // As a colour parameter.
     check(
         &dir,
-        "    <bsdf type=\"diffuse\">\n        <texture type=\"checkerboard\" name=\"reflectance\"/>\n    </bsdf>",
+        "    <bsdf type=\"diffuse\">\n        <texture type=\"bitmap\" name=\"reflectance\"/>\n    </bsdf>",
         "<texture",
-        &["parameter 'reflectance' of <bsdf type=\"diffuse\">", "textures are not supported yet", "issue 14"],
+        &["texture \"bitmap\" is not supported yet", "issue 14"],
     );
     // As a float parameter (roughness): not a silently ignored object.
     check(
         &dir,
-        "    <bsdf type=\"roughconductor\">\n        <texture type=\"bitmap\" name=\"alpha\"/>\n    </bsdf>",
+        "    <bsdf type=\"roughconductor\">\n        <texture type=\"checkerboard\" name=\"alpha\"/>\n    </bsdf>",
         "<texture",
-        &["<texture> in <bsdf type=\"roughconductor\">", "textures are not supported yet", "issue 14"],
+        &["<texture> in <bsdf type=\"roughconductor\">", "(parameter 'alpha')", "issue 14"],
+    );
+}
+
+#[test]
+fn bad_checkerboards_are_refused() {
+    let dir = scratch("checkerboard");
+    let in_diffuse = |tex: &str| format!("    <bsdf type=\"diffuse\">\n        {tex}\n    </bsdf>");
+    check(
+        &dir,
+        &in_diffuse("<texture type=\"wood\" name=\"reflectance\"/>"),
+        "<texture",
+        &["texture \"wood\" is not supported (supported: checkerboard)"],
+    );
+    check(
+        &dir,
+        &in_diffuse(
+            "<texture type=\"checkerboard\" name=\"reflectance\"><rgb name=\"colour0\" value=\"1\"/></texture>",
+        ),
+        "<rgb",
+        &["unknown parameter 'colour0'", "did you mean 'color0'"],
+    );
+    // A texture inside a texture.
+    check(
+        &dir,
+        &in_diffuse(
+            "<texture type=\"checkerboard\" name=\"reflectance\"><texture type=\"checkerboard\" name=\"color0\"/></texture>",
+        ),
+        "<texture type=\"checkerboard\" name=\"color0\"",
+        &["parameter 'color0'", "textures are not supported"],
+    );
+    check(
+        &dir,
+        &in_diffuse(
+            "<texture type=\"checkerboard\" name=\"reflectance\"><transform name=\"to_uv\"><scale x=\"nan\"/></transform></texture>",
+        ),
+        "<scale",
+        &["nan"],
+    );
+    // A <ref> to something that is not a texture.
+    check(
+        &dir,
+        "    <bsdf type=\"diffuse\" id=\"b\"/>\n    <shape type=\"sphere\">\n        <bsdf type=\"diffuse\">\n            <ref name=\"reflectance\" id=\"b\"/>\n        </bsdf>\n    </shape>",
+        "<ref",
+        &["parameter 'reflectance'", "<bsdf> is not a texture"],
+    );
+    // The smooth dielectric has no tint to texture.
+    check(
+        &dir,
+        "    <bsdf type=\"dielectric\">\n        <texture type=\"checkerboard\" name=\"specular_reflectance\"/>\n    </bsdf>",
+        "<bsdf",
+        &["dielectric with specular_reflectance or specular_transmittance"],
     );
 }
 

@@ -617,6 +617,7 @@ fn quads_triangles_and_meshes_are_baked_to_world() {
         triangles,
         normals,
         source,
+        ..
     } = &s.geometry
     else {
         panic!()
@@ -674,6 +675,7 @@ fn quads_triangles_and_meshes_are_baked_to_world() {
         triangles,
         normals,
         source,
+        ..
     } = &d.shapes[0].geometry
     else {
         panic!()

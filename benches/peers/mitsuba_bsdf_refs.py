@@ -128,8 +128,8 @@ def variant_check(mi, dr, np, args):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenes", help="comma-separated scene names (default: every *.xml)")
-    ap.add_argument("--passes", type=int, default=32, help="independent passes (default 32)")
-    ap.add_argument("--pass-spp", type=int, default=256, help="samples per pass (default 256)")
+    ap.add_argument("--passes", type=int, default=64, help="independent passes (default 64)")
+    ap.add_argument("--pass-spp", type=int, default=1024, help="samples per pass (default 1024: with 64 passes the 65,536 spp of the stored references)")
     ap.add_argument("--threads", type=int, default=2, help="drjit threads (default 2)")
     ap.add_argument("--check", type=int, metavar="SPP",
                     help="instead of rendering references: render each scene with --check-variant "

@@ -284,6 +284,129 @@ CASES = {
 """),
 }
 
+# Texture cases (issue 13, item 3: `checkerboard`): name -> (what, object XML, floor
+# reflectance XML replacing the grey one). They exercise each shape's (u, v) as Mitsuba defines
+# it, `to_uv`, a top-level texture used by <ref>, and textured colours of several BSDFs.
+FLOOR_CHECKER = """<texture type="checkerboard" name="reflectance">
+                <rgb name="color0" value="0.8, 0.8, 0.8"/>
+                <rgb name="color1" value="0.1, 0.1, 0.1"/>
+                <transform name="to_uv">
+                    <scale x="6" y="6"/>
+                </transform>
+            </texture>"""
+
+
+def checker(name, c0, c1, sx, sy, extra=""):
+    return f"""<texture type="checkerboard" name="{name}">
+    <rgb name="color0" value="{c0}"/>
+    <rgb name="color1" value="{c1}"/>
+    <transform name="to_uv">
+        <scale x="{sx}" y="{sy}"/>{extra}
+    </transform>
+</texture>"""
+
+
+# A square pyramid (base 2x2 on the floor, apex at height 1.5) whose four sides each map onto
+# the whole unit square, so positions carry different (u, v) on different faces (seams); the
+# base is left out. Written beside the scenes by main().
+PYRAMID_OBJ = """# luch issue 13: a pyramid with per-face texture coordinates (benches/peers/mitsuba_bsdf_scenes.py)
+v -1 0 -1
+v 1 0 -1
+v 1 0 1
+v -1 0 1
+v 0 1.5 0
+vt 0 0
+vt 1 0
+vt 0.5 1
+f 4/1 3/2 5/3
+f 3/1 2/2 5/3
+f 2/1 1/2 5/3
+f 1/1 4/2 5/3
+"""
+
+TEXTURE_CASES = {
+    "checker_sphere": (
+        "checkerboard textures: the floor rectangle's (u, v) = ((x+1)/2, (y+1)/2) with to_uv "
+        "scale 6, and a sphere's (phi/2pi, theta/pi) about its local z with to_uv scale 8x4 "
+        "and a sphere to_world rotation (its local z tilted), diffuse.",
+        """    <shape type="sphere" id="object">
+        <transform name="to_world">
+            <rotate x="1" angle="60"/>
+            <rotate y="1" angle="20"/>
+            <translate x="0" y="1" z="0"/>
+        </transform>
+""" + indent("""<bsdf type="diffuse">
+""" + indent(checker("reflectance", "0.9, 0.35, 0.1", "0.1, 0.3, 0.9", 8, 4), 4) + """
+</bsdf>""", 8) + """
+    </shape>
+""",
+        FLOOR_CHECKER),
+    "checker_shapes": (
+        "checkerboard (u, v) of the cube (Mitsuba's per-face layout), the open cylinder "
+        "(phi/2pi, z) and the disk (r, phi/2pi); one top-level texture shared by <ref> "
+        "(with a to_uv offset), diffuse.",
+        """    <texture type="checkerboard" id="checks">
+        <rgb name="color0" value="0.85, 0.8, 0.2"/>
+        <rgb name="color1" value="0.1, 0.2, 0.6"/>
+        <transform name="to_uv">
+            <scale x="4" y="4"/>
+            <translate x="0.25" y="0.1"/>
+        </transform>
+    </texture>
+    <shape type="cube" id="object">
+        <transform name="to_world">
+            <scale value="0.6"/>
+            <rotate y="1" angle="35"/>
+            <translate x="-1.4" y="0.6" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <ref name="reflectance" id="checks"/>
+        </bsdf>
+    </shape>
+    <shape type="cylinder" id="cylinder">
+        <point name="p0" x="0.4" y="0.45" z="-0.8"/>
+        <point name="p1" x="1.7" y="0.45" z="0.3"/>
+        <float name="radius" value="0.45"/>
+        <bsdf type="diffuse">
+            <ref name="reflectance" id="checks"/>
+        </bsdf>
+    </shape>
+    <shape type="disk" id="disk">
+        <transform name="to_world">
+            <scale value="0.6"/>
+            <lookat origin="0, 1.4, 0.8" target="0.3, 1.6, 2" up="0, 1, 0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <ref name="reflectance" id="checks"/>
+        </bsdf>
+    </shape>
+""",
+        FLOOR_RGB),
+    "checker_obj_plastic": (
+        "an OBJ with vt (per-face texture coordinates, seams; Mitsuba's default "
+        "flip_tex_coords v -> 1 - v) under a roughplastic whose diffuse_reflectance is a "
+        "checkerboard (the specular sampling weight uses the texture's mean).",
+        """    <shape type="obj" id="object">
+        <string name="filename" value="meshes/pyramid_uv.obj"/>
+        <boolean name="face_normals" value="true"/>
+""" + indent("""<bsdf type="roughplastic">
+    <float name="alpha" value="0.2"/>
+""" + indent(checker("diffuse_reflectance", "0.8, 0.2, 0.1", "0.1, 0.6, 0.2", 4, 4), 4) + """
+</bsdf>""", 8) + """
+    </shape>
+""",
+        FLOOR_RGB),
+    "checker_conductor": (
+        "a roughconductor (Cu, GGX alpha 0.15) whose specular_reflectance is a checkerboard "
+        "(1 against 0.25), on the default sphere.",
+        sphere("""<bsdf type="roughconductor">
+    <string name="material" value="Cu"/>
+    <float name="alpha" value="0.15"/>
+""" + indent(checker("specular_reflectance", "1, 1, 1", "0.25, 0.25, 0.25", 8, 4), 4) + """
+</bsdf>"""),
+        FLOOR_RGB),
+}
+
 # Emitter cases (issue 13, item 4): the diffuse sphere under another light. name -> (what,
 # object XML, light XML replacing the area light, extra integrator XML).
 EMITTER_CASES = {
@@ -354,8 +477,13 @@ SPECTRUM_RADIANCE = '<spectrum name="radiance" value="400:20, 500:30, 600:35, 70
 
 def scene_xml(name):
     spectral = name == "spectrum"
+    floor = SPECTRUM_FLOOR if spectral else FLOOR_RGB
     if name in EMITTER_CASES:
         what, obj, light, integrator_extra = EMITTER_CASES[name]
+    elif name in TEXTURE_CASES:
+        what, obj, floor = TEXTURE_CASES[name]
+        light = AREA_LIGHT.format(radiance=RADIANCE_RGB)
+        integrator_extra = ""
     else:
         what, obj = CASES[name]
         light = AREA_LIGHT.format(radiance=SPECTRUM_RADIANCE if spectral else RADIANCE_RGB)
@@ -363,7 +491,7 @@ def scene_xml(name):
     head = HEADER.format(
         name=name,
         what=textwrap.fill(what, 100, initial_indent="     Tests: ", subsequent_indent="       "),
-        floor_reflectance=SPECTRUM_FLOOR if spectral else FLOOR_RGB,
+        floor_reflectance=floor,
         light=light,
         integrator_extra=integrator_extra)
     return head + "    <!-- the object -->\n" + obj + "</scene>\n"
@@ -374,7 +502,10 @@ def main():
     p.add_argument("--out-dir", default=OUT_DIR, help=f"where to write (default {OUT_DIR})")
     args = p.parse_args()
     os.makedirs(args.out_dir, exist_ok=True)
-    for name in [*CASES, *EMITTER_CASES]:
+    os.makedirs(os.path.join(args.out_dir, "meshes"), exist_ok=True)
+    with open(os.path.join(args.out_dir, "meshes", "pyramid_uv.obj"), "w") as f:
+        f.write(PYRAMID_OBJ)
+    for name in [*CASES, *EMITTER_CASES, *TEXTURE_CASES]:
         path = os.path.join(args.out_dir, name + ".xml")
         with open(path, "w") as f:
             f.write(scene_xml(name))

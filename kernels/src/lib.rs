@@ -19,5 +19,6 @@ pub mod shape_planar;
 pub mod shape_quadric;
 pub mod simd;
 pub mod slab;
+pub mod texture;
 pub mod triangle;
 pub mod watertight;

@@ -241,6 +241,50 @@ impl AnalyticSet {
         (n, [s::lane(p.x, 0), s::lane(p.y, 0), s::lane(p.z, 0)])
     }
 
+    /// The surface parameterisation (u, v) of shape k at the point o + t·d of the world ray
+    /// (o, d), as Mitsuba 3 defines it where it has the shape, from the local point:
+    /// - sphere: (φ/2π, θ/π), θ from the local +z pole, φ = atan2(y, x) in [0, 2π);
+    /// - disk: (r, φ/2π);
+    /// - cone (Mitsuba's cylinder; luch's caps likewise): (φ/2π, z);
+    /// - plane, polygon (luch only): (x, y); box (luch only): the face's two other
+    ///   coordinates mapped to [0, 1].
+    pub fn uv1(&self, k: u32, o: [f32; 3], d: [f32; 3], t: f32, part: u32) -> [f32; 2] {
+        use std::f64::consts::PI;
+        let m = &self.to_local[k as usize];
+        let pl = m
+            .vector(&V3::splat(d))
+            .mul_add(Vf::splat(t), m.point(&V3::splat(o)));
+        let p = [pl.x, pl.y, pl.z].map(|c| s::lane(c, 0) as f64);
+        let phi = || {
+            let a = p[1].atan2(p[0]);
+            if a < 0.0 {
+                a + 2.0 * PI
+            } else {
+                a
+            }
+        };
+        let uv = match self.kind[k as usize] {
+            AnalyticKind::Sphere => {
+                let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+                let z = if r > 0.0 {
+                    (p[2] / r).clamp(-1.0, 1.0)
+                } else {
+                    1.0
+                };
+                [phi() / (2.0 * PI), z.acos() / PI]
+            }
+            AnalyticKind::Disk => [p[0].hypot(p[1]), phi() / (2.0 * PI)],
+            AnalyticKind::Cone { .. } => [phi() / (2.0 * PI), p[2]],
+            AnalyticKind::Plane | AnalyticKind::Polygon { .. } => [p[0], p[1]],
+            AnalyticKind::Box => {
+                let axis = (part / 2) as usize % 3;
+                let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+                [0.5 * (p[a] + 1.0), 0.5 * (p[b] + 1.0)]
+            }
+        };
+        uv.map(|x| x as f32)
+    }
+
     /// Conservative world bounds of shape k (None for unbounded shapes: planes).
     pub fn bounds(&self, k: u32) -> Option<([f32; 3], [f32; 3])> {
         self.bounds[k as usize]

@@ -38,6 +38,7 @@ impl Material {
             emission: self.emission,
             two_sided: false,
             emits_both_sides: false,
+            textures: Vec::new(),
         }
     }
 }
@@ -135,6 +136,8 @@ pub struct Features {
     pub anisotropic: bool,
     /// Some material is a blend of two (picked per vertex).
     pub blend: bool,
+    /// Some used material has a texture: hits evaluate their (u, v).
+    pub textured: bool,
     /// Any surface emits (emission is looked up on hits).
     pub emission: bool,
     /// Light sampling (next-event estimation) has something to sample.
@@ -226,6 +229,9 @@ pub struct CompiledScene {
     pub tri_shape: Vec<u32>,
     /// Whether triangle i interpolates vertex normals.
     pub tri_smooth: Vec<bool>,
+    /// Per triangle, its corners' (u, v) (the mesh's, or Mitsuba's default); filled only when
+    /// some material has a texture, empty otherwise.
+    pub tri_uv: Vec<[[f32; 2]; 3]>,
     pub materials: Vec<MaterialDesc>,
     /// Per triangle: first corner, the two edges from it, unit geometric normal
     /// (normalize((p1-p0) × (p2-p0)), computed in f64) and area.
@@ -289,6 +295,7 @@ impl CompiledScene {
                         positions: s.vertices.to_vec(),
                         triangles: s.triangles.to_vec(),
                         normals: None,
+                        uvs: None,
                         source: s.name.to_string(),
                     },
                     to_world: Affine::IDENTITY,
@@ -321,6 +328,7 @@ impl CompiledScene {
             tri_material: Vec::new(),
             tri_shape: Vec::new(),
             tri_smooth: Vec::new(),
+            tri_uv: Vec::new(),
             materials: desc.materials.clone(),
             p0: Vec::new(),
             e1: Vec::new(),
@@ -337,6 +345,7 @@ impl CompiledScene {
             features: Features::default(),
             whitted: desc.whitted.clone(),
         };
+        let keep_uvs = desc.materials.iter().any(|m| !m.textures.is_empty());
         for (shape_index, s) in desc.shapes.iter().enumerate() {
             if s.material as usize >= w.materials.len() {
                 return Err(Error::new(format!(
@@ -349,6 +358,7 @@ impl CompiledScene {
                     positions,
                     triangles,
                     normals,
+                    uvs,
                     ..
                 } => w.add_triangles(
                     s,
@@ -356,6 +366,7 @@ impl CompiledScene {
                     positions,
                     triangles,
                     normals.as_deref(),
+                    keep_uvs.then_some(uvs.as_deref()),
                     strict,
                 )?,
                 g => {
@@ -390,6 +401,7 @@ impl CompiledScene {
         Ok(w)
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn add_triangles(
         &mut self,
         s: &ShapeDesc,
@@ -397,9 +409,27 @@ impl CompiledScene {
         vertices: &[[f32; 3]],
         triangles: &[[u32; 3]],
         normals: Option<&[[f32; 3]]>,
+        // Some(corner uvs or None = the default) when (u, v) are kept.
+        uvs: Option<Option<&[[[f32; 2]; 3]]>>,
         strict: bool,
     ) -> Result<()> {
         let src = &self.source;
+        if let Some(Some(uv)) = uvs {
+            if uv.len() != triangles.len() {
+                return Err(Error::new(format!(
+                    "{src}: shape '{}': {} texture-coordinate triples for {} triangles",
+                    s.name,
+                    uv.len(),
+                    triangles.len()
+                )));
+            }
+            if uv.iter().flatten().flatten().any(|x| !x.is_finite()) {
+                return Err(Error::new(format!(
+                    "{src}: shape '{}': a texture coordinate is not finite",
+                    s.name
+                )));
+            }
+        }
         let base = self.positions.len() as u32;
         for v in vertices {
             if v.iter().any(|c| !c.is_finite()) {
@@ -461,6 +491,10 @@ impl CompiledScene {
             self.tri_material.push(s.material);
             self.tri_shape.push(shape_index);
             self.tri_smooth.push(smooth);
+            if let Some(uv) = uvs {
+                self.tri_uv
+                    .push(uv.map_or(crate::scene::desc::DEFAULT_CORNER_UVS, |uv| uv[k]));
+            }
             self.p0.push(f3(a));
             self.e1.push(f3(e1));
             self.e2.push(f3(e2));
@@ -751,6 +785,7 @@ impl CompiledScene {
                 MaterialKind::Blend { .. } => f.blend = true,
             }
             f.emission |= m.is_emissive();
+            f.textured |= !m.textures.is_empty();
         }
         for l in &self.lights {
             match l.kind {

@@ -108,6 +108,7 @@ pub fn desc() -> SceneDesc {
         emission,
         two_sided: false,
         emits_both_sides: false,
+        textures: Vec::new(),
     };
     let materials = vec![
         diffuse("white", WHITE, [0.0; 3]),
@@ -124,6 +125,7 @@ pub fn desc() -> SceneDesc {
                 positions: vertices.to_vec(),
                 triangles: triangles.to_vec(),
                 normals: None,
+                uvs: None,
                 source: "builtin:cornell".to_string(),
             },
             to_world: Affine::IDENTITY,

@@ -350,11 +350,79 @@ pub struct MaterialDesc {
     /// emitters are one-sided whatever the BSDF (a `twosided` BSDF reflects on both sides but
     /// emits on the front only).
     pub emits_both_sides: bool,
+    /// Colour parameters given by a texture instead of a constant (at most one per slot).
+    /// The kind's constant in that slot holds the texture's mean (what precomputations such
+    /// as the plastics' specular sampling weight use, as Mitsuba's `Texture::mean`).
+    pub textures: Vec<MaterialTexture>,
+}
+
+/// The corner (u, v) that Mitsuba gives a mesh without texture coordinates: interpolated,
+/// they are the hit's barycentrics of the second and third vertex.
+pub const DEFAULT_CORNER_UVS: [[f32; 2]; 3] = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+
+/// Reverse every triangle's winding (swap its second and third corner), with its texture
+/// coordinates; a mesh without them gets Mitsuba's default ones first, so each point keeps
+/// its (u, v).
+pub fn reverse_winding(triangles: &mut [[u32; 3]], uvs: &mut Option<Vec<[[f32; 2]; 3]>>) {
+    let uv = uvs.get_or_insert_with(|| vec![DEFAULT_CORNER_UVS; triangles.len()]);
+    for (t, c) in triangles.iter_mut().zip(uv.iter_mut()) {
+        t.swap(1, 2);
+        c.swap(1, 2);
+    }
 }
 
 impl MaterialDesc {
     pub fn is_emissive(&self) -> bool {
         self.emission.iter().any(|&e| e > 0.0)
+    }
+
+    /// The texture of `slot`, if one is bound.
+    pub fn texture(&self, slot: TexSlot) -> Option<&TextureDesc> {
+        self.textures
+            .iter()
+            .find(|t| t.slot == slot)
+            .map(|t| &t.texture)
+    }
+}
+
+/// Which colour parameter of a material a texture drives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TexSlot {
+    /// `Diffuse::reflectance`, the plastics' `diffuse`.
+    Reflectance,
+    /// The conductors' and plastics' `specular`, the rough and thin dielectrics' `specular_r`.
+    Specular,
+    /// The rough and thin dielectrics' `specular_t`.
+    Transmittance,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialTexture {
+    pub slot: TexSlot,
+    pub texture: TextureDesc,
+}
+
+/// A texture: a colour as a function of the surface's (u, v) parameterisation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TextureDesc {
+    /// Mitsuba's `checkerboard`: with (u', v') = `to_uv`·(u, v, 1), `color0` where
+    /// frac(u') > ½ and frac(v') > ½ agree (both or neither), `color1` elsewhere.
+    Checkerboard {
+        color0: [f32; 3],
+        color1: [f32; 3],
+        /// Rows of the 2×3 affine map applied to (u, v).
+        to_uv: [[f32; 3]; 2],
+    },
+}
+
+impl TextureDesc {
+    /// The mean over the unit square of (u', v') (Mitsuba's `Texture::mean`).
+    pub fn mean(&self) -> [f32; 3] {
+        match *self {
+            TextureDesc::Checkerboard { color0, color1, .. } => {
+                [0, 1, 2].map(|c| 0.5 * (color0[c] + color1[c]))
+            }
+        }
     }
 }
 
@@ -380,6 +448,10 @@ pub enum Geometry {
         /// Per-vertex shading normals (given, or the sum of adjacent face normals), None =
         /// flat shading.
         normals: Option<Vec<[f32; 3]>>,
+        /// Per triangle, its corners' texture coordinates (u, v), in the order of the
+        /// triangle's vertices; None = Mitsuba's default, (u, v) = the barycentrics of the
+        /// second and third vertex.
+        uvs: Option<Vec<[[f32; 2]; 3]>>,
         /// Where the triangles came from (mesh file, or `inline`), for messages.
         source: String,
     },
@@ -661,6 +733,7 @@ mod tests {
                 positions: vec![[0.1, 0.2, 0.3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
                 triangles: vec![[0, 1, 2]],
                 normals: Some(vec![[0.0, 0.0, 1.0]; 3]),
+                uvs: None,
                 source: "inline".into(),
             },
             to_world: Affine::IDENTITY,

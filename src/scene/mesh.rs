@@ -21,6 +21,10 @@ pub struct Mesh {
     /// Per-vertex normals, when the input has them (same length as `positions`).
     pub normals: Option<Vec<[f32; 3]>>,
     pub triangles: Vec<[u32; 3]>,
+    /// Per triangle, its corners' texture coordinates (u, v), when the input has them (OBJ
+    /// `vt`, PLY `u`/`v`, Mitsuba `.serialized`). Kept per corner, not per vertex: an OBJ
+    /// position may carry different (u, v) on different faces (a seam).
+    pub uvs: Option<Vec<[[f32; 2]; 3]>>,
     /// Input faces with more than three corners that the loader fan-triangulated (0 for meshes
     /// built in code). Kept here because the triangles alone cannot tell it.
     pub polygons_split: usize,
@@ -58,8 +62,15 @@ impl Mesh {
             positions,
             normals,
             triangles,
+            uvs: None,
             polygons_split: 0,
         }
+    }
+
+    /// The same mesh with per-corner texture coordinates (one triple per triangle).
+    pub fn with_uvs(mut self, uvs: Vec<[[f32; 2]; 3]>) -> Self {
+        self.uvs = Some(uvs);
+        self
     }
 
     /// Zero area: a repeated index, or `cross(v1 - v0, v2 - v0) == 0` exactly.
@@ -137,6 +148,22 @@ impl Mesh {
                 }));
             }
             check_finite(normals, Attribute::Normal).map_err(fault)?;
+        }
+        if let Some(uvs) = &self.uvs {
+            if uvs.len() != self.triangles.len() {
+                return Err(fault(Fault::UvCount {
+                    uvs: uvs.len(),
+                    triangles: self.triangles.len(),
+                }));
+            }
+            if let Some(t) = uvs
+                .iter()
+                .position(|c| c.iter().flatten().any(|x| !x.is_finite()))
+            {
+                return Err(fault(Fault::Syntax(format!(
+                    "triangle {t} has a texture coordinate that is not a finite f32"
+                ))));
+            }
         }
         Ok(())
     }
@@ -310,6 +337,8 @@ pub enum Fault {
     },
     /// Validation: `normals` and `positions` differ in length.
     NormalCount { normals: usize, vertices: usize },
+    /// Validation: per-corner texture coordinates not one triple per triangle.
+    UvCount { uvs: usize, triangles: usize },
 }
 
 impl fmt::Display for Fault {
@@ -405,6 +434,9 @@ impl fmt::Display for Fault {
             ),
             Fault::NormalCount { normals, vertices } => {
                 write!(f, "{normals} normals for {vertices} vertices")
+            }
+            Fault::UvCount { uvs, triangles } => {
+                write!(f, "{uvs} texture-coordinate triples for {triangles} triangles")
             }
         }
     }

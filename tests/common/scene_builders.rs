@@ -27,6 +27,7 @@ pub fn mat(name: &str, kind: MaterialKind, emission: [f32; 3]) -> MaterialDesc {
         emission,
         two_sided: false,
         emits_both_sides: false,
+        textures: Vec::new(),
     }
 }
 

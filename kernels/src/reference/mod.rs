@@ -13,4 +13,5 @@ pub mod sampling;
 pub mod shape_planar;
 pub mod shape_quadric;
 pub mod slab;
+pub mod texture;
 pub mod triangle;

@@ -1,6 +1,8 @@
-//! Wavefront OBJ reader: `v`, `vn` and `f` statements (corner forms `v`, `v/vt`, `v//vn`,
-//! `v/vt/vn`; negative indices count back from the last vertex defined before the face;
-//! polygons of any size fan-triangulated in order). `vt` and texture indices are checked for syntax only; every other
+//! Wavefront OBJ reader: `v`, `vt`, `vn` and `f` statements (corner forms `v`, `v/vt`,
+//! `v//vn`, `v/vt/vn`; negative indices count back from the last vertex defined before the
+//! face; polygons of any size fan-triangulated in order). Texture coordinates are kept per
+//! triangle corner (`Mesh::uvs`, as written: u and v, no flip) when every corner has one;
+//! a file where only some corners have one keeps none. Every other
 //! statement (`o`, `g`, `s`, `usemtl`, `mtllib`, `l`, `p`, …) and `#` comments are ignored.
 //! Positive indices may refer to vertices defined later in the file (checked at the end).
 //!
@@ -19,8 +21,11 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
         line: 0,
         positions: Vec::new(),
         normals: Vec::new(),
+        texcoords: Vec::new(),
         triangles: Vec::new(),
         tri_normals: Vec::new(),
+        tri_texcoords: Vec::new(),
+        all_have_texcoords: true,
         all_have_normals: true,
         faces: 0,
         forward: Vec::new(),
@@ -54,7 +59,16 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
                 let u = words
                     .next()
                     .ok_or_else(|| r.syntax("`vt` needs a u value"))?;
-                r.number(u, "vt")?;
+                let (u, _) = r.number(u, "vt")?;
+                // v is optional (OBJ allows `vt u`), as is w (ignored).
+                let v = match words.next() {
+                    Some(v) => r.number(v, "vt")?.0,
+                    None => 0.0,
+                };
+                if !(u.is_finite() && v.is_finite()) {
+                    return Err(r.syntax("`vt` value is not a finite f32"));
+                }
+                r.texcoords.push([u, v]);
             }
             Some(b"f") => r.face(words)?,
             _ => {}
@@ -68,7 +82,15 @@ struct Forward {
     line: usize,
     face: usize,
     index: i64,
-    normal: bool,
+    kind: IndexKind,
+}
+
+/// What an OBJ index refers to.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum IndexKind {
+    Position,
+    TexCoord,
+    Normal,
 }
 
 struct Reader<'a> {
@@ -76,9 +98,13 @@ struct Reader<'a> {
     line: usize,
     positions: Vec<[f32; 3]>,
     normals: Vec<[f32; 3]>,
+    texcoords: Vec<[f32; 2]>,
     triangles: Vec<[u32; 3]>,
     /// Normal index of each triangle corner (`NONE` when the corner has none).
     tri_normals: Vec<[u32; 3]>,
+    /// Texture-coordinate index of each triangle corner (`NONE` when it has none).
+    tri_texcoords: Vec<[u32; 3]>,
+    all_have_texcoords: bool,
     all_have_normals: bool,
     faces: usize,
     forward: Vec<Forward>,
@@ -123,14 +149,16 @@ impl Reader<'_> {
 
     /// Resolve a 1-based or negative index against the `defined` items so far. Positive
     /// indices past the end are kept (forward references) and checked in `finish`.
-    fn resolve(&mut self, word: &[u8], defined: usize, normal: bool) -> Result<u32, MeshError> {
+    fn resolve(&mut self, word: &[u8], defined: usize, kind: IndexKind) -> Result<u32, MeshError> {
         let face = self.faces;
         let text = std::str::from_utf8(word).unwrap_or("?");
         let Ok(raw) = text.parse::<i64>() else {
             return Err(self.syntax(&format!("face {face}: index `{text}` is not an integer")));
         };
         let range_err = |index| {
-            if normal {
+            if kind == IndexKind::TexCoord {
+                texcoord_range(face, index, defined)
+            } else if kind == IndexKind::Normal {
                 Fault::NormalIndexOutOfRange {
                     face,
                     index,
@@ -169,14 +197,14 @@ impl Reader<'_> {
                 line: self.line,
                 face,
                 index: raw,
-                normal,
+                kind,
             });
         }
         Ok(index as u32)
     }
 
     fn face<'w>(&mut self, words: impl Iterator<Item = &'w [u8]>) -> Result<(), MeshError> {
-        let (mut first, mut prev) = ((0, NONE), (0, NONE));
+        let (mut first, mut prev) = ((0, NONE, NONE), (0, NONE, NONE));
         let mut corners = 0;
         for w in words {
             let mut parts = w.split(|&b| b == b'/');
@@ -190,33 +218,31 @@ impl Reader<'_> {
                     self.faces
                 )));
             }
-            let p = self.resolve(v, self.positions.len(), false)?;
-            if let Some(vt) = vt.filter(|t| !t.is_empty()) {
-                // Texture coordinates are not kept; only check the index is a nonzero integer.
-                let text = std::str::from_utf8(vt).unwrap_or("?");
-                if !matches!(text.parse::<i64>(), Ok(i) if i != 0) {
-                    return Err(self.syntax(&format!(
-                        "face {}: texture index `{text}` is not a nonzero integer",
-                        self.faces
-                    )));
+            let p = self.resolve(v, self.positions.len(), IndexKind::Position)?;
+            let tc = match vt.filter(|t| !t.is_empty()) {
+                Some(vt) => self.resolve(vt, self.texcoords.len(), IndexKind::TexCoord)?,
+                None => {
+                    self.all_have_texcoords = false;
+                    NONE
                 }
-            }
+            };
             let n = match vn.filter(|n| !n.is_empty()) {
-                Some(vn) => self.resolve(vn, self.normals.len(), true)?,
+                Some(vn) => self.resolve(vn, self.normals.len(), IndexKind::Normal)?,
                 None => {
                     self.all_have_normals = false;
                     NONE
                 }
             };
             match corners {
-                0 => first = (p, n),
+                0 => first = (p, n, tc),
                 1 => {}
                 _ => {
                     self.triangles.push([first.0, prev.0, p]);
                     self.tri_normals.push([first.1, prev.1, n]);
+                    self.tri_texcoords.push([first.2, prev.2, tc]);
                 }
             }
-            prev = (p, n);
+            prev = (p, n, tc);
             corners += 1;
         }
         if corners < 3 {
@@ -235,15 +261,17 @@ impl Reader<'_> {
     fn finish(self) -> Result<Mesh, MeshError> {
         for f in &self.forward {
             let (defined, index) = (
-                if f.normal {
-                    self.normals.len()
-                } else {
-                    self.positions.len()
+                match f.kind {
+                    IndexKind::Position => self.positions.len(),
+                    IndexKind::TexCoord => self.texcoords.len(),
+                    IndexKind::Normal => self.normals.len(),
                 },
                 f.index,
             );
             if (index - 1) as usize >= defined {
-                let fault = if f.normal {
+                let fault = if f.kind == IndexKind::TexCoord {
+                    texcoord_range(f.face, index, defined)
+                } else if f.kind == IndexKind::Normal {
                     Fault::NormalIndexOutOfRange {
                         face: f.face,
                         index,
@@ -263,12 +291,19 @@ impl Reader<'_> {
             return Err(MeshError::at(self.file, At::Whole, Fault::NoTriangles));
         }
         let normals = self.per_vertex_normals();
+        let uvs = (self.all_have_texcoords && !self.texcoords.is_empty()).then(|| {
+            self.tri_texcoords
+                .iter()
+                .map(|c| c.map(|k| self.texcoords[k as usize]))
+                .collect::<Vec<_>>()
+        });
         let mut mesh = Mesh::new(
             file_name(self.file),
             self.positions,
             normals,
             self.triangles,
         );
+        mesh.uvs = uvs;
         mesh.polygons_split = self.polygons_split;
         mesh.validate()?;
         Ok(mesh)
@@ -299,6 +334,14 @@ impl Reader<'_> {
     }
 }
 
+/// A texture index past the `vt` statements (or, negative, before the first).
+fn texcoord_range(face: usize, index: i64, defined: usize) -> Fault {
+    Fault::Syntax(format!(
+        "face {face} has texture index {index} but the file has {defined} texture coordinates \
+         at that point"
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -320,6 +363,27 @@ mod tests {
         assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
         assert_eq!(m.polygons_split, 1);
         assert_eq!(m.normals, Some(vec![[0.0, 0.0, 1.0]; 4]));
+    }
+
+    #[test]
+    fn texture_coordinates_per_corner() {
+        // A seam: position 1 has (0, 0) on the first face and (1, 1) on the second; a
+        // negative index and a `vt u` without v.
+        let text = format!("{V4}vt 0 0\nvt 1 0\nvt 1 1\nvt 0.25\nf 1/1 2/2 3/3\nf 1/-2 3/3 4/4\n");
+        let m = parse("t.obj", text.as_bytes()).unwrap();
+        assert_eq!(
+            m.uvs,
+            Some(vec![
+                [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]],
+                [[1.0, 1.0], [1.0, 1.0], [0.25, 0.0]],
+            ])
+        );
+        // One corner without a texture index: none kept.
+        let text = format!("{V4}vt 0 0\nf 1/1 2/1 3/1\nf 1 3 4\n");
+        assert_eq!(parse("t.obj", text.as_bytes()).unwrap().uvs, None);
+        assert!(err(&format!("{V4}vt 0 0\nf 1/1 2/2 3/1\n"))
+            .contains("face 0 has texture index 2 but the file has 1 texture coordinates"));
+        assert!(err(&format!("{V4}vt 0 nan\nf 1/1 2/1 3/1\n")).contains("not a finite f32"));
     }
 
     #[test]

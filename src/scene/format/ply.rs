@@ -1,8 +1,9 @@
 //! PLY reader (Greg Turk's polygon file format, as documented with the original `ply` library
 //! and by Paul Bourke): `format ascii 1.0`, `binary_little_endian 1.0`, `binary_big_endian 1.0`.
 //!
-//! Reads element `vertex` (scalar x, y, z of any type, in any order, optional nx, ny, nz; other
-//! properties skipped) and element `face` (list `vertex_indices` or `vertex_index` of any
+//! Reads element `vertex` (scalar x, y, z of any type, in any order, optional nx, ny, nz and
+//! texture coordinates u, v — or s, t, texture_u, texture_v, texture_s, texture_t — kept per
+//! triangle corner; other properties skipped) and element `face` (list `vertex_indices` or `vertex_index` of any
 //! integer count and index types; polygons fan-triangulated in order). Other elements are
 //! skipped, in binary by their declared layout. ASCII bodies are read one element per line.
 //! Header counts are checked against the body size before anything is allocated, so a hostile
@@ -329,6 +330,7 @@ fn check_counts(file: &str, header: &Header, body_len: usize) -> Result<(), Mesh
 enum Role {
     Position(usize),
     Normal(usize),
+    Uv(usize),
     Indices,
     Skip,
 }
@@ -339,7 +341,17 @@ struct Plan {
     vertex_roles: Vec<Role>,
     face_roles: Vec<Role>,
     has_normals: bool,
+    has_uvs: bool,
 }
+
+/// The names PLY writers give texture coordinates (Blender `s`/`t`, others `u`/`v`,
+/// `texture_u`/`texture_v`, `texture_s`/`texture_t`), first pair found wins.
+const UV_NAMES: [[&str; 2]; 4] = [
+    ["u", "v"],
+    ["s", "t"],
+    ["texture_u", "texture_v"],
+    ["texture_s", "texture_t"],
+];
 
 impl Plan {
     fn new(file: &str, header: &Header) -> Result<Self, MeshError> {
@@ -387,6 +399,16 @@ impl Plan {
                 }
             }
         }
+        let mut has_uvs = false;
+        for pair in UV_NAMES {
+            let found = pair.map(|n| ve.props.iter().position(|p| p.name == n && scalar(p)));
+            if let [Some(iu), Some(iv)] = found {
+                vertex_roles[iu] = Role::Uv(0);
+                vertex_roles[iv] = Role::Uv(1);
+                has_uvs = true;
+                break;
+            }
+        }
         let mut face_roles = vec![Role::Skip; fe.props.len()];
         let Some(i) = fe.props.iter().position(|p| {
             matches!(p.kind, Kind::List { item, .. } if item.is_int())
@@ -404,6 +426,7 @@ impl Plan {
             vertex_roles,
             face_roles,
             has_normals: normals == 3,
+            has_uvs,
         })
     }
 }
@@ -438,12 +461,13 @@ impl Body<'_> {
         let fcount = self.header.elements[self.plan.face].count as usize;
         let mut mesh = Mesh::new(self.file, Vec::with_capacity(vcount), None, Vec::new());
         let mut normals = Vec::with_capacity(if self.plan.has_normals { vcount } else { 0 });
+        let mut uvs: Vec<[f32; 2]> = Vec::with_capacity(if self.plan.has_uvs { vcount } else { 0 });
         mesh.triangles.reserve(fcount);
         for (ei, e) in self.header.elements.iter().enumerate() {
             if ei == self.plan.vertex {
                 for i in 0..e.count {
                     src.begin(&e.name, i, e.count)?;
-                    let (mut p, mut n) = ([0.0f32; 3], [0.0f32; 3]);
+                    let (mut p, mut n, mut uv) = ([0.0f32; 3], [0.0f32; 3], [0.0f32; 2]);
                     let (mut praw, mut nraw) = ([0.0f64; 3], [0.0f64; 3]);
                     for (prop, role) in e.props.iter().zip(&self.plan.vertex_roles) {
                         match (*role, prop.kind) {
@@ -452,6 +476,26 @@ impl Body<'_> {
                             }
                             (Role::Normal(k), Kind::Scalar(t)) => {
                                 (n[k], nraw[k]) = src.coord(t, &prop.name)?
+                            }
+                            (Role::Uv(k), Kind::Scalar(t)) => {
+                                let (x, raw) = src.coord(t, &prop.name)?;
+                                if !x.is_finite() {
+                                    let raw = if raw.abs() >= 1e16 {
+                                        format!("{raw:e}")
+                                    } else {
+                                        format!("{raw}")
+                                    };
+                                    return Err(MeshError::at(
+                                        self.file,
+                                        src.place(),
+                                        Fault::Syntax(format!(
+                                            "vertex {i} has texture coordinate {} = {raw}, \
+                                             which is not a finite f32",
+                                            prop.name
+                                        )),
+                                    ));
+                                }
+                                uv[k] = x;
                             }
                             _ => skip_property(&mut src, prop)?,
                         }
@@ -463,6 +507,9 @@ impl Body<'_> {
                     if self.plan.has_normals {
                         check_finite_at(self.file, place, i as usize, Attribute::Normal, n, nraw)?;
                         normals.push(n);
+                    }
+                    if self.plan.has_uvs {
+                        uvs.push(uv);
                     }
                 }
             } else if ei == self.plan.face {
@@ -484,6 +531,15 @@ impl Body<'_> {
         }
         if self.plan.has_normals {
             mesh.normals = Some(normals);
+        }
+        if self.plan.has_uvs {
+            // Indices were checked against the vertex count when read.
+            let per_corner = mesh
+                .triangles
+                .iter()
+                .map(|t| t.map(|k| uvs[k as usize]))
+                .collect();
+            mesh.uvs = Some(per_corner);
         }
         Ok(mesh)
     }
@@ -880,6 +936,43 @@ mod tests {
     const HEAD: &str = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n\
                         property float y\nproperty float z\nelement face 1\n\
                         property list uchar int vertex_indices\nend_header\n";
+
+    #[test]
+    fn texture_coordinates() {
+        let head = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n\
+                    property float y\nproperty float z\nproperty float s\nproperty float t\n\
+                    element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+        let m = parse(
+            "t.ply",
+            format!("{head}0 0 0 0 0\n1 0 0 1 0\n1 1 0 1 1\n0 1 0 0 0.5\n4 0 1 2 3\n").as_bytes(),
+        )
+        .unwrap();
+        assert_eq!(
+            m.uvs,
+            Some(vec![
+                [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]],
+                [[0.0, 0.0], [1.0, 1.0], [0.0, 0.5]],
+            ])
+        );
+        // Only one of a pair: no texture coordinates.
+        let head = HEAD.replace("property float z\n", "property float z\nproperty float u\n");
+        let m = parse(
+            "t.ply",
+            format!("{head}0 0 0 0\n1 0 0 1\n0 1 0 0\n3 0 1 2\n").as_bytes(),
+        );
+        assert_eq!(m.unwrap().uvs, None);
+        let head = HEAD.replace(
+            "property float z\n",
+            "property float z\nproperty double u\nproperty double v\n",
+        );
+        let e = err(&format!(
+            "{head}0 0 0 0 0\n1 0 0 1e39 0\n0 1 0 0 0\n3 0 1 2\n"
+        ));
+        assert!(
+            e.contains("vertex 1 has texture coordinate u = 1e39"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn minimal_ascii() {

@@ -551,6 +551,7 @@ fn read_whitted_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, WhittedMa
         emission: color.map(|x| kl * x),
         two_sided: false,
         emits_both_sides: false,
+        textures: Vec::new(),
     };
     Ok((md, wm))
 }
@@ -627,6 +628,7 @@ fn read_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, Option<WhittedMat
             emission,
             two_sided,
             emits_both_sides: two_sided,
+            textures: Vec::new(),
         },
         None,
     ))
@@ -808,6 +810,12 @@ fn read_shape(
                 positions: p.iter().map(|&q| f32x3(q)).collect(),
                 triangles: vec![[0, 1, 2], [0, 2, 3]],
                 normals: None,
+                // The quad's corner → (0,0), corner + edge1 → (1,0), … (as Mitsuba's
+                // rectangle).
+                uvs: Some(vec![
+                    [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]],
+                    [[0.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+                ]),
                 source: "inline".into(),
             };
             (tris, Affine::IDENTITY)
@@ -831,6 +839,7 @@ fn read_shape(
                 positions: mesh.positions,
                 triangles: mesh.triangles,
                 normals,
+                uvs: mesh.uvs,
                 source: spec.to_string(),
             };
             // `smooth` without normals in the file: computed after the transform, below.
@@ -856,9 +865,10 @@ fn read_shape(
             positions,
             triangles,
             normals,
+            uvs,
             source,
         } => {
-            let g = bake(positions, triangles, normals, source, &to_world)
+            let g = bake(positions, triangles, normals, uvs, source, &to_world)
                 .ok_or_else(|| singular("a transformed vertex or normal is not finite in f32"))?;
             (g, Affine::IDENTITY)
         }
@@ -882,11 +892,13 @@ fn mark_smooth(g: Geometry) -> Geometry {
             positions,
             triangles,
             normals: None,
+            uvs,
             source,
         } => Geometry::Triangles {
             positions,
             triangles,
             normals: Some(Vec::new()),
+            uvs,
             source,
         },
         g => g,
@@ -948,6 +960,7 @@ fn read_triangles(t: &Tbl) -> Result<Geometry> {
         positions,
         triangles,
         normals: if smooth { given } else { None },
+        uvs: None,
         source: "inline".into(),
     };
     Ok(if smooth { mark_smooth(g) } else { g })
@@ -1113,6 +1126,7 @@ pub(crate) fn bake(
     positions: Vec<[f32; 3]>,
     mut triangles: Vec<[u32; 3]>,
     normals: Option<Vec<[f32; 3]>>,
+    mut uvs: Option<Vec<[[f32; 2]; 3]>>,
     source: String,
     m: &Affine,
 ) -> Option<Geometry> {
@@ -1130,9 +1144,7 @@ pub(crate) fn bake(
         return None;
     }
     if m.determinant() < 0.0 {
-        for t in &mut triangles {
-            t.swap(1, 2);
-        }
+        crate::scene::desc::reverse_winding(&mut triangles, &mut uvs);
     }
     let normals = match normals {
         None => None,
@@ -1161,6 +1173,7 @@ pub(crate) fn bake(
         positions,
         triangles,
         normals,
+        uvs,
         source,
     })
 }

@@ -4,9 +4,9 @@
 //! All directions are in the local shading frame (normal = +z).
 
 use super::tables::{
-    MaterialRow, MATF_BECKMANN, MATF_NONLINEAR, MAT_CONDUCTOR, MAT_DIELECTRIC, MAT_DIFFUSE,
-    MAT_GLOSSY, MAT_MIRROR, MAT_PHONG, MAT_PLASTIC, MAT_ROUGH_CONDUCTOR, MAT_ROUGH_DIELECTRIC,
-    MAT_ROUGH_PLASTIC, MAT_THIN_DIELECTRIC,
+    MaterialRow, TextureRow, MATF_BECKMANN, MATF_NONLINEAR, MAT_CONDUCTOR, MAT_DIELECTRIC,
+    MAT_DIFFUSE, MAT_GLOSSY, MAT_MIRROR, MAT_PHONG, MAT_PLASTIC, MAT_ROUGH_CONDUCTOR,
+    MAT_ROUGH_DIELECTRIC, MAT_ROUGH_PLASTIC, MAT_THIN_DIELECTRIC, NO_TEXTURE,
 };
 use crate::scene::compiled::Features;
 use luch_kernels::bsdf::{
@@ -22,6 +22,7 @@ use luch_kernels::plastic::{
     plastic_eval, plastic_sample, roughplastic_eval, roughplastic_sample, Plastic, ROUGH_T_RES,
 };
 use luch_kernels::simd::{mask_f, mask_none, mask_u, Vb, Vf, Vu, LANES};
+use luch_kernels::texture::{checkerboard, UvMap};
 
 /// LANES materials: `MaterialRow`'s fields as lanes (its table says which field holds what
 /// for each kind).
@@ -32,6 +33,8 @@ pub struct Mats {
     pub emits_back: Vb,
     pub flags: Vu,
     pub table: Vu,
+    /// Texture indices of a, b, c (`tables::NO_TEXTURE` where the colour is constant).
+    pub tex: [Vu; 3],
     pub a: V3,
     pub b: V3,
     pub c: V3,
@@ -112,18 +115,24 @@ fn row_floats(r: &MaterialRow) -> [f32; ROW_FLOATS] {
     f
 }
 
-fn row_words(r: &MaterialRow) -> [u32; 5] {
+/// Integer fields of a row in the order the per-lane gather writes them.
+const ROW_WORDS: usize = 8;
+
+fn row_words(r: &MaterialRow) -> [u32; ROW_WORDS] {
     [
         r.kind,
         r.two_sided.wrapping_neg(),
         r.emits_back.wrapping_neg(),
         r.flags,
         r.table,
+        r.tex[0],
+        r.tex[1],
+        r.tex[2],
     ]
 }
 
 impl Mats {
-    fn from_lanes(f: &[Vf; ROW_FLOATS], w: &[Vu; 5]) -> Self {
+    fn from_lanes(f: &[Vf; ROW_FLOATS], w: &[Vu; ROW_WORDS]) -> Self {
         let v = |k: usize| V3::new(f[k], f[k + 1], f[k + 2]);
         Self {
             kind: w[0],
@@ -131,6 +140,7 @@ impl Mats {
             emits_back: mask_f(w[2]),
             flags: w[3],
             table: w[4],
+            tex: [w[5], w[6], w[7]],
             a: v(0),
             b: v(3),
             c: v(6),
@@ -161,6 +171,7 @@ impl Mats {
             emits_back: m.select(x.emits_back, y.emits_back),
             flags: mu.select(x.flags, y.flags),
             table: mu.select(x.table, y.table),
+            tex: [0, 1, 2].map(|i| mu.select(x.tex[i], y.tex[i])),
             a: V3::select(m, x.a, y.a),
             b: V3::select(m, x.b, y.b),
             c: V3::select(m, x.c, y.c),
@@ -171,6 +182,47 @@ impl Mats {
             x: m.select(x.x, y.x),
             emission: V3::select(m, x.emission, y.emission),
         }
+    }
+}
+
+/// Replace each textured colour of the lanes in `m` by its texture's value at their (u, v)
+/// (`luch_kernels::texture`). Called once the material is final (after blends resolve).
+pub fn apply_textures(mat: &mut Mats, textures: &[TextureRow], u: Vf, v: Vf, m: Vb) {
+    for field in 0..3 {
+        let idx = mat.tex[field];
+        let has = m & mask_f(idx.simd_ne(Vu::splat(NO_TEXTURE)));
+        let mut bits = has.to_bitmask();
+        if bits == 0 {
+            continue;
+        }
+        // Per-lane gathers of the texture rows (a scene has few textures; the rows are small).
+        let mut c0 = [[0.0f32; LANES]; 3];
+        let mut c1 = [[0.0f32; LANES]; 3];
+        let mut map = [[[0.0f32; LANES]; 3]; 2];
+        let ia = idx.as_array();
+        while bits != 0 {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let t = &textures[ia[i] as usize];
+            for c in 0..3 {
+                c0[c][i] = t.color0[c];
+                c1[c][i] = t.color1[c];
+                map[0][c][i] = t.to_uv[0][c];
+                map[1][c][i] = t.to_uv[1][c];
+            }
+        }
+        let v3 = |a: &[[f32; LANES]; 3]| V3::new(Vf::new(a[0]), Vf::new(a[1]), Vf::new(a[2]));
+        let map = UvMap {
+            r0: map[0].map(Vf::new),
+            r1: map[1].map(Vf::new),
+        };
+        let col = checkerboard(u, v, &map, &v3(&c0), &v3(&c1), has);
+        let dst = match field {
+            0 => &mut mat.a,
+            1 => &mut mat.b,
+            _ => &mut mat.c,
+        };
+        *dst = V3::select(has, col, *dst);
     }
 }
 
@@ -189,7 +241,7 @@ pub fn gather_materials(t: &[MaterialRow], idx: Vu, m: Vb) -> Mats {
         return out;
     }
     let mut f = [[0.0f32; LANES]; ROW_FLOATS];
-    let mut w = [[0u32; LANES]; 5];
+    let mut w = [[0u32; LANES]; ROW_WORDS];
     for (i, &k) in idx.as_array().iter().enumerate() {
         let r = &t[k as usize];
         for (j, x) in row_floats(r).into_iter().enumerate() {

@@ -228,6 +228,8 @@ struct Surfaces {
     /// tangent: Mitsuba's dp/du direction, along the parallels about the sphere's local z.
     has_tangent: Vb,
     tangent: V3,
+    /// The surface's (u, v) (only when some material has a texture; zero otherwise).
+    uv: (Vf, Vf),
 }
 
 #[inline(always)]
@@ -349,7 +351,42 @@ fn surfaces(
             has_tangent = ok;
         }
     }
+    // Texture coordinates: triangles interpolate their corners' (u, v) with the hit's
+    // barycentrics (Mitsuba: uv0·b0 + uv1·b1 + uv2·b2); analytic shapes evaluate theirs.
+    let mut uv = (Vf::splat(0.0), Vf::splat(0.0));
+    if f.textured {
+        let mut tu = [0.0f32; LANES];
+        let mut tv = [0.0f32; LANES];
+        let (ua, va) = (u.as_array(), v.as_array());
+        let (ox, oy, oz) = (o.x.as_array(), o.y.as_array(), o.z.as_array());
+        let (dx, dy, dz) = (d.x.as_array(), d.y.as_array(), d.z.as_array());
+        let ta = tt.as_array();
+        let mut bits = hit.to_bitmask();
+        while bits != 0 {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let k = idx[i];
+            let q = if abits & (1 << i) != 0 {
+                let set = t.analytic.as_ref().expect("analytic hits imply a set");
+                set.uv1(
+                    k - t.analytic_base,
+                    [ox[i], oy[i], oz[i]],
+                    [dx[i], dy[i], dz[i]],
+                    ta[i],
+                    hits.u[base + i] as u32,
+                )
+            } else {
+                let c = &t.tri_uv[k as usize];
+                let (b1, b2) = (ua[i], va[i]);
+                let b0 = 1.0 - b1 - b2;
+                [0, 1].map(|j| c[2][j].mul_add(b2, c[1][j].mul_add(b1, c[0][j] * b0)))
+            };
+            (tu[i], tv[i]) = (q[0], q[1]);
+        }
+        uv = (Vf::new(tu), Vf::new(tv));
+    }
     Surfaces {
+        uv,
         has_tangent,
         tangent,
         ng,
@@ -482,6 +519,9 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
                 merged.emits_back = mat.emits_back;
                 mat = merged;
             }
+        }
+        if f.textured {
+            materials::apply_textures(&mut mat, &tables.textures, s.uv.0, s.uv.1, hit);
         }
         for (k, c) in counts.by_material.iter_mut().enumerate() {
             *c += mat.is(k as u32, hit).to_bitmask().count_ones() as u64;

@@ -5,7 +5,7 @@
 use crate::accel::analytic::AnalyticSet;
 use crate::scene::compiled::{uniform_scale, CompiledScene, Features, LightKind, NO_LIGHT};
 use crate::scene::desc::Geometry;
-use crate::scene::desc::{Background, MaterialKind};
+use crate::scene::desc::{Background, MaterialKind, TexSlot, TextureDesc};
 use luch_kernels::plastic::{plastic_setup, roughplastic_tables, ROUGH_T_RES};
 use luch_kernels::simd::Row16;
 
@@ -139,7 +139,9 @@ impl PrimRow {
 /// | blend | | | | weight of the second | | | | |
 ///
 /// η is inside over outside; `flags` holds MATF_*; `table` indexes
-/// `ShadeTables::rough_transmittance` (rough plastic).
+/// `ShadeTables::rough_transmittance` (rough plastic); `tex[i]` indexes
+/// `ShadeTables::textures` for the colour a, b or c (i = 0, 1, 2) when a texture gives it at
+/// each hit (NO_TEXTURE otherwise; the row's constant is then the texture's mean).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct MaterialRow {
     pub kind: u32,
@@ -147,6 +149,7 @@ pub struct MaterialRow {
     pub emits_back: u32,
     pub flags: u32,
     pub table: u32,
+    pub tex: [u32; 3],
     pub a: [f32; 3],
     pub b: [f32; 3],
     pub c: [f32; 3],
@@ -184,6 +187,33 @@ pub struct LightRow {
     pub cone: [f32; 4],
 }
 
+/// `MaterialRow::tex` of a colour no texture gives.
+pub const NO_TEXTURE: u32 = u32::MAX;
+
+/// A texture as the lanes read it: a checkerboard's two colours and its (u, v) map (rows of
+/// a 2×3 affine map).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TextureRow {
+    pub color0: [f32; 3],
+    pub color1: [f32; 3],
+    pub to_uv: [[f32; 3]; 2],
+}
+
+/// Which of a row's colours (a, b, c = 0, 1, 2) `slot` is for material kind `kind` (see the
+/// table at `MaterialRow`); None where the kind has no such colour.
+pub fn texture_field(kind: u32, slot: TexSlot) -> Option<usize> {
+    match (slot, kind) {
+        (TexSlot::Reflectance, MAT_DIFFUSE | MAT_PLASTIC | MAT_ROUGH_PLASTIC) => Some(0),
+        (TexSlot::Specular, MAT_CONDUCTOR | MAT_ROUGH_CONDUCTOR) => Some(2),
+        (
+            TexSlot::Specular,
+            MAT_PLASTIC | MAT_ROUGH_PLASTIC | MAT_ROUGH_DIELECTRIC | MAT_THIN_DIELECTRIC,
+        ) => Some(1),
+        (TexSlot::Transmittance, MAT_ROUGH_DIELECTRIC | MAT_THIN_DIELECTRIC) => Some(2),
+        _ => None,
+    }
+}
+
 pub struct ShadeTables {
     /// Per primitive (triangles, then analytic shapes): its `PrimRow`, packed.
     pub prims: Vec<Row16>,
@@ -192,6 +222,10 @@ pub struct ShadeTables {
     pub rough_transmittance: Vec<[f32; ROUGH_T_RES]>,
     /// Per triangle: its three unit vertex normals (only when some triangle is smooth).
     pub vertex_normals: Vec<[[f32; 3]; 3]>,
+    /// Textures the materials' `tex` fields index (empty without textures).
+    pub textures: Vec<TextureRow>,
+    /// Per triangle: its corners' (u, v) (only when some material has a texture).
+    pub tri_uv: Vec<[[f32; 2]; 3]>,
     /// The analytic shapes (for their normals), primitive id = `analytic_base + k`.
     pub analytic: Option<AnalyticSet>,
     pub analytic_base: u32,
@@ -275,6 +309,7 @@ impl ShadeTables {
             .pack()
         }));
         let mut rough_transmittance: Vec<[f32; ROUGH_T_RES]> = Vec::new();
+        let mut textures: Vec<TextureRow> = Vec::new();
         let materials = w
             .materials
             .iter()
@@ -283,6 +318,7 @@ impl ShadeTables {
                     emission: m.emission,
                     two_sided: m.two_sided as u32,
                     emits_back: m.emits_both_sides as u32,
+                    tex: [NO_TEXTURE; 3],
                     ..Default::default()
                 };
                 let beckmann = |b: bool| if b { MATF_BECKMANN } else { 0 };
@@ -394,6 +430,28 @@ impl ShadeTables {
                         (r.table, r.flags, r.s) = (first, second, weight);
                     }
                 }
+                for t in &m.textures {
+                    // The front ends bind only colours the kind has.
+                    let field = texture_field(r.kind, t.slot)
+                        .expect("a texture bound to a colour its material kind has");
+                    let TextureDesc::Checkerboard {
+                        color0,
+                        color1,
+                        to_uv,
+                    } = t.texture;
+                    let row = TextureRow {
+                        color0,
+                        color1,
+                        to_uv,
+                    };
+                    r.tex[field] = match textures.iter().position(|x| *x == row) {
+                        Some(k) => k as u32,
+                        None => {
+                            textures.push(row);
+                            (textures.len() - 1) as u32
+                        }
+                    };
+                }
                 r
             })
             .collect();
@@ -483,6 +541,12 @@ impl ShadeTables {
             materials,
             rough_transmittance,
             vertex_normals,
+            textures,
+            tri_uv: if w.features.textured {
+                w.tri_uv.clone()
+            } else {
+                Vec::new()
+            },
             analytic,
             analytic_base: nt as u32,
             lights,

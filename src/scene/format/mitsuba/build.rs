@@ -22,8 +22,9 @@ use super::spectrum::ColorUse;
 use super::xml::{Document, Elem};
 use crate::scene::desc::{
     Affine, Background, CameraDesc, DeltaLight, DirectionalLight, FilmDesc, Filter, Geometry,
-    IntegratorDesc, IntegratorKind, MaterialDesc, MaterialKind, PixelSampler, PointLight,
-    SceneDesc, SceneFile, ShapeDesc, SpotLight, ThinLens, WhittedDesc,
+    IntegratorDesc, IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, PixelSampler,
+    PointLight, SceneDesc, SceneFile, ShapeDesc, SpotLight, TexSlot, TextureDesc, ThinLens,
+    WhittedDesc,
 };
 use crate::scene::format::toml::bake;
 use crate::Result;
@@ -102,10 +103,7 @@ pub fn build(doc: &Document, source: &str, base_dir: &Path) -> Result<SceneFile>
                 b.bsdf(e)?;
             }
             "texture" => {
-                return Err(e.loc.fail(
-                    "textures are not supported yet (bitmap and checkerboard textures come \
-                     with issue 14)",
-                ))
+                read_texture(e)?;
             }
             "medium" | "phase" | "volume" => {
                 return Err(e.loc.fail(format!(
@@ -185,6 +183,8 @@ struct Bsdf {
     kind: MaterialKind,
     two_sided: bool,
     name: String,
+    /// Colour parameters given by textures (the kind holds their means there).
+    textures: Vec<MaterialTexture>,
 }
 
 impl<'a> Builder<'a> {
@@ -219,6 +219,7 @@ impl<'a> Builder<'a> {
             .attr("id")
             .map(str::to_string)
             .unwrap_or_else(|| format!("{}@{}:{}", p.kind, e.loc.line, e.loc.col));
+        let mut textures = Vec::new();
         let kind = match p.kind {
             "twosided" => {
                 let inner = p.objects();
@@ -242,7 +243,7 @@ impl<'a> Builder<'a> {
                 p.finish(&[])?;
                 let b = match bs.as_slice() {
                     [b] => b.clone(),
-                    [f, back] if f.kind == back.kind => f.clone(),
+                    [f, back] if f.kind == back.kind && f.textures == back.textures => f.clone(),
                     [_, _] => {
                         return Err(e.loc.fail(
                             "a twosided BSDF with different front and back BSDFs is not \
@@ -306,7 +307,13 @@ impl<'a> Builder<'a> {
                 }
             }
             "diffuse" => {
-                let reflectance = p.color("reflectance", [0.5; 3], ColorUse::Reflectance)?;
+                let reflectance = self.color(
+                    &p,
+                    "reflectance",
+                    [0.5; 3],
+                    TexSlot::Reflectance,
+                    &mut textures,
+                )?;
                 p.finish(&["reflectance"])?;
                 MaterialKind::Diffuse {
                     reflectance: f3(reflectance),
@@ -314,7 +321,13 @@ impl<'a> Builder<'a> {
             }
             "conductor" | "roughconductor" => {
                 let (eta, k) = conductor_ior(&p)?;
-                let specular = p.color("specular_reflectance", [1.0; 3], ColorUse::Reflectance)?;
+                let specular = self.color(
+                    &p,
+                    "specular_reflectance",
+                    [1.0; 3],
+                    TexSlot::Specular,
+                    &mut textures,
+                )?;
                 let mut names = vec!["material", "eta", "k", "ext_eta", "specular_reflectance"];
                 let kind = if p.kind == "conductor" {
                     MaterialKind::Conductor {
@@ -345,8 +358,20 @@ impl<'a> Builder<'a> {
             }
             "plastic" | "roughplastic" => {
                 let eta = ior_ratio(&p, 1.49)?;
-                let diffuse = p.color("diffuse_reflectance", [0.5; 3], ColorUse::Reflectance)?;
-                let specular = p.color("specular_reflectance", [1.0; 3], ColorUse::Reflectance)?;
+                let diffuse = self.color(
+                    &p,
+                    "diffuse_reflectance",
+                    [0.5; 3],
+                    TexSlot::Reflectance,
+                    &mut textures,
+                )?;
+                let specular = self.color(
+                    &p,
+                    "specular_reflectance",
+                    [1.0; 3],
+                    TexSlot::Specular,
+                    &mut textures,
+                )?;
                 let nonlinear = p.bool("nonlinear", false)?;
                 let mut names = vec![
                     "int_ior",
@@ -379,10 +404,20 @@ impl<'a> Builder<'a> {
             }
             "dielectric" | "roughdielectric" | "thindielectric" => {
                 let eta = ior_ratio(&p, 1.5046)?;
-                let specular_r =
-                    p.color("specular_reflectance", [1.0; 3], ColorUse::Reflectance)?;
-                let specular_t =
-                    p.color("specular_transmittance", [1.0; 3], ColorUse::Reflectance)?;
+                let specular_r = self.color(
+                    &p,
+                    "specular_reflectance",
+                    [1.0; 3],
+                    TexSlot::Specular,
+                    &mut textures,
+                )?;
+                let specular_t = self.color(
+                    &p,
+                    "specular_transmittance",
+                    [1.0; 3],
+                    TexSlot::Transmittance,
+                    &mut textures,
+                )?;
                 let mut names = vec![
                     "int_ior",
                     "ext_ior",
@@ -391,7 +426,8 @@ impl<'a> Builder<'a> {
                 ];
                 let kind = match p.kind {
                     "dielectric" => {
-                        if specular_r != [1.0; 3] || specular_t != [1.0; 3] {
+                        if specular_r != [1.0; 3] || specular_t != [1.0; 3] || !textures.is_empty()
+                        {
                             // The smooth dielectric kernel has no tint; the rough one at its
                             // smallest α would not be the same BSDF.
                             return Err(e.loc.fail(
@@ -448,12 +484,43 @@ impl<'a> Builder<'a> {
             kind,
             two_sided: false,
             name,
+            textures,
         })
+    }
+
+    /// A texturable colour parameter: a constant (`Props::color`), or a nested or referenced
+    /// `<texture>`, which is bound to `slot` in `textures`; the kind gets its mean.
+    fn color(
+        &self,
+        p: &Props<'a>,
+        name: &str,
+        default: [f64; 3],
+        slot: TexSlot,
+        textures: &mut Vec<MaterialTexture>,
+    ) -> Result<[f64; 3]> {
+        let Some(o) = p.texture_object(name) else {
+            return p.color(name, default, ColorUse::Reflectance);
+        };
+        let at = &o.loc;
+        let o = if o.tag == "ref" { self.resolve(o)? } else { o };
+        if o.tag != "texture" {
+            return Err(at.fail(format!(
+                "parameter '{name}' of {}: <{}> is not a texture",
+                p.what(),
+                o.tag
+            )));
+        }
+        let texture = read_texture(o)?;
+        textures.push(MaterialTexture { slot, texture });
+        Ok(texture.mean().map(f64::from))
     }
 
     /// The material index for a BSDF with an emission (shared by content).
     fn material(&mut self, b: &Bsdf, emission: [f32; 3]) -> u32 {
-        let key = format!("{:?}|{}|{:?}", b.kind, b.two_sided, emission);
+        let key = format!(
+            "{:?}|{}|{:?}|{:?}",
+            b.kind, b.two_sided, emission, b.textures
+        );
         if let Some(&k) = self.material_keys.get(&key) {
             return k;
         }
@@ -469,6 +536,7 @@ impl<'a> Builder<'a> {
             emission,
             two_sided: b.two_sided,
             emits_both_sides: false,
+            textures: b.textures.clone(),
         });
         self.material_keys.insert(key, k);
         k
@@ -525,6 +593,7 @@ impl<'a> Builder<'a> {
                 },
                 two_sided: false,
                 name: "default-black".into(),
+                textures: Vec::new(),
             },
             None => Bsdf {
                 kind: MaterialKind::Diffuse {
@@ -532,6 +601,7 @@ impl<'a> Builder<'a> {
                 },
                 two_sided: false,
                 name: "default-diffuse".into(),
+                textures: Vec::new(),
             },
         };
         let emission = emission.unwrap_or([0.0; 3]);
@@ -550,7 +620,8 @@ impl<'a> Builder<'a> {
                         .fail(format!("<shape type=\"{}\"> needs a 'filename'", p.kind)));
                 }
                 let face_normals = p.bool("face_normals", false)?;
-                let _ = p.bool("flip_tex_coords", true)?;
+                // Mitsuba's default: v' = 1 − v (image rows run top-down).
+                let flip_tex = p.bool("flip_tex_coords", true)?;
                 let mut names = vec!["filename", "face_normals", "flip_tex_coords"];
                 let path = e.dir.join(&file);
                 let mesh = if p.kind == "serialized" {
@@ -564,11 +635,27 @@ impl<'a> Builder<'a> {
                         .map_err(|err| e.loc.fail(format!("<shape type=\"serialized\">: {err}")))?;
                     // Mitsuba 3 ignores the file's face-normals hint: only the shape's
                     // `face_normals` decides.
-                    crate::scene::Mesh::new(m.name, m.positions, m.normals, m.triangles)
+                    let corner_uvs = m.uvs.as_ref().map(|uv| {
+                        m.triangles
+                            .iter()
+                            .map(|t| t.map(|k| uv[k as usize]))
+                            .collect::<Vec<_>>()
+                    });
+                    let mesh = crate::scene::Mesh::new(m.name, m.positions, m.normals, m.triangles);
+                    match corner_uvs {
+                        Some(uv) => mesh.with_uvs(uv),
+                        None => mesh,
+                    }
                 } else {
                     crate::scene::load_mesh(&path.to_string_lossy())
                         .map_err(|err| e.loc.fail(format!("<shape type=\"{}\">: {err}", p.kind)))?
                 };
+                let mut mesh = mesh;
+                if flip_tex {
+                    for c in mesh.uvs.iter_mut().flatten().flatten() {
+                        c[1] = 1.0 - c[1];
+                    }
+                }
                 p.finish(&[&common[..], &names[..]].concat())?;
                 let geometry = mesh_geometry(mesh, face_normals, flip, &to_world)
                     .ok_or_else(|| e.loc.fail("the mesh is not finite after to_world"))?;
@@ -590,11 +677,22 @@ impl<'a> Builder<'a> {
                     [-1.0, 1.0, 0.0],
                 ];
                 let triangles = vec![[0, 1, 2], [2, 3, 0]];
+                // Mitsuba's parameterisation: (u, v) = (x + 1, y + 1) / 2.
+                let uvs = triangles
+                    .iter()
+                    .map(|t: &[u32; 3]| {
+                        t.map(|k| {
+                            let q: [f32; 3] = positions[k as usize];
+                            [0.5 * (q[0] + 1.0), 0.5 * (q[1] + 1.0)]
+                        })
+                    })
+                    .collect();
                 (
                     Geometry::Triangles {
                         positions,
                         triangles,
                         normals: None,
+                        uvs: Some(uvs),
                         source: name.clone(),
                     },
                     Affine::IDENTITY,
@@ -602,12 +700,13 @@ impl<'a> Builder<'a> {
             }
             "cube" => {
                 p.finish(&common)?;
-                let (positions, triangles) = cube();
+                let (positions, triangles, uvs) = cube();
                 (
                     Geometry::Triangles {
                         positions,
                         triangles,
                         normals: None,
+                        uvs: Some(uvs),
                         source: name.clone(),
                     },
                     Affine::IDENTITY,
@@ -678,9 +777,11 @@ impl<'a> Builder<'a> {
                 positions,
                 triangles,
                 source,
+                uvs,
                 ..
             } => {
-                let mesh = crate::scene::Mesh::new(source, positions, None, triangles);
+                let mut mesh = crate::scene::Mesh::new(source, positions, None, triangles);
+                mesh.uvs = uvs;
                 ShapeDesc {
                     name,
                     material,
@@ -946,10 +1047,9 @@ fn mesh_geometry(
     let given = if face_normals { None } else { mesh.normals };
     let compute = !face_normals && given.is_none();
     let mut triangles = mesh.triangles;
+    let mut uvs = mesh.uvs;
     if flip {
-        for t in &mut triangles {
-            t.swap(1, 2);
-        }
+        crate::scene::desc::reverse_winding(&mut triangles, &mut uvs);
     }
     let given = given.map(|ns| {
         if flip {
@@ -958,12 +1058,13 @@ fn mesh_geometry(
             ns
         }
     });
-    let g = bake(mesh.positions, triangles, given, mesh.name, to_world)?;
+    let g = bake(mesh.positions, triangles, given, uvs, mesh.name, to_world)?;
     Some(match g {
         Geometry::Triangles {
             positions,
             triangles,
             normals,
+            uvs,
             source,
         } => {
             let normals = if compute {
@@ -975,6 +1076,7 @@ fn mesh_geometry(
                 positions,
                 triangles,
                 normals,
+                uvs,
                 source,
             }
         }
@@ -1022,26 +1124,83 @@ fn angle_weighted_normals(p: &[[f32; 3]], tris: &[[u32; 3]]) -> Vec<[f32; 3]> {
 }
 
 /// [−1, 1]³ as 12 outward-facing triangles.
-fn cube() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
-    let mut positions = Vec::new();
+/// Mitsuba 3's `cube` mesh: [−1, 1]³, four vertices per face (−y, +y, +x, +z, −x, −z, in
+/// Mitsuba's order), faces wound outward, each face's corners at (0, 1), (1, 1), (1, 0),
+/// (0, 0) in uv (so a texture lands on each face as it does in Mitsuba). Returns positions,
+/// triangles and per-corner (u, v).
+#[allow(clippy::type_complexity)]
+fn cube() -> (Vec<[f32; 3]>, Vec<[u32; 3]>, Vec<[[f32; 2]; 3]>) {
+    const P: [[f32; 3]; 24] = [
+        [1.0, -1.0, -1.0],
+        [1.0, -1.0, 1.0],
+        [-1.0, -1.0, 1.0],
+        [-1.0, -1.0, -1.0],
+        [1.0, 1.0, -1.0],
+        [-1.0, 1.0, -1.0],
+        [-1.0, 1.0, 1.0],
+        [1.0, 1.0, 1.0],
+        [1.0, -1.0, -1.0],
+        [1.0, 1.0, -1.0],
+        [1.0, 1.0, 1.0],
+        [1.0, -1.0, 1.0],
+        [1.0, -1.0, 1.0],
+        [1.0, 1.0, 1.0],
+        [-1.0, 1.0, 1.0],
+        [-1.0, -1.0, 1.0],
+        [-1.0, -1.0, 1.0],
+        [-1.0, 1.0, 1.0],
+        [-1.0, 1.0, -1.0],
+        [-1.0, -1.0, -1.0],
+        [1.0, 1.0, -1.0],
+        [1.0, -1.0, -1.0],
+        [-1.0, -1.0, -1.0],
+        [-1.0, 1.0, -1.0],
+    ];
+    const UV: [[f32; 2]; 4] = [[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
     let mut triangles = Vec::new();
-    // For each axis and sign: the face's corners counter-clockwise seen from outside.
-    for axis in 0..3 {
-        for s in [-1.0f32, 1.0] {
-            let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
-            let base = positions.len() as u32;
-            for (u, v) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                let mut q = [0.0f32; 3];
-                q[axis] = s;
-                q[a] = u;
-                q[b] = v * s; // reversing one axis on the negative face keeps it outward
-                positions.push(q);
-            }
-            triangles.push([base, base + 1, base + 2]);
-            triangles.push([base + 2, base + 3, base]);
-        }
+    for f in 0..6u32 {
+        let b = 4 * f;
+        triangles.push([b, b + 1, b + 2]);
+        triangles.push([b + 3, b, b + 2]);
     }
-    (positions, triangles)
+    let uvs = triangles
+        .iter()
+        .map(|t| t.map(|k| UV[k as usize % 4]))
+        .collect();
+    (P.to_vec(), triangles, uvs)
+}
+
+/// A `<texture>`: Mitsuba's `checkerboard` with constant colours (`bitmap` comes with issue
+/// 14).
+fn read_texture(e: &Elem) -> Result<TextureDesc> {
+    let p = Props::new(e)?;
+    match p.kind {
+        "checkerboard" => {
+            // Mitsuba 3's defaults.
+            let color0 = p.color("color0", [0.4; 3], ColorUse::Reflectance)?;
+            let color1 = p.color("color1", [0.2; 3], ColorUse::Reflectance)?;
+            let m = p.transform("to_uv")?;
+            p.finish(&["color0", "color1", "to_uv"])?;
+            // Mitsuba reduces the 4×4 `to_uv` to a 2-D affine map by dropping z.
+            let row = |i: usize| [m.linear[i][0], m.linear[i][1], m.translation[i]];
+            let to_uv = [row(0), row(1)].map(|r| r.map(|x| x as f32));
+            if to_uv.iter().flatten().any(|x| !x.is_finite()) {
+                return Err(e.loc.fail("checkerboard: to_uv is not finite in f32"));
+            }
+            Ok(TextureDesc::Checkerboard {
+                color0: f3(color0),
+                color1: f3(color1),
+                to_uv,
+            })
+        }
+        "bitmap" => Err(e.loc.fail(
+            "texture \"bitmap\" is not supported yet (image textures come with issue 14; \
+             supported: checkerboard)",
+        )),
+        other => Err(e.loc.fail(format!(
+            "texture \"{other}\" is not supported (supported: checkerboard)"
+        ))),
+    }
 }
 
 type Sensor = (CameraDesc, FilmDesc);

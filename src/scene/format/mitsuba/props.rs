@@ -88,7 +88,7 @@ impl<'a> Props<'a> {
         })
     }
 
-    fn what(&self) -> String {
+    pub fn what(&self) -> String {
         format!("<{} type=\"{}\">", self.elem.tag, self.kind)
     }
 
@@ -241,12 +241,27 @@ impl<'a> Props<'a> {
         // A texture given as a nested object or a <ref name=…>.
         if let Some((o, _)) = self.named_object(name) {
             return Err(o.loc.fail(format!(
-                "parameter '{name}' of {}: textures are not supported yet (give an <rgb>, \
-                 <spectrum> or <float>; bitmap and checkerboard textures come with issue 14)",
+                "parameter '{name}' of {}: textures are not supported here (give an <rgb>, \
+                 <spectrum> or <float>; luch takes checkerboard textures for BSDF colours, \
+                 more come with issue 14)",
                 self.what()
             )));
         }
         Ok(default)
+    }
+
+    /// The `<texture>` (or `<ref>`) given for parameter `name`, marked used; None when the
+    /// parameter is absent or a plain value.
+    pub fn texture_object(&self, name: &str) -> Option<&'a Elem> {
+        if self.get(name).is_some() {
+            return None;
+        }
+        let (o, used) = self.named_object(name)?;
+        if !matches!(o.tag.as_str(), "texture" | "ref") {
+            return None;
+        }
+        used.set(true);
+        Some(o)
     }
 
     /// A `<transform name=…>` as an affine map (identity when absent).
@@ -318,9 +333,9 @@ impl<'a> Props<'a> {
                     // Otherwise a texture given for a float parameter (a roughness) would
                     // read as a stray object.
                     return Err(o.loc.fail(format!(
-                        "<texture> in {}{}: textures are not supported yet (give a <float>, \
-                         <rgb> or <spectrum>; bitmap and checkerboard textures come with \
-                         issue 14)",
+                        "<texture> in {}{}: textures are not supported here (give a <float>, \
+                         <rgb> or <spectrum>; luch takes checkerboard textures for BSDF \
+                         colours, textured roughness and more come with issue 14)",
                         self.what(),
                         o.attr("name")
                             .map(|n| format!(" (parameter '{n}')"))
