@@ -11,9 +11,10 @@
 
 use crate::commands::bench::BenchOptions;
 use crate::commands::converge::ConvergeOptions;
-use crate::commands::render::RenderOptions;
+use crate::commands::render::{CropFlag, RenderOptions};
 use crate::commands::trace::TraceOptions;
 use crate::integrator::aov::Aov;
+use crate::scene::desc::Crop;
 use crate::wavefront::shade::SpawnOffset;
 use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
@@ -76,8 +77,8 @@ pub const COMMANDS: &[&str] = &["render", "trace", "bench", "converge", "version
 
 // The synopsis lines: clap would list every flag in its generated usage; these keep the
 // required ones first and the flags grouped as the docs write them.
-const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--width W --height H] [--max-depth D] \
-    [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] \
+const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--width W --height H] [--crop X,Y,W,H] \
+    [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] \
     [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] [--offset scale-aware|error-bound]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
@@ -208,6 +209,18 @@ struct RenderArgs {
     /// image height in pixels (default: the scene's)
     #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = positive_u32)]
     height: Option<u32>,
+    #[arg(
+        long,
+        value_name = "X,Y,W,H",
+        allow_hyphen_values = true,
+        value_parser = crop,
+        help = "render only the W x H pixels from column X, row Y of the film (the\n\
+                image is W x H; the camera still sees the whole film, and each pixel\n\
+                is the uncropped render's exactly); 'full' drops the scene's crop.\n\
+                Default: the scene's. It must lie inside the film, also after\n\
+                --width/--height (which size the full film)"
+    )]
+    crop: Option<CropFlag>,
     /// longest path in bounces (default: the scene's; unlimited for cornell)
     #[arg(long, value_name = "D", allow_hyphen_values = true, value_parser = positive_u32)]
     max_depth: Option<u32>,
@@ -241,7 +254,7 @@ struct RenderArgs {
                 miss), prim = its primitive id (triangles in scene order, then analytic\n\
                 shapes). --out FILE.exr (float, the value in R, G and B; a missed prim\n\
                 is -1) or FILE.npy (H x W float32 depth or uint32 ids, miss 4294967295).\n\
-                Takes --width/--height/--threads/--quiet; not --spp, --max-depth,\n\
+                Takes --width/--height/--crop/--threads/--quiet; not --spp, --max-depth,\n\
                 --seed, --progressive, --stats, --offset"
     )]
     aov: Option<AovArg>,
@@ -409,6 +422,28 @@ fn define(v: &str) -> Result<(String, String), String> {
     }
 }
 
+/// `X,Y,W,H` (offsets ≥ 0, sizes ≥ 1) or `full` of `--crop`.
+fn crop(v: &str) -> Result<CropFlag, String> {
+    let v = not_a_flag(v)?;
+    if v == "full" {
+        return Ok(CropFlag::Full);
+    }
+    let n: Vec<u32> = v
+        .split(',')
+        .map(|x| x.trim().parse::<u32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| "not X,Y,W,H".to_string())?;
+    match n[..] {
+        [x, y, width, height] if width >= 1 && height >= 1 => Ok(CropFlag::Window(Crop {
+            x,
+            y,
+            width,
+            height,
+        })),
+        _ => Err("not X,Y,W,H".into()),
+    }
+}
+
 fn positive_usize(v: &str) -> Result<usize, String> {
     positive(v)
 }
@@ -452,6 +487,10 @@ fn expects(sub: &str, flag: &str) -> &'static str {
         ("trace", "--out") => "an output file (HITS.npz)",
         (_, "--stats") => "a JSON file (FILE.json)",
         (_, "--aov") => "'depth' or 'prim'",
+        (_, "--crop") => {
+            "X,Y,W,H (non-negative integers, W and H at least 1: the crop's column, row, \
+             width and height) or 'full'"
+        }
         (_, "--offset") => "scale-aware or error-bound",
         (_, "--rays") => "a ray file (RAYS.npy)",
         (_, "--dump-rays") => "a directory (DIR)",
@@ -560,6 +599,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 spp: a.spp,
                 width: a.width,
                 height: a.height,
+                crop: a.crop,
                 max_depth: a.max_depth,
                 seed: a.seed.unwrap_or(0),
                 threads: a.threads,

@@ -271,6 +271,7 @@ fn film_integrator_camera_background_and_lights() {
             spp: 16,
             filter: Filter::Gaussian { sigma: 0.75 },
             sampler: PixelSampler::Stratified { n: 4 },
+            crop: None,
         }
     );
     assert_eq!(

@@ -168,8 +168,11 @@ pub fn converge_with(
     if settings.width == 0 || settings.height == 0 {
         return Err(Error::new("image width and height must be positive"));
     }
+    settings.check_crop(&opts.scene)?;
+    // The image (the crop window's, if the file has one) is what the reference must match.
+    let (width, height) = settings.image_size();
     let reference = load_reference(&opts.reference)?;
-    reference.check_size(&opts.reference, settings.width, settings.height)?;
+    reference.check_size(&opts.reference, width, height)?;
     let mut peers = Vec::new();
     for p in &opts.peer_csv {
         peers.extend(read_rows(p)?);
@@ -188,7 +191,7 @@ pub fn converge_with(
             .collect(),
     };
     let variant = format!("path-{}lanes-{tracer_name}", crate::kernels::simd::LANES);
-    let pixels = settings.width as f64 * settings.height as f64;
+    let pixels = width as f64 * height as f64;
     let mut points = Vec::new();
     let mut rows = Vec::new();
     let mut threads = 0;
@@ -231,8 +234,8 @@ pub fn converge_with(
             renderer: "luch".into(),
             variant: variant.clone(),
             scene: opts.scene.clone(),
-            width: settings.width,
-            height: settings.height,
+            width,
+            height,
             spp,
             threads,
             seed: opts.seed,
@@ -257,8 +260,8 @@ pub fn converge_with(
         points,
         rows,
         peers,
-        width: settings.width,
-        height: settings.height,
+        width,
+        height,
         threads,
         tracer: tracer_name,
         build_seconds,

@@ -8,6 +8,7 @@ use crate::integrator::path::Rendered;
 use crate::integrator::whitted;
 use crate::integrator::{Observer, RenderSettings};
 use crate::load_scene_with;
+use crate::scene::desc::Crop;
 use crate::scene::CompiledScene;
 use crate::wavefront::shade::SpawnOffset;
 use crate::wavefront::wave::StageStats;
@@ -26,6 +27,8 @@ pub struct RenderOptions {
     pub spp: Option<u32>,
     pub width: Option<u32>,
     pub height: Option<u32>,
+    /// `--crop`: a window of the film, or the whole film (None: the scene's crop, if any).
+    pub crop: Option<CropFlag>,
     pub max_depth: Option<u32>,
     pub seed: u64,
     pub threads: Option<usize>,
@@ -40,8 +43,20 @@ pub struct RenderOptions {
     pub offset: SpawnOffset,
 }
 
+/// `--crop X,Y,W,H` or `--crop full`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CropFlag {
+    /// Render this window of the film.
+    Window(Crop),
+    /// Render the whole film, whatever crop the scene file gives.
+    Full,
+}
+
 impl RenderOptions {
     /// The command line's choices over the file's settings (a flag wins over the file).
+    /// `--width`/`--height` size the full film and leave the file's crop where it is (in the
+    /// new film's pixels); a crop that no longer fits is refused by [`RenderOptions::check`],
+    /// never moved or clipped.
     pub fn apply(&self, s: &mut RenderSettings) {
         if let Some(v) = self.spp {
             s.spp = v.max(1);
@@ -52,12 +67,36 @@ impl RenderOptions {
         if let Some(v) = self.height {
             s.height = v;
         }
+        match self.crop {
+            Some(CropFlag::Window(c)) => s.crop = Some(c),
+            Some(CropFlag::Full) => s.crop = None,
+            None => {}
+        }
         if self.max_depth.is_some() {
             s.max_depth = self.max_depth;
         }
         s.seed = self.seed;
         s.threads = self.threads;
         s.offset = self.offset;
+    }
+
+    /// Checks the settings `apply` gave: a positive film size and a crop inside it (the
+    /// message says which flag to change when the flags made the crop not fit).
+    pub fn check(&self, s: &RenderSettings) -> Result<()> {
+        if s.width == 0 || s.height == 0 {
+            return Err(Error::new("image width and height must be positive"));
+        }
+        s.check_crop(&self.scene).map_err(|e| {
+            let sized = self.width.is_some() || self.height.is_some();
+            match self.crop {
+                None if sized => Error::new(format!(
+                    "{e} (the scene's crop; --width/--height size the full film: give \
+                     --crop X,Y,W,H inside it, or --crop full)"
+                )),
+                None => e,
+                Some(_) => Error::new(format!("{e} (--crop)")),
+            }
+        })
     }
 }
 
@@ -121,9 +160,7 @@ pub fn run(opts: &RenderOptions) -> Result<()> {
 pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
     let (world, mut settings) = load_scene_with(&opts.scene, &opts.define)?;
     opts.apply(&mut settings);
-    if settings.width == 0 || settings.height == 0 {
-        return Err(Error::new("image width and height must be positive"));
-    }
+    opts.check(&settings)?;
     if let Some(aov) = opts.aov {
         return run_aov(opts, &world, &settings, aov, kind);
     }
@@ -244,7 +281,7 @@ fn run_aov(
     let start = Instant::now();
     let h = primary_hits(world, tracer.as_ref(), settings)?;
     let secs = start.elapsed().as_secs_f64();
-    let (w, ht) = (settings.width, settings.height);
+    let (w, ht) = (h.width, h.height);
     if ext == "exr" {
         write_image(&opts.out, w, ht, &h.rgb(aov))?;
     } else {
@@ -276,10 +313,13 @@ fn run_aov(
 }
 
 fn world_label(scene: &str, w: &CompiledScene, s: &RenderSettings) -> String {
+    let (iw, ih) = s.image_size();
+    let crop = match s.crop {
+        Some(c) => format!(" (crop {c} of the {}x{} film)", s.width, s.height),
+        None => String::new(),
+    };
     format!(
-        "{scene}: {}x{}, {} spp, max depth {}\nscene uses: {}",
-        s.width,
-        s.height,
+        "{scene}: {iw}x{ih}{crop}, {} spp, max depth {}\nscene uses: {}",
         s.spp,
         s.max_depth
             .map_or("unlimited".to_string(), |d| d.to_string()),

@@ -87,9 +87,10 @@ impl Integrator for PrimaryPass<'_> {
     type TileOut = (RayQueue, HitQueue);
 
     fn film(&self) -> Film {
+        let (width, height) = self.film.image_size();
         Film {
-            width: self.film.width,
-            height: self.film.height,
+            width,
+            height,
             tiles: self
                 .order
                 .chunks(CHUNK_PIXELS)
@@ -129,17 +130,19 @@ impl Integrator for PrimaryPass<'_> {
 }
 
 /// Trace one camera ray per pixel centre of `world`'s `settings.width × settings.height` film
-/// with `tracer` (on `settings.threads` workers).
+/// (of its crop window if it has one: the image is the window's size) with `tracer` (on
+/// `settings.threads` workers).
 pub fn primary_hits(
     world: &CompiledScene,
     tracer: &dyn Tracer,
     settings: &RenderSettings,
 ) -> Result<PrimaryHits> {
-    let mut film = settings.film_sampling(world);
-    let (width, height) = (film.width, film.height);
-    if width == 0 || height == 0 {
+    if settings.width == 0 || settings.height == 0 {
         return Err(Error::new("image width and height must be positive"));
     }
+    settings.check_crop(&world.source)?;
+    let mut film = settings.film_sampling(world);
+    let (width, height) = film.image_size();
     // Subpixel 0 of a 1×1 grid is the pixel centre (0.5, 0.5); the grid applies no filter.
     film.sampler = PixelSampler::Grid { n: 1 };
     film.filter = Filter::Box;
@@ -170,18 +173,19 @@ pub fn primary_hits(
     Ok(pass.out)
 }
 
-/// Camera rays for `pixels` (sample 0, seed 0: the grid sampler draws no random number) and
-/// their closest hits; row k of both belongs to `pixels[k]`.
+/// Camera rays for the image pixels `pixels` (sample 0, seed 0: the grid sampler draws no
+/// random number) and their closest hits; row k of both belongs to `pixels[k]`.
 fn trace_chunk(film: &FilmSampling, tracer: &dyn Tracer, pixels: &[u32]) -> (RayQueue, HitQueue) {
     let n = pixels.len();
     let mut paths = PathState::with_capacity(n);
     paths.set_len(n);
-    let w = film.width;
-    for (k, &p) in pixels.iter().enumerate() {
-        paths.pixel[k] = p;
+    let (mut key, mut fx, mut fy) = (Vec::new(), Vec::new(), Vec::new());
+    film.film_pixels(pixels, &mut key, &mut fx, &mut fy);
+    for k in 0..n {
+        paths.pixel[k] = key[k];
         paths.sample[k] = 0;
-        paths.px[k] = (p % w) as f32;
-        paths.py[k] = (p / w) as f32;
+        paths.px[k] = fx[k];
+        paths.py[k] = fy[k];
     }
     let mut rays = RayQueue::with_capacity(n);
     let mut rows = PathRows::with_capacity(n);

@@ -31,7 +31,7 @@ use crate::accel::{Bvh, Traversal};
 use crate::film::{tile_pixels, tile_shape};
 use crate::io::npy::write_npy_file;
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
-use crate::scene::desc::{Filter, PixelSampler};
+use crate::scene::desc::{Crop, Filter, PixelSampler};
 use crate::scene::{Camera, Mesh};
 use crate::wavefront::generate::{generate_camera_rays, seed_word, FilmSampling};
 use crate::wavefront::paths::{PathRows, PathState};
@@ -107,6 +107,7 @@ fn camera_rays(camera: &Camera, width: u32, height: u32) -> (RayQueue, Vec<u32>)
         camera,
         width,
         height,
+        window: Crop::full(width, height),
         filter: Filter::Box,
         sampler: PixelSampler::Grid { n: 1 },
     };

@@ -36,7 +36,8 @@ impl Integrator for PathTracer<'_> {
     type TileOut = StageStats;
 
     fn film(&self) -> Film {
-        Film::new(self.ctx.width, self.ctx.height, self.tile)
+        let (w, h) = self.ctx.film.image_size();
+        Film::new(w, h, self.tile)
     }
 
     fn worker(&self) -> Wave {
@@ -81,8 +82,6 @@ pub fn render(
             tracer,
             tables: &tables,
             film,
-            width: film.width,
-            height: film.height,
             shade: ShadeParams {
                 seed: seed_word(s.seed),
                 max_depth: s.max_depth.unwrap_or(u32::MAX),

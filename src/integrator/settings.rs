@@ -8,7 +8,7 @@
 
 use super::driver::DriverSettings;
 use crate::accel::tracer::TracerKind;
-use crate::scene::desc::{FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler};
+use crate::scene::desc::{Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler};
 use crate::scene::CompiledScene;
 use crate::wavefront::generate::FilmSampling;
 use crate::wavefront::shade::SpawnOffset;
@@ -19,9 +19,12 @@ use crate::{Error, Result};
 /// with unlimited depth and Russian roulette from depth 5, seed 0, all cores.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
-    /// Film size in pixels.
+    /// Film size in pixels (the full film: the camera's aspect and pixel grid).
     pub width: u32,
     pub height: u32,
+    /// Render and write only this window of the film (None: all of it); the image is the
+    /// crop's size ([`RenderSettings::image_size`]). It must lie inside `width × height`.
+    pub crop: Option<Crop>,
     /// Samples per pixel.
     pub spp: u32,
     /// Pixel reconstruction filter (importance-sampled).
@@ -71,6 +74,7 @@ impl RenderSettings {
         Self {
             width: film.width,
             height: film.height,
+            crop: film.crop,
             spp: film.spp,
             filter: film.filter,
             sampler: film.sampler,
@@ -99,6 +103,7 @@ impl RenderSettings {
                 self.width, self.height
             )));
         }
+        self.check_crop(source)?;
         if self.spp == 0 {
             return Err(Error::new(format!("{source}: spp must be at least 1")));
         }
@@ -110,17 +115,52 @@ impl RenderSettings {
         Ok(())
     }
 
+    /// Checks that the crop window, if any, is non-empty and inside the film (a film size
+    /// changed after the crop was set can leave it outside: that is an error, never a silently
+    /// moved or clipped crop).
+    pub fn check_crop(&self, source: &str) -> Result<()> {
+        if let Some(c) = self.crop {
+            if !c.fits(self.width, self.height) {
+                return Err(Error::new(format!(
+                    "{source}: crop {c} (x,y,width,height) {} the {}x{} film",
+                    if c.width == 0 || c.height == 0 {
+                        "is empty; it must lie inside"
+                    } else {
+                        "does not lie inside"
+                    },
+                    self.width,
+                    self.height
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The window of the film that is rendered: the crop, or the whole film.
+    pub fn window(&self) -> Crop {
+        self.crop
+            .unwrap_or_else(|| Crop::full(self.width, self.height))
+    }
+
+    /// The size of the rendered image: the crop's, or the film's.
+    pub fn image_size(&self) -> (u32, u32) {
+        let w = self.window();
+        (w.width, w.height)
+    }
+
     /// Samples per pass, within [1, spp].
     pub fn pass(&self) -> u32 {
         self.pass_spp.unwrap_or(self.spp).clamp(1, self.spp.max(1))
     }
 
-    /// How camera rays are made: the scene's camera with this film size, filter and sampler.
+    /// How camera rays are made: the scene's camera with this film size, crop window, filter
+    /// and sampler.
     pub fn film_sampling(&self, world: &CompiledScene) -> FilmSampling {
         FilmSampling {
             camera: world.camera,
             width: self.width,
             height: self.height,
+            window: self.window(),
             filter: self.filter,
             sampler: self.sampler,
         }
@@ -172,6 +212,12 @@ mod tests {
             spp: 9,
             filter: Filter::Gaussian { sigma: 0.75 },
             sampler: PixelSampler::Grid { n: 3 },
+            crop: Some(Crop {
+                x: 1,
+                y: 2,
+                width: 30,
+                height: 40,
+            }),
         };
         let integrator = IntegratorDesc {
             kind: IntegratorKind::Whitted,
@@ -183,6 +229,8 @@ mod tests {
         };
         let s = RenderSettings::from_file(&film, &integrator);
         assert_eq!((s.width, s.height, s.spp), (320, 240, 9));
+        assert_eq!(s.crop, film.crop);
+        assert_eq!(s.image_size(), (30, 40));
         assert_eq!(s.filter, Filter::Gaussian { sigma: 0.75 });
         assert_eq!(s.sampler, PixelSampler::Grid { n: 3 });
         assert_eq!(s.integrator, IntegratorKind::Whitted);
@@ -194,6 +242,44 @@ mod tests {
         assert_eq!((s.pass_spp, s.tile, s.wave_paths), (None, 16, 4096));
         let ds = s.driver();
         assert_eq!((ds.spp, ds.pass_spp, ds.threads), (9, 9, None));
+    }
+
+    #[test]
+    fn a_crop_must_lie_inside_the_film() {
+        let crop = |x, y, width, height| {
+            Some(Crop {
+                x,
+                y,
+                width,
+                height,
+            })
+        };
+        let mut s = RenderSettings {
+            width: 64,
+            height: 48,
+            crop: crop(60, 40, 4, 8),
+            ..RenderSettings::default()
+        };
+        assert!(s.validate("a.toml").is_ok());
+        assert_eq!(s.image_size(), (4, 8));
+        assert_eq!(s.window(), crop(60, 40, 4, 8).unwrap());
+        s.crop = crop(60, 40, 5, 8);
+        let e = s.validate("a.toml").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "a.toml: crop 60,40,5,8 (x,y,width,height) does not lie inside the 64x48 film"
+        );
+        s.crop = crop(0, 0, 0, 8);
+        let e = s.validate("a.toml").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "a.toml: crop 0,0,0,8 (x,y,width,height) is empty; it must lie inside the 64x48 film"
+        );
+        // u32::MAX offsets do not wrap.
+        s.crop = crop(u32::MAX, 0, 1, 1);
+        assert!(s.validate("a.toml").is_err());
+        s.crop = None;
+        assert_eq!(s.image_size(), (64, 48));
     }
 
     #[test]

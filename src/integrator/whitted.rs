@@ -238,6 +238,8 @@ struct Wave {
     hits: HitQueue,
     shadow: ShadowQueue,
     occluded: Vec<u8>,
+    /// The tile's pixels in the full film: index (RNG key), column, row.
+    tile_key: Vec<u32>,
     tile_x: Vec<f32>,
     tile_y: Vec<f32>,
 }
@@ -255,7 +257,8 @@ impl Integrator for Whitted<'_> {
     type TileOut = (StageStats, RayCounts);
 
     fn film(&self) -> Film {
-        Film::new(self.ctx.film.width, self.ctx.film.height, self.tile)
+        let (w, h) = self.ctx.film.image_size();
+        Film::new(w, h, self.tile)
     }
 
     fn worker(&self) -> Wave {
@@ -325,16 +328,17 @@ impl Wave {
         stats: &mut StageStats,
         rc: &mut RayCounts,
     ) {
-        let w = ctx.film.width.max(1);
-        self.tile_x.clear();
-        self.tile_y.clear();
-        self.tile_x.extend(pixels.iter().map(|&p| (p % w) as f32));
-        self.tile_y.extend(pixels.iter().map(|&p| (p / w) as f32));
+        ctx.film.film_pixels(
+            pixels,
+            &mut self.tile_key,
+            &mut self.tile_x,
+            &mut self.tile_y,
+        );
         let total = pixels.len() * samples.len();
         let mut first = 0;
         while first < total {
             let n = ctx.wave_paths.min(total - first);
-            self.run_wave(ctx, pixels, samples.start, first, n, acc, stats, rc);
+            self.run_wave(ctx, samples.start, first, n, acc, stats, rc);
             first += n;
         }
     }
@@ -343,7 +347,6 @@ impl Wave {
     fn run_wave(
         &mut self,
         ctx: &Ctx,
-        pixels: &[u32],
         sample0: u32,
         first: usize,
         n: usize,
@@ -352,8 +355,14 @@ impl Wave {
         rc: &mut RayCounts,
     ) {
         let t0 = Instant::now();
-        self.paths
-            .start_samples(pixels, &self.tile_x, &self.tile_y, sample0, first, n);
+        self.paths.start_samples(
+            &self.tile_key,
+            &self.tile_x,
+            &self.tile_y,
+            sample0,
+            first,
+            n,
+        );
         // Stage generate: camera rays (into queue 0), then the square lens if asked.
         let primary = &mut self.queues[0];
         primary.clear();

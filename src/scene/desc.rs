@@ -175,13 +175,55 @@ pub enum PixelSampler {
     Stratified { n: u32 },
 }
 
+/// A crop window of the film (Mitsuba's `crop_offset_x/y`, `crop_width/height`): the image
+/// holds the pixels [x, x + width) × [y, y + height) of the full film, rendered with the full
+/// film's camera (its field of view and aspect come from the full size), each pixel exactly
+/// as the uncropped render gives it (same film position, same random numbers).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Crop {
+    pub x: u32,
+    pub y: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Crop {
+    /// The whole `width × height` film.
+    pub fn full(width: u32, height: u32) -> Crop {
+        Crop {
+            x: 0,
+            y: 0,
+            width,
+            height,
+        }
+    }
+
+    /// Non-empty and inside a `width × height` film.
+    pub fn fits(&self, width: u32, height: u32) -> bool {
+        self.width >= 1
+            && self.height >= 1
+            && u64::from(self.x) + u64::from(self.width) <= u64::from(width)
+            && u64::from(self.y) + u64::from(self.height) <= u64::from(height)
+    }
+}
+
+impl std::fmt::Display for Crop {
+    /// `x,y,width,height`, as `--crop` and the TOML `crop` take it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{},{},{},{}", self.x, self.y, self.width, self.height)
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FilmDesc {
+    /// The full film's size (the camera's aspect and pixel grid).
     pub width: u32,
     pub height: u32,
     pub spp: u32,
     pub filter: Filter,
     pub sampler: PixelSampler,
+    /// The part of the film that is rendered and written (None: all of it).
+    pub crop: Option<Crop>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -470,6 +512,7 @@ impl Default for FilmDesc {
             spp: 16,
             filter: Filter::Box,
             sampler: PixelSampler::Random,
+            crop: None,
         }
     }
 }

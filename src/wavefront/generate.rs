@@ -12,7 +12,7 @@
 use super::paths::{PathRows, PathState};
 use crate::ray::queue::RayQueue;
 use crate::scene::compiled::Camera;
-use crate::scene::desc::{Filter, PixelSampler};
+use crate::scene::desc::{Crop, Filter, PixelSampler};
 use luch_kernels::emitters::{filter_gaussian, filter_gaussian_mitsuba, filter_tent, lens_point};
 use luch_kernels::lanes::V3;
 use luch_kernels::rng::{hash_prefix_lanes, hash_step_lanes, uniform_dim_lanes};
@@ -32,14 +32,51 @@ pub fn seed_word(seed: u64) -> u32 {
     (seed ^ (seed >> 32)) as u32
 }
 
-/// How camera rays are made: camera, film size, pixel sampler and filter.
+/// How camera rays are made: camera, film size, crop window, pixel sampler and filter.
+///
+/// `width × height` is the full film (the camera's aspect and pixel grid); `window` is the
+/// part of it that is rendered, and the image's pixel (x, y) (index y·window.width + x, what
+/// tiles and films hold) is the film's pixel (window.x + x, window.y + y). Camera rays and
+/// random numbers are made from the film's pixel, so a cropped pixel is bit-identical to the
+/// same pixel of the whole film.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FilmSampling {
     pub camera: Camera,
     pub width: u32,
     pub height: u32,
+    /// The rendered window (the whole film: `Crop::full(width, height)`).
+    pub window: Crop,
     pub filter: Filter,
     pub sampler: PixelSampler,
+}
+
+impl FilmSampling {
+    /// The rendered image's size (the window's).
+    pub fn image_size(&self) -> (u32, u32) {
+        (self.window.width, self.window.height)
+    }
+
+    /// For image pixel indices `pixels`, set the film pixels the camera stage reads: `key[j]`
+    /// the film's index (y·width + x, the RNG key), `fx[j]`, `fy[j]` its column and row as f32.
+    pub fn film_pixels(
+        &self,
+        pixels: &[u32],
+        key: &mut Vec<u32>,
+        fx: &mut Vec<f32>,
+        fy: &mut Vec<f32>,
+    ) {
+        let iw = self.window.width.max(1);
+        let (x0, y0, w) = (self.window.x, self.window.y, self.width);
+        key.clear();
+        fx.clear();
+        fy.clear();
+        for &p in pixels {
+            let (x, y) = (x0 + p % iw, y0 + p / iw);
+            key.push(y * w + x);
+            fx.push(x as f32);
+            fy.push(y as f32);
+        }
+    }
 }
 
 /// Film offsets inside the pixel (in pixels, from its corner) of LANES samples: the sampler

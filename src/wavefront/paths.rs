@@ -18,7 +18,8 @@ soa! {
     pub struct PathState {
         pub pixel: u32 = u32::MAX,
         pub sample: u32 = 0,
-        /// Pixel column and row as f32 (exact below 2^24), for the camera stage.
+        /// Pixel column and row of the full film as f32 (exact below 2^24), for the camera
+        /// stage (`pixel` is the full film's index too: a crop keeps the film's keys).
         pub px: f32 = 0.0,
         pub py: f32 = 0.0,
         pub lr: f32 = 0.0,
@@ -29,8 +30,9 @@ soa! {
 
 impl PathState {
     /// Start `n` fresh camera samples: slot k is tile pixel j = (first + k) mod np of sample
-    /// sample0 + (first + k) / np (np = pixels.len(); `tile_x`/`tile_y` the pixels' column
-    /// and row), counted up without a division per slot; radiance zero.
+    /// sample0 + (first + k) / np (np = pixels.len(); `pixels[j]` the pixel's index in the
+    /// full film, which keys its random numbers, `tile_x`/`tile_y` its film column and row:
+    /// `FilmSampling::film_pixels`), counted up without a division per slot; radiance zero.
     pub fn start_samples(
         &mut self,
         pixels: &[u32],

@@ -90,9 +90,8 @@ impl StageStats {
 pub struct WaveContext<'a> {
     pub tracer: &'a dyn Tracer,
     pub tables: &'a ShadeTables,
+    /// The camera, film and crop window (tiles hold pixels of the window's image).
     pub film: FilmSampling,
-    pub width: u32,
-    pub height: u32,
     pub shade: ShadeParams,
     /// Path slots per wave (queue capacity).
     pub wave_paths: usize,
@@ -110,7 +109,9 @@ pub struct Wave {
     candidates: ShadowQueue,
     shadow: ShadowQueue,
     occluded: Vec<u8>,
-    /// The current tile's pixel columns and rows as f32 (one entry per tile pixel).
+    /// The current tile's pixels in the full film: index (the RNG key), column and row as
+    /// f32 (one entry per tile pixel).
+    tile_key: Vec<u32>,
     tile_x: Vec<f32>,
     tile_y: Vec<f32>,
 }
@@ -123,7 +124,8 @@ impl Wave {
         Self::default()
     }
 
-    /// Render `samples` of the film pixels `pixels`, adding into `acc[j]` for `pixels[j]`.
+    /// Render `samples` of the image pixels `pixels` (indices into the crop window's image),
+    /// adding into `acc[j]` for `pixels[j]`.
     pub fn render_tile(
         &mut self,
         ctx: &WaveContext,
@@ -134,26 +136,25 @@ impl Wave {
     ) {
         let cap = ctx.wave_paths.max(1);
         let total = pixels.len() * samples.len();
-        // Pixel coordinates once per tile (one division per pixel, not per sample).
-        let w = ctx.width.max(1);
-        self.tile_x.clear();
-        self.tile_y.clear();
-        self.tile_x.extend(pixels.iter().map(|&p| (p % w) as f32));
-        self.tile_y.extend(pixels.iter().map(|&p| (p / w) as f32));
+        // Film pixels once per tile (one division per pixel, not per sample).
+        ctx.film.film_pixels(
+            pixels,
+            &mut self.tile_key,
+            &mut self.tile_x,
+            &mut self.tile_y,
+        );
         let mut first = 0usize;
         while first < total {
             let n = cap.min(total - first);
-            self.run_wave(ctx, pixels, samples.start, first, n, acc, stats);
+            self.run_wave(ctx, samples.start, first, n, acc, stats);
             first += n;
         }
     }
 
     /// Slots `first..first + n` of the (sample-major) enumeration of the tile's work.
-    #[allow(clippy::too_many_arguments)]
     fn run_wave(
         &mut self,
         ctx: &WaveContext,
-        pixels: &[u32],
         sample0: u32,
         first: usize,
         n: usize,
@@ -161,8 +162,14 @@ impl Wave {
         stats: &mut StageStats,
     ) {
         let t0 = Instant::now();
-        self.paths
-            .start_samples(pixels, &self.tile_x, &self.tile_y, sample0, first, n);
+        self.paths.start_samples(
+            &self.tile_key,
+            &self.tile_x,
+            &self.tile_y,
+            sample0,
+            first,
+            n,
+        );
         generate_camera_rays(
             &ctx.film,
             ctx.shade.seed,

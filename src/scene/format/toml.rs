@@ -5,9 +5,9 @@
 use super::toml_reader::{self as toml, Tbl, Val};
 use crate::scene::cornell;
 use crate::scene::desc::{
-    Affine, Background, CameraDesc, FilmDesc, Filter, Geometry, IntegratorDesc, IntegratorKind,
-    MaterialDesc, MaterialKind, PixelSampler, PointLight, SceneDesc, SceneFile, ShapeDesc,
-    ThinLens,
+    Affine, Background, CameraDesc, Crop, FilmDesc, Filter, Geometry, IntegratorDesc,
+    IntegratorKind, MaterialDesc, MaterialKind, PixelSampler, PointLight, SceneDesc, SceneFile,
+    ShapeDesc, ThinLens,
 };
 use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
 use crate::scene::load_mesh;
@@ -218,7 +218,7 @@ fn int_in(v: &Val, lo: i64, hi: i64, what: &str) -> Result<i64> {
 }
 
 fn read_film(t: &Tbl, base: FilmDesc) -> Result<FilmDesc> {
-    t.keys(&["width", "height", "spp", "filter", "sampler"])?;
+    t.keys(&["width", "height", "spp", "filter", "sampler", "crop"])?;
     let mut f = base;
     let size = "an integer in 1..=65536";
     if let Some(v) = t.get("width") {
@@ -226,6 +226,9 @@ fn read_film(t: &Tbl, base: FilmDesc) -> Result<FilmDesc> {
     }
     if let Some(v) = t.get("height") {
         f.height = int_in(&v, 1, 65536, size)? as u32;
+    }
+    if let Some(v) = t.get("crop") {
+        f.crop = Some(read_crop(&v, f.width, f.height)?);
     }
     if let Some(v) = t.get("spp") {
         f.spp = int_in(&v, 1, u32::MAX.into(), "a positive integer")? as u32;
@@ -262,6 +265,43 @@ fn read_film(t: &Tbl, base: FilmDesc) -> Result<FilmDesc> {
     };
     t.finish()?;
     Ok(f)
+}
+
+/// `crop = [x, y, width, height]`: integers, offsets ≥ 0, sizes ≥ 1, inside the
+/// `width × height` film.
+fn read_crop(v: &Val, width: u32, height: u32) -> Result<Crop> {
+    let what = "4 integers [x, y, width, height]";
+    let items = v.array().map_err(|_| v.expected(what))?;
+    if items.len() != 4 {
+        return Err(v.expected(what));
+    }
+    let mut n = [0u32; 4];
+    for (k, (item, lo)) in items.iter().zip([0, 0, 1, 1]).enumerate() {
+        n[k] = int_in(
+            item,
+            lo,
+            65536,
+            if lo == 0 {
+                "an integer in 0..=65536 (an offset into the film)"
+            } else {
+                "an integer in 1..=65536"
+            },
+        )? as u32;
+    }
+    let c = Crop {
+        x: n[0],
+        y: n[1],
+        width: n[2],
+        height: n[3],
+    };
+    if !c.fits(width, height) {
+        return Err(v.fail(format!(
+            "the crop [{}, {}, {}, {}] does not lie inside the {width}x{height} film \
+             (need x + width <= {width} and y + height <= {height})",
+            c.x, c.y, c.width, c.height
+        )));
+    }
+    Ok(c)
 }
 
 fn read_filter(v: &Val) -> Result<Filter> {

@@ -21,7 +21,7 @@ use super::props::Props;
 use super::spectrum::ColorUse;
 use super::xml::{Document, Elem};
 use crate::scene::desc::{
-    Affine, Background, CameraDesc, DeltaLight, DirectionalLight, FilmDesc, Filter, Geometry,
+    Affine, Background, CameraDesc, Crop, DeltaLight, DirectionalLight, FilmDesc, Filter, Geometry,
     IntegratorDesc, IntegratorKind, MaterialDesc, MaterialKind, PixelSampler, PointLight,
     SceneDesc, SceneFile, ShapeDesc, SpotLight, ThinLens, WhittedDesc,
 };
@@ -1186,6 +1186,68 @@ fn focal_length_to_fov(e: &Elem, f: &str) -> Result<f64> {
     Ok(2.0 * (18.0 / mm).atan().to_degrees())
 }
 
+/// The film's crop window (Mitsuba's `crop_offset_x/y`, default 0, and `crop_width/height`,
+/// default the film's size): it must lie inside the `w × h` film, offsets ≥ 0, sizes ≥ 1,
+/// as Mitsuba requires. None when it covers the film.
+fn read_crop(p: &Props, e: &Elem, w: i64, h: i64) -> Result<Option<Crop>> {
+    let at = |name: &str| p.get(name).map(|x| x.loc.clone()).unwrap_or(e.loc.clone());
+    let mut v = [0i64; 4];
+    for (k, (name, default, min)) in [
+        ("crop_offset_x", 0, 0),
+        ("crop_offset_y", 0, 0),
+        ("crop_width", w, 1),
+        ("crop_height", h, 1),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        v[k] = p.int(name, default)?;
+        if v[k] < min {
+            return Err(at(name).fail(format!(
+                "{name} = {} must be {}",
+                v[k],
+                if min == 0 {
+                    "at least 0 (an offset into the film)"
+                } else {
+                    "at least 1"
+                }
+            )));
+        }
+    }
+    let [cx, cy, cw, ch] = v;
+    for (axis, off, size, full, size_name) in [
+        ("x", cx, cw, w, "crop_width"),
+        ("y", cy, ch, h, "crop_height"),
+    ] {
+        if off.saturating_add(size) > full {
+            let side = if axis == "x" { "width" } else { "height" };
+            let name = if p.has(size_name) {
+                size_name.to_string()
+            } else {
+                format!("crop_offset_{axis}")
+            };
+            return Err(at(&name).fail(format!(
+                "the crop window does not lie inside the film: crop_offset_{axis} {off} + \
+                 {size_name} {size}{} > film {side} {full}",
+                if p.has(size_name) {
+                    ""
+                } else {
+                    " (default: the film's)"
+                }
+            )));
+        }
+    }
+    if (cx, cy, cw, ch) == (0, 0, w, h) {
+        return Ok(None);
+    }
+    Ok(Some(Crop {
+        x: cx as u32,
+        y: cy as u32,
+        width: cw as u32,
+        height: ch as u32,
+    }))
+}
+
 fn read_film(e: &Elem, film: &mut FilmDesc) -> Result<()> {
     let p = Props::new(e)?;
     if !matches!(p.kind, "hdrfilm" | "ldrfilm") {
@@ -1201,16 +1263,7 @@ fn read_film(e: &Elem, film: &mut FilmDesc) -> Result<()> {
             .loc
             .fail(format!("film size {w}×{h}: each side must be 1 to 65536")));
     }
-    let cx = p.int("crop_offset_x", 0)?;
-    let cy = p.int("crop_offset_y", 0)?;
-    let cw = p.int("crop_width", w)?;
-    let ch = p.int("crop_height", h)?;
-    if (cx, cy, cw, ch) != (0, 0, w, h) {
-        return Err(e.loc.fail(
-            "a crop window is not supported yet (crop_offset_x/y, crop_width/height must \
-             cover the film)",
-        ));
-    }
+    film.crop = read_crop(&p, e, w, h)?;
     for (n, d) in [
         ("file_format", "openexr"),
         ("pixel_format", "rgb"),
