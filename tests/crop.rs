@@ -271,6 +271,9 @@ fn a_crop_that_does_not_fit_is_refused_by_render() {
             ..s.clone()
         };
         let e = luch::render(&world, &s, None).err().unwrap().to_string();
-        assert!(e.starts_with("builtin:cornell: crop ") && e.contains(words), "{e}");
+        assert!(
+            e.starts_with("builtin:cornell: crop ") && e.contains(words),
+            "{e}"
+        );
     }
 }
