@@ -396,6 +396,72 @@ fn render_aov_writes_the_primary_hit_images() {
 }
 
 #[test]
+fn render_crop_flag_parses_and_refuses_bad_windows() {
+    use luch::commands::render::CropFlag;
+    use luch::scene::desc::Crop;
+    const R: &str = "luch render SCENE";
+    let args = |s: &str| s.split_whitespace().map(String::from).collect::<Vec<_>>();
+    for (line, want) in [
+        ("render cornell", None),
+        (
+            "render cornell --crop 1,2,3,4",
+            Some(CropFlag::Window(Crop {
+                x: 1,
+                y: 2,
+                width: 3,
+                height: 4,
+            })),
+        ),
+        ("render cornell --crop=full", Some(CropFlag::Full)),
+    ] {
+        match parse(&args(line)).unwrap() {
+            Command::Render(o) => assert_eq!(o.crop, want, "{line}"),
+            c => panic!("{c:?}"),
+        }
+    }
+    let expects = "render: --crop expects X,Y,W,H (non-negative integers, W and H at least 1: \
+                   the crop's column, row, width and height) or 'full'";
+    for bad in [
+        "1,2,3",
+        "1,2,3,4,5",
+        "-1,0,4,4",
+        "0,0,0,4",
+        "0,0,4,0",
+        "a,b,c,d",
+        "",
+        "none",
+    ] {
+        assert_usage_error(
+            &["render", "cornell", "--crop", bad],
+            &format!("{expects}, got '{bad}'"),
+            R,
+        );
+    }
+    assert_usage_error(
+        &["render", "cornell", "--crop"],
+        &format!("{expects}, got nothing"),
+        R,
+    );
+    // A crop that does not fit the film is the library's error (exit 1), naming the flag.
+    let o = luch(&[
+        "render", "cornell", "--width", "16", "--height", "16", "--crop", "8,8,9,8", "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(
+        text(&o.stderr),
+        "luch: cornell: crop 8,8,9,8 (x,y,width,height) does not lie inside the 16x16 film \
+         (--crop)\n"
+    );
+    // The help lists it.
+    let o = luch(&["help", "render"]);
+    assert!(
+        text(&o.stdout).contains("--crop <X,Y,W,H>"),
+        "{}",
+        text(&o.stdout)
+    );
+}
+
+#[test]
 fn parsed_options_and_defaults() {
     let args = |s: &str| s.split_whitespace().map(String::from).collect::<Vec<_>>();
     match parse(&args("bench scenes/cornell.toml")).unwrap() {

@@ -390,6 +390,83 @@ fn an_unknown_film_rfilter_or_sampler_is_refused() {
 }
 
 #[test]
+fn a_crop_window_outside_the_film_or_negative_is_refused_at_its_parameter() {
+    let dir = scratch("crop");
+    let film = |crop: &str| {
+        scene(SPHERE).replace(
+            "            <rfilter type=\"box\"/>",
+            &format!("            {crop}\n            <rfilter type=\"box\"/>"),
+        )
+    };
+    let int = |name: &str, v: i64| format!("<integer name=\"{name}\" value=\"{v}\"/>");
+    for (crop, needle, words) in [
+        (
+            int("crop_offset_x", -1),
+            "<integer name=\"crop_offset_x\"",
+            &["crop_offset_x = -1 must be at least 0"][..],
+        ),
+        (
+            int("crop_offset_y", -3),
+            "<integer name=\"crop_offset_y\"",
+            &["crop_offset_y = -3 must be at least 0"][..],
+        ),
+        (
+            int("crop_width", 0),
+            "<integer name=\"crop_width\"",
+            &["crop_width = 0 must be at least 1"][..],
+        ),
+        (
+            int("crop_height", -2),
+            "<integer name=\"crop_height\"",
+            &["crop_height = -2 must be at least 1"][..],
+        ),
+        // Past the film's right edge (8 wide), at the size that overflows.
+        (
+            format!("{}{}", int("crop_offset_x", 3), int("crop_width", 6)),
+            "<integer name=\"crop_width\"",
+            &["the crop window does not lie inside the film: crop_offset_x 3 + crop_width 6 > film width 8"][..],
+        ),
+        (
+            format!("{}{}", int("crop_height", 7), int("crop_offset_y", 0)),
+            "<integer name=\"crop_height\"",
+            &["crop_offset_y 0 + crop_height 7 > film height 6"][..],
+        ),
+        // An offset alone keeps the default size (the film's), as in Mitsuba: it overflows,
+        // and the offset is named.
+        (
+            int("crop_offset_y", 1),
+            "<integer name=\"crop_offset_y\"",
+            &["crop_offset_y 1 + crop_height 6 (default: the film's) > film height 6"][..],
+        ),
+        // Huge values do not wrap.
+        (
+            format!("{}{}", int("crop_offset_x", i64::MAX), int("crop_width", 2)),
+            "<integer name=\"crop_width\"",
+            &["does not lie inside the film"][..],
+        ),
+        (
+            "<float name=\"crop_width\" value=\"4\"/>".to_string(),
+            "<float name=\"crop_width\"",
+            &["crop_width"][..],
+        ),
+    ] {
+        let text = film(&crop);
+        let path = put(&dir, "scene.xml", &text);
+        assert_fails_at(&path, &path, pos(&text, needle), words);
+    }
+    // One inside the film loads, with the film's size and the crop's window.
+    let text = film(&format!(
+        "{}{}{}",
+        int("crop_offset_x", 7),
+        int("crop_width", 1),
+        int("crop_height", 6)
+    ));
+    let path = put(&dir, "ok.xml", &text);
+    let (_, s) = luch::load_scene(&path).unwrap();
+    assert_eq!((s.width, s.height, s.image_size()), (8, 6, (1, 6)));
+}
+
+#[test]
 fn unknown_and_unsupported_integrators_are_refused() {
     let dir = scratch("integrator");
     for kind in ["bdpt", "ptracer", "aov", "pathh"] {
@@ -1279,6 +1356,10 @@ fn kitchen_sink(dir: &Path) -> Vec<u8> {
         <film type="ldrfilm">
             <integer name="width" value="16"/>
             <integer name="height" value="12"/>
+            <integer name="crop_offset_x" value="2"/>
+            <integer name="crop_offset_y" value="1"/>
+            <integer name="crop_width" value="10"/>
+            <integer name="crop_height" value="9"/>
             <rfilter type="gaussian">
                 <float name="stddev" value="0.4"/>
             </rfilter>

@@ -1016,6 +1016,78 @@ fn non_planar_polygons_name_the_vertex() {
 }
 
 #[test]
+fn film_crop_is_a_window_inside_the_film() {
+    let film = |t: &str| parse_file(&format!("{CAM}[film]\n{t}")).film;
+    let f = film("width = 64\nheight = 48\ncrop = [10, 4, 54, 44]\n");
+    assert_eq!((f.width, f.height), (64, 48));
+    assert_eq!(
+        f.crop,
+        Some(Crop {
+            x: 10,
+            y: 4,
+            width: 54,
+            height: 44
+        })
+    );
+    // Checked against the film's final size, whatever the key order; the default 512².
+    let f = film("crop = [0, 0, 64, 1]\nwidth = 64\n");
+    assert_eq!(f.crop.map(|c| (c.width, c.height)), Some((64, 1)));
+    assert_eq!(film("crop = [511, 511, 1, 1]\n").crop.unwrap().x, 511);
+    assert_eq!(film("spp = 4\n").crop, None);
+    // The crop reaches the render settings.
+    let s = luch::integrator::RenderSettings::from_file(
+        &film("width = 8\nheight = 8\ncrop = [1, 2, 3, 4]\n"),
+        &IntegratorDesc::default(),
+    );
+    assert_eq!(s.image_size(), (3, 4));
+}
+
+#[test]
+fn film_crop_errors_name_the_value() {
+    assert_prefix(
+        &format!("{CAM}[film]\nwidth = 64\nheight = 48\ncrop = [10, 4, 55, 44]\n"),
+        "t.toml:11:8: film.crop: the crop [10, 4, 55, 44] does not lie inside the 64x48 film \
+         (need x + width <= 64 and y + height <= 48)",
+    );
+    assert_prefix(
+        &format!("{CAM}[film]\ncrop = [0, 0, 8, 8]\nheight = 4\n"),
+        "t.toml:9:8: film.crop: the crop [0, 0, 8, 8] does not lie inside the 512x4 film",
+    );
+    assert_prefix(
+        &format!("{CAM}[film]\ncrop = [-1, 0, 8, 8]\n"),
+        "t.toml:9:9: film.crop[0]: expected an integer in 0..=65536 (an offset into the film), \
+         found -1",
+    );
+    assert_prefix(
+        &format!("{CAM}[film]\ncrop = [0, -5, 8, 8]\n"),
+        "t.toml:9:12: film.crop[1]: expected an integer in 0..=65536 (an offset into the film), \
+         found -5",
+    );
+    assert_prefix(
+        &format!("{CAM}[film]\ncrop = [0, 0, 0, 8]\n"),
+        "t.toml:9:15: film.crop[2]: expected an integer in 1..=65536, found 0",
+    );
+    assert_prefix(
+        &format!("{CAM}[film]\ncrop = [0, 0, 8, 2.5]\n"),
+        "t.toml:9:18: film.crop[3]: expected an integer in 1..=65536, found 2.5",
+    );
+    assert_prefix(
+        &format!("{CAM}[film]\ncrop = [0, 0, 8]\n"),
+        "t.toml:9:8: film.crop: expected 4 integers [x, y, width, height], found an array of 3 \
+         values",
+    );
+    assert_prefix(
+        &format!("{CAM}[film]\ncrop = \"0,0,8,8\"\n"),
+        "t.toml:9:8: film.crop: expected 4 integers [x, y, width, height], found \"0,0,8,8\"",
+    );
+    assert_prefix(
+        &format!("{CAM}[film]\ncrops = [0, 0, 8, 8]\n"),
+        "t.toml:9:1: film: unknown key 'crops' (expected one of: width, height, spp, filter, \
+         sampler, crop)",
+    );
+}
+
+#[test]
 fn grid_and_stratified_need_a_square_spp() {
     assert_prefix(
         &format!("{CAM}[film]\nspp = 8\nsampler = \"grid\"\n"),
