@@ -161,6 +161,45 @@ fn a_reference_of_the_wrong_size_is_an_error_naming_both_sizes() {
     assert!(e.0.contains("8x12") && e.0.contains("16x16"), "{e}");
 }
 
+#[test]
+fn a_cropped_scene_converges_against_a_reference_of_the_crops_size() {
+    let dir = scratch("crop");
+    let p = dir.join("cornell.toml");
+    std::fs::write(
+        &p,
+        "builtin = \"cornell\"\n[film]\nwidth = 16\nheight = 16\ncrop = [3, 4, 10, 6]\n",
+    )
+    .unwrap();
+    let scene = p.to_str().unwrap().to_string();
+    let (world, mut s) = load_scene(&scene).unwrap();
+    (s.spp, s.threads) = (8, Some(2));
+    let r = render(&world, &TriangleSoup::new(&world), &s, None).unwrap();
+    assert_eq!((r.film.width, r.film.height), (10, 6));
+    let reference = dir.join("ref.exr");
+    r.film.write(&reference).unwrap();
+    let opts = ConvergeOptions {
+        scene: scene.clone(),
+        reference,
+        spp: Some(vec![1, 2]),
+        threads: Some(2),
+        ..Default::default()
+    };
+    let c = converge(&opts).unwrap();
+    assert_eq!((c.width, c.height), (10, 6));
+    assert!(c.rows.iter().all(|r| (r.width, r.height) == (10, 6)));
+    // The full film's size is the wrong size.
+    let full = dir.join("full.pfm");
+    write_pfm(&full, 16, 16, &vec![[0.1; 3]; 256]).unwrap();
+    let e = converge(&ConvergeOptions {
+        scene,
+        reference: full,
+        spp: Some(vec![1]),
+        ..Default::default()
+    })
+    .unwrap_err();
+    assert!(e.0.contains("16x16") && e.0.contains("10x6"), "{e}");
+}
+
 fn row(renderer: &str, variant: &str, seconds: f64, rmse: f64) -> Row {
     Row {
         renderer: renderer.into(),
