@@ -78,8 +78,9 @@ pub const COMMANDS: &[&str] = &["render", "trace", "bench", "converge", "version
 // The synopsis lines: clap would list every flag in its generated usage; these keep the
 // required ones first and the flags grouped as the docs write them.
 const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--width W --height H] [--crop X,Y,W,H] \
-    [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] [--stats FILE.json] \
-    [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] [--offset scale-aware|error-bound]";
+    [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
+    [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
+    [--offset scale-aware|error-bound]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
 const BENCH_USAGE: &str = "luch bench MESH [--json] [--threads N] [--width W --height H] \
