@@ -33,8 +33,6 @@ pub struct Mats {
     pub emits_back: Vb,
     pub flags: Vu,
     pub table: Vu,
-    /// Texture indices of a, b, c (`tables::NO_TEXTURE` where the colour is constant).
-    pub tex: [Vu; 3],
     pub a: V3,
     pub b: V3,
     pub c: V3,
@@ -115,8 +113,9 @@ fn row_floats(r: &MaterialRow) -> [f32; ROW_FLOATS] {
     f
 }
 
-/// Integer fields of a row in the order the per-lane gather writes them.
-const ROW_WORDS: usize = 8;
+/// Integer fields of a row in the order the per-lane gather writes them (texture indices are
+/// not among them: only textured scenes read those, in `apply_textures`).
+const ROW_WORDS: usize = 5;
 
 fn row_words(r: &MaterialRow) -> [u32; ROW_WORDS] {
     [
@@ -125,9 +124,6 @@ fn row_words(r: &MaterialRow) -> [u32; ROW_WORDS] {
         r.emits_back.wrapping_neg(),
         r.flags,
         r.table,
-        r.tex[0],
-        r.tex[1],
-        r.tex[2],
     ]
 }
 
@@ -140,7 +136,6 @@ impl Mats {
             emits_back: mask_f(w[2]),
             flags: w[3],
             table: w[4],
-            tex: [w[5], w[6], w[7]],
             a: v(0),
             b: v(3),
             c: v(6),
@@ -171,7 +166,6 @@ impl Mats {
             emits_back: m.select(x.emits_back, y.emits_back),
             flags: mu.select(x.flags, y.flags),
             table: mu.select(x.table, y.table),
-            tex: [0, 1, 2].map(|i| mu.select(x.tex[i], y.tex[i])),
             a: V3::select(m, x.a, y.a),
             b: V3::select(m, x.b, y.b),
             c: V3::select(m, x.c, y.c),
@@ -186,10 +180,30 @@ impl Mats {
 }
 
 /// Replace each textured colour of the lanes in `m` by its texture's value at their (u, v)
-/// (`luch_kernels::texture`). Called once the material is final (after blends resolve).
-pub fn apply_textures(mat: &mut Mats, textures: &[TextureRow], u: Vf, v: Vf, m: Vb) {
-    for field in 0..3 {
-        let idx = mat.tex[field];
+/// (`luch_kernels::texture`). `material` is each lane's final material (after blends
+/// resolve), whose row says which colours are textured. Only textured scenes call this, so
+/// the texture indices stay out of `Mats` (gathering them cost untextured scenes ~1 %).
+pub fn apply_textures(
+    mat: &mut Mats,
+    rows: &[MaterialRow],
+    material: Vu,
+    textures: &[TextureRow],
+    (u, v): (Vf, Vf),
+    m: Vb,
+) {
+    let mut tex = [[NO_TEXTURE; LANES]; 3];
+    let mut bits = m.to_bitmask();
+    let ma = material.as_array();
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let r = &rows[ma[i] as usize];
+        for f in 0..3 {
+            tex[f][i] = r.tex[f];
+        }
+    }
+    for (field, lanes) in tex.iter().enumerate() {
+        let idx = Vu::new(*lanes);
         let has = m & mask_f(idx.simd_ne(Vu::splat(NO_TEXTURE)));
         let mut bits = has.to_bitmask();
         if bits == 0 {

@@ -498,6 +498,8 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         );
         let hb = hash_step_lanes(prefix, bounce);
         let mut mat: Mats = gather_materials(&tables.materials, s.material, hit);
+        // Each lane's material once blends resolve (textures are looked up by it).
+        let mut material = s.material;
         if f.blend {
             // Replace each blend by one of its components, picked with its weight; the
             // emission and sidedness stay the blend's own (they belong to the surface).
@@ -513,6 +515,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
                 u = u.max(Vf::splat(0.0)).min(Vf::splat(0.99999994));
                 let idx = mask_u(second).select(mat.flags, mat.table);
                 let c = gather_materials(&tables.materials, idx, k);
+                material = mask_u(k).select(idx, material);
                 let mut merged = Mats::select_material(k, &c, &mat);
                 merged.emission = mat.emission;
                 merged.two_sided = mat.two_sided;
@@ -521,7 +524,14 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             }
         }
         if f.textured {
-            materials::apply_textures(&mut mat, &tables.textures, s.uv.0, s.uv.1, hit);
+            materials::apply_textures(
+                &mut mat,
+                &tables.materials,
+                material,
+                &tables.textures,
+                s.uv,
+                hit,
+            );
         }
         for (k, c) in counts.by_material.iter_mut().enumerate() {
             *c += mat.is(k as u32, hit).to_bitmask().count_ones() as u64;
