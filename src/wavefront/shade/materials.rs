@@ -198,8 +198,8 @@ pub fn apply_textures(
         let i = bits.trailing_zeros() as usize;
         bits &= bits - 1;
         let r = &rows[ma[i] as usize];
-        for f in 0..3 {
-            tex[f][i] = r.tex[f];
+        for (lanes, &t) in tex.iter_mut().zip(&r.tex) {
+            lanes[i] = t;
         }
     }
     for (field, lanes) in tex.iter().enumerate() {
