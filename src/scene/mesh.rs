@@ -25,9 +25,30 @@ pub struct Mesh {
     /// `vt`, PLY `u`/`v`, Mitsuba `.serialized`). Kept per corner, not per vertex: an OBJ
     /// position may carry different (u, v) on different faces (a seam).
     pub uvs: Option<Vec<[[f32; 2]; 3]>>,
+    /// Per-face materials named by the file (OBJ `usemtl`, with its `mtllib`s), if any.
+    pub materials: Option<FaceMaterials>,
+    /// What the reader skipped that the user should know about (unknown statements), one
+    /// line each with the file and line; front ends print them.
+    pub warnings: Vec<String>,
     /// Input faces with more than three corners that the loader fan-triangulated (0 for meshes
     /// built in code). Kept here because the triangles alone cannot tell it.
     pub polygons_split: usize,
+}
+
+/// `FaceMaterials::per_triangle` of a face before any `usemtl`: the shape's own material.
+pub const NO_MATERIAL: u32 = u32::MAX;
+
+/// Materials a mesh file assigns per face (OBJ `usemtl`), by name; the names are resolved in
+/// the material libraries (`mtllib`) by the front end.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FaceMaterials {
+    /// Library file names as written (relative to the mesh file), with their lines.
+    pub libraries: Vec<(String, usize)>,
+    /// Material names in order of first use, and the line of that first use.
+    pub names: Vec<String>,
+    pub first_use_line: Vec<usize>,
+    /// Per triangle: index into `names`, or NO_MATERIAL.
+    pub per_triangle: Vec<u32>,
 }
 
 /// Counts reported for a mesh (`Mesh::stats`).
@@ -63,6 +84,8 @@ impl Mesh {
             normals,
             triangles,
             uvs: None,
+            materials: None,
+            warnings: Vec::new(),
             polygons_split: 0,
         }
     }

@@ -3,6 +3,7 @@
 //! extension.
 
 pub mod mitsuba;
+pub mod mtl;
 pub mod obj;
 pub mod ply;
 pub mod serialized;

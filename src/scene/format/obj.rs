@@ -30,7 +30,17 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
         faces: 0,
         forward: Vec::new(),
         polygons_split: 0,
+        libraries: Vec::new(),
+        material_names: Vec::new(),
+        material_lines: Vec::new(),
+        current_material: NO_MATERIAL,
+        tri_material: Vec::new(),
+        warned: Vec::new(),
+        warnings: Vec::new(),
     };
+    // A UTF-8 byte-order mark is not part of the first statement (it would turn `v` into an
+    // unknown word and shift every index after it).
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     for raw in bytes.split(|&b| b == b'\n') {
         r.line += 1;
         // Strip the comment, then split into words (bytes: names in ignored statements may be
@@ -71,7 +81,42 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
                 r.texcoords.push([u, v]);
             }
             Some(b"f") => r.face(words)?,
-            _ => {}
+            Some(b"mtllib") => {
+                let names: Vec<String> = words
+                    .map(|w| String::from_utf8_lossy(w).into_owned())
+                    .collect();
+                if names.is_empty() {
+                    return Err(r.syntax("`mtllib` needs a file name"));
+                }
+                for n in names {
+                    r.libraries.push((n, r.line));
+                }
+            }
+            Some(b"usemtl") => {
+                // The name is the rest of the line (names may hold spaces).
+                let first = words
+                    .next()
+                    .ok_or_else(|| r.syntax("`usemtl` needs a name"))?;
+                let start = first.as_ptr() as usize - raw.as_ptr() as usize;
+                let name = String::from_utf8_lossy(&raw[start..]).trim().to_string();
+                r.current_material = match r.material_names.iter().position(|n| *n == name) {
+                    Some(k) => k as u32,
+                    None => {
+                        r.material_names.push(name);
+                        r.material_lines.push(r.line);
+                        (r.material_names.len() - 1) as u32
+                    }
+                };
+            }
+            // Statements that do not change triangle geometry: object and group names,
+            // smoothing groups (luch smooths by the normals it has), points and lines,
+            // free-form geometry's parameter-space vertices.
+            Some(b"o" | b"g" | b"s" | b"l" | b"p" | b"vp" | b"mg") => {}
+            Some(other) => {
+                let word = String::from_utf8_lossy(other).into_owned();
+                r.warn_unknown(word);
+            }
+            None => {}
         }
     }
     r.finish()
@@ -109,11 +154,35 @@ struct Reader<'a> {
     faces: usize,
     forward: Vec<Forward>,
     polygons_split: usize,
+    /// `mtllib` file names as written, with their lines.
+    libraries: Vec<(String, usize)>,
+    /// `usemtl` names in order of first use, and the line of that first use.
+    material_names: Vec<String>,
+    material_lines: Vec<usize>,
+    current_material: u32,
+    tri_material: Vec<u32>,
+    /// Unknown statements warned about (once each) and the warnings.
+    warned: Vec<String>,
+    warnings: Vec<String>,
 }
 
 const NONE: u32 = u32::MAX;
+use crate::scene::mesh::{FaceMaterials, NO_MATERIAL};
 
 impl Reader<'_> {
+    /// Warn once per unknown statement keyword, with the line of its first use (names are
+    /// cut at 40 characters: a binary file must not flood stderr).
+    fn warn_unknown(&mut self, word: String) {
+        let word: String = word.chars().take(40).collect();
+        if !self.warned.contains(&word) {
+            self.warnings.push(format!(
+                "{}: line {}: unknown statement `{word}` ignored (further ones not reported)",
+                self.file, self.line
+            ));
+            self.warned.push(word);
+        }
+    }
+
     fn err(&self, fault: Fault) -> MeshError {
         MeshError::at(self.file, At::Line(self.line), fault)
     }
@@ -240,6 +309,7 @@ impl Reader<'_> {
                     self.triangles.push([first.0, prev.0, p]);
                     self.tri_normals.push([first.1, prev.1, n]);
                     self.tri_texcoords.push([first.2, prev.2, tc]);
+                    self.tri_material.push(self.current_material);
                 }
             }
             prev = (p, n, tc);
@@ -305,6 +375,15 @@ impl Reader<'_> {
         );
         mesh.uvs = uvs;
         mesh.polygons_split = self.polygons_split;
+        mesh.warnings = self.warnings;
+        if !self.material_names.is_empty() || !self.libraries.is_empty() {
+            mesh.materials = Some(FaceMaterials {
+                libraries: self.libraries,
+                names: self.material_names,
+                first_use_line: self.material_lines,
+                per_triangle: self.tri_material,
+            });
+        }
         mesh.validate()?;
         Ok(mesh)
     }
@@ -363,6 +442,52 @@ mod tests {
         assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
         assert_eq!(m.polygons_split, 1);
         assert_eq!(m.normals, Some(vec![[0.0, 0.0, 1.0]; 4]));
+    }
+
+    #[test]
+    fn byte_order_mark_is_not_a_statement() {
+        // Before the fix the BOM turned the first `v` into an unknown word: the first vertex
+        // was dropped and index 1 named the second.
+        let m = parse("t.obj", format!("\u{feff}{V4}f 1 2 3\n").as_bytes()).unwrap();
+        assert_eq!(m.positions.len(), 4);
+        assert_eq!(m.positions[0], [0.0, 0.0, 0.0]);
+        assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+    }
+
+    #[test]
+    fn unknown_statements_warned_once_with_the_line() {
+        let m = parse(
+            "t.obj",
+            format!("{V4}V 1 2 3\nF 1 2 3\nV 4 5 6\nf 1 2 3\ng x\ns 1\n").as_bytes(),
+        )
+        .unwrap();
+        assert_eq!(
+            m.warnings,
+            vec![
+                "t.obj: line 5: unknown statement `V` ignored (further ones not reported)",
+                "t.obj: line 6: unknown statement `F` ignored (further ones not reported)",
+            ]
+        );
+    }
+
+    #[test]
+    fn usemtl_per_face_with_libraries() {
+        let text = format!(
+            "mtllib a.mtl b c.mtl\n{V4}f 1 2 3\nusemtl red paint\nf 1 3 4 2\nusemtl blue\nf 2 3 4\n\
+             usemtl red paint\nf 1 2 4\n"
+        );
+        let m = parse("t.obj", text.as_bytes()).unwrap();
+        let f = m.materials.unwrap();
+        assert_eq!(
+            f.libraries,
+            vec![("a.mtl".into(), 1), ("b".into(), 1), ("c.mtl".into(), 1)]
+        );
+        assert_eq!(f.names, vec!["red paint".to_string(), "blue".to_string()]);
+        assert_eq!(f.first_use_line, vec![7, 9]);
+        // The quad splits into two triangles, both red.
+        assert_eq!(f.per_triangle, vec![NO_MATERIAL, 0, 0, 1, 0]);
+        assert!(err("usemtl\n").contains("`usemtl` needs a name"));
+        assert!(err("mtllib\n").contains("`mtllib` needs a file name"));
     }
 
     #[test]

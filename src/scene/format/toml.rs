@@ -11,6 +11,7 @@ use crate::scene::desc::{
 };
 use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
 use crate::scene::load_mesh;
+use crate::scene::mesh::{FaceMaterials, NO_MATERIAL};
 use crate::{Error, Result};
 use glam::DVec3;
 use std::collections::HashMap;
@@ -152,9 +153,19 @@ pub fn parse_scene_file(name: &str, text: &str, base_dir: &Path) -> Result<Scene
         }
     }
     if let Some(v) = root.get("shapes") {
+        let mut mtl = MtlMaterials::default();
         for (i, sv) in v.array()?.iter().enumerate() {
-            let shape = read_shape(&sv.table()?, i, &desc.materials, &material_index, base_dir)?;
-            desc.shapes.push(shape);
+            let (shape, faces) =
+                read_shape(&sv.table()?, i, &desc.materials, &material_index, base_dir)?;
+            match faces {
+                None => desc.shapes.push(shape),
+                Some(f) => {
+                    let per_triangle =
+                        mtl.resolve(&f, &mut desc.materials, &mut material_index, sv)?;
+                    desc.shapes
+                        .extend(split_by_material(shape, &per_triangle, sv)?);
+                }
+            }
         }
     }
     if let Some(v) = root.get("lights") {
@@ -697,7 +708,7 @@ fn read_shape(
     materials: &[MaterialDesc],
     material_index: &HashMap<String, usize>,
     base_dir: &Path,
-) -> Result<ShapeDesc> {
+) -> Result<(ShapeDesc, Option<MeshFaces>)> {
     let kind_v = t.req("type")?;
     let kind = one_of(&kind_v, "shape type", SHAPE_TYPES)?;
     let own: &[&str] = match kind {
@@ -711,7 +722,7 @@ fn read_shape(
         "polygon" => &["vertices"],
         "quad" => &["corner", "edge1", "edge2"],
         "triangles" => &["vertices", "indices", "normals", "shading"],
-        _ => &["file", "shading"],
+        _ => &["file", "shading", "mtl"],
     };
     let keys: Vec<&str> = ["type"]
         .iter()
@@ -724,28 +735,12 @@ fn read_shape(
         Some(v) => v.str()?.to_string(),
         None => format!("shapes[{index}]"),
     };
-    let mv = t.req("material")?;
-    let mname = mv.str()?;
-    let material = material_index.get(mname).copied().ok_or_else(|| {
-        // Name at most 20 of them: a file may define thousands.
-        const SHOWN: usize = 20;
-        let mut defined: Vec<&str> = materials
-            .iter()
-            .take(SHOWN)
-            .map(|m| m.name.as_str())
-            .collect();
-        if materials.len() > SHOWN {
-            defined.push("…");
-        }
-        mv.fail(format!(
-            "unknown material {mname:?} (defined: {})",
-            if defined.is_empty() {
-                "none".to_string()
-            } else {
-                defined.join(", ")
-            }
-        ))
-    })? as u32;
+    // A mesh file with per-face materials (OBJ usemtl) may leave `material` out: it is then
+    // needed only by faces before the first usemtl (checked once the file is read).
+    let material = match t.get("material") {
+        None if kind == "mesh" => None,
+        _ => Some(read_shape_material(t, materials, material_index)?),
+    };
     let user = match t.get("transform") {
         Some(v) => Some((read_transform(&v)?, v)),
         None => None,
@@ -753,6 +748,7 @@ fn read_shape(
     let vec3 = |key: &str| t.req(key)?.vec3();
     let dir = |key: &str| t.req(key)?.direction();
     let positive = |key: &str| t.req(key)?.positive();
+    let mut faces = None;
     let (geometry, placement) = match kind {
         "sphere" => {
             let c = vec3("center")?;
@@ -869,7 +865,30 @@ fn read_shape(
             } else {
                 base_dir.join(spec).to_string_lossy().into_owned()
             };
-            let mesh = load_mesh(&path).map_err(|e| fv.fail(format!("cannot load mesh: {e}")))?;
+            let mut mesh =
+                load_mesh(&path).map_err(|e| fv.fail(format!("cannot load mesh: {e}")))?;
+            for w in &mesh.warnings {
+                eprintln!("luch: warning: {w}");
+            }
+            // Per-face materials unless `mtl = false`.
+            let use_mtl = match t.get("mtl") {
+                Some(v) => v.bool()?,
+                None => true,
+            };
+            let file_faces = mesh
+                .materials
+                .take()
+                .filter(|f| use_mtl && !f.names.is_empty());
+            if file_faces.is_none() && material.is_none() {
+                return Err(
+                    t.fail("a shape needs a `material` (its mesh file assigns none with usemtl)")
+                );
+            }
+            faces = file_faces.map(|f| MeshFaces {
+                faces: f,
+                mesh_file: path.clone(),
+                shape_material: material,
+            });
             let smooth = match t.get("shading") {
                 Some(v) => one_of(&v, "shading", &["flat", "smooth"])? == "smooth",
                 None => mesh.normals.is_some(),
@@ -915,13 +934,235 @@ fn read_shape(
         g => (g, to_world),
     };
     t.finish()?;
-    Ok(ShapeDesc {
-        name,
-        material,
-        geometry,
-        to_world,
-        flip_normals: false,
-    })
+    Ok((
+        ShapeDesc {
+            name,
+            // A mesh whose faces all come with their own material needs none (resolved later).
+            material: material.unwrap_or(NO_MATERIAL),
+            geometry,
+            to_world,
+            flip_normals: false,
+        },
+        faces,
+    ))
+}
+
+/// A mesh shape's per-face materials, to resolve against its material libraries.
+struct MeshFaces {
+    faces: FaceMaterials,
+    mesh_file: String,
+    /// The shape's `material`, for faces before the first `usemtl`.
+    shape_material: Option<u32>,
+}
+
+/// MTL libraries read so far (by path) and the materials made from them (by library and
+/// name), so that shapes sharing a library share its materials.
+#[derive(Default)]
+struct MtlMaterials {
+    libraries: HashMap<PathBuf, crate::scene::format::mtl::MtlLibrary>,
+    made: HashMap<(PathBuf, String), u32>,
+}
+
+impl MtlMaterials {
+    /// The material index of each triangle of `f`'s mesh: a material the scene file defines
+    /// under the same name wins (a way to override an MTL material); else the first library
+    /// (in `mtllib` order) that defines the name.
+    fn resolve(
+        &mut self,
+        f: &MeshFaces,
+        materials: &mut Vec<MaterialDesc>,
+        material_index: &mut HashMap<String, usize>,
+        at: &Val,
+    ) -> Result<Vec<u32>> {
+        let file = &f.mesh_file;
+        let dir = Path::new(file).parent().unwrap_or(Path::new("."));
+        let mut libs = Vec::new();
+        for (lib, line) in &f.faces.libraries {
+            let path = dir.join(lib);
+            if !self.libraries.contains_key(&path) {
+                let bytes = std::fs::read(&path).map_err(|e| {
+                    at.fail(format!(
+                        "{file}: line {line}: mtllib {lib}: cannot read {}: {e}",
+                        path.display()
+                    ))
+                })?;
+                let parsed = crate::scene::format::mtl::parse(&path.to_string_lossy(), &bytes)
+                    .map_err(|e| at.fail(format!("{file}: line {line}: mtllib {lib}: {e}")))?;
+                for w in &parsed.warnings {
+                    eprintln!("luch: warning: {w}");
+                }
+                self.libraries.insert(path.clone(), parsed);
+            }
+            libs.push(path);
+        }
+        let mut index = Vec::with_capacity(f.faces.names.len());
+        for (name, line) in f.faces.names.iter().zip(&f.faces.first_use_line) {
+            if let Some(&k) = material_index.get(name) {
+                index.push(k as u32);
+                continue;
+            }
+            let Some(lib) = libs.iter().find(|l| self.libraries[*l].get(name).is_some()) else {
+                let searched = if libs.is_empty() {
+                    "the file has no mtllib".to_string()
+                } else {
+                    format!(
+                        "not in {}",
+                        f.faces
+                            .libraries
+                            .iter()
+                            .map(|(l, _)| l.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                };
+                return Err(at.fail(format!(
+                    "{file}: line {line}: usemtl {name}: no such material ({searched}; or \
+                     define [materials.{name:?}] in the scene file)"
+                )));
+            };
+            let key = (lib.clone(), name.clone());
+            let k = match self.made.get(&key) {
+                Some(&k) => k,
+                None => {
+                    let m = self.libraries[lib].get(name).expect("found above");
+                    let k = materials.len() as u32;
+                    materials.push(m.to_material(name.clone()));
+                    self.made.insert(key, k);
+                    k
+                }
+            };
+            index.push(k);
+        }
+        f.faces
+            .per_triangle
+            .iter()
+            .enumerate()
+            .map(|(t, &m)| {
+                if m == crate::scene::mesh::NO_MATERIAL {
+                    f.shape_material.ok_or_else(|| {
+                        at.fail(format!(
+                            "{file}: triangle {t} comes before any usemtl: give the shape a \
+                             `material` for such faces"
+                        ))
+                    })
+                } else {
+                    Ok(index[m as usize])
+                }
+            })
+            .collect()
+    }
+}
+
+/// One shape per material of a baked triangle shape whose triangles carry their own
+/// materials: each keeps only its triangles and the vertices they use (in order), named
+/// `NAME/MATERIAL`.
+fn split_by_material(shape: ShapeDesc, per_triangle: &[u32], at: &Val) -> Result<Vec<ShapeDesc>> {
+    let Geometry::Triangles {
+        positions,
+        triangles,
+        normals,
+        uvs,
+        source,
+    } = shape.geometry
+    else {
+        return Err(at.fail("per-face materials on a shape that is not a mesh"));
+    };
+    if per_triangle.len() != triangles.len() {
+        return Err(at.fail(format!(
+            "{} per-face materials for {} triangles",
+            per_triangle.len(),
+            triangles.len()
+        )));
+    }
+    let mut order: Vec<u32> = Vec::new();
+    for &m in per_triangle {
+        if !order.contains(&m) {
+            order.push(m);
+        }
+    }
+    if order.len() == 1 {
+        return Ok(vec![ShapeDesc {
+            material: order[0],
+            geometry: Geometry::Triangles {
+                positions,
+                triangles,
+                normals,
+                uvs,
+                source,
+            },
+            ..shape
+        }]);
+    }
+    let mut out = Vec::with_capacity(order.len());
+    let mut remap = vec![u32::MAX; positions.len()];
+    for m in order {
+        remap.iter_mut().for_each(|r| *r = u32::MAX);
+        let (mut p, mut n, mut tris, mut tuv) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (k, tri) in triangles.iter().enumerate() {
+            if per_triangle[k] != m {
+                continue;
+            }
+            tris.push(tri.map(|i| {
+                let r = &mut remap[i as usize];
+                if *r == u32::MAX {
+                    *r = p.len() as u32;
+                    p.push(positions[i as usize]);
+                    if let Some(ns) = &normals {
+                        n.push(ns[i as usize]);
+                    }
+                }
+                *r
+            }));
+            if let Some(u) = &uvs {
+                tuv.push(u[k]);
+            }
+        }
+        out.push(ShapeDesc {
+            name: format!("{}/{m}", shape.name),
+            material: m,
+            geometry: Geometry::Triangles {
+                positions: p,
+                triangles: tris,
+                normals: normals.as_ref().map(|_| n),
+                uvs: uvs.as_ref().map(|_| tuv),
+                source: source.clone(),
+            },
+            to_world: shape.to_world,
+            flip_normals: shape.flip_normals,
+        });
+    }
+    Ok(out)
+}
+
+/// A shape's `material`: the index of the named material.
+fn read_shape_material(
+    t: &Tbl,
+    materials: &[MaterialDesc],
+    material_index: &HashMap<String, usize>,
+) -> Result<u32> {
+    let mv = t.req("material")?;
+    let mname = mv.str()?;
+    let material = material_index.get(mname).copied().ok_or_else(|| {
+        // Name at most 20 of them: a file may define thousands.
+        const SHOWN: usize = 20;
+        let mut defined: Vec<&str> = materials
+            .iter()
+            .take(SHOWN)
+            .map(|m| m.name.as_str())
+            .collect();
+        if materials.len() > SHOWN {
+            defined.push("…");
+        }
+        mv.fail(format!(
+            "unknown material {mname:?} (defined: {})",
+            if defined.is_empty() {
+                "none".to_string()
+            } else {
+                defined.join(", ")
+            }
+        ))
+    })? as u32;
+    Ok(material)
 }
 
 /// Marker for "smooth, normals to be computed": an empty normal list (never valid otherwise,

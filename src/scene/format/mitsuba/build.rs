@@ -651,6 +651,11 @@ impl<'a> Builder<'a> {
                         .map_err(|err| e.loc.fail(format!("<shape type=\"{}\">: {err}", p.kind)))?
                 };
                 let mut mesh = mesh;
+                // Mitsuba ignores an OBJ's usemtl materials (the shape's BSDF applies), as does
+                // this front end; what the reader skipped is said.
+                for w in &mesh.warnings {
+                    eprintln!("luch: warning: {w}");
+                }
                 if flip_tex {
                     for c in mesh.uvs.iter_mut().flatten().flatten() {
                         c[1] = 1.0 - c[1];

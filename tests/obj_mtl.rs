@@ -1,0 +1,179 @@
+//! OBJ materials (`mtllib`, `usemtl`) through the TOML front end: a mesh's faces take the MTL
+//! materials they name (a two-material quad used to render all one material), a scene-file
+//! material of the same name overrides the library's, `mtl = false` ignores them, and every
+//! broken reference is an error naming the OBJ file and line.
+
+use luch::scene::desc::MaterialKind;
+use std::path::{Path, PathBuf};
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("luch-obj-mtl-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A 2×2 quad in z = 0 facing +z: its upper-left triangle uses `red`, the lower-right `blue`
+/// (both black and emitting, so a pixel's value is its triangle's emission).
+const QUAD_OBJ: &str = "mtllib quad.mtl\n\
+v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n\
+usemtl red\nf 1 3 4\nusemtl blue\nf 1 2 3\n";
+const QUAD_MTL: &str = "# two emitters\nnewmtl red\nKd 0 0 0\nKe 1 0 0\n\
+newmtl blue\nKd 0 0 0\nKe 0 0 1\nillum 1\n";
+
+fn scene_toml(extra_shape: &str, extra: &str) -> String {
+    format!(
+        "[camera]\neye = [0, 0, 3]\nlook_at = [0, 0, 0]\nfov = 40\n\n\
+         [film]\nwidth = 16\nheight = 16\nspp = 4\n\n{extra}\n\
+         [[shapes]]\ntype = \"mesh\"\nfile = \"quad.obj\"\n{extra_shape}"
+    )
+}
+
+fn write(dir: &Path, files: &[(&str, &str)]) -> String {
+    for (n, t) in files {
+        std::fs::write(dir.join(n), t).unwrap();
+    }
+    dir.join("scene.toml").to_string_lossy().into_owned()
+}
+
+fn render(path: &str) -> (Vec<[f32; 3]>, usize) {
+    let (world, settings) = luch::load_scene(path).unwrap();
+    let image = luch::render(&world, &settings, None).unwrap();
+    (image.film().mean(), image.width() as usize)
+}
+
+#[test]
+fn faces_take_their_mtl_materials() {
+    let dir = scratch("faces");
+    let path = write(
+        &dir,
+        &[
+            ("quad.obj", QUAD_OBJ),
+            ("quad.mtl", QUAD_MTL),
+            ("scene.toml", &scene_toml("", "")),
+        ],
+    );
+    let file = luch::scene::format::load_scene_file(&path).unwrap();
+    let d = &file.scene;
+    assert_eq!(d.shapes.len(), 2, "one shape per material");
+    let names: Vec<&str> = d
+        .shapes
+        .iter()
+        .map(|s| d.materials[s.material as usize].name.as_str())
+        .collect();
+    assert_eq!(names, ["red", "blue"]);
+    assert_eq!(
+        d.materials[d.shapes[0].material as usize].emission,
+        [1.0, 0.0, 0.0]
+    );
+    assert!(matches!(
+        d.materials[d.shapes[1].material as usize].kind,
+        MaterialKind::Diffuse { reflectance } if reflectance == [0.0; 3]
+    ));
+    // Rendered: the quad fills the middle of the frame; its upper-left half is red, the
+    // lower-right blue (rows run top-down), exactly the emission.
+    let (img, w) = render(&path);
+    let at = |x: usize, y: usize| img[y * w + x];
+    assert_eq!(at(6, 6), [1.0, 0.0, 0.0]);
+    assert_eq!(at(9, 9), [0.0, 0.0, 1.0]);
+}
+
+#[test]
+fn scene_materials_override_and_mtl_false_ignores() {
+    let dir = scratch("override");
+    let green = "[materials.red]\ntype = \"emissive\"\nemission = [0, 1, 0]\n";
+    let path = write(
+        &dir,
+        &[
+            ("quad.obj", QUAD_OBJ),
+            ("quad.mtl", QUAD_MTL),
+            ("scene.toml", &scene_toml("", green)),
+        ],
+    );
+    let (img, w) = render(&path);
+    assert_eq!(img[6 * w + 6], [0.0, 1.0, 0.0]);
+    assert_eq!(img[9 * w + 9], [0.0, 0.0, 1.0]);
+    let path = write(
+        &dir,
+        &[(
+            "scene.toml",
+            &scene_toml("material = \"red\"\nmtl = false\n", green),
+        )],
+    );
+    let file = luch::scene::format::load_scene_file(&path).unwrap();
+    assert_eq!(file.scene.shapes.len(), 1);
+    let (img, w) = render(&path);
+    assert_eq!(img[9 * w + 9], [0.0, 1.0, 0.0]);
+}
+
+fn error(dir: &Path, obj: &str, mtl: Option<&str>, shape: &str) -> String {
+    let _ = std::fs::remove_file(dir.join("quad.mtl"));
+    let mut files = vec![("quad.obj", obj)];
+    if let Some(m) = mtl {
+        files.push(("quad.mtl", m));
+    }
+    let toml = scene_toml(
+        shape,
+        "[materials.grey]\ntype = \"diffuse\"\nreflectance = 0.5\n",
+    );
+    files.push(("scene.toml", &toml));
+    let path = write(dir, &files);
+    match luch::scene::format::load_scene_file(&path) {
+        Ok(_) => panic!("loaded"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn broken_references_name_the_obj_line() {
+    let dir = scratch("errors");
+    let obj = dir.join("quad.obj").to_string_lossy().into_owned();
+    let e = error(&dir, QUAD_OBJ, None, "");
+    assert!(
+        e.contains(&format!("{obj}: line 1: mtllib quad.mtl: cannot read")),
+        "{e}"
+    );
+    let e = error(&dir, QUAD_OBJ, Some("newmtl red\nKd 1 0 0\n"), "");
+    assert!(
+        e.contains(&format!(
+            "{obj}: line 8: usemtl blue: no such material (not in quad.mtl;"
+        )),
+        "{e}"
+    );
+    let e = error(&dir, &QUAD_OBJ.replace("mtllib quad.mtl\n", ""), None, "");
+    assert!(
+        e.contains("usemtl red: no such material (the file has no mtllib;"),
+        "{e}"
+    );
+    let e = error(&dir, QUAD_OBJ, Some("newmtl red\nKd 1 x 0\n"), "");
+    assert!(
+        e.contains("mtllib quad.mtl:")
+            && e.contains("quad.mtl: line 2: `Kd` value `x` is not a finite number"),
+        "{e}"
+    );
+    // A face before any usemtl needs the shape's material.
+    let early = QUAD_OBJ.replace("usemtl red\n", "");
+    let e = error(&dir, &early, Some(QUAD_MTL), "");
+    assert!(e.contains("triangle 0 comes before any usemtl"), "{e}");
+    let file_ok = error_free(&dir, &early, QUAD_MTL, "material = \"grey\"\n");
+    assert_eq!(file_ok, 2);
+    // No usemtl at all and no material.
+    let e = error(&dir, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", None, "");
+    assert!(e.contains("needs a `material`"), "{e}");
+}
+
+fn error_free(dir: &Path, obj: &str, mtl: &str, shape: &str) -> usize {
+    let toml = scene_toml(
+        shape,
+        "[materials.grey]\ntype = \"diffuse\"\nreflectance = 0.5\n",
+    );
+    let path = write(
+        dir,
+        &[("quad.obj", obj), ("quad.mtl", mtl), ("scene.toml", &toml)],
+    );
+    luch::scene::format::load_scene_file(&path)
+        .unwrap()
+        .scene
+        .shapes
+        .len()
+}
