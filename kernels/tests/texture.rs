@@ -76,8 +76,9 @@ fn matches_twin_on_random_maps_away_from_edges() {
             assert_eq!(got[i], checkerboard_ref(u, v, m), "u {u} v {v} map {m:?}");
         }
     }
+    // Almost every point lies away from the edges, at any LANES.
     assert!(
-        checked > 300_000 && near < checked / 100,
+        checked > 19_000 * LANES && near < checked / 100,
         "{checked} {near}"
     );
 }
