@@ -177,3 +177,46 @@ fn error_free(dir: &Path, obj: &str, mtl: &str, shape: &str) -> usize {
         .shapes
         .len()
 }
+
+/// Mutations of an MTL library (bytes flipped, lines cut, digits changed) parse or fail with
+/// an error; none panics. Deterministic.
+#[test]
+fn mutated_libraries_never_panic() {
+    let good = format!(
+        "{QUAD_MTL}newmtl glass\nNi 1.5\nillum 7\nd 0.3\nNs 40\nKs 0.5 0.5 0.5\nmap_Kd a.png\n"
+    );
+    let mut s = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        s
+    };
+    let rounds: usize = std::env::var("LUCH_FUZZ_N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3000);
+    let (mut ok, mut err) = (0, 0);
+    for _ in 0..rounds {
+        let mut b = good.clone().into_bytes();
+        for _ in 0..1 + next() % 3 {
+            let i = (next() as usize) % b.len();
+            match next() % 3 {
+                0 => b[i] ^= 1 << (next() % 8),
+                1 => b[i] = b"0123456789.-e \n"[(next() % 15) as usize],
+                _ => b.truncate(i.max(1)),
+            }
+        }
+        match luch::scene::format::mtl::parse("m.mtl", &b) {
+            Ok(l) => {
+                ok += 1;
+                for m in &l.materials {
+                    let d = m.to_material(m.name.clone());
+                    assert!(d.emission.iter().all(|x| x.is_finite() && *x >= 0.0));
+                }
+            }
+            Err(_) => err += 1,
+        }
+    }
+    assert!(ok > 0 && err > 0, "{ok} {err}");
+}

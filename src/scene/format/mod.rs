@@ -2,6 +2,7 @@
 //! OBJ, Mitsuba `.serialized`) they reference. `load_scene_file` picks the front end by
 //! extension.
 
+pub mod gltf;
 pub mod mitsuba;
 pub mod mtl;
 pub mod obj;
@@ -23,13 +24,18 @@ pub fn load_scene_file(scene: &str) -> Result<SceneFile> {
 /// name=value`: they override the file's `<default>`s).
 pub fn load_scene_file_with(scene: &str, params: &[(String, String)]) -> Result<SceneFile> {
     let p = Path::new(scene);
-    let xml = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml"));
-    if xml {
+    let ext = p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if ext.as_deref() == Some("xml") {
         mitsuba::load_scene_file(p, params)
     } else if let Some((k, _)) = params.first() {
         Err(crate::Error::new(format!(
             "{scene}: -D {k}=…: parameters apply to Mitsuba XML scenes only"
         )))
+    } else if matches!(ext.as_deref(), Some("gltf" | "glb")) {
+        gltf::load_scene_file(p)
     } else {
         toml::load_scene_file(scene)
     }
