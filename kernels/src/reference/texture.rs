@@ -7,3 +7,51 @@ pub fn checkerboard_ref(u: f64, v: f64, map: [[f64; 3]; 2]) -> bool {
     let sv = map[1][0] * u + map[1][1] * v + map[1][2];
     (su - su.floor() > 0.5) == (sv - sv.floor() > 0.5)
 }
+
+/// `texture::wrap_index` for one integer `i` in f64 (wrap as `texture::WRAP_*`).
+pub fn wrap_index_ref(i: i64, n: i64, wrap: u32) -> i64 {
+    match wrap {
+        crate::texture::WRAP_REPEAT => i.rem_euclid(n),
+        crate::texture::WRAP_MIRROR => {
+            let r = i.rem_euclid(2 * n);
+            if r >= n {
+                2 * n - 1 - r
+            } else {
+                r
+            }
+        }
+        _ => i.clamp(0, n - 1),
+    }
+}
+
+/// `texture::bitmap_taps` for one point in f64: (x0, x1, y0, y1, wx, wy).
+pub fn bitmap_taps_ref(
+    u: f64,
+    v: f64,
+    w: i64,
+    h: i64,
+    wrap: u32,
+    nearest: bool,
+) -> ([i64; 2], [i64; 2], f64, f64) {
+    let axis = |t: f64, n: i64| {
+        let pos = if nearest {
+            t * n as f64
+        } else {
+            t * n as f64 - 0.5
+        };
+        let f = pos.floor();
+        let i = f as i64;
+        if nearest {
+            let k = wrap_index_ref(i, n, wrap);
+            ([k, k], 0.0)
+        } else {
+            (
+                [wrap_index_ref(i, n, wrap), wrap_index_ref(i + 1, n, wrap)],
+                pos - f,
+            )
+        }
+    };
+    let (x, wx) = axis(u, w);
+    let (y, wy) = axis(v, h);
+    (x, y, wx, wy)
+}
