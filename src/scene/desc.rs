@@ -17,6 +17,9 @@
 //!   `to_world` into the vertices), flat or smooth shaded.
 
 use std::path::PathBuf;
+use std::sync::Arc;
+
+use crate::scene::image::Image;
 
 /// An affine map x ↦ linear·x + translation, in f64 (the loader composes transforms in f64 and
 /// rounds once).
@@ -445,7 +448,7 @@ pub struct MaterialTexture {
 }
 
 /// A texture: a colour as a function of the surface's (u, v) parameterisation.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum TextureDesc {
     /// Mitsuba's `checkerboard`: with (u', v') = `to_uv`·(u, v, 1), `color0` where
     /// frac(u') > ½ and frac(v') > ½ agree (both or neither), `color1` elsewhere.
@@ -455,15 +458,66 @@ pub enum TextureDesc {
         /// Rows of the 2×3 affine map applied to (u, v).
         to_uv: [[f32; 3]; 2],
     },
+    /// Mitsuba's `bitmap`: the image at (u', v') = `to_uv`·(u, v, 1), texel (i, j) centred at
+    /// ((i + ½)/w, (j + ½)/h), v' = 0 at the image's first (top) row
+    /// (`luch_kernels::texture::bitmap_taps`).
+    Bitmap {
+        /// Shared by every texture that names the same file (`ImageCache`); two bitmaps
+        /// are equal when they hold the same image (`Arc::ptr_eq`) and the same options.
+        image: SharedImage,
+        filter: TexFilter,
+        wrap: TexWrap,
+        to_uv: [[f32; 3]; 2],
+    },
 }
 
+/// An image shared between textures; compares by identity (one `ImageCache` loads a file
+/// once, so equal paths and options give the same `Arc`).
+#[derive(Clone, Debug)]
+pub struct SharedImage(pub Arc<Image>);
+
+impl PartialEq for SharedImage {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
+/// Mitsuba's `filter_type`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TexFilter {
+    Bilinear,
+    Nearest,
+}
+
+/// Mitsuba's `wrap_mode`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TexWrap {
+    Repeat,
+    Mirror,
+    Clamp,
+}
+
+/// The identity `to_uv`.
+pub const IDENTITY_UV: [[f32; 3]; 2] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+
 impl TextureDesc {
-    /// The mean over the unit square of (u', v') (Mitsuba's `Texture::mean`).
+    /// What the material's constant in the texture's slot holds (precomputations such as
+    /// the plastics' specular sampling weight read it): Mitsuba's `Texture::mean`, the mean
+    /// colour of a checkerboard and, for a bitmap, the mean luminance of its texels as grey
+    /// (Mitsuba's bitmap `mean()` is that scalar).
     pub fn mean(&self) -> [f32; 3] {
-        match *self {
+        match self {
             TextureDesc::Checkerboard { color0, color1, .. } => {
                 [0, 1, 2].map(|c| 0.5 * (color0[c] + color1[c]))
             }
+            TextureDesc::Bitmap { image, .. } => [image.0.mean; 3],
+        }
+    }
+
+    /// The (u, v) map.
+    pub fn to_uv(&self) -> [[f32; 3]; 2] {
+        match self {
+            TextureDesc::Checkerboard { to_uv, .. } | TextureDesc::Bitmap { to_uv, .. } => *to_uv,
         }
     }
 }

@@ -6,9 +6,10 @@
 use super::tables::{
     MaterialRow, TextureRow, MATF_BECKMANN, MATF_NONLINEAR, MAT_CONDUCTOR, MAT_DIELECTRIC,
     MAT_DIFFUSE, MAT_GLOSSY, MAT_MIRROR, MAT_PHONG, MAT_PLASTIC, MAT_ROUGH_CONDUCTOR,
-    MAT_ROUGH_DIELECTRIC, MAT_ROUGH_PLASTIC, MAT_THIN_DIELECTRIC, NO_TEXTURE,
+    MAT_ROUGH_DIELECTRIC, MAT_ROUGH_PLASTIC, MAT_THIN_DIELECTRIC, NO_TEXTURE, TEX_BITMAP,
 };
 use crate::scene::compiled::Features;
+use crate::scene::image::Image;
 use luch_kernels::bsdf::{
     dielectric_sample, ggx_eval, ggx_sample, lambert_eval, lambert_sample, mirror_sample,
     phong_eval, phong_sample, BsdfSample,
@@ -22,7 +23,8 @@ use luch_kernels::plastic::{
     plastic_eval, plastic_sample, roughplastic_eval, roughplastic_sample, Plastic, ROUGH_T_RES,
 };
 use luch_kernels::simd::{mask_f, mask_none, mask_u, Vb, Vf, Vu, LANES};
-use luch_kernels::texture::{checkerboard, UvMap};
+use luch_kernels::texture::{bitmap_taps, checkerboard, UvMap};
+use std::sync::Arc;
 
 /// LANES materials: `MaterialRow`'s fields as lanes (its table says which field holds what
 /// for each kind).
@@ -183,11 +185,13 @@ impl Mats {
 /// (`luch_kernels::texture`). `material` is each lane's final material (after blends
 /// resolve), whose row says which colours are textured. Only textured scenes call this, so
 /// the texture indices stay out of `Mats` (gathering them cost untextured scenes ~1 %).
+#[allow(clippy::too_many_arguments)]
 pub fn apply_textures(
     mat: &mut Mats,
     rows: &[MaterialRow],
     material: Vu,
     textures: &[TextureRow],
+    images: &[Arc<Image>],
     (u, v): (Vf, Vf),
     m: Vb,
 ) {
@@ -213,6 +217,7 @@ pub fn apply_textures(
         let mut c0 = [[0.0f32; LANES]; 3];
         let mut c1 = [[0.0f32; LANES]; 3];
         let mut map = [[[0.0f32; LANES]; 3]; 2];
+        let mut bitmap = [0u32; LANES];
         let ia = idx.as_array();
         while bits != 0 {
             let i = bits.trailing_zeros() as usize;
@@ -224,13 +229,24 @@ pub fn apply_textures(
                 map[0][c][i] = t.to_uv[0][c];
                 map[1][c][i] = t.to_uv[1][c];
             }
+            bitmap[i] = if t.kind == TEX_BITMAP { u32::MAX } else { 0 };
         }
         let v3 = |a: &[[f32; LANES]; 3]| V3::new(Vf::new(a[0]), Vf::new(a[1]), Vf::new(a[2]));
         let map = UvMap {
             r0: map[0].map(Vf::new),
             r1: map[1].map(Vf::new),
         };
-        let col = checkerboard(u, v, &map, &v3(&c0), &v3(&c1), has);
+        let is_bitmap = has & mask_f(Vu::new(bitmap));
+        let checker = has & !is_bitmap;
+        let mut col = V3::splat([0.0; 3]);
+        if checker.to_bitmask() != 0 {
+            col = checkerboard(u, v, &map, &v3(&c0), &v3(&c1), checker);
+        }
+        if is_bitmap.to_bitmask() != 0 {
+            let (su, sv) = map.apply(u, v);
+            let b = bitmap_lookup(su, sv, textures, images, idx, is_bitmap);
+            col = V3::select(is_bitmap, b, col);
+        }
         let dst = match field {
             0 => &mut mat.a,
             1 => &mut mat.b,
@@ -238,6 +254,74 @@ pub fn apply_textures(
         };
         *dst = V3::select(has, col, *dst);
     }
+}
+
+/// The colours of the image textures `idx` (rows of `textures`, all bitmaps where `m`) at
+/// the mapped (u, v) of each lane in `m`: `bitmap_taps` gives each lane's texels and
+/// weights, the texels are gathered per lane, and the lanes blend them
+/// (1 − wy)·((1 − wx)·T00 + wx·T10) + wy·((1 − wx)·T01 + wx·T11). Other lanes get black.
+pub fn bitmap_lookup(
+    u: Vf,
+    v: Vf,
+    textures: &[TextureRow],
+    images: &[Arc<Image>],
+    idx: Vu,
+    m: Vb,
+) -> V3 {
+    let ia = idx.as_array();
+    let mut w = [1.0f32; LANES];
+    let mut h = [1.0f32; LANES];
+    let mut wrap = [0u32; LANES];
+    let mut nearest = [0u32; LANES];
+    let mut bits = m.to_bitmask();
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let t = &textures[ia[i] as usize];
+        let im = &images[t.image as usize];
+        (w[i], h[i]) = (im.width as f32, im.height as f32);
+        (wrap[i], nearest[i]) = (t.wrap, t.nearest);
+    }
+    let taps = bitmap_taps(
+        u,
+        v,
+        Vf::new(w),
+        Vf::new(h),
+        Vu::new(wrap),
+        mask_f(Vu::new(nearest)),
+    );
+    let (x0, x1) = (taps.x[0].as_array(), taps.x[1].as_array());
+    let (y0, y1) = (taps.y[0].as_array(), taps.y[1].as_array());
+    // t[k][c]: tap k (00, 10, 01, 11) channel c, per lane.
+    let mut t = [[[0.0f32; LANES]; 3]; 4];
+    let mut bits = m.to_bitmask();
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let im = &images[textures[ia[i] as usize].image as usize];
+        let taps = [
+            (x0[i], y0[i]),
+            (x1[i], y0[i]),
+            (x0[i], y1[i]),
+            (x1[i], y1[i]),
+        ];
+        for (k, &(x, y)) in taps.iter().enumerate() {
+            let c = im.texel(x, y);
+            for ch in 0..3 {
+                t[k][ch][i] = c[ch];
+            }
+        }
+    }
+    let one = Vf::splat(1.0);
+    let (wx, wy) = (taps.wx, taps.wy);
+    let ch = |c: usize| {
+        let tap = |k: usize| Vf::new(t[k][c]);
+        let top = (one - wx) * tap(0) + wx * tap(1);
+        let bottom = (one - wx) * tap(2) + wx * tap(3);
+        let r = (one - wy) * top + wy * bottom;
+        m.select(r, Vf::splat(0.0))
+    };
+    V3::new(ch(0), ch(1), ch(2))
 }
 
 /// The materials of LANES lanes (`idx` read only where `m`; other lanes read material 0).

@@ -529,6 +529,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
                 &tables.materials,
                 material,
                 &tables.textures,
+                &tables.images,
                 s.uv,
                 hit,
             );

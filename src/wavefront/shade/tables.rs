@@ -5,9 +5,13 @@
 use crate::accel::analytic::AnalyticSet;
 use crate::scene::compiled::{uniform_scale, CompiledScene, Features, LightKind, NO_LIGHT};
 use crate::scene::desc::Geometry;
-use crate::scene::desc::{Background, MaterialKind, TexSlot, TextureDesc};
+use std::sync::Arc;
+
+use crate::scene::desc::{Background, MaterialKind, TexFilter, TexSlot, TexWrap, TextureDesc};
+use crate::scene::image::Image;
 use luch_kernels::plastic::{plastic_setup, roughplastic_tables, ROUGH_T_RES};
 use luch_kernels::simd::Row16;
+use luch_kernels::texture::{WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT};
 
 /// Material kinds as the lanes carry them.
 pub const MAT_DIFFUSE: u32 = 0;
@@ -190,13 +194,22 @@ pub struct LightRow {
 /// `MaterialRow::tex` of a colour no texture gives.
 pub const NO_TEXTURE: u32 = u32::MAX;
 
-/// A texture as the lanes read it: a checkerboard's two colours and its (u, v) map (rows of
-/// a 2×3 affine map).
+/// `TextureRow::kind`.
+pub const TEX_CHECKER: u32 = 0;
+pub const TEX_BITMAP: u32 = 1;
+
+/// A texture as the lanes read it: its kind (TEX_*), its (u, v) map (rows of a 2×3 affine
+/// map), a checkerboard's two colours, a bitmap's image (`ShadeTables::images`), wrap mode
+/// (`luch_kernels::texture::WRAP_*`) and filter (`nearest` all bits set, or 0).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TextureRow {
+    pub kind: u32,
+    pub to_uv: [[f32; 3]; 2],
     pub color0: [f32; 3],
     pub color1: [f32; 3],
-    pub to_uv: [[f32; 3]; 2],
+    pub image: u32,
+    pub wrap: u32,
+    pub nearest: u32,
 }
 
 /// Which of a row's colours (a, b, c = 0, 1, 2) `slot` is for material kind `kind` (see the
@@ -224,6 +237,8 @@ pub struct ShadeTables {
     pub vertex_normals: Vec<[[f32; 3]; 3]>,
     /// Textures the materials' `tex` fields index (empty without textures).
     pub textures: Vec<TextureRow>,
+    /// The bitmaps' images (`TextureRow::image`), each once.
+    pub images: Vec<Arc<Image>>,
     /// Per triangle: its corners' (u, v) (only when some material has a texture).
     pub tri_uv: Vec<[[f32; 2]; 3]>,
     /// The analytic shapes (for their normals), primitive id = `analytic_base + k`.
@@ -310,6 +325,7 @@ impl ShadeTables {
         }));
         let mut rough_transmittance: Vec<[f32; ROUGH_T_RES]> = Vec::new();
         let mut textures: Vec<TextureRow> = Vec::new();
+        let mut images: Vec<Arc<Image>> = Vec::new();
         let materials = w
             .materials
             .iter()
@@ -434,15 +450,48 @@ impl ShadeTables {
                     // The front ends bind only colours the kind has.
                     let field = texture_field(r.kind, t.slot)
                         .expect("a texture bound to a colour its material kind has");
-                    let TextureDesc::Checkerboard {
-                        color0,
-                        color1,
-                        to_uv,
-                    } = t.texture;
-                    let row = TextureRow {
-                        color0,
-                        color1,
-                        to_uv,
+                    let row = match &t.texture {
+                        &TextureDesc::Checkerboard {
+                            color0,
+                            color1,
+                            to_uv,
+                        } => TextureRow {
+                            kind: TEX_CHECKER,
+                            color0,
+                            color1,
+                            to_uv,
+                            ..TextureRow::default()
+                        },
+                        TextureDesc::Bitmap {
+                            image,
+                            filter,
+                            wrap,
+                            to_uv,
+                        } => {
+                            // Each image once, however many textures show it.
+                            let k = match images.iter().position(|x| Arc::ptr_eq(x, &image.0)) {
+                                Some(k) => k,
+                                None => {
+                                    images.push(image.0.clone());
+                                    images.len() - 1
+                                }
+                            };
+                            TextureRow {
+                                kind: TEX_BITMAP,
+                                to_uv: *to_uv,
+                                image: k as u32,
+                                wrap: match wrap {
+                                    TexWrap::Repeat => WRAP_REPEAT,
+                                    TexWrap::Mirror => WRAP_MIRROR,
+                                    TexWrap::Clamp => WRAP_CLAMP,
+                                },
+                                nearest: match filter {
+                                    TexFilter::Nearest => u32::MAX,
+                                    TexFilter::Bilinear => 0,
+                                },
+                                ..TextureRow::default()
+                            }
+                        }
                     };
                     r.tex[field] = match textures.iter().position(|x| *x == row) {
                         Some(k) => k as u32,
@@ -542,6 +591,7 @@ impl ShadeTables {
             rough_transmittance,
             vertex_normals,
             textures,
+            images,
             tri_uv: if w.features.textured {
                 w.tri_uv.clone()
             } else {

@@ -23,10 +23,11 @@ use super::xml::{Document, Elem};
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, DeltaLight, DirectionalLight, FilmDesc, Filter, Geometry,
     IntegratorDesc, IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, PixelSampler,
-    PointLight, SceneDesc, SceneFile, ShapeDesc, SpotLight, TexSlot, TextureDesc, ThinLens,
-    WhittedDesc,
+    PointLight, SceneDesc, SceneFile, ShapeDesc, SharedImage, SpotLight, TexFilter, TexSlot,
+    TexWrap, TextureDesc, ThinLens, WhittedDesc,
 };
 use crate::scene::format::toml::bake;
+use crate::scene::image::ImageCache;
 use crate::Result;
 use glam::DVec3;
 use std::collections::HashMap;
@@ -73,6 +74,7 @@ pub fn build(doc: &Document, source: &str, base_dir: &Path) -> Result<SceneFile>
         delta_lights: Vec::new(),
         background: None,
         bsdf_cache: HashMap::new(),
+        images: ImageCache::default(),
     };
     index_ids(&doc.root, &mut b.ids)?;
     let root = &doc.root;
@@ -103,7 +105,7 @@ pub fn build(doc: &Document, source: &str, base_dir: &Path) -> Result<SceneFile>
                 b.bsdf(e)?;
             }
             "texture" => {
-                read_texture(e)?;
+                read_texture(e, &mut b.images)?;
             }
             "medium" | "phase" | "volume" => {
                 return Err(e.loc.fail(format!(
@@ -175,6 +177,8 @@ struct Builder<'a> {
     background: Option<Background>,
     /// Built BSDFs by element position (a BSDF referenced many times is read once).
     bsdf_cache: HashMap<(String, u32, u32), Bsdf>,
+    /// Every image the scene's bitmaps name, each loaded once.
+    images: ImageCache,
 }
 
 /// A BSDF as luch models it: the material kind and whether it is two-sided.
@@ -491,7 +495,7 @@ impl<'a> Builder<'a> {
     /// A texturable colour parameter: a constant (`Props::color`), or a nested or referenced
     /// `<texture>`, which is bound to `slot` in `textures`; the kind gets its mean.
     fn color(
-        &self,
+        &mut self,
         p: &Props<'a>,
         name: &str,
         default: [f64; 3],
@@ -510,9 +514,10 @@ impl<'a> Builder<'a> {
                 o.tag
             )));
         }
-        let texture = read_texture(o)?;
+        let texture = read_texture(o, &mut self.images)?;
+        let mean = texture.mean().map(f64::from);
         textures.push(MaterialTexture { slot, texture });
-        Ok(texture.mean().map(f64::from))
+        Ok(mean)
     }
 
     /// The material index for a BSDF with an emission (shared by content).
@@ -1172,7 +1177,7 @@ fn cube() -> (Vec<[f32; 3]>, Vec<[u32; 3]>, Vec<[[f32; 2]; 3]>) {
 
 /// A `<texture>`: Mitsuba's `checkerboard` with constant colours (`bitmap` comes with issue
 /// 14).
-fn read_texture(e: &Elem) -> Result<TextureDesc> {
+fn read_texture(e: &Elem, images: &mut ImageCache) -> Result<TextureDesc> {
     let p = Props::new(e)?;
     match p.kind {
         "checkerboard" => {
@@ -1181,26 +1186,75 @@ fn read_texture(e: &Elem) -> Result<TextureDesc> {
             let color1 = p.color("color1", [0.2; 3], ColorUse::Reflectance)?;
             let m = p.transform("to_uv")?;
             p.finish(&["color0", "color1", "to_uv"])?;
-            // Mitsuba reduces the 4×4 `to_uv` to a 2-D affine map by dropping z.
-            let row = |i: usize| [m.linear[i][0], m.linear[i][1], m.translation[i]];
-            let to_uv = [row(0), row(1)].map(|r| r.map(|x| x as f32));
-            if to_uv.iter().flatten().any(|x| !x.is_finite()) {
-                return Err(e.loc.fail("checkerboard: to_uv is not finite in f32"));
-            }
+            let to_uv = to_uv_rows(e, &m, "checkerboard")?;
             Ok(TextureDesc::Checkerboard {
                 color0: f3(color0),
                 color1: f3(color1),
                 to_uv,
             })
         }
-        "bitmap" => Err(e.loc.fail(
-            "texture \"bitmap\" is not supported yet (image textures come with issue 14; \
-             supported: checkerboard)",
-        )),
+        "bitmap" => {
+            let file = p.string("filename", "")?;
+            if file.is_empty() {
+                return Err(e.loc.fail("texture \"bitmap\" needs a 'filename'"));
+            }
+            let filter = match p
+                .choice("filter_type", "bilinear", &["bilinear", "nearest"])?
+                .as_str()
+            {
+                "nearest" => TexFilter::Nearest,
+                _ => TexFilter::Bilinear,
+            };
+            let wrap = match p
+                .choice("wrap_mode", "repeat", &["repeat", "mirror", "clamp"])?
+                .as_str()
+            {
+                "mirror" => TexWrap::Mirror,
+                "clamp" => TexWrap::Clamp,
+                _ => TexWrap::Repeat,
+            };
+            let raw = p.bool("raw", false)?;
+            // Storage precision: luch keeps 8-bit data as bytes and the rest as f32, which
+            // is what `variant` and `fp32` give in the single-precision variants (fp16 would
+            // round the texels: not supported).
+            p.choice("format", "variant", &["variant", "fp32"])?;
+            // Mitsuba's hardware-texture switch: no effect on the values.
+            p.bool("accel", true)?;
+            let m = p.transform("to_uv")?;
+            p.finish(&[
+                "filename",
+                "filter_type",
+                "wrap_mode",
+                "raw",
+                "to_uv",
+                "format",
+                "accel",
+            ])?;
+            let to_uv = to_uv_rows(e, &m, "bitmap")?;
+            let image = images
+                .load(&e.dir.join(&file), raw)
+                .map_err(|err| e.loc.fail(format!("texture \"bitmap\": {err}")))?;
+            Ok(TextureDesc::Bitmap {
+                image: SharedImage(image),
+                filter,
+                wrap,
+                to_uv,
+            })
+        }
         other => Err(e.loc.fail(format!(
-            "texture \"{other}\" is not supported (supported: checkerboard)"
+            "texture \"{other}\" is not supported (supported: bitmap, checkerboard)"
         ))),
     }
+}
+
+/// Mitsuba reduces a texture's 4×4 `to_uv` to a 2-D affine map by dropping z.
+fn to_uv_rows(e: &Elem, m: &Affine, what: &str) -> Result<[[f32; 3]; 2]> {
+    let row = |i: usize| [m.linear[i][0], m.linear[i][1], m.translation[i]];
+    let to_uv = [row(0), row(1)].map(|r| r.map(|x| x as f32));
+    if to_uv.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(e.loc.fail(format!("{what}: to_uv is not finite in f32")));
+    }
+    Ok(to_uv)
 }
 
 type Sensor = (CameraDesc, FilmDesc);
