@@ -31,7 +31,9 @@ needed): `python3 benches/peers/mitsuba_bsdf_scenes.py [--out-dir DIR]`.
 
 import argparse
 import os
+import struct
 import textwrap
+import zlib
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 OUT_DIR = os.path.join(REPO, "tests", "data", "mitsuba")
@@ -407,6 +409,113 @@ TEXTURE_CASES = {
         FLOOR_RGB),
 }
 
+# Image textures (issue 14, item 2: `bitmap`), written beside the scenes by main() into
+# textures/ with the standard library only (PNG: zlib; Radiance HDR: flat RGBE scanlines).
+def png_bytes(width, height, channels, rows):
+    """An 8-bit PNG (colour type 0 grey, 4 grey + alpha, 2 RGB, 6 RGBA); rows[y] = flat list
+    of bytes."""
+    kind = {1: 0, 2: 4, 3: 2, 4: 6}[channels]
+    raw = b"".join(b"\x00" + bytes(r) for r in rows)
+
+    def chunk(tag, data):
+        return (struct.pack(">I", len(data)) + tag + data
+                + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF))
+    return (b"\x89PNG\r\n\x1a\n"
+            + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, kind, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+
+
+def hdr_bytes(width, height, rgbe_rows):
+    """A Radiance RGBE file with flat (uncompressed) scanlines, row 0 = top (-Y)."""
+    head = f"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {height} +X {width}\n".encode()
+    return head + b"".join(bytes(v for px in r for v in px) for r in rgbe_rows)
+
+
+def texels_16x8():
+    """16x8 RGB bytes, every texel distinct (a fixed scramble of the texel index)."""
+    rows = []
+    for y in range(8):
+        row = []
+        for x in range(16):
+            i = y * 16 + x
+            row += [40 + (i * 37) % 200, 30 + (i * 91 + 17) % 210, 50 + (i * 53 + 101) % 190]
+        rows.append(row)
+    return rows
+
+
+# 4x2 RGBE texels: Mitsuba 3 and the image crate both decode (m, e) as m·2^(e-136), so
+# exponent 128 gives m/256 and 129 twice that (texels above 1).
+HDR_TEXELS = [
+    [(200, 40, 20, 128), (30, 180, 60, 128), (20, 50, 220, 128), (160, 160, 160, 129)],
+    [(250, 200, 10, 128), (10, 120, 240, 129), (128, 64, 32, 128), (90, 220, 200, 128)],
+]
+
+TEXTURE_FILES = {
+    "textures/texels16x8.png": lambda: png_bytes(16, 8, 3, texels_16x8()),
+    "textures/float4x2.hdr": lambda: hdr_bytes(4, 2, HDR_TEXELS),
+    # Grey with alpha (alpha ignored for colours), read raw: 3x3 bytes.
+    "textures/grey_alpha3x3.png": lambda: png_bytes(3, 3, 2, [
+        [v for g, a in r for v in (g, a)] for r in [
+            [(255, 0), (60, 255), (200, 128)],
+            [(20, 255), (140, 10), (90, 255)],
+            [(230, 40), (5, 255), (170, 200)]]]),
+}
+
+
+def bitmap(name, file, extra="", to_uv=""):
+    uv = f"""
+    <transform name="to_uv">
+        {to_uv}
+    </transform>""" if to_uv else ""
+    return f"""<texture type="bitmap" name="{name}">
+    <string name="filename" value="{file}"/>{extra}{uv}
+</texture>"""
+
+
+TEXTURE_CASES.update({
+    "bitmap_floor": (
+        "bitmap textures of a 16x8 sRGB PNG with distinct texels: on the floor `nearest` with "
+        "wrap_mode mirror and to_uv scale 2x3 then translate (-0.3, 0.1), on the sphere (the "
+        "same file: one image) bilinear (default) with repeat (default) and to_uv scale 3x2.",
+        sphere("""<bsdf type="diffuse">
+""" + indent(bitmap("reflectance", "textures/texels16x8.png", to_uv='<scale x="3" y="2"/>'),
+             4) + """
+</bsdf>"""),
+        bitmap("reflectance", "textures/texels16x8.png",
+               '\n    <string name="filter_type" value="nearest"/>'
+               '\n    <string name="wrap_mode" value="mirror"/>',
+               '<scale x="2" y="3"/>\n        <translate x="-0.3" y="0.1"/>').replace(
+                   "\n", "\n            ")),
+    "bitmap_float": (
+        "a 4x2 float Radiance HDR (linear, texels up to 1.9) as a roughplastic sphere's "
+        "diffuse_reflectance, bilinear repeat with to_uv scale 2; the floor the 16x8 PNG "
+        "bilinear with wrap_mode clamp and to_uv scale 1.6 then translate (-0.3, -0.3) (the "
+        "clamped border texels stretch over the floor's edges); a grey-and-alpha PNG read raw "
+        "(no sRGB decode, alpha ignored) nowhere but the error tests use it too.",
+        sphere("""<bsdf type="roughplastic">
+    <float name="alpha" value="0.25"/>
+""" + indent(bitmap("diffuse_reflectance", "textures/float4x2.hdr",
+                    to_uv='<scale x="2" y="2"/>'), 4) + """
+</bsdf>"""),
+        bitmap("reflectance", "textures/texels16x8.png",
+               '\n    <string name="wrap_mode" value="clamp"/>',
+               '<scale value="1.6"/>\n        <translate x="-0.3" y="-0.3"/>').replace(
+                   "\n", "\n            ")),
+    "bitmap_raw_conductor": (
+        "a 3x3 grey-and-alpha 8-bit PNG read with raw true (bytes/255, no sRGB decode; alpha "
+        "ignored) as a roughconductor's specular_reflectance (Al, GGX alpha 0.2), nearest with "
+        "to_uv scale 6x3 on the sphere; floor plain grey.",
+        sphere("""<bsdf type="roughconductor">
+    <string name="material" value="Al"/>
+    <float name="alpha" value="0.2"/>
+""" + indent(bitmap("specular_reflectance", "textures/grey_alpha3x3.png",
+                    '\n    <boolean name="raw" value="true"/>'
+                    '\n    <string name="filter_type" value="nearest"/>',
+                    to_uv='<scale x="6" y="3"/>'), 4) + """
+</bsdf>"""),
+        FLOOR_RGB),
+})
+
 # Emitter cases (issue 13, item 4): the diffuse sphere under another light. name -> (what,
 # object XML, light XML replacing the area light, extra integrator XML).
 EMITTER_CASES = {
@@ -505,6 +614,10 @@ def main():
     os.makedirs(os.path.join(args.out_dir, "meshes"), exist_ok=True)
     with open(os.path.join(args.out_dir, "meshes", "pyramid_uv.obj"), "w") as f:
         f.write(PYRAMID_OBJ)
+    os.makedirs(os.path.join(args.out_dir, "textures"), exist_ok=True)
+    for rel, make in TEXTURE_FILES.items():
+        with open(os.path.join(args.out_dir, rel), "wb") as f:
+            f.write(make())
     for name in [*CASES, *EMITTER_CASES, *TEXTURE_CASES]:
         path = os.path.join(args.out_dir, name + ".xml")
         with open(path, "w") as f:

@@ -268,3 +268,108 @@ impl ImageCache {
         self.images.is_empty()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn data(rel: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mitsuba/textures").join(rel)
+    }
+
+    #[test]
+    fn srgb_table_is_the_exact_eotf() {
+        // Mitsuba 3.9.1 decodes these bytes to these values (BitmapTexture::eval, nearest).
+        for (b, want) in [(128u8, 0.21586), (64, 0.0512694), (10, 0.00303527), (200, 0.577581)] {
+            assert!((SRGB_LUT[b as usize] - want).abs() < 1e-6, "{b}");
+        }
+        assert_eq!(SRGB_LUT[0], 0.0);
+        assert_eq!(SRGB_LUT[255], 1.0);
+        // Monotone, and the linear segment exactly c/12.92 (10/255 < 0.04045 < 11/255).
+        assert!(SRGB_LUT.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(SRGB_LUT[10], (10.0 / 255.0 / 12.92) as f32);
+        assert_eq!(LINEAR_LUT[51], 0.2);
+    }
+
+    #[test]
+    fn decodes_png_hdr_and_grey_alpha_as_mitsuba() {
+        let mut cache = ImageCache::default();
+        // Radiance RGBE: m·2^(e−136), Mitsuba's values exactly.
+        let hdr = cache.load(&data("float4x2.hdr"), false).unwrap();
+        assert_eq!((hdr.width, hdr.height, hdr.channels), (4, 2, 3));
+        assert_eq!(hdr.texel(0, 0), [0.78125, 0.15625, 0.078125]);
+        assert_eq!(hdr.texel(3, 0), [1.25; 3]);
+        assert_eq!(hdr.texel(1, 1), [0.078125, 0.9375, 1.875]);
+        assert!((hdr.mean - 0.616_004_35).abs() < 1e-6, "{}", hdr.mean);
+        // Grey + alpha, raw: one channel of bytes/255, alpha dropped.
+        let g = cache.load(&data("grey_alpha3x3.png"), true).unwrap();
+        assert_eq!((g.channels, g.bytes()), (1, 9));
+        assert_eq!(g.texel(1, 0), [60.0 / 255.0; 3].map(|x: f64| x as f32));
+        assert_eq!(g.texel(1, 2), [5.0 / 255.0; 3].map(|x: f64| x as f32));
+        assert!((g.mean - 0.509_803_95).abs() < 1e-6);
+        // sRGB PNG: Mitsuba's first texels and mean.
+        let p = cache.load(&data("texels16x8.png"), false).unwrap();
+        assert_eq!((p.width, p.height, p.channels, p.bytes()), (16, 8, 3, 384));
+        for (x, want) in [[0.021219, 0.028426, 0.3094688], [0.0742136, 0.254152, 0.6038277]]
+            .iter()
+            .enumerate()
+        {
+            let got = p.texel(x as u32, 0);
+            assert!((0..3).all(|c| (got[c] - want[c]).abs() < 1e-6), "{got:?}");
+        }
+        assert!((p.mean - 0.312_141_63).abs() < 1e-6, "{}", p.mean);
+    }
+
+    #[test]
+    fn cache_loads_each_file_once_per_decode_option() {
+        let mut cache = ImageCache::default();
+        let a = cache.load(&data("texels16x8.png"), false).unwrap();
+        let b = cache.load(&data("../textures/./texels16x8.png"), false).unwrap();
+        let raw = cache.load(&data("texels16x8.png"), true).unwrap();
+        assert!(Arc::ptr_eq(&a, &b));
+        assert!(!Arc::ptr_eq(&a, &raw));
+        assert_eq!(cache.len(), 2);
+        assert_eq!(raw.texel(0, 0)[0], LINEAR_LUT[40]);
+    }
+
+    #[test]
+    fn jpeg_decodes_to_srgb_bytes_through_the_table() {
+        // A 16x16 grey JPEG of four flat 8x8 blocks: each block's DC survives quantisation
+        // within a byte, so the decoded texels are the table's value of a byte within ±1 of
+        // the original.
+        let dir = std::env::temp_dir().join(format!("luch-jpeg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("blocks.jpg");
+        let vals = [30u8, 90, 160, 240];
+        let img = image::GrayImage::from_fn(16, 16, |x, y| {
+            image::Luma([vals[(y / 8 * 2 + x / 8) as usize]])
+        });
+        img.save(&path).unwrap();
+        let im = Image::load(&path, false).unwrap();
+        assert_eq!((im.width, im.height, im.channels), (16, 16, 1));
+        for y in 0..16 {
+            for x in 0..16 {
+                let v = vals[(y / 8 * 2 + x / 8) as usize] as usize;
+                let got = im.texel(x, y)[0];
+                assert!(
+                    (v - 1..=v + 1).any(|b| SRGB_LUT[b] == got),
+                    "({x}, {y}): {got} for byte {v}"
+                );
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn bad_files_are_errors_naming_them() {
+        let dir = std::env::temp_dir().join(format!("luch-badimg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bad = dir.join("broken.png");
+        std::fs::write(&bad, b"\x89PNG\r\n\x1a\nnot a png").unwrap();
+        let e = Image::load(&bad, false).unwrap_err();
+        assert!(e.starts_with("cannot decode image") && e.contains("broken.png"), "{e}");
+        let e = ImageCache::default().load(&dir.join("missing.png"), false).unwrap_err();
+        assert!(e.starts_with("cannot open") && e.contains("missing.png"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
