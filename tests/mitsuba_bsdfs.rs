@@ -172,4 +172,7 @@ texture_cases!(
     checker_shapes,
     checker_obj_plastic,
     checker_conductor,
+    bitmap_floor,
+    bitmap_float,
+    bitmap_raw_conductor,
 );

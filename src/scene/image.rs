@@ -274,13 +274,20 @@ mod tests {
     use super::*;
 
     fn data(rel: &str) -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mitsuba/textures").join(rel)
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/mitsuba/textures")
+            .join(rel)
     }
 
     #[test]
     fn srgb_table_is_the_exact_eotf() {
         // Mitsuba 3.9.1 decodes these bytes to these values (BitmapTexture::eval, nearest).
-        for (b, want) in [(128u8, 0.21586), (64, 0.0512694), (10, 0.00303527), (200, 0.577581)] {
+        for (b, want) in [
+            (128u8, 0.21586),
+            (64, 0.0512694),
+            (10, 0.00303527),
+            (200, 0.577581),
+        ] {
             assert!((SRGB_LUT[b as usize] - want).abs() < 1e-6, "{b}");
         }
         assert_eq!(SRGB_LUT[0], 0.0);
@@ -310,9 +317,12 @@ mod tests {
         // sRGB PNG: Mitsuba's first texels and mean.
         let p = cache.load(&data("texels16x8.png"), false).unwrap();
         assert_eq!((p.width, p.height, p.channels, p.bytes()), (16, 8, 3, 384));
-        for (x, want) in [[0.021219, 0.028426, 0.3094688], [0.0742136, 0.254152, 0.6038277]]
-            .iter()
-            .enumerate()
+        for (x, want) in [
+            [0.021219, 0.028426, 0.3094688],
+            [0.0742136, 0.254152, 0.6038277],
+        ]
+        .iter()
+        .enumerate()
         {
             let got = p.texel(x as u32, 0);
             assert!((0..3).all(|c| (got[c] - want[c]).abs() < 1e-6), "{got:?}");
@@ -324,7 +334,9 @@ mod tests {
     fn cache_loads_each_file_once_per_decode_option() {
         let mut cache = ImageCache::default();
         let a = cache.load(&data("texels16x8.png"), false).unwrap();
-        let b = cache.load(&data("../textures/./texels16x8.png"), false).unwrap();
+        let b = cache
+            .load(&data("../textures/./texels16x8.png"), false)
+            .unwrap();
         let raw = cache.load(&data("texels16x8.png"), true).unwrap();
         assert!(Arc::ptr_eq(&a, &b));
         assert!(!Arc::ptr_eq(&a, &raw));
@@ -367,9 +379,17 @@ mod tests {
         let bad = dir.join("broken.png");
         std::fs::write(&bad, b"\x89PNG\r\n\x1a\nnot a png").unwrap();
         let e = Image::load(&bad, false).unwrap_err();
-        assert!(e.starts_with("cannot decode image") && e.contains("broken.png"), "{e}");
-        let e = ImageCache::default().load(&dir.join("missing.png"), false).unwrap_err();
-        assert!(e.starts_with("cannot open") && e.contains("missing.png"), "{e}");
+        assert!(
+            e.starts_with("cannot decode image") && e.contains("broken.png"),
+            "{e}"
+        );
+        let e = ImageCache::default()
+            .load(&dir.join("missing.png"), false)
+            .unwrap_err();
+        assert!(
+            e.starts_with("cannot open") && e.contains("missing.png"),
+            "{e}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -6,10 +6,12 @@ use super::toml_reader::{self as toml, Tbl, Val};
 use crate::scene::cornell;
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, FilmDesc, Filter, Geometry, IntegratorDesc,
-    IntegratorKind, MaterialDesc, MaterialKind, PixelSampler, PointLight, SceneDesc, SceneFile,
-    ShapeDesc, ThinLens,
+    IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, PixelSampler, PointLight,
+    SceneDesc, SceneFile, ShapeDesc, SharedImage, TexFilter, TexSlot, TexWrap, TextureDesc,
+    ThinLens,
 };
 use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
+use crate::scene::image::ImageCache;
 use crate::scene::load_mesh;
 use crate::{Error, Result};
 use glam::DVec3;
@@ -127,6 +129,8 @@ pub fn parse_scene_file(name: &str, text: &str, base_dir: &Path) -> Result<Scene
     if let Some(v) = root.get("background") {
         desc.background = read_background(&v.table()?, &mut wd)?;
     }
+    // Every image the materials name, each loaded once.
+    let mut images = ImageCache::default();
     // Material names → index (a built-in's first): lookups stay O(1) however many there are.
     let mut material_index: HashMap<String, usize> = HashMap::new();
     for (k, m) in desc.materials.iter().enumerate() {
@@ -135,7 +139,7 @@ pub fn parse_scene_file(name: &str, text: &str, base_dir: &Path) -> Result<Scene
     if let Some(v) = root.get("materials") {
         let t = v.table()?;
         for (key, mv) in t.entries() {
-            let (m, wm) = read_material(key, &mv.table()?)?;
+            let (m, wm) = read_material(key, &mv.table()?, base_dir, &mut images)?;
             wd.materials.resize(desc.materials.len(), None);
             match material_index.get(&m.name).copied() {
                 // A built-in's material of the same name is replaced (its shapes keep it).
@@ -596,7 +600,87 @@ fn read_whitted_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, WhittedMa
     Ok((md, wm))
 }
 
-fn read_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, Option<WhittedMaterial>)> {
+/// A texture given where a colour may be (docs/scene-format.md, "Textures"): an inline table
+/// `{ image = "file", filter, wrap, raw, scale, offset }` or `{ checker = [c0, c1], scale,
+/// offset }`; (u', v') = (scale_u·u + offset_u, scale_v·v + offset_v).
+fn read_texture(v: &Val, base_dir: &Path, images: &mut ImageCache) -> Result<TextureDesc> {
+    let t = v.table()?;
+    t.keys(&[
+        "image", "checker", "filter", "wrap", "raw", "scale", "offset",
+    ])?;
+    let pair = |key: &str, default: f64| -> Result<[f32; 2]> {
+        match t.get(key) {
+            None => Ok([default as f32; 2]),
+            Some(x) if x.is_number() => Ok([x.finite_f32()?; 2]),
+            Some(x) => Ok(x.numbers::<2>("[u, v] (or one number)")?.map(|c| c as f32)),
+        }
+    };
+    let scale = pair("scale", 1.0)?;
+    let offset = pair("offset", 0.0)?;
+    let to_uv = [[scale[0], 0.0, offset[0]], [0.0, scale[1], offset[1]]];
+    if to_uv.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(t.fail("scale and offset must be finite in f32"));
+    }
+    let tex = match (t.get("image"), t.get("checker")) {
+        (Some(iv), None) => {
+            let file = iv.str()?;
+            let filter = match t.get("filter") {
+                None => TexFilter::Bilinear,
+                Some(f) => match one_of(&f, "filter", &["bilinear", "nearest"])? {
+                    "nearest" => TexFilter::Nearest,
+                    _ => TexFilter::Bilinear,
+                },
+            };
+            let wrap = match t.get("wrap") {
+                None => TexWrap::Repeat,
+                Some(w) => match one_of(&w, "wrap mode", &["repeat", "mirror", "clamp"])? {
+                    "mirror" => TexWrap::Mirror,
+                    "clamp" => TexWrap::Clamp,
+                    _ => TexWrap::Repeat,
+                },
+            };
+            let raw = t.get("raw").map_or(Ok(false), |r| r.bool())?;
+            let image = images
+                .load(&base_dir.join(file), raw)
+                .map_err(|e| iv.fail(e))?;
+            TextureDesc::Bitmap {
+                image: SharedImage(image),
+                filter,
+                wrap,
+                to_uv,
+            }
+        }
+        (None, Some(cv)) => {
+            for key in ["filter", "wrap", "raw"] {
+                if let Some(x) = t.get(key) {
+                    return Err(x.fail(format!("'{key}' is for image textures only")));
+                }
+            }
+            let items = cv.array()?;
+            if items.len() != 2 {
+                return Err(cv.expected("two colours [color0, color1]"));
+            }
+            TextureDesc::Checkerboard {
+                color0: items[0].color(true)?,
+                color1: items[1].color(true)?,
+                to_uv,
+            }
+        }
+        (Some(_), Some(c)) => return Err(c.fail("a texture has 'image' or 'checker', not both")),
+        (None, None) => {
+            return Err(t.fail("a texture needs 'image = \"file\"' or 'checker = [c0, c1]'"))
+        }
+    };
+    t.finish()?;
+    Ok(tex)
+}
+
+fn read_material(
+    name: &str,
+    t: &Tbl,
+    base_dir: &Path,
+    images: &mut ImageCache,
+) -> Result<(MaterialDesc, Option<WhittedMaterial>)> {
     let kind_v = t.req("type")?;
     let kind = one_of(&kind_v, "material type", MATERIAL_TYPES)?;
     if kind == "whitted" {
@@ -616,11 +700,33 @@ fn read_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, Option<WhittedMat
         .copied()
         .collect();
     t.keys(&keys)?;
-    let reflectance = |key: &str| t.req(key)?.color(true);
+    let reflectance = |key: &str| {
+        let v = t.req(key)?;
+        if v.is_table() {
+            return Err(v.fail(
+                "a texture here is not supported (textures give a diffuse material's \
+                 reflectance)",
+            ));
+        }
+        v.color(true)
+    };
+    let mut textures = Vec::new();
     let kind = match kind {
-        "diffuse" => MaterialKind::Diffuse {
-            reflectance: reflectance("reflectance")?,
-        },
+        "diffuse" => {
+            let v = t.req("reflectance")?;
+            let reflectance = if v.is_table() {
+                let texture = read_texture(&v, base_dir, images)?;
+                let mean = texture.mean();
+                textures.push(MaterialTexture {
+                    slot: TexSlot::Reflectance,
+                    texture,
+                });
+                mean
+            } else {
+                v.color(true)?
+            };
+            MaterialKind::Diffuse { reflectance }
+        }
         "phong" => {
             let diffuse = reflectance("diffuse")?;
             MaterialKind::Phong {
@@ -668,7 +774,7 @@ fn read_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, Option<WhittedMat
             emission,
             two_sided,
             emits_both_sides: two_sided,
-            textures: Vec::new(),
+            textures,
         },
         None,
     ))
