@@ -1028,22 +1028,147 @@ fn an_area_emitter_at_top_level_is_refused() {
     );
 }
 
+/// A diffuse BSDF whose reflectance is a bitmap with `params` (inside a shape).
+fn bitmap_shape(params: &str) -> String {
+    format!(
+        "    <shape type=\"sphere\">\n        <bsdf type=\"diffuse\">\n            <texture type=\"bitmap\" name=\"reflectance\">\n{params}\n            </texture>\n        </bsdf>\n    </shape>"
+    )
+}
+
+/// 2×1 RGB PNG bytes (texels (255, 0, 0) and (0, 0, 255)), made with the image crate.
+fn tiny_png() -> Vec<u8> {
+    let img = image::RgbImage::from_fn(2, 1, |x, _| {
+        image::Rgb(if x == 0 { [255, 0, 0] } else { [0, 0, 255] })
+    });
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+    out.into_inner()
+}
+
 #[test]
-fn textures_other_than_checkerboard_are_refused_with_a_pointer_to_issue_14() {
-    let dir = scratch("texture");
-    // At top level.
-    check(
-        &dir,
-        "    <texture type=\"bitmap\" id=\"t\">\n        <string name=\"filename\" value=\"t.png\"/>\n    </texture>",
-        "<texture",
-        &["texture \"bitmap\" is not supported yet", "issue 14"],
+fn bitmaps_load_relative_to_the_scene_file_once_per_file() {
+    let dir = scratch("bitmap-ok");
+    std::fs::create_dir_all(dir.join("tex")).unwrap();
+    std::fs::write(dir.join("tex/t.png"), tiny_png()).unwrap();
+    let file = "<string name=\"filename\" value=\"tex/t.png\"/>";
+    // Two shapes name the file (one as ../DIR/tex/./t.png): one image; `raw` decodes anew.
+    let other = format!(
+        "<string name=\"filename\" value=\"../{}/tex/./t.png\"/>\
+         <string name=\"wrap_mode\" value=\"clamp\"/>",
+        dir.file_name().unwrap().to_str().unwrap()
     );
-    // As a colour parameter.
+    let body = format!(
+        "{}\n{}\n{}",
+        bitmap_shape(file),
+        bitmap_shape(&other),
+        bitmap_shape(&format!("{file}<boolean name=\"raw\" value=\"true\"/>")),
+    );
+    let text = scene(&body);
+    // Loaded from another working directory: the path is the XML file's directory's.
+    let sf = parse_scene_file("scene.xml", &text, &dir).unwrap();
+    let images: Vec<_> = sf
+        .scene
+        .materials
+        .iter()
+        .map(|m| match &m.textures[0].texture {
+            luch::scene::desc::TextureDesc::Bitmap { image, .. } => image.0.clone(),
+            t => panic!("{t:?}"),
+        })
+        .collect();
+    assert_eq!(images.len(), 3);
+    assert!(std::sync::Arc::ptr_eq(&images[0], &images[1]));
+    assert!(!std::sync::Arc::ptr_eq(&images[0], &images[2]));
+    // The sRGB decode and raw: 255 → 1 either way, the material's constant the mean luminance.
+    assert_eq!(images[0].texel(0, 0), [1.0, 0.0, 0.0]);
+    assert_eq!(images[2].texel(1, 0), [0.0, 0.0, 1.0]);
+    let mean = (0.212671 + 0.072169) / 2.0;
+    assert!((images[0].mean - mean).abs() < 1e-6);
+}
+
+#[test]
+fn bad_bitmaps_are_refused_at_their_texture() {
+    let dir = scratch("bitmap");
+    std::fs::write(dir.join("t.png"), tiny_png()).unwrap();
+    std::fs::write(dir.join("bad.png"), b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR broken").unwrap();
+    let name = |f: &str| format!("<string name=\"filename\" value=\"{f}\"/>");
+    let (path, msg) = check(
+        &dir,
+        &bitmap_shape(&name("nope.png")),
+        "<texture",
+        &["texture \"bitmap\": cannot open", "nope.png"],
+    );
+    // The command line prints the same message and exits 1.
+    assert_cli_fails(&dir, &path, &msg);
     check(
         &dir,
-        "    <bsdf type=\"diffuse\">\n        <texture type=\"bitmap\" name=\"reflectance\"/>\n    </bsdf>",
+        &bitmap_shape(&name("bad.png")),
         "<texture",
-        &["texture \"bitmap\" is not supported yet", "issue 14"],
+        &["texture \"bitmap\": cannot decode image", "bad.png"],
+    );
+    check(
+        &dir,
+        &bitmap_shape(""),
+        "<texture",
+        &["texture \"bitmap\" needs a 'filename'"],
+    );
+    check(
+        &dir,
+        &bitmap_shape(&format!(
+            "{}<string name=\"filter\" value=\"nearest\"/>",
+            name("t.png")
+        )),
+        "<string name=\"filter\"",
+        &["unknown parameter 'filter'"],
+    );
+    check(
+        &dir,
+        &bitmap_shape(&format!(
+            "{}<string name=\"filter_type\" value=\"trilinear\"/>",
+            name("t.png")
+        )),
+        "<string name=\"filter_type\"",
+        &[
+            "parameter 'filter_type'",
+            "\"trilinear\" is not supported",
+            "bilinear, nearest",
+        ],
+    );
+    check(
+        &dir,
+        &bitmap_shape(&format!(
+            "{}<string name=\"wrap_mode\" value=\"border\"/>",
+            name("t.png")
+        )),
+        "<string name=\"wrap_mode\"",
+        &["parameter 'wrap_mode'", "repeat, mirror, clamp"],
+    );
+    check(
+        &dir,
+        &bitmap_shape(&format!(
+            "{}<string name=\"format\" value=\"fp16\"/>",
+            name("t.png")
+        )),
+        "<string name=\"format\"",
+        &["parameter 'format'", "\"fp16\" is not supported"],
+    );
+    check(
+        &dir,
+        &bitmap_shape(&format!(
+            "{}<boolean name=\"raw\" value=\"maybe\"/>",
+            name("t.png")
+        )),
+        "<boolean name=\"raw\"",
+        &["parameter 'raw'", "not a boolean"],
+    );
+    // A broken top-level bitmap is reported even when nothing uses it.
+    check(
+        &dir,
+        &format!(
+            "    <texture type=\"bitmap\" id=\"t\">\n        {}\n    </texture>",
+            name("gone.exr")
+        ),
+        "<texture",
+        &["cannot open", "gone.exr"],
     );
     // As a float parameter (roughness): not a silently ignored object.
     check(
@@ -1062,7 +1187,7 @@ fn bad_checkerboards_are_refused() {
         &dir,
         &in_diffuse("<texture type=\"wood\" name=\"reflectance\"/>"),
         "<texture",
-        &["texture \"wood\" is not supported (supported: checkerboard)"],
+        &["texture \"wood\" is not supported (supported: bitmap, checkerboard)"],
     );
     check(
         &dir,
