@@ -1688,3 +1688,126 @@ fn a_hundred_thousand_materials_and_shapes_resolve_by_name() {
     );
     assert!(e.ends_with("x18, …)"), "{e:.300}");
 }
+
+/// A scene with one material `t` whose `type` and colour line are `material`.
+fn with_material(material: &str) -> String {
+    format!("{CAM}[materials.t]\n{material}\n")
+}
+
+#[test]
+fn textures_give_a_diffuse_reflectance() {
+    let d = parse(&with_material(
+        "type = \"diffuse\"\nreflectance = { image = \"../mitsuba/textures/texels16x8.png\", \
+         filter = \"nearest\", wrap = \"mirror\", scale = [2, 3], offset = 0.5 }",
+    ));
+    let m = d.materials.iter().find(|m| m.name == "t").unwrap();
+    let TextureDesc::Bitmap {
+        image,
+        filter,
+        wrap,
+        to_uv,
+    } = m.texture(TexSlot::Reflectance).unwrap()
+    else {
+        panic!("{:?}", m.textures)
+    };
+    assert_eq!((*filter, *wrap), (TexFilter::Nearest, TexWrap::Mirror));
+    assert_eq!(*to_uv, [[2.0, 0.0, 0.5], [0.0, 3.0, 0.5]]);
+    assert_eq!((image.0.width, image.0.height, image.0.raw), (16, 8, false));
+    // The constant in the slot is the image's mean luminance, as grey.
+    assert_eq!(
+        m.kind,
+        MaterialKind::Diffuse {
+            reflectance: [image.0.mean; 3]
+        }
+    );
+    // Defaults: bilinear, repeat, identity map; a checkerboard.
+    let d = parse(&with_material(
+        "type = \"diffuse\"\nreflectance = { image = \"../mitsuba/textures/float4x2.hdr\", raw = true }",
+    ));
+    let t = d.materials.iter().find(|m| m.name == "t").unwrap();
+    match t.texture(TexSlot::Reflectance).unwrap() {
+        TextureDesc::Bitmap {
+            filter,
+            wrap,
+            to_uv,
+            image,
+        } => {
+            assert_eq!(
+                (*filter, *wrap, *to_uv),
+                (TexFilter::Bilinear, TexWrap::Repeat, IDENTITY_UV)
+            );
+            assert!(image.0.raw);
+        }
+        t => panic!("{t:?}"),
+    }
+    let d = parse(&with_material(
+        "type = \"diffuse\"\nreflectance = { checker = [[0.8, 0.1, 0.1], 0.2], scale = 8 }",
+    ));
+    let t = d.materials.iter().find(|m| m.name == "t").unwrap();
+    assert_eq!(
+        t.texture(TexSlot::Reflectance),
+        Some(&TextureDesc::Checkerboard {
+            color0: [0.8, 0.1, 0.1],
+            color1: [0.2; 3],
+            to_uv: [[8.0, 0.0, 0.0], [0.0, 8.0, 0.0]],
+        })
+    );
+}
+
+#[test]
+fn bad_textures_name_the_key() {
+    let refl = |t: &str| with_material(&format!("type = \"diffuse\"\nreflectance = {t}"));
+    let e = error(&refl("{ image = \"nope.png\" }"));
+    assert!(
+        e.starts_with("t.toml:10:25: materials.t.reflectance.image: cannot open ")
+            && e.contains("nope.png"),
+        "{e}"
+    );
+    let e = error(&refl("{ image = \"../mitsuba/meshes/pyramid_uv.obj\" }"));
+    assert!(
+        e.starts_with("t.toml:10:25: materials.t.reflectance.image: cannot ")
+            && e.contains("pyramid_uv.obj"),
+        "{e}"
+    );
+    assert_prefix(
+        &refl("{ image = \"x.png\", wrapping = \"clamp\" }"),
+        "t.toml:10:34: materials.t.reflectance: unknown key 'wrapping' (expected one of: image, \
+         checker, filter, wrap, raw, scale, offset)",
+    );
+    assert_prefix(
+        &refl("{ image = \"../mitsuba/textures/float4x2.hdr\", filter = \"cubic\" }"),
+        "t.toml:10:70: materials.t.reflectance.filter: unknown filter \"cubic\" (expected one \
+         of: bilinear, nearest)",
+    );
+    assert_prefix(
+        &refl("{ image = \"../mitsuba/textures/float4x2.hdr\", wrap = \"border\" }"),
+        "t.toml:10:68: materials.t.reflectance.wrap: unknown wrap mode \"border\" (expected one \
+         of: repeat, mirror, clamp)",
+    );
+    assert_prefix(
+        &refl("{ scale = 2 }"),
+        "t.toml:10:15: materials.t.reflectance: a texture needs 'image = \"file\"' or \
+         'checker = [c0, c1]'",
+    );
+    assert_prefix(
+        &refl("{ checker = [0.1, 0.9], wrap = \"clamp\" }"),
+        "t.toml:10:46: materials.t.reflectance.wrap: 'wrap' is for image textures only",
+    );
+    assert_prefix(
+        &refl("{ checker = [0.1, 1.5] }"),
+        "t.toml:10:33: materials.t.reflectance.checker[1]: expected a colour [r, g, b] (or one \
+         number) with components in [0, 1], found 1.5",
+    );
+    assert_prefix(
+        &refl("{ checker = [0.1, 0.9], scale = [1, \"a\"] }"),
+        "t.toml:10:51: materials.t.reflectance.scale[1]: expected a number, found \"a\"",
+    );
+    // Colours other than a diffuse reflectance take no texture (yet).
+    assert_prefix(
+        &with_material(
+            "type = \"glossy\"\nreflectance = { checker = [0.1, 0.9] }\nroughness = 0.2",
+        ),
+        "t.toml:10:15: materials.t.reflectance: a texture here is not supported (textures give \
+         a diffuse material's reflectance)",
+    );
+}
