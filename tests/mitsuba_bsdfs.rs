@@ -175,4 +175,5 @@ texture_cases!(
     bitmap_floor,
     bitmap_float,
     bitmap_raw_conductor,
+    bitmap_alpha_conductor,
 );

@@ -1170,12 +1170,20 @@ fn bad_bitmaps_are_refused_at_their_texture() {
         "<texture",
         &["cannot open", "gone.exr"],
     );
-    // As a float parameter (roughness): not a silently ignored object.
+    // The rough plastic's alpha (its tables need one α; Mitsuba refuses it too): not a
+    // silently ignored object.
     check(
         &dir,
-        "    <bsdf type=\"roughconductor\">\n        <texture type=\"checkerboard\" name=\"alpha\"/>\n    </bsdf>",
+        "    <bsdf type=\"roughplastic\">\n        <texture type=\"checkerboard\" name=\"alpha\"/>\n    </bsdf>",
         "<texture",
-        &["<texture> in <bsdf type=\"roughconductor\">", "(parameter 'alpha')", "issue 14"],
+        &["<texture> in <bsdf type=\"roughplastic\">", "(parameter 'alpha')", "rough dielectrics' alpha"],
+    );
+    // Both alpha and alpha_u, one of them a texture.
+    check(
+        &dir,
+        "    <bsdf type=\"roughconductor\">\n        <float name=\"alpha\" value=\"0.2\"/>\n        <texture type=\"checkerboard\" name=\"alpha_u\"/>\n    </bsdf>",
+        "<float name=\"alpha\"",
+        &["give either 'alpha' or 'alpha_u' and 'alpha_v', not both"],
     );
 }
 

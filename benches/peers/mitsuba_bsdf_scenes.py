@@ -453,6 +453,8 @@ HDR_TEXELS = [
 TEXTURE_FILES = {
     "textures/texels16x8.png": lambda: png_bytes(16, 8, 3, texels_16x8()),
     "textures/float4x2.hdr": lambda: hdr_bytes(4, 2, HDR_TEXELS),
+    # Grey roughness values, read raw: alpha 30/255 .. 150/255.
+    "textures/alpha4x2.png": lambda: png_bytes(4, 2, 1, [[30, 150, 60, 110], [90, 130, 45, 75]]),
     # Grey with alpha (alpha ignored for colours), read raw: 3x3 bytes.
     "textures/grey_alpha3x3.png": lambda: png_bytes(3, 3, 2, [
         [v for g, a in r for v in (g, a)] for r in [
@@ -512,6 +514,18 @@ TEXTURE_CASES.update({
                     '\n    <boolean name="raw" value="true"/>'
                     '\n    <string name="filter_type" value="nearest"/>',
                     to_uv='<scale x="6" y="3"/>'), 4) + """
+</bsdf>"""),
+        FLOOR_RGB),
+    "bitmap_alpha_conductor": (
+        "a roughconductor (Cu, GGX) whose alpha is a bitmap: a 4x2 grey 8-bit PNG read raw "
+        "(alpha = byte/255, 0.12 to 0.59), bilinear, to_uv scale 4x2, on the sphere (Mitsuba "
+        "evaluates a float texture with eval_1: the texel's value); floor plain grey.",
+        sphere("""<bsdf type="roughconductor">
+    <string name="material" value="Cu"/>
+    <string name="distribution" value="ggx"/>
+""" + indent(bitmap("alpha", "textures/alpha4x2.png",
+                    '\n    <boolean name="raw" value="true"/>',
+                    to_uv='<scale x="4" y="2"/>'), 4) + """
 </bsdf>"""),
         FLOOR_RGB),
 })

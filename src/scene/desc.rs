@@ -430,7 +430,7 @@ impl MaterialDesc {
     }
 }
 
-/// Which colour parameter of a material a texture drives.
+/// Which parameter of a material a texture drives (colours, and the microfacet roughness).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum TexSlot {
     /// `Diffuse::reflectance`, the plastics' `diffuse`.
@@ -439,6 +439,11 @@ pub enum TexSlot {
     Specular,
     /// The rough and thin dielectrics' `specular_t`.
     Transmittance,
+    /// The rough conductors' and rough dielectrics' α_u (`alpha` gives α_u and α_v): a float
+    /// texture, the texel colour's luminance (Mitsuba's `Texture::eval_1`).
+    AlphaU,
+    /// Their α_v.
+    AlphaV,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -65,9 +65,12 @@ impl fmt::Debug for Image {
     }
 }
 
-/// Mitsuba's `luminance` (linear sRGB primaries, CIE Y).
+/// Mitsuba's `luminance` weights (linear sRGB primaries, CIE Y).
+pub const LUMINANCE: [f32; 3] = [0.212671, 0.715160, 0.072169];
+
+/// Mitsuba's `luminance`.
 pub fn luminance(c: [f32; 3]) -> f32 {
-    0.212671 * c[0] + 0.715160 * c[1] + 0.072169 * c[2]
+    LUMINANCE[0] * c[0] + LUMINANCE[1] * c[1] + LUMINANCE[2] * c[2]
 }
 
 impl Image {

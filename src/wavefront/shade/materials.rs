@@ -7,9 +7,10 @@ use super::tables::{
     MaterialRow, TextureRow, MATF_BECKMANN, MATF_NONLINEAR, MAT_CONDUCTOR, MAT_DIELECTRIC,
     MAT_DIFFUSE, MAT_GLOSSY, MAT_MIRROR, MAT_PHONG, MAT_PLASTIC, MAT_ROUGH_CONDUCTOR,
     MAT_ROUGH_DIELECTRIC, MAT_ROUGH_PLASTIC, MAT_THIN_DIELECTRIC, NO_TEXTURE, TEX_BITMAP,
+    TEX_FIELDS,
 };
 use crate::scene::compiled::Features;
-use crate::scene::image::Image;
+use crate::scene::image::{Image, LUMINANCE as LUM};
 use luch_kernels::bsdf::{
     dielectric_sample, ggx_eval, ggx_sample, lambert_eval, lambert_sample, mirror_sample,
     phong_eval, phong_sample, BsdfSample,
@@ -195,7 +196,7 @@ pub fn apply_textures(
     (u, v): (Vf, Vf),
     m: Vb,
 ) {
-    let mut tex = [[NO_TEXTURE; LANES]; 3];
+    let mut tex = [[NO_TEXTURE; LANES]; TEX_FIELDS];
     let mut bits = m.to_bitmask();
     let ma = material.as_array();
     while bits != 0 {
@@ -250,7 +251,20 @@ pub fn apply_textures(
         let dst = match field {
             0 => &mut mat.a,
             1 => &mut mat.b,
-            _ => &mut mat.c,
+            2 => &mut mat.c,
+            _ => {
+                // A scalar (roughness): the colour's luminance, Mitsuba's `eval_1`.
+                let y = Vf::splat(LUM[0]) * col.x
+                    + Vf::splat(LUM[1]) * col.y
+                    + Vf::splat(LUM[2]) * col.z;
+                let s = match field {
+                    3 => &mut mat.s,
+                    4 => &mut mat.t,
+                    _ => &mut mat.u,
+                };
+                *s = has.select(y, *s);
+                continue;
+            }
         };
         *dst = V3::select(has, col, *dst);
     }

@@ -144,8 +144,9 @@ impl PrimRow {
 ///
 /// η is inside over outside; `flags` holds MATF_*; `table` indexes
 /// `ShadeTables::rough_transmittance` (rough plastic); `tex[i]` indexes
-/// `ShadeTables::textures` for the colour a, b or c (i = 0, 1, 2) when a texture gives it at
-/// each hit (NO_TEXTURE otherwise; the row's constant is then the texture's mean).
+/// `ShadeTables::textures` for the colour a, b or c (i = 0, 1, 2) or the scalar s, t or u
+/// (i = 3, 4, 5: a roughness) when a texture gives it at each hit (NO_TEXTURE otherwise; the
+/// row's constant is then the texture's mean).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct MaterialRow {
     pub kind: u32,
@@ -153,7 +154,7 @@ pub struct MaterialRow {
     pub emits_back: u32,
     pub flags: u32,
     pub table: u32,
-    pub tex: [u32; 3],
+    pub tex: [u32; TEX_FIELDS],
     pub a: [f32; 3],
     pub b: [f32; 3],
     pub c: [f32; 3],
@@ -194,6 +195,9 @@ pub struct LightRow {
 /// `MaterialRow::tex` of a colour no texture gives.
 pub const NO_TEXTURE: u32 = u32::MAX;
 
+/// The fields a texture may give: colours a, b, c, then scalars s, t, u.
+pub const TEX_FIELDS: usize = 6;
+
 /// `TextureRow::kind`.
 pub const TEX_CHECKER: u32 = 0;
 pub const TEX_BITMAP: u32 = 1;
@@ -212,8 +216,9 @@ pub struct TextureRow {
     pub nearest: u32,
 }
 
-/// Which of a row's colours (a, b, c = 0, 1, 2) `slot` is for material kind `kind` (see the
-/// table at `MaterialRow`); None where the kind has no such colour.
+/// Which of a row's fields `slot` is for material kind `kind` (colours a, b, c = 0, 1, 2;
+/// scalars s, t, u = 3, 4, 5: see the table at `MaterialRow`); None where the kind has no
+/// such parameter.
 pub fn texture_field(kind: u32, slot: TexSlot) -> Option<usize> {
     match (slot, kind) {
         (TexSlot::Reflectance, MAT_DIFFUSE | MAT_PLASTIC | MAT_ROUGH_PLASTIC) => Some(0),
@@ -223,6 +228,10 @@ pub fn texture_field(kind: u32, slot: TexSlot) -> Option<usize> {
             MAT_PLASTIC | MAT_ROUGH_PLASTIC | MAT_ROUGH_DIELECTRIC | MAT_THIN_DIELECTRIC,
         ) => Some(1),
         (TexSlot::Transmittance, MAT_ROUGH_DIELECTRIC | MAT_THIN_DIELECTRIC) => Some(2),
+        (TexSlot::AlphaU, MAT_ROUGH_CONDUCTOR) => Some(3),
+        (TexSlot::AlphaV, MAT_ROUGH_CONDUCTOR) => Some(4),
+        (TexSlot::AlphaU, MAT_ROUGH_DIELECTRIC) => Some(4),
+        (TexSlot::AlphaV, MAT_ROUGH_DIELECTRIC) => Some(5),
         _ => None,
     }
 }
@@ -334,7 +343,7 @@ impl ShadeTables {
                     emission: m.emission,
                     two_sided: m.two_sided as u32,
                     emits_back: m.emits_both_sides as u32,
-                    tex: [NO_TEXTURE; 3],
+                    tex: [NO_TEXTURE; TEX_FIELDS],
                     ..Default::default()
                 };
                 let beckmann = |b: bool| if b { MATF_BECKMANN } else { 0 };

@@ -27,7 +27,7 @@ use crate::scene::desc::{
     TexWrap, TextureDesc, ThinLens, WhittedDesc,
 };
 use crate::scene::format::toml::bake;
-use crate::scene::image::ImageCache;
+use crate::scene::image::{luminance, ImageCache};
 use crate::Result;
 use glam::DVec3;
 use std::collections::HashMap;
@@ -340,7 +340,7 @@ impl<'a> Builder<'a> {
                         specular: f3(specular),
                     }
                 } else {
-                    let (alpha_u, alpha_v, beckmann) = microfacet(&p, true)?;
+                    let (alpha_u, alpha_v, beckmann) = self.microfacet(&p, true, &mut textures)?;
                     names.extend([
                         "distribution",
                         "alpha",
@@ -392,7 +392,7 @@ impl<'a> Builder<'a> {
                         nonlinear,
                     }
                 } else {
-                    let (alpha, _, beckmann) = microfacet(&p, false)?;
+                    let (alpha, _, beckmann) = microfacet(&p, false, &[])?;
                     names.extend(["distribution", "alpha", "sample_visible"]);
                     MaterialKind::RoughPlastic {
                         diffuse: f3(diffuse),
@@ -450,7 +450,8 @@ impl<'a> Builder<'a> {
                         specular_t: f3(specular_t),
                     },
                     _ => {
-                        let (alpha_u, alpha_v, beckmann) = microfacet(&p, true)?;
+                        let (alpha_u, alpha_v, beckmann) =
+                            self.microfacet(&p, true, &mut textures)?;
                         names.extend([
                             "distribution",
                             "alpha",
@@ -518,6 +519,46 @@ impl<'a> Builder<'a> {
         let mean = texture.mean().map(f64::from);
         textures.push(MaterialTexture { slot, texture });
         Ok(mean)
+    }
+
+    /// `microfacet` with `alpha`, `alpha_u`, `alpha_v` possibly textures (rough conductors
+    /// and rough dielectrics, as in Mitsuba; not the rough plastic, whose tables need one
+    /// α): each texture is bound to the slots it drives and counts as its mean luminance.
+    fn microfacet(
+        &mut self,
+        p: &Props<'a>,
+        anisotropic: bool,
+        textures: &mut Vec<MaterialTexture>,
+    ) -> Result<(f32, f32, bool)> {
+        let mut textured = Vec::new();
+        let names: &[(&str, &[TexSlot])] = &[
+            ("alpha", &[TexSlot::AlphaU, TexSlot::AlphaV]),
+            ("alpha_u", &[TexSlot::AlphaU]),
+            ("alpha_v", &[TexSlot::AlphaV]),
+        ];
+        for &(name, slots) in names {
+            let Some(o) = p.texture_object(name) else {
+                continue;
+            };
+            let at = &o.loc;
+            let o = if o.tag == "ref" { self.resolve(o)? } else { o };
+            if o.tag != "texture" {
+                return Err(at.fail(format!(
+                    "parameter '{name}' of {}: <{}> is not a texture",
+                    p.what(),
+                    o.tag
+                )));
+            }
+            let texture = read_texture(o, &mut self.images)?;
+            textured.push((name, luminance(texture.mean()) as f64));
+            for &slot in slots {
+                textures.push(MaterialTexture {
+                    slot,
+                    texture: texture.clone(),
+                });
+            }
+        }
+        microfacet(p, anisotropic, &textured)
     }
 
     /// The material index for a BSDF with an emission (shared by content).
@@ -937,19 +978,22 @@ fn area_emitter(e: &Elem) -> Result<[f32; 3]> {
 }
 
 /// The microfacet parameters: (α_u, α_v, beckmann). `anisotropic` allows alpha_u/alpha_v.
-fn microfacet(p: &Props, anisotropic: bool) -> Result<(f32, f32, bool)> {
+/// The distribution and α_u, α_v of a microfacet BSDF; `textured` holds the values of the
+/// alpha parameters given by textures (their means), which count as given.
+fn microfacet(p: &Props, anisotropic: bool, textured: &[(&str, f64)]) -> Result<(f32, f32, bool)> {
     let dist = p.choice("distribution", "beckmann", &["beckmann", "ggx"])?;
     let _ = p.bool("sample_visible", true)?;
-    let (au, av) = if anisotropic && (p.has("alpha_u") || p.has("alpha_v")) {
-        if p.has("alpha") {
-            let e = p.get("alpha").unwrap();
-            return Err(e
-                .loc
-                .fail("give either 'alpha' or 'alpha_u' and 'alpha_v', not both"));
+    let tex = |n: &str| textured.iter().find(|(m, _)| *m == n).map(|&(_, v)| v);
+    let has = |n: &str| p.has(n) || tex(n).is_some();
+    let float = |n: &str| tex(n).map_or_else(|| p.float(n, 0.1), Ok);
+    let (au, av) = if anisotropic && (has("alpha_u") || has("alpha_v")) {
+        if has("alpha") {
+            let e = p.get("alpha").map_or(&p.elem.loc, |e| &e.loc);
+            return Err(e.fail("give either 'alpha' or 'alpha_u' and 'alpha_v', not both"));
         }
-        (p.float("alpha_u", 0.1)?, p.float("alpha_v", 0.1)?)
+        (float("alpha_u")?, float("alpha_v")?)
     } else {
-        let a = p.float("alpha", 0.1)?;
+        let a = float("alpha")?;
         (a, a)
     };
     for (n, a) in [("alpha", au), ("alpha", av)] {

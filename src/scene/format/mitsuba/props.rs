@@ -242,8 +242,9 @@ impl<'a> Props<'a> {
         if let Some((o, _)) = self.named_object(name) {
             return Err(o.loc.fail(format!(
                 "parameter '{name}' of {}: textures are not supported here (give an <rgb>, \
-                 <spectrum> or <float>; luch takes checkerboard textures for BSDF colours, \
-                 more come with issue 14)",
+                 <spectrum> or <float>; luch takes bitmap and checkerboard textures for BSDF \
+                 colours and the rough conductors' and rough dielectrics' alpha; more come \
+                 with issue 14)",
                 self.what()
             )));
         }
@@ -334,8 +335,9 @@ impl<'a> Props<'a> {
                     // read as a stray object.
                     return Err(o.loc.fail(format!(
                         "<texture> in {}{}: textures are not supported here (give a <float>, \
-                         <rgb> or <spectrum>; luch takes checkerboard textures for BSDF \
-                         colours, textured roughness and more come with issue 14)",
+                         <rgb> or <spectrum>; luch takes bitmap and checkerboard textures for \
+                         BSDF colours and the rough conductors' and rough dielectrics' alpha; \
+                         more come with issue 14)",
                         self.what(),
                         o.attr("name")
                             .map(|n| format!(" (parameter '{n}')"))
