@@ -177,3 +177,26 @@ texture_cases!(
     bitmap_raw_conductor,
     bitmap_alpha_conductor,
 );
+
+/// `bitmap_floor` names one PNG in two textures (nearest + mirror on the floor, bilinear +
+/// repeat on the sphere): the shading tables hold two texture rows and one image, of
+/// 16×8×3 bytes; `bitmap_float` two images (a PNG and an HDR: 384 + 96 bytes).
+#[test]
+fn one_image_however_many_textures_name_it() {
+    use luch::wavefront::shade::ShadeTables;
+    let tables = |name: &str| {
+        let (world, _) =
+            luch::load_scene(dir().join(format!("{name}.xml")).to_str().unwrap()).unwrap();
+        ShadeTables::new(&world)
+    };
+    let t = tables("bitmap_floor");
+    assert_eq!((t.textures.len(), t.images.len()), (2, 1));
+    assert_eq!(t.images[0].bytes(), 16 * 8 * 3);
+    let t = tables("bitmap_float");
+    assert_eq!((t.textures.len(), t.images.len()), (2, 2));
+    let bytes: Vec<usize> = t.images.iter().map(|i| i.bytes()).collect();
+    assert!(
+        bytes.contains(&384) && bytes.contains(&(4 * 2 * 3 * 4)),
+        "{bytes:?}"
+    );
+}
