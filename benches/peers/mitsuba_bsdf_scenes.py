@@ -1,6 +1,9 @@
 #!/usr/bin/env python3
 """Write the one-object Mitsuba 3 scenes of issue 13 to tests/data/mitsuba/NAME.xml.
 
+(And the files they use: meshes/pyramid_uv.obj and, for the `bitmap_*` scenes of issue 14,
+the small images in textures/, written with the standard library.)
+
 Every file has the same layout and differs only in the object (and, for `spectrum`, in how the
 colours are given), so a mismatch with Mitsuba points at the one plugin the file is about:
 
