@@ -78,8 +78,9 @@ fn matches_twin_on_random_maps_away_from_edges() {
             assert_eq!(got[i], checkerboard_ref(u, v, m), "u {u} v {v} map {m:?}");
         }
     }
+    // 20,000 × LANES points (the bound held at 16 lanes only: at 8 there are 160,000).
     assert!(
-        checked > 300_000 && near < checked / 100,
+        checked > 20_000 * LANES * 15 / 16 && near < checked / 100,
         "{checked} {near}"
     );
 }
