@@ -220,3 +220,48 @@ fn mutated_libraries_never_panic() {
     }
     assert!(ok > 0 && err > 0, "{ok} {err}");
 }
+
+/// `map_Kd` through the TOML front end: a 2×2 PNG on a quad whose `vt` put v = 0 at the
+/// bottom (OBJ's convention): flipped as Mitsuba flips, the image's top-left texel (red) lands
+/// on the quad's top-left. Under a uniform sky of radiance 1 a one-bounce diffuse path gives
+/// exactly the reflectance, so each quadrant's dominant channel is its texel's.
+#[test]
+fn map_kd_textures_the_faces() {
+    let dir = scratch("map_kd");
+    let mut img = image::RgbImage::new(2, 2);
+    img.put_pixel(0, 0, image::Rgb([255, 0, 0]));
+    img.put_pixel(1, 0, image::Rgb([0, 255, 0]));
+    img.put_pixel(0, 1, image::Rgb([0, 0, 255]));
+    img.put_pixel(1, 1, image::Rgb([255, 255, 255]));
+    img.save(dir.join("tex.png")).unwrap();
+    let obj = "mtllib quad.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n\
+               vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl tex\nf 1/1 2/2 3/3 4/4\n";
+    let mtl = "newmtl tex\nKd 1 1 1\nmap_Kd -clamp on tex.png\n";
+    let toml = scene_toml("", "[background]\ncolor = 1\n[integrator]\nmax_depth = 2\n");
+    let path = write(
+        &dir,
+        &[("quad.obj", obj), ("quad.mtl", mtl), ("scene.toml", &toml)],
+    );
+    let file = luch::scene::format::load_scene_file(&path).unwrap();
+    let m = &file.scene.materials[file.scene.shapes[0].material as usize];
+    assert_eq!(m.textures.len(), 1);
+    let (img, w) = render(&path);
+    let dominant = |p: [f32; 3]| (0..3).max_by(|&a, &b| p[a].total_cmp(&p[b])).unwrap();
+    // Top-left red, top-right green, bottom-left blue (image rows run top-down).
+    assert_eq!(dominant(img[5 * w + 5]), 0, "{:?}", img[5 * w + 5]);
+    assert_eq!(dominant(img[5 * w + 10]), 1, "{:?}", img[5 * w + 10]);
+    assert_eq!(dominant(img[10 * w + 5]), 2, "{:?}", img[10 * w + 5]);
+    let white = img[10 * w + 10];
+    assert!(white.iter().all(|&x| x > 0.5), "{white:?}");
+    // A missing image is an error naming the library line.
+    let e = {
+        let path = write(&dir, &[("quad.mtl", "newmtl tex\nmap_Kd nothere.png\n")]);
+        luch::scene::format::load_scene_file(&path)
+            .unwrap_err()
+            .to_string()
+    };
+    assert!(
+        e.contains("usemtl tex:") && e.contains("quad.mtl: line 2: cannot use texture"),
+        "{e}"
+    );
+}

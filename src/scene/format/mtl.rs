@@ -16,9 +16,10 @@
 //! - `Ke` is emission (front side, one-sided as Mitsuba's area emitters).
 //! - `Ka` is ignored (a path tracer has no ambient term), silently: it is in almost every file.
 //!
-//! What luch cannot honour yet is warned about, once per library and statement, with the line:
-//! dissolve (`d` < 1, `Tr` > 0: alpha comes with issue 14), texture maps (image textures, bump
-//! and normal maps), and unknown statements. Errors (a value that is not a number, a statement
+//! `map_Kd` and `map_Ks` are image textures on the diffuse and specular colours (options `-s`,
+//! `-o`, `-clamp`; the front end loads them). What luch cannot honour yet is warned about, once
+//! per library and statement, with the line: dissolve (`d` < 1, `Tr` > 0: alpha comes with
+//! issue 14), the other maps (bump, normal, roughness, alpha), and unknown statements. Errors (a value that is not a number, a statement
 //! before `newmtl`) name the file and line.
 
 use crate::scene::desc::{MaterialDesc, MaterialKind};
@@ -37,6 +38,20 @@ pub struct MtlMaterial {
     pub ni: Option<f32>,
     pub dissolve: f32,
     pub illum: u32,
+    /// `map_Kd` and `map_Ks`: the image (as written, relative to the library) and its options.
+    pub map_kd: Option<MtlMap>,
+    pub map_ks: Option<MtlMap>,
+}
+
+/// A texture statement's image and the options luch applies: `-s` (scale) and `-o` (offset)
+/// of (u, v), `-clamp on`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MtlMap {
+    pub file: String,
+    pub line: usize,
+    pub scale: [f32; 2],
+    pub offset: [f32; 2],
+    pub clamp: bool,
 }
 
 /// A parsed library: its materials and what it could not honour.
@@ -54,8 +69,25 @@ impl MtlLibrary {
 
 /// Texture statements: accepted, not applied yet (warned about).
 const MAPS: &[&str] = &[
-    "map_Kd", "map_Ks", "map_Ka", "map_Ns", "map_d", "map_Ke", "map_Bump", "map_bump", "bump",
-    "norm", "disp", "decal", "refl", "map_Pr", "map_Pm",
+    "map_Ka", "map_Ns", "map_d", "map_Ke", "map_Bump", "map_bump", "bump", "norm", "disp", "decal",
+    "refl", "map_Pr", "map_Pm",
+];
+
+/// Options of a texture statement and how many arguments each takes (MTL spec).
+const MAP_OPTIONS: &[(&str, usize)] = &[
+    ("-blendu", 1),
+    ("-blendv", 1),
+    ("-bm", 1),
+    ("-boost", 1),
+    ("-cc", 1),
+    ("-clamp", 1),
+    ("-imfchan", 1),
+    ("-mm", 2),
+    ("-o", 3),
+    ("-s", 3),
+    ("-t", 3),
+    ("-texres", 1),
+    ("-type", 1),
 ];
 
 /// Parse an MTL file's bytes; `file` names it in messages.
@@ -96,6 +128,8 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<MtlLibrary> {
                 ni: None,
                 dissolve: 1.0,
                 illum: 2,
+                map_kd: None,
+                map_ks: None,
             });
             continue;
         }
@@ -172,6 +206,14 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<MtlLibrary> {
                 line,
                 format!("`{key}` (PBR extension) is not supported; the Phong-like values are used"),
             ),
+            "map_Kd" | "map_Ks" => {
+                let map = read_map(&rest, line).map_err(|m| err(format!("`{key}`: {m}")))?;
+                if key == "map_Kd" {
+                    m.map_kd = Some(map);
+                } else {
+                    m.map_ks = Some(map);
+                }
+            }
             k if MAPS.contains(&k) => warn(
                 &mut lib,
                 k,
@@ -196,6 +238,54 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<MtlLibrary> {
         }
     }
     Ok(lib)
+}
+
+/// A texture statement's words: options (`-s u [v [w]]`, `-o u [v [w]]`, `-clamp on|off`; the
+/// others skipped with their arguments), then the file name (the rest, which may hold spaces).
+fn read_map(words: &[&str], line: usize) -> std::result::Result<MtlMap, String> {
+    let mut map = MtlMap {
+        file: String::new(),
+        line,
+        scale: [1.0; 2],
+        offset: [0.0; 2],
+        clamp: false,
+    };
+    let mut k = 0;
+    while k < words.len() && words[k].starts_with('-') && words[k].len() > 1 {
+        let opt = words[k];
+        let Some(&(_, max)) = MAP_OPTIONS.iter().find(|(o, _)| *o == opt) else {
+            return Err(format!(
+                "unknown option {}",
+                opt.chars().take(20).collect::<String>()
+            ));
+        };
+        k += 1;
+        // Numeric options take up to `max` numbers; the others exactly one word.
+        let mut args = Vec::new();
+        while args.len() < max && k < words.len() {
+            let numeric = words[k].parse::<f32>().is_ok_and(|x| x.is_finite());
+            if matches!(opt, "-o" | "-s" | "-t" | "-mm") && !numeric {
+                break;
+            }
+            args.push(words[k]);
+            k += 1;
+        }
+        if args.is_empty() {
+            return Err(format!("option {opt} needs a value"));
+        }
+        let num = |i: usize, d: f32| args.get(i).and_then(|a| a.parse::<f32>().ok()).unwrap_or(d);
+        match opt {
+            "-s" => map.scale = [num(0, 1.0), num(1, 1.0)],
+            "-o" => map.offset = [num(0, 0.0), num(1, 0.0)],
+            "-clamp" => map.clamp = args[0] == "on",
+            _ => {}
+        }
+    }
+    if k >= words.len() {
+        return Err("needs an image file name".into());
+    }
+    map.file = words[k..].join(" ");
+    Ok(map)
 }
 
 /// The Phong exponent → Beckmann roughness (module doc), clamped to [0.001, 1].
@@ -328,14 +418,40 @@ mod tests {
 
     #[test]
     fn warnings_once_with_lines() {
-        let l = lib("newmtl a\nmap_Kd a.png\nmap_Kd b.png\nfoo 1\nfoo 2\nd 0.5\n");
+        let l = lib("newmtl a\nmap_Bump a.png\nmap_Bump b.png\nfoo 1\nfoo 2\nd 0.5\n");
         assert_eq!(
             l.warnings,
             vec![
-                "t.mtl: line 2: `map_Kd` ignored: image textures from MTL come with issue 14 (the constant is used)",
+                "t.mtl: line 2: `map_Bump` ignored: image textures from MTL come with issue 14 (the constant is used)",
                 "t.mtl: line 4: unknown statement `foo` ignored (further ones not reported)",
                 "t.mtl: line 1: material `a`: dissolve 0.5 ignored (rendered opaque; alpha comes with issue 14)",
             ]
+        );
+    }
+
+    #[test]
+    fn texture_statements_and_their_options() {
+        let l =
+            lib("newmtl a\nmap_Kd -s 2 3 1 -o 0.5 0 -bm 0.2 -clamp on my wood.png\nmap_Ks s.jpg\n");
+        let m = &l.materials[0];
+        assert_eq!(
+            m.map_kd,
+            Some(MtlMap {
+                file: "my wood.png".into(),
+                line: 2,
+                scale: [2.0, 3.0],
+                offset: [0.5, 0.0],
+                clamp: true
+            })
+        );
+        assert_eq!(m.map_ks.as_ref().map(|x| x.file.as_str()), Some("s.jpg"));
+        assert_eq!(
+            err("newmtl a\nmap_Kd -s 2\n"),
+            "t.mtl: line 2: `map_Kd`: needs an image file name"
+        );
+        assert_eq!(
+            err("newmtl a\nmap_Kd -q 1 a.png\n"),
+            "t.mtl: line 2: `map_Kd`: unknown option -q"
         );
     }
 

@@ -164,8 +164,13 @@ pub fn parse_scene_file(name: &str, text: &str, base_dir: &Path) -> Result<Scene
             match faces {
                 None => desc.shapes.push(shape),
                 Some(f) => {
-                    let per_triangle =
-                        mtl.resolve(&f, &mut desc.materials, &mut material_index, sv)?;
+                    let per_triangle = mtl.resolve(
+                        &f,
+                        &mut desc.materials,
+                        &mut material_index,
+                        &mut images,
+                        sv,
+                    )?;
                     desc.shapes
                         .extend(split_by_material(shape, &per_triangle, sv)?);
                 }
@@ -828,7 +833,7 @@ fn read_shape(
         "polygon" => &["vertices"],
         "quad" => &["corner", "edge1", "edge2"],
         "triangles" => &["vertices", "indices", "normals", "shading"],
-        _ => &["file", "shading", "mtl"],
+        _ => &["file", "shading", "mtl", "flip_tex_coords"],
     };
     let keys: Vec<&str> = ["type"]
         .iter()
@@ -1004,7 +1009,22 @@ fn read_shape(
                 positions: mesh.positions,
                 triangles: mesh.triangles,
                 normals,
-                uvs: mesh.uvs,
+                uvs: {
+                    // OBJ and PLY put v = 0 at the image's bottom, luch's (Mitsuba's) images
+                    // at the top: v → 1 − v unless `flip_tex_coords = false` (Mitsuba's
+                    // option and default).
+                    let flip = match t.get("flip_tex_coords") {
+                        Some(v) => v.bool()?,
+                        None => true,
+                    };
+                    let mut uvs = mesh.uvs;
+                    if flip {
+                        for c in uvs.iter_mut().flatten().flatten() {
+                            c[1] = 1.0 - c[1];
+                        }
+                    }
+                    uvs
+                },
                 source: spec.to_string(),
             };
             // `smooth` without normals in the file: computed after the transform, below.
@@ -1078,6 +1098,7 @@ impl MtlMaterials {
         f: &MeshFaces,
         materials: &mut Vec<MaterialDesc>,
         material_index: &mut HashMap<String, usize>,
+        images: &mut ImageCache,
         at: &Val,
     ) -> Result<Vec<u32>> {
         let file = &f.mesh_file;
@@ -1131,8 +1152,11 @@ impl MtlMaterials {
                 Some(&k) => k,
                 None => {
                     let m = self.libraries[lib].get(name).expect("found above");
+                    let mut desc = m.to_material(name.clone());
+                    attach_mtl_maps(m, &mut desc, lib, images)
+                        .map_err(|e| at.fail(format!("{file}: usemtl {name}: {e}")))?;
                     let k = materials.len() as u32;
-                    materials.push(m.to_material(name.clone()));
+                    materials.push(desc);
                     self.made.insert(key, k);
                     k
                 }
@@ -1157,6 +1181,74 @@ impl MtlMaterials {
             })
             .collect()
     }
+}
+
+/// An MTL material's `map_Kd` (the diffuse colour: `diffuse`, the plastic's diffuse) and
+/// `map_Ks` (the specular colour: plastics, conductors) as bitmap textures, read relative to
+/// the library; the image replaces the constant (whose slot then holds the image's mean).
+/// A map whose material has no such colour (a dielectric's `map_Kd`) is warned about.
+fn attach_mtl_maps(
+    m: &crate::scene::format::mtl::MtlMaterial,
+    desc: &mut MaterialDesc,
+    lib: &Path,
+    images: &mut ImageCache,
+) -> std::result::Result<(), String> {
+    use crate::scene::desc::{MaterialTexture, SharedImage, TexFilter, TexSlot, TexWrap};
+    let dir = lib.parent().unwrap_or(Path::new("."));
+    for (map, slot) in [
+        (&m.map_kd, TexSlot::Reflectance),
+        (&m.map_ks, TexSlot::Specular),
+    ] {
+        let Some(map) = map else { continue };
+        let takes = match (&mut desc.kind, slot) {
+            (MaterialKind::Diffuse { reflectance: c }, TexSlot::Reflectance)
+            | (MaterialKind::RoughPlastic { diffuse: c, .. }, TexSlot::Reflectance)
+            | (MaterialKind::RoughPlastic { specular: c, .. }, TexSlot::Specular)
+            | (MaterialKind::Conductor { specular: c, .. }, TexSlot::Specular)
+            | (MaterialKind::RoughConductor { specular: c, .. }, TexSlot::Specular) => Some(c),
+            _ => None,
+        };
+        let Some(constant) = takes else {
+            eprintln!(
+                "luch: warning: {}: line {}: {} {}: the material ({}) has no such colour; ignored",
+                lib.display(),
+                map.line,
+                if slot == TexSlot::Reflectance {
+                    "map_Kd"
+                } else {
+                    "map_Ks"
+                },
+                map.file,
+                m.name
+            );
+            continue;
+        };
+        let path = dir.join(&map.file);
+        let image = images.load(&path, false).map_err(|e| {
+            format!(
+                "{}: line {}: cannot use texture {}: {e}",
+                lib.display(),
+                map.line,
+                path.display()
+            )
+        })?;
+        let texture = TextureDesc::Bitmap {
+            image: SharedImage(image),
+            filter: TexFilter::Bilinear,
+            wrap: if map.clamp {
+                TexWrap::Clamp
+            } else {
+                TexWrap::Repeat
+            },
+            to_uv: [
+                [map.scale[0], 0.0, map.offset[0]],
+                [0.0, map.scale[1], map.offset[1]],
+            ],
+        };
+        *constant = texture.mean();
+        desc.textures.push(MaterialTexture { slot, texture });
+    }
+    Ok(())
 }
 
 /// One shape per material of a baked triangle shape whose triangles carry their own
