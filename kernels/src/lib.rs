@@ -7,6 +7,7 @@
 
 pub mod bsdf;
 pub mod emitters;
+pub mod envmap;
 pub mod lanes;
 pub mod microfacet;
 pub mod offset;

@@ -3,6 +3,7 @@
 
 pub mod bsdf;
 pub mod emitters;
+pub mod envmap;
 pub mod gather;
 pub mod microfacet;
 pub mod offset;
