@@ -492,12 +492,14 @@ fn background(ctx: &Ctx, d: [f32; 3]) -> [f32; 3] {
         let f = base.powf(s.exponent);
         return s.color.map(|c| c * f);
     }
-    match ctx.world.background {
-        Background::Constant(c) => c,
+    match &ctx.world.background {
+        Background::Constant(c) => *c,
         Background::Gradient { top, bottom } => {
             let s = (d[1] + 1.0) * 0.5;
             [0, 1, 2].map(|k| bottom[k] + (top[k] - bottom[k]) * s)
         }
+        // Seen by rays that miss (Whitted's model has no environment lighting).
+        Background::Map(m) => m.eval(d),
     }
 }
 

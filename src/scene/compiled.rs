@@ -11,6 +11,7 @@ use super::desc::{
     Affine, Background, CameraDesc, DeltaLight, Geometry, MaterialDesc, MaterialKind, SceneDesc,
     ShapeDesc, WhittedDesc,
 };
+use super::envmap::EnvTables;
 use crate::{Error, Result};
 use glam::DVec3;
 
@@ -89,6 +90,8 @@ pub enum LightKind {
     },
     /// Directional light (Mitsuba's `directional`): its light travels along unit `direction`.
     Directional { direction: [f32; 3] },
+    /// The environment map (`CompiledScene::env`): importance-sampled by its luminance.
+    Env,
 }
 
 /// One light: its kind, radiance (intensity for point and spot lights, irradiance for
@@ -148,6 +151,9 @@ pub struct Features {
     pub sphere_lights: bool,
     pub disk_lights: bool,
     pub background: bool,
+    /// The background is an environment map with some light: misses look it up, and it is
+    /// light-sampled (`LightKind::Env`).
+    pub env_map: bool,
     pub thin_lens: bool,
 }
 
@@ -175,7 +181,7 @@ impl Features {
 
     /// Whether next-event estimation runs.
     pub fn nee(&self) -> bool {
-        (self.area_lights || self.delta_lights()) && self.light_sampled_bsdfs()
+        (self.area_lights || self.delta_lights() || self.env_map) && self.light_sampled_bsdfs()
     }
 
     /// The names of what is on, for stats output.
@@ -205,6 +211,7 @@ impl Features {
             (self.sphere_lights, "sphere-lights"),
             (self.disk_lights, "disk-lights"),
             (self.background, "background"),
+            (self.env_map, "env-map"),
             (self.thin_lens, "thin-lens"),
             (self.nee(), "nee"),
         ];
@@ -251,6 +258,8 @@ pub struct CompiledScene {
     pub prim_light: Vec<u32>,
     pub camera: Camera,
     pub background: Background,
+    /// The environment map's sampling tables (with `Background::Map`).
+    pub env: Option<std::sync::Arc<EnvTables>>,
     pub features: Features,
     /// Whitted-mode extras (materials' coefficients, sky, square lights, compat rules).
     pub whitted: WhittedDesc,
@@ -341,7 +350,11 @@ impl CompiledScene {
             light_cdf: Vec::new(),
             prim_light: Vec::new(),
             camera,
-            background: desc.background,
+            background: desc.background.clone(),
+            env: match &desc.background {
+                Background::Map(m) => Some(std::sync::Arc::new(EnvTables::new(m)?)),
+                _ => None,
+            },
             features: Features::default(),
             whitted: desc.whitted.clone(),
         };
@@ -608,6 +621,28 @@ impl CompiledScene {
                 pick: mean(radiance),
             });
         }
+        if let Some(env) = self.env.as_ref().filter(|e| e.total > 0.0) {
+            // Its shadow rays end beyond the scene's bounds, which a plane does not have.
+            if self
+                .analytic
+                .iter()
+                .any(|a| matches!(a.geometry, Geometry::Plane))
+            {
+                return Err(Error::new(format!(
+                    "{}: an environment map needs a bounded scene (this one has an infinite \
+                     plane; use a rectangle)",
+                    self.source
+                )));
+            }
+            self.lights.push(Light {
+                kind: LightKind::Env,
+                radiance: [env.scale; 3],
+                two_sided: false,
+                inward: false,
+                area: 0.0,
+                pick: env.total,
+            });
+        }
         let total: f64 = self.lights.iter().map(|l| l.pick).sum();
         if total > 0.0 {
             // Uniformly over emitters, then by area within one (Mitsuba's choice). Power
@@ -623,6 +658,7 @@ impl CompiledScene {
                     LightKind::Point { .. }
                     | LightKind::Spot { .. }
                     | LightKind::Directional { .. } => (2, 0),
+                    LightKind::Env => (3, 0),
                 }
             };
             let mut groups: std::collections::HashMap<(u8, u32), f64> = Default::default();
@@ -732,6 +768,7 @@ impl CompiledScene {
             background: match self.background {
                 Background::Constant(c) => c.iter().any(|&x| x != 0.0),
                 Background::Gradient { .. } => true,
+                Background::Map(_) => self.env.as_ref().is_some_and(|e| e.total > 0.0),
             },
             ..Features::default()
         };
@@ -801,6 +838,7 @@ impl CompiledScene {
                     f.disk_lights = true
                 }
                 LightKind::Triangle { .. } => f.area_lights = true,
+                LightKind::Env => f.env_map = true,
             }
         }
         f

@@ -269,7 +269,7 @@ pub struct CameraDesc {
     pub clip: Option<[f64; 2]>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Background {
     Constant([f32; 3]),
     /// Linear in the direction's y: L = bottom + (top − bottom)·(d_y + 1)/2.
@@ -277,6 +277,9 @@ pub enum Background {
         top: [f32; 3],
         bottom: [f32; 3],
     },
+    /// A latitude–longitude environment map (Mitsuba's `envmap`): seen on misses and
+    /// light-sampled (importance-sampled by its luminance, MIS against BSDF sampling).
+    Map(super::envmap::EnvMap),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

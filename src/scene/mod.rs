@@ -8,6 +8,7 @@ pub mod camera;
 pub mod compiled;
 pub mod cornell;
 pub mod desc;
+pub mod envmap;
 pub mod format;
 pub mod mesh;
 pub mod procedural;

@@ -126,7 +126,7 @@ pub fn parse_scene_file(name: &str, text: &str, base_dir: &Path) -> Result<Scene
         integrator = read_integrator(&v.table()?, integrator, &mut wd)?;
     }
     if let Some(v) = root.get("background") {
-        desc.background = read_background(&v.table()?, &mut wd)?;
+        desc.background = read_background(&v.table()?, &mut wd, base_dir)?;
     }
     // Material names → index (a built-in's first): lookups stay O(1) however many there are.
     let mut material_index: HashMap<String, usize> = HashMap::new();
@@ -499,8 +499,45 @@ fn read_camera(t: &Tbl, base: Option<&CameraDesc>, wd: &mut WhittedDesc) -> Resu
     })
 }
 
-fn read_background(t: &Tbl, wd: &mut WhittedDesc) -> Result<Background> {
-    t.keys(&["color", "top", "bottom", "sky"])?;
+fn read_background(t: &Tbl, wd: &mut WhittedDesc, base_dir: &Path) -> Result<Background> {
+    t.keys(&["color", "top", "bottom", "sky", "map", "scale", "transform"])?;
+    if let Some(mv) = t.get("map") {
+        // An environment map (docs/scene-format.md): file, scale, and a rotation.
+        if let Some(k) = ["color", "top", "bottom", "sky"].iter().find(|k| t.has(k)) {
+            return Err(t
+                .get(k)
+                .expect("present")
+                .fail("give either map or color, top and bottom, or sky"));
+        }
+        let path = base_dir.join(mv.str()?);
+        let image = crate::scene::envmap::load_envmap(&path).map_err(|e| mv.fail(e))?;
+        let scale = t.get("scale").map_or(Ok(1.0), |v| v.non_negative())? as f32;
+        let to_world = match t.get("transform") {
+            Some(v) => {
+                let m = read_transform(&v)?;
+                if m.translation != [0.0; 3] {
+                    return Err(v.fail("an environment map takes rotations only (no translate)"));
+                }
+                m
+            }
+            None => Affine::IDENTITY,
+        };
+        let map = crate::scene::envmap::EnvMap {
+            file: path,
+            image: std::sync::Arc::new(image),
+            scale,
+            to_world,
+        };
+        if let Err(e) = map.rotation() {
+            let v = t.get("transform").expect("only a transform can be no rotation");
+            return Err(v.fail(e));
+        }
+        t.finish()?;
+        return Ok(Background::Map(map));
+    }
+    if let Some(k) = ["scale", "transform"].iter().find(|k| t.has(k)) {
+        return Err(t.get(k).expect("present").fail("only an environment map (map = \"FILE\") takes this key"));
+    }
     if let Some(v) = t.get("sky") {
         let st = v.table()?;
         st.keys(&["color", "exponent", "up"])?;

@@ -4,17 +4,23 @@
 //! on it: uniform by area on triangles and disks (area pdf 1/A, converted to solid angle by
 //! d²/cos θ_l), uniform in the cone a sphere subtends (solid-angle pdf), the point or spot
 //! light's position (a delta: no MIS, contribution I/d², times the spot's falloff), or the
-//! direction a directional light comes from (a delta at infinity: contribution E).
+//! direction a directional light comes from (a delta at infinity: contribution E), or a
+//! direction of the environment map by its 2-D piecewise-constant distribution
+//! (`luch_kernels::envmap`: solid-angle pdf p(s, t)/(2π² sin θ); MIS with BSDF sampling both
+//! ways, `env_pdf` giving misses their weight).
 
 use super::tables::{
-    LightRow, ShadeTables, LIGHT_DIRECTIONAL, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE, LIGHT_SPOT,
+    LightRow, ShadeTables, LIGHT_DIRECTIONAL, LIGHT_DISK, LIGHT_ENV, LIGHT_POINT, LIGHT_SPHERE,
+    LIGHT_SPOT,
 };
+use crate::scene::envmap::EnvTables;
 use crate::scene::compiled::Features;
 use crate::scene::compiled::NO_LIGHT;
 use luch_kernels::emitters::{
     concentric_disk, sphere_light_in_shell, sphere_light_pdf, sphere_light_sample, spot_falloff,
     triangle_point, SpotCone,
 };
+use luch_kernels::envmap::{envmap_lookup, envmap_pdf, envmap_sample, envmap_st};
 use luch_kernels::lanes::V3;
 use luch_kernels::offset::{sphere_point_with_error, triangle_point_error};
 use luch_kernels::simd::{mask_f, mask_u, Vb, Vf, Vu, LANES};
@@ -177,7 +183,36 @@ pub struct LightSample {
     pub pdf: Vf,
     /// Delta lights (point, spot, directional): MIS weight 1.
     pub delta: Vb,
+    /// Samples whose `q` is no surface point (delta lights, the environment map): the shadow
+    /// ray ends at q itself, not offset.
+    pub far: Vb,
     pub valid: Vb,
+}
+
+/// World directions d in the map's local frame (Rᵀ·d).
+#[inline(always)]
+fn to_local(e: &EnvTables, d: &V3) -> V3 {
+    let r = &e.rot;
+    let c = |j: usize| V3::splat([r[0][j], r[1][j], r[2][j]]);
+    V3::new(c(0).dot(*d), c(1).dot(*d), c(2).dot(*d))
+}
+
+/// The environment map's radiance along unit world directions d (lanes `m`; others 0).
+pub fn env_radiance(t: &ShadeTables, d: &V3, m: Vb) -> V3 {
+    let e = t.env.as_ref().expect("an environment map background has tables");
+    let (s, tt) = envmap_st(&to_local(e, d), e.width);
+    envmap_lookup(&e.image.texels, e.width, e.height, s, tt, m) * Vf::splat(e.scale)
+}
+
+/// The light-sampling pdf (solid angle, pick included) of unit world directions d towards
+/// the environment map (lanes `m`; 0 elsewhere or without an environment light).
+pub fn env_pdf(t: &ShadeTables, d: &V3, m: Vb) -> Vf {
+    match &t.env {
+        Some(e) if t.env_pick > 0.0 => {
+            envmap_pdf(&e.dist(), &to_local(e, d), m) * Vf::splat(t.env_pick)
+        }
+        _ => Vf::splat(0.0),
+    }
 }
 
 /// Sample each lane's light `l` from p with uniforms (u1, u2), for lanes `m`.
@@ -295,6 +330,31 @@ pub fn sample_lights(t: &ShadeTables, l: &Lights, p: &V3, u1: Vf, u2: Vf, m: Vb)
             delta |= k;
         }
     }
+    let mut far = delta;
+    if f.env_map {
+        let k = m & l.is(LIGHT_ENV);
+        if k.to_bitmask() != 0 {
+            let e = t.env.as_ref().expect("an environment light has tables");
+            let (dl, s, tt, pw) = envmap_sample(&e.dist(), u1, u2, k);
+            // world = R·local.
+            let r = &e.rot;
+            let row = |i: usize| V3::splat(r[i]);
+            let wi_e = V3::new(row(0).dot(dl), row(1).dot(dl), row(2).dot(dl));
+            let le = envmap_lookup(&e.image.texels, e.width, e.height, s, tt, k);
+            // As a directional light: to 2·max(R, |p − c|) away, past the bounding sphere.
+            let c = V3::splat(t.bound_center);
+            let dist =
+                Vf::splat(2.0) * Vf::splat(t.bound_radius).max((*p - c).length_squared().sqrt());
+            q = V3::select(k, wi_e.mul_add(dist, *p), q);
+            nl = V3::select(k, V3::splat([0.0; 3]), nl);
+            dist2 = k.select(dist * dist, dist2);
+            wi = V3::select(k, wi_e, wi);
+            li = V3::select(k, le * l.le.x, li);
+            pdf = k.select(l.pick * pw, pdf);
+            valid = k.select(pw.simd_gt(zero), valid);
+            far |= k;
+        }
+    }
     LightSample {
         q,
         nl,
@@ -303,6 +363,7 @@ pub fn sample_lights(t: &ShadeTables, l: &Lights, p: &V3, u1: Vf, u2: Vf, m: Vb)
         li,
         pdf,
         delta,
+        far,
         valid: valid & pdf.simd_gt(zero),
     }
 }

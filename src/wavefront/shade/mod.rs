@@ -42,7 +42,7 @@ pub mod materials;
 pub mod tables;
 
 use crate::scene::desc::Background;
-use lights::{emitter_pdf, light_point_with_error, pick_lights, sample_lights};
+use lights::{emitter_pdf, env_pdf, light_point_with_error, pick_lights, sample_lights};
 use materials::{gather_materials, Mats};
 pub use tables::ShadeTables;
 use tables::{
@@ -193,16 +193,17 @@ pub struct ShadeIo<'a> {
     pub counts: &'a mut ShadeCounts,
 }
 
-/// The background radiance seen along unit directions d.
+/// The background radiance seen along unit directions d (lanes `m`).
 #[inline(always)]
-fn background(b: &Background, d: &V3) -> V3 {
-    match *b {
-        Background::Constant(c) => V3::splat(c),
+fn background(t: &ShadeTables, d: &V3, m: Vb) -> V3 {
+    match &t.background {
+        Background::Constant(c) => V3::splat(*c),
         Background::Gradient { top, bottom } => {
             let s = (d.y + Vf::splat(1.0)) * Vf::splat(0.5);
-            let (t, b) = (V3::splat(top), V3::splat(bottom));
+            let (t, b) = (V3::splat(*top), V3::splat(*bottom));
             (t - b).mul_add(s, b)
         }
+        Background::Map(_) => lights::env_radiance(t, d, m),
     }
 }
 
@@ -461,8 +462,9 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         let bounce = depth + Vu::splat(1);
         let RayLanes { o, d, .. } = rays.lanes(base);
 
-        // Misses see the background (not light-sampled, so full weight), camera rays not with
-        // hide_emitters.
+        // Misses see the background, camera rays not with hide_emitters. A constant or
+        // gradient background is not light-sampled (full weight); an environment map is: a
+        // miss after a (non-delta) BSDF sample of pdf p_b gets p_b² / (p_b² + p_l²).
         let mut miss = active & !hit;
         let camera = mask_f(depth.simd_eq(Vu::splat(0)));
         if params.hide_emitters {
@@ -470,12 +472,14 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         }
         if f.background && miss.to_bitmask() != 0 {
             counts.background += miss.to_bitmask().count_ones() as u64;
-            add_radiance(
-                paths,
-                slot,
-                miss,
-                vmul(thr, background(&tables.background, &d)),
-            );
+            let mut c = vmul(thr, background(tables, &d, miss));
+            if f.env_map && nee {
+                let pl = env_pdf(tables, &d, miss);
+                let pb2 = last_pdf * last_pdf;
+                let w = (last_pdf.simd_eq(zero) | pl.simd_eq(zero)).select(one, pb2 / (pb2 + pl * pl));
+                c = c * w;
+            }
+            add_radiance(paths, slot, miss, c);
         }
         if !have_prims || hit.to_bitmask() == 0 {
             store_u(&mut next.path[base..], no_path);
@@ -639,7 +643,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
                 let nq = V3::select(ls.nl.dot(ls.wi).simd_gt(zero), -ls.nl, ls.nl);
                 offset_ray_origin(ls.q, nq)
             };
-            let qo = V3::select(ls.delta, ls.q, qo);
+            let qo = V3::select(ls.far, ls.q, qo);
             let sd = qo - po;
             shadow_ok = ok & vmax3(c).simd_gt(zero);
             let sp = mask_u(shadow_ok).select(slot, no_path);

@@ -57,6 +57,8 @@ pub const LIGHT_DISK: u32 = 2;
 pub const LIGHT_POINT: u32 = 3;
 pub const LIGHT_SPOT: u32 = 4;
 pub const LIGHT_DIRECTIONAL: u32 = 5;
+/// The environment map (`ShadeTables::env`; `le` holds its scale).
+pub const LIGHT_ENV: u32 = 6;
 
 /// Set in `PrimRow::flags` for analytic shapes.
 pub const PRIM_ANALYTIC: u32 = 1;
@@ -237,6 +239,11 @@ pub struct ShadeTables {
     pub bound_center: [f32; 3],
     pub bound_radius: f32,
     pub background: Background,
+    /// The environment map's image and sampling tables (with `Background::Map`).
+    pub env: Option<std::sync::Arc<crate::scene::envmap::EnvTables>>,
+    /// The probability that light sampling picks the environment map (0 if it is not a
+    /// light).
+    pub env_pick: f32,
     pub features: Features,
 }
 
@@ -527,6 +534,7 @@ impl ShadeTables {
                         r.kind = LIGHT_DIRECTIONAL;
                         r.n = direction;
                     }
+                    LightKind::Env => r.kind = LIGHT_ENV,
                 }
                 r
             })
@@ -553,7 +561,13 @@ impl ShadeTables {
             light_cdf: w.light_cdf.clone(),
             bound_center,
             bound_radius,
-            background: w.background,
+            background: w.background.clone(),
+            env: w.env.clone(),
+            env_pick: w
+                .lights
+                .iter()
+                .find(|l| matches!(l.kind, LightKind::Env))
+                .map_or(0.0, |l| l.pick as f32),
             features: w.features,
         }
     }

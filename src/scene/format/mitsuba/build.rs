@@ -906,15 +906,44 @@ impl<'a> Builder<'a> {
                     "an area emitter must be inside the <shape> that emits (it has no shape here)",
                 ))
             }
-            other => {
-                let later = if other == "envmap" {
-                    "; environment maps come with issue 14"
-                } else {
-                    ""
+            "envmap" => {
+                // Mitsuba 3 `envmap.cpp`: filename (lat-long, up = +y), scale (default 1),
+                // to_world; mis_compensation only at its default (false).
+                let file = p.string("filename", "")?;
+                if file.is_empty() {
+                    return Err(e.loc.fail("envmap: needs a 'filename'"));
+                }
+                let scale = p.float("scale", 1.0)?;
+                if !(scale.is_finite() && scale >= 0.0) {
+                    let at = p.get("scale").map_or(&e.loc, |s| &s.loc);
+                    return Err(at.fail(format!("envmap: scale {scale} must be finite and >= 0")));
+                }
+                if p.bool("mis_compensation", false)? {
+                    let at = p.get("mis_compensation").map_or(&e.loc, |s| &s.loc);
+                    return Err(at.fail("envmap: mis_compensation is not supported"));
+                }
+                let to_world = p.transform("to_world")?;
+                p.finish(&["filename", "scale", "to_world", "mis_compensation"])?;
+                let path = e.dir.join(&file);
+                let image = crate::scene::envmap::load_envmap(&path)
+                    .map_err(|err| e.loc.fail(format!("envmap: {err}")))?;
+                let map = crate::scene::envmap::EnvMap {
+                    file: path,
+                    image: std::sync::Arc::new(image),
+                    scale: scale as f32,
+                    to_world,
                 };
+                map.rotation()
+                    .map_err(|err| e.loc.fail(format!("envmap: {err}")))?;
+                if self.background.is_some() {
+                    return Err(e.loc.fail("a second environment emitter"));
+                }
+                self.background = Some(Background::Map(map));
+            }
+            other => {
                 return Err(e.loc.fail(format!(
                     "emitter \"{other}\" is not supported (supported: area inside a shape, \
-                     point, spot, directional, constant{later})"
+                     point, spot, directional, constant, envmap)"
                 )));
             }
         }
