@@ -172,4 +172,6 @@ texture_cases!(
     checker_shapes,
     checker_obj_plastic,
     checker_conductor,
+    envmap,
+    envmap_rough,
 );

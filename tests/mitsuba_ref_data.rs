@@ -68,7 +68,7 @@ fn every_mitsuba_scene_has_a_whole_upright_reference() {
         .cloned()
         .collect();
     let names = scenes();
-    assert_eq!(names.len(), 23, "{names:?}");
+    assert_eq!(names.len(), 25, "{names:?}");
     assert_eq!(recorded, names, "refs.json scenes vs the XML files");
     assert_eq!(json["variant"], "llvm_ad_rgb");
     assert_eq!(json["mitsuba_version"], "3.9.1");
@@ -122,12 +122,21 @@ fn every_mitsuba_scene_has_a_whole_upright_reference() {
             }
         }
 
-        // Upright: the top six rows see only the background beyond the floor's far edge; the
-        // bottom row sees the lit floor everywhere.
-        assert!(
-            px[..6 * W].iter().flatten().all(|&v| v == 0.0),
-            "{name}: the top rows are not black (image upside down?)"
-        );
+        // Upright: the top six rows see only the background beyond the floor's far edge (black,
+        // or for the environment-map scenes the blue sky: bluer than red everywhere, where
+        // the ground below the horizon is browner); the bottom row sees the lit floor
+        // everywhere.
+        if name.starts_with("envmap") {
+            assert!(
+                px[..6 * W].iter().all(|p| p[2] > p[0] && p[0] > 0.0),
+                "{name}: the top rows are not sky (image upside down?)"
+            );
+        } else {
+            assert!(
+                px[..6 * W].iter().flatten().all(|&v| v == 0.0),
+                "{name}: the top rows are not black (image upside down?)"
+            );
+        }
         assert!(
             px[(H - 1) * W..].iter().all(|p| p.iter().any(|&v| v > 0.0)),
             "{name}: the bottom row is not all lit floor"
@@ -136,7 +145,8 @@ fn every_mitsuba_scene_has_a_whole_upright_reference() {
         // references show about 1.5 times; 1.2 leaves room for noise and the object's shadow).
         // The emitter cases' lights are on the +x side too (spot 1.28×, hide_emitters 1.57×);
         // the directional light lights the near floor evenly and casts the sphere's shadow to
-        // the left, so its whole image is compared (1.24×).
+        // the left, so its whole image is compared (1.24×). The environment maps' sun is at +x
+        // behind the sphere (1.32×, 1.33×).
         let y0 = if name == "directional" { 0 } else { H - 8 };
         let half = |x0: usize| {
             let mut s = 0.0f64;

@@ -30,6 +30,7 @@ needed): `python3 benches/peers/mitsuba_bsdf_scenes.py [--out-dir DIR]`.
 """
 
 import argparse
+import math
 import os
 import textwrap
 
@@ -409,7 +410,85 @@ TEXTURE_CASES = {
 
 # Emitter cases (issue 13, item 4): the diffuse sphere under another light. name -> (what,
 # object XML, light XML replacing the area light, extra integrator XML).
+ENVMAP_FILE = "envmaps/sky.hdr"
+ENVMAP_W, ENVMAP_H = 32, 16
+
+
+def envmap_texels():
+    """The test sky, 32 x 16 lat-long (row 0 = straight up, Mitsuba's convention): a blue
+    sky brightening towards the horizon, a dim brown ground below it, a warm 2 x 2 "sun" at
+    theta ~ 37 deg (rows 3-4) and u ~ 0.30 (columns 9-10), and a green patch low in the sky
+    opposite it, so a rotated or mirrored map shows as a wrong shadow and a wrong tint."""
+    rows = []
+    for j in range(ENVMAP_H):
+        theta = math.pi * j / (ENVMAP_H - 1)
+        row = []
+        for i in range(ENVMAP_W):
+            if theta < math.pi / 2:
+                k = theta / (math.pi / 2)
+                c = (0.25 + 0.55 * k, 0.45 + 0.4 * k, 0.9 + 0.1 * k)
+            else:
+                c = (0.12, 0.09, 0.06)
+            if j in (3, 4) and i in (9, 10):
+                c = (120.0, 100.0, 70.0)
+            if j in (6, 7) and 24 <= i <= 27:
+                c = (0.2, 1.5, 0.3)
+            row.append(c)
+        rows.append(row)
+    return rows
+
+
+def rgbe(c):
+    """Radiance RGBE of an RGB triple (Ward's encoding: shared exponent of the largest)."""
+    m = max(c)
+    if m < 1e-32:
+        return bytes([0, 0, 0, 0])
+    f, e = math.frexp(m)  # m = f * 2^e, f in [0.5, 1)
+    scale = 256.0 / 2.0 ** e
+    return bytes([int(x * scale) for x in c] + [e + 128])
+
+
+def write_hdr(path, rows):
+    """A flat (uncompressed) Radiance .hdr file, rows top to bottom."""
+    h, w = len(rows), len(rows[0])
+    with open(path, "wb") as f:
+        f.write(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n")
+        f.write(f"-Y {h} +X {w}\n".encode())
+        for row in rows:
+            for c in row:
+                f.write(rgbe(c))
+
+
+ENVMAP = """    <!-- environment: the lat-long sky of envmaps/sky.hdr, scaled, turned about +y -->
+    <emitter type="envmap" id="light">
+        <string name="filename" value="{file}"/>
+        <float name="scale" value="1.5"/>
+        <transform name="to_world">
+            <rotate y="1" angle="60"/>
+        </transform>
+    </emitter>
+
+""".format(file=ENVMAP_FILE)
+
 EMITTER_CASES = {
+    "envmap": (
+        "envmap emitter instead of the area light: a 32x16 Radiance .hdr sky (written by this "
+        "script: blue sky, brown ground, a bright 2x2 sun, a green patch) with scale 1.5 and "
+        "to_world rotated 60 deg about +y; the diffuse sphere. Tests the lat-long mapping, "
+        "bilinear lookup, scale, to_world and the importance-sampled light with MIS.",
+        sphere(DIFFUSE_RGB),
+        ENVMAP,
+        ""),
+    "envmap_rough": (
+        "the envmap scene with a rough conductor sphere (GGX alpha 0.2, Au): the sun's "
+        "highlight is found by both BSDF and light sampling (MIS on both).",
+        sphere("""<bsdf type="roughconductor">
+    <string name="distribution" value="ggx"/>
+    <float name="alpha" value="0.2"/>
+    <string name="material" value="Au"/>
+</bsdf>"""),
+        ENVMAP,
+        ""),
     "spot": (
         "spot emitter instead of the area light: intensity 80 at (2,4,3) aimed at (0,0.5,0), "
         "cutoff_angle 30, beam_width left at its default (cutoff x 3/4 = 22.5), so the smooth "
@@ -505,6 +584,8 @@ def main():
     os.makedirs(os.path.join(args.out_dir, "meshes"), exist_ok=True)
     with open(os.path.join(args.out_dir, "meshes", "pyramid_uv.obj"), "w") as f:
         f.write(PYRAMID_OBJ)
+    os.makedirs(os.path.join(args.out_dir, "envmaps"), exist_ok=True)
+    write_hdr(os.path.join(args.out_dir, ENVMAP_FILE), envmap_texels())
     for name in [*CASES, *EMITTER_CASES, *TEXTURE_CASES]:
         path = os.path.join(args.out_dir, name + ".xml")
         with open(path, "w") as f:
