@@ -1108,12 +1108,6 @@ fn bad_checkerboards_are_refused() {
 #[test]
 fn issue_14_plugins_point_at_issue_14() {
     let dir = scratch("issue14");
-    check(
-        &dir,
-        "    <emitter type=\"envmap\">\n        <string name=\"filename\" value=\"sky.exr\"/>\n    </emitter>",
-        "<emitter",
-        &["emitter \"envmap\" is not supported", "environment maps come with issue 14"],
-    );
     for kind in ["bumpmap", "normalmap", "mask"] {
         check(
             &dir,
@@ -1125,6 +1119,90 @@ fn issue_14_plugins_point_at_issue_14() {
             ],
         );
     }
+}
+
+/// `envmap` errors: a missing, unreadable or non-HDR file, a negative scale, a to_world that
+/// is no rotation, mis_compensation, an unknown parameter, a second environment; each at the
+/// `<emitter>` (or the offending property), naming the file where there is one.
+#[test]
+fn envmap_errors_name_the_file_and_element() {
+    let dir = scratch("envmap");
+    let sky = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mitsuba/envmaps/sky.hdr");
+    std::fs::copy(&sky, dir.join("sky.hdr")).unwrap();
+    put(
+        &dir,
+        "broken.hdr",
+        "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 4 +X 8\n\x01\x02",
+    );
+    put(&dir, "sky.png", "not a png");
+    let env = |inner: &str| format!("    <emitter type=\"envmap\">\n{inner}\n    </emitter>");
+    let missing = dir.join("nope.exr");
+    check(
+        &dir,
+        &env("        <string name=\"filename\" value=\"nope.exr\"/>"),
+        "<emitter",
+        &[
+            "envmap: ",
+            &missing.display().to_string(),
+            "cannot open environment map",
+        ],
+    );
+    check(
+        &dir,
+        &env("        <string name=\"filename\" value=\"broken.hdr\"/>"),
+        "<emitter",
+        &["broken.hdr", "cannot read environment map"],
+    );
+    check(
+        &dir,
+        &env("        <string name=\"filename\" value=\"sky.png\"/>"),
+        "<emitter",
+        &[
+            "sky.png",
+            "must be an OpenEXR (.exr) or Radiance HDR (.hdr) file",
+        ],
+    );
+    check(
+        &dir,
+        &env("        <float name=\"scale\" value=\"1\"/>"),
+        "<emitter",
+        &["envmap: needs a 'filename'"],
+    );
+    check(
+        &dir,
+        &env("        <string name=\"filename\" value=\"sky.hdr\"/>\n        <float name=\"scale\" value=\"-2\"/>"),
+        "<float name=\"scale\"",
+        &["envmap: scale -2 must be finite and >= 0"],
+    );
+    check(
+        &dir,
+        &env("        <string name=\"filename\" value=\"sky.hdr\"/>\n        <transform name=\"to_world\"><scale value=\"2\"/></transform>"),
+        "<emitter",
+        &["sky.hdr", "to_world must be a rotation"],
+    );
+    check(
+        &dir,
+        &env("        <string name=\"filename\" value=\"sky.hdr\"/>\n        <boolean name=\"mis_compensation\" value=\"true\"/>"),
+        "<boolean name=\"mis",
+        &["mis_compensation is not supported"],
+    );
+    check(
+        &dir,
+        &env("        <string name=\"filename\" value=\"sky.hdr\"/>\n        <float name=\"gamma\" value=\"2\"/>"),
+        "<float name=\"gamma\"",
+        &["unknown parameter 'gamma'", "filename, scale, to_world"],
+    );
+    let two = format!(
+        "{}\n{}",
+        env("        <string name=\"filename\" value=\"sky.hdr\"/>"),
+        "    <emitter type=\"constant\"/>"
+    );
+    check(
+        &dir,
+        &two,
+        "<emitter type=\"constant\"",
+        &["a second environment emitter"],
+    );
 }
 
 #[test]

@@ -529,14 +529,19 @@ fn read_background(t: &Tbl, wd: &mut WhittedDesc, base_dir: &Path) -> Result<Bac
             to_world,
         };
         if let Err(e) = map.rotation() {
-            let v = t.get("transform").expect("only a transform can be no rotation");
+            let v = t
+                .get("transform")
+                .expect("only a transform can be no rotation");
             return Err(v.fail(e));
         }
         t.finish()?;
         return Ok(Background::Map(map));
     }
     if let Some(k) = ["scale", "transform"].iter().find(|k| t.has(k)) {
-        return Err(t.get(k).expect("present").fail("only an environment map (map = \"FILE\") takes this key"));
+        return Err(t
+            .get(k)
+            .expect("present")
+            .fail("only an environment map (map = \"FILE\") takes this key"));
     }
     if let Some(v) = t.get("sky") {
         let st = v.table()?;

@@ -13,9 +13,9 @@ use super::tables::{
     LightRow, ShadeTables, LIGHT_DIRECTIONAL, LIGHT_DISK, LIGHT_ENV, LIGHT_POINT, LIGHT_SPHERE,
     LIGHT_SPOT,
 };
-use crate::scene::envmap::EnvTables;
 use crate::scene::compiled::Features;
 use crate::scene::compiled::NO_LIGHT;
+use crate::scene::envmap::EnvTables;
 use luch_kernels::emitters::{
     concentric_disk, sphere_light_in_shell, sphere_light_pdf, sphere_light_sample, spot_falloff,
     triangle_point, SpotCone,
@@ -199,7 +199,10 @@ fn to_local(e: &EnvTables, d: &V3) -> V3 {
 
 /// The environment map's radiance along unit world directions d (lanes `m`; others 0).
 pub fn env_radiance(t: &ShadeTables, d: &V3, m: Vb) -> V3 {
-    let e = t.env.as_ref().expect("an environment map background has tables");
+    let e = t
+        .env
+        .as_ref()
+        .expect("an environment map background has tables");
     let (s, tt) = envmap_st(&to_local(e, d), e.width);
     envmap_lookup(&e.image.texels, e.width, e.height, s, tt, m) * Vf::splat(e.scale)
 }

@@ -476,7 +476,8 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             if f.env_map && nee {
                 let pl = env_pdf(tables, &d, miss);
                 let pb2 = last_pdf * last_pdf;
-                let w = (last_pdf.simd_eq(zero) | pl.simd_eq(zero)).select(one, pb2 / (pb2 + pl * pl));
+                let w =
+                    (last_pdf.simd_eq(zero) | pl.simd_eq(zero)).select(one, pb2 / (pb2 + pl * pl));
                 c = c * w;
             }
             add_radiance(paths, slot, miss, c);
