@@ -4,6 +4,7 @@
 //! is 0, and a chi-square test of sampled directions in solid-angle bins not aligned with the
 //! cells, on random and adversarial maps (one non-zero texel, all zero but one row, a dynamic
 //! range of 10^±30).
+#![allow(clippy::needless_range_loop)] // lanes, texels and twins are indexed side by side
 
 use luch_kernels::envmap::{
     build_pc2d, envmap_cell_weights, envmap_direction, envmap_lookup, envmap_pdf, envmap_sample,

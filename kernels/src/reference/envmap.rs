@@ -16,8 +16,8 @@ pub fn pc2d_sample_ref(
         // The last cell whose start is <= u (zero-width cells before a wide one are skipped
         // because the wide one's start is also <= u).
         let mut k = 0;
-        for c in 0..n {
-            if cdf[c] as f64 <= u {
+        for (c, &x) in cdf[..n].iter().enumerate() {
+            if x as f64 <= u {
                 k = c;
             }
         }
