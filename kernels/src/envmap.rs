@@ -183,6 +183,12 @@ pub fn envmap_sample(dist: &Pc2d, u1: Vf, u2: Vf, m: Vb) -> (V3, Vf, Vf, Vf) {
 /// others 0).
 pub fn envmap_pdf(dist: &Pc2d, d: &V3, m: Vb) -> Vf {
     let (s, t) = envmap_st(d, dist.nx);
+    envmap_pdf_st(dist, d, s, t, m)
+}
+
+/// `envmap_pdf` for directions d whose cell coordinates (s, t) (`envmap_st`) are known (a
+/// miss looks the radiance up at the same (s, t)).
+pub fn envmap_pdf_st(dist: &Pc2d, d: &V3, s: Vf, t: Vf, m: Vb) -> Vf {
     let mut p = [0.0f32; LANES];
     let bits = m.to_bitmask();
     let (sa, ta) = (s.as_array(), t.as_array());

@@ -20,7 +20,7 @@ use luch_kernels::emitters::{
     concentric_disk, sphere_light_in_shell, sphere_light_pdf, sphere_light_sample, spot_falloff,
     triangle_point, SpotCone,
 };
-use luch_kernels::envmap::{envmap_lookup, envmap_pdf, envmap_sample, envmap_st};
+use luch_kernels::envmap::{envmap_lookup, envmap_pdf, envmap_pdf_st, envmap_sample, envmap_st};
 use luch_kernels::lanes::V3;
 use luch_kernels::offset::{sphere_point_with_error, triangle_point_error};
 use luch_kernels::simd::{mask_f, mask_u, Vb, Vf, Vu, LANES};
@@ -197,14 +197,23 @@ fn to_local(e: &EnvTables, d: &V3) -> V3 {
     V3::new(c(0).dot(*d), c(1).dot(*d), c(2).dot(*d))
 }
 
-/// The environment map's radiance along unit world directions d (lanes `m`; others 0).
-pub fn env_radiance(t: &ShadeTables, d: &V3, m: Vb) -> V3 {
+/// The environment map's radiance along unit world directions d (lanes `m`; others 0) and,
+/// if it is light-sampled and `with_pdf`, its light-sampling pdf there (solid angle, pick
+/// included; else 0): one (s, t) for both.
+pub fn env_radiance(t: &ShadeTables, d: &V3, m: Vb, with_pdf: bool) -> (V3, Vf) {
     let e = t
         .env
         .as_ref()
         .expect("an environment map background has tables");
-    let (s, tt) = envmap_st(&to_local(e, d), e.width);
-    envmap_lookup(&e.image.texels, e.width, e.height, s, tt, m) * Vf::splat(e.scale)
+    let local = to_local(e, d);
+    let (s, tt) = envmap_st(&local, e.width);
+    let l = envmap_lookup(&e.image.texels, e.width, e.height, s, tt, m) * Vf::splat(e.scale);
+    let pdf = if with_pdf && t.env_pick > 0.0 {
+        envmap_pdf_st(&e.dist(), &local, s, tt, m) * Vf::splat(t.env_pick)
+    } else {
+        Vf::splat(0.0)
+    };
+    (l, pdf)
 }
 
 /// The light-sampling pdf (solid angle, pick included) of unit world directions d towards

@@ -42,7 +42,7 @@ pub mod materials;
 pub mod tables;
 
 use crate::scene::desc::Background;
-use lights::{emitter_pdf, env_pdf, light_point_with_error, pick_lights, sample_lights};
+use lights::{emitter_pdf, light_point_with_error, pick_lights, sample_lights};
 use materials::{gather_materials, Mats};
 pub use tables::ShadeTables;
 use tables::{
@@ -193,17 +193,19 @@ pub struct ShadeIo<'a> {
     pub counts: &'a mut ShadeCounts,
 }
 
-/// The background radiance seen along unit directions d (lanes `m`).
+/// The background radiance seen along unit directions d (lanes `m`) and the light-sampling
+/// pdf there (an environment map's, when `with_pdf`; 0 for backgrounds not light-sampled).
 #[inline(always)]
-fn background(t: &ShadeTables, d: &V3, m: Vb) -> V3 {
+fn background(t: &ShadeTables, d: &V3, m: Vb, with_pdf: bool) -> (V3, Vf) {
+    let zero = Vf::splat(0.0);
     match &t.background {
-        Background::Constant(c) => V3::splat(*c),
+        Background::Constant(c) => (V3::splat(*c), zero),
         Background::Gradient { top, bottom } => {
             let s = (d.y + Vf::splat(1.0)) * Vf::splat(0.5);
             let (t, b) = (V3::splat(*top), V3::splat(*bottom));
-            (t - b).mul_add(s, b)
+            ((t - b).mul_add(s, b), zero)
         }
-        Background::Map(_) => lights::env_radiance(t, d, m),
+        Background::Map(_) => lights::env_radiance(t, d, m, with_pdf),
     }
 }
 
@@ -472,9 +474,9 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         }
         if f.background && miss.to_bitmask() != 0 {
             counts.background += miss.to_bitmask().count_ones() as u64;
-            let mut c = vmul(thr, background(tables, &d, miss));
+            let (le, pl) = background(tables, &d, miss, f.env_map && nee);
+            let mut c = vmul(thr, le);
             if f.env_map && nee {
-                let pl = env_pdf(tables, &d, miss);
                 let pb2 = last_pdf * last_pdf;
                 let w =
                     (last_pdf.simd_eq(zero) | pl.simd_eq(zero)).select(one, pb2 / (pb2 + pl * pl));
