@@ -176,6 +176,8 @@ texture_cases!(
     bitmap_float,
     bitmap_raw_conductor,
     bitmap_alpha_conductor,
+    envmap,
+    envmap_rough,
 );
 
 /// `bitmap_floor` names one PNG in two textures (nearest + mirror on the floor, bilinear +
