@@ -120,10 +120,10 @@ fn barycentrics_name_the_stored_vertices() {
         let w = cornell_at(scale, at);
         let tracers: Vec<(&str, Box<dyn Tracer>)> = vec![
             ("soup", Box::new(TriangleSoup::new(&w))),
-            ("bvh", Box::new(BvhTracer::new(&w, TriTest::Fast))),
+            ("bvh", Box::new(BvhTracer::new(&w, TriTest::Fast).unwrap())),
             (
                 "bvh-watertight",
-                Box::new(BvhTracer::new(&w, TriTest::Watertight)),
+                Box::new(BvhTracer::new(&w, TriTest::Watertight).unwrap()),
             ),
         ];
         let rays = rays_from_afar(&w, 2.0, 20_000, &mut rng);

@@ -8,6 +8,7 @@
 //! kernel's t is the world t and no conversion is needed on the way back.
 
 use crate::scene::desc::Affine;
+use crate::scene::shape_map::{cone_box, f32_map, polygon_box};
 use luch_kernels::lanes::{Ray1, RayLanes, ShapeHit, WorldToLocal, V3};
 use luch_kernels::shape_planar::{box_hit, box_normal, disk_hit, plane_hit, polygon_hit};
 use luch_kernels::shape_quadric::{cone_hit, cone_normal, sphere_hit, sphere_normal};
@@ -42,17 +43,6 @@ pub struct AnalyticSet {
     ys: Vec<f32>,
 }
 
-/// Relative padding of the world bounds per unit of the map's condition number.
-///
-/// Why: the kernels decide a hit on local coordinates computed in f32 from the world ray. The
-/// map's f32 rounding (origin: ½ ulp of the translation; the inverse: ½ ulp per entry) and the
-/// transform itself (3 roundings per component, γ(3) relative to |linear|·|p − origin|) move a
-/// point by a few ulps of (shape size + distance from the world origin) in world space, times
-/// κ = ‖A‖∞·‖A⁻¹‖∞ (the map's condition number) when going back and forth. 2^-16 is 256 such
-/// ulps, far above those few while growing a box by a negligible amount, so a hit the kernel
-/// reports is never culled by its box.
-const PAD_REL: f64 = 1.0 / 65_536.0;
-
 impl AnalyticSet {
     pub fn new() -> Self {
         Self::default()
@@ -68,76 +58,41 @@ impl AnalyticSet {
         to_world: &Affine,
         polygon: &[[f32; 2]],
     ) -> Result<u32, String> {
-        if to_world.translation.iter().any(|x| !x.is_finite()) {
-            return Err("shape transform: translation is not finite".into());
-        }
-        let inv = to_world
-            .inverse_linear()
-            .ok_or("shape transform: linear part is singular or not finite")?;
-        let linear = inv.map(|r| r.map(|x| x as f32));
-        let origin = to_world.translation.map(|x| x as f32);
-        if linear.iter().flatten().any(|x| !x.is_finite()) || origin.iter().any(|x| !x.is_finite())
-        {
-            return Err("shape transform: its inverse overflows f32".into());
-        }
         let mut kind = kind;
-        // The shape's local bounding box.
-        let (lo, hi): ([f64; 3], [f64; 3]) = match &mut kind {
-            AnalyticKind::Sphere | AnalyticKind::Box => ([-1.0; 3], [1.0; 3]),
-            AnalyticKind::Plane => ([0.0; 3], [0.0; 3]),
-            AnalyticKind::Disk => ([-1.0, -1.0, 0.0], [1.0, 1.0, 0.0]),
+        // The shape's local bounding box (None: the unbounded plane).
+        let local = match &mut kind {
+            AnalyticKind::Sphere | AnalyticKind::Box => Some(([-1.0; 3], [1.0; 3])),
+            AnalyticKind::Plane => None,
+            AnalyticKind::Disk => Some(([-1.0, -1.0, 0.0], [1.0, 1.0, 0.0])),
             AnalyticKind::Cone { r0, r1, caps } => {
-                let ok = |r: f32| r.is_finite() && r >= 0.0;
-                if !ok(*r0) || !ok(*r1) || r0.max(*r1) <= 0.0 {
-                    return Err(format!(
-                        "cone: radii must be finite, >= 0 and not both 0 (got {r0}, {r1})"
-                    ));
-                }
                 if *caps > 3 {
                     return Err(format!("cone: caps must be 0..=3 (got {caps})"));
                 }
-                let r = r0.max(*r1) as f64;
-                ([-r, -r, 0.0], [r, r, 1.0])
+                Some(cone_box(*r0, *r1)?)
             }
-            AnalyticKind::Polygon { first, count } => {
-                if polygon.len() < 3 {
-                    return Err(format!(
-                        "polygon: needs at least 3 vertices (got {})",
-                        polygon.len()
-                    ));
-                }
-                if polygon.iter().flatten().any(|x| !x.is_finite()) {
-                    return Err("polygon: vertex is not finite".into());
-                }
+            AnalyticKind::Polygon { .. } => {
                 if self.xs.len() + polygon.len() > u32::MAX as usize {
                     return Err("polygon: too many vertices in the scene".into());
                 }
-                *first = self.xs.len() as u32;
-                *count = polygon.len() as u32;
-                let mut lo = [f64::INFINITY, f64::INFINITY, 0.0];
-                let mut hi = [f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0];
-                for v in polygon {
-                    self.xs.push(v[0]);
-                    self.ys.push(v[1]);
-                    for a in 0..2 {
-                        lo[a] = lo[a].min(v[a] as f64);
-                        hi[a] = hi[a].max(v[a] as f64);
-                    }
-                }
-                (lo, hi)
+                Some(polygon_box(polygon)?)
             }
         };
-        let bounds = if kind == AnalyticKind::Plane {
-            None
-        } else {
-            Some(world_bounds(to_world, &inv, lo, hi)?)
-        };
+        let map = f32_map(to_world, local)?;
         if self.kind.len() >= u32::MAX as usize {
             return Err("too many analytic shapes".into());
         }
+        if let AnalyticKind::Polygon { first, count } = &mut kind {
+            *first = self.xs.len() as u32;
+            *count = polygon.len() as u32;
+            self.xs.extend(polygon.iter().map(|v| v[0]));
+            self.ys.extend(polygon.iter().map(|v| v[1]));
+        }
         self.kind.push(kind);
-        self.to_local.push(WorldToLocal { origin, linear });
-        self.bounds.push(bounds);
+        self.to_local.push(WorldToLocal {
+            origin: map.origin,
+            linear: map.linear,
+        });
+        self.bounds.push(map.bounds);
         Ok(self.kind.len() as u32 - 1)
     }
 
@@ -289,77 +244,4 @@ impl AnalyticSet {
     pub fn bounds(&self, k: u32) -> Option<([f32; 3], [f32; 3])> {
         self.bounds[k as usize]
     }
-}
-
-/// The world box of the local box [lo, hi] under `to_world`, padded (see [`PAD_REL`]) and
-/// rounded outward to f32.
-fn world_bounds(
-    to_world: &Affine,
-    inv: &[[f64; 3]; 3],
-    lo: [f64; 3],
-    hi: [f64; 3],
-) -> Result<([f32; 3], [f32; 3]), String> {
-    let mut wlo = [f64::INFINITY; 3];
-    let mut whi = [f64::NEG_INFINITY; 3];
-    for c in 0..8 {
-        let p = [0, 1, 2].map(|a| if (c >> a) & 1 == 0 { lo[a] } else { hi[a] });
-        let w = to_world.point(p);
-        for a in 0..3 {
-            wlo[a] = wlo[a].min(w[a]);
-            whi[a] = whi[a].max(w[a]);
-        }
-    }
-    let norm = |m: &[[f64; 3]; 3]| {
-        m.iter()
-            .map(|r| r.iter().map(|x| x.abs()).sum::<f64>())
-            .fold(0.0, f64::max)
-    };
-    let kappa = (norm(&to_world.linear) * norm(inv)).max(1.0);
-    let size = (0..3)
-        .map(|a| (whi[a] - wlo[a]).max(wlo[a].abs()).max(whi[a].abs()))
-        .fold(0.0, f64::max);
-    let pad = PAD_REL * kappa * size;
-    let mut bl = [0f32; 3];
-    let mut bh = [0f32; 3];
-    for a in 0..3 {
-        bl[a] = down(wlo[a] - pad);
-        bh[a] = up(whi[a] + pad);
-    }
-    if bl.iter().chain(bh.iter()).any(|x| !x.is_finite()) {
-        return Err("shape transform: world bounds overflow f32".into());
-    }
-    Ok((bl, bh))
-}
-
-/// The largest f32 ≤ x (x finite).
-fn down(x: f64) -> f32 {
-    let f = x as f32;
-    if (f as f64) > x {
-        step(f, false)
-    } else {
-        f
-    }
-}
-
-/// The smallest f32 ≥ x (x finite).
-fn up(x: f64) -> f32 {
-    let f = x as f32;
-    if (f as f64) < x {
-        step(f, true)
-    } else {
-        f
-    }
-}
-
-/// The neighbouring f32 of a non-NaN `f` towards +inf (`up`) or −inf (by its bits: the
-/// magnitude's bits are ordered like the values).
-fn step(f: f32, up: bool) -> f32 {
-    if f == 0.0 {
-        let tiny = f32::from_bits(1);
-        return if up { tiny } else { -tiny };
-    }
-    let b = f.to_bits();
-    // Away from zero = +1 on the magnitude's bits.
-    let away = (f > 0.0) == up;
-    f32::from_bits(if away { b + 1 } else { b - 1 })
 }

@@ -69,7 +69,7 @@ pub struct BvhTracer {
 impl BvhTracer {
     /// Build over all triangles (validated non-degenerate) and analytic shapes of the world,
     /// in one tree.
-    pub fn new(world: &CompiledScene, test: TriTest) -> Self {
+    pub fn new(world: &CompiledScene, test: TriTest) -> Result<Self> {
         let opts = BuildOptions {
             tri_test: test,
             ..BuildOptions::default()
@@ -77,13 +77,15 @@ impl BvhTracer {
         let (bvh, _) = if world.analytic.is_empty() {
             Bvh::build(&world.positions, &world.triangles, |_| true, &opts)
         } else {
-            let set = analytic_set(world).expect("the world validated its analytic shapes");
+            // A compiled world has checked every shape's f32 map (scene::shape_map), so this
+            // cannot fail for one; a hand-made CompiledScene gets the error.
+            let set = analytic_set(world)?;
             Bvh::build_scene(&world.positions, &world.triangles, |_| true, &set, &opts)
         };
-        Self {
+        Ok(Self {
             bvh,
             traversal: Traversal::Auto,
-        }
+        })
     }
 }
 
@@ -155,9 +157,9 @@ pub fn make_tracer(
         k => k,
     };
     Ok(match kind {
-        TracerKind::Bvh => (Box::new(BvhTracer::new(world, TriTest::Fast)), "bvh"),
+        TracerKind::Bvh => (Box::new(BvhTracer::new(world, TriTest::Fast)?), "bvh"),
         TracerKind::BvhWatertight => (
-            Box::new(BvhTracer::new(world, TriTest::Watertight)),
+            Box::new(BvhTracer::new(world, TriTest::Watertight)?),
             "bvh-watertight",
         ),
         TracerKind::Soup | TracerKind::Auto => (Box::new(TriangleSoup::new(world)), "soup"),

@@ -11,6 +11,7 @@ use super::desc::{
     Affine, Background, CameraDesc, DeltaLight, Geometry, MaterialDesc, MaterialKind, SceneDesc,
     ShapeDesc, WhittedDesc,
 };
+use super::shape_map::{f32_map, local_box};
 use crate::{Error, Result};
 use glam::DVec3;
 
@@ -386,6 +387,11 @@ impl CompiledScene {
                             )));
                         }
                     }
+                    // The f32 map the kernels use must exist too (a valid f64 map can
+                    // overflow f32: a radius of 1e-40, a centre at 1e39).
+                    local_box(g)
+                        .and_then(|b| f32_map(&s.to_world, b))
+                        .map_err(|e| Error::new(format!("{src}: shape '{}': {e}", s.name)))?;
                     w.analytic.push(AnalyticShape {
                         name: s.name.clone(),
                         geometry: g.clone(),

@@ -11,6 +11,7 @@ pub mod desc;
 pub mod format;
 pub mod mesh;
 pub mod procedural;
+pub mod shape_map;
 
 pub use camera::Camera;
 pub use compiled::CompiledScene;

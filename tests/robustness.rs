@@ -1,0 +1,172 @@
+//! Issue 19: never lose a render, never panic. Hostile scenes, headers and inputs through the
+//! `luch` binary (exit 1 with a message, never a panic or an abort), outputs checked before
+//! the work and written atomically, interruption by signals and `--time-limit`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("luch-robust-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn luch(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_luch"))
+        .args(args)
+        .output()
+        .expect("run luch")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// Exit 1, one `luch: ` line on stderr containing every part of `expect`, no panic.
+fn assert_fails(args: &[&str], expect: &[&str]) -> String {
+    let out = luch(args);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert!(err.starts_with("luch: "), "{args:?}: {err}");
+    for e in expect {
+        assert!(err.contains(e), "{args:?}: {err:?} lacks {e:?}");
+    }
+    err
+}
+
+const BASE: &str = r#"[film]
+width = 16
+height = 12
+spp = 2
+[camera]
+eye = [0, 0, 5]
+look_at = [0, 0, 0]
+up = [0, 1, 0]
+fov = 40
+[materials.m]
+type = "diffuse"
+reflectance = 0.5
+[materials.light]
+type = "diffuse"
+reflectance = 0
+emission = 4
+[[shapes]]
+name = "lamp"
+type = "sphere"
+material = "light"
+center = [0, 3, 3]
+radius = 0.5
+"#;
+
+fn write_scene(dir: &Path, name: &str, shapes: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, format!("{BASE}{shapes}")).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+// ---------------------------------------------------------------------------------------------
+// item 1: analytic shapes whose f32 map overflows are refused when the scene compiles
+
+#[test]
+fn f32_overflowing_shape_maps_are_errors_naming_the_shape() {
+    let d = scratch("f32map");
+    let cases = [
+        (
+            "radius.toml",
+            "name = \"tiny\"\ntype = \"sphere\"\nmaterial = \"m\"\ncenter = [0, 0, 0]\nradius = 1e-40\n",
+            "tiny",
+            "inverse overflows f32",
+        ),
+        (
+            "centre.toml",
+            "name = \"far\"\ntype = \"sphere\"\nmaterial = \"m\"\ncenter = [1e39, 0, 0]\nradius = 1\n",
+            "far",
+            "overflows f32",
+        ),
+        (
+            "thin.toml",
+            "name = \"sheet\"\ntype = \"box\"\nmaterial = \"m\"\nmin = [-1, -1, 0]\nmax = [1, 1, 1e-39]\n",
+            "sheet",
+            "inverse overflows f32",
+        ),
+        (
+            "scale.toml",
+            "name = \"speck\"\ntype = \"sphere\"\nmaterial = \"m\"\ncenter = [0, 0, 0]\nradius = 1\ntransform = [{ scale = 1e-39 }]\n",
+            "speck",
+            "inverse overflows f32",
+        ),
+    ];
+    // A reference for converge (any valid 16x12 image).
+    let ok = write_scene(&d, "ok.toml", "");
+    let reference = d.join("ref.exr");
+    let r = luch(&["render", &ok, "-q", "--out", reference.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let out_png = d.join("o.png");
+    let out_exr = d.join("o.exr");
+    for (file, shape, name, what) in cases {
+        let scene = write_scene(&d, file, &format!("[[shapes]]\n{shape}"));
+        let expect = [file, &format!("shape '{name}'"), what];
+        assert_fails(
+            &["render", &scene, "-q", "--out", out_png.to_str().unwrap()],
+            &expect,
+        );
+        assert_fails(
+            &[
+                "render",
+                &scene,
+                "-q",
+                "--aov",
+                "depth",
+                "--out",
+                out_exr.to_str().unwrap(),
+            ],
+            &expect,
+        );
+        assert_fails(
+            &[
+                "converge",
+                &scene,
+                "--reference",
+                reference.to_str().unwrap(),
+                "--spp",
+                "1",
+            ],
+            &expect,
+        );
+        assert!(!out_png.exists() && !out_exr.exists());
+    }
+}
+
+#[test]
+fn f32_map_of_a_valid_shape_round_trips() {
+    use luch::scene::desc::{Affine, Geometry};
+    use luch::scene::shape_map::{f32_map, local_box};
+    let m = Affine {
+        linear: [[2.0, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 4.0]],
+        translation: [1.0, -2.0, 3.0],
+    };
+    let map = f32_map(&m, local_box(&Geometry::Sphere).unwrap()).unwrap();
+    assert_eq!(map.origin, [1.0, -2.0, 3.0]);
+    assert_eq!(
+        map.linear,
+        [[0.5, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 0.25]]
+    );
+    let (lo, hi) = map.bounds.unwrap();
+    // The padded box contains the exact one [−1, 3] × [−2.5, −1.5] × [−1, 7].
+    assert!(lo[0] <= -1.0 && lo[1] <= -2.5 && lo[2] <= -1.0);
+    assert!(hi[0] >= 3.0 && hi[1] >= -1.5 && hi[2] >= 7.0);
+    // A scale of 1e30 is fine in f32 (inverse 1e-30, normal); 1e39 is not.
+    for (s, ok) in [(1e30, true), (1e-30, true), (1e-39, false), (1e39, false)] {
+        let m = Affine {
+            linear: [[s, 0.0, 0.0], [0.0, s, 0.0], [0.0, 0.0, s]],
+            translation: [0.0; 3],
+        };
+        assert_eq!(
+            f32_map(&m, local_box(&Geometry::Sphere).unwrap()).is_ok(),
+            ok,
+            "scale {s}"
+        );
+    }
+}
