@@ -170,3 +170,49 @@ fn f32_map_of_a_valid_shape_round_trips() {
         );
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// item 2: the .npy header parser has a depth limit
+
+/// A version 2.0 .npy file whose shape is a tuple nested `depth` deep.
+fn deep_npy(depth: usize) -> Vec<u8> {
+    let mut dict = String::from("{'descr': '<f4', 'fortran_order': False, 'shape': ");
+    dict += &"(".repeat(depth);
+    dict += &")".repeat(depth);
+    dict += ", }";
+    while (12 + dict.len() + 1) % 64 != 0 {
+        dict.push(' ');
+    }
+    dict.push('\n');
+    let mut b = b"\x93NUMPY\x02\x00".to_vec();
+    b.extend_from_slice(&(dict.len() as u32).to_le_bytes());
+    b.extend_from_slice(dict.as_bytes());
+    b
+}
+
+#[test]
+fn a_header_nested_50000_deep_is_an_error_not_a_stack_overflow() {
+    let bytes = deep_npy(50_000);
+    assert!(bytes.len() > 100_000);
+    let e = luch::io::read_npy(&bytes).unwrap_err().to_string();
+    assert!(e.contains("nested more than 32 deep"), "{e}");
+    // numpy's own nesting depth (2) still parses as far as the shape check.
+    let e = luch::io::read_npy(&deep_npy(2)).unwrap_err().to_string();
+    assert!(!e.contains("nested"), "{e}");
+    // Through the binary.
+    let d = scratch("deepnpy");
+    let rays = d.join("rays.npy");
+    std::fs::write(&rays, &bytes).unwrap();
+    let out = d.join("hits.npz");
+    assert_fails(
+        &[
+            "trace",
+            "tests/data/meshes/quad_tri.obj",
+            "--rays",
+            rays.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &["rays.npy", "nested more than 32 deep"],
+    );
+}

@@ -455,6 +455,7 @@ impl HeaderDict {
         let mut p = Lit {
             s: text.as_bytes(),
             i: 0,
+            depth: 0,
         };
         p.ws();
         p.expect(b'{')?;
@@ -514,10 +515,17 @@ impl HeaderDict {
     }
 }
 
+/// How deeply tuples and lists may nest in a header value. numpy's own headers nest at most
+/// two levels (a structured dtype's list of tuples); the parser recurses per level, so an
+/// unbounded depth would let a hostile header overflow the stack.
+const MAX_NESTING: usize = 32;
+
 /// A cursor over a Python literal.
 struct Lit<'a> {
     s: &'a [u8],
     i: usize,
+    /// Tuples and lists open at the cursor.
+    depth: usize,
 }
 
 impl Lit<'_> {
@@ -572,6 +580,13 @@ impl Lit<'_> {
                 Ok(PyVal::Str(s))
             }
             Some(open @ (b'(' | b'[')) => {
+                if self.depth >= MAX_NESTING {
+                    return Err(format!(
+                        "values nested more than {MAX_NESTING} deep at byte {}",
+                        self.i
+                    ));
+                }
+                self.depth += 1;
                 self.i += 1;
                 let close = if open == b'(' { b')' } else { b']' };
                 let mut items = Vec::new();
@@ -588,6 +603,7 @@ impl Lit<'_> {
                         break;
                     }
                 }
+                self.depth -= 1;
                 Ok(if open == b'(' {
                     PyVal::Tuple(items)
                 } else {
