@@ -79,7 +79,7 @@ pub const COMMANDS: &[&str] = &["render", "trace", "bench", "converge", "version
 // required ones first and the flags grouped as the docs write them.
 const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--width W --height H] [--crop X,Y,W,H] \
     [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
-    [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
+    [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
     [--offset scale-aware|error-bound]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
@@ -238,6 +238,16 @@ struct RenderArgs {
     /// write the image so far every SECONDS seconds
     #[arg(long, value_name = "SECONDS", allow_hyphen_values = true, value_parser = seconds)]
     progressive: Option<f64>,
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        allow_hyphen_values = true,
+        value_parser = seconds,
+        help = "stop at the last pass boundary that fits in SECONDS (counted from the\n\
+                start of the render, BVH build included) and write the image with the\n\
+                samples done so far (exit 0; the stderr note and --stats give its spp)"
+    )]
+    time_limit: Option<f64>,
     /// also write the stats table as JSON
     #[arg(long, value_name = "FILE.json", allow_hyphen_values = true, value_parser = path)]
     stats: Option<PathBuf>,
@@ -483,7 +493,7 @@ fn expects(sub: &str, flag: &str) -> &'static str {
             "a positive integer"
         }
         (_, "--seed") => "a non-negative integer",
-        (_, "--progressive" | "--time-budget") => "a positive number of seconds",
+        (_, "--progressive" | "--time-budget" | "--time-limit") => "a positive number of seconds",
         ("render", "--out") => "an output image (.png or .exr)",
         ("trace", "--out") => "an output file (HITS.npz)",
         (_, "--stats") => "a JSON file (FILE.json)",
@@ -582,6 +592,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                     ("--max-depth", a.max_depth.is_some()),
                     ("--seed", a.seed.is_some()),
                     ("--progressive", a.progressive.is_some()),
+                    ("--time-limit", a.time_limit.is_some()),
                     ("--stats", a.stats.is_some()),
                     ("--offset", a.offset.is_some()),
                 ];
@@ -606,6 +617,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 threads: a.threads,
                 out: a.out.unwrap_or_else(|| PathBuf::from("render.png")),
                 progressive: a.progressive,
+                time_limit: a.time_limit,
                 stats: a.stats,
                 quiet: a.quiet,
                 aov: a.aov.map(Aov::from),
@@ -732,13 +744,15 @@ fn usage_error(e: &clap::Error, sub: Option<&'static str>, args: &[String]) -> U
     UsageError::new(sub, message)
 }
 
-/// Run a parsed command. Output that cannot be written (a closed pipe) is ignored.
-pub fn run(cmd: Command) -> crate::Result<()> {
+/// Run a parsed command; Ok gives the process's exit status (0, or 130/143 for a render that
+/// SIGINT/SIGTERM stopped early and that wrote its image so far). Output that cannot be
+/// written (a closed pipe) is ignored.
+pub fn run(cmd: Command) -> crate::Result<u8> {
     match cmd {
         Command::Render(o) => crate::commands::render::run(&o),
-        Command::Trace(o) => crate::commands::trace::run(&o),
-        Command::Bench(o) => crate::commands::bench::run(&o),
-        Command::Converge(o) => crate::commands::converge::run(&o),
+        Command::Trace(o) => crate::commands::trace::run(&o).map(|()| 0),
+        Command::Bench(o) => crate::commands::bench::run(&o).map(|()| 0),
+        Command::Converge(o) => crate::commands::converge::run(&o).map(|()| 0),
         Command::Version => {
             let _ = writeln!(
                 std::io::stdout(),
@@ -746,11 +760,11 @@ pub fn run(cmd: Command) -> crate::Result<()> {
                 env!("CARGO_PKG_VERSION"),
                 crate::cpu::describe()
             );
-            Ok(())
+            Ok(0)
         }
         Command::Help(topic) => {
             let _ = write!(std::io::stdout(), "{}", help_text(topic));
-            Ok(())
+            Ok(0)
         }
     }
 }

@@ -1,7 +1,8 @@
 //! The `luch` binary: check the CPU, parse the command line, run the command.
 //!
 //! Exit codes: 0 success, 1 the command failed (`luch: <message>`), 2 this CPU cannot run the
-//! build or the command line is wrong (message plus a usage hint).
+//! build or the command line is wrong (message plus a usage hint), 130/143 a render stopped
+//! by SIGINT/SIGTERM that wrote its image so far (a second signal: the same status, at once).
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -26,7 +27,7 @@ fn main() -> ExitCode {
         }
     };
     match luch::cli::run(command) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(status) => ExitCode::from(status),
         Err(e) => {
             complain(&format!("luch: {e}"));
             ExitCode::from(1)

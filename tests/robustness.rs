@@ -216,3 +216,153 @@ fn a_header_nested_50000_deep_is_an_error_not_a_stack_overflow() {
         &["rays.npy", "nested more than 32 deep"],
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// items 6, 7, 8: outputs checked before the work, written atomically, write errors reported
+
+#[test]
+fn a_missing_output_directory_fails_before_the_scene_is_even_read() {
+    let d = scratch("nodir");
+    let missing = d.join("nodir");
+    let p = |name: &str| missing.join(name).to_str().unwrap().to_string();
+    // The scene does not exist either: the error names the output, so nothing was loaded,
+    // let alone rendered.
+    let scene = d.join("no-such-scene.toml");
+    let scene = scene.to_str().unwrap();
+    for args in [
+        vec!["render", scene, "--out", &p("x.png")],
+        vec!["render", scene, "--out", &p("x.exr"), "--progressive", "1"],
+        vec!["render", scene, "--aov", "depth", "--out", &p("x.npy")],
+    ] {
+        assert_fails(&args, &["nodir/x.", "cannot write image", "does not exist"]);
+    }
+    let ok = d.join("ok.png");
+    assert_fails(
+        &[
+            "render",
+            scene,
+            "--out",
+            ok.to_str().unwrap(),
+            "--stats",
+            &p("s.json"),
+        ],
+        &["nodir/s.json", "cannot write stats"],
+    );
+    let no_ref = d.join("no-ref.exr");
+    for (flag, file, what) in [("--csv", "c.csv", "CSV"), ("--plot", "p.png", "plot")] {
+        assert_fails(
+            &[
+                "converge",
+                scene,
+                "--reference",
+                no_ref.to_str().unwrap(),
+                flag,
+                &p(file),
+            ],
+            &[file, &format!("cannot write {what}")],
+        );
+    }
+    assert_fails(
+        &[
+            "trace",
+            "tests/data/meshes/quad_tri.obj",
+            "--rays",
+            no_ref.to_str().unwrap(),
+            "--out",
+            &p("h.npz"),
+        ],
+        &["nodir/h.npz", "cannot write hits"],
+    );
+    assert!(!ok.exists());
+    // A directory or a FIFO as the output.
+    assert_fails(
+        &["render", "cornell", "--out", d.to_str().unwrap()],
+        &["unknown image format"],
+    );
+    let dir_png = d.join("dir.png");
+    std::fs::create_dir(&dir_png).unwrap();
+    assert_fails(
+        &["render", "cornell", "--out", dir_png.to_str().unwrap()],
+        &["dir.png: cannot write image: is a directory"],
+    );
+}
+
+#[test]
+fn a_full_disk_is_an_error_for_every_output() {
+    if !Path::new("/dev/full").exists() {
+        return;
+    }
+    let d = scratch("full");
+    let link = |name: &str| {
+        let p = d.join(name);
+        std::os::unix::fs::symlink("/dev/full", &p).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let small = ["--width", "8", "--height", "8", "--spp", "1", "-q"];
+    let enospc = "No space left on device";
+    // A small PNG: the image crate's `save` used to report success (exit 0).
+    let mut args = vec!["render", "cornell", "--out"];
+    let png = link("full.png");
+    args.push(&png);
+    args.extend(small);
+    assert_fails(&args, &["full.png: cannot write image", enospc]);
+    let exr = link("full.exr");
+    args[3] = &exr;
+    assert_fails(&args, &["full.exr: cannot write image", enospc]);
+    let ok = d.join("ok.png");
+    let json = link("full.json");
+    let mut args = vec!["render", "cornell", "--out", ok.to_str().unwrap()];
+    args.extend(small);
+    args.extend(["--stats", &json]);
+    assert_fails(&args, &["full.json: cannot write stats", enospc]);
+    let npy = link("full.npy");
+    assert_fails(
+        &[
+            "render", "cornell", "--aov", "depth", "--width", "8", "--height", "8", "--out", &npy,
+        ],
+        &["full.npy", enospc],
+    );
+}
+
+/// Is `bytes` a complete PNG of `w`×`h`? (Decodes every row.)
+fn complete_png(bytes: &[u8], w: u32, h: u32) -> bool {
+    image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
+        .is_ok_and(|img| img.width() == w && img.height() == h)
+}
+
+#[test]
+fn a_reader_polling_a_progressive_output_never_sees_a_partial_image() {
+    let d = scratch("poll");
+    let out = d.join("p.png");
+    // Writes after every pass (64 passes of 16 spp on a 96x96 film).
+    let mut child = Command::new(env!("CARGO_BIN_EXE_luch"))
+        .args([
+            "render", "cornell", "--width", "96", "--height", "96", "--spp", "1024",
+        ])
+        .args(["--progressive", "0.000001", "-q", "--out"])
+        .arg(&out)
+        .spawn()
+        .unwrap();
+    let (mut seen, mut bad) = (0, 0);
+    let status = loop {
+        if let Ok(bytes) = std::fs::read(&out) {
+            seen += 1;
+            if !complete_png(&bytes, 96, 96) {
+                bad += 1;
+            }
+        }
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+    };
+    assert!(status.success());
+    assert!(seen > 0, "never saw the file");
+    assert_eq!(bad, 0, "{bad} of {seen} reads were not a complete PNG");
+    assert!(complete_png(&std::fs::read(&out).unwrap(), 96, 96));
+    // No temporary left behind.
+    let names: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["p.png"]);
+}

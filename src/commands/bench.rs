@@ -174,6 +174,13 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
     let one = pool(Some(1))?;
     let nthreads = all.current_num_threads();
     let runs = opts.runs.max(5);
+    // --dump-rays: the directory exists and takes files before any work (issue 19).
+    if let Some(dir) = &opts.dump_rays {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            crate::Error::new(format!("{}: cannot create directory: {e}", dir.display()))
+        })?;
+        crate::io::output::check_writable(&dir.join("mesh.npz"), "rays")?;
+    }
     let t0 = Instant::now();
     let mesh = crate::scene::format::load_triangles(&opts.mesh)?;
     let load = t0.elapsed().as_secs_f64();
@@ -187,9 +194,6 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
     });
     let batches = all.install(|| make_batches(&mesh, &bvh, opts.width, opts.height));
     if let Some(dir) = &opts.dump_rays {
-        std::fs::create_dir_all(dir).map_err(|e| {
-            crate::Error::new(format!("{}: cannot create directory: {e}", dir.display()))
-        })?;
         write_rays(&dir.join("primary.npy"), &batches.primary)?;
         write_rays(&dir.join("diffuse.npy"), &batches.diffuse)?;
         write_rays(&dir.join("shadow.npy"), &batches.shadow)?;

@@ -162,6 +162,14 @@ pub fn converge_with(
             )));
         }
     }
+    // Every output must be writable before the first render (issue 19: `--csv nodir/x.csv`
+    // used to fail after all of them).
+    if let Some(p) = &opts.csv {
+        crate::io::output::check_writable(p, "CSV")?;
+    }
+    if let Some(p) = &opts.plot {
+        crate::io::output::check_writable(p, "plot")?;
+    }
     let (world, mut settings) = load_scene(&opts.scene)?;
     settings.seed = opts.seed;
     settings.threads = opts.threads;

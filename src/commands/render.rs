@@ -15,7 +15,8 @@ use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// Options of `luch render` (parsed by the CLI).
@@ -35,6 +36,8 @@ pub struct RenderOptions {
     pub out: PathBuf,
     /// Write the image so far every this many seconds.
     pub progressive: Option<f64>,
+    /// Stop at the last pass boundary before this many seconds and write the image.
+    pub time_limit: Option<f64>,
     pub stats: Option<PathBuf>,
     pub quiet: bool,
     /// Write this primary-hit image (`.exr` or `.npy`) instead of rendering.
@@ -152,33 +155,123 @@ impl Progress {
     }
 }
 
-pub fn run(opts: &RenderOptions) -> Result<()> {
+/// How `luch render` ended when it wrote its image: the process's exit status (0, or the
+/// shell's 128 + signal number after SIGINT or SIGTERM stopped the render early).
+pub type ExitStatus = u8;
+
+pub fn run(opts: &RenderOptions) -> Result<ExitStatus> {
     run_with(opts, DEFAULT_TRACER)
 }
 
-/// `run` with an explicit ray-query engine.
-pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
-    let (world, mut settings) = load_scene_with(&opts.scene, &opts.define)?;
-    opts.apply(&mut settings);
-    opts.check(&settings)?;
-    if let Some(aov) = opts.aov {
-        return run_aov(opts, &world, &settings, aov, kind);
-    }
-    // Check the output format before spending time on the render.
-    match opts
-        .out
+/// The image format `--out` names, checked before any work.
+fn check_image_out(out: &Path) -> Result<()> {
+    match out
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .as_deref()
     {
-        Some("png") | Some("exr") => {}
-        _ => {
-            return Err(Error::new(format!(
-                "{}: unknown image format (expected .png or .exr)",
-                opts.out.display()
-            )))
+        Some("png") | Some("exr") => Ok(()),
+        _ => Err(Error::new(format!(
+            "{}: unknown image format (expected .png or .exr)",
+            out.display()
+        ))),
+    }
+}
+
+/// SIGINT and SIGTERM during a render: the first one raises `stop` (the driver finishes the
+/// pass it is in, and the image so far is written); a second one ends the process at once
+/// with the shell's status for it (130, 143). Handlers are removed on drop.
+struct Interrupt {
+    /// Raised by either signal (and by `--time-limit`): the driver's cancel flag.
+    stop: Arc<AtomicBool>,
+    /// Which signal came (0: none).
+    signal: Arc<AtomicUsize>,
+    ids: Vec<signal_hook::SigId>,
+}
+
+impl Interrupt {
+    fn install() -> Result<Self> {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let stop = Arc::new(AtomicBool::new(false));
+        let signal = Arc::new(AtomicUsize::new(0));
+        let signalled = Arc::new(AtomicBool::new(false));
+        let mut ids = Vec::new();
+        let fail = |e: std::io::Error| Error::new(format!("cannot install signal handlers: {e}"));
+        for sig in [SIGINT, SIGTERM] {
+            // In this order: a second signal finds `signalled` already set and exits.
+            ids.push(
+                signal_hook::flag::register_conditional_shutdown(
+                    sig,
+                    128 + sig,
+                    Arc::clone(&signalled),
+                )
+                .map_err(fail)?,
+            );
+            ids.push(signal_hook::flag::register(sig, Arc::clone(&signalled)).map_err(fail)?);
+            ids.push(signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(fail)?);
+            ids.push(
+                signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize)
+                    .map_err(fail)?,
+            );
         }
+        Ok(Self { stop, signal, ids })
+    }
+
+    /// The signal that came, if any: (name, exit status).
+    fn received(&self) -> Option<(&'static str, ExitStatus)> {
+        match self.signal.load(Ordering::SeqCst) as i32 {
+            0 => None,
+            signal_hook::consts::SIGINT => Some(("SIGINT", 130)),
+            signal_hook::consts::SIGTERM => Some(("SIGTERM", 143)),
+            s => Some(("a signal", (128 + s) as ExitStatus)),
+        }
+    }
+}
+
+impl Drop for Interrupt {
+    fn drop(&mut self) {
+        for id in self.ids.drain(..) {
+            signal_hook::low_level::unregister(id);
+        }
+    }
+}
+
+/// Samples per pass when no `--progressive` asks for small ones: passes are where a render can
+/// stop (a signal, `--time-limit`), so there should be several, but each tile's pass must
+/// still fill a wave (`wave_paths` paths: 16 spp for 16×16 tiles and 4096-path waves) or the
+/// render slows down (passes of 1 spp cost the Cornell box 25 %). At most 64 passes.
+fn stop_pass_spp(s: &RenderSettings) -> u32 {
+    let fill = (s.wave_paths / (s.tile as usize * s.tile as usize).max(1)).max(1) as u32;
+    fill.max(s.spp.div_ceil(64)).min(s.spp.max(1))
+}
+
+/// `run` with an explicit ray-query engine.
+pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
+    // Everything cheap first: the output's format and that it can be written (a missing
+    // directory fails now, not after the render), then the scene.
+    if let Some(aov) = opts.aov {
+        check_aov_out(opts, aov)?;
+    } else {
+        check_image_out(&opts.out)?;
+    }
+    crate::io::output::check_writable(&opts.out, "image")?;
+    if let Some(p) = &opts.stats {
+        crate::io::output::check_writable(p, "stats")?;
+    }
+    if let Some(t) = opts.time_limit {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(Error::new(
+                "--time-limit needs a positive number of seconds",
+            ));
+        }
+    }
+    let (world, mut settings) = load_scene_with(&opts.scene, &opts.define)?;
+    opts.apply(&mut settings);
+    opts.check(&settings)?;
+    if let Some(aov) = opts.aov {
+        run_aov(opts, &world, &settings, aov, kind)?;
+        return Ok(0);
     }
     settings.tracer = kind;
     if let Some(secs) = opts.progressive {
@@ -189,17 +282,47 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
         }
         // Small passes so that an image exists every few seconds.
         settings.pass_spp = Some(1.max(settings.spp / 64).min(settings.spp));
+    } else {
+        settings.pass_spp = Some(stop_pass_spp(&settings));
     }
+    let interrupt = Interrupt::install()?;
     let progress = Progress::new(opts.quiet);
-    let tile_done = |d: usize, t: usize| progress.update(d, t);
+    let announced = AtomicBool::new(false);
+    let tile_done = |d: usize, t: usize| {
+        if let Some((name, _)) = interrupt.received() {
+            if !announced.swap(true, Ordering::Relaxed) {
+                progress.finish();
+                eprintln!(
+                    "luch: {name}: finishing the current pass, then writing the image so far                      (send it again to stop at once)"
+                );
+            }
+        }
+        progress.update(d, t)
+    };
+    let start = Instant::now();
     let mut last_write = Instant::now();
+    let mut last_pass = Instant::now();
     let mut write_err: Option<Error> = None;
+    let mut timed_out = false;
     let out = opts.out.clone();
+    let stop = Arc::clone(&interrupt.stop);
     let mut pass_done = |film: &Film, _: &StageStats| {
+        let pass_seconds = last_pass.elapsed().as_secs_f64();
+        last_pass = Instant::now();
+        if let Some(limit) = opts.time_limit {
+            // Stop at this boundary if the next pass (as long as this one) would end past
+            // the limit.
+            if film.spp < settings.spp && start.elapsed().as_secs_f64() + pass_seconds > limit {
+                timed_out = true;
+                stop.store(true, Ordering::SeqCst);
+            }
+        }
         if let Some(secs) = opts.progressive {
             if last_write.elapsed().as_secs_f64() >= secs && write_err.is_none() {
                 if let Err(e) = film.write(&out) {
+                    // Stop now: the render would be lost anyway.
                     write_err = Some(e);
+                    stop.store(true, Ordering::SeqCst);
                 }
                 last_write = Instant::now();
             }
@@ -211,12 +334,14 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
         Some(Observer {
             tile_done: &tile_done,
             pass_done: &mut pass_done,
-            cancel: None,
+            cancel: Some(&interrupt.stop),
         }),
     )?;
     progress.finish();
     if let Some(e) = write_err {
-        return Err(e);
+        return Err(Error::new(format!(
+            "{e} (--progressive; the render was stopped)"
+        )));
     }
     let (r, kind) = (&run.rendered, run.tracer);
     r.film.write(&opts.out)?;
@@ -242,6 +367,40 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<()> {
     if let Some(p) = &opts.stats {
         write_stats_json(p, r, &opts.scene)?;
     }
+    let signal = interrupt.received();
+    if r.cancelled || signal.is_some() {
+        let why = match signal {
+            Some((name, _)) => format!("interrupted by {name}"),
+            None if timed_out => format!(
+                "--time-limit {} s reached",
+                opts.time_limit.unwrap_or_default()
+            ),
+            None => "stopped".into(),
+        };
+        eprintln!(
+            "luch: {why}: wrote {} with {} of {} spp",
+            opts.out.display(),
+            r.film.spp,
+            settings.spp
+        );
+    }
+    Ok(signal.map_or(0, |(_, status)| status))
+}
+
+/// `--aov`'s output: `.exr` or `.npy`.
+fn check_aov_out(opts: &RenderOptions, _aov: Aov) -> Result<()> {
+    let ext = opts
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    if ext != "exr" && ext != "npy" {
+        return Err(Error::new(format!(
+            "{}: --aov writes .exr or .npy (float values), not '{ext}'",
+            opts.out.display()
+        )));
+    }
     Ok(())
 }
 
@@ -256,18 +415,13 @@ fn run_aov(
     aov: Aov,
     kind: TracerKind,
 ) -> Result<()> {
+    // `check_aov_out` made sure it is one of these.
     let ext = opts
         .out
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
-    if ext != "exr" && ext != "npy" {
-        return Err(Error::new(format!(
-            "{}: --aov writes .exr or .npy (float values), not '{ext}'",
-            opts.out.display()
-        )));
-    }
     // f32 holds every integer up to 2^24 exactly; past that an EXR id could name the wrong
     // primitive.
     if aov == Aov::Prim && ext == "exr" && world.prims() > 1 << 24 {
@@ -489,6 +643,5 @@ pub fn stats_json(r: &Rendered, scene: &str) -> String {
 }
 
 fn write_stats_json(p: &Path, r: &Rendered, scene: &str) -> Result<()> {
-    std::fs::write(p, stats_json(r, scene))
-        .map_err(|e| Error::new(format!("{}: cannot write stats: {e}", p.display())))
+    crate::io::output::write_atomic(p, "stats", stats_json(r, scene).as_bytes())
 }

@@ -48,6 +48,8 @@ pub fn queue_from_rows(data: &[f32], n: usize) -> RayQueue {
 }
 
 pub fn run(opts: &TraceOptions) -> crate::Result<()> {
+    // The output must be writable before the load and the trace (issue 19).
+    crate::io::output::check_writable(&opts.out, "hits")?;
     let pool = pool(opts.threads)?;
     let t0 = Instant::now();
     let mesh = crate::scene::format::load_triangles(&opts.mesh)?;

@@ -135,8 +135,6 @@ pub fn write_image(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> Re
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
-    let fail =
-        |e: image::ImageError| Error::new(format!("{}: cannot write image: {e}", path.display()));
     match ext.as_str() {
         "png" => {
             let bytes: Vec<u8> = rgb
@@ -145,19 +143,33 @@ pub fn write_image(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> Re
                 .collect();
             let img = image::RgbImage::from_raw(width, height, bytes)
                 .ok_or_else(|| Error::new("image buffer has the wrong size"))?;
-            img.save(path).map_err(fail)
+            encode_and_write(path, |c| img.write_to(c, image::ImageFormat::Png))
         }
         "exr" => {
             let floats: Vec<f32> = rgb.iter().flat_map(|p| *p).collect();
             let img = image::Rgb32FImage::from_raw(width, height, floats)
                 .ok_or_else(|| Error::new("image buffer has the wrong size"))?;
-            img.save(path).map_err(fail)
+            encode_and_write(path, |c| img.write_to(c, image::ImageFormat::OpenExr))
         }
         _ => Err(Error::new(format!(
             "{}: unknown image format '{ext}' (expected .png or .exr)",
             path.display()
         ))),
     }
+}
+
+/// Encode an image in memory with `encode`, then write the bytes atomically
+/// ([`crate::io::output`]): the file is complete or untouched, and every write error counts
+/// (the `image` crate's own `save` drops its buffered writer unflushed, so a small PNG on a
+/// full disk used to "succeed").
+pub fn encode_and_write(
+    path: &Path,
+    encode: impl FnOnce(&mut std::io::Cursor<Vec<u8>>) -> image::ImageResult<()>,
+) -> Result<()> {
+    let mut c = std::io::Cursor::new(Vec::new());
+    encode(&mut c)
+        .map_err(|e| Error::new(format!("{}: cannot encode image: {e}", path.display())))?;
+    crate::io::output::write_atomic(path, "image", c.get_ref())
 }
 
 /// Read an image as linear RGB f32 (EXR values as stored): (width, height, pixels).

@@ -2,6 +2,7 @@
 
 pub mod npy;
 pub mod npz;
+pub mod output;
 pub mod pfm;
 
 pub use npy::{

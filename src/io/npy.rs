@@ -734,8 +734,8 @@ pub fn write_npy_file<T: NpyElement>(
 ) -> Result<(), NpyError> {
     let name = path.display().to_string();
     check_shape(shape, data.len()).map_err(|e| e.in_file(&name))?;
-    let f = std::fs::File::create(path).map_err(|e| NpyError::io(&name, "create", &e))?;
-    let mut w = io::BufWriter::new(f);
-    write_npy(&mut w, shape, data).map_err(|e| e.in_file(&name))?;
-    w.flush().map_err(|e| NpyError::io(&name, "write", &e))
+    let mut bytes = Vec::new();
+    write_npy(&mut bytes, shape, data).map_err(|e| e.in_file(&name))?;
+    // Whole or not at all (crate::io::output).
+    super::output::write_atomic_io(path, &bytes).map_err(|e| NpyError::io(&name, "write", &e))
 }

@@ -126,20 +126,13 @@ impl<'a> NpzWriter<'a> {
         self.add(name, shape, data)
     }
 
-    /// Write the archive to `path` (errors name the file; a partly written file is removed).
+    /// Write the archive to `path` (errors name the file): built in memory, then written
+    /// atomically (crate::io::output), so the file is complete or untouched.
     pub fn finish(self, path: &Path) -> Result<(), NpyError> {
         let name = path.display().to_string();
-        let f = std::fs::File::create(path).map_err(|e| NpyError::io(&name, "create", &e))?;
-        let mut w = io::BufWriter::new(f);
-        let result = self
-            .write_to(&mut w)
-            .and_then(|()| w.flush().map_err(|e| write_error(&e)));
-        if let Err(e) = result {
-            drop(w);
-            let _ = std::fs::remove_file(path);
-            return Err(e.in_file(&name));
-        }
-        Ok(())
+        let mut bytes = Vec::new();
+        self.write_to(&mut bytes).map_err(|e| e.in_file(&name))?;
+        super::output::write_atomic_io(path, &bytes).map_err(|e| NpyError::io(&name, "write", &e))
     }
 
     /// Write the archive to any writer (it need not seek).

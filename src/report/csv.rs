@@ -8,7 +8,6 @@
 //! count rays.
 
 use crate::{Error, Result};
-use std::io::Write;
 use std::path::Path;
 
 /// The header, in order.
@@ -103,8 +102,9 @@ pub fn append_rows(path: &Path, rows: &[Row]) -> Result<()> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
         Err(e) => return Err(fail(e)),
     };
-    let mut text = String::new();
+    let mut text = existing.clone();
     if existing.trim().is_empty() {
+        text.clear();
         text += &COLUMNS.join(",");
         text.push('\n');
     } else {
@@ -124,12 +124,9 @@ pub fn append_rows(path: &Path, rows: &[Row]) -> Result<()> {
         text += &r.record();
         text.push('\n');
     }
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .map_err(fail)?;
-    f.write_all(text.as_bytes()).map_err(fail)
+    // The old rows plus the new ones, replacing the file atomically (crate::io::output): a
+    // reader never sees half a row, and a failed write leaves the old file.
+    crate::io::output::write_atomic_io(path, text.as_bytes()).map_err(fail)
 }
 
 /// Read every row of a CSV with luch's columns (in any order; extra columns are ignored).

@@ -79,9 +79,11 @@ pub fn draw(chart: &Chart) -> RgbImage {
 
 /// Draw `chart` and write it as PNG.
 pub fn write_png(path: &Path, chart: &Chart) -> Result<()> {
-    draw(chart)
-        .save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| Error::new(format!("{}: cannot write plot: {e}", path.display())))
+    let img = draw(chart);
+    let mut c = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut c, image::ImageFormat::Png)
+        .map_err(|e| Error::new(format!("{}: cannot encode plot: {e}", path.display())))?;
+    crate::io::output::write_atomic(path, "plot", c.get_ref())
 }
 
 /// Legend entries flow left to right, wrapping at the image width: (rows, top-left of each).

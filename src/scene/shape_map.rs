@@ -17,9 +17,12 @@ pub struct F32Map {
     pub bounds: Option<([f32; 3], [f32; 3])>,
 }
 
+/// An axis-aligned box (lo, hi) in f64.
+pub type Box3 = ([f64; 3], [f64; 3]);
+
 /// The local bounding box of a canonical shape (None for the plane, which is unbounded), or
 /// why the shape's own parameters are unusable (cone radii, polygon vertices).
-pub fn local_box(g: &Geometry) -> Result<Option<([f64; 3], [f64; 3])>, String> {
+pub fn local_box(g: &Geometry) -> Result<Option<Box3>, String> {
     Ok(Some(match g {
         Geometry::Sphere | Geometry::Box => ([-1.0; 3], [1.0; 3]),
         Geometry::Plane => return Ok(None),
@@ -31,7 +34,7 @@ pub fn local_box(g: &Geometry) -> Result<Option<([f64; 3], [f64; 3])>, String> {
 }
 
 /// The local box of a cone with radii r0 (z = 0) and r1 (z = 1).
-pub fn cone_box(r0: f32, r1: f32) -> Result<([f64; 3], [f64; 3]), String> {
+pub fn cone_box(r0: f32, r1: f32) -> Result<Box3, String> {
     let ok = |r: f32| r.is_finite() && r >= 0.0;
     if !ok(r0) || !ok(r1) || r0.max(r1) <= 0.0 {
         return Err(format!(
@@ -43,7 +46,7 @@ pub fn cone_box(r0: f32, r1: f32) -> Result<([f64; 3], [f64; 3]), String> {
 }
 
 /// The local box of a z = 0 polygon.
-pub fn polygon_box(vertices: &[[f32; 2]]) -> Result<([f64; 3], [f64; 3]), String> {
+pub fn polygon_box(vertices: &[[f32; 2]]) -> Result<Box3, String> {
     if vertices.len() < 3 {
         return Err(format!(
             "polygon: needs at least 3 vertices (got {})",
