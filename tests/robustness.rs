@@ -366,3 +366,200 @@ fn a_reader_polling_a_progressive_output_never_sees_a_partial_image() {
         .collect();
     assert_eq!(names, ["p.png"]);
 }
+
+// ---------------------------------------------------------------------------------------------
+// item 5 and interruption: SIGINT/SIGTERM write the image so far; --time-limit
+
+/// The spp a stopped render reported on stderr ("... with N of M spp"), and M.
+fn reported_spp(stderr: &str) -> Option<(u32, u32)> {
+    let line = stderr
+        .lines()
+        .find(|l| l.contains(" spp") && l.contains(" with "))?;
+    let rest = &line[line.rfind(" with ")? + 6..];
+    let mut it = rest.split_whitespace();
+    let n = it.next()?.parse().ok()?;
+    it.next(); // "of"
+    let m = it.next()?.parse().ok()?;
+    Some((n, m))
+}
+
+/// The EXR a full render of the test scene at `spp` writes (the interrupted image must be it,
+/// bit for bit: the image depends only on scene, seed and spp, not on the passes).
+fn exr_at(d: &Path, spp: u32) -> Vec<u8> {
+    let p = d.join(format!("full-{spp}.exr"));
+    let o = luch(&[
+        "render",
+        "cornell",
+        "--width",
+        "48",
+        "--height",
+        "48",
+        "--spp",
+        &spp.to_string(),
+        "-q",
+        "--out",
+        p.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    std::fs::read(p).unwrap()
+}
+
+fn send(pid: u32, sig: &str) {
+    let s = Command::new("kill")
+        .args([sig, &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(s.success());
+}
+
+/// Start a long render (64 passes of 64 spp), send `signals` after `delay_ms`, and check
+/// what it leaves: nothing (killed before the handlers were installed), or exit 128+signal,
+/// a note on stderr, and an image identical to a render of the spp it reports.
+fn interrupt_at(d: &Path, delay_ms: u64, signals: &[&str]) -> Option<u32> {
+    let out = d.join(format!("int-{delay_ms}-{}.exr", signals.len()));
+    let stats = d.join(format!("int-{delay_ms}-{}.json", signals.len()));
+    let child = Command::new(env!("CARGO_BIN_EXE_luch"))
+        .args([
+            "render", "cornell", "--width", "48", "--height", "48", "--spp", "4096",
+        ])
+        .args(["-q", "--out", out.to_str().unwrap(), "--stats"])
+        .arg(&stats)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+    for s in signals {
+        send(child.id(), s);
+    }
+    let o = child.wait_with_output().unwrap();
+    let err = text(&o.stderr);
+    let sig = if signals[0] == "-INT" { 2 } else { 15 };
+    assert!(!err.contains("panicked"), "{err}");
+    match o.status.code() {
+        // Killed by the signal itself (before the handlers existed): no file at all.
+        None => {
+            use std::os::unix::process::ExitStatusExt;
+            assert_eq!(o.status.signal(), Some(sig));
+            assert!(!out.exists() && !stats.exists(), "a file from a killed run");
+            None
+        }
+        Some(code) => {
+            assert_eq!(code, 128 + sig, "{err}");
+            if err.contains("nothing written") {
+                // During the scene load or the BVH build.
+                assert!(!out.exists() && !stats.exists(), "{err}");
+                return None;
+            }
+            let (n, m) = reported_spp(&err).unwrap_or_else(|| panic!("no spp note: {err:?}"));
+            assert_eq!(m, 4096);
+            assert!(n >= 64 && n % 64 == 0 && n <= 4096, "{n}");
+            let json: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+            assert_eq!(json["spp"], n);
+            assert!(
+                std::fs::read(&out).unwrap() == exr_at(d, n),
+                "the interrupted image is not the {n}-spp render"
+            );
+            Some(n)
+        }
+    }
+}
+
+#[test]
+fn sigint_and_sigterm_write_the_image_so_far_with_its_true_spp() {
+    let d = scratch("sigint");
+    // Early (perhaps before the handlers: then no file), during the scene load and BVH
+    // build, mid-render, and later.
+    for ms in [0, 3, 10, 30, 80, 200] {
+        interrupt_at(&d, ms, &["-INT"]);
+    }
+    let mid = interrupt_at(&d, 600, &["-INT"]);
+    assert!(mid.is_some_and(|n| n < 4096), "{mid:?}");
+    interrupt_at(&d, 1500, &["-TERM"]).expect("an image after SIGTERM");
+    // Twice, 150 ms apart, inside a pass of about a second (256x256, 64 spp a pass): the
+    // second stops at once (status 130) without writing anything.
+    let out = d.join("twice.exr");
+    let child = Command::new(env!("CARGO_BIN_EXE_luch"))
+        .args([
+            "render", "cornell", "--width", "256", "--height", "256", "--spp", "4096",
+        ])
+        .args(["-q", "--out", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    send(child.id(), "-INT");
+    std::thread::sleep(std::time::Duration::from_millis(150));
+    send(child.id(), "-INT");
+    let o = child.wait_with_output().unwrap();
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("finishing the current pass"), "{err}");
+    assert!(!err.contains("wrote"), "{err}");
+    assert!(!out.exists());
+    let names: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names.iter().all(|n| !n.ends_with(".tmp")),
+        "temporaries left: {names:?}"
+    );
+}
+
+#[test]
+fn time_limit_stops_at_a_pass_boundary_and_writes() {
+    let d = scratch("timelimit");
+    let out = d.join("t.exr");
+    let o = luch(&[
+        "render",
+        "cornell",
+        "--width",
+        "48",
+        "--height",
+        "48",
+        "--spp",
+        "4096",
+        "-q",
+        "--time-limit",
+        "0.3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("--time-limit 0.3 s reached"), "{err}");
+    let (n, m) = reported_spp(&err).unwrap();
+    assert_eq!(m, 4096);
+    assert!((64..4096).contains(&n) && n % 64 == 0, "{n}");
+    assert!(std::fs::read(&out).unwrap() == exr_at(&d, n));
+    // Bad values are usage errors.
+    let o = luch(&["render", "cornell", "--time-limit", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("--time-limit expects a positive number of seconds"));
+}
+
+#[test]
+fn sigkill_during_progressive_writes_leaves_the_last_complete_image_or_none() {
+    let d = scratch("sigkill");
+    for (k, ms) in [0u64, 20, 60, 150, 300, 500, 800].into_iter().enumerate() {
+        let out = d.join(format!("k{k}.png"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_luch"))
+            .args([
+                "render", "cornell", "--width", "96", "--height", "96", "--spp", "4096",
+            ])
+            .args(["--progressive", "0.000001", "-q", "--out"])
+            .arg(&out)
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(ms));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        if let Ok(bytes) = std::fs::read(&out) {
+            assert!(
+                complete_png(&bytes, 96, 96),
+                "killed at {ms} ms: a partial PNG"
+            );
+        }
+    }
+}

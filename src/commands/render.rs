@@ -229,6 +229,15 @@ impl Interrupt {
     }
 }
 
+impl Interrupt {
+    /// A signal that came before the render started: say so and give the exit status.
+    fn before_render(&self) -> Option<ExitStatus> {
+        let (name, status) = self.received()?;
+        eprintln!("luch: interrupted by {name} before the render: nothing written");
+        Some(status)
+    }
+}
+
 impl Drop for Interrupt {
     fn drop(&mut self) {
         for id in self.ids.drain(..) {
@@ -248,6 +257,10 @@ fn stop_pass_spp(s: &RenderSettings) -> u32 {
 
 /// `run` with an explicit ray-query engine.
 pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
+    // Signals are caught from here on (so that none lands between the creation and the
+    // removal of the writability check's temporary file); one that comes before the render
+    // starts ends the run once the step it interrupted is done, with nothing written.
+    let interrupt = Interrupt::install()?;
     // Everything cheap first: the output's format and that it can be written (a missing
     // directory fails now, not after the render), then the scene.
     if let Some(aov) = opts.aov {
@@ -269,9 +282,12 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
     let (world, mut settings) = load_scene_with(&opts.scene, &opts.define)?;
     opts.apply(&mut settings);
     opts.check(&settings)?;
+    if let Some(status) = interrupt.before_render() {
+        return Ok(status);
+    }
     if let Some(aov) = opts.aov {
         run_aov(opts, &world, &settings, aov, kind)?;
-        return Ok(0);
+        return Ok(interrupt.received().map_or(0, |(_, status)| status));
     }
     settings.tracer = kind;
     if let Some(secs) = opts.progressive {
@@ -285,7 +301,6 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
     } else {
         settings.pass_spp = Some(stop_pass_spp(&settings));
     }
-    let interrupt = Interrupt::install()?;
     let progress = Progress::new(opts.quiet);
     let announced = AtomicBool::new(false);
     let tile_done = |d: usize, t: usize| {
@@ -293,7 +308,8 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
             if !announced.swap(true, Ordering::Relaxed) {
                 progress.finish();
                 eprintln!(
-                    "luch: {name}: finishing the current pass, then writing the image so far                      (send it again to stop at once)"
+                    "luch: {name}: finishing the current pass, then writing the image so far \
+                     (send it again to stop at once)"
                 );
             }
         }
@@ -344,6 +360,12 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         )));
     }
     let (r, kind) = (&run.rendered, run.tracer);
+    if r.film.spp == 0 {
+        // Stopped before the first pass ended (a signal during the BVH build): no image.
+        let (name, status) = interrupt.received().unwrap_or(("a stop", 1));
+        eprintln!("luch: interrupted by {name} before the first pass ended: nothing written");
+        return Ok(status);
+    }
     r.film.write(&opts.out)?;
     let mut label = world_label(&opts.scene, &world, &settings);
     if run.rays.is_some() {
