@@ -76,7 +76,8 @@ pub fn load_scene_with(
 ) -> Result<(CompiledScene, RenderSettings)> {
     let file = load_scene_file_with(scene, params)?;
     let settings = RenderSettings::from_file(&file.film, &file.integrator);
-    settings.validate(&file.scene.source)?;
+    // Not the pixel cap: a film too large to render whole may still be cropped.
+    settings.validate_film(&file.scene.source)?;
     Ok((CompiledScene::from_desc(&file.scene)?, settings))
 }
 

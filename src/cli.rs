@@ -205,10 +205,10 @@ struct RenderArgs {
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = positive_u32)]
     spp: Option<u32>,
     /// image width in pixels (default: the scene's)
-    #[arg(long, value_name = "W", allow_hyphen_values = true, value_parser = positive_u32)]
+    #[arg(long, value_name = "W", allow_hyphen_values = true, value_parser = film_side)]
     width: Option<u32>,
     /// image height in pixels (default: the scene's)
-    #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = positive_u32)]
+    #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = film_side)]
     height: Option<u32>,
     #[arg(
         long,
@@ -230,7 +230,7 @@ struct RenderArgs {
     seed: Option<u64>,
     /// worker threads (default: all cores)
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
-          value_parser = positive_usize)]
+          value_parser = thread_count)]
     threads: Option<usize>,
     /// output image, .png (sRGB 8-bit) or .exr (linear float) (default render.png)
     #[arg(short, long, value_name = "FILE", allow_hyphen_values = true, value_parser = path)]
@@ -303,7 +303,7 @@ struct TraceArgs {
     occluded: bool,
     /// worker threads (default: all cores)
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
-          value_parser = positive_usize)]
+          value_parser = thread_count)]
     threads: Option<usize>,
 }
 
@@ -320,15 +320,15 @@ struct BenchArgs {
     json: bool,
     /// worker threads (default: 1 and all cores)
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
-          value_parser = positive_usize)]
+          value_parser = thread_count)]
     threads: Option<usize>,
     /// image width in pixels
     #[arg(long, value_name = "W", default_value_t = 1024, allow_hyphen_values = true,
-          value_parser = positive_u32)]
+          value_parser = film_side)]
     width: u32,
     /// image height in pixels
     #[arg(long, value_name = "H", default_value_t = 1024, allow_hyphen_values = true,
-          value_parser = positive_u32)]
+          value_parser = film_side)]
     height: u32,
     /// timed runs per figure; the median is reported
     #[arg(long, value_name = "N", default_value_t = 5, allow_hyphen_values = true,
@@ -379,7 +379,7 @@ struct ConvergeArgs {
     peer_csv: Vec<PathBuf>,
     /// worker threads (default: all cores)
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
-          value_parser = positive_usize)]
+          value_parser = thread_count)]
     threads: Option<usize>,
     /// random seed (default 0)
     #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = natural_u64)]
@@ -459,6 +459,23 @@ fn positive_usize(v: &str) -> Result<usize, String> {
     positive(v)
 }
 
+/// An image side: 1..=65,536 (the scene file's limit; the total is capped too, see
+/// `RenderSettings::validate`).
+fn film_side(v: &str) -> Result<u32, String> {
+    match positive::<u32>(v)? {
+        n if n <= crate::integrator::settings::MAX_SIDE => Ok(n),
+        _ => Err("too large".into()),
+    }
+}
+
+/// `--threads`: 1..=1024 (`crate::integrator::MAX_THREADS`).
+fn thread_count(v: &str) -> Result<usize, String> {
+    match positive::<usize>(v)? {
+        n if n <= crate::integrator::MAX_THREADS => Ok(n),
+        _ => Err("too large".into()),
+    }
+}
+
 fn natural_u64(v: &str) -> Result<u64, String> {
     not_a_flag(v)?
         .parse()
@@ -489,9 +506,9 @@ fn spp_list(v: &str) -> Result<SppList, String> {
 fn expects(sub: &str, flag: &str) -> &'static str {
     match (sub, flag) {
         (_, "--spp") if sub == "converge" => "a list of positive integers (1,2,4)",
-        (_, "--spp" | "--width" | "--height" | "--max-depth" | "--threads" | "--runs") => {
-            "a positive integer"
-        }
+        (_, "--width" | "--height") => "an integer in 1..=65536",
+        (_, "--threads") => "an integer in 1..=1024",
+        (_, "--spp" | "--max-depth" | "--runs") => "a positive integer",
         (_, "--seed") => "a non-negative integer",
         (_, "--progressive" | "--time-budget" | "--time-limit") => "a positive number of seconds",
         ("render", "--out") => "an output image (.png or .exr)",

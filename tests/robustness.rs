@@ -563,3 +563,246 @@ fn sigkill_during_progressive_writes_leaves_the_last_complete_image_or_none() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// item 3 and resource limits: image size, threads, only regular files as inputs
+
+#[test]
+fn image_size_and_thread_caps() {
+    let usage = |args: &[&str], msg: &str| {
+        let o = luch(args);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(msg), "{args:?}: {err}");
+    };
+    usage(
+        &[
+            "render", "cornell", "--width", "100000", "--height", "100000",
+        ],
+        "--width expects an integer in 1..=65536, got '100000'",
+    );
+    usage(
+        &["bench", "cornell", "--height", "65537"],
+        "--height expects an integer in 1..=65536, got '65537'",
+    );
+    usage(
+        &["render", "cornell", "--threads", "100000000"],
+        "--threads expects an integer in 1..=1024, got '100000000'",
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_luch"))
+        .args(["render", "cornell"])
+        .env("LUCH_THREADS", "5000")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains(
+        "LUCH_THREADS (the default of --threads) expects an integer in 1..=1024, got '5000'"
+    ));
+    // Each side fits, the total does not (2^32 pixels > 2^27): refused before any allocation.
+    assert_fails(
+        &["render", "cornell", "--width", "65536", "--height", "65536"],
+        &[
+            "65536x65536 image is 4294967296 pixels, more than 134217728",
+            "--crop",
+        ],
+    );
+    let d = scratch("caps");
+    let big = d.join("big.toml");
+    std::fs::write(
+        &big,
+        BASE.replace("width = 16\nheight = 12", "width = 65536\nheight = 65536"),
+    )
+    .unwrap();
+    assert_fails(
+        &[
+            "render",
+            big.to_str().unwrap(),
+            "--aov",
+            "depth",
+            "--out",
+            "x.npy",
+        ],
+        &["big.toml: a 65536x65536 image", "more than 134217728"],
+    );
+    // A crop of it within the cap is fine (the check is on the rendered pixels).
+    let o = luch(&[
+        "render",
+        big.to_str().unwrap(),
+        "--crop",
+        "32768,32768,4,4",
+        "--spp",
+        "1",
+        "-q",
+        "--out",
+        d.join("crop.png").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    // The library refuses what the CLI refuses.
+    let (scene, mut s) = luch::load_scene("cornell").unwrap();
+    (s.width, s.height) = (70_000, 8);
+    let e = luch::render(&scene, &s, None).err().unwrap().to_string();
+    assert!(e.contains("each side must be at most 65536"), "{e}");
+    s.width = 8;
+    s.threads = Some(2000);
+    let e = luch::render(&scene, &s, None).err().unwrap().to_string();
+    assert_eq!(e, "2000 worker threads: at most 1024");
+}
+
+/// Run `luch args` with a watchdog: a run that blocks (a FIFO read) is killed after 60 s and
+/// the test fails instead of hanging.
+fn luch_guarded(args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_luch"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    for _ in 0..600 {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    child.kill().unwrap();
+    panic!("{args:?} blocked for 60 s");
+}
+
+#[test]
+fn only_regular_files_are_read_as_inputs() {
+    let d = scratch("inputs");
+    let s = |p: PathBuf| p.to_str().unwrap().to_string();
+    let fifo = |name: &str| {
+        let p = d.join(name);
+        let ok = Command::new("mkfifo")
+            .arg(&p)
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "mkfifo");
+        s(p)
+    };
+    let zero = |name: &str| {
+        let p = d.join(name);
+        std::os::unix::fs::symlink("/dev/zero", &p).unwrap();
+        s(p)
+    };
+    let dir = |name: &str| {
+        let p = d.join(name);
+        std::fs::create_dir(&p).unwrap();
+        s(p)
+    };
+    let hits = s(d.join("h.npz"));
+    let png = s(d.join("o.png"));
+    let mesh = "tests/data/meshes/quad_tri.obj";
+    let ok_ref = d.join("ref.exr");
+    let o = luch(&[
+        "render",
+        "cornell",
+        "--spp",
+        "1",
+        "-q",
+        "--out",
+        ok_ref.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let ok_ref = s(ok_ref);
+    // A scene naming a mesh that is a FIFO.
+    let fifo_mesh = fifo("m.obj");
+    let scene = d.join("fifo-mesh.toml");
+    std::fs::write(
+        &scene,
+        format!("{BASE}[[shapes]]\ntype = \"mesh\"\nmaterial = \"m\"\nfile = \"{fifo_mesh}\"\n"),
+    )
+    .unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["bench".into(), fifo_mesh.clone()], "a FIFO"),
+        (vec!["bench".into(), fifo("m.ply")], "a FIFO"),
+        (vec!["bench".into(), zero("z.obj")], "a character device"),
+        (vec!["bench".into(), dir("d.obj")], "a directory"),
+        (
+            vec!["render".into(), s(scene), "--out".into(), png.clone()],
+            "a FIFO",
+        ),
+        (
+            vec!["render".into(), fifo("s.toml"), "--out".into(), png.clone()],
+            "a FIFO",
+        ),
+        (
+            vec!["render".into(), fifo("s.xml"), "--out".into(), png.clone()],
+            "a FIFO",
+        ),
+        (
+            vec![
+                "render".into(),
+                "/dev/zero".into(),
+                "--out".into(),
+                png.clone(),
+            ],
+            "a character device",
+        ),
+        (
+            vec!["render".into(), zero("z.toml"), "--out".into(), png.clone()],
+            "a character device",
+        ),
+        (
+            vec![
+                "converge".into(),
+                "cornell".into(),
+                "--reference".into(),
+                zero("z.exr"),
+            ],
+            "a character device",
+        ),
+        (
+            vec![
+                "converge".into(),
+                "cornell".into(),
+                "--reference".into(),
+                fifo("f.pfm"),
+            ],
+            "a FIFO",
+        ),
+        (
+            vec![
+                "converge".into(),
+                "cornell".into(),
+                "--reference".into(),
+                ok_ref,
+                "--peer-csv".into(),
+                fifo("p.csv"),
+            ],
+            "a FIFO",
+        ),
+        (
+            vec![
+                "trace".into(),
+                mesh.into(),
+                "--rays".into(),
+                zero("r.npy"),
+                "--out".into(),
+                hits.clone(),
+            ],
+            "a character device",
+        ),
+        (
+            vec![
+                "trace".into(),
+                mesh.into(),
+                "--rays".into(),
+                fifo("r2.npy"),
+                "--out".into(),
+                hits,
+            ],
+            "a FIFO",
+        ),
+    ];
+    for (args, what) in &cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = luch_guarded(&args);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains(&format!("is {what}, not a regular file")),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -174,6 +174,15 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
     let one = pool(Some(1))?;
     let nthreads = all.current_num_threads();
     let runs = opts.runs.max(5);
+    let pixels = opts.width as u64 * opts.height as u64;
+    if pixels > crate::integrator::settings::MAX_PIXELS {
+        return Err(crate::Error::new(format!(
+            "a {}x{} ray batch is {pixels} rays, more than {}",
+            opts.width,
+            opts.height,
+            crate::integrator::settings::MAX_PIXELS
+        )));
+    }
     // --dump-rays: the directory exists and takes files before any work (issue 19).
     if let Some(dir) = &opts.dump_rays {
         std::fs::create_dir_all(dir).map_err(|e| {

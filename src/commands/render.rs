@@ -99,7 +99,9 @@ impl RenderOptions {
                 None => e,
                 Some(_) => Error::new(format!("{e} (--crop)")),
             }
-        })
+        })?;
+        // The size caps (crate::integrator::settings::MAX_SIDE, MAX_PIXELS).
+        s.validate(&self.scene)
     }
 }
 
@@ -284,6 +286,15 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
     opts.check(&settings)?;
     if let Some(status) = interrupt.before_render() {
         return Ok(status);
+    }
+    let (iw, ih) = settings.image_size();
+    let pixels = iw as u64 * ih as u64;
+    if pixels >= 1 << 24 && !opts.quiet {
+        use crate::integrator::settings::BYTES_PER_PIXEL;
+        eprintln!(
+            "luch: a {iw}x{ih} image: about {:.1} GiB of memory for the film",
+            (pixels * BYTES_PER_PIXEL) as f64 / (1u64 << 30) as f64
+        );
     }
     if let Some(aov) = opts.aov {
         run_aov(opts, &world, &settings, aov, kind)?;

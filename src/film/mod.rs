@@ -174,8 +174,14 @@ pub fn encode_and_write(
 
 /// Read an image as linear RGB f32 (EXR values as stored): (width, height, pixels).
 pub fn read_image(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>)> {
-    let img = image::open(path)
-        .map_err(|e| Error::new(format!("{}: cannot read image: {e}", path.display())))?
+    let fail = |e: &dyn std::fmt::Display| {
+        Error::new(format!("{}: cannot read image: {e}", path.display()))
+    };
+    let bytes = crate::io::input::read_input(path, crate::io::input::MAX_IMAGE_BYTES)
+        .map_err(|e| fail(&e))?;
+    let format = image::ImageFormat::from_path(path).map_err(|e| fail(&e))?;
+    let img = image::load_from_memory_with_format(&bytes, format)
+        .map_err(|e| fail(&e))?
         .into_rgb32f();
     let (w, h) = img.dimensions();
     let px = img.pixels().map(|p| p.0).collect();

@@ -20,10 +20,20 @@ use path::Rendered;
 pub use settings::RenderSettings;
 use whitted::RayCounts;
 
-/// The rayon pool a render runs on: `threads` workers (at least 1), or one per core.
+/// The most worker threads a pool may have (`--threads`): far past any useful count on one
+/// machine, and low enough that a typo (`--threads 100000000`) is refused instead of spawning
+/// threads until the process is killed.
+pub const MAX_THREADS: usize = 1024;
+
+/// The rayon pool a render runs on: `threads` workers (1..=[`MAX_THREADS`]), or one per core.
 pub fn worker_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
+        if n > MAX_THREADS {
+            return Err(Error::new(format!(
+                "{n} worker threads: at most {MAX_THREADS}"
+            )));
+        }
         pool = pool.num_threads(n.max(1));
     }
     pool.build()

@@ -14,6 +14,18 @@ use crate::wavefront::generate::FilmSampling;
 use crate::wavefront::shade::SpawnOffset;
 use crate::{Error, Result};
 
+/// The longest film side in pixels (the scene formats' limit, also for `--width/--height`).
+pub const MAX_SIDE: u32 = 65_536;
+
+/// The most pixels an image may have: 2^27 (about 11,585²; 16,384 × 8,192). A render keeps
+/// about 130 bytes a pixel at its peak (per-pixel sums and their copy in image order, the
+/// mean, the encoded file), so this is about 16 GiB.
+pub const MAX_PIXELS: u64 = 1 << 27;
+
+/// Peak bytes a pixel of a render holds (see [`MAX_PIXELS`]), for the estimate printed before
+/// a large render.
+pub const BYTES_PER_PIXEL: u64 = 130;
+
 /// Everything that chooses how a scene is rendered. `Default` is the TOML format's defaults
 /// (docs/scene-format.md): 512×512, 16 spp, box filter, random pixel samples, the path tracer
 /// with unlimited depth and Russian roulette from depth 5, seed 0, all cores.
@@ -94,12 +106,35 @@ impl RenderSettings {
         }
     }
 
-    /// Checks what no render can start without: a non-empty film and at least one sample.
+    /// Checks what no render can start without: a non-empty film of at most [`MAX_SIDE`] a
+    /// side and an image of at most [`MAX_PIXELS`], a crop inside it, at least one sample.
     /// `source` (the scene's file or name) prefixes the message.
     pub fn validate(&self, source: &str) -> Result<()> {
+        self.validate_film(source)?;
+        let (w, h) = self.image_size();
+        if w as u64 * h as u64 > MAX_PIXELS {
+            return Err(Error::new(format!(
+                "{source}: a {w}x{h} image is {} pixels, more than {MAX_PIXELS} (about {} GiB \
+                 of film); render it in crops (--crop X,Y,W,H)",
+                w as u64 * h as u64,
+                MAX_PIXELS * BYTES_PER_PIXEL >> 30
+            )));
+        }
+        Ok(())
+    }
+
+    /// [`RenderSettings::validate`] without the cap on the image's pixels, for a scene file's
+    /// own settings: a film too large to render whole can still be loaded and cropped.
+    pub fn validate_film(&self, source: &str) -> Result<()> {
         if self.width == 0 || self.height == 0 {
             return Err(Error::new(format!(
                 "{source}: image size {}x{} is empty",
+                self.width, self.height
+            )));
+        }
+        if self.width > MAX_SIDE || self.height > MAX_SIDE {
+            return Err(Error::new(format!(
+                "{source}: image size {}x{}: each side must be at most {MAX_SIDE}",
                 self.width, self.height
             )));
         }

@@ -1,5 +1,6 @@
 //! File formats: NumPy `.npy` arrays and `.npz` archives (rays in, hits out, meshes for peers).
 
+pub mod input;
 pub mod npy;
 pub mod npz;
 pub mod output;

@@ -363,7 +363,8 @@ pub fn read_npy(bytes: &[u8]) -> Result<NpyArray, NpyError> {
 /// `rays.npy: expected float32 array of shape (N, 8), found <f8 shape (100, 8)`.
 pub fn read_f32_matrix(path: &Path, cols: usize) -> Result<(Vec<f32>, usize), NpyError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| NpyError::io(&name, "read", &e))?;
+    let bytes = super::input::read_input(path, super::input::MAX_ARRAY_BYTES)
+        .map_err(|e| NpyError::io(&name, "read", &e))?;
     let h = parse_header(&bytes).map_err(|e| e.in_file(&name))?;
     let ok = h.dtype == f32::DTYPE && !h.fortran_order && h.shape.len() == 2 && h.shape[1] == cols;
     if !ok {

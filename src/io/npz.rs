@@ -248,7 +248,8 @@ fn get32(b: &[u8], at: usize) -> Option<u32> {
 /// (the member file name without `.npy`). Errors name the file and the member.
 pub fn read_npz(path: &Path) -> Result<Vec<(String, NpyArray)>, NpyError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| NpyError::io(&name, "read", &e))?;
+    let bytes = super::input::read_input(path, super::input::MAX_ARRAY_BYTES)
+        .map_err(|e| NpyError::io(&name, "read", &e))?;
     read_npz_bytes(&bytes).map_err(|e| e.in_file(&name))
 }
 

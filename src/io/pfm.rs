@@ -42,7 +42,7 @@ pub fn write_pfm(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> Resu
 /// Read a PFM file as linear RGB (row 0 = top): (width, height, pixels). Grey maps (`Pf`) are
 /// expanded to three equal channels.
 pub fn read_pfm(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>)> {
-    let bytes = std::fs::read(path)
+    let bytes = crate::io::input::read_input(path, crate::io::input::MAX_IMAGE_BYTES)
         .map_err(|e| Error::new(format!("{}: cannot read PFM: {e}", path.display())))?;
     decode_pfm(&bytes).map_err(|e| Error::new(format!("{}: {e}", path.display())))
 }

@@ -97,7 +97,7 @@ fn quote(s: &str) -> String {
 /// Append `rows` to the CSV at `path`, writing the header first if the file is new or empty.
 pub fn append_rows(path: &Path, rows: &[Row]) -> Result<()> {
     let fail = |e: std::io::Error| Error::new(format!("{}: cannot write CSV: {e}", path.display()));
-    let existing = match std::fs::read_to_string(path) {
+    let existing = match crate::io::input::read_input_text(path, crate::io::input::MAX_CSV_BYTES) {
         Ok(s) => s,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
         Err(e) => return Err(fail(e)),
@@ -132,7 +132,7 @@ pub fn append_rows(path: &Path, rows: &[Row]) -> Result<()> {
 /// Read every row of a CSV with luch's columns (in any order; extra columns are ignored).
 /// Errors name the file, the line and the column.
 pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::io::input::read_input_text(path, crate::io::input::MAX_CSV_BYTES)
         .map_err(|e| Error::new(format!("{}: cannot read CSV: {e}", path.display())))?;
     parse_rows(&text).map_err(|e| Error::new(format!("{}:{e}", path.display())))
 }

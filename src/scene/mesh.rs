@@ -230,10 +230,13 @@ pub fn load_mesh(spec: &str) -> Result<Mesh, MeshError> {
             })
         }
     };
-    let bytes = std::fs::read(path).map_err(|e| MeshError::Io {
-        file: spec.to_string(),
-        message: e.to_string(),
-    })?;
+    let bytes =
+        crate::io::input::read_input(path, crate::io::input::MAX_MESH_BYTES).map_err(|e| {
+            MeshError::Io {
+                file: spec.to_string(),
+                message: e.to_string(),
+            }
+        })?;
     parse(spec, &bytes)
 }
 

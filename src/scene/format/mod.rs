@@ -24,6 +24,10 @@ pub fn load_scene_file_with(scene: &str, params: &[(String, String)]) -> Result<
     let p = Path::new(scene);
     let xml = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml"));
     if xml {
+        // Only a regular file of sensible size (crate::io::input); the XML reader then reads
+        // it (and its includes) itself.
+        crate::io::input::check_input(p, crate::io::input::MAX_SCENE_BYTES)
+            .map_err(|e| crate::Error::new(format!("{scene}: cannot read scene file: {e}")))?;
         mitsuba::load_scene_file(p, params)
     } else if let Some((k, _)) = params.first() {
         Err(crate::Error::new(format!(

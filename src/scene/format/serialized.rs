@@ -87,7 +87,7 @@ pub struct SerializedMesh {
 /// Read mesh `shape_index` of the file at `path`. Errors name the file, the mesh index, the
 /// byte offset and what was wrong.
 pub fn load_serialized(path: &Path, shape_index: u32) -> Result<SerializedMesh> {
-    let bytes = std::fs::read(path)
+    let bytes = crate::io::input::read_input(path, crate::io::input::MAX_MESH_BYTES)
         .map_err(|e| Error::new(format!("{}: cannot read: {e}", path.display())))?;
     parse_serialized(&bytes, shape_index, &path.display().to_string())
 }

@@ -44,12 +44,13 @@ pub fn load_scene_file(scene: &str) -> Result<SceneFile> {
             return Ok(d);
         }
     }
-    let text = std::fs::read_to_string(p).map_err(|e| {
-        Error::new(format!(
-            "{scene}: cannot read scene file: {e} (built-in scenes: {})",
-            BUILTIN_SCENES.join(", ")
-        ))
-    })?;
+    let text =
+        crate::io::input::read_input_text(p, crate::io::input::MAX_SCENE_BYTES).map_err(|e| {
+            Error::new(format!(
+                "{scene}: cannot read scene file: {e} (built-in scenes: {})",
+                BUILTIN_SCENES.join(", ")
+            ))
+        })?;
     let base = p.parent().filter(|d| !d.as_os_str().is_empty());
     parse_scene_file(scene, &text, base.unwrap_or(Path::new(".")))
 }
