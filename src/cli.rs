@@ -204,10 +204,10 @@ struct RenderArgs {
     /// samples per pixel (default: the scene's)
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = positive_u32)]
     spp: Option<u32>,
-    /// image width in pixels (default: the scene's)
+    /// image width in pixels (default: the scene's; alone, the height keeps the aspect)
     #[arg(long, value_name = "W", allow_hyphen_values = true, value_parser = film_side)]
     width: Option<u32>,
-    /// image height in pixels (default: the scene's)
+    /// image height in pixels (default: the scene's; alone, the width keeps the aspect)
     #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = film_side)]
     height: Option<u32>,
     #[arg(

@@ -167,17 +167,17 @@ fn bad_arguments_exit_2_with_one_line_naming_the_problem() {
             "--threads",
             "two",
         ],
-        "trace: --threads expects a positive integer, got 'two'",
+        "trace: --threads expects an integer in 1..=1024, got 'two'",
         T,
     );
     assert_usage_error(
         &["trace", "m", "--rays", "r", "--out", "o", "--threads=0"],
-        "trace: --threads expects a positive integer, got '0'",
+        "trace: --threads expects an integer in 1..=1024, got '0'",
         T,
     );
     assert_usage_error(
         &["trace", "m", "--rays", "r", "--out", "o", "--threads", "-3"],
-        "trace: --threads expects a positive integer, got '-3'",
+        "trace: --threads expects an integer in 1..=1024, got '-3'",
         T,
     );
     assert_usage_error(
@@ -203,12 +203,12 @@ fn bad_arguments_exit_2_with_one_line_naming_the_problem() {
     assert_usage_error(&["bench", "m", "-x"], "bench: unknown flag '-x'", B);
     assert_usage_error(
         &["bench", "m", "--width", "12.5"],
-        "bench: --width expects a positive integer, got '12.5'",
+        "bench: --width expects an integer in 1..=65536, got '12.5'",
         B,
     );
     assert_usage_error(
         &["bench", "m", "--height", "99999999999"],
-        "bench: --height expects a positive integer, got '99999999999'",
+        "bench: --height expects an integer in 1..=65536, got '99999999999'",
         B,
     );
     assert_usage_error(
@@ -620,7 +620,7 @@ fn luch_threads_is_the_default_of_threads_and_the_flag_wins() {
     assert_eq!(bad.status.code(), Some(2));
     assert_eq!(
         text(&bad.stderr).lines().next().unwrap(),
-        "luch: trace: LUCH_THREADS (the default of --threads) expects a positive integer, got 'x'"
+        "luch: trace: LUCH_THREADS (the default of --threads) expects an integer in 1..=1024, got 'x'"
     );
     let flag_wins = luch_env(
         "0",

@@ -806,3 +806,50 @@ fn only_regular_files_are_read_as_inputs() {
         );
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// item 17: one of --width/--height keeps the aspect; bench --runs 1 runs once
+
+#[test]
+fn one_side_keeps_the_aspect_and_bench_runs_as_asked() {
+    let d = scratch("aspect");
+    let size = |scene: &str, flag: &str, v: &str| {
+        let stats = d.join("s.json");
+        let o = luch(&[
+            "render",
+            scene,
+            flag,
+            v,
+            "--spp",
+            "1",
+            "-q",
+            "--out",
+            d.join("a.png").to_str().unwrap(),
+            "--stats",
+            stats.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+        (j["width"].as_u64().unwrap(), j["height"].as_u64().unwrap())
+    };
+    assert_eq!(size("cornell", "--width", "8"), (8, 8));
+    // scenes/dof.toml is 512x384 (4:3).
+    assert_eq!(size("scenes/dof.toml", "--height", "96"), (128, 96));
+    assert_eq!(size("scenes/dof.toml", "--width", "10"), (10, 8)); // 7.5 rounds to 8
+    let o = luch(&[
+        "bench",
+        "builtin:sphere",
+        "--runs",
+        "1",
+        "--width",
+        "16",
+        "--height",
+        "16",
+        "--json",
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["runs"], 1);
+}

@@ -173,7 +173,8 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
     let all = pool(opts.threads)?;
     let one = pool(Some(1))?;
     let nthreads = all.current_num_threads();
-    let runs = opts.runs.max(5);
+    // As many timed runs as asked (issue 19: `--runs 1` used to run 5 without a word).
+    let runs = opts.runs.max(1);
     let pixels = opts.width as u64 * opts.height as u64;
     if pixels > crate::integrator::settings::MAX_PIXELS {
         return Err(crate::Error::new(format!(

@@ -64,11 +64,17 @@ impl RenderOptions {
         if let Some(v) = self.spp {
             s.spp = v.max(1);
         }
-        if let Some(v) = self.width {
-            s.width = v;
-        }
-        if let Some(v) = self.height {
-            s.height = v;
+        // One side alone keeps the film's aspect (issue 19: `--width 8` gave 8x512), rounded
+        // to the nearest pixel, at least 1 and at most MAX_SIDE.
+        let keep = |given: u32, this: u32, other: u32| -> u32 {
+            let v = (given as u64 * other as u64 + this as u64 / 2) / (this as u64).max(1);
+            v.clamp(1, crate::integrator::settings::MAX_SIDE as u64) as u32
+        };
+        match (self.width, self.height) {
+            (Some(w), Some(h)) => (s.width, s.height) = (w, h),
+            (Some(w), None) => (s.width, s.height) = (w, keep(w, s.width, s.height)),
+            (None, Some(h)) => (s.width, s.height) = (keep(h, s.height, s.width), h),
+            (None, None) => {}
         }
         match self.crop {
             Some(CropFlag::Window(c)) => s.crop = Some(c),
