@@ -853,3 +853,36 @@ fn one_side_keeps_the_aspect_and_bench_runs_as_asked() {
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["runs"], 1);
 }
+
+// ---------------------------------------------------------------------------------------------
+// item 11: points that overflow f32 are refused
+
+#[test]
+fn f32_points_camera_or_point_light_past_f32_is_an_error() {
+    let d = scratch("f32points");
+    let eye = d.join("eye.toml");
+    std::fs::write(&eye, BASE.replace("eye = [0, 0, 5]", "eye = [0, 0, 1e39]")).unwrap();
+    let out = d.join("o.png");
+    assert_fails(
+        &[
+            "render",
+            eye.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &["eye.toml: camera: eye [0.0, 0.0, 1e39] is not a finite f32"],
+    );
+    let light = write_scene(
+        &d,
+        "light.toml",
+        "[[lights]]\ntype = \"point\"\nposition = [1e39, 0, 0]\nintensity = 1\n",
+    );
+    assert_fails(
+        &["render", &light, "--out", out.to_str().unwrap()],
+        &[
+            "light.toml: point light at [1e39, 0.0, 0.0]",
+            "must be finite",
+        ],
+    );
+    assert!(!out.exists());
+}

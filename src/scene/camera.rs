@@ -95,6 +95,15 @@ impl Camera {
         let f = look_at - eye;
         let side = up.cross(f);
         let bad = |what: &str| Err(Error::new(format!("{source}: camera: {what}")));
+        // The camera is f32: a point past f32's range would become infinite.
+        for (name, v) in [("eye", c.eye), ("look_at", c.look_at), ("up", c.up)] {
+            if v.iter().any(|x| !(*x as f32).is_finite()) {
+                return bad(&format!(
+                    "{name} {v:?} is not a finite f32 (each coordinate within ±{:e})",
+                    f32::MAX
+                ));
+            }
+        }
         if f.dot(f).sqrt() <= 0.0 || !f.dot(f).is_finite() {
             return bad("eye and look_at coincide (no viewing direction)");
         }

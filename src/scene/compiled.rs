@@ -583,7 +583,8 @@ impl CompiledScene {
             }
         }
         for p in &desc.point_lights {
-            if p.position.iter().any(|c| !c.is_finite())
+            // Finite in f32, as the shading stage holds it (1e39 is a finite f64).
+            if p.position.iter().any(|c| !(*c as f32).is_finite())
                 || p.intensity.iter().any(|c| !(c.is_finite() && *c >= 0.0))
             {
                 return Err(Error::new(format!(
