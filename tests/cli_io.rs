@@ -1366,8 +1366,10 @@ fn render_flags_override_the_files_settings_and_only_those() {
     o.apply(&mut s);
     assert_eq!((s.spp, s.width, s.seed), (3, 40, 9));
     assert_eq!((s.threads, s.max_depth), (Some(1), Some(2)));
+    // --width alone: the height keeps the file's aspect (issue 19 item 17), rounded.
+    let (fw, fh) = (file_settings.width, file_settings.height);
+    assert_eq!(s.height, (40 * fh + fw / 2) / fw);
     // Not named on the command line: the file's.
-    assert_eq!(s.height, file_settings.height);
     assert_eq!(
         (s.integrator, s.sampler, s.filter),
         (

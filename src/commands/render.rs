@@ -235,9 +235,7 @@ impl Interrupt {
             s => Some(("a signal", (128 + s) as ExitStatus)),
         }
     }
-}
 
-impl Interrupt {
     /// A signal that came before the render started: say so and give the exit status.
     fn before_render(&self) -> Option<ExitStatus> {
         let (name, status) = self.received()?;

@@ -117,7 +117,7 @@ impl RenderSettings {
                 "{source}: a {w}x{h} image is {} pixels, more than {MAX_PIXELS} (about {} GiB \
                  of film); render it in crops (--crop X,Y,W,H)",
                 w as u64 * h as u64,
-                MAX_PIXELS * BYTES_PER_PIXEL >> 30
+                (MAX_PIXELS * BYTES_PER_PIXEL) >> 30
             )));
         }
         Ok(())
