@@ -79,7 +79,7 @@ pub const COMMANDS: &[&str] = &["render", "trace", "bench", "converge", "version
 // required ones first and the flags grouped as the docs write them.
 const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--width W --height H] [--crop X,Y,W,H] \
     [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
-    [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
+    [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
     [--offset scale-aware|error-bound]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
@@ -204,11 +204,11 @@ struct RenderArgs {
     /// samples per pixel (default: the scene's)
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = positive_u32)]
     spp: Option<u32>,
-    /// image width in pixels (default: the scene's)
-    #[arg(long, value_name = "W", allow_hyphen_values = true, value_parser = positive_u32)]
+    /// image width in pixels (default: the scene's; alone, the height keeps the aspect)
+    #[arg(long, value_name = "W", allow_hyphen_values = true, value_parser = film_side)]
     width: Option<u32>,
-    /// image height in pixels (default: the scene's)
-    #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = positive_u32)]
+    /// image height in pixels (default: the scene's; alone, the width keeps the aspect)
+    #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = film_side)]
     height: Option<u32>,
     #[arg(
         long,
@@ -230,7 +230,7 @@ struct RenderArgs {
     seed: Option<u64>,
     /// worker threads (default: all cores)
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
-          value_parser = positive_usize)]
+          value_parser = thread_count)]
     threads: Option<usize>,
     /// output image, .png (sRGB 8-bit) or .exr (linear float) (default render.png)
     #[arg(short, long, value_name = "FILE", allow_hyphen_values = true, value_parser = path)]
@@ -238,6 +238,16 @@ struct RenderArgs {
     /// write the image so far every SECONDS seconds
     #[arg(long, value_name = "SECONDS", allow_hyphen_values = true, value_parser = seconds)]
     progressive: Option<f64>,
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        allow_hyphen_values = true,
+        value_parser = seconds,
+        help = "stop at the last pass boundary that fits in SECONDS (counted from the\n\
+                start of the render, BVH build included) and write the image with the\n\
+                samples done so far (exit 0; the stderr note and --stats give its spp)"
+    )]
+    time_limit: Option<f64>,
     /// also write the stats table as JSON
     #[arg(long, value_name = "FILE.json", allow_hyphen_values = true, value_parser = path)]
     stats: Option<PathBuf>,
@@ -293,7 +303,7 @@ struct TraceArgs {
     occluded: bool,
     /// worker threads (default: all cores)
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
-          value_parser = positive_usize)]
+          value_parser = thread_count)]
     threads: Option<usize>,
 }
 
@@ -310,15 +320,15 @@ struct BenchArgs {
     json: bool,
     /// worker threads (default: 1 and all cores)
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
-          value_parser = positive_usize)]
+          value_parser = thread_count)]
     threads: Option<usize>,
     /// image width in pixels
     #[arg(long, value_name = "W", default_value_t = 1024, allow_hyphen_values = true,
-          value_parser = positive_u32)]
+          value_parser = film_side)]
     width: u32,
     /// image height in pixels
     #[arg(long, value_name = "H", default_value_t = 1024, allow_hyphen_values = true,
-          value_parser = positive_u32)]
+          value_parser = film_side)]
     height: u32,
     /// timed runs per figure; the median is reported
     #[arg(long, value_name = "N", default_value_t = 5, allow_hyphen_values = true,
@@ -369,7 +379,7 @@ struct ConvergeArgs {
     peer_csv: Vec<PathBuf>,
     /// worker threads (default: all cores)
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
-          value_parser = positive_usize)]
+          value_parser = thread_count)]
     threads: Option<usize>,
     /// random seed (default 0)
     #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = natural_u64)]
@@ -449,6 +459,23 @@ fn positive_usize(v: &str) -> Result<usize, String> {
     positive(v)
 }
 
+/// An image side: 1..=65,536 (the scene file's limit; the total is capped too, see
+/// `RenderSettings::validate`).
+fn film_side(v: &str) -> Result<u32, String> {
+    match positive::<u32>(v)? {
+        n if n <= crate::integrator::settings::MAX_SIDE => Ok(n),
+        _ => Err("too large".into()),
+    }
+}
+
+/// `--threads`: 1..=1024 (`crate::integrator::MAX_THREADS`).
+fn thread_count(v: &str) -> Result<usize, String> {
+    match positive::<usize>(v)? {
+        n if n <= crate::integrator::MAX_THREADS => Ok(n),
+        _ => Err("too large".into()),
+    }
+}
+
 fn natural_u64(v: &str) -> Result<u64, String> {
     not_a_flag(v)?
         .parse()
@@ -479,11 +506,11 @@ fn spp_list(v: &str) -> Result<SppList, String> {
 fn expects(sub: &str, flag: &str) -> &'static str {
     match (sub, flag) {
         (_, "--spp") if sub == "converge" => "a list of positive integers (1,2,4)",
-        (_, "--spp" | "--width" | "--height" | "--max-depth" | "--threads" | "--runs") => {
-            "a positive integer"
-        }
+        (_, "--width" | "--height") => "an integer in 1..=65536",
+        (_, "--threads") => "an integer in 1..=1024",
+        (_, "--spp" | "--max-depth" | "--runs") => "a positive integer",
         (_, "--seed") => "a non-negative integer",
-        (_, "--progressive" | "--time-budget") => "a positive number of seconds",
+        (_, "--progressive" | "--time-budget" | "--time-limit") => "a positive number of seconds",
         ("render", "--out") => "an output image (.png or .exr)",
         ("trace", "--out") => "an output file (HITS.npz)",
         (_, "--stats") => "a JSON file (FILE.json)",
@@ -582,6 +609,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                     ("--max-depth", a.max_depth.is_some()),
                     ("--seed", a.seed.is_some()),
                     ("--progressive", a.progressive.is_some()),
+                    ("--time-limit", a.time_limit.is_some()),
                     ("--stats", a.stats.is_some()),
                     ("--offset", a.offset.is_some()),
                 ];
@@ -606,6 +634,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 threads: a.threads,
                 out: a.out.unwrap_or_else(|| PathBuf::from("render.png")),
                 progressive: a.progressive,
+                time_limit: a.time_limit,
                 stats: a.stats,
                 quiet: a.quiet,
                 aov: a.aov.map(Aov::from),
@@ -732,13 +761,15 @@ fn usage_error(e: &clap::Error, sub: Option<&'static str>, args: &[String]) -> U
     UsageError::new(sub, message)
 }
 
-/// Run a parsed command. Output that cannot be written (a closed pipe) is ignored.
-pub fn run(cmd: Command) -> crate::Result<()> {
+/// Run a parsed command; Ok gives the process's exit status (0, or 130/143 for a render that
+/// SIGINT/SIGTERM stopped early and that wrote its image so far). Output that cannot be
+/// written (a closed pipe) is ignored.
+pub fn run(cmd: Command) -> crate::Result<u8> {
     match cmd {
         Command::Render(o) => crate::commands::render::run(&o),
-        Command::Trace(o) => crate::commands::trace::run(&o),
-        Command::Bench(o) => crate::commands::bench::run(&o),
-        Command::Converge(o) => crate::commands::converge::run(&o),
+        Command::Trace(o) => crate::commands::trace::run(&o).map(|()| 0),
+        Command::Bench(o) => crate::commands::bench::run(&o).map(|()| 0),
+        Command::Converge(o) => crate::commands::converge::run(&o).map(|()| 0),
         Command::Version => {
             let _ = writeln!(
                 std::io::stdout(),
@@ -746,11 +777,11 @@ pub fn run(cmd: Command) -> crate::Result<()> {
                 env!("CARGO_PKG_VERSION"),
                 crate::cpu::describe()
             );
-            Ok(())
+            Ok(0)
         }
         Command::Help(topic) => {
             let _ = write!(std::io::stdout(), "{}", help_text(topic));
-            Ok(())
+            Ok(0)
         }
     }
 }

@@ -173,7 +173,24 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
     let all = pool(opts.threads)?;
     let one = pool(Some(1))?;
     let nthreads = all.current_num_threads();
-    let runs = opts.runs.max(5);
+    // As many timed runs as asked (issue 19: `--runs 1` used to run 5 without a word).
+    let runs = opts.runs.max(1);
+    let pixels = opts.width as u64 * opts.height as u64;
+    if pixels > crate::integrator::settings::MAX_PIXELS {
+        return Err(crate::Error::new(format!(
+            "a {}x{} ray batch is {pixels} rays, more than {}",
+            opts.width,
+            opts.height,
+            crate::integrator::settings::MAX_PIXELS
+        )));
+    }
+    // --dump-rays: the directory exists and takes files before any work (issue 19).
+    if let Some(dir) = &opts.dump_rays {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            crate::Error::new(format!("{}: cannot create directory: {e}", dir.display()))
+        })?;
+        crate::io::output::check_writable(&dir.join("mesh.npz"), "rays")?;
+    }
     let t0 = Instant::now();
     let mesh = crate::scene::format::load_triangles(&opts.mesh)?;
     let load = t0.elapsed().as_secs_f64();
@@ -187,9 +204,6 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
     });
     let batches = all.install(|| make_batches(&mesh, &bvh, opts.width, opts.height));
     if let Some(dir) = &opts.dump_rays {
-        std::fs::create_dir_all(dir).map_err(|e| {
-            crate::Error::new(format!("{}: cannot create directory: {e}", dir.display()))
-        })?;
         write_rays(&dir.join("primary.npy"), &batches.primary)?;
         write_rays(&dir.join("diffuse.npy"), &batches.diffuse)?;
         write_rays(&dir.join("shadow.npy"), &batches.shadow)?;

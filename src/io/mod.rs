@@ -1,7 +1,9 @@
 //! File formats: NumPy `.npy` arrays and `.npz` archives (rays in, hits out, meshes for peers).
 
+pub mod input;
 pub mod npy;
 pub mod npz;
+pub mod output;
 pub mod pfm;
 
 pub use npy::{

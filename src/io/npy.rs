@@ -363,7 +363,8 @@ pub fn read_npy(bytes: &[u8]) -> Result<NpyArray, NpyError> {
 /// `rays.npy: expected float32 array of shape (N, 8), found <f8 shape (100, 8)`.
 pub fn read_f32_matrix(path: &Path, cols: usize) -> Result<(Vec<f32>, usize), NpyError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| NpyError::io(&name, "read", &e))?;
+    let bytes = super::input::read_input(path, super::input::MAX_ARRAY_BYTES)
+        .map_err(|e| NpyError::io(&name, "read", &e))?;
     let h = parse_header(&bytes).map_err(|e| e.in_file(&name))?;
     let ok = h.dtype == f32::DTYPE && !h.fortran_order && h.shape.len() == 2 && h.shape[1] == cols;
     if !ok {
@@ -455,6 +456,7 @@ impl HeaderDict {
         let mut p = Lit {
             s: text.as_bytes(),
             i: 0,
+            depth: 0,
         };
         p.ws();
         p.expect(b'{')?;
@@ -514,10 +516,17 @@ impl HeaderDict {
     }
 }
 
+/// How deeply tuples and lists may nest in a header value. numpy's own headers nest at most
+/// two levels (a structured dtype's list of tuples); the parser recurses per level, so an
+/// unbounded depth would let a hostile header overflow the stack.
+const MAX_NESTING: usize = 32;
+
 /// A cursor over a Python literal.
 struct Lit<'a> {
     s: &'a [u8],
     i: usize,
+    /// Tuples and lists open at the cursor.
+    depth: usize,
 }
 
 impl Lit<'_> {
@@ -572,6 +581,13 @@ impl Lit<'_> {
                 Ok(PyVal::Str(s))
             }
             Some(open @ (b'(' | b'[')) => {
+                if self.depth >= MAX_NESTING {
+                    return Err(format!(
+                        "values nested more than {MAX_NESTING} deep at byte {}",
+                        self.i
+                    ));
+                }
+                self.depth += 1;
                 self.i += 1;
                 let close = if open == b'(' { b')' } else { b']' };
                 let mut items = Vec::new();
@@ -588,6 +604,7 @@ impl Lit<'_> {
                         break;
                     }
                 }
+                self.depth -= 1;
                 Ok(if open == b'(' {
                     PyVal::Tuple(items)
                 } else {
@@ -718,8 +735,8 @@ pub fn write_npy_file<T: NpyElement>(
 ) -> Result<(), NpyError> {
     let name = path.display().to_string();
     check_shape(shape, data.len()).map_err(|e| e.in_file(&name))?;
-    let f = std::fs::File::create(path).map_err(|e| NpyError::io(&name, "create", &e))?;
-    let mut w = io::BufWriter::new(f);
-    write_npy(&mut w, shape, data).map_err(|e| e.in_file(&name))?;
-    w.flush().map_err(|e| NpyError::io(&name, "write", &e))
+    let mut bytes = Vec::new();
+    write_npy(&mut bytes, shape, data).map_err(|e| e.in_file(&name))?;
+    // Whole or not at all (crate::io::output).
+    super::output::write_atomic_io(path, &bytes).map_err(|e| NpyError::io(&name, "write", &e))
 }

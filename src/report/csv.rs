@@ -8,7 +8,6 @@
 //! count rays.
 
 use crate::{Error, Result};
-use std::io::Write;
 use std::path::Path;
 
 /// The header, in order.
@@ -98,13 +97,14 @@ fn quote(s: &str) -> String {
 /// Append `rows` to the CSV at `path`, writing the header first if the file is new or empty.
 pub fn append_rows(path: &Path, rows: &[Row]) -> Result<()> {
     let fail = |e: std::io::Error| Error::new(format!("{}: cannot write CSV: {e}", path.display()));
-    let existing = match std::fs::read_to_string(path) {
+    let existing = match crate::io::input::read_input_text(path, crate::io::input::MAX_CSV_BYTES) {
         Ok(s) => s,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
         Err(e) => return Err(fail(e)),
     };
-    let mut text = String::new();
+    let mut text = existing.clone();
     if existing.trim().is_empty() {
+        text.clear();
         text += &COLUMNS.join(",");
         text.push('\n');
     } else {
@@ -124,18 +124,15 @@ pub fn append_rows(path: &Path, rows: &[Row]) -> Result<()> {
         text += &r.record();
         text.push('\n');
     }
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .map_err(fail)?;
-    f.write_all(text.as_bytes()).map_err(fail)
+    // The old rows plus the new ones, replacing the file atomically (crate::io::output): a
+    // reader never sees half a row, and a failed write leaves the old file.
+    crate::io::output::write_atomic_io(path, text.as_bytes()).map_err(fail)
 }
 
 /// Read every row of a CSV with luch's columns (in any order; extra columns are ignored).
 /// Errors name the file, the line and the column.
 pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::io::input::read_input_text(path, crate::io::input::MAX_CSV_BYTES)
         .map_err(|e| Error::new(format!("{}: cannot read CSV: {e}", path.display())))?;
     parse_rows(&text).map_err(|e| Error::new(format!("{}:{e}", path.display())))
 }

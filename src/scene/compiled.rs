@@ -12,6 +12,7 @@ use super::desc::{
     ShapeDesc, WhittedDesc,
 };
 use super::envmap::EnvTables;
+use super::shape_map::{f32_map, local_box};
 use crate::{Error, Result};
 use glam::DVec3;
 
@@ -399,6 +400,11 @@ impl CompiledScene {
                             )));
                         }
                     }
+                    // The f32 map the kernels use must exist too (a valid f64 map can
+                    // overflow f32: a radius of 1e-40, a centre at 1e39).
+                    local_box(g)
+                        .and_then(|b| f32_map(&s.to_world, b))
+                        .map_err(|e| Error::new(format!("{src}: shape '{}': {e}", s.name)))?;
                     w.analytic.push(AnalyticShape {
                         name: s.name.clone(),
                         geometry: g.clone(),
@@ -590,7 +596,8 @@ impl CompiledScene {
             }
         }
         for p in &desc.point_lights {
-            if p.position.iter().any(|c| !c.is_finite())
+            // Finite in f32, as the shading stage holds it (1e39 is a finite f64).
+            if p.position.iter().any(|c| !(*c as f32).is_finite())
                 || p.intensity.iter().any(|c| !(c.is_finite() && *c >= 0.0))
             {
                 return Err(Error::new(format!(

@@ -31,7 +31,9 @@ const DEFAULT_WIDTH: u32 = 960;
 pub fn load_scene_file(path: &Path) -> Result<SceneFile> {
     let file = path.display().to_string();
     let fail = |msg: String| Error::new(format!("{file}: {msg}"));
-    let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read: {e}")))?;
+    // A regular file under the mesh size cap (a FIFO or /dev/zero must not hang or grow).
+    let bytes = crate::io::input::read_input(path, crate::io::input::MAX_MESH_BYTES)
+        .map_err(|e| fail(format!("cannot read: {e}")))?;
     // The crate's validation indexes a primitive's POSITION accessor before checking that
     // it exists (gltf-json 1.4.1 panics: found by tests/gltf_scenes.rs's mutations), so the
     // primitives' accessor references are checked first, on the unvalidated document.

@@ -29,6 +29,10 @@ pub fn load_scene_file_with(scene: &str, params: &[(String, String)]) -> Result<
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
     if ext.as_deref() == Some("xml") {
+        // Only a regular file of sensible size (crate::io::input); the XML reader then reads
+        // it (and its includes) itself.
+        crate::io::input::check_input(p, crate::io::input::MAX_SCENE_BYTES)
+            .map_err(|e| crate::Error::new(format!("{scene}: cannot read scene file: {e}")))?;
         mitsuba::load_scene_file(p, params)
     } else if let Some((k, _)) = params.first() {
         Err(crate::Error::new(format!(

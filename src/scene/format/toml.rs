@@ -47,12 +47,13 @@ pub fn load_scene_file(scene: &str) -> Result<SceneFile> {
             return Ok(d);
         }
     }
-    let text = std::fs::read_to_string(p).map_err(|e| {
-        Error::new(format!(
-            "{scene}: cannot read scene file: {e} (built-in scenes: {})",
-            BUILTIN_SCENES.join(", ")
-        ))
-    })?;
+    let text =
+        crate::io::input::read_input_text(p, crate::io::input::MAX_SCENE_BYTES).map_err(|e| {
+            Error::new(format!(
+                "{scene}: cannot read scene file: {e} (built-in scenes: {})",
+                BUILTIN_SCENES.join(", ")
+            ))
+        })?;
     let base = p.parent().filter(|d| !d.as_os_str().is_empty());
     parse_scene_file(scene, &text, base.unwrap_or(Path::new(".")))
 }
@@ -1149,12 +1150,13 @@ impl MtlMaterials {
         for (lib, line) in &f.faces.libraries {
             let path = dir.join(lib);
             if !self.libraries.contains_key(&path) {
-                let bytes = std::fs::read(&path).map_err(|e| {
-                    at.fail(format!(
-                        "{file}: line {line}: mtllib {lib}: cannot read {}: {e}",
-                        path.display()
-                    ))
-                })?;
+                let bytes = crate::io::input::read_input(&path, crate::io::input::MAX_SCENE_BYTES)
+                    .map_err(|e| {
+                        at.fail(format!(
+                            "{file}: line {line}: mtllib {lib}: cannot read {}: {e}",
+                            path.display()
+                        ))
+                    })?;
                 let parsed = crate::scene::format::mtl::parse(&path.to_string_lossy(), &bytes)
                     .map_err(|e| at.fail(format!("{file}: line {line}: mtllib {lib}: {e}")))?;
                 for w in &parsed.warnings {
