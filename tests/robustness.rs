@@ -412,7 +412,12 @@ fn send(pid: u32, sig: &str) {
     assert!(s.success());
 }
 
-/// Start a long render (64 passes of 64 spp), send `signals` after `delay_ms`, and check
+/// Long enough on any machine of this project (65,536 spp of 48², ~16 s here on AVX-512:
+/// passes of 1024 spp, ~0.25 s each) that every delay below falls inside the render.
+const LONG_SPP: u32 = 65_536;
+const LONG_PASS: u32 = 1024;
+
+/// Start a long render (64 passes of 1024 spp), send `signals` after `delay_ms`, and check
 /// what it leaves: nothing (killed before the handlers were installed), or exit 128+signal,
 /// a note on stderr, and an image identical to a render of the spp it reports.
 fn interrupt_at(d: &Path, delay_ms: u64, signals: &[&str]) -> Option<u32> {
@@ -420,7 +425,14 @@ fn interrupt_at(d: &Path, delay_ms: u64, signals: &[&str]) -> Option<u32> {
     let stats = d.join(format!("int-{delay_ms}-{}.json", signals.len()));
     let child = Command::new(env!("CARGO_BIN_EXE_luch"))
         .args([
-            "render", "cornell", "--width", "48", "--height", "48", "--spp", "4096",
+            "render",
+            "cornell",
+            "--width",
+            "48",
+            "--height",
+            "48",
+            "--spp",
+            &LONG_SPP.to_string(),
         ])
         .args(["-q", "--out", out.to_str().unwrap(), "--stats"])
         .arg(&stats)
@@ -451,8 +463,8 @@ fn interrupt_at(d: &Path, delay_ms: u64, signals: &[&str]) -> Option<u32> {
                 return None;
             }
             let (n, m) = reported_spp(&err).unwrap_or_else(|| panic!("no spp note: {err:?}"));
-            assert_eq!(m, 4096);
-            assert!(n >= 64 && n % 64 == 0 && n <= 4096, "{n}");
+            assert_eq!(m, LONG_SPP);
+            assert!(n >= LONG_PASS && n % LONG_PASS == 0 && n <= LONG_SPP, "{n}");
             let json: serde_json::Value =
                 serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
             assert_eq!(json["spp"], n);
@@ -474,14 +486,15 @@ fn sigint_and_sigterm_write_the_image_so_far_with_its_true_spp() {
         interrupt_at(&d, ms, &["-INT"]);
     }
     let mid = interrupt_at(&d, 600, &["-INT"]);
-    assert!(mid.is_some_and(|n| n < 4096), "{mid:?}");
+    assert!(mid.is_some_and(|n| n < LONG_SPP), "{mid:?}");
     interrupt_at(&d, 1500, &["-TERM"]).expect("an image after SIGTERM");
-    // Twice, 150 ms apart, inside a pass of about a second (256x256, 64 spp a pass): the
-    // second stops at once (status 130) without writing anything.
+    // Twice: the second as soon as luch says it took the first (it reads its stderr), inside a
+    // pass of 64 spp over 1024² pixels (seconds on any machine of this project, against the
+    // microseconds between the two signals): it stops at once (status 130) without writing.
     let out = d.join("twice.exr");
-    let child = Command::new(env!("CARGO_BIN_EXE_luch"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_luch"))
         .args([
-            "render", "cornell", "--width", "256", "--height", "256", "--spp", "4096",
+            "render", "cornell", "--width", "1024", "--height", "1024", "--spp", "4096",
         ])
         .args(["-q", "--out", out.to_str().unwrap()])
         .stderr(std::process::Stdio::piped())
@@ -489,12 +502,16 @@ fn sigint_and_sigterm_write_the_image_so_far_with_its_true_spp() {
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(400));
     send(child.id(), "-INT");
-    std::thread::sleep(std::time::Duration::from_millis(150));
+    let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut first = String::new();
+    std::io::BufRead::read_line(&mut stderr, &mut first).unwrap();
+    assert!(first.contains("finishing the current pass"), "{first}");
     send(child.id(), "-INT");
-    let o = child.wait_with_output().unwrap();
-    let err = text(&o.stderr);
-    assert_eq!(o.status.code(), Some(130), "{err}");
-    assert!(err.contains("finishing the current pass"), "{err}");
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    let status = child.wait().unwrap();
+    let err = first + &rest;
+    assert_eq!(status.code(), Some(130), "{err}");
     assert!(!err.contains("wrote"), "{err}");
     assert!(!out.exists());
     let names: Vec<String> = std::fs::read_dir(&d)
@@ -519,19 +536,22 @@ fn time_limit_stops_at_a_pass_boundary_and_writes() {
         "--height",
         "48",
         "--spp",
-        "4096",
+        &LONG_SPP.to_string(),
         "-q",
         "--time-limit",
-        "0.3",
+        "1",
         "--out",
         out.to_str().unwrap(),
     ]);
     let err = text(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{err}");
-    assert!(err.contains("--time-limit 0.3 s reached"), "{err}");
+    assert!(err.contains("--time-limit 1 s reached"), "{err}");
     let (n, m) = reported_spp(&err).unwrap();
-    assert_eq!(m, 4096);
-    assert!((64..4096).contains(&n) && n % 64 == 0, "{n}");
+    assert_eq!(m, LONG_SPP);
+    assert!(
+        (LONG_PASS..LONG_SPP).contains(&n) && n % LONG_PASS == 0,
+        "{n}"
+    );
     assert!(std::fs::read(&out).unwrap() == exr_at(&d, n));
     // Bad values are usage errors.
     let o = luch(&["render", "cornell", "--time-limit", "0"]);
