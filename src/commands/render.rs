@@ -424,14 +424,18 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
     Ok(signal.map_or(0, |(_, status)| status))
 }
 
-/// `--aov`'s output: `.exr` or `.npy`.
-fn check_aov_out(opts: &RenderOptions, _aov: Aov) -> Result<()> {
-    let ext = opts
-        .out
+/// `--out`'s extension, lower case ("" without one).
+fn out_extension(opts: &RenderOptions) -> String {
+    opts.out
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
-        .unwrap_or_default();
+        .unwrap_or_default()
+}
+
+/// `--aov`'s output: `.exr` or `.npy`.
+fn check_aov_out(opts: &RenderOptions, _aov: Aov) -> Result<()> {
+    let ext = out_extension(opts);
     if ext != "exr" && ext != "npy" {
         return Err(Error::new(format!(
             "{}: --aov writes .exr or .npy (float values), not '{ext}'",
@@ -453,12 +457,7 @@ fn run_aov(
     kind: TracerKind,
 ) -> Result<()> {
     // `check_aov_out` made sure it is one of these.
-    let ext = opts
-        .out
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .unwrap_or_default();
+    let ext = out_extension(opts);
     // f32 holds every integer up to 2^24 exactly; past that an EXR id could name the wrong
     // primitive.
     if aov == Aov::Prim && ext == "exr" && world.prims() > 1 << 24 {

@@ -503,8 +503,19 @@ impl<'a> Builder<'a> {
         slot: TexSlot,
         textures: &mut Vec<MaterialTexture>,
     ) -> Result<[f64; 3]> {
-        let Some(o) = p.texture_object(name) else {
+        let Some(texture) = self.texture_param(p, name)? else {
             return p.color(name, default, ColorUse::Reflectance);
+        };
+        let mean = texture.mean().map(f64::from);
+        textures.push(MaterialTexture { slot, texture });
+        Ok(mean)
+    }
+
+    /// The texture given for parameter `name` (nested, or a `<ref>` to a top-level one), read;
+    /// None when the parameter is absent or a plain value.
+    fn texture_param(&mut self, p: &Props<'a>, name: &str) -> Result<Option<TextureDesc>> {
+        let Some(o) = p.texture_object(name) else {
+            return Ok(None);
         };
         let at = &o.loc;
         let o = if o.tag == "ref" { self.resolve(o)? } else { o };
@@ -515,10 +526,7 @@ impl<'a> Builder<'a> {
                 o.tag
             )));
         }
-        let texture = read_texture(o, &mut self.images)?;
-        let mean = texture.mean().map(f64::from);
-        textures.push(MaterialTexture { slot, texture });
-        Ok(mean)
+        read_texture(o, &mut self.images).map(Some)
     }
 
     /// `microfacet` with `alpha`, `alpha_u`, `alpha_v` possibly textures (rough conductors
@@ -537,19 +545,9 @@ impl<'a> Builder<'a> {
             ("alpha_v", &[TexSlot::AlphaV]),
         ];
         for &(name, slots) in names {
-            let Some(o) = p.texture_object(name) else {
+            let Some(texture) = self.texture_param(p, name)? else {
                 continue;
             };
-            let at = &o.loc;
-            let o = if o.tag == "ref" { self.resolve(o)? } else { o };
-            if o.tag != "texture" {
-                return Err(at.fail(format!(
-                    "parameter '{name}' of {}: <{}> is not a texture",
-                    p.what(),
-                    o.tag
-                )));
-            }
-            let texture = read_texture(o, &mut self.images)?;
             textured.push((name, luminance(texture.mean()) as f64));
             for &slot in slots {
                 textures.push(MaterialTexture {
