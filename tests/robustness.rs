@@ -906,3 +906,62 @@ fn f32_points_camera_or_point_light_past_f32_is_an_error() {
     );
     assert!(!out.exists());
 }
+
+/// Item 18: a path-traced scene that nothing lights is said to render black (still exit 0
+/// and an image), not in silence; a lit scene gets no such warning, nor does `-q`.
+#[test]
+fn an_unlit_scene_is_warned_about() {
+    let d = scratch("unlit");
+    let scene = d.join("dark.toml");
+    std::fs::write(
+        &scene,
+        "[camera]\neye = [0, 0, 3]\nlook_at = [0, 0, 0]\nfov = 40\n\n\
+         [materials.grey]\ntype = \"diffuse\"\nreflectance = 0.5\n\n\
+         [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"grey\"\n",
+    )
+    .unwrap();
+    let out = d.join("o.png");
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "render",
+            scene.to_str().unwrap(),
+            "--spp",
+            "1",
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        a.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let run = |a: Vec<String>| {
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        luch(&a)
+    };
+    let o = run(args(&[]));
+    assert!(o.status.success());
+    assert!(
+        text(&o.stderr).contains("nothing emits light (no lights, emissive surfaces or background): the image will be black"),
+        "{}",
+        text(&o.stderr)
+    );
+    assert!(out.exists());
+    let o = run(args(&["-q"]));
+    assert!(o.status.success() && !text(&o.stderr).contains("warning"));
+    let o = luch(&[
+        "render",
+        "cornell",
+        "--spp",
+        "1",
+        "--width",
+        "8",
+        "--height",
+        "8",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success() && !text(&o.stderr).contains("nothing emits light"));
+}

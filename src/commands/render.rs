@@ -9,6 +9,7 @@ use crate::integrator::whitted;
 use crate::integrator::{Observer, RenderSettings};
 use crate::load_scene_with;
 use crate::scene::desc::Crop;
+use crate::scene::desc::IntegratorKind;
 use crate::scene::CompiledScene;
 use crate::wavefront::shade::SpawnOffset;
 use crate::wavefront::wave::StageStats;
@@ -298,6 +299,16 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         eprintln!(
             "luch: a {iw}x{ih} image: about {:.1} GiB of memory for the film",
             (pixels * BYTES_PER_PIXEL) as f64 / (1u64 << 30) as f64
+        );
+    }
+    // A path-traced scene that nothing lights renders black: say so (issue 19, item 18).
+    let f = &world.features;
+    let lit = !world.lights.is_empty() || f.emission || f.background || f.env_map;
+    if !lit && settings.integrator == IntegratorKind::Path && !opts.quiet && opts.aov.is_none() {
+        eprintln!(
+            "luch: warning: {}: nothing emits light (no lights, emissive surfaces or \
+             background): the image will be black",
+            opts.scene
         );
     }
     if let Some(aov) = opts.aov {
