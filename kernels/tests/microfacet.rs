@@ -107,43 +107,7 @@ fn one_mf(au: f32, av: f32, beckmann: bool) -> Microfacet {
 // ---------------------------------------------------------------------------------------------
 // Quadrature and chi-square machinery (as in tests/bsdf.rs)
 
-/// Adaptive Simpson on [a, b] to absolute tolerance `tol` (Lyness 1969), after `split` equal
-/// pieces so that narrow lobes are seen.
-fn integrate(f: &dyn Fn(f64) -> f64, a: f64, b: f64, tol: f64, split: usize) -> f64 {
-    #[allow(clippy::too_many_arguments)]
-    fn rec(
-        f: &dyn Fn(f64) -> f64,
-        a: f64,
-        b: f64,
-        fa: f64,
-        fm: f64,
-        fb: f64,
-        whole: f64,
-        tol: f64,
-        depth: u32,
-    ) -> f64 {
-        let m = 0.5 * (a + b);
-        let (lm, rm) = (0.5 * (a + m), 0.5 * (m + b));
-        let (flm, frm) = (f(lm), f(rm));
-        let left = (m - a) / 6.0 * (fa + 4.0 * flm + fm);
-        let right = (b - m) / 6.0 * (fm + 4.0 * frm + fb);
-        if depth == 0 || (left + right - whole).abs() <= 15.0 * tol {
-            left + right + (left + right - whole) / 15.0
-        } else {
-            rec(f, a, m, fa, flm, fm, left, tol / 2.0, depth - 1)
-                + rec(f, m, b, fm, frm, fb, right, tol / 2.0, depth - 1)
-        }
-    }
-    let h = (b - a) / split as f64;
-    (0..split)
-        .map(|k| {
-            let (x0, x1) = (a + k as f64 * h, a + (k + 1) as f64 * h);
-            let (f0, fm, f1) = (f(x0), f(0.5 * (x0 + x1)), f(x1));
-            let whole = h / 6.0 * (f0 + 4.0 * fm + f1);
-            rec(f, x0, x1, f0, fm, f1, whole, tol / split as f64, 18)
-        })
-        .sum()
-}
+// (`integrate`: common::bsdf_support.)
 
 /// ∫ over the sphere of f by adaptive quadrature in (θ, φ), θ split at θ_c (the lobe's
 /// extent for lobes about +z) so that the lobe is resolved: for the f64 twins.
