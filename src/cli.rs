@@ -83,8 +83,8 @@ const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--width W --height H] [
     [--offset scale-aware|error-bound]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
-const BENCH_USAGE: &str = "luch bench MESH [--json] [--threads N] [--width W --height H] \
-    [--runs N] [--dump-rays DIR]";
+const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width W --height H] \
+    [--runs N] [--dump-rays DIR] [--baseline PREV.json [--max-regression PCT]]";
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
     [--seed S]";
@@ -322,14 +322,12 @@ struct BenchArgs {
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
           value_parser = thread_count)]
     threads: Option<usize>,
-    /// image width in pixels
-    #[arg(long, value_name = "W", default_value_t = 1024, allow_hyphen_values = true,
-          value_parser = film_side)]
-    width: u32,
-    /// image height in pixels
-    #[arg(long, value_name = "H", default_value_t = 1024, allow_hyphen_values = true,
-          value_parser = film_side)]
-    height: u32,
+    /// film width in pixels (default: 1024 for a mesh, the scene's own for a scene)
+    #[arg(long, value_name = "W", allow_hyphen_values = true, value_parser = film_side)]
+    width: Option<u32>,
+    /// film height in pixels (one of the two alone keeps the aspect)
+    #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = film_side)]
+    height: Option<u32>,
     /// timed runs per figure; the median is reported
     #[arg(long, value_name = "N", default_value_t = 5, allow_hyphen_values = true,
           value_parser = positive_usize)]
@@ -337,6 +335,12 @@ struct BenchArgs {
     /// also write the benchmark's rays as .npy files into DIR
     #[arg(long, value_name = "DIR", allow_hyphen_values = true, value_parser = path)]
     dump_rays: Option<PathBuf>,
+    /// compare with an earlier `luch bench --json` output; exit 1 on a regression
+    #[arg(long, value_name = "PREV.json", allow_hyphen_values = true, value_parser = path)]
+    baseline: Option<PathBuf>,
+    /// percent below the baseline, beyond the runs' spread, that fails (default 10)
+    #[arg(long, value_name = "PCT", allow_hyphen_values = true)]
+    max_regression: Option<f64>,
 }
 
 #[derive(Args, Debug)]
@@ -650,15 +654,24 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             occluded: a.occluded,
             threads: a.threads,
         }),
-        Some(Sub::Bench(a)) => Command::Bench(BenchOptions {
-            mesh: single("MESH", a.mesh, &a.extra)?,
-            json: a.json,
-            threads: a.threads,
-            width: a.width,
-            height: a.height,
-            runs: a.runs,
-            dump_rays: a.dump_rays,
-        }),
+        Some(Sub::Bench(a)) => {
+            if a.max_regression.is_some() && a.baseline.is_none() {
+                return Err(err("--max-regression needs --baseline PREV.json".into()));
+            }
+            Command::Bench(BenchOptions {
+                mesh: single("MESH", a.mesh, &a.extra)?,
+                json: a.json,
+                threads: a.threads,
+                width: a.width,
+                height: a.height,
+                runs: a.runs,
+                dump_rays: a.dump_rays,
+                baseline: a.baseline,
+                max_regression: a
+                    .max_regression
+                    .unwrap_or(crate::commands::bench::DEFAULT_MAX_REGRESSION),
+            })
+        }
         Some(Sub::Converge(a)) => Command::Converge(ConvergeOptions {
             scene: single("SCENE", a.scene, &a.extra)?,
             reference: a

@@ -470,9 +470,10 @@ fn parsed_options_and_defaults() {
             assert!(!o.json);
             assert_eq!(
                 (o.threads, o.width, o.height, o.runs),
-                (None, 1024, 1024, 5)
+                (None, None, None, 5)
             );
             assert_eq!(o.dump_rays, None);
+            assert_eq!((o.baseline, o.max_regression), (None, 10.0));
         }
         c => panic!("{c:?}"),
     }
@@ -486,9 +487,10 @@ fn parsed_options_and_defaults() {
             assert!(o.json);
             assert_eq!(
                 (o.threads, o.width, o.height, o.runs),
-                (Some(2), 640, 480, 3)
+                (Some(2), Some(640), Some(480), 3)
             );
             assert_eq!(o.dump_rays, Some(PathBuf::from("out/r")));
+            assert_eq!((o.baseline, o.max_regression), (None, 10.0));
         }
         c => panic!("{c:?}"),
     }
@@ -754,13 +756,22 @@ fn stats_and_bench_json_parse() {
     ];
     let report = BenchJson {
         mesh: "m\\n.obj",
+        source: "dir/m\\n.obj",
+        kind: "mesh",
         triangles: 10,
         kept_triangles: 9,
+        analytic_shapes: 0,
         isa: "avx2",
         lanes: 8,
+        features: &["avx", "avx2"],
+        commit: "v1-2-gabc",
+        cpu: "Some \"CPU\"",
+        cores: 2,
+        threads: 2,
         width: 64,
         height: 32,
         runs: 5,
+        batch_rays: [100, 0, 7],
         load_s: 0.123_456,
         stats: &build,
         rows: &rows,
@@ -769,6 +780,14 @@ fn stats_and_bench_json_parse() {
     assert!(!line.contains('\n'), "one line: {line}");
     let j: Value = serde_json::from_str(&line).unwrap();
     assert_eq!(j["mesh"], "m\\n.obj");
+    assert_eq!(j["source"], "dir/m\\n.obj");
+    assert_eq!(j["features"], json!(["avx", "avx2"]));
+    assert_eq!(j["commit"], "v1-2-gabc");
+    assert_eq!(j["machine"], json!({"cpu": "Some \"CPU\"", "cores": 2}));
+    assert_eq!(
+        j["batches"],
+        json!({"primary": 100, "diffuse": 0, "shadow": 7})
+    );
     assert_eq!(j["load_s"].as_f64(), Some(0.1235));
     assert_eq!(j["build"]["nodes"].as_u64(), Some(3));
     assert_eq!(j["build"]["bytes_per_triangle"].as_f64(), Some(41.26));

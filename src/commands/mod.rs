@@ -1,5 +1,6 @@
 //! One module per `luch` subcommand; each takes its parsed options and returns `Result`.
 
+pub mod baseline;
 pub mod bench;
 pub mod converge;
 pub mod render;

@@ -31,11 +31,14 @@ use crate::accel::{Bvh, Traversal};
 use crate::film::{tile_pixels, tile_shape};
 use crate::io::npy::write_npy_file;
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
-use crate::scene::desc::{Crop, Filter, PixelSampler};
-use crate::scene::{Camera, Mesh};
+use crate::scene::desc::{Crop, Filter, MaterialKind, PixelSampler, SceneDesc};
+use crate::scene::{Camera, CompiledScene, Mesh};
+use crate::wavefront::extend::{compact_paths, compact_shadow_rays};
 use crate::wavefront::generate::{generate_camera_rays, seed_word, FilmSampling};
-use crate::wavefront::paths::{PathRows, PathState};
-use crate::wavefront::shade::{DIM_BSDF_U, DIM_BSDF_V};
+use crate::wavefront::paths::{PathRows, PathState, ShadowQueue};
+use crate::wavefront::shade::{
+    shade_hits, ShadeCounts, ShadeIo, ShadeParams, ShadeTables, SpawnOffset, DIM_BSDF_U, DIM_BSDF_V,
+};
 use glam::DVec3;
 use luch_kernels::bsdf::lambert_sample;
 use luch_kernels::lanes::V3;
@@ -89,6 +92,20 @@ pub fn primary_rays(camera: &Camera, width: u32, height: u32) -> RayQueue {
 /// [`primary_rays`] and, row for row, the renderer's RNG hash prefix of each path (seed
 /// [`BENCH_SEED`], the row's pixel, sample 0).
 fn camera_rays(camera: &Camera, width: u32, height: u32) -> (RayQueue, Vec<u32>) {
+    let mut camera = *camera;
+    camera.lens_radius = 0.0;
+    let (rays, rows, order) = camera_stage(&camera, width, height);
+    let mut rays = rays;
+    // The stage numbers rays by path slot; the bench's queues carry the pixel.
+    let n = order.len();
+    rays.path[..n].copy_from_slice(&order);
+    (rays, rows.rng[..n].to_vec())
+}
+
+/// The camera stage's rays for every pixel centre of a width × height film in
+/// [`tile_pixels`] order (seed [`BENCH_SEED`], sample 0; a thin lens samples its lens point as
+/// the renderer does), their path rows, and the pixel of each slot. `rays.path` is the slot.
+fn camera_stage(camera: &Camera, width: u32, height: u32) -> (RayQueue, PathRows, Vec<u32>) {
     let (tw, th) = tile_shape();
     let order: Vec<u32> = tile_pixels(width, height, tw, th).flatten().collect();
     let n = order.len();
@@ -100,11 +117,9 @@ fn camera_rays(camera: &Camera, width: u32, height: u32) -> (RayQueue, Vec<u32>)
         paths.px[k] = (p % width) as f32;
         paths.py[k] = (p / width) as f32;
     }
-    let mut camera = *camera;
-    camera.lens_radius = 0.0;
     // Subpixel 0 of a 1×1 grid is the pixel centre (0.5, 0.5); the grid applies no filter.
     let film = FilmSampling {
-        camera,
+        camera: *camera,
         width,
         height,
         window: Crop::full(width, height),
@@ -121,9 +136,7 @@ fn camera_rays(camera: &Camera, width: u32, height: u32) -> (RayQueue, Vec<u32>)
         &mut rays,
         &mut rows,
     );
-    // The stage numbers rays by path slot; the bench's queues carry the pixel.
-    rays.path[..n].copy_from_slice(&order);
-    (rays, rows.rng[..n].to_vec())
+    (rays, rows, order)
 }
 
 /// Unit geometric normal of triangle `i` as the renderer's world computes it:
@@ -210,6 +223,90 @@ pub fn make_batches(mesh: &Mesh, bvh: &Bvh, width: u32, height: u32) -> Batches 
             if lit & (1 << k) != 0 {
                 shadow.push(o, [sd[0][k], sd[1][k], sd[2][k]], 0.0, dist[k], pix);
             }
+        }
+    }
+    Batches {
+        primary,
+        diffuse,
+        shadow,
+    }
+}
+
+/// A scene as the bench shades it: every material a two-sided Lambertian of reflectance
+/// [`SCENE_REFLECTANCE`] without textures, keeping its emission and which sides emit (so the
+/// lights are the scene's). Geometry, camera, lights and background are unchanged.
+pub fn diffuse_scene(desc: &SceneDesc) -> SceneDesc {
+    let mut d = desc.clone();
+    for m in &mut d.materials {
+        m.kind = MaterialKind::Diffuse {
+            reflectance: [SCENE_REFLECTANCE; 3],
+        };
+        m.two_sided = true;
+        m.textures.clear();
+    }
+    d
+}
+
+/// The reflectance of [`diffuse_scene`]'s materials (any positive value gives the same rays).
+pub const SCENE_REFLECTANCE: f32 = 0.5;
+
+/// A scene's batches, made by the renderer's own stages on `world` (a [`diffuse_scene`]'s
+/// compiled world) and `bvh` (its full accelerator: triangles and analytic shapes):
+/// * primary: `generate_camera_rays` for every pixel centre of the width × height film, the
+///   scene's camera (a thin lens samples its lens point as the renderer does at sample 0, seed
+///   [`BENCH_SEED`]; near/far clip as the camera has them), in [`tile_shape`] tiles;
+/// * diffuse: `shade_hits` on the primary hits: every hit's BSDF sample, a cosine bounce off
+///   the two-sided Lambertian (vertex 1's random numbers, the renderer's default spawn offset,
+///   no depth limit or Russian roulette at the first vertex);
+/// * shadow: the same pass's next-event estimation: a light picked by the scene's light CDF
+///   and a point (area lights), direction (directional, environment map) or position (point,
+///   spot) on it sampled as the renderer samples it, kept where the light is in front of the
+///   surface and contributes; the renderer's segment rays (direction = q − p unnormalised,
+///   tmax = 1). A scene with no light to sample has none.
+///
+/// `path` is the pixel index in every batch.
+pub fn scene_batches(world: &CompiledScene, bvh: &Bvh, width: u32, height: u32) -> Batches {
+    let (mut primary, rows, order) = camera_stage(&world.camera, width, height);
+    let n = primary.len();
+    let mut hits = HitQueue::default();
+    bvh.intersect(&primary, &mut hits, Traversal::Auto);
+    let tables = ShadeTables::new(world);
+    let params = ShadeParams {
+        seed: seed_word(BENCH_SEED),
+        max_depth: u32::MAX,
+        rr_depth: u32::MAX,
+        offset: SpawnOffset::default(),
+        hide_emitters: false,
+    };
+    let mut paths = PathState::with_capacity(n);
+    paths.set_len(n);
+    let (mut next, mut next_rows) = (RayQueue::default(), PathRows::default());
+    let mut candidates = ShadowQueue::default();
+    let mut counts = ShadeCounts::default();
+    shade_hits(
+        &tables,
+        &params,
+        ShadeIo {
+            rays: &primary,
+            hits: &hits,
+            rows: &rows,
+            paths: &mut paths,
+            next: &mut next,
+            next_rows: &mut next_rows,
+            shadow: &mut candidates,
+            counts: &mut counts,
+        },
+    );
+    let (mut diffuse, mut diffuse_rows) = (RayQueue::default(), PathRows::default());
+    compact_paths(&next, &next_rows, &mut diffuse, &mut diffuse_rows, false);
+    let mut shadow = ShadowQueue::default();
+    compact_shadow_rays(&candidates, &mut shadow);
+    let mut shadow = shadow.rays;
+    // Slots to pixels.
+    for q in [&mut primary, &mut diffuse, &mut shadow] {
+        let len = q.len();
+        for p in &mut q.path[..len] {
+            *p = order[*p as usize];
         }
     }
     Batches {
