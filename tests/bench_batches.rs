@@ -2,17 +2,23 @@
 //! camera framing the mesh, the camera stage's pixel-centre rays in LANES-pixel tiles, the
 //! path tracer's first diffuse bounce (kernels' cosine sampling keyed by (seed, pixel, sample,
 //! bounce, dimension), its spawn offset) and shadow rays toward the bench light from where the
-//! renderer would sample it; and the ray files `--dump-rays` writes.
+//! renderer would sample it; and the ray files `--dump-rays` writes. For a scene file
+//! (`scene_batches`): its own camera and film, the shading stage's bounce and light sample on the
+//! scene made two-sided diffuse, through the accelerator with its analytic shapes, and
+//! `luch bench SCENE.toml|SCENE.xml` reporting those batches.
 
 use glam::Vec3;
+use luch::accel::tracer::analytic_set;
 use luch::accel::{BuildOptions, Bvh, Traversal};
 use luch::film::tile_shape;
 use luch::integrator::batches::{
-    bench_camera, bench_light, make_batches, primary_rays, write_rays, Batches, BENCH_FOV_Y_DEG,
-    BENCH_SEED, BENCH_VIEW_FROM,
+    bench_camera, bench_light, diffuse_scene, make_batches, primary_rays, scene_batches,
+    write_rays, Batches, BENCH_FOV_Y_DEG, BENCH_SEED, BENCH_VIEW_FROM,
 };
 use luch::kernels::offset::offset_ray_origin;
 use luch::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use luch::scene::compiled::{CompiledScene, LightKind};
+use luch::scene::format::load_scene_file;
 use luch::scene::{load_mesh, Camera, Mesh};
 use luch::wavefront::generate::seed_word;
 use luch::wavefront::shade::{DIM_BSDF_U, DIM_BSDF_V};
@@ -316,5 +322,208 @@ fn ray_files_hold_origin_direction_and_interval() {
             q.ox[i], q.oy[i], q.oz[i], q.dx[i], q.dy[i], q.dz[i], q.tmin[i], q.tmax[i],
         ];
         assert_eq!(rows[i * 8..i * 8 + 8], want, "row {i}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scene files (issue 21 item 4): the scene's camera, film and lights, its full accelerator.
+
+/// A scene as `luch bench` benchmarks it: its file, the diffuse world and the accelerator over
+/// its triangles and analytic shapes.
+fn scene(spec: &str) -> (luch::scene::desc::SceneFile, CompiledScene, Bvh) {
+    let file = load_scene_file(spec).unwrap();
+    let world = CompiledScene::from_desc(&diffuse_scene(&file.scene)).unwrap();
+    let set = analytic_set(&world).unwrap();
+    let (bvh, _) = Bvh::build_scene(
+        &world.positions,
+        &world.triangles,
+        |_| true,
+        &set,
+        &BuildOptions::default(),
+    );
+    (file, world, bvh)
+}
+
+/// Whether `p` lies on one of the world's emissive triangles (within `tol` of its plane and
+/// inside its edges by `tol`).
+fn on_triangle_light(w: &CompiledScene, p: Vec3, tol: f32) -> bool {
+    w.lights.iter().any(|l| match l.kind {
+        LightKind::Triangle { prim } => {
+            let k = prim as usize;
+            let (a, e1, e2, n) = (v(w.p0[k]), v(w.e1[k]), v(w.e2[k]), v(w.normal[k]));
+            let q = p - a;
+            if n.dot(q).abs() > tol {
+                return false;
+            }
+            // Barycentrics of q in the plane (e1, e2).
+            let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+            let (q1, q2) = (q.dot(e1), q.dot(e2));
+            let det = d11 * d22 - d12 * d12;
+            let (b1, b2) = ((d22 * q1 - d12 * q2) / det, (d11 * q2 - d12 * q1) / det);
+            let slack = tol / e1.length().min(e2.length());
+            b1 >= -slack && b2 >= -slack && b1 + b2 <= 1.0 + slack
+        }
+        _ => false,
+    })
+}
+
+/// What every scene's batches satisfy: primary = one ray per pixel of the film, every pixel
+/// once; one diffuse bounce per primary hit (every surface is a two-sided Lambertian), in
+/// primary order, from next to the hit point, on the camera's side of a hit triangle; shadow
+/// rays are the renderer's segments (tmin 0, tmax 1) from the same origin as the same pixel's
+/// bounce, in primary order.
+fn check_scene_batches(w: &CompiledScene, bvh: &Bvh, b: &Batches, width: u32, height: u32) {
+    let n = (width * height) as usize;
+    assert_eq!(b.primary.len(), n);
+    let mut pixels = b.primary.path[..n].to_vec();
+    pixels.sort_unstable();
+    assert!(pixels.iter().copied().eq(0..n as u32), "every pixel once");
+    let hits = primary_hits(bvh, b);
+    let hit: Vec<usize> = (0..n).filter(|&i| hits.prim[i] != NO_HIT).collect();
+    assert!(!hit.is_empty());
+    assert_eq!(b.diffuse.len(), hit.len(), "one bounce per primary hit");
+    for (k, &i) in hit.iter().enumerate() {
+        assert_eq!(b.diffuse.path[k], b.primary.path[i], "primary order");
+        let (o, d) = ray(&b.diffuse, k);
+        let (po, pd) = ray(&b.primary, i);
+        assert!((d.length() - 1.0).abs() < 1e-5);
+        let p = po + pd * hits.t[i];
+        assert!((o - p).length() <= 1e-3 * (1.0 + p.length()), "{o} vs {p}");
+        assert_eq!((b.diffuse.tmin[k], b.diffuse.tmax[k]), (0.0, f32::INFINITY));
+        let prim = hits.prim[i] as usize;
+        if prim < w.triangles.len() {
+            let ng = v(w.normal[prim]);
+            let facing = if ng.dot(pd) < 0.0 { ng } else { -ng };
+            assert!(d.dot(facing) > 0.0, "pixel {}", b.diffuse.path[k]);
+        }
+    }
+    let mut k = 0;
+    for j in 0..b.shadow.len() {
+        let pix = b.shadow.path[j];
+        while b.diffuse.path[k] != pix {
+            k += 1;
+        }
+        assert_eq!(ray(&b.shadow, j).0, ray(&b.diffuse, k).0, "pixel {pix}");
+        assert_eq!((b.shadow.tmin[j], b.shadow.tmax[j]), (0.0, 1.0));
+    }
+}
+
+#[test]
+fn a_toml_scene_benches_its_own_camera_and_its_area_lights() {
+    let (file, w, bvh) = scene("scenes/cornell.toml");
+    // The renderer's camera: the file's eye, no lens.
+    let (width, height) = (40, 30);
+    let b = scene_batches(&w, &bvh, width, height);
+    check_scene_batches(&w, &bvh, &b, width, height);
+    for i in 0..b.primary.len() {
+        assert_eq!(ray(&b.primary, i).0, v(w.camera.eye));
+    }
+    assert_eq!(w.camera.eye, file.scene.camera.eye.map(|x| x as f32));
+    // Only an area light: every shadow ray ends on it (the sampled point, offset off it).
+    assert!(w
+        .lights
+        .iter()
+        .all(|l| matches!(l.kind, LightKind::Triangle { .. })));
+    let scale = w
+        .positions
+        .iter()
+        .map(|p| v(*p).abs().max_element())
+        .fold(0.0f32, f32::max);
+    assert!(b.shadow.len() > b.diffuse.len() / 4, "{}", b.shadow.len());
+    for j in 0..b.shadow.len() {
+        let (o, d) = ray(&b.shadow, j);
+        assert!(on_triangle_light(&w, o + d, 1e-4 * scale), "{}", o + d);
+    }
+    // Deterministic: the same batches again.
+    let again = scene_batches(&w, &bvh, width, height);
+    assert_eq!(again.shadow.dx[..], b.shadow.dx[..]);
+    assert_eq!(again.diffuse.dz[..], b.diffuse.dz[..]);
+}
+
+#[test]
+fn a_mitsuba_scene_benches_its_analytic_shapes_too() {
+    let (file, w, bvh) = scene("tests/data/mitsuba/cylinder.xml");
+    assert_eq!((file.film.width, file.film.height), (64, 48));
+    assert_eq!(w.analytic.len(), 1);
+    assert!(bvh.has_analytic());
+    let b = scene_batches(&w, &bvh, 64, 48);
+    check_scene_batches(&w, &bvh, &b, 64, 48);
+    let hits = primary_hits(&bvh, &b);
+    let on_cylinder = (0..b.primary.len())
+        .filter(|&i| hits.prim[i] != NO_HIT && hits.prim[i] >= bvh.analytic_base())
+        .count();
+    assert!(
+        on_cylinder > 0,
+        "the cylinder is in the accelerator and seen"
+    );
+    assert!(!b.shadow.is_empty());
+    for j in 0..b.shadow.len() {
+        let (o, d) = ray(&b.shadow, j);
+        assert!(on_triangle_light(&w, o + d, 1e-4), "{}", o + d);
+    }
+}
+
+fn bench_json(args: &[&str]) -> serde_json::Value {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_luch"))
+        .arg("bench")
+        .args(args)
+        .args(["--json", "--runs", "1", "--threads", "1"])
+        .env(
+            "LUCH_BENCH_ONLY",
+            "primary/auto/1 diffuse/auto/1 shadow/auto/1",
+        )
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{args:?}: {err}");
+    assert!(!err.contains("left out"), "{err}");
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn luch_bench_takes_toml_and_mitsuba_scenes() {
+    for (spec, args, (width, height)) in [
+        (
+            "scenes/cornell.toml",
+            vec!["--width", "40", "--height", "30"],
+            (40, 30),
+        ),
+        // The file's own film; one side alone keeps its aspect.
+        ("tests/data/mitsuba/cylinder.xml", vec![], (64, 48)),
+        (
+            "tests/data/mitsuba/cylinder.xml",
+            vec!["--width", "32"],
+            (32, 24),
+        ),
+    ] {
+        let mut a = vec![spec];
+        a.extend(&args);
+        let j = bench_json(&a);
+        let (_, w, bvh) = scene(spec);
+        let b = scene_batches(&w, &bvh, width, height);
+        assert_eq!(j["kind"], "scene");
+        assert_eq!(j["source"], spec);
+        assert_eq!(
+            (j["width"].as_u64(), j["height"].as_u64()),
+            (Some(width as u64), Some(height as u64))
+        );
+        assert_eq!(j["analytic_shapes"].as_u64(), Some(w.analytic.len() as u64));
+        assert_eq!(j["triangles"].as_u64(), Some(w.triangles.len() as u64));
+        let want = [b.primary.len(), b.diffuse.len(), b.shadow.len()];
+        assert_eq!(want[0], (width * height) as usize);
+        assert_eq!(
+            [
+                j["batches"]["primary"].as_u64().unwrap() as usize,
+                j["batches"]["diffuse"].as_u64().unwrap() as usize,
+                j["batches"]["shadow"].as_u64().unwrap() as usize,
+            ],
+            want,
+            "{spec} {args:?}"
+        );
+        let rows = j["results"].as_array().unwrap();
+        assert_eq!(rows.len(), 3, "{spec}");
+        for r in rows {
+            assert_eq!(r["rays"], j["batches"][r["batch"].as_str().unwrap()]);
+        }
     }
 }

@@ -18,6 +18,12 @@
 //!
 //! Secondary batches keep the primary order, compacted (at most one ray per primary hit).
 //!
+//! A scene file's batches ([`scene_batches`]) come from the renderer's stages themselves: the
+//! scene's camera and film, then `shade_hits` on the primary hits of the scene with every
+//! material made a two-sided Lambertian ([`diffuse_scene`]), whose BSDF sample is the diffuse
+//! batch and whose light sample (the scene's lights, sampled as the renderer samples them) is
+//! the shadow batch.
+//!
 //! The scale-aware offset moves p by ulps of p's own coordinates, while p = o + t·d errs by
 //! ulps of the eye's coordinates and t: where a primary ray travels far to a coordinate near
 //! (but above 1/32 of) zero, the step is too short and the secondary ray hits its own triangle
