@@ -258,7 +258,8 @@ pub const SCENE_REFLECTANCE: f32 = 0.5;
 
 /// A scene's batches, made by the renderer's own stages on `world` (a [`diffuse_scene`]'s
 /// compiled world) and `bvh` (its full accelerator: triangles and analytic shapes):
-/// * primary: `generate_camera_rays` for every pixel centre of the width × height film, the
+/// * primary: `generate_camera_rays` for every pixel centre of the whole width × height film
+///   (a crop in the scene file does not apply), the
 ///   scene's camera (a thin lens samples its lens point as the renderer does at sample 0, seed
 ///   [`BENCH_SEED`]; near/far clip as the camera has them), in [`tile_shape`] tiles;
 /// * diffuse: `shade_hits` on the primary hits: every hit's BSDF sample, a cosine bounce off

@@ -46,9 +46,10 @@ pub fn load_scene_file_with(scene: &str, params: &[(String, String)]) -> Result<
 }
 
 /// The triangles of a mesh file, or of every triangle shape of a scene file (`.xml`, `.toml`)
-/// in world space, as one mesh, for the commands that measure ray queries on triangles
-/// (`luch bench`, `luch trace`). A scene's analytic shapes are not triangles: they are left
-/// out, and the message on stderr says how many.
+/// in world space, as one mesh, for the command that replays ray batches on triangles
+/// (`luch trace`; `luch bench` loads its meshes here and benchmarks scenes whole, with their
+/// analytic shapes). A scene's analytic shapes are not triangles: they are left out, and the
+/// message on stderr says how many.
 pub fn load_triangles(spec: &str) -> Result<crate::scene::Mesh> {
     let ext = Path::new(spec)
         .extension()
