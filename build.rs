@@ -2,7 +2,9 @@
 //! output of `git describe --always --tags` as `LUCH_GIT_DESCRIBE`, or nothing (the code then
 //! says "unknown") when git or the repository is missing, e.g. a build from a source tarball.
 //! It is the commit HEAD named at build time: uncommitted edits are not marked (the script
-//! reruns when HEAD or the branch it names moves, not on every edit).
+//! reruns when HEAD or the branch it names moves, not on every edit). A new commit therefore
+//! recompiles the luch crate once; `LUCH_GIT_DESCRIBE=dev` in the environment pins the value
+//! and stops the watching (for an edit–commit–test loop).
 
 use std::path::PathBuf;
 use std::process::Command;

@@ -277,7 +277,10 @@ fn help_and_version_exit_0_on_stdout() {
             "usage: luch trace MESH",
         ),
         (&["bench", "-h"], "usage: luch bench MESH|SCENE [--json]"),
-        (&["help", "bench"], "[--baseline PREV.json [--max-regression PCT]]"),
+        (
+            &["help", "bench"],
+            "[--baseline PREV.json [--max-regression PCT]]",
+        ),
         (&["help", "bench"], "--dump-rays DIR"),
         (&["help", "--help"], "usage: luch help [COMMAND]"),
     ] {
