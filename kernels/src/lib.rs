@@ -16,6 +16,7 @@ pub mod quadric;
 pub mod reference;
 pub mod rng;
 pub mod sampling;
+pub mod sdf;
 pub mod shape_planar;
 pub mod shape_quadric;
 pub mod simd;

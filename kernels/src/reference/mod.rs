@@ -11,6 +11,7 @@ pub mod plastic;
 pub mod quadric;
 pub mod rng;
 pub mod sampling;
+pub mod sdf;
 pub mod shape_planar;
 pub mod shape_quadric;
 pub mod slab;
