@@ -8,11 +8,16 @@
 //! kernel's t is the world t and no conversion is needed on the way back.
 
 use crate::scene::desc::Affine;
+use crate::scene::sdf::SdfShape;
 use crate::scene::shape_map::{cone_box, f32_map, polygon_box};
 use luch_kernels::lanes::{Ray1, RayLanes, ShapeHit, WorldToLocal, V3};
+use luch_kernels::sdf::{march, normal_central};
 use luch_kernels::shape_planar::{box_hit, box_normal, disk_hit, plane_hit, polygon_hit};
 use luch_kernels::shape_quadric::{cone_hit, cone_normal, sphere_hit, sphere_normal};
 use luch_kernels::simd::{self as s, Vb, Vf, Vu};
+
+/// An f32 local box (lo, hi).
+type LocalBox = ([f32; 3], [f32; 3]);
 
 /// A canonical shape (see src/scene/desc.rs for each one's local form).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,6 +35,10 @@ pub enum AnalyticKind {
     /// z = 0 polygon (even-odd rule) whose vertices are `count` entries of the set's vertex
     /// rows from `first` (`push` fills these in; the values passed to it are ignored).
     Polygon { first: u32, count: u32 },
+    /// A signed-distance shape `sdfs[id]` (src/scene/sdf.rs), sphere-traced in local space
+    /// from where the ray enters its local bound; part = the material id of the nearest
+    /// program part at the hit.
+    Sdf { id: u32 },
 }
 
 /// The analytic shapes of a scene. Shape `k` is the k-th `push`.
@@ -41,6 +50,8 @@ pub struct AnalyticSet {
     /// Polygon vertex rows (x and y), shared by every polygon.
     xs: Vec<f32>,
     ys: Vec<f32>,
+    /// SDF shapes and their local bounds (None: unbounded).
+    sdfs: Vec<(SdfShape, Option<LocalBox>)>,
 }
 
 impl AnalyticSet {
@@ -70,6 +81,7 @@ impl AnalyticSet {
                 }
                 Some(cone_box(*r0, *r1)?)
             }
+            AnalyticKind::Sdf { .. } => return Err("sdf: use push_sdf".into()),
             AnalyticKind::Polygon { .. } => {
                 if self.xs.len() + polygon.len() > u32::MAX as usize {
                     return Err("polygon: too many vertices in the scene".into());
@@ -96,6 +108,44 @@ impl AnalyticSet {
         Ok(self.kind.len() as u32 - 1)
     }
 
+    /// Add an SDF shape with its local → world map, which must be a similarity (rotation,
+    /// uniform scale, translation: distances scale by one factor, so the march stays safe).
+    pub fn push_sdf(&mut self, shape: &SdfShape, to_world: &Affine) -> Result<u32, String> {
+        shape.check()?;
+        let l = &to_world.linear;
+        let col = |j: usize| [l[0][j], l[1][j], l[2][j]];
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let s2 = dot(col(0), col(0));
+        let similar = (0..3).all(|i| {
+            (0..3).all(|j| {
+                let want = if i == j { s2 } else { 0.0 };
+                (dot(col(i), col(j)) - want).abs() <= 1e-6 * s2
+            })
+        });
+        if !similar {
+            return Err(
+                "sdf: the transform must be a similarity (rotation, uniform scale, translation)"
+                    .into(),
+            );
+        }
+        let local = shape.local_bound();
+        let map = f32_map(to_world, local)?;
+        if self.kind.len() >= u32::MAX as usize {
+            return Err("too many analytic shapes".into());
+        }
+        let lb = local.map(|(lo, hi)| (lo.map(|x| x as f32), hi.map(|x| x as f32)));
+        self.kind.push(AnalyticKind::Sdf {
+            id: self.sdfs.len() as u32,
+        });
+        self.sdfs.push((shape.clone(), lb));
+        self.to_local.push(WorldToLocal {
+            origin: map.origin,
+            linear: map.linear,
+        });
+        self.bounds.push(map.bounds);
+        Ok(self.kind.len() as u32 - 1)
+    }
+
     pub fn len(&self) -> usize {
         self.kind.len()
     }
@@ -107,6 +157,19 @@ impl AnalyticSet {
     /// Shape k's kind (a polygon's first/count as stored).
     pub fn kind(&self, k: u32) -> AnalyticKind {
         self.kind[k as usize]
+    }
+
+    /// For an SDF shape k: its hit ε in world units (local ε × the map's scale), the distance
+    /// within which a march's hit point lies from the surface; None for other kinds.
+    pub fn sdf_eps_world(&self, k: u32) -> Option<f32> {
+        match self.kind[k as usize] {
+            AnalyticKind::Sdf { id } => {
+                let r = self.to_local[k as usize].linear[0];
+                let inv_scale = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+                Some(self.sdfs[id as usize].0.march.hit_eps / inv_scale)
+            }
+            _ => None,
+        }
     }
 
     /// Shape k's world → local map.
@@ -140,6 +203,10 @@ impl AnalyticSet {
             AnalyticKind::Polygon { first, count } => {
                 let v = first as usize..(first + count) as usize;
                 polygon_hit(&r, &self.xs[v.clone()], &self.ys[v], active)
+            }
+            AnalyticKind::Sdf { id } => {
+                let (shape, bound) = &self.sdfs[id as usize];
+                sdf_hit(shape, bound, &r, active)
             }
         }
     }
@@ -181,6 +248,10 @@ impl AnalyticSet {
             AnalyticKind::Sphere => sphere_normal(&pl),
             AnalyticKind::Cone { r0, r1, .. } => cone_normal(&pl, Vu::splat(part), r0, r1),
             AnalyticKind::Box => box_normal(Vu::splat(part)),
+            AnalyticKind::Sdf { id } => {
+                let sh = &self.sdfs[id as usize].0;
+                normal_central(&sh.as_sdf(), &pl, sh.normal_h)
+            }
             AnalyticKind::Plane | AnalyticKind::Disk | AnalyticKind::Polygon { .. } => up,
         };
         let nw = m.normal_to_world(&nl);
@@ -230,7 +301,9 @@ impl AnalyticSet {
             }
             AnalyticKind::Disk => [p[0].hypot(p[1]), phi() / (2.0 * PI)],
             AnalyticKind::Cone { .. } => [phi() / (2.0 * PI), p[2]],
-            AnalyticKind::Plane | AnalyticKind::Polygon { .. } => [p[0], p[1]],
+            AnalyticKind::Plane | AnalyticKind::Polygon { .. } | AnalyticKind::Sdf { .. } => {
+                [p[0], p[1]]
+            }
             AnalyticKind::Box => {
                 let axis = (part / 2) as usize % 3;
                 let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
@@ -243,5 +316,45 @@ impl AnalyticSet {
     /// Conservative world bounds of shape k (None for unbounded shapes: planes).
     pub fn bounds(&self, k: u32) -> Option<([f32; 3], [f32; 3])> {
         self.bounds[k as usize]
+    }
+}
+
+/// LANES local rays against an SDF shape: clipped to its local bound (if any), marched from
+/// 2·hit_eps past the clipped start (the spawn offset of `luch_kernels::sdf::spawn_offset`: a
+/// ray leaving the surface must not stop on it at once; hits closer than that to a ray's
+/// origin are not reported), hits strictly inside (tmin, tmax).
+#[inline]
+fn sdf_hit(shape: &SdfShape, bound: &Option<LocalBox>, r: &RayLanes, active: Vb) -> ShapeHit {
+    super::count!(SDF_MARCHES);
+    let mut tn = r.tmin;
+    let mut tf = r.tmax;
+    if let Some((lo, hi)) = bound {
+        for a in 0..3 {
+            let (o, d) = (r.o.axis(a), r.d.axis(a));
+            let inv = Vf::splat(1.0) / d;
+            let t0 = (Vf::splat(lo[a]) - o) * inv;
+            let t1 = (Vf::splat(hi[a]) - o) * inv;
+            let near = t0.simd_lt(t1).select(t0, t1);
+            let far = t0.simd_lt(t1).select(t1, t0);
+            // NaN (0·inf: an origin on a slab plane of a parallel ray) imposes nothing.
+            tn = near.simd_gt(tn).select(near, tn);
+            tf = far.simd_lt(tf).select(far, tf);
+        }
+    }
+    let dl = r.d.dot(r.d).sqrt();
+    let start = tn + Vf::splat(2.0 * shape.march.hit_eps) / dl;
+    let live = active & tn.simd_le(tf) & start.simd_lt(tf);
+    let rays = RayLanes {
+        o: r.o,
+        d: r.d,
+        tmin: start,
+        tmax: tf,
+    };
+    let h = march(&shape.as_sdf(), &rays, live, &shape.march);
+    let m = h.mask & h.t.simd_gt(r.tmin) & h.t.simd_lt(r.tmax);
+    ShapeHit {
+        mask: m,
+        t: m.select(h.t, Vf::splat(f32::INFINITY)),
+        part: s::mask_u(m).select(h.material, Vu::splat(0)),
     }
 }

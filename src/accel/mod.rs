@@ -210,6 +210,8 @@ pub mod counters {
     pub static FALLBACKS: AtomicU64 = AtomicU64::new(0);
     /// Analytic kernel calls (`AnalyticSet::hit_packet`, which `hit1` goes through too).
     pub static ANALYTIC_TESTS: AtomicU64 = AtomicU64::new(0);
+    /// SDF leaf marches (one per `AnalyticSet::hit_packet` on an SDF shape).
+    pub static SDF_MARCHES: AtomicU64 = AtomicU64::new(0);
     #[inline(always)]
     pub fn bump(c: &AtomicU64) {
         c.fetch_add(1, Relaxed);
@@ -228,6 +230,10 @@ pub mod counters {
     /// Read and reset the analytic kernel call count.
     pub fn take_analytic() -> u64 {
         ANALYTIC_TESTS.swap(0, Relaxed)
+    }
+    /// Read and reset the SDF march count.
+    pub fn take_sdf() -> u64 {
+        SDF_MARCHES.swap(0, Relaxed)
     }
 }
 

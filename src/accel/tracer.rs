@@ -26,6 +26,11 @@ pub trait Tracer: Sync {
 pub fn analytic_set(world: &CompiledScene) -> Result<AnalyticSet> {
     let mut set = AnalyticSet::new();
     for a in &world.analytic {
+        if let Geometry::Sdf(sh) = &a.geometry {
+            set.push_sdf(sh, &a.to_world)
+                .map_err(|e| Error::new(format!("{}: shape '{}': {e}", world.source, a.name)))?;
+            continue;
+        }
         let (kind, poly): (AnalyticKind, &[[f32; 2]]) = match &a.geometry {
             Geometry::Sphere => (AnalyticKind::Sphere, &[]),
             Geometry::Plane => (AnalyticKind::Plane, &[]),
@@ -52,6 +57,7 @@ pub fn analytic_set(world: &CompiledScene) -> Result<AnalyticSet> {
                 vertices.as_slice(),
             ),
             Geometry::Triangles { .. } => unreachable!("triangles are not analytic"),
+            Geometry::Sdf(_) => unreachable!("pushed above"),
         };
         set.push(kind, &a.to_world, poly)
             .map_err(|e| Error::new(format!("{}: shape '{}': {e}", world.source, a.name)))?;

@@ -546,6 +546,8 @@ pub enum Geometry {
         /// 2-D vertices in the local z = 0 plane, in order.
         vertices: Vec<[f32; 2]>,
     },
+    /// A signed-distance shape, found by sphere tracing (src/scene/sdf.rs).
+    Sdf(Box<crate::scene::sdf::SdfShape>),
     Triangles {
         positions: Vec<[f32; 3]>,
         triangles: Vec<[u32; 3]>,

@@ -13,6 +13,7 @@ pub mod format;
 pub mod image;
 pub mod mesh;
 pub mod procedural;
+pub mod sdf;
 pub mod shape_map;
 
 pub use camera::Camera;

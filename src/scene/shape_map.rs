@@ -29,6 +29,13 @@ pub fn local_box(g: &Geometry) -> Result<Option<Box3>, String> {
         Geometry::Disk => ([-1.0, -1.0, 0.0], [1.0, 1.0, 0.0]),
         Geometry::Cone { r0, r1, .. } => cone_box(*r0, *r1)?,
         Geometry::Polygon { vertices } => polygon_box(vertices)?,
+        Geometry::Sdf(s) => {
+            s.check()?;
+            match s.local_bound() {
+                Some(b) => b,
+                None => return Ok(None),
+            }
+        }
         Geometry::Triangles { .. } => return Err("triangles are not an analytic shape".into()),
     }))
 }

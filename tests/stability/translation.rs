@@ -297,6 +297,8 @@ impl Scene<'_> {
                         .fold(f64::INFINITY, f64::min);
                     (0.0, rim, "polygon")
                 }
+                // The translation suite's scenes hold no SDF shapes.
+                AnalyticKind::Sdf { .. } => panic!("no SDF shapes in the translation scenes"),
             };
             let size = len(sub(o64, origin)) + len(rel);
             (

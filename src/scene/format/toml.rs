@@ -840,6 +840,7 @@ fn read_material(
 }
 
 const SHAPE_TYPES: &[&str] = &[
+    "sdf",
     "sphere",
     "ellipsoid",
     "plane",
@@ -852,6 +853,189 @@ const SHAPE_TYPES: &[&str] = &[
     "triangles",
     "mesh",
 ];
+
+/// An SDF shape's operations (`[[shapes]] type = "sdf"`, docs/scene-format.md).
+const SDF_OPS: &[&str] = &[
+    "sphere",
+    "box",
+    "slab_box",
+    "round_box",
+    "capsule",
+    "torus",
+    "plane",
+    "glyphs",
+    "union",
+    "intersection",
+    "difference",
+    "smooth_union",
+    "complement",
+];
+
+/// `type = "sdf"`: a postfix `program` of operation tables, march parameters.
+fn read_sdf(t: &Tbl) -> Result<Geometry> {
+    use crate::scene::sdf::SdfShape;
+    use luch_kernels::sdf::{Arc as SdfArc, Domain, Exhaust, MarchParams, SdfNode, SdfOp};
+    let mut march = MarchParams::default();
+    if let Some(v) = t.get("hit_eps") {
+        march.hit_eps = v.positive()? as f32;
+    }
+    if let Some(v) = t.get("max_steps") {
+        let n = v.int()?;
+        if !(1..=1_000_000).contains(&n) {
+            return Err(v.expected("an integer in 1..=1000000"));
+        }
+        march.max_steps = n as u32;
+    }
+    if let Some(v) = t.get("exhaust") {
+        march.exhaust = match one_of(&v, "exhaust", &["miss", "hit"])? {
+            "hit" => Exhaust::Hit,
+            _ => Exhaust::Miss,
+        };
+    }
+    let normal_h = match t.get("normal_step") {
+        Some(v) => v.positive()? as f32,
+        None => march.hit_eps,
+    };
+    let mut shape = SdfShape {
+        nodes: Vec::new(),
+        segments: Vec::new(),
+        arcs: Vec::new(),
+        march,
+        normal_h,
+    };
+    let prog = t.req("program")?;
+    let f3 = |v: [f64; 3]| v.map(|x| x as f32);
+    for nv in prog.array()? {
+        let n = nv.table()?;
+        let opv = n.req("op")?;
+        let op = one_of(&opv, "sdf op", SDF_OPS)?;
+        let own: &[&str] = match op {
+            "sphere" => &["radius"],
+            "box" => &["half"],
+            "slab_box" => &["min", "max"],
+            "round_box" => &["half", "radius"],
+            "capsule" => &["a", "b", "radius"],
+            "torus" => &["major", "minor"],
+            "plane" => &["normal", "offset"],
+            "glyphs" => &["segments", "arcs", "radius"],
+            "smooth_union" => &["k"],
+            _ => &[],
+        };
+        let prim = !matches!(
+            op,
+            "union" | "intersection" | "difference" | "smooth_union" | "complement"
+        );
+        let common: &[&str] = if prim {
+            &["op", "center", "repeat", "part"]
+        } else {
+            &["op"]
+        };
+        let keys: Vec<&str> = common.iter().chain(own).copied().collect();
+        n.keys(&keys)?;
+        let pos = |k: &str| -> Result<f32> { Ok(n.req(k)?.positive()? as f32) };
+        let sdf_op = match op {
+            "sphere" => SdfOp::Sphere {
+                radius: pos("radius")?,
+            },
+            "box" => SdfOp::Box {
+                half: f3(n.req("half")?.vec3()?),
+            },
+            "slab_box" => {
+                let lo = f3(n.req("min")?.vec3()?);
+                let hv = n.req("max")?;
+                let hi = f3(hv.vec3()?);
+                if (0..3).any(|k| hi[k] < lo[k]) {
+                    return Err(hv.fail("max must be >= min in every coordinate"));
+                }
+                SdfOp::SlabBox { lo, hi }
+            }
+            "round_box" => SdfOp::RoundBox {
+                half: f3(n.req("half")?.vec3()?),
+                radius: n.req("radius")?.non_negative()? as f32,
+            },
+            "capsule" => SdfOp::Capsule {
+                a: f3(n.req("a")?.vec3()?),
+                b: f3(n.req("b")?.vec3()?),
+                radius: pos("radius")?,
+            },
+            "torus" => SdfOp::Torus {
+                major: pos("major")?,
+                minor: pos("minor")?,
+            },
+            "plane" => SdfOp::Plane {
+                normal: f3(n.req("normal")?.direction()?),
+                h: n.get("offset").map_or(Ok(0.0), |v| v.finite())? as f32,
+            },
+            "glyphs" => {
+                let first = shape.segments.len() as u32;
+                let arc_first = shape.arcs.len() as u32;
+                if let Some(sv) = n.get("segments") {
+                    for g in sv.array()? {
+                        shape
+                            .segments
+                            .push(g.numbers::<4>("[x0, y0, x1, y1]")?.map(|x| x as f32));
+                    }
+                }
+                if let Some(av) = n.get("arcs") {
+                    for a in av.array()? {
+                        let [cx, cy, r, side] =
+                            a.numbers::<4>("[cx, cy, radius, side (+1 or -1)]")?;
+                        if r < 0.0 || (side != 1.0 && side != -1.0) {
+                            return Err(a.expected("[cx, cy, radius >= 0, side +1 or -1]"));
+                        }
+                        shape.arcs.push(SdfArc {
+                            center: [cx as f32, cy as f32],
+                            radius: r as f32,
+                            side: side as f32,
+                        });
+                    }
+                }
+                let count = shape.segments.len() as u32 - first;
+                let arc_count = shape.arcs.len() as u32 - arc_first;
+                if count + arc_count == 0 {
+                    return Err(n.fail("glyphs: needs segments or arcs"));
+                }
+                SdfOp::Glyphs {
+                    first,
+                    count,
+                    arc_first,
+                    arc_count,
+                    radius: n.req("radius")?.non_negative()? as f32,
+                }
+            }
+            "union" => SdfOp::Union,
+            "intersection" => SdfOp::Intersection,
+            "difference" => SdfOp::Difference,
+            "smooth_union" => SdfOp::SmoothUnion { k: pos("k")? },
+            _ => SdfOp::Complement,
+        };
+        let mut node = SdfNode::prim(sdf_op, 0);
+        if prim {
+            let mut d = Domain::IDENTITY;
+            if let Some(v) = n.get("center") {
+                d.origin = f3(v.vec3()?);
+            }
+            if let Some(v) = n.get("repeat") {
+                let r = v.vec3()?;
+                if r.iter().any(|&x| x < 0.0) {
+                    return Err(v.expected("3 periods >= 0 (0 = no repeat)"));
+                }
+                d.repeat = f3(r);
+            }
+            node.domain = d;
+            if let Some(v) = n.get("part") {
+                let k = v.int()?;
+                if !(0..=u32::MAX as i64).contains(&k) {
+                    return Err(v.expected("a part id >= 0"));
+                }
+                node.material = k as u32;
+            }
+        }
+        shape.nodes.push(node);
+    }
+    shape.check().map_err(|e| prog.fail(e))?;
+    Ok(Geometry::Sdf(Box::new(shape)))
+}
 
 /// Planarity tolerance of polygons, relative to their diameter.
 pub const POLYGON_PLANARITY: f64 = 1e-5;
@@ -866,6 +1050,7 @@ fn read_shape(
     let kind_v = t.req("type")?;
     let kind = one_of(&kind_v, "shape type", SHAPE_TYPES)?;
     let own: &[&str] = match kind {
+        "sdf" => &["program", "hit_eps", "max_steps", "exhaust", "normal_step"],
         "sphere" => &["center", "radius"],
         "ellipsoid" => &["center", "radii"],
         "plane" => &["point", "normal"],
@@ -904,6 +1089,7 @@ fn read_shape(
     let positive = |key: &str| t.req(key)?.positive();
     let mut faces = None;
     let (geometry, placement) = match kind {
+        "sdf" => (read_sdf(t)?, Affine::IDENTITY),
         "sphere" => {
             let c = vec3("center")?;
             let r = positive("radius")?;

@@ -33,8 +33,8 @@ use luch_kernels::offset::{
 use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
 use luch_kernels::sampling::{local_to_world, onb};
 use luch_kernels::simd::{
-    f_from_bits, gather_rows16, lane_index, load, load_u, mask_f, mask_none, mask_u, store,
-    store_u, Vb, Vf, Vu, LANES,
+    f_from_bits, gather_rows16, lane_index, load, load_u, mask_f, mask_from_bools, mask_none,
+    mask_u, store, store_u, Vb, Vf, Vu, LANES,
 };
 
 pub mod lights;
@@ -285,8 +285,15 @@ fn surfaces(
         let ta = tt.as_array();
         let set = t.analytic.as_ref().expect("analytic features imply a set");
         let mut nn = [ng.x.to_array(), ng.y.to_array(), ng.z.to_array()];
+        let (mut sdf_err, mut sdf_lanes) = ([0.0f32; LANES], [false; LANES]);
         for (i, &k) in idx.iter().enumerate() {
             if abits & (1 << i) != 0 {
+                if let Some(e) = set.sdf_eps_world(k - t.analytic_base) {
+                    // A march's hit point lies within ε of the surface (on either side, by
+                    // f32 error): a box of 2ε puts the spawn origin outside the ε shell.
+                    sdf_err[i] = 2.0 * e;
+                    sdf_lanes[i] = true;
+                }
                 let part = hits.u[base + i] as u32;
                 let (n, _) = set.surface1(
                     k - t.analytic_base,
@@ -302,6 +309,14 @@ fn surfaces(
         }
         counts.analytic += abits.count_ones() as u64;
         ng = V3::new(Vf::new(nn[0]), Vf::new(nn[1]), Vf::new(nn[2]));
+        if sdf_lanes.contains(&true) {
+            // SDF hits: p = o + t·d with the march's ε as its error box, in either offset
+            // mode (the scale-aware step is far below ε).
+            let sdf = mask_from_bools(sdf_lanes);
+            let e = Vf::new(sdf_err);
+            err = V3::select(sdf, V3::new(e, e, e), err);
+            bounded |= sdf;
+        }
         let flip = has(PRIM_FLIP);
         if flip.to_bitmask() != 0 {
             ng = V3::select(flip, -ng, ng);
