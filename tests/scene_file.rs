@@ -272,6 +272,7 @@ fn film_integrator_camera_background_and_lights() {
             filter: Filter::Gaussian { sigma: 0.75 },
             sampler: PixelSampler::Stratified { n: 4 },
             crop: None,
+            tonemap: luch::film::ToneMap::Srgb,
         }
     );
     assert_eq!(

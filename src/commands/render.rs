@@ -361,7 +361,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         }
         if let Some(secs) = opts.progressive {
             if last_write.elapsed().as_secs_f64() >= secs && write_err.is_none() {
-                if let Err(e) = film.write(&out) {
+                if let Err(e) = film.write_toned(&out, settings.tonemap) {
                     // Stop now: the render would be lost anyway.
                     write_err = Some(e);
                     stop.store(true, Ordering::SeqCst);
@@ -392,7 +392,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         eprintln!("luch: interrupted by {name} before the first pass ended: nothing written");
         return Ok(status);
     }
-    r.film.write(&opts.out)?;
+    r.film.write_toned(&opts.out, settings.tonemap)?;
     let mut label = world_label(&opts.scene, &world, &settings);
     if run.rays.is_some() {
         label = label.replacen("max depth", "whitted, max hits per chain", 1);

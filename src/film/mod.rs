@@ -112,6 +112,11 @@ impl Film {
     pub fn write(&self, path: &Path) -> Result<()> {
         write_image(path, self.width, self.height, &self.mean())
     }
+
+    /// [`Film::write`] with a PNG encoded by `tonemap`.
+    pub fn write_toned(&self, path: &Path, tonemap: ToneMap) -> Result<()> {
+        write_image_toned(path, self.width, self.height, &self.mean(), tonemap)
+    }
 }
 
 /// The sRGB transfer curve (IEC 61966-2-1) of a linear value, clamped to [0, 1].
@@ -126,6 +131,48 @@ pub fn srgb_encode(x: f32) -> f32 {
     } else {
         1.055 * x.powf(1.0 / 2.4) - 0.055
     }
+}
+
+/// How a PNG encodes the linear image.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ToneMap {
+    /// Clamp to [0, 1], the sRGB curve, round (the default).
+    #[default]
+    Srgb,
+    /// Kensler's Pixar card: c += 14/241, byte = (int)(255·c/(c + 1)) (Reinhard with a black
+    /// lift that maps 0 to 14, truncated, no gamma).
+    KenslerPixar,
+}
+
+/// The Pixar card's byte of a linear value (pixar_card.md "Output and tone mapping"), in the
+/// card's f32: 0 → 14, large → 254; NaN → 14, as 0.
+pub fn tonemap_kensler_pixar(c: f32) -> u8 {
+    let c = if c.is_finite() { c.max(0.0) } else { 0.0 } + 14.0 / 241.0;
+    (255.0 * c / (c + 1.0)) as u8
+}
+
+/// [`write_image`], with a PNG encoded by `tonemap` (EXR stays linear).
+pub fn write_image_toned(
+    path: &Path,
+    width: u32,
+    height: u32,
+    rgb: &[[f32; 3]],
+    tonemap: ToneMap,
+) -> Result<()> {
+    let png = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if tonemap == ToneMap::Srgb || !png {
+        return write_image(path, width, height, rgb);
+    }
+    let bytes: Vec<u8> = rgb
+        .iter()
+        .flat_map(|p| p.map(tonemap_kensler_pixar))
+        .collect();
+    let img = image::RgbImage::from_raw(width, height, bytes)
+        .ok_or_else(|| Error::new("image buffer has the wrong size"))?;
+    encode_and_write(path, |c| img.write_to(c, image::ImageFormat::Png))
 }
 
 /// Write linear RGB pixels (row 0 = top): `.png` as 8-bit sRGB, `.exr` as linear f32.

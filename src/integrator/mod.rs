@@ -8,6 +8,7 @@ pub mod aov;
 pub mod batches;
 pub mod driver;
 pub mod path;
+pub mod pixar;
 pub mod settings;
 pub mod whitted;
 

@@ -37,6 +37,8 @@ pub struct RenderSettings {
     /// Render and write only this window of the film (None: all of it); the image is the
     /// crop's size ([`RenderSettings::image_size`]). It must lie inside `width × height`.
     pub crop: Option<Crop>,
+    /// How a PNG is encoded (`[film] tonemap`).
+    pub tonemap: crate::film::ToneMap,
     /// Samples per pixel.
     pub spp: u32,
     /// Pixel reconstruction filter (importance-sampled).
@@ -87,6 +89,7 @@ impl RenderSettings {
             width: film.width,
             height: film.height,
             crop: film.crop,
+            tonemap: film.tonemap,
             spp: film.spp,
             filter: film.filter,
             sampler: film.sampler,
@@ -253,6 +256,7 @@ mod tests {
                 width: 30,
                 height: 40,
             }),
+            tonemap: crate::film::ToneMap::Srgb,
         };
         let integrator = IntegratorDesc {
             kind: IntegratorKind::Whitted,

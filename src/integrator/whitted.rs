@@ -298,6 +298,9 @@ pub fn render(
     s: &RenderSettings,
     observer: Option<Observer>,
 ) -> Result<WhittedRendered> {
+    if world.whitted.compat == Compat::KenslerPixar {
+        return super::pixar::render(world, s, observer);
+    }
     s.validate(&world.source)?;
     let mut it = Whitted {
         ctx: Ctx::new(world, tracer, s),

@@ -227,6 +227,8 @@ pub struct FilmDesc {
     pub sampler: PixelSampler,
     /// The part of the film that is rendered and written (None: all of it).
     pub crop: Option<Crop>,
+    /// How a PNG is encoded from the linear image (EXR is always linear).
+    pub tonemap: crate::film::ToneMap,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -649,6 +651,7 @@ impl Default for FilmDesc {
             filter: Filter::Box,
             sampler: PixelSampler::Random,
             crop: None,
+            tonemap: crate::film::ToneMap::Srgb,
         }
     }
 }
@@ -697,6 +700,9 @@ pub enum Compat {
     /// centre, as for every sphere light). Refraction needs no switch: minray's N points
     /// inward, so its η is the physical n_i/n_t (1/ir entering), not "ir on entry".
     Heckbert,
+    /// Kensler's Pixar postcard: the card's own path rules over one SDF shape whose parts 1,
+    /// 2, 3 are its letters, room and sun (`src/integrator/pixar.rs`).
+    KenslerPixar,
 }
 
 /// The Whitted material of the seed and of the business cards:

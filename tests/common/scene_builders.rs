@@ -69,6 +69,7 @@ pub fn scene(eye: [f64; 3], look_at: [f64; 3], fov: f64, size: u32, spp: u32) ->
         filter: Filter::Box,
         sampler: PixelSampler::Random,
         crop: None,
+        tonemap: luch::film::ToneMap::Srgb,
     };
     let desc = SceneDesc {
         source: "test".into(),

@@ -239,7 +239,9 @@ fn int_in(v: &Val, lo: i64, hi: i64, what: &str) -> Result<i64> {
 }
 
 fn read_film(t: &Tbl, base: FilmDesc) -> Result<FilmDesc> {
-    t.keys(&["width", "height", "spp", "filter", "sampler", "crop"])?;
+    t.keys(&[
+        "width", "height", "spp", "filter", "sampler", "crop", "tonemap",
+    ])?;
     let mut f = base;
     let size = "an integer in 1..=65536";
     if let Some(v) = t.get("width") {
@@ -253,6 +255,12 @@ fn read_film(t: &Tbl, base: FilmDesc) -> Result<FilmDesc> {
     }
     if let Some(v) = t.get("spp") {
         f.spp = int_in(&v, 1, u32::MAX.into(), "a positive integer")? as u32;
+    }
+    if let Some(v) = t.get("tonemap") {
+        f.tonemap = match one_of(&v, "tonemap", &["srgb", "kensler-pixar"])? {
+            "kensler-pixar" => crate::film::ToneMap::KenslerPixar,
+            _ => crate::film::ToneMap::Srgb,
+        };
     }
     if let Some(v) = t.get("filter") {
         f.filter = read_filter(&v)?;
@@ -408,8 +416,9 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
     only("compat", IntegratorKind::Whitted, "whitted")?;
     only("ray_epsilon", IntegratorKind::Whitted, "whitted")?;
     if let Some(v) = t.get("compat") {
-        wd.compat = match one_of(&v, "compat", &["none", "heckbert"])? {
+        wd.compat = match one_of(&v, "compat", &["none", "heckbert", "kensler-pixar"])? {
             "heckbert" => Compat::Heckbert,
+            "kensler-pixar" => Compat::KenslerPixar,
             _ => Compat::None,
         };
     }
