@@ -165,10 +165,12 @@ fn a_thin_lens_crop_is_the_full_films_pixels() {
 #[test]
 fn a_whitted_crop_is_the_full_films_pixels_bit_for_bit() {
     // Heckbert's card: grid sampler with the half-pixel compat shift; Kensler's: random
-    // jitter and the square aperture's lens samples, keyed by the pixel.
+    // jitter and the square aperture's lens samples, keyed by the pixel; the Pixar card's
+    // compat paths, keyed by the full film's pixel.
     for (scene, size, spp) in [
         ("scenes/heckbert.toml", 32, 1),
         ("scenes/kensler-aek.toml", 40, 2),
+        ("scenes/kensler-pixar.toml", 40, 2),
     ] {
         let (world, s) = luch::load_scene(scene).unwrap();
         assert_eq!(s.integrator, IntegratorKind::Whitted);
