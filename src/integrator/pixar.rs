@@ -11,14 +11,17 @@
 //! from t = 0 to 100, hit at d < 0.01, and a hit after 100 evaluations that did not stop
 //! (`Exhaust::Hit`); normals are forward differences of the whole field with step 0.01. The
 //! camera is the card's: g = normalize(look_at − eye), l = normalize(g.z, 0, −g.x)/width
-//! (pointing left), u = g × l, the ray through pixel (col, row) normalize(g + l·(x − w/2 + ξx)
-//! + u·(y − h/2 + ξy)) with x = w − 1 − col, y = h − 1 − row (a horizontal field of view of
+//! (pointing left), u = g × l, the ray through pixel (col, row) normalize(g + l·(x − w/2 + ξx) +
+//! u·(y − h/2 + ξy)) with x = w − 1 − col, y = h − 1 − row (a horizontal field of view of
 //! 2·atan(1/2) = 53.13° at any width; the scene's `fov` and `up` are not used).
 //!
 //! Random numbers are luch's counter-based hash keyed by (seed, pixel, sample, bounce, dim),
 //! not glibc's `rand()` stream, so the image is the card's in distribution (and thread-count
 //! independent), not bit for bit. Marches are the SIMD kernel (`luch_kernels::sdf::march`)
 //! over LANES paths at a time; shading is a scalar loop.
+
+// The shading loops index several per-path arrays by one component index.
+#![allow(clippy::needless_range_loop)]
 
 use super::driver::{drive, Integrator, Observer, Pass};
 use super::path::Rendered;
@@ -46,6 +49,9 @@ const MAX_STEPS: u32 = 100;
 const T_MAX: f32 = 100.0;
 const NORMAL_STEP: f32 = 0.01;
 const SPAWN: f32 = 0.1;
+/// The card's literal for 2π (an f32 rounding of it, kept as written).
+#[allow(clippy::approx_constant)]
+const TWO_PI_CARD: f32 = 6.283185;
 const BOUNCE_WEIGHT: f32 = 0.2;
 const SUN_DIRECT: [f32; 3] = [500.0, 400.0, 100.0];
 const SUN_SEEN: [f32; 3] = [50.0, 80.0, 100.0];
@@ -237,7 +243,7 @@ impl Paths {
                         let inc = n[0] * lv[0] + n[1] * lv[1] + n[2] * lv[2];
                         let bw = bounce + 1;
                         let (key, smp) = (self.key[i], self.sample[i]);
-                        let phi = 6.283185 * uniform(ctx.seed, key, smp, bw, DIM_PHI);
+                        let phi = TWO_PI_CARD * uniform(ctx.seed, key, smp, bw, DIM_PHI);
                         let c = uniform(ctx.seed, key, smp, bw, DIM_C);
                         let s = (1.0 - c).sqrt();
                         let gs = if n[2] < 0.0 { -1.0 } else { 1.0 };
