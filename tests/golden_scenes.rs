@@ -23,6 +23,9 @@ const GOLDEN: &[(&str, u32, u32)] = &[
     ("glass.toml", 0x80B1_2587, 0xAA06_47CA),
     ("heckbert.toml", 0x95DF_28B8, 0x957E_4F27),
     ("kensler-aek.toml", 0x3D53_E2CB, 0x0591_E565),
+    // Issue 18 (new scenes; values from their first renders).
+    ("kensler-pixar-pbr.toml", 0x7569_B169, 0xEC90_BF96),
+    ("kensler-pixar.toml", 0x9FB2_7351, 0x6EBE_D2EE),
     ("knot.toml", 0x1E0D_8523, 0x4B71_B294),
     ("primitives.toml", 0x8753_2273, 0x0BFD_E250),
 ];

@@ -254,3 +254,50 @@ fn the_cards_tone_map_reproduces_its_png() {
     assert_eq!(luch::film::tonemap_kensler_pixar(0.0), 14);
     assert_eq!(differ, 0, "{differ} bytes differ");
 }
+
+/// The compat mode refuses a scene that is not one untransformed SDF shape, with the file and
+/// the reason (no shared data needed).
+#[test]
+fn compat_needs_one_sdf_shape() {
+    let scene = |shapes: &str| {
+        format!(
+            "[integrator]\ntype = \"whitted\"\ncompat = \"kensler-pixar\"\n[camera]\neye = [0, 1, 5]\n\
+             look_at = [0, 1, 0]\nfov = 30\n[materials.m]\ntype = \"diffuse\"\n{shapes}"
+        )
+    };
+    let sdf = "[[shapes]]\ntype = \"sdf\"\nmaterial = \"m\"\nprogram = [{ op = \"sphere\", radius = 1 }]\n";
+    let sphere =
+        "[[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"m\"\n";
+    let moved = format!("{sdf}transform = [{{ translate = [1, 0, 0] }}]\n");
+    let dir = tempfile::tempdir().unwrap();
+    for (shapes, want) in [
+        (format!("{sdf}{sphere}"), "exactly one SDF shape"),
+        (sphere.to_string(), "of type \"sdf\""),
+        (moved, "must not be transformed"),
+    ] {
+        let p = dir.path().join("c.toml");
+        std::fs::write(&p, scene(&shapes)).unwrap();
+        let (world, mut s) = load_scene(p.to_str().unwrap()).expect("loads");
+        s.width = 8;
+        s.height = 8;
+        s.spp = 1;
+        let (tracer, _) = make_tracer(&world, TracerKind::Auto).unwrap();
+        let e = match render(&world, tracer.as_ref(), &s, None) {
+            Ok(_) => panic!("rendered: {shapes}"),
+            Err(e) => e.to_string(),
+        };
+        assert!(e.contains("c.toml") && e.contains(want), "{e}");
+    }
+    // And a valid one renders: an SDF sphere of part 0 under the card's rules is black (part 0
+    // is none of the card's materials: the path ends), with no NaN.
+    let p = dir.path().join("ok.toml");
+    std::fs::write(&p, scene(sdf)).unwrap();
+    let (world, mut s) = load_scene(p.to_str().unwrap()).unwrap();
+    s.width = 8;
+    s.height = 8;
+    s.spp = 2;
+    let (tracer, _) = make_tracer(&world, TracerKind::Auto).unwrap();
+    let r = render(&world, tracer.as_ref(), &s, None).unwrap();
+    assert!(r.rendered.film.mean().iter().flatten().all(|&x| x == 0.0));
+    assert_eq!(r.rays.total(luch::integrator::whitted::KIND_PRIMARY), 128);
+}
