@@ -262,7 +262,7 @@ fn compat_needs_one_sdf_shape() {
     let scene = |shapes: &str| {
         format!(
             "[integrator]\ntype = \"whitted\"\ncompat = \"kensler-pixar\"\n[camera]\neye = [0, 1, 5]\n\
-             look_at = [0, 1, 0]\nfov = 30\n[materials.m]\ntype = \"diffuse\"\n{shapes}"
+             look_at = [0, 1, 0]\nfov = 30\n[materials.m]\ntype = \"diffuse\"\nreflectance = 0.5\n{shapes}"
         )
     };
     let sdf = "[[shapes]]\ntype = \"sdf\"\nmaterial = \"m\"\nprogram = [{ op = \"sphere\", radius = 1 }]\n";

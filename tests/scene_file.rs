@@ -855,8 +855,8 @@ fn unknown_names_and_types() {
     );
     assert_prefix(
         &with_shape("type = \"torus\"\n"),
-        "t.toml:10:8: shapes[0].type: unknown shape type \"torus\" (expected one of: sphere, \
-         ellipsoid, plane, disk, cylinder, cone, box, polygon, quad, triangles, mesh)",
+        "t.toml:10:8: shapes[0].type: unknown shape type \"torus\" (expected one of: sdf, \
+         sphere, ellipsoid, plane, disk, cylinder, cone, box, polygon, quad, triangles, mesh)",
     );
     assert_prefix(
         &format!("{CAM}[materials.x]\ntype = \"metal\"\n"),
@@ -1086,7 +1086,7 @@ fn film_crop_errors_name_the_value() {
     assert_prefix(
         &format!("{CAM}[film]\ncrops = [0, 0, 8, 8]\n"),
         "t.toml:9:1: film: unknown key 'crops' (expected one of: width, height, spp, filter, \
-         sampler, crop)",
+         sampler, crop, tonemap)",
     );
 }
 
