@@ -272,6 +272,7 @@ fn film_integrator_camera_background_and_lights() {
             filter: Filter::Gaussian { sigma: 0.75 },
             sampler: PixelSampler::Stratified { n: 4 },
             crop: None,
+            tonemap: luch::film::ToneMap::Srgb,
         }
     );
     assert_eq!(
@@ -854,8 +855,8 @@ fn unknown_names_and_types() {
     );
     assert_prefix(
         &with_shape("type = \"torus\"\n"),
-        "t.toml:10:8: shapes[0].type: unknown shape type \"torus\" (expected one of: sphere, \
-         ellipsoid, plane, disk, cylinder, cone, box, polygon, quad, triangles, mesh)",
+        "t.toml:10:8: shapes[0].type: unknown shape type \"torus\" (expected one of: sdf, \
+         sphere, ellipsoid, plane, disk, cylinder, cone, box, polygon, quad, triangles, mesh)",
     );
     assert_prefix(
         &format!("{CAM}[materials.x]\ntype = \"metal\"\n"),
@@ -1085,7 +1086,7 @@ fn film_crop_errors_name_the_value() {
     assert_prefix(
         &format!("{CAM}[film]\ncrops = [0, 0, 8, 8]\n"),
         "t.toml:9:1: film: unknown key 'crops' (expected one of: width, height, spp, filter, \
-         sampler, crop)",
+         sampler, crop, tonemap)",
     );
 }
 
