@@ -18,9 +18,7 @@ const CROP: Crop = Crop {
 };
 
 fn same_bits(a: &PixelSums, b: &PixelSums) -> bool {
-    (0..3).all(|c| {
-        a.sum[c].to_bits() == b.sum[c].to_bits() && a.sum_sq[c].to_bits() == b.sum_sq[c].to_bits()
-    })
+    (0..3).all(|c| a.sum[c] == b.sum[c] && a.sum_sq[c] == b.sum_sq[c])
 }
 
 /// Render `s` uncropped (1 thread, tile 16) and cropped to `crop` (2 threads, ragged tiles of
@@ -72,7 +70,7 @@ fn assert_crop_is_the_full_films(
                 x + crop.x,
                 y + crop.y
             );
-            lit += usize::from(p.sum.iter().any(|&v| v > 0.0));
+            lit += usize::from(p.sum.iter().any(|&v| v > 0));
         }
     }
     lit

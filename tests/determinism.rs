@@ -26,21 +26,15 @@ fn sums(threads: usize, tile: u32, wave_paths: usize, pass_spp: u32, seed: u64) 
 
 fn same_bits(a: &[PixelSums], b: &[PixelSums]) -> bool {
     a.len() == b.len()
-        && a.iter().zip(b).all(|(x, y)| {
-            (0..3).all(|c| {
-                x.sum[c].to_bits() == y.sum[c].to_bits()
-                    && x.sum_sq[c].to_bits() == y.sum_sq[c].to_bits()
-            })
-        })
+        && a.iter()
+            .zip(b)
+            .all(|(x, y)| (0..3).all(|c| x.sum[c] == y.sum[c] && x.sum_sq[c] == y.sum_sq[c]))
 }
 
 #[test]
 fn bit_identical_across_threads_tiles_waves_and_passes() {
     let base = sums(1, 16, 4096, 6, 3);
-    assert!(
-        base.iter().any(|p| p.sum[0] > 0.0),
-        "the render is not black"
-    );
+    assert!(base.iter().any(|p| p.sum[0] > 0), "the render is not black");
     let variants = [
         ("2 threads", sums(2, 16, 4096, 6, 3)),
         ("tile 7 (ragged), 2 threads", sums(2, 7, 4096, 6, 3)),

@@ -17,13 +17,13 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-fn bits(s: &[PixelSums]) -> Vec<[u64; 6]> {
+fn bits(s: &[PixelSums]) -> Vec<[i128; 6]> {
     s.iter()
         .map(|p| {
-            let mut b = [0u64; 6];
+            let mut b = [0i128; 6];
             for c in 0..3 {
-                b[c] = p.sum[c].to_bits();
-                b[3 + c] = p.sum_sq[c].to_bits();
+                b[c] = p.sum[c];
+                b[3 + c] = p.sum_sq[c];
             }
             b
         })
@@ -34,6 +34,7 @@ fn bits(s: &[PixelSums]) -> Vec<[u64; 6]> {
 fn passes_cut_the_samples_into_runs() {
     let plan = |spp, pass_spp| {
         DriverSettings {
+            first_sample: 0,
             spp,
             pass_spp,
             threads: None,
@@ -53,8 +54,8 @@ fn passes_cut_the_samples_into_runs() {
 
 /// A light-tracer-shaped toy: every sample of pixel p "splats" a value to pixel
 /// (7p + s) mod n (an arbitrary pixel, usually in another tile), carried out of the tile in
-/// its output and added to the film in `end_pass`. The values are chosen so that f64 addition
-/// order matters (1/3 and powers of ten), so a merge in thread order would show.
+/// its output and added to the film in `end_pass`. (The film's sums are integers, so their
+/// order cannot matter; what this checks is that every splat arrives exactly once.)
 struct Splatter {
     width: u32,
     height: u32,
@@ -91,7 +92,7 @@ impl Integrator for Splatter {
         for (j, &p) in tile.pixels.iter().enumerate() {
             for s in pass.samples.clone() {
                 let x = 1.0 / 3.0 + 10f64.powi((p % 7) as i32) * (s + 1) as f64;
-                tile.sums[j].sum[0] += x;
+                tile.sums[j].add_sample([x as f32, 0.0, 0.0]);
                 out.push(((7 * p + s) % n, x / 7.0));
             }
         }
@@ -110,7 +111,7 @@ impl Integrator for Splatter {
         for out in &outs {
             for &(p, x) in out {
                 let (t, j) = at[p as usize];
-                film.tiles[t].sums[j].sum[1] += x;
+                film.tiles[t].sums[j].add_sample([0.0, x as f32, 0.0]);
             }
         }
         self.stats.samples += outs.iter().map(|o| o.len() as u64).sum::<u64>();
@@ -139,6 +140,7 @@ fn splats_merge_in_tile_order_whatever_the_threads() {
     let run = |threads| {
         let mut it = splatter();
         let s = DriverSettings {
+            first_sample: 0,
             spp: 5,
             pass_spp: 2,
             threads: Some(threads),
@@ -163,8 +165,8 @@ fn splats_merge_in_tile_order_whatever_the_threads() {
     let one = run(1);
     assert_eq!(one, run(2));
     assert_eq!(one, run(3));
-    // The splats went where they were sent, in tile order: recompute serially.
-    let mut want = vec![[0.0f64; 2]; 77];
+    // The splats went where they were sent: recompute serially.
+    let mut want = vec![PixelSums::default(); 77];
     for s0 in [0u32, 2, 4] {
         let s1 = (s0 + 2).min(5);
         let mut splats = Vec::new();
@@ -172,21 +174,16 @@ fn splats_merge_in_tile_order_whatever_the_threads() {
             for &p in &tile {
                 for s in s0..s1 {
                     let x = 1.0 / 3.0 + 10f64.powi((p % 7) as i32) * (s + 1) as f64;
-                    want[p as usize][0] += x;
+                    want[p as usize].add_sample([x as f32, 0.0, 0.0]);
                     splats.push(((7 * p + s) % 77, x / 7.0));
                 }
             }
         }
         for (p, x) in splats {
-            want[p as usize][1] += x;
+            want[p as usize].add_sample([0.0, x as f32, 0.0]);
         }
     }
-    let want: Vec<[u64; 2]> = want
-        .iter()
-        .map(|w| [w[0].to_bits(), w[1].to_bits()])
-        .collect();
-    let got: Vec<[u64; 2]> = one.iter().map(|b| [b[0], b[1]]).collect();
-    assert_eq!(got, want);
+    assert_eq!(one, bits(&want));
 }
 
 #[test]
@@ -206,6 +203,7 @@ fn cancel_stops_between_passes() {
         cancel.store(true, Ordering::Relaxed);
     };
     let s = DriverSettings {
+        first_sample: 0,
         spp: 5,
         pass_spp: 2,
         threads: Some(2),

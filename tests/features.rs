@@ -20,8 +20,8 @@ fn region_mean(r: &Rendered, sel: &[usize], c: usize) -> (f64, f64) {
     let sums = r.film.sums();
     let spp = r.film.spp as f64;
     let n = sel.len() as f64 * spp;
-    let s: f64 = sel.iter().map(|&i| sums[i].sum[c]).sum();
-    let s2: f64 = sel.iter().map(|&i| sums[i].sum_sq[c]).sum();
+    let s: f64 = sel.iter().map(|&i| sums[i].sum_f64()[c]).sum();
+    let s2: f64 = sel.iter().map(|&i| sums[i].sum_sq_f64()[c]).sum();
     let mean = s / n;
     let var = (s2 / n - mean * mean).max(0.0) * n / (n - 1.0);
     (mean, (var / n).sqrt())

@@ -101,15 +101,11 @@ fn a_cropped_film_renders_the_crop_of_the_full_image() {
     for y in 0..7 {
         for x in 0..11 {
             let (p, q) = (&fb[y * 11 + x], &fa[(y + 3) * 24 + x + 5]);
-            assert_eq!(
-                p.sum.map(f64::to_bits),
-                q.sum.map(f64::to_bits),
-                "pixel ({x}, {y})"
-            );
-            assert_eq!(p.sum_sq.map(f64::to_bits), q.sum_sq.map(f64::to_bits));
+            assert_eq!(p.sum, q.sum, "pixel ({x}, {y})");
+            assert_eq!(p.sum_sq, q.sum_sq);
         }
     }
-    assert!(fb.iter().all(|p| p.sum[0] > 0.0), "sphere and sky are lit");
+    assert!(fb.iter().all(|p| p.sum[0] > 0), "sphere and sky are lit");
 }
 
 // ---------------------------------------------------------------------------------------------

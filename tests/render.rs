@@ -157,8 +157,8 @@ fn white_furnace_radiance_is_le_over_one_minus_rho() {
     let n = (sums.len() as u64 * spp as u64) as f64;
     for c in 0..3 {
         let exact = le[c] as f64 / (1.0 - rho[c] as f64);
-        let s: f64 = sums.iter().map(|p| p.sum[c]).sum();
-        let s2: f64 = sums.iter().map(|p| p.sum_sq[c]).sum();
+        let s: f64 = sums.iter().map(|p| p.sum_f64()[c]).sum();
+        let s2: f64 = sums.iter().map(|p| p.sum_sq_f64()[c]).sum();
         let mean = s / n;
         let var = (s2 / n - mean * mean) * n / (n - 1.0);
         // Bound: the image mean averages N = 65,536 independent samples of one unbiased
@@ -653,8 +653,8 @@ fn wavefront_matches_scalar_recursive_reference() {
                 for y in by * 4..by * 4 + 4 {
                     for x in bx * 4..bx * 4 + 4 {
                         let i = (y * size + x) as usize;
-                        a += ours[i].sum[c];
-                        a2 += ours[i].sum_sq[c];
+                        a += ours[i].sum_f64()[c];
+                        a2 += ours[i].sum_sq_f64()[c];
                         b += ref_sum[i][c];
                         b2 += ref_sq[i][c];
                     }

@@ -1,14 +1,84 @@
-//! The film: per-pixel sums of samples (f64), owned tile by tile so that workers write
-//! disjoint pixels without locks, and PNG (sRGB 8-bit) / EXR (linear float) output.
+//! The film: per-pixel sums of samples, owned tile by tile so that workers write disjoint
+//! pixels without locks, and PNG (sRGB 8-bit) / EXR (linear float) output. `part` holds the
+//! partial films of sample-range shards (`.lpart`) and their exact merge.
+//!
+//! The sums are integers: each sample's f32 value (and its square) is rounded once to a
+//! fixed-point number of [`FIX_BITS`] fraction bits and added as an `i128`. Integer addition is
+//! associative and commutative, so a pixel's sum is the same bits whatever order or grouping its
+//! samples were added in — over passes, threads, tiles or the shards of a render farm, whose
+//! parts merge into exactly the image of one process (docs/distributed.md). An f64 sum would
+//! depend on the grouping: (a + b) + c is not a + (b + c).
+
+pub mod part;
 
 use crate::{Error, Result};
 use std::path::Path;
 
-/// Per-pixel sums of a tile: Σ L and Σ L² per channel, in f64.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// Fraction bits of the fixed-point sums: a sample's value is held to 2^-64 (5.4·10^-20),
+/// exactly for every f32 ≥ 2^-41 (4.5·10^-13; an f32 carries 24 significant bits), and a
+/// pixel's sum may reach 2^63 (9.2·10^18) before it saturates.
+pub const FIX_BITS: i32 = 64;
+const FIX_SCALE: f64 = (1u128 << FIX_BITS) as f64;
+
+/// `x` as a fixed-point integer: rounded to the nearest 2^-FIX_BITS (ties to even), saturating
+/// at the ends of i128 (f64 → i128 `as` saturates; NaN, never passed here, would give 0).
+#[inline]
+fn to_fixed(x: f64) -> i128 {
+    // × 2^64 is exact in f64 (a power of two), so the only rounding is this one.
+    (x * FIX_SCALE).round_ties_even() as i128
+}
+
+#[inline]
+fn from_fixed(v: i128) -> f64 {
+    v as f64 / FIX_SCALE
+}
+
+/// Per-pixel sums: Σ L and Σ L² per channel, as fixed-point integers (see the module comment).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PixelSums {
-    pub sum: [f64; 3],
-    pub sum_sq: [f64; 3],
+    pub sum: [i128; 3],
+    pub sum_sq: [i128; 3],
+}
+
+impl PixelSums {
+    /// Add one sample's (finite) radiance.
+    #[inline]
+    pub fn add_sample(&mut self, l: [f32; 3]) {
+        for (c, &x) in l.iter().enumerate() {
+            let x = x as f64;
+            self.sum[c] = self.sum[c].saturating_add(to_fixed(x));
+            // Exact in f64: an f32's square has at most 48 significant bits.
+            self.sum_sq[c] = self.sum_sq[c].saturating_add(to_fixed(x * x));
+        }
+    }
+
+    /// Add another set of sums (the same pixel's other samples). Saturation aside (a sum past
+    /// 2^63), the result does not depend on the order of additions.
+    #[inline]
+    pub fn add(&mut self, o: &PixelSums) {
+        for c in 0..3 {
+            self.sum[c] = self.sum[c].saturating_add(o.sum[c]);
+            self.sum_sq[c] = self.sum_sq[c].saturating_add(o.sum_sq[c]);
+        }
+    }
+
+    /// Σ L per channel.
+    pub fn sum_f64(&self) -> [f64; 3] {
+        self.sum.map(from_fixed)
+    }
+
+    /// Σ L² per channel.
+    pub fn sum_sq_f64(&self) -> [f64; 3] {
+        self.sum_sq.map(from_fixed)
+    }
+}
+
+/// The mean of each pixel's `n` samples, linear RGB (what the image files hold).
+pub fn mean_of(sums: &[PixelSums], n: u32) -> Vec<[f32; 3]> {
+    let n = n.max(1) as f64;
+    sums.iter()
+        .map(|s| s.sum_f64().map(|x| (x / n) as f32))
+        .collect()
 }
 
 /// One tile: the film pixels it owns (row-major inside the tile) and their sums.
@@ -24,8 +94,11 @@ pub struct Film {
     pub width: u32,
     pub height: u32,
     pub tiles: Vec<Tile>,
-    /// Samples per pixel accumulated so far.
+    /// Samples per pixel accumulated so far: sample indices
+    /// `first_sample..first_sample + spp` of every pixel.
     pub spp: u32,
+    /// The first sample index (0 unless the render is a shard, `--samples A:B`).
+    pub first_sample: u32,
 }
 
 /// The shape (width, height) of a ray tile, width × height = LANES (4 × 4 at 16 lanes, 4 × 2
@@ -67,6 +140,7 @@ impl Film {
             height,
             tiles,
             spp: 0,
+            first_sample: 0,
         }
     }
 
@@ -83,11 +157,7 @@ impl Film {
 
     /// The mean of each pixel's samples (the image), linear RGB.
     pub fn mean(&self) -> Vec<[f32; 3]> {
-        let n = self.spp.max(1) as f64;
-        self.sums()
-            .iter()
-            .map(|s| s.sum.map(|x| (x / n) as f32))
-            .collect()
+        mean_of(&self.sums(), self.spp)
     }
 
     /// Per-pixel variance of the mean, from the sample variance: (Σx² − (Σx)²/n) / (n(n−1)).
@@ -97,9 +167,10 @@ impl Film {
             .iter()
             .map(|s| {
                 let mut v = [0.0; 3];
+                let (sum, sum_sq) = (s.sum_f64(), s.sum_sq_f64());
                 if n > 1.0 {
                     for (c, vc) in v.iter_mut().enumerate() {
-                        let var = (s.sum_sq[c] - s.sum[c] * s.sum[c] / n).max(0.0) / (n - 1.0);
+                        let var = (sum_sq[c] - sum[c] * sum[c] / n).max(0.0) / (n - 1.0);
                         *vc = var / n;
                     }
                 }

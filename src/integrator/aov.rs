@@ -100,6 +100,7 @@ impl Integrator for PrimaryPass<'_> {
                 })
                 .collect(),
             spp: 0,
+            first_sample: 0,
         }
     }
 
@@ -165,6 +166,7 @@ pub fn primary_hits(
         stats: StageStats::default(),
     };
     let one = DriverSettings {
+        first_sample: 0,
         spp: 1,
         pass_spp: 1,
         threads: settings.threads,

@@ -79,6 +79,9 @@ pub struct Observer<'a> {
 /// How many samples, in passes of how many, on how many threads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DriverSettings {
+    /// Render sample indices `first_sample..spp` of every pixel (0..spp for a whole render;
+    /// a farm shard, `--samples A:B`, renders A..B).
+    pub first_sample: u32,
     pub spp: u32,
     /// Samples per pass (clamped to 1..=spp): the film is complete after each pass.
     pub pass_spp: u32,
@@ -87,10 +90,11 @@ pub struct DriverSettings {
 }
 
 impl DriverSettings {
-    /// The passes: `0..spp` cut into runs of `pass_spp` samples (the last one shorter).
+    /// The passes: `first_sample..spp` cut into runs of `pass_spp` samples (the last one
+    /// shorter).
     pub fn passes(&self) -> Vec<Pass> {
         let pass = self.pass_spp.clamp(1, self.spp.max(1));
-        (0..self.spp)
+        (self.first_sample.min(self.spp)..self.spp)
             .step_by(pass as usize)
             .enumerate()
             .map(|(index, s0)| Pass {
@@ -119,6 +123,7 @@ pub fn drive<I: Integrator>(
 ) -> Result<Driven> {
     let pool = worker_pool(s.threads)?;
     let mut film = integrator.film();
+    film.first_sample = s.first_sample.min(s.spp);
     let start = Instant::now();
     let passes = s.passes();
     let total_tiles = film.tiles.len() * passes.len();
@@ -150,7 +155,7 @@ pub fn drive<I: Integrator>(
                 )
                 .collect()
         });
-        film.spp = pass.samples.end;
+        film.spp = pass.samples.end - film.first_sample;
         integrator.end_pass(pass, &mut film, outs);
         if let Some(o) = observer.as_mut() {
             (o.pass_done)(&film, integrator.stats());

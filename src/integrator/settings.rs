@@ -37,8 +37,10 @@ pub struct RenderSettings {
     /// Render and write only this window of the film (None: all of it); the image is the
     /// crop's size ([`RenderSettings::image_size`]). It must lie inside `width × height`.
     pub crop: Option<Crop>,
-    /// Samples per pixel.
+    /// Samples per pixel: sample indices `first_sample..spp` of every pixel are rendered.
     pub spp: u32,
+    /// The first sample index rendered (0; a farm shard, `--samples A:B`, starts at A).
+    pub first_sample: u32,
     /// Pixel reconstruction filter (importance-sampled).
     pub filter: Filter,
     /// Where in the pixel the samples go.
@@ -88,6 +90,7 @@ impl RenderSettings {
             height: film.height,
             crop: film.crop,
             spp: film.spp,
+            first_sample: 0,
             filter: film.filter,
             sampler: film.sampler,
             integrator: integrator.kind,
@@ -141,6 +144,12 @@ impl RenderSettings {
         self.check_crop(source)?;
         if self.spp == 0 {
             return Err(Error::new(format!("{source}: spp must be at least 1")));
+        }
+        if self.first_sample >= self.spp {
+            return Err(Error::new(format!(
+                "{source}: the sample range {}:{} is empty",
+                self.first_sample, self.spp
+            )));
         }
         if self.tile == 0 || self.wave_paths == 0 {
             return Err(Error::new(format!(
@@ -201,9 +210,24 @@ impl RenderSettings {
         }
     }
 
+    /// Every setting that changes the image's pixels, as text (for the `.lpart` header, whose
+    /// merge refuses parts that differ in it): everything but the sample range and how the
+    /// work is split (threads, passes, tiles, waves: the image does not depend on them).
+    pub fn image_identity(&self) -> String {
+        let mut s = self.clone();
+        s.spp = 0;
+        s.first_sample = 0;
+        s.threads = None;
+        s.pass_spp = None;
+        s.tile = 0;
+        s.wave_paths = 0;
+        format!("{s:?}")
+    }
+
     /// The driver's part: samples, pass size, threads.
     pub fn driver(&self) -> DriverSettings {
         DriverSettings {
+            first_sample: self.first_sample,
             spp: self.spp,
             pass_spp: self.pass(),
             threads: self.threads,

@@ -23,6 +23,9 @@ pub const MAX_MESH_BYTES: u64 = 16 * GIB;
 pub const MAX_IMAGE_BYTES: u64 = 4 * GIB;
 /// A `.npy` ray file or `.npz` archive: 16 GiB is 536 million rays.
 pub const MAX_ARRAY_BYTES: u64 = 16 * GIB;
+/// A partial film (`.lpart`): 96 bytes per pixel, and an image has at most
+/// `integrator::settings::MAX_PIXELS` (2^27) pixels: 12 GiB, plus its header.
+pub const MAX_PART_BYTES: u64 = 13 * GIB;
 /// A CSV of `luch converge` rows.
 pub const MAX_CSV_BYTES: u64 = 256 * MIB;
 

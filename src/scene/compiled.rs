@@ -275,6 +275,117 @@ pub struct Shape<'a> {
 }
 
 impl CompiledScene {
+    /// SHA-256 of everything that can change a rendered pixel: geometry, materials (and their
+    /// textures' texels), lights, camera, background, features — not `source` or where files
+    /// were, so the shards of a farm that mount the scene at different paths agree. The
+    /// `.lpart` header carries it; `luch merge` refuses parts whose hashes differ.
+    pub fn content_hash(&self) -> [u8; 32] {
+        use sha2::{Digest, Sha256};
+        // Listed without `..`: a new field fails to compile here until it is hashed.
+        let CompiledScene {
+            source: _,
+            positions,
+            vertex_normals,
+            triangles,
+            tri_material,
+            tri_shape,
+            tri_smooth,
+            tri_uv,
+            materials,
+            p0,
+            e1,
+            e2,
+            normal,
+            area,
+            analytic,
+            dropped_triangles,
+            lights,
+            light_cdf,
+            prim_light,
+            camera,
+            background,
+            env,
+            features,
+            whitted,
+        } = self;
+        let mut h = Sha256::new();
+        // The big arrays as their bits (formatting millions of floats would cost seconds),
+        // each preceded by its length so that no two layouts hash alike.
+        let mut words = |tag: &str, n: usize, it: &mut dyn Iterator<Item = u32>| {
+            h.update(tag.as_bytes());
+            h.update((n as u64).to_le_bytes());
+            let mut buf = Vec::with_capacity(4096);
+            for w in it {
+                buf.extend_from_slice(&w.to_le_bytes());
+                if buf.len() >= 4096 {
+                    h.update(&buf);
+                    buf.clear();
+                }
+            }
+            h.update(&buf);
+        };
+        fn v3(v: &[[f32; 3]]) -> impl Iterator<Item = u32> + '_ {
+            v.iter().flatten().map(|x| x.to_bits())
+        }
+        words("positions", positions.len(), &mut v3(positions));
+        words(
+            "vertex_normals",
+            vertex_normals.len(),
+            &mut v3(vertex_normals),
+        );
+        words(
+            "triangles",
+            triangles.len(),
+            &mut triangles.iter().flatten().copied(),
+        );
+        words(
+            "tri_material",
+            tri_material.len(),
+            &mut tri_material.iter().copied(),
+        );
+        words("tri_shape", tri_shape.len(), &mut tri_shape.iter().copied());
+        words(
+            "tri_smooth",
+            tri_smooth.len(),
+            &mut tri_smooth.iter().map(|&b| b as u32),
+        );
+        words(
+            "tri_uv",
+            tri_uv.len(),
+            &mut tri_uv.iter().flatten().flatten().map(|x| x.to_bits()),
+        );
+        words("p0", p0.len(), &mut v3(p0));
+        words("e1", e1.len(), &mut v3(e1));
+        words("e2", e2.len(), &mut v3(e2));
+        words("normal", normal.len(), &mut v3(normal));
+        words(
+            "area",
+            area.len(),
+            &mut area.iter().flat_map(|a| {
+                let b = a.to_bits();
+                [b as u32, (b >> 32) as u32]
+            }),
+        );
+        words(
+            "light_cdf",
+            light_cdf.len(),
+            &mut light_cdf.iter().map(|x| x.to_bits()),
+        );
+        words(
+            "prim_light",
+            prim_light.len(),
+            &mut prim_light.iter().copied(),
+        );
+        // The rest through Debug (images print their size and a checksum of their texels,
+        // not their path).
+        let text = format!(
+            "{materials:?}|{analytic:?}|{dropped_triangles}|{lights:?}|{camera:?}|\
+             {background:?}|{env:?}|{features:?}|{whitted:?}"
+        );
+        h.update(text.as_bytes());
+        h.finalize().into()
+    }
+
     /// A triangle-only world of diffuse materials (pinhole camera, black background, 16 spp,
     /// unlimited depth): validates indices, finite vertices and non-degenerate triangles (a
     /// zero-area triangle here is an error, not dropped).

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// A linear RGB image, row-major, row 0 at the top (v = 0: the map's up direction).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct EnvImage {
     pub width: usize,
     pub height: usize,
@@ -87,9 +87,29 @@ pub fn load_envmap(path: &Path) -> Result<EnvImage> {
     EnvImage::new(w, h, texels, &name.to_string())
 }
 
+/// Its size and a CRC-32 of its texels' bits, not millions of numbers (Debug is what
+/// [`crate::scene::CompiledScene::content_hash`] hashes).
+impl std::fmt::Debug for EnvImage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut crc = crc32fast::Hasher::new();
+        for t in &self.texels {
+            for x in t {
+                crc.update(&x.to_bits().to_le_bytes());
+            }
+        }
+        write!(
+            f,
+            "EnvImage({}x{}, texels crc32 {:08x})",
+            self.width,
+            self.height,
+            crc.finalize()
+        )
+    }
+}
+
 /// An environment map as a scene holds it: the image, a radiance scale, and the map's frame
 /// (`to_world`: a rotation; its translation is ignored, as directions have none).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct EnvMap {
     /// Where the image came from (for messages).
     pub file: PathBuf,
@@ -136,9 +156,22 @@ impl EnvMap {
     }
 }
 
+impl std::fmt::Debug for EnvMap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // The file's name, not its directory: the same map mounted elsewhere is the same.
+        let name = self.file.file_name().map(|n| n.to_string_lossy());
+        f.debug_struct("EnvMap")
+            .field("file", &name)
+            .field("image", &self.image)
+            .field("scale", &self.scale)
+            .field("to_world", &self.to_world)
+            .finish()
+    }
+}
+
 /// What shading needs of an environment map: its image, scale, rotation and the sampling
 /// distribution's CDFs (built once per render).
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct EnvTables {
     pub width: usize,
     pub height: usize,
@@ -150,6 +183,18 @@ pub struct EnvTables {
     pub conditional: Vec<f32>,
     /// Sum of the cells' sampling weights (0: the map is black).
     pub total: f64,
+}
+
+/// The tables follow from the image, scale and rotation: Debug shows those, not the CDFs.
+impl std::fmt::Debug for EnvTables {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EnvTables")
+            .field("image", &self.image)
+            .field("scale", &self.scale)
+            .field("rot", &self.rot)
+            .field("total", &self.total)
+            .finish()
+    }
 }
 
 impl EnvTables {

@@ -57,10 +57,29 @@ pub struct Image {
 
 impl fmt::Debug for Image {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // The file's name (not its directory: the same texture mounted elsewhere is the
+        // same) and a CRC-32 of the texels, which `CompiledScene::content_hash` relies on.
+        let mut crc = crc32fast::Hasher::new();
+        match &self.texels {
+            Texels::U8 { data, lut } => {
+                crc.update(data);
+                crc.update(&[(std::ptr::eq(*lut, &*SRGB_LUT)) as u8]);
+            }
+            Texels::F32(v) => {
+                for x in v {
+                    crc.update(&x.to_bits().to_le_bytes());
+                }
+            }
+        }
         write!(
             f,
-            "Image({:?}, {}x{}x{}, raw {})",
-            self.path, self.width, self.height, self.channels, self.raw
+            "Image({:?}, {}x{}x{}, raw {}, texels crc32 {:08x})",
+            self.path.file_name().map(|n| n.to_string_lossy()),
+            self.width,
+            self.height,
+            self.channels,
+            self.raw,
+            crc.finalize()
         )
     }
 }

@@ -77,13 +77,9 @@ impl PathState {
         let mut non_finite = 0;
         let mut j = first % np;
         for k in 0..n {
-            let l = [self.lr[k] as f64, self.lg[k] as f64, self.lb[k] as f64];
+            let l = [self.lr[k], self.lg[k], self.lb[k]];
             if l.iter().all(|x| x.is_finite()) {
-                let a = &mut acc[j];
-                for (c, &x) in l.iter().enumerate() {
-                    a.sum[c] += x;
-                    a.sum_sq[c] += x * x;
-                }
+                acc[j].add_sample(l);
             } else {
                 non_finite += 1;
             }
