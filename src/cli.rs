@@ -11,7 +11,8 @@
 
 use crate::commands::bench::BenchOptions;
 use crate::commands::converge::ConvergeOptions;
-use crate::commands::render::{CropFlag, RenderOptions};
+use crate::commands::merge::MergeOptions;
+use crate::commands::render::{CropFlag, RenderOptions, SampleRange};
 use crate::commands::trace::TraceOptions;
 use crate::integrator::aov::Aov;
 use crate::scene::desc::Crop;
@@ -29,6 +30,7 @@ pub enum Command {
     Trace(TraceOptions),
     Bench(BenchOptions),
     Converge(ConvergeOptions),
+    Merge(MergeOptions),
     Version,
     /// Help for one subcommand, or the overview when `None`.
     Help(Option<&'static str>),
@@ -73,12 +75,14 @@ impl fmt::Display for UsageError {
 }
 
 /// Every subcommand, in the order `luch help` lists them.
-pub const COMMANDS: &[&str] = &["render", "trace", "bench", "converge", "version", "help"];
+pub const COMMANDS: &[&str] = &[
+    "render", "trace", "bench", "converge", "merge", "version", "help",
+];
 
 // The synopsis lines: clap would list every flag in its generated usage; these keep the
 // required ones first and the flags grouped as the docs write them.
-const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--width W --height H] [--crop X,Y,W,H] \
-    [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
+const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard I/N] \
+    [--width W --height H] [--crop X,Y,W,H] [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
     [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
     [--offset scale-aware|error-bound]";
 const TRACE_USAGE: &str =
@@ -88,6 +92,8 @@ const BENCH_USAGE: &str = "luch bench MESH [--json] [--threads N] [--width W --h
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
     [--seed S]";
+const MERGE_USAGE: &str =
+    "luch merge PART.lpart... --out IMAGE.exr|IMAGE.png|MERGED.lpart [--stats F.json] [--allow-gaps]";
 
 /// The synopsis line of subcommand `name`.
 fn usage_of(name: &str) -> Option<&'static str> {
@@ -96,6 +102,7 @@ fn usage_of(name: &str) -> Option<&'static str> {
         "trace" => TRACE_USAGE,
         "bench" => BENCH_USAGE,
         "converge" => CONVERGE_USAGE,
+        "merge" => MERGE_USAGE,
         "version" => "luch version",
         "help" => "luch help [COMMAND]",
         _ => return None,
@@ -145,6 +152,14 @@ enum Sub {
                       relMSE = mean((img-ref)^2/(ref^2+0.01)), MAE."
     )]
     Converge(ConvergeArgs),
+    /// add up the partial films (.lpart) of a farm render into one image, exactly
+    #[command(
+        override_usage = MERGE_USAGE,
+        help_template = SUB_TEMPLATE,
+        after_help = "Parts that cover samples 0..S give the same bytes as 'luch render \
+                      --spp S' in one process, in any order and grouping (docs/distributed.md)."
+    )]
+    Merge(MergeArgs),
     /// print the version and the SIMD build (ISA, lanes)
     #[command(override_usage = "luch version", help_template = SUB_TEMPLATE)]
     Version,
@@ -204,6 +219,25 @@ struct RenderArgs {
     /// samples per pixel (default: the scene's)
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = positive_u32)]
     spp: Option<u32>,
+    #[arg(
+        long,
+        value_name = "A:B",
+        allow_hyphen_values = true,
+        value_parser = sample_range,
+        conflicts_with = "shard",
+        help = "render only samples A..B-1 of every pixel (a farm shard; --out P.lpart\n\
+                writes the partial film that 'luch merge' adds up exactly)"
+    )]
+    samples: Option<(u32, u32)>,
+    #[arg(
+        long,
+        value_name = "I/N",
+        allow_hyphen_values = true,
+        value_parser = shard,
+        help = "render shard I (0-based) of N of the samples 0..spp: samples\n\
+                floor(I*spp/N) .. floor((I+1)*spp/N)-1 (with --spp S, or the scene's)"
+    )]
+    shard: Option<(u32, u32)>,
     /// image width in pixels (default: the scene's; alone, the height keeps the aspect)
     #[arg(long, value_name = "W", allow_hyphen_values = true, value_parser = film_side)]
     width: Option<u32>,
@@ -232,7 +266,8 @@ struct RenderArgs {
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
           value_parser = thread_count)]
     threads: Option<usize>,
-    /// output image, .png (sRGB 8-bit) or .exr (linear float) (default render.png)
+    /// output image, .png (sRGB 8-bit) or .exr (linear float), or a partial film .lpart
+    /// (default render.png)
     #[arg(short, long, value_name = "FILE", allow_hyphen_values = true, value_parser = path)]
     out: Option<PathBuf>,
     /// write the image so far every SECONDS seconds
@@ -282,6 +317,26 @@ struct RenderArgs {
                 the step); see docs/robustness.md"
     )]
     offset: Option<OffsetArg>,
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+struct MergeArgs {
+    /// partial films written by 'luch render --samples A:B --out P.lpart' (or by a merge)
+    #[arg(value_name = "PART.lpart", required = true)]
+    parts: Vec<PathBuf>,
+    /// the merged image (.exr, .png) or partial film (.lpart, to merge again later)
+    #[arg(short, long, value_name = "FILE", allow_hyphen_values = true, value_parser = path)]
+    out: Option<PathBuf>,
+    /// also write what was merged as JSON (parts, ranges, spp, gaps, seconds)
+    #[arg(long, value_name = "FILE.json", allow_hyphen_values = true, value_parser = path)]
+    stats: Option<PathBuf>,
+    /// merge even when samples of 0..S are missing (the image holds the spp that is there)
+    #[arg(long)]
+    allow_gaps: bool,
+    /// no summary line
+    #[arg(short, long)]
+    quiet: bool,
 }
 
 #[derive(Args, Debug)]
@@ -476,6 +531,32 @@ fn thread_count(v: &str) -> Result<usize, String> {
     }
 }
 
+/// `A:B` of `--samples`: 0 <= A < B.
+fn sample_range(v: &str) -> Result<(u32, u32), String> {
+    let v = not_a_flag(v)?;
+    let (a, b) = v.split_once(':').ok_or("not A:B")?;
+    let n = |x: &str| x.trim().parse::<u32>().map_err(|_| "not A:B".to_string());
+    match (n(a)?, n(b)?) {
+        (a, b) if a < b => Ok((a, b)),
+        (a, b) => Err(format!(
+            "the range {a}:{b} is empty (A must be less than B)"
+        )),
+    }
+}
+
+/// `I/N` of `--shard`: 0 <= I < N.
+fn shard(v: &str) -> Result<(u32, u32), String> {
+    let v = not_a_flag(v)?;
+    let (i, n) = v.split_once('/').ok_or("not I/N")?;
+    let p = |x: &str| x.trim().parse::<u32>().map_err(|_| "not I/N".to_string());
+    match (p(i)?, p(n)?) {
+        (i, n) if i < n => Ok((i, n)),
+        (i, n) => Err(format!(
+            "shard {i} of {n}: I counts from 0 and must be less than N"
+        )),
+    }
+}
+
 fn natural_u64(v: &str) -> Result<u64, String> {
     not_a_flag(v)?
         .parse()
@@ -511,7 +592,10 @@ fn expects(sub: &str, flag: &str) -> &'static str {
         (_, "--spp" | "--max-depth" | "--runs") => "a positive integer",
         (_, "--seed") => "a non-negative integer",
         (_, "--progressive" | "--time-budget" | "--time-limit") => "a positive number of seconds",
-        ("render", "--out") => "an output image (.png or .exr)",
+        ("render", "--out") => "an output image (.png or .exr) or partial film (.lpart)",
+        ("merge", "--out") => "an output image (.png or .exr) or partial film (.lpart)",
+        (_, "--samples") => "A:B, a sample range with 0 <= A < B",
+        (_, "--shard") => "I/N, shard I of N with 0 <= I < N",
         ("trace", "--out") => "an output file (HITS.npz)",
         (_, "--stats") => "a JSON file (FILE.json)",
         (_, "--aov") => "'depth' or 'prim'",
@@ -606,6 +690,8 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 // meaningless.
                 let unused = [
                     ("--spp", a.spp.is_some()),
+                    ("--samples", a.samples.is_some()),
+                    ("--shard", a.shard.is_some()),
                     ("--max-depth", a.max_depth.is_some()),
                     ("--seed", a.seed.is_some()),
                     ("--progressive", a.progressive.is_some()),
@@ -626,6 +712,11 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 scene: single("SCENE", a.scene, &a.extra)?,
                 define: a.define,
                 spp: a.spp,
+                range: match (a.samples, a.shard) {
+                    (Some((start, end)), _) => Some(SampleRange::Samples { start, end }),
+                    (None, Some((index, count))) => Some(SampleRange::Shard { index, count }),
+                    (None, None) => None,
+                },
                 width: a.width,
                 height: a.height,
                 crop: a.crop,
@@ -659,6 +750,15 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             runs: a.runs,
             dump_rays: a.dump_rays,
         }),
+        Some(Sub::Merge(a)) => Command::Merge(MergeOptions {
+            parts: a.parts,
+            out: a
+                .out
+                .ok_or_else(|| err("missing --out IMAGE.exr|IMAGE.png|MERGED.lpart".into()))?,
+            stats: a.stats,
+            allow_gaps: a.allow_gaps,
+            quiet: a.quiet,
+        }),
         Some(Sub::Converge(a)) => Command::Converge(ConvergeOptions {
             scene: single("SCENE", a.scene, &a.extra)?,
             reference: a
@@ -680,6 +780,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
 fn describe(what: &str) -> &'static str {
     match what {
         "MESH" => "MESH (the mesh or scene file)",
+        w if w.starts_with("PART") => "PART.lpart (one or more partial films to merge)",
         _ => "SCENE (a scene file or built-in name)",
     }
 }
@@ -770,6 +871,7 @@ pub fn run(cmd: Command) -> crate::Result<u8> {
         Command::Trace(o) => crate::commands::trace::run(&o).map(|()| 0),
         Command::Bench(o) => crate::commands::bench::run(&o).map(|()| 0),
         Command::Converge(o) => crate::commands::converge::run(&o).map(|()| 0),
+        Command::Merge(o) => crate::commands::merge::run(&o).map(|()| 0),
         Command::Version => {
             let _ = writeln!(
                 std::io::stdout(),

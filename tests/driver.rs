@@ -21,10 +21,8 @@ fn bits(s: &[PixelSums]) -> Vec<[i128; 6]> {
     s.iter()
         .map(|p| {
             let mut b = [0i128; 6];
-            for c in 0..3 {
-                b[c] = p.sum[c];
-                b[3 + c] = p.sum_sq[c];
-            }
+            b[..3].copy_from_slice(&p.sum);
+            b[3..].copy_from_slice(&p.sum_sq);
             b
         })
         .collect()

@@ -2,5 +2,6 @@
 
 pub mod bench;
 pub mod converge;
+pub mod merge;
 pub mod render;
 pub mod trace;

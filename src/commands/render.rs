@@ -2,6 +2,7 @@
 //! stats table (and optionally write it as JSON).
 
 use crate::accel::tracer::{make_tracer, TracerKind, DEFAULT_TRACER};
+use crate::film::part::{hex, sha256_hex, Part, PartHeader};
 use crate::film::{write_image, Film};
 use crate::integrator::aov::{primary_hits, Aov};
 use crate::integrator::path::Rendered;
@@ -27,6 +28,8 @@ pub struct RenderOptions {
     /// `-D name=value`: parameters of a Mitsuba XML scene.
     pub define: Vec<(String, String)>,
     pub spp: Option<u32>,
+    /// `--samples A:B` or `--shard I/N`: render only these samples of every pixel.
+    pub range: Option<SampleRange>,
     pub width: Option<u32>,
     pub height: Option<u32>,
     /// `--crop`: a window of the film, or the whole film (None: the scene's crop, if any).
@@ -47,6 +50,29 @@ pub struct RenderOptions {
     pub offset: SpawnOffset,
 }
 
+/// Which samples of every pixel a (farm) render takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SampleRange {
+    /// `--samples A:B`: sample indices A..B.
+    Samples { start: u32, end: u32 },
+    /// `--shard I/N`: the I-th (0-based) of N near-equal runs of 0..spp:
+    /// floor(I·spp/N)..floor((I+1)·spp/N).
+    Shard { index: u32, count: u32 },
+}
+
+impl SampleRange {
+    /// The samples [start, end) of a render of `spp` samples per pixel.
+    pub fn resolve(self, spp: u32) -> (u32, u32) {
+        match self {
+            SampleRange::Samples { start, end } => (start, end),
+            SampleRange::Shard { index, count } => {
+                let at = |i: u32| (i as u64 * spp as u64 / count.max(1) as u64) as u32;
+                (at(index), at(index + 1))
+            }
+        }
+    }
+}
+
 /// `--crop X,Y,W,H` or `--crop full`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CropFlag {
@@ -64,6 +90,10 @@ impl RenderOptions {
     pub fn apply(&self, s: &mut RenderSettings) {
         if let Some(v) = self.spp {
             s.spp = v.max(1);
+        }
+        if let Some(r) = self.range {
+            // `check` refuses an empty range (more shards than samples).
+            (s.first_sample, s.spp) = r.resolve(s.spp);
         }
         // One side alone keeps the film's aspect (issue 19: `--width 8` gave 8x512), rounded
         // to the nearest pixel, at least 1 and at most MAX_SIDE.
@@ -90,11 +120,29 @@ impl RenderOptions {
         s.offset = self.offset;
     }
 
+    /// The whole render's spp when it is known (`scene_spp`: the scene file's, before
+    /// `apply`): `--spp` or the scene's for a shard or a render of all samples; None for
+    /// `--samples A:B`, a range of a render of unknown size.
+    pub fn total_spp(&self, scene_spp: u32) -> Option<u32> {
+        match self.range {
+            Some(SampleRange::Samples { .. }) => None,
+            _ => Some(self.spp.unwrap_or(scene_spp).max(1)),
+        }
+    }
+
     /// Checks the settings `apply` gave: a positive film size and a crop inside it (the
     /// message says which flag to change when the flags made the crop not fit).
     pub fn check(&self, s: &RenderSettings) -> Result<()> {
         if s.width == 0 || s.height == 0 {
             return Err(Error::new("image width and height must be positive"));
+        }
+        if let Some(SampleRange::Shard { index, count }) = self.range {
+            if s.first_sample >= s.spp {
+                return Err(Error::new(format!(
+                    "--shard {index}/{count}: shard {index} of {count} holds no samples \
+                     (more shards than samples per pixel: use fewer shards or more --spp)"
+                )));
+            }
         }
         s.check_crop(&self.scene).map_err(|e| {
             let sized = self.width.is_some() || self.height.is_some();
@@ -172,19 +220,69 @@ pub fn run(opts: &RenderOptions) -> Result<ExitStatus> {
     run_with(opts, DEFAULT_TRACER)
 }
 
-/// The image format `--out` names, checked before any work.
-fn check_image_out(out: &Path) -> Result<()> {
+/// The image format `--out` names, checked before any work: true for a partial film.
+fn check_image_out(out: &Path) -> Result<bool> {
     match out
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .as_deref()
     {
-        Some("png") | Some("exr") => Ok(()),
+        Some("png") | Some("exr") => Ok(false),
+        Some("lpart") => Ok(true),
         _ => Err(Error::new(format!(
-            "{}: unknown image format (expected .png or .exr)",
+            "{}: unknown image format (expected .png, .exr, or .lpart for a partial film)",
             out.display()
         ))),
+    }
+}
+
+/// Where the render goes: an image, or a partial film with the header every write of it
+/// shares (its ranges are the film's).
+struct Output {
+    path: PathBuf,
+    part: Option<PartHeader>,
+}
+
+impl Output {
+    fn write(&self, film: &Film) -> Result<()> {
+        match &self.part {
+            None => film.write(&self.path),
+            Some(h) => {
+                let first = film.first_sample;
+                let part = Part {
+                    header: PartHeader {
+                        ranges: vec![[first, first + film.spp]],
+                        ..h.clone()
+                    },
+                    sums: film.sums(),
+                };
+                part.write(&self.path)
+            }
+        }
+    }
+}
+
+/// The header of the partial films of `world` rendered with `settings` (ranges to fill in).
+pub fn part_header(
+    scene: &str,
+    world: &CompiledScene,
+    settings: &RenderSettings,
+    total_spp: Option<u32>,
+) -> PartHeader {
+    let (width, height) = settings.image_size();
+    let identity = settings.image_identity();
+    PartHeader {
+        luch_version: env!("CARGO_PKG_VERSION").to_string(),
+        build: crate::cpu::describe(),
+        scene: scene.to_string(),
+        scene_hash: hex(&world.content_hash()),
+        settings_hash: sha256_hex(&identity),
+        settings: identity,
+        width,
+        height,
+        ranges: Vec::new(),
+        total_spp,
     }
 }
 
@@ -259,7 +357,8 @@ impl Drop for Interrupt {
 /// render slows down (passes of 1 spp cost the Cornell box 25 %). At most 64 passes.
 fn stop_pass_spp(s: &RenderSettings) -> u32 {
     let fill = (s.wave_paths / (s.tile as usize * s.tile as usize).max(1)).max(1) as u32;
-    fill.max(s.spp.div_ceil(64)).min(s.spp.max(1))
+    let n = s.spp - s.first_sample.min(s.spp);
+    fill.max(n.div_ceil(64)).min(n.max(1))
 }
 
 /// `run` with an explicit ray-query engine.
@@ -270,11 +369,12 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
     let interrupt = Interrupt::install()?;
     // Everything cheap first: the output's format and that it can be written (a missing
     // directory fails now, not after the render), then the scene.
-    if let Some(aov) = opts.aov {
+    let to_part = if let Some(aov) = opts.aov {
         check_aov_out(opts, aov)?;
+        false
     } else {
-        check_image_out(&opts.out)?;
-    }
+        check_image_out(&opts.out)?
+    };
     crate::io::output::check_writable(&opts.out, "image")?;
     if let Some(p) = &opts.stats {
         crate::io::output::check_writable(p, "stats")?;
@@ -287,6 +387,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         }
     }
     let (world, mut settings) = load_scene_with(&opts.scene, &opts.define)?;
+    let total_spp = opts.total_spp(settings.spp);
     opts.apply(&mut settings);
     opts.check(&settings)?;
     if let Some(status) = interrupt.before_render() {
@@ -323,7 +424,8 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
             ));
         }
         // Small passes so that an image exists every few seconds.
-        settings.pass_spp = Some(1.max(settings.spp / 64).min(settings.spp));
+        let n = settings.spp - settings.first_sample;
+        settings.pass_spp = Some(1.max(n / 64).min(n));
     } else {
         settings.pass_spp = Some(stop_pass_spp(&settings));
     }
@@ -341,12 +443,15 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         }
         progress.update(d, t)
     };
+    let output = Output {
+        path: opts.out.clone(),
+        part: to_part.then(|| part_header(&opts.scene, &world, &settings, total_spp)),
+    };
     let start = Instant::now();
     let mut last_write = Instant::now();
     let mut last_pass = Instant::now();
     let mut write_err: Option<Error> = None;
     let mut timed_out = false;
-    let out = opts.out.clone();
     let stop = Arc::clone(&interrupt.stop);
     let mut pass_done = |film: &Film, _: &StageStats| {
         let pass_seconds = last_pass.elapsed().as_secs_f64();
@@ -354,14 +459,16 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         if let Some(limit) = opts.time_limit {
             // Stop at this boundary if the next pass (as long as this one) would end past
             // the limit.
-            if film.spp < settings.spp && start.elapsed().as_secs_f64() + pass_seconds > limit {
+            if film.spp < settings.spp - settings.first_sample
+                && start.elapsed().as_secs_f64() + pass_seconds > limit
+            {
                 timed_out = true;
                 stop.store(true, Ordering::SeqCst);
             }
         }
         if let Some(secs) = opts.progressive {
             if last_write.elapsed().as_secs_f64() >= secs && write_err.is_none() {
-                if let Err(e) = film.write(&out) {
+                if let Err(e) = output.write(film) {
                     // Stop now: the render would be lost anyway.
                     write_err = Some(e);
                     stop.store(true, Ordering::SeqCst);
@@ -392,7 +499,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         eprintln!("luch: interrupted by {name} before the first pass ended: nothing written");
         return Ok(status);
     }
-    r.film.write(&opts.out)?;
+    output.write(&r.film)?;
     let mut label = world_label(&opts.scene, &world, &settings);
     if run.rays.is_some() {
         label = label.replacen("max depth", "whitted, max hits per chain", 1);
@@ -429,7 +536,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
             "luch: {why}: wrote {} with {} of {} spp",
             opts.out.display(),
             r.film.spp,
-            settings.spp
+            settings.spp - settings.first_sample
         );
     }
     Ok(signal.map_or(0, |(_, status)| status))
@@ -519,9 +626,12 @@ fn world_label(scene: &str, w: &CompiledScene, s: &RenderSettings) -> String {
         Some(c) => format!(" (crop {c} of the {}x{} film)", s.width, s.height),
         None => String::new(),
     };
+    let spp = match s.first_sample {
+        0 => format!("{} spp", s.spp),
+        a => format!("{} spp (samples {a}:{})", s.spp - a, s.spp),
+    };
     format!(
-        "{scene}: {iw}x{ih}{crop}, {} spp, max depth {}\nscene uses: {}",
-        s.spp,
+        "{scene}: {iw}x{ih}{crop}, {spp}, max depth {}\nscene uses: {}",
         s.max_depth
             .map_or("unlimited".to_string(), |d| d.to_string()),
         w.features.names().join(", ")
@@ -639,6 +749,7 @@ pub fn stats_json(r: &Rendered, scene: &str) -> String {
         width: u32,
         height: u32,
         spp: u32,
+        first_sample: u32,
         threads: usize,
         wall_seconds: f64,
         samples: u64,
@@ -662,6 +773,7 @@ pub fn stats_json(r: &Rendered, scene: &str) -> String {
         width: r.film.width,
         height: r.film.height,
         spp: r.film.spp,
+        first_sample: r.film.first_sample,
         threads: r.threads,
         wall_seconds: r.wall_seconds,
         samples: s.samples,

@@ -287,15 +287,15 @@ impl Merger {
         if let Some(h0) = &self.header {
             let differ = |what: &str, a: &str, b: &str| {
                 Error::new(format!(
-                    "{name}: {what} differs from {}'s ({b} here, {a} there): parts of \
-                     different renders cannot be merged",
+                    "{name}: not a part of the same render as {}: {what} do not match ({b} \
+                     here, {a} there)",
                     self.first_name
                 ))
             };
             let short = |x: &str| x[..12.min(x.len())].to_string();
             if h.scene_hash != h0.scene_hash {
                 return Err(differ(
-                    "the scene (content hash)",
+                    "the scenes (content hashes)",
                     &format!("{} of {}", short(&h0.scene_hash), h0.scene),
                     &format!("{} of {}", short(&h.scene_hash), h.scene),
                 ));
@@ -306,14 +306,14 @@ impl Merger {
             }
             if (h.width, h.height) != (h0.width, h0.height) {
                 return Err(differ(
-                    "the image size",
+                    "the image sizes",
                     &format!("{}x{}", h0.width, h0.height),
                     &format!("{}x{}", h.width, h.height),
                 ));
             }
             if h.build != h0.build || h.luch_version != h0.luch_version {
                 return Err(differ(
-                    "the luch build",
+                    "the luch builds",
                     &format!("luch {} {}", h0.luch_version, h0.build),
                     &format!("luch {} {}", h.luch_version, h.build),
                 ));
