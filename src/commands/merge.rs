@@ -6,7 +6,7 @@
 //! A merged `.lpart` may leave samples out (it is one branch of a tree of merges, or a farm
 //! render to be continued); an image must hold them all, unless `--allow-gaps`.
 
-use crate::film::part::{ranges_text, Merger, Part};
+use crate::film::part::{ranges_text, Merger};
 use crate::film::write_image;
 use crate::{Error, Result};
 use std::path::PathBuf;
@@ -56,9 +56,7 @@ pub fn run(opts: &MergeOptions) -> Result<()> {
     let mut merger = Merger::new();
     let mut bytes = 0u64;
     for p in &opts.parts {
-        let part = Part::read(p)?;
-        bytes += std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
-        merger.add(part, &p.display().to_string())?;
+        bytes += merger.add_file(p)?;
     }
     // A merged part may be partial (one branch of a tree of merges): only an image must hold
     // every sample, unless --allow-gaps.

@@ -2,7 +2,7 @@
 //! stats table (and optionally write it as JSON).
 
 use crate::accel::tracer::{make_tracer, TracerKind, DEFAULT_TRACER};
-use crate::film::part::{hex, sha256_hex, Part, PartHeader};
+use crate::film::part::{encode, hex, sha256_hex, PartHeader};
 use crate::film::{write_image, Film};
 use crate::integrator::aov::{primary_hits, Aov};
 use crate::integrator::path::Rendered;
@@ -250,14 +250,18 @@ impl Output {
             None => film.write(&self.path),
             Some(h) => {
                 let first = film.first_sample;
-                let part = Part {
-                    header: PartHeader {
-                        ranges: vec![[first, first + film.spp]],
-                        ..h.clone()
-                    },
-                    sums: film.sums(),
+                let header = PartHeader {
+                    ranges: vec![[first, first + film.spp]],
+                    ..h.clone()
                 };
-                part.write(&self.path)
+                let bytes = encode(&header, |put| {
+                    for t in &film.tiles {
+                        for (&p, s) in t.pixels.iter().zip(&t.sums) {
+                            put(p as usize, s);
+                        }
+                    }
+                });
+                crate::io::output::write_atomic(&self.path, "partial film", &bytes)
             }
         }
     }

@@ -155,9 +155,17 @@ impl Film {
         out
     }
 
-    /// The mean of each pixel's samples (the image), linear RGB.
+    /// The mean of each pixel's samples (the image), linear RGB (straight from the tiles: no
+    /// image-order copy of the 96-byte sums).
     pub fn mean(&self) -> Vec<[f32; 3]> {
-        mean_of(&self.sums(), self.spp)
+        let n = self.spp.max(1) as f64;
+        let mut out = vec![[0.0f32; 3]; (self.width * self.height) as usize];
+        for t in &self.tiles {
+            for (&p, s) in t.pixels.iter().zip(&t.sums) {
+                out[p as usize] = s.sum_f64().map(|x| (x / n) as f32);
+            }
+        }
+        out
     }
 
     /// Per-pixel variance of the mean, from the sample variance: (Σx² − (Σx)²/n) / (n(n−1)).

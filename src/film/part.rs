@@ -110,20 +110,11 @@ impl Part {
 
     /// The file's bytes (see the module comment).
     pub fn to_bytes(&self) -> Vec<u8> {
-        let header = serde_json::to_vec(&self.header).expect("plain strings and numbers");
-        let mut out = Vec::with_capacity(16 + header.len() + self.sums.len() * PIXEL_BYTES + 32);
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&(header.len() as u32).to_le_bytes());
-        out.extend_from_slice(&header);
-        for s in &self.sums {
-            for v in s.sum.iter().chain(&s.sum_sq) {
-                out.extend_from_slice(&v.to_le_bytes());
+        encode(&self.header, |put| {
+            for (p, s) in self.sums.iter().enumerate() {
+                put(p, s);
             }
-        }
-        let digest = Sha256::digest(&out);
-        out.extend_from_slice(&digest);
-        out
+        })
     }
 
     /// Write atomically: the file is complete or untouched.
@@ -133,6 +124,17 @@ impl Part {
 
     /// Parse a part's bytes; `name` (the file) starts every message.
     pub fn from_bytes(bytes: &[u8], name: &str) -> Result<Self> {
+        let (header, payload) = Self::check_bytes(bytes, name)?;
+        let sums = payload
+            .chunks_exact(PIXEL_BYTES)
+            .map(decode_pixel)
+            .collect();
+        Ok(Self { header, sums })
+    }
+
+    /// Check a part's bytes (magic, version, checksum, header, payload size): its header and
+    /// its payload (PIXEL_BYTES per pixel).
+    pub fn check_bytes<'a>(bytes: &'a [u8], name: &str) -> Result<(PartHeader, &'a [u8])> {
         let fail = |what: String| Error::new(format!("{name}: {what}"));
         if bytes.len() < 8 || &bytes[..8] != MAGIC {
             return Err(fail(
@@ -186,17 +188,7 @@ impl Part {
                 pixels * PIXEL_BYTES as u64
             )));
         }
-        let sums = bytes[16 + hlen..body]
-            .chunks_exact(PIXEL_BYTES)
-            .map(|px| {
-                let v = |k: usize| i128::from_le_bytes(px[16 * k..16 * k + 16].try_into().unwrap());
-                PixelSums {
-                    sum: [v(0), v(1), v(2)],
-                    sum_sq: [v(3), v(4), v(5)],
-                }
-            })
-            .collect();
-        Ok(Self { header, sums })
+        Ok((header, &bytes[16 + hlen..body]))
     }
 
     /// Read a part file.
@@ -205,6 +197,42 @@ impl Part {
         let bytes = crate::io::input::read_input(path, crate::io::input::MAX_PART_BYTES)
             .map_err(|e| Error::new(format!("{name}: cannot read partial film: {e}")))?;
         Self::from_bytes(&bytes, &name)
+    }
+}
+
+/// A part file's bytes from its header and its sums, which `fill(put)` hands over as
+/// `put(pixel, sums)` in any order, each pixel once (a film passes them tile by tile, so no
+/// image-order copy of the sums is made).
+pub fn encode(
+    header: &PartHeader,
+    fill: impl FnOnce(&mut dyn FnMut(usize, &PixelSums)),
+) -> Vec<u8> {
+    let json = serde_json::to_vec(header).expect("plain strings and numbers");
+    let pixels = header.width as usize * header.height as usize;
+    let at = 16 + json.len();
+    let mut out = vec![0u8; at + pixels * PIXEL_BYTES + 32];
+    out[..8].copy_from_slice(MAGIC);
+    out[8..12].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out[12..16].copy_from_slice(&(json.len() as u32).to_le_bytes());
+    out[16..at].copy_from_slice(&json);
+    fill(&mut |p: usize, s: &PixelSums| {
+        let px = &mut out[at + p * PIXEL_BYTES..at + (p + 1) * PIXEL_BYTES];
+        for (k, v) in s.sum.iter().chain(&s.sum_sq).enumerate() {
+            px[16 * k..16 * k + 16].copy_from_slice(&v.to_le_bytes());
+        }
+    });
+    let body = out.len() - 32;
+    let digest = Sha256::digest(&out[..body]);
+    out[body..].copy_from_slice(&digest);
+    out
+}
+
+/// One pixel's sums from its PIXEL_BYTES bytes.
+fn decode_pixel(px: &[u8]) -> PixelSums {
+    let v = |k: usize| i128::from_le_bytes(px[16 * k..16 * k + 16].try_into().unwrap());
+    PixelSums {
+        sum: [v(0), v(1), v(2)],
+        sum_sq: [v(3), v(4), v(5)],
     }
 }
 
@@ -283,7 +311,46 @@ impl Merger {
 
     /// Add `part`, read from the file `name` (for messages).
     pub fn add(&mut self, part: Part, name: &str) -> Result<()> {
-        let h = &part.header;
+        self.check(&part.header, name)?;
+        self.accept(part.header, name, |sums| {
+            for (a, b) in sums.iter_mut().zip(&part.sums) {
+                a.add(b);
+            }
+        });
+        Ok(())
+    }
+
+    /// Add the part file `path`, adding its sums straight from the file's bytes (the merge's
+    /// memory is the running sum and one file).
+    pub fn add_file(&mut self, path: &Path) -> Result<u64> {
+        let name = path.display().to_string();
+        let bytes = crate::io::input::read_input(path, crate::io::input::MAX_PART_BYTES)
+            .map_err(|e| Error::new(format!("{name}: cannot read partial film: {e}")))?;
+        let (header, payload) = Part::check_bytes(&bytes, &name)?;
+        self.check(&header, &name)?;
+        self.accept(header, &name, |sums| {
+            for (a, px) in sums.iter_mut().zip(payload.chunks_exact(PIXEL_BYTES)) {
+                a.add(&decode_pixel(px));
+            }
+        });
+        Ok(bytes.len() as u64)
+    }
+
+    /// Record `h`'s ranges and let `add` add its sums into the running sum (zeros at first).
+    fn accept(&mut self, h: PartHeader, name: &str, add: impl FnOnce(&mut [PixelSums])) {
+        self.ranges
+            .extend(h.ranges.iter().map(|r| (*r, name.to_string())));
+        self.known_total = self.known_total.max(h.total_spp);
+        if self.header.is_none() {
+            self.first_name = name.to_string();
+            self.sums = vec![PixelSums::default(); h.width as usize * h.height as usize];
+            self.header = Some(h);
+        }
+        add(&mut self.sums);
+    }
+
+    /// Is `h` a part of the same render as the parts so far, with none of their samples?
+    fn check(&self, h: &PartHeader, name: &str) -> Result<()> {
         if let Some(h0) = &self.header {
             let differ = |what: &str, a: &str, b: &str| {
                 Error::new(format!(
@@ -332,18 +399,6 @@ impl Merger {
                      may be in only one part",
                     r[0], r[1], o[0], o[1]
                 )));
-            }
-        }
-        self.ranges
-            .extend(h.ranges.iter().map(|r| (*r, name.to_string())));
-        self.known_total = self.known_total.max(h.total_spp);
-        if self.header.is_none() {
-            self.first_name = name.to_string();
-            self.header = Some(part.header);
-            self.sums = part.sums;
-        } else {
-            for (a, b) in self.sums.iter_mut().zip(&part.sums) {
-                a.add(b);
             }
         }
         Ok(())

@@ -18,8 +18,8 @@ use crate::{Error, Result};
 pub const MAX_SIDE: u32 = 65_536;
 
 /// The most pixels an image may have: 2^27 (about 11,585²; 16,384 × 8,192). A render keeps
-/// about 130 bytes a pixel at its peak (per-pixel sums and their copy in image order, the
-/// mean, the encoded file), so this is about 16 GiB.
+/// about 130 bytes a pixel at its peak (the 96-byte per-pixel sums, the mean, the encoded
+/// file), so this is about 16 GiB; a partial film (`.lpart`) adds its 96-byte encoding.
 pub const MAX_PIXELS: u64 = 1 << 27;
 
 /// Peak bytes a pixel of a render holds (see [`MAX_PIXELS`]), for the estimate printed before
