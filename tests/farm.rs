@@ -47,6 +47,35 @@ fn bytes(path: &str) -> Vec<u8> {
     std::fs::read(path).unwrap()
 }
 
+/// An image's bytes with its render time blanked ([`luch::film::untimed`]): the render time
+/// is the one thing a merged image and a one-process render may differ in.
+fn untimed(path: &str) -> Vec<u8> {
+    let b = bytes(path);
+    let u = luch::film::untimed(&b);
+    assert!(u != b, "{path}: no render time to blank");
+    u
+}
+
+/// The EXR's `spp` attribute and its comment.
+fn exr_spp(path: &str) -> (i32, String) {
+    use exr::meta::attribute::AttributeValue;
+    let m = exr::meta::MetaData::read_from_file(path, false).unwrap();
+    let h = &m.headers[0];
+    // Written as an image attribute; the reader files unknown attributes under the layer.
+    let key = exr::meta::attribute::Text::from("spp");
+    let spp = match (h.shared_attributes.other.get(&key)).or(h.own_attributes.other.get(&key)) {
+        Some(AttributeValue::I32(n)) => *n,
+        other => panic!("{path}: spp attribute {other:?}"),
+    };
+    let comment = h
+        .own_attributes
+        .comments
+        .as_ref()
+        .map(|t| t.to_string())
+        .unwrap_or_default();
+    (spp, comment)
+}
+
 /// Render `scene_args` whole and as `shards` shards of `spp`, merge the shards in a shuffled
 /// order and as a tree of two merges: all three EXR files must be the same bytes.
 fn shards_merge_to_the_one_process_image(scene_args: &[&str], spp: u32, shards: u32) {
@@ -86,14 +115,20 @@ fn shards_merge_to_the_one_process_image(scene_args: &[&str], spp: u32, shards: 
     }
     let tree = p(dir, "tree.exr");
     ok(&["merge", &odd, &even, "--out", &tree, "-q"]);
-    let want = bytes(&whole);
+    let want = untimed(&whole);
     assert!(
-        bytes(&merged) == want,
+        untimed(&merged) == want,
         "{scene_args:?}: merged shards differ from the one-process render"
     );
     assert!(
-        bytes(&tree) == want,
+        untimed(&tree) == want,
         "{scene_args:?}: the tree of merges differs"
+    );
+    let (n, comment) = exr_spp(&merged);
+    assert_eq!(n as u32, spp);
+    assert!(
+        comment.starts_with(&format!("{spp} spp (samples 0:{spp})")),
+        "{comment}"
     );
 }
 
@@ -158,7 +193,7 @@ fn a_merged_part_takes_more_samples_later() {
     let (later, whole) = (p(dir, "later.exr"), p(dir, "whole.exr"));
     ok(&["merge", &c, &first, "--out", &later, "-q"]);
     run(&["--spp", "20", "--out", &whole]);
-    assert!(bytes(&later) == bytes(&whole));
+    assert!(untimed(&later) == untimed(&whole));
     // The stats say what was merged.
     let stats = p(dir, "s.json");
     ok(&[
@@ -247,6 +282,10 @@ fn bad_sets_of_parts_are_refused_naming_the_file() {
         (Some(6), Some(8))
     );
     assert_eq!(j["gaps"], serde_json::json!([[4, 6]]));
+    // The image says its true spp.
+    let (n, comment) = exr_spp(&out);
+    assert_eq!(n, 6);
+    assert!(comment.starts_with("6 spp (samples 0:4, 6:8)"), "{comment}");
     // Another seed, another size, another scene.
     let sc = scene("cornell.toml");
     let other = |name: &str, extra: &[&str]| {
@@ -466,5 +505,5 @@ fn a_time_limited_shard_writes_the_samples_it_did() {
     ok(&[
         "render", &sc, "--width", "48", "--height", "48", "--spp", &spp, "--out", &whole, "-q",
     ]);
-    assert!(bytes(&merged) == bytes(&whole));
+    assert!(untimed(&merged) == untimed(&whole));
 }

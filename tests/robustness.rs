@@ -401,7 +401,8 @@ fn exr_at(d: &Path, spp: u32) -> Vec<u8> {
         p.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o.stderr));
-    std::fs::read(p).unwrap()
+    // The render time is the one field two renders of the same samples differ in.
+    luch::film::untimed(&std::fs::read(p).unwrap())
 }
 
 fn send(pid: u32, sig: &str) {
@@ -469,7 +470,7 @@ fn interrupt_at(d: &Path, delay_ms: u64, signals: &[&str]) -> Option<u32> {
                 serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
             assert_eq!(json["spp"], n);
             assert!(
-                std::fs::read(&out).unwrap() == exr_at(d, n),
+                luch::film::untimed(&std::fs::read(&out).unwrap()) == exr_at(d, n),
                 "the interrupted image is not the {n}-spp render"
             );
             Some(n)
@@ -552,7 +553,7 @@ fn time_limit_stops_at_a_pass_boundary_and_writes() {
         (LONG_PASS..LONG_SPP).contains(&n) && n % LONG_PASS == 0,
         "{n}"
     );
-    assert!(std::fs::read(&out).unwrap() == exr_at(&d, n));
+    assert!(luch::film::untimed(&std::fs::read(&out).unwrap()) == exr_at(&d, n));
     // Bad values are usage errors.
     let o = luch(&["render", "cornell", "--time-limit", "0"]);
     assert_eq!(o.status.code(), Some(2));

@@ -7,7 +7,7 @@
 //! render to be continued); an image must hold them all, unless `--allow-gaps`.
 
 use crate::film::part::{ranges_text, Merger};
-use crate::film::write_image;
+use crate::film::write_image_meta;
 use crate::{Error, Result};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -65,7 +65,8 @@ pub fn run(opts: &MergeOptions) -> Result<()> {
     if ext == "lpart" {
         merged.write(&opts.out)?;
     } else {
-        write_image(&opts.out, h.width, h.height, &merged.mean())?;
+        let meta = h.image_meta();
+        write_image_meta(&opts.out, h.width, h.height, &merged.mean(), Some(&meta))?;
     }
     let seconds = start.elapsed().as_secs_f64();
     if !report.gaps.is_empty() && ext != "lpart" {

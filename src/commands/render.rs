@@ -3,7 +3,7 @@
 
 use crate::accel::tracer::{make_tracer, TracerKind, DEFAULT_TRACER};
 use crate::film::part::{encode, hex, sha256_hex, PartHeader};
-use crate::film::{write_image, Film};
+use crate::film::{write_image, write_image_meta, Film};
 use crate::integrator::aov::{primary_hits, Aov};
 use crate::integrator::path::Rendered;
 use crate::integrator::whitted;
@@ -237,23 +237,31 @@ fn check_image_out(out: &Path) -> Result<bool> {
     }
 }
 
-/// Where the render goes: an image, or a partial film with the header every write of it
-/// shares (its ranges are the film's).
+/// Where the render goes: an image or a partial film, with the header every write of it
+/// shares (its ranges and time are the film's; an image carries its provenance).
 struct Output {
     path: PathBuf,
-    part: Option<PartHeader>,
+    to_part: bool,
+    header: PartHeader,
 }
 
 impl Output {
-    fn write(&self, film: &Film) -> Result<()> {
-        match &self.part {
-            None => film.write(&self.path),
-            Some(h) => {
-                let first = film.first_sample;
-                let header = PartHeader {
-                    ranges: vec![[first, first + film.spp]],
-                    ..h.clone()
-                };
+    fn write(&self, film: &Film, seconds: f64) -> Result<()> {
+        let first = film.first_sample;
+        let header = PartHeader {
+            ranges: vec![[first, first + film.spp]],
+            render_seconds: seconds,
+            ..self.header.clone()
+        };
+        match self.to_part {
+            false => write_image_meta(
+                &self.path,
+                film.width,
+                film.height,
+                &film.mean(),
+                Some(&header.image_meta()),
+            ),
+            true => {
                 let bytes = encode(&header, |put| {
                     for t in &film.tiles {
                         for (&p, s) in t.pixels.iter().zip(&t.sums) {
@@ -287,6 +295,7 @@ pub fn part_header(
         height,
         ranges: Vec::new(),
         total_spp,
+        render_seconds: 0.0,
     }
 }
 
@@ -449,7 +458,8 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
     };
     let output = Output {
         path: opts.out.clone(),
-        part: to_part.then(|| part_header(&opts.scene, &world, &settings, total_spp)),
+        to_part,
+        header: part_header(&opts.scene, &world, &settings, total_spp),
     };
     let start = Instant::now();
     let mut last_write = Instant::now();
@@ -472,7 +482,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         }
         if let Some(secs) = opts.progressive {
             if last_write.elapsed().as_secs_f64() >= secs && write_err.is_none() {
-                if let Err(e) = output.write(film) {
+                if let Err(e) = output.write(film, start.elapsed().as_secs_f64()) {
                     // Stop now: the render would be lost anyway.
                     write_err = Some(e);
                     stop.store(true, Ordering::SeqCst);
@@ -503,7 +513,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         eprintln!("luch: interrupted by {name} before the first pass ended: nothing written");
         return Ok(status);
     }
-    output.write(&r.film)?;
+    output.write(&r.film, r.wall_seconds)?;
     let mut label = world_label(&opts.scene, &world, &settings);
     if run.rays.is_some() {
         label = label.replacen("max depth", "whitted, max hits per chain", 1);

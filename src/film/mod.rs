@@ -207,8 +207,161 @@ pub fn srgb_encode(x: f32) -> f32 {
     }
 }
 
+/// Where an image came from, written into the file (issue 19's provenance; issue 20's "the
+/// image says its true spp"). Everything but `render_seconds` follows from the pixels' sums'
+/// identity (samples, scene, settings, build), so a farm's merged image and a one-process
+/// render of the same samples carry the same bytes but for the 4 of the render time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageMeta {
+    /// Samples per pixel the image holds.
+    pub spp: u32,
+    /// `luch VERSION (build)`.
+    pub software: String,
+    /// The samples, scene (file name and content hash) and settings, as text.
+    pub comment: String,
+    /// Worker wall time (a merge: the sum over its parts).
+    pub render_seconds: f64,
+}
+
+/// The EXR attribute and PNG text keyword of [`ImageMeta::render_seconds`].
+pub const RENDER_SECONDS_KEY: &str = "renderSeconds";
+
 /// Write linear RGB pixels (row 0 = top): `.png` as 8-bit sRGB, `.exr` as linear f32.
 pub fn write_image(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> Result<()> {
+    write_image_meta(path, width, height, rgb, None)
+}
+
+/// [`write_image`] with provenance: EXR attributes `spp` (int), `software`, `comments` and
+/// `renderSeconds` (float); PNG `tEXt` chunks `Software`, `Comment`, `spp`, `renderSeconds`.
+pub fn write_image_meta(
+    path: &Path,
+    width: u32,
+    height: u32,
+    rgb: &[[f32; 3]],
+    meta: Option<&ImageMeta>,
+) -> Result<()> {
+    let Some(meta) = meta else {
+        return write_plain(path, width, height, rgb);
+    };
+    if rgb.len() != width as usize * height as usize {
+        return Err(Error::new("image buffer has the wrong size"));
+    }
+    let fail = |e: &dyn std::fmt::Display| {
+        Error::new(format!("{}: cannot encode image: {e}", path.display()))
+    };
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    // EXR and PNG text is Latin-1; anything else in a file name becomes '?'.
+    let ascii = |s: &str| -> String {
+        s.chars()
+            .map(|c| {
+                if c.is_ascii() && !c.is_ascii_control() {
+                    c
+                } else {
+                    '?'
+                }
+            })
+            .collect()
+    };
+    let mut bytes = Vec::new();
+    match ext.as_str() {
+        "exr" => {
+            use exr::prelude::*;
+            let w = width as usize;
+            // exr's default, RLE in 64² tiles, but written in increasing order: its default
+            // order is whichever block a worker finishes first, so the same pixels could give
+            // different bytes (the offset table) from run to run.
+            let encoding = Encoding {
+                line_order: LineOrder::Increasing,
+                ..Encoding::FAST_LOSSLESS
+            };
+            let mut img = Image::from_encoded_channels(
+                (w, height as usize),
+                encoding,
+                SpecificChannels::rgb(|p: Vec2<usize>| {
+                    let c = rgb[p.y() * w + p.x()];
+                    (c[0], c[1], c[2])
+                }),
+            );
+            let la = &mut img.layer_data.attributes;
+            la.software_name = Some(Text::from(ascii(&meta.software).as_str()));
+            la.comments = Some(Text::from(ascii(&meta.comment).as_str()));
+            // One custom attribute per map: exr keeps them in a HashMap, whose order (and so
+            // the file's bytes) would vary from run to run with two.
+            la.other.insert(
+                Text::from(RENDER_SECONDS_KEY),
+                AttributeValue::F32(meta.render_seconds as f32),
+            );
+            img.attributes.other.insert(
+                Text::from("spp"),
+                AttributeValue::I32(meta.spp.min(i32::MAX as u32) as i32),
+            );
+            img.write()
+                .to_buffered(std::io::Cursor::new(&mut bytes))
+                .map_err(|e| fail(&e))?;
+        }
+        "png" => {
+            let mut enc = png::Encoder::new(&mut bytes, width, height);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+            let texts = [
+                ("Software", ascii(&meta.software)),
+                ("Comment", ascii(&meta.comment)),
+                ("spp", meta.spp.to_string()),
+                // Fixed width, so that [`untimed`] can blank it in place.
+                (
+                    RENDER_SECONDS_KEY,
+                    format!("{:016.6}", meta.render_seconds.clamp(0.0, 1e9)),
+                ),
+            ];
+            for (k, v) in texts {
+                enc.add_text_chunk(k.to_string(), v).map_err(|e| fail(&e))?;
+            }
+            let mut wr = enc.write_header().map_err(|e| fail(&e))?;
+            let data: Vec<u8> = rgb
+                .iter()
+                .flat_map(|p| p.map(|c| (srgb_encode(c) * 255.0 + 0.5) as u8))
+                .collect();
+            wr.write_image_data(&data).map_err(|e| fail(&e))?;
+            wr.finish().map_err(|e| fail(&e))?;
+        }
+        _ => return write_plain(path, width, height, rgb),
+    }
+    crate::io::output::write_atomic(path, "image", &bytes)
+}
+
+/// An EXR's or PNG's bytes with the render time blanked: two images of the same samples
+/// (a farm's merge and a one-process render) are then the same bytes. EXR: the
+/// `renderSeconds` float is zeroed; PNG: its `tEXt` value and the chunk's CRC. Files without
+/// the field are returned as they are.
+pub fn untimed(bytes: &[u8]) -> Vec<u8> {
+    let mut b = bytes.to_vec();
+    let find = |b: &[u8], key: &[u8]| b.windows(key.len()).position(|w| w == key);
+    if b.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        // EXR attribute: name\0 type\0 size (u32 = 4) value (f32).
+        let key = [RENDER_SECONDS_KEY.as_bytes(), b"\0float\0\x04\0\0\0"].concat();
+        if let Some(at) = find(&b, &key) {
+            let v = at + key.len();
+            b[v..v + 4].fill(0);
+        }
+    } else if b.starts_with(b"\x89PNG") {
+        // tEXt chunk: length, "tEXt", key\0 value (16 bytes), CRC.
+        let key = [b"tEXt", RENDER_SECONDS_KEY.as_bytes(), b"\0"].concat();
+        if let Some(at) = find(&b, &key) {
+            let v = at + key.len();
+            if v + 20 <= b.len() {
+                b[v..v + 20].fill(0);
+            }
+        }
+    }
+    b
+}
+
+fn write_plain(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> Result<()> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -265,4 +418,50 @@ pub fn read_image(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>)> {
     let (w, h) = img.dimensions();
     let px = img.pixels().map(|p| p.0).collect();
     Ok((w, h, px))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn provenance_is_written_and_only_the_time_differs() {
+        let d = tempfile::tempdir().unwrap();
+        let rgb: Vec<[f32; 3]> = (0..12).map(|i| [i as f32 / 7.0, 0.5, 2.0]).collect();
+        let meta = |t: f64| ImageMeta {
+            spp: 37,
+            software: "luch test".into(),
+            comment: "37 spp (samples 0:37); é".into(),
+            render_seconds: t,
+        };
+        for ext in ["exr", "png"] {
+            let (a, b) = (
+                d.path().join(format!("a.{ext}")),
+                d.path().join(format!("b.{ext}")),
+            );
+            write_image_meta(&a, 4, 3, &rgb, Some(&meta(1.25))).unwrap();
+            write_image_meta(&b, 4, 3, &rgb, Some(&meta(1234.5))).unwrap();
+            let (ba, bb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+            assert_ne!(ba, bb, "{ext}");
+            assert_eq!(untimed(&ba), untimed(&bb), "{ext}");
+            assert_eq!(ba.len(), bb.len());
+            // Still images of the same pixels, and the fields are there.
+            let (w, h, px) = read_image(&a).unwrap();
+            assert_eq!((w, h), (4, 3));
+            if ext == "exr" {
+                assert_eq!(px, rgb);
+                let text = String::from_utf8_lossy(&ba);
+                assert!(text.contains("37 spp (samples 0:37); ?") && text.contains("luch test"));
+            } else {
+                let text = String::from_utf8_lossy(&ba);
+                assert!(
+                    text.contains("spp\0") && text.contains("Comment\u{0}37 spp"),
+                    "{text}"
+                );
+                assert!(text.contains("renderSeconds\u{0}000000001.250000"));
+            }
+        }
+        // Other files pass through.
+        assert_eq!(untimed(b"not an image"), b"not an image");
+    }
 }

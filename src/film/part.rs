@@ -35,7 +35,7 @@ pub const PIXEL_BYTES: usize = 96;
 const MAX_HEADER: usize = 1 << 20;
 
 /// What a part is a part of, and which samples it holds.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PartHeader {
     /// The luch that rendered it (`CARGO_PKG_VERSION`).
@@ -59,6 +59,9 @@ pub struct PartHeader {
     /// The whole render's samples per pixel, when the shard knew it (`--shard I/N --spp S`,
     /// or a merge of such parts): merge reports the samples of [0, S) no part holds.
     pub total_spp: Option<u32>,
+    /// Wall seconds the render of these samples took (a merge: the sum over its parts). Not
+    /// compared by merge: timing is the one thing parts of a render may differ in.
+    pub render_seconds: f64,
 }
 
 impl PartHeader {
@@ -70,6 +73,27 @@ impl PartHeader {
     /// The ranges as text, `0:16, 32:48`.
     pub fn ranges_text(&self) -> String {
         ranges_text(&self.ranges)
+    }
+
+    /// The provenance an image of these sums carries: the same for a merge and for the one
+    /// process that rendered the same samples (render time aside).
+    pub fn image_meta(&self) -> super::ImageMeta {
+        let file = std::path::Path::new(&self.scene)
+            .file_name()
+            .map_or_else(|| self.scene.clone(), |n| n.to_string_lossy().into_owned());
+        super::ImageMeta {
+            spp: self.spp().min(u32::MAX as u64) as u32,
+            software: format!("luch {} ({})", self.luch_version, self.build),
+            comment: format!(
+                "{} spp (samples {}); scene {file} sha256 {}; settings sha256 {}: {}",
+                self.spp(),
+                self.ranges_text(),
+                self.scene_hash,
+                self.settings_hash,
+                self.settings
+            ),
+            render_seconds: self.render_seconds,
+        }
     }
 }
 
@@ -290,6 +314,7 @@ pub struct Merger {
     /// Every range added so far with the file it came from.
     ranges: Vec<([u32; 2], String)>,
     known_total: Option<u32>,
+    seconds: f64,
 }
 
 impl Default for Merger {
@@ -306,6 +331,7 @@ impl Merger {
             sums: Vec::new(),
             ranges: Vec::new(),
             known_total: None,
+            seconds: 0.0,
         }
     }
 
@@ -338,6 +364,7 @@ impl Merger {
 
     /// Record `h`'s ranges and let `add` add its sums into the running sum (zeros at first).
     fn accept(&mut self, h: PartHeader, name: &str, add: impl FnOnce(&mut [PixelSums])) {
+        self.seconds += h.render_seconds;
         self.ranges
             .extend(h.ranges.iter().map(|r| (*r, name.to_string())));
         self.known_total = self.known_total.max(h.total_spp);
@@ -435,6 +462,7 @@ impl Merger {
         let header = PartHeader {
             ranges,
             total_spp: self.known_total,
+            render_seconds: self.seconds,
             ..h0
         };
         Ok((
@@ -485,6 +513,7 @@ mod tests {
             height: 1,
             ranges,
             total_spp: None,
+            render_seconds: 1.5,
         }
     }
 
