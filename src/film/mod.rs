@@ -94,7 +94,7 @@ pub fn to_fixed_fast(x: f64) -> i128 {
 #[inline(always)]
 fn to_fixed_small(x: f64) -> i128 {
     let a = x.abs();
-    if !(a < 4_611_686_018_427_387_904.0) {
+    if a.is_nan() || a >= 4_611_686_018_427_387_904.0 {
         return to_fixed(x); // 2^62
     }
     let h = a.floor();
