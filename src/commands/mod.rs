@@ -3,5 +3,6 @@
 pub mod baseline;
 pub mod bench;
 pub mod converge;
+pub mod merge;
 pub mod render;
 pub mod trace;

@@ -370,11 +370,10 @@ impl Integrator for Pixar {
             st.samples += n as u64;
             p.run(ctx, &mut rc, &mut st);
             for (j, &k) in p.slot.iter().enumerate() {
-                let s = &mut tile.sums[k as usize];
-                for c in 0..3 {
-                    let v = p.rgb[j][c] as f64;
-                    s.sum[c] += v;
-                    s.sum_sq[c] += v * v;
+                let l = p.rgb[j];
+                // As the path tracer's accumulate: a non-finite sample is left out.
+                if l.iter().all(|x| x.is_finite()) {
+                    tile.sums[k as usize].add_sample(l);
                 }
             }
         }

@@ -18,8 +18,8 @@ use crate::{Error, Result};
 pub const MAX_SIDE: u32 = 65_536;
 
 /// The most pixels an image may have: 2^27 (about 11,585²; 16,384 × 8,192). A render keeps
-/// about 130 bytes a pixel at its peak (per-pixel sums and their copy in image order, the
-/// mean, the encoded file), so this is about 16 GiB.
+/// about 130 bytes a pixel at its peak (the 96-byte per-pixel sums, the mean, the encoded
+/// file), so this is about 16 GiB; a partial film (`.lpart`) adds its 96-byte encoding.
 pub const MAX_PIXELS: u64 = 1 << 27;
 
 /// Peak bytes a pixel of a render holds (see [`MAX_PIXELS`]), for the estimate printed before
@@ -39,8 +39,10 @@ pub struct RenderSettings {
     pub crop: Option<Crop>,
     /// How a PNG is encoded (`[film] tonemap`).
     pub tonemap: crate::film::ToneMap,
-    /// Samples per pixel.
+    /// Samples per pixel: sample indices `first_sample..spp` of every pixel are rendered.
     pub spp: u32,
+    /// The first sample index rendered (0; a farm shard, `--samples A:B`, starts at A).
+    pub first_sample: u32,
     /// Pixel reconstruction filter (importance-sampled).
     pub filter: Filter,
     /// Where in the pixel the samples go.
@@ -91,6 +93,7 @@ impl RenderSettings {
             crop: film.crop,
             tonemap: film.tonemap,
             spp: film.spp,
+            first_sample: 0,
             filter: film.filter,
             sampler: film.sampler,
             integrator: integrator.kind,
@@ -144,6 +147,12 @@ impl RenderSettings {
         self.check_crop(source)?;
         if self.spp == 0 {
             return Err(Error::new(format!("{source}: spp must be at least 1")));
+        }
+        if self.first_sample >= self.spp {
+            return Err(Error::new(format!(
+                "{source}: the sample range {}:{} is empty",
+                self.first_sample, self.spp
+            )));
         }
         if self.tile == 0 || self.wave_paths == 0 {
             return Err(Error::new(format!(
@@ -204,9 +213,24 @@ impl RenderSettings {
         }
     }
 
+    /// Every setting that changes the image's pixels, as text (for the `.lpart` header, whose
+    /// merge refuses parts that differ in it): everything but the sample range and how the
+    /// work is split (threads, passes, tiles, waves: the image does not depend on them).
+    pub fn image_identity(&self) -> String {
+        let mut s = self.clone();
+        s.spp = 0;
+        s.first_sample = 0;
+        s.threads = None;
+        s.pass_spp = None;
+        s.tile = 0;
+        s.wave_paths = 0;
+        format!("{s:?}")
+    }
+
     /// The driver's part: samples, pass size, threads.
     pub fn driver(&self) -> DriverSettings {
         DriverSettings {
+            first_sample: self.first_sample,
             spp: self.spp,
             pass_spp: self.pass(),
             threads: self.threads,
