@@ -45,9 +45,14 @@ fail() {
     exit 1
 }
 
-# pid_alive FILE: the pid in FILE names a live process.
+# pid_alive FILE: the pid in FILE names a live process (not a zombie that init has yet to reap).
 pid_alive() {
-    [ -s "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null
+    local pid state
+    [ -s "$1" ] || return 1
+    pid=$(cat "$1")
+    kill -0 "$pid" 2>/dev/null || return 1
+    state=$(ps -o stat= -p "$pid" 2>/dev/null) || return 1
+    case $state in Z* | "") return 1 ;; esac
 }
 
 # wait_for SECONDS DESCRIPTION COMMAND...: retry COMMAND every 0.5 s until it succeeds.
@@ -154,6 +159,9 @@ start_slurmctld() {
     # -i: ignore unreadable state left by a crash (a CI machine has nothing worth keeping).
     slurmctld -i >>"$DIR/slurmctld.log" 2>&1 || fail "slurmctld exited at start"
     wait_for "$START_TIMEOUT" "slurmctld" ctld_ok || fail "slurmctld does not answer after ${START_TIMEOUT}s"
+    # The answer must come from this slurmctld (not another cluster's on the same port).
+    sleep 1
+    pid_alive "$DIR/slurmctld.pid" || fail "slurmctld exited after starting (see its log)"
 }
 
 node_state() { timeout 10 sinfo -h -N -n "$NODE" -o %T 2>/dev/null | head -n 1; }
@@ -165,6 +173,8 @@ start_slurmd() {
     else
         say "slurmd already running: kept"
     fi
+    sleep 1
+    pid_alive "$DIR/slurmd.pid" || fail "slurmd exited after starting (see its log)"
     if ! wait_for "$START_TIMEOUT" "node $NODE ($CPUS CPUs) idle" node_idle; then
         # A node remembered as down or drained from an earlier run: bring it back once.
         timeout 10 scontrol update NodeName="$NODE" State=RESUME >/dev/null 2>&1 || true
