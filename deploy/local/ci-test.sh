@@ -7,7 +7,7 @@
 #   deploy/local/ci-test.sh             # builds target/release/luch if needed
 #   LUCH=/path/to/luch deploy/local/ci-test.sh
 set -uo pipefail
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/../.." || exit 1
 SIZE=(--width 128 --height 128)
 passed=0 failed=0
 ok() { echo "local ci-test: ok: $*"; passed=$((passed + 1)); }

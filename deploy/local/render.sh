@@ -35,8 +35,9 @@ while [ $# -gt 0 ]; do
     *) die "unknown argument '$1' (see --help)" ;;
     esac
 done
-[ -n "$SCENE" ] && [ -n "$SHARDS" ] && [ -n "$SPP" ] && [ -n "$OUTDIR" ] ||
-    die "--scene, --shards, --spp and --out-dir are required (see --help)"
+for v in "$SCENE" "$SHARDS" "$SPP" "$OUTDIR"; do
+    [ -n "$v" ] || die "--scene, --shards, --spp and --out-dir are required (see --help)"
+done
 for v in "--shards=$SHARDS" "--spp=$SPP" "--jobs=$JOBS"; do
     case ${v#*=} in '' | *[!0-9]* | 0) die "${v%%=*} must be a positive integer, not '${v#*=}'" ;; esac
 done
@@ -82,6 +83,7 @@ export LUCH SCENE SHARDS SPP THREADS OUTDIR EXTRA_Q
 export -f shard part_of
 status=0
 if [ ${#todo[@]} -gt 0 ]; then
+    # shellcheck disable=SC2016 # $EXTRA_Q and $1 are expanded by the child bash
     printf '%s\n' "${todo[@]}" |
         xargs -P "$JOBS" -I{} bash -c 'eval "EXTRA=($EXTRA_Q)"; shard "$1"' _ {} || status=$?
 fi

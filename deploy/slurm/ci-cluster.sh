@@ -209,13 +209,13 @@ status() {
 
 # stop_pid NAME PIDFILE: TERM the daemon, wait up to 15 s, then KILL it.
 stop_pid() {
-    local name=$1 file=$2 pid i
+    local name=$1 file=$2 pid
     if ! pid_alive "$file"; then
         return 0
     fi
     pid=$(cat "$file")
     kill -TERM "$pid" 2>/dev/null || true
-    for i in $(seq 30); do
+    for _ in $(seq 30); do
         kill -0 "$pid" 2>/dev/null || { say "$name (pid $pid) stopped"; return 0; }
         sleep 0.5
     done

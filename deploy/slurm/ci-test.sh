@@ -10,7 +10,7 @@
 #   deploy/slurm/ci-test.sh            # builds target/release/luch if needed (cargo build --release)
 #   LUCH=/path/to/luch deploy/slurm/ci-test.sh
 set -uo pipefail
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/../.." || exit 1
 here=deploy/slurm
 JOB_TIMEOUT=${LUCH_SLURM_JOB_TIMEOUT:-180} # seconds for one submission to finish
 SIZE=(--width 128 --height 128)

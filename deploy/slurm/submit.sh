@@ -46,8 +46,9 @@ while [ $# -gt 0 ]; do
 done
 EXTRA=("$@")
 
-[ -n "$SCENE" ] && [ -n "$SHARDS" ] && [ -n "$SPP" ] && [ -n "$OUTDIR" ] && [ -n "$LUCH" ] ||
-    die "--scene, --shards, --spp, --out-dir and --luch are required (see --help)"
+for v in "$SCENE" "$SHARDS" "$SPP" "$OUTDIR" "$LUCH"; do
+    [ -n "$v" ] || die "--scene, --shards, --spp, --out-dir and --luch are required (see --help)"
+done
 for v in "--shards=$SHARDS" "--spp=$SPP" "--cpus-per-task=$CPUS"; do
     case ${v#*=} in '' | *[!0-9]* | 0) die "${v%%=*} must be a positive integer, not '${v#*=}'" ;; esac
 done
