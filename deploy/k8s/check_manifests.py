@@ -12,8 +12,8 @@
 3. Execution (with --luch BIN): the containers' own commands, run here with /bin/sh as the pods
    would run them (JOB_COMPLETION_INDEX = 0..N-1 in a shuffled order, DATA = a temporary
    directory, a small image), then the merge Job's command; the merged EXR must be byte-identical
-   to the one-process `luch render --spp SPP`, and a merge with a part missing must fail naming
-   the shard.
+   to the one-process `luch render --spp SPP`; a shard pod run again leaves its existing part
+   alone; a merge with a part missing must fail naming the shard.
 
     python3 deploy/k8s/check_manifests.py [--luch target/release/luch]
 
@@ -290,6 +290,15 @@ def execution_check(res, luch, report):
         report(same, f"the pods' commands (shards {order}, then merge) give an EXR byte-identical to "
                      f"`luch render --spp {spp}` ({image.stat().st_size} bytes)" if same else
                      f"{image} differs from the one-process {ref}")
+        # A shard pod whose part exists (a re-applied Job) skips it and leaves it as it is.
+        part1 = data / me["OUT"] / "parts" / f"part-00001-of-{n:05d}.lpart"
+        before = (part1.stat().st_mtime_ns, part1.read_bytes())
+        env = {**base, **{k: v for k, v in se.items() if v is not None}, **over}
+        env["THREADS"] = cpu_limit_threads(sc)
+        env["JOB_COMPLETION_INDEX"] = "1"
+        r = run_container(sc, env, tmp)
+        report(r.returncode == 0 and "skipped" in r.stdout and (part1.stat().st_mtime_ns, part1.read_bytes()) == before,
+               f"a re-run shard pod whose part exists skips it (exit {r.returncode}: {r.stdout.strip()})")
         # A merge with shard 2's part gone fails and names the shard.
         part = data / me["OUT"] / "parts" / f"part-00002-of-{n:05d}.lpart"
         part.unlink()

@@ -2,8 +2,10 @@
 # 0..completions-1) runs `luch render SCENE --shard I/SHARDS --spp SPP`, i.e. samples
 # [floor(I*SPP/SHARDS), floor((I+1)*SPP/SHARDS)) of every pixel, into
 # $DATA/$OUT/parts/part-IIIII-of-NNNNN.lpart on the shared volume (luch writes it atomically).
-# A failed index is retried alone (backoffLimitPerIndex) while the others go on; the merge is the
-# second Job, merge-job.yaml, applied once this one is Complete (docs/distributed.md).
+# A failed index is retried alone (backoffLimitPerIndex) while the others go on; if the Job fails
+# all the same, deleting and re-applying it renders only the shards whose parts are missing
+# (SKIP_EXISTING). The merge is the second Job, merge-job.yaml, applied once this one is Complete
+# (docs/distributed.md).
 #
 # To render something else, edit SCENE, OUT, SPP, SHARDS and LUCH_ARGS below, and keep
 # completions equal to SHARDS (deploy/k8s/check_manifests.py checks that, and that merge-job.yaml
@@ -48,6 +50,8 @@ spec:
               value: "4"
             - name: LUCH_ARGS # more `luch render` arguments, split on spaces
               value: ""
+            - name: SKIP_EXISTING # "1": a shard whose part exists exits at once (re-applying
+              value: "1" #          the Job after a failure renders only the missing shards)
             - name: THREADS # luch --threads: the container's CPU limit, rounded up
               valueFrom:
                 resourceFieldRef:
@@ -63,6 +67,10 @@ spec:
               dir=$DATA/$OUT
               part=$(printf '%s/parts/part-%05d-of-%05d.lpart' "$dir" "$I" "$SHARDS")
               mkdir -p "$dir/parts" "$dir/stats"
+              if [ "$SKIP_EXISTING" = 1 ] && [ -f "$part" ]; then
+                echo "luch shard $I/$SHARDS: $part exists (parts are written atomically): skipped"
+                exit 0
+              fi
               echo "luch shard $I/$SHARDS of $SCENE ($SPP spp in all), $THREADS threads -> $part"
               # LUCH_ARGS is split on spaces on purpose.
               # shellcheck disable=SC2086
