@@ -96,7 +96,7 @@ fi
 t0=$(date +%s)
 out=$work/farm
 ids=$("$here/submit.sh" --scene scenes/cornell.toml --shards $SHARDS --spp $SPP --out-dir "$out" \
-    --luch "$LUCH" -- "${SIZE[@]}") || abort "submit.sh failed"
+    --luch "$LUCH" --max-running 2 -- "${SIZE[@]}") || abort "submit.sh failed"
 echo "$ids"
 eval "$ids"
 if ! wait_until "$JOB_TIMEOUT" finished "$MERGE_JOB"; then

@@ -3,7 +3,7 @@
 # after it with --dependency=afterok. Prints the job ids (ARRAY_JOB=..., MERGE_JOB=...; `eval`-able).
 #
 #   deploy/slurm/submit.sh --scene SCENE --shards N --spp S --out-dir DIR --luch BIN \
-#       [--output IMAGE] [--cpus-per-task C] [--merge-arg ARG]... [-- EXTRA LUCH RENDER ARGS...]
+#       [--output IMAGE] [--cpus-per-task C] [--max-running M] [--merge-arg ARG]... [-- EXTRA...]
 #
 #   --scene        scene file (on a filesystem every node sees)
 #   --shards N     number of array tasks; task I renders samples [floor(I*S/N), floor((I+1)*S/N))
@@ -12,6 +12,7 @@
 #   --luch BIN     the luch binary the nodes run
 #   --output IMAGE the merged image, .exr, .png or .lpart (default DIR/image.exr)
 #   --cpus-per-task C  cores per shard, passed to luch as --threads (default 1)
+#   --max-running M    at most M shards running at once (sbatch --array=0-(N-1)%M)
 #   --merge-arg ARG    an argument for `luch merge` (e.g. --allow-gaps); repeatable
 #   -- ...         passed to every `luch render` (e.g. --width 1920 --height 1080 --seed 7)
 #
@@ -22,12 +23,12 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 
 usage() {
-    sed -n '5,16p' "$0" | sed 's/^# \{0,1\}//' >&2
+    sed -n '5,17p' "$0" | sed 's/^# \{0,1\}//' >&2
     exit 2
 }
 die() { echo "submit.sh: $*" >&2; exit 2; }
 
-SCENE='' SHARDS='' SPP='' OUTDIR='' LUCH='' OUTPUT='' CPUS=1
+SCENE='' SHARDS='' SPP='' OUTDIR='' LUCH='' OUTPUT='' CPUS=1 MAXRUN=''
 MERGE_ARGS=()
 while [ $# -gt 0 ]; do
     case $1 in
@@ -38,6 +39,7 @@ while [ $# -gt 0 ]; do
     --luch) LUCH=${2:?--luch needs a value}; shift 2 ;;
     --output) OUTPUT=${2:?--output needs a value}; shift 2 ;;
     --cpus-per-task) CPUS=${2:?--cpus-per-task needs a value}; shift 2 ;;
+    --max-running) MAXRUN=${2:?--max-running needs a value}; shift 2 ;;
     --merge-arg) MERGE_ARGS+=("${2:?--merge-arg needs a value}"); shift 2 ;;
     --) shift; break ;;
     -h | --help) usage ;;
@@ -49,7 +51,7 @@ EXTRA=("$@")
 for v in "$SCENE" "$SHARDS" "$SPP" "$OUTDIR" "$LUCH"; do
     [ -n "$v" ] || die "--scene, --shards, --spp, --out-dir and --luch are required (see --help)"
 done
-for v in "--shards=$SHARDS" "--spp=$SPP" "--cpus-per-task=$CPUS"; do
+for v in "--shards=$SHARDS" "--spp=$SPP" "--cpus-per-task=$CPUS" ${MAXRUN:+"--max-running=$MAXRUN"}; do
     case ${v#*=} in '' | *[!0-9]* | 0) die "${v%%=*} must be a positive integer, not '${v#*=}'" ;; esac
 done
 [ "$SHARDS" -le "$SPP" ] || die "--shards $SHARDS is more than --spp $SPP: some shards would render no sample"
@@ -66,7 +68,7 @@ OUTPUT=${OUTPUT:-$OUTDIR/image.exr}
 mkdir -p "$(dirname "$OUTPUT")"
 OUTPUT=$(realpath "$OUTPUT")
 
-ARRAY_JOB=$(sbatch --parsable --array=0-$((SHARDS - 1)) --cpus-per-task="$CPUS" \
+ARRAY_JOB=$(sbatch --parsable --array=0-$((SHARDS - 1))${MAXRUN:+%$MAXRUN} --cpus-per-task="$CPUS" \
     --output="$OUTDIR/logs/shard-%a.log" \
     "$here/shard.sbatch" "$LUCH" "$SCENE" "$SHARDS" "$SPP" "$OUTDIR" "${EXTRA[@]}")
 ARRAY_JOB=${ARRAY_JOB%%;*} # --parsable prints "id" or "id;cluster"
