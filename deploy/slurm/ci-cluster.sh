@@ -156,8 +156,9 @@ start_slurmctld() {
         say "slurmctld already answers: kept"
         return
     fi
-    # -i: ignore unreadable state left by a crash (a CI machine has nothing worth keeping).
-    slurmctld -i >>"$DIR/slurmctld.log" 2>&1 || fail "slurmctld exited at start"
+    # -c: start with no jobs (a pending job left in $DIR/state by an earlier run must not wake
+    # up in this one); -i: ignore unreadable state left by a crash. A CI cluster keeps nothing.
+    slurmctld -c -i >>"$DIR/slurmctld.log" 2>&1 || fail "slurmctld exited at start"
     wait_for "$START_TIMEOUT" "slurmctld" ctld_ok || fail "slurmctld does not answer after ${START_TIMEOUT}s"
     # The answer must come from this slurmctld (not another cluster's on the same port).
     sleep 1
