@@ -2,7 +2,8 @@
 # CI test of deploy/slurm/ on a real scheduler: starts a one-node Slurm cluster on this machine
 # (ci-cluster.sh), renders scenes/cornell.toml at 128x128 as 4 shards of 4 spp with the job array
 # and the merge job that submit.sh submits, and checks that the merged EXR is byte-identical
-# (cmp) to `luch render --spp 16` in one process. Then the failure model: a shard that fails makes
+# (cmp) to `luch render --spp 16` in one process, also merged as a tree (--fan-in 2). Then the
+# failure model: a shard that fails makes
 # the merge wait (DependencyNeverSatisfied); rerun.sh re-runs that shard alone and the merge then
 # gives the same bytes. Needs root (apt-get, daemons as root). Exits non-zero, saying why, if the
 # daemons cannot start, a job fails or times out, or the images differ.
@@ -115,7 +116,27 @@ else
     bad "merged $out/image.exr differs from the one-process $work/reference.exr"
 fi
 
-# --- 2: a failed shard is re-run alone ---------------------------------------------------------
+# --- 2: the same shards merged as a tree (--fan-in 2: two group merges, then theirs) ----------
+out=$work/tree
+ids=$("$here/submit.sh" --scene scenes/cornell.toml --shards $SHARDS --spp $SPP --out-dir "$out" \
+    --luch "$LUCH" --fan-in 2 -- "${SIZE[@]}") || abort "submit.sh --fan-in 2 failed"
+echo "$ids"
+eval "$ids"
+if ! wait_until "$JOB_TIMEOUT" finished "$MERGE_JOB"; then
+    dump "$out" "$ARRAY_JOB" "$GROUP_JOB" "$MERGE_JOB"
+    scancel "$ARRAY_JOB" "$GROUP_JOB" "$MERGE_JOB" 2>/dev/null
+    abort "the tree merge ($ARRAY_JOB, $GROUP_JOB, $MERGE_JOB) did not finish in ${JOB_TIMEOUT}s"
+fi
+if [ "$(job_state "$GROUP_JOB")" = "COMPLETED " ] && [ "$(job_state "$MERGE_JOB")" = "COMPLETED " ] &&
+    [ -f "$out/groups/group-00001-of-00002.lpart" ] && grep -q '"parts": 2' "$out/merge-stats.json" &&
+    cmp "$work/reference.exr" "$out/image.exr"; then
+    ok "a tree of merges (2 groups of 2 parts, then the 2 groups) gives the same bytes"
+else
+    dump "$out" "$ARRAY_JOB" "$GROUP_JOB" "$MERGE_JOB"
+    bad "tree merge: groups '$(job_state "$GROUP_JOB")', merge '$(job_state "$MERGE_JOB")', or its image differs"
+fi
+
+# --- 3: a failed shard is re-run alone ---------------------------------------------------------
 # A luch that fails shard 1 while $flag exists (as a node that dies would), else is the real one.
 flag=$work/fail-shard-1
 touch "$flag"

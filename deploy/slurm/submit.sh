@@ -3,7 +3,8 @@
 # after it with --dependency=afterok. Prints the job ids (ARRAY_JOB=..., MERGE_JOB=...; `eval`-able).
 #
 #   deploy/slurm/submit.sh --scene SCENE --shards N --spp S --out-dir DIR --luch BIN \
-#       [--output IMAGE] [--cpus-per-task C] [--max-running M] [--merge-arg ARG]... [-- EXTRA...]
+#       [--output IMAGE] [--cpus-per-task C] [--max-running M] [--fan-in K] [--merge-arg ARG]...
+#       [-- EXTRA...]
 #
 #   --scene        scene file (on a filesystem every node sees)
 #   --shards N     number of array tasks; task I renders samples [floor(I*S/N), floor((I+1)*S/N))
@@ -13,6 +14,8 @@
 #   --output IMAGE the merged image, .exr, .png or .lpart (default DIR/image.exr)
 #   --cpus-per-task C  cores per shard, passed to luch as --threads (default 1)
 #   --max-running M    at most M shards running at once (sbatch --array=0-(N-1)%M)
+#   --fan-in K         merge as a tree: an array of ceil(N/K) merges of K parts each, then the
+#                      merge of those (the same bytes; for many shards). Default: one merge
 #   --merge-arg ARG    an argument for `luch merge` (e.g. --allow-gaps); repeatable
 #   -- ...         passed to every `luch render` (e.g. --width 1920 --height 1080 --seed 7)
 #
@@ -21,14 +24,16 @@
 # The settings are saved to DIR/job.env so that deploy/slurm/rerun.sh DIR K re-runs shard K alone.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
+# shellcheck source-path=SCRIPTDIR source=lib.sh
+. "$here/lib.sh"
 
 usage() {
-    sed -n '5,17p' "$0" | sed 's/^# \{0,1\}//' >&2
+    sed -n '5,20p' "$0" | sed 's/^# \{0,1\}//' >&2
     exit 2
 }
 die() { echo "submit.sh: $*" >&2; exit 2; }
 
-SCENE='' SHARDS='' SPP='' OUTDIR='' LUCH='' OUTPUT='' CPUS=1 MAXRUN=''
+SCENE='' SHARDS='' SPP='' OUTDIR='' LUCH='' OUTPUT='' CPUS=1 MAXRUN='' FAN_IN=''
 MERGE_ARGS=()
 while [ $# -gt 0 ]; do
     case $1 in
@@ -40,6 +45,7 @@ while [ $# -gt 0 ]; do
     --output) OUTPUT=${2:?--output needs a value}; shift 2 ;;
     --cpus-per-task) CPUS=${2:?--cpus-per-task needs a value}; shift 2 ;;
     --max-running) MAXRUN=${2:?--max-running needs a value}; shift 2 ;;
+    --fan-in) FAN_IN=${2:?--fan-in needs a value}; shift 2 ;;
     --merge-arg) MERGE_ARGS+=("${2:?--merge-arg needs a value}"); shift 2 ;;
     --) shift; break ;;
     -h | --help) usage ;;
@@ -51,9 +57,10 @@ EXTRA=("$@")
 for v in "$SCENE" "$SHARDS" "$SPP" "$OUTDIR" "$LUCH"; do
     [ -n "$v" ] || die "--scene, --shards, --spp, --out-dir and --luch are required (see --help)"
 done
-for v in "--shards=$SHARDS" "--spp=$SPP" "--cpus-per-task=$CPUS" ${MAXRUN:+"--max-running=$MAXRUN"}; do
+for v in "--shards=$SHARDS" "--spp=$SPP" "--cpus-per-task=$CPUS" ${MAXRUN:+"--max-running=$MAXRUN"} ${FAN_IN:+"--fan-in=$FAN_IN"}; do
     case ${v#*=} in '' | *[!0-9]* | 0) die "${v%%=*} must be a positive integer, not '${v#*=}'" ;; esac
 done
+[ -z "$FAN_IN" ] || [ "$FAN_IN" -ge 2 ] || die "--fan-in must be at least 2"
 [ "$SHARDS" -le "$SPP" ] || die "--shards $SHARDS is more than --spp $SPP: some shards would render no sample"
 [ -f "$SCENE" ] || die "--scene $SCENE: no such file"
 [ -x "$LUCH" ] || die "--luch $LUCH: not an executable file"
@@ -72,19 +79,9 @@ ARRAY_JOB=$(sbatch --parsable --array=0-$((SHARDS - 1))${MAXRUN:+%$MAXRUN} --cpu
     --output="$OUTDIR/logs/shard-%a.log" \
     "$here/shard.sbatch" "$LUCH" "$SCENE" "$SHARDS" "$SPP" "$OUTDIR" "${EXTRA[@]}")
 ARRAY_JOB=${ARRAY_JOB%%;*} # --parsable prints "id" or "id;cluster"
-MERGE_JOB=$(sbatch --parsable --dependency=afterok:"$ARRAY_JOB" \
-    --output="$OUTDIR/logs/merge.log" \
-    "$here/merge.sbatch" "$LUCH" "$OUTDIR" "$SHARDS" "$OUTPUT" "${MERGE_ARGS[@]}")
-MERGE_JOB=${MERGE_JOB%%;*}
-
-{
-    echo "# written by deploy/slurm/submit.sh on $(date -u +%FT%TZ); read by deploy/slurm/rerun.sh"
-    printf 'LUCH=%q\nSCENE=%q\nSHARDS=%q\nSPP=%q\nOUTDIR=%q\nOUTPUT=%q\nCPUS=%q\n' \
-        "$LUCH" "$SCENE" "$SHARDS" "$SPP" "$OUTDIR" "$OUTPUT" "$CPUS"
-    printf 'EXTRA=('; for a in "${EXTRA[@]}"; do printf ' %q' "$a"; done; printf ' )\n'
-    printf 'MERGE_ARGS=('; for a in "${MERGE_ARGS[@]}"; do printf ' %q' "$a"; done; printf ' )\n'
-    printf 'ARRAY_JOB=%q\nMERGE_JOB=%q\n' "$ARRAY_JOB" "$MERGE_JOB"
-} >"$OUTDIR/job.env"
+submit_merges "$ARRAY_JOB"
+save_job_env
 
 echo "ARRAY_JOB=$ARRAY_JOB"
+echo "GROUP_JOB=$GROUP_JOB"
 echo "MERGE_JOB=$MERGE_JOB"
