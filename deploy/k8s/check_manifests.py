@@ -37,7 +37,7 @@ import yaml
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 MANIFESTS = ["pvc.yaml", "shards-job.yaml", "merge-job.yaml"]
-# Oldest version with backoffLimitPerIndex/maxFailedIndexes on by default (beta), the version
+# Oldest version with backoffLimitPerIndex on by default (beta), the version
 # where they are GA, and whatever newest the installed kubernetes-validate knows.
 SCHEMA_VERSIONS = ["1.29.0", "1.33.0", "latest"]
 
@@ -124,6 +124,10 @@ def design_problems(res):
         p.append(f"{where}: completionMode must be Indexed (JOB_COMPLETION_INDEX is the shard)")
     if not isinstance(s.get("backoffLimitPerIndex"), int) or s["backoffLimitPerIndex"] < 1:
         p.append(f"{where}: backoffLimitPerIndex must be >= 1 (a failed shard is retried alone)")
+    mfi = s.get("maxFailedIndexes")
+    if mfi is not None and isinstance(s.get("completions"), int) and mfi < s["completions"]:
+        p.append(f"{where}: maxFailedIndexes ({mfi}) would fail the Job, and stop the shards still "
+                 "running, when one shard fails for good: leave it out")
     sc = only_container(shards, where, p)
     mc = only_container(merge, "merge-job.yaml", p)
     if sc is None or mc is None:
@@ -236,6 +240,7 @@ MUTATIONS = [
     ("ReadWriteOnce", _set(["pvc.yaml", "spec", "accessModes"], ["ReadWriteOnce"]), "ReadWriteMany"),
     ("index not read", _script(SJ, "$JOB_COMPLETION_INDEX", "0"), "must read $JOB_COMPLETION_INDEX"),
     ("parallelism > completions", _set([SJ, "spec", "parallelism"], 9), "parallelism (9)"),
+    ("maxFailedIndexes 0", _set([SJ, "spec", "maxFailedIndexes"], 0), "maxFailedIndexes (0)"),
 ]
 
 

@@ -21,8 +21,10 @@ spec:
   completionMode: Indexed
   completions: 4 # = SHARDS
   parallelism: 4 # shards running at once (at most completions)
-  backoffLimitPerIndex: 3 # retries of one failed shard, alone
-  maxFailedIndexes: 0 # a shard that fails 1 + 3 times fails the Job at once
+  # A failed shard is retried alone, up to 3 times, while the others go on. No maxFailedIndexes:
+  # an index that fails 4 times does not stop the others (their parts are kept); the Job then
+  # ends Failed with .status.failedIndexes naming the shards to re-run.
+  backoffLimitPerIndex: 3
   ttlSecondsAfterFinished: 86400
   template:
     metadata:
