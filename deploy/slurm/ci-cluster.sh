@@ -45,14 +45,20 @@ fail() {
     exit 1
 }
 
-# pid_alive FILE: the pid in FILE names a live process (not a zombie that init has yet to reap).
+# pid_alive FILE: the pid in FILE names a live process (not a zombie that init has yet to reap)
+# whose command is the daemon the file is named after (a pid file left by an earlier boot may
+# name a recycled pid).
 pid_alive() {
-    local pid state
+    local pid state comm want
     [ -s "$1" ] || return 1
     pid=$(cat "$1")
     kill -0 "$pid" 2>/dev/null || return 1
     state=$(ps -o stat= -p "$pid" 2>/dev/null) || return 1
     case $state in Z* | "") return 1 ;; esac
+    want=$(basename "$1")
+    want=${want%%.*}
+    comm=$(ps -o comm= -p "$pid" 2>/dev/null) || return 1
+    [ "$comm" = "$want" ]
 }
 
 # wait_for SECONDS DESCRIPTION COMMAND...: retry COMMAND every 0.5 s until it succeeds.
