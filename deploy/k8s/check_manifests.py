@@ -12,8 +12,9 @@
 3. Execution (with --luch BIN): the containers' own commands, run here with /bin/sh as the pods
    would run them (JOB_COMPLETION_INDEX = 0..N-1 in a shuffled order, DATA = a temporary
    directory, a small image), then the merge Job's command; the merged EXR must be byte-identical
-   to the one-process `luch render --spp SPP`; a shard pod run again leaves its existing part
-   alone; a merge with a part missing must fail naming the shard.
+   to the one-process `luch render --spp SPP` but for the render time (deploy/image_cmp.py); a
+   shard pod run again leaves its existing part alone; a merge with a part missing must fail
+   naming the shard.
 
     python3 deploy/k8s/check_manifests.py [--luch target/release/luch]
 
@@ -33,6 +34,9 @@ import traceback
 from pathlib import Path
 
 import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+import image_cmp  # noqa: E402  (deploy/image_cmp.py: the bytes but for the render time)
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
@@ -291,9 +295,9 @@ def execution_check(res, luch, report):
         if one.returncode != 0:
             report(False, f"one-process render exited {one.returncode}: {one.stderr.strip()[-800:]}")
             return
-        same = image.read_bytes() == ref.read_bytes()
+        same = image_cmp.untimed(image.read_bytes(), str(image)) == image_cmp.untimed(ref.read_bytes(), str(ref))
         report(same, f"the pods' commands (shards {order}, then merge) give an EXR byte-identical to "
-                     f"`luch render --spp {spp}` ({image.stat().st_size} bytes)" if same else
+                     f"`luch render --spp {spp}` but for renderSeconds ({image.stat().st_size} bytes)" if same else
                      f"{image} differs from the one-process {ref}")
         # A shard pod whose part exists (a re-applied Job) skips it and leaves it as it is.
         part1 = data / me["OUT"] / "parts" / f"part-00001-of-{n:05d}.lpart"

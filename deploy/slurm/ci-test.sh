@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # CI test of deploy/slurm/ on a real scheduler: starts a one-node Slurm cluster on this machine
 # (ci-cluster.sh), renders scenes/cornell.toml at 128x128 as 4 shards of 4 spp with the job array
-# and the merge job that submit.sh submits, and checks that the merged EXR is byte-identical
-# (cmp) to `luch render --spp 16` in one process, also merged as a tree (--fan-in 2). Then the
-# failure model: a shard that fails makes
-# the merge wait (DependencyNeverSatisfied); rerun.sh re-runs that shard alone and the merge then
-# gives the same bytes. Needs root (apt-get, daemons as root). Exits non-zero, saying why, if the
-# daemons cannot start, a job fails or times out, or the images differ.
+# and the merge job that submit.sh submits, and checks that the merged EXR is byte-identical to
+# `luch render --spp 16` in one process (but for the render time that luch writes into every
+# image: deploy/image_cmp.py), also when merged as a tree (--fan-in 2). Then the failure model:
+# a shard that fails makes the merge wait (DependencyNeverSatisfied); rerun.sh re-runs that
+# shard alone and the merge then gives the same bytes. Needs root (apt-get, daemons as root).
+# Exits non-zero, saying why, if the daemons cannot start, a job fails or times out, or the
+# images differ.
 #
 #   deploy/slurm/ci-test.sh            # builds target/release/luch if needed (cargo build --release)
 #   LUCH=/path/to/luch deploy/slurm/ci-test.sh
@@ -19,6 +20,9 @@ SHARDS=4
 SPP=16
 
 passed=0 failed=0
+# same A B: the same bytes but for the render time that luch writes into every image
+# (renderSeconds, the one field a merge and a one-process render differ in; deploy/image_cmp.py).
+same() { python3 deploy/image_cmp.py "$1" "$2"; }
 ok() { echo "ci-test: ok: $*"; passed=$((passed + 1)); }
 bad() { echo "ci-test: FAILED: $*"; failed=$((failed + 1)); }
 finish() {
@@ -110,8 +114,8 @@ if [ "$(job_state "$ARRAY_JOB")" != "COMPLETED " ] || [ "$(job_state "$MERGE_JOB
     abort "array $ARRAY_JOB is '$(job_state "$ARRAY_JOB")', merge $MERGE_JOB is '$(job_state "$MERGE_JOB")', not COMPLETED"
 fi
 echo "ci-test: array + merge finished in $(($(date +%s) - t0)) s"
-if cmp "$work/reference.exr" "$out/image.exr"; then
-    ok "merge of $SHARDS Slurm array shards is byte-identical to the one-process render ($(stat -c %s "$out/image.exr") bytes)"
+if same "$work/reference.exr" "$out/image.exr"; then
+    ok "merge of $SHARDS Slurm array shards is byte-identical to the one-process render but for renderSeconds ($(stat -c %s "$out/image.exr") bytes)"
 else
     bad "merged $out/image.exr differs from the one-process $work/reference.exr"
 fi
@@ -129,7 +133,7 @@ if ! wait_until "$JOB_TIMEOUT" finished "$MERGE_JOB"; then
 fi
 if [ "$(job_state "$GROUP_JOB")" = "COMPLETED " ] && [ "$(job_state "$MERGE_JOB")" = "COMPLETED " ] &&
     [ -f "$out/groups/group-00001-of-00002.lpart" ] && grep -q '"parts": 2' "$out/merge-stats.json" &&
-    cmp "$work/reference.exr" "$out/image.exr"; then
+    same "$work/reference.exr" "$out/image.exr"; then
     ok "a tree of merges (2 groups of 2 parts, then the 2 groups) gives the same bytes"
 else
     dump "$out" "$ARRAY_JOB" "$GROUP_JOB" "$MERGE_JOB"
@@ -178,7 +182,7 @@ if [ "$(job_state "$RERUN_JOB")" != "COMPLETED " ] || [ "$(job_state "$MERGE_JOB
 fi
 n_runs=$(grep -c "^luch shard 0/$SHARDS of " "$out/logs/shard-0.log")
 [ "$n_runs" = 1 ] || bad "shard 0 ran $n_runs times: only the failed shard should run again"
-if cmp "$work/reference.exr" "$out/image.exr"; then
+if same "$work/reference.exr" "$out/image.exr"; then
     ok "after re-running shard 1 alone the merge is byte-identical to the one-process render"
 else
     bad "merged $out/image.exr after the re-run differs from $work/reference.exr"
