@@ -6,8 +6,8 @@
 //! A merged `.lpart` may leave samples out (it is one branch of a tree of merges, or a farm
 //! render to be continued); an image must hold them all, unless `--allow-gaps`.
 
-use crate::film::part::{ranges_text, Merger, Part};
-use crate::film::write_image;
+use crate::film::part::{ranges_text, Merger};
+use crate::film::write_image_meta;
 use crate::{Error, Result};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -56,9 +56,7 @@ pub fn run(opts: &MergeOptions) -> Result<()> {
     let mut merger = Merger::new();
     let mut bytes = 0u64;
     for p in &opts.parts {
-        let part = Part::read(p)?;
-        bytes += std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
-        merger.add(part, &p.display().to_string())?;
+        bytes += merger.add_file(p)?;
     }
     // A merged part may be partial (one branch of a tree of merges): only an image must hold
     // every sample, unless --allow-gaps.
@@ -67,7 +65,8 @@ pub fn run(opts: &MergeOptions) -> Result<()> {
     if ext == "lpart" {
         merged.write(&opts.out)?;
     } else {
-        write_image(&opts.out, h.width, h.height, &merged.mean())?;
+        let meta = h.image_meta();
+        write_image_meta(&opts.out, h.width, h.height, &merged.mean(), Some(&meta))?;
     }
     let seconds = start.elapsed().as_secs_f64();
     if !report.gaps.is_empty() && ext != "lpart" {
