@@ -121,6 +121,68 @@ material = \"white\"
     assert!(rel_mean <= 5e-4, "image mean differs by {rel_mean}");
 }
 
+/// Per-part materials (`part_materials`): one SDF shape, a union of two spheres whose parts
+/// name red and blue, renders as two SDF shapes of those materials (the same seed: only the
+/// march's ε-level differences remain); without `part_materials` it is all the shape's white.
+#[test]
+fn sdf_parts_shade_with_their_own_materials() {
+    let blue = "[materials.blue]\ntype = \"diffuse\"\nreflectance = [0.1, 0.1, 0.7]\n";
+    let union = |parts: &str| {
+        format!(
+            "{HEAD}{blue}
+[[shapes]]
+type = \"sdf\"
+material = \"white\"
+{parts}
+program = [
+  {{ op = \"sphere\", radius = 0.9, center = [-1.1, 1, 0], part = 1 }},
+  {{ op = \"sphere\", radius = 0.9, center = [1.1, 1, 0], part = 2 }},
+  {{ op = \"union\" }},
+]
+"
+        )
+    };
+    let separate = format!(
+        "{HEAD}{blue}
+[[shapes]]
+type = \"sdf\"
+material = \"red\"
+program = [{{ op = \"sphere\", radius = 0.9, center = [-1.1, 1, 0] }}]
+[[shapes]]
+type = \"sdf\"
+material = \"blue\"
+program = [{{ op = \"sphere\", radius = 0.9, center = [1.1, 1, 0] }}]
+"
+    );
+    let parts = render_text(&union("part_materials = [\"white\", \"red\", \"blue\"]"));
+    let two = render_text(&separate);
+    let d = rel_diffs(&parts, &two);
+    let n = d.len();
+    let (med, p95) = (d[n / 2], d[n * 95 / 100]);
+    println!("parts vs two shapes: median {med:.2e}, p95 {p95:.2e}");
+    assert!(med <= 1e-4 && p95 <= 1e-3, "median {med}, p95 {p95}");
+    // The sphere centres' pixels (64x48, camera at (0, 2, 7) towards (0, 1, 0)): left red,
+    // right blue; without part_materials both are the shape's white (grey: r = g = b).
+    let px = |img: &[[f32; 3]], x: usize, y: usize| img[y * 64 + x];
+    let (l, r) = (px(&parts, 19, 26), px(&parts, 44, 26));
+    assert!(
+        l[0] > 3.0 * l[2] && r[2] > 3.0 * r[0],
+        "left {l:?} right {r:?}"
+    );
+    let white = render_text(&union(""));
+    let w = px(&white, 19, 26);
+    assert!((w[0] - w[2]).abs() <= 0.05 * w[0], "{w:?}");
+    // An unknown material name is an error naming it.
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bad.toml");
+    std::fs::write(&p, union("part_materials = [\"white\", \"nope\"]")).unwrap();
+    let e = load_scene(p.to_str().unwrap()).unwrap_err().to_string();
+    assert!(
+        e.contains("part_materials") && e.contains("\"nope\""),
+        "{e}"
+    );
+}
+
 /// A mesh, a quadric and bounded and unbounded SDFs (a torus, a smooth union, a capsule
 /// minus a sphere, an SDF plane) in one tree: renders with no NaN, and the torus is there
 /// (its centre pixel sees the floor through the hole, its ring pixel sees red). With debug

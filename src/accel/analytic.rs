@@ -172,6 +172,19 @@ impl AnalyticSet {
         }
     }
 
+    /// For an SDF shape k hit on part `part`: the material its `part_materials` gives that
+    /// part (None: the shape's own material, and for other kinds).
+    pub fn sdf_part_material(&self, k: u32, part: u32) -> Option<u32> {
+        match self.kind[k as usize] {
+            AnalyticKind::Sdf { id } => self.sdfs[id as usize]
+                .0
+                .part_materials
+                .get(part as usize)
+                .copied(),
+            _ => None,
+        }
+    }
+
     /// Shape k's world → local map.
     pub fn to_local(&self, k: u32) -> &WorldToLocal {
         &self.to_local[k as usize]

@@ -897,6 +897,12 @@ impl CompiledScene {
         }
         for a in &self.analytic {
             used[a.material as usize] = true;
+            // An SDF's parts may shade with their own materials.
+            if let Geometry::Sdf(sdf) = &a.geometry {
+                for &m in &sdf.part_materials {
+                    used[m as usize] = true;
+                }
+            }
         }
         // A blend's components are used where it is (blends may nest; each pass marks one
         // more level, and a level can only add materials).

@@ -16,6 +16,9 @@ pub struct SdfShape {
     pub march: MarchParams,
     /// Step of the central-difference normal (local units).
     pub normal_h: f32,
+    /// Per part id, the material a hit on that part shades with (`part_materials`); parts
+    /// past the end, and every part when empty, shade with the shape's material.
+    pub part_materials: Vec<u32>,
 }
 
 impl SdfShape {

@@ -880,8 +880,13 @@ const SDF_OPS: &[&str] = &[
     "complement",
 ];
 
-/// `type = "sdf"`: a postfix `program` of operation tables, march parameters.
-fn read_sdf(t: &Tbl) -> Result<Geometry> {
+/// `type = "sdf"`: a postfix `program` of operation tables, march parameters, and
+/// `part_materials` (material names by part id).
+fn read_sdf(
+    t: &Tbl,
+    materials: &[MaterialDesc],
+    material_index: &HashMap<String, usize>,
+) -> Result<Geometry> {
     use crate::scene::sdf::SdfShape;
     use luch_kernels::sdf::{Arc as SdfArc, Domain, Exhaust, MarchParams, SdfNode, SdfOp};
     let mut march = MarchParams::default();
@@ -911,7 +916,25 @@ fn read_sdf(t: &Tbl) -> Result<Geometry> {
         arcs: Vec::new(),
         march,
         normal_h,
+        part_materials: Vec::new(),
     };
+    if let Some(v) = t.get("part_materials") {
+        for m in v.array()? {
+            let name = m.str()?;
+            let k = material_index.get(name).copied().ok_or_else(|| {
+                m.fail(format!(
+                    "unknown material {name:?} (defined: {})",
+                    materials
+                        .iter()
+                        .take(20)
+                        .map(|m| m.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            })?;
+            shape.part_materials.push(k as u32);
+        }
+    }
     let prog = t.req("program")?;
     let f3 = |v: [f64; 3]| v.map(|x| x as f32);
     for nv in prog.array()? {
@@ -1059,7 +1082,14 @@ fn read_shape(
     let kind_v = t.req("type")?;
     let kind = one_of(&kind_v, "shape type", SHAPE_TYPES)?;
     let own: &[&str] = match kind {
-        "sdf" => &["program", "hit_eps", "max_steps", "exhaust", "normal_step"],
+        "sdf" => &[
+            "program",
+            "hit_eps",
+            "max_steps",
+            "exhaust",
+            "normal_step",
+            "part_materials",
+        ],
         "sphere" => &["center", "radius"],
         "ellipsoid" => &["center", "radii"],
         "plane" => &["point", "normal"],
@@ -1098,7 +1128,7 @@ fn read_shape(
     let positive = |key: &str| t.req(key)?.positive();
     let mut faces = None;
     let (geometry, placement) = match kind {
-        "sdf" => (read_sdf(t)?, Affine::IDENTITY),
+        "sdf" => (read_sdf(t, materials, material_index)?, Affine::IDENTITY),
         "sphere" => {
             let c = vec3("center")?;
             let r = positive("radius")?;

@@ -256,6 +256,7 @@ fn surfaces(
     let v3 = |w: usize| V3::new(word(w), word(w + 1), word(w + 2));
     let flags = row[W_FLAGS];
     let has = |flag: u32| hit & mask_f((flags & Vu::splat(flag)).simd_ne(Vu::splat(0)));
+    let mut material = row[W_MATERIAL];
     let mut ng = v3(W_NORMAL);
     let mut p = p_ray;
     let mut err = V3::splat([0.0; 3]);
@@ -286,6 +287,8 @@ fn surfaces(
         let set = t.analytic.as_ref().expect("analytic features imply a set");
         let mut nn = [ng.x.to_array(), ng.y.to_array(), ng.z.to_array()];
         let (mut sdf_err, mut sdf_lanes) = ([0.0f32; LANES], [false; LANES]);
+        let mut part_mat = row[W_MATERIAL].to_array();
+        let mut part_mats = false;
         for (i, &k) in idx.iter().enumerate() {
             if abits & (1 << i) != 0 {
                 if let Some(e) = set.sdf_eps_world(k - t.analytic_base) {
@@ -295,6 +298,11 @@ fn surfaces(
                     sdf_lanes[i] = true;
                 }
                 let part = hits.u[base + i] as u32;
+                // An SDF part with a material of its own (`part_materials`).
+                if let Some(m) = set.sdf_part_material(k - t.analytic_base, part) {
+                    part_mat[i] = m;
+                    part_mats = true;
+                }
                 let (n, _) = set.surface1(
                     k - t.analytic_base,
                     [ox[i], oy[i], oz[i]],
@@ -308,6 +316,9 @@ fn surfaces(
             }
         }
         counts.analytic += abits.count_ones() as u64;
+        if part_mats {
+            material = Vu::new(part_mat);
+        }
         ng = V3::new(Vf::new(nn[0]), Vf::new(nn[1]), Vf::new(nn[2]));
         if sdf_lanes.contains(&true) {
             // SDF hits: p = o + t·d with the march's ε as its error box, in either offset
@@ -409,7 +420,7 @@ fn surfaces(
         tangent,
         ng,
         ns,
-        material: row[W_MATERIAL],
+        material,
         light: row[W_LIGHT],
         p,
         err,
