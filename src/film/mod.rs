@@ -74,13 +74,13 @@ fn to_fixed(x: f64) -> i128 {
     }
 }
 
-/// The definition [`to_fixed`] implements: the float product, rounded, converted by `as`.
+/// The definition `to_fixed` implements: the float product, rounded, converted by `as`.
 pub fn to_fixed_reference(x: f64) -> i128 {
     // × 2^64 is exact in f64 (a power of two), so the only rounding is this one.
     (x * FIX_SCALE).round_ties_even() as i128
 }
 
-/// [`to_fixed`], public for the tests that compare it with [`to_fixed_reference`].
+/// `to_fixed`, public for the tests that compare it with [`to_fixed_reference`].
 pub fn to_fixed_fast(x: f64) -> i128 {
     to_fixed(x)
 }
@@ -115,7 +115,7 @@ fn fixed_of_sample(x: f32) -> (i128, i128) {
     (to_fixed_small(x), to_fixed_small(x * x))
 }
 
-/// [`fixed_of_sample`], public for the tests that compare it with [`to_fixed_reference`].
+/// `fixed_of_sample`, public for the tests that compare it with [`to_fixed_reference`].
 pub fn fixed_of_sample_fast(x: f32) -> (i128, i128) {
     fixed_of_sample(x)
 }
