@@ -156,7 +156,7 @@ enum Sub {
     #[command(
         override_usage = MERGE_USAGE,
         help_template = SUB_TEMPLATE,
-        after_help = "Parts that cover samples 0..S give the same bytes as 'luch render \
+        after_help = "Parts that cover samples 0..S give the bytes (render time aside) of 'luch render \
                       --spp S' in one process, in any order and grouping (docs/distributed.md)."
     )]
     Merge(MergeArgs),
