@@ -41,7 +41,17 @@ edge2 = [10, 0, 0]
 material = "white"
 "#;
 
+/// Held by every render of this file: the SDF march counter (debug builds) is process-wide, so
+/// a test that reads it must not overlap another test's SDF render.
+static RENDERS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn render_text(text: &str) -> Vec<[f32; 3]> {
+    let _one_at_a_time = RENDERS.lock().unwrap_or_else(|e| e.into_inner());
+    render_text_unlocked(text)
+}
+
+/// [`render_text`] for a caller that holds `RENDERS`.
+fn render_text_unlocked(text: &str) -> Vec<[f32; 3]> {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("s.toml");
     std::fs::write(&p, text).unwrap();
@@ -220,13 +230,15 @@ program = [{{ op = \"plane\", normal = [0, 0, 1], offset = 3 }}]
 material = \"white\"
 "
     );
+    // No other test of this file renders (and marches) while the counter is read.
+    let _counting = RENDERS.lock().unwrap_or_else(|e| e.into_inner());
     #[cfg(debug_assertions)]
     let _ = luch::accel::counters::take_sdf();
-    let img = render_text(&mixed);
+    let img = render_text_unlocked(&mixed);
     #[cfg(debug_assertions)]
     assert!(luch::accel::counters::take_sdf() > 0);
     assert!(img.iter().flatten().all(|x| x.is_finite()));
-    let plain = render_text(HEAD);
+    let plain = render_text_unlocked(HEAD);
     #[cfg(debug_assertions)]
     assert_eq!(
         luch::accel::counters::take_sdf(),
