@@ -91,7 +91,7 @@ const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width
     [--runs N] [--dump-rays DIR] [--baseline PREV.json [--max-regression PCT]]";
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
-    [--seed S]";
+    [--seed S] [--width W --height H]";
 const MERGE_USAGE: &str =
     "luch merge PART.lpart... --out IMAGE.exr|IMAGE.png|MERGED.lpart [--stats F.json] [--allow-gaps]";
 
@@ -443,6 +443,13 @@ struct ConvergeArgs {
     /// random seed (default 0)
     #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = natural_u64)]
     seed: Option<u64>,
+    /// image width in pixels (default: the scene's; alone, the height keeps the aspect); the
+    /// reference must have the rendered size
+    #[arg(long, value_name = "W", allow_hyphen_values = true, value_parser = film_side)]
+    width: Option<u32>,
+    /// image height in pixels (default: the scene's; alone, the width keeps the aspect)
+    #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = film_side)]
+    height: Option<u32>,
 }
 
 #[derive(Args, Debug)]
@@ -784,6 +791,8 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             peer_csv: a.peer_csv,
             threads: a.threads,
             seed: a.seed.unwrap_or(0),
+            width: a.width,
+            height: a.height,
         }),
     };
     Ok(cmd)

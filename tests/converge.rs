@@ -162,6 +162,46 @@ fn a_reference_of_the_wrong_size_is_an_error_naming_both_sizes() {
 }
 
 #[test]
+fn width_and_height_size_the_film_as_render_does() {
+    // Issue 19 item 20: converge had no --width/--height. A 16x16 scene converged at 12x9
+    // against a 12x9 reference; one side alone keeps the aspect (16x16 → 10x10).
+    let dir = scratch("sized");
+    let scene = small_cornell(&dir, 16);
+    let (world, mut s) = load_scene(&scene).unwrap();
+    (s.width, s.height, s.spp, s.threads) = (12, 9, 8, Some(2));
+    let r = render(&world, &TriangleSoup::new(&world), &s, None).unwrap();
+    let reference = dir.join("ref12x9.exr");
+    r.film.write(&reference).unwrap();
+    let opts = ConvergeOptions {
+        scene: scene.clone(),
+        reference: reference.clone(),
+        spp: Some(vec![1, 2]),
+        threads: Some(2),
+        width: Some(12),
+        height: Some(9),
+        ..Default::default()
+    };
+    let c = converge(&opts).unwrap();
+    assert_eq!((c.width, c.height), (12, 9));
+    assert!(c.rows.iter().all(|r| (r.width, r.height) == (12, 9)));
+    // Without the flags the scene's 16x16 does not match the reference.
+    let e = converge(&ConvergeOptions {
+        width: None,
+        height: None,
+        ..opts.clone()
+    })
+    .unwrap_err();
+    assert!(e.0.contains("12x9") && e.0.contains("16x16"), "{e}");
+    let e = converge(&ConvergeOptions {
+        width: Some(10),
+        height: None,
+        ..opts
+    })
+    .unwrap_err();
+    assert!(e.0.contains("10x10"), "{e}");
+}
+
+#[test]
 fn a_cropped_scene_converges_against_a_reference_of_the_crops_size() {
     let dir = scratch("crop");
     let p = dir.join("cornell.toml");

@@ -40,6 +40,9 @@ pub struct ConvergeOptions {
     pub peer_csv: Vec<PathBuf>,
     pub threads: Option<usize>,
     pub seed: u64,
+    /// `--width`/`--height`: the film's size (one alone keeps the aspect), as `luch render`'s.
+    pub width: Option<u32>,
+    pub height: Option<u32>,
 }
 
 /// Sample counts rendered when neither `--spp` nor `--time-budget` is given.
@@ -173,10 +176,18 @@ pub fn converge_with(
     let (world, mut settings) = load_scene(&opts.scene)?;
     settings.seed = opts.seed;
     settings.threads = opts.threads;
+    crate::commands::render::resize_film(&mut settings, opts.width, opts.height);
     if settings.width == 0 || settings.height == 0 {
         return Err(Error::new("image width and height must be positive"));
     }
-    settings.check_crop(&opts.scene)?;
+    settings.check_crop(&opts.scene).map_err(|e| {
+        if opts.width.is_some() || opts.height.is_some() {
+            Error::new(format!("{e} (the scene's crop, after --width/--height)"))
+        } else {
+            e
+        }
+    })?;
+    settings.validate(&opts.scene)?;
     // The image (the crop window's, if the file has one) is what the reference must match.
     let (width, height) = settings.image_size();
     let reference = load_reference(&opts.reference)?;

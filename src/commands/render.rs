@@ -50,6 +50,22 @@ pub struct RenderOptions {
     pub offset: SpawnOffset,
 }
 
+/// `--width`/`--height` over a film: both set the size; one side alone keeps the film's aspect
+/// (issue 19: `--width 8` gave 8x512), rounded to the nearest pixel, at least 1 and at most
+/// MAX_SIDE. The crop, if any, stays where it is (checked by the caller).
+pub fn resize_film(s: &mut RenderSettings, width: Option<u32>, height: Option<u32>) {
+    let keep = |given: u32, this: u32, other: u32| -> u32 {
+        let v = (given as u64 * other as u64 + this as u64 / 2) / (this as u64).max(1);
+        v.clamp(1, crate::integrator::settings::MAX_SIDE as u64) as u32
+    };
+    match (width, height) {
+        (Some(w), Some(h)) => (s.width, s.height) = (w, h),
+        (Some(w), None) => (s.width, s.height) = (w, keep(w, s.width, s.height)),
+        (None, Some(h)) => (s.width, s.height) = (keep(h, s.height, s.width), h),
+        (None, None) => {}
+    }
+}
+
 /// Which samples of every pixel a (farm) render takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SampleRange {
@@ -95,18 +111,7 @@ impl RenderOptions {
             // `check` refuses an empty range (more shards than samples).
             (s.first_sample, s.spp) = r.resolve(s.spp);
         }
-        // One side alone keeps the film's aspect (issue 19: `--width 8` gave 8x512), rounded
-        // to the nearest pixel, at least 1 and at most MAX_SIDE.
-        let keep = |given: u32, this: u32, other: u32| -> u32 {
-            let v = (given as u64 * other as u64 + this as u64 / 2) / (this as u64).max(1);
-            v.clamp(1, crate::integrator::settings::MAX_SIDE as u64) as u32
-        };
-        match (self.width, self.height) {
-            (Some(w), Some(h)) => (s.width, s.height) = (w, h),
-            (Some(w), None) => (s.width, s.height) = (w, keep(w, s.width, s.height)),
-            (None, Some(h)) => (s.width, s.height) = (keep(h, s.height, s.width), h),
-            (None, None) => {}
-        }
+        resize_film(s, self.width, self.height);
         match self.crop {
             Some(CropFlag::Window(c)) => s.crop = Some(c),
             Some(CropFlag::Full) => s.crop = None,

@@ -52,7 +52,7 @@ impl RgbImage {
     pub fn check_size(&self, path: &Path, width: u32, height: u32) -> Result<()> {
         if (self.width, self.height) != (width, height) {
             return Err(Error::new(format!(
-                "{}: reference is {}x{} but the render is {width}x{height} (render the reference at the scene's size)",
+                "{}: reference is {}x{} but the render is {width}x{height} (render the reference at this size, or give converge --width/--height)",
                 path.display(),
                 self.width,
                 self.height
