@@ -21,54 +21,24 @@ pub const FIX_BITS: i32 = 64;
 const FIX_SCALE: f64 = (1u128 << FIX_BITS) as f64;
 
 /// `x` as a fixed-point integer: rounded to the nearest 2^-FIX_BITS (ties to even), saturating
-/// at the ends of i128. Integer work on the f64's bits: f64 → i128 `as` is a library call
-/// (`__fixdfti`) that cost the Cornell box 10 % of its render time at six per sample; this is
-/// the same function ([`to_fixed_reference`], tested equal on random and edge values).
-#[inline]
+/// at the ends of i128 — the function [`to_fixed_reference`] defines, by float operations that
+/// map to single instructions (floor, round, f64 → u64): |x| = h + f with h = ⌊|x|⌋ and
+/// f = |x| − h, both exact; f · 2^64 is exact and below 2^64, and needs rounding only when
+/// |x| < 2^-11 (only then has |x| bits below 2^-64, and then f · 2^64 < 2^53: no carry into h).
+/// Past 2^62 (and for NaN, ±inf: never a sample) it is the reference itself. The reference's
+/// f64 → i128 `as` is a library call (`__fixdfti`) that cost the Cornell box 10 % of its render
+/// time at six a sample; this costs about 5 % (BENCHMARKS.md, "What exact integer sums cost").
+#[inline(always)]
 fn to_fixed(x: f64) -> i128 {
-    let bits = x.to_bits();
-    let exp = ((bits >> 52) & 0x7ff) as i32;
-    if exp == 0 {
-        // Zero or subnormal: below 2^-1022, far under half a unit of 2^-64.
-        return 0;
+    let a = x.abs();
+    if a.is_nan() || a >= 4_611_686_018_427_387_904.0 {
+        return to_fixed_reference(x); // 2^62
     }
-    if exp == 0x7ff {
-        // Not passed here (samples are finite); as `as` does: NaN 0, ±inf saturated.
-        return if bits & ((1 << 52) - 1) != 0 {
-            0
-        } else if bits >> 63 == 1 {
-            i128::MIN
-        } else {
-            i128::MAX
-        };
-    }
-    let m = (bits & ((1u64 << 52) - 1)) | (1u64 << 52); // |x| = m · 2^(exp - 1075)
-    let shift = exp - 1075 + FIX_BITS; // |x| · 2^64 = m · 2^shift
-    let mag: i128 = if shift >= 0 {
-        if shift > 126 - 52 {
-            i128::MAX // m ≥ 2^52: m · 2^shift ≥ 2^127
-        } else {
-            (m as i128) << shift
-        }
-    } else {
-        let s = -shift;
-        if s > 53 {
-            0 // m < 2^53: below half a unit
-        } else {
-            let q = m >> s;
-            let r = m & ((1u64 << s) - 1);
-            let half = 1u64 << (s - 1);
-            let up = r > half || (r == half && q & 1 == 1);
-            (q + up as u64) as i128
-        }
-    };
-    if bits >> 63 == 1 {
-        // i128::MAX negated is i128::MIN + 1; `as` saturates to MIN: the same for any sum.
-        if mag == i128::MAX {
-            i128::MIN
-        } else {
-            -mag
-        }
+    let h = a.floor();
+    let f = ((a - h) * FIX_SCALE).round_ties_even();
+    let mag = ((h as u64 as i128) << FIX_BITS) | f as u64 as i128;
+    if x.is_sign_negative() {
+        -mag
     } else {
         mag
     }
@@ -85,34 +55,12 @@ pub fn to_fixed_fast(x: f64) -> i128 {
     to_fixed(x)
 }
 
-/// [`to_fixed`] by float operations that map to single instructions (floor, round, f64 →
-/// u64): |x| = h + f with h = ⌊|x|⌋ and f = |x| − h, both exact; f · 2^64 is exact and below
-/// 2^64, and needs rounding only when |x| < 2^-11 (only then has |x| bits below 2^-64, and
-/// then f · 2^64 < 2^53: no carry into h). Past 2^62 (and for NaN, ±inf) it is [`to_fixed`].
-/// About 4× faster than [`to_fixed`]'s bit work, whose branches mispredict where zero and lit
-/// samples alternate (measured in the Cornell box's accumulate stage).
-#[inline(always)]
-fn to_fixed_small(x: f64) -> i128 {
-    let a = x.abs();
-    if a.is_nan() || a >= 4_611_686_018_427_387_904.0 {
-        return to_fixed(x); // 2^62
-    }
-    let h = a.floor();
-    let f = ((a - h) * FIX_SCALE).round_ties_even();
-    let mag = ((h as u64 as i128) << FIX_BITS) | f as u64 as i128;
-    if x.is_sign_negative() {
-        -mag
-    } else {
-        mag
-    }
-}
-
 /// A finite f32 sample's fixed-point value and square: `(to_fixed(x), to_fixed(x²))`; x² is
 /// exact in f64 (an f32's square has at most 48 significant bits).
 #[inline(always)]
 fn fixed_of_sample(x: f32) -> (i128, i128) {
     let x = x as f64;
-    (to_fixed_small(x), to_fixed_small(x * x))
+    (to_fixed(x), to_fixed(x * x))
 }
 
 /// `fixed_of_sample`, public for the tests that compare it with [`to_fixed_reference`].
