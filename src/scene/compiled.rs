@@ -292,16 +292,19 @@ impl CompiledScene {
             tri_smooth,
             tri_uv,
             materials,
-            p0,
-            e1,
-            e2,
-            normal,
-            area,
+            // Derived by this build from the fields hashed (positions, triangles, lights,
+            // materials), and the build is in the part's header: hashing them again would
+            // only cost time (a third of the hash on a 1M-triangle scene).
+            p0: _,
+            e1: _,
+            e2: _,
+            normal: _,
+            area: _,
             analytic,
             dropped_triangles,
             lights,
-            light_cdf,
-            prim_light,
+            light_cdf: _,
+            prim_light: _,
             camera,
             background,
             env,
@@ -353,28 +356,6 @@ impl CompiledScene {
             "tri_uv",
             tri_uv.len(),
             &mut tri_uv.iter().flatten().flatten().map(|x| x.to_bits()),
-        );
-        words("p0", p0.len(), &mut v3(p0));
-        words("e1", e1.len(), &mut v3(e1));
-        words("e2", e2.len(), &mut v3(e2));
-        words("normal", normal.len(), &mut v3(normal));
-        words(
-            "area",
-            area.len(),
-            &mut area.iter().flat_map(|a| {
-                let b = a.to_bits();
-                [b as u32, (b >> 32) as u32]
-            }),
-        );
-        words(
-            "light_cdf",
-            light_cdf.len(),
-            &mut light_cdf.iter().map(|x| x.to_bits()),
-        );
-        words(
-            "prim_light",
-            prim_light.len(),
-            &mut prim_light.iter().copied(),
         );
         // The rest through Debug (images print their size and a checksum of their texels,
         // not their path).
