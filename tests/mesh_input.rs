@@ -490,7 +490,7 @@ fn obj_and_loader_errors() {
     let e = load_mesh("scene.stl").unwrap_err();
     assert_eq!(
         message(&e, "scene.stl"),
-        "scene.stl: unknown mesh format (expected a .ply or .obj file, or builtin:NAME)"
+        "scene.stl: unknown mesh format (expected a .ply, .obj or mesh .npz file, or builtin:NAME)"
     );
     let e = load_mesh("builtin:teapot").unwrap_err();
     assert_eq!(

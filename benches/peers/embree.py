@@ -146,6 +146,13 @@ def gil_released(np, scene, threading):
     return busy > 0.2 * idle
 
 
+# A shadow ray that ends on a surface (the renderer's segment to a point sampled on a light)
+# has its nearest hit at t = tmax up to rounding; whether that hit counts as inside [tmin, tmax)
+# is a tie, not a disagreement. Tolerance relative to tmax: the largest |t - tmax| / tmax seen on
+# the shadow batches (spaceship, bunny room) was 8.1e-5, from the light's own triangles.
+END_TIE_REL = 1e-4
+
+
 def compare_closest(np, hits, prim, t, u, v, tmin):
     """Agreement with luch's closest hits. Misses: prim == 0xFFFFFFFF (luch u32::MAX, Embree -1)."""
     ours = hits["prim"].astype(np.uint32)
@@ -162,6 +169,13 @@ def compare_closest(np, hits, prim, t, u, v, tmin):
         "hit_by_embree_only": int(((ours == 0xFFFFFFFF) & (theirs != 0xFFFFFFFF)).sum()),
         "max_rel_t_diff": float(rel.max()) if rel.size else 0.0,
     }
+    # Different triangles at the same distance (a shared edge or vertex, coplanar overlap) are
+    # ties; a real disagreement is a different distance (or a hit against a miss).
+    diff = ~same
+    both = diff & (ours != 0xFFFFFFFF) & (theirs != 0xFFFFFFFF)
+    tie = both & (np.abs(t_e - t_l) <= END_TIE_REL * np.maximum(np.abs(t_l), 1e-30))
+    out["t_ties"] = int(tie.sum())
+    out["real_disagreements"] = int((diff & ~tie).sum())
     if "u" in hits and "v" in hits:
         du = np.abs(hits["u"][hit] - u[hit])
         dv = np.abs(hits["v"][hit] - v[hit])
@@ -169,14 +183,26 @@ def compare_closest(np, hits, prim, t, u, v, tmin):
     return out
 
 
-def compare_occluded(np, hits, occ):
+
+
+def compare_occluded(np, hits, occ, nearest_t=None, tmax=None):
+    """Agreement of occlusion; `nearest_t` (Embree's closest hit along each whole ray, in luch's
+    t) classifies each disagreement as a tie at the segment's end or a real one."""
     ours = hits["occluded"].astype(bool)
-    return {
+    differ = ours != occ
+    out = {
         "rays": int(len(ours)),
-        "same_occluded": float((ours == occ).mean()) if len(ours) else 1.0,
+        "same_occluded": float((~differ).mean()) if len(ours) else 1.0,
         "occluded_by_luch_only": int((ours & ~occ).sum()),
         "occluded_by_embree_only": int((~ours & occ).sum()),
     }
+    if nearest_t is not None:
+        idx = np.where(differ)[0]
+        tm = tmax[idx].astype(np.float64)
+        tie = np.abs(nearest_t[idx] - tm) <= END_TIE_REL * np.maximum(np.abs(tm), 1e-30)
+        out["end_ties"] = int(tie.sum())
+        out["real_disagreements"] = int((~tie).sum())
+    return out
 
 
 def run(args):
@@ -238,7 +264,11 @@ def run(args):
                 else:
                     row["hit_fraction"] = float(res.mean()) if len(res) else 0.0
                     if hits is not None and "occluded" in hits:
-                        row["agreement"] = compare_occluded(np, hits, res)
+                        far = np.full(len(org), np.float32(3.0e38))
+                        p, t_near, _, _ = trace(scene, org, dirs, far, "closest")
+                        t_near = np.where(p >= 0, t_near.astype(np.float64) + tmin, np.inf)
+                        row["agreement"] = compare_occluded(
+                            np, hits, res, t_near, tfar.astype(np.float64) + tmin)
                 report["results"].append(row)
     pool.shutdown()
     return report
@@ -269,11 +299,17 @@ def print_table(rep):
         elif r["query"] == "closest":
             line += (f"  same prim {100 * a['same_prim']:.4f}%, max rel dt {a['max_rel_t_diff']:.2e}"
                      f" (luch-only hits {a['hit_by_luch_only']}, embree-only {a['hit_by_embree_only']})")
+            if "t_ties" in a:
+                line += (f"; other prim: {a['t_ties']} ties in t (<= {END_TIE_REL:g} t),"
+                         f" {a['real_disagreements']} real")
             if "max_uv_diff" in a:
                 line += f", max |du|,|dv| {a['max_uv_diff']:.2e}"
         else:
             line += (f"  same {100 * a['same_occluded']:.4f}% (luch-only {a['occluded_by_luch_only']},"
                      f" embree-only {a['occluded_by_embree_only']})")
+            if "end_ties" in a:
+                line += (f"; of the differences {a['end_ties']} are ties at the segment end"
+                         f" (|t - tmax| <= {END_TIE_REL:g} tmax), {a['real_disagreements']} real")
         print(line)
 
 

@@ -299,7 +299,7 @@ pub fn is_mesh(spec: &str) -> bool {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    matches!(ext.as_deref(), Some("ply" | "obj"))
+    matches!(ext.as_deref(), Some("ply" | "obj" | "npz"))
 }
 
 /// The film size: `given` sides over `default` ones; one side alone keeps the default's

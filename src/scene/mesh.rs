@@ -247,6 +247,7 @@ pub fn load_mesh(spec: &str) -> Result<Mesh, MeshError> {
     let parse = match ext.as_deref() {
         Some("ply") => super::format::ply::parse,
         Some("obj") => super::format::obj::parse,
+        Some("npz") => super::format::npz_mesh::parse,
         _ => {
             return Err(MeshError::UnknownExtension {
                 file: spec.to_string(),
@@ -506,7 +507,7 @@ impl fmt::Display for MeshError {
             MeshError::Io { file, message } => write!(f, "{file}: cannot read: {message}"),
             MeshError::UnknownExtension { file } => write!(
                 f,
-                "{file}: unknown mesh format (expected a .ply or .obj file, or builtin:NAME)"
+                "{file}: unknown mesh format (expected a .ply, .obj or mesh .npz file, or builtin:NAME)"
             ),
             MeshError::UnknownBuiltin { name } => write!(
                 f,

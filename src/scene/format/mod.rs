@@ -5,6 +5,7 @@
 pub mod gltf;
 pub mod mitsuba;
 pub mod mtl;
+pub mod npz_mesh;
 pub mod obj;
 pub mod ply;
 pub mod serialized;
