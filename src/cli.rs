@@ -360,6 +360,20 @@ struct TraceArgs {
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
           value_parser = thread_count)]
     threads: Option<usize>,
+    /// traversal: auto (the renderer's), single or packet
+    #[arg(long, value_name = "MODE", value_enum)]
+    traversal: Option<TraversalArg>,
+    /// time this many traces and report the median (the hits are the last run's)
+    #[arg(long, value_name = "N", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..=1000))]
+    runs: u32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum TraversalArg {
+    Auto,
+    Single,
+    Packet,
 }
 
 #[derive(Args, Debug)]
@@ -751,6 +765,12 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             out: a.out.ok_or_else(|| err("missing --out HITS.npz".into()))?,
             occluded: a.occluded,
             threads: a.threads,
+            traversal: match a.traversal.unwrap_or(TraversalArg::Auto) {
+                TraversalArg::Auto => crate::accel::Traversal::Auto,
+                TraversalArg::Single => crate::accel::Traversal::Single,
+                TraversalArg::Packet => crate::accel::Traversal::Packet,
+            },
+            runs: a.runs,
         }),
         Some(Sub::Bench(a)) => {
             if a.max_regression.is_some() && a.baseline.is_none() {

@@ -17,6 +17,10 @@ pub struct TraceOptions {
     pub out: PathBuf,
     pub occluded: bool,
     pub threads: Option<usize>,
+    /// The traversal to time (the renderer uses `Auto`).
+    pub traversal: Traversal,
+    /// Timed repetitions; the median is reported.
+    pub runs: u32,
 }
 
 /// A rayon pool of `threads` workers (all cores when None).
@@ -67,16 +71,21 @@ pub fn run(opts: &TraceOptions) -> crate::Result<()> {
     drop(rows);
     let mut hits = HitQueue::default();
     let mut occ = Vec::new();
-    let t1 = Instant::now();
-    pool.install(|| {
-        if opts.occluded {
-            occ = vec![0u8; n];
-            bvh.occluded(&rays, &mut occ, Traversal::Auto);
-        } else {
-            bvh.intersect(&rays, &mut hits, Traversal::Auto);
-        }
-    });
-    let trace = t1.elapsed();
+    let mut times = Vec::with_capacity(opts.runs as usize);
+    for _ in 0..opts.runs.max(1) {
+        let t1 = Instant::now();
+        pool.install(|| {
+            if opts.occluded {
+                occ = vec![0u8; n];
+                bvh.occluded(&rays, &mut occ, opts.traversal);
+            } else {
+                bvh.intersect(&rays, &mut hits, opts.traversal);
+            }
+        });
+        times.push(t1.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    let trace = std::time::Duration::from_secs_f64(times[times.len() / 2]);
     let mut w = NpzWriter::new();
     if opts.occluded {
         w.add_u8("occluded", &[n], &occ)?;
@@ -89,7 +98,7 @@ pub fn run(opts: &TraceOptions) -> crate::Result<()> {
     w.finish(&opts.out)?;
     println!(
         "load {:.3} s ({} triangles, {} rays); build {:.3} s (obvhs {:.3} s + flatten {:.3} s, \
-         {:.1} bytes/triangle); trace {:.3} s, {:.2} Mrays/s ({}, {} threads)",
+         {:.1} bytes/triangle); trace {:.3} s, {:.2} Mrays/s ({}, {}, {} threads{})",
         load.as_secs_f64(),
         mesh.triangles.len(),
         n,
@@ -104,7 +113,13 @@ pub fn run(opts: &TraceOptions) -> crate::Result<()> {
         } else {
             "closest hit"
         },
+        opts.traversal.name(),
         pool.current_num_threads(),
+        if times.len() > 1 {
+            format!(", median of {} runs", times.len())
+        } else {
+            String::new()
+        },
     );
     Ok(())
 }
