@@ -342,7 +342,9 @@ struct MergeArgs {
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
 struct TraceArgs {
-    /// the mesh or scene to trace against
+    /// what to trace against: a mesh (.ply, .obj, builtin:NAME, or the mesh.npz that
+    /// `bench --dump-rays` writes beside its batches: the same triangles and ids), or the
+    /// triangles of a scene file (.toml, .xml; analytic shapes left out)
     #[arg(value_name = "MESH", required = true)]
     mesh: Option<String>,
     #[arg(hide = true)]

@@ -7,9 +7,14 @@
 use std::io::Write;
 use std::process::ExitCode;
 
-/// Print to stderr, ignoring a closed stderr (nothing better to do then).
+/// Print to stderr, ignoring a closed stderr (nothing better to do then); very long tokens
+/// (input quoted back by a parser) are elided.
 fn complain(text: &str) {
-    let _ = writeln!(std::io::stderr(), "{text}");
+    let _ = writeln!(
+        std::io::stderr(),
+        "{}",
+        luch::error::elide_long_tokens(text)
+    );
 }
 
 fn main() -> ExitCode {

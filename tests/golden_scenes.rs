@@ -18,14 +18,18 @@ use std::process::Command;
 /// Issue 13 changed the path-traced images on purpose (ids and Whitted images unchanged): the
 /// error-bound spawn offset became the default and lights are picked uniformly per emitter.
 const GOLDEN: &[(&str, u32, u32)] = &[
+    // Issue 21 (new scenes; values from their first renders).
+    ("bunny-room.toml", 0x4F18_CDAE, 0x0493_B110),
     ("cornell.toml", 0x6BC4_DC19, 0x2C4F_8940),
-    ("dof.toml", 0x7A4E_8CE8, 0x44AA_2DFE),
+    // Issue 19 item 15 moved the camera so the nearest sphere is in frame.
+    ("dof.toml", 0xEA24_1EB9, 0x5FEF_FADB),
     ("glass.toml", 0x80B1_2587, 0xAA06_47CA),
     ("heckbert.toml", 0x95DF_28B8, 0x957E_4F27),
     ("kensler-aek.toml", 0x3D53_E2CB, 0x0591_E565),
     // Issue 18 (new scenes; values from their first renders).
     ("kensler-pixar-pbr.toml", 0x7569_B169, 0xEC90_BF96),
     ("kensler-pixar.toml", 0x9FB2_7351, 0x6EBE_D2EE),
+    ("knot-room.toml", 0xF61F_174E, 0x79D7_038B),
     ("knot.toml", 0x1E0D_8523, 0x4B71_B294),
     ("primitives.toml", 0x8753_2273, 0x0BFD_E250),
 ];
@@ -123,6 +127,16 @@ fn shipped_scenes_render_the_images_they_rendered_before() {
     let dir = scratch();
     let mut wrong = Vec::new();
     for &(scene, img, ids) in GOLDEN {
+        if scene == "bunny-room.toml"
+            && !Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../shared/data/meshes"
+            ))
+            .exists()
+        {
+            eprintln!("skipping {scene}: it reads ../shared/data, which is absent");
+            continue;
+        }
         let got = render_crcs(&dir, scene);
         println!("{scene}: image {:#010X}, ids {:#010X}", got.0, got.1);
         if got != (img, ids) {

@@ -966,3 +966,84 @@ fn an_unlit_scene_is_warned_about() {
     ]);
     assert!(o.status.success() && !text(&o.stderr).contains("nothing emits light"));
 }
+
+/// Item 19: another renderer's scene, a mesh or an image given as the scene is named for what
+/// it is, with the formats luch reads; a TOML error in a file of another extension says that
+/// it was read as TOML. Before: `a.pbrt:1:7: key with no value, expected '='`.
+#[test]
+fn foreign_scene_files_are_named_with_the_supported_formats() {
+    let d = scratch("foreign");
+    let out = d.join("x.png");
+    let out = out.to_str().unwrap();
+    let formats = "luch reads luch TOML scenes (.toml), Mitsuba 3 XML (.xml), glTF 2.0";
+    for (name, body, what) in [
+        ("a.pbrt", "Shape \"sphere\"\n", "a pbrt scene file"),
+        ("a.blend", "BLENDER", "a Blender file"),
+        ("a.usda", "#usda 1.0\n", "a USD file"),
+        ("m.ply", "ply\n", "a mesh, not a scene"),
+        ("m.obj", "v 0 0 0\n", "a mesh, not a scene"),
+        ("i.png", "x", "an image, not a scene"),
+    ] {
+        let p = d.join(name);
+        std::fs::write(&p, body).unwrap();
+        let p = p.to_str().unwrap();
+        assert_fails(&["render", p, "--out", out], &[p, what, formats]);
+    }
+    let p = d.join("scene.txt");
+    std::fs::write(&p, "WorldBegin\n").unwrap();
+    let p = p.to_str().unwrap();
+    assert_fails(
+        &["render", p, "--out", out],
+        &[&format!("{p}:1:11"), "read as a luch TOML scene", formats],
+    );
+    // A .toml file's syntax error stays a plain TOML error.
+    let p = d.join("bad.toml");
+    std::fs::write(&p, "WorldBegin\n").unwrap();
+    let p = p.to_str().unwrap();
+    let err = assert_fails(&["render", p, "--out", out], &[&format!("{p}:1:11")]);
+    assert!(!err.contains("read as a luch TOML scene"), "{err}");
+}
+
+/// Item 12: an error quoting a 5 MB token stays short; a zero normal in a mesh file is named
+/// with the file (a warning: the vertex takes its faces' normal) instead of failing the scene
+/// with a message naming neither file nor vertex.
+#[test]
+fn long_tokens_are_elided_and_zero_normals_name_the_mesh() {
+    let d = scratch("item12");
+    let big = d.join("big.toml");
+    std::fs::write(&big, format!("[film]\nwidth = {}\n", "x".repeat(5_000_000))).unwrap();
+    let big = big.to_str().unwrap();
+    let err = assert_fails(
+        &["render", big],
+        &[&format!("{big}:2:9"), "[5000000 characters]"],
+    );
+    assert!(err.len() < 2_000, "{} bytes on stderr", err.len());
+
+    let obj = d.join("zn.obj");
+    std::fs::write(
+        &obj,
+        "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nvn 0 0 0\nvn 0 0 1\nvn 0 0 1\nf 1//1 2//2 3//3\n",
+    )
+    .unwrap();
+    let scene = write_scene(
+        &d,
+        "zn.toml",
+        "[[shapes]]\ntype = \"mesh\"\nfile = \"zn.obj\"\nmaterial = \"m\"\nshading = \"smooth\"\n",
+    );
+    let out = d.join("zn.exr");
+    let o = luch(&[
+        "render",
+        &scene,
+        "--spp",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = text(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("zn.obj") && err.contains("1 vertex normal(s) are (0, 0, 0)"),
+        "{err}"
+    );
+    assert!(out.exists());
+}

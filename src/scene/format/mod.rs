@@ -41,9 +41,38 @@ pub fn load_scene_file_with(scene: &str, params: &[(String, String)]) -> Result<
         )))
     } else if matches!(ext.as_deref(), Some("gltf" | "glb")) {
         gltf::load_scene_file(p)
-    } else {
+    } else if let Some(what) = ext.as_deref().and_then(not_a_luch_scene) {
+        Err(crate::Error::new(format!(
+            "{scene}: {what}; {SCENE_FORMATS}"
+        )))
+    } else if ext.as_deref() == Some("toml") || !p.exists() {
         toml::load_scene_file(scene)
+    } else {
+        // Any other extension is read as TOML; if that fails, say so, since the file may be
+        // another renderer's format rather than a broken luch scene.
+        toml::load_scene_file(scene).map_err(|e| {
+            crate::Error::new(format!(
+                "{e}\n  (read as a luch TOML scene because of its extension; {SCENE_FORMATS})"
+            ))
+        })
     }
+}
+
+/// What `luch render` reads, for messages about files it does not.
+pub const SCENE_FORMATS: &str = "luch reads luch TOML scenes (.toml), Mitsuba 3 XML (.xml), \
+     glTF 2.0 (.gltf, .glb) and the built-in scene names";
+
+/// Files by extension that are known not to be scenes luch reads: what they are.
+fn not_a_luch_scene(ext: &str) -> Option<&'static str> {
+    Some(match ext {
+        "pbrt" => "a pbrt scene file, which luch does not read",
+        "blend" => "a Blender file, which luch does not read (export glTF 2.0 from Blender)",
+        "usd" | "usda" | "usdc" | "usdz" => "a USD file, which luch does not read (export glTF 2.0)",
+        "fbx" | "dae" | "3ds" | "abc" => "a scene interchange format luch does not read (convert it to glTF 2.0)",
+        "ply" | "obj" | "serialized" | "npz" => "a mesh, not a scene: reference it from a scene file (TOML `[[shapes]] type = \"mesh\"`, or a Mitsuba `<shape>`), or trace rays against it with `luch bench` / `luch trace`",
+        "exr" | "png" | "jpg" | "jpeg" | "hdr" | "pfm" => "an image, not a scene",
+        _ => return None,
+    })
 }
 
 /// The triangles of a mesh file, or of every triangle shape of a scene file (`.xml`, `.toml`)

@@ -1272,7 +1272,27 @@ fn read_shape(
                 Some(v) => one_of(&v, "shading", &["flat", "smooth"])? == "smooth",
                 None => mesh.normals.is_some(),
             };
-            let normals = if smooth { mesh.normals } else { None };
+            let mut normals = if smooth { mesh.normals } else { None };
+            if let Some(ns) = normals.as_mut() {
+                // A zero normal in the file (an exporter's placeholder for "none") cannot be
+                // normalised: the vertex takes the faces' average normal instead, and the file
+                // is named (issue 19 item 12: the error used to name neither file nor vertex).
+                let zero: Vec<usize> = (0..ns.len())
+                    .filter(|&i| ns[i].iter().all(|&c| c == 0.0))
+                    .collect();
+                if !zero.is_empty() {
+                    let computed = smooth_normals(&mesh.positions, &mesh.triangles);
+                    for &i in &zero {
+                        ns[i] = computed[i];
+                    }
+                    eprintln!(
+                        "luch: warning: {path}: {} vertex normal(s) are (0, 0, 0) (first: vertex \
+                         {} of the loaded mesh); they take the average normal of their faces",
+                        zero.len(),
+                        zero[0]
+                    );
+                }
+            }
             let tris = Geometry::Triangles {
                 positions: mesh.positions,
                 triangles: mesh.triangles,
