@@ -21,6 +21,7 @@ pub mod shape_planar;
 pub mod shape_quadric;
 pub mod simd;
 pub mod slab;
+pub mod sobol;
 pub mod texture;
 pub mod triangle;
 pub mod watertight;

@@ -15,5 +15,6 @@ pub mod sdf;
 pub mod shape_planar;
 pub mod shape_quadric;
 pub mod slab;
+pub mod sobol;
 pub mod texture;
 pub mod triangle;
