@@ -16,6 +16,7 @@ use crate::commands::render::{CropFlag, RenderOptions, SampleRange};
 use crate::commands::trace::TraceOptions;
 use crate::integrator::aov::Aov;
 use crate::scene::desc::Crop;
+use crate::scene::desc::SampleSequence;
 use crate::wavefront::shade::SpawnOffset;
 use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
@@ -84,14 +85,14 @@ pub const COMMANDS: &[&str] = &[
 const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard I/N] \
     [--width W --height H] [--crop X,Y,W,H] [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
     [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
-    [--offset scale-aware|error-bound]";
+    [--offset scale-aware|error-bound] [--sampler independent|sobol]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
 const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width W --height H] \
     [--runs N] [--dump-rays DIR] [--baseline PREV.json [--max-regression PCT]]";
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
-    [--seed S] [--width W --height H]";
+    [--seed S] [--width W --height H] [--sampler independent|sobol]";
 const MERGE_USAGE: &str =
     "luch merge PART.lpart... --out IMAGE.exr|IMAGE.png|MERGED.lpart [--stats F.json] [--allow-gaps]";
 
@@ -183,6 +184,28 @@ impl From<AovArg> for Aov {
         }
     }
 }
+
+/// `--sampler` on the command line (mapped to [`SampleSequence`]).
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum SamplerArg {
+    Independent,
+    Sobol,
+}
+
+impl From<SamplerArg> for SampleSequence {
+    fn from(a: SamplerArg) -> Self {
+        match a {
+            SamplerArg::Independent => SampleSequence::Independent,
+            SamplerArg::Sobol => SampleSequence::Sobol,
+        }
+    }
+}
+
+const SAMPLER_HELP: &str = "which numbers the path tracer's samples draw: sobol (Owen-scrambled\n\
+    Sobol pairs per pixel: pixel jitter, lens, light and BSDF samples) or\n\
+    independent (a hash per sample and dimension). Default: the scene's\n\
+    ([integrator] sampler; a Mitsuba <sampler>), else the build's default.\n\
+    Either is the same image for any thread count, tile or --samples shard";
 
 /// `--offset` on the command line (mapped to [`SpawnOffset`]).
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -317,6 +340,9 @@ struct RenderArgs {
                 the step); see docs/robustness.md"
     )]
     offset: Option<OffsetArg>,
+    #[arg(long, value_name = "independent|sobol", allow_hyphen_values = true,
+          hide_possible_values = true, help = SAMPLER_HELP)]
+    sampler: Option<SamplerArg>,
 }
 
 #[derive(Args, Debug)]
@@ -450,6 +476,9 @@ struct ConvergeArgs {
     /// image height in pixels (default: the scene's; alone, the width keeps the aspect)
     #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = film_side)]
     height: Option<u32>,
+    #[arg(long, value_name = "independent|sobol", allow_hyphen_values = true,
+          hide_possible_values = true, help = SAMPLER_HELP)]
+    sampler: Option<SamplerArg>,
 }
 
 #[derive(Args, Debug)]
@@ -615,6 +644,7 @@ fn expects(sub: &str, flag: &str) -> &'static str {
              width and height) or 'full'"
         }
         (_, "--offset") => "scale-aware or error-bound",
+        (_, "--sampler") => "independent or sobol",
         (_, "--rays") => "a ray file (RAYS.npy)",
         (_, "--dump-rays") => "a directory (DIR)",
         (_, "--reference") => "a reference image (.exr or .pfm)",
@@ -709,6 +739,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                     ("--time-limit", a.time_limit.is_some()),
                     ("--stats", a.stats.is_some()),
                     ("--offset", a.offset.is_some()),
+                    ("--sampler", a.sampler.is_some()),
                 ];
                 if let Some((f, _)) = unused.iter().find(|x| x.1) {
                     return Err(err(format!(
@@ -741,6 +772,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 quiet: a.quiet,
                 aov: a.aov.map(Aov::from),
                 offset: a.offset.map(SpawnOffset::from).unwrap_or_default(),
+                sampler: a.sampler.map(SampleSequence::from),
             })
         }
         Some(Sub::Trace(a)) => Command::Trace(TraceOptions {
@@ -793,6 +825,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             seed: a.seed.unwrap_or(0),
             width: a.width,
             height: a.height,
+            sampler: a.sampler.map(SampleSequence::from),
         }),
     };
     Ok(cmd)

@@ -6,13 +6,33 @@ use luch::film::PixelSums;
 use luch::integrator::path::render;
 use luch::integrator::RenderSettings;
 use luch::scene::cornell;
+use luch::scene::desc::SampleSequence;
 
 fn sums(threads: usize, tile: u32, wave_paths: usize, pass_spp: u32, seed: u64) -> Vec<PixelSums> {
+    sums_with(
+        SampleSequence::DEFAULT,
+        threads,
+        tile,
+        wave_paths,
+        pass_spp,
+        seed,
+    )
+}
+
+fn sums_with(
+    sequence: SampleSequence,
+    threads: usize,
+    tile: u32,
+    wave_paths: usize,
+    pass_spp: u32,
+    seed: u64,
+) -> Vec<PixelSums> {
     let w = cornell::world();
     let tracer = TriangleSoup::new(&w);
     let mut s = RenderSettings {
         width: 48,
         height: 40,
+        sequence,
         ..RenderSettings::default()
     };
     s.spp = 6;
@@ -55,4 +75,24 @@ fn bit_identical_across_threads_tiles_waves_and_passes() {
         !same_bits(&base, &sums(2, 16, 4096, 6, 4)),
         "another seed gives the same image"
     );
+}
+
+#[test]
+fn both_samplers_are_bit_identical_across_threads_waves_and_passes() {
+    // Issue 15: the default (sobol) and the independent sequence each give one image for any
+    // split of the work, and they are different images.
+    for q in [SampleSequence::Sobol, SampleSequence::Independent] {
+        let base = sums_with(q, 1, 16, 4096, 6, 3);
+        for (name, v) in [
+            ("2 threads, tile 7", sums_with(q, 2, 7, 4096, 6, 3)),
+            ("waves of 37, passes of 1", sums_with(q, 2, 16, 37, 1, 3)),
+            ("passes of 4", sums_with(q, 2, 64, 4096, 4, 3)),
+        ] {
+            assert!(same_bits(&base, &v), "{q:?}, {name}: image differs");
+        }
+    }
+    assert!(!same_bits(
+        &sums_with(SampleSequence::Sobol, 2, 16, 4096, 6, 3),
+        &sums_with(SampleSequence::Independent, 2, 16, 4096, 6, 3)
+    ));
 }

@@ -156,6 +156,29 @@ fn glass_and_uneven_shards() {
 }
 
 #[test]
+fn both_samplers_shard_and_merge_exactly() {
+    // Issue 15: the Sobol sequence is keyed by the sample index, so shards that start off a
+    // power of two (5 shards of 24 spp: 0:4, 4:9, 9:14, ...) still merge to the one-process
+    // image; the thin-lens scene draws the lens pair too. Independent stays selectable.
+    for sampler in ["sobol", "independent"] {
+        shards_merge_to_the_one_process_image(
+            &[
+                "render",
+                &scene("dof.toml"),
+                "--width",
+                "64",
+                "--height",
+                "48",
+                "--sampler",
+                sampler,
+            ],
+            24,
+            5,
+        );
+    }
+}
+
+#[test]
 fn whitted_shards() {
     shards_merge_to_the_one_process_image(
         &[
@@ -303,6 +326,23 @@ fn bad_sets_of_parts_are_refused_naming_the_file() {
     let e = fails(&["merge", p0, p1, p2, &seed, "--out", &out]);
     assert!(
         e.contains(&seed) && e.contains("seed: 9") && e.contains("seed: 0"),
+        "{e}"
+    );
+    // Parts drawn with another sampler are another image (the default is sobol).
+    let seq = other(
+        "sampler.lpart",
+        &[
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--sampler",
+            "independent",
+        ],
+    );
+    let e = fails(&["merge", p0, p1, p2, &seq, "--out", &out]);
+    assert!(
+        e.contains(&seq) && e.contains("sequence: Independent") && e.contains("sequence: Sobol"),
         "{e}"
     );
     let size = other("size.lpart", &["--width", "32", "--height", "32"]);

@@ -15,6 +15,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// (scene file, CRC-32 of the 96×64 image's f32 pixels, CRC-32 of the primitive-id image).
+/// The images are rendered with `--sampler independent` (the values predate the Sobol
+/// sampler of issue 15, which changed the default; its determinism is tests/sampler.rs').
 /// Issue 13 changed the path-traced images on purpose (ids and Whitted images unchanged): the
 /// error-bound spawn offset became the default and lights are picked uniformly per emitter.
 const GOLDEN: &[(&str, u32, u32)] = &[
@@ -79,6 +81,7 @@ fn render_crcs(dir: &Path, scene: &str) -> (u32, u32) {
             &["render", path][..],
             &size,
             &["--spp", "4", "--seed", "7", "--threads", "2", "--quiet"],
+            &["--sampler", "independent"],
             &["--out", exr.to_str().unwrap()],
         ]
         .concat(),

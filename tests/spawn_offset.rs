@@ -202,6 +202,7 @@ fn spawned_self_hits(
         rr_depth: u32::MAX,
         offset,
         hide_emitters: false,
+        sequence: luch::scene::desc::SampleSequence::Independent,
     };
     shade_hits(
         &tables,

@@ -43,6 +43,8 @@ pub struct ConvergeOptions {
     /// `--width`/`--height`: the film's size (one alone keeps the aspect), as `luch render`'s.
     pub width: Option<u32>,
     pub height: Option<u32>,
+    /// `--sampler`: which numbers samples draw (None: the scene's, else the default).
+    pub sampler: Option<crate::scene::desc::SampleSequence>,
 }
 
 /// Sample counts rendered when neither `--spp` nor `--time-budget` is given.
@@ -176,6 +178,9 @@ pub fn converge_with(
     let (world, mut settings) = load_scene(&opts.scene)?;
     settings.seed = opts.seed;
     settings.threads = opts.threads;
+    if let Some(q) = opts.sampler {
+        settings.sequence = q;
+    }
     crate::commands::render::resize_film(&mut settings, opts.width, opts.height);
     if settings.width == 0 || settings.height == 0 {
         return Err(Error::new("image width and height must be positive"));
@@ -209,7 +214,11 @@ pub fn converge_with(
             .filter(|&s| s <= MAX_SPP)
             .collect(),
     };
-    let variant = format!("path-{}lanes-{tracer_name}", crate::kernels::simd::LANES);
+    let variant = format!(
+        "path-{}lanes-{tracer_name}-{}",
+        crate::kernels::simd::LANES,
+        settings.sequence.name()
+    );
     let pixels = width as f64 * height as f64;
     let mut points = Vec::new();
     let mut rows = Vec::new();

@@ -48,6 +48,8 @@ pub struct RenderOptions {
     pub aov: Option<Aov>,
     /// How spawned rays leave their surface (path tracer).
     pub offset: SpawnOffset,
+    /// `--sampler`: which numbers samples draw (None: the scene's, else the default).
+    pub sampler: Option<crate::scene::desc::SampleSequence>,
 }
 
 /// `--width`/`--height` over a film: both set the size; one side alone keeps the film's aspect
@@ -123,6 +125,9 @@ impl RenderOptions {
         s.seed = self.seed;
         s.threads = self.threads;
         s.offset = self.offset;
+        if let Some(q) = self.sampler {
+            s.sequence = q;
+        }
     }
 
     /// The whole render's spp when it is known (`scene_spp`: the scene file's, before

@@ -146,6 +146,7 @@ pub fn primary_hits(
     let (width, height) = film.image_size();
     // Subpixel 0 of a 1×1 grid is the pixel centre (0.5, 0.5); the grid applies no filter.
     film.sampler = PixelSampler::Grid { n: 1 };
+    film.sequence = crate::scene::desc::SampleSequence::Independent;
     film.filter = Filter::Box;
     film.camera.lens_radius = 0.0;
     let n = width as usize * height as usize;

@@ -37,7 +37,7 @@ use crate::accel::{Bvh, Traversal};
 use crate::film::{tile_pixels, tile_shape};
 use crate::io::npy::write_npy_file;
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
-use crate::scene::desc::{Crop, Filter, MaterialKind, PixelSampler, SceneDesc};
+use crate::scene::desc::{Crop, Filter, MaterialKind, PixelSampler, SampleSequence, SceneDesc};
 use crate::scene::{Camera, CompiledScene, Mesh};
 use crate::wavefront::extend::{compact_paths, compact_shadow_rays};
 use crate::wavefront::generate::{generate_camera_rays, seed_word, FilmSampling};
@@ -131,6 +131,7 @@ fn camera_stage(camera: &Camera, width: u32, height: u32) -> (RayQueue, PathRows
         window: Crop::full(width, height),
         filter: Filter::Box,
         sampler: PixelSampler::Grid { n: 1 },
+        sequence: SampleSequence::Independent,
     };
     let mut rays = RayQueue::with_capacity(n);
     let mut rows = PathRows::with_capacity(n);
@@ -284,6 +285,7 @@ pub fn scene_batches(world: &CompiledScene, bvh: &Bvh, width: u32, height: u32) 
         rr_depth: u32::MAX,
         offset: SpawnOffset::default(),
         hide_emitters: false,
+        sequence: SampleSequence::Independent,
     };
     let mut paths = PathState::with_capacity(n);
     paths.set_len(n);

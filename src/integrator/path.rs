@@ -88,6 +88,7 @@ pub fn render(
                 rr_depth: s.rr_depth,
                 offset: s.offset,
                 hide_emitters: s.hide_emitters,
+                sequence: s.sequence,
             },
             wave_paths: s.wave_paths,
         },

@@ -8,7 +8,9 @@
 
 use super::driver::DriverSettings;
 use crate::accel::tracer::TracerKind;
-use crate::scene::desc::{Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler};
+use crate::scene::desc::{
+    Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler, SampleSequence,
+};
 use crate::scene::CompiledScene;
 use crate::wavefront::generate::FilmSampling;
 use crate::wavefront::shade::SpawnOffset;
@@ -47,6 +49,8 @@ pub struct RenderSettings {
     pub filter: Filter,
     /// Where in the pixel the samples go.
     pub sampler: PixelSampler,
+    /// Which numbers the path tracer's samples draw (independent or Owen-scrambled Sobol).
+    pub sequence: SampleSequence,
     /// Which integrator runs.
     pub integrator: IntegratorKind,
     /// Maximum path depth in Mitsuba's convention (1 = only directly seen emitters); for
@@ -96,6 +100,7 @@ impl RenderSettings {
             first_sample: 0,
             filter: film.filter,
             sampler: film.sampler,
+            sequence: integrator.sampler.unwrap_or(SampleSequence::DEFAULT),
             integrator: integrator.kind,
             max_depth: integrator.max_depth,
             rr_depth: integrator.rr_depth,
@@ -210,6 +215,7 @@ impl RenderSettings {
             window: self.window(),
             filter: self.filter,
             sampler: self.sampler,
+            sequence: self.sequence,
         }
     }
 
@@ -289,6 +295,7 @@ mod tests {
             ambient: [0.1, 0.2, 0.3],
             min_weight: 0.01,
             hide_emitters: false,
+            sampler: Some(SampleSequence::Sobol),
         };
         let s = RenderSettings::from_file(&film, &integrator);
         assert_eq!((s.width, s.height, s.spp), (320, 240, 9));
@@ -299,6 +306,7 @@ mod tests {
         assert_eq!(s.integrator, IntegratorKind::Whitted);
         assert_eq!((s.max_depth, s.rr_depth), (Some(4), 2));
         assert_eq!((s.ambient, s.min_weight), ([0.1, 0.2, 0.3], 0.01));
+        assert_eq!(s.sequence, SampleSequence::Sobol);
         // What a file cannot say keeps its default.
         let d = RenderSettings::default();
         assert_eq!((s.seed, s.threads, s.tracer), (d.seed, d.threads, d.tracer));

@@ -152,6 +152,9 @@ impl<'a> Ctx<'a> {
             })
             .collect();
         let mut film = s.film_sampling(world);
+        // Whitted's rays hash their own key tree from the (seed, pixel, sample) prefix: it
+        // draws independent numbers whatever the path tracer's sequence.
+        film.sequence = crate::scene::desc::SampleSequence::Independent;
         let heckbert = wd.compat == Compat::Heckbert;
         if heckbert {
             // Samples at integer offsets: the film maps offset 0.5 (the grid's centre) to

@@ -178,6 +178,42 @@ pub enum PixelSampler {
     Stratified { n: u32 },
 }
 
+/// Which numbers a sample draws (`[integrator] sampler`, `--sampler`): every number is a pure
+/// function of (seed, pixel, sample index, bounce, dimension) either way, so images do not
+/// depend on threads, tiles, waves or sample ranges.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SampleSequence {
+    /// The counter-based hash of `luch_kernels::rng`: independent uniform numbers.
+    Independent,
+    /// Owen-scrambled Sobol 2-D pairs per dimension (`luch_kernels::sobol`): (0, m, 2)-nets
+    /// over each pixel's first 2^m samples in every pair (pixel jitter, lens, light sample,
+    /// BSDF sample).
+    Sobol,
+}
+
+impl SampleSequence {
+    /// The default when neither the scene file nor the command line says.
+    pub const DEFAULT: SampleSequence = SampleSequence::Sobol;
+
+    /// The names of the scene format and the command line.
+    pub const NAMES: [&'static str; 2] = ["independent", "sobol"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            SampleSequence::Independent => "independent",
+            SampleSequence::Sobol => "sobol",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<SampleSequence> {
+        match name {
+            "independent" => Some(SampleSequence::Independent),
+            "sobol" => Some(SampleSequence::Sobol),
+            _ => None,
+        }
+    }
+}
+
 /// A crop window of the film (Mitsuba's `crop_offset_x/y`, `crop_width/height`): the image
 /// holds the pixels [x, x + width) × [y, y + height) of the full film, rendered with the full
 /// film's camera (its field of view and aspect come from the full size), each pixel exactly
@@ -252,6 +288,9 @@ pub struct IntegratorDesc {
     pub min_weight: f32,
     /// Path tracer: emitters are not seen directly (Mitsuba's `hide_emitters`).
     pub hide_emitters: bool,
+    /// Path tracer: which numbers samples draw (None: the file does not say, the default
+    /// [`SampleSequence::DEFAULT`] applies).
+    pub sampler: Option<SampleSequence>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -665,6 +704,7 @@ impl Default for IntegratorDesc {
             ambient: [0.0; 3],
             min_weight: 1e-3,
             hide_emitters: false,
+            sampler: None,
         }
     }
 }

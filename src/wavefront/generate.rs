@@ -8,17 +8,24 @@
 //! (`hash_prefix_lanes`) and kept in `PathRows::rng`; each vertex then adds only its bounce
 //! and dimension words (`hash_step_lanes`, `uniform_dim_lanes`), which is the same hash
 //! (kernels/tests/rng_sampling.rs proves it equals `hash_key` bit for bit).
+//!
+//! With the Sobol sequence (`SampleSequence::Sobol`) the path keeps the chain state after
+//! (seed, pixel) instead (`luch_kernels::sobol::pixel_key_lanes`): the sample index is the
+//! point's index in each dimension's Owen-scrambled Sobol pairs (`luch_kernels::sobol`), so the
+//! numbers are still a pure function of (seed, pixel, sample, bounce, dimension).
 
 use super::paths::{PathRows, PathState};
 use crate::ray::queue::RayQueue;
 use crate::scene::compiled::Camera;
-use crate::scene::desc::{Crop, Filter, PixelSampler};
+use crate::scene::desc::{Crop, Filter, PixelSampler, SampleSequence};
 use luch_kernels::emitters::{filter_gaussian, filter_gaussian_mitsuba, filter_tent, lens_point};
 use luch_kernels::lanes::V3;
-use luch_kernels::rng::{hash_prefix_lanes, hash_step_lanes, uniform_dim_lanes};
+use luch_kernels::rng::hash_prefix_lanes;
 use luch_kernels::simd::{lane_index, load, load_u, store, store_u, Vf, Vu, LANES};
+use luch_kernels::sobol::{pixel_key_lanes, VertexDims};
 
-/// Random dimensions of the camera ray (bounce key 0).
+/// Random dimensions of the camera ray (bounce key 0). With the Sobol sequence, (film x,
+/// film y) and (lens u, lens v) are 2-D pairs keyed by their first dimension.
 pub const DIM_FILM_X: u32 = 0;
 pub const DIM_FILM_Y: u32 = 1;
 pub const DIM_LENS_U: u32 = 2;
@@ -48,6 +55,8 @@ pub struct FilmSampling {
     pub window: Crop,
     pub filter: Filter,
     pub sampler: PixelSampler,
+    /// Which numbers the samples draw (the shade stage must be told the same).
+    pub sequence: SampleSequence,
 }
 
 impl FilmSampling {
@@ -129,7 +138,8 @@ fn film_offsets(fs: &FilmSampling, sample: Vu, jx: Vf, jy: Vf) -> (Vf, Vf) {
 
 /// Write one camera ray per path slot `0..n` of `paths` (whose `pixel`, `sample`, `px`, `py`
 /// the wave set) into `rays` row for row (`rays.path[i] = i`), and the fresh path rows (unit
-/// throughput, depth 0, the path's RNG prefix) into `rows`.
+/// throughput, depth 0, the path's RNG prefix: the (seed, pixel, sample) chain state for the
+/// independent sequence, the (seed, pixel) one for Sobol) into `rows`.
 ///
 /// Pinhole model: for pixel (x, y) and film offset (u, v), the direction is
 /// normalize(forward + ((2(x+u)/W − 1)·a·t)·right + ((1 − 2(y+v)/H)·t)·up) with t = tan(fov/2)
@@ -165,20 +175,24 @@ pub fn generate_camera_rays(
     for base in (0..n).step_by(LANES) {
         let pixel = load_u(&paths.pixel[base..]);
         let sample = load_u(&paths.sample[base..]);
-        let prefix = hash_prefix_lanes(seed, pixel, sample);
-        let h0 = hash_step_lanes(prefix, Vu::splat(0));
-        let jx = uniform_dim_lanes(h0, DIM_FILM_X);
-        let jy = uniform_dim_lanes(h0, DIM_FILM_Y);
+        let (prefix, dims) = match fs.sequence {
+            SampleSequence::Independent => {
+                let prefix = hash_prefix_lanes(seed, pixel, sample);
+                (prefix, VertexDims::independent(prefix, Vu::splat(0)))
+            }
+            SampleSequence::Sobol => {
+                let key = pixel_key_lanes(seed, pixel);
+                (key, VertexDims::sobol(key, Vu::splat(0), sample))
+            }
+        };
+        let (jx, jy) = dims.get2(DIM_FILM_X, DIM_FILM_Y);
         let (ox, oy) = film_offsets(fs, sample, jx, jy);
         let x = (load(&paths.px[base..]) + ox).mul_add(sx, -ax);
         let y = ay - (load(&paths.py[base..]) + oy) * sy;
         let d = r.mul_add(x, u.mul_add(y, f));
         let (o, d) = if lens {
-            let (lx, ly) = lens_point(
-                uniform_dim_lanes(h0, DIM_LENS_U),
-                uniform_dim_lanes(h0, DIM_LENS_V),
-                camera.lens_radius,
-            );
+            let (lu, lv) = dims.get2(DIM_LENS_U, DIM_LENS_V);
+            let (lx, ly) = lens_point(lu, lv, camera.lens_radius);
             let o = r.mul_add(lx, u.mul_add(ly, eye));
             // d has unit forward component, so eye + focus·d lies on the plane of focus.
             let target = d.mul_add(focus, eye);

@@ -7,8 +7,8 @@ use crate::scene::cornell;
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, FilmDesc, Filter, Geometry, IntegratorDesc,
     IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, PixelSampler, PointLight,
-    SceneDesc, SceneFile, ShapeDesc, SharedImage, TexFilter, TexSlot, TexWrap, TextureDesc,
-    ThinLens,
+    SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage, TexFilter, TexSlot, TexWrap,
+    TextureDesc, ThinLens,
 };
 use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
 use crate::scene::image::ImageCache;
@@ -381,6 +381,7 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
         "min_weight",
         "compat",
         "ray_epsilon",
+        "sampler",
     ])?;
     let mut d = base;
     if let Some(v) = t.get("type") {
@@ -411,6 +412,7 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
         }
     };
     only("rr_depth", IntegratorKind::Path, "path")?;
+    only("sampler", IntegratorKind::Path, "path")?;
     only("ambient", IntegratorKind::Whitted, "whitted")?;
     only("min_weight", IntegratorKind::Whitted, "whitted")?;
     only("compat", IntegratorKind::Whitted, "whitted")?;
@@ -424,6 +426,10 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
     }
     if let Some(v) = t.get("ray_epsilon") {
         wd.ray_epsilon = Some(v.positive()? as f32);
+    }
+    if let Some(v) = t.get("sampler") {
+        let name = one_of(&v, "sampler", &SampleSequence::NAMES)?;
+        d.sampler = SampleSequence::from_name(name);
     }
     if let Some(v) = t.get("rr_depth") {
         d.rr_depth = int_in(&v, 0, u32::MAX.into(), "a non-negative integer")? as u32;

@@ -30,18 +30,18 @@ use luch_kernels::lanes::{RayLanes, V3};
 use luch_kernels::offset::{
     offset_origin, offset_ray_origin, sphere_point_with_error, triangle_point_with_error,
 };
-use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
 use luch_kernels::sampling::{local_to_world, onb};
 use luch_kernels::simd::{
     f_from_bits, gather_rows16, lane_index, load, load_u, mask_f, mask_from_bools, mask_none,
     mask_u, store, store_u, Vb, Vf, Vu, LANES,
 };
+use luch_kernels::sobol::VertexDims;
 
 pub mod lights;
 pub mod materials;
 pub mod tables;
 
-use crate::scene::desc::Background;
+use crate::scene::desc::{Background, SampleSequence};
 use lights::{emitter_pdf, light_point_with_error, pick_lights, sample_lights};
 use materials::{gather_materials, Mats};
 pub use tables::ShadeTables;
@@ -56,7 +56,9 @@ pub const NO_PATH: u32 = u32::MAX;
 /// Blends nested deeper than this are not resolved (the front end refuses them).
 pub const MAX_BLEND_DEPTH: usize = 8;
 
-/// Random dimensions per vertex (bounce key = vertex number, 1-based).
+/// Random dimensions per vertex (bounce key = vertex number, 1-based). With the Sobol
+/// sequence, (light u, light v) and (BSDF u, BSDF v) are 2-D pairs keyed by their first
+/// dimension; the others are 1-D.
 pub const DIM_LIGHT_PICK: u32 = 0;
 pub const DIM_LIGHT_U: u32 = 1;
 pub const DIM_LIGHT_V: u32 = 2;
@@ -84,6 +86,9 @@ pub struct ShadeParams {
     /// does not emit, and a camera ray that misses sees no background. Emitters still light
     /// the scene and are seen after any bounce, delta ones included.
     pub hide_emitters: bool,
+    /// Which numbers the samples draw: as the camera stage's (`FilmSampling::sequence`), whose
+    /// path rows keep the matching RNG state.
+    pub sequence: SampleSequence,
 }
 
 /// How a spawned ray's origin is moved off its surface (docs/robustness.md, "ray origin
@@ -529,14 +534,24 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             base,
             counts,
         );
-        let hb = hash_step_lanes(prefix, bounce);
+        let dims = match params.sequence {
+            SampleSequence::Independent => VertexDims::independent(prefix, bounce),
+            SampleSequence::Sobol => {
+                // The sample index of each lane's path (0 in inactive lanes).
+                let idx = core::array::from_fn(|l| {
+                    let k = slot.as_array()[l] as usize;
+                    paths.sample.get(k).copied().unwrap_or(0)
+                });
+                VertexDims::sobol(prefix, bounce, Vu::new(idx))
+            }
+        };
         let mut mat: Mats = gather_materials(&tables.materials, s.material, hit);
         // Each lane's material once blends resolve (textures are looked up by it).
         let mut material = s.material;
         if f.blend {
             // Replace each blend by one of its components, picked with its weight; the
             // emission and sidedness stay the blend's own (they belong to the surface).
-            let mut u = uniform_dim_lanes(hb, DIM_BLEND);
+            let mut u = dims.get1(DIM_BLEND);
             for _ in 0..MAX_BLEND_DEPTH {
                 let k = mat.is(MAT_BLEND, hit);
                 if k.to_bitmask() == 0 {
@@ -629,9 +644,8 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         let mut shadow_ok = mask_none();
         let sampled = cont & !mat.delta(&f, cont);
         if nee && sampled.to_bitmask() != 0 {
-            let u0 = uniform_dim_lanes(hb, DIM_LIGHT_PICK);
-            let u1 = uniform_dim_lanes(hb, DIM_LIGHT_U);
-            let u2 = uniform_dim_lanes(hb, DIM_LIGHT_V);
+            let u0 = dims.get1(DIM_LIGHT_PICK);
+            let (u1, u2) = dims.get2(DIM_LIGHT_U, DIM_LIGHT_V);
             let lp = pick_lights(tables, u0);
             let ls = sample_lights(tables, &lp, &s.p, u1, u2, sampled);
             counts.light_samples += sampled.to_bitmask().count_ones() as u64;
@@ -696,11 +710,8 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         }
 
         // BSDF sample, then Russian roulette.
-        let u = [
-            uniform_dim_lanes(hb, DIM_BSDF_LOBE),
-            uniform_dim_lanes(hb, DIM_BSDF_U),
-            uniform_dim_lanes(hb, DIM_BSDF_V),
-        ];
+        let (bu, bv) = dims.get2(DIM_BSDF_U, DIM_BSDF_V);
+        let u = [dims.get1(DIM_BSDF_LOBE), bu, bv];
         let bs = materials::sample(&f, &mat, &tables.rough_transmittance, &wo, u, cont);
         let wi = local_to_world(&bs.wi, &t1, &t2, &ns);
         // The new direction must leave on the geometric side the sample meant: the side of
@@ -723,7 +734,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         let rr_on = mask_f(bounce.simd_ge(Vu::splat(params.rr_depth)));
         if (rr_on & alive).to_bitmask() != 0 {
             let q = (vmax3(thr_new) * eta2).min(Vf::splat(0.95));
-            let u5 = uniform_dim_lanes(hb, DIM_RR);
+            let u5 = dims.get1(DIM_RR);
             alive &= !rr_on | u5.simd_lt(q);
             let inv_q = rr_on.select(one / q, one);
             thr_new = thr_new * inv_q;

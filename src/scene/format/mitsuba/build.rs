@@ -23,8 +23,8 @@ use super::xml::{Document, Elem};
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, DeltaLight, DirectionalLight, FilmDesc, Filter, Geometry,
     IntegratorDesc, IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, PixelSampler,
-    PointLight, SceneDesc, SceneFile, ShapeDesc, SharedImage, SpotLight, TexFilter, TexSlot,
-    TexWrap, TextureDesc, ThinLens, WhittedDesc,
+    PointLight, SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage, SpotLight, TexFilter,
+    TexSlot, TexWrap, TextureDesc, ThinLens, WhittedDesc,
 };
 use crate::scene::format::toml::bake;
 use crate::scene::image::{luminance, ImageCache};
@@ -122,15 +122,16 @@ pub fn build(doc: &Document, source: &str, base_dir: &Path) -> Result<SceneFile>
             }
         }
     }
-    let ((camera, film), _) = sensor.ok_or_else(|| {
+    let ((camera, film, sequence), _) = sensor.ok_or_else(|| {
         root.loc
             .fail("the scene has no <sensor> (luch needs a perspective or thinlens camera)")
     })?;
-    let integrator = integrator.unwrap_or_else(|| IntegratorDesc {
+    let mut integrator = integrator.unwrap_or_else(|| IntegratorDesc {
         // Mitsuba's default integrator is `path` with max_depth −1 (unlimited).
         max_depth: None,
         ..IntegratorDesc::default()
     });
+    integrator.sampler = sequence;
     Ok(SceneFile {
         scene: SceneDesc {
             source: source.to_string(),
@@ -1333,7 +1334,8 @@ fn to_uv_rows(e: &Elem, m: &Affine, what: &str) -> Result<[[f32; 3]; 2]> {
     Ok(to_uv)
 }
 
-type Sensor = (CameraDesc, FilmDesc);
+/// The camera, the film, and the sequence the sensor's `<sampler>` asks for (None: no sampler).
+type Sensor = (CameraDesc, FilmDesc, Option<SampleSequence>);
 
 fn read_sensor(e: &Elem) -> Result<Sensor> {
     let p = Props::new(e)?;
@@ -1350,13 +1352,14 @@ fn read_sensor(e: &Elem) -> Result<Sensor> {
         ..FilmDesc::default()
     };
     let mut have_film = false;
+    let mut sequence = None;
     for o in p.objects() {
         match o.tag.as_str() {
             "film" => {
                 read_film(o, &mut film)?;
                 have_film = true;
             }
-            "sampler" => read_sampler(o, &mut film)?,
+            "sampler" => sequence = Some(read_sampler(o, &mut film)?),
             t => {
                 return Err(o.loc.fail(format!(
                     "<{t}> inside a sensor (expected <film> or <sampler>)"
@@ -1457,7 +1460,7 @@ fn read_sensor(e: &Elem) -> Result<Sensor> {
         lens,
         clip: Some([near, far]),
     };
-    Ok((camera, film))
+    Ok((camera, film, sequence))
 }
 
 /// Mitsuba's `focal_length` ("50mm") → horizontal fov for a 36 mm wide film.
@@ -1642,7 +1645,11 @@ fn read_film(e: &Elem, film: &mut FilmDesc) -> Result<()> {
     Ok(())
 }
 
-fn read_sampler(e: &Elem, film: &mut FilmDesc) -> Result<()> {
+/// A sensor's `<sampler>`: its sample count into `film`, and the sequence luch draws for it:
+/// `independent` stays independent; the stratified and low-discrepancy ones (stratified,
+/// multijitter, orthogonal, ldsampler, sobol, zsobol, halton, hammersley) become luch's
+/// Owen-scrambled Sobol.
+fn read_sampler(e: &Elem, film: &mut FilmDesc) -> Result<SampleSequence> {
     let p = Props::new(e)?;
     const SAMPLERS: &[&str] = &[
         "independent",
@@ -1681,11 +1688,15 @@ fn read_sampler(e: &Elem, film: &mut FilmDesc) -> Result<()> {
         "dimension",
         "scramble_type",
     ])?;
-    // Every sampler is unbiased, so luch's own independent sampler gives the same expected
-    // image (the noise differs).
+    // Every sampler is unbiased, so luch's own samplers give the same expected image (the
+    // noise differs). The pixel positions come from the sequence (no separate pixel grid).
     film.spp = n as u32;
     film.sampler = PixelSampler::Random;
-    Ok(())
+    Ok(if p.kind == "independent" {
+        SampleSequence::Independent
+    } else {
+        SampleSequence::Sobol
+    })
 }
 
 fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
