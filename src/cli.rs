@@ -204,7 +204,7 @@ impl From<SamplerArg> for SampleSequence {
 const SAMPLER_HELP: &str = "which numbers the path tracer's samples draw: sobol (Owen-scrambled\n\
     Sobol pairs per pixel: pixel jitter, lens, light and BSDF samples) or\n\
     independent (a hash per sample and dimension). Default: the scene's\n\
-    ([integrator] sampler; a Mitsuba <sampler>), else the build's default.\n\
+    ([integrator] sampler; a Mitsuba <sampler>), else sobol.\n\
     Either is the same image for any thread count, tile or --samples shard";
 
 /// `--offset` on the command line (mapped to [`SpawnOffset`]).

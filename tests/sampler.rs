@@ -134,9 +134,9 @@ fn sobol_and_independent_converge_to_the_same_image() {
 #[test]
 fn sobol_lowers_the_error_of_the_pixel_means() {
     // Spread of the 8×8 image's per-pixel means over 8 seeds at 64 spp: the Sobol
-    // sequence's is smaller than the independent one's (measured ~0.4×-0.5× on this
-    // box, where pixel jitter over the light's and walls' edges and the light sample
-    // dominate; the test asks only for < 0.9×).
+    // sequence's is smaller than the independent one's (measured 0.09× when written: 0.206
+    // against 2.29; pixels this large cover the light's and the walls' edges, where the
+    // stratified pixel jitter pays most; the test asks only for < 0.9×).
     let spread = |q: SampleSequence| {
         let runs: Vec<Vec<[f32; 3]>> = (0..8).map(|s| cornell(q, 64, 100 + s).0).collect();
         let mut total = 0.0f64;
