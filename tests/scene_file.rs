@@ -284,6 +284,7 @@ fn film_integrator_camera_background_and_lights() {
             ambient: [0.1, 0.2, 0.3],
             min_weight: 0.01,
             hide_emitters: false,
+            sppm: Default::default(),
         }
     );
     assert_eq!(

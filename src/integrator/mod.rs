@@ -10,6 +10,7 @@ pub mod driver;
 pub mod path;
 pub mod pixar;
 pub mod settings;
+pub mod sppm;
 pub mod whitted;
 
 use crate::accel::tracer::Tracer;
@@ -58,6 +59,10 @@ pub fn render(
     match s.integrator {
         IntegratorKind::Path => Ok(Run {
             rendered: path::render(world, tracer, s, observer)?,
+            rays: None,
+        }),
+        IntegratorKind::Sppm => Ok(Run {
+            rendered: sppm::render(world, tracer, s, observer)?,
             rays: None,
         }),
         IntegratorKind::Whitted => {

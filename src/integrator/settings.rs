@@ -8,7 +8,9 @@
 
 use super::driver::DriverSettings;
 use crate::accel::tracer::TracerKind;
-use crate::scene::desc::{Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler};
+use crate::scene::desc::{
+    Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler, SppmDesc,
+};
 use crate::scene::CompiledScene;
 use crate::wavefront::generate::FilmSampling;
 use crate::wavefront::shade::SpawnOffset;
@@ -76,6 +78,9 @@ pub struct RenderSettings {
     pub tile: u32,
     /// Path slots per wave (queue capacity per worker).
     pub wave_paths: usize,
+    /// SPPM: photons per pass, initial gather radius, radius reduction α
+    /// (`integrator::sppm`).
+    pub sppm: SppmDesc,
 }
 
 impl Default for RenderSettings {
@@ -102,6 +107,7 @@ impl RenderSettings {
             ambient: integrator.ambient,
             min_weight: integrator.min_weight,
             hide_emitters: integrator.hide_emitters,
+            sppm: integrator.sppm,
             seed: 0,
             threads: None,
             offset: SpawnOffset::default(),
@@ -289,6 +295,7 @@ mod tests {
             ambient: [0.1, 0.2, 0.3],
             min_weight: 0.01,
             hide_emitters: false,
+            sppm: Default::default(),
         };
         let s = RenderSettings::from_file(&film, &integrator);
         assert_eq!((s.width, s.height, s.spp), (320, 240, 9));

@@ -237,6 +237,29 @@ pub enum IntegratorKind {
     Path,
     /// The seed's backward ray tracing (issue 6).
     Whitted,
+    /// Stochastic progressive photon mapping (issue 17).
+    Sppm,
+}
+
+/// Stochastic progressive photon mapping's options (`[integrator] type = "sppm"`); None:
+/// the defaults `integrator::sppm` derives (photons: one per image pixel; radius: from the
+/// pixel footprint).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SppmDesc {
+    pub photons_per_pass: Option<u64>,
+    pub initial_radius: Option<f32>,
+    /// The radius reduction α in (0, 1) (Hachisuka & Jensen 2009; 2/3).
+    pub alpha: f32,
+}
+
+impl Default for SppmDesc {
+    fn default() -> Self {
+        Self {
+            photons_per_pass: None,
+            initial_radius: None,
+            alpha: 2.0 / 3.0,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -252,6 +275,8 @@ pub struct IntegratorDesc {
     pub min_weight: f32,
     /// Path tracer: emitters are not seen directly (Mitsuba's `hide_emitters`).
     pub hide_emitters: bool,
+    /// SPPM's options.
+    pub sppm: SppmDesc,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -665,6 +690,7 @@ impl Default for IntegratorDesc {
             ambient: [0.0; 3],
             min_weight: 1e-3,
             hide_emitters: false,
+            sppm: SppmDesc::default(),
         }
     }
 }

@@ -381,11 +381,15 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
         "min_weight",
         "compat",
         "ray_epsilon",
+        "photons_per_pass",
+        "initial_radius",
+        "alpha",
     ])?;
     let mut d = base;
     if let Some(v) = t.get("type") {
-        let kind = match one_of(&v, "integrator", &["path", "whitted"])? {
+        let kind = match one_of(&v, "integrator", &["path", "whitted", "sppm"])? {
             "path" => IntegratorKind::Path,
+            "sppm" => IntegratorKind::Sppm,
             _ => IntegratorKind::Whitted,
         };
         if kind == IntegratorKind::Whitted && d.kind != kind {
@@ -415,6 +419,23 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
     only("min_weight", IntegratorKind::Whitted, "whitted")?;
     only("compat", IntegratorKind::Whitted, "whitted")?;
     only("ray_epsilon", IntegratorKind::Whitted, "whitted")?;
+    only("photons_per_pass", IntegratorKind::Sppm, "sppm")?;
+    only("initial_radius", IntegratorKind::Sppm, "sppm")?;
+    only("alpha", IntegratorKind::Sppm, "sppm")?;
+    if let Some(v) = t.get("photons_per_pass") {
+        d.sppm.photons_per_pass =
+            Some(int_in(&v, 1, crate::integrator::sppm::MAX_PHOTONS as i64, "a positive integer")? as u64);
+    }
+    if let Some(v) = t.get("initial_radius") {
+        d.sppm.initial_radius = Some(v.positive()? as f32);
+    }
+    if let Some(v) = t.get("alpha") {
+        let a = v.positive()?;
+        if a >= 1.0 {
+            return Err(v.expected("a number in (0, 1)"));
+        }
+        d.sppm.alpha = a as f32;
+    }
     if let Some(v) = t.get("compat") {
         wd.compat = match one_of(&v, "compat", &["none", "heckbert", "kensler-pixar"])? {
             "heckbert" => Compat::Heckbert,

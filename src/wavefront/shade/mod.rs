@@ -39,6 +39,7 @@ use luch_kernels::simd::{
 
 pub mod lights;
 pub mod materials;
+pub mod sppm;
 pub mod tables;
 
 use crate::scene::desc::Background;
@@ -135,11 +136,11 @@ fn add_radiance(paths: &mut PathState, slot: Vu, m: Vb, c: V3) {
     }
 }
 
-fn vmax3(v: V3) -> Vf {
+pub(crate) fn vmax3(v: V3) -> Vf {
     v.x.max(v.y).max(v.z)
 }
 
-fn vmul(a: V3, b: V3) -> V3 {
+pub(crate) fn vmul(a: V3, b: V3) -> V3 {
     V3::new(a.x * b.x, a.y * b.y, a.z * b.z)
 }
 
@@ -196,7 +197,7 @@ pub struct ShadeIo<'a> {
 /// The background radiance seen along unit directions d (lanes `m`) and the light-sampling
 /// pdf there (an environment map's, when `with_pdf`; 0 for backgrounds not light-sampled).
 #[inline(always)]
-fn background(t: &ShadeTables, d: &V3, m: Vb, with_pdf: bool) -> (V3, Vf) {
+pub(crate) fn background(t: &ShadeTables, d: &V3, m: Vb, with_pdf: bool) -> (V3, Vf) {
     let zero = Vf::splat(0.0);
     match &t.background {
         Background::Constant(c) => (V3::splat(*c), zero),
@@ -215,7 +216,7 @@ fn background(t: &ShadeTables, d: &V3, m: Vb, with_pdf: bool) -> (V3, Vf) {
 /// from the barycentrics when the error-bound offset is on, and (if smooth) interpolate vertex
 /// normals; analytic shapes evaluate their normal in local space (`AnalyticSet::surface1`),
 /// and uniformly scaled spheres reproject their point onto the sphere.
-struct Surfaces {
+pub(crate) struct Surfaces {
     ng: V3,
     ns: V3,
     material: Vu,
@@ -237,7 +238,7 @@ struct Surfaces {
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn surfaces(
+pub(crate) fn surfaces(
     t: &ShadeTables,
     offset: SpawnOffset,
     prim: Vu,
@@ -429,11 +430,65 @@ fn surfaces(
     }
 }
 
+/// The materials of LANES hits once blends resolve (each blend replaced by one component,
+/// picked with its weight by `DIM_BLEND` of `hb`) and textures apply; counted per kind.
+#[inline(always)]
+pub(crate) fn resolve_materials(
+    tables: &ShadeTables,
+    s: &Surfaces,
+    hit: Vb,
+    hb: Vu,
+    counts: &mut ShadeCounts,
+) -> (Mats, Vu) {
+    let f = tables.features;
+    let mut mat: Mats = gather_materials(&tables.materials, s.material, hit);
+    // Each lane's material once blends resolve (textures are looked up by it).
+    let mut material = s.material;
+    if f.blend {
+        // Replace each blend by one of its components, picked with its weight; the
+        // emission and sidedness stay the blend's own (they belong to the surface).
+        let mut u = uniform_dim_lanes(hb, DIM_BLEND);
+        for _ in 0..MAX_BLEND_DEPTH {
+            let k = mat.is(MAT_BLEND, hit);
+            if k.to_bitmask() == 0 {
+                break;
+            }
+            let second = u.simd_lt(mat.s);
+            // Reuse the uniform within the chosen interval (stays uniform on [0, 1)).
+            u = second.select(u / mat.s, (u - mat.s) / (Vf::splat(1.0) - mat.s));
+            u = u.max(Vf::splat(0.0)).min(Vf::splat(0.99999994));
+            let idx = mask_u(second).select(mat.flags, mat.table);
+            let c = gather_materials(&tables.materials, idx, k);
+            material = mask_u(k).select(idx, material);
+            let mut merged = Mats::select_material(k, &c, &mat);
+            merged.emission = mat.emission;
+            merged.two_sided = mat.two_sided;
+            merged.emits_back = mat.emits_back;
+            mat = merged;
+        }
+    }
+    if f.textured {
+        materials::apply_textures(
+            &mut mat,
+            &tables.materials,
+            material,
+            &tables.textures,
+            &tables.images,
+            s.uv,
+            hit,
+        );
+    }
+    for (k, c) in counts.by_material.iter_mut().enumerate() {
+        *c += mat.is(k as u32, hit).to_bitmask().count_ones() as u64;
+    }
+    (mat, material)
+}
+
 /// A spawned ray's origin off the surface at `s`'s points, on the side of direction `w` of
 /// the geometric normal `ng`: past the error box along `ng` for `bounded` lanes
 /// (`luch_kernels::offset::offset_origin`), Wächter & Binder's scale-aware step otherwise.
 #[inline(always)]
-fn spawn_origin(s: &Surfaces, ng: V3, w: &V3) -> V3 {
+pub(crate) fn spawn_origin(s: &Surfaces, ng: V3, w: &V3) -> V3 {
     let scale_aware = || {
         let side = V3::select(ng.dot(*w).simd_lt(Vf::splat(0.0)), -ng, ng);
         offset_ray_origin(s.p, side)
@@ -530,46 +585,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             counts,
         );
         let hb = hash_step_lanes(prefix, bounce);
-        let mut mat: Mats = gather_materials(&tables.materials, s.material, hit);
-        // Each lane's material once blends resolve (textures are looked up by it).
-        let mut material = s.material;
-        if f.blend {
-            // Replace each blend by one of its components, picked with its weight; the
-            // emission and sidedness stay the blend's own (they belong to the surface).
-            let mut u = uniform_dim_lanes(hb, DIM_BLEND);
-            for _ in 0..MAX_BLEND_DEPTH {
-                let k = mat.is(MAT_BLEND, hit);
-                if k.to_bitmask() == 0 {
-                    break;
-                }
-                let second = u.simd_lt(mat.s);
-                // Reuse the uniform within the chosen interval (stays uniform on [0, 1)).
-                u = second.select(u / mat.s, (u - mat.s) / (Vf::splat(1.0) - mat.s));
-                u = u.max(Vf::splat(0.0)).min(Vf::splat(0.99999994));
-                let idx = mask_u(second).select(mat.flags, mat.table);
-                let c = gather_materials(&tables.materials, idx, k);
-                material = mask_u(k).select(idx, material);
-                let mut merged = Mats::select_material(k, &c, &mat);
-                merged.emission = mat.emission;
-                merged.two_sided = mat.two_sided;
-                merged.emits_back = mat.emits_back;
-                mat = merged;
-            }
-        }
-        if f.textured {
-            materials::apply_textures(
-                &mut mat,
-                &tables.materials,
-                material,
-                &tables.textures,
-                &tables.images,
-                s.uv,
-                hit,
-            );
-        }
-        for (k, c) in counts.by_material.iter_mut().enumerate() {
-            *c += mat.is(k as u32, hit).to_bitmask().count_ones() as u64;
-        }
+        let (mat, _) = resolve_materials(tables, &s, hit, hb, counts);
         let cos_o = -d.dot(s.ng);
         let front = hit & cos_o.simd_gt(zero);
         let dielectric = mat.transmits(&f, hit);

@@ -1735,10 +1735,52 @@ fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
                 ..IntegratorDesc::default()
             }
         }
+        // Stochastic progressive photon mapping (Mitsuba 0.6's `sppm`: photonCount,
+        // initialRadius (0 = automatic), alpha, maxDepth; Mitsuba 3 has none).
+        "sppm" => {
+            let max_depth = max_depth(&p)?;
+            let count = p.int("photon_count", 250_000)?;
+            if !(1..=crate::integrator::sppm::MAX_PHOTONS as i64).contains(&count) {
+                return Err(e.loc.fail(format!(
+                    "photon_count {count}: expected 1 to {}",
+                    crate::integrator::sppm::MAX_PHOTONS
+                )));
+            }
+            let radius = p.float("initial_radius", 0.0)?;
+            let alpha = p.float("alpha", 0.7)?;
+            if !(radius >= 0.0 && radius.is_finite()) {
+                return Err(e.loc.fail(format!("initial_radius {radius}: expected >= 0")));
+            }
+            if !(alpha > 0.0 && alpha < 1.0) {
+                return Err(e.loc.fail(format!("alpha {alpha}: expected a number in (0, 1)")));
+            }
+            let _ = p.int("granularity", 0)?;
+            let _ = p.int("rr_depth", 5)?;
+            let _ = p.int("max_passes", -1)?;
+            p.finish(&[
+                "max_depth",
+                "photon_count",
+                "initial_radius",
+                "alpha",
+                "granularity",
+                "rr_depth",
+                "max_passes",
+            ])?;
+            IntegratorDesc {
+                kind: IntegratorKind::Sppm,
+                max_depth,
+                sppm: crate::scene::desc::SppmDesc {
+                    photons_per_pass: Some(count as u64),
+                    initial_radius: (radius > 0.0).then_some(radius as f32),
+                    alpha: alpha as f32,
+                },
+                ..IntegratorDesc::default()
+            }
+        }
         other => {
             return Err(e.loc.fail(format!(
                 "integrator \"{other}\" is not supported (supported: path, volpath without \
-                 media, direct)"
+                 media, direct, sppm)"
             )))
         }
     };

@@ -1,0 +1,697 @@
+//! The shading stages of stochastic progressive photon mapping (`integrator::sppm`), in the
+//! same lane form as `shade_hits` and on the same surface, material, light and BSDF code:
+//!
+//! - [`shade_camera`]: a camera ray's hit adds the emission it sees (full weight: camera rays
+//!   and delta chains are never light-sampled), follows delta BSDFs (mirror, smooth glass) as
+//!   the path tracer does, and at the first non-delta vertex takes one light sample with no
+//!   MIS (the photons never bring direct light, so the light sample carries all of it, as
+//!   pbrt-v4's SPPM) and records the vertex as the pixel's visible point.
+//! - [`emit_photons`]: photon rays leave the lights, a light picked by the light table's
+//!   power-proportional probabilities, a point uniform by area and a cosine-weighted
+//!   direction (uniform directions for point and spot lights).
+//! - [`shade_photons`]: a photon's hit on a non-delta surface after at least one bounce is
+//!   recorded as a [`Deposit`] (the photons' first hits are direct light, which the camera
+//!   pass's light sample has); every photon continues by a BSDF sample in importance mode (no
+//!   1/η² on refraction) and Russian roulette on the throughput's change (pbrt-v4).
+//! - [`eval_deposits`]: f(wo, wi) of candidate (visible point, photon) pairs, LANES at a time
+//!   through `materials::eval` with each visible point's own material, frame and textures.
+
+use super::lights::pick_lights;
+use super::materials::{self, gather_materials};
+use crate::wavefront::paths::{PathRows, PathState, ShadowQueue};
+use super::tables::{
+    ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE, LIGHT_SPOT, MAT_BLACK,
+    MAT_ROUGH_DIELECTRIC,
+};
+use super::{
+    add_radiance, background, resolve_materials, spawn_origin, surfaces, vmax3, vmul,
+    ShadeCounts, ShadeParams, SpawnOffset, DIM_BSDF_LOBE, DIM_BSDF_U, DIM_BSDF_V, DIM_LIGHT_PICK,
+    DIM_LIGHT_U, DIM_LIGHT_V, DIM_RR, NO_PATH,
+};
+use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use luch_kernels::emitters::{concentric_disk, spot_falloff, triangle_point, SpotCone};
+use luch_kernels::lanes::{RayLanes, V3};
+use luch_kernels::offset::{offset_origin, offset_ray_origin};
+use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
+use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
+use luch_kernels::simd::{
+    lane_index, load, load_u, mask_f, mask_none, mask_u, store, store_u, Vf, Vu, LANES,
+};
+
+use super::lights::light_point_with_error;
+
+/// `VisiblePoint::material` of a pixel without a visible point this pass.
+pub const NO_VP: u32 = u32::MAX;
+
+/// Delta bounces a camera chain follows at most when the depth is unlimited.
+pub const CAMERA_CHAIN_MAX: u32 = 64;
+/// Bounces a photon makes at most (Russian roulette ends nearly all far sooner; a photon
+/// between two perfect mirrors keeps its throughput and would not).
+pub const PHOTON_MAX_BOUNCES: u32 = 256;
+
+/// Random dimensions of a photon's emission (bounce word 0 of its chain).
+const DIM_EMIT_PICK: u32 = 0;
+const DIM_EMIT_U: u32 = 1;
+const DIM_EMIT_V: u32 = 2;
+const DIM_EMIT_SIDE: u32 = 3;
+const DIM_EMIT_DU: u32 = 4;
+const DIM_EMIT_DV: u32 = 5;
+
+/// A pixel's first non-delta camera vertex of one pass (72 bytes).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VisiblePoint {
+    pub p: [f32; 3],
+    /// Shading normal (turned to the camera ray's side for two-sided surfaces) and tangent of
+    /// the shading frame (bitangent n × t).
+    pub n: [f32; 3],
+    pub t: [f32; 3],
+    /// The direction to the camera, in the shading frame.
+    pub wo: [f32; 3],
+    /// The camera chain's throughput to this vertex.
+    pub beta: [f32; 3],
+    pub uv: [f32; 2],
+    /// Material row (a blend resolved to its picked component), or [`NO_VP`].
+    pub material: u32,
+    /// The vertex's number on its camera path (1 = the camera ray's hit).
+    pub vertex: u32,
+}
+
+impl Default for VisiblePoint {
+    fn default() -> Self {
+        Self {
+            p: [0.0; 3],
+            n: [0.0, 0.0, 1.0],
+            t: [1.0, 0.0, 0.0],
+            wo: [0.0, 0.0, 1.0],
+            beta: [0.0; 3],
+            uv: [0.0; 2],
+            material: NO_VP,
+            vertex: 0,
+        }
+    }
+}
+
+/// A photon's hit where it may be gathered: the point, the direction it came from (world,
+/// unit), its throughput (flux) and its bounce count (1 = after one scattering).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Deposit {
+    pub p: [f32; 3],
+    pub wi: [f32; 3],
+    pub beta: [f32; 3],
+    pub bounce: u32,
+}
+
+/// A (visible point, photon) pair within the point's radius, awaiting f(wo, wi).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Candidate {
+    pub vp: u32,
+    pub wi: [f32; 3],
+    pub beta: [f32; 3],
+}
+
+fn arr(v: &V3, i: usize) -> [f32; 3] {
+    [v.x.as_array()[i], v.y.as_array()[i], v.z.as_array()[i]]
+}
+
+/// The queues one camera shading pass reads and writes (as `ShadeIo`, plus the visible
+/// points by path slot).
+pub struct CameraIo<'a> {
+    pub rays: &'a RayQueue,
+    pub hits: &'a HitQueue,
+    pub rows: &'a PathRows,
+    pub paths: &'a mut PathState,
+    pub next: &'a mut RayQueue,
+    pub next_rows: &'a mut PathRows,
+    pub shadow: &'a mut ShadowQueue,
+    pub counts: &'a mut ShadeCounts,
+    pub vps: &'a mut [VisiblePoint],
+}
+
+/// Shade the camera chains' hits (see the module comment). `params.max_depth` is Mitsuba's:
+/// a vertex k (1-based) takes its light sample, and becomes a visible point, only if
+/// k < max_depth.
+pub fn shade_camera(tables: &ShadeTables, params: &ShadeParams, io: CameraIo) {
+    let CameraIo {
+        rays,
+        hits,
+        rows,
+        paths,
+        next,
+        next_rows,
+        shadow,
+        counts,
+        vps,
+    } = io;
+    let n = rays.len();
+    next.set_len(n);
+    next_rows.set_len(n);
+    shadow.set_len(n);
+    let f = tables.features;
+    let zero = Vf::splat(0.0);
+    let one = Vf::splat(1.0);
+    let nee = f.nee();
+    let have_prims = !tables.prims.is_empty();
+    let no_path = Vu::splat(NO_PATH);
+    let chain_max = params.max_depth.min(CAMERA_CHAIN_MAX + 1);
+    for base in (0..n).step_by(LANES) {
+        let slot = load_u(&rays.path[base..]);
+        let active = mask_f(slot.simd_ne(no_path))
+            & mask_f(lane_index().simd_lt(Vu::splat((n - base) as u32)));
+        let prim = load_u(&hits.prim[base..]);
+        let hit = active & mask_f(prim.simd_ne(Vu::splat(NO_HIT)));
+        let thr = V3::new(
+            load(&rows.tr[base..]),
+            load(&rows.tg[base..]),
+            load(&rows.tb[base..]),
+        );
+        let depth = load_u(&rows.depth[base..]);
+        let prefix = load_u(&rows.rng[base..]);
+        let bounce = depth + Vu::splat(1);
+        let RayLanes { o, d, .. } = rays.lanes(base);
+
+        let mut miss = active & !hit;
+        let camera = mask_f(depth.simd_eq(Vu::splat(0)));
+        if params.hide_emitters {
+            miss &= !camera;
+        }
+        if f.background && miss.to_bitmask() != 0 {
+            counts.background += miss.to_bitmask().count_ones() as u64;
+            let (le, _) = background(tables, &d, miss, false);
+            add_radiance(paths, slot, miss, vmul(thr, le));
+        }
+        if !have_prims || hit.to_bitmask() == 0 {
+            store_u(&mut next.path[base..], no_path);
+            store_u(&mut shadow.rays.path[base..], no_path);
+            continue;
+        }
+        let t = hit.select(load(&hits.t[base..]), zero);
+        let s = surfaces(
+            tables,
+            params.offset,
+            prim,
+            hit,
+            &o,
+            &d,
+            t,
+            hits,
+            base,
+            counts,
+        );
+        let hb = hash_step_lanes(prefix, bounce);
+        let (mat, material) = resolve_materials(tables, &s, hit, hb, counts);
+        let cos_o = -d.dot(s.ng);
+        let front = hit & cos_o.simd_gt(zero);
+        let dielectric = mat.transmits(&f, hit);
+        let flip = hit & !front & mat.two_sided & !dielectric;
+        let ng = V3::select(flip, -s.ng, s.ng);
+        let ns = V3::select(flip, -s.ns, s.ns);
+        let surface = front | flip | dielectric;
+        let skip = if params.hide_emitters && f.emission {
+            hit & camera & vmax3(mat.emission).simd_gt(zero)
+        } else {
+            mask_none()
+        };
+        // Emission: every vertex of a camera chain is reached by a camera ray or a delta
+        // sample, which light sampling never produces: full weight.
+        if f.emission {
+            let emissive =
+                (front | (hit & mat.emits_back)) & vmax3(mat.emission).simd_gt(zero) & !skip;
+            if emissive.to_bitmask() != 0 {
+                add_radiance(paths, slot, emissive, vmul(thr, mat.emission));
+            }
+        }
+        let mut cont = surface & !mat.is(MAT_BLACK, hit) & !skip;
+        if params.max_depth != u32::MAX {
+            cont &= mask_f(bounce.simd_lt(Vu::splat(params.max_depth)));
+        }
+        let (mut t1, mut t2) = onb(&ns);
+        if s.has_tangent.to_bitmask() != 0 {
+            let tt = s.tangent - ns * s.tangent.dot(ns);
+            let tt = tt * (one / tt.length_squared().sqrt());
+            t1 = V3::select(s.has_tangent, tt, t1);
+            t2 = V3::select(s.has_tangent, ns.cross(tt), t2);
+        }
+        let wo_w = -d;
+        let wo = V3::new(wo_w.dot(t1), wo_w.dot(t2), wo_w.dot(ns));
+        let po_front = spawn_origin(&s, ng, &ng);
+        let delta = mat.delta(&f, cont);
+        let visible = cont & !delta & vmax3(thr).simd_gt(zero);
+
+        // The visible point's light sample, unweighted (no BSDF-sampled counterpart).
+        let mut shadow_ok = mask_none();
+        if nee && visible.to_bitmask() != 0 {
+            let u0 = uniform_dim_lanes(hb, DIM_LIGHT_PICK);
+            let u1 = uniform_dim_lanes(hb, DIM_LIGHT_U);
+            let u2 = uniform_dim_lanes(hb, DIM_LIGHT_V);
+            let lp = pick_lights(tables, u0);
+            let ls = super::lights::sample_lights(tables, &lp, &s.p, u1, u2, visible);
+            counts.light_samples += visible.to_bitmask().count_ones() as u64;
+            let wi = V3::new(ls.wi.dot(t1), ls.wi.dot(t2), ls.wi.dot(ns));
+            let (fc, _) =
+                materials::eval(&f, &mat, &tables.rough_transmittance, &wo, &wi, visible);
+            let ngw = ng.dot(ls.wi);
+            let mut ok = ngw.simd_gt(zero) & wi.z.simd_gt(zero);
+            let behind = if f.rough_dielectric {
+                let b =
+                    mat.is(MAT_ROUGH_DIELECTRIC, visible) & ngw.simd_lt(zero) & wi.z.simd_lt(zero);
+                ok |= b;
+                b
+            } else {
+                mask_none()
+            };
+            let ok = visible & ls.valid & ok;
+            let c = vmul(vmul(thr, fc), ls.li) * (one / ls.pdf);
+            let po = if behind.to_bitmask() != 0 {
+                V3::select(behind, spawn_origin(&s, ng, &-ng), po_front)
+            } else {
+                po_front
+            };
+            let qo = if params.offset == SpawnOffset::ErrorBound {
+                let (q, eq) = light_point_with_error(&f, &lp, &ls, visible);
+                offset_origin(&q, &eq, &ls.nl, &-ls.wi)
+            } else {
+                let nq = V3::select(ls.nl.dot(ls.wi).simd_gt(zero), -ls.nl, ls.nl);
+                offset_ray_origin(ls.q, nq)
+            };
+            let qo = V3::select(ls.far, ls.q, qo);
+            let sd = qo - po;
+            shadow_ok = ok & vmax3(c).simd_gt(zero);
+            let sp = mask_u(shadow_ok).select(slot, no_path);
+            let sr = &mut shadow.rays;
+            store(&mut sr.ox[base..], po.x);
+            store(&mut sr.oy[base..], po.y);
+            store(&mut sr.oz[base..], po.z);
+            store(&mut sr.dx[base..], sd.x);
+            store(&mut sr.dy[base..], sd.y);
+            store(&mut sr.dz[base..], sd.z);
+            store(&mut sr.tmin[base..], zero);
+            store(&mut sr.tmax[base..], shadow_ok.select(one, Vf::splat(-1.0)));
+            store_u(&mut sr.path[base..], sp);
+            store(&mut shadow.payload.cr[base..], c.x);
+            store(&mut shadow.payload.cg[base..], c.y);
+            store(&mut shadow.payload.cb[base..], c.z);
+        }
+        if shadow_ok.to_bitmask() == 0 {
+            store_u(&mut shadow.rays.path[base..], no_path);
+        }
+        // Record the visible points.
+        let mut bits = visible.to_bitmask();
+        if bits != 0 {
+            let (sl, mt, bo) = (slot.as_array(), material.as_array(), bounce.as_array());
+            let (u, v) = (s.uv.0.as_array(), s.uv.1.as_array());
+            while bits != 0 {
+                let i = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                vps[sl[i] as usize] = VisiblePoint {
+                    p: arr(&s.p, i),
+                    n: arr(&ns, i),
+                    t: arr(&t1, i),
+                    wo: arr(&wo, i),
+                    beta: arr(&thr, i),
+                    uv: [u[i], v[i]],
+                    material: mt[i],
+                    vertex: bo[i],
+                };
+            }
+        }
+
+        // Delta vertices continue the chain (no Russian roulette: chains are short).
+        let along = cont & delta & mask_f(bounce.simd_lt(Vu::splat(chain_max)));
+        let u = [
+            uniform_dim_lanes(hb, DIM_BSDF_LOBE),
+            uniform_dim_lanes(hb, DIM_BSDF_U),
+            uniform_dim_lanes(hb, DIM_BSDF_V),
+        ];
+        let bs = materials::sample(&f, &mat, &tables.rough_transmittance, &wo, u, along);
+        let wi = local_to_world(&bs.wi, &t1, &t2, &ns);
+        let side = ng.dot(wi) * ng.dot(wo_w);
+        let mut alive =
+            along & bs.valid & bs.transmitted.select(side.simd_lt(zero), side.simd_gt(zero));
+        let thr_new = vmul(thr, bs.weight);
+        if f.transmission() {
+            store(&mut next_rows.eta2[base..], load(&rows.eta2[base..]));
+        }
+        let wi = V3::select(skip, d, wi);
+        let thr_new = V3::select(skip, thr, thr_new);
+        alive = (alive | skip) & vmax3(thr_new).simd_gt(zero);
+        let back = alive & ng.dot(wi).simd_lt(zero);
+        let po = if back.to_bitmask() != 0 {
+            V3::select(back, spawn_origin(&s, ng, &-ng), po_front)
+        } else {
+            po_front
+        };
+        store(&mut next.ox[base..], po.x);
+        store(&mut next.oy[base..], po.y);
+        store(&mut next.oz[base..], po.z);
+        store(&mut next.dx[base..], wi.x);
+        store(&mut next.dy[base..], wi.y);
+        store(&mut next.dz[base..], wi.z);
+        store(&mut next.tmin[base..], zero);
+        store(
+            &mut next.tmax[base..],
+            alive.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
+        );
+        store_u(&mut next.path[base..], mask_u(alive).select(slot, no_path));
+        store(&mut next_rows.tr[base..], thr_new.x);
+        store(&mut next_rows.tg[base..], thr_new.y);
+        store(&mut next_rows.tb[base..], thr_new.z);
+        store_u(
+            &mut next_rows.depth[base..],
+            mask_u(skip).select(depth, bounce),
+        );
+        store(&mut next_rows.last_pdf[base..], zero);
+        store_u(&mut next_rows.rng[base..], prefix);
+    }
+    next.set_len(n);
+    next_rows.set_len(n);
+    shadow.set_len(n);
+}
+
+/// Write `n` photon rays: row i is photon `first + i` of the pass whose RNG prefixes `rows.rng`
+/// already holds (the caller sets them: `hash_prefix(photon seed, photon, pass)`); `rows` gets
+/// the photons' flux (per photon, before the division by the photon count), depth 0.
+pub fn emit_photons(tables: &ShadeTables, n: usize, rays: &mut RayQueue, rows: &mut PathRows) {
+    rays.set_len(n);
+    let f = tables.features;
+    let zero = Vf::splat(0.0);
+    let one = Vf::splat(1.0);
+    let pi = Vf::splat(std::f32::consts::PI);
+    for base in (0..n).step_by(LANES) {
+        let m = mask_f(lane_index().simd_lt(Vu::splat((n - base) as u32)));
+        let prefix = load_u(&rows.rng[base..]);
+        let h0 = hash_step_lanes(prefix, Vu::splat(0));
+        let l = pick_lights(tables, uniform_dim_lanes(h0, DIM_EMIT_PICK));
+        let (u1, u2) = (
+            uniform_dim_lanes(h0, DIM_EMIT_U),
+            uniform_dim_lanes(h0, DIM_EMIT_V),
+        );
+        let us = uniform_dim_lanes(h0, DIM_EMIT_SIDE);
+        let (d1, d2) = (
+            uniform_dim_lanes(h0, DIM_EMIT_DU),
+            uniform_dim_lanes(h0, DIM_EMIT_DV),
+        );
+        // Area lights: a point uniform by area, normal nl.
+        let mut q = triangle_point(&l.p, &l.u, &l.v, u1, u2);
+        let mut nl = l.n;
+        if f.disk_lights {
+            let k = l.is(LIGHT_DISK);
+            if k.to_bitmask() != 0 {
+                let (x, y) = concentric_disk(u1, u2);
+                q = V3::select(k, l.u.mul_add(x, l.v.mul_add(y, l.p)), q);
+            }
+        }
+        if f.sphere_lights {
+            let k = l.is(LIGHT_SPHERE);
+            if k.to_bitmask() != 0 {
+                let z = Vf::splat(1.0) - Vf::splat(2.0) * u1;
+                let r = (one - z * z).max(zero).sqrt();
+                let phi = Vf::splat(2.0 * std::f32::consts::PI) * u2;
+                let nrm = V3::new(r * phi.cos(), r * phi.sin(), z);
+                q = V3::select(k, nrm.mul_add(l.radius, l.p), q);
+                nl = V3::select(k, V3::select(l.inward, -nrm, nrm), nl);
+            }
+        }
+        // Two-sided emitters: either side with probability 1/2.
+        let back = l.two_sided & us.simd_lt(Vf::splat(0.5));
+        nl = V3::select(back, -nl, nl);
+        let (local, _) = cosine_hemisphere(d1, d2);
+        let (t1, t2) = onb(&nl);
+        let mut dir = local_to_world(&local, &t1, &t2, &nl);
+        // Flux Le·cos / (pick · pdf_A · cos/π) = Le·π·A / pick (·2 two-sided).
+        let sides = l.two_sided.select(Vf::splat(2.0), one);
+        let mut beta = l.le * (pi * sides / (l.pick * l.inv_area));
+        let mut valid = m & local.z.simd_gt(zero) & l.inv_area.simd_gt(zero);
+        let mut o = offset_ray_origin(q, nl);
+        let point = l.is(LIGHT_POINT) | l.is(LIGHT_SPOT);
+        if (f.point_lights || f.spot_lights) && point.to_bitmask() != 0 {
+            // Uniform directions: flux I · 4π / pick (times the spot's falloff).
+            let z = one - Vf::splat(2.0) * d1;
+            let r = (one - z * z).max(zero).sqrt();
+            let phi = Vf::splat(2.0 * std::f32::consts::PI) * d2;
+            let w = V3::new(r * phi.cos(), r * phi.sin(), z);
+            let mut fall = one;
+            if f.spot_lights {
+                let k = l.is(LIGHT_SPOT);
+                if k.to_bitmask() != 0 {
+                    let local = V3::new(l.u.dot(w), l.v.dot(w), l.n.dot(w));
+                    let cone = SpotCone {
+                        cos_cutoff: l.cone[0],
+                        cos_beam: l.cone[1],
+                        cutoff: l.cone[2],
+                        inv_transition: l.cone[3],
+                    };
+                    fall = k.select(spot_falloff(&local, &cone), one);
+                }
+            }
+            dir = V3::select(point, w, dir);
+            o = V3::select(point, l.p, o);
+            beta = V3::select(
+                point,
+                l.le * (Vf::splat(4.0 * std::f32::consts::PI) * fall / l.pick),
+                beta,
+            );
+            valid = point.select(m & fall.simd_gt(zero), valid);
+        }
+        valid &= vmax3(beta).simd_gt(zero);
+        store(&mut rays.ox[base..], o.x);
+        store(&mut rays.oy[base..], o.y);
+        store(&mut rays.oz[base..], o.z);
+        store(&mut rays.dx[base..], dir.x);
+        store(&mut rays.dy[base..], dir.y);
+        store(&mut rays.dz[base..], dir.z);
+        store(&mut rays.tmin[base..], zero);
+        store(
+            &mut rays.tmax[base..],
+            valid.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
+        );
+        store_u(
+            &mut rays.path[base..],
+            mask_u(valid).select(lane_index() + Vu::splat(base as u32), Vu::splat(NO_PATH)),
+        );
+        store(&mut rows.tr[base..], beta.x);
+        store(&mut rows.tg[base..], beta.y);
+        store(&mut rows.tb[base..], beta.z);
+        store_u(&mut rows.depth[base..], Vu::splat(0));
+        store(&mut rows.last_pdf[base..], zero);
+        store(&mut rows.eta2[base..], one);
+    }
+    rays.set_len(n);
+}
+
+/// Shade photon hits: deposits (non-delta surfaces, bounce ≥ 1, `bounce + 2 <= max_depth`)
+/// appended to `deposits` in row order, and each photon's continuation in row i of `next`.
+/// `rows.depth` counts the photon's scatterings before this hit.
+#[allow(clippy::too_many_arguments)]
+pub fn shade_photons(
+    tables: &ShadeTables,
+    params: &ShadeParams,
+    rays: &RayQueue,
+    hits: &HitQueue,
+    rows: &PathRows,
+    next: &mut RayQueue,
+    next_rows: &mut PathRows,
+    deposits: &mut Vec<Deposit>,
+    counts: &mut ShadeCounts,
+) {
+    let n = rays.len();
+    next.set_len(n);
+    next_rows.set_len(n);
+    let f = tables.features;
+    let zero = Vf::splat(0.0);
+    let one = Vf::splat(1.0);
+    let no_path = Vu::splat(NO_PATH);
+    let have_prims = !tables.prims.is_empty();
+    // A deposit after b scatterings lights a visible point of vertex k ≥ 1 along a path of
+    // k + b + 1 segments: b + 2 <= max_depth; so a photon scatters on only while b + 1 + 2
+    // <= max_depth.
+    let md = params.max_depth;
+    let deposit_max = md.saturating_sub(2);
+    let scatter_max = md.saturating_sub(3).min(PHOTON_MAX_BOUNCES);
+    for base in (0..n).step_by(LANES) {
+        let slot = load_u(&rays.path[base..]);
+        let active = mask_f(slot.simd_ne(no_path))
+            & mask_f(lane_index().simd_lt(Vu::splat((n - base) as u32)));
+        let prim = load_u(&hits.prim[base..]);
+        let hit = active & mask_f(prim.simd_ne(Vu::splat(NO_HIT)));
+        if !have_prims || hit.to_bitmask() == 0 {
+            store_u(&mut next.path[base..], no_path);
+            continue;
+        }
+        let thr = V3::new(
+            load(&rows.tr[base..]),
+            load(&rows.tg[base..]),
+            load(&rows.tb[base..]),
+        );
+        let depth = load_u(&rows.depth[base..]);
+        let prefix = load_u(&rows.rng[base..]);
+        let bounce = depth + Vu::splat(1);
+        let RayLanes { o, d, .. } = rays.lanes(base);
+        let t = hit.select(load(&hits.t[base..]), zero);
+        let s = surfaces(
+            tables,
+            params.offset,
+            prim,
+            hit,
+            &o,
+            &d,
+            t,
+            hits,
+            base,
+            counts,
+        );
+        let hb = hash_step_lanes(prefix, bounce);
+        let (mat, _) = resolve_materials(tables, &s, hit, hb, counts);
+        let cos_o = -d.dot(s.ng);
+        let front = hit & cos_o.simd_gt(zero);
+        let dielectric = mat.transmits(&f, hit);
+        let flip = hit & !front & mat.two_sided & !dielectric;
+        let ng = V3::select(flip, -s.ng, s.ng);
+        let ns = V3::select(flip, -s.ns, s.ns);
+        let surface = front | flip | dielectric;
+        let cont = surface & !mat.is(MAT_BLACK, hit);
+        let delta = mat.delta(&f, cont);
+        let store_here =
+            cont & !delta & mask_f(depth.simd_ge(Vu::splat(1)) & depth.simd_le(Vu::splat(deposit_max)));
+        let mut bits = store_here.to_bitmask();
+        if bits != 0 {
+            let da = depth.as_array();
+            while bits != 0 {
+                let i = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let di = arr(&d, i);
+                deposits.push(Deposit {
+                    p: arr(&s.p, i),
+                    wi: [-di[0], -di[1], -di[2]],
+                    beta: arr(&thr, i),
+                    bounce: da[i],
+                });
+            }
+        }
+        let go = cont & mask_f(depth.simd_lt(Vu::splat(scatter_max)));
+        let (mut t1, mut t2) = onb(&ns);
+        if s.has_tangent.to_bitmask() != 0 {
+            let tt = s.tangent - ns * s.tangent.dot(ns);
+            let tt = tt * (one / tt.length_squared().sqrt());
+            t1 = V3::select(s.has_tangent, tt, t1);
+            t2 = V3::select(s.has_tangent, ns.cross(tt), t2);
+        }
+        let wo_w = -d;
+        let wo = V3::new(wo_w.dot(t1), wo_w.dot(t2), wo_w.dot(ns));
+        let u = [
+            uniform_dim_lanes(hb, DIM_BSDF_LOBE),
+            uniform_dim_lanes(hb, DIM_BSDF_U),
+            uniform_dim_lanes(hb, DIM_BSDF_V),
+        ];
+        let bs = materials::sample(&f, &mat, &tables.rough_transmittance, &wo, u, go);
+        let wi = local_to_world(&bs.wi, &t1, &t2, &ns);
+        let side = ng.dot(wi) * ng.dot(wo_w);
+        let mut alive =
+            go & bs.valid & bs.transmitted.select(side.simd_lt(zero), side.simd_gt(zero));
+        // Importance transport: the kernels' radiance-mode refraction weight carries 1/η²
+        // (η = bs.eta); flux does not scale on crossing.
+        let mut w = bs.weight;
+        if f.transmission() {
+            let e2 = (alive & bs.transmitted).select(bs.eta * bs.eta, one);
+            w = w * e2;
+        }
+        let mut thr_new = vmul(thr, w);
+        // Russian roulette on the change of throughput: survive with min(1, max β'/max β).
+        let q = (vmax3(thr_new) / vmax3(thr)).min(one);
+        let u5 = uniform_dim_lanes(hb, DIM_RR);
+        alive &= u5.simd_lt(q);
+        thr_new = thr_new * (one / q);
+        let big = vmax3(thr_new);
+        alive &= big.simd_gt(zero) & big.simd_lt(Vf::splat(f32::INFINITY));
+        let po_front = spawn_origin(&s, ng, &ng);
+        let back = alive & ng.dot(wi).simd_lt(zero);
+        let po = if back.to_bitmask() != 0 {
+            V3::select(back, spawn_origin(&s, ng, &-ng), po_front)
+        } else {
+            po_front
+        };
+        store(&mut next.ox[base..], po.x);
+        store(&mut next.oy[base..], po.y);
+        store(&mut next.oz[base..], po.z);
+        store(&mut next.dx[base..], wi.x);
+        store(&mut next.dy[base..], wi.y);
+        store(&mut next.dz[base..], wi.z);
+        store(&mut next.tmin[base..], zero);
+        store(
+            &mut next.tmax[base..],
+            alive.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
+        );
+        store_u(&mut next.path[base..], mask_u(alive).select(slot, no_path));
+        store(&mut next_rows.tr[base..], thr_new.x);
+        store(&mut next_rows.tg[base..], thr_new.y);
+        store(&mut next_rows.tb[base..], thr_new.z);
+        store_u(&mut next_rows.depth[base..], bounce);
+        store(&mut next_rows.last_pdf[base..], zero);
+        store_u(&mut next_rows.rng[base..], prefix);
+        if f.transmission() {
+            store(&mut next_rows.eta2[base..], one);
+        }
+    }
+    next.set_len(n);
+    next_rows.set_len(n);
+}
+
+/// f(wo, wi) · β / `unit` of each candidate (visible point `vps[c.vp]`, photon direction
+/// `c.wi` and flux `c.beta`), written to `out[i]` for `cands[i]`: the BSDF without the
+/// cosine (the photon's flux already counts the projected area it arrives through).
+pub fn eval_deposits(
+    tables: &ShadeTables,
+    vps: &[VisiblePoint],
+    cands: &[Candidate],
+    unit: f32,
+    out: &mut Vec<[f32; 3]>,
+) {
+    let f = tables.features;
+    out.clear();
+    let zero = Vf::splat(0.0);
+    let inv_unit = Vf::splat(1.0 / unit);
+    for chunk in cands.chunks(LANES) {
+        let k = chunk.len();
+        let m = mask_f(lane_index().simd_lt(Vu::splat(k as u32)));
+        let mut g = [[[0.0f32; LANES]; 3]; 5];
+        let mut uv = [[0.0f32; LANES]; 2];
+        let mut mat = [0u32; LANES];
+        for (i, c) in chunk.iter().enumerate() {
+            let vp = &vps[c.vp as usize];
+            for a in 0..3 {
+                g[0][a][i] = vp.n[a];
+                g[1][a][i] = vp.t[a];
+                g[2][a][i] = vp.wo[a];
+                g[3][a][i] = c.wi[a];
+                g[4][a][i] = c.beta[a];
+            }
+            uv[0][i] = vp.uv[0];
+            uv[1][i] = vp.uv[1];
+            mat[i] = vp.material;
+        }
+        let v = |j: usize| V3::new(Vf::new(g[j][0]), Vf::new(g[j][1]), Vf::new(g[j][2]));
+        let (ns, t1, wo, wi_w, beta) = (v(0), v(1), v(2), v(3), v(4));
+        let t2 = ns.cross(t1);
+        let wi = V3::new(wi_w.dot(t1), wi_w.dot(t2), wi_w.dot(ns));
+        let material = Vu::new(mat);
+        let mut mats = gather_materials(&tables.materials, material, m);
+        if f.textured {
+            materials::apply_textures(
+                &mut mats,
+                &tables.materials,
+                material,
+                &tables.textures,
+                &tables.images,
+                (Vf::new(uv[0]), Vf::new(uv[1])),
+                m,
+            );
+        }
+        let (fc, _) = materials::eval(&f, &mats, &tables.rough_transmittance, &wo, &wi, m);
+        let cos = wi.z.abs();
+        let ok = m & cos.simd_gt(zero);
+        let scale = ok.select(inv_unit / cos, zero);
+        let c = vmul(fc, beta) * scale;
+        for i in 0..k {
+            out.push([c.x.as_array()[i], c.y.as_array()[i], c.z.as_array()[i]]);
+        }
+    }
+}
