@@ -84,14 +84,16 @@ pub const COMMANDS: &[&str] = &[
 const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard I/N] \
     [--width W --height H] [--crop X,Y,W,H] [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
     [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
-    [--offset scale-aware|error-bound]";
+    [--offset scale-aware|error-bound] [--integrator path|whitted|sppm] [--photons-per-pass N] \
+    [--initial-radius R]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
 const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width W --height H] \
     [--runs N] [--dump-rays DIR] [--baseline PREV.json [--max-regression PCT]]";
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
-    [--seed S] [--width W --height H]";
+    [--seed S] [--width W --height H] [--integrator path|whitted|sppm] [--photons-per-pass N] \
+    [--initial-radius R]";
 const MERGE_USAGE: &str =
     "luch merge PART.lpart... --out IMAGE.exr|IMAGE.png|MERGED.lpart [--stats F.json] [--allow-gaps]";
 
@@ -181,6 +183,53 @@ impl From<AovArg> for Aov {
             AovArg::Depth => Aov::Depth,
             AovArg::Prim => Aov::Prim,
         }
+    }
+}
+
+/// `--integrator` on the command line.
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum IntegratorArg {
+    Path,
+    Whitted,
+    Sppm,
+}
+
+impl IntegratorArg {
+    fn kind(self) -> crate::scene::desc::IntegratorKind {
+        use crate::scene::desc::IntegratorKind as K;
+        match self {
+            IntegratorArg::Path => K::Path,
+            IntegratorArg::Whitted => K::Whitted,
+            IntegratorArg::Sppm => K::Sppm,
+        }
+    }
+}
+
+fn integrator_flags(
+    kind: Option<IntegratorArg>,
+    photons_per_pass: Option<u64>,
+    initial_radius: Option<f32>,
+) -> crate::integrator::settings::IntegratorFlags {
+    crate::integrator::settings::IntegratorFlags {
+        kind: kind.map(IntegratorArg::kind),
+        photons_per_pass,
+        initial_radius,
+    }
+}
+
+/// `--photons-per-pass`: 1..=2^31.
+fn photon_count(v: &str) -> Result<u64, String> {
+    match not_a_flag(v)?.parse::<u64>() {
+        Ok(n) if (1..=crate::integrator::sppm::MAX_PHOTONS).contains(&n) => Ok(n),
+        _ => Err("not an integer in 1..=2147483648".into()),
+    }
+}
+
+/// A positive finite number.
+fn positive_f32(v: &str) -> Result<f32, String> {
+    match not_a_flag(v)?.parse::<f32>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err("not a positive number".into()),
     }
 }
 
@@ -317,6 +366,21 @@ struct RenderArgs {
                 the step); see docs/robustness.md"
     )]
     offset: Option<OffsetArg>,
+    #[arg(
+        long,
+        value_name = "path|whitted|sppm",
+        allow_hyphen_values = true,
+        hide_possible_values = true,
+        help = "the integrator (default: the scene's): path tracing, Whitted ray\n\
+                tracing, or stochastic progressive photon mapping (--spp N: N passes)"
+    )]
+    integrator: Option<IntegratorArg>,
+    /// sppm: photons per pass (default: one per image pixel)
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = photon_count)]
+    photons_per_pass: Option<u64>,
+    /// sppm: initial gather radius in scene units (default: 2 pixel footprints)
+    #[arg(long, value_name = "R", allow_hyphen_values = true, value_parser = positive_f32)]
+    initial_radius: Option<f32>,
 }
 
 #[derive(Args, Debug)]
@@ -450,6 +514,21 @@ struct ConvergeArgs {
     /// image height in pixels (default: the scene's; alone, the width keeps the aspect)
     #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = film_side)]
     height: Option<u32>,
+    #[arg(
+        long,
+        value_name = "path|whitted|sppm",
+        allow_hyphen_values = true,
+        hide_possible_values = true,
+        help = "the integrator (default: the scene's): path tracing, Whitted ray\n\
+                tracing, or stochastic progressive photon mapping (--spp N: N passes)"
+    )]
+    integrator: Option<IntegratorArg>,
+    /// sppm: photons per pass (default: one per image pixel)
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = photon_count)]
+    photons_per_pass: Option<u64>,
+    /// sppm: initial gather radius in scene units (default: 2 pixel footprints)
+    #[arg(long, value_name = "R", allow_hyphen_values = true, value_parser = positive_f32)]
+    initial_radius: Option<f32>,
 }
 
 #[derive(Args, Debug)]
@@ -615,6 +694,9 @@ fn expects(sub: &str, flag: &str) -> &'static str {
              width and height) or 'full'"
         }
         (_, "--offset") => "scale-aware or error-bound",
+        (_, "--integrator") => "path, whitted or sppm",
+        (_, "--photons-per-pass") => "an integer in 1..=2147483648",
+        (_, "--initial-radius") => "a positive number (scene units)",
         (_, "--rays") => "a ray file (RAYS.npy)",
         (_, "--dump-rays") => "a directory (DIR)",
         (_, "--reference") => "a reference image (.exr or .pfm)",
@@ -741,6 +823,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 quiet: a.quiet,
                 aov: a.aov.map(Aov::from),
                 offset: a.offset.map(SpawnOffset::from).unwrap_or_default(),
+                integrator: integrator_flags(a.integrator, a.photons_per_pass, a.initial_radius),
             })
         }
         Some(Sub::Trace(a)) => Command::Trace(TraceOptions {
@@ -793,6 +876,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             seed: a.seed.unwrap_or(0),
             width: a.width,
             height: a.height,
+            integrator: integrator_flags(a.integrator, a.photons_per_pass, a.initial_radius),
         }),
     };
     Ok(cmd)

@@ -43,6 +43,8 @@ pub struct ConvergeOptions {
     /// `--width`/`--height`: the film's size (one alone keeps the aspect), as `luch render`'s.
     pub width: Option<u32>,
     pub height: Option<u32>,
+    /// `--integrator`, `--photons-per-pass`, `--initial-radius`.
+    pub integrator: crate::integrator::settings::IntegratorFlags,
 }
 
 /// Sample counts rendered when neither `--spp` nor `--time-budget` is given.
@@ -176,6 +178,7 @@ pub fn converge_with(
     let (world, mut settings) = load_scene(&opts.scene)?;
     settings.seed = opts.seed;
     settings.threads = opts.threads;
+    opts.integrator.apply(&mut settings)?;
     crate::commands::render::resize_film(&mut settings, opts.width, opts.height);
     if settings.width == 0 || settings.height == 0 {
         return Err(Error::new("image width and height must be positive"));
@@ -209,7 +212,11 @@ pub fn converge_with(
             .filter(|&s| s <= MAX_SPP)
             .collect(),
     };
-    let variant = format!("path-{}lanes-{tracer_name}", crate::kernels::simd::LANES);
+    let variant = format!(
+        "{}-{}lanes-{tracer_name}",
+        format!("{:?}", settings.integrator).to_lowercase(),
+        crate::kernels::simd::LANES
+    );
     let pixels = width as f64 * height as f64;
     let mut points = Vec::new();
     let mut rows = Vec::new();

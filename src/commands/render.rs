@@ -48,6 +48,8 @@ pub struct RenderOptions {
     pub aov: Option<Aov>,
     /// How spawned rays leave their surface (path tracer).
     pub offset: SpawnOffset,
+    /// `--integrator`, `--photons-per-pass`, `--initial-radius`.
+    pub integrator: crate::integrator::settings::IntegratorFlags,
 }
 
 /// `--width`/`--height` over a film: both set the size; one side alone keeps the film's aspect
@@ -413,6 +415,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
     let (world, mut settings) = load_scene_with(&opts.scene, &opts.define)?;
     let total_spp = opts.total_spp(settings.spp);
     opts.apply(&mut settings);
+    opts.integrator.apply(&mut settings)?;
     opts.check(&settings)?;
     if let Some(status) = interrupt.before_render() {
         return Ok(status);

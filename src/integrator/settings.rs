@@ -244,6 +244,48 @@ impl RenderSettings {
     }
 }
 
+/// The integrator flags of `luch render` and `luch converge`: `--integrator`,
+/// `--photons-per-pass`, `--initial-radius`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IntegratorFlags {
+    pub kind: Option<IntegratorKind>,
+    pub photons_per_pass: Option<u64>,
+    pub initial_radius: Option<f32>,
+}
+
+impl IntegratorFlags {
+    /// Apply over the file's settings; the SPPM flags are refused for other integrators.
+    /// Switching a file to `whitted` without a depth takes Whitted's default depth (8), as a
+    /// file's `type = "whitted"` does.
+    pub fn apply(&self, s: &mut RenderSettings) -> Result<()> {
+        if let Some(k) = self.kind {
+            if k == IntegratorKind::Whitted && s.integrator != k && s.max_depth.is_none() {
+                s.max_depth = Some(crate::integrator::whitted::DEFAULT_MAX_DEPTH);
+            }
+            s.integrator = k;
+        }
+        if s.integrator != IntegratorKind::Sppm {
+            for (flag, given) in [
+                ("--photons-per-pass", self.photons_per_pass.is_some()),
+                ("--initial-radius", self.initial_radius.is_some()),
+            ] {
+                if given {
+                    return Err(Error::new(format!(
+                        "{flag} applies only to the sppm integrator (--integrator sppm)"
+                    )));
+                }
+            }
+        }
+        if let Some(n) = self.photons_per_pass {
+            s.sppm.photons_per_pass = Some(n);
+        }
+        if let Some(r) = self.initial_radius {
+            s.sppm.initial_radius = Some(r);
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
