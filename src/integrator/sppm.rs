@@ -49,12 +49,10 @@ use crate::wavefront::intersect::intersect_closest;
 use crate::wavefront::occlude::trace_shadow_rays;
 use crate::wavefront::paths::{PathRows, PathState, ShadowQueue};
 use crate::wavefront::shade::sppm::{
-    emit_photons, eval_deposits, shade_camera, shade_photons, Candidate, CameraIo, Deposit,
+    emit_photons, eval_deposits, shade_camera, shade_photons, CameraIo, Candidate, Deposit,
     VisiblePoint, NO_VP,
 };
-use crate::wavefront::shade::tables::{
-    LIGHT_DIRECTIONAL, LIGHT_ENV, LIGHT_POINT, LIGHT_SPOT,
-};
+use crate::wavefront::shade::tables::{LIGHT_DIRECTIONAL, LIGHT_ENV, LIGHT_POINT, LIGHT_SPOT};
 use crate::wavefront::shade::{ShadeParams, ShadeTables};
 use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
@@ -73,11 +71,8 @@ pub const CAMERA_CHUNK: usize = 1024;
 pub const PHOTON_CHUNK: usize = 4096;
 /// Bytes per pixel SPPM keeps beside the film: visible point 72, state 64, sums 32, direct
 /// term 12 (the grid adds 4 per bucket and 4 per entry).
-pub const BYTES_PER_VISIBLE_POINT: usize = std::mem::size_of::<VisiblePoint>()
-    + std::mem::size_of::<PixelState>()
-    + 3 * 8
-    + 4
-    + 12;
+pub const BYTES_PER_VISIBLE_POINT: usize =
+    std::mem::size_of::<VisiblePoint>() + std::mem::size_of::<PixelState>() + 3 * 8 + 4 + 12;
 /// The initial radius, when not given, in pixel footprints at the scene's centre.
 pub const DEFAULT_RADIUS_PIXELS: f32 = 2.0;
 
@@ -104,7 +99,9 @@ pub fn default_radius(tables: &ShadeTables, film: &FilmSampling) -> f32 {
         .sqrt();
     let footprint = 2.0 * d * c.tan_half_fov / film.height.max(1) as f32;
     let diameter = 2.0 * tables.bound_radius;
-    (DEFAULT_RADIUS_PIXELS * footprint).max(1e-4 * diameter).max(f32::MIN_POSITIVE)
+    (DEFAULT_RADIUS_PIXELS * footprint)
+        .max(1e-4 * diameter)
+        .max(f32::MIN_POSITIVE)
 }
 
 /// The options of `s` for this scene: photons (default one per image pixel), radius (default
@@ -245,15 +242,15 @@ impl Grid {
         self.res = [0, 1, 2].map(|a| (((hi[a] - lo[a]) / cell).floor() as i32 + 1).max(1));
         let counts: Vec<AtomicU32> = (0..buckets).map(|_| AtomicU32::new(0)).collect();
         let g = &*self;
-        (0..n).into_par_iter().filter(|&i| live(i)).for_each_init(
-            Vec::new,
-            |hs, i| {
+        (0..n)
+            .into_par_iter()
+            .filter(|&i| live(i))
+            .for_each_init(Vec::new, |hs, i| {
                 g.buckets_of(vps[i].p, pix[i].r as f32, hs);
                 for &h in hs.iter() {
                     counts[h as usize].fetch_add(1, Ordering::Relaxed);
                 }
-            },
-        );
+            });
         let mut start = Vec::with_capacity(buckets + 1);
         let mut acc = 0u32;
         start.push(0);
@@ -261,18 +258,21 @@ impl Grid {
             acc += c.load(Ordering::Relaxed);
             start.push(acc);
         }
-        let cursor: Vec<AtomicU32> = start[..buckets].iter().map(|&s| AtomicU32::new(s)).collect();
+        let cursor: Vec<AtomicU32> = start[..buckets]
+            .iter()
+            .map(|&s| AtomicU32::new(s))
+            .collect();
         let entries: Vec<AtomicU32> = (0..acc).map(|_| AtomicU32::new(0)).collect();
-        (0..n).into_par_iter().filter(|&i| live(i)).for_each_init(
-            Vec::new,
-            |hs, i| {
+        (0..n)
+            .into_par_iter()
+            .filter(|&i| live(i))
+            .for_each_init(Vec::new, |hs, i| {
                 g.buckets_of(vps[i].p, pix[i].r as f32, hs);
                 for &h in hs.iter() {
                     let k = cursor[h as usize].fetch_add(1, Ordering::Relaxed);
                     entries[k as usize].store(i as u32, Ordering::Relaxed);
                 }
-            },
-        );
+            });
         self.start = start;
         self.entries = entries.into_iter().map(AtomicU32::into_inner).collect();
     }
@@ -327,6 +327,9 @@ struct Ctx<'a> {
     photon_seed: u32,
     opts: SppmOptions,
     unit: f64,
+    /// Photons deposit from this many scatterings on (1: the camera pass's light sample has
+    /// the direct light; 0 only for the density test).
+    min_bounce: u32,
 }
 
 /// What one photon work item adds: (point, Φ in fixed point per channel) pairs go straight to
@@ -406,7 +409,12 @@ impl CameraWorker {
             );
             let tc = Instant::now();
             let ns = compact_shadow_rays(&self.candidates, &mut self.shadow);
-            trace_shadow_rays(ctx.tracer, &self.shadow, &mut self.occluded, &mut self.paths);
+            trace_shadow_rays(
+                ctx.tracer,
+                &self.shadow,
+                &mut self.occluded,
+                &mut self.paths,
+            );
             st.rays_shadow += ns as u64;
             let td = Instant::now();
             compact_paths(
@@ -482,6 +490,7 @@ impl PhotonWorker {
                 &mut self.next,
                 &mut self.next_rows,
                 &mut self.deposits,
+                ctx.min_bounce,
                 &mut st.shade,
             );
             let tc = Instant::now();
@@ -560,7 +569,90 @@ struct Sppm<'a> {
     bytes: usize,
 }
 
-impl Sppm<'_> {
+impl<'a> Sppm<'a> {
+    fn new(
+        tracer: &'a dyn Tracer,
+        tables: &'a ShadeTables,
+        s: &RenderSettings,
+        film: FilmSampling,
+        opts: SppmOptions,
+    ) -> Self {
+        let (w, h) = s.image_size();
+        let np = w as usize * h as usize;
+        let seed = seed_word(s.seed);
+        Sppm {
+            ctx: Ctx {
+                tracer,
+                tables,
+                film,
+                shade: ShadeParams {
+                    seed,
+                    max_depth: s.max_depth.unwrap_or(u32::MAX),
+                    rr_depth: s.rr_depth,
+                    offset: s.offset,
+                    hide_emitters: s.hide_emitters,
+                },
+                // Photons: a seed word apart from the camera's (same hash, another word).
+                photon_seed: hash_step(seed, 0x5350_504d),
+                opts,
+                unit: power_unit(tables).max(f64::MIN_POSITIVE),
+                min_bounce: 1,
+            },
+            tile: s.tile,
+            width: w,
+            height: h,
+            vps: vec![VisiblePoint::default(); np],
+            ld_pass: vec![[0.0; 3]; np],
+            pix: vec![
+                PixelState {
+                    ld: [0.0; 3],
+                    tau: [0.0; 3],
+                    n: 0.0,
+                    r: opts.initial_radius as f64,
+                };
+                np
+            ],
+            phi: (0..np)
+                .map(|_| [AtomicI64::new(0), AtomicI64::new(0), AtomicI64::new(0)])
+                .collect(),
+            m: (0..np).map(|_| AtomicU32::new(0)).collect(),
+            grid: Grid::default(),
+            passes: 0,
+            stats: StageStats::default(),
+            bytes: 0,
+        }
+    }
+
+    /// The photon pass of pass `pass_index` over the current visible points and grid.
+    fn photon_pass(&mut self, pool: &rayon::ThreadPool, pass_index: u32) {
+        let ctx = &self.ctx;
+        if ctx.tables.lights.is_empty() {
+            return;
+        }
+        let total = ctx.opts.photons_per_pass;
+        let chunks = total.div_ceil(PHOTON_CHUNK as u64);
+        let sums = Sums {
+            phi: &self.phi,
+            m: &self.m,
+        };
+        let (grid, vps, pix) = (&self.grid, &self.vps, &self.pix);
+        let ph_stats: Vec<StageStats> = pool.install(|| {
+            (0..chunks)
+                .into_par_iter()
+                .map_init(PhotonWorker::default, |w, c| {
+                    let mut st = StageStats::default();
+                    let first = c * PHOTON_CHUNK as u64;
+                    let n = (total - first).min(PHOTON_CHUNK as u64) as usize;
+                    w.run(ctx, grid, vps, pix, &sums, first, n, pass_index, &mut st);
+                    st
+                })
+                .collect()
+        });
+        for st in &ph_stats {
+            self.stats.merge(st);
+        }
+    }
+
     /// Pixel k's estimate after `self.passes` passes.
     fn estimate(&self, k: usize) -> [f64; 3] {
         let np = self.passes.max(1) as f64;
@@ -605,31 +697,9 @@ impl Integrator for Sppm<'_> {
         pool.install(|| self.grid.build(&self.vps, &self.pix));
         self.stats.t_extend += t_grid.elapsed().as_secs_f64();
         // 3. Photon pass.
-        if !ctx.tables.lights.is_empty() {
-            let total = ctx.opts.photons_per_pass;
-            let chunks = total.div_ceil(PHOTON_CHUNK as u64);
-            let sums = Sums {
-                phi: &self.phi,
-                m: &self.m,
-            };
-            let (grid, vps, pix) = (&self.grid, &self.vps, &self.pix);
-            let ph_stats: Vec<StageStats> = pool.install(|| {
-                (0..chunks)
-                    .into_par_iter()
-                    .map_init(PhotonWorker::default, |w, c| {
-                        let mut st = StageStats::default();
-                        let first = c * PHOTON_CHUNK as u64;
-                        let n = (total - first).min(PHOTON_CHUNK as u64) as usize;
-                        w.run(ctx, grid, vps, pix, &sums, first, n, pass_index, &mut st);
-                        st
-                    })
-                    .collect()
-            });
-            for st in &ph_stats {
-                self.stats.merge(st);
-            }
-        }
+        self.photon_pass(pool, pass_index);
         // 4. Per-pixel update.
+        let ctx = &self.ctx;
         let alpha = ctx.opts.alpha as f64;
         let unit = ctx.unit;
         pool.install(|| {
@@ -716,7 +786,9 @@ fn check_scene(world: &CompiledScene, tables: &ShadeTables, s: &RenderSettings) 
     }
     let a = s.sppm.alpha;
     if !(a > 0.0 && a < 1.0) {
-        return Err(Error::new(format!("{src}: sppm alpha {a}: expected (0, 1)")));
+        return Err(Error::new(format!(
+            "{src}: sppm alpha {a}: expected (0, 1)"
+        )));
     }
     if let Some(r) = s.sppm.initial_radius {
         if !(r > 0.0 && r.is_finite()) {
@@ -761,47 +833,7 @@ pub fn render_report(
     let opts = options(&tables, s, &film);
     let (w, h) = s.image_size();
     let np = w as usize * h as usize;
-    let seed = seed_word(s.seed);
-    let mut it = Sppm {
-        ctx: Ctx {
-            tracer,
-            tables: &tables,
-            film,
-            shade: ShadeParams {
-                seed,
-                max_depth: s.max_depth.unwrap_or(u32::MAX),
-                rr_depth: s.rr_depth,
-                offset: s.offset,
-                hide_emitters: s.hide_emitters,
-            },
-            // Photons: a seed word apart from the camera's (same hash, other first word).
-            photon_seed: hash_step(seed, 0x5350_504d),
-            opts,
-            unit: power_unit(&tables).max(f64::MIN_POSITIVE),
-        },
-        tile: s.tile,
-        width: w,
-        height: h,
-        vps: vec![VisiblePoint::default(); np],
-        ld_pass: vec![[0.0; 3]; np],
-        pix: vec![
-            PixelState {
-                ld: [0.0; 3],
-                tau: [0.0; 3],
-                n: 0.0,
-                r: opts.initial_radius as f64,
-            };
-            np
-        ],
-        phi: (0..np)
-            .map(|_| [AtomicI64::new(0), AtomicI64::new(0), AtomicI64::new(0)])
-            .collect(),
-        m: (0..np).map(|_| AtomicU32::new(0)).collect(),
-        grid: Grid::default(),
-        passes: 0,
-        stats: StageStats::default(),
-        bytes: 0,
-    };
+    let mut it = Sppm::new(tracer, &tables, s, film, opts);
     let mut ds = s.driver();
     ds.pass_spp = 1;
     let d = drive(&mut it, &ds, observer)?;
@@ -820,4 +852,72 @@ pub fn render_report(
             bytes,
         },
     ))
+}
+
+/// One photon pass's estimate at given points (the density-estimation test, issue 17): each
+/// point (p, unit normal n) is a visible point of material row `material` seen along n with
+/// throughput 1 and gather radius `radius`; `photons` photons of pass 0 are traced (on
+/// `threads` workers) and deposit from `min_bounce` scatterings on (0: also their first hits,
+/// the direct light). Returns per point the radiance estimate β·Φ/(N·π·r²) and the photon
+/// count M.
+#[allow(clippy::too_many_arguments)]
+pub fn photon_estimate_at(
+    world: &CompiledScene,
+    tracer: &dyn Tracer,
+    s: &RenderSettings,
+    points: &[([f32; 3], [f32; 3])],
+    material: u32,
+    radius: f64,
+    photons: u64,
+    min_bounce: u32,
+) -> Result<Vec<([f64; 3], u32)>> {
+    let tables = ShadeTables::new(world);
+    check_scene(world, &tables, s)?;
+    if material as usize >= tables.materials.len() {
+        return Err(Error::new(format!("material {material} out of range")));
+    }
+    let opts = SppmOptions {
+        photons_per_pass: photons.clamp(1, MAX_PHOTONS),
+        initial_radius: radius as f32,
+        alpha: s.sppm.alpha,
+    };
+    let sz = RenderSettings {
+        width: points.len().max(1) as u32,
+        height: 1,
+        crop: None,
+        ..s.clone()
+    };
+    let mut it = Sppm::new(tracer, &tables, &sz, sz.film_sampling(world), opts);
+    it.ctx.min_bounce = min_bounce;
+    for (k, &(p, n)) in points.iter().enumerate() {
+        let nn = luch_kernels::lanes::V3::splat(n);
+        let (t, _) = luch_kernels::sampling::onb(&nn);
+        it.vps[k] = VisiblePoint {
+            p,
+            n,
+            t: [t.x.as_array()[0], t.y.as_array()[0], t.z.as_array()[0]],
+            wo: [0.0, 0.0, 1.0],
+            beta: [1.0; 3],
+            uv: [0.0; 2],
+            material,
+            vertex: 1,
+        };
+        it.pix[k].r = radius;
+    }
+    let pool = super::worker_pool(s.threads)?;
+    pool.install(|| it.grid.build(&it.vps, &it.pix));
+    it.photon_pass(&pool, 0);
+    let area = std::f64::consts::PI * radius * radius;
+    let unit = it.ctx.unit;
+    Ok((0..points.len())
+        .map(|k| {
+            let phi = it.phi[k]
+                .each_ref()
+                .map(|x| x.load(Ordering::Relaxed) as f64 / PHI_SCALE * unit);
+            (
+                phi.map(|x| x / (photons as f64 * area)),
+                it.m[k].load(Ordering::Relaxed),
+            )
+        })
+        .collect())
 }

@@ -423,8 +423,12 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
     only("initial_radius", IntegratorKind::Sppm, "sppm")?;
     only("alpha", IntegratorKind::Sppm, "sppm")?;
     if let Some(v) = t.get("photons_per_pass") {
-        d.sppm.photons_per_pass =
-            Some(int_in(&v, 1, crate::integrator::sppm::MAX_PHOTONS as i64, "a positive integer")? as u64);
+        d.sppm.photons_per_pass = Some(int_in(
+            &v,
+            1,
+            crate::integrator::sppm::MAX_PHOTONS as i64,
+            "a positive integer",
+        )? as u64);
     }
     if let Some(v) = t.get("initial_radius") {
         d.sppm.initial_radius = Some(v.positive()? as f32);

@@ -18,17 +18,16 @@
 
 use super::lights::pick_lights;
 use super::materials::{self, gather_materials};
-use crate::wavefront::paths::{PathRows, PathState, ShadowQueue};
 use super::tables::{
-    ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE, LIGHT_SPOT, MAT_BLACK,
-    MAT_ROUGH_DIELECTRIC,
+    ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE, LIGHT_SPOT, MAT_BLACK, MAT_ROUGH_DIELECTRIC,
 };
 use super::{
-    add_radiance, background, resolve_materials, spawn_origin, surfaces, vmax3, vmul,
-    ShadeCounts, ShadeParams, SpawnOffset, DIM_BSDF_LOBE, DIM_BSDF_U, DIM_BSDF_V, DIM_LIGHT_PICK,
-    DIM_LIGHT_U, DIM_LIGHT_V, DIM_RR, NO_PATH,
+    add_radiance, background, resolve_materials, spawn_origin, surfaces, vmax3, vmul, ShadeCounts,
+    ShadeParams, SpawnOffset, DIM_BSDF_LOBE, DIM_BSDF_U, DIM_BSDF_V, DIM_LIGHT_PICK, DIM_LIGHT_U,
+    DIM_LIGHT_V, DIM_RR, NO_PATH,
 };
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use crate::wavefront::paths::{PathRows, PathState, ShadowQueue};
 use luch_kernels::emitters::{concentric_disk, spot_falloff, triangle_point, SpotCone};
 use luch_kernels::lanes::{RayLanes, V3};
 use luch_kernels::offset::{offset_origin, offset_ray_origin};
@@ -247,8 +246,7 @@ pub fn shade_camera(tables: &ShadeTables, params: &ShadeParams, io: CameraIo) {
             let ls = super::lights::sample_lights(tables, &lp, &s.p, u1, u2, visible);
             counts.light_samples += visible.to_bitmask().count_ones() as u64;
             let wi = V3::new(ls.wi.dot(t1), ls.wi.dot(t2), ls.wi.dot(ns));
-            let (fc, _) =
-                materials::eval(&f, &mat, &tables.rough_transmittance, &wo, &wi, visible);
+            let (fc, _) = materials::eval(&f, &mat, &tables.rough_transmittance, &wo, &wi, visible);
             let ngw = ng.dot(ls.wi);
             let mut ok = ngw.simd_gt(zero) & wi.z.simd_gt(zero);
             let behind = if f.rough_dielectric {
@@ -325,8 +323,10 @@ pub fn shade_camera(tables: &ShadeTables, params: &ShadeParams, io: CameraIo) {
         let bs = materials::sample(&f, &mat, &tables.rough_transmittance, &wo, u, along);
         let wi = local_to_world(&bs.wi, &t1, &t2, &ns);
         let side = ng.dot(wi) * ng.dot(wo_w);
-        let mut alive =
-            along & bs.valid & bs.transmitted.select(side.simd_lt(zero), side.simd_gt(zero));
+        let mut alive = along
+            & bs.valid
+            & bs.transmitted
+                .select(side.simd_lt(zero), side.simd_gt(zero));
         let thr_new = vmul(thr, bs.weight);
         if f.transmission() {
             store(&mut next_rows.eta2[base..], load(&rows.eta2[base..]));
@@ -478,7 +478,8 @@ pub fn emit_photons(tables: &ShadeTables, n: usize, rays: &mut RayQueue, rows: &
     rays.set_len(n);
 }
 
-/// Shade photon hits: deposits (non-delta surfaces, bounce ≥ 1, `bounce + 2 <= max_depth`)
+/// Shade photon hits: deposits (non-delta surfaces, bounce ≥ `min_bounce` (1 but in tests),
+/// `bounce + 2 <= max_depth`)
 /// appended to `deposits` in row order, and each photon's continuation in row i of `next`.
 /// `rows.depth` counts the photon's scatterings before this hit.
 #[allow(clippy::too_many_arguments)]
@@ -491,6 +492,7 @@ pub fn shade_photons(
     next: &mut RayQueue,
     next_rows: &mut PathRows,
     deposits: &mut Vec<Deposit>,
+    min_bounce: u32,
     counts: &mut ShadeCounts,
 ) {
     let n = rays.len();
@@ -550,8 +552,9 @@ pub fn shade_photons(
         let surface = front | flip | dielectric;
         let cont = surface & !mat.is(MAT_BLACK, hit);
         let delta = mat.delta(&f, cont);
-        let store_here =
-            cont & !delta & mask_f(depth.simd_ge(Vu::splat(1)) & depth.simd_le(Vu::splat(deposit_max)));
+        let store_here = cont
+            & !delta
+            & mask_f(depth.simd_ge(Vu::splat(min_bounce)) & depth.simd_le(Vu::splat(deposit_max)));
         let mut bits = store_here.to_bitmask();
         if bits != 0 {
             let da = depth.as_array();
@@ -585,8 +588,10 @@ pub fn shade_photons(
         let bs = materials::sample(&f, &mat, &tables.rough_transmittance, &wo, u, go);
         let wi = local_to_world(&bs.wi, &t1, &t2, &ns);
         let side = ng.dot(wi) * ng.dot(wo_w);
-        let mut alive =
-            go & bs.valid & bs.transmitted.select(side.simd_lt(zero), side.simd_gt(zero));
+        let mut alive = go
+            & bs.valid
+            & bs.transmitted
+                .select(side.simd_lt(zero), side.simd_gt(zero));
         // Importance transport: the kernels' radiance-mode refraction weight carries 1/η²
         // (η = bs.eta); flux does not scale on crossing.
         let mut w = bs.weight;

@@ -1749,10 +1749,14 @@ fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
             let radius = p.float("initial_radius", 0.0)?;
             let alpha = p.float("alpha", 0.7)?;
             if !(radius >= 0.0 && radius.is_finite()) {
-                return Err(e.loc.fail(format!("initial_radius {radius}: expected >= 0")));
+                return Err(e
+                    .loc
+                    .fail(format!("initial_radius {radius}: expected >= 0")));
             }
             if !(alpha > 0.0 && alpha < 1.0) {
-                return Err(e.loc.fail(format!("alpha {alpha}: expected a number in (0, 1)")));
+                return Err(e
+                    .loc
+                    .fail(format!("alpha {alpha}: expected a number in (0, 1)")));
             }
             let _ = p.int("granularity", 0)?;
             let _ = p.int("rr_depth", 5)?;

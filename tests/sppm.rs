@@ -1,0 +1,274 @@
+//! Stochastic progressive photon mapping (issue 17): density estimation against a closed
+//! form, bit-identical images for 1 and 2 threads, and consistency against the Mitsuba
+//! references (the glass scene's in tests/data, the Cornell box's in the shared data set).
+
+use luch::accel::tracer::{make_tracer, TracerKind};
+use luch::film::read_image;
+use luch::integrator::sppm;
+use luch::integrator::RenderSettings;
+use luch::load_scene;
+use luch::scene::desc::IntegratorKind;
+use std::path::{Path, PathBuf};
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("luch-sppm-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn repo(p: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(p)
+        .to_str()
+        .unwrap()
+        .to_string()
+}
+
+/// Render `scene` by SPPM at size² for `passes` passes.
+fn render(
+    scene: &str,
+    size: u32,
+    passes: u32,
+    photons: u64,
+    threads: usize,
+) -> (Vec<[f32; 3]>, RenderSettings) {
+    let (w, mut s) = load_scene(scene).unwrap();
+    s.width = size;
+    s.height = size;
+    s.integrator = IntegratorKind::Sppm;
+    s.spp = passes;
+    s.threads = Some(threads);
+    s.sppm.photons_per_pass = Some(photons);
+    let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
+    let (r, rep) = sppm::render_report(&w, tracer.as_ref(), &s, None).unwrap();
+    assert_eq!(r.stats.non_finite, 0);
+    assert_eq!(r.film.spp, passes);
+    assert_eq!(rep.options.photons_per_pass, photons);
+    (r.film.mean(), s)
+}
+
+/// A diffuse plane (y = 0, ρ = 0.5, facing up, 40 × 40) under a point light of intensity I at
+/// height h: irradiance E(d) = I·h / (h² + d²)^{3/2} at distance d from the foot of the light.
+const PLANE_SCENE: &str = r#"
+[film]
+width = 8
+height = 8
+spp = 1
+[integrator]
+type = "sppm"
+[camera]
+eye = [0.0, 5.0, 0.01]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov = 40.0
+[background]
+color = 0.0
+[materials.white]
+type = "diffuse"
+reflectance = 0.5
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [-20.0, 0.0, 20.0]
+edge1 = [40.0, 0.0, 0.0]
+edge2 = [0.0, 0.0, -40.0]
+[[lights]]
+type = "point"
+position = [0.0, 1.0, 0.0]
+intensity = 2.0
+"#;
+
+/// E averaged over the disk of radius r about distance d (midpoint rule in polar
+/// coordinates, 400 × 400: far below the statistical error).
+fn disk_mean_irradiance(i: f64, h: f64, d: f64, r: f64) -> f64 {
+    let (nr, na) = (400, 400);
+    let mut sum = 0.0;
+    for a in 0..nr {
+        let rho = (a as f64 + 0.5) / nr as f64 * r;
+        for b in 0..na {
+            let th = (b as f64 + 0.5) / na as f64 * std::f64::consts::TAU;
+            let (x, z) = (d + rho * th.cos(), rho * th.sin());
+            let e = i * h / (h * h + x * x + z * z).powf(1.5);
+            sum += e * rho;
+        }
+    }
+    sum * (r / nr as f64) * (std::f64::consts::TAU / na as f64) / (std::f64::consts::PI * r * r)
+}
+
+#[test]
+fn density_estimate_matches_the_point_light_irradiance_within_its_statistical_bound() {
+    let dir = scratch("plane");
+    let path = dir.join("plane.toml");
+    std::fs::write(&path, PLANE_SCENE).unwrap();
+    let (w, s) = load_scene(path.to_str().unwrap()).unwrap();
+    assert_eq!(w.materials.len(), 1);
+    let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
+    let (i, h, rho, r) = (2.0f64, 1.0f64, 0.5f64, 0.05f64);
+    let photons = 2_000_000u64;
+    let ds = [0.0, 0.3, 0.6, 1.0, 1.5, 2.5];
+    let points: Vec<([f32; 3], [f32; 3])> = ds
+        .iter()
+        .map(|&d| ([d as f32, 0.0, 0.0], [0.0, 1.0, 0.0]))
+        .collect();
+    let est = sppm::photon_estimate_at(&w, tracer.as_ref(), &s, &points, 0, r, photons, 0).unwrap();
+    // Each photon leaves the light uniformly over the sphere with flux 4πI and lands in the
+    // disk with probability p = πr²·Ē/(4πI): the photon count K ~ Binomial(N, p), and the
+    // estimate L = (ρ/π)·4πI·K/(N·πr²) has mean (ρ/π)·Ē and standard deviation
+    // (ρ/π)·4πI·sqrt(N p (1 − p))/(N·πr²).
+    let area = std::f64::consts::PI * r * r;
+    for (k, &d) in ds.iter().enumerate() {
+        let e = disk_mean_irradiance(i, h, d, r);
+        let p = area * e / (4.0 * std::f64::consts::PI * i);
+        let n = photons as f64;
+        let mean_k = n * p;
+        let sd_k = (n * p * (1.0 - p)).sqrt();
+        let (l, m) = est[k];
+        println!(
+            "d = {d}: M = {m} (expected {mean_k:.1} ± {sd_k:.1}), L = {:.6} vs {:.6}",
+            l[0],
+            rho / std::f64::consts::PI * e
+        );
+        assert!(
+            (m as f64 - mean_k).abs() <= 4.0 * sd_k,
+            "d = {d}: M = {m}, expected {mean_k:.1} ± {sd_k:.1}"
+        );
+        let expect = rho / std::f64::consts::PI * e;
+        let sd = expect * sd_k / mean_k;
+        for (c, &lc) in l.iter().enumerate() {
+            assert!(
+                (lc - expect).abs() <= 4.0 * sd,
+                "d = {d}, channel {c}: L = {lc:.6}, expected {expect:.6} ± {sd:.6}"
+            );
+        }
+        // Every photon carries the same flux here: L is exactly (ρ/π)·4πI·M/(N·πr²) up to
+        // the fixed-point rounding of the sums (2^-32 of the light's power per deposit).
+        let exact =
+            rho / std::f64::consts::PI * 4.0 * std::f64::consts::PI * i * m as f64 / (n * area);
+        assert!(
+            (l[0] - exact).abs() <= 1e-6 * exact.max(1e-12),
+            "d = {d}: L = {} but M gives {exact}",
+            l[0]
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn images_are_bit_identical_for_one_and_two_threads() {
+    let scene = repo("scenes/glass.toml");
+    let (a, _) = render(&scene, 40, 6, 12_000, 1);
+    let (b, _) = render(&scene, 40, 6, 12_000, 2);
+    let bits = |v: &[[f32; 3]]| -> Vec<u32> { v.iter().flatten().map(|x| x.to_bits()).collect() };
+    assert_eq!(bits(&a), bits(&b));
+    // And the image is not trivially black: the caustic scene is lit.
+    let mean: f64 = a.iter().flatten().map(|&x| x as f64).sum::<f64>() / (a.len() * 3) as f64;
+    assert!(mean > 0.05, "mean {mean}");
+}
+
+/// Per-channel image means.
+fn channel_means(img: &[[f32; 3]]) -> [f64; 3] {
+    let n = img.len() as f64;
+    [0, 1, 2].map(|c| img.iter().map(|p| p[c] as f64).sum::<f64>() / n)
+}
+
+fn relmse(img: &[[f32; 3]], r: &[[f32; 3]]) -> f64 {
+    let mut s = 0.0;
+    for (p, q) in img.iter().zip(r) {
+        for c in 0..3 {
+            let d = p[c] as f64 - q[c] as f64;
+            s += d * d / ((q[c] as f64).powi(2) + 0.01);
+        }
+    }
+    s / (img.len() * 3) as f64
+}
+
+#[test]
+fn glass_scene_error_falls_with_passes_and_the_mean_is_within_one_percent() {
+    let (w, h, reference) = read_image(Path::new(&repo("tests/data/glass_ref_128.exr"))).unwrap();
+    assert_eq!((w, h), (128, 128));
+    let scene = repo("scenes/glass.toml");
+    let mut last = f64::INFINITY;
+    let mut img = Vec::new();
+    for passes in [2, 8, 32] {
+        let (i, _) = render(&scene, 128, passes, 16_384, 2);
+        let e = relmse(&i, &reference);
+        println!("glass, {passes} passes: relMSE {e:.5}");
+        assert!(e < last, "{passes} passes: relMSE {e} not below {last}");
+        last = e;
+        img = i;
+    }
+    // The reference's mean is known to 0.1 % (its noise); SPPM's bias (the gather radius)
+    // and noise in the image mean stay within 1 % here.
+    let m = channel_means(&img);
+    let r = channel_means(&reference);
+    for c in 0..3 {
+        let rel = (m[c] - r[c]) / r[c];
+        println!(
+            "channel {c}: mean {:.5} vs reference {:.5}: {rel:+.4}",
+            m[c], r[c]
+        );
+        assert!(
+            rel.abs() < 0.01,
+            "channel {c}: mean {} vs {}: {rel:+.4}",
+            m[c],
+            r[c]
+        );
+    }
+}
+
+#[test]
+fn cornell_box_mean_matches_mitsuba_within_one_percent() {
+    let shared = std::env::var_os("LUCH_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared"));
+    let p = shared.join("data/cornell/cornell_box_ref.exr");
+    if !p.is_file() {
+        println!(
+            "SKIPPED: {} is absent (shared data not mounted; set LUCH_SHARED)",
+            p.display()
+        );
+        return;
+    }
+    let (_, _, reference) = read_image(&p).unwrap();
+    let r = channel_means(&reference);
+    let (img, _) = render(&repo("scenes/cornell.toml"), 128, 32, 16_384, 2);
+    let m = channel_means(&img);
+    for c in 0..3 {
+        let rel = (m[c] - r[c]) / r[c];
+        println!(
+            "channel {c}: mean {:.5} vs reference {:.5}: {rel:+.4}",
+            m[c], r[c]
+        );
+        assert!(
+            rel.abs() < 0.01,
+            "channel {c}: mean {} vs {}: {rel:+.4}",
+            m[c],
+            r[c]
+        );
+    }
+}
+
+#[test]
+fn sppm_refuses_what_it_cannot_light_and_farm_shards() {
+    let dir = scratch("refuse");
+    let path = dir.join("sky.toml");
+    std::fs::write(&path, PLANE_SCENE.replace("color = 0.0", "color = 0.5")).unwrap();
+    let (w, s) = load_scene(path.to_str().unwrap()).unwrap();
+    let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
+    let e = sppm::render(&w, tracer.as_ref(), &s, None)
+        .err()
+        .expect("a lit background is refused")
+        .to_string();
+    assert!(e.contains("sky.toml") && e.contains("background"), "{e}");
+    let path = dir.join("plane.toml");
+    std::fs::write(&path, PLANE_SCENE).unwrap();
+    let (w, mut s) = load_scene(path.to_str().unwrap()).unwrap();
+    s.spp = 4;
+    s.first_sample = 2;
+    let e = sppm::render(&w, tracer.as_ref(), &s, None)
+        .err()
+        .expect("a shard is refused")
+        .to_string();
+    assert!(e.contains("--samples/--shard"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
