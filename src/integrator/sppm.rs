@@ -527,10 +527,10 @@ impl PhotonWorker {
             );
             for (c, v) in self.cands.iter().zip(&self.contrib) {
                 let k = c.vp as usize;
-                for ch in 0..3 {
-                    let x = to_phi(v[ch]);
+                for (sum, &val) in sums.phi[k].iter().zip(v) {
+                    let x = to_phi(val);
                     if x != 0 {
-                        sums.phi[k][ch].fetch_add(x, Ordering::Relaxed);
+                        sum.fetch_add(x, Ordering::Relaxed);
                     }
                 }
                 sums.m[k].fetch_add(1, Ordering::Relaxed);
@@ -710,8 +710,8 @@ impl Integrator for Sppm<'_> {
                 .zip(self.phi.par_iter())
                 .zip(self.m.par_iter())
                 .for_each(|((((s, vp), ld), phi), m)| {
-                    for c in 0..3 {
-                        s.ld[c] += ld[c] as f64;
+                    for (a, &b) in s.ld.iter_mut().zip(ld) {
+                        *a += b as f64;
                     }
                     let m = m.swap(0, Ordering::Relaxed) as f64;
                     let phi = phi
@@ -721,8 +721,8 @@ impl Integrator for Sppm<'_> {
                         let n_new = s.n + alpha * m;
                         let r_new = s.r * (n_new / (s.n + m)).sqrt();
                         let shrink = (r_new / s.r).powi(2);
-                        for c in 0..3 {
-                            s.tau[c] = (s.tau[c] + vp.beta[c] as f64 * phi[c]) * shrink;
+                        for ((t, &b), &p) in s.tau.iter_mut().zip(&vp.beta).zip(&phi) {
+                            *t = (*t + b as f64 * p) * shrink;
                         }
                         s.n = n_new;
                         s.r = r_new;
@@ -738,8 +738,8 @@ impl Integrator for Sppm<'_> {
         for (&p, sums) in tile.pixels.iter().zip(tile.sums.iter_mut()) {
             let l = self.estimate(p as usize);
             let mut out = PixelSums::default();
-            for c in 0..3 {
-                let x = if l[c].is_finite() { l[c] } else { 0.0 };
+            for (c, &lc) in l.iter().enumerate() {
+                let x = if lc.is_finite() { lc } else { 0.0 };
                 out.sum[c] = to_fixed_fast(x * np);
                 out.sum_sq[c] = to_fixed_fast(x * x * np);
             }

@@ -643,6 +643,7 @@ pub fn shade_photons(
 /// f(wo, wi) · β / `unit` of each candidate (visible point `vps[c.vp]`, photon direction
 /// `c.wi` and flux `c.beta`), written to `out[i]` for `cands[i]`: the BSDF without the
 /// cosine (the photon's flux already counts the projected area it arrives through).
+#[allow(clippy::needless_range_loop)]
 pub fn eval_deposits(
     tables: &ShadeTables,
     vps: &[VisiblePoint],
