@@ -272,3 +272,105 @@ fn sppm_refuses_what_it_cannot_light_and_farm_shards() {
     assert!(e.contains("--samples/--shard"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn toml_mitsuba_and_cli_select_sppm_with_its_options() {
+    let dir = scratch("select");
+    // TOML: type and the three options.
+    let toml = PLANE_SCENE.replace(
+        "type = \"sppm\"",
+        "type = \"sppm\"\nphotons_per_pass = 1234\ninitial_radius = 0.25\nalpha = 0.5\nmax_depth = 6",
+    );
+    let path = dir.join("opts.toml");
+    std::fs::write(&path, &toml).unwrap();
+    let (_, s) = load_scene(path.to_str().unwrap()).unwrap();
+    assert_eq!(s.integrator, IntegratorKind::Sppm);
+    assert_eq!(s.max_depth, Some(6));
+    assert_eq!(s.sppm.photons_per_pass, Some(1234));
+    assert_eq!(s.sppm.initial_radius, Some(0.25));
+    assert_eq!(s.sppm.alpha, 0.5);
+    // An SPPM key on another integrator, and α outside (0, 1), are refused at the key.
+    let bad = toml.replace("type = \"sppm\"", "type = \"path\"");
+    std::fs::write(&path, &bad).unwrap();
+    let e = load_scene(path.to_str().unwrap()).err().unwrap().0;
+    assert!(e.contains("photons_per_pass") && e.contains("sppm"), "{e}");
+    std::fs::write(&path, toml.replace("alpha = 0.5", "alpha = 1.5")).unwrap();
+    let e = load_scene(path.to_str().unwrap()).err().unwrap().0;
+    assert!(e.contains("alpha") && e.contains("(0, 1)"), "{e}");
+
+    // Mitsuba: <integrator type="sppm"> with photon_count, initial_radius, alpha, max_depth.
+    let xml = r#"<scene version="3.0.0">
+    <integrator type="sppm">
+        <integer name="max_depth" value="7"/>
+        <integer name="photon_count" value="5000"/>
+        <float name="initial_radius" value="0.1"/>
+        <float name="alpha" value="0.6"/>
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="40"/>
+        <transform name="to_world">
+            <lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/>
+        </transform>
+        <film type="hdrfilm">
+            <integer name="width" value="8"/>
+            <integer name="height" value="6"/>
+        </film>
+    </sensor>
+    <shape type="rectangle"><bsdf type="diffuse"/></shape>
+</scene>
+"#;
+    let path = dir.join("s.xml");
+    std::fs::write(&path, xml).unwrap();
+    let (_, s) = load_scene(path.to_str().unwrap()).unwrap();
+    assert_eq!(s.integrator, IntegratorKind::Sppm);
+    assert_eq!(s.max_depth, Some(7));
+    assert_eq!(s.sppm.photons_per_pass, Some(5000));
+    assert_eq!(s.sppm.initial_radius, Some(0.1));
+    assert_eq!(s.sppm.alpha, 0.6);
+    std::fs::write(&path, xml.replace("\"0.6\"", "\"1.0\"")).unwrap();
+    let e = load_scene(path.to_str().unwrap()).err().unwrap().0;
+    assert!(e.contains("s.xml") && e.contains("alpha"), "{e}");
+
+    // The command line: --integrator sppm with its flags; the SPPM flags alone are refused.
+    use luch::cli::{parse, Command};
+    let args = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let Ok(Command::Render(o)) = parse(&args(&[
+        "render",
+        "x.toml",
+        "--integrator",
+        "sppm",
+        "--photons-per-pass",
+        "777",
+        "--initial-radius",
+        "0.5",
+    ])) else {
+        panic!("render parses");
+    };
+    let mut s = RenderSettings::default();
+    o.integrator.apply(&mut s).unwrap();
+    assert_eq!(s.integrator, IntegratorKind::Sppm);
+    assert_eq!(s.sppm.photons_per_pass, Some(777));
+    assert_eq!(s.sppm.initial_radius, Some(0.5));
+    let Ok(Command::Converge(o)) = parse(&args(&[
+        "converge",
+        "x.toml",
+        "--reference",
+        "r.exr",
+        "--photons-per-pass",
+        "5",
+    ])) else {
+        panic!("converge parses");
+    };
+    let e = o
+        .integrator
+        .apply(&mut RenderSettings::default())
+        .unwrap_err()
+        .0;
+    assert!(
+        e.contains("--photons-per-pass") && e.contains("sppm"),
+        "{e}"
+    );
+    assert!(parse(&args(&["render", "x.toml", "--integrator", "bdpt"])).is_err());
+    assert!(parse(&args(&["render", "x.toml", "--photons-per-pass", "0"])).is_err());
+    std::fs::remove_dir_all(&dir).ok();
+}
