@@ -89,6 +89,8 @@ pub struct Image {
     pub rendered: Rendered,
     /// Whitted renders: rays traced per kind per depth.
     pub rays: Option<RayCounts>,
+    /// SPPM renders: the resolved options (photons, initial radius, α) and memory.
+    pub sppm: Option<crate::integrator::sppm::SppmReport>,
     /// Which ray-query engine answered (`bvh`, `bvh-watertight`, `soup`).
     pub tracer: &'static str,
 }
@@ -152,6 +154,7 @@ pub fn render(
     Ok(Image {
         rendered: run.rendered,
         rays: run.rays,
+        sppm: run.sppm,
         tracer: name,
     })
 }

@@ -545,6 +545,19 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
             }
             None => println!("{table}\nray queries: {kind}"),
         }
+        if let Some(rep) = &run.sppm {
+            let o = rep.options;
+            println!(
+                "sppm: {} passes of {} photons, initial radius {}, alpha {}; {:.1} MB beside the \
+                 film ({} bytes per visible point, plus the grid)",
+                r.film.spp,
+                o.photons_per_pass,
+                o.initial_radius,
+                o.alpha,
+                rep.bytes as f64 / 1e6,
+                crate::integrator::sppm::BYTES_PER_VISIBLE_POINT
+            );
+        }
         println!("wrote {}", opts.out.display());
     }
     if let Some(p) = &opts.stats {

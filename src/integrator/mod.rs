@@ -46,6 +46,8 @@ pub fn worker_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 pub struct Run {
     pub rendered: Rendered,
     pub rays: Option<RayCounts>,
+    /// SPPM: its resolved options and memory.
+    pub sppm: Option<sppm::SppmReport>,
 }
 
 /// Render `world` with `tracer` answering ray queries, by the integrator `s` names (the one
@@ -60,16 +62,22 @@ pub fn render(
         IntegratorKind::Path => Ok(Run {
             rendered: path::render(world, tracer, s, observer)?,
             rays: None,
+            sppm: None,
         }),
-        IntegratorKind::Sppm => Ok(Run {
-            rendered: sppm::render(world, tracer, s, observer)?,
-            rays: None,
-        }),
+        IntegratorKind::Sppm => {
+            let (rendered, rep) = sppm::render_report(world, tracer, s, observer)?;
+            Ok(Run {
+                rendered,
+                rays: None,
+                sppm: Some(rep),
+            })
+        }
         IntegratorKind::Whitted => {
             let r = whitted::render(world, tracer, s, observer)?;
             Ok(Run {
                 rendered: r.rendered,
                 rays: Some(r.rays),
+                sppm: None,
             })
         }
     }
