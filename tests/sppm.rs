@@ -374,3 +374,40 @@ fn toml_mitsuba_and_cli_select_sppm_with_its_options() {
     assert!(parse(&args(&["render", "x.toml", "--photons-per-pass", "0"])).is_err());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_depth_limit_means_what_it_means_for_the_path_tracer() {
+    // Mitsuba's max_depth counts segments: 2 = direct light only (SPPM: the visible point's
+    // light sample, no photons), 3 = one indirect bounce (photons after one scattering). Both
+    // integrators take the same camera samples and the same first light sample for a seed, so
+    // at equal spp the direct light's (large, heavy-tailed) noise is common to both: at depth
+    // 2 the images agree to float rounding, at depth 3 they differ by the indirect bounce's
+    // estimates only.
+    let scene = repo("scenes/cornell.toml");
+    for (depth, bound) in [(2u32, 1e-4), (3, 0.005)] {
+        let (w, mut s) = load_scene(&scene).unwrap();
+        s.width = 48;
+        s.height = 48;
+        s.max_depth = Some(depth);
+        s.threads = Some(2);
+        s.spp = 128;
+        let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
+        let p = luch::integrator::path::render(&w, tracer.as_ref(), &s, None).unwrap();
+        let pm = channel_means(&p.film.mean());
+        s.integrator = IntegratorKind::Sppm;
+        s.sppm.photons_per_pass = Some(8_192);
+        let q = sppm::render(&w, tracer.as_ref(), &s, None).unwrap();
+        let qm = channel_means(&q.film.mean());
+        for c in 0..3 {
+            let rel = (qm[c] - pm[c]) / pm[c];
+            println!(
+                "max_depth {depth}, channel {c}: sppm {:.6}, path {:.6}: {rel:+.5}",
+                qm[c], pm[c]
+            );
+            assert!(
+                rel.abs() < bound,
+                "max_depth {depth}, channel {c}: {rel:+.5}"
+            );
+        }
+    }
+}

@@ -504,11 +504,11 @@ pub fn shade_photons(
     let no_path = Vu::splat(NO_PATH);
     let have_prims = !tables.prims.is_empty();
     // A deposit after b scatterings lights a visible point of vertex k ≥ 1 along a path of
-    // k + b + 1 segments: b + 2 <= max_depth; so a photon scatters on only while b + 1 + 2
-    // <= max_depth.
+    // k + b + 1 segments: b + 2 <= max_depth; so a photon scatters on (to b + 1) only while
+    // b + 1 <= max_depth − 2.
     let md = params.max_depth;
     let deposit_max = md.saturating_sub(2);
-    let scatter_max = md.saturating_sub(3).min(PHOTON_MAX_BOUNCES);
+    let scatter_max = deposit_max.min(PHOTON_MAX_BOUNCES);
     for base in (0..n).step_by(LANES) {
         let slot = load_u(&rays.path[base..]);
         let active = mask_f(slot.simd_ne(no_path))
