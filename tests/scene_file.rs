@@ -879,7 +879,7 @@ fn unknown_names_and_types() {
     );
     assert_prefix(
         &format!("{CAM}[integrator]\ntype = \"bdpt\"\n"),
-        "t.toml:9:8: integrator.type: unknown integrator \"bdpt\" (expected one of: path, whitted)",
+        "t.toml:9:8: integrator.type: unknown integrator \"bdpt\" (expected one of: path, whitted, sppm)",
     );
     assert_prefix(
         &format!("{CAM}[integrator]\nambient = 0.1\n"),
