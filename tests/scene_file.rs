@@ -291,6 +291,7 @@ fn film_integrator_camera_background_and_lights() {
             min_weight: 0.01,
             hide_emitters: false,
             sampler: None,
+            sppm: Default::default(),
         }
     );
     assert_eq!(
@@ -885,7 +886,7 @@ fn unknown_names_and_types() {
     );
     assert_prefix(
         &format!("{CAM}[integrator]\ntype = \"bdpt\"\n"),
-        "t.toml:9:8: integrator.type: unknown integrator \"bdpt\" (expected one of: path, whitted)",
+        "t.toml:9:8: integrator.type: unknown integrator \"bdpt\" (expected one of: path, whitted, sppm)",
     );
     assert_prefix(
         &format!("{CAM}[integrator]\nambient = 0.1\n"),

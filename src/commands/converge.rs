@@ -45,6 +45,8 @@ pub struct ConvergeOptions {
     pub height: Option<u32>,
     /// `--sampler`: which numbers samples draw (None: the scene's, else the default).
     pub sampler: Option<crate::scene::desc::SampleSequence>,
+    /// `--integrator`, `--photons-per-pass`, `--initial-radius`.
+    pub integrator: crate::integrator::settings::IntegratorFlags,
 }
 
 /// Sample counts rendered when neither `--spp` nor `--time-budget` is given.
@@ -181,6 +183,7 @@ pub fn converge_with(
     if let Some(q) = opts.sampler {
         settings.sequence = q;
     }
+    opts.integrator.apply(&mut settings)?;
     crate::commands::render::resize_film(&mut settings, opts.width, opts.height);
     if settings.width == 0 || settings.height == 0 {
         return Err(Error::new("image width and height must be positive"));
@@ -215,7 +218,8 @@ pub fn converge_with(
             .collect(),
     };
     let variant = format!(
-        "path-{}lanes-{tracer_name}-{}",
+        "{}-{}lanes-{tracer_name}-{}",
+        format!("{:?}", settings.integrator).to_lowercase(),
         crate::kernels::simd::LANES,
         settings.sequence.name()
     );

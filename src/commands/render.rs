@@ -50,6 +50,8 @@ pub struct RenderOptions {
     pub offset: SpawnOffset,
     /// `--sampler`: which numbers samples draw (None: the scene's, else the default).
     pub sampler: Option<crate::scene::desc::SampleSequence>,
+    /// `--integrator`, `--photons-per-pass`, `--initial-radius`.
+    pub integrator: crate::integrator::settings::IntegratorFlags,
 }
 
 /// `--width`/`--height` over a film: both set the size; one side alone keeps the film's aspect
@@ -418,6 +420,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
     let (world, mut settings) = load_scene_with(&opts.scene, &opts.define)?;
     let total_spp = opts.total_spp(settings.spp);
     opts.apply(&mut settings);
+    opts.integrator.apply(&mut settings)?;
     opts.check(&settings)?;
     if let Some(status) = interrupt.before_render() {
         return Ok(status);
@@ -546,6 +549,19 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
                 }
             }
             None => println!("{table}\nray queries: {kind}"),
+        }
+        if let Some(rep) = &run.sppm {
+            let o = rep.options;
+            println!(
+                "sppm: {} passes of {} photons, initial radius {}, alpha {}; {:.1} MB beside the \
+                 film ({} bytes per visible point, plus the grid)",
+                r.film.spp,
+                o.photons_per_pass,
+                o.initial_radius,
+                o.alpha,
+                rep.bytes as f64 / 1e6,
+                crate::integrator::sppm::BYTES_PER_VISIBLE_POINT
+            );
         }
         println!("wrote {}", opts.out.display());
     }

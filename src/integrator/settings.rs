@@ -9,7 +9,7 @@
 use super::driver::DriverSettings;
 use crate::accel::tracer::TracerKind;
 use crate::scene::desc::{
-    Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler, SampleSequence,
+    Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler, SampleSequence, SppmDesc,
 };
 use crate::scene::CompiledScene;
 use crate::wavefront::generate::FilmSampling;
@@ -80,6 +80,9 @@ pub struct RenderSettings {
     pub tile: u32,
     /// Path slots per wave (queue capacity per worker).
     pub wave_paths: usize,
+    /// SPPM: photons per pass, initial gather radius, radius reduction α
+    /// (`integrator::sppm`).
+    pub sppm: SppmDesc,
 }
 
 impl Default for RenderSettings {
@@ -107,6 +110,7 @@ impl RenderSettings {
             ambient: integrator.ambient,
             min_weight: integrator.min_weight,
             hide_emitters: integrator.hide_emitters,
+            sppm: integrator.sppm,
             seed: 0,
             threads: None,
             offset: SpawnOffset::default(),
@@ -244,6 +248,48 @@ impl RenderSettings {
     }
 }
 
+/// The integrator flags of `luch render` and `luch converge`: `--integrator`,
+/// `--photons-per-pass`, `--initial-radius`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IntegratorFlags {
+    pub kind: Option<IntegratorKind>,
+    pub photons_per_pass: Option<u64>,
+    pub initial_radius: Option<f32>,
+}
+
+impl IntegratorFlags {
+    /// Apply over the file's settings; the SPPM flags are refused for other integrators.
+    /// Switching a file to `whitted` without a depth takes Whitted's default depth (8), as a
+    /// file's `type = "whitted"` does.
+    pub fn apply(&self, s: &mut RenderSettings) -> Result<()> {
+        if let Some(k) = self.kind {
+            if k == IntegratorKind::Whitted && s.integrator != k && s.max_depth.is_none() {
+                s.max_depth = Some(crate::integrator::whitted::DEFAULT_MAX_DEPTH);
+            }
+            s.integrator = k;
+        }
+        if s.integrator != IntegratorKind::Sppm {
+            for (flag, given) in [
+                ("--photons-per-pass", self.photons_per_pass.is_some()),
+                ("--initial-radius", self.initial_radius.is_some()),
+            ] {
+                if given {
+                    return Err(Error::new(format!(
+                        "{flag} applies only to the sppm integrator (--integrator sppm)"
+                    )));
+                }
+            }
+        }
+        if let Some(n) = self.photons_per_pass {
+            s.sppm.photons_per_pass = Some(n);
+        }
+        if let Some(r) = self.initial_radius {
+            s.sppm.initial_radius = Some(r);
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -296,6 +342,7 @@ mod tests {
             min_weight: 0.01,
             hide_emitters: false,
             sampler: Some(SampleSequence::Sobol),
+            sppm: Default::default(),
         };
         let s = RenderSettings::from_file(&film, &integrator);
         assert_eq!((s.width, s.height, s.spp), (320, 240, 9));

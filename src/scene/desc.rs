@@ -273,6 +273,29 @@ pub enum IntegratorKind {
     Path,
     /// The seed's backward ray tracing (issue 6).
     Whitted,
+    /// Stochastic progressive photon mapping (issue 17).
+    Sppm,
+}
+
+/// Stochastic progressive photon mapping's options (`[integrator] type = "sppm"`); None:
+/// the defaults `integrator::sppm` derives (photons: one per image pixel; radius: from the
+/// pixel footprint).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SppmDesc {
+    pub photons_per_pass: Option<u64>,
+    pub initial_radius: Option<f32>,
+    /// The radius reduction α in (0, 1) (Hachisuka & Jensen 2009; 2/3).
+    pub alpha: f32,
+}
+
+impl Default for SppmDesc {
+    fn default() -> Self {
+        Self {
+            photons_per_pass: None,
+            initial_radius: None,
+            alpha: 2.0 / 3.0,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -291,6 +314,8 @@ pub struct IntegratorDesc {
     /// Path tracer: which numbers samples draw (None: the file does not say, the default
     /// [`SampleSequence::DEFAULT`] applies).
     pub sampler: Option<SampleSequence>,
+    /// SPPM's options.
+    pub sppm: SppmDesc,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -705,6 +730,7 @@ impl Default for IntegratorDesc {
             min_weight: 1e-3,
             hide_emitters: false,
             sampler: None,
+            sppm: SppmDesc::default(),
         }
     }
 }
