@@ -11,16 +11,28 @@ use luch::integrator::path::render;
 use luch::integrator::RenderSettings;
 use luch::scene::compiled::{Camera, CompiledScene, LightKind, Material, Shape};
 use luch::scene::cornell;
+use luch::scene::desc::SampleSequence;
 use std::path::Path;
 
 /// Render `world` on a `size`² film.
 fn render_world(world: &CompiledScene, size: u32, spp: u32, seed: u64) -> Film {
+    render_world_with(world, size, spp, seed, SampleSequence::DEFAULT)
+}
+
+fn render_world_with(
+    world: &CompiledScene,
+    size: u32,
+    spp: u32,
+    seed: u64,
+    sequence: SampleSequence,
+) -> Film {
     let tracer = TriangleSoup::new(world);
     let s = RenderSettings {
         width: size,
         height: size,
         spp,
         seed,
+        sequence,
         ..RenderSettings::default()
     };
     render(world, &tracer, &s, None).expect("render").film
@@ -301,8 +313,11 @@ fn cornell_matches_mitsuba_reference() {
     };
     let w = cornell_at(size);
     let n = 16;
-    let a = render_world(&w, size, n, 1);
-    let b = render_world(&w, size, 4 * n, 2);
+    // The variance model below (per-sample variance / N, pixels independent) is the
+    // independent sampler's; the default Sobol sampler is checked against it as a bound in
+    // `cornell_sobol_is_unbiased_and_below_the_independent_error`.
+    let a = render_world_with(&w, size, n, 1, SampleSequence::Independent);
+    let b = render_world_with(&w, size, 4 * n, 2, SampleSequence::Independent);
     let (ea, sa, refp) = relmse(&a.mean(), &r);
     let (eb, sb, _) = relmse(&b.mean(), &r);
     // Expected relMSE of an unbiased image at N spp = mean of (σ²_1 / N + var_ref) / den,
@@ -402,6 +417,49 @@ fn cornell_matches_mitsuba_reference() {
         "{} pixels brighter by more than 4 sigma",
         big - low
     );
+}
+
+/// The default sampler (Owen-scrambled Sobol) on the Cornell box against the Mitsuba
+/// reference. Its estimator is unbiased and its pixels independent (each pixel scrambles its
+/// own sequence), but its variance is not the independent sampler's σ²/N: for the 2-D pairs
+/// it is at most Owen's bound e·σ²/N (Owen 1997, scrambled (0, m, 2)-nets) and in practice far
+/// below. So: (1) its relMSE must not exceed the unbiased *independent* prediction by more
+/// than 5 of its standard errors (a bias adds bias²/den and would), at 16 and 64 spp; (2) the
+/// mean of z = (img − ref)/σ_indep over the image is N(0, v/count) with v ≤ e, so it must lie
+/// within 5·sqrt(e/count) of 0 (a darkening or brightening bias shifts it).
+#[test]
+fn cornell_sobol_is_unbiased_and_below_the_independent_error() {
+    let size = 128;
+    let Some(r) = reference(size) else {
+        println!("SKIPPED: ../shared/data/cornell (Mitsuba reference) not found beside the repo");
+        return;
+    };
+    let w = cornell_at(size);
+    for (spp, seed) in [(16u32, 3u64), (64, 4)] {
+        let img = render_world_with(&w, size, spp, seed, SampleSequence::Sobol).mean();
+        let (e, se, refp) = relmse(&img, &r);
+        let mut p = 0.0;
+        let (mut sum_z, mut count) = (0.0, 0usize);
+        for (i, v) in r.sample_var.iter().enumerate() {
+            for c in 0..3 {
+                let den = r.mean[i][c] * r.mean[i][c] + 0.01;
+                p += (v[c] / spp as f64 + r.var[i][c]) / den;
+                let var = v[c] / spp as f64 + r.var[i][c];
+                if var > 0.0 {
+                    sum_z += (img[i][c] as f64 - r.mean[i][c]) / var.sqrt();
+                    count += 1;
+                }
+            }
+        }
+        let p = p / (r.sample_var.len() * 3) as f64;
+        let mean_z = sum_z / count as f64;
+        println!(
+            "sobol {spp} spp: relMSE {e:.4e} ± {se:.1e} (independent prediction {p:.4e}, reference part {refp:.1e}); mean z {mean_z:.4} over {count}"
+        );
+        assert!(e < p + 5.0 * se, "relMSE {e} above the unbiased independent {p} (se {se})");
+        let bound = 5.0 * (std::f64::consts::E / count as f64).sqrt();
+        assert!(mean_z.abs() < bound, "mean z {mean_z} beyond ±{bound}");
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

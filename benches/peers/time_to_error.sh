@@ -7,11 +7,13 @@
 #   glass128: scenes/glass.toml at 128x128, against tests/data/glass_ref_128.exr (22016 spp)
 # Needs target/release/luch and the venv of benches/peers/mitsuba.py (the script makes it).
 # Env: SPP_M (Mitsuba's sample count, default chosen for ~60 s), LUCH_SPP (luch's list),
-# OUT (CSV directory, default /tmp/luch-target).
+# SAMPLER (luch's --sampler: sobol, the default since issue 15, or independent; the default
+# LUCH_SPP lists bracket Mitsuba's error for each), OUT (CSV directory, default /tmp/luch-target).
 set -eu
 cd "$(dirname "$0")/../.."
 SCENE=${1:-cornell}
 OUT=${OUT:-/tmp/luch-target}
+SAMPLER=${SAMPLER:-sobol}
 PY=${PY:-/tmp/luch-peers-venv/bin/python}
 [ -x "$PY" ] || PY=python3
 mkdir -p "$OUT"
@@ -21,7 +23,8 @@ case "$SCENE" in
     LUCH_SCENE=scenes/cornell.toml
     MARGS=(--scene cornell)
     SPP_M=${SPP_M:-256}
-    LUCH_SPP=${LUCH_SPP:-192,224,256,288,320}
+    if [ "$SAMPLER" = sobol ]; then LUCH_SPP=${LUCH_SPP:-32,48,64,96,128}
+    else LUCH_SPP=${LUCH_SPP:-192,224,256,288,320}; fi
     ;;
   glass128)
     REF=tests/data/glass_ref_128.exr
@@ -29,7 +32,8 @@ case "$SCENE" in
     sed 's/^width = 512/width = 128/; s/^height = 512/height = 128/' scenes/glass.toml >"$LUCH_SCENE"
     MARGS=(--scene glass --resolution 128 --reference "$REF")
     SPP_M=${SPP_M:-2560}
-    LUCH_SPP=${LUCH_SPP:-1792,2560,3328}
+    if [ "$SAMPLER" = sobol ]; then LUCH_SPP=${LUCH_SPP:-896,1280,1792,2560}
+    else LUCH_SPP=${LUCH_SPP:-1792,2560,3328}; fi
     ;;
   *) echo "unknown scene '$SCENE' (cornell or glass128)" >&2; exit 2 ;;
 esac
@@ -38,7 +42,7 @@ rm -f "$OUT/${SCENE}_luch.csv" "$OUT/${SCENE}_mitsuba.csv"
 "$PY" benches/peers/mitsuba.py "${MARGS[@]}" --spp "$SPP_M" --variants llvm_ad_rgb --threads 2 \
   --seed 1 --csv "$OUT/${SCENE}_mitsuba.csv" 2>&1 | tail -2
 target/release/luch converge "$LUCH_SCENE" --reference "$REF" --spp "$LUCH_SPP" --threads 2 \
-  --seed 1 --csv "$OUT/${SCENE}_luch.csv"
+  --seed 1 --sampler "$SAMPLER" --csv "$OUT/${SCENE}_luch.csv"
 "$PY" benches/peers/mitsuba.py "${MARGS[@]}" --spp "$SPP_M" --variants llvm_ad_rgb --threads 2 \
   --seed 2 --csv "$OUT/${SCENE}_mitsuba.csv" 2>&1 | tail -2
 # luch's time at Mitsuba's RMSE: log-log interpolation between the bracketing luch points.

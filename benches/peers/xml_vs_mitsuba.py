@@ -8,6 +8,10 @@ relMSE against a reference, at the same spp, on this machine.
         --ref ../shared/data/scenes/spaceship/ref/spaceship_ref.exr \
         --var ../shared/data/scenes/spaceship/ref/spaceship_var.npy --spp 64 --rounds 3
 
+With `--luch-spp 16,24,32 --luch-arg=--sampler --luch-arg=sobol`, luch renders each count per
+round and the time it needs to reach Mitsuba's median relMSE is interpolated (log-log) between
+the counts that bracket it: the time-to-error ratio of issue 15.
+
 Each round renders Mitsuba once (after a 1-spp warm-up render of the loaded scene, which
 compiles its kernels: the JIT time is reported apart, as ../shared/PEERS.md asks) and luch once
 (`luch render --stats`: its render wall time, scene loading excluded as Mitsuba's is), with
@@ -46,11 +50,17 @@ def main():
     ap.add_argument("--mitsuba-scene", help="the XML Mitsuba renders (default: --scene)")
     ap.add_argument("--ref", required=True)
     ap.add_argument("--var", required=True)
-    ap.add_argument("--spp", type=int, default=64)
+    ap.add_argument("--spp", type=int, default=64, help="Mitsuba's samples per pixel (and luch's)")
+    ap.add_argument("--luch-spp", help="luch's sample counts, comma-separated (default: --spp); "
+                    "with several, luch's time to Mitsuba's median relMSE is interpolated (log-log)")
+    ap.add_argument("--luch-arg", action="append", default=[],
+                    help="extra argument for luch render, repeatable (e.g. --luch-arg=--sampler "
+                    "--luch-arg=sobol)")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json")
     a = ap.parse_args()
+    luch_spp = [int(x) for x in (a.luch_spp or str(a.spp)).split(",")]
     reexec_in_venv()
     # This folder holds mitsuba.py (the Cornell peer script): keep it from shadowing the package.
     sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != HERE]
@@ -81,27 +91,44 @@ def main():
         img = np.array(mi.render(scene, spp=a.spp, seed=1000 + r))
         mi_s = time.time() - t0
         mi_e = relmse(img)
-        out = os.path.join(tmp, f"luch{r}.exr")
-        stats = os.path.join(tmp, f"luch{r}.json")
-        subprocess.check_call([a.luch, "render", a.scene, "--spp", str(a.spp), "--seed", str(r + 1),
-                               "--threads", str(a.threads), "-o", out, "--stats", stats, "-q"])
-        luch_s = json.load(open(stats))["wall_seconds"]
-        luch_e = relmse(np.array(mi.Bitmap(out)))
-        rows.append({"round": r, "mitsuba_s": mi_s, "mitsuba_relmse": mi_e,
-                     "luch_s": luch_s, "luch_relmse": luch_e})
-        print(f"round {r}: Mitsuba {mi_s:7.2f} s relMSE {mi_e:.4e} | luch {luch_s:7.2f} s relMSE {luch_e:.4e}",
-              flush=True)
-    med = lambda k: float(np.median([x[k] for x in rows]))
+        for n in luch_spp:
+            out = os.path.join(tmp, f"luch{r}_{n}.exr")
+            stats = os.path.join(tmp, f"luch{r}_{n}.json")
+            subprocess.check_call([a.luch, "render", a.scene, "--spp", str(n), "--seed", str(r + 1),
+                                   "--threads", str(a.threads), "-o", out, "--stats", stats, "-q",
+                                   *a.luch_arg])
+            luch_s = json.load(open(stats))["wall_seconds"]
+            luch_e = relmse(np.array(mi.Bitmap(out)))
+            rows.append({"round": r, "luch_spp": n, "mitsuba_s": mi_s, "mitsuba_relmse": mi_e,
+                         "luch_s": luch_s, "luch_relmse": luch_e})
+            print(f"round {r}: Mitsuba {a.spp} spp {mi_s:7.2f} s relMSE {mi_e:.4e} | luch {n} spp "
+                  f"{luch_s:7.2f} s relMSE {luch_e:.4e}", flush=True)
+    med = lambda k, rs=rows: float(np.median([x[k] for x in rs]))
+    per_n = {n: [x for x in rows if x["luch_spp"] == n] for n in luch_spp}
     summary = {
-        "scene": a.scene, "spp": a.spp, "rounds": a.rounds, "threads": a.threads,
-        "mitsuba_load_s": load_s, "mitsuba_jit_s": jit_s,
-        "median": {k: med(k) for k in ["mitsuba_s", "mitsuba_relmse", "luch_s", "luch_relmse"]},
+        "scene": a.scene, "spp": a.spp, "luch_spp": luch_spp, "luch_args": a.luch_arg,
+        "rounds": a.rounds, "threads": a.threads, "mitsuba_load_s": load_s, "mitsuba_jit_s": jit_s,
+        "median": {"mitsuba_s": med("mitsuba_s"), "mitsuba_relmse": med("mitsuba_relmse")},
+        "luch_median": {str(n): {"luch_s": med("luch_s", rs), "luch_relmse": med("luch_relmse", rs)}
+                        for n, rs in per_n.items()},
         "rounds_detail": rows,
     }
-    m = summary["median"]
-    print(f"median: Mitsuba {m['mitsuba_s']:.2f} s / {m['mitsuba_relmse']:.4e}; luch {m['luch_s']:.2f} s / "
-          f"{m['luch_relmse']:.4e}; time ratio luch/Mitsuba {m['luch_s'] / m['mitsuba_s']:.3f}; "
-          f"efficiency (1/(relMSE*s)) ratio {m['mitsuba_relmse'] * m['mitsuba_s'] / (m['luch_relmse'] * m['luch_s']):.3f}")
+    ms, me = summary["median"]["mitsuba_s"], summary["median"]["mitsuba_relmse"]
+    for n, d in summary["luch_median"].items():
+        print(f"median: Mitsuba {a.spp} spp {ms:.2f} s / {me:.4e}; luch {n} spp {d['luch_s']:.2f} s / "
+              f"{d['luch_relmse']:.4e}; efficiency (1/(relMSE*s)) ratio luch/Mitsuba "
+              f"{me * ms / (d['luch_relmse'] * d['luch_s']):.3f}")
+    pts = sorted((d["luch_s"], d["luch_relmse"]) for d in summary["luch_median"].values())
+    t = None
+    for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
+        if e0 >= me >= e1 and e0 > 0 and e1 > 0:
+            f = (np.log(me) - np.log(e0)) / (np.log(e1) - np.log(e0))
+            t = float(np.exp(np.log(t0) + f * (np.log(t1) - np.log(t0))))
+    if t is not None:
+        summary["luch_time_to_mitsuba_error_s"] = t
+        print(f"luch reaches Mitsuba's median relMSE {me:.4e} in {t:.2f} s: {ms / t:.2f}x faster")
+    elif len(pts) > 1:
+        print("luch's points do not bracket Mitsuba's median relMSE")
     if a.json:
         json.dump(summary, open(a.json, "w"), indent=1)
 
