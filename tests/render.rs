@@ -456,7 +456,10 @@ fn cornell_sobol_is_unbiased_and_below_the_independent_error() {
         println!(
             "sobol {spp} spp: relMSE {e:.4e} ± {se:.1e} (independent prediction {p:.4e}, reference part {refp:.1e}); mean z {mean_z:.4} over {count}"
         );
-        assert!(e < p + 5.0 * se, "relMSE {e} above the unbiased independent {p} (se {se})");
+        assert!(
+            e < p + 5.0 * se,
+            "relMSE {e} above the unbiased independent {p} (se {se})"
+        );
         let bound = 5.0 * (std::f64::consts::E / count as f64).sqrt();
         assert!(mean_z.abs() < bound, "mean z {mean_z} beyond ±{bound}");
     }

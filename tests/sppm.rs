@@ -391,6 +391,8 @@ fn a_depth_limit_means_what_it_means_for_the_path_tracer() {
         s.max_depth = Some(depth);
         s.threads = Some(2);
         s.spp = 128;
+        // Common random numbers need the same sequence: SPPM draws independent numbers.
+        s.sequence = luch::scene::desc::SampleSequence::Independent;
         let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
         let p = luch::integrator::path::render(&w, tracer.as_ref(), &s, None).unwrap();
         let pm = channel_means(&p.film.mean());
