@@ -85,7 +85,8 @@ pub const COMMANDS: &[&str] = &[
 const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard I/N] \
     [--width W --height H] [--crop X,Y,W,H] [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
     [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
-    [--offset scale-aware|error-bound] [--sampler independent|sobol] \
+    [--offset scale-aware|error-bound] [--tracer auto|bvh|bvh-watertight|soup] \
+    [--sampler independent|sobol] \
     [--integrator path|whitted|sppm] [--photons-per-pass N] [--initial-radius R]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
@@ -240,6 +241,12 @@ fn integrator_flags(
     }
 }
 
+/// `--tracer`: one of the ray-query engines.
+fn tracer_kind(v: &str) -> Result<crate::accel::tracer::TracerKind, String> {
+    crate::accel::tracer::TracerKind::parse(not_a_flag(v)?)
+        .ok_or_else(|| "expected auto, bvh, bvh-watertight or soup".to_string())
+}
+
 /// `--photons-per-pass`: 1..=2^31.
 fn photon_count(v: &str) -> Result<u64, String> {
     match not_a_flag(v)?.parse::<u64>() {
@@ -389,6 +396,10 @@ struct RenderArgs {
                 the step); see docs/robustness.md"
     )]
     offset: Option<OffsetArg>,
+    /// ray queries: auto (brute force for scenes of at most 64 triangles and 8 analytic
+    /// shapes, else the BVH), bvh (Möller–Trumbore leaves), bvh-watertight, or soup
+    #[arg(long, value_name = "ENGINE", allow_hyphen_values = true, value_parser = tracer_kind)]
+    tracer: Option<crate::accel::tracer::TracerKind>,
     #[arg(long, value_name = "independent|sobol", allow_hyphen_values = true,
           hide_possible_values = true, help = SAMPLER_HELP)]
     sampler: Option<SamplerArg>,
@@ -870,6 +881,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 quiet: a.quiet,
                 aov: a.aov.map(Aov::from),
                 offset: a.offset.map(SpawnOffset::from).unwrap_or_default(),
+                tracer: a.tracer,
                 sampler: a.sampler.map(SampleSequence::from),
                 integrator: integrator_flags(a.integrator, a.photons_per_pass, a.initial_radius),
             })

@@ -2,13 +2,16 @@
 //! time, every triangle. For the 36-triangle Cornell box that is competitive with a tree
 //! (`super::tracer::SOUP_MAX_TRIANGLES`); it is also the oracle a BVH can be checked against.
 //! The ray/triangle test is `luch_kernels::triangle::mt_deferred` (the division deferred to
-//! the lanes that hit).
+//! the lanes that hit). A few analytic shapes (the glass scene's two spheres) are tested the
+//! same way after the triangles, each against LANES rays with the BVH leaves' kernel
+//! (`AnalyticSet::hit_packet`), ids `triangles + k` as in the BVH.
 
+use super::analytic::AnalyticSet;
 use super::tracer::Tracer;
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::scene::compiled::CompiledScene;
 use luch_kernels::simd::{
-    mask_all, mask_f, mask_first, mask_none, mask_u, store, store_u, Vf, Vu, LANES,
+    mask_all, mask_f, mask_first, mask_none, mask_u, store, store_u, u_as_i, Vf, Vu, LANES,
 };
 use luch_kernels::triangle::{mt_deferred, mt_deferred_record, MtRecord, MtTri};
 
@@ -17,14 +20,28 @@ pub struct TriangleSoup {
     /// Per triangle, the kernel's record: corner, edges, and n = e1 × e2 (hoisted out of the
     /// per-ray work).
     tris: Vec<MtRecord>,
+    /// The analytic shapes tested after the triangles (empty: triangles only).
+    analytic: AnalyticSet,
 }
 
 impl TriangleSoup {
+    /// The world's triangles only (its analytic shapes, if any, are not traced).
     pub fn new(world: &CompiledScene) -> Self {
         let tris = (0..world.p0.len())
             .map(|k| mt_deferred_record(world.p0[k], world.e1[k], world.e2[k]))
             .collect();
-        Self { tris }
+        Self {
+            tris,
+            analytic: AnalyticSet::new(),
+        }
+    }
+
+    /// The world's triangles and analytic shapes.
+    pub fn with_analytic(world: &CompiledScene) -> crate::Result<Self> {
+        Ok(Self {
+            analytic: super::tracer::analytic_set(world)?,
+            ..Self::new(world)
+        })
     }
 }
 
@@ -51,15 +68,30 @@ impl Tracer for TriangleSoup {
                 bdet = m.select(c.det, bdet);
                 prim = mask_u(m).select(Vu::splat(k as u32), prim);
             }
-            let hit = mask_f(prim.simd_ne(Vu::splat(NO_HIT)));
             let inv = one / bdet;
+            let (mut u, mut v) = (bu * inv, bv * inv);
+            // Analytic shapes after the triangles: the kernels report only hits nearer than
+            // tmax (the closest triangle so far), as in the BVH's leaves.
+            let live = mask_first(n - base);
+            for k in 0..self.analytic.len() as u32 {
+                let h = self.analytic.hit_packet(k, &r, live);
+                let m = h.mask & live;
+                if m.to_bitmask() == 0 {
+                    continue;
+                }
+                r.tmax = m.select(h.t, r.tmax);
+                prim = mask_u(m).select(Vu::splat(self.tris.len() as u32 + k), prim);
+                u = m.select(u_as_i(h.part).round_float(), u);
+                v = m.select(Vf::splat(0.0), v);
+            }
+            let hit = mask_f(prim.simd_ne(Vu::splat(NO_HIT)));
             store(
                 &mut hits.t[base..],
                 hit.select(r.tmax, Vf::splat(f32::INFINITY)),
             );
             store_u(&mut hits.prim[base..], prim);
-            store(&mut hits.u[base..], bu * inv);
-            store(&mut hits.v[base..], bv * inv);
+            store(&mut hits.u[base..], u);
+            store(&mut hits.v[base..], v);
         }
         // The last group wrote padding rows: make them inert misses again.
         hits.set_len(n);
@@ -77,6 +109,14 @@ impl Tracer for TriangleSoup {
                 if occ.to_bitmask() & all == all {
                     break;
                 }
+            }
+            for k in 0..self.analytic.len() as u32 {
+                let open = all & !occ.to_bitmask();
+                if open == 0 {
+                    break;
+                }
+                let live = mask_first(n - base) & !occ;
+                occ |= self.analytic.hit_packet(k, &r, live).mask & live;
             }
             let bits = occ.to_bitmask();
             for (i, o) in occluded[base..base + LANES].iter_mut().enumerate() {

@@ -137,29 +137,36 @@ impl TracerKind {
     }
 }
 
+/// Most analytic shapes `Auto` still sends to the brute-force loop (with at most
+/// [`SOUP_MAX_TRIANGLES`] triangles, and no signed-distance shape, whose march a BVH box
+/// culls): each costs about one triangle group's test per LANES rays. Measured on the glass
+/// scene (36 triangles, 2 spheres): see BENCHMARKS.md ("soup with analytic shapes").
+pub const SOUP_MAX_ANALYTIC: usize = 8;
+
+/// Whether `Auto` renders `world` with the brute-force loop.
+pub fn soup_fits(world: &CompiledScene) -> bool {
+    world.triangles.len() <= SOUP_MAX_TRIANGLES
+        && world.analytic.len() <= SOUP_MAX_ANALYTIC
+        && !world
+            .analytic
+            .iter()
+            .any(|a| matches!(a.geometry, Geometry::Sdf(_)))
+}
+
 /// The default engine (see BENCHMARKS.md for the measurement behind it).
 pub const DEFAULT_TRACER: TracerKind = TracerKind::Auto;
 
 /// The engine `kind` asks for, built for `world`, and its name. `Auto` picks the soup for
-/// small triangle-only scenes and the BVH otherwise; the soup cannot trace analytic shapes,
-/// so asking for it on a scene with them is an error, not an image without them.
+/// small scenes ([`soup_fits`]) and the BVH otherwise; the soup traces the analytic shapes
+/// too (every one against every ray group).
 pub fn make_tracer(
     world: &CompiledScene,
     kind: TracerKind,
 ) -> Result<(Box<dyn Tracer>, &'static str)> {
     let analytic = !world.analytic.is_empty();
     let kind = match kind {
-        TracerKind::Auto if !analytic && world.triangles.len() <= SOUP_MAX_TRIANGLES => {
-            TracerKind::Soup
-        }
+        TracerKind::Auto if soup_fits(world) => TracerKind::Soup,
         TracerKind::Auto => TracerKind::Bvh,
-        TracerKind::Soup if analytic => {
-            return Err(Error::new(format!(
-                "{}: the triangle soup cannot trace the scene's {} analytic shapes (use the BVH)",
-                world.source,
-                world.analytic.len()
-            )))
-        }
         k => k,
     };
     Ok(match kind {
@@ -168,6 +175,13 @@ pub fn make_tracer(
             Box::new(BvhTracer::new(world, TriTest::Watertight)?),
             "bvh-watertight",
         ),
-        TracerKind::Soup | TracerKind::Auto => (Box::new(TriangleSoup::new(world)), "soup"),
+        TracerKind::Soup | TracerKind::Auto => (
+            Box::new(if analytic {
+                TriangleSoup::with_analytic(world)?
+            } else {
+                TriangleSoup::new(world)
+            }),
+            "soup",
+        ),
     })
 }

@@ -48,6 +48,8 @@ pub struct RenderOptions {
     pub aov: Option<Aov>,
     /// How spawned rays leave their surface (path tracer).
     pub offset: SpawnOffset,
+    /// `--tracer`: the ray-query engine (None: `DEFAULT_TRACER`).
+    pub tracer: Option<TracerKind>,
     /// `--sampler`: which numbers samples draw (None: the scene's, else the default).
     pub sampler: Option<crate::scene::desc::SampleSequence>,
     /// `--integrator`, `--photons-per-pass`, `--initial-radius`.
@@ -229,7 +231,7 @@ impl Progress {
 pub type ExitStatus = u8;
 
 pub fn run(opts: &RenderOptions) -> Result<ExitStatus> {
-    run_with(opts, DEFAULT_TRACER)
+    run_with(opts, opts.tracer.unwrap_or(DEFAULT_TRACER))
 }
 
 /// The image format `--out` names, checked before any work: true for a partial film.
