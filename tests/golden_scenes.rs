@@ -25,7 +25,11 @@ const GOLDEN: &[(&str, u32, u32)] = &[
     ("cornell.toml", 0x6BC4_DC19, 0x2C4F_8940),
     // Issue 19 item 15 moved the camera so the nearest sphere is in frame.
     ("dof.toml", 0xEA24_1EB9, 0x5FEF_FADB),
-    ("glass.toml", 0x80B1_2587, 0xAA06_47CA),
+    // Issue 15: `Auto` traces the glass scene (36 triangles, 2 spheres) with the brute-force
+    // loop now; its triangle test rounds differently from the BVH leaves', and 39 of the
+    // 6,144 id pixels take the other triangle of a tie at a shared edge (depth equal to
+    // 4.8e-7).
+    ("glass.toml", 0x1DA0_45FE, 0x43A6_62D7),
     ("heckbert.toml", 0x95DF_28B8, 0x957E_4F27),
     ("kensler-aek.toml", 0x3D53_E2CB, 0x0591_E565),
     // Issue 18 (new scenes; values from their first renders).
