@@ -489,6 +489,57 @@ pub(crate) fn resolve_materials(
     (mat, material)
 }
 
+/// The next-event shadow segment of LANES paths, stored as rows `base..` of `shadow`: from
+/// `po` to the light sample `ls`, whose far end is offset off the light (its own error-bound
+/// point with `SpawnOffset::ErrorBound`, Wächter & Binder's step otherwise; the point itself
+/// for lights at infinity), so t = 1 lies before the light's surface and anything hit in
+/// (0, 1) is a real blocker (the offset goes toward p's side of the light: for a sphere lit
+/// from inside, opposite its outward normal). Contribution `c` is the payload. Lanes of `ok`
+/// with c > 0 get their path `slot`, the others `NO_PATH` and tmax −1. Returns those lanes.
+/// (The path tracer's and SPPM's camera vertices share it.)
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn store_shadow_segment(
+    shadow: &mut ShadowQueue,
+    base: usize,
+    slot: Vu,
+    offset: SpawnOffset,
+    f: &crate::scene::compiled::Features,
+    lp: &lights::Lights,
+    ls: &lights::LightSample,
+    sampled: Vb,
+    po: V3,
+    c: V3,
+    ok: Vb,
+) -> Vb {
+    let (zero, one) = (Vf::splat(0.0), Vf::splat(1.0));
+    let qo = if offset == SpawnOffset::ErrorBound {
+        let (q, eq) = light_point_with_error(f, lp, ls, sampled);
+        offset_origin(&q, &eq, &ls.nl, &-ls.wi)
+    } else {
+        let nq = V3::select(ls.nl.dot(ls.wi).simd_gt(zero), -ls.nl, ls.nl);
+        offset_ray_origin(ls.q, nq)
+    };
+    let qo = V3::select(ls.far, ls.q, qo);
+    let sd = qo - po;
+    let shadow_ok = ok & vmax3(c).simd_gt(zero);
+    let sp = mask_u(shadow_ok).select(slot, Vu::splat(NO_PATH));
+    let sr = &mut shadow.rays;
+    store(&mut sr.ox[base..], po.x);
+    store(&mut sr.oy[base..], po.y);
+    store(&mut sr.oz[base..], po.z);
+    store(&mut sr.dx[base..], sd.x);
+    store(&mut sr.dy[base..], sd.y);
+    store(&mut sr.dz[base..], sd.z);
+    store(&mut sr.tmin[base..], zero);
+    store(&mut sr.tmax[base..], shadow_ok.select(one, Vf::splat(-1.0)));
+    store_u(&mut sr.path[base..], sp);
+    store(&mut shadow.payload.cr[base..], c.x);
+    store(&mut shadow.payload.cg[base..], c.y);
+    store(&mut shadow.payload.cb[base..], c.z);
+    shadow_ok
+}
+
 /// A spawned ray's origin off the surface at `s`'s points, on the side of direction `w` of
 /// the geometric normal `ng`: past the error box along `ng` for `bounded` lanes
 /// (`luch_kernels::offset::offset_origin`), Wächter & Binder's scale-aware step otherwise.
@@ -692,34 +743,19 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             } else {
                 po_front
             };
-            // The segment ends just in front of the light (its own offset point), so t = 1
-            // is before the light's surface: anything hit in (0, 1) is a real blocker.
-            // Offset q towards p's side of the light (for a sphere lit from inside, the side
-            // opposite its outward normal).
-            let qo = if params.offset == SpawnOffset::ErrorBound {
-                let (q, eq) = light_point_with_error(&f, &lp, &ls, sampled);
-                offset_origin(&q, &eq, &ls.nl, &-ls.wi)
-            } else {
-                let nq = V3::select(ls.nl.dot(ls.wi).simd_gt(zero), -ls.nl, ls.nl);
-                offset_ray_origin(ls.q, nq)
-            };
-            let qo = V3::select(ls.far, ls.q, qo);
-            let sd = qo - po;
-            shadow_ok = ok & vmax3(c).simd_gt(zero);
-            let sp = mask_u(shadow_ok).select(slot, no_path);
-            let sr = &mut shadow.rays;
-            store(&mut sr.ox[base..], po.x);
-            store(&mut sr.oy[base..], po.y);
-            store(&mut sr.oz[base..], po.z);
-            store(&mut sr.dx[base..], sd.x);
-            store(&mut sr.dy[base..], sd.y);
-            store(&mut sr.dz[base..], sd.z);
-            store(&mut sr.tmin[base..], zero);
-            store(&mut sr.tmax[base..], shadow_ok.select(one, Vf::splat(-1.0)));
-            store_u(&mut sr.path[base..], sp);
-            store(&mut shadow.payload.cr[base..], c.x);
-            store(&mut shadow.payload.cg[base..], c.y);
-            store(&mut shadow.payload.cb[base..], c.z);
+            shadow_ok = store_shadow_segment(
+                shadow,
+                base,
+                slot,
+                params.offset,
+                &f,
+                &lp,
+                &ls,
+                sampled,
+                po,
+                c,
+                ok,
+            );
         }
         if shadow_ok.to_bitmask() == 0 {
             store_u(&mut shadow.rays.path[base..], no_path);

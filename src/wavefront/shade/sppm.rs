@@ -23,21 +23,19 @@ use super::tables::{
 };
 use super::{
     add_radiance, background, resolve_materials, spawn_origin, surfaces, vmax3, vmul, ShadeCounts,
-    ShadeParams, SpawnOffset, DIM_BLEND, DIM_BSDF_LOBE, DIM_BSDF_U, DIM_BSDF_V, DIM_LIGHT_PICK,
-    DIM_LIGHT_U, DIM_LIGHT_V, DIM_RR, NO_PATH,
+    ShadeParams, DIM_BLEND, DIM_BSDF_LOBE, DIM_BSDF_U, DIM_BSDF_V, DIM_LIGHT_PICK, DIM_LIGHT_U,
+    DIM_LIGHT_V, DIM_RR, NO_PATH,
 };
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::wavefront::paths::{PathRows, PathState, ShadowQueue};
 use luch_kernels::emitters::{concentric_disk, spot_falloff, triangle_point, SpotCone};
 use luch_kernels::lanes::{RayLanes, V3};
-use luch_kernels::offset::{offset_origin, offset_ray_origin};
+use luch_kernels::offset::offset_ray_origin;
 use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
 use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
 use luch_kernels::simd::{
     lane_index, load, load_u, mask_f, mask_none, mask_u, store, store_u, Vf, Vu, LANES,
 };
-
-use super::lights::light_point_with_error;
 
 /// `VisiblePoint::material` of a pixel without a visible point this pass.
 pub const NO_VP: u32 = u32::MAX;
@@ -265,30 +263,19 @@ pub fn shade_camera(tables: &ShadeTables, params: &ShadeParams, io: CameraIo) {
             } else {
                 po_front
             };
-            let qo = if params.offset == SpawnOffset::ErrorBound {
-                let (q, eq) = light_point_with_error(&f, &lp, &ls, visible);
-                offset_origin(&q, &eq, &ls.nl, &-ls.wi)
-            } else {
-                let nq = V3::select(ls.nl.dot(ls.wi).simd_gt(zero), -ls.nl, ls.nl);
-                offset_ray_origin(ls.q, nq)
-            };
-            let qo = V3::select(ls.far, ls.q, qo);
-            let sd = qo - po;
-            shadow_ok = ok & vmax3(c).simd_gt(zero);
-            let sp = mask_u(shadow_ok).select(slot, no_path);
-            let sr = &mut shadow.rays;
-            store(&mut sr.ox[base..], po.x);
-            store(&mut sr.oy[base..], po.y);
-            store(&mut sr.oz[base..], po.z);
-            store(&mut sr.dx[base..], sd.x);
-            store(&mut sr.dy[base..], sd.y);
-            store(&mut sr.dz[base..], sd.z);
-            store(&mut sr.tmin[base..], zero);
-            store(&mut sr.tmax[base..], shadow_ok.select(one, Vf::splat(-1.0)));
-            store_u(&mut sr.path[base..], sp);
-            store(&mut shadow.payload.cr[base..], c.x);
-            store(&mut shadow.payload.cg[base..], c.y);
-            store(&mut shadow.payload.cb[base..], c.z);
+            shadow_ok = super::store_shadow_segment(
+                shadow,
+                base,
+                slot,
+                params.offset,
+                &f,
+                &lp,
+                &ls,
+                visible,
+                po,
+                c,
+                ok,
+            );
         }
         if shadow_ok.to_bitmask() == 0 {
             store_u(&mut shadow.rays.path[base..], no_path);
