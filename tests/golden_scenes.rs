@@ -22,9 +22,12 @@ use std::process::Command;
 const GOLDEN: &[(&str, u32, u32)] = &[
     // Issue 21 (new scenes; values from their first renders).
     ("bunny-room.toml", 0x4F18_CDAE, 0x0493_B110),
+    // Issue 16 item 4 (new scenes; values from their first renders).
+    ("caustic.toml", 0x1391_5C84, 0x3445_F44D),
     ("cornell.toml", 0x6BC4_DC19, 0x2C4F_8940),
     // Issue 19 item 15 moved the camera so the nearest sphere is in frame.
     ("dof.toml", 0xEA24_1EB9, 0x5FEF_FADB),
+    ("gap.toml", 0x3A2B_F0CC, 0xD95B_5CE8),
     ("glass.toml", 0x80B1_2587, 0xAA06_47CA),
     ("heckbert.toml", 0x95DF_28B8, 0x957E_4F27),
     ("kensler-aek.toml", 0x3D53_E2CB, 0x0591_E565),
