@@ -7,6 +7,12 @@ is rows 108..121, columns 80..103 of the 128x128 image.
     python benches/peers/region_mse.py --reference tests/data/glass_ref_128.exr \
         --window 80,108,24,14 a.exr b.exr ...
 
+With --reference A.exr,B.exr (independent renders of the same scene) the reference is their
+mean, and the script prints that mean's own expected MSE, MSE(A, B)/4 (for two independent
+unbiased images of variance v each, E[(A - B)^2] = 2v and the mean's variance is v/2): the
+part of every MSE below that comes from the reference's noise. Used for docs/converge.md,
+"SPPM on the caustic and gap scenes".
+
 Reads EXR through Mitsuba's Bitmap (the peers venv, benches/peers/install-mitsuba.sh).
 """
 import argparse
@@ -31,14 +37,27 @@ def main():
     def rd(p):
         return np.array(mi.Bitmap(p), dtype=np.float64)[..., :3]
 
-    ref = rd(a.reference)
+    refs = [rd(p) for p in a.reference.split(",")]
+    ref = sum(refs) / len(refs)
     x, y, w, h = (int(v) for v in a.window.split(","))
     win = (slice(y, y + h), slice(x, x + w))
+    if len(refs) == 2:
+        d = refs[0] - refs[1]
+        print(
+            f"reference (mean of 2): its own expected MSE, whole image "
+            f"{np.mean(d ** 2) / 4:.4e}, window {np.mean(d[win] ** 2) / 4:.4e}; "
+            f"window mean {np.mean(ref[win]):.5f}"
+        )
+    elif len(refs) > 2:
+        sys.exit("--reference: one image, or two independent renders A.exr,B.exr")
     for p in a.images:
         img = rd(p)
         whole = np.mean((img - ref) ** 2)
         part = np.mean((img[win] - ref[win]) ** 2)
-        print(f"{p}: whole-image MSE {whole:.4e}, window MSE {part:.4e}")
+        print(
+            f"{p}: whole-image MSE {whole:.4e}, window MSE {part:.4e}, "
+            f"window mean {np.mean(img[win]):.5f}"
+        )
 
 
 if __name__ == "__main__":
