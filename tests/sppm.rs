@@ -411,3 +411,94 @@ fn a_depth_limit_means_what_it_means_for_the_path_tracer() {
         }
     }
 }
+
+/// The caustic scene's caustic (scenes/caustic.toml at 128×96: columns 66..91, rows 48..57,
+/// the window of docs/converge.md, "SPPM on the caustic and gap scenes") by SPPM at a small
+/// budget has the window mean of the path-traced reference within a derived bound.
+///
+/// The reference is two independent path-traced renders of 32,768 spp (seeds 101, 102;
+/// tests/data/caustic_ref_128x96_{a,b}.exr). Its window mean's variance is estimated from
+/// their per-pixel differences d (pixel noise is independent across pixels in path tracing):
+/// Var(mean of (a + b)/2 over n pixels) = Σ (d/2)² / n². SPPM's noise is estimated from the
+/// spread of `SEEDS` independent renders (its pixels are correlated: one photon feeds every
+/// point within the radius). SPPM's bias at this budget is the gather disk's blur, which moves
+/// light only between floor points closer than the radius: with the radius below one pixel
+/// footprint at the caustic, at most the light of the one-pixel bands inside and outside the
+/// window's border can cross it, so |bias| ≤ Σ_band ref / n. The test allows that plus 4
+/// standard deviations of the difference (the scene is grey: one channel suffices).
+#[test]
+fn caustic_window_mean_matches_the_path_traced_reference_within_a_derived_bound() {
+    const SEEDS: u64 = 4;
+    let (x0, y0, ww, wh) = (66usize, 48usize, 26usize, 10usize);
+    let (w, h) = (128usize, 96usize);
+    let (aw, ah, a) = read_image(Path::new(&repo("tests/data/caustic_ref_128x96_a.exr"))).unwrap();
+    let (_, _, b) = read_image(Path::new(&repo("tests/data/caustic_ref_128x96_b.exr"))).unwrap();
+    assert_eq!((aw as usize, ah as usize), (w, h));
+    let px = |img: &[[f32; 3]], x: usize, y: usize| img[y * w + x][0] as f64;
+    let in_win = |x: usize, y: usize| x >= x0 && x < x0 + ww && y >= y0 && y < y0 + wh;
+    let n = (ww * wh) as f64;
+    let (mut ref_sum, mut var_sum, mut band) = (0.0, 0.0, 0.0);
+    for y in 0..h {
+        for x in 0..w {
+            let r = 0.5 * (px(&a, x, y) + px(&b, x, y));
+            // Within one pixel of the border, on either side.
+            let near = (x + 1 >= x0 && x <= x0 + ww && y + 1 >= y0 && y <= y0 + wh)
+                && !(x > x0 && x + 1 < x0 + ww && y > y0 && y + 1 < y0 + wh);
+            if near {
+                band += r;
+            }
+            if in_win(x, y) {
+                ref_sum += r;
+                let d = 0.5 * (px(&a, x, y) - px(&b, x, y));
+                var_sum += d * d;
+            }
+        }
+    }
+    let ref_mean = ref_sum / n;
+    let ref_var = var_sum / (n * n);
+    let bias_bound = band / n;
+
+    // A pixel footprint at the caustic (near (1.73, 0, 0)), from the scene's camera: eye
+    // (0.6, 3.2, 6.5), vertical fov 34°, 96 rows; the radius is 0.4 of it.
+    let d = ((1.73f64 - 0.6).powi(2) + 3.2f64.powi(2) + 6.5f64.powi(2)).sqrt();
+    let footprint = 2.0 * d * (17.0f64.to_radians()).tan() / h as f64;
+    let radius = 0.4 * footprint;
+    let (world, mut s) = load_scene(&repo("scenes/caustic.toml")).unwrap();
+    s.width = w as u32;
+    s.height = h as u32;
+    s.integrator = IntegratorKind::Sppm;
+    s.spp = 32;
+    s.threads = Some(2);
+    s.sppm.photons_per_pass = Some(200_000);
+    s.sppm.initial_radius = Some(radius as f32);
+    let (tracer, _) = make_tracer(&world, TracerKind::Auto).unwrap();
+    let means: Vec<f64> = (0..SEEDS)
+        .map(|seed| {
+            s.seed = seed + 1;
+            let (r, _) = sppm::render_report(&world, tracer.as_ref(), &s, None).unwrap();
+            assert_eq!(r.stats.non_finite, 0);
+            let img = r.film.mean();
+            let mut sum = 0.0;
+            for y in y0..y0 + wh {
+                for x in x0..x0 + ww {
+                    sum += px(&img, x, y);
+                }
+            }
+            sum / n
+        })
+        .collect();
+    let k = SEEDS as f64;
+    let m = means.iter().sum::<f64>() / k;
+    let s2 = means.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (k - 1.0);
+    let sd = (ref_var + s2 / k).sqrt();
+    let bound = bias_bound + 4.0 * sd;
+    println!(
+        "caustic window: sppm {m:.4} (seeds {means:.4?}), reference {ref_mean:.4} ± {:.4}; \
+         blur bound {bias_bound:.4}, allowed {bound:.4}",
+        ref_var.sqrt()
+    );
+    assert!(
+        (m - ref_mean).abs() <= bound,
+        "caustic window mean: sppm {m}, reference {ref_mean}, allowed {bound}"
+    );
+}
