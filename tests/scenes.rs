@@ -19,6 +19,12 @@ fn every_scene_renders_without_a_non_finite_pixel() {
     std::fs::create_dir_all(&out).unwrap();
     for s in &scenes {
         let name = s.file_stem().unwrap().to_string_lossy().to_string();
+        // bunny-room reads the shared data beside the repository (../shared/data/meshes).
+        if name == "bunny-room" && !root.join("../shared/data/meshes/stanford-bunny.ply").exists()
+        {
+            println!("{name}: SKIPPED: ../shared/data is absent");
+            continue;
+        }
         let img = out.join(format!("{name}.exr"));
         let stats = out.join(format!("{name}.json"));
         let r = Command::new(env!("CARGO_BIN_EXE_luch"))
