@@ -20,7 +20,10 @@ fn every_scene_renders_without_a_non_finite_pixel() {
     for s in &scenes {
         let name = s.file_stem().unwrap().to_string_lossy().to_string();
         // bunny-room reads the shared data beside the repository (../shared/data/meshes).
-        if name == "bunny-room" && !root.join("../shared/data/meshes/stanford-bunny.ply").exists()
+        if name == "bunny-room"
+            && !root
+                .join("../shared/data/meshes/stanford-bunny.ply")
+                .exists()
         {
             println!("{name}: SKIPPED: ../shared/data is absent");
             continue;
