@@ -478,13 +478,35 @@ fn interrupt_at(d: &Path, delay_ms: u64, signals: &[&str]) -> Option<u32> {
     }
 }
 
+/// Whether this process ignores SIGINT (bit 1 of /proc/self/status's SigIgn mask): a test run
+/// started as a background job of a non-interactive shell does, and its children inherit it,
+/// so a SIGINT that reaches luch before its handler is installed is lost rather than fatal.
+fn sigint_ignored() -> bool {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            let line = s.lines().find(|l| l.starts_with("SigIgn:"))?;
+            u64::from_str_radix(line.split_whitespace().nth(1)?, 16).ok()
+        })
+        .is_some_and(|mask| mask & (1 << 1) != 0)
+}
+
 #[test]
 fn sigint_and_sigterm_write_the_image_so_far_with_its_true_spp() {
     let d = scratch("sigint");
     // Early (perhaps before the handlers: then no file), during the scene load and BVH
-    // build, mid-render, and later.
+    // build, mid-render, and later. Where SIGINT is inherited as ignored (see
+    // `sigint_ignored`) the early ones would be lost: SIGTERM stands in for them.
+    let early = if sigint_ignored() {
+        eprintln!(
+            "SIGINT is ignored by this test process (a background job): early signals use SIGTERM"
+        );
+        "-TERM"
+    } else {
+        "-INT"
+    };
     for ms in [0, 3, 10, 30, 80, 200] {
-        interrupt_at(&d, ms, &["-INT"]);
+        interrupt_at(&d, ms, &[early]);
     }
     let mid = interrupt_at(&d, 600, &["-INT"]);
     assert!(mid.is_some_and(|n| n < LONG_SPP), "{mid:?}");
