@@ -339,21 +339,28 @@ impl Interrupt {
         let mut ids = Vec::new();
         let fail = |e: std::io::Error| Error::new(format!("cannot install signal handlers: {e}"));
         for sig in [SIGINT, SIGTERM] {
-            // In this order: a second signal finds `signalled` already set and exits.
-            ids.push(
-                signal_hook::flag::register_conditional_shutdown(
-                    sig,
-                    128 + sig,
-                    Arc::clone(&signalled),
-                )
-                .map_err(fail)?,
+            // One action per signal, registered at once: with one registration per flag a
+            // signal landing between them ran only the ones already there (a SIGINT in that
+            // window set no stop flag, and the render ran to its end with exit 0).
+            let (stop, signal, signalled) = (
+                Arc::clone(&stop),
+                Arc::clone(&signal),
+                Arc::clone(&signalled),
             );
-            ids.push(signal_hook::flag::register(sig, Arc::clone(&signalled)).map_err(fail)?);
-            ids.push(signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(fail)?);
-            ids.push(
-                signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize)
-                    .map_err(fail)?,
-            );
+            // SAFETY: the action only uses atomics and `low_level::exit` (`_exit`), which are
+            // async-signal-safe, and allocates nothing.
+            let id = unsafe {
+                signal_hook::low_level::register(sig, move || {
+                    // A second signal stops at once.
+                    if signalled.swap(true, Ordering::SeqCst) {
+                        signal_hook::low_level::exit(128 + sig);
+                    }
+                    signal.store(sig as usize, Ordering::SeqCst);
+                    stop.store(true, Ordering::SeqCst);
+                })
+            }
+            .map_err(fail)?;
+            ids.push(id);
         }
         Ok(Self { stop, signal, ids })
     }
