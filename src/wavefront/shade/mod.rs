@@ -489,6 +489,39 @@ pub(crate) fn resolve_materials(
     (mat, material)
 }
 
+/// How LANES hits face their rays: `front` where the ray meets the geometric normal's side;
+/// two-sided (non-dielectric) surfaces hit from behind are `flip`ped, their normals turned to
+/// the ray; `surface` is where shading happens (front, flipped, or a dielectric from either
+/// side). Shared by the path tracer's and SPPM's shading.
+pub(crate) struct Facing {
+    pub cos_o: Vf,
+    pub front: Vb,
+    pub ng: V3,
+    pub ns: V3,
+    pub surface: Vb,
+}
+
+#[inline(always)]
+pub(crate) fn facing(
+    mat: &Mats,
+    f: &crate::scene::compiled::Features,
+    s: &Surfaces,
+    d: &V3,
+    hit: Vb,
+) -> Facing {
+    let cos_o = -d.dot(s.ng);
+    let front = hit & cos_o.simd_gt(Vf::splat(0.0));
+    let dielectric = mat.transmits(f, hit);
+    let flip = hit & !front & mat.two_sided & !dielectric;
+    Facing {
+        cos_o,
+        front,
+        ng: V3::select(flip, -s.ng, s.ng),
+        ns: V3::select(flip, -s.ns, s.ns),
+        surface: front | flip | dielectric,
+    }
+}
+
 /// The next-event shadow segment of LANES paths, stored as rows `base..` of `shadow`: from
 /// `po` to the light sample `ls`, whose far end is offset off the light (its own error-bound
 /// point with `SpawnOffset::ErrorBound`, Wächter & Binder's step otherwise; the point itself
@@ -652,14 +685,13 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             }
         };
         let (mat, _) = resolve_materials(tables, &s, hit, || dims.get1(DIM_BLEND), counts);
-        let cos_o = -d.dot(s.ng);
-        let front = hit & cos_o.simd_gt(zero);
-        let dielectric = mat.transmits(&f, hit);
-        // Two-sided (non-dielectric) surfaces turn their normals to the ray.
-        let flip = hit & !front & mat.two_sided & !dielectric;
-        let ng = V3::select(flip, -s.ng, s.ng);
-        let ns = V3::select(flip, -s.ns, s.ns);
-        let surface = front | flip | dielectric;
+        let Facing {
+            cos_o,
+            front,
+            ng,
+            ns,
+            surface,
+        } = facing(&mat, &f, &s, &d, hit);
 
         // hide_emitters: camera rays pass through emitting surfaces (either side), unshaded.
         let skip = if params.hide_emitters && f.emission {

@@ -22,9 +22,9 @@ use super::tables::{
     ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE, LIGHT_SPOT, MAT_BLACK, MAT_ROUGH_DIELECTRIC,
 };
 use super::{
-    add_radiance, background, resolve_materials, spawn_origin, surfaces, vmax3, vmul, ShadeCounts,
-    ShadeParams, DIM_BLEND, DIM_BSDF_LOBE, DIM_BSDF_U, DIM_BSDF_V, DIM_LIGHT_PICK, DIM_LIGHT_U,
-    DIM_LIGHT_V, DIM_RR, NO_PATH,
+    add_radiance, background, facing, resolve_materials, spawn_origin, surfaces, vmax3, vmul,
+    Facing, ShadeCounts, ShadeParams, DIM_BLEND, DIM_BSDF_LOBE, DIM_BSDF_U, DIM_BSDF_V,
+    DIM_LIGHT_PICK, DIM_LIGHT_U, DIM_LIGHT_V, DIM_RR, NO_PATH,
 };
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::wavefront::paths::{PathRows, PathState, ShadowQueue};
@@ -197,13 +197,13 @@ pub fn shade_camera(tables: &ShadeTables, params: &ShadeParams, io: CameraIo) {
         let hb = hash_step_lanes(prefix, bounce);
         let (mat, material) =
             resolve_materials(tables, &s, hit, || uniform_dim_lanes(hb, DIM_BLEND), counts);
-        let cos_o = -d.dot(s.ng);
-        let front = hit & cos_o.simd_gt(zero);
-        let dielectric = mat.transmits(&f, hit);
-        let flip = hit & !front & mat.two_sided & !dielectric;
-        let ng = V3::select(flip, -s.ng, s.ng);
-        let ns = V3::select(flip, -s.ns, s.ns);
-        let surface = front | flip | dielectric;
+        let Facing {
+            front,
+            ng,
+            ns,
+            surface,
+            ..
+        } = facing(&mat, &f, &s, &d, hit);
         let skip = if params.hide_emitters && f.emission {
             hit & camera & vmax3(mat.emission).simd_gt(zero)
         } else {
@@ -532,13 +532,9 @@ pub fn shade_photons(
         let hb = hash_step_lanes(prefix, bounce);
         let (mat, _) =
             resolve_materials(tables, &s, hit, || uniform_dim_lanes(hb, DIM_BLEND), counts);
-        let cos_o = -d.dot(s.ng);
-        let front = hit & cos_o.simd_gt(zero);
-        let dielectric = mat.transmits(&f, hit);
-        let flip = hit & !front & mat.two_sided & !dielectric;
-        let ng = V3::select(flip, -s.ng, s.ng);
-        let ns = V3::select(flip, -s.ns, s.ns);
-        let surface = front | flip | dielectric;
+        let Facing {
+            ng, ns, surface, ..
+        } = facing(&mat, &f, &s, &d, hit);
         let cont = surface & !mat.is(MAT_BLACK, hit);
         let delta = mat.delta(&f, cont);
         let store_here = cont
