@@ -1,0 +1,234 @@
+//! The fuzz harness's long-running mode (issue 19): every parser fed mutated inputs for a
+//! time budget, each target in its own child process so an abort or a stack overflow is seen
+//! (and its input kept) rather than ending the run.
+//!
+//! ```text
+//! cargo run --release --example fuzz -- --minutes 60 [--target toml --target xml ...]
+//!     [--jobs 2] [--seed 1] [--hang-seconds 20] [--out target/fuzz]
+//! ```
+//!
+//! Prints a Markdown table (cases, accepted, refused, error classes, corpus size, failures per
+//! target) and exits 1 if any target panicked, aborted, hung or gave an error that does not
+//! name its input; each failing input is saved under `--out/TARGET/`. A run is deterministic
+//! for its seed: `--cases N` replays the first N cases exactly.
+
+#[allow(dead_code)]
+mod harness;
+
+use clap::Parser;
+use std::io::{Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+#[derive(Parser, Debug, Clone)]
+#[command(about = "Fuzz luch's parsers (long-running mode of the fuzz harness)")]
+struct Args {
+    /// Minutes per target (wall time of its child process).
+    #[arg(long, default_value_t = 1.0)]
+    minutes: f64,
+    /// Stop a target after this many cases (with --minutes, whichever comes first).
+    #[arg(long)]
+    cases: Option<u64>,
+    /// Targets to run (default: all). Repeatable.
+    #[arg(long = "target")]
+    targets: Vec<String>,
+    /// Targets run at once (child processes).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// The random seed (a run replays exactly for the same seed).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// A case taking longer than this is a hang.
+    #[arg(long, default_value_t = 20.0)]
+    hang_seconds: f64,
+    /// Where failing inputs and scratch files go.
+    #[arg(long, default_value = "target/fuzz")]
+    out: PathBuf,
+    /// Internal: run one target in this process (the supervisor's child).
+    #[arg(long, hide = true)]
+    worker: Option<String>,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    if let Some(name) = args.worker.clone() {
+        return worker(&args, &name);
+    }
+    let all: Vec<&'static str> = harness::targets().iter().map(|t| t.name).collect();
+    let names: Vec<String> = if args.targets.is_empty() {
+        all.iter().map(|s| s.to_string()).collect()
+    } else {
+        args.targets.clone()
+    };
+    for n in &names {
+        if !all.contains(&n.as_str()) {
+            eprintln!("fuzz: unknown target '{n}' (targets: {})", all.join(", "));
+            return ExitCode::from(2);
+        }
+    }
+    let exe = std::env::current_exe().expect("own executable path");
+    let mut pending: Vec<String> = names.clone();
+    pending.reverse();
+    let mut running: Vec<(String, std::process::Child, Instant)> = Vec::new();
+    let mut rows: Vec<(String, String)> = Vec::new();
+    let mut failed = false;
+    println!(
+        "| target | cases | accepted | refused | error classes | corpus | seconds | failures |"
+    );
+    println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |");
+    while !pending.is_empty() || !running.is_empty() {
+        while running.len() < args.jobs.max(1) {
+            let Some(name) = pending.pop() else { break };
+            let mut cmd = Command::new(&exe);
+            cmd.arg("--worker")
+                .arg(&name)
+                .arg("--minutes")
+                .arg(args.minutes.to_string())
+                .arg("--seed")
+                .arg(args.seed.to_string())
+                .arg("--hang-seconds")
+                .arg(args.hang_seconds.to_string())
+                .arg("--out")
+                .arg(&args.out)
+                .stdout(std::process::Stdio::piped());
+            if let Some(c) = args.cases {
+                cmd.arg("--cases").arg(c.to_string());
+            }
+            let child = cmd.spawn().expect("spawn a worker");
+            running.push((name, child, Instant::now()));
+        }
+        std::thread::sleep(Duration::from_millis(200));
+        let mut i = 0;
+        while i < running.len() {
+            match running[i].1.try_wait().expect("wait for a worker") {
+                None => i += 1,
+                Some(status) => {
+                    let (name, child, start) = running.remove(i);
+                    let out = child
+                        .wait_with_output()
+                        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+                        .unwrap_or_default();
+                    let row = out.lines().last().unwrap_or("").to_string();
+                    let ok = status.success();
+                    failed |= !ok;
+                    let row = if row.starts_with('|') {
+                        row
+                    } else {
+                        // Died without its summary: an abort, a stack overflow, a kill.
+                        use std::os::unix::process::ExitStatusExt;
+                        let how = match status.signal() {
+                            Some(s) => format!("killed by signal {s}"),
+                            None => format!("exit {:?}", status.code()),
+                        };
+                        let kept = args.out.join(&name).join("current.bin");
+                        format!(
+                            "| {name} | ? | ? | ? | ? | ? | {:.0} | **{how}**; its input: {} |",
+                            start.elapsed().as_secs_f64(),
+                            kept.display()
+                        )
+                    };
+                    println!("{row}");
+                    rows.push((name, row));
+                }
+            }
+        }
+    }
+    if failed {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+/// Run one target until its budget ends; print its table row.
+fn worker(args: &Args, name: &str) -> ExitCode {
+    let targets = harness::targets();
+    let target = targets
+        .iter()
+        .find(|t| t.name == name)
+        .expect("the supervisor checked the name");
+    let dir = args.out.join(name);
+    let scratch = dir.join("scratch");
+    std::fs::create_dir_all(&scratch).expect("create the output directory");
+    // The input of the case in progress, rewritten before each case: what an abort leaves.
+    let current_path = dir.join("current.bin");
+    let mut current = std::fs::File::create(&current_path).expect("create current.bin");
+    std::panic::set_hook(Box::new(|info| {
+        eprintln!("fuzz: {info}");
+    }));
+    // Watchdog: a case running past the hang limit ends the process with status 3 (its
+    // input is in current.bin).
+    let epoch = Instant::now();
+    let started = Arc::new(AtomicU64::new(0));
+    let case_no = Arc::new(AtomicU64::new(0));
+    {
+        let (started, case_no) = (started.clone(), case_no.clone());
+        let limit = Duration::from_secs_f64(args.hang_seconds);
+        let name = name.to_string();
+        let current_path = current_path.clone();
+        std::thread::spawn(move || loop {
+            std::thread::sleep(Duration::from_millis(250));
+            let s = Duration::from_millis(started.load(Ordering::Relaxed));
+            if epoch.elapsed().saturating_sub(s) > limit {
+                println!(
+                    "| {name} | {} | | | | | | **hang** (> {:.0} s); its input: {} |",
+                    case_no.load(Ordering::Relaxed),
+                    limit.as_secs_f64(),
+                    current_path.display()
+                );
+                std::process::exit(3);
+            }
+        });
+    }
+    let mut runner = harness::Runner::new(target, args.seed, &scratch);
+    let budget = Duration::from_secs_f64(args.minutes * 60.0);
+    let max_cases = args.cases.unwrap_or(u64::MAX);
+    let t0 = Instant::now();
+    while t0.elapsed() < budget && runner.tally.cases < max_cases {
+        runner.step(&mut |case, input| {
+            let _ = current.seek(SeekFrom::Start(0));
+            let _ = current.set_len(0);
+            let _ = current.write_all(input);
+            case_no.store(case, Ordering::Relaxed);
+            started.store(epoch.elapsed().as_millis() as u64, Ordering::Relaxed);
+        });
+    }
+    started.store(u64::MAX / 2, Ordering::Relaxed);
+    let t = &runner.tally;
+    for f in &t.failures {
+        save(&dir, f);
+    }
+    let failures = if t.failures.is_empty() {
+        "0".to_string()
+    } else {
+        format!(
+            "**{}** (first: case {}: {}; inputs in {})",
+            t.failures.len(),
+            t.failures[0].case,
+            t.failures[0].what.lines().next().unwrap_or(""),
+            dir.display()
+        )
+    };
+    println!(
+        "| {name} | {} | {} | {} | {} | {} | {:.0} | {failures} |",
+        t.cases,
+        t.accepted,
+        t.refused,
+        t.classes,
+        t.corpus,
+        t0.elapsed().as_secs_f64()
+    );
+    if t.failures.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+fn save(dir: &Path, f: &harness::Failure) {
+    let _ = std::fs::write(dir.join(format!("fail-{}.bin", f.case)), &f.input);
+    let _ = std::fs::write(dir.join(format!("fail-{}.txt", f.case)), &f.what);
+}
