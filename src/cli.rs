@@ -16,7 +16,7 @@ use crate::commands::render::{CropFlag, RenderOptions, SampleRange};
 use crate::commands::trace::TraceOptions;
 use crate::integrator::aov::Aov;
 use crate::scene::desc::Crop;
-use crate::scene::desc::SampleSequence;
+use crate::scene::desc::{LightSampling, SampleSequence};
 use crate::wavefront::shade::SpawnOffset;
 use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
@@ -86,7 +86,7 @@ const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard
     [--width W --height H] [--crop X,Y,W,H] [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
     [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
     [--offset scale-aware|error-bound] [--tracer auto|bvh|bvh-watertight|soup] \
-    [--sampler independent|sobol] \
+    [--sampler independent|sobol] [--light-sampling auto|tree|fixed] \
     [--integrator path|whitted|sppm] [--photons-per-pass N] [--initial-radius R]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
@@ -94,7 +94,7 @@ const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width
     [--runs N] [--dump-rays DIR] [--baseline PREV.json [--max-regression PCT]]";
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
-    [--seed S] [--width W --height H] [--sampler independent|sobol] \
+    [--seed S] [--width W --height H] [--sampler independent|sobol] [--light-sampling auto|tree|fixed] \
     [--integrator path|whitted|sppm] [--photons-per-pass N] [--initial-radius R]";
 const MERGE_USAGE: &str =
     "luch merge PART.lpart... --out IMAGE.exr|IMAGE.png|MERGED.lpart [--stats F.json] [--allow-gaps]";
@@ -203,6 +203,31 @@ impl From<SamplerArg> for SampleSequence {
         }
     }
 }
+
+/// `--light-sampling` on the command line.
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum LightSamplingArg {
+    Auto,
+    Fixed,
+    Tree,
+}
+
+impl From<LightSamplingArg> for LightSampling {
+    fn from(a: LightSamplingArg) -> Self {
+        match a {
+            LightSamplingArg::Auto => LightSampling::Auto,
+            LightSamplingArg::Fixed => LightSampling::Fixed,
+            LightSamplingArg::Tree => LightSampling::Tree,
+        }
+    }
+}
+
+const LIGHT_SAMPLING_HELP: &str = "how the path tracer picks a light for each light sample: tree\n\
+    (from the shading point, by a tree over the lights' bounds, power and\n\
+    normal cones: most samples go to the lights that can reach the point),\n\
+    fixed (the same probability everywhere: uniform over emitters, then by\n\
+    area), or auto (tree with 8 or more emitters, else fixed). Default: the\n\
+    scene's ([integrator] light_sampling), else auto";
 
 /// `--integrator` on the command line.
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -403,6 +428,9 @@ struct RenderArgs {
     #[arg(long, value_name = "independent|sobol", allow_hyphen_values = true,
           hide_possible_values = true, help = SAMPLER_HELP)]
     sampler: Option<SamplerArg>,
+    #[arg(long, value_name = "auto|tree|fixed", allow_hyphen_values = true,
+          hide_possible_values = true, help = LIGHT_SAMPLING_HELP)]
+    light_sampling: Option<LightSamplingArg>,
     #[arg(
         long,
         value_name = "path|whitted|sppm",
@@ -570,6 +598,9 @@ struct ConvergeArgs {
     #[arg(long, value_name = "independent|sobol", allow_hyphen_values = true,
           hide_possible_values = true, help = SAMPLER_HELP)]
     sampler: Option<SamplerArg>,
+    #[arg(long, value_name = "auto|tree|fixed", allow_hyphen_values = true,
+          hide_possible_values = true, help = LIGHT_SAMPLING_HELP)]
+    light_sampling: Option<LightSamplingArg>,
     #[arg(
         long,
         value_name = "path|whitted|sppm",
@@ -751,6 +782,7 @@ fn expects(sub: &str, flag: &str) -> &'static str {
         }
         (_, "--offset") => "scale-aware or error-bound",
         (_, "--sampler") => "independent or sobol",
+        (_, "--light-sampling") => "auto, tree or fixed",
         (_, "--integrator") => "path, whitted or sppm",
         (_, "--photons-per-pass") => "an integer in 1..=2147483648",
         (_, "--initial-radius") => "a positive number (scene units)",
@@ -849,6 +881,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                     ("--stats", a.stats.is_some()),
                     ("--offset", a.offset.is_some()),
                     ("--sampler", a.sampler.is_some()),
+                    ("--light-sampling", a.light_sampling.is_some()),
                 ];
                 if let Some((f, _)) = unused.iter().find(|x| x.1) {
                     return Err(err(format!(
@@ -883,6 +916,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 offset: a.offset.map(SpawnOffset::from).unwrap_or_default(),
                 tracer: a.tracer,
                 sampler: a.sampler.map(SampleSequence::from),
+                light_sampling: a.light_sampling.map(LightSampling::from),
                 integrator: integrator_flags(a.integrator, a.photons_per_pass, a.initial_radius),
             })
         }
@@ -943,6 +977,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             width: a.width,
             height: a.height,
             sampler: a.sampler.map(SampleSequence::from),
+            light_sampling: a.light_sampling.map(LightSampling::from),
             integrator: integrator_flags(a.integrator, a.photons_per_pass, a.initial_radius),
         }),
     };

@@ -291,6 +291,7 @@ fn film_integrator_camera_background_and_lights() {
             min_weight: 0.01,
             hide_emitters: false,
             sampler: None,
+            light_sampling: None,
             sppm: Default::default(),
         }
     );

@@ -45,6 +45,8 @@ pub struct ConvergeOptions {
     pub height: Option<u32>,
     /// `--sampler`: which numbers samples draw (None: the scene's, else the default).
     pub sampler: Option<crate::scene::desc::SampleSequence>,
+    /// `--light-sampling`: how light samples pick a light (None: the scene's, else the default).
+    pub light_sampling: Option<crate::scene::desc::LightSampling>,
     /// `--integrator`, `--photons-per-pass`, `--initial-radius`.
     pub integrator: crate::integrator::settings::IntegratorFlags,
 }
@@ -182,6 +184,9 @@ pub fn converge_with(
     settings.threads = opts.threads;
     if let Some(q) = opts.sampler {
         settings.sequence = q;
+    }
+    if let Some(l) = opts.light_sampling {
+        settings.light_sampling = l;
     }
     opts.integrator.apply(&mut settings)?;
     crate::commands::render::resize_film(&mut settings, opts.width, opts.height);

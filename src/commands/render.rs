@@ -52,6 +52,8 @@ pub struct RenderOptions {
     pub tracer: Option<TracerKind>,
     /// `--sampler`: which numbers samples draw (None: the scene's, else the default).
     pub sampler: Option<crate::scene::desc::SampleSequence>,
+    /// `--light-sampling`: how light samples pick a light (None: the scene's, else the default).
+    pub light_sampling: Option<crate::scene::desc::LightSampling>,
     /// `--integrator`, `--photons-per-pass`, `--initial-radius`.
     pub integrator: crate::integrator::settings::IntegratorFlags,
 }
@@ -131,6 +133,9 @@ impl RenderOptions {
         s.offset = self.offset;
         if let Some(q) = self.sampler {
             s.sequence = q;
+        }
+        if let Some(l) = self.light_sampling {
+            s.light_sampling = l;
         }
     }
 

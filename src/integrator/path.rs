@@ -6,7 +6,8 @@ use super::driver::{drive, Integrator, Pass};
 use super::settings::RenderSettings;
 use crate::accel::tracer::Tracer;
 use crate::film::{Film, Tile};
-use crate::scene::compiled::CompiledScene;
+use crate::scene::compiled::{CompiledScene, LightKind};
+use crate::scene::desc::LightSampling;
 use crate::wavefront::generate::seed_word;
 use crate::wavefront::shade::{ShadeParams, ShadeTables};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
@@ -75,7 +76,36 @@ pub fn render(
     observer: Option<Observer>,
 ) -> Result<Rendered> {
     s.validate(&world.source)?;
-    let tables = ShadeTables::new(world);
+    let mut tables = ShadeTables::new(world);
+    if s.light_sampling != LightSampling::Fixed {
+        // Which emitter each light row belongs to (its triangles' shape, or itself).
+        let group: Vec<u32> = world
+            .lights
+            .iter()
+            .enumerate()
+            .map(|(k, l)| match l.kind {
+                LightKind::Triangle { prim } => world.tri_shape[prim as usize],
+                _ => u32::MAX - k as u32,
+            })
+            .collect();
+        let emitters = {
+            let mut g: Vec<u32> = world
+                .lights
+                .iter()
+                .zip(&group)
+                .filter(|(l, _)| !matches!(l.kind, LightKind::Directional { .. } | LightKind::Env))
+                .map(|(_, &g)| g)
+                .collect();
+            g.sort_unstable();
+            g.dedup();
+            g.len()
+        };
+        if s.light_sampling == LightSampling::Tree || emitters >= LightSampling::AUTO_TREE_EMITTERS
+        {
+            tables.light_tree =
+                crate::wavefront::shade::light_tree::LightTree::build(&tables.lights, &group);
+        }
+    }
     let film = s.film_sampling(world);
     let mut it = PathTracer {
         ctx: WaveContext {

@@ -9,7 +9,8 @@
 use super::driver::DriverSettings;
 use crate::accel::tracer::TracerKind;
 use crate::scene::desc::{
-    Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, PixelSampler, SampleSequence, SppmDesc,
+    Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, LightSampling, PixelSampler,
+    SampleSequence, SppmDesc,
 };
 use crate::scene::CompiledScene;
 use crate::wavefront::generate::FilmSampling;
@@ -51,6 +52,8 @@ pub struct RenderSettings {
     pub sampler: PixelSampler,
     /// Which numbers the path tracer's samples draw (independent or Owen-scrambled Sobol).
     pub sequence: SampleSequence,
+    /// How the path tracer picks a light for next-event estimation.
+    pub light_sampling: LightSampling,
     /// Which integrator runs.
     pub integrator: IntegratorKind,
     /// Maximum path depth in Mitsuba's convention (1 = only directly seen emitters); for
@@ -104,6 +107,7 @@ impl RenderSettings {
             filter: film.filter,
             sampler: film.sampler,
             sequence: integrator.sampler.unwrap_or(SampleSequence::DEFAULT),
+            light_sampling: integrator.light_sampling.unwrap_or(LightSampling::DEFAULT),
             integrator: integrator.kind,
             max_depth: integrator.max_depth,
             rr_depth: integrator.rr_depth,
@@ -337,6 +341,7 @@ mod tests {
         let integrator = IntegratorDesc {
             kind: IntegratorKind::Whitted,
             max_depth: Some(4),
+            light_sampling: Some(LightSampling::Fixed),
             rr_depth: 2,
             ambient: [0.1, 0.2, 0.3],
             min_weight: 0.01,

@@ -181,6 +181,50 @@ pub enum PixelSampler {
 /// Which numbers a sample draws (`[integrator] sampler`, `--sampler`): every number is a pure
 /// function of (seed, pixel, sample index, bounce, dimension) either way, so images do not
 /// depend on threads, tiles, waves or sample ranges.
+/// How the path tracer's next-event estimation picks a light.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LightSampling {
+    /// `Tree` in scenes with at least `AUTO_TREE_EMITTERS` bounded emitters (meshes,
+    /// shapes, point lights), else `Fixed`: measured (docs/converge.md, "Many lights"), the
+    /// tree's walk costs more than its lower error gains with a handful of emitters.
+    Auto,
+    /// A fixed probability per light (uniform over emitters, then by area within one),
+    /// wherever the shading point is.
+    Fixed,
+    /// By a tree over the lights' bounds, power and normal cones, from the shading point
+    /// (`wavefront::shade::light_tree`): the fixed probabilities redistributed toward the
+    /// lights that can reach the point. Scenes with one bounded light keep `Fixed`.
+    Tree,
+}
+
+impl LightSampling {
+    /// The default when neither the scene file nor the command line says.
+    pub const DEFAULT: LightSampling = LightSampling::Auto;
+
+    /// `Auto` takes the tree from this many bounded emitters on.
+    pub const AUTO_TREE_EMITTERS: usize = 8;
+
+    /// The names of the scene format and the command line.
+    pub const NAMES: [&'static str; 3] = ["auto", "fixed", "tree"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            LightSampling::Auto => "auto",
+            LightSampling::Fixed => "fixed",
+            LightSampling::Tree => "tree",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<LightSampling> {
+        match name {
+            "auto" => Some(LightSampling::Auto),
+            "fixed" => Some(LightSampling::Fixed),
+            "tree" => Some(LightSampling::Tree),
+            _ => None,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SampleSequence {
     /// The counter-based hash of `luch_kernels::rng`: independent uniform numbers.
@@ -314,6 +358,9 @@ pub struct IntegratorDesc {
     /// Path tracer: which numbers samples draw (None: the file does not say, the default
     /// [`SampleSequence::DEFAULT`] applies).
     pub sampler: Option<SampleSequence>,
+    /// Path tracer: how next-event estimation picks a light (None: the default
+    /// [`LightSampling::DEFAULT`]).
+    pub light_sampling: Option<LightSampling>,
     /// SPPM's options.
     pub sppm: SppmDesc,
 }
@@ -730,6 +777,7 @@ impl Default for IntegratorDesc {
             min_weight: 1e-3,
             hide_emitters: false,
             sampler: None,
+            light_sampling: None,
             sppm: SppmDesc::default(),
         }
     }

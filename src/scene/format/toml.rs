@@ -6,9 +6,9 @@ use super::toml_reader::{self as toml, Tbl, Val};
 use crate::scene::cornell;
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, FilmDesc, Filter, Geometry, IntegratorDesc,
-    IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, PixelSampler, PointLight,
-    SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage, TexFilter, TexSlot, TexWrap,
-    TextureDesc, ThinLens,
+    IntegratorKind, LightSampling, MaterialDesc, MaterialKind, MaterialTexture, PixelSampler,
+    PointLight, SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage, TexFilter, TexSlot,
+    TexWrap, TextureDesc, ThinLens,
 };
 use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
 use crate::scene::image::ImageCache;
@@ -382,6 +382,7 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
         "compat",
         "ray_epsilon",
         "sampler",
+        "light_sampling",
         "photons_per_pass",
         "initial_radius",
         "alpha",
@@ -417,6 +418,7 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
     };
     only("rr_depth", IntegratorKind::Path, "path")?;
     only("sampler", IntegratorKind::Path, "path")?;
+    only("light_sampling", IntegratorKind::Path, "path")?;
     only("ambient", IntegratorKind::Whitted, "whitted")?;
     only("min_weight", IntegratorKind::Whitted, "whitted")?;
     only("compat", IntegratorKind::Whitted, "whitted")?;
@@ -455,6 +457,10 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
     if let Some(v) = t.get("sampler") {
         let name = one_of(&v, "sampler", &SampleSequence::NAMES)?;
         d.sampler = SampleSequence::from_name(name);
+    }
+    if let Some(v) = t.get("light_sampling") {
+        let name = one_of(&v, "light_sampling", &LightSampling::NAMES)?;
+        d.light_sampling = LightSampling::from_name(name);
     }
     if let Some(v) = t.get("rr_depth") {
         d.rr_depth = int_in(&v, 0, u32::MAX.into(), "a non-negative integer")? as u32;

@@ -388,7 +388,11 @@ pub fn emitter_pdf(tables: &ShadeTables, light: Vu, o: &V3, t: Vf, cos_o: Vf, m:
     if sampled.to_bitmask() == 0 {
         return Vf::splat(0.0);
     }
-    let l = gather_lights(&tables.lights, light, sampled);
+    let mut l = gather_lights(&tables.lights, light, sampled);
+    if let Some(tree) = &tables.light_tree {
+        // The probability the tree gave this light from where the ray left.
+        l.pick = tree.pick_pdf(light, o, sampled, &tables.lights);
+    }
     let mut pdf = l.pick * l.inv_area * t * t / cos_o.abs();
     if tables.features.sphere_lights {
         let k = sampled & l.is(LIGHT_SPHERE);

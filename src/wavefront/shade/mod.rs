@@ -37,13 +37,14 @@ use luch_kernels::simd::{
 };
 use luch_kernels::sobol::VertexDims;
 
+pub mod light_tree;
 pub mod lights;
 pub mod materials;
 pub mod sppm;
 pub mod tables;
 
 use crate::scene::desc::{Background, SampleSequence};
-use lights::{emitter_pdf, light_point_with_error, pick_lights, sample_lights};
+use lights::{emitter_pdf, gather_lights, light_point_with_error, pick_lights, sample_lights};
 use materials::{gather_materials, Mats};
 pub use tables::ShadeTables;
 use tables::{
@@ -745,8 +746,17 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         if nee && sampled.to_bitmask() != 0 {
             let u0 = dims.get1(DIM_LIGHT_PICK);
             let (u1, u2) = dims.get2(DIM_LIGHT_U, DIM_LIGHT_V);
-            let lp = pick_lights(tables, u0);
-            let ls = sample_lights(tables, &lp, &s.p, u1, u2, sampled);
+            let (lp, pickable) = match &tables.light_tree {
+                Some(tree) => {
+                    // Lanes where no light can reach p take no sample.
+                    let (idx, pick, ok) = tree.pick(&s.p, u0, sampled);
+                    let mut l = gather_lights(&tables.lights, idx, ok);
+                    l.pick = pick;
+                    (l, ok)
+                }
+                None => (pick_lights(tables, u0), sampled),
+            };
+            let ls = sample_lights(tables, &lp, &s.p, u1, u2, sampled & pickable);
             counts.light_samples += sampled.to_bitmask().count_ones() as u64;
             let wi = V3::new(ls.wi.dot(t1), ls.wi.dot(t2), ls.wi.dot(ns));
             let (fc, pb) =

@@ -268,6 +268,10 @@ pub struct ShadeTables {
     /// The probability that light sampling picks the environment map (0 if it is not a
     /// light).
     pub env_pick: f32,
+    /// Spatially-aware light selection (`light_tree`), when the render asks for it and the
+    /// scene has several bounded lights; `None`: the fixed pick of `light_cdf`. Only the path
+    /// tracer sets it (both its light sampling and its MIS weights at emitter hits read it).
+    pub light_tree: Option<super::light_tree::LightTree>,
     pub features: Features,
 }
 
@@ -627,6 +631,7 @@ impl ShadeTables {
                 .iter()
                 .find(|l| matches!(l.kind, LightKind::Env))
                 .map_or(0.0, |l| l.pick as f32),
+            light_tree: None,
             features: w.features,
         }
     }
