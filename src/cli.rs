@@ -87,7 +87,7 @@ const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard
     [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
     [--offset scale-aware|error-bound] [--tracer auto|bvh|bvh-watertight|soup] \
     [--sampler independent|sobol] \
-    [--integrator path|whitted|sppm] [--photons-per-pass N] [--initial-radius R]";
+    [--integrator path|whitted|sppm] [--passes N] [--photons-per-pass N] [--initial-radius R]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
 const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width W --height H] \
@@ -95,7 +95,7 @@ const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
     [--seed S] [--width W --height H] [--sampler independent|sobol] \
-    [--integrator path|whitted|sppm] [--photons-per-pass N] [--initial-radius R]";
+    [--integrator path|whitted|sppm] [--passes 1,2,4,...] [--photons-per-pass N] [--initial-radius R]";
 const MERGE_USAGE: &str =
     "luch merge PART.lpart... --out IMAGE.exr|IMAGE.png|MERGED.lpart [--stats F.json] [--allow-gaps]";
 
@@ -231,13 +231,29 @@ const SAMPLER_HELP: &str = "which numbers the path tracer's samples draw: sobol 
 
 fn integrator_flags(
     kind: Option<IntegratorArg>,
+    passes: bool,
     photons_per_pass: Option<u64>,
     initial_radius: Option<f32>,
 ) -> crate::integrator::settings::IntegratorFlags {
     crate::integrator::settings::IntegratorFlags {
         kind: kind.map(IntegratorArg::kind),
+        passes,
         photons_per_pass,
         initial_radius,
+    }
+}
+
+/// `--passes` beside `--spp` (issue 17's spelling of SPPM's pass count; one camera sample per
+/// pixel a pass, so the same number): either alone, or both equal.
+fn passes_or_spp<T: PartialEq + std::fmt::Debug>(
+    spp: Option<T>,
+    passes: Option<T>,
+) -> Result<Option<T>, String> {
+    match (spp, passes) {
+        (Some(a), Some(b)) if a != b => {
+            Err("--spp and --passes disagree (for sppm they are the same count: give one)".into())
+        }
+        (a, b) => Ok(a.or(b)),
     }
 }
 
@@ -412,6 +428,9 @@ struct RenderArgs {
                 tracing, or stochastic progressive photon mapping (--spp N: N passes)"
     )]
     integrator: Option<IntegratorArg>,
+    /// sppm: camera and photon passes (the same as --spp N for sppm; refused for others)
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = positive_u32)]
+    passes: Option<u32>,
     /// sppm: photons per pass (default: one per image pixel)
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = photon_count)]
     photons_per_pass: Option<u64>,
@@ -579,6 +598,9 @@ struct ConvergeArgs {
                 tracing, or stochastic progressive photon mapping (--spp N: N passes)"
     )]
     integrator: Option<IntegratorArg>,
+    /// sppm: the pass counts to render (the same as --spp 1,2,4 for sppm; refused for others)
+    #[arg(long, value_name = "1,2,4,...", allow_hyphen_values = true, value_parser = spp_list)]
+    passes: Option<SppList>,
     /// sppm: photons per pass (default: one per image pixel)
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = photon_count)]
     photons_per_pass: Option<u64>,
@@ -732,10 +754,10 @@ fn spp_list(v: &str) -> Result<SppList, String> {
 /// What flag `flag` of subcommand `sub` expects, as the error messages say it.
 fn expects(sub: &str, flag: &str) -> &'static str {
     match (sub, flag) {
-        (_, "--spp") if sub == "converge" => "a list of positive integers (1,2,4)",
+        (_, "--spp" | "--passes") if sub == "converge" => "a list of positive integers (1,2,4)",
         (_, "--width" | "--height") => "an integer in 1..=65536",
         (_, "--threads") => "an integer in 1..=1024",
-        (_, "--spp" | "--max-depth" | "--runs") => "a positive integer",
+        (_, "--spp" | "--passes" | "--max-depth" | "--runs") => "a positive integer",
         (_, "--seed") => "a non-negative integer",
         (_, "--progressive" | "--time-budget" | "--time-limit") => "a positive number of seconds",
         ("render", "--out") => "an output image (.png or .exr) or partial film (.lpart)",
@@ -840,6 +862,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 // meaningless.
                 let unused = [
                     ("--spp", a.spp.is_some()),
+                    ("--passes", a.passes.is_some()),
                     ("--samples", a.samples.is_some()),
                     ("--shard", a.shard.is_some()),
                     ("--max-depth", a.max_depth.is_some()),
@@ -862,7 +885,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             Command::Render(RenderOptions {
                 scene: single("SCENE", a.scene, &a.extra)?,
                 define: a.define,
-                spp: a.spp,
+                spp: passes_or_spp(a.spp, a.passes).map_err(err)?,
                 range: match (a.samples, a.shard) {
                     (Some((start, end)), _) => Some(SampleRange::Samples { start, end }),
                     (None, Some((index, count))) => Some(SampleRange::Shard { index, count }),
@@ -883,7 +906,12 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 offset: a.offset.map(SpawnOffset::from).unwrap_or_default(),
                 tracer: a.tracer,
                 sampler: a.sampler.map(SampleSequence::from),
-                integrator: integrator_flags(a.integrator, a.photons_per_pass, a.initial_radius),
+                integrator: integrator_flags(
+                    a.integrator,
+                    a.passes.is_some(),
+                    a.photons_per_pass,
+                    a.initial_radius,
+                ),
             })
         }
         Some(Sub::Trace(a)) => Command::Trace(TraceOptions {
@@ -933,7 +961,8 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             reference: a
                 .reference
                 .ok_or_else(|| err("missing --reference REF.exr".into()))?,
-            spp: a.spp.map(|l| l.0),
+            spp: passes_or_spp(a.spp.map(|l| l.0), a.passes.as_ref().map(|l| l.0.clone()))
+                .map_err(err)?,
             time_budget: a.time_budget,
             csv: a.csv,
             plot: a.plot,
@@ -943,7 +972,12 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             width: a.width,
             height: a.height,
             sampler: a.sampler.map(SampleSequence::from),
-            integrator: integrator_flags(a.integrator, a.photons_per_pass, a.initial_radius),
+            integrator: integrator_flags(
+                a.integrator,
+                a.passes.is_some(),
+                a.photons_per_pass,
+                a.initial_radius,
+            ),
         }),
     };
     Ok(cmd)

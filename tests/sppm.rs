@@ -504,3 +504,136 @@ fn caustic_window_mean_matches_the_path_traced_reference_within_a_derived_bound(
         "caustic window mean: sppm {m}, reference {ref_mean}, allowed {bound}"
     );
 }
+
+fn luch_cli(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_luch"))
+        .args(args)
+        .output()
+        .expect("run luch")
+}
+
+#[test]
+fn passes_is_sppms_spp_and_refused_elsewhere() {
+    use luch::cli::{parse, Command};
+    let args = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    // --passes N is --spp N (render) and --passes list is the --spp list (converge).
+    let Ok(Command::Render(o)) = parse(&args(&[
+        "render",
+        "x.toml",
+        "--integrator",
+        "sppm",
+        "--passes",
+        "7",
+    ])) else {
+        panic!("render parses");
+    };
+    assert_eq!(o.spp, Some(7));
+    let mut s = RenderSettings::default();
+    o.integrator.apply(&mut s).unwrap();
+    assert_eq!(s.integrator, IntegratorKind::Sppm);
+    let Ok(Command::Render(o)) = parse(&args(&["render", "x.toml", "--passes", "3", "--spp", "3"]))
+    else {
+        panic!("equal --passes and --spp parse");
+    };
+    assert_eq!(o.spp, Some(3));
+    let Ok(Command::Converge(o)) = parse(&args(&[
+        "converge",
+        "x.toml",
+        "--reference",
+        "r.exr",
+        "--passes",
+        "1,4,16",
+    ])) else {
+        panic!("converge parses");
+    };
+    assert_eq!(o.spp, Some(vec![1, 4, 16]));
+    // Refused for the path tracer (the scene's or the flag's), named.
+    let e = o
+        .integrator
+        .apply(&mut RenderSettings::default())
+        .unwrap_err()
+        .0;
+    assert_eq!(
+        e,
+        "--passes applies only to the sppm integrator (--integrator sppm)"
+    );
+    // Both given and different: a usage error naming both.
+    for v in [
+        &["render", "x.toml", "--passes", "4", "--spp", "5"][..],
+        &[
+            "converge",
+            "x.toml",
+            "--reference",
+            "r.exr",
+            "--passes",
+            "1,2",
+            "--spp",
+            "1,4",
+        ],
+    ] {
+        let e = parse(&args(v)).err().unwrap().to_string();
+        assert!(e.contains("--spp and --passes disagree"), "{e}");
+    }
+    assert!(parse(&args(&["render", "x.toml", "--passes", "0"])).is_err());
+    // The binary: a path-traced scene with --passes exits 1 with the message, before work.
+    let o = luch_cli(&["render", &repo("scenes/gap.toml"), "--passes", "2", "-q"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--passes applies only to the sppm integrator"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_time_limit_stops_sppm_between_passes_and_writes_what_it_has() {
+    let dir = scratch("timelimit");
+    let scene = dir.join("plane.toml");
+    std::fs::write(&scene, PLANE_SCENE).unwrap();
+    let out = dir.join("t.exr");
+    const LONG: u32 = 10_000_000;
+    let o = luch_cli(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--passes",
+        &LONG.to_string(),
+        "--time-limit",
+        "1",
+        "--threads",
+        "2",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.contains("--time-limit 1 s reached: wrote"))
+        .unwrap_or_else(|| panic!("{err}"));
+    // "... with N of 10000000 spp"
+    let rest = &line[line.rfind(" with ").unwrap() + 6..];
+    let words: Vec<&str> = rest.split_whitespace().collect();
+    let n: u32 = words[0].parse().unwrap();
+    assert_eq!(words[2], LONG.to_string());
+    assert!((1..LONG).contains(&n), "{n}");
+    // The image written is SPPM's after exactly n passes: bit for bit a render of n passes.
+    let full = dir.join("n.exr");
+    let o = luch_cli(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--passes",
+        &n.to_string(),
+        "--threads",
+        "2",
+        "-q",
+        "--out",
+        full.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        luch::film::untimed(&std::fs::read(&out).unwrap())
+            == luch::film::untimed(&std::fs::read(&full).unwrap())
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -249,10 +249,11 @@ impl RenderSettings {
 }
 
 /// The integrator flags of `luch render` and `luch converge`: `--integrator`,
-/// `--photons-per-pass`, `--initial-radius`.
+/// `--passes` (given: its count is already the spp), `--photons-per-pass`, `--initial-radius`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct IntegratorFlags {
     pub kind: Option<IntegratorKind>,
+    pub passes: bool,
     pub photons_per_pass: Option<u64>,
     pub initial_radius: Option<f32>,
 }
@@ -270,6 +271,7 @@ impl IntegratorFlags {
         }
         if s.integrator != IntegratorKind::Sppm {
             for (flag, given) in [
+                ("--passes", self.passes),
                 ("--photons-per-pass", self.photons_per_pass.is_some()),
                 ("--initial-radius", self.initial_radius.is_some()),
             ] {
