@@ -637,3 +637,131 @@ fn a_time_limit_stops_sppm_between_passes_and_writes_what_it_has() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A thin wall: two two-sided diffuse planes 10^-3 apart (y = 0 and y = −10^-3, 40 × 40)
+/// under a point light at height 1.
+const THIN_WALL_SCENE: &str = r#"
+[film]
+width = 8
+height = 8
+spp = 1
+[integrator]
+type = "sppm"
+[camera]
+eye = [0.0, 5.0, 0.01]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov = 40.0
+[background]
+color = 0.0
+[materials.white]
+type = "diffuse"
+reflectance = 0.5
+two_sided = true
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [-20.0, 0.0, 20.0]
+edge1 = [40.0, 0.0, 0.0]
+edge2 = [0.0, 0.0, -40.0]
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [-20.0, -0.001, 20.0]
+edge1 = [40.0, 0.0, 0.0]
+edge2 = [0.0, 0.0, -40.0]
+[[lights]]
+type = "point"
+position = [0.0, 1.0, 0.0]
+intensity = 2.0
+"#;
+
+#[test]
+fn a_thin_walls_dark_side_gathers_no_photons_from_its_lit_side() {
+    let dir = scratch("thinwall");
+    let path = dir.join("wall.toml");
+    std::fs::write(&path, THIN_WALL_SCENE).unwrap();
+    let (w, s) = load_scene(path.to_str().unwrap()).unwrap();
+    let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
+    // Points on the dark face (y = −10^-3, facing down) and, above them, on the lit face: a
+    // radius of 0.05, fifty times the wall's thickness, and the photons' first hits counted.
+    let xs = [0.0f32, 0.3, 0.6];
+    let mut points: Vec<([f32; 3], [f32; 3])> = xs
+        .iter()
+        .map(|&x| ([x, -0.001, 0.0], [0.0, -1.0, 0.0]))
+        .collect();
+    points.extend(xs.iter().map(|&x| ([x, 0.0, 0.0], [0.0, 1.0, 0.0])));
+    let est =
+        sppm::photon_estimate_at(&w, tracer.as_ref(), &s, &points, 0, 0.05, 200_000, 0).unwrap();
+    for (k, &x) in xs.iter().enumerate() {
+        let (dark, lit) = (est[k], est[k + xs.len()]);
+        // Nothing reaches the dark side: exactly zero photons and zero radiance.
+        assert_eq!(
+            dark.1, 0,
+            "x = {x}: the dark side gathered {} photons",
+            dark.1
+        );
+        assert_eq!(dark.0, [0.0; 3], "x = {x}");
+        // The lit side right above gathers (200,000 photons put ~60 in each disk: the
+        // probability of none is e^-60).
+        assert!(lit.1 > 10, "x = {x}: the lit side gathered {}", lit.1);
+    }
+
+    // The whole render: a wall of two planes 10^-3 apart (x = 0, x = 10^-3) standing on a
+    // floor, lit from x < 0; the camera sees only the dark face's lowest 0.56, where a gather
+    // disk of radius 0.1 reaches the lit floor across the wall. No light reaches x > 0 (the
+    // wall is 100 × 100), so every pixel is exactly 0.
+    let scene = r#"
+[film]
+width = 16
+height = 16
+spp = 4
+[integrator]
+type = "sppm"
+photons_per_pass = 100000
+initial_radius = 0.1
+[camera]
+eye = [5.0, 0.3, 0.0]
+look_at = [0.0, 0.3, 0.0]
+up = [0.0, 1.0, 0.0]
+fov = 6.0
+[background]
+color = 0.0
+[materials.white]
+type = "diffuse"
+reflectance = 0.8
+two_sided = true
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [-50.0, 0.0, 50.0]
+edge1 = [100.0, 0.0, 0.0]
+edge2 = [0.0, 0.0, -100.0]
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [0.0, 0.0, -50.0]
+edge1 = [0.0, 0.0, 100.0]
+edge2 = [0.0, 100.0, 0.0]
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [0.001, 0.0, -50.0]
+edge1 = [0.0, 0.0, 100.0]
+edge2 = [0.0, 100.0, 0.0]
+[[lights]]
+type = "point"
+position = [-1.0, 1.0, 0.0]
+intensity = 5.0
+"#;
+    let path = dir.join("lwall.toml");
+    std::fs::write(&path, scene).unwrap();
+    let (w, s) = load_scene(path.to_str().unwrap()).unwrap();
+    let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
+    let r = sppm::render(&w, tracer.as_ref(), &s, None).unwrap();
+    assert_eq!(r.film.spp, 4);
+    let img = r.film.mean();
+    let lit = img.iter().filter(|p| p.iter().any(|&c| c != 0.0)).count();
+    assert_eq!(lit, 0, "{lit} of 256 pixels on the dark face got light");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -14,7 +14,8 @@
 //! 3. **Photon pass** (wavefront, batched): `photons_per_pass` photons in work items of
 //!    [`PHOTON_CHUNK`], each item's photons emitted (`emit_photons`), traced and shaded
 //!    (`shade_photons`) as SoA queues; each deposit looks up its cell, keeps the points within
-//!    their radius, and f(wo, wi) of those pairs is evaluated LANES at a time
+//!    their radius whose surface and side it landed on ([`same_side`]: no light through thin
+//!    walls), and f(wo, wi) of those pairs is evaluated LANES at a time
 //!    (`eval_deposits`). The sums Φ (per point, per channel) are i64 fixed point (2^-32 units
 //!    of the scene's total light power) added atomically, and M (photons found) an integer:
 //!    integer addition commutes, so the sums do not depend on which thread added what.
@@ -29,8 +30,8 @@
 //! thread from those, and the only cross-thread sums are integers. Images are bit-identical
 //! for any thread count (tests/sppm.rs).
 //!
-//! Memory: a visible point is 72 bytes (`VisiblePoint`), its pixel's state 64 (L_d, τ, N, r
-//! in f64), its sums 32 (Φ, M) and the pass's direct term 12: 180 bytes a pixel, plus the grid
+//! Memory: a visible point is 92 bytes (`VisiblePoint`), its pixel's state 64 (L_d, τ, N, r
+//! in f64), its sums 28 (Φ, M) and the pass's direct term 12: 196 bytes a pixel, plus the grid
 //! (4 bytes a bucket, one bucket a pixel, and 4 bytes per (point, cell) entry, at most 8 a
 //! point). Photons are not stored: a photon in flight is a queue row (ray 36 bytes, path row
 //! 28, hit 16, twice for the ping-pong queues: ~160 bytes) of a 4096-photon work item per
@@ -69,7 +70,7 @@ pub const MAX_PHOTONS: u64 = 1 << 31;
 pub const CAMERA_CHUNK: usize = 1024;
 /// Photons per photon-pass work item.
 pub const PHOTON_CHUNK: usize = 4096;
-/// Bytes per pixel SPPM keeps beside the film: visible point 72, state 64, sums 32, direct
+/// Bytes per pixel SPPM keeps beside the film: visible point 92, state 64, sums 28, direct
 /// term 12 (the grid adds 4 per bucket and 4 per entry).
 pub const BYTES_PER_VISIBLE_POINT: usize =
     std::mem::size_of::<VisiblePoint>() + std::mem::size_of::<PixelState>() + 3 * 8 + 4 + 12;
@@ -332,6 +333,46 @@ struct Ctx<'a> {
     min_bounce: u32,
 }
 
+/// A photon is gathered only from the visible point's own surface, on its side, if their
+/// geometric normals (each turned to the side its ray came from) are within 60° of each
+/// other (|cos| for transmitting materials, whose photons may come from behind).
+pub const SIDE_COS: f32 = 0.5;
+/// ... and it lies within this fraction of the radius of the point's tangent plane.
+pub const PLANE_FRACTION: f32 = 0.5;
+
+/// Whether the photon `dep`, within the radius `r` of visible point `vp`, may be gathered by
+/// it: the light-leak test (a photon on the other face of a thin wall, on the floor under a
+/// wall, or on a perpendicular surface across a corner lights a different surface; without
+/// it SPPM's gap scene leaked the bright inside of a box onto its outer walls).
+///
+/// 1. n_g(vp)·n_g(photon) ≥ [`SIDE_COS`] (its absolute value for transmitting materials),
+///    each geometric normal turned to the side its ray arrived from;
+/// 2. for materials that do not transmit, the photon arrived from the point's side
+///    (ω_i·n_g(vp) > 0);
+/// 3. |(x_photon − x_vp)·n_g(vp)| ≤ [`PLANE_FRACTION`]·r.
+///
+/// Consistency: the restriction vanishes as r → 0. On a smooth surface with curvature radius
+/// at least R near the point, every photon within r of it on the same surface has a normal
+/// within the angle r/R of the point's (|Δn| ≤ r/R) and lies within r²/(2R) of its tangent
+/// plane, so for r < R (60° > r/R rad and r²/(2R) < r/2) tests 1 and 3 reject none of them,
+/// and test 2 rejects only photons whose f(ω_o, ω_i) is zero for a non-transmitting BSDF
+/// (ω_i below the surface). What is rejected comes from other surfaces (or across creases
+/// and edges, a band of width r whose area → 0 with r), whose photons are not samples of
+/// the irradiance at the point. The estimate then converges as pbrt-v4's does (the radius
+/// still shrinks with the photon count M, which counts only accepted photons).
+#[inline]
+pub fn same_side(vp: &VisiblePoint, dep: &Deposit, r: f32) -> bool {
+    let dot = |a: &[f32; 3], b: &[f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let c = dot(&vp.ng, &dep.ng);
+    let facing = if vp.both_sides {
+        c.abs() >= SIDE_COS
+    } else {
+        c >= SIDE_COS && dot(&vp.ng, &dep.wi) > 0.0
+    };
+    let off = [0, 1, 2].map(|a| dep.p[a] - vp.p[a]);
+    facing && dot(&off, &vp.ng).abs() <= PLANE_FRACTION * r
+}
+
 /// What one photon work item adds: (point, Φ in fixed point per channel) pairs go straight to
 /// the atomics.
 struct Sums<'a> {
@@ -509,7 +550,7 @@ impl PhotonWorker {
                     }
                     let d2: f32 = (0..3).map(|a| (vp.p[a] - dep.p[a]).powi(2)).sum();
                     let r = pix[k as usize].r;
-                    if (d2 as f64) <= r * r {
+                    if (d2 as f64) <= r * r && same_side(vp, dep, r as f32) {
                         self.cands.push(Candidate {
                             vp: k,
                             wi: dep.wi,
@@ -899,6 +940,8 @@ pub fn photon_estimate_at(
         it.vps[k] = VisiblePoint {
             p,
             n,
+            ng: n,
+            both_sides: false,
             t: [t.x.as_array()[0], t.y.as_array()[0], t.z.as_array()[0]],
             wo: [0.0, 0.0, 1.0],
             beta: [1.0; 3],

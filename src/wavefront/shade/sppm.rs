@@ -54,13 +54,18 @@ const DIM_EMIT_SIDE: u32 = 3;
 const DIM_EMIT_DU: u32 = 4;
 const DIM_EMIT_DV: u32 = 5;
 
-/// A pixel's first non-delta camera vertex of one pass (72 bytes).
+/// A pixel's first non-delta camera vertex of one pass (92 bytes).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VisiblePoint {
     pub p: [f32; 3],
     /// Shading normal (turned to the camera ray's side for two-sided surfaces) and tangent of
     /// the shading frame (bitangent n × t).
     pub n: [f32; 3],
+    /// Geometric normal, turned to the camera ray's side (whatever the material): the side
+    /// the gather accepts photons on (`integrator::sppm::same_side`).
+    pub ng: [f32; 3],
+    /// The material transmits (dielectrics): photons from either side of the surface count.
+    pub both_sides: bool,
     pub t: [f32; 3],
     /// The direction to the camera, in the shading frame.
     pub wo: [f32; 3],
@@ -78,6 +83,8 @@ impl Default for VisiblePoint {
         Self {
             p: [0.0; 3],
             n: [0.0, 0.0, 1.0],
+            ng: [0.0, 0.0, 1.0],
+            both_sides: false,
             t: [1.0, 0.0, 0.0],
             wo: [0.0, 0.0, 1.0],
             beta: [0.0; 3],
@@ -89,11 +96,13 @@ impl Default for VisiblePoint {
 }
 
 /// A photon's hit where it may be gathered: the point, the direction it came from (world,
-/// unit), its throughput (flux) and its bounce count (1 = after one scattering).
+/// unit), the geometric normal turned to that side, its throughput (flux) and its bounce
+/// count (1 = after one scattering).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Deposit {
     pub p: [f32; 3],
     pub wi: [f32; 3],
+    pub ng: [f32; 3],
     pub beta: [f32; 3],
     pub bounce: u32,
 }
@@ -284,6 +293,8 @@ pub fn shade_camera(tables: &ShadeTables, params: &ShadeParams, io: CameraIo) {
         let mut bits = visible.to_bitmask();
         if bits != 0 {
             let (sl, mt, bo) = (slot.as_array(), material.as_array(), bounce.as_array());
+            let ng_cam = V3::select(ng.dot(wo_w).simd_lt(zero), -ng, ng);
+            let both = mat.transmits(&f, visible).to_bitmask();
             let (u, v) = (s.uv.0.as_array(), s.uv.1.as_array());
             while bits != 0 {
                 let i = bits.trailing_zeros() as usize;
@@ -291,6 +302,8 @@ pub fn shade_camera(tables: &ShadeTables, params: &ShadeParams, io: CameraIo) {
                 vps[sl[i] as usize] = VisiblePoint {
                     p: arr(&s.p, i),
                     n: arr(&ns, i),
+                    ng: arr(&ng_cam, i),
+                    both_sides: both & (1 << i) != 0,
                     t: arr(&t1, i),
                     wo: arr(&wo, i),
                     beta: arr(&thr, i),
@@ -543,6 +556,7 @@ pub fn shade_photons(
         let mut bits = store_here.to_bitmask();
         if bits != 0 {
             let da = depth.as_array();
+            let ng_in = V3::select(ng.dot(d).simd_gt(zero), -ng, ng);
             while bits != 0 {
                 let i = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
@@ -550,6 +564,7 @@ pub fn shade_photons(
                 deposits.push(Deposit {
                     p: arr(&s.p, i),
                     wi: [-di[0], -di[1], -di[2]],
+                    ng: arr(&ng_in, i),
                     beta: arr(&thr, i),
                     bounce: da[i],
                 });
