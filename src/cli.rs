@@ -84,7 +84,7 @@ pub const COMMANDS: &[&str] = &[
 // required ones first and the flags grouped as the docs write them.
 const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard I/N] \
     [--width W --height H] [--crop X,Y,W,H] [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
-    [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
+    [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] [--aov albedo,normal] \
     [--offset scale-aware|error-bound] [--tracer auto|bvh|bvh-watertight|soup] \
     [--sampler independent|sobol] \
     [--integrator path|whitted|sppm] [--passes N] [--photons-per-pass N] [--initial-radius R]";
@@ -172,20 +172,33 @@ enum Sub {
     Help(HelpArgs),
 }
 
-/// `--aov` on the command line (mapped to [`Aov`]).
-#[derive(ValueEnum, Clone, Copy, Debug)]
+/// `--aov` on the command line: `depth` or `prim` (a primary-hit image instead of the
+/// render), or a comma list of `albedo` and `normal` (denoiser images beside the render).
+#[derive(Clone, Copy, Debug)]
 enum AovArg {
-    Depth,
-    Prim,
+    Primary(Aov),
+    Beside(crate::integrator::denoise::DenoiseSet),
 }
 
-impl From<AovArg> for Aov {
-    fn from(a: AovArg) -> Self {
-        match a {
-            AovArg::Depth => Aov::Depth,
-            AovArg::Prim => Aov::Prim,
+fn aov_arg(v: &str) -> Result<AovArg, String> {
+    let v = not_a_flag(v)?;
+    if let Some(a) = Aov::parse(v) {
+        return Ok(AovArg::Primary(a));
+    }
+    let mut set = crate::integrator::denoise::DenoiseSet::default();
+    for part in v.split(',') {
+        match part.trim() {
+            "albedo" => set.albedo = true,
+            "normal" => set.normal = true,
+            "depth" | "prim" => {
+                return Err(format!(
+                    "'{part}' replaces the render and goes alone (--aov {part}); albedo and                      normal are written beside it"
+                ))
+            }
+            _ => return Err("expected depth, prim, or a list of albedo and normal".into()),
         }
     }
+    Ok(AovArg::Beside(set))
 }
 
 /// `--sampler` on the command line (mapped to [`SampleSequence`]).
@@ -386,9 +399,9 @@ struct RenderArgs {
     quiet: bool,
     #[arg(
         long,
-        value_name = "depth|prim",
+        value_name = "depth|prim|albedo,normal",
         allow_hyphen_values = true,
-        hide_possible_values = true,
+        value_parser = aov_arg,
         help = "instead of rendering, write a primary-hit image: one camera ray per\n\
                 pixel centre (no jitter, lens centre) through the renderer's own camera\n\
                 and intersect stages; depth = distance to the first hit (+inf on a\n\
@@ -396,7 +409,11 @@ struct RenderArgs {
                 shapes). --out FILE.exr (float, the value in R, G and B; a missed prim\n\
                 is -1) or FILE.npy (H x W float32 depth or uint32 ids, miss 4294967295).\n\
                 Takes --width/--height/--crop/--threads/--quiet; not --spp, --max-depth,\n\
-                --seed, --progressive, --stats, --offset"
+                --seed, --progressive, --stats, --offset.\n\
+                albedo,normal (either or both): render as usual and also write, beside\n\
+                --out, OUT.albedo.exr and OUT.normal.exr for a denoiser (OIDN): per pixel,\n\
+                the mean over its samples of the first non-specular hit's albedo (in\n\
+                [0,1]) and world-space shading normal (in [-1,1]); 0 where nothing is hit"
     )]
     aov: Option<AovArg>,
     #[arg(
@@ -766,7 +783,7 @@ fn expects(sub: &str, flag: &str) -> &'static str {
         (_, "--shard") => "I/N, shard I of N with 0 <= I < N",
         ("trace", "--out") => "an output file (HITS.npz)",
         (_, "--stats") => "a JSON file (FILE.json)",
-        (_, "--aov") => "'depth' or 'prim'",
+        (_, "--aov") => "'depth', 'prim', or a list of albedo and normal",
         (_, "--crop") => {
             "X,Y,W,H (non-negative integers, W and H at least 1: the crop's column, row, \
              width and height) or 'full'"
@@ -857,7 +874,12 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             },
         },
         Some(Sub::Render(a)) => {
-            if a.aov.is_some() {
+            let (aov, beside) = match a.aov {
+                Some(AovArg::Primary(x)) => (Some(x), Default::default()),
+                Some(AovArg::Beside(set)) => (None, set),
+                None => (None, Default::default()),
+            };
+            if aov.is_some() {
                 // One ray per pixel centre: sampling and path flags would be silently
                 // meaningless.
                 let unused = [
@@ -902,7 +924,8 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 time_limit: a.time_limit,
                 stats: a.stats,
                 quiet: a.quiet,
-                aov: a.aov.map(Aov::from),
+                aov,
+                aov_beside: beside,
                 offset: a.offset.map(SpawnOffset::from).unwrap_or_default(),
                 tracer: a.tracer,
                 sampler: a.sampler.map(SampleSequence::from),

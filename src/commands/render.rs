@@ -46,6 +46,8 @@ pub struct RenderOptions {
     pub quiet: bool,
     /// Write this primary-hit image (`.exr` or `.npy`) instead of rendering.
     pub aov: Option<Aov>,
+    /// `--aov albedo,normal`: denoiser images written beside the render.
+    pub aov_beside: crate::integrator::denoise::DenoiseSet,
     /// How spawned rays leave their surface (path tracer).
     pub offset: SpawnOffset,
     /// `--tracer`: the ray-query engine (None: `DEFAULT_TRACER`).
@@ -416,6 +418,17 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         check_image_out(&opts.out)?
     };
     crate::io::output::check_writable(&opts.out, "image")?;
+    if opts.aov_beside.any() {
+        if to_part {
+            return Err(Error::new(format!(
+                "{}: --aov albedo/normal is written beside an image, not a partial film",
+                opts.out.display()
+            )));
+        }
+        for (name, p) in opts.aov_beside.paths(&opts.out) {
+            crate::io::output::check_writable(&p, name)?;
+        }
+    }
     if let Some(p) = &opts.stats {
         crate::io::output::check_writable(p, "stats")?;
     }
@@ -542,6 +555,9 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
         return Ok(status);
     }
     output.write(&r.film, r.wall_seconds)?;
+    if opts.aov_beside.any() {
+        write_denoise_aovs(opts, &world, &settings, r.film.spp, settings.tracer)?;
+    }
     let mut label = world_label(&opts.scene, &world, &settings);
     if run.rays.is_some() {
         label = label.replacen("max depth", "whitted, max hits per chain", 1);
@@ -604,6 +620,37 @@ fn out_extension(opts: &RenderOptions) -> String {
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .unwrap_or_default()
+}
+
+/// `--aov albedo,normal`: the denoiser images of the `spp` samples the beauty image has,
+/// beside it (`DenoiseSet::paths`), linear float EXR.
+fn write_denoise_aovs(
+    opts: &RenderOptions,
+    world: &CompiledScene,
+    settings: &RenderSettings,
+    spp: u32,
+    kind: TracerKind,
+) -> Result<()> {
+    let (tracer, _) = make_tracer(world, kind)?;
+    let mut s = settings.clone();
+    s.spp = s.first_sample + spp.max(1);
+    let a = crate::integrator::denoise::denoiser_aovs(world, tracer.as_ref(), &s)?;
+    for (name, p) in opts.aov_beside.paths(&opts.out) {
+        let img = if name == "albedo" {
+            &a.albedo
+        } else {
+            &a.normal
+        };
+        write_image(&p, a.width, a.height, img)?;
+        if !opts.quiet {
+            println!(
+                "wrote {} ({name}, {} samples a pixel)",
+                p.display(),
+                a.samples
+            );
+        }
+    }
+    Ok(())
 }
 
 /// `--aov`'s output: `.exr` or `.npy`.

@@ -6,6 +6,7 @@
 
 pub mod aov;
 pub mod batches;
+pub mod denoise;
 pub mod driver;
 pub mod path;
 pub mod pixar;

@@ -968,3 +968,50 @@ pub fn photon_estimate_at(
         })
         .collect())
 }
+
+/// SPPM's camera pass alone (the denoiser AOVs, `integrator::denoise`): the first non-delta
+/// vertex of camera sample `sample` of every image pixel into `vps` (image order; `ld` gets
+/// the chains' direct light, unused there), on `pool`. Depth unlimited, emitters shown.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn camera_vertices(
+    tracer: &dyn Tracer,
+    tables: &ShadeTables,
+    s: &RenderSettings,
+    mut film: FilmSampling,
+    sample: u32,
+    pool: &rayon::ThreadPool,
+    vps: &mut [VisiblePoint],
+    ld: &mut [[f32; 3]],
+) {
+    film.sequence = crate::scene::desc::SampleSequence::Independent;
+    let ctx = Ctx {
+        tracer,
+        tables,
+        film,
+        shade: ShadeParams {
+            seed: seed_word(s.seed),
+            max_depth: u32::MAX,
+            rr_depth: s.rr_depth,
+            offset: s.offset,
+            hide_emitters: false,
+            sequence: crate::scene::desc::SampleSequence::Independent,
+        },
+        photon_seed: 0,
+        opts: SppmOptions {
+            photons_per_pass: 1,
+            initial_radius: 1.0,
+            alpha: 0.5,
+        },
+        unit: 1.0,
+        min_bounce: 1,
+    };
+    pool.install(|| {
+        vps.par_chunks_mut(CAMERA_CHUNK)
+            .zip(ld.par_chunks_mut(CAMERA_CHUNK))
+            .enumerate()
+            .for_each_init(CameraWorker::default, |w, (k, (vps, ld))| {
+                let mut st = StageStats::default();
+                w.run(&ctx, k * CAMERA_CHUNK, sample, vps, ld, &mut st);
+            })
+    });
+}

@@ -701,3 +701,81 @@ pub fn eval_deposits(
         }
     }
 }
+
+/// The directional albedo estimate of each visible point (`integrator::denoise`): one BSDF
+/// sample's weight f·|cos θi|/pdf at `vps[i]` with random numbers `u[i]`, times the point's
+/// camera-chain throughput β (so a mirror or glass chain passes its colour on), into `out[i]`
+/// ([0; 3] for a pixel without a point). Its mean over samples is the hemispherical-directional
+/// reflectance: ρ exactly, for every sample, on a Lambertian surface.
+#[allow(clippy::needless_range_loop)]
+pub fn albedo_samples(
+    tables: &ShadeTables,
+    vps: &[VisiblePoint],
+    u: &[[f32; 3]],
+    out: &mut Vec<[f32; 3]>,
+) {
+    let f = tables.features;
+    out.clear();
+    for (chunk, uc) in vps.chunks(LANES).zip(u.chunks(LANES)) {
+        let k = chunk.len();
+        let mut live = [0u32; LANES];
+        let mut g = [[[0.0f32; LANES]; 3]; 3];
+        let mut us = [[0.0f32; LANES]; 3];
+        let mut uv = [[0.0f32; LANES]; 2];
+        let mut mat = [0u32; LANES];
+        for (i, vp) in chunk.iter().enumerate() {
+            if vp.material == NO_VP {
+                continue;
+            }
+            live[i] = 1;
+            for a in 0..3 {
+                g[0][a][i] = vp.n[a];
+                g[1][a][i] = vp.t[a];
+                g[2][a][i] = vp.wo[a];
+                us[a][i] = uc[i][a];
+            }
+            uv[0][i] = vp.uv[0];
+            uv[1][i] = vp.uv[1];
+            mat[i] = vp.material;
+        }
+        let m = mask_f(Vu::new(live).simd_eq(Vu::splat(1)));
+        let mut a = [[0.0f32; 3]; LANES];
+        if m.to_bitmask() != 0 {
+            let wo = V3::new(Vf::new(g[2][0]), Vf::new(g[2][1]), Vf::new(g[2][2]));
+            let material = Vu::new(mat);
+            let mut mats = gather_materials(&tables.materials, material, m);
+            if f.textured {
+                materials::apply_textures(
+                    &mut mats,
+                    &tables.materials,
+                    material,
+                    &tables.textures,
+                    &tables.images,
+                    (Vf::new(uv[0]), Vf::new(uv[1])),
+                    m,
+                );
+            }
+            let bs = materials::sample(
+                &f,
+                &mats,
+                &tables.rough_transmittance,
+                &wo,
+                [Vf::new(us[0]), Vf::new(us[1]), Vf::new(us[2])],
+                m,
+            );
+            let ok = m & bs.valid;
+            let w = V3::select(ok, bs.weight, V3::splat([0.0; 3]));
+            for i in 0..k {
+                if live[i] == 1 {
+                    let b = chunk[i].beta;
+                    a[i] = [
+                        w.x.as_array()[i] * b[0],
+                        w.y.as_array()[i] * b[1],
+                        w.z.as_array()[i] * b[2],
+                    ];
+                }
+            }
+        }
+        out.extend_from_slice(&a[..k]);
+    }
+}
