@@ -58,7 +58,8 @@ fn cornell_albedo_and_normal_are_the_walls_own_beside_the_beauty_image() {
     // Pixels well inside the red (left) wall, the green (right) wall, the floor and the
     // ceiling: every sample of the pixel hits that Lambertian wall, whose BSDF sample weight
     // is exactly ρ; the normal is the wall's, unit length.
-    let checks: [((usize, usize), [f32; 3], [f32; 3]); 4] = [
+    type Check = ((usize, usize), [f32; 3], [f32; 3]);
+    let checks: [Check; 4] = [
         ((5, 32), RED, [1.0, 0.0, 0.0]),
         ((58, 32), GREEN, [-1.0, 0.0, 0.0]),
         ((32, 60), WHITE, [0.0, 1.0, 0.0]),
