@@ -379,8 +379,8 @@ fn render_aov_writes_the_primary_hit_images() {
         R,
     );
     assert_usage_error(
-        &["render", "cornell", "--aov", "normal", "--out", d],
-        "render: --aov expects 'depth' or 'prim', got 'normal'",
+        &["render", "cornell", "--aov", "bogus", "--out", d],
+        "render: --aov expects 'depth', 'prim', or a list of albedo and normal, got 'bogus'",
         R,
     );
     assert_usage_error(
