@@ -84,10 +84,10 @@ pub const COMMANDS: &[&str] = &[
 // required ones first and the flags grouped as the docs write them.
 const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard I/N] \
     [--width W --height H] [--crop X,Y,W,H] [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
-    [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
+    [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] [--aov albedo,normal] \
     [--offset scale-aware|error-bound] [--tracer auto|bvh|bvh-watertight|soup] \
     [--sampler independent|sobol] [--light-sampling auto|tree|fixed] \
-    [--integrator path|whitted|sppm] [--photons-per-pass N] [--initial-radius R]";
+    [--integrator path|whitted|sppm] [--passes N] [--photons-per-pass N] [--initial-radius R]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
 const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width W --height H] \
@@ -95,7 +95,7 @@ const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
     [--seed S] [--width W --height H] [--sampler independent|sobol] [--light-sampling auto|tree|fixed] \
-    [--integrator path|whitted|sppm] [--photons-per-pass N] [--initial-radius R]";
+    [--integrator path|whitted|sppm] [--passes 1,2,4,...] [--photons-per-pass N] [--initial-radius R]";
 const MERGE_USAGE: &str =
     "luch merge PART.lpart... --out IMAGE.exr|IMAGE.png|MERGED.lpart [--stats F.json] [--allow-gaps]";
 
@@ -172,20 +172,33 @@ enum Sub {
     Help(HelpArgs),
 }
 
-/// `--aov` on the command line (mapped to [`Aov`]).
-#[derive(ValueEnum, Clone, Copy, Debug)]
+/// `--aov` on the command line: `depth` or `prim` (a primary-hit image instead of the
+/// render), or a comma list of `albedo` and `normal` (denoiser images beside the render).
+#[derive(Clone, Copy, Debug)]
 enum AovArg {
-    Depth,
-    Prim,
+    Primary(Aov),
+    Beside(crate::integrator::denoise::DenoiseSet),
 }
 
-impl From<AovArg> for Aov {
-    fn from(a: AovArg) -> Self {
-        match a {
-            AovArg::Depth => Aov::Depth,
-            AovArg::Prim => Aov::Prim,
+fn aov_arg(v: &str) -> Result<AovArg, String> {
+    let v = not_a_flag(v)?;
+    if let Some(a) = Aov::parse(v) {
+        return Ok(AovArg::Primary(a));
+    }
+    let mut set = crate::integrator::denoise::DenoiseSet::default();
+    for part in v.split(',') {
+        match part.trim() {
+            "albedo" => set.albedo = true,
+            "normal" => set.normal = true,
+            "depth" | "prim" => {
+                return Err(format!(
+                    "'{part}' replaces the render and goes alone (--aov {part}); albedo and                      normal are written beside it"
+                ))
+            }
+            _ => return Err("expected depth, prim, or a list of albedo and normal".into()),
         }
     }
+    Ok(AovArg::Beside(set))
 }
 
 /// `--sampler` on the command line (mapped to [`SampleSequence`]).
@@ -256,13 +269,29 @@ const SAMPLER_HELP: &str = "which numbers the path tracer's samples draw: sobol 
 
 fn integrator_flags(
     kind: Option<IntegratorArg>,
+    passes: bool,
     photons_per_pass: Option<u64>,
     initial_radius: Option<f32>,
 ) -> crate::integrator::settings::IntegratorFlags {
     crate::integrator::settings::IntegratorFlags {
         kind: kind.map(IntegratorArg::kind),
+        passes,
         photons_per_pass,
         initial_radius,
+    }
+}
+
+/// `--passes` beside `--spp` (issue 17's spelling of SPPM's pass count; one camera sample per
+/// pixel a pass, so the same number): either alone, or both equal.
+fn passes_or_spp<T: PartialEq + std::fmt::Debug>(
+    spp: Option<T>,
+    passes: Option<T>,
+) -> Result<Option<T>, String> {
+    match (spp, passes) {
+        (Some(a), Some(b)) if a != b => {
+            Err("--spp and --passes disagree (for sppm they are the same count: give one)".into())
+        }
+        (a, b) => Ok(a.or(b)),
     }
 }
 
@@ -395,9 +424,9 @@ struct RenderArgs {
     quiet: bool,
     #[arg(
         long,
-        value_name = "depth|prim",
+        value_name = "depth|prim|albedo,normal",
         allow_hyphen_values = true,
-        hide_possible_values = true,
+        value_parser = aov_arg,
         help = "instead of rendering, write a primary-hit image: one camera ray per\n\
                 pixel centre (no jitter, lens centre) through the renderer's own camera\n\
                 and intersect stages; depth = distance to the first hit (+inf on a\n\
@@ -405,7 +434,11 @@ struct RenderArgs {
                 shapes). --out FILE.exr (float, the value in R, G and B; a missed prim\n\
                 is -1) or FILE.npy (H x W float32 depth or uint32 ids, miss 4294967295).\n\
                 Takes --width/--height/--crop/--threads/--quiet; not --spp, --max-depth,\n\
-                --seed, --progressive, --stats, --offset"
+                --seed, --progressive, --stats, --offset.\n\
+                albedo,normal (either or both): render as usual and also write, beside\n\
+                --out, OUT.albedo.exr and OUT.normal.exr for a denoiser (OIDN): per pixel,\n\
+                the mean over its samples of the first non-specular hit's albedo (in\n\
+                [0,1]) and world-space shading normal (in [-1,1]); 0 where nothing is hit"
     )]
     aov: Option<AovArg>,
     #[arg(
@@ -440,6 +473,9 @@ struct RenderArgs {
                 tracing, or stochastic progressive photon mapping (--spp N: N passes)"
     )]
     integrator: Option<IntegratorArg>,
+    /// sppm: camera and photon passes (the same as --spp N for sppm; refused for others)
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = positive_u32)]
+    passes: Option<u32>,
     /// sppm: photons per pass (default: one per image pixel)
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = photon_count)]
     photons_per_pass: Option<u64>,
@@ -610,6 +646,9 @@ struct ConvergeArgs {
                 tracing, or stochastic progressive photon mapping (--spp N: N passes)"
     )]
     integrator: Option<IntegratorArg>,
+    /// sppm: the pass counts to render (the same as --spp 1,2,4 for sppm; refused for others)
+    #[arg(long, value_name = "1,2,4,...", allow_hyphen_values = true, value_parser = spp_list)]
+    passes: Option<SppList>,
     /// sppm: photons per pass (default: one per image pixel)
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = photon_count)]
     photons_per_pass: Option<u64>,
@@ -763,10 +802,10 @@ fn spp_list(v: &str) -> Result<SppList, String> {
 /// What flag `flag` of subcommand `sub` expects, as the error messages say it.
 fn expects(sub: &str, flag: &str) -> &'static str {
     match (sub, flag) {
-        (_, "--spp") if sub == "converge" => "a list of positive integers (1,2,4)",
+        (_, "--spp" | "--passes") if sub == "converge" => "a list of positive integers (1,2,4)",
         (_, "--width" | "--height") => "an integer in 1..=65536",
         (_, "--threads") => "an integer in 1..=1024",
-        (_, "--spp" | "--max-depth" | "--runs") => "a positive integer",
+        (_, "--spp" | "--passes" | "--max-depth" | "--runs") => "a positive integer",
         (_, "--seed") => "a non-negative integer",
         (_, "--progressive" | "--time-budget" | "--time-limit") => "a positive number of seconds",
         ("render", "--out") => "an output image (.png or .exr) or partial film (.lpart)",
@@ -775,7 +814,7 @@ fn expects(sub: &str, flag: &str) -> &'static str {
         (_, "--shard") => "I/N, shard I of N with 0 <= I < N",
         ("trace", "--out") => "an output file (HITS.npz)",
         (_, "--stats") => "a JSON file (FILE.json)",
-        (_, "--aov") => "'depth' or 'prim'",
+        (_, "--aov") => "'depth', 'prim', or a list of albedo and normal",
         (_, "--crop") => {
             "X,Y,W,H (non-negative integers, W and H at least 1: the crop's column, row, \
              width and height) or 'full'"
@@ -867,11 +906,17 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             },
         },
         Some(Sub::Render(a)) => {
-            if a.aov.is_some() {
+            let (aov, beside) = match a.aov {
+                Some(AovArg::Primary(x)) => (Some(x), Default::default()),
+                Some(AovArg::Beside(set)) => (None, set),
+                None => (None, Default::default()),
+            };
+            if aov.is_some() {
                 // One ray per pixel centre: sampling and path flags would be silently
                 // meaningless.
                 let unused = [
                     ("--spp", a.spp.is_some()),
+                    ("--passes", a.passes.is_some()),
                     ("--samples", a.samples.is_some()),
                     ("--shard", a.shard.is_some()),
                     ("--max-depth", a.max_depth.is_some()),
@@ -895,7 +940,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             Command::Render(RenderOptions {
                 scene: single("SCENE", a.scene, &a.extra)?,
                 define: a.define,
-                spp: a.spp,
+                spp: passes_or_spp(a.spp, a.passes).map_err(err)?,
                 range: match (a.samples, a.shard) {
                     (Some((start, end)), _) => Some(SampleRange::Samples { start, end }),
                     (None, Some((index, count))) => Some(SampleRange::Shard { index, count }),
@@ -912,12 +957,18 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 time_limit: a.time_limit,
                 stats: a.stats,
                 quiet: a.quiet,
-                aov: a.aov.map(Aov::from),
+                aov,
+                aov_beside: beside,
                 offset: a.offset.map(SpawnOffset::from).unwrap_or_default(),
                 tracer: a.tracer,
                 sampler: a.sampler.map(SampleSequence::from),
                 light_sampling: a.light_sampling.map(LightSampling::from),
-                integrator: integrator_flags(a.integrator, a.photons_per_pass, a.initial_radius),
+                integrator: integrator_flags(
+                    a.integrator,
+                    a.passes.is_some(),
+                    a.photons_per_pass,
+                    a.initial_radius,
+                ),
             })
         }
         Some(Sub::Trace(a)) => Command::Trace(TraceOptions {
@@ -967,7 +1018,8 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             reference: a
                 .reference
                 .ok_or_else(|| err("missing --reference REF.exr".into()))?,
-            spp: a.spp.map(|l| l.0),
+            spp: passes_or_spp(a.spp.map(|l| l.0), a.passes.as_ref().map(|l| l.0.clone()))
+                .map_err(err)?,
             time_budget: a.time_budget,
             csv: a.csv,
             plot: a.plot,
@@ -978,7 +1030,12 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             height: a.height,
             sampler: a.sampler.map(SampleSequence::from),
             light_sampling: a.light_sampling.map(LightSampling::from),
-            integrator: integrator_flags(a.integrator, a.photons_per_pass, a.initial_radius),
+            integrator: integrator_flags(
+                a.integrator,
+                a.passes.is_some(),
+                a.photons_per_pass,
+                a.initial_radius,
+            ),
         }),
     };
     Ok(cmd)

@@ -504,3 +504,264 @@ fn caustic_window_mean_matches_the_path_traced_reference_within_a_derived_bound(
         "caustic window mean: sppm {m}, reference {ref_mean}, allowed {bound}"
     );
 }
+
+fn luch_cli(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_luch"))
+        .args(args)
+        .output()
+        .expect("run luch")
+}
+
+#[test]
+fn passes_is_sppms_spp_and_refused_elsewhere() {
+    use luch::cli::{parse, Command};
+    let args = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    // --passes N is --spp N (render) and --passes list is the --spp list (converge).
+    let Ok(Command::Render(o)) = parse(&args(&[
+        "render",
+        "x.toml",
+        "--integrator",
+        "sppm",
+        "--passes",
+        "7",
+    ])) else {
+        panic!("render parses");
+    };
+    assert_eq!(o.spp, Some(7));
+    let mut s = RenderSettings::default();
+    o.integrator.apply(&mut s).unwrap();
+    assert_eq!(s.integrator, IntegratorKind::Sppm);
+    let Ok(Command::Render(o)) = parse(&args(&["render", "x.toml", "--passes", "3", "--spp", "3"]))
+    else {
+        panic!("equal --passes and --spp parse");
+    };
+    assert_eq!(o.spp, Some(3));
+    let Ok(Command::Converge(o)) = parse(&args(&[
+        "converge",
+        "x.toml",
+        "--reference",
+        "r.exr",
+        "--passes",
+        "1,4,16",
+    ])) else {
+        panic!("converge parses");
+    };
+    assert_eq!(o.spp, Some(vec![1, 4, 16]));
+    // Refused for the path tracer (the scene's or the flag's), named.
+    let e = o
+        .integrator
+        .apply(&mut RenderSettings::default())
+        .unwrap_err()
+        .0;
+    assert_eq!(
+        e,
+        "--passes applies only to the sppm integrator (--integrator sppm)"
+    );
+    // Both given and different: a usage error naming both.
+    for v in [
+        &["render", "x.toml", "--passes", "4", "--spp", "5"][..],
+        &[
+            "converge",
+            "x.toml",
+            "--reference",
+            "r.exr",
+            "--passes",
+            "1,2",
+            "--spp",
+            "1,4",
+        ],
+    ] {
+        let e = parse(&args(v)).err().unwrap().to_string();
+        assert!(e.contains("--spp and --passes disagree"), "{e}");
+    }
+    assert!(parse(&args(&["render", "x.toml", "--passes", "0"])).is_err());
+    // The binary: a path-traced scene with --passes exits 1 with the message, before work.
+    let o = luch_cli(&["render", &repo("scenes/gap.toml"), "--passes", "2", "-q"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--passes applies only to the sppm integrator"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_time_limit_stops_sppm_between_passes_and_writes_what_it_has() {
+    let dir = scratch("timelimit");
+    let scene = dir.join("plane.toml");
+    std::fs::write(&scene, PLANE_SCENE).unwrap();
+    let out = dir.join("t.exr");
+    const LONG: u32 = 10_000_000;
+    let o = luch_cli(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--passes",
+        &LONG.to_string(),
+        "--time-limit",
+        "1",
+        "--threads",
+        "2",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.contains("--time-limit 1 s reached: wrote"))
+        .unwrap_or_else(|| panic!("{err}"));
+    // "... with N of 10000000 spp"
+    let rest = &line[line.rfind(" with ").unwrap() + 6..];
+    let words: Vec<&str> = rest.split_whitespace().collect();
+    let n: u32 = words[0].parse().unwrap();
+    assert_eq!(words[2], LONG.to_string());
+    assert!((1..LONG).contains(&n), "{n}");
+    // The image written is SPPM's after exactly n passes: bit for bit a render of n passes.
+    let full = dir.join("n.exr");
+    let o = luch_cli(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--passes",
+        &n.to_string(),
+        "--threads",
+        "2",
+        "-q",
+        "--out",
+        full.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        luch::film::untimed(&std::fs::read(&out).unwrap())
+            == luch::film::untimed(&std::fs::read(&full).unwrap())
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A thin wall: two two-sided diffuse planes 10^-3 apart (y = 0 and y = −10^-3, 40 × 40)
+/// under a point light at height 1.
+const THIN_WALL_SCENE: &str = r#"
+[film]
+width = 8
+height = 8
+spp = 1
+[integrator]
+type = "sppm"
+[camera]
+eye = [0.0, 5.0, 0.01]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov = 40.0
+[background]
+color = 0.0
+[materials.white]
+type = "diffuse"
+reflectance = 0.5
+two_sided = true
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [-20.0, 0.0, 20.0]
+edge1 = [40.0, 0.0, 0.0]
+edge2 = [0.0, 0.0, -40.0]
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [-20.0, -0.001, 20.0]
+edge1 = [40.0, 0.0, 0.0]
+edge2 = [0.0, 0.0, -40.0]
+[[lights]]
+type = "point"
+position = [0.0, 1.0, 0.0]
+intensity = 2.0
+"#;
+
+#[test]
+fn a_thin_walls_dark_side_gathers_no_photons_from_its_lit_side() {
+    let dir = scratch("thinwall");
+    let path = dir.join("wall.toml");
+    std::fs::write(&path, THIN_WALL_SCENE).unwrap();
+    let (w, s) = load_scene(path.to_str().unwrap()).unwrap();
+    let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
+    // Points on the dark face (y = −10^-3, facing down) and, above them, on the lit face: a
+    // radius of 0.05, fifty times the wall's thickness, and the photons' first hits counted.
+    let xs = [0.0f32, 0.3, 0.6];
+    let mut points: Vec<([f32; 3], [f32; 3])> = xs
+        .iter()
+        .map(|&x| ([x, -0.001, 0.0], [0.0, -1.0, 0.0]))
+        .collect();
+    points.extend(xs.iter().map(|&x| ([x, 0.0, 0.0], [0.0, 1.0, 0.0])));
+    let est =
+        sppm::photon_estimate_at(&w, tracer.as_ref(), &s, &points, 0, 0.05, 200_000, 0).unwrap();
+    for (k, &x) in xs.iter().enumerate() {
+        let (dark, lit) = (est[k], est[k + xs.len()]);
+        // Nothing reaches the dark side: exactly zero photons and zero radiance.
+        assert_eq!(
+            dark.1, 0,
+            "x = {x}: the dark side gathered {} photons",
+            dark.1
+        );
+        assert_eq!(dark.0, [0.0; 3], "x = {x}");
+        // The lit side right above gathers (200,000 photons put ~60 in each disk: the
+        // probability of none is e^-60).
+        assert!(lit.1 > 10, "x = {x}: the lit side gathered {}", lit.1);
+    }
+
+    // The whole render: a wall of two planes 10^-3 apart (x = 0, x = 10^-3) standing on a
+    // floor, lit from x < 0; the camera sees only the dark face's lowest 0.56, where a gather
+    // disk of radius 0.1 reaches the lit floor across the wall. No light reaches x > 0 (the
+    // wall is 100 × 100), so every pixel is exactly 0.
+    let scene = r#"
+[film]
+width = 16
+height = 16
+spp = 4
+[integrator]
+type = "sppm"
+photons_per_pass = 100000
+initial_radius = 0.1
+[camera]
+eye = [5.0, 0.3, 0.0]
+look_at = [0.0, 0.3, 0.0]
+up = [0.0, 1.0, 0.0]
+fov = 6.0
+[background]
+color = 0.0
+[materials.white]
+type = "diffuse"
+reflectance = 0.8
+two_sided = true
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [-50.0, 0.0, 50.0]
+edge1 = [100.0, 0.0, 0.0]
+edge2 = [0.0, 0.0, -100.0]
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [0.0, 0.0, -50.0]
+edge1 = [0.0, 0.0, 100.0]
+edge2 = [0.0, 100.0, 0.0]
+[[shapes]]
+type = "quad"
+material = "white"
+corner = [0.001, 0.0, -50.0]
+edge1 = [0.0, 0.0, 100.0]
+edge2 = [0.0, 100.0, 0.0]
+[[lights]]
+type = "point"
+position = [-1.0, 1.0, 0.0]
+intensity = 5.0
+"#;
+    let path = dir.join("lwall.toml");
+    std::fs::write(&path, scene).unwrap();
+    let (w, s) = load_scene(path.to_str().unwrap()).unwrap();
+    let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
+    let r = sppm::render(&w, tracer.as_ref(), &s, None).unwrap();
+    assert_eq!(r.film.spp, 4);
+    let img = r.film.mean();
+    let lit = img.iter().filter(|p| p.iter().any(|&c| c != 0.0)).count();
+    assert_eq!(lit, 0, "{lit} of 256 pixels on the dark face got light");
+    std::fs::remove_dir_all(&dir).ok();
+}

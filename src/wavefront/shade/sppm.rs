@@ -54,13 +54,18 @@ const DIM_EMIT_SIDE: u32 = 3;
 const DIM_EMIT_DU: u32 = 4;
 const DIM_EMIT_DV: u32 = 5;
 
-/// A pixel's first non-delta camera vertex of one pass (72 bytes).
+/// A pixel's first non-delta camera vertex of one pass (92 bytes).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VisiblePoint {
     pub p: [f32; 3],
     /// Shading normal (turned to the camera ray's side for two-sided surfaces) and tangent of
     /// the shading frame (bitangent n × t).
     pub n: [f32; 3],
+    /// Geometric normal, turned to the camera ray's side (whatever the material): the side
+    /// the gather accepts photons on (`integrator::sppm::same_side`).
+    pub ng: [f32; 3],
+    /// The material transmits (dielectrics): photons from either side of the surface count.
+    pub both_sides: bool,
     pub t: [f32; 3],
     /// The direction to the camera, in the shading frame.
     pub wo: [f32; 3],
@@ -78,6 +83,8 @@ impl Default for VisiblePoint {
         Self {
             p: [0.0; 3],
             n: [0.0, 0.0, 1.0],
+            ng: [0.0, 0.0, 1.0],
+            both_sides: false,
             t: [1.0, 0.0, 0.0],
             wo: [0.0, 0.0, 1.0],
             beta: [0.0; 3],
@@ -89,11 +96,13 @@ impl Default for VisiblePoint {
 }
 
 /// A photon's hit where it may be gathered: the point, the direction it came from (world,
-/// unit), its throughput (flux) and its bounce count (1 = after one scattering).
+/// unit), the geometric normal turned to that side, its throughput (flux) and its bounce
+/// count (1 = after one scattering).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Deposit {
     pub p: [f32; 3],
     pub wi: [f32; 3],
+    pub ng: [f32; 3],
     pub beta: [f32; 3],
     pub bounce: u32,
 }
@@ -284,6 +293,8 @@ pub fn shade_camera(tables: &ShadeTables, params: &ShadeParams, io: CameraIo) {
         let mut bits = visible.to_bitmask();
         if bits != 0 {
             let (sl, mt, bo) = (slot.as_array(), material.as_array(), bounce.as_array());
+            let ng_cam = V3::select(ng.dot(wo_w).simd_lt(zero), -ng, ng);
+            let both = mat.transmits(&f, visible).to_bitmask();
             let (u, v) = (s.uv.0.as_array(), s.uv.1.as_array());
             while bits != 0 {
                 let i = bits.trailing_zeros() as usize;
@@ -291,6 +302,8 @@ pub fn shade_camera(tables: &ShadeTables, params: &ShadeParams, io: CameraIo) {
                 vps[sl[i] as usize] = VisiblePoint {
                     p: arr(&s.p, i),
                     n: arr(&ns, i),
+                    ng: arr(&ng_cam, i),
+                    both_sides: both & (1 << i) != 0,
                     t: arr(&t1, i),
                     wo: arr(&wo, i),
                     beta: arr(&thr, i),
@@ -543,6 +556,7 @@ pub fn shade_photons(
         let mut bits = store_here.to_bitmask();
         if bits != 0 {
             let da = depth.as_array();
+            let ng_in = V3::select(ng.dot(d).simd_gt(zero), -ng, ng);
             while bits != 0 {
                 let i = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
@@ -550,6 +564,7 @@ pub fn shade_photons(
                 deposits.push(Deposit {
                     p: arr(&s.p, i),
                     wi: [-di[0], -di[1], -di[2]],
+                    ng: arr(&ng_in, i),
                     beta: arr(&thr, i),
                     bounce: da[i],
                 });
@@ -684,5 +699,83 @@ pub fn eval_deposits(
         for i in 0..k {
             out.push([c.x.as_array()[i], c.y.as_array()[i], c.z.as_array()[i]]);
         }
+    }
+}
+
+/// The directional albedo estimate of each visible point (`integrator::denoise`): one BSDF
+/// sample's weight f·|cos θi|/pdf at `vps[i]` with random numbers `u[i]`, times the point's
+/// camera-chain throughput β (so a mirror or glass chain passes its colour on), into `out[i]`
+/// ([0; 3] for a pixel without a point). Its mean over samples is the hemispherical-directional
+/// reflectance: ρ exactly, for every sample, on a Lambertian surface.
+#[allow(clippy::needless_range_loop)]
+pub fn albedo_samples(
+    tables: &ShadeTables,
+    vps: &[VisiblePoint],
+    u: &[[f32; 3]],
+    out: &mut Vec<[f32; 3]>,
+) {
+    let f = tables.features;
+    out.clear();
+    for (chunk, uc) in vps.chunks(LANES).zip(u.chunks(LANES)) {
+        let k = chunk.len();
+        let mut live = [0u32; LANES];
+        let mut g = [[[0.0f32; LANES]; 3]; 3];
+        let mut us = [[0.0f32; LANES]; 3];
+        let mut uv = [[0.0f32; LANES]; 2];
+        let mut mat = [0u32; LANES];
+        for (i, vp) in chunk.iter().enumerate() {
+            if vp.material == NO_VP {
+                continue;
+            }
+            live[i] = 1;
+            for a in 0..3 {
+                g[0][a][i] = vp.n[a];
+                g[1][a][i] = vp.t[a];
+                g[2][a][i] = vp.wo[a];
+                us[a][i] = uc[i][a];
+            }
+            uv[0][i] = vp.uv[0];
+            uv[1][i] = vp.uv[1];
+            mat[i] = vp.material;
+        }
+        let m = mask_f(Vu::new(live).simd_eq(Vu::splat(1)));
+        let mut a = [[0.0f32; 3]; LANES];
+        if m.to_bitmask() != 0 {
+            let wo = V3::new(Vf::new(g[2][0]), Vf::new(g[2][1]), Vf::new(g[2][2]));
+            let material = Vu::new(mat);
+            let mut mats = gather_materials(&tables.materials, material, m);
+            if f.textured {
+                materials::apply_textures(
+                    &mut mats,
+                    &tables.materials,
+                    material,
+                    &tables.textures,
+                    &tables.images,
+                    (Vf::new(uv[0]), Vf::new(uv[1])),
+                    m,
+                );
+            }
+            let bs = materials::sample(
+                &f,
+                &mats,
+                &tables.rough_transmittance,
+                &wo,
+                [Vf::new(us[0]), Vf::new(us[1]), Vf::new(us[2])],
+                m,
+            );
+            let ok = m & bs.valid;
+            let w = V3::select(ok, bs.weight, V3::splat([0.0; 3]));
+            for i in 0..k {
+                if live[i] == 1 {
+                    let b = chunk[i].beta;
+                    a[i] = [
+                        w.x.as_array()[i] * b[0],
+                        w.y.as_array()[i] * b[1],
+                        w.z.as_array()[i] * b[2],
+                    ];
+                }
+            }
+        }
+        out.extend_from_slice(&a[..k]);
     }
 }
