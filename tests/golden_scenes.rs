@@ -40,7 +40,7 @@ const GOLDEN: &[(&str, u32, u32)] = &[
     ("kensler-pixar.toml", 0x9FB2_7351, 0x6EBE_D2EE),
     ("knot-room.toml", 0xF61F_174E, 0x79D7_038B),
     ("knot.toml", 0x1E0D_8523, 0x4B71_B294),
-    ("many-lights.toml", 0x0000_0000, 0x0000_0000),
+    ("many-lights.toml", 0xD1FC_6C65, 0xF1E0_7DC1),
     ("primitives.toml", 0x8753_2273, 0x0BFD_E250),
 ];
 
