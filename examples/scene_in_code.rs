@@ -20,6 +20,7 @@ fn main() -> luch::Result<()> {
         two_sided: false,
         emits_both_sides: false,
         textures: Vec::new(),
+        perturb: None,
     };
     let desc = SceneDesc {
         source: "scene_in_code".into(),

@@ -178,6 +178,9 @@ texture_cases!(
     bitmap_alpha_conductor,
     envmap,
     envmap_rough,
+    bumpmap_sphere,
+    bumpmap_pyramid,
+    normalmap_sphere,
 );
 
 /// `bitmap_floor` names one PNG in two textures (nearest + mirror on the floor, bilinear +

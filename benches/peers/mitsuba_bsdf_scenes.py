@@ -534,6 +534,80 @@ TEXTURE_CASES.update({
         FLOOR_RGB),
 })
 
+# Bump and normal maps (issue 14, item 4): a grey height field and an RGB tangent-space normal
+# map, both read raw.
+def height_8x8():
+    """8x8 grey bytes: a smooth bump pattern (two sines) plus a fixed scramble, 20..235."""
+    rows = []
+    for y in range(8):
+        row = []
+        for x in range(8):
+            h = 0.5 + 0.3 * math.sin(2 * math.pi * x / 8) * math.cos(2 * math.pi * y / 8)
+            h += 0.15 * (((x * 5 + y * 3) * 7) % 11 - 5) / 5
+            row.append(int(round(20 + 215 * min(max(h, 0.0), 1.0))))
+        rows.append(row)
+    return rows
+
+
+def normal_4x4():
+    """4x4 RGB bytes: unit normals tilted up to ~40 deg in varied directions, (n + 1)/2·255."""
+    rows = []
+    for y in range(4):
+        row = []
+        for x in range(4):
+            a = 2 * math.pi * ((x * 3 + y * 5) % 8) / 8
+            t = math.radians(10 + 10 * ((x + 2 * y) % 4))
+            n = (math.sin(t) * math.cos(a), math.sin(t) * math.sin(a), math.cos(t))
+            row += [int(round((c + 1) / 2 * 255)) for c in n]
+        rows.append(row)
+    return rows
+
+
+TEXTURE_FILES["textures/height8x8.png"] = lambda: png_bytes(8, 8, 1, height_8x8())
+TEXTURE_FILES["textures/normal4x4.png"] = lambda: png_bytes(4, 4, 3, normal_4x4())
+
+RAW = '\n    <boolean name="raw" value="true"/>'
+
+TEXTURE_CASES.update({
+    "bumpmap_sphere": (
+        "bumpmap (scale 0.15) of an 8x8 grey height field read raw, bilinear, to_uv scale 4x2, "
+        "around a diffuse on the sphere: the sphere's dp/du, dp/dv, the bilinear gradient, "
+        "Mitsuba 3.9's flip of the perturbed normal and its shadowing term.",
+        sphere("""<bsdf type="bumpmap">
+    <float name="scale" value="0.15"/>
+""" + indent(bitmap("height", "textures/height8x8.png", RAW, to_uv='<scale x="4" y="2"/>'), 4)
+            + """
+""" + indent(DIFFUSE_RGB, 4) + """
+</bsdf>"""),
+        FLOOR_RGB),
+    "bumpmap_pyramid": (
+        "bumpmap (scale 0.05) of the 8x8 height field on the OBJ pyramid (per-face vt): "
+        "the triangles' dp/du, dp/dv from their corners' (u, v), around a roughplastic.",
+        """    <shape type="obj" id="object">
+        <string name="filename" value="meshes/pyramid_uv.obj"/>
+        <boolean name="face_normals" value="true"/>
+""" + indent("""<bsdf type="bumpmap">
+    <float name="scale" value="0.05"/>
+""" + indent(bitmap("height", "textures/height8x8.png", RAW), 4) + """
+    <bsdf type="roughplastic">
+        <float name="alpha" value="0.3"/>
+        <rgb name="diffuse_reflectance" value="0.7, 0.4, 0.2"/>
+    </bsdf>
+</bsdf>""", 8) + """
+    </shape>
+""",
+        FLOOR_RGB),
+    "normalmap_sphere": (
+        "normalmap of a 4x4 RGB tangent-space normal map read raw (bilinear, to_uv scale 6x3) "
+        "around a diffuse on the sphere: the tangent frame from dp/du.",
+        sphere("""<bsdf type="normalmap">
+""" + indent(bitmap("normalmap", "textures/normal4x4.png", RAW, to_uv='<scale x="6" y="3"/>'), 4)
+            + """
+""" + indent(DIFFUSE_RGB, 4) + """
+</bsdf>"""),
+        FLOOR_RGB),
+})
+
 # Emitter cases (issue 13, item 4): the diffuse sphere under another light. name -> (what,
 # object XML, light XML replacing the area light, extra integrator XML).
 ENVMAP_FILE = "envmaps/sky.hdr"

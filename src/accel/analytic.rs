@@ -326,6 +326,84 @@ impl AnalyticSet {
         uv.map(|x| x as f32)
     }
 
+    /// The world derivatives (dp/du, dp/dv) of shape k's parameterisation (`uv1`) at the
+    /// point o + t·d of the world ray (o, d): the local ones mapped by the inverse of the
+    /// world → local map (Mitsuba's values for its sphere, disk and cylinder). None where the
+    /// parameterisation has none (cone caps, SDF shapes, a pole or centre, a singular map):
+    /// shading then takes any tangent.
+    pub fn dpduv1(
+        &self,
+        k: u32,
+        o: [f32; 3],
+        d: [f32; 3],
+        t: f32,
+        part: u32,
+    ) -> Option<([f32; 3], [f32; 3])> {
+        use std::f64::consts::PI;
+        let m = &self.to_local[k as usize];
+        let pl = m
+            .vector(&V3::splat(d))
+            .mul_add(Vf::splat(t), m.point(&V3::splat(o)));
+        let p = [pl.x, pl.y, pl.z].map(|c| s::lane(c, 0) as f64);
+        let rho = p[0].hypot(p[1]);
+        let around = [-2.0 * PI * p[1], 2.0 * PI * p[0], 0.0];
+        let (du, dv) = match self.kind[k as usize] {
+            AnalyticKind::Sphere => {
+                let r = (rho * rho + p[2] * p[2]).sqrt();
+                if rho == 0.0 || r == 0.0 {
+                    return None;
+                }
+                let z = p[2] / r;
+                (
+                    around,
+                    [PI * z * p[0] / rho, PI * z * p[1] / rho, -PI * rho],
+                )
+            }
+            AnalyticKind::Disk => {
+                if rho == 0.0 {
+                    return None;
+                }
+                ([p[0] / rho, p[1] / rho, 0.0], around)
+            }
+            AnalyticKind::Cone { r0, r1, .. } => {
+                if part != 0 || rho == 0.0 {
+                    return None;
+                }
+                let k = (r1 - r0) as f64;
+                (around, [k * p[0] / rho, k * p[1] / rho, 1.0])
+            }
+            AnalyticKind::Plane | AnalyticKind::Polygon { .. } => {
+                ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+            }
+            AnalyticKind::Box => {
+                let axis = (part / 2) as usize % 3;
+                let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+                let mut du = [0.0; 3];
+                let mut dv = [0.0; 3];
+                du[a] = 2.0;
+                dv[b] = 2.0;
+                (du, dv)
+            }
+            AnalyticKind::Sdf { .. } => return None,
+        };
+        // local = A·(world − origin), so world vectors are A⁻¹·local (the adjugate over det).
+        let a = m.linear.map(|r| r.map(f64::from));
+        let cof = |i: usize, j: usize| {
+            let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+            let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+            a[i1][j1] * a[i2][j2] - a[i1][j2] * a[i2][j1]
+        };
+        let det = a[0][0] * cof(0, 0) + a[0][1] * cof(0, 1) + a[0][2] * cof(0, 2);
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        // (A⁻¹)[r][c] = cof(c, r) / det.
+        let to_world = |l: [f64; 3]| {
+            [0, 1, 2].map(|r| ((0..3).map(|c| cof(c, r) * l[c]).sum::<f64>() / det) as f32)
+        };
+        Some((to_world(du), to_world(dv)))
+    }
+
     /// Conservative world bounds of shape k (None for unbounded shapes: planes).
     pub fn bounds(&self, k: u32) -> Option<([f32; 3], [f32; 3])> {
         self.bounds[k as usize]

@@ -41,6 +41,7 @@ impl Material {
             two_sided: false,
             emits_both_sides: false,
             textures: Vec::new(),
+            perturb: None,
         }
     }
 }
@@ -142,6 +143,9 @@ pub struct Features {
     pub blend: bool,
     /// Some used material has a texture: hits evaluate their (u, v).
     pub textured: bool,
+    /// Some used material perturbs its shading normal (bump or normal map): hits evaluate
+    /// their dp/du, dp/dv.
+    pub perturbed: bool,
     /// Any surface emits (emission is looked up on hits).
     pub emission: bool,
     /// Light sampling (next-event estimation) has something to sample.
@@ -451,7 +455,10 @@ impl CompiledScene {
             features: Features::default(),
             whitted: desc.whitted.clone(),
         };
-        let keep_uvs = desc.materials.iter().any(|m| !m.textures.is_empty());
+        let keep_uvs = desc
+            .materials
+            .iter()
+            .any(|m| !m.textures.is_empty() || m.perturb.is_some());
         for (shape_index, s) in desc.shapes.iter().enumerate() {
             if s.material as usize >= w.materials.len() {
                 return Err(Error::new(format!(
@@ -927,7 +934,8 @@ impl CompiledScene {
                 MaterialKind::Blend { .. } => f.blend = true,
             }
             f.emission |= m.is_emissive();
-            f.textured |= !m.textures.is_empty();
+            f.textured |= !m.textures.is_empty() || m.perturb.is_some();
+            f.perturbed |= m.perturb.is_some();
         }
         for l in &self.lights {
             match l.kind {

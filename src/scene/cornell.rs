@@ -109,6 +109,7 @@ pub fn desc() -> SceneDesc {
         two_sided: false,
         emits_both_sides: false,
         textures: Vec::new(),
+        perturb: None,
     };
     let materials = vec![
         diffuse("white", WHITE, [0.0; 3]),

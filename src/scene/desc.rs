@@ -468,6 +468,33 @@ pub struct MaterialDesc {
     /// The kind's constant in that slot holds the texture's mean (what precomputations such
     /// as the plastics' specular sampling weight use, as Mitsuba's `Texture::mean`).
     pub textures: Vec<MaterialTexture>,
+    /// A perturbation of the shading normal (Mitsuba's `bumpmap` / `normalmap`), if any.
+    pub perturb: Option<Perturb>,
+}
+
+/// How a material perturbs its shading normal at each hit, in the shading frame whose
+/// tangent is dp/du (Gram–Schmidt against the normal) and whose second axis is n × dp/du
+/// (Mitsuba 3.9's `bumpmap` and `normalmap`; the shading stage's correction is described at
+/// `wavefront::shade::perturb`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Perturb {
+    /// A height field: the texture's luminance h(u, v) displaces the surface along its
+    /// shading normal n by `scale`·h, so the perturbed normal is
+    /// (dp/du + n·(scale·∂h/∂u − n·dp/du)) × (dp/dv + n·(scale·∂h/∂v − n·dp/dv)),
+    /// turned to the geometric normal's side. Bitmaps only (their bilinear gradient, zero
+    /// for nearest filtering, as Mitsuba's `eval_1_grad`).
+    Bump { texture: TextureDesc, scale: f32 },
+    /// A tangent-space normal map: the texel colour c in [0, 1]³ is the normal 2c − 1 in the
+    /// shading frame (tangent, bitangent, normal).
+    Normal { texture: TextureDesc },
+}
+
+impl Perturb {
+    pub fn texture(&self) -> &TextureDesc {
+        match self {
+            Perturb::Bump { texture, .. } | Perturb::Normal { texture } => texture,
+        }
+    }
 }
 
 /// The corner (u, v) that Mitsuba gives a mesh without texture coordinates: interpolated,

@@ -28,6 +28,7 @@ pub fn mat(name: &str, kind: MaterialKind, emission: [f32; 3]) -> MaterialDesc {
         two_sided: false,
         emits_both_sides: false,
         textures: Vec::new(),
+        perturb: None,
     }
 }
 

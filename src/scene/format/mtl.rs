@@ -342,6 +342,7 @@ impl MtlMaterial {
             two_sided: false,
             emits_both_sides: false,
             textures: Vec::new(),
+            perturb: None,
         }
     }
 }

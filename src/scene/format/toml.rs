@@ -6,7 +6,7 @@ use super::toml_reader::{self as toml, Tbl, Val};
 use crate::scene::cornell;
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, FilmDesc, Filter, Geometry, IntegratorDesc,
-    IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, PixelSampler, PointLight,
+    IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, Perturb, PixelSampler, PointLight,
     SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage, TexFilter, TexSlot, TexWrap,
     TextureDesc, ThinLens,
 };
@@ -695,6 +695,7 @@ fn read_whitted_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, WhittedMa
         two_sided: false,
         emits_both_sides: false,
         textures: Vec::new(),
+        perturb: None,
     };
     Ok((md, wm))
 }
@@ -774,6 +775,37 @@ fn read_texture(v: &Val, base_dir: &Path, images: &mut ImageCache) -> Result<Tex
     Ok(tex)
 }
 
+/// A material's `bump = <texture>` (with `bump_scale`, default 1) or `normal_map = <texture>`
+/// (docs/scene-format.md, "Bump and normal maps").
+fn read_perturb(t: &Tbl, base_dir: &Path, images: &mut ImageCache) -> Result<Option<Perturb>> {
+    match (t.get("bump"), t.get("normal_map")) {
+        (Some(_), Some(n)) => Err(n.fail("a material has 'bump' or 'normal_map', not both")),
+        (Some(b), None) => {
+            let texture = read_texture(&b, base_dir, images)?;
+            if !matches!(texture, TextureDesc::Bitmap { .. }) {
+                return Err(b.fail(
+                    "a bump map must be an image texture (its gradient is the \
+                                   bilinear image's)",
+                ));
+            }
+            let scale = t.get("bump_scale").map_or(Ok(1.0), |v| v.finite_f32())?;
+            Ok(Some(Perturb::Bump { texture, scale }))
+        }
+        (None, Some(n)) => {
+            if let Some(s) = t.get("bump_scale") {
+                return Err(s.fail("'bump_scale' needs a 'bump' texture"));
+            }
+            Ok(Some(Perturb::Normal {
+                texture: read_texture(&n, base_dir, images)?,
+            }))
+        }
+        (None, None) => match t.get("bump_scale") {
+            Some(s) => Err(s.fail("'bump_scale' needs a 'bump' texture")),
+            None => Ok(None),
+        },
+    }
+}
+
 fn read_material(
     name: &str,
     t: &Tbl,
@@ -795,10 +827,11 @@ fn read_material(
     let keys: Vec<&str> = ["type"]
         .iter()
         .chain(own)
-        .chain(&["emission", "two_sided"])
+        .chain(&["emission", "two_sided", "bump", "bump_scale", "normal_map"])
         .copied()
         .collect();
     t.keys(&keys)?;
+    let perturb = read_perturb(t, base_dir, images)?;
     let reflectance = |key: &str| {
         let v = t.req(key)?;
         if v.is_table() {
@@ -874,6 +907,7 @@ fn read_material(
             two_sided,
             emits_both_sides: two_sided,
             textures,
+            perturb,
         },
         None,
     ))

@@ -579,3 +579,63 @@ pub fn sample(
     out.valid &= m;
     out
 }
+
+/// The gradient (∂h/∂u', ∂h/∂v') of the luminance h of the image textures `idx` (bitmaps
+/// where `m`) at the mapped (u', v') of each lane, as Mitsuba 3's bitmap `eval_1_grad`: the
+/// derivative of the bilinear interpolant inside the texel cell holding the point,
+/// (w·((1 − wy)·(T10 − T00) + wy·(T11 − T01)), h·((1 − wx)·(T01 − T00) + wx·(T11 − T10)))
+/// for a w×h image; zero for nearest filtering and for lanes outside `m`.
+pub fn bitmap_gradient(
+    u: Vf,
+    v: Vf,
+    textures: &[TextureRow],
+    images: &[Arc<Image>],
+    idx: Vu,
+    m: Vb,
+) -> (Vf, Vf) {
+    let ia = idx.as_array();
+    let mut w = [1.0f32; LANES];
+    let mut h = [1.0f32; LANES];
+    let mut wrap = [0u32; LANES];
+    let mut nearest = [0u32; LANES];
+    let mut bits = m.to_bitmask();
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let t = &textures[ia[i] as usize];
+        let im = &images[t.image as usize];
+        (w[i], h[i]) = (im.width as f32, im.height as f32);
+        (wrap[i], nearest[i]) = (t.wrap, t.nearest);
+    }
+    let near = mask_f(Vu::new(nearest));
+    let (wv, hv) = (Vf::new(w), Vf::new(h));
+    let taps = bitmap_taps(u, v, wv, hv, Vu::new(wrap), near);
+    let (x0, x1) = (taps.x[0].as_array(), taps.x[1].as_array());
+    let (y0, y1) = (taps.y[0].as_array(), taps.y[1].as_array());
+    // Luminance of taps 00, 10, 01, 11 per lane.
+    let mut t = [[0.0f32; LANES]; 4];
+    let mut bits = (m & !near).to_bitmask();
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let im = &images[textures[ia[i] as usize].image as usize];
+        let taps = [
+            (x0[i], y0[i]),
+            (x1[i], y0[i]),
+            (x0[i], y1[i]),
+            (x1[i], y1[i]),
+        ];
+        for (k, &(x, y)) in taps.iter().enumerate() {
+            let c = im.texel(x, y);
+            t[k][i] = LUM[0] * c[0] + LUM[1] * c[1] + LUM[2] * c[2];
+        }
+    }
+    let one = Vf::splat(1.0);
+    let (wx, wy) = (taps.wx, taps.wy);
+    let tap = |k: usize| Vf::new(t[k]);
+    let dx = (one - wy) * (tap(1) - tap(0)) + wy * (tap(3) - tap(2));
+    let dy = (one - wx) * (tap(2) - tap(0)) + wx * (tap(3) - tap(1));
+    let live = m & !near;
+    let zero = Vf::splat(0.0);
+    (live.select(wv * dx, zero), live.select(hv * dy, zero))
+}

@@ -39,6 +39,7 @@ use luch_kernels::sobol::VertexDims;
 
 pub mod lights;
 pub mod materials;
+pub mod perturb;
 pub mod sppm;
 pub mod tables;
 
@@ -239,6 +240,10 @@ pub(crate) struct Surfaces {
     tangent: V3,
     /// The surface's (u, v) (only when some material has a texture; zero otherwise).
     uv: (Vf, Vf),
+    /// dp/du and dp/dv of the (u, v) parameterisation (only when some material has a bump
+    /// or normal map; zero otherwise, and where the shape has none).
+    dpdu: V3,
+    dpdv: V3,
 }
 
 #[inline(always)]
@@ -420,8 +425,28 @@ pub(crate) fn surfaces(
         }
         uv = (Vf::new(tu), Vf::new(tv));
     }
+    let (dpdu, dpdv) = if f.perturbed {
+        dp_duv(
+            t,
+            &idx,
+            analytic,
+            hit,
+            o,
+            d,
+            tt,
+            hits,
+            base,
+            &v3(W_V0),
+            &v3(W_V1),
+            &v3(W_V2),
+        )
+    } else {
+        (V3::splat([0.0; 3]), V3::splat([0.0; 3]))
+    };
     Surfaces {
         uv,
+        dpdu,
+        dpdv,
         has_tangent,
         tangent,
         ng,
@@ -433,6 +458,79 @@ pub(crate) fn surfaces(
         bounded,
         any_unbounded: (hit & !bounded).to_bitmask() != 0,
     }
+}
+
+/// dp/du and dp/dv of LANES hits (Mitsuba's): a triangle's from its corners' (u, v), with
+/// (Δp₁, Δp₂) = (p₁ − p₀, p₂ − p₀) and (Δuv₁, Δuv₂) likewise, det = Δu₁Δv₂ − Δv₁Δu₂:
+/// dp/du = (Δv₂Δp₁ − Δv₁Δp₂)/det, dp/dv = (Δu₁Δp₂ − Δu₂Δp₁)/det (Δp₁, Δp₂ where det = 0);
+/// analytic shapes' from their parameterisation (`AnalyticSet::dpduv1`; zero where none).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn dp_duv(
+    t: &ShadeTables,
+    idx: &[u32; LANES],
+    analytic: Vb,
+    hit: Vb,
+    o: &V3,
+    d: &V3,
+    tt: Vf,
+    hits: &HitQueue,
+    base: usize,
+    v0: &V3,
+    v1: &V3,
+    v2: &V3,
+) -> (V3, V3) {
+    let mut duv = [[0.0f32; LANES]; 4];
+    let mut an = [[[0.0f32; LANES]; 3]; 2];
+    let (ox, oy, oz) = (o.x.as_array(), o.y.as_array(), o.z.as_array());
+    let (dx, dy, dz) = (d.x.as_array(), d.y.as_array(), d.z.as_array());
+    let ta = tt.as_array();
+    let abits = analytic.to_bitmask();
+    let mut bits = hit.to_bitmask();
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let k = idx[i];
+        if abits & (1 << i) != 0 {
+            let set = t.analytic.as_ref().expect("analytic hits imply a set");
+            let dp = set.dpduv1(
+                k - t.analytic_base,
+                [ox[i], oy[i], oz[i]],
+                [dx[i], dy[i], dz[i]],
+                ta[i],
+                hits.u[base + i] as u32,
+            );
+            if let Some((du, dv)) = dp {
+                for c in 0..3 {
+                    an[0][c][i] = du[c];
+                    an[1][c][i] = dv[c];
+                }
+            }
+        } else {
+            let c = &t.tri_uv[k as usize];
+            duv[0][i] = c[1][0] - c[0][0];
+            duv[1][i] = c[1][1] - c[0][1];
+            duv[2][i] = c[2][0] - c[0][0];
+            duv[3][i] = c[2][1] - c[0][1];
+        }
+    }
+    let (du1, dv1, du2, dv2) = (
+        Vf::new(duv[0]),
+        Vf::new(duv[1]),
+        Vf::new(duv[2]),
+        Vf::new(duv[3]),
+    );
+    let (e1, e2) = (*v1 - *v0, *v2 - *v0);
+    let det = du1 * dv2 - dv1 * du2;
+    let ok = det.simd_ne(Vf::splat(0.0));
+    let inv = ok.select(Vf::splat(1.0) / det, Vf::splat(0.0));
+    let tdu = V3::select(ok, (e1 * dv2 - e2 * dv1) * inv, e1);
+    let tdv = V3::select(ok, (e2 * du1 - e1 * du2) * inv, e2);
+    let v3 = |a: &[[f32; LANES]; 3]| V3::new(Vf::new(a[0]), Vf::new(a[1]), Vf::new(a[2]));
+    (
+        V3::select(analytic, v3(&an[0]), tdu),
+        V3::select(analytic, v3(&an[1]), tdv),
+    )
 }
 
 /// The materials of LANES hits once blends resolve (each blend replaced by one component,
@@ -733,6 +831,19 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             t2 = V3::select(s.has_tangent, ns.cross(tt), t2);
         }
         let wo_w = -d;
+        // Bump and normal maps replace the frame (`perturb`: its corrections are the
+        // direction tests and the shadowing term below).
+        let pt = if f.perturbed {
+            let pt = perturb::perturb(tables, &s, &ns, &wo_w, hit);
+            if pt.m.to_bitmask() != 0 {
+                t1 = V3::select(pt.m, pt.s, t1);
+                t2 = V3::select(pt.m, pt.t, t2);
+            }
+            Some(pt)
+        } else {
+            None
+        };
+        let ns = pt.as_ref().map_or(ns, |p| p.n);
         let wo = V3::new(wo_w.dot(t1), wo_w.dot(t2), wo_w.dot(ns));
 
         // Origins of spawned rays on the front of ng (where light samples and reflections
@@ -764,10 +875,17 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             } else {
                 mask_none()
             };
-            let ok = sampled & ls.valid & ok;
+            let mut ok = sampled & ls.valid & ok;
             let pl = ls.pdf;
             let mis = ls.delta.select(one, pl * pl / (pl * pl + pb * pb));
-            let scale = mis / pl;
+            let mut scale = mis / pl;
+            if let Some(p) = &pt {
+                // The light on the same side of the base frame as of the perturbed one, and
+                // the shadowing term of its direction.
+                let cb = ls.wi.dot(p.base_n);
+                ok &= !p.m | (cb * wi.z).simd_gt(zero);
+                scale = scale * p.shadowing(cb);
+            }
             let c = vmul(vmul(thr, fc), ls.li) * scale;
             // The origin on the light's side of ng.
             let po = if behind.to_bitmask() != 0 {
@@ -805,6 +923,11 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         let through = side.simd_lt(zero);
         let mut alive = bs.valid & bs.transmitted.select(through, same);
         let mut thr_new = vmul(thr, bs.weight);
+        if let Some(p) = &pt {
+            let cb = wi.dot(p.base_n);
+            alive &= !p.m | (cb * bs.wi.z).simd_gt(zero);
+            thr_new = thr_new * p.shadowing(cb);
+        }
         // η² across refractions (Mitsuba's `eta *= bs.eta`, squared): Russian roulette weighs
         // the throughput by it, since radiance scales by 1/η² on entering.
         let eta2 = if f.transmission() {

@@ -7,7 +7,9 @@ use crate::scene::compiled::{uniform_scale, CompiledScene, Features, LightKind, 
 use crate::scene::desc::Geometry;
 use std::sync::Arc;
 
-use crate::scene::desc::{Background, MaterialKind, TexFilter, TexSlot, TexWrap, TextureDesc};
+use crate::scene::desc::{
+    Background, MaterialKind, Perturb, TexFilter, TexSlot, TexWrap, TextureDesc,
+};
 use crate::scene::image::Image;
 use luch_kernels::plastic::{plastic_setup, roughplastic_tables, ROUGH_T_RES};
 use luch_kernels::simd::Row16;
@@ -218,6 +220,20 @@ pub struct TextureRow {
     pub nearest: u32,
 }
 
+/// `PerturbRow::kind`.
+pub const PERTURB_NONE: u32 = 0;
+pub const PERTURB_BUMP: u32 = 1;
+pub const PERTURB_NORMAL: u32 = 2;
+
+/// A material's perturbation of the shading normal: its kind (PERTURB_*), the texture
+/// (`ShadeTables::textures`) and a bump map's scale.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PerturbRow {
+    pub kind: u32,
+    pub texture: u32,
+    pub scale: f32,
+}
+
 /// Which of a row's fields `slot` is for material kind `kind` (colours a, b, c = 0, 1, 2;
 /// scalars s, t, u = 3, 4, 5: see the table at `MaterialRow`); None where the kind has no
 /// such parameter.
@@ -252,6 +268,8 @@ pub struct ShadeTables {
     pub images: Vec<Arc<Image>>,
     /// Per triangle: its corners' (u, v) (only when some material has a texture).
     pub tri_uv: Vec<[[f32; 2]; 3]>,
+    /// Per material: its bump or normal map (only when some material has one).
+    pub perturb: Vec<PerturbRow>,
     /// The analytic shapes (for their normals), primitive id = `analytic_base + k`.
     pub analytic: Option<AnalyticSet>,
     pub analytic_base: u32,
@@ -466,60 +484,33 @@ impl ShadeTables {
                     // The front ends bind only colours the kind has.
                     let field = texture_field(r.kind, t.slot)
                         .expect("a texture bound to a colour its material kind has");
-                    let row = match &t.texture {
-                        &TextureDesc::Checkerboard {
-                            color0,
-                            color1,
-                            to_uv,
-                        } => TextureRow {
-                            kind: TEX_CHECKER,
-                            color0,
-                            color1,
-                            to_uv,
-                            ..TextureRow::default()
-                        },
-                        TextureDesc::Bitmap {
-                            image,
-                            filter,
-                            wrap,
-                            to_uv,
-                        } => {
-                            // Each image once, however many textures show it.
-                            let k = match images.iter().position(|x| Arc::ptr_eq(x, &image.0)) {
-                                Some(k) => k,
-                                None => {
-                                    images.push(image.0.clone());
-                                    images.len() - 1
-                                }
-                            };
-                            TextureRow {
-                                kind: TEX_BITMAP,
-                                to_uv: *to_uv,
-                                image: k as u32,
-                                wrap: match wrap {
-                                    TexWrap::Repeat => WRAP_REPEAT,
-                                    TexWrap::Mirror => WRAP_MIRROR,
-                                    TexWrap::Clamp => WRAP_CLAMP,
-                                },
-                                nearest: match filter {
-                                    TexFilter::Nearest => u32::MAX,
-                                    TexFilter::Bilinear => 0,
-                                },
-                                ..TextureRow::default()
-                            }
-                        }
-                    };
-                    r.tex[field] = match textures.iter().position(|x| *x == row) {
-                        Some(k) => k as u32,
-                        None => {
-                            textures.push(row);
-                            (textures.len() - 1) as u32
-                        }
-                    };
+                    let row = texture_row(&t.texture, &mut images);
+                    r.tex[field] = intern(row, &mut textures);
                 }
                 r
             })
             .collect();
+        let perturb = if w.features.perturbed {
+            w.materials
+                .iter()
+                .map(|m| match &m.perturb {
+                    None => PerturbRow::default(),
+                    Some(p) => PerturbRow {
+                        kind: match p {
+                            Perturb::Bump { .. } => PERTURB_BUMP,
+                            Perturb::Normal { .. } => PERTURB_NORMAL,
+                        },
+                        texture: intern(texture_row(p.texture(), &mut images), &mut textures),
+                        scale: match p {
+                            Perturb::Bump { scale, .. } => *scale,
+                            Perturb::Normal { .. } => 1.0,
+                        },
+                    },
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         let vertex_normals = if w.features.smooth_normals {
             w.triangles
                 .iter()
@@ -609,6 +600,7 @@ impl ShadeTables {
             vertex_normals,
             textures,
             images,
+            perturb,
             tri_uv: if w.features.textured {
                 w.tri_uv.clone()
             } else {
@@ -628,6 +620,64 @@ impl ShadeTables {
                 .find(|l| matches!(l.kind, LightKind::Env))
                 .map_or(0.0, |l| l.pick as f32),
             features: w.features,
+        }
+    }
+}
+
+/// The row of texture `t`, its image added to `images` if it is not there yet.
+fn texture_row(t: &TextureDesc, images: &mut Vec<Arc<Image>>) -> TextureRow {
+    match t {
+        &TextureDesc::Checkerboard {
+            color0,
+            color1,
+            to_uv,
+        } => TextureRow {
+            kind: TEX_CHECKER,
+            color0,
+            color1,
+            to_uv,
+            ..TextureRow::default()
+        },
+        TextureDesc::Bitmap {
+            image,
+            filter,
+            wrap,
+            to_uv,
+        } => {
+            // Each image once, however many textures show it.
+            let k = match images.iter().position(|x| Arc::ptr_eq(x, &image.0)) {
+                Some(k) => k,
+                None => {
+                    images.push(image.0.clone());
+                    images.len() - 1
+                }
+            };
+            TextureRow {
+                kind: TEX_BITMAP,
+                to_uv: *to_uv,
+                image: k as u32,
+                wrap: match wrap {
+                    TexWrap::Repeat => WRAP_REPEAT,
+                    TexWrap::Mirror => WRAP_MIRROR,
+                    TexWrap::Clamp => WRAP_CLAMP,
+                },
+                nearest: match filter {
+                    TexFilter::Nearest => u32::MAX,
+                    TexFilter::Bilinear => 0,
+                },
+                ..TextureRow::default()
+            }
+        }
+    }
+}
+
+/// The index of `row` in `textures`, added if it is not there yet.
+fn intern(row: TextureRow, textures: &mut Vec<TextureRow>) -> u32 {
+    match textures.iter().position(|x| *x == row) {
+        Some(k) => k as u32,
+        None => {
+            textures.push(row);
+            (textures.len() - 1) as u32
         }
     }
 }

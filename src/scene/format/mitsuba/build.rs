@@ -22,9 +22,9 @@ use super::spectrum::ColorUse;
 use super::xml::{Document, Elem};
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, DeltaLight, DirectionalLight, FilmDesc, Filter, Geometry,
-    IntegratorDesc, IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, PixelSampler,
-    PointLight, SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage, SpotLight, TexFilter,
-    TexSlot, TexWrap, TextureDesc, ThinLens, WhittedDesc,
+    IntegratorDesc, IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, Perturb,
+    PixelSampler, PointLight, SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage,
+    SpotLight, TexFilter, TexSlot, TexWrap, TextureDesc, ThinLens, WhittedDesc,
 };
 use crate::scene::format::toml::bake;
 use crate::scene::image::{luminance, ImageCache};
@@ -190,6 +190,8 @@ struct Bsdf {
     name: String,
     /// Colour parameters given by textures (the kind holds their means there).
     textures: Vec<MaterialTexture>,
+    /// A bumpmap's or normalmap's perturbation of the shading normal.
+    perturb: Option<Perturb>,
 }
 
 impl<'a> Builder<'a> {
@@ -273,6 +275,71 @@ impl<'a> Builder<'a> {
                     ..b
                 });
             }
+            "bumpmap" | "normalmap" => {
+                // One nested BSDF and one texture: any name for bumpmap's height field,
+                // 'normalmap' for the normal map.
+                let mut inner = None;
+                let mut tex = None;
+                for o in p.objects() {
+                    let at = &o.loc;
+                    let o = if o.tag == "ref" { self.resolve(o)? } else { o };
+                    match o.tag.as_str() {
+                        "bsdf" if inner.is_none() => inner = Some(self.read_bsdf(o, depth + 1)?),
+                        "texture" if tex.is_none() => {
+                            tex = Some((read_texture(o, &mut self.images)?, at))
+                        }
+                        "bsdf" | "texture" => {
+                            return Err(at.fail(format!(
+                                "{} takes one nested <bsdf> and one <texture>",
+                                p.kind
+                            )))
+                        }
+                        t => {
+                            return Err(at.fail(format!(
+                                "<{t}> inside a {} BSDF (expected a <bsdf> and a <texture>)",
+                                p.kind
+                            )))
+                        }
+                    }
+                }
+                let scale = p.float("scale", 1.0)? as f32;
+                p.finish(if p.kind == "bumpmap" { &["scale"] } else { &[] })?;
+                let Some(b) = inner else {
+                    return Err(e.loc.fail(format!("{} needs a nested <bsdf>", p.kind)));
+                };
+                let Some((texture, at)) = tex else {
+                    return Err(e.loc.fail(format!("{} needs a nested <texture>", p.kind)));
+                };
+                if b.perturb.is_some() {
+                    return Err(e.loc.fail(format!(
+                        "{} around another bump or normal map is not supported",
+                        p.kind
+                    )));
+                }
+                if b.kind.transmits() {
+                    return Err(e.loc.fail(format!(
+                        "{} around a transmitting BSDF is not supported yet (reflecting BSDFs \
+                         only)",
+                        p.kind
+                    )));
+                }
+                let perturb = if p.kind == "bumpmap" {
+                    if !matches!(texture, TextureDesc::Bitmap { .. }) {
+                        return Err(at.fail(
+                            "a bumpmap's texture must be a bitmap (luch takes the bilinear \
+                             image's gradient)",
+                        ));
+                    }
+                    Perturb::Bump { texture, scale }
+                } else {
+                    Perturb::Normal { texture }
+                };
+                return Ok(Bsdf {
+                    name,
+                    perturb: Some(perturb),
+                    ..b
+                });
+            }
             "blendbsdf" => {
                 let w = p.float("weight", f64::NAN)?;
                 if !(0.0..=1.0).contains(&w) {
@@ -290,6 +357,12 @@ impl<'a> Builder<'a> {
                             .fail(format!("<{}> inside a blendbsdf (expected <bsdf>)", o.tag)));
                     }
                     let b = self.read_bsdf(o, depth + 1)?;
+                    if b.perturb.is_some() {
+                        return Err(o.loc.fail(
+                            "a bumpmap or normalmap inside blendbsdf is not supported (put it \
+                             around the blend)",
+                        ));
+                    }
                     if b.two_sided || b.kind.transmits() {
                         return Err(o.loc.fail(
                             "a twosided or transmitting BSDF inside blendbsdf is not supported \
@@ -474,15 +547,15 @@ impl<'a> Builder<'a> {
                 kind
             }
             other => {
-                let later = if matches!(other, "bumpmap" | "normalmap" | "mask") {
-                    "; bump and normal maps and alpha masks come with issue 14"
+                let later = if other == "mask" {
+                    "; alpha masks come with issue 14"
                 } else {
                     ""
                 };
                 return Err(e.loc.fail(format!(
                     "BSDF \"{other}\" is not supported (supported: diffuse, conductor, \
                      roughconductor, plastic, roughplastic, dielectric, roughdielectric, \
-                     thindielectric, twosided, blendbsdf){later}"
+                     thindielectric, twosided, blendbsdf, bumpmap, normalmap){later}"
                 )));
             }
         };
@@ -491,6 +564,7 @@ impl<'a> Builder<'a> {
             two_sided: false,
             name,
             textures,
+            perturb: None,
         })
     }
 
@@ -563,8 +637,8 @@ impl<'a> Builder<'a> {
     /// The material index for a BSDF with an emission (shared by content).
     fn material(&mut self, b: &Bsdf, emission: [f32; 3]) -> u32 {
         let key = format!(
-            "{:?}|{}|{:?}|{:?}",
-            b.kind, b.two_sided, emission, b.textures
+            "{:?}|{}|{:?}|{:?}|{:?}",
+            b.kind, b.two_sided, emission, b.textures, b.perturb
         );
         if let Some(&k) = self.material_keys.get(&key) {
             return k;
@@ -582,6 +656,7 @@ impl<'a> Builder<'a> {
             two_sided: b.two_sided,
             emits_both_sides: false,
             textures: b.textures.clone(),
+            perturb: b.perturb.clone(),
         });
         self.material_keys.insert(key, k);
         k
@@ -639,6 +714,7 @@ impl<'a> Builder<'a> {
                 two_sided: false,
                 name: "default-black".into(),
                 textures: Vec::new(),
+                perturb: None,
             },
             None => Bsdf {
                 kind: MaterialKind::Diffuse {
@@ -647,6 +723,7 @@ impl<'a> Builder<'a> {
                 two_sided: false,
                 name: "default-diffuse".into(),
                 textures: Vec::new(),
+                perturb: None,
             },
         };
         let emission = emission.unwrap_or([0.0; 3]);
