@@ -265,3 +265,69 @@ fn map_kd_textures_the_faces() {
         "{e}"
     );
 }
+
+/// `map_Bump`/`bump` (with `-bm`) and `norm` become the material's bump (scale = `-bm`) and
+/// normal map, read raw (a grey byte 128 is 128/255, not sRGB-decoded); the bump changes the
+/// image of a point-lit quad, and a missing file is an error naming the library line.
+#[test]
+fn bump_and_norm_perturb_the_faces() {
+    use luch::scene::desc::Perturb;
+    let dir = scratch("bump");
+    let mut img = image::GrayImage::new(4, 4);
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        *p = image::Luma([if (x + y) % 2 == 0 { 40 } else { 128 }]);
+    }
+    img.save(dir.join("h.png")).unwrap();
+    let obj = "mtllib quad.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n\
+               vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl m\nf 1/1 2/2 3/3 4/4\n";
+    let toml = scene_toml(
+        "",
+        "[[lights]]\ntype = \"point\"\nposition = [0.5, 0.5, 1]\nintensity = [5, 5, 5]\n",
+    );
+    let load = |mtl: &str| {
+        let path = write(
+            &dir,
+            &[("quad.obj", obj), ("quad.mtl", mtl), ("scene.toml", &toml)],
+        );
+        let file = luch::scene::format::load_scene_file(&path).unwrap();
+        let m = file.scene.materials[file.scene.shapes[0].material as usize].clone();
+        (m, render(&path).0)
+    };
+    let (flat, flat_img) = load("newmtl m\nKd 0.8 0.8 0.8\n");
+    assert_eq!(flat.perturb, None);
+    for statement in ["map_Bump -bm 0.4 h.png", "bump -bm 0.4 h.png"] {
+        let (m, img) = load(&format!("newmtl m\nKd 0.8 0.8 0.8\n{statement}\n"));
+        let Some(Perturb::Bump {
+            scale,
+            texture: luch::scene::desc::TextureDesc::Bitmap { image, .. },
+        }) = &m.perturb
+        else {
+            panic!("{statement}: {:?}", m.perturb);
+        };
+        assert_eq!(*scale, 0.4, "{statement}");
+        assert_eq!(image.0.texel(1, 0)[0], 128.0 / 255.0, "{statement}: raw");
+        let differ = img
+            .iter()
+            .zip(&flat_img)
+            .filter(|(a, b)| (a[0] - b[0]).abs() > 1e-3)
+            .count();
+        assert!(
+            differ > img.len() / 4,
+            "{statement}: {differ} pixels changed"
+        );
+    }
+    let (m, _) = load("newmtl m\nKd 0.8 0.8 0.8\nnorm h.png\n");
+    assert!(
+        matches!(m.perturb, Some(Perturb::Normal { .. })),
+        "{:?}",
+        m.perturb
+    );
+    let path = write(&dir, &[("quad.mtl", "newmtl m\nbump nothere.png\n")]);
+    let e = luch::scene::format::load_scene_file(&path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("usemtl m:") && e.contains("quad.mtl: line 2: cannot use texture"),
+        "{e}"
+    );
+}

@@ -581,13 +581,13 @@ TEXTURE_CASES.update({
 </bsdf>"""),
         FLOOR_RGB),
     "bumpmap_pyramid": (
-        "bumpmap (scale 0.05) of the 8x8 height field on the OBJ pyramid (per-face vt): "
+        "bumpmap (scale 0.3) of the 8x8 height field on the OBJ pyramid (per-face vt): "
         "the triangles' dp/du, dp/dv from their corners' (u, v), around a roughplastic.",
         """    <shape type="obj" id="object">
         <string name="filename" value="meshes/pyramid_uv.obj"/>
         <boolean name="face_normals" value="true"/>
 """ + indent("""<bsdf type="bumpmap">
-    <float name="scale" value="0.05"/>
+    <float name="scale" value="0.3"/>
 """ + indent(bitmap("height", "textures/height8x8.png", RAW), 4) + """
     <bsdf type="roughplastic">
         <float name="alpha" value="0.3"/>

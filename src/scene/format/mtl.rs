@@ -17,7 +17,9 @@
 //! - `Ka` is ignored (a path tracer has no ambient term), silently: it is in almost every file.
 //!
 //! `map_Kd` and `map_Ks` are image textures on the diffuse and specular colours (options `-s`,
-//! `-o`, `-clamp`; the front end loads them). What luch cannot honour yet is warned about, once
+//! `-o`, `-clamp`; the front end loads them); `map_Bump` / `bump` is a bump map (height field,
+//! read raw, `-bm` its scale) and `norm` a tangent-space normal map (read raw), as Mitsuba's
+//! `bumpmap` and `normalmap`. What luch cannot honour yet is warned about, once
 //! per library and statement, with the line: dissolve (`d` < 1, `Tr` > 0: alpha comes with
 //! issue 14), the other maps (bump, normal, roughness, alpha), and unknown statements. Errors (a value that is not a number, a statement
 //! before `newmtl`) name the file and line.
@@ -41,6 +43,10 @@ pub struct MtlMaterial {
     /// `map_Kd` and `map_Ks`: the image (as written, relative to the library) and its options.
     pub map_kd: Option<MtlMap>,
     pub map_ks: Option<MtlMap>,
+    /// `map_Bump` / `bump` (a height field, its `-bm` the bump scale) and `norm` (a
+    /// tangent-space normal map).
+    pub map_bump: Option<MtlMap>,
+    pub norm: Option<MtlMap>,
 }
 
 /// A texture statement's image and the options luch applies: `-s` (scale) and `-o` (offset)
@@ -52,6 +58,8 @@ pub struct MtlMap {
     pub scale: [f32; 2],
     pub offset: [f32; 2],
     pub clamp: bool,
+    /// `-bm`: the bump multiplier (1 if absent).
+    pub bm: f32,
 }
 
 /// A parsed library: its materials and what it could not honour.
@@ -69,8 +77,7 @@ impl MtlLibrary {
 
 /// Texture statements: accepted, not applied yet (warned about).
 const MAPS: &[&str] = &[
-    "map_Ka", "map_Ns", "map_d", "map_Ke", "map_Bump", "map_bump", "bump", "norm", "disp", "decal",
-    "refl", "map_Pr", "map_Pm",
+    "map_Ka", "map_Ns", "map_d", "map_Ke", "disp", "decal", "refl", "map_Pr", "map_Pm",
 ];
 
 /// Options of a texture statement and how many arguments each takes (MTL spec).
@@ -130,6 +137,8 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<MtlLibrary> {
                 illum: 2,
                 map_kd: None,
                 map_ks: None,
+                map_bump: None,
+                norm: None,
             });
             continue;
         }
@@ -214,6 +223,14 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<MtlLibrary> {
                     m.map_ks = Some(map);
                 }
             }
+            "map_Bump" | "map_bump" | "bump" | "norm" => {
+                let map = read_map(&rest, line).map_err(|m| err(format!("`{key}`: {m}")))?;
+                if key == "norm" {
+                    m.norm = Some(map);
+                } else {
+                    m.map_bump = Some(map);
+                }
+            }
             k if MAPS.contains(&k) => warn(
                 &mut lib,
                 k,
@@ -249,6 +266,7 @@ fn read_map(words: &[&str], line: usize) -> std::result::Result<MtlMap, String> 
         scale: [1.0; 2],
         offset: [0.0; 2],
         clamp: false,
+        bm: 1.0,
     };
     let mut k = 0;
     while k < words.len() && words[k].starts_with('-') && words[k].len() > 1 {
@@ -278,6 +296,7 @@ fn read_map(words: &[&str], line: usize) -> std::result::Result<MtlMap, String> 
             "-s" => map.scale = [num(0, 1.0), num(1, 1.0)],
             "-o" => map.offset = [num(0, 0.0), num(1, 0.0)],
             "-clamp" => map.clamp = args[0] == "on",
+            "-bm" => map.bm = num(0, 1.0),
             _ => {}
         }
     }
@@ -442,7 +461,8 @@ mod tests {
                 line: 2,
                 scale: [2.0, 3.0],
                 offset: [0.5, 0.0],
-                clamp: true
+                clamp: true,
+                bm: 0.2,
             })
         );
         assert_eq!(m.map_ks.as_ref().map(|x| x.file.as_str()), Some("s.jpg"));

@@ -1602,6 +1602,52 @@ fn attach_mtl_maps(
         *constant = texture.mean();
         desc.textures.push(MaterialTexture { slot, texture });
     }
+    // Bump (`map_Bump`/`bump`, scale `-bm`) and normal (`norm`) maps, raw data; with both,
+    // the normal map.
+    for (map, bump) in [(&m.map_bump, true), (&m.norm, false)] {
+        let Some(map) = map else { continue };
+        if desc.kind.transmits() {
+            eprintln!(
+                "luch: warning: {}: line {}: {} on a transmitting material ({}) is not \
+                 supported; ignored",
+                lib.display(),
+                map.line,
+                map.file,
+                m.name
+            );
+            continue;
+        }
+        let path = dir.join(&map.file);
+        let image = images.load(&path, true).map_err(|e| {
+            format!(
+                "{}: line {}: cannot use texture {}: {e}",
+                lib.display(),
+                map.line,
+                path.display()
+            )
+        })?;
+        let texture = TextureDesc::Bitmap {
+            image: SharedImage(image),
+            filter: TexFilter::Bilinear,
+            wrap: if map.clamp {
+                TexWrap::Clamp
+            } else {
+                TexWrap::Repeat
+            },
+            to_uv: [
+                [map.scale[0], 0.0, map.offset[0]],
+                [0.0, map.scale[1], map.offset[1]],
+            ],
+        };
+        desc.perturb = Some(if bump {
+            Perturb::Bump {
+                texture,
+                scale: map.bm,
+            }
+        } else {
+            Perturb::Normal { texture }
+        });
+    }
     Ok(())
 }
 

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!-- luch issue 13, one-object BSDF scene "bumpmap_pyramid" (written by benches/peers/mitsuba_bsdf_scenes.py;
      reference: ref/bumpmap_pyramid.exr by benches/peers/mitsuba_bsdf_refs.py).
-     Tests: bumpmap (scale 0.05) of the 8x8 height field on the OBJ pyramid (per-face vt): the
+     Tests: bumpmap (scale 0.3) of the 8x8 height field on the OBJ pyramid (per-face vt): the
        triangles' dp/du, dp/dv from their corners' (u, v), around a roughplastic.
      Shared layout: camera at (0,2.2,6.5) looking at (0,0.8,0), fov 40 (x), 64x48 box filter;
      path integrator max_depth 6; 8x8 grey (0.5) diffuse floor at y=0; one 1.5x1.5 area light
@@ -58,7 +58,7 @@
         <string name="filename" value="meshes/pyramid_uv.obj"/>
         <boolean name="face_normals" value="true"/>
         <bsdf type="bumpmap">
-            <float name="scale" value="0.05"/>
+            <float name="scale" value="0.3"/>
             <texture type="bitmap" name="height">
                 <string name="filename" value="textures/height8x8.png"/>
                 <boolean name="raw" value="true"/>
