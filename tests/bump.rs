@@ -126,3 +126,57 @@ fn a_bumped_white_plane_under_a_white_sky_reflects_at_most_the_sky() {
         println!("{kind}: furnace mean {mean:.4} ± {sd_mean:.4}");
     }
 }
+
+/// Bad `bump` / `normal_map` keys are errors naming the file, line and key.
+#[test]
+fn bad_bump_keys_name_the_key() {
+    let h = textures().join("height8x8.png");
+    let h = h.display();
+    let cases = [
+        (
+            format!("bump = {{ checker = [0, 1] }}"),
+            "materials.m.bump: a bump map must be an image texture",
+        ),
+        (
+            "bump_scale = 2".to_string(),
+            "materials.m.bump_scale: 'bump_scale' needs a 'bump' texture",
+        ),
+        (
+            format!("bump = {{ image = \"{h}\" }}\nnormal_map = {{ image = \"{h}\" }}"),
+            "materials.m.normal_map: a material has 'bump' or 'normal_map', not both",
+        ),
+        (
+            format!("bump = {{ image = \"{h}\" }}\nbump_scale = \"big\""),
+            "materials.m.bump_scale",
+        ),
+    ];
+    for (i, (keys, want)) in cases.iter().enumerate() {
+        let d = scratch(&format!("err{i}"));
+        let file = d.join("scene.toml");
+        let toml = format!(
+            "[camera]\neye = [0, 0, 3]\nlook_at = [0, 0, 0]\nfov = 40\n\n\
+             [materials.m]\ntype = \"diffuse\"\nreflectance = 0.5\n{keys}\n"
+        );
+        std::fs::write(&file, toml).unwrap();
+        let e = luch::load_scene(file.to_str().unwrap())
+            .err()
+            .expect("an error")
+            .to_string();
+        assert!(e.contains("scene.toml:") && e.contains(want), "{keys}: {e}");
+    }
+    let d = scratch("err-glass");
+    let file = d.join("scene.toml");
+    let toml = format!(
+        "[camera]\neye = [0, 0, 3]\nlook_at = [0, 0, 0]\nfov = 40\n\n\
+         [materials.m]\ntype = \"dielectric\"\nior = 1.5\nbump = {{ image = \"{h}\" }}\n"
+    );
+    std::fs::write(&file, toml).unwrap();
+    let e = luch::load_scene(file.to_str().unwrap())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("materials.m.bump: bump and normal maps are for reflecting"),
+        "{e}"
+    );
+}

@@ -1241,17 +1241,66 @@ fn bad_checkerboards_are_refused() {
 #[test]
 fn issue_14_plugins_point_at_issue_14() {
     let dir = scratch("issue14");
-    for kind in ["bumpmap", "normalmap", "mask"] {
+    check(
+        &dir,
+        "    <bsdf type=\"mask\"/>",
+        "<bsdf",
+        &["BSDF \"mask\" is not supported", "come with issue 14"],
+    );
+}
+
+/// `bumpmap` / `normalmap` without their nested BSDF or texture, with a texture that is not a
+/// bitmap, around a dielectric or another bump map, or inside a blend: errors at the element.
+#[test]
+fn bump_and_normal_map_errors_name_the_element() {
+    let dir = scratch("bumpmap");
+    let tex = "<texture type=\"checkerboard\"/>";
+    let bmp = "<texture type=\"bitmap\"><string name=\"filename\" value=\"h.png\"/></texture>";
+    image::GrayImage::new(2, 2).save(dir.join("h.png")).unwrap();
+    let diffuse = "<bsdf type=\"diffuse\"/>";
+    for kind in ["bumpmap", "normalmap"] {
         check(
             &dir,
-            &format!("    <bsdf type=\"{kind}\"/>"),
+            &format!("    <bsdf type=\"{kind}\">{tex}</bsdf>"),
             "<bsdf",
-            &[
-                &format!("BSDF \"{kind}\" is not supported"),
-                "come with issue 14",
-            ],
+            &[&format!("{kind} needs a nested <bsdf>")],
+        );
+        check(
+            &dir,
+            &format!("    <bsdf type=\"{kind}\">{diffuse}</bsdf>"),
+            "<bsdf",
+            &[&format!("{kind} needs a nested <texture>")],
+        );
+        check(
+            &dir,
+            &format!("    <bsdf type=\"{kind}\">{bmp}<bsdf type=\"dielectric\"/></bsdf>"),
+            "<bsdf",
+            &["around a transmitting BSDF is not supported"],
+        );
+        check(
+            &dir,
+            &format!(
+                "    <bsdf type=\"{kind}\">{bmp}<bsdf type=\"bumpmap\">{bmp}{diffuse}</bsdf></bsdf>"
+            ),
+            "<bsdf",
+            &["around another bump or normal map"],
         );
     }
+    check(
+        &dir,
+        &format!("    <bsdf type=\"bumpmap\">{tex}{diffuse}</bsdf>"),
+        "<texture",
+        &["a bumpmap's texture must be a bitmap"],
+    );
+    check(
+        &dir,
+        &format!(
+            "    <bsdf type=\"blendbsdf\"><float name=\"weight\" value=\"0.5\"/>{diffuse}\
+             <bsdf type=\"bumpmap\">{bmp}{diffuse}</bsdf></bsdf>"
+        ),
+        "<bsdf type=\"bumpmap",
+        &["a bumpmap or normalmap inside blendbsdf is not supported"],
+    );
 }
 
 /// `envmap` errors: a missing, unreadable or non-HDR file, a negative scale, a to_world that

@@ -21,7 +21,7 @@
 //! read raw, `-bm` its scale) and `norm` a tangent-space normal map (read raw), as Mitsuba's
 //! `bumpmap` and `normalmap`. What luch cannot honour yet is warned about, once
 //! per library and statement, with the line: dissolve (`d` < 1, `Tr` > 0: alpha comes with
-//! issue 14), the other maps (bump, normal, roughness, alpha), and unknown statements. Errors (a value that is not a number, a statement
+//! issue 14), the other maps (roughness, alpha, …), and unknown statements. Errors (a value that is not a number, a statement
 //! before `newmtl`) name the file and line.
 
 use crate::scene::desc::{MaterialDesc, MaterialKind};

@@ -898,6 +898,13 @@ fn read_material(
         None => [0.0; 3],
     };
     let two_sided = t.get("two_sided").map_or(Ok(false), |v| v.bool())?;
+    if perturb.is_some() && kind.transmits() {
+        let key = t
+            .get("bump")
+            .or_else(|| t.get("normal_map"))
+            .expect("one of them");
+        return Err(key.fail("bump and normal maps are for reflecting materials, not dielectrics"));
+    }
     t.finish()?;
     Ok((
         MaterialDesc {
