@@ -134,7 +134,7 @@ fn bad_bump_keys_name_the_key() {
     let h = h.display();
     let cases = [
         (
-            format!("bump = {{ checker = [0, 1] }}"),
+            "bump = { checker = [0, 1] }".to_string(),
             "materials.m.bump: a bump map must be an image texture",
         ),
         (
@@ -160,8 +160,8 @@ fn bad_bump_keys_name_the_key() {
         std::fs::write(&file, toml).unwrap();
         let e = luch::load_scene(file.to_str().unwrap())
             .err()
-            .expect("an error")
-            .to_string();
+            .map(|e| e.to_string())
+            .expect("an error");
         assert!(e.contains("scene.toml:") && e.contains(want), "{keys}: {e}");
     }
     let d = scratch("err-glass");

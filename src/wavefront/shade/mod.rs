@@ -884,7 +884,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
                 // the shadowing term of its direction.
                 let cb = ls.wi.dot(p.base_n);
                 ok &= !p.m | (cb * wi.z).simd_gt(zero);
-                scale = scale * p.shadowing(cb);
+                scale *= p.shadowing(cb);
             }
             let c = vmul(vmul(thr, fc), ls.li) * scale;
             // The origin on the light's side of ng.

@@ -156,9 +156,10 @@ pub(crate) fn perturb(t: &ShadeTables, s: &Surfaces, nf: &V3, wo: &V3, hit: Vb) 
             let i = bits.trailing_zeros() as usize;
             bits &= bits - 1;
             let r = &t.textures[ia[i] as usize];
-            for c in 0..3 {
-                map[0][c][i] = r.to_uv[0][c];
-                map[1][c][i] = r.to_uv[1][c];
+            for (row, uv) in map.iter_mut().zip(&r.to_uv) {
+                for (lanes, &x) in row.iter_mut().zip(uv) {
+                    lanes[i] = x;
+                }
             }
         }
         let map = UvMap {
