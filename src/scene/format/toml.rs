@@ -6,9 +6,9 @@ use super::toml_reader::{self as toml, Tbl, Val};
 use crate::scene::cornell;
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, FilmDesc, Filter, Geometry, IntegratorDesc,
-    IntegratorKind, LightSampling, MaterialDesc, MaterialKind, MaterialTexture, PixelSampler,
-    PointLight, SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage, TexFilter, TexSlot,
-    TexWrap, TextureDesc, ThinLens,
+    IntegratorKind, LightSampling, MaterialDesc, MaterialKind, MaterialTexture, Perturb,
+    PixelSampler, PointLight, SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage,
+    TexFilter, TexSlot, TexWrap, TextureDesc, ThinLens,
 };
 use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
 use crate::scene::image::ImageCache;
@@ -701,6 +701,7 @@ fn read_whitted_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, WhittedMa
         two_sided: false,
         emits_both_sides: false,
         textures: Vec::new(),
+        perturb: None,
     };
     Ok((md, wm))
 }
@@ -780,6 +781,37 @@ fn read_texture(v: &Val, base_dir: &Path, images: &mut ImageCache) -> Result<Tex
     Ok(tex)
 }
 
+/// A material's `bump = <texture>` (with `bump_scale`, default 1) or `normal_map = <texture>`
+/// (docs/scene-format.md, "Bump and normal maps").
+fn read_perturb(t: &Tbl, base_dir: &Path, images: &mut ImageCache) -> Result<Option<Perturb>> {
+    match (t.get("bump"), t.get("normal_map")) {
+        (Some(_), Some(n)) => Err(n.fail("a material has 'bump' or 'normal_map', not both")),
+        (Some(b), None) => {
+            let texture = read_texture(&b, base_dir, images)?;
+            if !matches!(texture, TextureDesc::Bitmap { .. }) {
+                return Err(b.fail(
+                    "a bump map must be an image texture (its gradient is the \
+                                   bilinear image's)",
+                ));
+            }
+            let scale = t.get("bump_scale").map_or(Ok(1.0), |v| v.finite_f32())?;
+            Ok(Some(Perturb::Bump { texture, scale }))
+        }
+        (None, Some(n)) => {
+            if let Some(s) = t.get("bump_scale") {
+                return Err(s.fail("'bump_scale' needs a 'bump' texture"));
+            }
+            Ok(Some(Perturb::Normal {
+                texture: read_texture(&n, base_dir, images)?,
+            }))
+        }
+        (None, None) => match t.get("bump_scale") {
+            Some(s) => Err(s.fail("'bump_scale' needs a 'bump' texture")),
+            None => Ok(None),
+        },
+    }
+}
+
 fn read_material(
     name: &str,
     t: &Tbl,
@@ -801,10 +833,11 @@ fn read_material(
     let keys: Vec<&str> = ["type"]
         .iter()
         .chain(own)
-        .chain(&["emission", "two_sided"])
+        .chain(&["emission", "two_sided", "bump", "bump_scale", "normal_map"])
         .copied()
         .collect();
     t.keys(&keys)?;
+    let perturb = read_perturb(t, base_dir, images)?;
     let reflectance = |key: &str| {
         let v = t.req(key)?;
         if v.is_table() {
@@ -871,6 +904,13 @@ fn read_material(
         None => [0.0; 3],
     };
     let two_sided = t.get("two_sided").map_or(Ok(false), |v| v.bool())?;
+    if perturb.is_some() && kind.transmits() {
+        let key = t
+            .get("bump")
+            .or_else(|| t.get("normal_map"))
+            .expect("one of them");
+        return Err(key.fail("bump and normal maps are for reflecting materials, not dielectrics"));
+    }
     t.finish()?;
     Ok((
         MaterialDesc {
@@ -880,6 +920,7 @@ fn read_material(
             two_sided,
             emits_both_sides: two_sided,
             textures,
+            perturb,
         },
         None,
     ))
@@ -1573,6 +1614,52 @@ fn attach_mtl_maps(
         };
         *constant = texture.mean();
         desc.textures.push(MaterialTexture { slot, texture });
+    }
+    // Bump (`map_Bump`/`bump`, scale `-bm`) and normal (`norm`) maps, raw data; with both,
+    // the normal map.
+    for (map, bump) in [(&m.map_bump, true), (&m.norm, false)] {
+        let Some(map) = map else { continue };
+        if desc.kind.transmits() {
+            eprintln!(
+                "luch: warning: {}: line {}: {} on a transmitting material ({}) is not \
+                 supported; ignored",
+                lib.display(),
+                map.line,
+                map.file,
+                m.name
+            );
+            continue;
+        }
+        let path = dir.join(&map.file);
+        let image = images.load(&path, true).map_err(|e| {
+            format!(
+                "{}: line {}: cannot use texture {}: {e}",
+                lib.display(),
+                map.line,
+                path.display()
+            )
+        })?;
+        let texture = TextureDesc::Bitmap {
+            image: SharedImage(image),
+            filter: TexFilter::Bilinear,
+            wrap: if map.clamp {
+                TexWrap::Clamp
+            } else {
+                TexWrap::Repeat
+            },
+            to_uv: [
+                [map.scale[0], 0.0, map.offset[0]],
+                [0.0, map.scale[1], map.offset[1]],
+            ],
+        };
+        desc.perturb = Some(if bump {
+            Perturb::Bump {
+                texture,
+                scale: map.bm,
+            }
+        } else {
+            Perturb::Normal { texture }
+        });
     }
     Ok(())
 }
