@@ -87,7 +87,7 @@ const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard
     [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] \
     [--offset scale-aware|error-bound] [--tracer auto|bvh|bvh-watertight|soup] \
     [--sampler independent|sobol] \
-    [--integrator path|whitted|sppm] [--photons-per-pass N] [--initial-radius R]";
+    [--integrator path|whitted|sppm|bdpt] [--photons-per-pass N] [--initial-radius R]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
 const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width W --height H] \
@@ -95,7 +95,7 @@ const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
     [--seed S] [--width W --height H] [--sampler independent|sobol] \
-    [--integrator path|whitted|sppm] [--photons-per-pass N] [--initial-radius R]";
+    [--integrator path|whitted|sppm|bdpt] [--photons-per-pass N] [--initial-radius R]";
 const MERGE_USAGE: &str =
     "luch merge PART.lpart... --out IMAGE.exr|IMAGE.png|MERGED.lpart [--stats F.json] [--allow-gaps]";
 
@@ -210,6 +210,7 @@ enum IntegratorArg {
     Path,
     Whitted,
     Sppm,
+    Bdpt,
 }
 
 impl IntegratorArg {
@@ -219,6 +220,7 @@ impl IntegratorArg {
             IntegratorArg::Path => K::Path,
             IntegratorArg::Whitted => K::Whitted,
             IntegratorArg::Sppm => K::Sppm,
+            IntegratorArg::Bdpt => K::Bdpt,
         }
     }
 }
@@ -405,11 +407,12 @@ struct RenderArgs {
     sampler: Option<SamplerArg>,
     #[arg(
         long,
-        value_name = "path|whitted|sppm",
+        value_name = "path|whitted|sppm|bdpt",
         allow_hyphen_values = true,
         hide_possible_values = true,
         help = "the integrator (default: the scene's): path tracing, Whitted ray\n\
-                tracing, or stochastic progressive photon mapping (--spp N: N passes)"
+                tracing, stochastic progressive photon mapping (--spp N: N passes)\n\
+                or bidirectional path tracing"
     )]
     integrator: Option<IntegratorArg>,
     /// sppm: photons per pass (default: one per image pixel)
@@ -572,11 +575,12 @@ struct ConvergeArgs {
     sampler: Option<SamplerArg>,
     #[arg(
         long,
-        value_name = "path|whitted|sppm",
+        value_name = "path|whitted|sppm|bdpt",
         allow_hyphen_values = true,
         hide_possible_values = true,
         help = "the integrator (default: the scene's): path tracing, Whitted ray\n\
-                tracing, or stochastic progressive photon mapping (--spp N: N passes)"
+                tracing, stochastic progressive photon mapping (--spp N: N passes)\n\
+                or bidirectional path tracing"
     )]
     integrator: Option<IntegratorArg>,
     /// sppm: photons per pass (default: one per image pixel)
@@ -751,7 +755,7 @@ fn expects(sub: &str, flag: &str) -> &'static str {
         }
         (_, "--offset") => "scale-aware or error-bound",
         (_, "--sampler") => "independent or sobol",
-        (_, "--integrator") => "path, whitted or sppm",
+        (_, "--integrator") => "path, whitted, sppm or bdpt",
         (_, "--photons-per-pass") => "an integer in 1..=2147483648",
         (_, "--initial-radius") => "a positive number (scene units)",
         (_, "--rays") => "a ray file (RAYS.npy)",

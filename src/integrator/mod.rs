@@ -5,6 +5,7 @@
 //! from the scene. [`render`] runs the integrator the settings name.
 
 pub mod aov;
+pub mod bdpt;
 pub mod batches;
 pub mod driver;
 pub mod path;
@@ -72,6 +73,11 @@ pub fn render(
                 sppm: Some(rep),
             })
         }
+        IntegratorKind::Bdpt => Ok(Run {
+            rendered: bdpt::render(world, tracer, s, observer)?,
+            rays: None,
+            sppm: None,
+        }),
         IntegratorKind::Whitted => {
             let r = whitted::render(world, tracer, s, observer)?;
             Ok(Run {

@@ -275,6 +275,8 @@ pub enum IntegratorKind {
     Whitted,
     /// Stochastic progressive photon mapping (issue 17).
     Sppm,
+    /// Bidirectional path tracing (issue 16).
+    Bdpt,
 }
 
 /// Stochastic progressive photon mapping's options (`[integrator] type = "sppm"`); None:

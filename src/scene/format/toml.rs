@@ -388,9 +388,10 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
     ])?;
     let mut d = base;
     if let Some(v) = t.get("type") {
-        let kind = match one_of(&v, "integrator", &["path", "whitted", "sppm"])? {
+        let kind = match one_of(&v, "integrator", &["path", "whitted", "sppm", "bdpt"])? {
             "path" => IntegratorKind::Path,
             "sppm" => IntegratorKind::Sppm,
+            "bdpt" => IntegratorKind::Bdpt,
             _ => IntegratorKind::Whitted,
         };
         if kind == IntegratorKind::Whitted && d.kind != kind {
@@ -415,7 +416,9 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
             _ => Ok(()),
         }
     };
-    only("rr_depth", IntegratorKind::Path, "path")?;
+    if d.kind != IntegratorKind::Bdpt {
+        only("rr_depth", IntegratorKind::Path, "path")?;
+    }
     only("sampler", IntegratorKind::Path, "path")?;
     only("ambient", IntegratorKind::Whitted, "whitted")?;
     only("min_weight", IntegratorKind::Whitted, "whitted")?;

@@ -39,6 +39,7 @@ use luch_kernels::sobol::VertexDims;
 
 pub mod lights;
 pub mod materials;
+pub mod bdpt;
 pub mod sppm;
 pub mod tables;
 

@@ -1729,6 +1729,24 @@ fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
                 ..IntegratorDesc::default()
             }
         }
+        // Bidirectional path tracing (pbrt's and Mitsuba 0.6's `bdpt`: max_depth, rr_depth;
+        // Mitsuba 0.6's lightImage/sampleDirect are what luch's BDPT always does).
+        "bdpt" => {
+            let max_depth = max_depth(&p)?;
+            let rr = p.int("rr_depth", 5)?;
+            if !(0..=u32::MAX as i64).contains(&rr) {
+                return Err(e.loc.fail(format!("rr_depth {rr} must be >= 0")));
+            }
+            let _ = p.bool("light_image", true)?;
+            let _ = p.bool("sample_direct", true)?;
+            p.finish(&["max_depth", "rr_depth", "light_image", "sample_direct"])?;
+            IntegratorDesc {
+                kind: IntegratorKind::Bdpt,
+                max_depth,
+                rr_depth: rr as u32,
+                ..IntegratorDesc::default()
+            }
+        }
         // Direct illumination: emitters seen directly and one bounce of light, both with MIS,
         // which is the path tracer stopped at depth 2 (same expectation, any sample counts).
         "direct" => {
@@ -1795,7 +1813,7 @@ fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
         other => {
             return Err(e.loc.fail(format!(
                 "integrator \"{other}\" is not supported (supported: path, volpath without \
-                 media, direct, sppm)"
+                 media, direct, sppm, bdpt)"
             )))
         }
     };
