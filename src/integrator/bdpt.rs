@@ -37,6 +37,11 @@
 //! numbers only through a [`SampleStream`]; a primary-sample-space Metropolis layer supplies
 //! a stream that reads each chain's primary sample vector at index (subpath, vertex, dim).
 
+// `!(x > 0.0)` is meant: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Lane-indexed loops over parallel arrays read better indexed.
+#![allow(clippy::needless_range_loop)]
+
 use super::driver::{drive, Integrator, Pass};
 use super::path::Rendered;
 use super::settings::RenderSettings;
@@ -499,7 +504,11 @@ impl Worker {
             let ta = Instant::now();
             ctx.tracer.intersect_closest(&self.rays, &mut self.hits);
             let tb = Instant::now();
-            let sp = if light { &mut self.light } else { &mut self.cam };
+            let sp = if light {
+                &mut self.light
+            } else {
+                &mut self.cam
+            };
             shade_level(
                 ctx.tables,
                 &lp,
@@ -538,8 +547,7 @@ impl Worker {
             for t in 2..=tc {
                 let z = self.cam.vertex(p, t - 1);
                 if have_lights && !z.delta && ctx.allowed(1, t as u32) {
-                    self.lreq
-                        .push((z.p, self.cam.state[p].key, (t - 1) as u32));
+                    self.lreq.push((z.p, self.cam.state[p].key, (t - 1) as u32));
                     self.lreq_at.push((p as u32, t as u32));
                 }
             }
@@ -605,7 +613,8 @@ impl Worker {
                     let e = self.evals.len() as u32;
                     let mut lens = [0.0; 3];
                     if t == 1 {
-                        lens = lens_sample(&ctx.cam, stream, self.light.state[p].key, (s - 1) as u32);
+                        lens =
+                            lens_sample(&ctx.cam, stream, self.light.state[p].key, (s - 1) as u32);
                         if s >= 2 {
                             let Some((_, _, dir, _)) = ctx.cam.project(lens, y.p) else {
                                 continue;
@@ -760,7 +769,8 @@ impl Worker {
         if !nonzero(cw) {
             return;
         }
-        self.shadow.push(o, sub(q, o), 0.0, 1.0, self.pending.len() as u32);
+        self.shadow
+            .push(o, sub(q, o), 0.0, 1.0, self.pending.len() as u32);
         self.pending.push(Pending { c: cw, target });
     }
 }

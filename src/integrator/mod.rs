@@ -5,8 +5,8 @@
 //! from the scene. [`render`] runs the integrator the settings name.
 
 pub mod aov;
-pub mod bdpt;
 pub mod batches;
+pub mod bdpt;
 pub mod driver;
 pub mod path;
 pub mod pixar;

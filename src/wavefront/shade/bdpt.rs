@@ -18,6 +18,11 @@
 //! vertex, dimension): [`HashStream`] is the counter-based hash; a primary-sample-space
 //! Metropolis layer would supply its own.
 
+// `!(x > 0.0)` is meant: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Lane-indexed loops over parallel arrays read better indexed.
+#![allow(clippy::needless_range_loop)]
+
 use super::lights::{gather_lights, light_point_with_error, pick_lights, sample_lights};
 use super::materials::{self, gather_materials};
 use super::tables::{
@@ -30,16 +35,12 @@ use super::{
 };
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::scene::compiled::Camera;
-use luch_kernels::emitters::{
-    concentric_disk, lens_point, spot_falloff, triangle_point, SpotCone,
-};
+use luch_kernels::emitters::{concentric_disk, lens_point, spot_falloff, triangle_point, SpotCone};
 use luch_kernels::lanes::{RayLanes, V3};
 use luch_kernels::offset::{offset_origin, offset_ray_origin};
 use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
 use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
-use luch_kernels::simd::{
-    lane_index, load, load_u, mask_f, mask_u, store, store_u, Vf, Vu, LANES,
-};
+use luch_kernels::simd::{lane_index, load, load_u, mask_f, mask_u, store, store_u, Vf, Vu, LANES};
 
 /// Subpath words of the sample stream's key.
 pub const SUB_CAMERA: u32 = 0;
@@ -634,9 +635,7 @@ pub fn shade_level(
         let thr = V3::new(Vf::new(tb[0]), Vf::new(tb[1]), Vf::new(tb[2]));
         let RayLanes { o, d, .. } = rays.lanes(base);
         let t = hit.select(load(&hits.t[base..]), zero);
-        let s = surfaces(
-            tables, lp.offset, prim, hit, &o, &d, t, hits, base, counts,
-        );
+        let s = surfaces(tables, lp.offset, prim, hit, &o, &d, t, hits, base, counts);
         let (mat, material) = resolve_materials(
             tables,
             &s,
@@ -701,8 +700,8 @@ pub fn shade_level(
                 wd = wd * e2;
             }
             let corr = (wo.z.abs() * cos_ng_i) / (cos_ng_o * bs.wi.z.abs());
-            let corr = (corr.simd_gt(zero) & corr.simd_lt(Vf::splat(f32::INFINITY)))
-                .select(corr, zero);
+            let corr =
+                (corr.simd_gt(zero) & corr.simd_lt(Vf::splat(f32::INFINITY))).select(corr, zero);
             w = V3::select(delta, wd * corr, w_smooth);
         }
         let mut thr_new = vmul(thr, w);
@@ -957,7 +956,12 @@ pub fn sample_lights_batch(
 
 /// A thin lens's point for light tracing from light vertex `vertex` of the sample `key`
 /// (the eye for a pinhole).
-pub fn lens_sample(cam: &CameraFrame, stream: &dyn SampleStream, key: u32, vertex: u32) -> [f32; 3] {
+pub fn lens_sample(
+    cam: &CameraFrame,
+    stream: &dyn SampleStream,
+    key: u32,
+    vertex: u32,
+) -> [f32; 3] {
     let c = &cam.camera;
     if c.lens_radius <= 0.0 {
         return c.eye;

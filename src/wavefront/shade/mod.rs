@@ -37,9 +37,9 @@ use luch_kernels::simd::{
 };
 use luch_kernels::sobol::VertexDims;
 
+pub mod bdpt;
 pub mod lights;
 pub mod materials;
-pub mod bdpt;
 pub mod sppm;
 pub mod tables;
 
