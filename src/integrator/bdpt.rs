@@ -196,6 +196,7 @@ pub struct Worker {
     eval_out: Vec<([f32; 3], f32)>,
     conns: Vec<Conn>,
     shadow: RayQueue,
+    segments: Vec<([f32; 3], [f32; 3])>,
     pending: Vec<Pending>,
     occluded: Vec<u8>,
     pdfs: Vec<PdfPair>,
@@ -534,7 +535,7 @@ impl Worker {
     fn connect(&mut self, ctx: &Ctx, stream: &dyn SampleStream, n: usize, st: &mut StageStats) {
         let tables = ctx.tables;
         let have_lights = !tables.lights.is_empty();
-        self.shadow.clear();
+        self.segments.clear();
         self.pending.clear();
         self.conns.clear();
         self.evals.clear();
@@ -587,7 +588,7 @@ impl Worker {
                     next_pick += 1;
                     debug_assert_eq!(self.lreq_at[pick], (p as u32, t as u32));
                     let lp = self.picks[pick];
-                    if lp.valid && nonzero(lp.li) {
+                    if lp.valid && nonzero(lp.li) && origin_toward(tables, &z, lp.wi).is_some() {
                         let e = self.evals.len() as u32;
                         self.evals.push(req(&z, z.wprev, lp.wi));
                         self.evals.push(req(&z, lp.wi, z.wprev));
@@ -619,6 +620,9 @@ impl Worker {
                             let Some((_, _, dir, _)) = ctx.cam.project(lens, y.p) else {
                                 continue;
                             };
+                            if origin_toward(tables, &y, neg(dir)).is_none() {
+                                continue;
+                            }
                             self.evals.push(req(&y, neg(dir), y.wprev));
                         }
                     } else {
@@ -628,6 +632,11 @@ impl Worker {
                             continue;
                         }
                         let w = d.map(|x| x / dl);
+                        if origin_toward(tables, &z, w).is_none()
+                            || origin_toward(tables, &y, neg(w)).is_none()
+                        {
+                            continue;
+                        }
                         self.evals.push(req(&z, z.wprev, w));
                         self.evals.push(req(&z, w, z.wprev));
                         self.evals.push(req(&y, neg(w), y.wprev));
@@ -650,6 +659,20 @@ impl Worker {
             self.finish(ctx, c);
         }
         self.conns = conns;
+        // The shadow segments as one queue (origin, end − origin, t in (0, 1)).
+        let q = &mut self.shadow;
+        q.set_len(self.segments.len());
+        for (i, &(o, e)) in self.segments.iter().enumerate() {
+            q.ox[i] = o[0];
+            q.oy[i] = o[1];
+            q.oz[i] = o[2];
+            q.dx[i] = e[0] - o[0];
+            q.dy[i] = e[1] - o[1];
+            q.dz[i] = e[2] - o[2];
+            q.tmin[i] = 0.0;
+            q.tmax[i] = 1.0;
+            q.path[i] = i as u32;
+        }
     }
 
     /// A connection's contribution, weight and shadow ray.
@@ -769,8 +792,7 @@ impl Worker {
         if !nonzero(cw) {
             return;
         }
-        self.shadow
-            .push(o, sub(q, o), 0.0, 1.0, self.pending.len() as u32);
+        self.segments.push((o, q));
         self.pending.push(Pending { c: cw, target });
     }
 }
