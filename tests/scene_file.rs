@@ -885,8 +885,8 @@ fn unknown_names_and_types() {
         "t.toml:9:10: film.filter: unknown filter \"mitchell\" (expected one of: box, tent, gaussian)",
     );
     assert_prefix(
-        &format!("{CAM}[integrator]\ntype = \"bdpt\"\n"),
-        "t.toml:9:8: integrator.type: unknown integrator \"bdpt\" (expected one of: path, whitted, sppm)",
+        &format!("{CAM}[integrator]\ntype = \"mlt\"\n"),
+        "t.toml:9:8: integrator.type: unknown integrator \"mlt\" (expected one of: path, whitted, sppm, bdpt)",
     );
     assert_prefix(
         &format!("{CAM}[integrator]\nambient = 0.1\n"),
