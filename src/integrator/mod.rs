@@ -6,6 +6,7 @@
 
 pub mod aov;
 pub mod batches;
+pub mod bdpt;
 pub mod denoise;
 pub mod driver;
 pub mod path;
@@ -73,6 +74,11 @@ pub fn render(
                 sppm: Some(rep),
             })
         }
+        IntegratorKind::Bdpt => Ok(Run {
+            rendered: bdpt::render(world, tracer, s, observer)?,
+            rays: None,
+            sppm: None,
+        }),
         IntegratorKind::Whitted => {
             let r = whitted::render(world, tracer, s, observer)?;
             Ok(Run {

@@ -37,6 +37,7 @@ use luch_kernels::simd::{
 };
 use luch_kernels::sobol::VertexDims;
 
+pub mod bdpt;
 pub mod light_tree;
 pub mod lights;
 pub mod materials;
