@@ -438,11 +438,11 @@ mod tests {
 
     #[test]
     fn warnings_once_with_lines() {
-        let l = lib("newmtl a\nmap_Bump a.png\nmap_Bump b.png\nfoo 1\nfoo 2\nd 0.5\n");
+        let l = lib("newmtl a\nmap_Ns a.png\nmap_Ns b.png\nfoo 1\nfoo 2\nd 0.5\n");
         assert_eq!(
             l.warnings,
             vec![
-                "t.mtl: line 2: `map_Bump` ignored: image textures from MTL come with issue 14 (the constant is used)",
+                "t.mtl: line 2: `map_Ns` ignored: image textures from MTL come with issue 14 (the constant is used)",
                 "t.mtl: line 4: unknown statement `foo` ignored (further ones not reported)",
                 "t.mtl: line 1: material `a`: dissolve 0.5 ignored (rendered opaque; alpha comes with issue 14)",
             ]
