@@ -87,8 +87,8 @@ pub struct PdfPair {
 }
 
 /// The power-heuristic weight of strategy s (s light vertices, the rest from the camera) for
-/// the full path `v` (v[0] on the light, v[n − 1] the camera), by the ratio walk of pbrt's
-/// `MISWeight`: p_{i+1}/p_i = from_light[i]/from_camera[i], zero pdfs (delta neighbours)
+/// the full path `v` (`v[0]` on the light, `v[n − 1]` the camera), by the ratio walk of pbrt's
+/// `MISWeight`: `p_{i+1}/p_i = from_light[i]/from_camera[i]`, zero pdfs (delta neighbours)
 /// counted as 1. A strategy counts if both vertices it joins are not delta, s' = 0 only if
 /// the light is not a delta light, and t' ≥ 1. `v[s − 1]` and `v[s]` (the joined vertices)
 /// must already be marked non-delta by the caller.

@@ -404,7 +404,7 @@ impl LightTree {
     /// Node `n`'s importance seen from p: φ · cos θ' / d², θ' the smallest angle between the
     /// emitting cone and the direction to p allowed by the node's bounds, d the distance to
     /// the box centre, clamped below by the box's half diagonal (inside or near a box the
-    /// distance tells nothing). [`Self::importance_lanes`] is the same operations in the same
+    /// distance tells nothing). `importance_lanes` is the same operations in the same
     /// order, LANES at a time: the two agree bit for bit (tested), so the pmf recomputed for
     /// an emitter hit is the one sampling used.
     #[inline]
