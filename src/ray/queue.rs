@@ -2,7 +2,7 @@
 
 use crate::soa;
 use luch_kernels::lanes::{RayLanes, V3};
-use luch_kernels::simd::load;
+use luch_kernels::simd::{load, mask_u, store, store_u, Vb, Vf, Vu};
 
 soa! {
     /// Rays to trace: origin, direction, the open interval (tmin, tmax), and the path (or
@@ -53,6 +53,36 @@ impl RayQueue {
             tmin: load(&self.tmin[base..]),
             tmax: load(&self.tmax[base..]),
         }
+    }
+
+    /// Write LANES rays at rows `base..base + LANES` (the inverse of [`Self::lanes`]): origins,
+    /// directions, intervals and path slots. `base` is a multiple of LANES and the queue
+    /// already holds those rows.
+    #[inline(always)]
+    pub fn store_lanes(&mut self, base: usize, o: &V3, d: &V3, tmin: Vf, tmax: Vf, path: Vu) {
+        store(&mut self.ox[base..], o.x);
+        store(&mut self.oy[base..], o.y);
+        store(&mut self.oz[base..], o.z);
+        store(&mut self.dx[base..], d.x);
+        store(&mut self.dy[base..], d.y);
+        store(&mut self.dz[base..], d.z);
+        store(&mut self.tmin[base..], tmin);
+        store(&mut self.tmax[base..], tmax);
+        store_u(&mut self.path[base..], path);
+    }
+
+    /// [`Self::store_lanes`] for rays leaving a surface or a light: (0, ∞) and path `path`
+    /// on the lanes of `live`, inert rows (empty interval, path `u32::MAX`) elsewhere.
+    #[inline(always)]
+    pub fn store_spawned(&mut self, base: usize, o: &V3, d: &V3, live: Vb, path: Vu) {
+        self.store_lanes(
+            base,
+            o,
+            d,
+            Vf::splat(0.0),
+            live.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
+            mask_u(live).select(path, Vu::splat(u32::MAX)),
+        );
     }
 
     /// Append one ray (grows the queue by one; padding kept inert).

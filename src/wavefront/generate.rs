@@ -209,16 +209,12 @@ pub fn generate_camera_rays(
         } else {
             (zero, Vf::splat(f32::INFINITY))
         };
-        store(&mut rays.ox[base..], o.x);
-        store(&mut rays.oy[base..], o.y);
-        store(&mut rays.oz[base..], o.z);
-        store(&mut rays.dx[base..], d.x);
-        store(&mut rays.dy[base..], d.y);
-        store(&mut rays.dz[base..], d.z);
-        store(&mut rays.tmin[base..], tmin);
-        store(&mut rays.tmax[base..], tmax);
-        store_u(
-            &mut rays.path[base..],
+        rays.store_lanes(
+            base,
+            &o,
+            &d,
+            tmin,
+            tmax,
             lane_index() + Vu::splat(base as u32),
         );
         store(&mut rows.tr[base..], one);

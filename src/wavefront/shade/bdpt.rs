@@ -40,7 +40,7 @@ use luch_kernels::lanes::{RayLanes, V3};
 use luch_kernels::offset::{offset_origin, offset_ray_origin};
 use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
 use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
-use luch_kernels::simd::{lane_index, load, load_u, mask_f, mask_u, store, store_u, Vf, Vu, LANES};
+use luch_kernels::simd::{lane_index, load, load_u, mask_f, store_u, Vf, Vu, LANES};
 
 /// Subpath words of the sample stream's key.
 pub const SUB_CAMERA: u32 = 0;
@@ -334,16 +334,12 @@ pub fn camera_rays(
                 Vf::splat(f32::INFINITY)
             },
         );
-        store(&mut rays.ox[base..], o.x);
-        store(&mut rays.oy[base..], o.y);
-        store(&mut rays.oz[base..], o.z);
-        store(&mut rays.dx[base..], d.x);
-        store(&mut rays.dy[base..], d.y);
-        store(&mut rays.dz[base..], d.z);
-        store(&mut rays.tmin[base..], tmin);
-        store(&mut rays.tmax[base..], tmax);
-        store_u(
-            &mut rays.path[base..],
+        rays.store_lanes(
+            base,
+            &o,
+            &d,
+            tmin,
+            tmax,
             lane_index() + Vu::splat(base as u32),
         );
         for i in 0..m {
@@ -522,21 +518,7 @@ pub fn emit_light(
             valid = point.select(m & fall.simd_gt(zero), valid);
         }
         valid &= vmax3(beta).simd_gt(zero);
-        store(&mut rays.ox[base..], o.x);
-        store(&mut rays.oy[base..], o.y);
-        store(&mut rays.oz[base..], o.z);
-        store(&mut rays.dx[base..], dir.x);
-        store(&mut rays.dy[base..], dir.y);
-        store(&mut rays.dz[base..], dir.z);
-        store(&mut rays.tmin[base..], zero);
-        store(
-            &mut rays.tmax[base..],
-            valid.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
-        );
-        store_u(
-            &mut rays.path[base..],
-            mask_u(valid).select(lane_index() + Vu::splat(base as u32), Vu::splat(NO_PATH)),
-        );
+        rays.store_spawned(base, &o, &dir, valid, lane_index() + Vu::splat(base as u32));
         let vb = valid.to_bitmask();
         let point_b = point.to_bitmask();
         for i in 0..mm {
@@ -725,18 +707,7 @@ pub fn shade_level(
         alive &= big.simd_gt(zero) & big.simd_lt(Vf::splat(f32::INFINITY));
         let backside = alive & ng.dot(wi_w).simd_lt(zero);
         let po = V3::select(backside, po_back, po_front);
-        store(&mut next.ox[base..], po.x);
-        store(&mut next.oy[base..], po.y);
-        store(&mut next.oz[base..], po.z);
-        store(&mut next.dx[base..], wi_w.x);
-        store(&mut next.dy[base..], wi_w.y);
-        store(&mut next.dz[base..], wi_w.z);
-        store(&mut next.tmin[base..], zero);
-        store(
-            &mut next.tmax[base..],
-            alive.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
-        );
-        store_u(&mut next.path[base..], mask_u(alive).select(slot, no_path));
+        next.store_spawned(base, &po, &wi_w, alive, slot);
         // Scalar: the vertex records and the subpaths' states.
         let (sb, ab, db, tb2, smb) = (
             store_v.to_bitmask(),

@@ -658,15 +658,14 @@ pub(crate) fn store_shadow_segment(
     let shadow_ok = ok & vmax3(c).simd_gt(zero);
     let sp = mask_u(shadow_ok).select(slot, Vu::splat(NO_PATH));
     let sr = &mut shadow.rays;
-    store(&mut sr.ox[base..], po.x);
-    store(&mut sr.oy[base..], po.y);
-    store(&mut sr.oz[base..], po.z);
-    store(&mut sr.dx[base..], sd.x);
-    store(&mut sr.dy[base..], sd.y);
-    store(&mut sr.dz[base..], sd.z);
-    store(&mut sr.tmin[base..], zero);
-    store(&mut sr.tmax[base..], shadow_ok.select(one, Vf::splat(-1.0)));
-    store_u(&mut sr.path[base..], sp);
+    sr.store_lanes(
+        base,
+        &po,
+        &sd,
+        zero,
+        shadow_ok.select(one, Vf::splat(-1.0)),
+        sp,
+    );
     store(&mut shadow.payload.cr[base..], c.x);
     store(&mut shadow.payload.cg[base..], c.y);
     store(&mut shadow.payload.cb[base..], c.z);
@@ -970,18 +969,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         } else {
             po_front
         };
-        store(&mut next.ox[base..], po.x);
-        store(&mut next.oy[base..], po.y);
-        store(&mut next.oz[base..], po.z);
-        store(&mut next.dx[base..], wi.x);
-        store(&mut next.dy[base..], wi.y);
-        store(&mut next.dz[base..], wi.z);
-        store(&mut next.tmin[base..], zero);
-        store(
-            &mut next.tmax[base..],
-            alive.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
-        );
-        store_u(&mut next.path[base..], mask_u(alive).select(slot, no_path));
+        next.store_spawned(base, &po, &wi, alive, slot);
         store(&mut next_rows.tr[base..], thr_new.x);
         store(&mut next_rows.tg[base..], thr_new.y);
         store(&mut next_rows.tb[base..], thr_new.z);

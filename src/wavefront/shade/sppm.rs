@@ -341,18 +341,7 @@ pub fn shade_camera(tables: &ShadeTables, params: &ShadeParams, io: CameraIo) {
         } else {
             po_front
         };
-        store(&mut next.ox[base..], po.x);
-        store(&mut next.oy[base..], po.y);
-        store(&mut next.oz[base..], po.z);
-        store(&mut next.dx[base..], wi.x);
-        store(&mut next.dy[base..], wi.y);
-        store(&mut next.dz[base..], wi.z);
-        store(&mut next.tmin[base..], zero);
-        store(
-            &mut next.tmax[base..],
-            alive.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
-        );
-        store_u(&mut next.path[base..], mask_u(alive).select(slot, no_path));
+        next.store_spawned(base, &po, &wi, alive, slot);
         store(&mut next_rows.tr[base..], thr_new.x);
         store(&mut next_rows.tg[base..], thr_new.y);
         store(&mut next_rows.tb[base..], thr_new.z);
@@ -454,21 +443,7 @@ pub fn emit_photons(tables: &ShadeTables, n: usize, rays: &mut RayQueue, rows: &
             valid = point.select(m & fall.simd_gt(zero), valid);
         }
         valid &= vmax3(beta).simd_gt(zero);
-        store(&mut rays.ox[base..], o.x);
-        store(&mut rays.oy[base..], o.y);
-        store(&mut rays.oz[base..], o.z);
-        store(&mut rays.dx[base..], dir.x);
-        store(&mut rays.dy[base..], dir.y);
-        store(&mut rays.dz[base..], dir.z);
-        store(&mut rays.tmin[base..], zero);
-        store(
-            &mut rays.tmax[base..],
-            valid.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
-        );
-        store_u(
-            &mut rays.path[base..],
-            mask_u(valid).select(lane_index() + Vu::splat(base as u32), Vu::splat(NO_PATH)),
-        );
+        rays.store_spawned(base, &o, &dir, valid, lane_index() + Vu::splat(base as u32));
         store(&mut rows.tr[base..], beta.x);
         store(&mut rows.tg[base..], beta.y);
         store(&mut rows.tb[base..], beta.z);
@@ -614,18 +589,7 @@ pub fn shade_photons(
         } else {
             po_front
         };
-        store(&mut next.ox[base..], po.x);
-        store(&mut next.oy[base..], po.y);
-        store(&mut next.oz[base..], po.z);
-        store(&mut next.dx[base..], wi.x);
-        store(&mut next.dy[base..], wi.y);
-        store(&mut next.dz[base..], wi.z);
-        store(&mut next.tmin[base..], zero);
-        store(
-            &mut next.tmax[base..],
-            alive.select(Vf::splat(f32::INFINITY), Vf::splat(-1.0)),
-        );
-        store_u(&mut next.path[base..], mask_u(alive).select(slot, no_path));
+        next.store_spawned(base, &po, &wi, alive, slot);
         store(&mut next_rows.tr[base..], thr_new.x);
         store(&mut next_rows.tg[base..], thr_new.y);
         store(&mut next_rows.tb[base..], thr_new.z);
