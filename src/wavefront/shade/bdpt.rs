@@ -23,11 +23,11 @@
 // Lane-indexed loops over parallel arrays read better indexed.
 #![allow(clippy::needless_range_loop)]
 
-use super::lights::{gather_lights, light_point_with_error, pick_lights, sample_lights};
-use super::materials::{self, gather_materials};
-use super::tables::{
-    ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE, LIGHT_SPOT, MAT_BLACK, MAT_DIELECTRIC,
+use super::lights::{
+    gather_lights, light_index, light_point_with_error, pick_lights, sample_emission, sample_lights,
 };
+use super::materials::{self, gather_materials};
+use super::tables::{ShadeTables, LIGHT_POINT, LIGHT_SPOT, MAT_BLACK, MAT_DIELECTRIC};
 use super::{
     facing, resolve_materials, spawn_origin, surfaces, vmax3, vmul, Facing, ShadeCounts,
     SpawnOffset, DIM_BLEND, DIM_BSDF_LOBE, DIM_BSDF_U, DIM_BSDF_V, DIM_LIGHT_PICK, DIM_LIGHT_U,
@@ -35,11 +35,11 @@ use super::{
 };
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::scene::compiled::Camera;
-use luch_kernels::emitters::{concentric_disk, lens_point, spot_falloff, triangle_point, SpotCone};
+use luch_kernels::emitters::{lens_point, spot_falloff, SpotCone};
 use luch_kernels::lanes::{RayLanes, V3};
 use luch_kernels::offset::{offset_origin, offset_ray_origin};
 use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
-use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
+use luch_kernels::sampling::{local_to_world, onb};
 use luch_kernels::simd::{lane_index, load, load_u, mask_f, store_u, Vf, Vu, LANES};
 
 /// Subpath words of the sample stream's key.
@@ -428,7 +428,7 @@ pub fn emit_light(
     let one = Vf::splat(1.0);
     let pi = Vf::splat(std::f32::consts::PI);
     let z = Vu::splat(0);
-    let nl_count = tables.lights.len();
+    let _nl_count = tables.lights.len();
     for base in (0..n).step_by(LANES) {
         let mm = (n - base).min(LANES);
         let m = mask_f(lane_index().simd_lt(Vu::splat(mm as u32)));
@@ -440,10 +440,7 @@ pub fn emit_light(
         let upick = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_PICK);
         let mut idx = [0u32; LANES];
         for (i, &u) in upick.as_array().iter().enumerate() {
-            idx[i] = tables.light_cdf[..nl_count - 1]
-                .iter()
-                .filter(|&&c| c <= u)
-                .count() as u32;
+            idx[i] = light_index(tables, u);
         }
         let l = gather_lights(&tables.lights, Vu::new(idx), m);
         let u1 = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_U);
@@ -451,71 +448,24 @@ pub fn emit_light(
         let us = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_SIDE);
         let d1 = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_DU);
         let d2 = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_DV);
-        let mut q = triangle_point(&l.p, &l.u, &l.v, u1, u2);
-        let mut nl = l.n;
-        if f.disk_lights {
-            let k = l.is(LIGHT_DISK);
-            if k.to_bitmask() != 0 {
-                let (x, y) = concentric_disk(u1, u2);
-                q = V3::select(k, l.u.mul_add(x, l.v.mul_add(y, l.p)), q);
-            }
-        }
-        if f.sphere_lights {
-            let k = l.is(LIGHT_SPHERE);
-            if k.to_bitmask() != 0 {
-                let zz = one - Vf::splat(2.0) * u1;
-                let r = (one - zz * zz).max(zero).sqrt();
-                let phi = Vf::splat(2.0 * std::f32::consts::PI) * u2;
-                let nrm = V3::new(r * phi.cos(), r * phi.sin(), zz);
-                q = V3::select(k, nrm.mul_add(l.radius, l.p), q);
-                nl = V3::select(k, V3::select(l.inward, -nrm, nrm), nl);
-            }
-        }
-        let back = l.two_sided & us.simd_lt(Vf::splat(0.5));
-        nl = V3::select(back, -nl, nl);
-        let (local, _) = cosine_hemisphere(d1, d2);
-        let (t1, t2) = onb(&nl);
-        let mut dir = local_to_world(&local, &t1, &t2, &nl);
+        let e = sample_emission(&f, &l, m, u1, u2, us, d1, d2);
+        let (q, nl, dir, o) = (e.q, e.nl, e.dir, e.origin);
         let sides = l.two_sided.select(Vf::splat(0.5), one);
         // Area lights: β₁ = Le cos / (pick · (1/A) · sides · cos/π).
-        let mut pdf_dir = sides * local.z / pi;
+        let mut pdf_dir = sides * e.cos_l / pi;
         let mut pdf_pos = l.inv_area;
         let mut beta = l.le * (pi / (sides * l.pick * l.inv_area));
-        let mut valid = m & local.z.simd_gt(zero) & l.inv_area.simd_gt(zero);
-        let mut o = offset_ray_origin(q, nl);
-        let mut ob = offset_ray_origin(q, -nl);
-        let point = l.is(LIGHT_POINT) | l.is(LIGHT_SPOT);
+        let mut valid = e.valid;
+        let point = e.point;
+        let ob = V3::select(point, l.p, offset_ray_origin(q, -nl));
         if (f.point_lights || f.spot_lights) && point.to_bitmask() != 0 {
-            let zz = one - Vf::splat(2.0) * d1;
-            let r = (one - zz * zz).max(zero).sqrt();
-            let phi = Vf::splat(2.0 * std::f32::consts::PI) * d2;
-            let w = V3::new(r * phi.cos(), r * phi.sin(), zz);
-            let mut fall = one;
-            if f.spot_lights {
-                let k = l.is(LIGHT_SPOT);
-                if k.to_bitmask() != 0 {
-                    let local = V3::new(l.u.dot(w), l.v.dot(w), l.n.dot(w));
-                    let cone = SpotCone {
-                        cos_cutoff: l.cone[0],
-                        cos_beam: l.cone[1],
-                        cutoff: l.cone[2],
-                        inv_transition: l.cone[3],
-                    };
-                    fall = k.select(spot_falloff(&local, &cone), one);
-                }
-            }
-            dir = V3::select(point, w, dir);
-            o = V3::select(point, l.p, o);
-            ob = V3::select(point, l.p, ob);
-            q = V3::select(point, l.p, q);
             pdf_dir = point.select(Vf::splat(0.25 / std::f32::consts::PI), pdf_dir);
             pdf_pos = point.select(one, pdf_pos);
             beta = V3::select(
                 point,
-                l.le * (Vf::splat(4.0 * std::f32::consts::PI) * fall / l.pick),
+                l.le * (Vf::splat(4.0 * std::f32::consts::PI) * e.fall / l.pick),
                 beta,
             );
-            valid = point.select(m & fall.simd_gt(zero), valid);
         }
         valid &= vmax3(beta).simd_gt(zero);
         rays.store_spawned(base, &o, &dir, valid, lane_index() + Vu::splat(base as u32));

@@ -22,7 +22,9 @@ use luch_kernels::emitters::{
 };
 use luch_kernels::envmap::{envmap_lookup, envmap_pdf, envmap_pdf_st, envmap_sample, envmap_st};
 use luch_kernels::lanes::V3;
+use luch_kernels::offset::offset_ray_origin;
 use luch_kernels::offset::{sphere_point_with_error, triangle_point_error};
+use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
 use luch_kernels::simd::{mask_f, mask_u, Vb, Vf, Vu, LANES};
 
 /// Up to this many lights, a lane's light is chosen by LANES-wide compares and selects over
@@ -141,6 +143,15 @@ pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
     }
 }
 
+/// The index of the light the fixed pick chooses with `u`: the number of cdf entries <= u,
+/// at most len − 1.
+#[inline]
+pub fn light_index(t: &ShadeTables, u: f32) -> u32 {
+    t.light_cdf
+        .partition_point(|&c| c <= u)
+        .min(t.lights.len() - 1) as u32
+}
+
 /// The light each lane picks with `u` (the number of cdf entries <= u, at most len − 1).
 pub fn pick_lights(t: &ShadeTables, u: Vf) -> Lights {
     let nl = t.lights.len();
@@ -160,9 +171,113 @@ pub fn pick_lights(t: &ShadeTables, u: Vf) -> Lights {
     } else {
         let mut idx = [0u32; LANES];
         for (i, &ui) in u.as_array().iter().enumerate() {
-            idx[i] = t.light_cdf.partition_point(|&c| c <= ui).min(nl - 1) as u32;
+            idx[i] = light_index(t, ui);
         }
         gather_lights(&t.lights, Vu::new(idx), mask_f(Vu::splat(u32::MAX)))
+    }
+}
+
+/// Where and which way light leaves LANES lights (photons, light subpaths).
+pub struct Emission {
+    /// The point on the light (the position of point and spot lights).
+    pub q: V3,
+    /// The emitting side's unit normal at q (area lights).
+    pub nl: V3,
+    /// Unit direction of the emitted ray.
+    pub dir: V3,
+    /// Where the ray starts: q offset off the surface along nl (the position for points).
+    pub origin: V3,
+    /// cos(nl, dir) for area lights (the cosine-hemisphere sample's z).
+    pub cos_l: Vf,
+    /// Point and spot lights.
+    pub point: Vb,
+    /// The spot's falloff along dir (1 elsewhere).
+    pub fall: Vf,
+    /// Lanes of `m` with an emission (area lights: a positive cosine and area; points: a
+    /// positive falloff).
+    pub valid: Vb,
+}
+
+/// Sample an emission from each lane's light `l` (lanes `m`): a point uniform by area on
+/// triangles, disks and spheres (u1, u2), for two-sided emitters either side with probability
+/// 1/2 (us), a cosine-distributed direction about that side's normal (d1, d2); uniform
+/// directions (d1, d2) from point and spot lights. The caller forms the weights (photon flux,
+/// a light subpath's pdfs).
+#[allow(clippy::too_many_arguments)]
+pub fn sample_emission(
+    f: &Features,
+    l: &Lights,
+    m: Vb,
+    u1: Vf,
+    u2: Vf,
+    us: Vf,
+    d1: Vf,
+    d2: Vf,
+) -> Emission {
+    let zero = Vf::splat(0.0);
+    let one = Vf::splat(1.0);
+    let two_pi = Vf::splat(2.0 * std::f32::consts::PI);
+    let mut q = triangle_point(&l.p, &l.u, &l.v, u1, u2);
+    let mut nl = l.n;
+    if f.disk_lights {
+        let k = l.is(LIGHT_DISK);
+        if k.to_bitmask() != 0 {
+            let (x, y) = concentric_disk(u1, u2);
+            q = V3::select(k, l.u.mul_add(x, l.v.mul_add(y, l.p)), q);
+        }
+    }
+    if f.sphere_lights {
+        let k = l.is(LIGHT_SPHERE);
+        if k.to_bitmask() != 0 {
+            let z = one - Vf::splat(2.0) * u1;
+            let r = (one - z * z).max(zero).sqrt();
+            let phi = two_pi * u2;
+            let nrm = V3::new(r * phi.cos(), r * phi.sin(), z);
+            q = V3::select(k, nrm.mul_add(l.radius, l.p), q);
+            nl = V3::select(k, V3::select(l.inward, -nrm, nrm), nl);
+        }
+    }
+    let back = l.two_sided & us.simd_lt(Vf::splat(0.5));
+    nl = V3::select(back, -nl, nl);
+    let (local, _) = cosine_hemisphere(d1, d2);
+    let (t1, t2) = onb(&nl);
+    let mut dir = local_to_world(&local, &t1, &t2, &nl);
+    let mut valid = m & local.z.simd_gt(zero) & l.inv_area.simd_gt(zero);
+    let mut origin = offset_ray_origin(q, nl);
+    let point = l.is(LIGHT_POINT) | l.is(LIGHT_SPOT);
+    let mut fall = one;
+    if (f.point_lights || f.spot_lights) && point.to_bitmask() != 0 {
+        let z = one - Vf::splat(2.0) * d1;
+        let r = (one - z * z).max(zero).sqrt();
+        let phi = two_pi * d2;
+        let w = V3::new(r * phi.cos(), r * phi.sin(), z);
+        if f.spot_lights {
+            let k = l.is(LIGHT_SPOT);
+            if k.to_bitmask() != 0 {
+                let local = V3::new(l.u.dot(w), l.v.dot(w), l.n.dot(w));
+                let cone = SpotCone {
+                    cos_cutoff: l.cone[0],
+                    cos_beam: l.cone[1],
+                    cutoff: l.cone[2],
+                    inv_transition: l.cone[3],
+                };
+                fall = k.select(spot_falloff(&local, &cone), one);
+            }
+        }
+        dir = V3::select(point, w, dir);
+        origin = V3::select(point, l.p, origin);
+        q = V3::select(point, l.p, q);
+        valid = point.select(m & fall.simd_gt(zero), valid);
+    }
+    Emission {
+        q,
+        nl,
+        dir,
+        origin,
+        cos_l: local.z,
+        point,
+        fall,
+        valid,
     }
 }
 

@@ -16,11 +16,9 @@
 //! - [`eval_deposits`]: f(wo, wi) of candidate (visible point, photon) pairs, LANES at a time
 //!   through `materials::eval` with each visible point's own material, frame and textures.
 
-use super::lights::pick_lights;
+use super::lights::{pick_lights, sample_emission};
 use super::materials::{self, gather_materials};
-use super::tables::{
-    ShadeTables, LIGHT_DISK, LIGHT_POINT, LIGHT_SPHERE, LIGHT_SPOT, MAT_BLACK, MAT_ROUGH_DIELECTRIC,
-};
+use super::tables::{ShadeTables, MAT_BLACK, MAT_ROUGH_DIELECTRIC};
 use super::{
     add_radiance, background, facing, resolve_materials, spawn_origin, surfaces, vmax3, vmul,
     Facing, ShadeCounts, ShadeParams, DIM_BLEND, DIM_BSDF_LOBE, DIM_BSDF_U, DIM_BSDF_V,
@@ -28,11 +26,9 @@ use super::{
 };
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::wavefront::paths::{PathRows, PathState, ShadowQueue};
-use luch_kernels::emitters::{concentric_disk, spot_falloff, triangle_point, SpotCone};
 use luch_kernels::lanes::{RayLanes, V3};
-use luch_kernels::offset::offset_ray_origin;
 use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
-use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
+use luch_kernels::sampling::{local_to_world, onb};
 use luch_kernels::simd::{
     lane_index, load, load_u, mask_f, mask_none, mask_u, store, store_u, Vf, Vu, LANES,
 };
@@ -380,69 +376,20 @@ pub fn emit_photons(tables: &ShadeTables, n: usize, rays: &mut RayQueue, rows: &
             uniform_dim_lanes(h0, DIM_EMIT_DU),
             uniform_dim_lanes(h0, DIM_EMIT_DV),
         );
-        // Area lights: a point uniform by area, normal nl.
-        let mut q = triangle_point(&l.p, &l.u, &l.v, u1, u2);
-        let mut nl = l.n;
-        if f.disk_lights {
-            let k = l.is(LIGHT_DISK);
-            if k.to_bitmask() != 0 {
-                let (x, y) = concentric_disk(u1, u2);
-                q = V3::select(k, l.u.mul_add(x, l.v.mul_add(y, l.p)), q);
-            }
-        }
-        if f.sphere_lights {
-            let k = l.is(LIGHT_SPHERE);
-            if k.to_bitmask() != 0 {
-                let z = Vf::splat(1.0) - Vf::splat(2.0) * u1;
-                let r = (one - z * z).max(zero).sqrt();
-                let phi = Vf::splat(2.0 * std::f32::consts::PI) * u2;
-                let nrm = V3::new(r * phi.cos(), r * phi.sin(), z);
-                q = V3::select(k, nrm.mul_add(l.radius, l.p), q);
-                nl = V3::select(k, V3::select(l.inward, -nrm, nrm), nl);
-            }
-        }
-        // Two-sided emitters: either side with probability 1/2.
-        let back = l.two_sided & us.simd_lt(Vf::splat(0.5));
-        nl = V3::select(back, -nl, nl);
-        let (local, _) = cosine_hemisphere(d1, d2);
-        let (t1, t2) = onb(&nl);
-        let mut dir = local_to_world(&local, &t1, &t2, &nl);
-        // Flux Le·cos / (pick · pdf_A · cos/π) = Le·π·A / pick (·2 two-sided).
+        let e = sample_emission(&f, &l, m, u1, u2, us, d1, d2);
+        let (o, dir) = (e.origin, e.dir);
+        // Flux Le·cos / (pick · pdf_A · cos/π) = Le·π·A / pick (·2 two-sided); point and spot
+        // lights: uniform directions, flux I · 4π / pick (times the spot's falloff).
         let sides = l.two_sided.select(Vf::splat(2.0), one);
         let mut beta = l.le * (pi * sides / (l.pick * l.inv_area));
-        let mut valid = m & local.z.simd_gt(zero) & l.inv_area.simd_gt(zero);
-        let mut o = offset_ray_origin(q, nl);
-        let point = l.is(LIGHT_POINT) | l.is(LIGHT_SPOT);
-        if (f.point_lights || f.spot_lights) && point.to_bitmask() != 0 {
-            // Uniform directions: flux I · 4π / pick (times the spot's falloff).
-            let z = one - Vf::splat(2.0) * d1;
-            let r = (one - z * z).max(zero).sqrt();
-            let phi = Vf::splat(2.0 * std::f32::consts::PI) * d2;
-            let w = V3::new(r * phi.cos(), r * phi.sin(), z);
-            let mut fall = one;
-            if f.spot_lights {
-                let k = l.is(LIGHT_SPOT);
-                if k.to_bitmask() != 0 {
-                    let local = V3::new(l.u.dot(w), l.v.dot(w), l.n.dot(w));
-                    let cone = SpotCone {
-                        cos_cutoff: l.cone[0],
-                        cos_beam: l.cone[1],
-                        cutoff: l.cone[2],
-                        inv_transition: l.cone[3],
-                    };
-                    fall = k.select(spot_falloff(&local, &cone), one);
-                }
-            }
-            dir = V3::select(point, w, dir);
-            o = V3::select(point, l.p, o);
+        if (f.point_lights || f.spot_lights) && e.point.to_bitmask() != 0 {
             beta = V3::select(
-                point,
-                l.le * (Vf::splat(4.0 * std::f32::consts::PI) * fall / l.pick),
+                e.point,
+                l.le * (Vf::splat(4.0 * std::f32::consts::PI) * e.fall / l.pick),
                 beta,
             );
-            valid = point.select(m & fall.simd_gt(zero), valid);
         }
-        valid &= vmax3(beta).simd_gt(zero);
+        let valid = e.valid & vmax3(beta).simd_gt(zero);
         rays.store_spawned(base, &o, &dir, valid, lane_index() + Vu::splat(base as u32));
         store(&mut rows.tr[base..], beta.x);
         store(&mut rows.tg[base..], beta.y);
