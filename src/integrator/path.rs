@@ -78,23 +78,18 @@ pub fn render(
     s.validate(&world.source)?;
     let mut tables = ShadeTables::new(world);
     if s.light_sampling != LightSampling::Fixed {
-        // Which emitter each light row belongs to (its triangles' shape, or itself).
-        let group: Vec<u32> = world
-            .lights
-            .iter()
-            .enumerate()
-            .map(|(k, l)| match l.kind {
-                LightKind::Triangle { prim } => world.tri_shape[prim as usize],
-                _ => u32::MAX - k as u32,
-            })
+        let group: Vec<_> = (0..world.lights.len())
+            .map(|k| world.emitter_of(k))
             .collect();
         let emitters = {
-            let mut g: Vec<u32> = world
-                .lights
-                .iter()
-                .zip(&group)
-                .filter(|(l, _)| !matches!(l.kind, LightKind::Directional { .. } | LightKind::Env))
-                .map(|(_, &g)| g)
+            let mut g: Vec<_> = (0..world.lights.len())
+                .filter(|&k| {
+                    !matches!(
+                        world.lights[k].kind,
+                        LightKind::Directional { .. } | LightKind::Env
+                    )
+                })
+                .map(|k| group[k])
                 .collect();
             g.sort_unstable();
             g.dedup();

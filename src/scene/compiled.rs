@@ -111,6 +111,9 @@ pub struct Light {
     pub pick: f64,
 }
 
+/// Which emitter a light belongs to ([`CompiledScene::emitter_of`]).
+pub type EmitterId = (u8, u32);
+
 /// Marks "no light" in `CompiledScene::prim_light`.
 pub const NO_LIGHT: u32 = u32::MAX;
 
@@ -622,6 +625,21 @@ impl CompiledScene {
         Ok(())
     }
 
+    /// The emitter light `k` belongs to: an emitting shape (all of a mesh's triangles are one
+    /// emitter; an analytic shape is one), or the light itself (point, spot, directional),
+    /// or the environment. The fixed pick is uniform over emitters, then by area within one;
+    /// the light tree keeps one emitter's lights together in its leaves.
+    pub fn emitter_of(&self, k: usize) -> EmitterId {
+        match self.lights[k].kind {
+            LightKind::Triangle { prim } => (0, self.tri_shape[prim as usize]),
+            LightKind::Sphere { prim, .. } | LightKind::Disk { prim, .. } => (1, prim),
+            LightKind::Point { .. } | LightKind::Spot { .. } | LightKind::Directional { .. } => {
+                (2, k as u32)
+            }
+            LightKind::Env => (3, 0),
+        }
+    }
+
     /// Lights: every emissive triangle, emissive uniformly scaled sphere and emissive disk,
     /// and the point, spot and directional lights, picked uniformly over emitters and by area within one (lights
     /// with zero power are dropped: π·A·mean(L_e) for area lights, 4π·mean(I) for point
@@ -757,36 +775,16 @@ impl CompiledScene {
             // 99.7 % of the power and its rectangle lights, which light the floor, 0.1 %
             // each (6–13× Mitsuba's error there); half power, half uniform still left 2.5–3×.
             // An emitter is a shape (its triangles, or an analytic shape) or a point light.
-            let group = |l: &Light| -> (u8, u32) {
-                match l.kind {
-                    LightKind::Triangle { prim } => (0, self.tri_shape[prim as usize]),
-                    LightKind::Sphere { prim, .. } | LightKind::Disk { prim, .. } => (1, prim),
-                    LightKind::Point { .. }
-                    | LightKind::Spot { .. }
-                    | LightKind::Directional { .. } => (2, 0),
-                    LightKind::Env => (3, 0),
-                }
-            };
-            let mut groups: std::collections::HashMap<(u8, u32), f64> = Default::default();
+            let mut groups: std::collections::HashMap<EmitterId, f64> = Default::default();
             for (k, l) in self.lights.iter().enumerate() {
-                let key = match l.kind {
-                    LightKind::Point { .. }
-                    | LightKind::Spot { .. }
-                    | LightKind::Directional { .. } => (2, k as u32),
-                    _ => group(l),
-                };
+                let key = self.emitter_of(k);
                 *groups.entry(key).or_default() += l.area.max(1.0e-300);
             }
             let n = groups.len() as f64;
             let mut c = 0.0;
             for k in 0..self.lights.len() {
                 let l = &self.lights[k];
-                let key = match l.kind {
-                    LightKind::Point { .. }
-                    | LightKind::Spot { .. }
-                    | LightKind::Directional { .. } => (2, k as u32),
-                    _ => group(l),
-                };
+                let key = self.emitter_of(k);
                 let pick = l.area.max(1.0e-300) / groups[&key] / n;
                 self.lights[k].pick = pick;
                 c += pick;

@@ -18,7 +18,7 @@
 use super::tables::{
     LightRow, LIGHT_DIRECTIONAL, LIGHT_DISK, LIGHT_ENV, LIGHT_SPHERE, LIGHT_TRIANGLE,
 };
-use crate::scene::compiled::NO_LIGHT;
+use crate::scene::compiled::{EmitterId, NO_LIGHT};
 use luch_kernels::lanes::V3;
 use luch_kernels::simd::{mask_f, mask_u, Vb, Vf, Vu, LANES};
 
@@ -44,11 +44,9 @@ pub struct LightNode {
 #[derive(Clone, Debug)]
 pub struct LightTree {
     pub nodes: Vec<LightNode>,
-    /// The nodes as the importance reads them (row k = node k): box centre, squared half
-    /// diagonal, cone axis, cos and sin of its half-angle, φ; children (`LEAF`, light).
-    soa: NodeRows,
-    /// The same ten values per node in one record (cx, cy, cz, r2, ax, ay, az, cos_o,
-    /// sin_o, φ): a lane's gather reads one cache line, not ten arrays.
+    /// Node k as the importance reads it, one record (a lane's gather reads one cache
+    /// line): box centre, squared half diagonal, cone axis, cos and sin of its half-angle, φ
+    /// (the `R_*` indices).
     rec: Vec<[f32; 10]>,
     pub parent: Vec<u32>,
     /// Per light row: its leaf node, or `NO_LIGHT` for infinite lights (not in the tree).
@@ -68,21 +66,17 @@ pub struct LightTree {
     pub infinite_cdf: Vec<f32>,
 }
 
-#[derive(Clone, Debug, Default)]
-struct NodeRows {
-    cx: Vec<f32>,
-    cy: Vec<f32>,
-    cz: Vec<f32>,
-    r2: Vec<f32>,
-    ax: Vec<f32>,
-    ay: Vec<f32>,
-    az: Vec<f32>,
-    cos_o: Vec<f32>,
-    sin_o: Vec<f32>,
-    phi: Vec<f32>,
-    c0: Vec<u32>,
-    c1: Vec<u32>,
-}
+/// Fields of a `LightTree::rec` record.
+const R_CX: usize = 0;
+const R_CY: usize = 1;
+const R_CZ: usize = 2;
+const R_R2: usize = 3;
+const R_AX: usize = 4;
+const R_AY: usize = 5;
+const R_AZ: usize = 6;
+const R_COS_O: usize = 7;
+const R_SIN_O: usize = 8;
+const R_PHI: usize = 9;
 
 /// Scenes with fewer bounded lights than this keep the scene's fixed pick (a tree of one
 /// light is that pick).
@@ -217,7 +211,7 @@ impl LightTree {
     /// [`MIN_TREE_LIGHTS`] of them.
     /// `group[k]`: which emitter light row k belongs to (rows of one emitter may share a
     /// leaf cluster).
-    pub fn build(lights: &[LightRow], group: &[u32]) -> Option<Self> {
+    pub fn build(lights: &[LightRow], group: &[EmitterId]) -> Option<Self> {
         assert_eq!(lights.len(), group.len(), "one group per light row");
         let bounded: Vec<u32> = (0..lights.len() as u32)
             .filter(|&k| {
@@ -245,7 +239,6 @@ impl LightTree {
             .collect();
         let mut t = LightTree {
             nodes: Vec::with_capacity(2 * bounded.len()),
-            soa: NodeRows::default(),
             rec: Vec::new(),
             parent: Vec::new(),
             leaf_of: vec![NO_LIGHT; lights.len()],
@@ -265,29 +258,23 @@ impl LightTree {
             })
             .collect();
         t.split(lights, group, &mut items, u32::MAX);
-        let r = &mut t.soa;
-        for n in &t.nodes {
-            let h = [0, 1, 2].map(|c| 0.5 * (n.hi[c] - n.lo[c]));
-            r.cx.push(0.5 * (n.lo[0] + n.hi[0]));
-            r.cy.push(0.5 * (n.lo[1] + n.hi[1]));
-            r.cz.push(0.5 * (n.lo[2] + n.hi[2]));
-            r.r2.push(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
-            r.ax.push(n.axis[0]);
-            r.ay.push(n.axis[1]);
-            r.az.push(n.axis[2]);
-            r.cos_o.push(n.cos_o);
-            r.sin_o.push((1.0 - n.cos_o * n.cos_o).max(0.0).sqrt());
-            r.phi.push(n.phi);
-            r.c0.push(n.child[0]);
-            r.c1.push(n.child[1]);
-        }
-        t.rec = (0..t.nodes.len())
-            .map(|k| {
-                let r = &t.soa;
-                [
-                    r.cx[k], r.cy[k], r.cz[k], r.r2[k], r.ax[k], r.ay[k], r.az[k], r.cos_o[k],
-                    r.sin_o[k], r.phi[k],
-                ]
+        t.rec = t
+            .nodes
+            .iter()
+            .map(|n| {
+                let h = [0, 1, 2].map(|c| 0.5 * (n.hi[c] - n.lo[c]));
+                let mut r = [0.0f32; 10];
+                r[R_CX] = 0.5 * (n.lo[0] + n.hi[0]);
+                r[R_CY] = 0.5 * (n.lo[1] + n.hi[1]);
+                r[R_CZ] = 0.5 * (n.lo[2] + n.hi[2]);
+                r[R_R2] = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+                r[R_AX] = n.axis[0];
+                r[R_AY] = n.axis[1];
+                r[R_AZ] = n.axis[2];
+                r[R_COS_O] = n.cos_o;
+                r[R_SIN_O] = (1.0 - n.cos_o * n.cos_o).max(0.0).sqrt();
+                r[R_PHI] = n.phi;
+                r
             })
             .collect();
         Some(t)
@@ -298,7 +285,7 @@ impl LightTree {
     fn split(
         &mut self,
         lights: &[LightRow],
-        group: &[u32],
+        group: &[EmitterId],
         items: &mut [(u32, [f32; 3])],
         parent: u32,
     ) -> u32 {
@@ -409,27 +396,26 @@ impl LightTree {
     /// an emitter hit is the one sampling used.
     #[inline]
     pub fn importance(&self, n: u32, p: [f32; 3]) -> f32 {
-        let r = &self.soa;
-        let k = n as usize;
-        let (wx, wy, wz) = (p[0] - r.cx[k], p[1] - r.cy[k], p[2] - r.cz[k]);
+        let r = &self.rec[n as usize];
+        let (wx, wy, wz) = (p[0] - r[R_CX], p[1] - r[R_CY], p[2] - r[R_CZ]);
         let d2 = wx * wx + wy * wy + wz * wz;
-        let r2 = r.r2[k];
+        let r2 = r[R_R2];
         let dist2 = d2.max(r2);
-        let near = r.phi[k] / dist2;
-        let cos_o = r.cos_o[k];
+        let near = r[R_PHI] / dist2;
+        let cos_o = r[R_COS_O];
         if cos_o <= -1.0 || d2 <= r2 {
             // Every direction possible: a full cone, or p inside the box's bounding sphere.
             return near;
         }
         // θw: angle between the cone axis and the direction centre → p.
         let inv = 1.0 / d2.sqrt();
-        let cos_w = (r.ax[k] * wx + r.ay[k] * wy + r.az[k] * wz) * inv;
+        let cos_w = (r[R_AX] * wx + r[R_AY] * wy + r[R_AZ] * wz) * inv;
         let sin_w = (1.0 - cos_w * cos_w).max(0.0).sqrt();
         // θb: half-angle the bounding sphere subtends from p.
         let sin2_b = r2 / d2;
         let cos_b = (1.0 - sin2_b).max(0.0).sqrt();
         let sin_b = sin2_b.sqrt();
-        let sin_o = r.sin_o[k];
+        let sin_o = r[R_SIN_O];
         // cos(max(0, θw − θo)), then cos(max(0, θx − θb)).
         let (cos_x, sin_x) = if cos_w >= cos_o {
             (1.0, 0.0)
@@ -448,7 +434,7 @@ impl LightTree {
         if cos_p <= 0.0 {
             return 0.0;
         }
-        r.phi[k] * cos_p / dist2
+        r[R_PHI] * cos_p / dist2
     }
 
     /// [`Self::importance`] of nodes `n` (lanes `m`; others read node 0) from points p.
@@ -568,7 +554,6 @@ impl LightTree {
     /// and the lanes that have a light. The tree is walked by all lanes at once (one level
     /// per step, importances LANES-wide), each lane exactly as [`Self::sample1`] walks it.
     pub fn pick(&self, p: &V3, u: Vf, m: Vb) -> (Vu, Vf, Vb) {
-        let r = &self.soa;
         let mut idx = [0u32; LANES];
         let mut pick = [0.0f32; LANES];
         let mut ok = [0u32; LANES];
@@ -618,9 +603,10 @@ impl LightTree {
             for i in 0..LANES {
                 if bits >> i & 1 != 0 {
                     let k = na[i] as usize;
-                    a[i] = r.c0[k];
-                    b[i] = r.c1[k];
-                    interior[i] = if r.c0[k] == LEAF { 0 } else { u32::MAX };
+                    let [c0, c1] = self.nodes[k].child;
+                    a[i] = c0;
+                    b[i] = c1;
+                    interior[i] = if c0 == LEAF { 0 } else { u32::MAX };
                 }
             }
             walking &= mask_f(Vu::new(interior));
@@ -652,7 +638,7 @@ impl LightTree {
             if tb >> i & 1 == 0 {
                 continue;
             }
-            let k = self.in_leaf(r.c1[na[i] as usize], ua_left[i]);
+            let k = self.in_leaf(self.nodes[na[i] as usize].child[1], ua_left[i]);
             idx[i] = k;
             pick[i] = pa[i] * self.in_cluster[k as usize] * self.p_tree;
             ok[i] = if pick[i] > 0.0 { u32::MAX } else { 0 };
@@ -709,9 +695,9 @@ mod tests {
     }
 
     /// Every third light in one emitter for odd n, each its own for even n.
-    fn groups(rows: &[LightRow], n: usize) -> Vec<u32> {
+    fn groups(rows: &[LightRow], n: usize) -> Vec<EmitterId> {
         (0..rows.len() as u32)
-            .map(|k| if n % 2 == 1 { k / 3 } else { k })
+            .map(|k| (0, if n % 2 == 1 { k / 3 } else { k }))
             .collect()
     }
 
@@ -866,7 +852,7 @@ mod tests {
             tri([0.0, 0.0, 1.0], false, 0.5), // faces down
             tri([0.0, 0.0, -1.0], true, 0.5), // faces up
         ];
-        let t = LightTree::build(&rows, &[0, 1]).unwrap();
+        let t = LightTree::build(&rows, &[(0, 0), (0, 1)]).unwrap();
         // Above both: only the upward-facing one (below p) can reach p.
         let p = [0.0, 0.0, 3.0];
         assert_eq!(t.pmf1(p, 0), 0.0);
