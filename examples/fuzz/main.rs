@@ -73,7 +73,6 @@ fn main() -> ExitCode {
     let mut pending: Vec<String> = names.clone();
     pending.reverse();
     let mut running: Vec<(String, std::process::Child, Instant)> = Vec::new();
-    let mut rows: Vec<(String, String)> = Vec::new();
     let mut failed = false;
     println!(
         "| target | cases | accepted | refused | error classes | corpus | seconds | failures |"
@@ -131,7 +130,6 @@ fn main() -> ExitCode {
                         )
                     };
                     println!("{row}");
-                    rows.push((name, row));
                 }
             }
         }
