@@ -84,7 +84,7 @@ pub const COMMANDS: &[&str] = &[
 // required ones first and the flags grouped as the docs write them.
 const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard I/N] \
     [--width W --height H] [--crop X,Y,W,H] [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
-    [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] [--aov albedo,normal] \
+    [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] [--aov albedo,normal,depth] \
     [--offset scale-aware|error-bound] [--tracer auto|bvh|bvh-watertight|soup] \
     [--sampler independent|sobol] [--light-sampling auto|tree|fixed] \
     [--integrator path|whitted|sppm|bdpt] [--passes N] [--photons-per-pass N] [--initial-radius R]";
@@ -172,8 +172,9 @@ enum Sub {
     Help(HelpArgs),
 }
 
-/// `--aov` on the command line: `depth` or `prim` (a primary-hit image instead of the
-/// render), or a comma list of `albedo` and `normal` (denoiser images beside the render).
+/// `--aov` on the command line: `depth` or `prim` alone (a primary-hit image instead of the
+/// render), or a comma list of `albedo`, `normal` and `depth` (images beside the render:
+/// issue 19's `--aov albedo,normal,depth`).
 #[derive(Clone, Copy, Debug)]
 enum AovArg {
     Primary(Aov),
@@ -190,12 +191,15 @@ fn aov_arg(v: &str) -> Result<AovArg, String> {
         match part.trim() {
             "albedo" => set.albedo = true,
             "normal" => set.normal = true,
-            "depth" | "prim" => {
-                return Err(format!(
-                    "'{part}' replaces the render and goes alone (--aov {part}); albedo and                      normal are written beside it"
-                ))
+            "depth" => set.depth = true,
+            "prim" => {
+                return Err(
+                    "'prim' replaces the render and goes alone (--aov prim); albedo, normal \
+                     and depth are written beside it"
+                        .into(),
+                )
             }
-            _ => return Err("expected depth, prim, or a list of albedo and normal".into()),
+            _ => return Err("expected depth, prim, or a list of albedo, normal and depth".into()),
         }
     }
     Ok(AovArg::Beside(set))
@@ -426,7 +430,7 @@ struct RenderArgs {
     quiet: bool,
     #[arg(
         long,
-        value_name = "depth|prim|albedo,normal",
+        value_name = "depth|prim|albedo,normal,depth",
         allow_hyphen_values = true,
         value_parser = aov_arg,
         help = "instead of rendering, write a primary-hit image: one camera ray per\n\
@@ -437,10 +441,12 @@ struct RenderArgs {
                 is -1) or FILE.npy (H x W float32 depth or uint32 ids, miss 4294967295).\n\
                 Takes --width/--height/--crop/--threads/--quiet; not --spp, --max-depth,\n\
                 --seed, --progressive, --stats, --offset.\n\
-                albedo,normal (either or both): render as usual and also write, beside\n\
-                --out, OUT.albedo.exr and OUT.normal.exr for a denoiser (OIDN): per pixel,\n\
-                the mean over its samples of the first non-specular hit's albedo (in\n\
-                [0,1]) and world-space shading normal (in [-1,1]); 0 where nothing is hit"
+                albedo,normal[,depth] (any of them, with another): render as usual and also\n\
+                write, beside --out, OUT.albedo.exr and OUT.normal.exr for a denoiser\n\
+                (OIDN): per pixel, the mean over its samples of the first non-specular\n\
+                hit's albedo (in [0,1]) and world-space shading normal (in [-1,1]); 0\n\
+                where nothing is hit; and OUT.depth.exr, the pixel centre's depth (as\n\
+                --aov depth)"
     )]
     aov: Option<AovArg>,
     #[arg(

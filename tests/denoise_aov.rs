@@ -114,7 +114,13 @@ fn aov_spellings_are_checked() {
         panic!("parses");
     };
     assert_eq!(o.aov, Some(luch::integrator::aov::Aov::Depth));
-    for bad in ["depth,albedo", "albedo,bogus", ""] {
+    let Ok(Command::Render(o)) =
+        parse(&args(&["render", "x.toml", "--aov", "albedo,normal,depth"]))
+    else {
+        panic!("parses: issue 19's spelling");
+    };
+    assert!(o.aov.is_none() && o.aov_beside.albedo && o.aov_beside.normal && o.aov_beside.depth);
+    for bad in ["prim,albedo", "albedo,bogus", ""] {
         let e = parse(&args(&["render", "x.toml", "--aov", bad]))
             .err()
             .unwrap()
@@ -136,5 +142,49 @@ fn aov_spellings_are_checked() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a partial film"));
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// `--aov albedo,normal,depth` (issue 19's spelling): the depth beside the render is the
+/// primary-hit depth `--aov depth` writes alone, byte for byte.
+#[test]
+fn depth_beside_the_render_is_the_primary_hit_depth() {
+    let d = scratch("depth");
+    let beside = d.join("b.exr");
+    let alone = d.join("a.exr");
+    let o = luch(&[
+        "render",
+        "cornell",
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--spp",
+        "2",
+        "--aov",
+        "albedo,normal,depth",
+        "-q",
+        "--out",
+        beside.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = luch(&[
+        "render",
+        "cornell",
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--aov",
+        "depth",
+        "-q",
+        "--out",
+        alone.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(d.join("b.albedo.exr").exists() && d.join("b.normal.exr").exists());
+    let a = std::fs::read(d.join("b.depth.exr")).unwrap();
+    let b = std::fs::read(&alone).unwrap();
+    assert!(a == b, "the depth beside differs from --aov depth");
     std::fs::remove_dir_all(&d).ok();
 }

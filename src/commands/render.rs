@@ -426,7 +426,7 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
     if opts.aov_beside.any() {
         if to_part {
             return Err(Error::new(format!(
-                "{}: --aov albedo/normal is written beside an image, not a partial film",
+                "{}: --aov albedo/normal/depth is written beside an image, not a partial film",
                 opts.out.display()
             )));
         }
@@ -627,8 +627,8 @@ fn out_extension(opts: &RenderOptions) -> String {
         .unwrap_or_default()
 }
 
-/// `--aov albedo,normal`: the denoiser images of the `spp` samples the beauty image has,
-/// beside it (`DenoiseSet::paths`), linear float EXR.
+/// `--aov albedo,normal,depth`: the denoiser images of the `spp` samples the beauty image
+/// has and the pixel centres' depth, beside it (`DenoiseSet::paths`), linear float EXR.
 fn write_denoise_aovs(
     opts: &RenderOptions,
     world: &CompiledScene,
@@ -639,20 +639,36 @@ fn write_denoise_aovs(
     let (tracer, _) = make_tracer(world, kind)?;
     let mut s = settings.clone();
     s.spp = s.first_sample + spp.max(1);
-    let a = crate::integrator::denoise::denoiser_aovs(world, tracer.as_ref(), &s)?;
-    for (name, p) in opts.aov_beside.paths(&opts.out) {
-        let img = if name == "albedo" {
-            &a.albedo
-        } else {
-            &a.normal
+    let set = opts.aov_beside;
+    let a = if set.albedo || set.normal {
+        Some(crate::integrator::denoise::denoiser_aovs(
+            world,
+            tracer.as_ref(),
+            &s,
+        )?)
+    } else {
+        None
+    };
+    let samples = |n: u32| format!("{n} samples a pixel");
+    for (name, p) in set.paths(&opts.out) {
+        let depth;
+        let (w, h, img, what): (u32, u32, &[[f32; 3]], String) = match (name, &a) {
+            ("albedo", Some(a)) => (a.width, a.height, &a.albedo, samples(a.samples)),
+            ("normal", Some(a)) => (a.width, a.height, &a.normal, samples(a.samples)),
+            _ => {
+                let hits = primary_hits(world, tracer.as_ref(), &s)?;
+                depth = hits.rgb(Aov::Depth);
+                (
+                    hits.width,
+                    hits.height,
+                    &depth,
+                    "the pixel centre's first hit".into(),
+                )
+            }
         };
-        write_image(&p, a.width, a.height, img)?;
+        write_image(&p, w, h, img)?;
         if !opts.quiet {
-            println!(
-                "wrote {} ({name}, {} samples a pixel)",
-                p.display(),
-                a.samples
-            );
+            println!("wrote {} ({name}, {what})", p.display());
         }
     }
     Ok(())

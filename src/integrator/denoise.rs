@@ -31,30 +31,36 @@ use crate::Result;
 use luch_kernels::rng::{hash_prefix, hash_step, unit_from_bits1};
 use rayon::prelude::*;
 
-/// Which denoiser AOVs to write (`--aov albedo,normal`).
+/// Which AOVs to write beside the render (`--aov albedo,normal,depth`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct DenoiseSet {
     pub albedo: bool,
     pub normal: bool,
+    /// The pixel centre's primary-hit depth (`aov::primary_hits`, as `--aov depth` alone).
+    pub depth: bool,
 }
 
 impl DenoiseSet {
     pub fn any(&self) -> bool {
-        self.albedo || self.normal
+        self.albedo || self.normal || self.depth
     }
 
-    /// The files beside the beauty image `out`: `STEM.albedo.exr`, `STEM.normal.exr` (those
-    /// asked for), in this order.
+    /// The files beside the beauty image `out`: `STEM.albedo.exr`, `STEM.normal.exr`,
+    /// `STEM.depth.exr` (those asked for), in this order.
     pub fn paths(&self, out: &std::path::Path) -> Vec<(&'static str, std::path::PathBuf)> {
         let stem = out
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        [("albedo", self.albedo), ("normal", self.normal)]
-            .into_iter()
-            .filter(|x| x.1)
-            .map(|(name, _)| (name, out.with_file_name(format!("{stem}.{name}.exr"))))
-            .collect()
+        [
+            ("albedo", self.albedo),
+            ("normal", self.normal),
+            ("depth", self.depth),
+        ]
+        .into_iter()
+        .filter(|x| x.1)
+        .map(|(name, _)| (name, out.with_file_name(format!("{stem}.{name}.exr"))))
+        .collect()
     }
 }
 
