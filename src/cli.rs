@@ -536,9 +536,18 @@ struct TraceArgs {
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
           value_parser = thread_count)]
     threads: Option<usize>,
-    /// traversal: auto (the renderer's), single or packet
+    /// traversal: auto (the renderer's), single, packet or stream (single rays, several interleaved)
     #[arg(long, value_name = "MODE", value_enum)]
     traversal: Option<TraversalArg>,
+    /// ray/triangle test: watertight (the renderer's) or fast (Möller–Trumbore, as Embree's
+    /// non-robust mode)
+    #[arg(
+        long = "test",
+        value_name = "TEST",
+        value_enum,
+        default_value = "watertight"
+    )]
+    tri_test: TriTestArg,
     /// time this many traces and report the median (the hits are the last run's)
     #[arg(long, value_name = "N", default_value_t = 1,
           value_parser = clap::value_parser!(u32).range(1..=1000))]
@@ -546,10 +555,17 @@ struct TraceArgs {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum TriTestArg {
+    Watertight,
+    Fast,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum TraversalArg {
     Auto,
     Single,
     Packet,
+    Stream,
 }
 
 #[derive(Args, Debug)]
@@ -993,6 +1009,11 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 TraversalArg::Auto => crate::accel::Traversal::Auto,
                 TraversalArg::Single => crate::accel::Traversal::Single,
                 TraversalArg::Packet => crate::accel::Traversal::Packet,
+                TraversalArg::Stream => crate::accel::Traversal::Stream,
+            },
+            tri_test: match a.tri_test {
+                TriTestArg::Watertight => crate::accel::TriTest::Watertight,
+                TriTestArg::Fast => crate::accel::TriTest::Fast,
             },
             runs: a.runs,
         }),

@@ -738,3 +738,76 @@ fn sweep() {
         }
     }
 }
+
+/// Every hit (t, prim, u, v bits) and occlusion answer of `mode` equals `Single`'s.
+fn assert_bitwise_as_single(label: &str, bvh: &Bvh, rays: &[Ray1], mode: Traversal) {
+    let q = to_queue(rays);
+    for test in [TriTest::Fast, TriTest::Watertight] {
+        let (mut a, mut b) = (HitQueue::default(), HitQueue::default());
+        bvh.intersect_with(&q, &mut a, Traversal::Single, test);
+        bvh.intersect_with(&q, &mut b, mode, test);
+        let (mut oa, mut ob) = (vec![7u8; rays.len()], vec![9u8; rays.len()]);
+        bvh.occluded_with(&q, &mut oa, Traversal::Single, test);
+        bvh.occluded_with(&q, &mut ob, mode, test);
+        for i in 0..rays.len() {
+            let ha = (
+                a.t[i].to_bits(),
+                a.prim[i],
+                a.u[i].to_bits(),
+                a.v[i].to_bits(),
+            );
+            let hb = (
+                b.t[i].to_bits(),
+                b.prim[i],
+                b.u[i].to_bits(),
+                b.v[i].to_bits(),
+            );
+            assert_eq!(ha, hb, "{label} {test:?} ray {i}: {:?}", rays[i]);
+            assert_eq!(oa[i], ob[i], "{label} {test:?} occlusion of ray {i}");
+        }
+        // Real coverage: both hits and misses (on the larger batches).
+        let hits = a.prim[..rays.len()]
+            .iter()
+            .filter(|&&p| p != NO_HIT)
+            .count();
+        assert!(
+            rays.len() < 1000 || (hits > rays.len() / 10 && hits < rays.len()),
+            "{label}: {hits} hits"
+        );
+    }
+}
+
+// The interleaved walks (`Traversal::Stream`) run the same visits as single-ray traversal, so
+// they must give the same bits, whatever the mix of rays in flight: overlapping triangles
+// (ties), slivers, rays aimed at vertices and edges, finite windows, NaN and zero directions,
+// batch sizes that are not multiples of LANES, of the pending buffer or of the task chunk.
+#[test]
+fn stream_equals_single_bit_for_bit() {
+    let mut rng = Rng(0x5eed_57ea);
+    let m = soup(3000, &mut rng);
+    let keep: Vec<bool> = (0..m.tri.len()).map(|i| !m.degenerate(i)).collect();
+    let mut rays = random_rays(&m, 9_000, &mut rng);
+    rays.extend(vertex_edge_rays(&m, &keep, 3_000, &mut rng));
+    rays.extend(surface_rays(&m, &keep, 3_000, &mut rng));
+    for (i, r) in rays.iter_mut().enumerate().step_by(97) {
+        match i % 3 {
+            0 => r.d = [f32::NAN, 0.0, 1.0],
+            1 => r.d = [0.0; 3],
+            _ => r.tmax = r.tmin,
+        }
+    }
+    for (name, opts) in configs() {
+        let (bvh, _) = Bvh::build(&m.pos, &m.tri, |i| keep[i], &opts);
+        for n in [rays.len(), 1, LANES + 3, 1031, 2 * 1024 + 5] {
+            assert_bitwise_as_single(
+                &format!("soup/{name}/{n}"),
+                &bvh,
+                &rays[..n.min(rays.len())],
+                Traversal::Stream,
+            );
+        }
+        // Auto streams closest hits only on trees larger than the last-level cache; either way
+        // its single rays agree with packets' and Single's (checked against brute force above).
+        assert!(!bvh.exceeds_cache(), "a 3000-triangle tree fits any cache");
+    }
+}

@@ -745,3 +745,48 @@ fn quadrics_through_the_set_match_f64_twins() {
         "{grazing} grazing + {edge} rim cases"
     );
 }
+
+// Interleaved walks (`Traversal::Stream`) over a scene of triangles, bounded shapes and
+// planes give the same bits as single-ray traversal (the planes' hits shrink tmax first).
+#[test]
+fn stream_equals_single_bit_for_bit_with_shapes() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rng = Rng(0x5EED_57EA);
+    let sc = scene(&mut rng);
+    let rays = rays(&sc, &mut rng);
+    let q = to_queue(&rays);
+    for test in [TriTest::Watertight, TriTest::Fast] {
+        let (bvh, _) = Bvh::build_scene(
+            &sc.positions,
+            &sc.triangles,
+            |i| sc.keep[i],
+            &sc.set,
+            &BuildOptions::default(),
+        );
+        let (mut a, mut b) = (HitQueue::default(), HitQueue::default());
+        bvh.intersect_with(&q, &mut a, Traversal::Single, test);
+        bvh.intersect_with(&q, &mut b, Traversal::Stream, test);
+        let (mut oa, mut ob) = (vec![7u8; rays.len()], vec![9u8; rays.len()]);
+        bvh.occluded_with(&q, &mut oa, Traversal::Single, test);
+        bvh.occluded_with(&q, &mut ob, Traversal::Stream, test);
+        let mut shapes = 0;
+        for i in 0..rays.len() {
+            let ha = (
+                a.t[i].to_bits(),
+                a.prim[i],
+                a.u[i].to_bits(),
+                a.v[i].to_bits(),
+            );
+            let hb = (
+                b.t[i].to_bits(),
+                b.prim[i],
+                b.u[i].to_bits(),
+                b.v[i].to_bits(),
+            );
+            assert_eq!(ha, hb, "{test:?} ray {i}");
+            assert_eq!(oa[i], ob[i], "{test:?} occlusion of ray {i}");
+            shapes += (a.prim[i] != NO_HIT && a.prim[i] >= bvh.analytic_base()) as usize;
+        }
+        assert!(shapes > rays.len() / 5, "{shapes} shape hits");
+    }
+}

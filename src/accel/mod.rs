@@ -19,6 +19,7 @@ pub mod packet;
 pub mod reference;
 pub mod single;
 pub mod soup;
+mod stream;
 pub mod tracer;
 
 use crate::ray::column::padded;
@@ -39,18 +40,29 @@ pub enum Traversal {
     /// active (the hybrid of Benthin et al. 2012).
     Packet,
     /// Per LANES group: packet when the group's directions lie in a narrow cone and its origins
-    /// are close, single otherwise.
+    /// are close; otherwise single rays, walked `Stream`-style (several interleaved) for
+    /// closest hits when the tree is larger than the last-level cache.
     Auto,
+    /// Single rays, several walks interleaved per thread with their next nodes prefetched
+    /// (`stream.rs`): the same hits as `Single`, bit for bit; faster where the tree does not fit
+    /// in the cache, slower where it does (docs/accel-sweep.md).
+    Stream,
 }
 
 impl Traversal {
-    pub const ALL: [Traversal; 3] = [Traversal::Single, Traversal::Packet, Traversal::Auto];
+    pub const ALL: [Traversal; 4] = [
+        Traversal::Single,
+        Traversal::Packet,
+        Traversal::Auto,
+        Traversal::Stream,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Traversal::Single => "single",
             Traversal::Packet => "packet",
             Traversal::Auto => "auto",
+            Traversal::Stream => "stream",
         }
     }
 }
@@ -263,6 +275,14 @@ pub(crate) struct EntryP {
 }
 
 impl Bvh {
+    /// Whether the nodes and triangle blocks together exceed the last-level cache (where
+    /// `Auto` streams single rays).
+    pub fn exceeds_cache(&self) -> bool {
+        let bytes = self.nodes.len() * std::mem::size_of::<Node>()
+            + self.blocks.len() * std::mem::size_of::<TriBlock>();
+        bytes > last_level_cache()
+    }
+
     fn empty(opts: &BuildOptions) -> Self {
         Self {
             nodes: Vec::new(),
@@ -610,6 +630,13 @@ impl Bvh {
         let n = rays.len();
         hits.resize(n);
         let np = padded(n);
+        // Any-hit walks end early and gained nothing from interleaving (docs/accel-sweep.md),
+        // so only closest hits stream under Auto.
+        let streamed = match mode {
+            Traversal::Stream => true,
+            Traversal::Auto => self.exceeds_cache(),
+            _ => false,
+        };
         let HitQueue { t, prim, u, v, .. } = hits;
         let (t, prim, u, v) = (&mut t[..np], &mut prim[..np], &mut u[..np], &mut v[..np]);
         t.par_chunks_mut(CHUNK)
@@ -618,7 +645,7 @@ impl Bvh {
             .enumerate()
             .for_each(|(ci, ((t, prim), (u, v)))| {
                 let base = ci * CHUNK;
-                with_stack(self.stack_need, (0, 0.0), |st1| {
+                with_stack(self.stack_need * stream::IN_FLIGHT, (0, 0.0), |sts| {
                     with_stack(
                         self.stack_need,
                         EntryP {
@@ -626,6 +653,9 @@ impl Bvh {
                             t: Vf::splat(0.0),
                         },
                         |stp| {
+                            // Rays for single-ray traversal wait here (with their index in
+                            // the chunk) and are walked IN_FLIGHT at a time (`stream`).
+                            let mut pend = Pending::new();
                             for g in (0..t.len()).step_by(LANES) {
                                 let i0 = base + g;
                                 let (mut rl, active) = load_group(rays, i0, n);
@@ -636,21 +666,48 @@ impl Bvh {
                                 }
                                 if !self.nodes.is_empty() && s::bits(active) != 0 {
                                     if use_packet(mode, &rl, active) {
+                                        let st1 = &mut sts[..self.stack_need];
                                         packet::closest_packet::<T, A>(
                                             self, &rl, active, &mut out, stp, st1,
                                         );
+                                    } else if streamed {
+                                        for l in 0..LANES {
+                                            if s::lane_true(active, l) {
+                                                let r = ray_of(&rl, l);
+                                                pend.push(g + l, r, Hit1::none(r.tmax));
+                                            }
+                                        }
                                     } else {
                                         for l in 0..LANES {
                                             if s::lane_true(active, l) {
                                                 let r = ray_of(&rl, l);
                                                 let mut h = Hit1::none(r.tmax);
+                                                let st1 = &mut sts[..self.stack_need];
                                                 single::closest1::<T, A>(self, 0, &r, &mut h, st1);
                                                 out.set(l, &h);
                                             }
                                         }
                                     }
                                 }
+                                // Streamed lanes keep the planes' hits (or none) until their
+                                // walk below improves on them.
                                 out.store(&mut t[g..], &mut prim[g..], &mut u[g..], &mut v[g..]);
+                                if pend.len > 0 && (pend.full() || g + LANES >= t.len()) {
+                                    let k = pend.len;
+                                    stream::closest_stream::<T, A>(
+                                        self,
+                                        &pend.ray[..k],
+                                        &mut pend.hit[..k],
+                                        sts,
+                                    );
+                                    for (&i, h) in pend.idx[..k].iter().zip(&pend.hit[..k]) {
+                                        if h.prim != NO_HIT {
+                                            let i = i as usize;
+                                            (t[i], prim[i], u[i], v[i]) = (h.t, h.prim, h.u, h.v);
+                                        }
+                                    }
+                                    pend.len = 0;
+                                }
                             }
                         },
                     )
@@ -674,7 +731,7 @@ impl Bvh {
             .enumerate()
             .for_each(|(ci, o)| {
                 let base = ci * CHUNK;
-                with_stack(self.stack_need, (0, 0.0), |st1| {
+                with_stack(self.stack_need * stream::IN_FLIGHT, (0, 0.0), |sts| {
                     with_stack(
                         self.stack_need,
                         EntryP {
@@ -682,6 +739,7 @@ impl Bvh {
                             t: Vf::splat(0.0),
                         },
                         |stp| {
+                            let mut pend = Pending::new();
                             for g in (0..o.len()).step_by(LANES) {
                                 let (rl, mut active) = load_group(rays, base + g, n);
                                 let mut occ = 0u32;
@@ -691,10 +749,19 @@ impl Bvh {
                                 }
                                 if !self.nodes.is_empty() && s::bits(active) != 0 {
                                     if use_packet(mode, &rl, active) {
+                                        let st1 = &mut sts[..self.stack_need];
                                         occ |=
                                             packet::any_packet::<T, A>(self, &rl, active, stp, st1);
+                                    } else if mode == Traversal::Stream {
+                                        for l in 0..LANES {
+                                            if s::lane_true(active, l) {
+                                                let r = ray_of(&rl, l);
+                                                pend.push(g + l, r, Hit1::none(r.tmax));
+                                            }
+                                        }
                                     } else {
                                         for l in 0..LANES {
+                                            let st1 = &mut sts[..self.stack_need];
                                             if s::lane_true(active, l)
                                                 && single::any1::<T, A>(
                                                     self,
@@ -712,11 +779,99 @@ impl Bvh {
                                 for (l, x) in o[g..g + m].iter_mut().enumerate() {
                                     *x = ((occ >> l) & 1) as u8;
                                 }
+                                if pend.len > 0 && (pend.full() || g + LANES >= o.len()) {
+                                    let k = pend.len;
+                                    stream::any_stream::<T, A>(
+                                        self,
+                                        &pend.ray[..k],
+                                        &mut pend.occ[..k],
+                                        sts,
+                                    );
+                                    for (&i, &hit) in pend.idx[..k].iter().zip(&pend.occ[..k]) {
+                                        if hit {
+                                            o[i as usize] = 1;
+                                        }
+                                    }
+                                    pend.len = 0;
+                                }
                             }
                         },
                     )
                 })
             });
+    }
+}
+
+/// Bytes of last-level cache: the size above which a tree's single-ray walks wait on memory
+/// and interleaving them pays (sysfs `cpu0/cache/index3`, else 32 MiB: this project's
+/// machines' L3).
+fn last_level_cache() -> usize {
+    static BYTES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *BYTES.get_or_init(|| {
+        std::fs::read_to_string("/sys/devices/system/cpu/cpu0/cache/index3/size")
+            .ok()
+            .and_then(|v| {
+                let v = v.trim();
+                let (num, mul) = match v.strip_suffix('K') {
+                    Some(k) => (k, 1024),
+                    None => match v.strip_suffix('M') {
+                        Some(m) => (m, 1024 * 1024),
+                        None => (v, 1),
+                    },
+                };
+                num.parse::<usize>().ok().map(|x| x * mul)
+            })
+            .filter(|&b| b > 0)
+            .unwrap_or(32 << 20)
+    })
+}
+
+/// Rays waiting for single-ray traversal in one chunk, walked `stream::IN_FLIGHT` at a time
+/// once `PENDING` have gathered (or the chunk ends): batching them lets the interleaved walks
+/// stay full instead of draining at every group of LANES.
+struct Pending {
+    len: usize,
+    /// Index of each ray inside its chunk.
+    idx: [u16; PENDING],
+    ray: [Ray1; PENDING],
+    hit: [Hit1; PENDING],
+    occ: [bool; PENDING],
+}
+
+/// Rays gathered before a stream runs (a multiple of LANES, at most CHUNK).
+const PENDING: usize = 128;
+const _: () =
+    assert!(PENDING.is_multiple_of(LANES) && PENDING <= CHUNK && CHUNK <= u16::MAX as usize);
+
+impl Pending {
+    fn new() -> Self {
+        let none = Ray1 {
+            o: [0.0; 3],
+            d: [0.0; 3],
+            tmin: 0.0,
+            tmax: 0.0,
+        };
+        Self {
+            len: 0,
+            idx: [0; PENDING],
+            ray: [none; PENDING],
+            hit: [Hit1::none(0.0); PENDING],
+            occ: [false; PENDING],
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, i: usize, r: Ray1, h: Hit1) {
+        self.idx[self.len] = i as u16;
+        self.ray[self.len] = r;
+        self.hit[self.len] = h;
+        self.len += 1;
+    }
+
+    /// No room for another group.
+    #[inline(always)]
+    fn full(&self) -> bool {
+        self.len + LANES > PENDING
     }
 }
 
@@ -767,7 +922,7 @@ pub const AUTO_COS: f32 = 0.98;
 #[inline(always)]
 fn use_packet(mode: Traversal, r: &RayLanes, active: Vb) -> bool {
     match mode {
-        Traversal::Single => false,
+        Traversal::Single | Traversal::Stream => false,
         Traversal::Packet => true,
         Traversal::Auto => {
             let b = s::bits(active);

@@ -12,10 +12,10 @@
 //! `A` (has analytic shapes) adds analytic leaves, tested shape by shape with
 //! `AnalyticSet::hit1` and the ray's current tmax; `A = false` compiles to the triangle-only walk.
 
-use super::layout::TriBlock;
+use super::layout::{Node, TriBlock, ANALYTIC_BIT, LEAF_BIT};
 use super::{for_each_leaf_block, live, mask_of_bits, nearest_lane, Bvh, Entry1, Hit1, LeafRun};
 use luch_kernels::lanes::{Ray1, RayLanes};
-use luch_kernels::simd::{self as s, Vb, Vf};
+use luch_kernels::simd::{self as s, Vb, Vf, Vu, LANES};
 use luch_kernels::slab::{slab_1xn, SlabRay1};
 use luch_kernels::triangle::{mt_1xn, mt_packet, TriHit};
 use luch_kernels::watertight::{wt_1xn, wt_packet, WtRay1};
@@ -77,38 +77,82 @@ impl Tester for Wt {
     }
 }
 
-/// Closest hit of `ray` below inner node `root`, improving on `hit` (whose `t` must start at
-/// the ray's tmax or at a closer hit already found). `stack` needs `bvh.stack_need` entries.
-pub(crate) fn closest1<T: Tester, const A: bool>(
-    bvh: &Bvh,
-    root: u32,
-    ray: &Ray1,
-    hit: &mut Hit1,
-    stack: &mut [Entry1],
-) {
-    if !live(ray) || hit.t.partial_cmp(&ray.tmin) != Some(std::cmp::Ordering::Greater) {
-        return;
-    }
-    let mut sray = SlabRay1::new(ray);
-    sray.tmax = Vf::splat(hit.t);
-    let test = T::new(ray);
-    stack[0] = (root, f32::NEG_INFINITY);
-    let mut sp = 1;
-    while sp > 0 {
-        sp -= 1;
-        let (r, tn) = stack[sp];
-        if tn > hit.t {
-            continue;
+/// One ray's closest-hit walk between node visits, as a value: `closest1` runs one of these
+/// to the end, `stream` interleaves several so that one ray's node fetch overlaps the others'
+/// work. Both run the same `visit`, so a ray gets the same hit either way (bit for bit).
+pub(crate) struct Closest<T> {
+    sray: SlabRay1,
+    test: T,
+    ray: Ray1,
+    /// The closest hit so far (starts at the ray's tmax or a hit already found).
+    pub hit: Hit1,
+    /// Entries of this ray's stack in use.
+    sp: usize,
+    /// The node probed last, which of its children the ray hit, and where it enters them.
+    node: u32,
+    bits: u32,
+    tnear: [f32; LANES],
+}
+
+impl<T: Tester> Closest<T> {
+    /// The walk of `ray` improving on `hit`, or None when the ray cannot improve on it
+    /// (empty or NaN interval, or `hit.t` not beyond tmin).
+    #[inline(always)]
+    pub fn new(ray: &Ray1, hit: Hit1) -> Option<Self> {
+        if !live(ray) || hit.t.partial_cmp(&ray.tmin) != Some(std::cmp::Ordering::Greater) {
+            return None;
         }
+        let mut sray = SlabRay1::new(ray);
+        sray.tmax = Vf::splat(hit.t);
+        Some(Self {
+            sray,
+            test: T::new(ray),
+            ray: *ray,
+            hit,
+            sp: 0,
+            node: 0,
+            bits: 0,
+            tnear: [0.0; LANES],
+        })
+    }
+
+    /// Visit inner node `r`: test its hit leaves (merged per block), push its hit inner
+    /// children nearest on top, and return the next node to visit (entries farther than the
+    /// closest hit skipped), or None when the walk is over.
+    #[inline(always)]
+    pub fn visit<const A: bool>(&mut self, bvh: &Bvh, r: u32, stack: &mut [Entry1]) -> Option<u32> {
+        self.probe(bvh, r);
+        self.finish::<A>(bvh, stack)
+    }
+
+    /// First half of a visit: test the ray against node `r`'s child boxes. Returns the
+    /// triangle blocks `finish` will read (bit i: child i is a hit triangle leaf), so that an
+    /// interleaving caller can prefetch them first.
+    #[inline(always)]
+    pub fn probe(&mut self, bvh: &Bvh, r: u32) -> u32 {
         let node = &bvh.nodes[r as usize];
         super::count!(NODES);
-        let (m, tnear) = slab_1xn(&sray, &node.lo(), &node.hi());
-        let tnear = *tnear.as_array();
-        let base = sp;
+        let (m, tnear) = slab_1xn(&self.sray, &node.lo(), &node.hi());
+        self.node = r;
+        self.bits = s::bits(m);
+        self.tnear = *tnear.as_array();
+        self.bits & leaf_bits(node)
+    }
+
+    /// Second half of a visit (after `probe`): test the hit leaves, push the hit inner
+    /// children nearest on top, and return the next node to visit (entries farther than the
+    /// closest hit skipped), or None when the walk is over.
+    #[inline(always)]
+    pub fn finish<const A: bool>(&mut self, bvh: &Bvh, stack: &mut [Entry1]) -> Option<u32> {
+        let node = &bvh.nodes[self.node as usize];
+        let (m, tnear) = (self.bits, &self.tnear);
+        let base = self.sp;
+        let mut sp = self.sp;
         let mut found = false;
+        let (hit, test, ray) = (&mut self.hit, &self.test, &self.ray);
         for_each_leaf_block::<A>(
             node,
-            s::bits(m),
+            m,
             |c, i| {
                 stack[sp] = (c, tnear[i]);
                 sp += 1;
@@ -154,36 +198,108 @@ pub(crate) fn closest1<T: Tester, const A: bool>(
             },
         );
         if found {
-            sray.tmax = Vf::splat(hit.t);
+            self.sray.tmax = Vf::splat(self.hit.t);
         }
         sort_far_first(&mut stack[base..sp]);
+        while sp > 0 {
+            sp -= 1;
+            let (r, tn) = stack[sp];
+            if tn > self.hit.t {
+                continue;
+            }
+            self.sp = sp;
+            return Some(r);
+        }
+        self.sp = 0;
+        None
     }
 }
 
-/// Whether `ray` hits anything below inner node `root`.
-pub(crate) fn any1<T: Tester, const A: bool>(
+/// Closest hit of `ray` below inner node `root`, improving on `hit` (whose `t` must start at
+/// the ray's tmax or at a closer hit already found). `stack` needs `bvh.stack_need` entries.
+#[inline]
+pub(crate) fn closest1<T: Tester, const A: bool>(
     bvh: &Bvh,
     root: u32,
     ray: &Ray1,
+    hit: &mut Hit1,
     stack: &mut [Entry1],
-) -> bool {
-    if !live(ray) {
-        return false;
+) {
+    let Some(mut walk) = Closest::<T>::new(ray, *hit) else {
+        return;
+    };
+    let mut r = root;
+    while let Some(next) = walk.visit::<A>(bvh, r, stack) {
+        r = next;
     }
-    let sray = SlabRay1::new(ray);
-    let test = T::new(ray);
-    stack[0] = (root, f32::NEG_INFINITY);
-    let mut sp = 1;
-    while sp > 0 {
-        sp -= 1;
-        let node = &bvh.nodes[stack[sp].0 as usize];
+    *hit = walk.hit;
+}
+
+/// One ray's any-hit walk between node visits (see [`Closest`]).
+pub(crate) struct Any<T> {
+    sray: SlabRay1,
+    test: T,
+    ray: Ray1,
+    /// Set when the walk found a hit.
+    pub hit: bool,
+    sp: usize,
+    /// As in [`Closest`].
+    node: u32,
+    bits: u32,
+    tnear: [f32; LANES],
+}
+
+impl<T: Tester> Any<T> {
+    /// The walk of `ray`, or None when its interval is empty (it hits nothing).
+    #[inline(always)]
+    pub fn new(ray: &Ray1) -> Option<Self> {
+        if !live(ray) {
+            return None;
+        }
+        Some(Self {
+            sray: SlabRay1::new(ray),
+            test: T::new(ray),
+            ray: *ray,
+            hit: false,
+            sp: 0,
+            node: 0,
+            bits: 0,
+            tnear: [0.0; LANES],
+        })
+    }
+
+    /// Visit inner node `r`: test its hit leaves, stopping at the first hit; push its hit
+    /// inner children nearest on top and return the next node, or None when the walk is over
+    /// (`hit` says how).
+    #[inline(always)]
+    pub fn visit<const A: bool>(&mut self, bvh: &Bvh, r: u32, stack: &mut [Entry1]) -> Option<u32> {
+        self.probe(bvh, r);
+        self.finish::<A>(bvh, stack)
+    }
+
+    /// As [`Closest::probe`].
+    #[inline(always)]
+    pub fn probe(&mut self, bvh: &Bvh, r: u32) -> u32 {
+        let node = &bvh.nodes[r as usize];
         super::count!(NODES);
-        let (m, tnear) = slab_1xn(&sray, &node.lo(), &node.hi());
-        let tnear = *tnear.as_array();
-        let base = sp;
+        let (m, tnear) = slab_1xn(&self.sray, &node.lo(), &node.hi());
+        self.node = r;
+        self.bits = s::bits(m);
+        self.tnear = *tnear.as_array();
+        self.bits & leaf_bits(node)
+    }
+
+    /// As [`Closest::finish`], stopping at the first hit.
+    #[inline(always)]
+    pub fn finish<const A: bool>(&mut self, bvh: &Bvh, stack: &mut [Entry1]) -> Option<u32> {
+        let node = &bvh.nodes[self.node as usize];
+        let (m, tnear) = (self.bits, &self.tnear);
+        let base = self.sp;
+        let mut sp = self.sp;
+        let (test, ray) = (&self.test, &self.ray);
         let hit = for_each_leaf_block::<A>(
             node,
-            s::bits(m),
+            m,
             |c, i| {
                 stack[sp] = (c, tnear[i]);
                 sp += 1;
@@ -199,11 +315,45 @@ pub(crate) fn any1<T: Tester, const A: bool>(
             },
         );
         if hit {
-            return true;
+            self.hit = true;
+            self.sp = 0;
+            return None;
         }
         sort_far_first(&mut stack[base..sp]);
+        if sp == 0 {
+            self.sp = 0;
+            return None;
+        }
+        self.sp = sp - 1;
+        Some(stack[sp - 1].0)
     }
-    false
+}
+
+/// Whether `ray` hits anything below inner node `root`.
+#[inline]
+pub(crate) fn any1<T: Tester, const A: bool>(
+    bvh: &Bvh,
+    root: u32,
+    ray: &Ray1,
+    stack: &mut [Entry1],
+) -> bool {
+    let Some(mut walk) = Any::<T>::new(ray) else {
+        return false;
+    };
+    let mut r = root;
+    while let Some(next) = walk.visit::<A>(bvh, r, stack) {
+        r = next;
+    }
+    walk.hit
+}
+
+/// Bit i set when child i of `node` is a triangle leaf (not an inner node, an analytic leaf
+/// or an empty slot, which has both leaf bits set).
+#[inline(always)]
+pub(crate) fn leaf_bits(node: &Node) -> u32 {
+    let c = Vu::new(node.child);
+    let kind = c & Vu::splat(LEAF_BIT | ANALYTIC_BIT);
+    s::bits(s::mask_f(kind.simd_eq(Vu::splat(LEAF_BIT))))
 }
 
 /// Insertion sort by entry distance, farthest first, so the nearest child is popped next

@@ -462,9 +462,10 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
             opts.mesh
         );
     }
-    let variants: [(&str, Traversal, TriTest); 4] = [
+    let variants: [(&str, Traversal, TriTest); 5] = [
         ("single", Traversal::Single, TriTest::Fast),
         ("packet", Traversal::Packet, TriTest::Fast),
+        ("stream", Traversal::Stream, TriTest::Fast),
         ("auto", Traversal::Auto, TriTest::Fast),
         ("auto-watertight", Traversal::Auto, TriTest::Watertight),
     ];

@@ -3,7 +3,7 @@
 //! +inf on miss; `prim` uint32 input-order triangle, 4294967295 on miss; `u`, `v` float32), or
 //! with `--occluded` one uint8 array `occluded`, so any tool can compare with luch hit for hit.
 
-use crate::accel::{BuildOptions, Bvh, Traversal};
+use crate::accel::{BuildOptions, Bvh, Traversal, TriTest};
 use crate::io::npy::read_f32_matrix;
 use crate::io::npz::NpzWriter;
 use crate::ray::queue::{HitQueue, RayQueue};
@@ -19,6 +19,8 @@ pub struct TraceOptions {
     pub threads: Option<usize>,
     /// The traversal to time (the renderer uses `Auto`).
     pub traversal: Traversal,
+    /// The ray/triangle test (the renderer uses `Watertight`).
+    pub tri_test: TriTest,
     /// Timed repetitions; the median is reported.
     pub runs: u32,
 }
@@ -64,7 +66,10 @@ pub fn run(opts: &TraceOptions) -> crate::Result<()> {
             &mesh.positions,
             &mesh.triangles,
             |i| !mesh.is_degenerate(i),
-            &BuildOptions::default(),
+            &BuildOptions {
+                tri_test: opts.tri_test,
+                ..BuildOptions::default()
+            },
         )
     });
     let rays = queue_from_rows(&rows, n);
@@ -98,7 +103,7 @@ pub fn run(opts: &TraceOptions) -> crate::Result<()> {
     w.finish(&opts.out)?;
     println!(
         "load {:.3} s ({} triangles, {} rays); build {:.3} s (obvhs {:.3} s + flatten {:.3} s, \
-         {:.1} bytes/triangle); trace {:.3} s, {:.2} Mrays/s ({}, {}, {} threads{})",
+         {:.1} bytes/triangle); trace {:.3} s, {:.2} Mrays/s ({}, {}, {}, {} threads{})",
         load.as_secs_f64(),
         mesh.triangles.len(),
         n,
@@ -114,6 +119,10 @@ pub fn run(opts: &TraceOptions) -> crate::Result<()> {
             "closest hit"
         },
         opts.traversal.name(),
+        match opts.tri_test {
+            TriTest::Fast => "fast test",
+            TriTest::Watertight => "watertight test",
+        },
         pool.current_num_threads(),
         if times.len() > 1 {
             format!(", median of {} runs", times.len())
