@@ -91,6 +91,8 @@ pub struct Image {
     pub rays: Option<RayCounts>,
     /// SPPM renders: the resolved options (photons, initial radius, α) and memory.
     pub sppm: Option<crate::integrator::sppm::SppmReport>,
+    /// MLT renders: chains, normalisation b and its error, acceptance.
+    pub mlt: Option<crate::integrator::mlt::MltReport>,
     /// Which ray-query engine answered (`bvh`, `bvh-watertight`, `soup`).
     pub tracer: &'static str,
 }
@@ -155,6 +157,7 @@ pub fn render(
         rendered: run.rendered,
         rays: run.rays,
         sppm: run.sppm,
+        mlt: run.mlt,
         tracer: name,
     })
 }

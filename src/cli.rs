@@ -87,7 +87,8 @@ const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard
     [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] [--aov albedo,normal,depth] \
     [--offset scale-aware|error-bound] [--tracer auto|bvh|bvh-watertight|soup] \
     [--sampler independent|sobol] [--light-sampling auto|tree|fixed] \
-    [--integrator path|whitted|sppm|bdpt] [--passes N] [--photons-per-pass N] [--initial-radius R]";
+    [--integrator path|whitted|sppm|bdpt|mlt] [--passes N] [--photons-per-pass N] [--initial-radius R] \
+    [--mlt-chains N] [--mlt-large-step P] [--mlt-sigma S] [--mlt-bootstrap N]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
 const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width W --height H] \
@@ -95,7 +96,8 @@ const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
     [--seed S] [--width W --height H] [--sampler independent|sobol] [--light-sampling auto|tree|fixed] \
-    [--integrator path|whitted|sppm|bdpt] [--passes 1,2,4,...] [--photons-per-pass N] [--initial-radius R]";
+    [--integrator path|whitted|sppm|bdpt|mlt] [--passes 1,2,4,...] [--photons-per-pass N] [--initial-radius R] \
+    [--mlt-chains N] [--mlt-large-step P] [--mlt-sigma S] [--mlt-bootstrap N]";
 const MERGE_USAGE: &str =
     "luch merge PART.lpart... --out IMAGE.exr|IMAGE.png|MERGED.lpart [--stats F.json] [--allow-gaps]";
 
@@ -253,6 +255,7 @@ enum IntegratorArg {
     Whitted,
     Sppm,
     Bdpt,
+    Mlt,
 }
 
 impl IntegratorArg {
@@ -263,6 +266,7 @@ impl IntegratorArg {
             IntegratorArg::Whitted => K::Whitted,
             IntegratorArg::Sppm => K::Sppm,
             IntegratorArg::Bdpt => K::Bdpt,
+            IntegratorArg::Mlt => K::Mlt,
         }
     }
 }
@@ -278,12 +282,62 @@ fn integrator_flags(
     passes: bool,
     photons_per_pass: Option<u64>,
     initial_radius: Option<f32>,
+    mlt: &MltArgs,
 ) -> crate::integrator::settings::IntegratorFlags {
     crate::integrator::settings::IntegratorFlags {
         kind: kind.map(IntegratorArg::kind),
         passes,
         photons_per_pass,
         initial_radius,
+        mlt_chains: mlt.mlt_chains,
+        mlt_large_step: mlt.mlt_large_step,
+        mlt_sigma: mlt.mlt_sigma,
+        mlt_bootstrap: mlt.mlt_bootstrap,
+    }
+}
+
+/// The MLT flags of `luch render` and `luch converge`.
+#[derive(Args, Debug, Clone, Default)]
+struct MltArgs {
+    /// mlt: Markov chains, run as wavefront lanes (default: the scene's, else 1024)
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = mlt_chains)]
+    mlt_chains: Option<u32>,
+    /// mlt: probability of a large step, in [0, 1] (default: the scene's, else 0.3)
+    #[arg(long, value_name = "P", allow_hyphen_values = true, value_parser = unit_f32)]
+    mlt_large_step: Option<f32>,
+    /// mlt: small-step standard deviation (default: the scene's, else 0.01)
+    #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = positive_f32)]
+    mlt_sigma: Option<f32>,
+    /// mlt: bootstrap samples for the normalisation (default: the scene's, else 100000)
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = mlt_bootstrap)]
+    mlt_bootstrap: Option<u32>,
+}
+
+fn mlt_chains(v: &str) -> Result<u32, String> {
+    match not_a_flag(v)?.parse::<u32>() {
+        Ok(n) if (1..=crate::integrator::mlt::MAX_CHAINS).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "not an integer in 1..={}",
+            crate::integrator::mlt::MAX_CHAINS
+        )),
+    }
+}
+
+fn mlt_bootstrap(v: &str) -> Result<u32, String> {
+    match not_a_flag(v)?.parse::<u32>() {
+        Ok(n) if (1..=crate::integrator::mlt::MAX_BOOTSTRAP).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "not an integer in 1..={}",
+            crate::integrator::mlt::MAX_BOOTSTRAP
+        )),
+    }
+}
+
+/// A number in [0, 1].
+fn unit_f32(v: &str) -> Result<f32, String> {
+    match not_a_flag(v)?.parse::<f32>() {
+        Ok(x) if (0.0..=1.0).contains(&x) => Ok(x),
+        _ => Err("not a number in [0, 1]".into()),
     }
 }
 
@@ -474,14 +528,17 @@ struct RenderArgs {
     light_sampling: Option<LightSamplingArg>,
     #[arg(
         long,
-        value_name = "path|whitted|sppm|bdpt",
+        value_name = "path|whitted|sppm|bdpt|mlt",
         allow_hyphen_values = true,
         hide_possible_values = true,
         help = "the integrator (default: the scene's): path tracing, Whitted ray\n\
-                tracing, stochastic progressive photon mapping (--spp N: N passes)\n\
-                or bidirectional path tracing"
+                tracing, stochastic progressive photon mapping (--spp N: N passes),\n\
+                bidirectional path tracing or Metropolis light transport over it\n\
+                (--spp N: N mutations per pixel on average)"
     )]
     integrator: Option<IntegratorArg>,
+    #[command(flatten)]
+    mlt: MltArgs,
     /// sppm: camera and photon passes (the same as --spp N for sppm; refused for others)
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = positive_u32)]
     passes: Option<u32>,
@@ -648,14 +705,17 @@ struct ConvergeArgs {
     light_sampling: Option<LightSamplingArg>,
     #[arg(
         long,
-        value_name = "path|whitted|sppm|bdpt",
+        value_name = "path|whitted|sppm|bdpt|mlt",
         allow_hyphen_values = true,
         hide_possible_values = true,
         help = "the integrator (default: the scene's): path tracing, Whitted ray\n\
-                tracing, stochastic progressive photon mapping (--spp N: N passes)\n\
-                or bidirectional path tracing"
+                tracing, stochastic progressive photon mapping (--spp N: N passes),\n\
+                bidirectional path tracing or Metropolis light transport over it\n\
+                (--spp N: N mutations per pixel on average)"
     )]
     integrator: Option<IntegratorArg>,
+    #[command(flatten)]
+    mlt: MltArgs,
     /// sppm: the pass counts to render (the same as --spp 1,2,4 for sppm; refused for others)
     #[arg(long, value_name = "1,2,4,...", allow_hyphen_values = true, value_parser = spp_list)]
     passes: Option<SppList>,
@@ -978,6 +1038,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                     a.passes.is_some(),
                     a.photons_per_pass,
                     a.initial_radius,
+                    &a.mlt,
                 ),
             })
         }
@@ -1045,6 +1106,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 a.passes.is_some(),
                 a.photons_per_pass,
                 a.initial_radius,
+                &a.mlt,
             ),
         }),
     };

@@ -469,7 +469,7 @@ fn a_crop_window_outside_the_film_or_negative_is_refused_at_its_parameter() {
 #[test]
 fn unknown_and_unsupported_integrators_are_refused() {
     let dir = scratch("integrator");
-    for kind in ["pssmlt", "ptracer", "aov", "pathh"] {
+    for kind in ["erpt", "ptracer", "aov", "pathh"] {
         let body = format!("    <integrator type=\"{kind}\"/>\n{SPHERE}");
         check(
             &dir,

@@ -293,6 +293,7 @@ fn film_integrator_camera_background_and_lights() {
             sampler: None,
             light_sampling: None,
             sppm: Default::default(),
+            mlt: Default::default(),
         }
     );
     assert_eq!(
@@ -886,8 +887,8 @@ fn unknown_names_and_types() {
         "t.toml:9:10: film.filter: unknown filter \"mitchell\" (expected one of: box, tent, gaussian)",
     );
     assert_prefix(
-        &format!("{CAM}[integrator]\ntype = \"mlt\"\n"),
-        "t.toml:9:8: integrator.type: unknown integrator \"mlt\" (expected one of: path, whitted, sppm, bdpt)",
+        &format!("{CAM}[integrator]\ntype = \"erpt\"\n"),
+        "t.toml:9:8: integrator.type: unknown integrator \"erpt\" (expected one of: path, whitted, sppm, bdpt, mlt)",
     );
     assert_prefix(
         &format!("{CAM}[integrator]\nambient = 0.1\n"),

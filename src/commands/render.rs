@@ -593,6 +593,20 @@ pub fn run_with(opts: &RenderOptions, kind: TracerKind) -> Result<ExitStatus> {
                 crate::integrator::sppm::BYTES_PER_VISIBLE_POINT
             );
         }
+        if let Some(m) = &run.mlt {
+            println!(
+                "mlt: {} chains, {} mutations (large step {}, sigma {}), acceptance {:.3}; \
+                 b = {:.6} from {} bootstrap samples (relative standard error {:.2e})",
+                m.chains,
+                m.mutations,
+                m.large_step,
+                m.sigma,
+                m.acceptance,
+                m.b,
+                m.bootstrap,
+                m.b_rel_error
+            );
+        }
         println!("wrote {}", opts.out.display());
     }
     if let Some(p) = &opts.stats {

@@ -131,12 +131,12 @@ pub fn mis_weight(v: &[PdfPair], s: usize, delta_light: bool) -> f32 {
 }
 
 /// Everything a wave reads.
-struct Ctx<'a> {
+pub(crate) struct Ctx<'a> {
     tracer: &'a dyn Tracer,
     tables: &'a ShadeTables,
-    film: FilmSampling,
+    pub(crate) film: FilmSampling,
     cam: CameraFrame,
-    seed: u32,
+    pub(crate) seed: u32,
     /// Edges at most (u32::MAX: unlimited).
     max_depth: u32,
     rr_depth: u32,
@@ -153,7 +153,8 @@ struct Ctx<'a> {
 #[derive(Clone, Copy, Debug)]
 enum Target {
     Sample(u32),
-    Pixel(u32),
+    /// (sample, image pixel)
+    Pixel(u32, u32),
 }
 
 /// A connection awaiting its shadow ray: the weighted contribution and its target.
@@ -185,9 +186,12 @@ pub struct Worker {
     rays: RayQueue,
     next: RayQueue,
     hits: HitQueue,
-    px: Vec<f32>,
-    py: Vec<f32>,
-    radiance: Vec<[f32; 3]>,
+    pub(crate) keys: Vec<u32>,
+    pub(crate) px: Vec<f32>,
+    pub(crate) py: Vec<f32>,
+    pub(crate) radiance: Vec<[f32; 3]>,
+    /// The light-tracing splats of the last `run_lanes`: (lane, image pixel, value).
+    pub(crate) splats: Vec<(u32, u32, [f32; 3])>,
     lreq: Vec<([f32; 3], u32, u32)>,
     lreq_at: Vec<(u32, u32)>,
     picks: Vec<LightPick>,
@@ -298,7 +302,37 @@ struct Over {
     sampled: Option<(f32, bool)>,
 }
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
+    /// The context of a render of `world` with settings `s`.
+    pub(crate) fn new(
+        world: &CompiledScene,
+        tracer: &'a dyn Tracer,
+        tables: &'a ShadeTables,
+        s: &RenderSettings,
+        opts: &BdptOptions,
+    ) -> Self {
+        let film = s.film_sampling(world);
+        let max_depth = s.max_depth.unwrap_or(u32::MAX);
+        let (w, h) = s.image_size();
+        let cam_vertices = (max_depth as u64 + 1).min(MAX_SUBPATH_VERTICES as u64) as u32;
+        let light_vertices = (max_depth as u64).min(MAX_SUBPATH_VERTICES as u64) as u32;
+        Ctx {
+            tracer,
+            tables,
+            film,
+            cam: CameraFrame::new(world.camera, s.width, s.height),
+            seed: seed_word(s.seed),
+            max_depth,
+            rr_depth: s.rr_depth,
+            offset: s.offset,
+            wave_paths: s.wave_paths,
+            opts: *opts,
+            splat_scale: (s.width as f64 * s.height as f64 / (w as f64 * h as f64)) as f32,
+            cam_vertices,
+            light_vertices,
+        }
+    }
+
     fn allowed(&self, s: u32, t: u32) -> bool {
         let edges = (s + t) as u64 - 1;
         if s + t < 2 || edges > self.max_depth as u64 {
@@ -390,12 +424,10 @@ impl Worker {
         splats: &mut Vec<(u32, [f32; 3])>,
         st: &mut StageStats,
     ) {
-        let t0 = Instant::now();
         let np = pixels.len();
         let win = ctx.film.window;
         let iw = win.width.max(1);
-        self.cam.reset(n, ctx.cam_vertices as usize);
-        self.light.reset(n, ctx.light_vertices.max(1) as usize);
+        self.keys.clear();
         self.px.clear();
         self.py.clear();
         for k in 0..n {
@@ -403,14 +435,42 @@ impl Worker {
             let sample = sample0 + ((first + k) / np) as u32;
             let p = pixels[j];
             let (x, y) = (win.x + p % iw, win.y + p / iw);
-            let key = hash_prefix(ctx.seed, y * ctx.film.width + x, sample);
-            self.cam.state[k].key = key;
-            self.light.state[k].key = key;
+            self.keys
+                .push(hash_prefix(ctx.seed, y * ctx.film.width + x, sample));
             self.px.push(x as f32);
             self.py.push(y as f32);
         }
+        self.run_lanes(ctx, stream, st);
+        splats.extend(self.splats.iter().map(|&(_, px, c)| (px, c)));
+        let t4 = Instant::now();
+        for k in 0..n {
+            let l = self.radiance[k];
+            if l.iter().all(|x| x.is_finite()) {
+                acc[(first + k) % np].add_sample(l);
+            } else {
+                st.non_finite += 1;
+            }
+        }
+        st.t_accumulate += t4.elapsed().as_secs_f64();
+    }
+
+    /// One BDPT sample per lane k < `self.keys.len()`: stream key `self.keys[k]`, film pixel
+    /// (`self.px[k]`, `self.py[k]`) (integers; the jitter is the stream's). Leaves each lane's
+    /// own-pixel estimate in `self.radiance[k]` and its light-tracing splats, in a fixed
+    /// order, in `self.splats` as (lane, image pixel, value). Shared with MLT, whose lanes are
+    /// its chains.
+    pub(crate) fn run_lanes(&mut self, ctx: &Ctx, stream: &dyn SampleStream, st: &mut StageStats) {
+        let t0 = Instant::now();
+        let n = self.keys.len();
+        self.cam.reset(n, ctx.cam_vertices as usize);
+        self.light.reset(n, ctx.light_vertices.max(1) as usize);
+        for k in 0..n {
+            self.cam.state[k].key = self.keys[k];
+            self.light.state[k].key = self.keys[k];
+        }
         self.radiance.clear();
         self.radiance.resize(n, [0.0; 3]);
+        self.splats.clear();
         st.samples += n as u64;
         st.rays_primary += n as u64;
         camera_rays(
@@ -459,20 +519,10 @@ impl Worker {
                         r[c] += pd.c[c];
                     }
                 }
-                Target::Pixel(px) => splats.push((px, pd.c)),
+                Target::Pixel(p, px) => self.splats.push((p, px, pd.c)),
             }
         }
-        let t4 = Instant::now();
-        st.t_occlude += (t4 - t3).as_secs_f64();
-        for k in 0..n {
-            let l = self.radiance[k];
-            if l.iter().all(|x| x.is_finite()) {
-                acc[(first + k) % np].add_sample(l);
-            } else {
-                st.non_finite += 1;
-            }
-        }
-        st.t_accumulate += t4.elapsed().as_secs_f64();
+        st.t_occlude += t3.elapsed().as_secs_f64();
     }
 
     /// Trace the rays in `self.rays` level by level into the camera or light subpaths.
@@ -749,7 +799,7 @@ impl Worker {
                 scale3(mul3(y.beta, fstar), cam_term)
             };
             let pix = (fy - win.y) * win.width + (fx - win.x);
-            (contrib, over, o, c.lens, Target::Pixel(pix))
+            (contrib, over, o, c.lens, Target::Pixel(c.p, pix))
         } else {
             let z = self.cam.vertex(p, t - 1);
             let y = self.light.vertex(p, s - 1);
@@ -786,7 +836,7 @@ impl Worker {
         }
         let w = ctx.weight(&self.cam, &self.light, p, s, t, &over, &mut self.pdfs);
         let mut cw = scale3(contrib, w);
-        if matches!(target, Target::Pixel(_)) {
+        if matches!(target, Target::Pixel(..)) {
             cw = scale3(cw, ctx.splat_scale);
         }
         if !nonzero(cw) {
@@ -898,7 +948,12 @@ impl Integrator for Bdpt<'_> {
 }
 
 /// Refuse what BDPT does not render correctly, naming the scene and the feature.
-fn check_scene(world: &CompiledScene, tables: &ShadeTables, s: &RenderSettings) -> Result<()> {
+pub(crate) fn check_scene(
+    world: &CompiledScene,
+    tables: &ShadeTables,
+    s: &RenderSettings,
+    name: &str,
+) -> Result<()> {
     let src = &world.source;
     if let Some(l) = tables
         .lights
@@ -911,31 +966,31 @@ fn check_scene(world: &CompiledScene, tables: &ShadeTables, s: &RenderSettings) 
             "a directional light"
         };
         return Err(Error::new(format!(
-            "{src}: bdpt supports area, point and spot lights; this scene has {what} (use \
+            "{src}: {name} supports area, point and spot lights; this scene has {what} (use \
              integrator path)"
         )));
     }
     if tables.features.background {
         return Err(Error::new(format!(
-            "{src}: bdpt does not trace light from the background, which lights this scene (set \
+            "{src}: {name} does not trace light from the background, which lights this scene (set \
              [background] color = 0, or use integrator path)"
         )));
     }
     if s.hide_emitters {
         return Err(Error::new(format!(
-            "{src}: bdpt does not support hide_emitters (use integrator path)"
+            "{src}: {name} does not support hide_emitters (use integrator path)"
         )));
     }
     if s.filter != Filter::Box {
         return Err(Error::new(format!(
-            "{src}: bdpt splats light-traced paths with the box pixel filter only; this render \
+            "{src}: {name} splats light-traced paths with the box pixel filter only; this render \
              asks for {:?} (set [film] filter = \"box\")",
             s.filter
         )));
     }
     if s.sampler != PixelSampler::Random {
         return Err(Error::new(format!(
-            "{src}: bdpt places its camera samples uniformly in the pixel; pixel sampler \
+            "{src}: {name} places its camera samples uniformly in the pixel; pixel sampler \
              {:?} is not supported (set [film] sampler = \"random\")",
             s.sampler
         )));
@@ -963,7 +1018,7 @@ pub fn render_with(
 ) -> Result<Rendered> {
     s.validate(&world.source)?;
     let tables = ShadeTables::new(world);
-    check_scene(world, &tables, s)?;
+    check_scene(world, &tables, s, "bdpt")?;
     if let Some((ss, tt)) = opts.strategy {
         if tt == 0 || ss + tt < 2 {
             return Err(Error::new(format!(
@@ -971,27 +1026,8 @@ pub fn render_with(
             )));
         }
     }
-    let film = s.film_sampling(world);
-    let max_depth = s.max_depth.unwrap_or(u32::MAX);
-    let (w, h) = s.image_size();
-    let cam_vertices = (max_depth as u64 + 1).min(MAX_SUBPATH_VERTICES as u64) as u32;
-    let light_vertices = (max_depth as u64).min(MAX_SUBPATH_VERTICES as u64) as u32;
     let mut it = Bdpt {
-        ctx: Ctx {
-            tracer,
-            tables: &tables,
-            film,
-            cam: CameraFrame::new(world.camera, s.width, s.height),
-            seed: seed_word(s.seed),
-            max_depth,
-            rr_depth: s.rr_depth,
-            offset: s.offset,
-            wave_paths: s.wave_paths,
-            opts: *opts,
-            splat_scale: (s.width as f64 * s.height as f64 / (w as f64 * h as f64)) as f32,
-            cam_vertices,
-            light_vertices,
-        },
+        ctx: Ctx::new(world, tracer, &tables, s, opts),
         tile: s.tile,
         stats: StageStats::default(),
         where_: Vec::new(),

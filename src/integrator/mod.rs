@@ -9,6 +9,7 @@ pub mod batches;
 pub mod bdpt;
 pub mod denoise;
 pub mod driver;
+pub mod mlt;
 pub mod path;
 pub mod pixar;
 pub mod settings;
@@ -50,6 +51,8 @@ pub struct Run {
     pub rays: Option<RayCounts>,
     /// SPPM: its resolved options and memory.
     pub sppm: Option<sppm::SppmReport>,
+    /// MLT: its options, normalisation and acceptance.
+    pub mlt: Option<mlt::MltReport>,
 }
 
 /// Render `world` with `tracer` answering ray queries, by the integrator `s` names (the one
@@ -65,6 +68,7 @@ pub fn render(
             rendered: path::render(world, tracer, s, observer)?,
             rays: None,
             sppm: None,
+            mlt: None,
         }),
         IntegratorKind::Sppm => {
             let (rendered, rep) = sppm::render_report(world, tracer, s, observer)?;
@@ -72,19 +76,31 @@ pub fn render(
                 rendered,
                 rays: None,
                 sppm: Some(rep),
+                mlt: None,
             })
         }
         IntegratorKind::Bdpt => Ok(Run {
             rendered: bdpt::render(world, tracer, s, observer)?,
             rays: None,
             sppm: None,
+            mlt: None,
         }),
+        IntegratorKind::Mlt => {
+            let (rendered, rep) = mlt::render_report(world, tracer, s, observer)?;
+            Ok(Run {
+                rendered,
+                rays: None,
+                sppm: None,
+                mlt: Some(rep),
+            })
+        }
         IntegratorKind::Whitted => {
             let r = whitted::render(world, tracer, s, observer)?;
             Ok(Run {
                 rendered: r.rendered,
                 rays: Some(r.rays),
                 sppm: None,
+                mlt: None,
             })
         }
     }

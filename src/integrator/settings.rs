@@ -9,7 +9,7 @@
 use super::driver::DriverSettings;
 use crate::accel::tracer::TracerKind;
 use crate::scene::desc::{
-    Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, LightSampling, PixelSampler,
+    Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, LightSampling, MltDesc, PixelSampler,
     SampleSequence, SppmDesc,
 };
 use crate::scene::CompiledScene;
@@ -86,6 +86,9 @@ pub struct RenderSettings {
     /// SPPM: photons per pass, initial gather radius, radius reduction α
     /// (`integrator::sppm`).
     pub sppm: SppmDesc,
+    /// MLT: chains, large-step probability, mutation size, bootstrap samples
+    /// (`integrator::mlt`).
+    pub mlt: MltDesc,
 }
 
 impl Default for RenderSettings {
@@ -115,6 +118,7 @@ impl RenderSettings {
             min_weight: integrator.min_weight,
             hide_emitters: integrator.hide_emitters,
             sppm: integrator.sppm,
+            mlt: integrator.mlt,
             seed: 0,
             threads: None,
             offset: SpawnOffset::default(),
@@ -260,6 +264,11 @@ pub struct IntegratorFlags {
     pub passes: bool,
     pub photons_per_pass: Option<u64>,
     pub initial_radius: Option<f32>,
+    /// `--mlt-chains`, `--mlt-large-step`, `--mlt-sigma`, `--mlt-bootstrap`.
+    pub mlt_chains: Option<u32>,
+    pub mlt_large_step: Option<f32>,
+    pub mlt_sigma: Option<f32>,
+    pub mlt_bootstrap: Option<u32>,
 }
 
 impl IntegratorFlags {
@@ -285,6 +294,32 @@ impl IntegratorFlags {
                     )));
                 }
             }
+        }
+        if s.integrator != IntegratorKind::Mlt {
+            for (flag, given) in [
+                ("--mlt-chains", self.mlt_chains.is_some()),
+                ("--mlt-large-step", self.mlt_large_step.is_some()),
+                ("--mlt-sigma", self.mlt_sigma.is_some()),
+                ("--mlt-bootstrap", self.mlt_bootstrap.is_some()),
+            ] {
+                if given {
+                    return Err(Error::new(format!(
+                        "{flag} applies only to the mlt integrator (--integrator mlt)"
+                    )));
+                }
+            }
+        }
+        if let Some(n) = self.mlt_chains {
+            s.mlt.chains = n;
+        }
+        if let Some(p) = self.mlt_large_step {
+            s.mlt.large_step = p;
+        }
+        if let Some(x) = self.mlt_sigma {
+            s.mlt.sigma = x;
+        }
+        if let Some(n) = self.mlt_bootstrap {
+            s.mlt.bootstrap = n;
         }
         if let Some(n) = self.photons_per_pass {
             s.sppm.photons_per_pass = Some(n);
@@ -350,6 +385,7 @@ mod tests {
             hide_emitters: false,
             sampler: Some(SampleSequence::Sobol),
             sppm: Default::default(),
+            mlt: Default::default(),
         };
         let s = RenderSettings::from_file(&film, &integrator);
         assert_eq!((s.width, s.height, s.spp), (320, 240, 9));

@@ -321,6 +321,32 @@ pub enum IntegratorKind {
     Sppm,
     /// Bidirectional path tracing (issue 16).
     Bdpt,
+    /// Primary-sample-space Metropolis light transport over BDPT (issue 16).
+    Mlt,
+}
+
+/// Metropolis light transport's options (`[integrator] type = "mlt"`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MltDesc {
+    /// Markov chains, run as wavefront lanes.
+    pub chains: u32,
+    /// Probability of a large step (fresh uniform numbers).
+    pub large_step: f32,
+    /// Standard deviation of a small step's normal perturbation (wrapped to [0, 1)).
+    pub sigma: f32,
+    /// Bootstrap samples estimating the normalisation b and seeding the chains.
+    pub bootstrap: u32,
+}
+
+impl Default for MltDesc {
+    fn default() -> Self {
+        Self {
+            chains: 1024,
+            large_step: 0.3,
+            sigma: 0.01,
+            bootstrap: 100_000,
+        }
+    }
 }
 
 /// Stochastic progressive photon mapping's options (`[integrator] type = "sppm"`); None:
@@ -365,6 +391,8 @@ pub struct IntegratorDesc {
     pub light_sampling: Option<LightSampling>,
     /// SPPM's options.
     pub sppm: SppmDesc,
+    /// MLT's options.
+    pub mlt: MltDesc,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -808,6 +836,7 @@ impl Default for IntegratorDesc {
             sampler: None,
             light_sampling: None,
             sppm: SppmDesc::default(),
+            mlt: MltDesc::default(),
         }
     }
 }

@@ -386,11 +386,20 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
         "photons_per_pass",
         "initial_radius",
         "alpha",
+        "chains",
+        "large_step",
+        "sigma",
+        "bootstrap",
     ])?;
     let mut d = base;
     if let Some(v) = t.get("type") {
-        let kind = match one_of(&v, "integrator", &["path", "whitted", "sppm", "bdpt"])? {
+        let kind = match one_of(
+            &v,
+            "integrator",
+            &["path", "whitted", "sppm", "bdpt", "mlt"],
+        )? {
             "path" => IntegratorKind::Path,
+            "mlt" => IntegratorKind::Mlt,
             "sppm" => IntegratorKind::Sppm,
             "bdpt" => IntegratorKind::Bdpt,
             _ => IntegratorKind::Whitted,
@@ -417,7 +426,7 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
             _ => Ok(()),
         }
     };
-    if d.kind != IntegratorKind::Bdpt {
+    if d.kind != IntegratorKind::Bdpt && d.kind != IntegratorKind::Mlt {
         only("rr_depth", IntegratorKind::Path, "path")?;
     }
     only("sampler", IntegratorKind::Path, "path")?;
@@ -429,6 +438,32 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
     only("photons_per_pass", IntegratorKind::Sppm, "sppm")?;
     only("initial_radius", IntegratorKind::Sppm, "sppm")?;
     only("alpha", IntegratorKind::Sppm, "sppm")?;
+    for key in ["chains", "large_step", "sigma", "bootstrap"] {
+        only(key, IntegratorKind::Mlt, "mlt")?;
+    }
+    if let Some(v) = t.get("chains") {
+        d.mlt.chains = int_in(
+            &v,
+            1,
+            crate::integrator::mlt::MAX_CHAINS as i64,
+            "a positive integer",
+        )? as u32;
+    }
+    if let Some(v) = t.get("bootstrap") {
+        d.mlt.bootstrap = int_in(
+            &v,
+            1,
+            crate::integrator::mlt::MAX_BOOTSTRAP as i64,
+            "a positive integer",
+        )? as u32;
+    }
+    if let Some(v) = t.get("large_step") {
+        d.mlt.large_step =
+            v.finite_where("a number in [0, 1]", |x| (0.0..=1.0).contains(&x))? as f32;
+    }
+    if let Some(v) = t.get("sigma") {
+        d.mlt.sigma = v.positive()? as f32;
+    }
     if let Some(v) = t.get("photons_per_pass") {
         d.sppm.photons_per_pass = Some(int_in(
             &v,

@@ -1824,6 +1824,58 @@ fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
                 ..IntegratorDesc::default()
             }
         }
+        // Primary-sample-space MLT (Mitsuba 0.6's `pssmlt`: maxDepth, rrDepth, pLarge,
+        // luminanceSamples (the bootstrap), bidirectional = true (over BDPT, as luch's);
+        // directSamples and twoStage change only the efficiency, not the image's expectation).
+        "pssmlt" => {
+            let max_depth = max_depth(&p)?;
+            let rr = p.int("rr_depth", 5)?;
+            if !(0..=u32::MAX as i64).contains(&rr) {
+                return Err(e.loc.fail(format!("rr_depth {rr} must be >= 0")));
+            }
+            let p_large = p.float("p_large", 0.3)?;
+            if !(0.0..=1.0).contains(&p_large) {
+                return Err(e
+                    .loc
+                    .fail(format!("p_large {p_large}: expected a number in [0, 1]")));
+            }
+            let boot = p.int("luminance_samples", 100_000)?;
+            if !(1..=crate::integrator::mlt::MAX_BOOTSTRAP as i64).contains(&boot) {
+                return Err(e.loc.fail(format!(
+                    "luminance_samples {boot}: expected 1 to {}",
+                    crate::integrator::mlt::MAX_BOOTSTRAP
+                )));
+            }
+            if !p.bool("bidirectional", true)? {
+                return Err(e.loc.fail(
+                    "pssmlt with bidirectional = false (over a unidirectional path tracer) is \
+                     not supported: luch's MLT runs over BDPT"
+                        .to_string(),
+                ));
+            }
+            let _ = p.int("direct_samples", 16)?;
+            let _ = p.bool("two_stage", false)?;
+            p.finish(&[
+                "max_depth",
+                "rr_depth",
+                "p_large",
+                "luminance_samples",
+                "bidirectional",
+                "direct_samples",
+                "two_stage",
+            ])?;
+            IntegratorDesc {
+                kind: IntegratorKind::Mlt,
+                max_depth,
+                rr_depth: rr as u32,
+                mlt: crate::scene::desc::MltDesc {
+                    large_step: p_large as f32,
+                    bootstrap: boot as u32,
+                    ..Default::default()
+                },
+                ..IntegratorDesc::default()
+            }
+        }
         // Direct illumination: emitters seen directly and one bounce of light, both with MIS,
         // which is the path tracer stopped at depth 2 (same expectation, any sample counts).
         "direct" => {
@@ -1890,7 +1942,7 @@ fn read_integrator(e: &Elem) -> Result<IntegratorDesc> {
         other => {
             return Err(e.loc.fail(format!(
                 "integrator \"{other}\" is not supported (supported: path, volpath without \
-                 media, direct, sppm, bdpt)"
+                 media, direct, sppm, bdpt, pssmlt)"
             )))
         }
     };
