@@ -21,6 +21,7 @@ fn main() -> luch::Result<()> {
         emits_both_sides: false,
         textures: Vec::new(),
         perturb: None,
+        opacity: None,
     };
     let desc = SceneDesc {
         source: "scene_in_code".into(),

@@ -12,6 +12,7 @@
 //! so a triangle-only BVH runs the triangle-only code and never calls an analytic kernel
 //! (the debug counter `counters::ANALYTIC_TESTS` shows it).
 
+pub mod alpha;
 pub mod analytic;
 mod build;
 pub mod layout;
@@ -196,6 +197,8 @@ pub struct Bvh {
     pub(crate) unbounded: Vec<u32>,
     /// Id of analytic shape 0 (the input triangle count).
     pub(crate) analytic_base: u32,
+    /// The scene's alpha masks (None: no masked triangle, the plain traversal runs).
+    pub(crate) alpha: Option<std::sync::Arc<alpha::AlphaMasks>>,
 }
 
 /// Traversal work counters (debug builds only, i.e. the test profile): node visits and leaf
@@ -262,7 +265,44 @@ pub(crate) struct EntryP {
     pub t: Vf,
 }
 
+/// Call `self.$f::<T, A>(args)` with the triangle test `T` for `$test` (wrapped in
+/// `alpha::Masked` when the BVH has alpha masks) and `A` = whether it has analytic shapes:
+/// the one place the traversal variants are chosen.
+macro_rules! dispatch {
+    ($self:ident, $test:expr, $f:ident($($a:expr),*)) => {
+        match ($test, $self.has_analytic(), $self.has_alpha()) {
+            (TriTest::Fast, false, false) => $self.$f::<single::Fast, false>($($a),*),
+            (TriTest::Watertight, false, false) => $self.$f::<single::Wt, false>($($a),*),
+            (TriTest::Fast, true, false) => $self.$f::<single::Fast, true>($($a),*),
+            (TriTest::Watertight, true, false) => $self.$f::<single::Wt, true>($($a),*),
+            (TriTest::Fast, false, true) => {
+                $self.$f::<alpha::Masked<single::Fast>, false>($($a),*)
+            }
+            (TriTest::Watertight, false, true) => {
+                $self.$f::<alpha::Masked<single::Wt>, false>($($a),*)
+            }
+            (TriTest::Fast, true, true) => $self.$f::<alpha::Masked<single::Fast>, true>($($a),*),
+            (TriTest::Watertight, true, true) => {
+                $self.$f::<alpha::Masked<single::Wt>, true>($($a),*)
+            }
+        }
+    };
+}
+
 impl Bvh {
+    fn closest1_dispatch(&self, test: TriTest, ray: &Ray1, hit: &mut Hit1, st: &mut [Entry1]) {
+        dispatch!(self, test, closest1_t(ray, hit, st))
+    }
+
+    fn closest1_t<T: single::Tester, const A: bool>(
+        &self,
+        ray: &Ray1,
+        hit: &mut Hit1,
+        st: &mut [Entry1],
+    ) {
+        single::closest1::<T, A>(self, 0, ray, hit, st)
+    }
+
     fn empty(opts: &BuildOptions) -> Self {
         Self {
             nodes: Vec::new(),
@@ -274,7 +314,19 @@ impl Bvh {
             aprims: Vec::new(),
             unbounded: Vec::new(),
             analytic_base: 0,
+            alpha: None,
         }
+    }
+
+    /// Filter hits through `masks` (triangle ids as built): traversal then runs its masked
+    /// variant (`alpha::Masked`); None restores the plain one.
+    pub fn set_alpha(&mut self, masks: Option<std::sync::Arc<alpha::AlphaMasks>>) {
+        self.alpha = masks;
+    }
+
+    /// Whether traversal runs the alpha test.
+    pub fn has_alpha(&self) -> bool {
+        self.alpha.is_some()
     }
 
     /// Build over the triangles `i` of `triangles` for which `keep(i)` and that have non-zero
@@ -361,12 +413,7 @@ impl Bvh {
         mode: Traversal,
         test: TriTest,
     ) {
-        match (test, self.has_analytic()) {
-            (TriTest::Fast, false) => self.intersect_t::<single::Fast, false>(rays, hits, mode),
-            (TriTest::Watertight, false) => self.intersect_t::<single::Wt, false>(rays, hits, mode),
-            (TriTest::Fast, true) => self.intersect_t::<single::Fast, true>(rays, hits, mode),
-            (TriTest::Watertight, true) => self.intersect_t::<single::Wt, true>(rays, hits, mode),
-        }
+        dispatch!(self, test, intersect_t(rays, hits, mode))
     }
 
     /// Any hit per ray: `out[i]` = 1 when ray i hits something in (tmin, tmax), else 0.
@@ -377,12 +424,7 @@ impl Bvh {
 
     /// `occluded` with an explicit triangle test.
     pub fn occluded_with(&self, rays: &RayQueue, out: &mut [u8], mode: Traversal, test: TriTest) {
-        match (test, self.has_analytic()) {
-            (TriTest::Fast, false) => self.occluded_t::<single::Fast, false>(rays, out, mode),
-            (TriTest::Watertight, false) => self.occluded_t::<single::Wt, false>(rays, out, mode),
-            (TriTest::Fast, true) => self.occluded_t::<single::Fast, true>(rays, out, mode),
-            (TriTest::Watertight, true) => self.occluded_t::<single::Wt, true>(rays, out, mode),
-        }
+        dispatch!(self, test, occluded_t(rays, out, mode))
     }
 
     /// Closest hit of one ray (single-ray traversal).
@@ -396,20 +438,7 @@ impl Bvh {
         }
         if !self.nodes.is_empty() {
             with_stack(self.stack_need, (0, 0.0), |st| {
-                match (test, self.has_analytic()) {
-                    (TriTest::Fast, false) => {
-                        single::closest1::<single::Fast, false>(self, 0, ray, &mut hit, st)
-                    }
-                    (TriTest::Watertight, false) => {
-                        single::closest1::<single::Wt, false>(self, 0, ray, &mut hit, st)
-                    }
-                    (TriTest::Fast, true) => {
-                        single::closest1::<single::Fast, true>(self, 0, ray, &mut hit, st)
-                    }
-                    (TriTest::Watertight, true) => {
-                        single::closest1::<single::Wt, true>(self, 0, ray, &mut hit, st)
-                    }
-                }
+                self.closest1_dispatch(test, ray, &mut hit, st)
             });
         }
         if hit.prim == NO_HIT {

@@ -188,7 +188,10 @@ pub(crate) fn closest_packet<T: Tester, const A: bool>(
                     let j = lanes.trailing_zeros() as usize;
                     lanes &= lanes - 1;
                     super::count!(PACKET_TRI_TESTS);
-                    let h = T::packet(&r, blk, j, hm);
+                    let mut h = T::packet(&r, blk, j, hm);
+                    if let (true, Some(a)) = (T::MASKED, &bvh.alpha) {
+                        h.mask = a.filter_lanes(&r, blk.prim[j], h.u, h.v, h.mask & hm);
+                    }
                     let closer = h.mask & h.t.simd_lt(best) & hm;
                     if s::bits(closer) != 0 {
                         best = closer.select(h.t, best);
@@ -291,7 +294,10 @@ pub(crate) fn any_packet<T: Tester, const A: bool>(
                     let j = lanes.trailing_zeros() as usize;
                     lanes &= lanes - 1;
                     super::count!(PACKET_TRI_TESTS);
-                    let h = T::packet(&r, blk, j, live);
+                    let mut h = T::packet(&r, blk, j, live);
+                    if let (true, Some(a)) = (T::MASKED, &bvh.alpha) {
+                        h.mask = a.filter_lanes(&r, blk.prim[j], h.u, h.v, h.mask & live);
+                    }
                     let hit = s::bits(h.mask & live);
                     if hit != 0 {
                         occ |= hit;

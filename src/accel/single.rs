@@ -22,6 +22,8 @@ use luch_kernels::watertight::{wt_1xn, wt_packet, WtRay1};
 
 /// A triangle test in the two shapes traversal needs.
 pub trait Tester {
+    /// Whether leaf hits go through the BVH's alpha masks (`super::alpha::Masked`).
+    const MASKED: bool = false;
     /// Per-ray precomputation for the 1 × LANES test.
     fn new(r: &Ray1) -> Self;
     /// This ray against the block's slots `active`.
@@ -118,7 +120,10 @@ pub(crate) fn closest1<T: Tester, const A: bool>(
                     LeafRun::Tris(b, lanes) => {
                         let blk = &bvh.blocks[b];
                         super::count!(LEAF_TESTS);
-                        let h = test.block(blk, mask_of_bits(lanes));
+                        let mut h = test.block(blk, mask_of_bits(lanes));
+                        if let (true, Some(a)) = (T::MASKED, &bvh.alpha) {
+                            h.mask = a.filter_block(ray, blk, &h);
+                        }
                         let closer = h.mask & h.t.simd_lt(Vf::splat(hit.t));
                         if let Some((l, t)) = nearest_lane(h.t, s::bits(closer)) {
                             *hit = Hit1 {
@@ -191,7 +196,12 @@ pub(crate) fn any1<T: Tester, const A: bool>(
             |run| match run {
                 LeafRun::Tris(b, lanes) => {
                     super::count!(LEAF_TESTS);
-                    s::bits(test.block(&bvh.blocks[b], mask_of_bits(lanes)).mask) != 0
+                    let blk = &bvh.blocks[b];
+                    let mut h = test.block(blk, mask_of_bits(lanes));
+                    if let (true, Some(a)) = (T::MASKED, &bvh.alpha) {
+                        h.mask = a.filter_block(ray, blk, &h);
+                    }
+                    s::bits(h.mask) != 0
                 }
                 LeafRun::Shapes(run) => bvh.aprims[run]
                     .iter()

@@ -6,14 +6,16 @@
 //! same way after the triangles, each against LANES rays with the BVH leaves' kernel
 //! (`AnalyticSet::hit_packet`), ids `triangles + k` as in the BVH.
 
+use super::alpha::AlphaMasks;
 use super::analytic::AnalyticSet;
 use super::tracer::Tracer;
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::scene::compiled::CompiledScene;
+use luch_kernels::lanes::RayLanes;
 use luch_kernels::simd::{
-    mask_all, mask_f, mask_first, mask_none, mask_u, store, store_u, u_as_i, Vf, Vu, LANES,
+    mask_all, mask_f, mask_first, mask_none, mask_u, store, store_u, u_as_i, Vb, Vf, Vu, LANES,
 };
-use luch_kernels::triangle::{mt_deferred, mt_deferred_record, MtRecord, MtTri};
+use luch_kernels::triangle::{mt_deferred, mt_deferred_record, MtDeferred, MtRecord, MtTri};
 
 /// All triangles, each tested against LANES rays at once.
 pub struct TriangleSoup {
@@ -22,10 +24,13 @@ pub struct TriangleSoup {
     tris: Vec<MtRecord>,
     /// The analytic shapes tested after the triangles (empty: triangles only).
     analytic: AnalyticSet,
+    /// The scene's alpha masks (None: the plain loops run).
+    alpha: Option<AlphaMasks>,
 }
 
 impl TriangleSoup {
-    /// The world's triangles only (its analytic shapes, if any, are not traced).
+    /// The world's triangles only (its analytic shapes, if any, are not traced; nor its
+    /// alpha masks: see `with_masks`).
     pub fn new(world: &CompiledScene) -> Self {
         let tris = (0..world.p0.len())
             .map(|k| mt_deferred_record(world.p0[k], world.e1[k], world.e2[k]))
@@ -33,6 +38,7 @@ impl TriangleSoup {
         Self {
             tris,
             analytic: AnalyticSet::new(),
+            alpha: None,
         }
     }
 
@@ -43,10 +49,46 @@ impl TriangleSoup {
             ..Self::new(world)
         })
     }
+
+    /// This soup with the world's alpha masks, if it has any (an error for a masked
+    /// analytic shape).
+    pub fn with_masks(self, world: &CompiledScene) -> crate::Result<Self> {
+        Ok(Self {
+            alpha: AlphaMasks::from_world(world)?,
+            ..self
+        })
+    }
+
+    /// The alpha test of triangle k's hits `c` (all lanes kept when `M` is false).
+    #[inline(always)]
+    fn alpha_test<const M: bool>(&self, r: &RayLanes, k: usize, c: &MtDeferred) -> Vb {
+        match (M, &self.alpha) {
+            (true, Some(a)) => a.filter_lanes(r, k as u32, c.uu / c.det, c.vv / c.det, c.mask),
+            _ => c.mask,
+        }
+    }
 }
 
 impl Tracer for TriangleSoup {
     fn intersect_closest(&self, rays: &RayQueue, hits: &mut HitQueue) {
+        if self.alpha.is_some() {
+            self.closest_t::<true>(rays, hits)
+        } else {
+            self.closest_t::<false>(rays, hits)
+        }
+    }
+
+    fn occluded(&self, rays: &RayQueue, occluded: &mut [u8]) {
+        if self.alpha.is_some() {
+            self.occluded_t::<true>(rays, occluded)
+        } else {
+            self.occluded_t::<false>(rays, occluded)
+        }
+    }
+}
+
+impl TriangleSoup {
+    fn closest_t<const M: bool>(&self, rays: &RayQueue, hits: &mut HitQueue) {
         let n = rays.len();
         hits.set_len(n);
         let one = Vf::splat(1.0);
@@ -60,8 +102,11 @@ impl Tracer for TriangleSoup {
                 if c.mask.to_bitmask() == 0 {
                     continue;
                 }
+                let m = self.alpha_test::<M>(&r, k, &c);
+                if M && m.to_bitmask() == 0 {
+                    continue;
+                }
                 // Shrinking tmax keeps only closer hits for the following triangles.
-                let m = c.mask;
                 r.tmax = m.select(c.tt / c.det, r.tmax);
                 bu = m.select(c.uu, bu);
                 bv = m.select(c.vv, bv);
@@ -97,14 +142,19 @@ impl Tracer for TriangleSoup {
         hits.set_len(n);
     }
 
-    fn occluded(&self, rays: &RayQueue, occluded: &mut [u8]) {
+    fn occluded_t<const M: bool>(&self, rays: &RayQueue, occluded: &mut [u8]) {
         let n = rays.len();
         for base in (0..n).step_by(LANES) {
             let r = rays.lanes(base);
             let mut occ = mask_none();
             let all = mask_first(n - base).to_bitmask();
-            for tri in &self.tris {
-                occ |= mt_deferred(&r, &MtTri::splat(tri), mask_all()).mask;
+            for (k, tri) in self.tris.iter().enumerate() {
+                let c = mt_deferred(&r, &MtTri::splat(tri), mask_all());
+                occ |= if M && c.mask.to_bitmask() != 0 {
+                    self.alpha_test::<M>(&r, k, &c)
+                } else {
+                    c.mask
+                };
                 // Any-hit: stop once every live ray is blocked.
                 if occ.to_bitmask() & all == all {
                     break;

@@ -3,6 +3,7 @@
 //! ([`analytic_set`]), and the library's policy for choosing an engine ([`TracerKind`],
 //! [`make_tracer`], [`DEFAULT_TRACER`]). The brute-force engine is in [`super::soup`].
 
+use super::alpha::AlphaMasks;
 use super::analytic::{AnalyticKind, AnalyticSet};
 use super::soup::TriangleSoup;
 use super::{BuildOptions, Bvh, Traversal, TriTest};
@@ -88,6 +89,8 @@ impl BvhTracer {
             let set = analytic_set(world)?;
             Bvh::build_scene(&world.positions, &world.triangles, |_| true, &set, &opts)
         };
+        let mut bvh = bvh;
+        bvh.set_alpha(AlphaMasks::from_world(world)?.map(std::sync::Arc::new));
         Ok(Self {
             bvh,
             traversal: Traversal::Auto,
@@ -176,11 +179,14 @@ pub fn make_tracer(
             "bvh-watertight",
         ),
         TracerKind::Soup | TracerKind::Auto => (
-            Box::new(if analytic {
-                TriangleSoup::with_analytic(world)?
-            } else {
-                TriangleSoup::new(world)
-            }),
+            Box::new(
+                if analytic {
+                    TriangleSoup::with_analytic(world)?
+                } else {
+                    TriangleSoup::new(world)
+                }
+                .with_masks(world)?,
+            ),
             "soup",
         ),
     })

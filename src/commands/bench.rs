@@ -394,7 +394,7 @@ fn load_subject(opts: &BenchOptions, pool: &rayon::ThreadPool) -> crate::Result<
     let world = crate::scene::CompiledScene::from_desc(&diffuse_scene(&file.scene))?;
     let load_s = t0.elapsed().as_secs_f64();
     let set = analytic_set(&world)?;
-    let (bvh, stats) = pool.install(|| {
+    let (mut bvh, stats) = pool.install(|| {
         Bvh::build_scene(
             &world.positions,
             &world.triangles,
@@ -403,6 +403,8 @@ fn load_subject(opts: &BenchOptions, pool: &rayon::ThreadPool) -> crate::Result<
             &BuildOptions::default(),
         )
     });
+    // Alpha-masked scenes are timed with their alpha test, as they render.
+    bvh.set_alpha(crate::accel::alpha::AlphaMasks::from_world(&world)?.map(std::sync::Arc::new));
     let batches = pool.install(|| scene_batches(&world, &bvh, width, height));
     Ok(Subject {
         name: crate::scene::mesh::file_name(&opts.mesh),

@@ -42,6 +42,7 @@ impl Material {
             emits_both_sides: false,
             textures: Vec::new(),
             perturb: None,
+            opacity: None,
         }
     }
 }
@@ -458,10 +459,15 @@ impl CompiledScene {
             features: Features::default(),
             whitted: desc.whitted.clone(),
         };
-        let keep_uvs = desc
-            .materials
-            .iter()
-            .any(|m| !m.textures.is_empty() || m.perturb.is_some());
+        let keep_uvs = desc.materials.iter().any(|m| {
+            !m.textures.is_empty()
+                || m.perturb.is_some()
+                || matches!(
+                    m.opacity,
+                    Some(crate::scene::desc::Opacity::Texture { .. })
+                        | Some(crate::scene::desc::Opacity::Cutoff { .. })
+                )
+        });
         for (shape_index, s) in desc.shapes.iter().enumerate() {
             if s.material as usize >= w.materials.len() {
                 return Err(Error::new(format!(
@@ -519,6 +525,7 @@ impl CompiledScene {
         }
         w.collect_lights(desc)?;
         w.features = w.find_features();
+        crate::accel::alpha::AlphaMasks::check_analytic(&w)?;
         Ok(w)
     }
 

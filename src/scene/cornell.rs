@@ -110,6 +110,7 @@ pub fn desc() -> SceneDesc {
         emits_both_sides: false,
         textures: Vec::new(),
         perturb: None,
+        opacity: None,
     };
     let materials = vec![
         diffuse("white", WHITE, [0.0; 3]),

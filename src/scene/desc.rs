@@ -519,6 +519,28 @@ pub struct MaterialDesc {
     pub textures: Vec<MaterialTexture>,
     /// A perturbation of the shading normal (Mitsuba's `bumpmap` / `normalmap`), if any.
     pub perturb: Option<Perturb>,
+    /// An alpha mask (Mitsuba's `mask`, MTL `d`/`map_d`, TOML `opacity`, glTF `alphaMode`):
+    /// None = opaque. Tested inside traversal (`crate::accel::alpha`), triangles only.
+    pub opacity: Option<Opacity>,
+}
+
+/// How opaque a masked surface is at a hit: a ray crossing it is stopped with this
+/// probability (in [0, 1]), decided by a hash of the ray and the primitive
+/// (`crate::accel::alpha`), and passes through untouched otherwise.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Opacity {
+    /// The same opacity everywhere.
+    Value(f32),
+    /// A texture's value at the hit's (u, v): its luminance (Mitsuba's `eval_1`), clamped
+    /// to [0, 1], times `scale` (glTF's `baseColorFactor` alpha; 1 elsewhere).
+    Texture { texture: TextureDesc, scale: f32 },
+    /// glTF `alphaMode: MASK`: opaque where the texture value times `scale` is at least
+    /// `cutoff`, transparent elsewhere.
+    Cutoff {
+        texture: TextureDesc,
+        scale: f32,
+        cutoff: f32,
+    },
 }
 
 /// How a material perturbs its shading normal at each hit, in the shading frame whose

@@ -29,6 +29,7 @@ pub fn mat(name: &str, kind: MaterialKind, emission: [f32; 3]) -> MaterialDesc {
         emits_both_sides: false,
         textures: Vec::new(),
         perturb: None,
+        opacity: None,
     }
 }
 

@@ -196,6 +196,7 @@ fn add_material(m: &gltf::Material, out: &mut Vec<MaterialDesc>, file: &str) -> 
         emits_both_sides: m.double_sided(),
         textures: Vec::new(),
         perturb: None,
+        opacity: None,
     };
     let transmission = m.transmission().map_or(0.0, |t| t.transmission_factor());
     if transmission >= 0.5 {

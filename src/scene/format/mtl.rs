@@ -362,6 +362,7 @@ impl MtlMaterial {
             emits_both_sides: false,
             textures: Vec::new(),
             perturb: None,
+            opacity: None,
         }
     }
 }

@@ -6,7 +6,7 @@ use super::toml_reader::{self as toml, Tbl, Val};
 use crate::scene::cornell;
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, FilmDesc, Filter, Geometry, IntegratorDesc,
-    IntegratorKind, LightSampling, MaterialDesc, MaterialKind, MaterialTexture, Perturb,
+    IntegratorKind, LightSampling, MaterialDesc, MaterialKind, MaterialTexture, Opacity, Perturb,
     PixelSampler, PointLight, SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage,
     TexFilter, TexSlot, TexWrap, TextureDesc, ThinLens,
 };
@@ -705,6 +705,7 @@ fn read_whitted_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, WhittedMa
         emits_both_sides: false,
         textures: Vec::new(),
         perturb: None,
+        opacity: None,
     };
     Ok((md, wm))
 }
@@ -815,6 +816,25 @@ fn read_perturb(t: &Tbl, base_dir: &Path, images: &mut ImageCache) -> Result<Opt
     }
 }
 
+/// A material's `opacity = value | <texture>` (docs/scene-format.md, "Alpha masks"): a number
+/// in [0, 1] or a texture whose luminance is the opacity; 1 (or absent) = opaque.
+fn read_opacity(t: &Tbl, base_dir: &Path, images: &mut ImageCache) -> Result<Option<Opacity>> {
+    let Some(v) = t.get("opacity") else {
+        return Ok(None);
+    };
+    if v.is_table() {
+        let texture = read_texture(&v, base_dir, images)?;
+        return Ok(Some(Opacity::Texture {
+            texture,
+            scale: 1.0,
+        }));
+    }
+    let a = v.finite_where("an opacity in [0, 1] or a texture", |x| {
+        (0.0..=1.0).contains(&x)
+    })? as f32;
+    Ok((a < 1.0).then_some(Opacity::Value(a)))
+}
+
 fn read_material(
     name: &str,
     t: &Tbl,
@@ -836,11 +856,19 @@ fn read_material(
     let keys: Vec<&str> = ["type"]
         .iter()
         .chain(own)
-        .chain(&["emission", "two_sided", "bump", "bump_scale", "normal_map"])
+        .chain(&[
+            "emission",
+            "two_sided",
+            "bump",
+            "bump_scale",
+            "normal_map",
+            "opacity",
+        ])
         .copied()
         .collect();
     t.keys(&keys)?;
     let perturb = read_perturb(t, base_dir, images)?;
+    let opacity = read_opacity(t, base_dir, images)?;
     let reflectance = |key: &str| {
         let v = t.req(key)?;
         if v.is_table() {
@@ -924,6 +952,7 @@ fn read_material(
             emits_both_sides: two_sided,
             textures,
             perturb,
+            opacity,
         },
         None,
     ))

@@ -22,7 +22,7 @@ use super::spectrum::ColorUse;
 use super::xml::{Document, Elem};
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, DeltaLight, DirectionalLight, FilmDesc, Filter, Geometry,
-    IntegratorDesc, IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, Perturb,
+    IntegratorDesc, IntegratorKind, MaterialDesc, MaterialKind, MaterialTexture, Opacity, Perturb,
     PixelSampler, PointLight, SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage,
     SpotLight, TexFilter, TexSlot, TexWrap, TextureDesc, ThinLens, WhittedDesc,
 };
@@ -192,6 +192,8 @@ struct Bsdf {
     textures: Vec<MaterialTexture>,
     /// A bumpmap's or normalmap's perturbation of the shading normal.
     perturb: Option<Perturb>,
+    /// A mask's opacity.
+    opacity: Option<Opacity>,
 }
 
 impl<'a> Builder<'a> {
@@ -337,6 +339,54 @@ impl<'a> Builder<'a> {
                 return Ok(Bsdf {
                     name,
                     perturb: Some(perturb),
+                    ..b
+                });
+            }
+            "mask" => {
+                // One nested BSDF; `opacity` a float or a texture (Mitsuba's default 0.5).
+                let mut inner = None;
+                for o in p.objects() {
+                    if o.attr("name") == Some("opacity") {
+                        continue;
+                    }
+                    let at = &o.loc;
+                    let o = if o.tag == "ref" { self.resolve(o)? } else { o };
+                    match o.tag.as_str() {
+                        "bsdf" if inner.is_none() => inner = Some(self.read_bsdf(o, depth + 1)?),
+                        t => {
+                            return Err(at.fail(format!(
+                                "<{t}> inside a mask BSDF (expected one <bsdf> and an \
+                                 'opacity' float or texture)"
+                            )))
+                        }
+                    }
+                }
+                let opacity = match self.texture_param(&p, "opacity")? {
+                    Some(texture) => Opacity::Texture {
+                        texture,
+                        scale: 1.0,
+                    },
+                    None => {
+                        let a = p.float("opacity", 0.5)?;
+                        if !(0.0..=1.0).contains(&a) {
+                            return Err(e
+                                .loc
+                                .fail(format!("mask 'opacity' must be in [0, 1], found {a}")));
+                        }
+                        Opacity::Value(a as f32)
+                    }
+                };
+                p.finish(&["opacity"])?;
+                let Some(b) = inner else {
+                    return Err(e.loc.fail("mask needs a nested <bsdf>"));
+                };
+                if b.opacity.is_some() {
+                    return Err(e.loc.fail("a mask around another mask is not supported"));
+                }
+                let opaque = matches!(opacity, Opacity::Value(a) if a >= 1.0);
+                return Ok(Bsdf {
+                    name,
+                    opacity: (!opaque).then_some(opacity),
                     ..b
                 });
             }
@@ -547,15 +597,10 @@ impl<'a> Builder<'a> {
                 kind
             }
             other => {
-                let later = if other == "mask" {
-                    "; alpha masks come with issue 14"
-                } else {
-                    ""
-                };
                 return Err(e.loc.fail(format!(
                     "BSDF \"{other}\" is not supported (supported: diffuse, conductor, \
                      roughconductor, plastic, roughplastic, dielectric, roughdielectric, \
-                     thindielectric, twosided, blendbsdf, bumpmap, normalmap){later}"
+                     thindielectric, twosided, blendbsdf, bumpmap, normalmap, mask)"
                 )));
             }
         };
@@ -565,6 +610,7 @@ impl<'a> Builder<'a> {
             name,
             textures,
             perturb: None,
+            opacity: None,
         })
     }
 
@@ -637,8 +683,8 @@ impl<'a> Builder<'a> {
     /// The material index for a BSDF with an emission (shared by content).
     fn material(&mut self, b: &Bsdf, emission: [f32; 3]) -> u32 {
         let key = format!(
-            "{:?}|{}|{:?}|{:?}|{:?}",
-            b.kind, b.two_sided, emission, b.textures, b.perturb
+            "{:?}|{}|{:?}|{:?}|{:?}|{:?}",
+            b.kind, b.two_sided, emission, b.textures, b.perturb, b.opacity
         );
         if let Some(&k) = self.material_keys.get(&key) {
             return k;
@@ -657,6 +703,7 @@ impl<'a> Builder<'a> {
             emits_both_sides: false,
             textures: b.textures.clone(),
             perturb: b.perturb.clone(),
+            opacity: b.opacity.clone(),
         });
         self.material_keys.insert(key, k);
         k
@@ -715,6 +762,7 @@ impl<'a> Builder<'a> {
                 name: "default-black".into(),
                 textures: Vec::new(),
                 perturb: None,
+                opacity: None,
             },
             None => Bsdf {
                 kind: MaterialKind::Diffuse {
@@ -724,6 +772,7 @@ impl<'a> Builder<'a> {
                 name: "default-diffuse".into(),
                 textures: Vec::new(),
                 perturb: None,
+                opacity: None,
             },
         };
         let emission = emission.unwrap_or([0.0; 3]);
