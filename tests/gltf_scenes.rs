@@ -206,6 +206,52 @@ fn nodes_materials_camera_and_lights_follow_the_file() {
     );
 }
 
+/// `alphaMode` (docs/gltf.md, "Alpha modes"): BLEND is a stochastic opacity of the base
+/// colour's alpha, MASK opaque at or above `alphaCutoff` (default 0.5) and transparent below,
+/// OPAQUE ignores the alpha.
+#[test]
+fn alpha_modes_become_opacities() {
+    use luch::scene::desc::Opacity;
+    let json = scene_json(4, "")
+        .replace(
+            r#""baseColorFactor": [1, 0.75, 0.25, 1],"#,
+            r#""baseColorFactor": [1, 0.75, 0.25, 0.3],"#,
+        )
+        .replace(
+            r#"{"name": "gold","#,
+            r#"{"name": "gold", "alphaMode": "BLEND","#,
+        )
+        .replace(
+            r#"{"name": "mix","#,
+            r#"{"name": "mix", "alphaMode": "MASK", "alphaCutoff": 0.6,"#,
+        )
+        .replace(
+            r#""baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0"#,
+            r#""baseColorFactor": [0, 0, 0, 0.2], "metallicFactor": 0"#,
+        );
+    assert!(json.contains("BLEND") && json.contains("MASK") && json.contains("0.2]"));
+    let path = write("alpha", &json);
+    let f = luch::scene::format::load_scene_file(&path).unwrap();
+    let d = &f.scene;
+    let op = |k: usize| d.materials[d.shapes[k].material as usize].opacity.clone();
+    // Lamp: alpha 0.2 but OPAQUE (the default mode).
+    assert_eq!(op(0), None);
+    assert_eq!(op(1), Some(Opacity::Value(0.3)));
+    // Mix: alpha 1 (the default factor) ≥ cutoff 0.6: opaque.
+    assert_eq!(op(2), None);
+    let masked = json.replace(
+        r#"{"metallicFactor": 0.25,"#,
+        r#"{"baseColorFactor": [1, 1, 1, 0.5], "metallicFactor": 0.25,"#,
+    );
+    assert_ne!(masked, json);
+    let f = luch::scene::format::load_scene_file(&write("alpha-mask", &masked)).unwrap();
+    let d = &f.scene;
+    assert_eq!(
+        d.materials[d.shapes[2].material as usize].opacity,
+        Some(Opacity::Value(0.0))
+    );
+}
+
 #[test]
 fn bad_accessors_and_extensions_are_errors() {
     let path = write("bad", &scene_json(5, ""));

@@ -331,3 +331,92 @@ fn bump_and_norm_perturb_the_faces() {
         "{e}"
     );
 }
+
+/// `map_d` cuts the faces out (issue 14, item 5): with an RGBA image its alpha channel is the
+/// opacity (times `d`), and where the mask is 0 the white background shows through a black
+/// quad, where it is 1 the quad stays black; `d` alone is a constant opacity; glass ignores
+/// it. `map_Ns` on a rough conductor becomes α = √(2/(Ns·t + 2)) per texel. A missing mask
+/// image is an error naming the library line.
+#[test]
+fn map_d_and_map_ns() {
+    use luch::scene::desc::{Opacity, TexSlot, TextureDesc};
+    let dir = scratch("map_d");
+    // Left column opaque, right column transparent (alpha), colours irrelevant.
+    let mut img = image::RgbaImage::new(2, 2);
+    for y in 0..2 {
+        img.put_pixel(0, y, image::Rgba([10, 200, 30, 255]));
+        img.put_pixel(1, y, image::Rgba([10, 200, 30, 0]));
+    }
+    img.save(dir.join("mask.png")).unwrap();
+    let ns = image::GrayImage::from_fn(2, 1, |x, _| image::Luma([if x == 0 { 255 } else { 51 }]));
+    ns.save(dir.join("ns.png")).unwrap();
+    let obj = "mtllib quad.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n\
+               vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl cut\nf 1/1 2/2 3/3 4/4\n";
+    let mtl = "newmtl cut\nKd 0 0 0\nd 0.9\nmap_d -clamp on mask.png\n\
+               newmtl metal\nKd 0 0 0\nKs 1 1 1\nillum 3\nNs 100\nmap_Ns ns.png\n\
+               newmtl glass\nillum 4\nd 0.5\n";
+    let toml = scene_toml("", "[background]\ncolor = 1\n[integrator]\nmax_depth = 2\n");
+    let path = write(
+        &dir,
+        &[("quad.obj", obj), ("quad.mtl", mtl), ("scene.toml", &toml)],
+    );
+    let file = luch::scene::format::load_scene_file(&path).unwrap();
+    let mats = &file.scene.materials;
+    let cut = &mats[file.scene.shapes[0].material as usize];
+    let Some(Opacity::Texture {
+        texture: TextureDesc::Bitmap { image, .. },
+        scale,
+    }) = &cut.opacity
+    else {
+        panic!("{:?}", cut.opacity)
+    };
+    assert_eq!(*scale, 0.9);
+    assert_eq!(
+        (
+            image.0.channels,
+            image.0.texel(0, 0)[0],
+            image.0.texel(1, 1)[0]
+        ),
+        (1, 1.0, 0.0)
+    );
+    let (img, w) = render(&path);
+    // Left half: stopped with probability 0.9 by a black surface (0.1 of the white sky);
+    // right half: the sky.
+    let left: f32 = (0..16).map(|y| img[y * w + 3][0]).sum::<f32>() / 16.0;
+    let right: f32 = (0..16).map(|y| img[y * w + 12][0]).sum::<f32>() / 16.0;
+    assert_eq!(right, 1.0);
+    // 64 Bernoulli(0.1) samples (16 pixels × 4 spp): 5σ = 5·√(0.09/64) ≈ 0.19.
+    assert!((left - 0.1).abs() < 0.19, "{left}");
+    assert!(left < 1.0, "{left}");
+    // The library's other materials, read directly.
+    let lib = luch::scene::format::mtl::parse("quad.mtl", mtl.as_bytes()).unwrap();
+    assert_eq!(
+        lib.get("glass").unwrap().to_material("g".into()).opacity,
+        None
+    );
+    let obj_metal = obj.replace("usemtl cut", "usemtl metal");
+    let path = write(&dir, &[("quad.obj", &obj_metal)]);
+    let file = luch::scene::format::load_scene_file(&path).unwrap();
+    let metal = &file.scene.materials[file.scene.shapes[0].material as usize];
+    let Some(TextureDesc::Bitmap { image, .. }) = metal.texture(TexSlot::AlphaU) else {
+        panic!("{:?}", metal.textures)
+    };
+    let a = |t: f32| (2.0 / (100.0 * t + 2.0)).sqrt();
+    assert!((image.0.texel(0, 0)[0] - a(1.0)).abs() < 1e-6);
+    assert!((image.0.texel(1, 0)[0] - a(0.2)).abs() < 1e-6);
+    assert!(metal.texture(TexSlot::AlphaV).is_some());
+    let path = write(
+        &dir,
+        &[
+            ("quad.obj", obj),
+            ("quad.mtl", "newmtl cut\nmap_d gone.png\n"),
+        ],
+    );
+    let e = luch::scene::format::load_scene_file(&path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("quad.mtl: line 2: cannot use texture") && e.contains("gone.png"),
+        "{e}"
+    );
+}

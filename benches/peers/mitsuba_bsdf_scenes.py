@@ -608,6 +608,51 @@ TEXTURE_CASES.update({
         FLOOR_RGB),
 })
 
+# Alpha masks (issue 14, item 5): Mitsuba's `mask` around a diffuse on a rectangle standing
+# before the sphere's place, a binary 8x8 mask read raw and filtered bilinearly (opacities
+# between 0 and 1 at the texel edges, so the stochastic test matters there too), and a constant
+# opacity.
+def mask_8x8():
+    """8x8 grey bytes, 0 or 255: a fixed pattern of leaves and holes (37 opaque texels)."""
+    return [[255 if ((x * 3 + y * 5) % 7) < 4 or (x == y) else 0 for x in range(8)]
+            for y in range(8)]
+
+
+TEXTURE_FILES["textures/mask8x8.png"] = lambda: png_bytes(8, 8, 1, mask_8x8())
+
+
+def mask_rectangle(opacity_xml):
+    return """    <!-- a 2x2 rectangle standing at z = 0.3, centred at y = 1.05, facing the camera
+         (+z); its mask lets the floor and the light's shadow show through -->
+    <shape type="rectangle" id="object">
+        <transform name="to_world">
+            <scale value="1.0"/>
+            <translate x="0" y="1.05" z="0.3"/>
+        </transform>
+        <bsdf type="mask">
+""" + indent(opacity_xml, 12) + """
+            <bsdf type="diffuse">
+                <rgb name="reflectance" value="0.2, 0.6, 0.3"/>
+            </bsdf>
+        </bsdf>
+    </shape>
+"""
+
+
+TEXTURE_CASES.update({
+    "mask_bitmap": (
+        "mask (opacity: a binary 8x8 bitmap read raw, bilinear, to_uv scale 2x2) around a "
+        "diffuse on a rectangle: camera, bounce and shadow rays pass where it is transparent; "
+        "luch's stochastic any-hit test against Mitsuba's null BSDF lobe.",
+        mask_rectangle(bitmap("opacity", "textures/mask8x8.png", RAW,
+                              to_uv='<scale x="2" y="2"/>')),
+        FLOOR_RGB),
+    "mask_constant": (
+        "mask of constant opacity 0.4 around a diffuse on a rectangle.",
+        mask_rectangle('<float name="opacity" value="0.4"/>'),
+        FLOOR_RGB),
+})
+
 # Emitter cases (issue 13, item 4): the diffuse sphere under another light. name -> (what,
 # object XML, light XML replacing the area light, extra integrator XML).
 ENVMAP_FILE = "envmaps/sky.hdr"

@@ -260,11 +260,35 @@ impl Image {
     }
 }
 
+impl Image {
+    /// An opacity image from `path`: its alpha channel (linear, one channel) when it has one,
+    /// else the image read raw (its luminance is then the opacity). Used by MTL `map_d` and
+    /// glTF base-colour alpha.
+    pub fn load_opacity(path: &Path) -> Result<Image, String> {
+        let img = image::ImageReader::open(path)
+            .map_err(|e| format!("cannot open {}: {e}", path.display()))?
+            .with_guessed_format()
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?
+            .decode()
+            .map_err(|e| format!("cannot decode image {}: {e}", path.display()))?;
+        if !img.color().has_alpha() {
+            return Image::load(path, true);
+        }
+        let (width, height) = (img.width(), img.height());
+        let data: Vec<f32> = img.to_rgba32f().pixels().map(|p| p.0[3]).collect();
+        let mut im = Image::from_f32(width, height, 1, data);
+        im.path = path.to_path_buf();
+        Ok(im)
+    }
+}
+
 /// Images loaded for one scene, each once: keyed by canonical path and decode options.
 /// Front ends (Mitsuba XML, the TOML format, MTL) share one per scene load.
 #[derive(Default)]
 pub struct ImageCache {
     images: HashMap<(PathBuf, bool), Arc<Image>>,
+    /// Opacity images (`Image::load_opacity`), by canonical path.
+    opacity: HashMap<PathBuf, Arc<Image>>,
 }
 
 impl ImageCache {
@@ -281,9 +305,22 @@ impl ImageCache {
         Ok(im)
     }
 
+    /// The opacity image of `path` (`Image::load_opacity`), decoded on first use.
+    pub fn load_opacity(&mut self, path: &Path) -> Result<Arc<Image>, String> {
+        let canon = path
+            .canonicalize()
+            .map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+        if let Some(im) = self.opacity.get(&canon) {
+            return Ok(im.clone());
+        }
+        let im = Arc::new(Image::load_opacity(&canon)?);
+        self.opacity.insert(canon, im.clone());
+        Ok(im)
+    }
+
     /// How many distinct images were loaded.
     pub fn len(&self) -> usize {
-        self.images.len()
+        self.images.len() + self.opacity.len()
     }
 
     pub fn is_empty(&self) -> bool {

@@ -9,8 +9,8 @@
 
 use crate::scene::desc::{
     Affine, Background, CameraDesc, DeltaLight, DirectionalLight, FilmDesc, Geometry,
-    IntegratorDesc, MaterialDesc, MaterialKind, PointLight, SceneDesc, SceneFile, ShapeDesc,
-    SpotLight, WhittedDesc,
+    IntegratorDesc, MaterialDesc, MaterialKind, Opacity, PointLight, SceneDesc, SceneFile,
+    ShapeDesc, SpotLight, WhittedDesc,
 };
 use crate::scene::format::toml::bake;
 use crate::{Error, Result};
@@ -152,6 +152,21 @@ pub fn load_scene_file(path: &Path) -> Result<SceneFile> {
     })
 }
 
+/// glTF's `alphaMode` with the base colour's alpha `a` (docs/gltf.md): `OPAQUE` ignores it,
+/// `MASK` is opaque where a ≥ `alphaCutoff` (default 0.5) and transparent elsewhere, `BLEND`
+/// is a stochastic opacity a (the any-hit test of src/accel/alpha.rs: coverage, not an
+/// ordered blend).
+fn opacity(m: &gltf::Material, a: f32) -> Option<Opacity> {
+    let a = a.clamp(0.0, 1.0);
+    match m.alpha_mode() {
+        gltf::material::AlphaMode::Opaque => None,
+        gltf::material::AlphaMode::Mask => {
+            (a < m.alpha_cutoff().unwrap_or(0.5)).then_some(Opacity::Value(0.0))
+        }
+        gltf::material::AlphaMode::Blend => (a < 1.0).then_some(Opacity::Value(a)),
+    }
+}
+
 /// glTF's metallic-roughness model on luch's BSDFs (docs/gltf.md): the dielectric part is a
 /// GGX `roughplastic` (diffuse = base colour, η = ior, 1.5 by default: F0 = 0.04), the metal
 /// part a GGX `roughconductor` whose normal-incidence reflectance is the base colour (k = 0,
@@ -196,7 +211,7 @@ fn add_material(m: &gltf::Material, out: &mut Vec<MaterialDesc>, file: &str) -> 
         emits_both_sides: m.double_sided(),
         textures: Vec::new(),
         perturb: None,
-        opacity: None,
+        opacity: opacity(m, c[3]),
     };
     let transmission = m.transmission().map_or(0.0, |t| t.transmission_factor());
     if transmission >= 0.5 {

@@ -24,7 +24,7 @@
 //! issue 14), the other maps (roughness, alpha, …), and unknown statements. Errors (a value that is not a number, a statement
 //! before `newmtl`) name the file and line.
 
-use crate::scene::desc::{MaterialDesc, MaterialKind};
+use crate::scene::desc::{MaterialDesc, MaterialKind, Opacity};
 use crate::{Error, Result};
 
 /// One `newmtl` block.
@@ -47,6 +47,10 @@ pub struct MtlMaterial {
     /// tangent-space normal map).
     pub map_bump: Option<MtlMap>,
     pub norm: Option<MtlMap>,
+    /// `map_Ns` (the specular exponent as a texture: roughness) and `map_d` (dissolve:
+    /// opacity).
+    pub map_ns: Option<MtlMap>,
+    pub map_d: Option<MtlMap>,
 }
 
 /// A texture statement's image and the options luch applies: `-s` (scale) and `-o` (offset)
@@ -77,7 +81,7 @@ impl MtlLibrary {
 
 /// Texture statements: accepted, not applied yet (warned about).
 const MAPS: &[&str] = &[
-    "map_Ka", "map_Ns", "map_d", "map_Ke", "disp", "decal", "refl", "map_Pr", "map_Pm",
+    "map_Ka", "map_Ke", "disp", "decal", "refl", "map_Pr", "map_Pm",
 ];
 
 /// Options of a texture statement and how many arguments each takes (MTL spec).
@@ -139,6 +143,8 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<MtlLibrary> {
                 map_ks: None,
                 map_bump: None,
                 norm: None,
+                map_ns: None,
+                map_d: None,
             });
             continue;
         }
@@ -182,7 +188,10 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<MtlLibrary> {
         match key {
             "Kd" => {
                 if rest.first() == Some(&"spectral") || rest.first() == Some(&"xyz") {
-                    return Err(err(format!("`{key} {}` is not supported (give r g b)", rest[0])));
+                    return Err(err(format!(
+                        "`{key} {}` is not supported (give r g b)",
+                        rest[0]
+                    )));
                 }
                 m.kd = nonneg(color(&rest)?)?
             }
@@ -195,14 +204,18 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<MtlLibrary> {
             "Ni" => m.ni = Some(one(&rest)?),
             "d" => {
                 // `d -halo f` is a variant; take the last number.
-                let v = num(rest.last().ok_or_else(|| err("`d` needs a number".into()))?)?;
+                let v = num(rest
+                    .last()
+                    .ok_or_else(|| err("`d` needs a number".into()))?)?;
                 m.dissolve = v;
             }
             "Tr" => m.dissolve = 1.0 - one(&rest)?,
             "illum" => {
                 let v = one(&rest)?;
                 if !(0.0..=10.0).contains(&v) || v.fract() != 0.0 {
-                    return Err(err(format!("`illum` {v} is not an illumination model 0–10")));
+                    return Err(err(format!(
+                        "`illum` {v} is not an illumination model 0–10"
+                    )));
                 }
                 m.illum = v as u32;
             }
@@ -223,6 +236,14 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<MtlLibrary> {
                     m.map_ks = Some(map);
                 }
             }
+            "map_Ns" | "map_d" => {
+                let map = read_map(&rest, line).map_err(|m| err(format!("`{key}`: {m}")))?;
+                if key == "map_Ns" {
+                    m.map_ns = Some(map);
+                } else {
+                    m.map_d = Some(map);
+                }
+            }
             "map_Bump" | "map_bump" | "bump" | "norm" => {
                 let map = read_map(&rest, line).map_err(|m| err(format!("`{key}`: {m}")))?;
                 if key == "norm" {
@@ -235,23 +256,25 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<MtlLibrary> {
                 &mut lib,
                 k,
                 line,
-                format!("`{k}` ignored: image textures from MTL come with issue 14 (the constant is used)"),
+                format!("`{k}` is not supported; ignored (the constant is used)"),
             ),
             other => warn(
                 &mut lib,
                 other,
                 line,
-                format!("unknown statement `{}` ignored (further ones not reported)", short(other)),
+                format!(
+                    "unknown statement `{}` ignored (further ones not reported)",
+                    short(other)
+                ),
             ),
         }
     }
     for m in &lib.materials {
-        if m.dissolve < 1.0 && !matches!(m.illum, 4 | 6 | 7 | 9) {
-            lib.warnings.push(format!(
-                "{file}: line {}: material `{}`: dissolve {} ignored (rendered opaque; alpha \
-                 comes with issue 14)",
+        if !(0.0..=1.0).contains(&m.dissolve) {
+            return Err(Error::new(format!(
+                "{file}: line {}: material `{}`: dissolve {} is not in [0, 1]",
                 m.line, m.name, m.dissolve
-            ));
+            )));
         }
     }
     Ok(lib)
@@ -354,6 +377,9 @@ impl MtlMaterial {
                 reflectance: clamp(self.kd),
             },
         };
+        // Dissolve is opacity, except on glass (where exporters use it to mark the glass
+        // itself): `map_d` is attached by the front end that loads images.
+        let glass = matches!(self.illum, 4 | 6 | 7 | 9);
         MaterialDesc {
             name,
             kind,
@@ -362,7 +388,7 @@ impl MtlMaterial {
             emits_both_sides: false,
             textures: Vec::new(),
             perturb: None,
-            opacity: None,
+            opacity: (!glass && self.dissolve < 1.0).then_some(Opacity::Value(self.dissolve)),
         }
     }
 }
@@ -439,15 +465,43 @@ mod tests {
 
     #[test]
     fn warnings_once_with_lines() {
-        let l = lib("newmtl a\nmap_Ns a.png\nmap_Ns b.png\nfoo 1\nfoo 2\nd 0.5\n");
+        let l = lib("newmtl a\nmap_Ka a.png\nmap_Ka b.png\nfoo 1\nfoo 2\nd 0.5\n");
         assert_eq!(
             l.warnings,
             vec![
-                "t.mtl: line 2: `map_Ns` ignored: image textures from MTL come with issue 14 (the constant is used)",
+                "t.mtl: line 2: `map_Ka` is not supported; ignored (the constant is used)",
                 "t.mtl: line 4: unknown statement `foo` ignored (further ones not reported)",
-                "t.mtl: line 1: material `a`: dissolve 0.5 ignored (rendered opaque; alpha comes with issue 14)",
             ]
         );
+        // Dissolve is the opacity (glass excepted); `Tr` its complement; out of [0, 1] an
+        // error naming the material's line.
+        assert_eq!(
+            l.materials[0].to_material("a".into()).opacity,
+            Some(Opacity::Value(0.5))
+        );
+        let l = lib("newmtl g\nillum 4\nd 0.5\nnewmtl t\nTr 0.25\nnewmtl o\nd 1\n");
+        let ops: Vec<_> = l
+            .materials
+            .iter()
+            .map(|m| m.to_material(m.name.clone()).opacity)
+            .collect();
+        assert_eq!(ops, vec![None, Some(Opacity::Value(0.75)), None]);
+        assert_eq!(
+            err("newmtl a\nd 1.5\n"),
+            "t.mtl: line 1: material `a`: dissolve 1.5 is not in [0, 1]"
+        );
+        // map_d and map_Ns are read (the front end loads their images).
+        let l = lib("newmtl a\nmap_d -clamp on leaf mask.png\nmap_Ns -s 2 ns.png\n");
+        let m = &l.materials[0];
+        assert_eq!(
+            m.map_d.as_ref().map(|x| (x.file.as_str(), x.clamp)),
+            Some(("leaf mask.png", true))
+        );
+        assert_eq!(
+            m.map_ns.as_ref().map(|x| (x.file.as_str(), x.scale)),
+            Some(("ns.png", [2.0, 1.0]))
+        );
+        assert!(l.warnings.is_empty(), "{:?}", l.warnings);
     }
 
     #[test]

@@ -1647,6 +1647,103 @@ fn attach_mtl_maps(
         *constant = texture.mean();
         desc.textures.push(MaterialTexture { slot, texture });
     }
+    let to_uv = |map: &crate::scene::format::mtl::MtlMap| {
+        [
+            [map.scale[0], 0.0, map.offset[0]],
+            [0.0, map.scale[1], map.offset[1]],
+        ]
+    };
+    let wrap = |map: &crate::scene::format::mtl::MtlMap| {
+        if map.clamp {
+            TexWrap::Clamp
+        } else {
+            TexWrap::Repeat
+        }
+    };
+    let cannot = |map: &crate::scene::format::mtl::MtlMap, path: &Path, e: String| {
+        format!(
+            "{}: line {}: cannot use texture {}: {e}",
+            lib.display(),
+            map.line,
+            path.display()
+        )
+    };
+    // `map_d`: the opacity is d times the image's alpha channel (or, without one, its raw
+    // luminance); glass ignores it as it ignores d.
+    if let Some(map) = &m.map_d {
+        if desc.kind.transmits() {
+            eprintln!(
+                "luch: warning: {}: line {}: map_d {} on a transmitting material ({}) is \
+                 ignored",
+                lib.display(),
+                map.line,
+                map.file,
+                m.name
+            );
+        } else {
+            let path = dir.join(&map.file);
+            let image = images
+                .load_opacity(&path)
+                .map_err(|e| cannot(map, &path, e))?;
+            desc.opacity = Some(crate::scene::desc::Opacity::Texture {
+                texture: TextureDesc::Bitmap {
+                    image: SharedImage(image),
+                    filter: TexFilter::Bilinear,
+                    wrap: wrap(map),
+                    to_uv: to_uv(map),
+                },
+                scale: m.dissolve,
+            });
+        }
+    }
+    // `map_Ns`: the exponent is Ns times the image's raw luminance t, so the roughness is
+    // α = √(2/(Ns·t + 2)) (`alpha_of_exponent`), baked per texel into an α image and looked
+    // up bilinearly. Only the rough conductor takes a roughness texture; elsewhere the
+    // constant Ns is used, with a warning.
+    if let Some(map) = &m.map_ns {
+        if let MaterialKind::RoughConductor {
+            alpha_u, alpha_v, ..
+        } = &mut desc.kind
+        {
+            let path = dir.join(&map.file);
+            let raw = images
+                .load(&path, true)
+                .map_err(|e| cannot(map, &path, e))?;
+            let ns = m.ns.unwrap_or(0.0);
+            let mut texels = Vec::with_capacity((raw.width * raw.height) as usize);
+            for y in 0..raw.height {
+                for x in 0..raw.width {
+                    let t = crate::scene::image::luminance(raw.texel(x, y));
+                    texels.push(crate::scene::format::mtl::alpha_of_exponent(ns * t));
+                }
+            }
+            let mut alpha = crate::scene::image::Image::from_f32(raw.width, raw.height, 1, texels);
+            alpha.path = raw.path.clone();
+            let texture = TextureDesc::Bitmap {
+                image: SharedImage(std::sync::Arc::new(alpha)),
+                filter: TexFilter::Bilinear,
+                wrap: wrap(map),
+                to_uv: to_uv(map),
+            };
+            let mean = texture.mean()[0];
+            (*alpha_u, *alpha_v) = (mean, mean);
+            for slot in [TexSlot::AlphaU, TexSlot::AlphaV] {
+                desc.textures.push(MaterialTexture {
+                    slot,
+                    texture: texture.clone(),
+                });
+            }
+        } else {
+            eprintln!(
+                "luch: warning: {}: line {}: map_Ns {}: the material ({}) takes no roughness \
+                 texture (only rough conductors do); the constant Ns is used",
+                lib.display(),
+                map.line,
+                map.file,
+                m.name
+            );
+        }
+    }
     // Bump (`map_Bump`/`bump`, scale `-bm`) and normal (`norm`) maps, raw data; with both,
     // the normal map.
     for (map, bump) in [(&m.map_bump, true), (&m.norm, false)] {
