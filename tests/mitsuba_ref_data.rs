@@ -68,7 +68,7 @@ fn every_mitsuba_scene_has_a_whole_upright_reference() {
         .cloned()
         .collect();
     let names = scenes();
-    assert_eq!(names.len(), 32, "{names:?}");
+    assert_eq!(names.len(), 34, "{names:?}");
     assert_eq!(recorded, names, "refs.json scenes vs the XML files");
     assert_eq!(json["variant"], "llvm_ad_rgb");
     assert_eq!(json["mitsuba_version"], "3.9.1");

@@ -1238,14 +1238,21 @@ fn bad_checkerboards_are_refused() {
     );
 }
 
+/// `mask` (issue 14 item 5) needs its nested BSDF and an opacity in [0, 1].
 #[test]
-fn issue_14_plugins_point_at_issue_14() {
+fn mask_needs_a_bsdf_and_an_opacity_in_range() {
     let dir = scratch("issue14");
     check(
         &dir,
         "    <bsdf type=\"mask\"/>",
         "<bsdf",
-        &["BSDF \"mask\" is not supported", "come with issue 14"],
+        &["mask needs a nested <bsdf>"],
+    );
+    check(
+        &dir,
+        "    <bsdf type=\"mask\">\n        <float name=\"opacity\" value=\"1.5\"/>\n        <bsdf type=\"diffuse\"/>\n    </bsdf>",
+        "<bsdf",
+        &["mask 'opacity' must be in [0, 1], found 1.5"],
     );
 }
 

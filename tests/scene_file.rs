@@ -753,7 +753,7 @@ fn unknown_keys_list_the_expected_ones() {
     assert_prefix(
         &format!("{CAM}[materials.x]\ntype = \"mirror\"\nroughness = 0.1\n"),
         "t.toml:10:1: materials.x: unknown key 'roughness' (expected one of: type, reflectance, \
-         emission, two_sided, bump, bump_scale, normal_map)",
+         emission, two_sided, bump, bump_scale, normal_map, opacity)",
     );
     assert_prefix(
         &with_shape("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\ntransform = [{ rotate = { axis = [0, 1, 0], angel = 3 } }]\n"),
