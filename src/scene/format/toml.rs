@@ -6,7 +6,7 @@ use super::toml_reader::{self as toml, Tbl, Val};
 use crate::scene::cornell;
 use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, FilmDesc, Filter, Geometry, IntegratorDesc,
-    IntegratorKind, LightSampling, MaterialDesc, MaterialKind, MaterialTexture, Perturb,
+    IntegratorKind, LightSampling, MaterialDesc, MaterialKind, MaterialTexture, Opacity, Perturb,
     PixelSampler, PointLight, SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage,
     TexFilter, TexSlot, TexWrap, TextureDesc, ThinLens,
 };
@@ -740,6 +740,7 @@ fn read_whitted_material(name: &str, t: &Tbl) -> Result<(MaterialDesc, WhittedMa
         emits_both_sides: false,
         textures: Vec::new(),
         perturb: None,
+        opacity: None,
     };
     Ok((md, wm))
 }
@@ -850,6 +851,25 @@ fn read_perturb(t: &Tbl, base_dir: &Path, images: &mut ImageCache) -> Result<Opt
     }
 }
 
+/// A material's `opacity = value | <texture>` (docs/scene-format.md, "Alpha masks"): a number
+/// in [0, 1] or a texture whose luminance is the opacity; 1 (or absent) = opaque.
+fn read_opacity(t: &Tbl, base_dir: &Path, images: &mut ImageCache) -> Result<Option<Opacity>> {
+    let Some(v) = t.get("opacity") else {
+        return Ok(None);
+    };
+    if v.is_table() {
+        let texture = read_texture(&v, base_dir, images)?;
+        return Ok(Some(Opacity::Texture {
+            texture,
+            scale: 1.0,
+        }));
+    }
+    let a = v.finite_where("an opacity in [0, 1] or a texture", |x| {
+        (0.0..=1.0).contains(&x)
+    })? as f32;
+    Ok((a < 1.0).then_some(Opacity::Value(a)))
+}
+
 fn read_material(
     name: &str,
     t: &Tbl,
@@ -871,11 +891,19 @@ fn read_material(
     let keys: Vec<&str> = ["type"]
         .iter()
         .chain(own)
-        .chain(&["emission", "two_sided", "bump", "bump_scale", "normal_map"])
+        .chain(&[
+            "emission",
+            "two_sided",
+            "bump",
+            "bump_scale",
+            "normal_map",
+            "opacity",
+        ])
         .copied()
         .collect();
     t.keys(&keys)?;
     let perturb = read_perturb(t, base_dir, images)?;
+    let opacity = read_opacity(t, base_dir, images)?;
     let reflectance = |key: &str| {
         let v = t.req(key)?;
         if v.is_table() {
@@ -959,6 +987,7 @@ fn read_material(
             emits_both_sides: two_sided,
             textures,
             perturb,
+            opacity,
         },
         None,
     ))
@@ -1652,6 +1681,103 @@ fn attach_mtl_maps(
         };
         *constant = texture.mean();
         desc.textures.push(MaterialTexture { slot, texture });
+    }
+    let to_uv = |map: &crate::scene::format::mtl::MtlMap| {
+        [
+            [map.scale[0], 0.0, map.offset[0]],
+            [0.0, map.scale[1], map.offset[1]],
+        ]
+    };
+    let wrap = |map: &crate::scene::format::mtl::MtlMap| {
+        if map.clamp {
+            TexWrap::Clamp
+        } else {
+            TexWrap::Repeat
+        }
+    };
+    let cannot = |map: &crate::scene::format::mtl::MtlMap, path: &Path, e: String| {
+        format!(
+            "{}: line {}: cannot use texture {}: {e}",
+            lib.display(),
+            map.line,
+            path.display()
+        )
+    };
+    // `map_d`: the opacity is d times the image's alpha channel (or, without one, its raw
+    // luminance); glass ignores it as it ignores d.
+    if let Some(map) = &m.map_d {
+        if desc.kind.transmits() {
+            eprintln!(
+                "luch: warning: {}: line {}: map_d {} on a transmitting material ({}) is \
+                 ignored",
+                lib.display(),
+                map.line,
+                map.file,
+                m.name
+            );
+        } else {
+            let path = dir.join(&map.file);
+            let image = images
+                .load_opacity(&path)
+                .map_err(|e| cannot(map, &path, e))?;
+            desc.opacity = Some(crate::scene::desc::Opacity::Texture {
+                texture: TextureDesc::Bitmap {
+                    image: SharedImage(image),
+                    filter: TexFilter::Bilinear,
+                    wrap: wrap(map),
+                    to_uv: to_uv(map),
+                },
+                scale: m.dissolve,
+            });
+        }
+    }
+    // `map_Ns`: the exponent is Ns times the image's raw luminance t, so the roughness is
+    // α = √(2/(Ns·t + 2)) (`alpha_of_exponent`), baked per texel into an α image and looked
+    // up bilinearly. Only the rough conductor takes a roughness texture; elsewhere the
+    // constant Ns is used, with a warning.
+    if let Some(map) = &m.map_ns {
+        if let MaterialKind::RoughConductor {
+            alpha_u, alpha_v, ..
+        } = &mut desc.kind
+        {
+            let path = dir.join(&map.file);
+            let raw = images
+                .load(&path, true)
+                .map_err(|e| cannot(map, &path, e))?;
+            let ns = m.ns.unwrap_or(0.0);
+            let mut texels = Vec::with_capacity((raw.width * raw.height) as usize);
+            for y in 0..raw.height {
+                for x in 0..raw.width {
+                    let t = crate::scene::image::luminance(raw.texel(x, y));
+                    texels.push(crate::scene::format::mtl::alpha_of_exponent(ns * t));
+                }
+            }
+            let mut alpha = crate::scene::image::Image::from_f32(raw.width, raw.height, 1, texels);
+            alpha.path = raw.path.clone();
+            let texture = TextureDesc::Bitmap {
+                image: SharedImage(std::sync::Arc::new(alpha)),
+                filter: TexFilter::Bilinear,
+                wrap: wrap(map),
+                to_uv: to_uv(map),
+            };
+            let mean = texture.mean()[0];
+            (*alpha_u, *alpha_v) = (mean, mean);
+            for slot in [TexSlot::AlphaU, TexSlot::AlphaV] {
+                desc.textures.push(MaterialTexture {
+                    slot,
+                    texture: texture.clone(),
+                });
+            }
+        } else {
+            eprintln!(
+                "luch: warning: {}: line {}: map_Ns {}: the material ({}) takes no roughness \
+                 texture (only rough conductors do); the constant Ns is used",
+                lib.display(),
+                map.line,
+                map.file,
+                m.name
+            );
+        }
     }
     // Bump (`map_Bump`/`bump`, scale `-bm`) and normal (`norm`) maps, raw data; with both,
     // the normal map.
