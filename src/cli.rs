@@ -16,7 +16,7 @@ use crate::commands::render::{CropFlag, RenderOptions, SampleRange};
 use crate::commands::trace::TraceOptions;
 use crate::integrator::aov::Aov;
 use crate::scene::desc::Crop;
-use crate::scene::desc::{LightSampling, SampleSequence};
+use crate::scene::desc::{LightSampling, SampleSequence, TextureFilter};
 use crate::wavefront::shade::SpawnOffset;
 use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
@@ -86,7 +86,7 @@ const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard
     [--width W --height H] [--crop X,Y,W,H] [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
     [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] [--aov albedo,normal,depth] \
     [--offset scale-aware|error-bound] [--tracer auto|bvh|bvh-watertight|soup] \
-    [--sampler independent|sobol] [--light-sampling auto|tree|fixed] \
+    [--sampler independent|sobol] [--light-sampling auto|tree|fixed] [--texture-filter cone|bilinear] \
     [--integrator path|whitted|sppm|bdpt] [--passes N] [--photons-per-pass N] [--initial-radius R]";
 const TRACE_USAGE: &str =
     "luch trace MESH --rays RAYS.npy --out HITS.npz [--occluded] [--threads N]";
@@ -94,7 +94,7 @@ const BENCH_USAGE: &str = "luch bench MESH|SCENE [--json] [--threads N] [--width
     [--runs N] [--dump-rays DIR] [--baseline PREV.json [--max-regression PCT]]";
 const CONVERGE_USAGE: &str = "luch converge SCENE --reference REF.exr [--spp 1,2,4,...] \
     [--time-budget SECONDS] [--csv FILE] [--plot FILE.png] [--peer-csv FILE]... [--threads N] \
-    [--seed S] [--width W --height H] [--sampler independent|sobol] [--light-sampling auto|tree|fixed] \
+    [--seed S] [--width W --height H] [--sampler independent|sobol] [--light-sampling auto|tree|fixed] [--texture-filter cone|bilinear] \
     [--integrator path|whitted|sppm|bdpt] [--passes 1,2,4,...] [--photons-per-pass N] [--initial-radius R]";
 const MERGE_USAGE: &str =
     "luch merge PART.lpart... --out IMAGE.exr|IMAGE.png|MERGED.lpart [--stats F.json] [--allow-gaps]";
@@ -238,6 +238,28 @@ impl From<LightSamplingArg> for LightSampling {
         }
     }
 }
+
+/// `--texture-filter` on the command line.
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum TextureFilterArg {
+    Cone,
+    Bilinear,
+}
+
+impl From<TextureFilterArg> for TextureFilter {
+    fn from(a: TextureFilterArg) -> Self {
+        match a {
+            TextureFilterArg::Cone => TextureFilter::Cone,
+            TextureFilterArg::Bilinear => TextureFilter::Bilinear,
+        }
+    }
+}
+
+const TEXTURE_FILTER_HELP: &str = "how the path tracer filters image textures: cone (each\n\
+    camera ray carries a ray cone, widened at bounces by curvature and\n\
+    roughness, that picks a mip level: trilinear lookups) or bilinear (the\n\
+    full-resolution image). Default: the scene's ([integrator]\n\
+    texture_filter), else cone; scenes without textures are unaffected";
 
 const LIGHT_SAMPLING_HELP: &str = "how the path tracer picks a light for each light sample: tree\n\
     (from the shading point, by a tree over the lights' bounds, power and\n\
@@ -472,6 +494,9 @@ struct RenderArgs {
     #[arg(long, value_name = "auto|tree|fixed", allow_hyphen_values = true,
           hide_possible_values = true, help = LIGHT_SAMPLING_HELP)]
     light_sampling: Option<LightSamplingArg>,
+    #[arg(long, value_name = "cone|bilinear", allow_hyphen_values = true,
+          hide_possible_values = true, help = TEXTURE_FILTER_HELP)]
+    texture_filter: Option<TextureFilterArg>,
     #[arg(
         long,
         value_name = "path|whitted|sppm|bdpt",
@@ -646,6 +671,9 @@ struct ConvergeArgs {
     #[arg(long, value_name = "auto|tree|fixed", allow_hyphen_values = true,
           hide_possible_values = true, help = LIGHT_SAMPLING_HELP)]
     light_sampling: Option<LightSamplingArg>,
+    #[arg(long, value_name = "cone|bilinear", allow_hyphen_values = true,
+          hide_possible_values = true, help = TEXTURE_FILTER_HELP)]
+    texture_filter: Option<TextureFilterArg>,
     #[arg(
         long,
         value_name = "path|whitted|sppm|bdpt",
@@ -937,6 +965,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                     ("--offset", a.offset.is_some()),
                     ("--sampler", a.sampler.is_some()),
                     ("--light-sampling", a.light_sampling.is_some()),
+                    ("--texture-filter", a.texture_filter.is_some()),
                 ];
                 if let Some((f, _)) = unused.iter().find(|x| x.1) {
                     return Err(err(format!(
@@ -973,6 +1002,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 tracer: a.tracer,
                 sampler: a.sampler.map(SampleSequence::from),
                 light_sampling: a.light_sampling.map(LightSampling::from),
+                texture_filter: a.texture_filter.map(TextureFilter::from),
                 integrator: integrator_flags(
                     a.integrator,
                     a.passes.is_some(),
@@ -1040,6 +1070,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             height: a.height,
             sampler: a.sampler.map(SampleSequence::from),
             light_sampling: a.light_sampling.map(LightSampling::from),
+            texture_filter: a.texture_filter.map(TextureFilter::from),
             integrator: integrator_flags(
                 a.integrator,
                 a.passes.is_some(),

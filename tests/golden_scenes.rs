@@ -33,6 +33,8 @@ const GOLDEN: &[(&str, u32, u32)] = &[
     // 6,144 id pixels take the other triangle of a tie at a shared edge (depth equal to
     // 4.8e-7).
     ("glass.toml", 0x1DA0_45FE, 0x43A6_62D7),
+    // Issue 14 item 8 (new scene; values from its first render, ray cones on).
+    ("grazing.toml", 0x9170_8430, 0x55B2_00E8),
     ("heckbert.toml", 0x95DF_28B8, 0x957E_4F27),
     ("kensler-aek.toml", 0x3D53_E2CB, 0x0591_E565),
     // Issue 18 (new scenes; values from their first renders).

@@ -292,6 +292,7 @@ fn film_integrator_camera_background_and_lights() {
             hide_emitters: false,
             sampler: None,
             light_sampling: None,
+            texture_filter: None,
             sppm: Default::default(),
         }
     );

@@ -90,3 +90,64 @@ pub fn bitmap_taps(u: Vf, v: Vf, w: Vf, h: Vf, wrap: Vu, nearest: Vb) -> Taps {
     let (y, wy) = axis(v, h);
     Taps { x, y, wx, wy }
 }
+
+/// The side of the next mip level of an `n`-texel side: max(1, ⌊n/2⌋). Odd sides shrink by
+/// a little more than 2 (`box_taps` spreads each output texel over up to three inputs).
+#[inline(always)]
+pub fn mip_side(n: u32) -> u32 {
+    (n / 2).max(1)
+}
+
+/// The 1-D box filter from an `n`-texel axis to `m = mip_side(n)` texels: output texel `i`
+/// covers the input interval [i·n/m, (i + 1)·n/m) (so a 2×2 box for even n, and for odd n a
+/// box of width n/m = 2 + 1/m across three texels), each input texel weighted by its overlap.
+/// Returns the first input texel j0 and the overlaps of texels j0, j0 + 1, j0 + 2 in units
+/// of 1/m texel (integers, exact): weight k is `num[k] / n` (they sum to n). Unused taps have
+/// overlap 0 (and may lie past the axis: their index must not be read).
+#[inline]
+pub fn box_taps(n: u32, i: u32) -> (u32, [u32; 3]) {
+    let m = mip_side(n) as u64;
+    let (n64, i64_) = (n as u64, i as u64);
+    // Scaled by m: the interval is [i·n, (i + 1)·n), texel j is [j·m, (j + 1)·m).
+    let (s, e) = (i64_ * n64, (i64_ + 1) * n64);
+    let j0 = s / m;
+    let mut num = [0u32; 3];
+    for (k, w) in num.iter_mut().enumerate() {
+        let j = j0 + k as u64;
+        let (a, b) = (j * m, (j + 1) * m);
+        let lo = a.max(s);
+        let hi = b.min(e);
+        if hi > lo && j < n64 {
+            *w = (hi - lo) as u32;
+        }
+    }
+    (j0 as u32, num)
+}
+
+/// The trilinear lookup's two levels at level of detail `lambda` in a pyramid of `levels`
+/// levels (≥ 1): λ clamped to [0, levels − 1] (NaN and −∞ to 0: a zero-width footprint is
+/// the base level), level l0 = ⌊λ⌋, l1 = min(l0 + 1, levels − 1) and the weight t = λ − l0
+/// of l1 (the value is (1 − t)·bilinear(l0) + t·bilinear(l1)).
+#[inline(always)]
+pub fn mip_select(lambda: Vf, levels: Vf) -> (Vu, Vu, Vf) {
+    let zero = Vf::splat(0.0);
+    let top = levels - Vf::splat(1.0);
+    // `max` returns the other operand for NaN.
+    let l = lambda.max(zero).min(top);
+    let f = l.floor();
+    let t = l - f;
+    let l1 = (f + Vf::splat(1.0)).min(top);
+    let to_u = |x: Vf| i_as_u(x.trunc_int());
+    (to_u(f), to_u(l1), t)
+}
+
+/// The ray-cone level of detail (Akenine-Möller et al. 2019, "Texture Level of Detail
+/// Strategies for Real-Time Ray Tracing", Ray Tracing Gems ch. 20, eq. 34):
+/// λ = Δ + log2(|w| / |cos|), with `delta` the triangle's and texture's Δ0 = ½·log2(texel
+/// area / world area), `w` the cone's width at the hit and `cos` = n·d. A zero width gives
+/// −∞ (the base level after `mip_select`); a zero cosine +∞ (the coarsest).
+#[inline(always)]
+pub fn cone_lambda(delta: Vf, w: Vf, cos: Vf) -> Vf {
+    let r = w.abs() / cos.abs();
+    delta + r.ln() * Vf::splat(std::f32::consts::LOG2_E)
+}

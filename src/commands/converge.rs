@@ -47,6 +47,8 @@ pub struct ConvergeOptions {
     pub sampler: Option<crate::scene::desc::SampleSequence>,
     /// `--light-sampling`: how light samples pick a light (None: the scene's, else the default).
     pub light_sampling: Option<crate::scene::desc::LightSampling>,
+    /// `--texture-filter`: cone or bilinear (None: the scene's, else cones).
+    pub texture_filter: Option<crate::scene::desc::TextureFilter>,
     /// `--integrator`, `--photons-per-pass`, `--initial-radius`.
     pub integrator: crate::integrator::settings::IntegratorFlags,
 }
@@ -187,6 +189,9 @@ pub fn converge_with(
     }
     if let Some(l) = opts.light_sampling {
         settings.light_sampling = l;
+    }
+    if let Some(t) = opts.texture_filter {
+        settings.texture_filter = t;
     }
     opts.integrator.apply(&mut settings)?;
     crate::commands::render::resize_film(&mut settings, opts.width, opts.height);

@@ -56,6 +56,8 @@ pub struct RenderOptions {
     pub sampler: Option<crate::scene::desc::SampleSequence>,
     /// `--light-sampling`: how light samples pick a light (None: the scene's, else the default).
     pub light_sampling: Option<crate::scene::desc::LightSampling>,
+    /// `--texture-filter`: cone or bilinear (None: the scene's, else cones).
+    pub texture_filter: Option<crate::scene::desc::TextureFilter>,
     /// `--integrator`, `--photons-per-pass`, `--initial-radius`.
     pub integrator: crate::integrator::settings::IntegratorFlags,
 }
@@ -138,6 +140,9 @@ impl RenderOptions {
         }
         if let Some(l) = self.light_sampling {
             s.light_sampling = l;
+        }
+        if let Some(t) = self.texture_filter {
+            s.texture_filter = t;
         }
     }
 

@@ -307,7 +307,14 @@ pub fn scene_batches(world: &CompiledScene, bvh: &Bvh, width: u32, height: u32) 
         },
     );
     let (mut diffuse, mut diffuse_rows) = (RayQueue::default(), PathRows::default());
-    compact_paths(&next, &next_rows, &mut diffuse, &mut diffuse_rows, false);
+    compact_paths(
+        &next,
+        &next_rows,
+        &mut diffuse,
+        &mut diffuse_rows,
+        false,
+        false,
+    );
     let mut shadow = ShadowQueue::default();
     compact_shadow_rays(&candidates, &mut shadow);
     let mut shadow = shadow.rays;

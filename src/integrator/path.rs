@@ -7,8 +7,9 @@ use super::settings::RenderSettings;
 use crate::accel::tracer::Tracer;
 use crate::film::{Film, Tile};
 use crate::scene::compiled::{CompiledScene, LightKind};
-use crate::scene::desc::LightSampling;
+use crate::scene::desc::{LightSampling, TextureFilter};
 use crate::wavefront::generate::seed_word;
+use crate::wavefront::shade::cones::ConeTables;
 use crate::wavefront::shade::{ShadeParams, ShadeTables};
 use crate::wavefront::wave::{StageStats, Wave, WaveContext};
 use crate::Result;
@@ -102,6 +103,15 @@ pub fn render(
         }
     }
     let film = s.film_sampling(world);
+    if s.texture_filter == TextureFilter::Cone && tables.features.textured {
+        tables.cones = Some(ConeTables::build(
+            world,
+            &tables,
+            film.height,
+            film.camera.tan_half_fov,
+            s.spp,
+        ));
+    }
     let mut it = PathTracer {
         ctx: WaveContext {
             tracer,

@@ -10,7 +10,7 @@ use super::driver::DriverSettings;
 use crate::accel::tracer::TracerKind;
 use crate::scene::desc::{
     Crop, FilmDesc, Filter, IntegratorDesc, IntegratorKind, LightSampling, PixelSampler,
-    SampleSequence, SppmDesc,
+    SampleSequence, SppmDesc, TextureFilter,
 };
 use crate::scene::CompiledScene;
 use crate::wavefront::generate::FilmSampling;
@@ -54,6 +54,9 @@ pub struct RenderSettings {
     pub sequence: SampleSequence,
     /// How the path tracer picks a light for next-event estimation.
     pub light_sampling: LightSampling,
+    /// How the path tracer filters image textures (ray cones or bilinear; scenes without
+    /// textures ignore it).
+    pub texture_filter: TextureFilter,
     /// Which integrator runs.
     pub integrator: IntegratorKind,
     /// Maximum path depth in Mitsuba's convention (1 = only directly seen emitters); for
@@ -108,6 +111,7 @@ impl RenderSettings {
             sampler: film.sampler,
             sequence: integrator.sampler.unwrap_or(SampleSequence::DEFAULT),
             light_sampling: integrator.light_sampling.unwrap_or(LightSampling::DEFAULT),
+            texture_filter: integrator.texture_filter.unwrap_or_default(),
             integrator: integrator.kind,
             max_depth: integrator.max_depth,
             rr_depth: integrator.rr_depth,
@@ -344,6 +348,7 @@ mod tests {
             kind: IntegratorKind::Whitted,
             max_depth: Some(4),
             light_sampling: Some(LightSampling::Fixed),
+            texture_filter: Some(TextureFilter::Bilinear),
             rr_depth: 2,
             ambient: [0.1, 0.2, 0.3],
             min_weight: 0.01,
@@ -358,6 +363,7 @@ mod tests {
         assert_eq!(s.filter, Filter::Gaussian { sigma: 0.75 });
         assert_eq!(s.sampler, PixelSampler::Grid { n: 3 });
         assert_eq!(s.integrator, IntegratorKind::Whitted);
+        assert_eq!(s.texture_filter, TextureFilter::Bilinear);
         assert_eq!((s.max_depth, s.rr_depth), (Some(4), 2));
         assert_eq!((s.ambient, s.min_weight), ([0.1, 0.2, 0.3], 0.01));
         assert_eq!(s.sequence, SampleSequence::Sobol);

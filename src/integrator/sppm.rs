@@ -464,6 +464,7 @@ impl CameraWorker {
                 &mut self.rays,
                 &mut self.rows,
                 transmission,
+                false,
             );
             st.t_intersect += (tb - ta).as_secs_f64();
             st.t_shade += (tc - tb).as_secs_f64();
@@ -513,6 +514,7 @@ impl PhotonWorker {
             &mut self.rays,
             &mut self.rows,
             true,
+            false,
         );
         st.t_generate += t0.elapsed().as_secs_f64();
         let max_depth = ctx.shade.max_depth;
@@ -583,6 +585,7 @@ impl PhotonWorker {
                 &mut self.rays,
                 &mut self.rows,
                 transmission,
+                false,
             );
             st.t_intersect += (tb - ta).as_secs_f64();
             st.t_shade += (tc - tb).as_secs_f64();

@@ -181,6 +181,36 @@ pub enum PixelSampler {
 /// Which numbers a sample draws (`[integrator] sampler`, `--sampler`): every number is a pure
 /// function of (seed, pixel, sample index, bounce, dimension) either way, so images do not
 /// depend on threads, tiles, waves or sample ranges.
+/// How image textures are filtered (`--texture-filter`, `[integrator] texture_filter`;
+/// `wavefront::shade::cones`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TextureFilter {
+    /// Ray cones selecting a mip level (the path tracer; others keep bilinear).
+    #[default]
+    Cone,
+    /// Bilinear lookups of the base level (as Mitsuba 3's `bitmap`).
+    Bilinear,
+}
+
+impl TextureFilter {
+    pub const NAMES: [&'static str; 2] = ["cone", "bilinear"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            TextureFilter::Cone => "cone",
+            TextureFilter::Bilinear => "bilinear",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<TextureFilter> {
+        match name {
+            "cone" => Some(TextureFilter::Cone),
+            "bilinear" => Some(TextureFilter::Bilinear),
+            _ => None,
+        }
+    }
+}
+
 /// How the path tracer's next-event estimation picks a light.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LightSampling {
@@ -363,6 +393,8 @@ pub struct IntegratorDesc {
     /// Path tracer: how next-event estimation picks a light (None: the default
     /// [`LightSampling::DEFAULT`]).
     pub light_sampling: Option<LightSampling>,
+    /// Path tracer: how image textures are filtered (None: the default, cones).
+    pub texture_filter: Option<TextureFilter>,
     /// SPPM's options.
     pub sppm: SppmDesc,
 }
@@ -807,6 +839,7 @@ impl Default for IntegratorDesc {
             hide_emitters: false,
             sampler: None,
             light_sampling: None,
+            texture_filter: None,
             sppm: SppmDesc::default(),
         }
     }

@@ -7,6 +7,14 @@
 //! 16-bit and float images are stored as linear f32 (16-bit through the same EOTF unless
 //! `raw`; float data is linear already). So an 8-bit RGB texel costs 3 bytes, a float one 12.
 //! Alpha is ignored here (Mitsuba's `bitmap` ignores it too when it gives a colour).
+//!
+//! Mip maps: every image carries its pyramid (`Image::mips`), built once at load (the cache
+//! shares it with every material that uses the image). Level k + 1 is the box filter of level
+//! k (`luch_kernels::texture::box_taps`: 2×2 for even sides, a 2 + 1/m wide box over three
+//! texels for odd ones, down to 1×1), computed in f64 from level k's unrounded f64 values and
+//! rounded once into the base's storage: f32 for float images, for 8-bit ones the byte whose
+//! table value (`lut`) is nearest. So the levels cost at most ⅓ of the base's bytes
+//! (∑ 4⁻ᵏ; odd sides shrink faster), ≤ 4/3 of the base in all.
 
 use std::collections::HashMap;
 use std::fmt;
@@ -41,6 +49,13 @@ pub enum Texels {
     F32(Vec<f32>),
 }
 
+/// One level of a mip pyramid above the base: `width`×`height` texels, stored as the base is.
+pub struct MipLevel {
+    pub width: u32,
+    pub height: u32,
+    pub texels: Texels,
+}
+
 /// A decoded image: `width`×`height` texels of 1 (grey) or 3 (RGB) channels.
 pub struct Image {
     /// The file it came from (canonical), for messages.
@@ -53,6 +68,92 @@ pub struct Image {
     pub texels: Texels,
     /// Mitsuba's `Texture::mean` of a bitmap: the mean over texels of their luminance.
     pub mean: f32,
+    /// The mip pyramid's levels 1, 2, … (the base, level 0, is `texels`), down to 1×1.
+    pub mips: Vec<MipLevel>,
+}
+
+/// Texel (x, y) of `width`-wide `texels` of `c` channels, linear RGB.
+#[inline(always)]
+fn read(texels: &Texels, width: u32, c: usize, x: u32, y: u32) -> [f32; 3] {
+    let i = (y as usize * width as usize + x as usize) * c;
+    match texels {
+        Texels::U8 { data, lut } => {
+            if c == 1 {
+                [lut[data[i] as usize]; 3]
+            } else {
+                [
+                    lut[data[i] as usize],
+                    lut[data[i + 1] as usize],
+                    lut[data[i + 2] as usize],
+                ]
+            }
+        }
+        Texels::F32(data) => {
+            if c == 1 {
+                [data[i]; 3]
+            } else {
+                [data[i], data[i + 1], data[i + 2]]
+            }
+        }
+    }
+}
+
+impl Texels {
+    fn bytes(&self) -> usize {
+        match self {
+            Texels::U8 { data, .. } => data.len(),
+            Texels::F32(data) => data.len() * 4,
+        }
+    }
+}
+
+/// One box-filter step of a `w`×`h` image of `c` channels in f64 (`box_taps` per axis,
+/// separable: output (i, j) = Σ_b wy_b Σ_a wx_a · src(x_a, y_b)). Returns the next level and
+/// its size.
+pub fn box_downsample(src: &[f64], w: u32, h: u32, c: usize) -> (Vec<f64>, u32, u32) {
+    use luch_kernels::texture::{box_taps, mip_side};
+    let (mw, mh) = (mip_side(w), mip_side(h));
+    let xt: Vec<_> = (0..mw).map(|i| box_taps(w, i)).collect();
+    let mut out = vec![0.0f64; mw as usize * mh as usize * c];
+    for j in 0..mh {
+        let (y0, ny) = box_taps(h, j);
+        for (i, &(x0, nx)) in xt.iter().enumerate() {
+            for ch in 0..c {
+                let mut sum = 0.0f64;
+                for (b, &wy) in ny.iter().enumerate() {
+                    if wy == 0 {
+                        continue;
+                    }
+                    let row = (y0 + b as u32) as usize * w as usize;
+                    let mut r = 0.0f64;
+                    for (a, &wx) in nx.iter().enumerate() {
+                        if wx != 0 {
+                            r += wx as f64 * src[(row + (x0 + a as u32) as usize) * c + ch];
+                        }
+                    }
+                    sum += wy as f64 * (r / w as f64);
+                }
+                out[(j as usize * mw as usize + i) * c + ch] = sum / h as f64;
+            }
+        }
+    }
+    (out, mw, mh)
+}
+
+/// The byte whose `lut` value is nearest `v` (ties to the lower byte).
+pub fn nearest_byte(lut: &[f32; 256], v: f64) -> u8 {
+    let k = lut.partition_point(|&x| (x as f64) < v);
+    if k == 0 {
+        return 0;
+    }
+    if k == 256 {
+        return 255;
+    }
+    if v - lut[k - 1] as f64 <= lut[k] as f64 - v {
+        (k - 1) as u8
+    } else {
+        k as u8
+    }
 }
 
 impl fmt::Debug for Image {
@@ -96,36 +197,82 @@ impl Image {
     /// Linear RGB of texel (x, y) (grey images repeat their one channel).
     #[inline(always)]
     pub fn texel(&self, x: u32, y: u32) -> [f32; 3] {
-        let c = self.channels as usize;
-        let i = (y as usize * self.width as usize + x as usize) * c;
-        match &self.texels {
-            Texels::U8 { data, lut } => {
-                if c == 1 {
-                    [lut[data[i] as usize]; 3]
-                } else {
-                    [
-                        lut[data[i] as usize],
-                        lut[data[i + 1] as usize],
-                        lut[data[i + 2] as usize],
-                    ]
-                }
-            }
-            Texels::F32(data) => {
-                if c == 1 {
-                    [data[i]; 3]
-                } else {
-                    [data[i], data[i + 1], data[i + 2]]
-                }
-            }
+        read(&self.texels, self.width, self.channels as usize, x, y)
+    }
+
+    /// Linear RGB of texel (x, y) of mip level `level` (0 = the base; below `levels()`).
+    #[inline(always)]
+    pub fn texel_at(&self, level: u32, x: u32, y: u32) -> [f32; 3] {
+        if level == 0 {
+            return self.texel(x, y);
+        }
+        let l = &self.mips[level as usize - 1];
+        read(&l.texels, l.width, self.channels as usize, x, y)
+    }
+
+    /// How many levels the pyramid has (the base included).
+    pub fn levels(&self) -> u32 {
+        1 + self.mips.len() as u32
+    }
+
+    /// The size of mip level `level`.
+    #[inline(always)]
+    pub fn level_size(&self, level: u32) -> (u32, u32) {
+        if level == 0 {
+            (self.width, self.height)
+        } else {
+            let l = &self.mips[level as usize - 1];
+            (l.width, l.height)
         }
     }
 
-    /// Bytes the texels take.
+    /// Bytes the base level's texels take.
     pub fn bytes(&self) -> usize {
-        match &self.texels {
-            Texels::U8 { data, .. } => data.len(),
-            Texels::F32(data) => data.len() * 4,
+        self.texels.bytes()
+    }
+
+    /// Bytes the mip levels above the base take.
+    pub fn mip_bytes(&self) -> usize {
+        self.mips.iter().map(|l| l.texels.bytes()).sum()
+    }
+
+    /// The base level's texels as f64, row-major, `channels` per texel.
+    pub fn base_f64(&self) -> Vec<f64> {
+        let c = self.channels as usize;
+        let mut v = Vec::with_capacity(self.width as usize * self.height as usize * c);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                let t = self.texel(x, y);
+                v.extend(t[..c].iter().map(|&a| a as f64));
+            }
         }
+        v
+    }
+
+    /// Build `mips` (levels 1.. down to 1×1) from the base: each level the f64 box filter of
+    /// the previous level's f64 values, rounded once into the base's storage.
+    fn build_mips(&mut self) {
+        let c = self.channels as usize;
+        let (mut w, mut h) = (self.width, self.height);
+        let mut cur = self.base_f64();
+        let mut mips = Vec::new();
+        while w > 1 || h > 1 {
+            let (next, nw, nh) = box_downsample(&cur, w, h, c);
+            let texels = match &self.texels {
+                Texels::U8 { lut, .. } => Texels::U8 {
+                    data: next.iter().map(|&v| nearest_byte(lut, v)).collect(),
+                    lut,
+                },
+                Texels::F32(_) => Texels::F32(next.iter().map(|&v| v as f32).collect()),
+            };
+            mips.push(MipLevel {
+                width: nw,
+                height: nh,
+                texels,
+            });
+            (cur, w, h) = (next, nw, nh);
+        }
+        self.mips = mips;
     }
 
     /// An image from linear f32 texels (tests, generated textures).
@@ -139,8 +286,10 @@ impl Image {
             raw: true,
             texels: Texels::F32(data),
             mean: 0.0,
+            mips: Vec::new(),
         };
         im.mean = im.mean_luminance();
+        im.build_mips();
         im
     }
 
@@ -243,6 +392,7 @@ impl Image {
             raw,
             texels,
             mean: 0.0,
+            mips: Vec::new(),
         };
         if let Texels::F32(d) = &im.texels {
             if let Some(k) = d.iter().position(|x| !x.is_finite()) {
@@ -256,6 +406,7 @@ impl Image {
             }
         }
         im.mean = im.mean_luminance();
+        im.build_mips();
         Ok(im)
     }
 }
@@ -413,5 +564,186 @@ mod tests {
             "{e}"
         );
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The twin's pyramid: dense f64 box weights from `reference::texture::box_weights_ref`
+    /// (every input texel, integrated), level after level from its own f64 values.
+    fn twin_pyramid(base: Vec<f64>, w: usize, h: usize, c: usize) -> Vec<(Vec<f64>, usize, usize)> {
+        use luch_kernels::reference::texture::box_weights_ref;
+        let mut out = vec![(base, w, h)];
+        while out.last().map(|l| l.1 > 1 || l.2 > 1).unwrap() {
+            let (src, w, h) = out.last().unwrap().clone();
+            let (mw, mh) = ((w / 2).max(1), (h / 2).max(1));
+            let mut dst = vec![0.0; mw * mh * c];
+            for j in 0..mh {
+                let wy = box_weights_ref(h, j);
+                for i in 0..mw {
+                    let wx = box_weights_ref(w, i);
+                    for ch in 0..c {
+                        let mut s = 0.0;
+                        for y in 0..h {
+                            for x in 0..w {
+                                s += wy[y] * wx[x] * src[(y * w + x) * c + ch];
+                            }
+                        }
+                        dst[(j * mw + i) * c + ch] = s;
+                    }
+                }
+            }
+            out.push((dst, mw, mh));
+        }
+        out
+    }
+
+    fn random_image(w: u32, h: u32, c: u32, seed: u64, bytes: bool) -> Image {
+        let mut s = seed;
+        let mut next = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 40) as u32
+        };
+        let n = (w * h * c) as usize;
+        let mut im = if bytes {
+            Image {
+                path: PathBuf::from("<memory>"),
+                width: w,
+                height: h,
+                channels: c,
+                raw: false,
+                texels: Texels::U8 {
+                    data: (0..n).map(|_| (next() & 255) as u8).collect(),
+                    lut: &SRGB_LUT,
+                },
+                mean: 0.0,
+                mips: Vec::new(),
+            }
+        } else {
+            let data = (0..n).map(|_| next() as f32 / 16_777_216.0 * 4.0).collect();
+            return Image::from_f32(w, h, c, data);
+        };
+        im.build_mips();
+        im
+    }
+
+    #[test]
+    fn mip_levels_are_the_f64_box_filter_rounded_once() {
+        // Levels equal the twin's f64 box filter (computed independently from dense,
+        // integrated weights) rounded once into the storage: float levels within 1 ulp of
+        // the twin's value rounded to f32 (the two f64 sums differ by ~1e-15 relative, which
+        // can only move a value sitting on a rounding midpoint), byte levels the byte
+        // nearest the twin's value, unless that value lies within 1e-9 of the midpoint of
+        // two table entries.
+        for &(w, h, c) in &[
+            (13u32, 6u32, 3u32),
+            (16, 8, 1),
+            (7, 1, 3),
+            (1, 5, 1),
+            (9, 9, 3),
+        ] {
+            for bytes in [false, true] {
+                let im = random_image(w, h, c, (w * 31 + h) as u64, bytes);
+                let twin = twin_pyramid(im.base_f64(), w as usize, h as usize, c as usize);
+                assert_eq!(im.levels() as usize, twin.len(), "{w}x{h}");
+                for (k, (vals, tw, th)) in twin.iter().enumerate().skip(1) {
+                    let (lw, lh) = im.level_size(k as u32);
+                    assert_eq!((lw as usize, lh as usize), (*tw, *th));
+                    for y in 0..lh {
+                        for x in 0..lw {
+                            let got = im.texel_at(k as u32, x, y);
+                            for ch in 0..c as usize {
+                                let want = vals[(y as usize * tw + x as usize) * c as usize + ch];
+                                match &im.texels {
+                                    Texels::F32(_) => {
+                                        let wf = want as f32;
+                                        let ulp = f32::from_bits(wf.to_bits() + 1) - wf;
+                                        assert!(
+                                            (got[ch] - wf).abs() <= ulp,
+                                            "{w}x{h} level {k} ({x}, {y}): {} vs {want}",
+                                            got[ch]
+                                        );
+                                    }
+                                    Texels::U8 { lut, .. } => {
+                                        let b = nearest_byte(lut, want) as usize;
+                                        let near_mid = (1..256).any(|j| {
+                                            let mid = (lut[j - 1] as f64 + lut[j] as f64) / 2.0;
+                                            (want - mid).abs() < 1e-9
+                                        });
+                                        assert!(
+                                            got[ch] == lut[b] || near_mid,
+                                            "{w}x{h} level {k} ({x}, {y}): {} vs {want}",
+                                            got[ch]
+                                        );
+                                        // And the nearest byte really is nearest.
+                                        let e = (lut[b] as f64 - want).abs();
+                                        assert!(lut.iter().all(|&v| (v as f64 - want).abs() >= e));
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn power_of_two_levels_are_block_means_of_the_base() {
+        // For even sides a box of boxes is the box: level k is the mean of the base's
+        // 2^k × 2^k block (f64 sums rounded once to f32: within 1 ulp).
+        let im = random_image(32, 8, 3, 7, false);
+        let base = im.base_f64();
+        assert_eq!(im.levels(), 6);
+        for k in 1..im.levels() {
+            let (lw, lh) = im.level_size(k);
+            let s = 1u32 << k;
+            assert_eq!(lw, (32 >> k).max(1));
+            let sy = s.min(8);
+            for y in 0..lh {
+                for x in 0..lw {
+                    for ch in 0..3 {
+                        let mut sum = 0.0;
+                        for yy in y * sy..(y + 1) * sy {
+                            for xx in x * s..(x + 1) * s {
+                                sum += base[((yy * 32 + xx) * 3 + ch) as usize];
+                            }
+                        }
+                        let want = (sum / (s * sy) as f64) as f32;
+                        let got = im.texel_at(k, x, y)[ch as usize];
+                        let ulp = f32::from_bits(want.to_bits() + 1) - want;
+                        assert!((got - want).abs() <= ulp, "level {k}: {got} vs {want}");
+                    }
+                }
+            }
+        }
+        // Levels past the short side's 1 keep halving the long one.
+        assert_eq!(im.level_size(4), (2, 1));
+        assert_eq!(im.level_size(5), (1, 1));
+    }
+
+    #[test]
+    fn pyramid_costs_at_most_a_third_of_the_base() {
+        // ∑ 4^-k < 1/3 for square powers of two; odd and thin images shrink faster (⌊n/2⌋),
+        // but a 1-texel side stops halving: a w×1 strip's levels cost up to the base (1/2 +
+        // 1/4 + …), so only 2-D images get the 1/3 bound; strips get 1.
+        for &(w, h, c, bytes) in &[
+            (1024u32, 1024u32, 3u32, true),
+            (1000, 600, 3, true),
+            (257, 129, 1, true),
+            (64, 64, 3, false),
+        ] {
+            let im = random_image(w, h, c, 1, bytes);
+            assert!(
+                3 * im.mip_bytes() <= im.bytes(),
+                "{w}x{h}: {} mip bytes for {} base",
+                im.mip_bytes(),
+                im.bytes()
+            );
+        }
+        let strip = random_image(64, 1, 1, 2, true);
+        assert!(strip.mip_bytes() <= strip.bytes());
+        // 1024² RGB bytes: levels 512² … 1² = (4^10 − 1)/3 texels of 3 bytes.
+        let big = random_image(1024, 1024, 3, 3, true);
+        assert_eq!(big.mip_bytes(), 3 * ((1 << 20) - 1) / 3);
     }
 }

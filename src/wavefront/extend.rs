@@ -42,13 +42,14 @@ macro_rules! pack_group {
 
 /// Pack the live rows of `from` (path != NO_PATH) and their path rows into `to`/`to_rows`;
 /// returns how many. `carry_eta`: also the `eta2` column (only scenes with dielectrics use
-/// it).
+/// it). `carry_cone`: also the ray cone's columns (`cone_w`, `cone_g`: only with cones).
 pub fn compact_paths(
     from: &RayQueue,
     from_rows: &PathRows,
     to: &mut RayQueue,
     to_rows: &mut PathRows,
     carry_eta: bool,
+    carry_cone: bool,
 ) -> usize {
     let n = from.len();
     // k <= base, so a whole-group copy at k stays inside the padded length of n.
@@ -60,6 +61,17 @@ pub fn compact_paths(
         if carry_eta {
             // Same bits, base and k as the main copy below, so the rows land together.
             pack_group!(bits, base, k, [(from_rows.eta2, to_rows.eta2)]);
+        }
+        if carry_cone {
+            pack_group!(
+                bits,
+                base,
+                k,
+                [
+                    (from_rows.cone_w, to_rows.cone_w),
+                    (from_rows.cone_g, to_rows.cone_g)
+                ]
+            );
         }
         k = pack_group!(
             bits,

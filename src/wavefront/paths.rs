@@ -110,6 +110,10 @@ soa! {
         /// roulette kill those paths). Read, written and compacted only in scenes with
         /// dielectrics; 1 elsewhere.
         pub eta2: f32 = 1.0,
+        /// The ray cone's width at the ray's origin and its spread angle
+        /// (`shade::cones`). Read, written and compacted only when cones are on.
+        pub cone_w: f32 = 0.0,
+        pub cone_g: f32 = 0.0,
     }
 }
 

@@ -182,6 +182,11 @@ impl Wave {
             // Fresh paths have refracted nowhere yet (the column is only used with glass).
             self.rows.eta2[..n].fill(1.0);
         }
+        if let Some(c) = &ctx.tables.cones {
+            // Camera cones: zero width at the eye, a pixel's angle.
+            self.rows.cone_w[..n].fill(0.0);
+            self.rows.cone_g[..n].fill(c.gamma0);
+        }
         stats.rays_primary += n as u64;
         stats.samples += n as u64;
         let t1 = Instant::now();
@@ -228,6 +233,7 @@ impl Wave {
                 &mut self.rays,
                 &mut self.rows,
                 ctx.tables.features.transmission(),
+                ctx.tables.cones.is_some(),
             );
             let tf = Instant::now();
             stats.t_intersect += (tb - ta).as_secs_f64();

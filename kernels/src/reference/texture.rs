@@ -55,3 +55,36 @@ pub fn bitmap_taps_ref(
     let (y, wy) = axis(v, h);
     (x, y, wx, wy)
 }
+
+/// `texture::box_taps` in f64, by a different route: the integral of the input's indicator
+/// of texel j over [i·n/m, (i + 1)·n/m), from the cumulative coverage C(x) = clamp(x − j,
+/// 0, 1) evaluated at both ends, divided by the width n/m. Returns the weight of every
+/// input texel (length n).
+pub fn box_weights_ref(n: usize, i: usize) -> Vec<f64> {
+    let m = (n / 2).max(1) as f64;
+    let w = n as f64 / m;
+    let (s, e) = (i as f64 * w, (i as f64 + 1.0) * w);
+    (0..n)
+        .map(|j| {
+            let c = |x: f64| (x - j as f64).clamp(0.0, 1.0);
+            (c(e) - c(s)) / w
+        })
+        .collect()
+}
+
+/// `texture::mip_select` for one λ in f64: (l0, l1, t).
+pub fn mip_select_ref(lambda: f64, levels: u32) -> (u32, u32, f64) {
+    let top = (levels - 1) as f64;
+    let l = if lambda.is_nan() {
+        0.0
+    } else {
+        lambda.clamp(0.0, top)
+    };
+    let f = l.floor();
+    (f as u32, (f + 1.0).min(top) as u32, l - f)
+}
+
+/// `texture::cone_lambda` in f64.
+pub fn cone_lambda_ref(delta: f64, w: f64, cos: f64) -> f64 {
+    delta + (w.abs() / cos.abs()).log2()
+}

@@ -8,7 +8,7 @@ use crate::scene::desc::{
     Affine, Background, CameraDesc, Crop, FilmDesc, Filter, Geometry, IntegratorDesc,
     IntegratorKind, LightSampling, MaterialDesc, MaterialKind, MaterialTexture, Perturb,
     PixelSampler, PointLight, SampleSequence, SceneDesc, SceneFile, ShapeDesc, SharedImage,
-    TexFilter, TexSlot, TexWrap, TextureDesc, ThinLens,
+    TexFilter, TexSlot, TexWrap, TextureDesc, TextureFilter, ThinLens,
 };
 use crate::scene::desc::{Checker, Compat, Sky, SquareLight, WhittedDesc, WhittedMaterial};
 use crate::scene::image::ImageCache;
@@ -383,6 +383,7 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
         "ray_epsilon",
         "sampler",
         "light_sampling",
+        "texture_filter",
         "photons_per_pass",
         "initial_radius",
         "alpha",
@@ -422,6 +423,7 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
     }
     only("sampler", IntegratorKind::Path, "path")?;
     only("light_sampling", IntegratorKind::Path, "path")?;
+    only("texture_filter", IntegratorKind::Path, "path")?;
     only("ambient", IntegratorKind::Whitted, "whitted")?;
     only("min_weight", IntegratorKind::Whitted, "whitted")?;
     only("compat", IntegratorKind::Whitted, "whitted")?;
@@ -464,6 +466,10 @@ fn read_integrator(t: &Tbl, base: IntegratorDesc, wd: &mut WhittedDesc) -> Resul
     if let Some(v) = t.get("light_sampling") {
         let name = one_of(&v, "light_sampling", &LightSampling::NAMES)?;
         d.light_sampling = LightSampling::from_name(name);
+    }
+    if let Some(v) = t.get("texture_filter") {
+        let name = one_of(&v, "texture_filter", &TextureFilter::NAMES)?;
+        d.texture_filter = TextureFilter::from_name(name);
     }
     if let Some(v) = t.get("rr_depth") {
         d.rr_depth = int_in(&v, 0, u32::MAX.into(), "a non-negative integer")? as u32;

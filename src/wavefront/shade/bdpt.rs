@@ -782,6 +782,7 @@ pub fn eval_batch(tables: &ShadeTables, reqs: &[EvalReq], out: &mut Vec<([f32; 3
                 &tables.images,
                 (Vf::new(uv[0]), Vf::new(uv[1])),
                 m,
+                None,
             );
         }
         let (fc, pdf) = materials::eval(&f, &mats, &tables.rough_transmittance, &wo, &wi, m);

@@ -184,7 +184,8 @@ impl Mats {
 
 /// Replace each textured colour of the lanes in `m` by its texture's value at their (u, v)
 /// (`luch_kernels::texture`). `material` is each lane's final material (after blends
-/// resolve), whose row says which colours are textured. Only textured scenes call this, so
+/// resolve), whose row says which colours are textured; `lod`: image lookups at that level
+/// of detail (ray cones), else bilinear at the base level. Only textured scenes call this, so
 /// the texture indices stay out of `Mats` (gathering them cost untextured scenes ~1 %).
 #[allow(clippy::too_many_arguments)]
 pub fn apply_textures(
@@ -195,6 +196,7 @@ pub fn apply_textures(
     images: &[Arc<Image>],
     (u, v): (Vf, Vf),
     m: Vb,
+    lod: Option<&super::cones::Lod>,
 ) {
     let mut tex = [[NO_TEXTURE; LANES]; TEX_FIELDS];
     let mut bits = m.to_bitmask();
@@ -245,7 +247,12 @@ pub fn apply_textures(
         }
         if is_bitmap.to_bitmask() != 0 {
             let (su, sv) = map.apply(u, v);
-            let b = bitmap_lookup(su, sv, textures, images, idx, is_bitmap);
+            let b = match lod {
+                None => bitmap_lookup(su, sv, textures, images, idx, is_bitmap),
+                Some(l) => {
+                    super::cones::bitmap_lookup_lod(su, sv, textures, images, idx, is_bitmap, l)
+                }
+            };
             col = V3::select(is_bitmap, b, col);
         }
         let dst = match field {

@@ -36,8 +36,10 @@ use luch_kernels::simd::{
     mask_u, store, store_u, Vb, Vf, Vu, LANES,
 };
 use luch_kernels::sobol::VertexDims;
+use luch_kernels::texture::cone_lambda;
 
 pub mod bdpt;
+pub mod cones;
 pub mod light_tree;
 pub mod lights;
 pub mod materials;
@@ -246,6 +248,9 @@ pub(crate) struct Surfaces {
     /// or normal map; zero otherwise, and where the shape has none).
     dpdu: V3,
     dpdv: V3,
+    /// The ray cone's level of detail at each hit without the texture's part
+    /// (`cones::Lod::lambda`), when cones are on; None: bilinear base-level lookups.
+    lod: Option<Vf>,
 }
 
 #[inline(always)]
@@ -447,6 +452,7 @@ pub(crate) fn surfaces(
     };
     Surfaces {
         uv,
+        lod: None,
         dpdu,
         dpdv,
         has_tangent,
@@ -573,6 +579,13 @@ pub(crate) fn resolve_materials(
         }
     }
     if f.textured {
+        let lod = match (s.lod, &tables.cones) {
+            (Some(lambda), Some(c)) => Some(cones::Lod {
+                lambda,
+                tex_bias: &c.tex_bias,
+            }),
+            _ => None,
+        };
         materials::apply_textures(
             &mut mat,
             &tables.materials,
@@ -581,6 +594,7 @@ pub(crate) fn resolve_materials(
             &tables.images,
             s.uv,
             hit,
+            lod.as_ref(),
         );
     }
     for (k, c) in counts.by_material.iter_mut().enumerate() {
@@ -760,7 +774,7 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
         }
 
         let t = hit.select(load(&hits.t[base..]), zero);
-        let s = surfaces(
+        let mut s = surfaces(
             tables,
             params.offset,
             prim,
@@ -772,6 +786,14 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             base,
             counts,
         );
+        // Ray cones: the width at the hit (w + γ·t) gives the lookups' level of detail.
+        let cone = tables.cones.as_ref().map(|c| {
+            let (delta, kappa) = c.gather(prim, hit);
+            let g = load(&rows.cone_g[base..]);
+            let wh = g.mul_add(t, load(&rows.cone_w[base..]));
+            s.lod = Some(cone_lambda(delta, wh, d.dot(s.ng)));
+            (wh, g, kappa)
+        });
         let dims = match params.sequence {
             SampleSequence::Independent => VertexDims::independent(prefix, bounce),
             SampleSequence::Sobol => {
@@ -982,6 +1004,15 @@ pub fn shade_hits(tables: &ShadeTables, params: &ShadeParams, io: ShadeIo) {
             skip.select(last_pdf, bs.pdf),
         );
         store_u(&mut next_rows.rng[base..], prefix);
+        if let Some((wh, g, kappa)) = cone {
+            // The bounce widens the cone by curvature and roughness (`cones`); a skipped
+            // emitter leaves it as it was.
+            let two = Vf::splat(2.0);
+            let a = cones::roughness(&f, &mat, cont);
+            let g2 = (g + two * kappa * wh.abs() + two * a).min(Vf::splat(std::f32::consts::PI));
+            store(&mut next_rows.cone_w[base..], wh);
+            store(&mut next_rows.cone_g[base..], skip.select(g, g2));
+        }
     }
     next.set_len(n);
     next_rows.set_len(n);

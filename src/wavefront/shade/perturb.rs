@@ -26,6 +26,7 @@
 //!    frame. It is at most 1, so a bumped surface reflects no more than the flat one: a white
 //!    diffuse one under a white sky stays at or below the sky (tests/bump.rs).
 
+use super::cones::{bitmap_gradient_lod, bitmap_lookup_lod, Lod};
 use super::materials::{bitmap_gradient, bitmap_lookup};
 use super::tables::{ShadeTables, PERTURB_BUMP, PERTURB_NONE, PERTURB_NORMAL, TEX_BITMAP};
 use super::Surfaces;
@@ -62,7 +63,7 @@ impl Perturbed {
 }
 
 /// The texture colours of rows `idx` (checkerboards or bitmaps) at (u, v), lanes `m`.
-fn texture_color(t: &ShadeTables, u: Vf, v: Vf, idx: Vu, m: Vb) -> V3 {
+fn texture_color(t: &ShadeTables, u: Vf, v: Vf, idx: Vu, m: Vb, lod: Option<&Lod>) -> V3 {
     let ia = idx.as_array();
     let mut c0 = [[0.0f32; LANES]; 3];
     let mut c1 = [[0.0f32; LANES]; 3];
@@ -94,7 +95,10 @@ fn texture_color(t: &ShadeTables, u: Vf, v: Vf, idx: Vu, m: Vb) -> V3 {
     }
     if is_bitmap.to_bitmask() != 0 {
         let (su, sv) = map.apply(u, v);
-        let b = bitmap_lookup(su, sv, &t.textures, &t.images, idx, is_bitmap);
+        let b = match lod {
+            None => bitmap_lookup(su, sv, &t.textures, &t.images, idx, is_bitmap),
+            Some(l) => bitmap_lookup_lod(su, sv, &t.textures, &t.images, idx, is_bitmap, l),
+        };
         col = V3::select(is_bitmap, b, col);
     }
     col
@@ -136,9 +140,17 @@ pub(crate) fn perturb(t: &ShadeTables, s: &Surfaces, nf: &V3, wo: &V3, hit: Vb) 
     let s0 = normalize_or(dpdu - n0 * n0.dot(dpdu), o1);
     let t0 = n0.cross(s0);
     let (u, v) = s.uv;
+    // Ray cones: lookups at the hit's level of detail.
+    let lod = match (s.lod, &t.cones) {
+        (Some(lambda), Some(c)) => Some(Lod {
+            lambda,
+            tex_bias: &c.tex_bias,
+        }),
+        _ => None,
+    };
     let mut p = V3::new(zero, zero, one);
     if normal.to_bitmask() != 0 {
-        let c = texture_color(t, u, v, idx, normal);
+        let c = texture_color(t, u, v, idx, normal, lod.as_ref());
         let two = Vf::splat(2.0);
         let q = V3::new(
             c.x.mul_add(two, -one),
@@ -167,7 +179,10 @@ pub(crate) fn perturb(t: &ShadeTables, s: &Surfaces, nf: &V3, wo: &V3, hit: Vb) 
             r1: map[1].map(Vf::new),
         };
         let (su, sv) = map.apply(u, v);
-        let (gx, gy) = bitmap_gradient(su, sv, &t.textures, &t.images, idx, bump);
+        let (gx, gy) = match &lod {
+            None => bitmap_gradient(su, sv, &t.textures, &t.images, idx, bump),
+            Some(l) => bitmap_gradient_lod(su, sv, &t.textures, &t.images, idx, bump, l),
+        };
         // ∂h/∂u = ∂h/∂u'·∂u'/∂u + ∂h/∂v'·∂v'/∂u (and likewise for v).
         let k = Vf::new(scale);
         let gu = k * gx.mul_add(map.r0[0], gy * map.r1[0]);

@@ -600,6 +600,7 @@ pub fn eval_deposits(
                 &tables.images,
                 (Vf::new(uv[0]), Vf::new(uv[1])),
                 m,
+                None,
             );
         }
         let (fc, _) = materials::eval(&f, &mats, &tables.rough_transmittance, &wo, &wi, m);
@@ -664,6 +665,7 @@ pub fn albedo_samples(
                     &tables.images,
                     (Vf::new(uv[0]), Vf::new(uv[1])),
                     m,
+                    None,
                 );
             }
             let bs = materials::sample(

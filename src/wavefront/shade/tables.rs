@@ -290,6 +290,9 @@ pub struct ShadeTables {
     /// scene has several bounded lights; `None`: the fixed pick of `light_cdf`. Only the path
     /// tracer sets it (both its light sampling and its MIS weights at emitter hits read it).
     pub light_tree: Option<super::light_tree::LightTree>,
+    /// Texture filtering by ray cones (`cones`), when the render asks for it and the scene
+    /// has textures; `None`: bilinear base-level lookups. Only the path tracer sets it.
+    pub cones: Option<super::cones::ConeTables>,
     pub features: Features,
 }
 
@@ -624,6 +627,7 @@ impl ShadeTables {
                 .find(|l| matches!(l.kind, LightKind::Env))
                 .map_or(0.0, |l| l.pick as f32),
             light_tree: None,
+            cones: None,
             features: w.features,
         }
     }
