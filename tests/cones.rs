@@ -222,7 +222,7 @@ fn on_the_grazing_plane_cones_at_1_spp_are_closer_to_the_reference_than_bilinear
 #[test]
 fn the_scene_file_chooses_the_filter_and_bad_names_are_errors_naming_the_key() {
     let d = scratch("toml");
-    let base = "[camera]\neye = [0, 1, 3]\nlook_at = [0, 0, 0]\n\n[integrator]\n";
+    let base = "[camera]\neye = [0, 1, 3]\nlook_at = [0, 0, 0]\nfov = 40\n\n[integrator]\n";
     let (_, s) = load(&d, base);
     assert_eq!(s.texture_filter, TextureFilter::Cone, "the default");
     let (_, s) = load(&d, &format!("{base}texture_filter = \"bilinear\"\n"));
