@@ -30,6 +30,10 @@ fn compare(name: &str) -> ([f64; 3], f64, usize) {
     let (world, mut settings) = luch::load_scene(file.to_str().unwrap()).unwrap();
     settings.spp = SPP;
     settings.seed = 29;
+    // Mitsuba's bitmaps are looked up bilinearly at the base level; ray-cone filtering (luch's
+    // default in textured scenes) blurs by a footprint that only vanishes as spp grows, so at
+    // this spp the two estimate different images. Compare the lookups that match.
+    settings.texture_filter = luch::scene::desc::TextureFilter::Bilinear;
     let image = luch::render(&world, &settings, None).unwrap();
     let (w, h) = (image.width() as usize, image.height() as usize);
     let r = reference::load(

@@ -370,7 +370,7 @@ fn toml_mitsuba_and_cli_select_sppm_with_its_options() {
         e.contains("--photons-per-pass") && e.contains("sppm"),
         "{e}"
     );
-    assert!(parse(&args(&["render", "x.toml", "--integrator", "mlt"])).is_err());
+    assert!(parse(&args(&["render", "x.toml", "--integrator", "metropolis"])).is_err());
     assert!(parse(&args(&["render", "x.toml", "--photons-per-pass", "0"])).is_err());
     std::fs::remove_dir_all(&dir).ok();
 }

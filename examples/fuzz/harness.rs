@@ -463,8 +463,9 @@ fn read_dir_files(dir: &Path, ext: &str, skip: &[&str]) -> Vec<Vec<u8>> {
 
 fn seeds_toml(root: &Path) -> Vec<Vec<u8>> {
     // knot.toml loads a 50,000-triangle mesh per parse, the rooms a million (bunny-room the
-    // shared data): their syntax is the others'.
-    let mut v = read_dir_files(&root.join("scenes"), "toml", &["knot", "-room"]);
+    // shared data): their syntax is the others'. grazing.toml names a texture beside scenes/,
+    // which the cases (parsed against tests/data/scenes) cannot find.
+    let mut v = read_dir_files(&root.join("scenes"), "toml", &["knot", "-room", "grazing"]);
     v.extend(read_dir_files(
         &root.join("tests/data/scenes"),
         "toml",
