@@ -20,7 +20,7 @@
 //! counter-based hash of (chain, iteration, coordinate), so a lazily updated coordinate is
 //! bit for bit what updating every coordinate at every iteration would give (tested).
 //!
-//! **Normalisation**: b = E[f] from `bootstrap` independent samples (u uniform); each chain
+//! **Normalisation**: b = E\[f\] from `bootstrap` independent samples (u uniform); each chain
 //! starts at a bootstrap sample picked with probability ∝ f, so the chains start close to
 //! their stationary distribution f/b. b's relative standard error, σ_f / (b √bootstrap), is
 //! the start-up error of the image's overall scale ([`MltReport::b_rel_error`]).
@@ -425,7 +425,7 @@ pub struct MltReport {
     pub sigma: f32,
     /// Mutations in all (spp × pixels).
     pub mutations: u64,
-    /// The bootstrap estimate of b = E[f] and its relative standard error σ_f/(b·√bootstrap):
+    /// The bootstrap estimate of b = E\[f\] and its relative standard error σ_f/(b·√bootstrap):
     /// the image's overall scale is off by about this fraction (start-up error).
     pub b: f64,
     pub b_rel_error: f64,
