@@ -723,7 +723,7 @@ impl Bvh {
                                 out.store(&mut t[g..], &mut prim[g..], &mut u[g..], &mut v[g..]);
                                 if pend.len > 0 && (pend.full() || g + LANES >= t.len()) {
                                     let k = pend.len;
-                                    stream::closest_stream::<T, A>(
+                                    stream::stream::<single::Closest<T>, A>(
                                         self,
                                         &pend.ray[..k],
                                         &mut pend.hit[..k],
@@ -810,7 +810,7 @@ impl Bvh {
                                 }
                                 if pend.len > 0 && (pend.full() || g + LANES >= o.len()) {
                                     let k = pend.len;
-                                    stream::any_stream::<T, A>(
+                                    stream::stream::<single::Any<T>, A>(
                                         self,
                                         &pend.ray[..k],
                                         &mut pend.occ[..k],
@@ -894,6 +894,8 @@ impl Pending {
         self.idx[self.len] = i as u16;
         self.ray[self.len] = r;
         self.hit[self.len] = h;
+        // Any-hit walks start from "not occluded" (a dead ray keeps it).
+        self.occ[self.len] = false;
         self.len += 1;
     }
 

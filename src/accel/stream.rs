@@ -65,25 +65,76 @@ fn node_of(bvh: &Bvh, r: u32) -> &Node {
     &bvh.nodes[r as usize]
 }
 
-/// Closest hits of `rays` below the root, each improving on `hits[i]` (its `t` the ray's tmax
-/// or a closer hit already found), written back to `hits[i]`. `stacks` holds `IN_FLIGHT`
-/// stacks of `bvh.stack_need` entries each.
-pub(crate) fn closest_stream<T: Tester, const A: bool>(
+/// One walk as the interleaving loop drives it: [`Closest`] and [`Any`] with their result.
+pub(crate) trait Walk: Sized {
+    /// What a walk produces (and, for closest hits, improves on).
+    type Out: Copy;
+    /// The walk of `ray` starting from `out`, or None when it cannot change `out`.
+    fn begin(ray: &Ray1, out: Self::Out) -> Option<Self>;
+    fn probe(&mut self, bvh: &Bvh, r: u32) -> u32;
+    fn finish<const A: bool>(&mut self, bvh: &Bvh, stack: &mut [Entry1]) -> Option<u32>;
+    fn out(&self) -> Self::Out;
+}
+
+impl<T: Tester> Walk for Closest<T> {
+    type Out = Hit1;
+    #[inline(always)]
+    fn begin(ray: &Ray1, hit: Hit1) -> Option<Self> {
+        Closest::new(ray, hit)
+    }
+    #[inline(always)]
+    fn probe(&mut self, bvh: &Bvh, r: u32) -> u32 {
+        Closest::probe(self, bvh, r)
+    }
+    #[inline(always)]
+    fn finish<const A: bool>(&mut self, bvh: &Bvh, stack: &mut [Entry1]) -> Option<u32> {
+        Closest::finish::<A>(self, bvh, stack)
+    }
+    #[inline(always)]
+    fn out(&self) -> Hit1 {
+        self.hit
+    }
+}
+
+impl<T: Tester> Walk for Any<T> {
+    type Out = bool;
+    #[inline(always)]
+    fn begin(ray: &Ray1, _: bool) -> Option<Self> {
+        Any::new(ray)
+    }
+    #[inline(always)]
+    fn probe(&mut self, bvh: &Bvh, r: u32) -> u32 {
+        Any::probe(self, bvh, r)
+    }
+    #[inline(always)]
+    fn finish<const A: bool>(&mut self, bvh: &Bvh, stack: &mut [Entry1]) -> Option<u32> {
+        Any::finish::<A>(self, bvh, stack)
+    }
+    #[inline(always)]
+    fn out(&self) -> bool {
+        self.hit
+    }
+}
+
+/// Walk `rays` below the root, `IN_FLIGHT` at a time: `outs[i]` is ray i's starting value
+/// (for closest hits its tmax or a closer hit already found; for any hit false) and receives
+/// its result. `stacks` holds `IN_FLIGHT` stacks of `bvh.stack_need` entries each.
+pub(crate) fn stream<W: Walk, const A: bool>(
     bvh: &Bvh,
     rays: &[Ray1],
-    hits: &mut [Hit1],
+    outs: &mut [W::Out],
     stacks: &mut [Entry1],
 ) {
-    debug_assert_eq!(rays.len(), hits.len());
+    debug_assert_eq!(rays.len(), outs.len());
     let need = stacks.len() / IN_FLIGHT;
     // A walk in flight: its state, the node it visits next, and its ray's index.
-    let mut slots: [Option<(Closest<T>, u32, usize)>; IN_FLIGHT] = std::array::from_fn(|_| None);
+    let mut slots: [Option<(W, u32, usize)>; IN_FLIGHT] = std::array::from_fn(|_| None);
     let mut next = 0;
-    let start = |next: &mut usize, hits: &[Hit1]| {
+    let start = |next: &mut usize, outs: &[W::Out]| {
         while *next < rays.len() {
             let i = *next;
             *next += 1;
-            if let Some(w) = Closest::<T>::new(&rays[i], hits[i]) {
+            if let Some(w) = W::begin(&rays[i], outs[i]) {
                 return Some((w, 0u32, i));
             }
         }
@@ -91,7 +142,7 @@ pub(crate) fn closest_stream<T: Tester, const A: bool>(
     };
     let mut running = 0;
     for s in slots.iter_mut() {
-        *s = start(&mut next, hits);
+        *s = start(&mut next, outs);
         running += s.is_some() as usize;
     }
     while running > 0 {
@@ -113,64 +164,8 @@ pub(crate) fn closest_stream<T: Tester, const A: bool>(
                     *r = n;
                 }
                 None => {
-                    hits[*i] = walk.hit;
-                    *s = start(&mut next, hits);
-                    running -= s.is_none() as usize;
-                }
-            }
-        }
-    }
-}
-
-/// Whether each of `rays` hits anything below the root (`occ[i]`). `stacks` as for
-/// [`closest_stream`].
-pub(crate) fn any_stream<T: Tester, const A: bool>(
-    bvh: &Bvh,
-    rays: &[Ray1],
-    occ: &mut [bool],
-    stacks: &mut [Entry1],
-) {
-    debug_assert_eq!(rays.len(), occ.len());
-    let need = stacks.len() / IN_FLIGHT;
-    let mut slots: [Option<(Any<T>, u32, usize)>; IN_FLIGHT] = std::array::from_fn(|_| None);
-    let mut next = 0;
-    let start = |next: &mut usize, occ: &mut [bool]| {
-        while *next < rays.len() {
-            let i = *next;
-            *next += 1;
-            match Any::<T>::new(&rays[i]) {
-                Some(w) => return Some((w, 0u32, i)),
-                None => occ[i] = false,
-            }
-        }
-        None
-    };
-    let mut running = 0;
-    for s in slots.iter_mut() {
-        *s = start(&mut next, occ);
-        running += s.is_some() as usize;
-    }
-    while running > 0 {
-        for (k, s) in slots.iter_mut().enumerate() {
-            let Some((walk, r, i)) = s else { continue };
-            let stack = &mut stacks[k * need..(k + 1) * need];
-            // r: the node to probe next, or PROBED when the walk waits for its leaf blocks.
-            if *r != PROBED {
-                let leaves = walk.probe(bvh, *r);
-                if leaves != 0 {
-                    prefetch_leaves(bvh, *r, leaves);
-                    *r = PROBED;
-                    continue;
-                }
-            }
-            match walk.finish::<A>(bvh, stack) {
-                Some(n) => {
-                    prefetch(node_of(bvh, n));
-                    *r = n;
-                }
-                None => {
-                    occ[*i] = walk.hit;
-                    *s = start(&mut next, occ);
+                    outs[*i] = walk.out();
+                    *s = start(&mut next, outs);
                     running -= s.is_none() as usize;
                 }
             }
