@@ -29,6 +29,11 @@ struct Args {
     /// Minutes per target (wall time of its child process).
     #[arg(long, default_value_t = 1.0)]
     minutes: f64,
+    /// Count --minutes as the worker's CPU time (user + system, from /proc/self/stat) rather
+    /// than wall time: on a shared machine, or with the worker paused by SIGSTOP, an hour of
+    /// fuzzing is then an hour of the parser running.
+    #[arg(long)]
+    cpu_time: bool,
     /// Stop a target after this many cases (with --minutes, whichever comes first).
     #[arg(long)]
     cases: Option<u64>,
@@ -93,6 +98,9 @@ fn main() -> ExitCode {
                 .arg("--out")
                 .arg(&args.out)
                 .stdout(std::process::Stdio::piped());
+            if args.cpu_time {
+                cmd.arg("--cpu-time");
+            }
             if let Some(c) = args.cases {
                 cmd.arg("--cases").arg(c.to_string());
             }
@@ -158,23 +166,26 @@ fn worker(args: &Args, name: &str) -> ExitCode {
         eprintln!("fuzz: {info}");
     }));
     // Watchdog: a case running past the hang limit ends the process with status 3 (its
-    // input is in current.bin).
-    let epoch = Instant::now();
+    // input is in current.bin). Time is the watchdog's own quarter-second ticks, not the
+    // clock: a worker paused by SIGSTOP (a benchmark wanting a quiet machine) stops its
+    // watchdog too, and resuming is not mistaken for a hang.
+    let ticks = Arc::new(AtomicU64::new(0));
     let started = Arc::new(AtomicU64::new(0));
     let case_no = Arc::new(AtomicU64::new(0));
     {
-        let (started, case_no) = (started.clone(), case_no.clone());
-        let limit = Duration::from_secs_f64(args.hang_seconds);
+        let (ticks, started, case_no) = (ticks.clone(), started.clone(), case_no.clone());
+        let hang_seconds = args.hang_seconds;
+        let limit = (hang_seconds * 4.0).ceil() as u64;
         let name = name.to_string();
         let current_path = current_path.clone();
         std::thread::spawn(move || loop {
             std::thread::sleep(Duration::from_millis(250));
-            let s = Duration::from_millis(started.load(Ordering::Relaxed));
-            if epoch.elapsed().saturating_sub(s) > limit {
+            let now = ticks.fetch_add(1, Ordering::Relaxed) + 1;
+            if now.saturating_sub(started.load(Ordering::Relaxed)) > limit {
                 println!(
                     "| {name} | {} | | | | | | **hang** (> {:.0} s); its input: {} |",
                     case_no.load(Ordering::Relaxed),
-                    limit.as_secs_f64(),
+                    hang_seconds,
                     current_path.display()
                 );
                 std::process::exit(3);
@@ -185,13 +196,29 @@ fn worker(args: &Args, name: &str) -> ExitCode {
     let budget = Duration::from_secs_f64(args.minutes * 60.0);
     let max_cases = args.cases.unwrap_or(u64::MAX);
     let t0 = Instant::now();
-    while t0.elapsed() < budget && runner.tally.cases < max_cases {
+    let cpu0 = cpu_seconds();
+    let spent = || {
+        if args.cpu_time {
+            Duration::from_secs_f64((cpu_seconds() - cpu0).max(0.0))
+        } else {
+            t0.elapsed()
+        }
+    };
+    // Reading /proc costs about a case's time: look at the clock every 64 cases.
+    let mut over = false;
+    while !over && runner.tally.cases < max_cases {
+        if runner.tally.cases % 64 == 0 {
+            over = spent() >= budget;
+            if over {
+                break;
+            }
+        }
         runner.step(&mut |case, input| {
             let _ = current.seek(SeekFrom::Start(0));
             let _ = current.set_len(0);
             let _ = current.write_all(input);
             case_no.store(case, Ordering::Relaxed);
-            started.store(epoch.elapsed().as_millis() as u64, Ordering::Relaxed);
+            started.store(ticks.load(Ordering::Relaxed), Ordering::Relaxed);
         });
     }
     started.store(u64::MAX / 2, Ordering::Relaxed);
@@ -217,13 +244,27 @@ fn worker(args: &Args, name: &str) -> ExitCode {
         t.refused,
         t.classes,
         t.corpus,
-        t0.elapsed().as_secs_f64()
+        spent().as_secs_f64()
     );
     if t.failures.is_empty() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
     }
+}
+
+/// This process's CPU time in seconds (utime + stime of /proc/self/stat, all threads), or 0
+/// where /proc is missing. The kernel reports both in USER_HZ ticks, 100 per second on Linux.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the command name (which may hold spaces, so split after its ')').
+    let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // utime and stime are fields 14 and 15 of stat(5); after ')' they are the 12th and 13th.
+    (tick(11) + tick(12)) / 100.0
 }
 
 fn save(dir: &Path, f: &harness::Failure) {
