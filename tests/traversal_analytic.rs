@@ -487,6 +487,46 @@ fn mixed_scene_matches_brute_force() {
     }
 }
 
+/// A sky dome (a sphere of radius 40 around everything) and a room box (a sheared box of
+/// half-size ~30 around the shapes, its corners beyond the dome) cover the scene: they are tested beside
+/// the tree, not in it (`covering_shapes`), and every traversal still finds the brute-force
+/// closest hit and occlusion, now that no ray from inside escapes.
+#[test]
+fn covering_shapes_sit_outside_the_tree_and_match_brute_force() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rng = Rng(0xD0_4E5);
+    let mut sc = scene(&mut rng);
+    let dome = Affine {
+        linear: [[40.0, 0.0, 0.0], [0.0, 40.0, 0.0], [0.0, 0.0, 40.0]],
+        translation: [1.0, -2.0, 0.5],
+    };
+    let room = Affine {
+        linear: [[30.0, 1.0, 0.0], [0.0, 30.0, 0.5], [0.0, 0.0, 31.0]],
+        translation: [0.0, 0.0, 0.0],
+    };
+    for (kind, m) in [(AnalyticKind::Sphere, dome), (AnalyticKind::Box, room)] {
+        sc.set.push(kind, &m, &[]).expect("valid shape");
+        sc.maps.push(m);
+    }
+    let rays = rays(&sc, &mut rng);
+    let test = TriTest::Watertight;
+    let want: Vec<_> = rays.par_iter().map(|r| brute(&sc, r, test)).collect();
+    for (name, opts) in configs() {
+        let (bvh, stats) =
+            Bvh::build_scene(&sc.positions, &sc.triangles, |i| sc.keep[i], &sc.set, &opts);
+        bvh.validate(false)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(stats.covering_shapes, 2, "{name}");
+        assert_eq!(stats.unbounded_shapes, 2, "{name}");
+        assert_eq!(stats.analytic_shapes, sc.set.len() - 4, "{name}");
+        let tally = check_all(&bvh, &rays, &want, test);
+        println!("{name}: {tally:?}");
+        // Inside the room every ray hits something, and the room and dome are met often.
+        assert!(tally.hits > rays.len() * 9 / 10, "{tally:?}");
+        assert!(tally.ties <= rays.len() / 1000, "{tally:?}");
+    }
+}
+
 #[test]
 fn triangle_only_scene_runs_no_analytic_kernel() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());

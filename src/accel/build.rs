@@ -85,9 +85,20 @@ pub(super) fn build(
 ) -> (Bvh, BuildStats) {
     let t0 = Instant::now();
     let (kept, tris) = kept_triangles(positions, triangles, keep);
+    build_kept(triangles.len(), &kept, &tris, opts, t0)
+}
+
+/// [`build`] over triangles already filtered by `kept_triangles` (`input`: the count before).
+fn build_kept(
+    input: usize,
+    kept: &[u32],
+    tris: &[Triangle],
+    opts: &BuildOptions,
+    t0: Instant,
+) -> (Bvh, BuildStats) {
     let mut bvh = Bvh::empty(opts);
-    bvh.analytic_base = triangles.len() as u32;
-    let mut stats = start_stats(triangles.len(), kept.len(), opts);
+    bvh.analytic_base = input as u32;
+    let mut stats = start_stats(input, kept.len(), opts);
     if tris.is_empty() {
         stats.obvhs_time = t0.elapsed();
         stats.bytes = bvh.bytes();
@@ -95,18 +106,19 @@ pub(super) fn build(
     }
     let mut params = opts.preset.params();
     params.max_prims_per_leaf = stats.leaf as u32;
-    let bvh2 = build_bvh2_from_tris(&tris, params, &mut Duration::default());
+    let bvh2 = build_bvh2_from_tris(tris, params, &mut Duration::default());
     stats.obvhs_time = t0.elapsed();
 
     let t1 = Instant::now();
-    flatten(&bvh2, &kept, &tris, &[], &[], stats.branch, &mut bvh);
+    flatten(&bvh2, kept, tris, &[], &[], stats.branch, &mut bvh);
     stats.flatten_time = t1.elapsed();
     finish_stats(&bvh, &mut stats);
     (bvh, stats)
 }
 
 /// Build one tree over the kept triangles and the bounded shapes of `analytic` (obvhs's
-/// `build_bvh2` over both kinds' boxes); unbounded shapes (planes) go to `Bvh::unbounded`.
+/// `build_bvh2` over both kinds' boxes); unbounded shapes (planes) and covering ones
+/// ([`covering_shapes`]) go to `Bvh::outside`, tested for every ray beside the tree.
 /// Without bounded shapes this is [`build`] (the same tree) plus the planes.
 pub(super) fn build_scene(
     positions: &[[f32; 3]],
@@ -120,27 +132,29 @@ pub(super) fn build_scene(
         (triangles.len() as u64) + (nshapes as u64) < NO_HIT as u64,
         "too many primitives for u32 ids"
     );
+    let t0 = Instant::now();
+    let (kept, tris) = kept_triangles(positions, triangles, keep);
+    let covering = covering_shapes(&tris, analytic);
     let bounded: Vec<u32> = (0..nshapes)
-        .filter(|&k| analytic.bounds(k).is_some())
+        .filter(|&k| analytic.bounds(k).is_some() && !covering.contains(&k))
         .collect();
-    let unbounded: Vec<u32> = (0..nshapes)
-        .filter(|&k| analytic.bounds(k).is_none())
+    let outside: Vec<u32> = (0..nshapes)
+        .filter(|&k| analytic.bounds(k).is_none() || covering.contains(&k))
         .collect();
     let attach = |bvh: &mut Bvh, stats: &mut BuildStats| {
         bvh.analytic = analytic.clone();
-        bvh.unbounded = unbounded.clone();
+        bvh.outside = outside.clone();
         bvh.analytic_base = triangles.len() as u32;
         stats.analytic_shapes = bounded.len();
-        stats.unbounded_shapes = unbounded.len();
+        stats.unbounded_shapes = outside.len() - covering.len();
+        stats.covering_shapes = covering.len();
         stats.bytes = bvh.bytes();
     };
     if bounded.is_empty() {
-        let (mut bvh, mut stats) = build(positions, triangles, keep, opts);
+        let (mut bvh, mut stats) = build_kept(triangles.len(), &kept, &tris, opts, t0);
         attach(&mut bvh, &mut stats);
         return (bvh, stats);
     }
-    let t0 = Instant::now();
-    let (kept, tris) = kept_triangles(positions, triangles, keep);
     let boxes: Vec<Aabb> = bounded
         .iter()
         .map(|&k| {
@@ -174,6 +188,49 @@ pub(super) fn build_scene(
     attach(&mut bvh, &mut stats);
     finish_stats(&bvh, &mut stats);
     (bvh, stats)
+}
+
+/// A bounded shape whose box has at least this fraction of the surface area of the box of
+/// the whole scene is tested outside the tree.
+const COVERING_AREA: f32 = 0.5;
+
+/// Bounded shapes that cover the scene: a sky dome, a room given as one box, a floor disk
+/// under everything. By the surface-area argument a ray through the scene's box meets the
+/// shape's box with probability about area(shape box) / area(scene box), so such a shape is
+/// tested by nearly every ray wherever the tree puts it — and the tree puts it badly: its box
+/// contains most ray origins, so its entry distance is 0 and ordered traversal visits it
+/// first, one single-ray test each (a full-width lane kernel for one ray). Tested as a packet
+/// per group of LANES rays before the tree instead, as planes are, it costs a LANES-th of that
+/// and its hit shrinks the rays' tmax for the walk (the spaceship scene's 100-radius dome: −15 %
+/// of render time in the tree). The result is the same closest hit.
+fn covering_shapes(tris: &[Triangle], analytic: &AnalyticSet) -> Vec<u32> {
+    let mut scene = Aabb::empty();
+    for t in tris {
+        scene = scene.union(&t.aabb());
+    }
+    let boxes: Vec<(u32, Aabb)> = (0..analytic.len() as u32)
+        .filter_map(|k| {
+            analytic
+                .bounds(k)
+                .map(|(lo, hi)| (k, Aabb::new(Vec3A::from(lo), Vec3A::from(hi))))
+        })
+        .collect();
+    for (_, b) in &boxes {
+        scene = scene.union(b);
+    }
+    let area = |b: &Aabb| {
+        let e = b.diagonal();
+        e.x * e.y + e.y * e.z + e.z * e.x
+    };
+    let whole = area(&scene);
+    if !(whole > 0.0 && whole.is_finite()) {
+        return Vec::new();
+    }
+    boxes
+        .iter()
+        .filter(|(_, b)| area(b) >= COVERING_AREA * whole)
+        .map(|&(k, _)| k)
+        .collect()
 }
 
 fn start_stats(input: usize, kept: usize, opts: &BuildOptions) -> BuildStats {

@@ -7,8 +7,9 @@
 //! in docs/accel-sweep.md.
 //!
 //! Analytic shapes (src/accel/analytic.rs) live in the same tree as the triangles (leaves of
-//! shape indices beside the triangle blocks); unbounded ones (planes) are tested for every ray
-//! before the tree. Traversal is monomorphised on "has analytic shapes" (a `const A: bool`),
+//! shape indices beside the triangle blocks); unbounded ones (planes) and those whose box
+//! covers most of the scene (a sky dome: `build::covering_shapes`) are tested for every ray, a
+//! packet per group, before the tree. Traversal is monomorphised on "has analytic shapes" (a `const A: bool`),
 //! so a triangle-only BVH runs the triangle-only code and never calls an analytic kernel
 //! (the debug counter `counters::ANALYTIC_TESTS` shows it).
 
@@ -165,6 +166,8 @@ pub struct BuildStats {
     pub analytic_shapes: usize,
     /// Unbounded analytic shapes (planes), tested outside the tree.
     pub unbounded_shapes: usize,
+    /// Bounded shapes covering the scene, tested outside the tree too.
+    pub covering_shapes: usize,
 }
 
 /// One closest hit.
@@ -205,8 +208,9 @@ pub struct Bvh {
     pub(crate) analytic: AnalyticSet,
     /// Shape indices named by analytic leaves (runs of ≤ LANES).
     pub(crate) aprims: Vec<u32>,
-    /// Unbounded shapes (planes), tested before the tree for every ray.
-    pub(crate) unbounded: Vec<u32>,
+    /// Shapes tested before the tree for every ray: the unbounded ones (planes) and the
+    /// bounded ones that cover the scene (`build::covering_shapes`).
+    pub(crate) outside: Vec<u32>,
     /// Id of analytic shape 0 (the input triangle count).
     pub(crate) analytic_base: u32,
     /// The scene's alpha masks (None: no masked triangle, the plain traversal runs).
@@ -332,7 +336,7 @@ impl Bvh {
             packet_threshold: opts.packet_threshold.min(LANES),
             analytic: AnalyticSet::new(),
             aprims: Vec::new(),
-            unbounded: Vec::new(),
+            outside: Vec::new(),
             analytic_base: 0,
             alpha: None,
         }
@@ -388,7 +392,7 @@ impl Bvh {
 
     /// Whether traversal runs the analytic-aware code (any analytic shape at all).
     pub fn has_analytic(&self) -> bool {
-        !self.aprims.is_empty() || !self.unbounded.is_empty()
+        !self.aprims.is_empty() || !self.outside.is_empty()
     }
 
     /// Bytes of nodes, triangle blocks and analytic leaf runs (not the shape table).
@@ -398,9 +402,9 @@ impl Bvh {
             + self.aprims.len() * 4
     }
 
-    /// Nothing to hit: no tree and no unbounded shape.
+    /// Nothing to hit: no tree and no shape outside it.
     pub fn is_empty(&self) -> bool {
-        self.nodes.is_empty() && self.unbounded.is_empty()
+        self.nodes.is_empty() && self.outside.is_empty()
     }
 
     pub fn tri_test(&self) -> TriTest {
@@ -454,7 +458,7 @@ impl Bvh {
             return Hit1::none(f32::INFINITY);
         }
         if self.has_analytic() {
-            self.unbounded_closest1(ray, &mut hit);
+            self.outside_closest1(ray, &mut hit);
         }
         if !self.nodes.is_empty() {
             with_stack(self.stack_need, (0, 0.0), |st| {
@@ -468,8 +472,8 @@ impl Bvh {
     }
 
     /// Ids of every filled triangle slot (each kept triangle once, unless obvhs pre-split it
-    /// into several leaves), then of every analytic shape in the tree and of every unbounded
-    /// one (`analytic_base() + k`).
+    /// into several leaves), then of every analytic shape in the tree and of every one tested
+    /// outside it (`analytic_base() + k`).
     pub fn prims(&self) -> Vec<u32> {
         self.blocks
             .iter()
@@ -478,7 +482,7 @@ impl Bvh {
             .chain(
                 self.aprims
                     .iter()
-                    .chain(self.unbounded.iter())
+                    .chain(self.outside.iter())
                     .map(|&k| self.analytic_base + k),
             )
             .collect()
@@ -487,21 +491,26 @@ impl Bvh {
     /// Structural check: child references in range and reached once, each leaf's slots filled
     /// and (without pre-splits) inside the leaf's box, each inner child's box containing its
     /// children's boxes; each analytic leaf's shapes bounded and inside its box, every bounded
-    /// shape in exactly one leaf and every unbounded one in the plane list. `Err` names the
+    /// shape in exactly one leaf or in the outside list, every unbounded one in the outside list. `Err` names the
     /// first violation.
     pub fn validate(&self, allow_split: bool) -> Result<(), String> {
         let na = self.analytic.len();
         let mut in_tree = vec![0u32; na];
-        for &k in &self.unbounded {
-            if k as usize >= na || self.analytic.bounds(k).is_some() {
+        let mut outside = vec![false; na];
+        for &k in &self.outside {
+            if k as usize >= na || outside[k as usize] {
                 return Err(format!(
-                    "unbounded list names shape {k}: out of range or bounded"
+                    "outside list names shape {k}: out of range or twice"
                 ));
             }
+            outside[k as usize] = true;
         }
         let check_shapes = |in_tree: &[u32]| -> Result<(), String> {
             for k in 0..na as u32 {
-                let want = u32::from(self.analytic.bounds(k).is_some());
+                if self.analytic.bounds(k).is_none() && !outside[k as usize] {
+                    return Err(format!("unbounded shape {k} not in the outside list"));
+                }
+                let want = u32::from(!outside[k as usize]);
                 if in_tree[k as usize] != want {
                     return Err(format!(
                         "shape {k} is in {} analytic leaves, expected {want}",
@@ -594,10 +603,10 @@ impl Bvh {
         check_shapes(&in_tree)
     }
 
-    /// Closest hit of one ray among the unbounded shapes, improving on `hit`.
+    /// Closest hit of one ray among the shapes outside the tree, improving on `hit`.
     #[inline]
-    fn unbounded_closest1(&self, ray: &Ray1, hit: &mut Hit1) {
-        for &k in &self.unbounded {
+    fn outside_closest1(&self, ray: &Ray1, hit: &mut Hit1) {
+        for &k in &self.outside {
             let r = Ray1 {
                 tmax: hit.t,
                 ..*ray
@@ -613,16 +622,11 @@ impl Bvh {
         }
     }
 
-    /// Closest hits of the lanes `active` among the unbounded shapes: hit lanes written to
+    /// Closest hits of the lanes `active` among the shapes outside the tree: hit lanes written to
     /// `out`, and `rays.tmax` shrunk to them so the tree only looks for nearer hits.
     #[inline]
-    fn unbounded_closest_packet(
-        &self,
-        rays: &mut RayLanes,
-        active: Vb,
-        out: &mut packet::HitLanes,
-    ) {
-        for &k in &self.unbounded {
+    fn outside_closest_packet(&self, rays: &mut RayLanes, active: Vb, out: &mut packet::HitLanes) {
+        for &k in &self.outside {
             let h = self.analytic.hit_packet(k, rays, active);
             let m = h.mask & active;
             if s::bits(m) != 0 {
@@ -635,12 +639,12 @@ impl Bvh {
         }
     }
 
-    /// Lanes of `active` that hit an unbounded shape (bit l = lane l).
+    /// Lanes of `active` that hit a shape outside the tree (bit l = lane l).
     #[inline]
-    fn unbounded_any_packet(&self, rays: &RayLanes, active: Vb) -> u32 {
+    fn outside_any_packet(&self, rays: &RayLanes, active: Vb) -> u32 {
         let mut occ = 0u32;
         let all = s::bits(active);
-        for &k in &self.unbounded {
+        for &k in &self.outside {
             let live = mask_of_bits(all & !occ);
             occ |= s::bits(self.analytic.hit_packet(k, rays, live).mask & live);
             if occ == all {
@@ -691,7 +695,7 @@ impl Bvh {
                                 let mut out = packet::HitLanes::none();
                                 if A && s::bits(active) != 0 {
                                     // Planes first: their hits shrink tmax for the tree.
-                                    self.unbounded_closest_packet(&mut rl, active, &mut out);
+                                    self.outside_closest_packet(&mut rl, active, &mut out);
                                 }
                                 if !self.nodes.is_empty() && s::bits(active) != 0 {
                                     if use_packet(mode, &rl, active) {
@@ -773,7 +777,7 @@ impl Bvh {
                                 let (rl, mut active) = load_group(rays, base + g, n);
                                 let mut occ = 0u32;
                                 if A && s::bits(active) != 0 {
-                                    occ = self.unbounded_any_packet(&rl, active);
+                                    occ = self.outside_any_packet(&rl, active);
                                     active = mask_of_bits(s::bits(active) & !occ);
                                 }
                                 if !self.nodes.is_empty() && s::bits(active) != 0 {
