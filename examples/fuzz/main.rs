@@ -207,7 +207,7 @@ fn worker(args: &Args, name: &str) -> ExitCode {
     // Reading /proc costs about a case's time: look at the clock every 64 cases.
     let mut over = false;
     while !over && runner.tally.cases < max_cases {
-        if runner.tally.cases % 64 == 0 {
+        if runner.tally.cases.is_multiple_of(64) {
             over = spent() >= budget;
             if over {
                 break;
