@@ -8,7 +8,9 @@
 # Needs target/release/luch and the venv of benches/peers/mitsuba.py (the script makes it).
 # Env: SPP_M (Mitsuba's sample count, default chosen for ~60 s), LUCH_SPP (luch's list),
 # SAMPLER (luch's --sampler: sobol, the default since issue 15, or independent; the default
-# LUCH_SPP lists bracket Mitsuba's error for each), OUT (CSV directory, default /tmp/luch-target).
+# LUCH_SPP lists bracket Mitsuba's error for each), OUT (CSV directory, default /tmp/luch-target),
+# CYCLES_SPP (cornell only: also render with Blender's Cycles at these sample counts, between
+# luch and the second Mitsuba run, with benches/peers/cycles_cornell.py; e.g. 64,128,256).
 set -eu
 cd "$(dirname "$0")/../.."
 SCENE=${1:-cornell}
@@ -43,13 +45,35 @@ rm -f "$OUT/${SCENE}_luch.csv" "$OUT/${SCENE}_mitsuba.csv"
   --seed 1 --csv "$OUT/${SCENE}_mitsuba.csv" 2>&1 | tail -2
 target/release/luch converge "$LUCH_SCENE" --reference "$REF" --spp "$LUCH_SPP" --threads 2 \
   --seed 1 --sampler "$SAMPLER" --csv "$OUT/${SCENE}_luch.csv"
+rm -f "$OUT/${SCENE}_cycles.csv"
+if [ -n "${CYCLES_SPP:-}" ] && [ "$SCENE" = cornell ]; then
+  python3 -W ignore benches/peers/cycles_cornell.py --spp "$CYCLES_SPP" --threads 2 --seed 1 \
+    --out "$OUT/cycles" --csv "$OUT/${SCENE}_cycles.csv" 2>&1 | grep -A20 '^ *spp'
+fi
 "$PY" benches/peers/mitsuba.py "${MARGS[@]}" --spp "$SPP_M" --variants llvm_ad_rgb --threads 2 \
   --seed 2 --csv "$OUT/${SCENE}_mitsuba.csv" 2>&1 | tail -2
 # luch's time at Mitsuba's RMSE: log-log interpolation between the bracketing luch points.
-python3 - "$OUT/${SCENE}_mitsuba.csv" "$OUT/${SCENE}_luch.csv" <<'PYEOF'
-import csv, math, sys
+python3 - "$OUT/${SCENE}_mitsuba.csv" "$OUT/${SCENE}_luch.csv" "$OUT/${SCENE}_cycles.csv" <<'PYEOF'
+import csv, math, os, sys
 m = list(csv.DictReader(open(sys.argv[1])))
 l = sorted(csv.DictReader(open(sys.argv[2])), key=lambda r: float(r["seconds"]))
+if os.path.exists(sys.argv[3]):
+    # Cycles' time to each Mitsuba error, interpolated (log-log) as luch's below.
+    c = sorted(csv.DictReader(open(sys.argv[3])), key=lambda r: float(r["seconds"]))
+    cp = [(float(x["seconds"]), float(x["rmse"])) for x in c]
+    for r in m:
+        target, ms = float(r["rmse"]), float(r["seconds"])
+        t = None
+        for (t0, e0), (t1, e1) in zip(cp, cp[1:]):
+            if e0 >= target >= e1:
+                f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
+                t = math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
+        if t is None:
+            print(f"Mitsuba seed {r['seed']}: RMSE {target:.5g}; Cycles' points do not bracket it "
+                  f"({', '.join(f'{e:.5g} in {s:.1f} s' for s, e in cp)})")
+        else:
+            print(f"Mitsuba seed {r['seed']}: RMSE {target:.5g} in {ms:.1f} s; Cycles reaches it in "
+                  f"{t:.1f} s (Mitsuba/Cycles {ms / t:.2f}x)")
 for r in m:
     target, ms = float(r["rmse"]), float(r["seconds"])
     pts = [(float(x["seconds"]), float(x["rmse"])) for x in l]
