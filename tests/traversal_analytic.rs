@@ -428,6 +428,15 @@ fn check_all(bvh: &Bvh, rays: &[Ray1], want: &[Want], test: TriTest) -> Tally {
     tally
 }
 
+/// The scene's tree with `opts`, structurally valid (the build config's name in the panic).
+fn build_checked(sc: &Scene, name: &str, opts: &BuildOptions) -> (Bvh, luch::accel::BuildStats) {
+    let (bvh, stats) =
+        Bvh::build_scene(&sc.positions, &sc.triangles, |i| sc.keep[i], &sc.set, opts);
+    bvh.validate(false)
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    (bvh, stats)
+}
+
 fn configs() -> Vec<(&'static str, BuildOptions)> {
     let d = BuildOptions::default();
     vec![
@@ -464,10 +473,7 @@ fn mixed_scene_matches_brute_force() {
     for test in [TriTest::Watertight, TriTest::Fast] {
         let want: Vec<_> = rays.par_iter().map(|r| brute(&sc, r, test)).collect();
         for (name, opts) in configs() {
-            let (bvh, stats) =
-                Bvh::build_scene(&sc.positions, &sc.triangles, |i| sc.keep[i], &sc.set, &opts);
-            bvh.validate(false)
-                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            let (bvh, stats) = build_checked(&sc, name, &opts);
             assert_eq!(stats.analytic_shapes, sc.set.len() - 2);
             assert_eq!(stats.unbounded_shapes, 2);
             assert_eq!(bvh.analytic_base(), sc.triangles.len() as u32);
@@ -512,10 +518,7 @@ fn covering_shapes_sit_outside_the_tree_and_match_brute_force() {
     let test = TriTest::Watertight;
     let want: Vec<_> = rays.par_iter().map(|r| brute(&sc, r, test)).collect();
     for (name, opts) in configs() {
-        let (bvh, stats) =
-            Bvh::build_scene(&sc.positions, &sc.triangles, |i| sc.keep[i], &sc.set, &opts);
-        bvh.validate(false)
-            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let (bvh, stats) = build_checked(&sc, name, &opts);
         assert_eq!(stats.covering_shapes, 2, "{name}");
         assert_eq!(stats.unbounded_shapes, 2, "{name}");
         assert_eq!(stats.analytic_shapes, sc.set.len() - 4, "{name}");

@@ -71,16 +71,22 @@ def build_scene(desc, width, height):
     scene = bpy.context.scene
     mats = {}
 
-    def diffuse_material(name, rgb):
+    def node_material(name):
         m = bpy.data.materials.new(name)
         m.use_nodes = True
         nt = m.node_tree
         nt.nodes.clear()
-        out = nt.nodes.new("ShaderNodeOutputMaterial")
+        return m, nt, nt.nodes.new("ShaderNodeOutputMaterial")
+
+    def lambert(nt, rgb):
         bsdf = nt.nodes.new("ShaderNodeBsdfDiffuse")
         bsdf.inputs["Color"].default_value = (*rgb, 1.0)
-        bsdf.inputs["Roughness"].default_value = 0.0  # Lambertian
-        nt.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+        bsdf.inputs["Roughness"].default_value = 0.0  # Lambertian (not Oren-Nayar)
+        return bsdf
+
+    def diffuse_material(name, rgb):
+        m, nt, out = node_material(name)
+        nt.links.new(lambert(nt, rgb).outputs["BSDF"], out.inputs["Surface"])
         return m
 
     for name, m in desc["materials"].items():
@@ -91,27 +97,18 @@ def build_scene(desc, width, height):
     def light_material(name, rgb, radiance):
         # Front: emission (radiance) + the white diffuse; back: black, as Mitsuba's one-sided
         # area emitter and BSDF.
-        m = bpy.data.materials.new(name)
-        m.use_nodes = True
-        nt = m.node_tree
-        nt.nodes.clear()
-        out = nt.nodes.new("ShaderNodeOutputMaterial")
+        m, nt, out = node_material(name)
         em = nt.nodes.new("ShaderNodeEmission")
         em.inputs["Color"].default_value = (*radiance, 1.0)
         em.inputs["Strength"].default_value = 1.0
-        dif = nt.nodes.new("ShaderNodeBsdfDiffuse")
-        dif.inputs["Color"].default_value = (*rgb, 1.0)
-        dif.inputs["Roughness"].default_value = 0.0
         add = nt.nodes.new("ShaderNodeAddShader")
         nt.links.new(em.outputs["Emission"], add.inputs[0])
-        nt.links.new(dif.outputs["BSDF"], add.inputs[1])
-        black = nt.nodes.new("ShaderNodeBsdfDiffuse")
-        black.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+        nt.links.new(lambert(nt, rgb).outputs["BSDF"], add.inputs[1])
         geo = nt.nodes.new("ShaderNodeNewGeometry")
         mix = nt.nodes.new("ShaderNodeMixShader")
         nt.links.new(geo.outputs["Backfacing"], mix.inputs["Fac"])
         nt.links.new(add.outputs["Shader"], mix.inputs[1])
-        nt.links.new(black.outputs["BSDF"], mix.inputs[2])
+        nt.links.new(lambert(nt, (0.0, 0.0, 0.0)).outputs["BSDF"], mix.inputs[2])
         nt.links.new(mix.outputs["Shader"], out.inputs["Surface"])
         return m
 

@@ -55,36 +55,39 @@ fi
 # luch's time at Mitsuba's RMSE: log-log interpolation between the bracketing luch points.
 python3 - "$OUT/${SCENE}_mitsuba.csv" "$OUT/${SCENE}_luch.csv" "$OUT/${SCENE}_cycles.csv" <<'PYEOF'
 import csv, math, os, sys
-m = list(csv.DictReader(open(sys.argv[1])))
-l = sorted(csv.DictReader(open(sys.argv[2])), key=lambda r: float(r["seconds"]))
-if os.path.exists(sys.argv[3]):
-    # Cycles' time to each Mitsuba error, interpolated (log-log) as luch's below.
-    c = sorted(csv.DictReader(open(sys.argv[3])), key=lambda r: float(r["seconds"]))
-    cp = [(float(x["seconds"]), float(x["rmse"])) for x in c]
-    for r in m:
-        target, ms = float(r["rmse"]), float(r["seconds"])
-        t = None
-        for (t0, e0), (t1, e1) in zip(cp, cp[1:]):
-            if e0 >= target >= e1:
-                f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
-                t = math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
-        if t is None:
-            print(f"Mitsuba seed {r['seed']}: RMSE {target:.5g}; Cycles' points do not bracket it "
-                  f"({', '.join(f'{e:.5g} in {s:.1f} s' for s, e in cp)})")
-        else:
-            print(f"Mitsuba seed {r['seed']}: RMSE {target:.5g} in {ms:.1f} s; Cycles reaches it in "
-                  f"{t:.1f} s (Mitsuba/Cycles {ms / t:.2f}x)")
-for r in m:
-    target, ms = float(r["rmse"]), float(r["seconds"])
-    pts = [(float(x["seconds"]), float(x["rmse"])) for x in l]
-    t = None
+
+
+def points(path):
+    rows = sorted(csv.DictReader(open(path)), key=lambda r: float(r["seconds"]))
+    return [(float(x["seconds"]), float(x["rmse"])) for x in rows]
+
+
+def time_at(pts, target):
+    """Seconds to reach RMSE `target`, log-log between the bracketing points (None if none)."""
     for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
         if e0 >= target >= e1:
             f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
-            t = math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
+            return math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
+    return None
+
+
+m = list(csv.DictReader(open(sys.argv[1])))
+luch = points(sys.argv[2])
+cycles = points(sys.argv[3]) if os.path.exists(sys.argv[3]) else None
+for r in m:
+    target, ms = float(r["rmse"]), float(r["seconds"])
+    head = f"Mitsuba seed {r['seed']}: RMSE {target:.5g} in {ms:.1f} s"
+    if cycles is not None:
+        t = time_at(cycles, target)
+        if t is None:
+            print(f"{head}; Cycles' points do not bracket it "
+                  f"({', '.join(f'{e:.5g} in {s:.1f} s' for s, e in cycles)})")
+        else:
+            print(f"{head}; Cycles reaches it in {t:.1f} s (Mitsuba/Cycles {ms / t:.2f}x)")
+    t = time_at(luch, target)
     if t is None:
-        print(f"Mitsuba seed {r['seed']}: RMSE {target:.5g} in {ms:.1f} s; luch's points do not bracket it")
+        print(f"{head}; luch's points do not bracket it")
     else:
-        print(f"Mitsuba seed {r['seed']}: RMSE {target:.5g} in {ms:.1f} s; luch reaches it in {t:.1f} s "
+        print(f"{head}; luch reaches it in {t:.1f} s "
               f"(ratio {ms / t:.2f}x; scaled to a 60-s Mitsuba run: {60 * t / ms:.1f} s)")
 PYEOF
