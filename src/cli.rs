@@ -300,22 +300,55 @@ const SAMPLER_HELP: &str = "which numbers the path tracer's samples draw: sobol 
     Either is the same image for any thread count, tile or --samples shard";
 
 fn integrator_flags(
-    kind: Option<IntegratorArg>,
+    t: &TransportArgs,
     passes: bool,
-    photons_per_pass: Option<u64>,
-    initial_radius: Option<f32>,
-    mlt: &MltArgs,
 ) -> crate::integrator::settings::IntegratorFlags {
+    let mlt = &t.mlt;
     crate::integrator::settings::IntegratorFlags {
-        kind: kind.map(IntegratorArg::kind),
+        kind: t.integrator.map(IntegratorArg::kind),
         passes,
-        photons_per_pass,
-        initial_radius,
+        photons_per_pass: t.photons_per_pass,
+        initial_radius: t.initial_radius,
         mlt_chains: mlt.mlt_chains,
         mlt_large_step: mlt.mlt_large_step,
         mlt_sigma: mlt.mlt_sigma,
         mlt_bootstrap: mlt.mlt_bootstrap,
     }
+}
+
+/// The light-transport flags `luch render` and `luch converge` share: sampler, light
+/// selection, texture filter, integrator and its SPPM and MLT settings. (`--passes` differs:
+/// one count for render, a list for converge.)
+#[derive(Args, Debug, Clone, Default)]
+struct TransportArgs {
+    #[arg(long, value_name = "independent|sobol", allow_hyphen_values = true,
+          hide_possible_values = true, help = SAMPLER_HELP)]
+    sampler: Option<SamplerArg>,
+    #[arg(long, value_name = "auto|tree|fixed", allow_hyphen_values = true,
+          hide_possible_values = true, help = LIGHT_SAMPLING_HELP)]
+    light_sampling: Option<LightSamplingArg>,
+    #[arg(long, value_name = "cone|bilinear", allow_hyphen_values = true,
+          hide_possible_values = true, help = TEXTURE_FILTER_HELP)]
+    texture_filter: Option<TextureFilterArg>,
+    #[arg(
+        long,
+        value_name = "path|whitted|sppm|bdpt|mlt",
+        allow_hyphen_values = true,
+        hide_possible_values = true,
+        help = "the integrator (default: the scene's): path tracing, Whitted ray\n\
+                tracing, stochastic progressive photon mapping (--spp N: N passes),\n\
+                bidirectional path tracing or Metropolis light transport over it\n\
+                (--spp N: N mutations per pixel on average)"
+    )]
+    integrator: Option<IntegratorArg>,
+    /// sppm: photons per pass (default: one per image pixel)
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = photon_count)]
+    photons_per_pass: Option<u64>,
+    /// sppm: initial gather radius in scene units (default: 2 pixel footprints)
+    #[arg(long, value_name = "R", allow_hyphen_values = true, value_parser = positive_f32)]
+    initial_radius: Option<f32>,
+    #[command(flatten)]
+    mlt: MltArgs,
 }
 
 /// The MLT flags of `luch render` and `luch converge`.
@@ -542,37 +575,11 @@ struct RenderArgs {
     /// shapes, else the BVH), bvh (Möller–Trumbore leaves), bvh-watertight, or soup
     #[arg(long, value_name = "ENGINE", allow_hyphen_values = true, value_parser = tracer_kind)]
     tracer: Option<crate::accel::tracer::TracerKind>,
-    #[arg(long, value_name = "independent|sobol", allow_hyphen_values = true,
-          hide_possible_values = true, help = SAMPLER_HELP)]
-    sampler: Option<SamplerArg>,
-    #[arg(long, value_name = "auto|tree|fixed", allow_hyphen_values = true,
-          hide_possible_values = true, help = LIGHT_SAMPLING_HELP)]
-    light_sampling: Option<LightSamplingArg>,
-    #[arg(long, value_name = "cone|bilinear", allow_hyphen_values = true,
-          hide_possible_values = true, help = TEXTURE_FILTER_HELP)]
-    texture_filter: Option<TextureFilterArg>,
-    #[arg(
-        long,
-        value_name = "path|whitted|sppm|bdpt|mlt",
-        allow_hyphen_values = true,
-        hide_possible_values = true,
-        help = "the integrator (default: the scene's): path tracing, Whitted ray\n\
-                tracing, stochastic progressive photon mapping (--spp N: N passes),\n\
-                bidirectional path tracing or Metropolis light transport over it\n\
-                (--spp N: N mutations per pixel on average)"
-    )]
-    integrator: Option<IntegratorArg>,
     #[command(flatten)]
-    mlt: MltArgs,
+    transport: TransportArgs,
     /// sppm: camera and photon passes (the same as --spp N for sppm; refused for others)
     #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = positive_u32)]
     passes: Option<u32>,
-    /// sppm: photons per pass (default: one per image pixel)
-    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = photon_count)]
-    photons_per_pass: Option<u64>,
-    /// sppm: initial gather radius in scene units (default: 2 pixel footprints)
-    #[arg(long, value_name = "R", allow_hyphen_values = true, value_parser = positive_f32)]
-    initial_radius: Option<f32>,
 }
 
 #[derive(Args, Debug)]
@@ -738,37 +745,11 @@ struct ConvergeArgs {
     /// image height in pixels (default: the scene's; alone, the width keeps the aspect)
     #[arg(long, value_name = "H", allow_hyphen_values = true, value_parser = film_side)]
     height: Option<u32>,
-    #[arg(long, value_name = "independent|sobol", allow_hyphen_values = true,
-          hide_possible_values = true, help = SAMPLER_HELP)]
-    sampler: Option<SamplerArg>,
-    #[arg(long, value_name = "auto|tree|fixed", allow_hyphen_values = true,
-          hide_possible_values = true, help = LIGHT_SAMPLING_HELP)]
-    light_sampling: Option<LightSamplingArg>,
-    #[arg(long, value_name = "cone|bilinear", allow_hyphen_values = true,
-          hide_possible_values = true, help = TEXTURE_FILTER_HELP)]
-    texture_filter: Option<TextureFilterArg>,
-    #[arg(
-        long,
-        value_name = "path|whitted|sppm|bdpt|mlt",
-        allow_hyphen_values = true,
-        hide_possible_values = true,
-        help = "the integrator (default: the scene's): path tracing, Whitted ray\n\
-                tracing, stochastic progressive photon mapping (--spp N: N passes),\n\
-                bidirectional path tracing or Metropolis light transport over it\n\
-                (--spp N: N mutations per pixel on average)"
-    )]
-    integrator: Option<IntegratorArg>,
     #[command(flatten)]
-    mlt: MltArgs,
+    transport: TransportArgs,
     /// sppm: the pass counts to render (the same as --spp 1,2,4 for sppm; refused for others)
     #[arg(long, value_name = "1,2,4,...", allow_hyphen_values = true, value_parser = spp_list)]
     passes: Option<SppList>,
-    /// sppm: photons per pass (default: one per image pixel)
-    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = photon_count)]
-    photons_per_pass: Option<u64>,
-    /// sppm: initial gather radius in scene units (default: 2 pixel footprints)
-    #[arg(long, value_name = "R", allow_hyphen_values = true, value_parser = positive_f32)]
-    initial_radius: Option<f32>,
 }
 
 #[derive(Args, Debug)]
@@ -1039,9 +1020,9 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                     ("--time-limit", a.time_limit.is_some()),
                     ("--stats", a.stats.is_some()),
                     ("--offset", a.offset.is_some()),
-                    ("--sampler", a.sampler.is_some()),
-                    ("--light-sampling", a.light_sampling.is_some()),
-                    ("--texture-filter", a.texture_filter.is_some()),
+                    ("--sampler", a.transport.sampler.is_some()),
+                    ("--light-sampling", a.transport.light_sampling.is_some()),
+                    ("--texture-filter", a.transport.texture_filter.is_some()),
                 ];
                 if let Some((f, _)) = unused.iter().find(|x| x.1) {
                     return Err(err(format!(
@@ -1076,16 +1057,10 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 aov_beside: beside,
                 offset: a.offset.map(SpawnOffset::from).unwrap_or_default(),
                 tracer: a.tracer,
-                sampler: a.sampler.map(SampleSequence::from),
-                light_sampling: a.light_sampling.map(LightSampling::from),
-                texture_filter: a.texture_filter.map(TextureFilter::from),
-                integrator: integrator_flags(
-                    a.integrator,
-                    a.passes.is_some(),
-                    a.photons_per_pass,
-                    a.initial_radius,
-                    &a.mlt,
-                ),
+                sampler: a.transport.sampler.map(SampleSequence::from),
+                light_sampling: a.transport.light_sampling.map(LightSampling::from),
+                texture_filter: a.transport.texture_filter.map(TextureFilter::from),
+                integrator: integrator_flags(&a.transport, a.passes.is_some()),
             })
         }
         Some(Sub::Trace(a)) => Command::Trace(TraceOptions {
@@ -1150,16 +1125,10 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
             seed: a.seed.unwrap_or(0),
             width: a.width,
             height: a.height,
-            sampler: a.sampler.map(SampleSequence::from),
-            light_sampling: a.light_sampling.map(LightSampling::from),
-            texture_filter: a.texture_filter.map(TextureFilter::from),
-            integrator: integrator_flags(
-                a.integrator,
-                a.passes.is_some(),
-                a.photons_per_pass,
-                a.initial_radius,
-                &a.mlt,
-            ),
+            sampler: a.transport.sampler.map(SampleSequence::from),
+            light_sampling: a.transport.light_sampling.map(LightSampling::from),
+            texture_filter: a.transport.texture_filter.map(TextureFilter::from),
+            integrator: integrator_flags(&a.transport, a.passes.is_some()),
         }),
     };
     Ok(cmd)
