@@ -43,7 +43,8 @@ discrepancy (tests/data/mitsuba/README.md, `mask_*`) cannot arise.
 
     python3 benches/peers/mitsuba_textured.py                       # assets (no Mitsuba)
     nice -n 10 python3 benches/peers/mitsuba_textured.py reference  # ~5 min on 2 cores
-    python3 benches/peers/mitsuba_textured.py check 64              # Mitsuba at 64 spp
+    python3 benches/peers/mitsuba_textured.py check 256             # Mitsuba at 256 spp
+    python3 benches/peers/mitsuba_textured.py bench                 # BENCHMARKS.md rows (~2 min)
 """
 
 import argparse
@@ -376,11 +377,11 @@ def toml_scene(untextured):
         alpha = sum(luch_alpha(b) for r in rough for b in r) / (64 * 32)
         lines += ["[materials.floor]", 'type = "diffuse"',
                   f"reflectance = [{', '.join(f'{m:.4f}' for m in mean)}]", "",
-                  "[materials.bumpy]", 'type = "diffuse"', f"reflectance = [{rgb(KD_BUMPY)}]",
+                  "[materials.bumpy]", 'type = "diffuse"', f"reflectance = [{', '.join(fmt(c) for c in KD_BUMPY)}]",
                   "",
                   "[materials.metal]", 'type = "glossy"',
-                  f"reflectance = [{rgb(KS_METAL)}]", f"roughness = {alpha:.4f}", "",
-                  "[materials.fence]", 'type = "diffuse"', f"reflectance = [{rgb(KD_FENCE)}]",
+                  f"reflectance = [{', '.join(fmt(c) for c in KS_METAL)}]", f"roughness = {alpha:.4f}", "",
+                  "[materials.fence]", 'type = "diffuse"', f"reflectance = [{', '.join(fmt(c) for c in KD_FENCE)}]",
                   ""]
     for name in ("floor", "bumpy", "metal", "fence"):
         lines += ["[[shapes]]", f'name = "{name}"', 'type = "mesh"', f'file = "{name}.obj"', ""]
@@ -618,14 +619,112 @@ def check(args):
           file=sys.stderr)
 
 
+def luch_run(np, mi, scene, spp, out, extra=()):
+    """One `luch render` at 2 threads; its --stats JSON (samples/s, render wall seconds)."""
+    stats = out + ".json"
+    subprocess.check_call([os.path.join(REPO, "target", "release", "luch"), "render", scene,
+                           "--spp", str(spp), "--threads", "2", "--seed", "1", "--quiet",
+                           "--out", out, "--stats", stats, *extra])
+    with open(stats) as f:
+        return json.load(f)
+
+
+def bench(args):
+    """Issue 14's BENCHMARKS rows, in one invocation on 2 threads: (1) luch's samples/s on
+    textured.toml (ray cones, the default; and bilinear) against untextured.toml, median of 3
+    interleaved runs of --bench-spp; (2) luch (bilinear) at --luch-spp against Mitsuba
+    llvm_ad_rgb at each --mitsuba-spp: render seconds (scene load and Mitsuba's JIT warm-up
+    excluded) and relMSE against the reference with its own part removed; Mitsuba's time at
+    luch's error and luch's time at Mitsuba's error, log-log interpolated (relMSE ~ 1/spp)."""
+    dr, mi, np = import_mitsuba(2)
+    tmp = args.tmp
+    os.makedirs(tmp, exist_ok=True)
+    tex = os.path.join(SCENE_DIR, "textured.toml")
+    plain = os.path.join(SCENE_DIR, "untextured.toml")
+    runs = {"textured (cone)": [], "textured (bilinear)": [], "untextured": []}
+    for k in range(3):
+        runs["textured (cone)"].append(luch_run(np, mi, tex, args.bench_spp, f"{tmp}/c.exr"))
+        runs["textured (bilinear)"].append(luch_run(
+            np, mi, tex, args.bench_spp, f"{tmp}/b.exr", ["--texture-filter", "bilinear"]))
+        runs["untextured"].append(luch_run(np, mi, plain, args.bench_spp, f"{tmp}/u.exr"))
+    result = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+              "bench_spp": args.bench_spp, "samples_per_s": {}}
+    for name, rs in runs.items():
+        sps = sorted(r["samples_per_s"] for r in rs)
+        result["samples_per_s"][name] = {"median": sps[1], "all": sps}
+        print(f"luch {name:22s} {args.bench_spp} spp: {sps[1] / 1e6:.3f} Msamples/s "
+              f"(runs {' '.join(f'{x / 1e6:.3f}' for x in sps)})", file=sys.stderr)
+
+    ref = np.array(mi.Bitmap(os.path.join(REF_DIR, "ref.exr"))).astype(np.float64)[:, :, :3]
+    ref_var = np.load(os.path.join(REF_DIR, "ref_var.npy")).astype(np.float64)
+    den = ref * ref + 0.01
+    ref_part = float(np.mean(ref_var / den))
+
+    def err(img):
+        return float(np.mean((img - ref) ** 2 / den)) - ref_part
+
+    pts = {"luch": [], "mitsuba": []}
+    for spp in args.luch_spp:
+        st = luch_run(np, mi, tex, spp, f"{tmp}/l{spp}.exr", ["--texture-filter", "bilinear"])
+        img = np.array(mi.Bitmap(f"{tmp}/l{spp}.exr")).astype(np.float64)[:, :, :3]
+        pts["luch"].append((spp, st["wall_seconds"], err(img)))
+    scene = mi.load_file(os.path.join(SCENE_DIR, "textured.xml"))
+    t0 = time.perf_counter()
+    np.array(mi.render(scene, spp=16, seed=WARMUP_SEED))
+    warm = time.perf_counter() - t0
+    for spp in args.mitsuba_spp:
+        t0 = time.perf_counter()
+        img = np.array(mi.render(scene, spp=spp, seed=1))[:, :, :3].astype(np.float64)
+        pts["mitsuba"].append((spp, time.perf_counter() - t0, err(img)))
+    for who in pts:
+        for spp, t, e in pts[who]:
+            print(f"{who:8s} {spp:5d} spp {t:7.3f} s relMSE {e:.4e}", file=sys.stderr)
+
+    def time_at(points, target):
+        """Seconds to reach relMSE `target`, log-log between the bracketing points (or
+        extrapolated from the nearest with relMSE ~ 1/time)."""
+        p = sorted(points, key=lambda x: x[1])
+        for (_, t0, e0), (_, t1, e1) in zip(p, p[1:]):
+            if e0 >= target >= e1:
+                f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
+                return math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
+        _, t, e = min(p, key=lambda x: abs(math.log(x[2] / target)))
+        return t * e / target
+
+    result.update({"mitsuba_warmup_seconds": warm,
+                   "points": {k: [{"spp": a, "seconds": b, "rel_mse": c} for a, b, c in v]
+                              for k, v in pts.items()}})
+    result["mitsuba_seconds_at_luch_error"] = {
+        str(spp): time_at(pts["mitsuba"], e) for spp, _, e in pts["luch"]}
+    result["luch_seconds_at_mitsuba_error"] = {
+        str(spp): time_at(pts["luch"], e) for spp, _, e in pts["mitsuba"]}
+    for spp, t, e in pts["luch"]:
+        tm = result["mitsuba_seconds_at_luch_error"][str(spp)]
+        print(f"luch {spp} spp: {t:.3f} s at relMSE {e:.4e}; Mitsuba needs {tm:.3f} s "
+              f"({tm / t:.2f}x)", file=sys.stderr)
+    for spp, t, e in pts["mitsuba"]:
+        tl = result["luch_seconds_at_mitsuba_error"][str(spp)]
+        print(f"Mitsuba {spp} spp: {t:.3f} s at relMSE {e:.4e}; luch needs {tl:.3f} s "
+              f"({t / tl:.2f}x faster)", file=sys.stderr)
+    with open(os.path.join(tmp, "bench.json"), "w") as f:
+        json.dump(result, f, indent=1)
+    print(f"wrote {tmp}/bench.json", file=sys.stderr)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("what", nargs="?", default="assets", choices=["assets", "reference", "check"])
+    ap.add_argument("what", nargs="?", default="assets", choices=["assets", "reference", "check", "bench"])
     ap.add_argument("spp", nargs="?", type=int, default=64, help="check: Mitsuba's spp")
     ap.add_argument("--passes", type=int, default=64)
     ap.add_argument("--pass-spp", type=int, default=1024)
     ap.add_argument("--images", type=int, default=8, help="check: independent images")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--bench-spp", type=int, default=1024, help="bench: luch's samples/s runs")
+    ap.add_argument("--luch-spp", type=lambda t: [int(x) for x in t.split(",")],
+                    default=[64, 256, 1024], help="bench: luch's equal-error points")
+    ap.add_argument("--mitsuba-spp", type=lambda t: [int(x) for x in t.split(",")],
+                    default=[64, 256, 1024], help="bench: Mitsuba's points")
+    ap.add_argument("--tmp", default="/tmp/luch-textured-bench", help="bench: scratch folder")
     args = ap.parse_args()
     if args.what == "assets":
         write_assets()
@@ -633,6 +732,8 @@ def main():
     ensure_env()
     if args.what == "reference":
         reference(args)
+    elif args.what == "bench":
+        bench(args)
     else:
         check(args)
 
