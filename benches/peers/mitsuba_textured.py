@@ -595,7 +595,7 @@ def check(args):
     ref_var = np.load(os.path.join(REF_DIR, "ref_var.npy")).astype(np.float64)
     with open(os.path.join(REF_DIR, "ref.json")) as f:
         info = json.load(f)
-    n_spp = args.spp
+    n_spp = args.check_spp
     scene = mi.load_file(os.path.join(SCENE_DIR, "textured.xml"), spp=n_spp)
     np.array(mi.render(scene, spp=n_spp, seed=WARMUP_SEED))
     d = ref * ref + 0.01
@@ -619,42 +619,43 @@ def check(args):
           file=sys.stderr)
 
 
-def luch_run(np, mi, scene, spp, out, extra=()):
-    """One `luch render` at 2 threads; its --stats JSON (samples/s, render wall seconds)."""
+def luch_run(scene, spp, out, extra=()):
+    """One `luch render` at 2 threads: its --stats JSON (samples/s, render wall seconds) and
+    `cpu_seconds`, the process's user + system CPU time (scene load included: ~0.05 s)."""
+    import resource
     stats = out + ".json"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     subprocess.check_call([os.path.join(REPO, "target", "release", "luch"), "render", scene,
                            "--spp", str(spp), "--threads", "2", "--seed", "1", "--quiet",
                            "--out", out, "--stats", stats, *extra])
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     with open(stats) as f:
-        return json.load(f)
+        st = json.load(f)
+    st["cpu_seconds"] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return st
+
+
+def median(xs):
+    xs = sorted(xs)
+    return xs[len(xs) // 2] if len(xs) % 2 else 0.5 * (xs[len(xs) // 2 - 1] + xs[len(xs) // 2])
 
 
 def bench(args):
-    """Issue 14's BENCHMARKS rows, in one invocation on 2 threads: (1) luch's samples/s on
-    textured.toml (ray cones, the default; and bilinear) against untextured.toml, median of 3
-    interleaved runs of --bench-spp; (2) luch (bilinear) at --luch-spp against Mitsuba
-    llvm_ad_rgb at each --mitsuba-spp: render seconds (scene load and Mitsuba's JIT warm-up
-    excluded) and relMSE against the reference with its own part removed; Mitsuba's time at
-    luch's error and luch's time at Mitsuba's error, log-log interpolated (relMSE ~ 1/spp)."""
+    """Issue 14's BENCHMARKS rows, in one invocation on 2 threads, everything interleaved in
+    `--rounds` rounds, medians (wall seconds, and CPU seconds, which a machine shared with
+    other jobs inflates less):
+    (1) luch's samples/s on textured.toml (ray cones, the default; and bilinear) against
+        untextured.toml at --bench-spp;
+    (2) at each spp of --spp: luch (bilinear, seed 1) and Mitsuba llvm_ad_rgb (seed 1, after an
+        untimed warm-up render at the same spp, so its JIT compile is excluded): render
+        seconds (scene load excluded for both) and relMSE against the reference with the
+        reference's own part removed; then Mitsuba's time at luch's error and luch's at
+        Mitsuba's, log-log interpolated between bracketing points (relMSE ~ 1/time)."""
     dr, mi, np = import_mitsuba(2)
     tmp = args.tmp
     os.makedirs(tmp, exist_ok=True)
     tex = os.path.join(SCENE_DIR, "textured.toml")
     plain = os.path.join(SCENE_DIR, "untextured.toml")
-    runs = {"textured (cone)": [], "textured (bilinear)": [], "untextured": []}
-    for k in range(3):
-        runs["textured (cone)"].append(luch_run(np, mi, tex, args.bench_spp, f"{tmp}/c.exr"))
-        runs["textured (bilinear)"].append(luch_run(
-            np, mi, tex, args.bench_spp, f"{tmp}/b.exr", ["--texture-filter", "bilinear"]))
-        runs["untextured"].append(luch_run(np, mi, plain, args.bench_spp, f"{tmp}/u.exr"))
-    result = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
-              "bench_spp": args.bench_spp, "samples_per_s": {}}
-    for name, rs in runs.items():
-        sps = sorted(r["samples_per_s"] for r in rs)
-        result["samples_per_s"][name] = {"median": sps[1], "all": sps}
-        print(f"luch {name:22s} {args.bench_spp} spp: {sps[1] / 1e6:.3f} Msamples/s "
-              f"(runs {' '.join(f'{x / 1e6:.3f}' for x in sps)})", file=sys.stderr)
-
     ref = np.array(mi.Bitmap(os.path.join(REF_DIR, "ref.exr"))).astype(np.float64)[:, :, :3]
     ref_var = np.load(os.path.join(REF_DIR, "ref_var.npy")).astype(np.float64)
     den = ref * ref + 0.01
@@ -663,67 +664,85 @@ def bench(args):
     def err(img):
         return float(np.mean((img - ref) ** 2 / den)) - ref_part
 
-    pts = {"luch": [], "mitsuba": []}
-    for spp in args.luch_spp:
-        st = luch_run(np, mi, tex, spp, f"{tmp}/l{spp}.exr", ["--texture-filter", "bilinear"])
-        img = np.array(mi.Bitmap(f"{tmp}/l{spp}.exr")).astype(np.float64)[:, :, :3]
-        pts["luch"].append((spp, st["wall_seconds"], err(img)))
     scene = mi.load_file(os.path.join(SCENE_DIR, "textured.xml"))
-    t0 = time.perf_counter()
-    np.array(mi.render(scene, spp=16, seed=WARMUP_SEED))
-    warm = time.perf_counter() - t0
-    for spp in args.mitsuba_spp:
-        t0 = time.perf_counter()
-        img = np.array(mi.render(scene, spp=spp, seed=1))[:, :, :3].astype(np.float64)
-        pts["mitsuba"].append((spp, time.perf_counter() - t0, err(img)))
-    for who in pts:
-        for spp, t, e in pts[who]:
-            print(f"{who:8s} {spp:5d} spp {t:7.3f} s relMSE {e:.4e}", file=sys.stderr)
+    for spp in args.spp:
+        np.array(mi.render(scene, spp=spp, seed=WARMUP_SEED))
+    variants = {"textured (cone)": (tex, []), "textured (bilinear)":
+                (tex, ["--texture-filter", "bilinear"]), "untextured": (plain, [])}
+    speed = {k: [] for k in variants}
+    pts = {("luch", spp): [] for spp in args.spp}
+    pts.update({("mitsuba", spp): [] for spp in args.spp})
+    errors = {}
+    loads = []
+    for rnd in range(args.rounds):
+        loads.append(os.getloadavg()[0])
+        for name, (sc, extra) in variants.items():
+            st = luch_run(sc, args.bench_spp, f"{tmp}/v.exr", extra)
+            speed[name].append((st["samples_per_s"], st["samples"] / st["cpu_seconds"]))
+        for spp in args.spp:
+            st = luch_run(tex, spp, f"{tmp}/l{spp}.exr", ["--texture-filter", "bilinear"])
+            pts[("luch", spp)].append((st["wall_seconds"], st["cpu_seconds"]))
+            if rnd == 0:
+                img = np.array(mi.Bitmap(f"{tmp}/l{spp}.exr")).astype(np.float64)[:, :, :3]
+                errors[("luch", spp)] = err(img)
+            t0, c0 = time.perf_counter(), time.process_time()
+            img = np.array(mi.render(scene, spp=spp, seed=1))[:, :, :3].astype(np.float64)
+            pts[("mitsuba", spp)].append((time.perf_counter() - t0, time.process_time() - c0))
+            if rnd == 0:
+                errors[("mitsuba", spp)] = err(img)
+        print(f"round {rnd + 1} done (load average {loads[-1]:.2f})", file=sys.stderr)
+    loads.append(os.getloadavg()[0])
+    result = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+              "rounds": args.rounds, "bench_spp": args.bench_spp, "load_average_1min": loads,
+              "samples_per_s": {}, "points": []}
+    for name, v in speed.items():
+        wall, cpu = median([a for a, _ in v]), median([b for _, b in v])
+        result["samples_per_s"][name] = {"wall_median": wall, "per_cpu_s_median": cpu,
+                                         "all": v}
+        print(f"luch {name:20s} {args.bench_spp} spp: {wall / 1e6:.3f} Msamples/s wall, "
+              f"{cpu / 1e6:.3f} Msamples per CPU-s (wall runs "
+              + " ".join(f"{a / 1e6:.2f}" for a, _ in v) + ")", file=sys.stderr)
+    table = {}
+    for (who, spp), v in pts.items():
+        wall, cpu = median([a for a, _ in v]), median([b for _, b in v])
+        table[(who, spp)] = (wall, cpu, errors[(who, spp)])
+        result["points"].append({"renderer": who, "spp": spp, "wall_s": wall, "cpu_s": cpu,
+                                 "rel_mse": errors[(who, spp)], "all": v})
 
-    def time_at(points, target):
-        """Seconds to reach relMSE `target`, log-log between the bracketing points (or
-        extrapolated from the nearest with relMSE ~ 1/time)."""
-        p = sorted(points, key=lambda x: x[1])
-        for (_, t0, e0), (_, t1, e1) in zip(p, p[1:]):
+    def time_at(who, target, k):
+        """Seconds (k = 0 wall, 1 CPU) for `who` to reach relMSE `target`."""
+        p = sorted(((t[k], t[2]) for (w, _), t in table.items() if w == who))
+        for (t0, e0), (t1, e1) in zip(p, p[1:]):
             if e0 >= target >= e1:
                 f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
                 return math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
-        _, t, e = min(p, key=lambda x: abs(math.log(x[2] / target)))
+        t, e = min(p, key=lambda x: abs(math.log(x[1] / target)))
         return t * e / target
 
-    result.update({"mitsuba_warmup_seconds": warm,
-                   "points": {k: [{"spp": a, "seconds": b, "rel_mse": c} for a, b, c in v]
-                              for k, v in pts.items()}})
-    result["mitsuba_seconds_at_luch_error"] = {
-        str(spp): time_at(pts["mitsuba"], e) for spp, _, e in pts["luch"]}
-    result["luch_seconds_at_mitsuba_error"] = {
-        str(spp): time_at(pts["luch"], e) for spp, _, e in pts["mitsuba"]}
-    for spp, t, e in pts["luch"]:
-        tm = result["mitsuba_seconds_at_luch_error"][str(spp)]
-        print(f"luch {spp} spp: {t:.3f} s at relMSE {e:.4e}; Mitsuba needs {tm:.3f} s "
-              f"({tm / t:.2f}x)", file=sys.stderr)
-    for spp, t, e in pts["mitsuba"]:
-        tl = result["luch_seconds_at_mitsuba_error"][str(spp)]
-        print(f"Mitsuba {spp} spp: {t:.3f} s at relMSE {e:.4e}; luch needs {tl:.3f} s "
-              f"({t / tl:.2f}x faster)", file=sys.stderr)
+    for (who, spp), (wall, cpu, e) in sorted(table.items()):
+        other = "mitsuba" if who == "luch" else "luch"
+        ow, oc = time_at(other, e, 0), time_at(other, e, 1)
+        result.setdefault("equal_error", []).append(
+            {"renderer": who, "spp": spp, "rel_mse": e, "wall_s": wall, "cpu_s": cpu,
+             "other": other, "other_wall_s": ow, "other_cpu_s": oc})
+        print(f"{who:8s} {spp:5d} spp: relMSE {e:.4e}, {wall:7.3f} s wall {cpu:7.3f} s CPU; "
+              f"{other} at that error: {ow:7.3f} s wall {oc:7.3f} s CPU", file=sys.stderr)
     with open(os.path.join(tmp, "bench.json"), "w") as f:
         json.dump(result, f, indent=1)
     print(f"wrote {tmp}/bench.json", file=sys.stderr)
 
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("what", nargs="?", default="assets", choices=["assets", "reference", "check", "bench"])
-    ap.add_argument("spp", nargs="?", type=int, default=64, help="check: Mitsuba's spp")
+    ap.add_argument("check_spp", nargs="?", type=int, default=256, help="check: Mitsuba's spp")
     ap.add_argument("--passes", type=int, default=64)
     ap.add_argument("--pass-spp", type=int, default=1024)
     ap.add_argument("--images", type=int, default=8, help="check: independent images")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--bench-spp", type=int, default=1024, help="bench: luch's samples/s runs")
-    ap.add_argument("--luch-spp", type=lambda t: [int(x) for x in t.split(",")],
-                    default=[64, 256, 1024], help="bench: luch's equal-error points")
-    ap.add_argument("--mitsuba-spp", type=lambda t: [int(x) for x in t.split(",")],
-                    default=[64, 256, 1024], help="bench: Mitsuba's points")
+    ap.add_argument("--spp", dest="spp", type=lambda t: [int(x) for x in t.split(",")],
+                    default=[128, 256, 512, 1024], help="bench: the equal-error points")
+    ap.add_argument("--rounds", type=int, default=3, help="bench: interleaved rounds")
     ap.add_argument("--tmp", default="/tmp/luch-textured-bench", help="bench: scratch folder")
     args = ap.parse_args()
     if args.what == "assets":
