@@ -111,10 +111,10 @@ fn compare(scene: &Path, exr: &Path, var_npy: &Path) -> Outcome {
         }
     }
     let (mut pixels_over, mut z2, mut n2) = (0, 0.0, 0);
-    for i in 0..w * h {
+    for (i, (vl, vr)) in var.iter().zip(&r.var).enumerate() {
         for (c, zc) in z_of(&mut std::iter::once(i)).into_iter().enumerate() {
             pixels_over += usize::from(zc.abs() > 5.0);
-            if var[i][c] > 0.0 || r.var[i][c] > 0.0 {
+            if vl[c] > 0.0 || vr[c] > 0.0 {
                 z2 += zc * zc;
                 n2 += 1;
             }
