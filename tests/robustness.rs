@@ -1068,4 +1068,30 @@ fn long_tokens_are_elided_and_zero_normals_name_the_mesh() {
         "{err}"
     );
     assert!(out.exists());
+
+    // A vertex no face uses gets no normal from the loader: not worth a warning (a UV
+    // sphere's spare pole vertices said "N vertex normal(s) are (0, 0, 0)" for a clean file).
+    let obj = d.join("unused.obj");
+    std::fs::write(
+        &obj,
+        "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv 5 5 5\nvn 0 0 1\nf 1//1 2//1 3//1\n",
+    )
+    .unwrap();
+    let scene = write_scene(
+        &d,
+        "unused.toml",
+        "[[shapes]]\ntype = \"mesh\"\nfile = \"unused.obj\"\nmaterial = \"m\"\nshading = \"smooth\"\n",
+    );
+    let out = d.join("unused.exr");
+    let o = luch(&[
+        "render",
+        &scene,
+        "--spp",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = text(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(!err.contains("vertex normal"), "{err}");
 }

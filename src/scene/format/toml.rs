@@ -1436,12 +1436,26 @@ fn read_shape(
                     for &i in &zero {
                         ns[i] = computed[i];
                     }
-                    eprintln!(
-                        "luch: warning: {path}: {} vertex normal(s) are (0, 0, 0) (first: vertex \
-                         {} of the loaded mesh); they take the average normal of their faces",
-                        zero.len(),
-                        zero[0]
-                    );
+                    // Only vertices a triangle uses are worth a word: an OBJ's unused vertex
+                    // (a UV sphere's spare pole copies) gets a zero normal from the loader
+                    // and is never shaded.
+                    let mut used = vec![false; ns.len()];
+                    for t in &mesh.triangles {
+                        for &v in t {
+                            if let Some(u) = used.get_mut(v as usize) {
+                                *u = true;
+                            }
+                        }
+                    }
+                    let shaded: Vec<usize> = zero.into_iter().filter(|&i| used[i]).collect();
+                    if let Some(&first) = shaded.first() {
+                        eprintln!(
+                            "luch: warning: {path}: {} vertex normal(s) are (0, 0, 0) (first: \
+                             vertex {first} of the loaded mesh); they take the average normal \
+                             of their faces",
+                            shaded.len()
+                        );
+                    }
                 }
             }
             let tris = Geometry::Triangles {
