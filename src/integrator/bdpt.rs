@@ -56,7 +56,7 @@ use crate::wavefront::shade::bdpt::{
     sample_lights_batch, shade_level, sub, CameraFrame, EvalReq, HashStream, LevelParams,
     LightPick, SampleStream, Subpaths, Vertex, KIND_CAMERA, KIND_LIGHT, KIND_SURFACE,
 };
-use crate::wavefront::shade::tables::{LIGHT_DIRECTIONAL, LIGHT_ENV};
+use crate::wavefront::shade::tables::{LIGHT_DIRECTIONAL, LIGHT_ENV, NO_TEXTURE};
 use crate::wavefront::shade::{ShadeCounts, ShadeTables, SpawnOffset};
 use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
@@ -968,6 +968,12 @@ pub(crate) fn check_scene(
         return Err(Error::new(format!(
             "{src}: {name} supports area, point and spot lights; this scene has {what} (use \
              integrator path)"
+        )));
+    }
+    if tables.lights.iter().any(|l| l.tex != NO_TEXTURE) {
+        return Err(Error::new(format!(
+            "{src}: {name} does not evaluate emission textures at light vertices; this scene has \
+             a textured emitter (use integrator path or sppm)"
         )));
     }
     if tables.features.background {

@@ -671,6 +671,13 @@ pub enum TexSlot {
     AlphaU,
     /// Their α_v.
     AlphaV,
+    /// A blend's weight of its second material (`MaterialKind::Blend::weight`): a float
+    /// texture, the luminance as for `AlphaU` (glTF's metallic channel).
+    Weight,
+    /// The emitted radiance (`MaterialDesc::emission`, which then holds the texture's mean,
+    /// what light selection weighs the emitter by); any kind. The path tracer's light samples
+    /// evaluate it at the sampled point (`wavefront::shade::lights`).
+    Emission,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -10,6 +10,7 @@
 //! ways, `env_pdf` giving misses their weight).
 
 use super::tables::{
+    LIGHT_TRIANGLE, NO_TEXTURE,
     LightRow, ShadeTables, LIGHT_DIRECTIONAL, LIGHT_DISK, LIGHT_ENV, LIGHT_POINT, LIGHT_SPHERE,
     LIGHT_SPOT,
 };
@@ -26,6 +27,7 @@ use luch_kernels::offset::offset_ray_origin;
 use luch_kernels::offset::{sphere_point_with_error, triangle_point_error};
 use luch_kernels::sampling::{cosine_hemisphere, local_to_world, onb};
 use luch_kernels::simd::{mask_f, mask_u, Vb, Vf, Vu, LANES};
+use luch_kernels::texture::UvMap;
 
 /// Up to this many lights, a lane's light is chosen by LANES-wide compares and selects over
 /// all of them (no per-lane lookups); past it, by a per-lane binary search and lookup.
@@ -48,6 +50,9 @@ pub struct Lights {
     pub inward: Vb,
     /// Spot lights' `LightRow::cone`.
     pub cone: [Vf; 4],
+    /// `LightRow::tex` and `LightRow::prim` (textured triangle emitters).
+    pub tex: Vu,
+    pub prim: Vu,
 }
 
 impl Lights {
@@ -65,6 +70,8 @@ impl Lights {
             two_sided: mask_f(Vu::splat(l.two_sided)),
             inward: mask_f(Vu::splat(l.inward)),
             cone: l.cone.map(Vf::splat),
+            tex: Vu::splat(l.tex),
+            prim: Vu::splat(l.prim),
         }
     }
 
@@ -82,6 +89,8 @@ impl Lights {
             two_sided: m.select(a.two_sided, b.two_sided),
             inward: m.select(a.inward, b.inward),
             cone: [0, 1, 2, 3].map(|k| m.select(a.cone[k], b.cone[k])),
+            tex: mask_u(m).select(a.tex, b.tex),
+            prim: mask_u(m).select(a.prim, b.prim),
         }
     }
 
@@ -109,9 +118,12 @@ pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
     let mut kind = [0u32; LANES];
     let mut two = [0u32; LANES];
     let mut inward = [0u32; LANES];
+    let mut tex = [0u32; LANES];
+    let mut prim = [0u32; LANES];
     for (i, &k) in idx.as_array().iter().enumerate() {
         let l = &t[k as usize];
         kind[i] = l.kind;
+        (tex[i], prim[i]) = (l.tex, l.prim);
         two[i] = l.two_sided;
         inward[i] = l.inward;
         for (j, v) in [l.p, l.u, l.v, l.n, l.le].iter().enumerate() {
@@ -140,6 +152,8 @@ pub fn gather_lights(t: &[LightRow], idx: Vu, m: Vb) -> Lights {
         two_sided: mask_f(Vu::new(two)),
         inward: mask_f(Vu::new(inward)),
         cone: [0, 1, 2, 3].map(|k| Vf::new(f[18 + k])),
+        tex: Vu::new(tex),
+        prim: Vu::new(prim),
     }
 }
 
@@ -342,6 +356,47 @@ pub fn env_pdf(t: &ShadeTables, d: &V3, m: Vb) -> Vf {
     }
 }
 
+/// The radiance of textured triangle emitters (`LightRow::tex`) at the point
+/// `triangle_point` draws with (u1, u2): barycentrics b1 = √u1·(1 − u2), b2 = √u1·u2 give the
+/// point's (u, v) from its triangle's corners, where the texture is looked up bilinearly at
+/// the base level (a light sample has no ray cone). Other lanes keep `le`.
+pub fn textured_radiance(t: &ShadeTables, l: &Lights, u1: Vf, u2: Vf, m: Vb, le: V3) -> V3 {
+    let k = m & l.is(LIGHT_TRIANGLE) & mask_f(l.tex.simd_ne(Vu::splat(NO_TEXTURE)));
+    let mut bits = k.to_bitmask();
+    if bits == 0 {
+        return le;
+    }
+    let s = u1.sqrt();
+    let (b1, b2) = (s * (Vf::splat(1.0) - u2), s * u2);
+    let (mut c, mut e1, mut e2) = ([[0.0f32; LANES]; 2], [[0.0f32; LANES]; 2], [[0.0f32; LANES]; 2]);
+    let mut map = [[[0.0f32; LANES]; 3]; 2];
+    let (prim, tex) = (l.prim.as_array(), l.tex.as_array());
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let uv = &t.tri_uv[prim[i] as usize];
+        for a in 0..2 {
+            c[a][i] = uv[0][a];
+            e1[a][i] = uv[1][a] - uv[0][a];
+            e2[a][i] = uv[2][a] - uv[0][a];
+        }
+        let row = &t.textures[tex[i] as usize];
+        for r in 0..2 {
+            for j in 0..3 {
+                map[r][j][i] = row.to_uv[r][j];
+            }
+        }
+    }
+    let at = |a: usize| Vf::new(e1[a]).mul_add(b1, Vf::new(e2[a]).mul_add(b2, Vf::new(c[a])));
+    let map = UvMap {
+        r0: map[0].map(Vf::new),
+        r1: map[1].map(Vf::new),
+    };
+    let (su, sv) = map.apply(at(0), at(1));
+    let col = super::materials::bitmap_lookup(su, sv, &t.textures, &t.images, l.tex, k);
+    V3::select(k, col, le)
+}
+
 /// Sample each lane's light `l` from p with uniforms (u1, u2), for lanes `m`.
 pub fn sample_lights(t: &ShadeTables, l: &Lights, p: &V3, u1: Vf, u2: Vf, m: Vb) -> LightSample {
     let f = &t.features;
@@ -366,6 +421,9 @@ pub fn sample_lights(t: &ShadeTables, l: &Lights, p: &V3, u1: Vf, u2: Vf, m: Vb)
     let mut pdf = l.pick * l.inv_area * dist2 / cos_l;
     let mut valid = m & cos_l.simd_gt(zero) & dist2.simd_gt(zero);
     let mut li = l.le;
+    if f.textured {
+        li = textured_radiance(t, l, u1, u2, m, li);
+    }
     let mut delta = mask_f(Vu::splat(0));
     if f.sphere_lights {
         let k = m & l.is(LIGHT_SPHERE);

@@ -7,7 +7,7 @@ use super::tables::{
     MaterialRow, TextureRow, MATF_BECKMANN, MATF_NONLINEAR, MAT_CONDUCTOR, MAT_DIELECTRIC,
     MAT_DIFFUSE, MAT_GLOSSY, MAT_MIRROR, MAT_PHONG, MAT_PLASTIC, MAT_ROUGH_CONDUCTOR,
     MAT_ROUGH_DIELECTRIC, MAT_ROUGH_PLASTIC, MAT_THIN_DIELECTRIC, NO_TEXTURE, TEX_BITMAP,
-    TEX_FIELDS,
+    TEX_FIELDS, EMISSION_FIELD,
 };
 use crate::scene::compiled::Features;
 use crate::scene::image::{Image, LUMINANCE as LUM};
@@ -259,6 +259,7 @@ pub fn apply_textures(
             0 => &mut mat.a,
             1 => &mut mat.b,
             2 => &mut mat.c,
+            EMISSION_FIELD => &mut mat.emission,
             _ => {
                 // A scalar (roughness): the colour's luminance, Mitsuba's `eval_1`.
                 let y = Vf::splat(LUM[0]) * col.x

@@ -555,6 +555,13 @@ pub(crate) fn resolve_materials(
     let mut mat: Mats = gather_materials(&tables.materials, s.material, hit);
     // Each lane's material once blends resolve (textures are looked up by it).
     let mut material = s.material;
+    let lod = match (s.lod, &tables.cones) {
+        (Some(lambda), Some(c)) if f.textured => Some(cones::Lod {
+            lambda,
+            tex_bias: &c.tex_bias,
+        }),
+        _ => None,
+    };
     if f.blend {
         // Replace each blend by one of its components, picked with its weight; the
         // emission and sidedness stay the blend's own (they belong to the surface).
@@ -563,6 +570,19 @@ pub(crate) fn resolve_materials(
             let k = mat.is(MAT_BLEND, hit);
             if k.to_bitmask() == 0 {
                 break;
+            }
+            if f.textured {
+                // A textured weight (glTF's metallic channel) at each lane's (u, v).
+                materials::apply_textures(
+                    &mut mat,
+                    &tables.materials,
+                    material,
+                    &tables.textures,
+                    &tables.images,
+                    s.uv,
+                    k,
+                    lod.as_ref(),
+                );
             }
             let second = u.simd_lt(mat.s);
             // Reuse the uniform within the chosen interval (stays uniform on [0, 1)).
@@ -579,13 +599,6 @@ pub(crate) fn resolve_materials(
         }
     }
     if f.textured {
-        let lod = match (s.lod, &tables.cones) {
-            (Some(lambda), Some(c)) => Some(cones::Lod {
-                lambda,
-                tex_bias: &c.tex_bias,
-            }),
-            _ => None,
-        };
         materials::apply_textures(
             &mut mat,
             &tables.materials,

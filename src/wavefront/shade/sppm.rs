@@ -381,7 +381,13 @@ pub fn emit_photons(tables: &ShadeTables, n: usize, rays: &mut RayQueue, rows: &
         // Flux Le·cos / (pick · pdf_A · cos/π) = Le·π·A / pick (·2 two-sided); point and spot
         // lights: uniform directions, flux I · 4π / pick (times the spot's falloff).
         let sides = l.two_sided.select(Vf::splat(2.0), one);
-        let mut beta = l.le * (pi * sides / (l.pick * l.inv_area));
+        // A textured emitter's radiance at the emitted point (`textured_radiance`).
+        let le = if f.textured {
+            super::lights::textured_radiance(tables, &l, u1, u2, m, l.le)
+        } else {
+            l.le
+        };
+        let mut beta = le * (pi * sides / (l.pick * l.inv_area));
         if (f.point_lights || f.spot_lights) && e.point.to_bitmask() != 0 {
             beta = V3::select(
                 e.point,

@@ -149,8 +149,8 @@ impl PrimRow {
 /// η is inside over outside; `flags` holds MATF_*; `table` indexes
 /// `ShadeTables::rough_transmittance` (rough plastic); `tex[i]` indexes
 /// `ShadeTables::textures` for the colour a, b or c (i = 0, 1, 2) or the scalar s, t or u
-/// (i = 3, 4, 5: a roughness) when a texture gives it at each hit (NO_TEXTURE otherwise; the
-/// row's constant is then the texture's mean).
+/// (i = 3, 4, 5: a roughness, or a blend's weight) or the emission (i = 6) when a texture
+/// gives it at each hit (NO_TEXTURE otherwise; the row's constant is then the texture's mean).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct MaterialRow {
     pub kind: u32,
@@ -194,13 +194,21 @@ pub struct LightRow {
     pub pick: f32,
     /// Spot lights: (cos γ, cos β, γ, 1/(γ − β)).
     pub cone: [f32; 4],
+    /// Triangle lights whose material's emission is a texture: that texture
+    /// (`ShadeTables::textures`; NO_TEXTURE otherwise: `le` is the radiance) and the
+    /// triangle (its corners' (u, v) in `ShadeTables::tri_uv`).
+    pub tex: u32,
+    pub prim: u32,
 }
 
 /// `MaterialRow::tex` of a colour no texture gives.
 pub const NO_TEXTURE: u32 = u32::MAX;
 
-/// The fields a texture may give: colours a, b, c, then scalars s, t, u.
-pub const TEX_FIELDS: usize = 6;
+/// The fields a texture may give: colours a, b, c, then scalars s, t, u, then the emission.
+pub const TEX_FIELDS: usize = 7;
+
+/// `MaterialRow::tex`'s field of the emitted radiance.
+pub const EMISSION_FIELD: usize = 6;
 
 /// `TextureRow::kind`.
 pub const TEX_CHECKER: u32 = 0;
@@ -250,6 +258,8 @@ pub fn texture_field(kind: u32, slot: TexSlot) -> Option<usize> {
         (TexSlot::AlphaV, MAT_ROUGH_CONDUCTOR) => Some(4),
         (TexSlot::AlphaU, MAT_ROUGH_DIELECTRIC) => Some(4),
         (TexSlot::AlphaV, MAT_ROUGH_DIELECTRIC) => Some(5),
+        (TexSlot::Weight, MAT_BLEND) => Some(3),
+        (TexSlot::Emission, _) => Some(EMISSION_FIELD),
         _ => None,
     }
 }
@@ -367,7 +377,7 @@ impl ShadeTables {
         let mut rough_transmittance: Vec<[f32; ROUGH_T_RES]> = Vec::new();
         let mut textures: Vec<TextureRow> = Vec::new();
         let mut images: Vec<Arc<Image>> = Vec::new();
-        let materials = w
+        let materials: Vec<MaterialRow> = w
             .materials
             .iter()
             .map(|m| {
@@ -543,12 +553,15 @@ impl ShadeTables {
                     } else {
                         0.0
                     },
+                    tex: NO_TEXTURE,
                     ..Default::default()
                 };
                 match l.kind {
                     LightKind::Triangle { prim } => {
                         let p = prim as usize;
                         r.kind = LIGHT_TRIANGLE;
+                        r.tex = materials[w.tri_material[p] as usize].tex[EMISSION_FIELD];
+                        r.prim = prim;
                         r.p = w.p0[p];
                         r.u = w.e1[p];
                         r.v = w.e2[p];
