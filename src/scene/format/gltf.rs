@@ -9,13 +9,17 @@
 
 use crate::scene::desc::{
     Affine, Background, CameraDesc, DeltaLight, DirectionalLight, FilmDesc, Geometry,
-    IntegratorDesc, MaterialDesc, MaterialKind, Opacity, PointLight, SceneDesc, SceneFile,
-    ShapeDesc, SpotLight, WhittedDesc,
+    IntegratorDesc, MaterialDesc, MaterialKind, MaterialTexture, Opacity, Perturb, PointLight,
+    SceneDesc, SceneFile, ShapeDesc, SharedImage, SpotLight, TexFilter, TexSlot, TexWrap,
+    TextureDesc, WhittedDesc, IDENTITY_UV,
 };
 use crate::scene::format::toml::bake;
+use crate::scene::image::{srgb_to_linear, Image};
 use crate::{Error, Result};
 use glam::{DMat4, DVec3};
-use std::path::Path;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The extensions luch reads; a file that requires another is refused.
 const SUPPORTED_EXTENSIONS: &[&str] = &[
@@ -73,8 +77,9 @@ pub fn load_scene_file(path: &Path) -> Result<SceneFile> {
 
     let mut materials: Vec<MaterialDesc> = Vec::new();
     let mut material_of = Vec::new();
+    let mut cache = TextureCache::new(&file, dir);
     for m in doc.materials() {
-        material_of.push(add_material(&m, &mut materials, &file));
+        material_of.push(add_material(&m, &mut materials, &mut cache, &buffers)?);
     }
 
     let scene = doc
@@ -167,21 +172,35 @@ fn opacity(m: &gltf::Material, a: f32) -> Option<Opacity> {
     }
 }
 
+/// The conductor luch's glTF metal uses under a base colour texture: η = 1, k = 100 give a
+/// Fresnel factor within 4·10⁻⁴ of 1 at every angle (F0 = k²/(4 + k²)), so the texel
+/// (`specular`) is the reflectance (docs/gltf.md, "Metal under a base colour texture").
+pub const TEXTURED_METAL_K: f32 = 100.0;
+
 /// glTF's metallic-roughness model on luch's BSDFs (docs/gltf.md): the dielectric part is a
 /// GGX `roughplastic` (diffuse = base colour, η = ior, 1.5 by default: F0 = 0.04), the metal
 /// part a GGX `roughconductor` whose normal-incidence reflectance is the base colour (k = 0,
-/// η = (1 + √F0)/(1 − √F0) per channel), α = roughness² for both; 0 < metallic < 1 is their
-/// `Blend` with weight metallic. Transmission ≥ ½ makes it a (rough) dielectric. Emission =
-/// emissiveFactor × emissive strength. Surfaces reflect on both sides (glTF's `doubleSided`
-/// is a rasteriser's culling flag; Cycles shades back faces too); they emit on both sides when
-/// `doubleSided`.
-fn add_material(m: &gltf::Material, out: &mut Vec<MaterialDesc>, file: &str) -> u32 {
+/// η = (1 + √F0)/(1 − √F0) per channel; under a base colour texture η = 1, k =
+/// `TEXTURED_METAL_K` and the texture tints `specular`), α = roughness² for both; 0 <
+/// metallic < 1 (or a metallic texture) is their `Blend` with weight metallic. Transmission ≥
+/// ½ makes it a (rough) dielectric. Emission = emissiveFactor × emissive strength (× the
+/// emissive texture). Textures are baked with their factors into linear images
+/// (`TextureCache`); each slot's constant holds the baked image's mean. Surfaces reflect on
+/// both sides (glTF's `doubleSided` is a rasteriser's culling flag; Cycles shades back faces
+/// too); they emit on both sides when `doubleSided`.
+fn add_material(
+    m: &gltf::Material,
+    out: &mut Vec<MaterialDesc>,
+    cache: &mut TextureCache,
+    buffers: &[gltf::buffer::Data],
+) -> Result<u32> {
+    let file = cache.file.clone();
     let pbr = m.pbr_metallic_roughness();
     let c = pbr.base_color_factor();
-    let base = [c[0], c[1], c[2]].map(|x| x.clamp(0.0, 1.0));
+    let mut base = [c[0], c[1], c[2]].map(|x| x.clamp(0.0, 1.0));
     let metallic = pbr.metallic_factor().clamp(0.0, 1.0);
     let roughness = pbr.roughness_factor().clamp(0.0, 1.0);
-    let alpha = (roughness * roughness).max(1e-3);
+    let mut alpha = (roughness * roughness).max(1e-3);
     let ior = m.ior().filter(|&x| x.is_finite() && x > 1.0).unwrap_or(1.5);
     let name = m
         .name()
@@ -190,47 +209,127 @@ fn add_material(m: &gltf::Material, out: &mut Vec<MaterialDesc>, file: &str) -> 
             Some(i) => format!("material{i}"),
             None => "default".to_string(),
         });
+    let bits = |f: [f32; 3]| f.map(f32::to_bits);
     let strength = m.emissive_strength().unwrap_or(1.0).max(0.0);
-    let emission = m.emissive_factor().map(|x| (x * strength).max(0.0));
-    let has_textures = pbr.base_color_texture().is_some()
-        || pbr.metallic_roughness_texture().is_some()
-        || m.normal_texture().is_some()
-        || m.emissive_texture().is_some()
-        || m.occlusion_texture().is_some();
-    if has_textures {
-        eprintln!(
-            "luch: warning: {file}: material {name:?}: its textures are not applied yet (their \
-             factors are used)"
-        );
+    let mut emission = m.emissive_factor().map(|x| (x * strength).max(0.0));
+    if !emission.iter().chain([&strength]).all(|x| x.is_finite()) {
+        return Err(Error::new(format!(
+            "{file}: material {name:?}: emissiveFactor × strength {emission:?} is not finite"
+        )));
     }
-    let desc = |name: String, kind| MaterialDesc {
+    // Textures shared by every part (the emission belongs to the surface).
+    let mut common = Vec::new();
+    if let Some(info) = m.emissive_texture() {
+        if emission.iter().any(|&e| e > 0.0) {
+            let r = TexRef::info(info, "emissiveTexture");
+            let (t, _) = cache.texture(&r, &name, buffers, Role::Color(bits(emission)))?;
+            emission = t.mean();
+            common.push(MaterialTexture {
+                slot: TexSlot::Emission,
+                texture: t,
+            });
+        }
+    }
+    let mut base_tex = None;
+    let mut opacity = opacity(m, c[3]);
+    if let Some(info) = pbr.base_color_texture() {
+        let r = TexRef::info(info, "baseColorTexture");
+        let (t, has_alpha) = cache.texture(&r, &name, buffers, Role::Color(bits(base)))?;
+        base = t.mean();
+        base_tex = Some(t);
+        let mode = m.alpha_mode();
+        if has_alpha && mode != gltf::material::AlphaMode::Opaque {
+            let (a, _) = cache.texture(&r, &name, buffers, Role::Alpha)?;
+            let scale = c[3].clamp(0.0, 1.0);
+            opacity = Some(if mode == gltf::material::AlphaMode::Mask {
+                Opacity::Cutoff {
+                    texture: a,
+                    scale,
+                    cutoff: m.alpha_cutoff().unwrap_or(0.5),
+                }
+            } else {
+                Opacity::Texture { texture: a, scale }
+            });
+        }
+    }
+    let (mut alpha_tex, mut weight_tex) = (None, None);
+    let mut weight = metallic;
+    if let Some(info) = pbr.metallic_roughness_texture() {
+        let r = TexRef::info(info, "metallicRoughnessTexture");
+        let (t, _) = cache.texture(&r, &name, buffers, Role::Roughness(roughness.to_bits()))?;
+        alpha = t.mean()[0];
+        alpha_tex = Some(t);
+        if metallic > 0.0 {
+            let (t, _) = cache.texture(&r, &name, buffers, Role::Metallic(metallic.to_bits()))?;
+            weight = t.mean()[0];
+            weight_tex = Some(t);
+        }
+    }
+    let perturb = match m.normal_texture() {
+        Some(n) => {
+            let r = TexRef {
+                texture: n.texture(),
+                tex_coord: n.tex_coord(),
+                transform: None,
+                slot: "normalTexture",
+            };
+            let scale = n.scale();
+            if !scale.is_finite() {
+                return Err(Error::new(format!(
+                    "{file}: material {name:?}: normalTexture scale {scale} is not finite"
+                )));
+            }
+            let (t, _) = cache.texture(&r, &name, buffers, Role::Normal(scale.to_bits()))?;
+            Some(Perturb::Normal { texture: t })
+        }
+        None => None,
+    };
+    fn tex(slot: TexSlot, t: &Option<TextureDesc>) -> impl Iterator<Item = MaterialTexture> {
+        t.clone()
+            .into_iter()
+            .map(move |texture| MaterialTexture { slot, texture })
+    }
+    let desc = |name: String, kind, extra: Vec<MaterialTexture>| MaterialDesc {
         name,
         kind,
         emission,
         two_sided: true,
         emits_both_sides: m.double_sided(),
-        textures: Vec::new(),
-        perturb: None,
-        opacity: opacity(m, c[3]),
+        textures: common.iter().cloned().chain(extra).collect(),
+        perturb: perturb.clone(),
+        opacity: opacity.clone(),
     };
     let transmission = m.transmission().map_or(0.0, |t| t.transmission_factor());
     if transmission >= 0.5 {
-        let kind = if roughness == 0.0 {
-            MaterialKind::Dielectric { ior, ext_ior: 1.0 }
+        let (kind, extra) = if roughness == 0.0 {
+            (MaterialKind::Dielectric { ior, ext_ior: 1.0 }, Vec::new())
         } else {
-            MaterialKind::RoughDielectric {
-                eta: ior,
-                alpha_u: alpha,
-                alpha_v: alpha,
-                beckmann: false,
-                specular_r: [1.0; 3],
-                specular_t: base,
-            }
+            (
+                MaterialKind::RoughDielectric {
+                    eta: ior,
+                    alpha_u: alpha,
+                    alpha_v: alpha,
+                    beckmann: false,
+                    specular_r: [1.0; 3],
+                    specular_t: base,
+                },
+                tex(TexSlot::Transmittance, &base_tex)
+                    .chain(tex(TexSlot::AlphaU, &alpha_tex))
+                    .chain(tex(TexSlot::AlphaV, &alpha_tex))
+                    .collect(),
+            )
         };
-        let mut d = desc(name, kind);
+        let mut d = desc(name, kind, extra);
         d.two_sided = false;
         out.push(d);
-        return (out.len() - 1) as u32;
+        return Ok((out.len() - 1) as u32);
+    }
+    if alpha_tex.is_some() && weight < 1.0 {
+        // A warning, not an error: the dielectric part keeps one α.
+        eprintln!(
+            "luch: warning: {file}: material {name:?}: the roughness texture drives the metal's α \
+             per texel; the dielectric part (roughplastic) takes its mean α {alpha:.4}"
+        );
     }
     let plastic = MaterialKind::RoughPlastic {
         diffuse: base,
@@ -240,34 +339,48 @@ fn add_material(m: &gltf::Material, out: &mut Vec<MaterialDesc>, file: &str) -> 
         alpha,
         beckmann: false,
     };
-    let eta = base.map(|f0| {
-        let s = f0.min(0.999).sqrt();
-        (1.0 + s) / (1.0 - s)
-    });
+    let plastic_tex: Vec<_> = tex(TexSlot::Reflectance, &base_tex).collect();
+    let (eta, k, specular) = if base_tex.is_some() {
+        ([1.0; 3], [TEXTURED_METAL_K; 3], base)
+    } else {
+        let eta = base.map(|f0| {
+            let s = f0.min(0.999).sqrt();
+            (1.0 + s) / (1.0 - s)
+        });
+        (eta, [0.0; 3], [1.0; 3])
+    };
     let metal = MaterialKind::RoughConductor {
         eta,
-        k: [0.0; 3],
-        specular: [1.0; 3],
+        k,
+        specular,
         alpha_u: alpha,
         alpha_v: alpha,
         beckmann: false,
     };
-    let kind = if metallic == 0.0 {
-        plastic
-    } else if metallic == 1.0 {
-        metal
+    let metal_tex: Vec<_> = tex(TexSlot::Specular, &base_tex)
+        .chain(tex(TexSlot::AlphaU, &alpha_tex))
+        .chain(tex(TexSlot::AlphaV, &alpha_tex))
+        .collect();
+    if metallic == 0.0 {
+        out.push(desc(name, plastic, plastic_tex));
+    } else if metallic == 1.0 && weight_tex.is_none() {
+        out.push(desc(name, metal, metal_tex));
     } else {
-        out.push(desc(format!("{name}/dielectric"), plastic));
-        out.push(desc(format!("{name}/metal"), metal));
+        out.push(desc(format!("{name}/dielectric"), plastic, plastic_tex));
+        out.push(desc(format!("{name}/metal"), metal, metal_tex));
         let n = out.len() as u32;
-        MaterialKind::Blend {
-            weight: metallic,
+        let kind = MaterialKind::Blend {
+            weight,
             first: n - 2,
             second: n - 1,
-        }
-    };
-    out.push(desc(name, kind));
-    (out.len() - 1) as u32
+        };
+        out.push(desc(
+            name,
+            kind,
+            tex(TexSlot::Weight, &weight_tex).collect(),
+        ));
+    }
+    Ok((out.len() - 1) as u32)
 }
 
 struct Walk<'a> {
@@ -428,7 +541,13 @@ impl Walk<'_> {
                 None => match self.default_material {
                     Some(k) => k,
                     None => {
-                        let k = add_material(&prim.material(), &mut self.materials, self.file);
+                        let mut none = TextureCache::new(self.file, Path::new("."));
+                        let k = add_material(
+                            &prim.material(),
+                            &mut self.materials,
+                            &mut none,
+                            self.buffers,
+                        )?;
                         self.default_material = Some(k);
                         k
                     }
@@ -642,4 +761,315 @@ fn check_accessor(
             view.length()
         )),
     }
+}
+
+/// A texture reference of a material: the texture, its `texCoord` set and its
+/// `KHR_texture_transform` (offset, rotation, scale, texCoord override), with the material
+/// property's name for messages.
+struct TexRef<'a> {
+    texture: gltf::Texture<'a>,
+    tex_coord: u32,
+    transform: Option<([f32; 2], f32, [f32; 2], Option<u32>)>,
+    slot: &'static str,
+}
+
+impl<'a> TexRef<'a> {
+    fn info(info: gltf::texture::Info<'a>, slot: &'static str) -> Self {
+        let transform = info
+            .texture_transform()
+            .map(|t| (t.offset(), t.rotation(), t.scale(), t.tex_coord()));
+        TexRef {
+            texture: info.texture(),
+            tex_coord: info.tex_coord(),
+            transform,
+            slot,
+        }
+    }
+}
+
+/// How a texture's texels become the linear image luch looks up (each (image, role) baked
+/// once and shared by every material that uses it: docs/gltf.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Role {
+    /// RGB, sRGB-decoded, times a factor (the f32 bits of baseColorFactor or
+    /// emissiveFactor × strength).
+    Color([u32; 3]),
+    /// The alpha channel (linear).
+    Alpha,
+    /// α = max((G · roughnessFactor)², 1e-3), the GGX α of glTF's roughness.
+    Roughness(u32),
+    /// B · metallicFactor.
+    Metallic(u32),
+    /// A tangent-space normal map with `scale` s folded in: c' = ((2c − 1)·(s, s, 1) + 1)/2.
+    Normal(u32),
+}
+
+/// Decoded images of one file and the linear images baked from them.
+struct TextureCache {
+    file: String,
+    dir: PathBuf,
+    decoded: HashMap<usize, Arc<image::DynamicImage>>,
+    baked: HashMap<(usize, Role), Arc<Image>>,
+}
+
+/// The largest image side luch takes (as `Image::load`).
+const MAX_IMAGE_SIDE: u32 = 1 << 24;
+
+impl TextureCache {
+    fn new(file: &str, dir: &Path) -> Self {
+        TextureCache {
+            file: file.to_string(),
+            dir: dir.to_path_buf(),
+            decoded: HashMap::new(),
+            baked: HashMap::new(),
+        }
+    }
+
+    /// The encoded bytes of image `img` and the format its MIME type (or, for a file without
+    /// one, its content) says.
+    fn encoded(
+        &self,
+        img: &gltf::Image,
+        buffers: &[gltf::buffer::Data],
+    ) -> std::result::Result<(Vec<u8>, image::ImageFormat), String> {
+        let by_mime = |m: &str| match m {
+            "image/png" => Ok(image::ImageFormat::Png),
+            "image/jpeg" => Ok(image::ImageFormat::Jpeg),
+            other => Err(format!(
+                "mimeType {other:?} is not supported (image/png, image/jpeg)"
+            )),
+        };
+        match img.source() {
+            gltf::image::Source::View { view, mime_type } => {
+                let fmt = by_mime(mime_type)?;
+                let buffer = buffers
+                    .get(view.buffer().index())
+                    .ok_or_else(|| format!("buffer {} does not exist", view.buffer().index()))?;
+                let bytes = view
+                    .offset()
+                    .checked_add(view.length())
+                    .filter(|&e| e <= buffer.len())
+                    .map(|e| buffer[view.offset()..e].to_vec())
+                    .ok_or_else(|| {
+                        format!(
+                            "buffer view {} (offset {}, length {}) runs past its buffer of {} \
+                             bytes",
+                            view.index(),
+                            view.offset(),
+                            view.length(),
+                            buffer.len()
+                        )
+                    })?;
+                Ok((bytes, fmt))
+            }
+            gltf::image::Source::Uri { uri, mime_type } => {
+                if let Some(rest) = uri.strip_prefix("data:") {
+                    let (head, payload) = rest
+                        .split_once(',')
+                        .ok_or_else(|| "a data: URI without a ','".to_string())?;
+                    let Some(mime) = head.strip_suffix(";base64") else {
+                        return Err("a data: URI that is not base64".into());
+                    };
+                    let mime = if mime.is_empty() {
+                        mime_type.unwrap_or("")
+                    } else {
+                        mime
+                    };
+                    let fmt = by_mime(mime)?;
+                    let bytes = base64::decode(payload)
+                        .map_err(|e| format!("its data: URI is not valid base64: {e}"))?;
+                    Ok((bytes, fmt))
+                } else {
+                    let path = self.dir.join(uri);
+                    let bytes =
+                        crate::io::input::read_input(&path, crate::io::input::MAX_IMAGE_BYTES)
+                            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+                    let fmt = match mime_type {
+                        Some(m) => by_mime(m)?,
+                        None => match image::guess_format(&bytes) {
+                            Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg)) => f,
+                            _ => {
+                                return Err(format!("{} is not a PNG or JPEG file", path.display()))
+                            }
+                        },
+                    };
+                    Ok((bytes, fmt))
+                }
+            }
+        }
+    }
+
+    /// Image `img`, decoded once.
+    fn decoded(
+        &mut self,
+        img: &gltf::Image,
+        buffers: &[gltf::buffer::Data],
+    ) -> std::result::Result<Arc<image::DynamicImage>, String> {
+        if let Some(d) = self.decoded.get(&img.index()) {
+            return Ok(d.clone());
+        }
+        let (bytes, fmt) = self.encoded(img, buffers)?;
+        let d = image::load_from_memory_with_format(&bytes, fmt)
+            .map_err(|e| format!("cannot decode it as {fmt:?}: {e}"))?;
+        let (w, h) = (d.width(), d.height());
+        if w == 0 || h == 0 || w >= MAX_IMAGE_SIDE || h >= MAX_IMAGE_SIDE {
+            return Err(format!(
+                "it is {w}x{h}: sides must be at least 1 and below 2^24"
+            ));
+        }
+        let d = Arc::new(d);
+        self.decoded.insert(img.index(), d.clone());
+        Ok(d)
+    }
+
+    /// The linear image of texture `t` in `role`, and whether the source has an alpha
+    /// channel.
+    fn baked(
+        &mut self,
+        img: &gltf::Image,
+        buffers: &[gltf::buffer::Data],
+        role: Role,
+    ) -> std::result::Result<(Arc<Image>, bool), String> {
+        let src = self.decoded(img, buffers)?;
+        let has_alpha = src.color().has_alpha();
+        if let Some(b) = self.baked.get(&(img.index(), role)) {
+            return Ok((b.clone(), has_alpha));
+        }
+        let (w, h) = (src.width(), src.height());
+        // 16 bits per channel keep 8-bit values exactly: x/65535 = b/255 for x = 257·b.
+        let px = src.to_rgba16();
+        let unit = |x: u16| x as f64 / 65535.0;
+        let (channels, data): (u32, Vec<f32>) = match role {
+            Role::Color(f) => {
+                let f = f.map(|b| f32::from_bits(b) as f64);
+                (
+                    3,
+                    px.pixels()
+                        .flat_map(|p| {
+                            [0, 1, 2].map(|c| (srgb_to_linear(unit(p.0[c])) * f[c]) as f32)
+                        })
+                        .collect(),
+                )
+            }
+            Role::Alpha => (1, px.pixels().map(|p| unit(p.0[3]) as f32).collect()),
+            Role::Roughness(f) => {
+                let f = f32::from_bits(f) as f64;
+                (
+                    1,
+                    px.pixels()
+                        .map(|p| {
+                            let r = (unit(p.0[1]) * f).clamp(0.0, 1.0);
+                            (r * r).max(1e-3) as f32
+                        })
+                        .collect(),
+                )
+            }
+            Role::Metallic(f) => {
+                let f = f32::from_bits(f) as f64;
+                (
+                    1,
+                    px.pixels()
+                        .map(|p| (unit(p.0[2]) * f).clamp(0.0, 1.0) as f32)
+                        .collect(),
+                )
+            }
+            Role::Normal(s) => {
+                let s = f32::from_bits(s) as f64;
+                (
+                    3,
+                    px.pixels()
+                        .flat_map(|p| {
+                            [0, 1, 2].map(|c| {
+                                let n = 2.0 * unit(p.0[c]) - 1.0;
+                                let n = if c < 2 { n * s } else { n };
+                                ((n + 1.0) * 0.5) as f32
+                            })
+                        })
+                        .collect(),
+                )
+            }
+        };
+        let mut im = Image::from_f32(w, h, channels, data);
+        im.path = PathBuf::from(format!(
+            "{}#image{}{}",
+            self.file,
+            img.index(),
+            img.name().map_or(String::new(), |n| format!(" ({n})"))
+        ));
+        let im = Arc::new(im);
+        self.baked.insert((img.index(), role), im.clone());
+        Ok((im, has_alpha))
+    }
+
+    /// Texture `t` of material `mat` as luch's bitmap in `role` (its sampler's wrap and
+    /// filter, its texture transform), and whether its image has an alpha channel.
+    fn texture(
+        &mut self,
+        t: &TexRef,
+        mat: &str,
+        buffers: &[gltf::buffer::Data],
+        role: Role,
+    ) -> Result<(TextureDesc, bool)> {
+        let what = format!(
+            "{}: material {mat:?}, {} (texture {})",
+            self.file,
+            t.slot,
+            t.texture.index()
+        );
+        let fail = |msg: String| Error::new(format!("{what}: {msg}"));
+        let set = t.transform.and_then(|x| x.3).unwrap_or(t.tex_coord);
+        if set != 0 {
+            return Err(fail(format!("texCoord {set}: only TEXCOORD_0 is read")));
+        }
+        let img = t.texture.source();
+        let (image, has_alpha) = self
+            .baked(&img, buffers, role)
+            .map_err(|e| fail(format!("image {}: {e}", img.index())))?;
+        let sampler = t.texture.sampler();
+        let wrap_of = |w: gltf::texture::WrappingMode| match w {
+            gltf::texture::WrappingMode::Repeat => TexWrap::Repeat,
+            gltf::texture::WrappingMode::MirroredRepeat => TexWrap::Mirror,
+            gltf::texture::WrappingMode::ClampToEdge => TexWrap::Clamp,
+        };
+        let (ws, wt) = (wrap_of(sampler.wrap_s()), wrap_of(sampler.wrap_t()));
+        if ws != wt {
+            eprintln!(
+                "luch: warning: {what}: wrapS {ws:?} and wrapT {wt:?} differ; luch wraps both \
+                 axes alike: {ws:?}"
+            );
+        }
+        let filter = match sampler.mag_filter() {
+            Some(gltf::texture::MagFilter::Nearest) => TexFilter::Nearest,
+            _ => TexFilter::Bilinear,
+        };
+        let to_uv = match t.transform {
+            None => IDENTITY_UV,
+            Some((o, r, s, _)) => {
+                if !(o.iter().chain(&s).all(|x| x.is_finite()) && r.is_finite()) {
+                    return Err(fail("KHR_texture_transform is not finite".into()));
+                }
+                texture_transform(o, r, s)
+            }
+        };
+        Ok((
+            TextureDesc::Bitmap {
+                image: SharedImage(image),
+                filter,
+                wrap: ws,
+                to_uv,
+            },
+            has_alpha,
+        ))
+    }
+}
+
+/// `KHR_texture_transform`'s uv' = T(offset)·R(rotation)·S(scale)·uv as the rows of a 2×3
+/// map: R = [[cos r, sin r], [−sin r, cos r]] (the extension's GLSL matrix).
+pub fn texture_transform(offset: [f32; 2], rotation: f32, scale: [f32; 2]) -> [[f32; 3]; 2] {
+    let (sin, cos) = (rotation as f64).sin_cos();
+    let (sx, sy) = (scale[0] as f64, scale[1] as f64);
+    [
+        [(cos * sx) as f32, (sin * sy) as f32, offset[0]],
+        [(-sin * sx) as f32, (cos * sy) as f32, offset[1]],
+    ]
 }

@@ -10,9 +10,8 @@
 //! ways, `env_pdf` giving misses their weight).
 
 use super::tables::{
-    LIGHT_TRIANGLE, NO_TEXTURE,
     LightRow, ShadeTables, LIGHT_DIRECTIONAL, LIGHT_DISK, LIGHT_ENV, LIGHT_POINT, LIGHT_SPHERE,
-    LIGHT_SPOT,
+    LIGHT_SPOT, LIGHT_TRIANGLE, NO_TEXTURE,
 };
 use crate::scene::compiled::Features;
 use crate::scene::compiled::NO_LIGHT;
@@ -368,7 +367,11 @@ pub fn textured_radiance(t: &ShadeTables, l: &Lights, u1: Vf, u2: Vf, m: Vb, le:
     }
     let s = u1.sqrt();
     let (b1, b2) = (s * (Vf::splat(1.0) - u2), s * u2);
-    let (mut c, mut e1, mut e2) = ([[0.0f32; LANES]; 2], [[0.0f32; LANES]; 2], [[0.0f32; LANES]; 2]);
+    let (mut c, mut e1, mut e2) = (
+        [[0.0f32; LANES]; 2],
+        [[0.0f32; LANES]; 2],
+        [[0.0f32; LANES]; 2],
+    );
     let mut map = [[[0.0f32; LANES]; 3]; 2];
     let (prim, tex) = (l.prim.as_array(), l.tex.as_array());
     while bits != 0 {
