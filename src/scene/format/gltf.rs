@@ -324,20 +324,26 @@ fn add_material(
         out.push(d);
         return Ok((out.len() - 1) as u32);
     }
-    if alpha_tex.is_some() && weight < 1.0 {
+    if alpha_tex.is_some() && weight < 1.0 && m.ior() != Some(1.0) {
         // A warning, not an error: the dielectric part keeps one α.
         eprintln!(
             "luch: warning: {file}: material {name:?}: the roughness texture drives the metal's α \
              per texel; the dielectric part (roughplastic) takes its mean α {alpha:.4}"
         );
     }
-    let plastic = MaterialKind::RoughPlastic {
-        diffuse: base,
-        specular: [1.0; 3],
-        eta: ior,
-        nonlinear: false,
-        alpha,
-        beckmann: false,
+    // KHR_materials_ior's ior = 1: the coat reflects nothing (F0 = 0), the dielectric part is
+    // its diffuse base alone (Lambert; as Cycles' Principled BSDF at IOR 1).
+    let plastic = if m.ior() == Some(1.0) {
+        MaterialKind::Diffuse { reflectance: base }
+    } else {
+        MaterialKind::RoughPlastic {
+            diffuse: base,
+            specular: [1.0; 3],
+            eta: ior,
+            nonlinear: false,
+            alpha,
+            beckmann: false,
+        }
     };
     let plastic_tex: Vec<_> = tex(TexSlot::Reflectance, &base_tex).collect();
     let (eta, k, specular) = if base_tex.is_some() {
