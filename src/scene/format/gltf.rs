@@ -27,6 +27,7 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
     "KHR_materials_transmission",
     "KHR_materials_ior",
+    "KHR_texture_transform",
 ];
 
 /// Width of the film when the file's camera gives only an aspect ratio (or there is none).
