@@ -696,3 +696,65 @@ fn bdpt_refuses_a_textured_emitter() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("textured emitter"), "{e}");
 }
+
+/// Bad textures: each an error naming the file, the material and the texture slot, never a
+/// panic (the .gltf copied into a scratch directory and edited).
+#[test]
+fn bad_textures_are_clear_errors() {
+    let original = std::fs::read_to_string(data("textured.gltf")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&original).unwrap();
+    type Edit = fn(&mut serde_json::Value, &Path);
+    let cases: [(&str, Edit, &[&str]); 6] = [
+        (
+            "missing",
+            |_, dir| std::fs::remove_file(dir.join("base.png")).unwrap(),
+            &["material \"base\"", "baseColorTexture", "base.png"],
+        ),
+        (
+            "undecodable",
+            |_, dir| std::fs::write(dir.join("mr.png"), b"\x89PNG\r\n\x1a\nnot really").unwrap(),
+            &[
+                "material \"mr\"",
+                "metallicRoughnessTexture",
+                "cannot decode",
+            ],
+        ),
+        (
+            "mime",
+            |j, _| j["images"][3]["uri"] = "data:image/webp;base64,AAAA".into(),
+            &["material \"glow\"", "emissiveTexture", "image/webp"],
+        ),
+        (
+            "base64",
+            |j, _| j["images"][3]["uri"] = "data:image/png;base64,***".into(),
+            &["material \"glow\"", "base64"],
+        ),
+        (
+            "texcoord",
+            |j, _| j["materials"][2]["normalTexture"]["texCoord"] = 1.into(),
+            &["material \"bumpy\"", "normalTexture", "texCoord 1"],
+        ),
+        (
+            "index",
+            |j, _| j["textures"][1]["source"] = 9.into(),
+            &["textured.gltf", "not a valid glTF"],
+        ),
+    ];
+    for (name, edit, needles) in cases {
+        let dir = scratch(&format!("bad-{name}"));
+        for f in ["base.png", "mr.png", "normal.png"] {
+            std::fs::copy(data(f), dir.join(f)).unwrap();
+        }
+        let mut j = json.clone();
+        edit(&mut j, &dir);
+        let path = dir.join("textured.gltf");
+        std::fs::write(&path, serde_json::to_string(&j).unwrap()).unwrap();
+        let e = match luch::scene::format::load_scene_file(path.to_str().unwrap()) {
+            Ok(_) => panic!("{name}: accepted"),
+            Err(e) => e.to_string(),
+        };
+        for n in needles {
+            assert!(e.contains(n), "{name}: {e:?} does not say {n:?}");
+        }
+    }
+}

@@ -276,7 +276,16 @@ pub fn targets() -> Vec<Target> {
         Target {
             name: "gltf",
             file: "fuzz.gltf",
-            seeds: |_| vec![gltf_json().into_bytes(), glb_seed()],
+            seeds: |_| {
+                vec![
+                    gltf_json().into_bytes(),
+                    glb_seed(),
+                    // Textured: PNGs in buffer views (base colour with alpha, metallic-
+                    // roughness, normal, emissive), samplers, KHR_texture_transform
+                    // (benches/peers/gltf_assets.py).
+                    include_bytes!("../../tests/data/gltf/textured.glb").to_vec(),
+                ]
+            },
             run: run_gltf,
             dictionary: &[
                 "\"accessors\"",
