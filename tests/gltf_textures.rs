@@ -524,17 +524,15 @@ fn normal_mapped_quad_shades_with_the_analytic_normal() {
     let materials = r#"{"name": "bumpy", "normalTexture": {"index": 0, "scale": 0.5},
       "extensions": {"KHR_materials_ior": {"ior": 1.0}},
       "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1], "metallicFactor": 0}}"#;
-    let extra = format!(
-        r#", "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_ior"],
-  "extensions": {{"KHR_lights_punctual": {{"lights": [{{"type": "directional", "intensity": 3}}]}}}},
-  "images": [{{"uri": "normal.png"}}], "textures": [{{"source": 0}}]"#
-    );
+    let extra = r#", "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_ior"],
+  "extensions": {"KHR_lights_punctual": {"lights": [{"type": "directional", "intensity": 3}]}},
+  "images": [{"uri": "normal.png"}], "textures": [{"source": 0}]"#;
     let nodes = format!(
         r#"{{"mesh": 0}}, {{"camera": 0, "translation": [0, 0, 3]}},
     {{"rotation": [{}, {}, {}, {}], "extensions": {{"KHR_lights_punctual": {{"light": 0}}}}}}"#,
         q[0], q[1], q[2], q[3]
     );
-    let scene = quad_gltf(&dir, materials, &extra, &both_halves(0), &nodes);
+    let scene = quad_gltf(&dir, materials, extra, &both_halves(0), &nodes);
     let (w, h, px) = render(
         &scene,
         &[

@@ -770,13 +770,16 @@ fn check_accessor(
     }
 }
 
+/// `KHR_texture_transform`: offset, rotation, scale and the texCoord override.
+type Transform = ([f32; 2], f32, [f32; 2], Option<u32>);
+
 /// A texture reference of a material: the texture, its `texCoord` set and its
 /// `KHR_texture_transform` (offset, rotation, scale, texCoord override), with the material
 /// property's name for messages.
 struct TexRef<'a> {
     texture: gltf::Texture<'a>,
     tex_coord: u32,
-    transform: Option<([f32; 2], f32, [f32; 2], Option<u32>)>,
+    transform: Option<Transform>,
     slot: &'static str,
 }
 

@@ -384,9 +384,9 @@ pub fn textured_radiance(t: &ShadeTables, l: &Lights, u1: Vf, u2: Vf, m: Vb, le:
             e2[a][i] = uv[2][a] - uv[0][a];
         }
         let row = &t.textures[tex[i] as usize];
-        for r in 0..2 {
-            for j in 0..3 {
-                map[r][j][i] = row.to_uv[r][j];
+        for (lanes, r) in map.iter_mut().zip(&row.to_uv) {
+            for (lane, &x) in lanes.iter_mut().zip(r) {
+                lane[i] = x;
             }
         }
     }
