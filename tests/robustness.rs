@@ -1041,57 +1041,44 @@ fn long_tokens_are_elided_and_zero_normals_name_the_mesh() {
     );
     assert!(err.len() < 2_000, "{} bytes on stderr", err.len());
 
-    let obj = d.join("zn.obj");
-    std::fs::write(
-        &obj,
+    // A smooth-shaded mesh from an OBJ: stderr of its render (which must succeed and write).
+    let render_obj = |name: &str, obj: &str| -> String {
+        std::fs::write(d.join(format!("{name}.obj")), obj).unwrap();
+        let scene = write_scene(
+            &d,
+            &format!("{name}.toml"),
+            &format!(
+                "[[shapes]]\ntype = \"mesh\"\nfile = \"{name}.obj\"\nmaterial = \"m\"\n\
+                 shading = \"smooth\"\n"
+            ),
+        );
+        let out = d.join(format!("{name}.exr"));
+        let o = luch(&[
+            "render",
+            &scene,
+            "--spp",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = text(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        assert!(out.exists());
+        err
+    };
+    let err = render_obj(
+        "zn",
         "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nvn 0 0 0\nvn 0 0 1\nvn 0 0 1\nf 1//1 2//2 3//3\n",
-    )
-    .unwrap();
-    let scene = write_scene(
-        &d,
-        "zn.toml",
-        "[[shapes]]\ntype = \"mesh\"\nfile = \"zn.obj\"\nmaterial = \"m\"\nshading = \"smooth\"\n",
     );
-    let out = d.join("zn.exr");
-    let o = luch(&[
-        "render",
-        &scene,
-        "--spp",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let err = text(&o.stderr);
-    assert!(o.status.success(), "{err}");
     assert!(
         err.contains("zn.obj") && err.contains("1 vertex normal(s) are (0, 0, 0)"),
         "{err}"
     );
-    assert!(out.exists());
-
     // A vertex no face uses gets no normal from the loader: not worth a warning (a UV
     // sphere's spare pole vertices said "N vertex normal(s) are (0, 0, 0)" for a clean file).
-    let obj = d.join("unused.obj");
-    std::fs::write(
-        &obj,
+    let err = render_obj(
+        "unused",
         "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv 5 5 5\nvn 0 0 1\nf 1//1 2//1 3//1\n",
-    )
-    .unwrap();
-    let scene = write_scene(
-        &d,
-        "unused.toml",
-        "[[shapes]]\ntype = \"mesh\"\nfile = \"unused.obj\"\nmaterial = \"m\"\nshading = \"smooth\"\n",
     );
-    let out = d.join("unused.exr");
-    let o = luch(&[
-        "render",
-        &scene,
-        "--spp",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let err = text(&o.stderr);
-    assert!(o.status.success(), "{err}");
     assert!(!err.contains("vertex normal"), "{err}");
 }
