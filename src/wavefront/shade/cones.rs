@@ -34,16 +34,16 @@
 //! for texels). Other integrators (SPPM, BDPT, Whitted) keep bilinear base-level lookups; the
 //! alpha test inside traversal does as well (it runs before any cone is known).
 
-use super::materials::Mats;
+use super::materials::{bilinear, bilinear_gradient, level_taps, Mats};
 use super::tables::{
     ShadeTables, TextureRow, MAT_DIFFUSE, MAT_GLOSSY, MAT_PHONG, MAT_PLASTIC, MAT_ROUGH_CONDUCTOR,
     MAT_ROUGH_DIELECTRIC, MAT_ROUGH_PLASTIC, TEX_BITMAP,
 };
 use crate::scene::compiled::{CompiledScene, Features};
-use crate::scene::image::{Image, LUMINANCE as LUM};
+use crate::scene::image::Image;
 use luch_kernels::lanes::V3;
 use luch_kernels::simd::{mask_f, Vb, Vf, Vu, LANES};
-use luch_kernels::texture::{bitmap_taps, mip_select, Taps};
+use luch_kernels::texture::mip_select;
 use std::sync::Arc;
 
 pub use crate::scene::desc::TextureFilter;
@@ -209,59 +209,6 @@ pub struct Lod<'a> {
     pub tex_bias: &'a [f32],
 }
 
-/// Texels (`[tap][channel][lane]`, taps 00, 10, 01, 11) and addressing of mip level `level`
-/// of the image textures `idx` at (u, v), lanes `m`; also the level's sizes.
-#[allow(clippy::type_complexity)]
-fn level_taps(
-    u: Vf,
-    v: Vf,
-    textures: &[TextureRow],
-    images: &[Arc<Image>],
-    idx: Vu,
-    m: Vb,
-    level: Vu,
-) -> (Taps, [[[f32; LANES]; 3]; 4], Vf, Vf) {
-    let ia = idx.as_array();
-    let la = level.as_array();
-    let mut w = [1.0f32; LANES];
-    let mut h = [1.0f32; LANES];
-    let mut wrap = [0u32; LANES];
-    let mut nearest = [0u32; LANES];
-    let mut bits = m.to_bitmask();
-    while bits != 0 {
-        let i = bits.trailing_zeros() as usize;
-        bits &= bits - 1;
-        let t = &textures[ia[i] as usize];
-        let (lw, lh) = images[t.image as usize].level_size(la[i]);
-        (w[i], h[i]) = (lw as f32, lh as f32);
-        (wrap[i], nearest[i]) = (t.wrap, t.nearest);
-    }
-    let (wv, hv) = (Vf::new(w), Vf::new(h));
-    let taps = bitmap_taps(u, v, wv, hv, Vu::new(wrap), mask_f(Vu::new(nearest)));
-    let (x0, x1) = (taps.x[0].as_array(), taps.x[1].as_array());
-    let (y0, y1) = (taps.y[0].as_array(), taps.y[1].as_array());
-    let mut t = [[[0.0f32; LANES]; 3]; 4];
-    let mut bits = m.to_bitmask();
-    while bits != 0 {
-        let i = bits.trailing_zeros() as usize;
-        bits &= bits - 1;
-        let im = &images[textures[ia[i] as usize].image as usize];
-        let taps = [
-            (x0[i], y0[i]),
-            (x1[i], y0[i]),
-            (x0[i], y1[i]),
-            (x1[i], y1[i]),
-        ];
-        for (k, &(x, y)) in taps.iter().enumerate() {
-            let c = im.texel_at(la[i], x, y);
-            for ch in 0..3 {
-                t[k][ch][i] = c[ch];
-            }
-        }
-    }
-    (taps, t, wv, hv)
-}
-
 /// Each lane's λ with its texture's part, and the pyramid's levels (nearest lanes: the base).
 fn lambda_and_levels(
     textures: &[TextureRow],
@@ -303,14 +250,7 @@ pub fn bitmap_lookup_lod(
     let one = Vf::splat(1.0);
     let blend = |level: Vu| {
         let (taps, tx, _, _) = level_taps(u, v, textures, images, idx, m, level);
-        let (wx, wy) = (taps.wx, taps.wy);
-        let ch = |c: usize| {
-            let tap = |k: usize| Vf::new(tx[k][c]);
-            let top = (one - wx) * tap(0) + wx * tap(1);
-            let bottom = (one - wx) * tap(2) + wx * tap(3);
-            (one - wy) * top + wy * bottom
-        };
-        V3::new(ch(0), ch(1), ch(2))
+        bilinear(&taps, &tx)
     };
     let mut c = blend(l0);
     let upper = m & t.simd_gt(Vf::splat(0.0));
@@ -348,14 +288,7 @@ pub fn bitmap_gradient_lod(
     let live = m & !mask_f(Vu::new(near));
     let grad = |level: Vu| {
         let (taps, tx, wv, hv) = level_taps(u, v, textures, images, idx, live, level);
-        let lum = |k: usize| {
-            Vf::splat(LUM[0]) * Vf::new(tx[k][0])
-                + Vf::splat(LUM[1]) * Vf::new(tx[k][1])
-                + Vf::splat(LUM[2]) * Vf::new(tx[k][2])
-        };
-        let (wx, wy) = (taps.wx, taps.wy);
-        let dx = (one - wy) * (lum(1) - lum(0)) + wy * (lum(3) - lum(2));
-        let dy = (one - wx) * (lum(2) - lum(0)) + wx * (lum(3) - lum(1));
+        let (dx, dy) = bilinear_gradient(&taps, &tx);
         (wv * dx, hv * dy)
     };
     let (mut gx, mut gy) = grad(l0);

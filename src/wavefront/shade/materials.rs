@@ -24,7 +24,7 @@ use luch_kernels::plastic::{
     plastic_eval, plastic_sample, roughplastic_eval, roughplastic_sample, Plastic, ROUGH_T_RES,
 };
 use luch_kernels::simd::{mask_f, mask_none, mask_u, Vb, Vf, Vu, LANES};
-use luch_kernels::texture::{bitmap_taps, checkerboard, UvMap};
+use luch_kernels::texture::{bitmap_taps, checkerboard, Taps, UvMap};
 use std::sync::Arc;
 
 /// LANES materials: `MaterialRow`'s fields as lanes (its table says which field holds what
@@ -290,7 +290,24 @@ pub fn bitmap_lookup(
     idx: Vu,
     m: Vb,
 ) -> V3 {
+    let (taps, t, _, _) = level_taps(u, v, textures, images, idx, m, Vu::splat(0));
+    V3::select(m, bilinear(&taps, &t), V3::splat([0.0; 3]))
+}
+
+/// Texels (`[tap][channel][lane]`, taps 00, 10, 01, 11) and addressing of mip level `level`
+/// of the image textures `idx` at (u, v), lanes `m`; also the level's sizes.
+#[allow(clippy::type_complexity)]
+pub(super) fn level_taps(
+    u: Vf,
+    v: Vf,
+    textures: &[TextureRow],
+    images: &[Arc<Image>],
+    idx: Vu,
+    m: Vb,
+    level: Vu,
+) -> (Taps, [[[f32; LANES]; 3]; 4], Vf, Vf) {
     let ia = idx.as_array();
+    let la = level.as_array();
     let mut w = [1.0f32; LANES];
     let mut h = [1.0f32; LANES];
     let mut wrap = [0u32; LANES];
@@ -300,21 +317,14 @@ pub fn bitmap_lookup(
         let i = bits.trailing_zeros() as usize;
         bits &= bits - 1;
         let t = &textures[ia[i] as usize];
-        let im = &images[t.image as usize];
-        (w[i], h[i]) = (im.width as f32, im.height as f32);
+        let (lw, lh) = images[t.image as usize].level_size(la[i]);
+        (w[i], h[i]) = (lw as f32, lh as f32);
         (wrap[i], nearest[i]) = (t.wrap, t.nearest);
     }
-    let taps = bitmap_taps(
-        u,
-        v,
-        Vf::new(w),
-        Vf::new(h),
-        Vu::new(wrap),
-        mask_f(Vu::new(nearest)),
-    );
+    let (wv, hv) = (Vf::new(w), Vf::new(h));
+    let taps = bitmap_taps(u, v, wv, hv, Vu::new(wrap), mask_f(Vu::new(nearest)));
     let (x0, x1) = (taps.x[0].as_array(), taps.x[1].as_array());
     let (y0, y1) = (taps.y[0].as_array(), taps.y[1].as_array());
-    // t[k][c]: tap k (00, 10, 01, 11) channel c, per lane.
     let mut t = [[[0.0f32; LANES]; 3]; 4];
     let mut bits = m.to_bitmask();
     while bits != 0 {
@@ -328,22 +338,41 @@ pub fn bitmap_lookup(
             (x1[i], y1[i]),
         ];
         for (k, &(x, y)) in taps.iter().enumerate() {
-            let c = im.texel(x, y);
+            let c = im.texel_at(la[i], x, y);
             for ch in 0..3 {
                 t[k][ch][i] = c[ch];
             }
         }
     }
+    (taps, t, wv, hv)
+}
+
+/// The bilinear blend (1 − wy)·((1 − wx)·T00 + wx·T10) + wy·((1 − wx)·T01 + wx·T11) of the
+/// taps `tx` (`[tap][channel][lane]`) with the weights of `taps`.
+pub(super) fn bilinear(taps: &Taps, tx: &[[[f32; LANES]; 3]; 4]) -> V3 {
     let one = Vf::splat(1.0);
     let (wx, wy) = (taps.wx, taps.wy);
     let ch = |c: usize| {
-        let tap = |k: usize| Vf::new(t[k][c]);
+        let tap = |k: usize| Vf::new(tx[k][c]);
         let top = (one - wx) * tap(0) + wx * tap(1);
         let bottom = (one - wx) * tap(2) + wx * tap(3);
-        let r = (one - wy) * top + wy * bottom;
-        m.select(r, Vf::splat(0.0))
+        (one - wy) * top + wy * bottom
     };
     V3::new(ch(0), ch(1), ch(2))
+}
+
+/// The bilinear interpolant's gradient in texel units, (∂/∂x, ∂/∂y), of the taps' luminance.
+pub(super) fn bilinear_gradient(taps: &Taps, tx: &[[[f32; LANES]; 3]; 4]) -> (Vf, Vf) {
+    let one = Vf::splat(1.0);
+    let lum = |k: usize| {
+        Vf::splat(LUM[0]) * Vf::new(tx[k][0])
+            + Vf::splat(LUM[1]) * Vf::new(tx[k][1])
+            + Vf::splat(LUM[2]) * Vf::new(tx[k][2])
+    };
+    let (wx, wy) = (taps.wx, taps.wy);
+    let dx = (one - wy) * (lum(1) - lum(0)) + wy * (lum(3) - lum(2));
+    let dy = (one - wx) * (lum(2) - lum(0)) + wx * (lum(3) - lum(1));
+    (dx, dy)
 }
 
 /// The materials of LANES lanes (`idx` read only where `m`; other lanes read material 0).
@@ -601,49 +630,16 @@ pub fn bitmap_gradient(
     idx: Vu,
     m: Vb,
 ) -> (Vf, Vf) {
+    let mut near = [0u32; LANES];
     let ia = idx.as_array();
-    let mut w = [1.0f32; LANES];
-    let mut h = [1.0f32; LANES];
-    let mut wrap = [0u32; LANES];
-    let mut nearest = [0u32; LANES];
-    let mut bits = m.to_bitmask();
-    while bits != 0 {
-        let i = bits.trailing_zeros() as usize;
-        bits &= bits - 1;
-        let t = &textures[ia[i] as usize];
-        let im = &images[t.image as usize];
-        (w[i], h[i]) = (im.width as f32, im.height as f32);
-        (wrap[i], nearest[i]) = (t.wrap, t.nearest);
-    }
-    let near = mask_f(Vu::new(nearest));
-    let (wv, hv) = (Vf::new(w), Vf::new(h));
-    let taps = bitmap_taps(u, v, wv, hv, Vu::new(wrap), near);
-    let (x0, x1) = (taps.x[0].as_array(), taps.x[1].as_array());
-    let (y0, y1) = (taps.y[0].as_array(), taps.y[1].as_array());
-    // Luminance of taps 00, 10, 01, 11 per lane.
-    let mut t = [[0.0f32; LANES]; 4];
-    let mut bits = (m & !near).to_bitmask();
-    while bits != 0 {
-        let i = bits.trailing_zeros() as usize;
-        bits &= bits - 1;
-        let im = &images[textures[ia[i] as usize].image as usize];
-        let taps = [
-            (x0[i], y0[i]),
-            (x1[i], y0[i]),
-            (x0[i], y1[i]),
-            (x1[i], y1[i]),
-        ];
-        for (k, &(x, y)) in taps.iter().enumerate() {
-            let c = im.texel(x, y);
-            t[k][i] = LUM[0] * c[0] + LUM[1] * c[1] + LUM[2] * c[2];
+    for (i, n) in near.iter_mut().enumerate() {
+        if m.to_bitmask() & (1 << i) != 0 {
+            *n = textures[ia[i] as usize].nearest;
         }
     }
-    let one = Vf::splat(1.0);
-    let (wx, wy) = (taps.wx, taps.wy);
-    let tap = |k: usize| Vf::new(t[k]);
-    let dx = (one - wy) * (tap(1) - tap(0)) + wy * (tap(3) - tap(2));
-    let dy = (one - wx) * (tap(2) - tap(0)) + wx * (tap(3) - tap(1));
-    let live = m & !near;
+    let live = m & !mask_f(Vu::new(near));
+    let (taps, t, wv, hv) = level_taps(u, v, textures, images, idx, live, Vu::splat(0));
+    let (dx, dy) = bilinear_gradient(&taps, &t);
     let zero = Vf::splat(0.0);
     (live.select(wv * dx, zero), live.select(hv * dy, zero))
 }
