@@ -365,6 +365,7 @@ fn smooth_triangles_shade_with_their_interpolated_normals() {
             triangles: vec![[0, 1, 2], [0, 2, 3]],
             normals,
             uvs: None,
+            tangents: None,
             source: "inline".into(),
         };
         d.shapes[0].to_world = Affine::IDENTITY;

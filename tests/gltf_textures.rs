@@ -101,7 +101,7 @@ fn materials_follow_the_file() {
         let TextureDesc::Bitmap { filter, wrap, .. } = t else {
             panic!()
         };
-        assert_eq!((*filter, *wrap), (TexFilter::Nearest, TexWrap::Repeat));
+        assert_eq!((*filter, *wrap), (TexFilter::Nearest, [TexWrap::Repeat; 2]));
         let Some(Opacity::Cutoff { scale, cutoff, .. }) = &m.opacity else {
             panic!("base: opacity {:?}", m.opacity)
         };
@@ -161,7 +161,10 @@ fn materials_follow_the_file() {
         else {
             panic!()
         };
-        assert_eq!((*filter, *wrap), (TexFilter::Bilinear, TexWrap::Mirror));
+        assert_eq!(
+            (*filter, *wrap),
+            (TexFilter::Bilinear, [TexWrap::Mirror; 2])
+        );
         // rotation = the f32 nearest π/2, as the file gives it, taken to f64.
         let r = std::f32::consts::FRAC_PI_2 as f64;
         let expect = [
@@ -702,7 +705,7 @@ fn bad_textures_are_clear_errors() {
     let original = std::fs::read_to_string(data("textured.gltf")).unwrap();
     let json: serde_json::Value = serde_json::from_str(&original).unwrap();
     type Edit = fn(&mut serde_json::Value, &Path);
-    let cases: [(&str, Edit, &[&str]); 6] = [
+    let cases: [(&str, Edit, &[&str]); 8] = [
         (
             "missing",
             |_, dir| std::fs::remove_file(dir.join("base.png")).unwrap(),
@@ -728,9 +731,36 @@ fn bad_textures_are_clear_errors() {
             &["material \"glow\"", "base64"],
         ),
         (
+            // A set the primitive does not have.
             "texcoord",
             |j, _| j["materials"][2]["normalTexture"]["texCoord"] = 1.into(),
-            &["material \"bumpy\"", "normalTexture", "texCoord 1"],
+            &["primitive 0", "TEXCOORD_1", "does not have"],
+        ),
+        (
+            // Two sets in one material.
+            "two sets",
+            |j, _| {
+                j["materials"][2]["pbrMetallicRoughness"]["baseColorTexture"] =
+                    serde_json::json!({"index": 0, "texCoord": 1})
+            },
+            &[
+                "material \"bumpy\"",
+                "baseColorTexture reads TEXCOORD_1",
+                "normalTexture reads TEXCOORD_0",
+            ],
+        ),
+        (
+            "normal transform",
+            |j, _| {
+                j["materials"][2]["normalTexture"]["extensions"] =
+                    serde_json::json!({"KHR_texture_transform": {"scale": "big"}})
+            },
+            &[
+                "material \"bumpy\"",
+                "normalTexture",
+                "KHR_texture_transform",
+                "scale must be",
+            ],
         ),
         (
             "index",

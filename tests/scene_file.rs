@@ -1724,7 +1724,7 @@ fn textures_give_a_diffuse_reflectance() {
     else {
         panic!("{:?}", m.textures)
     };
-    assert_eq!((*filter, *wrap), (TexFilter::Nearest, TexWrap::Mirror));
+    assert_eq!((*filter, *wrap), (TexFilter::Nearest, [TexWrap::Mirror; 2]));
     assert_eq!(*to_uv, [[2.0, 0.0, 0.5], [0.0, 3.0, 0.5]]);
     assert_eq!((image.0.width, image.0.height, image.0.raw), (16, 8, false));
     // The constant in the slot is the image's mean luminance, as grey.
@@ -1748,10 +1748,20 @@ fn textures_give_a_diffuse_reflectance() {
         } => {
             assert_eq!(
                 (*filter, *wrap, *to_uv),
-                (TexFilter::Bilinear, TexWrap::Repeat, IDENTITY_UV)
+                (TexFilter::Bilinear, [TexWrap::Repeat; 2], IDENTITY_UV)
             );
             assert!(image.0.raw);
         }
+        t => panic!("{t:?}"),
+    }
+    // A wrap mode per axis: [u, v].
+    let d = parse(&with_material(
+        "type = \"diffuse\"\nreflectance = { image = \"../mitsuba/textures/float4x2.hdr\", \
+         wrap = [\"clamp\", \"mirror\"] }",
+    ));
+    let t = d.materials.iter().find(|m| m.name == "t").unwrap();
+    match t.texture(TexSlot::Reflectance).unwrap() {
+        TextureDesc::Bitmap { wrap, .. } => assert_eq!(*wrap, [TexWrap::Clamp, TexWrap::Mirror]),
         t => panic!("{t:?}"),
     }
     let d = parse(&with_material(
@@ -1797,6 +1807,15 @@ fn bad_textures_name_the_key() {
         &refl("{ image = \"../mitsuba/textures/float4x2.hdr\", wrap = \"border\" }"),
         "t.toml:10:68: materials.t.reflectance.wrap: unknown wrap mode \"border\" (expected one \
          of: repeat, mirror, clamp)",
+    );
+    assert_prefix(
+        &refl("{ image = \"../mitsuba/textures/float4x2.hdr\", wrap = [\"clamp\"] }"),
+        "t.toml:10:68: materials.t.reflectance.wrap: wrap: expected one mode or [u, v], got 1 \
+         entries",
+    );
+    assert_prefix(
+        &refl("{ image = \"../mitsuba/textures/float4x2.hdr\", wrap = [\"clamp\", \"edge\"] }"),
+        "t.toml:10:78: materials.t.reflectance.wrap[1]: unknown wrap mode \"edge\"",
     );
     assert_prefix(
         &refl("{ scale = 2 }"),

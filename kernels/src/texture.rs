@@ -72,12 +72,13 @@ pub fn wrap_index(i: Vf, n: Vf, wrap: Vu) -> Vf {
 /// Mitsuba 3's `bitmap` addressing at (u, v) (already through `to_uv`) in a `w`×`h` image:
 /// texel (i, j) has its centre at ((i + ½)/w, (j + ½)/h) and row 0 at v = 0. Bilinear lanes
 /// read the four texels around (u·w − ½, v·h − ½); `nearest` lanes the one texel holding
-/// (u·w, v·h) (both taps equal, weights zero). Each index goes through `wrap_index`.
+/// (u·w, v·h) (both taps equal, weights zero). Each index goes through `wrap_index`, columns
+/// with `wrap[0]` and rows with `wrap[1]` (glTF's `wrapS` and `wrapT` may differ).
 #[inline(always)]
-pub fn bitmap_taps(u: Vf, v: Vf, w: Vf, h: Vf, wrap: Vu, nearest: Vb) -> Taps {
+pub fn bitmap_taps(u: Vf, v: Vf, w: Vf, h: Vf, wrap: [Vu; 2], nearest: Vb) -> Taps {
     let half = nearest.select(Vf::splat(0.0), Vf::splat(0.5));
     let zero = Vf::splat(0.0);
-    let axis = |t: Vf, n: Vf| {
+    let axis = |t: Vf, n: Vf, wrap: Vu| {
         let pos = t.mul_add(n, -half);
         let f = pos.floor();
         let wt = nearest.select(zero, pos - f);
@@ -86,8 +87,8 @@ pub fn bitmap_taps(u: Vf, v: Vf, w: Vf, h: Vf, wrap: Vu, nearest: Vb) -> Taps {
         let to_u = |x: Vf| i_as_u(x.trunc_int());
         ([to_u(i0), to_u(i1)], wt)
     };
-    let (x, wx) = axis(u, w);
-    let (y, wy) = axis(v, h);
+    let (x, wx) = axis(u, w, wrap[0]);
+    let (y, wy) = axis(v, h, wrap[1]);
     Taps { x, y, wx, wy }
 }
 

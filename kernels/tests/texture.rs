@@ -205,7 +205,7 @@ fn taps(
     vs: &[f32; LANES],
     w: u32,
     h: u32,
-    wrap: u32,
+    wrap: [u32; 2],
     nearest: bool,
 ) -> Vec<([u32; 2], [u32; 2], f32, f32)> {
     let t = bitmap_taps(
@@ -213,7 +213,7 @@ fn taps(
         Vf::new(*vs),
         Vf::splat(w as f32),
         Vf::splat(h as f32),
-        Vu::splat(wrap),
+        wrap.map(Vu::splat),
         if nearest { mask_all() } else { mask_none() },
     );
     (0..LANES)
@@ -268,7 +268,8 @@ fn bitmap_taps_match_twin_on_random_uv() {
     for _ in 0..6_000 {
         let w = [1, 2, 3, 16, 17, 640][(rng.next() % 6) as usize];
         let h = [1, 5, 8, 64, 480][(rng.next() % 5) as usize];
-        let wrap = (rng.next() % 3) as u32;
+        // Each axis its own mode (glTF's wrapS and wrapT differ).
+        let wrap = [(rng.next() % 3) as u32, (rng.next() % 3) as u32];
         let nearest = rng.chance(0.5);
         let r = [1.0, 3.0, 100.0, 1e3][(rng.next() % 4) as usize];
         let us: [f32; LANES] = std::array::from_fn(|_| rng.range(-r, r) as f32);
@@ -308,10 +309,10 @@ fn bitmap_taps_exact_at_centres_edges_and_out_of_range() {
         for chunk in ts.chunks(LANES) {
             let mut us = [0.0f32; LANES];
             us[..chunk.len()].copy_from_slice(chunk);
-            let got = taps(&us, &us, n, n, wrap, nearest);
+            let got = taps(&us, &us, n, n, [wrap; 2], nearest);
             for (i, &t) in chunk.iter().enumerate() {
                 let (x, _, wx, _) =
-                    bitmap_taps_ref(t as f64, t as f64, n as i64, n as i64, wrap, nearest);
+                    bitmap_taps_ref(t as f64, t as f64, n as i64, n as i64, [wrap; 2], nearest);
                 assert!(check_axis(t, n, nearest, (got[i].0, got[i].2), (x, wx)));
                 // Bilinear: a centre reads its own texel with weight 0, an edge both
                 // neighbours with weight ½.
@@ -337,10 +338,29 @@ fn bitmap_taps_exact_at_centres_edges_and_out_of_range() {
         (2.3, false, WRAP_REPEAT, [0, 1], 0.7),
     ];
     for (u, nearest, wrap, x, wx) in cases {
-        let got = taps(&[u; LANES], &[0.5; LANES], 4, 2, wrap, nearest);
+        let got = taps(&[u; LANES], &[0.5; LANES], 4, 2, [wrap; 2], nearest);
         assert_eq!(got[0].0, x, "u {u} wrap {wrap} nearest {nearest}");
         assert!((got[0].2 - wx).abs() < 1e-6, "u {u}: {}", got[0].2);
     }
+    // Columns and rows wrap by their own modes: u = v = −0.25 on a 4×4 image (nearest)
+    // is column 3 when u repeats, 0 when it mirrors or clamps; the same for rows.
+    for (wu, x) in [(WRAP_REPEAT, 3), (WRAP_MIRROR, 0), (WRAP_CLAMP, 0)] {
+        for (wv, y) in [(WRAP_REPEAT, 3), (WRAP_MIRROR, 0), (WRAP_CLAMP, 0)] {
+            let got = taps(&[-0.25; LANES], &[-0.25; LANES], 4, 4, [wu, wv], true);
+            assert_eq!((got[0].0, got[0].1), ([x; 2], [y; 2]), "wrap ({wu}, {wv})");
+        }
+    }
+    // Bilinear at u = v = −0.1 on 4×4 (pos −0.9: texels −1 and 0): repeat reads column 3
+    // then 0, clamp 0 and 0, on each axis independently.
+    let got = taps(
+        &[-0.1; LANES],
+        &[-0.1; LANES],
+        4,
+        4,
+        [WRAP_REPEAT, WRAP_CLAMP],
+        false,
+    );
+    assert_eq!((got[0].0, got[0].1), ([3, 0], [0, 0]));
     // Anything at all lands in the image.
     let odd = [
         f32::NAN,
@@ -358,7 +378,7 @@ fn bitmap_taps_exact_at_centres_edges_and_out_of_range() {
             for (k, u) in us.iter_mut().enumerate() {
                 *u = odd[k % odd.len()];
             }
-            for (x, y, _, _) in taps(&us, &us, 17, 3, wrap, nearest) {
+            for (x, y, _, _) in taps(&us, &us, 17, 3, [wrap; 2], nearest) {
                 assert!(
                     x.iter().all(|&c| c < 17) && y.iter().all(|&c| c < 3),
                     "{x:?} {y:?}"

@@ -239,11 +239,11 @@ pub fn eval_texture1(t: &TextureDesc, u: f32, v: f32) -> [f32; 3] {
         } => {
             let im = &image.0;
             let (su, sv) = map.apply(u, v);
-            let wrap = match wrap {
+            let wrap = wrap.map(|w| match w {
                 TexWrap::Repeat => 0,
                 TexWrap::Mirror => WRAP_MIRROR,
                 TexWrap::Clamp => WRAP_CLAMP,
-            };
+            });
             let nearest = if *filter == TexFilter::Nearest {
                 s::mask_all()
             } else {
@@ -254,7 +254,7 @@ pub fn eval_texture1(t: &TextureDesc, u: f32, v: f32) -> [f32; 3] {
                 sv,
                 Vf::splat(im.width as f32),
                 Vf::splat(im.height as f32),
-                Vu::splat(wrap),
+                wrap.map(Vu::splat),
                 nearest,
             );
             let x = [s::lane_u(taps.x[0], 0), s::lane_u(taps.x[1], 0)];

@@ -248,6 +248,9 @@ pub struct CompiledScene {
     /// Per triangle, its corners' (u, v) (the mesh's, or Mitsuba's default); filled only when
     /// some material has a texture, empty otherwise.
     pub tri_uv: Vec<[[f32; 2]; 3]>,
+    /// Per triangle, its corners' normal-map tangent frames (`Geometry::Triangles::tangents`;
+    /// w = 0: none); filled only when (u, v) are kept and some mesh has them, empty otherwise.
+    pub tri_tangent: Vec<[[f32; 4]; 3]>,
     pub materials: Vec<MaterialDesc>,
     /// Per triangle: first corner, the two edges from it, unit geometric normal
     /// (normalize((p1-p0) × (p2-p0)), computed in f64) and area.
@@ -299,6 +302,7 @@ impl CompiledScene {
             tri_shape,
             tri_smooth,
             tri_uv,
+            tri_tangent,
             materials,
             // Derived by this build from the fields hashed (positions, triangles, lights,
             // materials), and the build is in the part's header: hashing them again would
@@ -365,6 +369,11 @@ impl CompiledScene {
             tri_uv.len(),
             &mut tri_uv.iter().flatten().flatten().map(|x| x.to_bits()),
         );
+        words(
+            "tri_tangent",
+            tri_tangent.len(),
+            &mut tri_tangent.iter().flatten().flatten().map(|x| x.to_bits()),
+        );
         // The rest through Debug (images print their size and a checksum of their texels,
         // not their path).
         let text = format!(
@@ -406,6 +415,7 @@ impl CompiledScene {
                         triangles: s.triangles.to_vec(),
                         normals: None,
                         uvs: None,
+                        tangents: None,
                         source: s.name.to_string(),
                     },
                     to_world: Affine::IDENTITY,
@@ -439,6 +449,7 @@ impl CompiledScene {
             tri_shape: Vec::new(),
             tri_smooth: Vec::new(),
             tri_uv: Vec::new(),
+            tri_tangent: Vec::new(),
             materials: desc.materials.clone(),
             p0: Vec::new(),
             e1: Vec::new(),
@@ -481,6 +492,7 @@ impl CompiledScene {
                     triangles,
                     normals,
                     uvs,
+                    tangents,
                     ..
                 } => w.add_triangles(
                     s,
@@ -489,6 +501,7 @@ impl CompiledScene {
                     triangles,
                     normals.as_deref(),
                     keep_uvs.then_some(uvs.as_deref()),
+                    tangents.as_deref().filter(|_| keep_uvs),
                     strict,
                 )?,
                 g => {
@@ -523,6 +536,9 @@ impl CompiledScene {
                 }
             }
         }
+        if !w.tri_tangent.is_empty() {
+            w.tri_tangent.resize(w.triangles.len(), [[0.0; 4]; 3]);
+        }
         w.collect_lights(desc)?;
         w.features = w.find_features();
         crate::accel::alpha::AlphaMasks::check_analytic(&w)?;
@@ -539,9 +555,28 @@ impl CompiledScene {
         normals: Option<&[[f32; 3]]>,
         // Some(corner uvs or None = the default) when (u, v) are kept.
         uvs: Option<Option<&[[[f32; 2]; 3]]>>,
+        tangents: Option<&[[[f32; 4]; 3]]>,
         strict: bool,
     ) -> Result<()> {
         let src = &self.source;
+        if let Some(ts) = tangents {
+            if ts.len() != triangles.len() {
+                return Err(Error::new(format!(
+                    "{src}: shape '{}': {} tangent triples for {} triangles",
+                    s.name,
+                    ts.len(),
+                    triangles.len()
+                )));
+            }
+            if ts.iter().flatten().flatten().any(|x| !x.is_finite()) {
+                return Err(Error::new(format!(
+                    "{src}: shape '{}': a tangent is not finite",
+                    s.name
+                )));
+            }
+            // Triangles before the first mesh with tangents have none.
+            self.tri_tangent.resize(self.triangles.len(), [[0.0; 4]; 3]);
+        }
         if let Some(Some(uv)) = uvs {
             if uv.len() != triangles.len() {
                 return Err(Error::new(format!(
@@ -622,6 +657,10 @@ impl CompiledScene {
             if let Some(uv) = uvs {
                 self.tri_uv
                     .push(uv.map_or(crate::scene::desc::DEFAULT_CORNER_UVS, |uv| uv[k]));
+            }
+            if tangents.is_some() || !self.tri_tangent.is_empty() {
+                self.tri_tangent
+                    .push(tangents.map_or([[0.0; 4]; 3], |ts| ts[k]));
             }
             self.p0.push(f3(a));
             self.e1.push(f3(e1));

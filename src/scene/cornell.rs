@@ -128,6 +128,7 @@ pub fn desc() -> SceneDesc {
                 triangles: triangles.to_vec(),
                 normals: None,
                 uvs: None,
+                tangents: None,
                 source: "builtin:cornell".to_string(),
             },
             to_world: Affine::IDENTITY,

@@ -643,6 +643,45 @@ pub fn reverse_winding(triangles: &mut [[u32; 3]], uvs: &mut Option<Vec<[[f32; 2
     }
 }
 
+/// The tangent frames of `Geometry::Triangles::tangents` from the triangles' corner (u, v):
+/// per triangle t = dp/du (Mitsuba's, `wavefront::shade::dp_duv`) at every corner, and the
+/// handedness w that makes w·(n × t) point along −dp/dv (toward decreasing v, the image's
+/// up: glTF's normal-map +Y, as MikkTSpace gives it), with n the triangle's geometric normal.
+/// w = 0 where the (u, v) are degenerate (dp/du undefined). For glTF files without `TANGENT`:
+/// mirrored (u, v) then keep their normal map's green pointing up the image.
+pub fn uv_tangents(
+    positions: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    uvs: &[[[f32; 2]; 3]],
+) -> Vec<[[f32; 4]; 3]> {
+    let d = |a: [f32; 3]| glam::DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+    triangles
+        .iter()
+        .zip(uvs)
+        .map(|(t, c)| {
+            let [p0, p1, p2] = t.map(|i| d(positions[i as usize]));
+            let (e1, e2) = (p1 - p0, p2 - p0);
+            let (du1, dv1) = ((c[1][0] - c[0][0]) as f64, (c[1][1] - c[0][1]) as f64);
+            let (du2, dv2) = ((c[2][0] - c[0][0]) as f64, (c[2][1] - c[0][1]) as f64);
+            let det = du1 * dv2 - dv1 * du2;
+            let n = e1.cross(e2);
+            if det == 0.0 || !det.is_finite() || n.length_squared() == 0.0 {
+                return [[0.0; 4]; 3];
+            }
+            let dpdu = (e1 * dv2 - e2 * dv1) / det;
+            let dpdv = (e2 * du1 - e1 * du2) / det;
+            let l = dpdu.length();
+            let side = n.cross(dpdu).dot(dpdv);
+            if !(l > 0.0 && l.is_finite()) || side == 0.0 || !side.is_finite() {
+                return [[0.0; 4]; 3];
+            }
+            let w = if side < 0.0 { 1.0 } else { -1.0 };
+            let t = dpdu / l;
+            [[t.x as f32, t.y as f32, t.z as f32, w]; 3]
+        })
+        .collect()
+}
+
 impl MaterialDesc {
     pub fn is_emissive(&self) -> bool {
         self.emission.iter().any(|&e| e > 0.0)
@@ -705,7 +744,8 @@ pub enum TextureDesc {
         /// are equal when they hold the same image (`Arc::ptr_eq`) and the same options.
         image: SharedImage,
         filter: TexFilter,
-        wrap: TexWrap,
+        /// Wrap modes of u (columns) and v (rows).
+        wrap: [TexWrap; 2],
         to_uv: [[f32; 3]; 2],
     },
 }
@@ -789,6 +829,11 @@ pub enum Geometry {
         /// triangle's vertices; None = Mitsuba's default, (u, v) = the barycentrics of the
         /// second and third vertex.
         uvs: Option<Vec<[[f32; 2]; 3]>>,
+        /// Per triangle, its corners' tangent frames for normal maps (glTF's `TANGENT`, or
+        /// its derived frame): (x, y, z) a tangent along +u, w = ±1 the handedness (the
+        /// frame's second axis is w·(n × t)), w = 0 for none (the shading takes dp/du and
+        /// n × dp/du, as Mitsuba). None for every loader but glTF.
+        tangents: Option<Vec<[[f32; 4]; 3]>>,
         /// Where the triangles came from (mesh file, or `inline`), for messages.
         source: String,
     },
@@ -1081,6 +1126,7 @@ mod tests {
                 triangles: vec![[0, 1, 2]],
                 normals: Some(vec![[0.0, 0.0, 1.0]; 3]),
                 uvs: None,
+                tangents: None,
                 source: "inline".into(),
             },
             to_world: Affine::IDENTITY,

@@ -24,16 +24,17 @@ pub fn wrap_index_ref(i: i64, n: i64, wrap: u32) -> i64 {
     }
 }
 
-/// `texture::bitmap_taps` for one point in f64: (x0, x1, y0, y1, wx, wy).
+/// `texture::bitmap_taps` for one point in f64: (x0, x1, y0, y1, wx, wy); columns wrap
+/// with `wrap[0]`, rows with `wrap[1]`.
 pub fn bitmap_taps_ref(
     u: f64,
     v: f64,
     w: i64,
     h: i64,
-    wrap: u32,
+    wrap: [u32; 2],
     nearest: bool,
 ) -> ([i64; 2], [i64; 2], f64, f64) {
-    let axis = |t: f64, n: i64| {
+    let axis = |t: f64, n: i64, wrap: u32| {
         let pos = if nearest {
             t * n as f64
         } else {
@@ -51,8 +52,8 @@ pub fn bitmap_taps_ref(
             )
         }
     };
-    let (x, wx) = axis(u, w);
-    let (y, wy) = axis(v, h);
+    let (x, wx) = axis(u, w, wrap[0]);
+    let (y, wy) = axis(v, h, wrap[1]);
     (x, y, wx, wy)
 }
 

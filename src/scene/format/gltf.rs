@@ -1,6 +1,7 @@
 //! glTF 2.0 scenes (`.gltf` with external or embedded buffers, `.glb`), read with the `gltf`
 //! crate: the default scene's node tree with its transforms, triangle primitives (positions,
-//! normals, first texture coordinates, indices), metallic-roughness materials, the first
+//! normals, the material's texture-coordinate set, tangents, indices), metallic-roughness
+//! materials, the first
 //! camera, and `KHR_lights_punctual` lights. docs/gltf.md says how each maps onto luch.
 //!
 //! Every accessor a primitive reads is checked against its buffer view and buffer before it is
@@ -189,7 +190,46 @@ pub const TEXTURED_METAL_K: f32 = 100.0;
 /// (`TextureCache`); each slot's constant holds the baked image's mean. Surfaces reflect on
 /// both sides (glTF's `doubleSided` is a rasteriser's culling flag; Cycles shades back faces
 /// too); they emit on both sides when `doubleSided`.
+/// What a primitive needs to know of its material: luch's material, the `TEXCOORD_n` set its
+/// textures read, and whether it has a normal map (the primitive then carries tangents).
+#[derive(Clone, Copy, Debug)]
+struct MaterialRef {
+    index: u32,
+    uv_set: u32,
+    normal_mapped: bool,
+}
+
 fn add_material(
+    m: &gltf::Material,
+    out: &mut Vec<MaterialDesc>,
+    cache: &mut TextureCache,
+    buffers: &[gltf::buffer::Data],
+) -> Result<MaterialRef> {
+    cache.sets.clear();
+    let index = add_material_desc(m, out, cache, buffers)?;
+    let name = out[index as usize].name.clone();
+    // luch interpolates one (u, v) per hit: every texture of a material must name one set.
+    let uv_set = match cache.sets.first() {
+        None => 0,
+        Some(&(_, first)) => {
+            if let Some(&(slot, other)) = cache.sets.iter().find(|s| s.1 != first) {
+                return Err(Error::new(format!(
+                    "{}: material {name:?}: {} reads TEXCOORD_{first} but {slot} reads \
+                     TEXCOORD_{other}; luch reads one texture-coordinate set per material",
+                    cache.file, cache.sets[0].0
+                )));
+            }
+            first
+        }
+    };
+    Ok(MaterialRef {
+        index,
+        uv_set,
+        normal_mapped: m.normal_texture().is_some(),
+    })
+}
+
+fn add_material_desc(
     m: &gltf::Material,
     out: &mut Vec<MaterialDesc>,
     cache: &mut TextureCache,
@@ -268,12 +308,7 @@ fn add_material(
     }
     let perturb = match m.normal_texture() {
         Some(n) => {
-            let r = TexRef {
-                texture: n.texture(),
-                tex_coord: n.tex_coord(),
-                transform: None,
-                slot: "normalTexture",
-            };
+            let r = TexRef::normal(&n, &file, &name)?;
             let scale = n.scale();
             if !scale.is_finite() {
                 return Err(Error::new(format!(
@@ -393,11 +428,11 @@ fn add_material(
 struct Walk<'a> {
     file: &'a str,
     buffers: &'a [gltf::buffer::Data],
-    material_of: &'a [u32],
+    material_of: &'a [MaterialRef],
     materials: Vec<MaterialDesc>,
     /// glTF's default material (spec 3.9.2: base colour 1, metallic 1, roughness 1), added
     /// when a primitive first uses it.
-    default_material: Option<u32>,
+    default_material: Option<MaterialRef>,
     shapes: Vec<ShapeDesc>,
     /// The first camera met and its aspect ratio.
     camera: Option<(CameraDesc, Option<f64>)>,
@@ -469,7 +504,8 @@ impl Walk<'_> {
             for (sem, acc) in prim.attributes() {
                 let allowed: Option<(D, &[T])> = match sem {
                     S::Positions | S::Normals => Some((D::Vec3, &[T::F32])),
-                    S::TexCoords(0) => Some((D::Vec2, &[T::F32, T::U8, T::U16])),
+                    S::Tangents => Some((D::Vec4, &[T::F32])),
+                    S::TexCoords(_) => Some((D::Vec2, &[T::F32, T::U8, T::U16])),
                     _ => None,
                 };
                 if let Some((dims, types)) = allowed {
@@ -526,24 +562,7 @@ impl Walk<'_> {
             }
             // A zero normal (some exporters write them) would be refused later: drop them all.
             let normals = normals.filter(|ns| ns.iter().all(|v| v.iter().any(|&x| x != 0.0)));
-            let uvs = match reader.read_tex_coords(0) {
-                Some(t) => {
-                    let t: Vec<[f32; 2]> = t.into_f32().collect();
-                    if t.len() != n || t.iter().flatten().any(|x| !x.is_finite()) {
-                        return Err(self.fail(format!(
-                            "{what}: TEXCOORD_0 is not one finite (u, v) per vertex"
-                        )));
-                    }
-                    Some(
-                        triangles
-                            .iter()
-                            .map(|tri| tri.map(|k| t[k as usize]))
-                            .collect(),
-                    )
-                }
-                None => None,
-            };
-            let material = match prim.material().index() {
+            let mat = match prim.material().index() {
                 Some(k) => self.material_of[k],
                 None => match self.default_material {
                     Some(k) => k,
@@ -560,11 +579,83 @@ impl Walk<'_> {
                     }
                 },
             };
+            // The texture set the material's textures name (one per material).
+            let set = mat.uv_set;
+            let uvs = match reader.read_tex_coords(set) {
+                Some(t) => {
+                    let t: Vec<[f32; 2]> = t.into_f32().collect();
+                    if t.len() != n || t.iter().flatten().any(|x| !x.is_finite()) {
+                        return Err(self.fail(format!(
+                            "{what}: TEXCOORD_{set} is not one finite (u, v) per vertex"
+                        )));
+                    }
+                    Some(
+                        triangles
+                            .iter()
+                            .map(|tri| tri.map(|k| t[k as usize]))
+                            .collect::<Vec<_>>(),
+                    )
+                }
+                None if set != 0 => {
+                    return Err(self.fail(format!(
+                        "{what}: its material's textures read TEXCOORD_{set}, which the \
+                         primitive does not have"
+                    )))
+                }
+                None => None,
+            };
+            // Normal maps' tangent frames: the file's TANGENT (xyz along +u, w = ±1 the
+            // bitangent's sign), else derived from the (u, v) after the transform.
+            let file_tangents = match (mat.normal_mapped, reader.read_tangents()) {
+                (true, Some(ts)) => {
+                    let ts: Vec<[f32; 4]> = ts.collect();
+                    if ts.len() != n || ts.iter().flatten().any(|x| !x.is_finite()) {
+                        return Err(self.fail(format!(
+                            "{what}: TANGENT is not one finite (x, y, z, w) per vertex"
+                        )));
+                    }
+                    let tangent = |t: [f32; 4]| {
+                        let l2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+                        if l2 > 0.0 && l2.is_finite() {
+                            [t[0], t[1], t[2], if t[3] < 0.0 { -1.0 } else { 1.0 }]
+                        } else {
+                            [0.0; 4]
+                        }
+                    };
+                    Some(
+                        triangles
+                            .iter()
+                            .map(|tri| tri.map(|k| tangent(ts[k as usize])))
+                            .collect(),
+                    )
+                }
+                _ => None,
+            };
+            let derive = mat.normal_mapped && file_tangents.is_none() && uvs.is_some();
             let source = format!("{} {what}", self.file);
-            let geometry =
-                bake(positions, triangles, normals, uvs, source, &affine).ok_or_else(|| {
-                    self.fail(format!("{what}: not finite after its node's transform"))
-                })?;
+            let mut geometry = bake(
+                positions,
+                triangles,
+                normals,
+                uvs,
+                file_tangents,
+                source,
+                &affine,
+            )
+            .ok_or_else(|| self.fail(format!("{what}: not finite after its node's transform")))?;
+            if derive {
+                if let Geometry::Triangles {
+                    positions,
+                    triangles,
+                    uvs: Some(uvs),
+                    tangents,
+                    ..
+                } = &mut geometry
+                {
+                    *tangents = Some(crate::scene::desc::uv_tangents(positions, triangles, uvs));
+                }
+            }
+            let material = mat.index;
             self.shapes.push(ShapeDesc {
                 name: format!(
                     "{}/{}",
@@ -784,6 +875,25 @@ struct TexRef<'a> {
 }
 
 impl<'a> TexRef<'a> {
+    /// A normal texture, with its `KHR_texture_transform` (which gltf 1.4 exposes only as
+    /// raw JSON on normal textures).
+    fn normal(n: &gltf::material::NormalTexture<'a>, file: &str, mat: &str) -> Result<Self> {
+        let transform = match n.extension_value("KHR_texture_transform") {
+            None => None,
+            Some(v) => Some(raw_texture_transform(v).map_err(|e| {
+                Error::new(format!(
+                    "{file}: material {mat:?}, normalTexture: KHR_texture_transform: {e}"
+                ))
+            })?),
+        };
+        Ok(TexRef {
+            texture: n.texture(),
+            tex_coord: n.tex_coord(),
+            transform,
+            slot: "normalTexture",
+        })
+    }
+
     fn info(info: gltf::texture::Info<'a>, slot: &'static str) -> Self {
         let transform = info
             .texture_transform()
@@ -820,6 +930,8 @@ struct TextureCache {
     dir: PathBuf,
     decoded: HashMap<usize, Arc<image::DynamicImage>>,
     baked: HashMap<(usize, Role), Arc<Image>>,
+    /// The texture sets (`texCoord`) the current material's textures read, with their slots.
+    sets: Vec<(&'static str, u32)>,
 }
 
 /// The largest image side luch takes (as `Image::load`).
@@ -832,6 +944,7 @@ impl TextureCache {
             dir: dir.to_path_buf(),
             decoded: HashMap::new(),
             baked: HashMap::new(),
+            sets: Vec::new(),
         }
     }
 
@@ -1028,9 +1141,7 @@ impl TextureCache {
         );
         let fail = |msg: String| Error::new(format!("{what}: {msg}"));
         let set = t.transform.and_then(|x| x.3).unwrap_or(t.tex_coord);
-        if set != 0 {
-            return Err(fail(format!("texCoord {set}: only TEXCOORD_0 is read")));
-        }
+        self.sets.push((t.slot, set));
         let img = t.texture.source();
         let (image, has_alpha) = self
             .baked(&img, buffers, role)
@@ -1041,13 +1152,7 @@ impl TextureCache {
             gltf::texture::WrappingMode::MirroredRepeat => TexWrap::Mirror,
             gltf::texture::WrappingMode::ClampToEdge => TexWrap::Clamp,
         };
-        let (ws, wt) = (wrap_of(sampler.wrap_s()), wrap_of(sampler.wrap_t()));
-        if ws != wt {
-            eprintln!(
-                "luch: warning: {what}: wrapS {ws:?} and wrapT {wt:?} differ; luch wraps both \
-                 axes alike: {ws:?}"
-            );
-        }
+        let wrap = [wrap_of(sampler.wrap_s()), wrap_of(sampler.wrap_t())];
         let filter = match sampler.mag_filter() {
             Some(gltf::texture::MagFilter::Nearest) => TexFilter::Nearest,
             _ => TexFilter::Bilinear,
@@ -1065,11 +1170,61 @@ impl TextureCache {
             TextureDesc::Bitmap {
                 image: SharedImage(image),
                 filter,
-                wrap: ws,
+                wrap,
                 to_uv,
             },
             has_alpha,
         ))
+    }
+}
+
+/// `KHR_texture_transform` read from its JSON object: `offset` [0, 0], `rotation` 0, `scale`
+/// [1, 1] and `texCoord` (none) by default; anything else of the wrong type is an error.
+fn raw_texture_transform(v: &serde_json::Value) -> std::result::Result<Transform, String> {
+    let obj = v.as_object().ok_or("not a JSON object")?;
+    let pair = |key: &str, default: [f32; 2]| -> std::result::Result<[f32; 2], String> {
+        match obj.get(key) {
+            None => Ok(default),
+            Some(x) => match x.as_array().map(|a| a.iter().map(|c| c.as_f64()).collect()) {
+                Some(Some::<Vec<f64>>(a)) if a.len() == 2 => Ok([a[0] as f32, a[1] as f32]),
+                _ => Err(format!(
+                    "{key} must be an array of two numbers, not {}",
+                    short(x)
+                )),
+            },
+        }
+    };
+    let rotation = match obj.get("rotation") {
+        None => 0.0,
+        Some(x) => x
+            .as_f64()
+            .ok_or_else(|| format!("rotation must be a number, not {}", short(x)))?
+            as f32,
+    };
+    let tex_coord = match obj.get("texCoord") {
+        None => None,
+        Some(x) => Some(
+            x.as_u64()
+                .and_then(|k| u32::try_from(k).ok())
+                .ok_or_else(|| {
+                    format!("texCoord must be a non-negative integer, not {}", short(x))
+                })?,
+        ),
+    };
+    Ok((
+        pair("offset", [0.0; 2])?,
+        rotation,
+        pair("scale", [1.0; 2])?,
+        tex_coord,
+    ))
+}
+
+/// A JSON value for a message, cut to 40 characters.
+fn short(x: &serde_json::Value) -> String {
+    let s = x.to_string();
+    match s.char_indices().nth(40) {
+        Some((i, _)) => format!("{}…", &s[..i]),
+        None => s,
     }
 }
 

@@ -782,13 +782,29 @@ fn read_texture(v: &Val, base_dir: &Path, images: &mut ImageCache) -> Result<Tex
                     _ => TexFilter::Bilinear,
                 },
             };
+            // One mode for both axes, or [u, v]: a mode per axis.
+            let mode = |w: &Val| -> Result<TexWrap> {
+                Ok(
+                    match one_of(w, "wrap mode", &["repeat", "mirror", "clamp"])? {
+                        "mirror" => TexWrap::Mirror,
+                        "clamp" => TexWrap::Clamp,
+                        _ => TexWrap::Repeat,
+                    },
+                )
+            };
             let wrap = match t.get("wrap") {
-                None => TexWrap::Repeat,
-                Some(w) => match one_of(&w, "wrap mode", &["repeat", "mirror", "clamp"])? {
-                    "mirror" => TexWrap::Mirror,
-                    "clamp" => TexWrap::Clamp,
-                    _ => TexWrap::Repeat,
-                },
+                None => [TexWrap::Repeat; 2],
+                Some(w) if w.is_array() => {
+                    let a = w.array()?;
+                    if a.len() != 2 {
+                        return Err(w.fail(format!(
+                            "wrap: expected one mode or [u, v], got {} entries",
+                            a.len()
+                        )));
+                    }
+                    [mode(&a[0])?, mode(&a[1])?]
+                }
+                Some(w) => [mode(&w)?; 2],
             };
             let raw = t.get("raw").map_or(Ok(false), |r| r.bool())?;
             let image = images
@@ -1378,6 +1394,7 @@ fn read_shape(
                 normals: None,
                 // The quad's corner → (0,0), corner + edge1 → (1,0), … (as Mitsuba's
                 // rectangle).
+                tangents: None,
                 uvs: Some(vec![
                     [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]],
                     [[0.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
@@ -1462,6 +1479,7 @@ fn read_shape(
                 positions: mesh.positions,
                 triangles: mesh.triangles,
                 normals,
+                tangents: None,
                 uvs: {
                     // OBJ and PLY put v = 0 at the image's bottom, luch's (Mitsuba's) images
                     // at the top: v → 1 − v unless `flip_tex_coords = false` (Mitsuba's
@@ -1504,10 +1522,13 @@ fn read_shape(
             triangles,
             normals,
             uvs,
+            tangents,
             source,
         } => {
-            let g = bake(positions, triangles, normals, uvs, source, &to_world)
-                .ok_or_else(|| singular("a transformed vertex or normal is not finite in f32"))?;
+            let g = bake(
+                positions, triangles, normals, uvs, tangents, source, &to_world,
+            )
+            .ok_or_else(|| singular("a transformed vertex or normal is not finite in f32"))?;
             (g, Affine::IDENTITY)
         }
         g => (g, to_world),
@@ -1689,11 +1710,11 @@ fn attach_mtl_maps(
         let texture = TextureDesc::Bitmap {
             image: SharedImage(image),
             filter: TexFilter::Bilinear,
-            wrap: if map.clamp {
+            wrap: [if map.clamp {
                 TexWrap::Clamp
             } else {
                 TexWrap::Repeat
-            },
+            }; 2],
             to_uv: [
                 [map.scale[0], 0.0, map.offset[0]],
                 [0.0, map.scale[1], map.offset[1]],
@@ -1709,11 +1730,11 @@ fn attach_mtl_maps(
         ]
     };
     let wrap = |map: &crate::scene::format::mtl::MtlMap| {
-        if map.clamp {
+        [if map.clamp {
             TexWrap::Clamp
         } else {
             TexWrap::Repeat
-        }
+        }; 2]
     };
     let cannot = |map: &crate::scene::format::mtl::MtlMap, path: &Path, e: String| {
         format!(
@@ -1826,11 +1847,11 @@ fn attach_mtl_maps(
         let texture = TextureDesc::Bitmap {
             image: SharedImage(image),
             filter: TexFilter::Bilinear,
-            wrap: if map.clamp {
+            wrap: [if map.clamp {
                 TexWrap::Clamp
             } else {
                 TexWrap::Repeat
-            },
+            }; 2],
             to_uv: [
                 [map.scale[0], 0.0, map.offset[0]],
                 [0.0, map.scale[1], map.offset[1]],
@@ -1857,6 +1878,7 @@ fn split_by_material(shape: ShapeDesc, per_triangle: &[u32], at: &Val) -> Result
         triangles,
         normals,
         uvs,
+        tangents,
         source,
     } = shape.geometry
     else {
@@ -1883,6 +1905,7 @@ fn split_by_material(shape: ShapeDesc, per_triangle: &[u32], at: &Val) -> Result
                 triangles,
                 normals,
                 uvs,
+                tangents,
                 source,
             },
             ..shape
@@ -1893,6 +1916,7 @@ fn split_by_material(shape: ShapeDesc, per_triangle: &[u32], at: &Val) -> Result
     for m in order {
         remap.iter_mut().for_each(|r| *r = u32::MAX);
         let (mut p, mut n, mut tris, mut tuv) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut ttan = Vec::new();
         for (k, tri) in triangles.iter().enumerate() {
             if per_triangle[k] != m {
                 continue;
@@ -1911,6 +1935,9 @@ fn split_by_material(shape: ShapeDesc, per_triangle: &[u32], at: &Val) -> Result
             if let Some(u) = &uvs {
                 tuv.push(u[k]);
             }
+            if let Some(t) = &tangents {
+                ttan.push(t[k]);
+            }
         }
         out.push(ShapeDesc {
             name: format!("{}/{m}", shape.name),
@@ -1920,6 +1947,7 @@ fn split_by_material(shape: ShapeDesc, per_triangle: &[u32], at: &Val) -> Result
                 triangles: tris,
                 normals: normals.as_ref().map(|_| n),
                 uvs: uvs.as_ref().map(|_| tuv),
+                tangents: tangents.as_ref().map(|_| ttan),
                 source: source.clone(),
             },
             to_world: shape.to_world,
@@ -1969,12 +1997,14 @@ fn mark_smooth(g: Geometry) -> Geometry {
             triangles,
             normals: None,
             uvs,
+            tangents,
             source,
         } => Geometry::Triangles {
             positions,
             triangles,
             normals: Some(Vec::new()),
             uvs,
+            tangents,
             source,
         },
         g => g,
@@ -2037,6 +2067,7 @@ fn read_triangles(t: &Tbl) -> Result<Geometry> {
         triangles,
         normals: if smooth { given } else { None },
         uvs: None,
+        tangents: None,
         source: "inline".into(),
     };
     Ok(if smooth { mark_smooth(g) } else { g })
@@ -2203,6 +2234,7 @@ pub(crate) fn bake(
     mut triangles: Vec<[u32; 3]>,
     normals: Option<Vec<[f32; 3]>>,
     mut uvs: Option<Vec<[[f32; 2]; 3]>>,
+    mut tangents: Option<Vec<[[f32; 4]; 3]>>,
     source: String,
     m: &Affine,
 ) -> Option<Geometry> {
@@ -2219,8 +2251,37 @@ pub(crate) fn bake(
     if positions.iter().flatten().any(|x| !x.is_finite()) {
         return None;
     }
-    if m.determinant() < 0.0 {
+    let mirror = m.determinant() < 0.0;
+    if mirror {
         crate::scene::desc::reverse_winding(&mut triangles, &mut uvs);
+    }
+    // Tangents are directions along the surface: t' = M·t (normalised), and a mirroring M
+    // turns the frame's handedness (w' = −w), with the corners in the winding's new order.
+    if let Some(ts) = &mut tangents {
+        let l = m.linear;
+        for c in ts.iter_mut() {
+            if mirror {
+                c.swap(1, 2);
+            }
+            for t in c.iter_mut() {
+                if t[3] == 0.0 {
+                    continue;
+                }
+                let v = [0, 1, 2].map(|i| (0..3).map(|k| l[i][k] * t[k] as f64).sum::<f64>());
+                let len = dv(v).length();
+                if !(len > 0.0 && len.is_finite()) {
+                    *t = [0.0; 4];
+                    continue;
+                }
+                let w = if mirror { -t[3] } else { t[3] };
+                *t = [
+                    (v[0] / len) as f32,
+                    (v[1] / len) as f32,
+                    (v[2] / len) as f32,
+                    w,
+                ];
+            }
+        }
     }
     let normals = match normals {
         None => None,
@@ -2250,6 +2311,7 @@ pub(crate) fn bake(
         triangles,
         normals,
         uvs,
+        tangents,
         source,
     })
 }

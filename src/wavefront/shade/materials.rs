@@ -310,7 +310,7 @@ pub(super) fn level_taps(
     let la = level.as_array();
     let mut w = [1.0f32; LANES];
     let mut h = [1.0f32; LANES];
-    let mut wrap = [0u32; LANES];
+    let mut wrap = [[0u32; LANES]; 2];
     let mut nearest = [0u32; LANES];
     let mut bits = m.to_bitmask();
     while bits != 0 {
@@ -319,10 +319,10 @@ pub(super) fn level_taps(
         let t = &textures[ia[i] as usize];
         let (lw, lh) = images[t.image as usize].level_size(la[i]);
         (w[i], h[i]) = (lw as f32, lh as f32);
-        (wrap[i], nearest[i]) = (t.wrap, t.nearest);
+        (wrap[0][i], wrap[1][i], nearest[i]) = (t.wrap[0], t.wrap[1], t.nearest);
     }
     let (wv, hv) = (Vf::new(w), Vf::new(h));
-    let taps = bitmap_taps(u, v, wv, hv, Vu::new(wrap), mask_f(Vu::new(nearest)));
+    let taps = bitmap_taps(u, v, wv, hv, wrap.map(Vu::new), mask_f(Vu::new(nearest)));
     let (x0, x1) = (taps.x[0].as_array(), taps.x[1].as_array());
     let (y0, y1) = (taps.y[0].as_array(), taps.y[1].as_array());
     let mut t = [[[0.0f32; LANES]; 3]; 4];

@@ -248,6 +248,10 @@ pub(crate) struct Surfaces {
     /// or normal map; zero otherwise, and where the shape has none).
     dpdu: V3,
     dpdv: V3,
+    /// The mesh's normal-map tangent (interpolated over the triangle's corners) and its
+    /// handedness ±1, 0 where the hit has none (`ShadeTables::tri_tangent`).
+    file_tangent: V3,
+    handed: Vf,
     /// The ray cone's level of detail at each hit without the texture's part
     /// (`cones::Lod::lambda`), when cones are on; None: bilinear base-level lookups.
     lod: Option<Vf>,
@@ -450,11 +454,40 @@ pub(crate) fn surfaces(
     } else {
         (V3::splat([0.0; 3]), V3::splat([0.0; 3]))
     };
+    // Normal-map tangent frames the mesh carries (glTF): t interpolated with the
+    // barycentrics, the handedness from the corners' w (equal on a triangle unless it
+    // straddles a mirror seam: then their sum's sign).
+    let (mut file_tangent, mut handed) = (V3::splat([0.0; 3]), Vf::splat(0.0));
+    if f.perturbed && !t.tri_tangent.is_empty() {
+        let mut tn = [[0.0f32; LANES]; 3];
+        let mut hw = [0.0f32; LANES];
+        let (ua, va) = (u.as_array(), v.as_array());
+        let mut bits = (hit & !analytic).to_bitmask();
+        while bits != 0 {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let c = &t.tri_tangent[idx[i] as usize];
+            let w = c[0][3] + c[1][3] + c[2][3];
+            if w == 0.0 {
+                continue;
+            }
+            let (b1, b2) = (ua[i], va[i]);
+            let b0 = 1.0 - b1 - b2;
+            for (k, lane) in tn.iter_mut().enumerate() {
+                lane[i] = c[2][k].mul_add(b2, c[1][k].mul_add(b1, c[0][k] * b0));
+            }
+            hw[i] = if w < 0.0 { -1.0 } else { 1.0 };
+        }
+        file_tangent = V3::new(Vf::new(tn[0]), Vf::new(tn[1]), Vf::new(tn[2]));
+        handed = Vf::new(hw);
+    }
     Surfaces {
         uv,
         lod: None,
         dpdu,
         dpdv,
+        file_tangent,
+        handed,
         has_tangent,
         tangent,
         ng,

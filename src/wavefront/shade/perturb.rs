@@ -135,10 +135,19 @@ pub(crate) fn perturb(t: &ShadeTables, s: &Surfaces, nf: &V3, wo: &V3, hit: Vb) 
     let normal = hit & mask_f(kind.simd_eq(Vu::splat(PERTURB_NORMAL)));
     let m = bump | normal;
     let (n0, dpdu, dpdv) = (s.ns, s.dpdu, s.dpdv);
-    // The base frame (Mitsuba's sh_frame from dp/du; any tangent where dp/du ∥ n).
+    // The base frame (Mitsuba's sh_frame from dp/du; any tangent where dp/du ∥ n). Where
+    // the mesh carries a tangent frame (glTF's TANGENT, or its (u, v)-derived one with
+    // MikkTSpace's handedness) it takes that tangent and t = w·(n × s): a mirrored
+    // parameterisation keeps its normal map's +y pointing where the file says.
     let (o1, _) = onb(&n0);
-    let s0 = normalize_or(dpdu - n0 * n0.dot(dpdu), o1);
-    let t0 = n0.cross(s0);
+    let mut s0 = normalize_or(dpdu - n0 * n0.dot(dpdu), o1);
+    let mut t0 = n0.cross(s0);
+    let framed = m & s.handed.simd_ne(zero);
+    if framed.to_bitmask() != 0 {
+        let ft = s.file_tangent;
+        s0 = V3::select(framed, normalize_or(ft - n0 * n0.dot(ft), s0), s0);
+        t0 = V3::select(framed, n0.cross(s0) * s.handed, t0);
+    }
     let (u, v) = s.uv;
     // Ray cones: lookups at the hit's level of detail.
     let lod = match (s.lod, &t.cones) {

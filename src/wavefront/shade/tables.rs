@@ -224,7 +224,8 @@ pub struct TextureRow {
     pub color0: [f32; 3],
     pub color1: [f32; 3],
     pub image: u32,
-    pub wrap: u32,
+    /// Wrap modes of columns (u) and rows (v).
+    pub wrap: [u32; 2],
     pub nearest: u32,
 }
 
@@ -278,6 +279,9 @@ pub struct ShadeTables {
     pub images: Vec<Arc<Image>>,
     /// Per triangle: its corners' (u, v) (only when some material has a texture).
     pub tri_uv: Vec<[[f32; 2]; 3]>,
+    /// Per triangle: its corners' normal-map tangent frames (only when some material has a
+    /// bump or normal map and some mesh has tangents: glTF's).
+    pub tri_tangent: Vec<[[f32; 4]; 3]>,
     /// Per material: its bump or normal map (only when some material has one).
     pub perturb: Vec<PerturbRow>,
     /// The analytic shapes (for their normals), primitive id = `analytic_base + k`.
@@ -626,6 +630,11 @@ impl ShadeTables {
             } else {
                 Vec::new()
             },
+            tri_tangent: if w.features.perturbed {
+                w.tri_tangent.clone()
+            } else {
+                Vec::new()
+            },
             analytic,
             analytic_base: nt as u32,
             lights,
@@ -678,11 +687,11 @@ fn texture_row(t: &TextureDesc, images: &mut Vec<Arc<Image>>) -> TextureRow {
                 kind: TEX_BITMAP,
                 to_uv: *to_uv,
                 image: k as u32,
-                wrap: match wrap {
+                wrap: wrap.map(|w| match w {
                     TexWrap::Repeat => WRAP_REPEAT,
                     TexWrap::Mirror => WRAP_MIRROR,
                     TexWrap::Clamp => WRAP_CLAMP,
-                },
+                }),
                 nearest: match filter {
                     TexFilter::Nearest => u32::MAX,
                     TexFilter::Bilinear => 0,

@@ -869,6 +869,7 @@ impl<'a> Builder<'a> {
                         triangles,
                         normals: None,
                         uvs: Some(uvs),
+                        tangents: None,
                         source: name.clone(),
                     },
                     Affine::IDENTITY,
@@ -883,6 +884,7 @@ impl<'a> Builder<'a> {
                         triangles,
                         normals: None,
                         uvs: Some(uvs),
+                        tangents: None,
                         source: name.clone(),
                     },
                     Affine::IDENTITY,
@@ -1266,13 +1268,22 @@ fn mesh_geometry(
             ns
         }
     });
-    let g = bake(mesh.positions, triangles, given, uvs, mesh.name, to_world)?;
+    let g = bake(
+        mesh.positions,
+        triangles,
+        given,
+        uvs,
+        None,
+        mesh.name,
+        to_world,
+    )?;
     Some(match g {
         Geometry::Triangles {
             positions,
             triangles,
             normals,
             uvs,
+            tangents,
             source,
         } => {
             let normals = if compute {
@@ -1285,6 +1296,7 @@ fn mesh_geometry(
                 triangles,
                 normals,
                 uvs,
+                tangents,
                 source,
             }
         }
@@ -1440,7 +1452,7 @@ fn read_texture(e: &Elem, images: &mut ImageCache) -> Result<TextureDesc> {
             Ok(TextureDesc::Bitmap {
                 image: SharedImage(image),
                 filter,
-                wrap,
+                wrap: [wrap; 2],
                 to_uv,
             })
         }
