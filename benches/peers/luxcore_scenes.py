@@ -387,8 +387,8 @@ def main():
 
 if __name__ == "__main__":
     main()
-    # pyluxcore 2.11.2's interpreter teardown sometimes aborts ("free(): invalid pointer",
-    # its bundled tbbmalloc_proxy): everything is written, so leave without it.
+    # pyluxcore 2.11.2 can abort at interpreter teardown ("free(): invalid pointer",
+    # probably its bundled tbbmalloc_proxy): everything is written, so leave without it.
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(0)
