@@ -284,6 +284,9 @@ pub fn targets() -> Vec<Target> {
                     // roughness, normal, emissive), samplers, KHR_texture_transform
                     // (benches/peers/gltf_assets.py).
                     include_bytes!("../../tests/data/gltf/textured.glb").to_vec(),
+                    // Normal-mapped on TEXCOORD_1 with TANGENT, a transformed normal
+                    // texture and wrapS ≠ wrapT.
+                    gltf_frame_seed().into_bytes(),
                 ]
             },
             run: run_gltf,
@@ -734,6 +737,50 @@ fn gltf_json() -> String {
         b.len(),
         base64(&b)
     ))
+}
+
+/// A normal-mapped triangle: POSITION, TEXCOORD_0 and TEXCOORD_1, TANGENT, a 2×1 PNG (a
+/// data: URI) as base colour and normal texture on set 1, the normal texture through
+/// KHR_texture_transform, a sampler with wrapS ≠ wrapT.
+fn gltf_frame_seed() -> String {
+    let mut b = triangle_buffer();
+    b.extend_from_slice(&[0, 0]);
+    for set in [[0f32, 0., 1., 0., 0., 1.], [0.5, 0.5, 1., 0.5, 0.5, 1.]] {
+        for x in set {
+            b.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    for _ in 0..3 {
+        for x in [1f32, 0., 0., -1.] {
+            b.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    let mut png = Vec::new();
+    image::RgbImage::from_fn(2, 1, |i, _| image::Rgb([128 + 60 * i as u8, 128, 255]))
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .expect("encode a PNG in memory");
+    format!(
+        "{{\"asset\":{{\"version\":\"2.0\"}},\"scene\":0,\"scenes\":[{{\"nodes\":[0]}}],\
+\"extensionsUsed\":[\"KHR_texture_transform\"],\
+\"nodes\":[{{\"mesh\":0,\"scale\":[-1,1,1]}}],\
+\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":0,\"TEXCOORD_0\":2,\"TEXCOORD_1\":3,\"TANGENT\":4}},\"indices\":1,\"material\":0}}]}}],\
+\"materials\":[{{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"texCoord\":1}}}},\
+\"normalTexture\":{{\"index\":0,\"texCoord\":1,\"scale\":0.5,\"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[0.25,0],\"rotation\":0.5,\"scale\":[2,1]}}}}}}}}],\
+\"images\":[{{\"uri\":\"data:image/png;base64,{}\"}}],\
+\"samplers\":[{{\"wrapS\":33648,\"wrapT\":33071}}],\
+\"textures\":[{{\"source\":0,\"sampler\":0}}],\
+\"buffers\":[{{\"byteLength\":{},\"uri\":\"data:application/octet-stream;base64,{}\"}}],\
+\"bufferViews\":[{{\"buffer\":0,\"byteOffset\":0,\"byteLength\":36}},{{\"buffer\":0,\"byteOffset\":36,\"byteLength\":6}},\
+{{\"buffer\":0,\"byteOffset\":44,\"byteLength\":24}},{{\"buffer\":0,\"byteOffset\":68,\"byteLength\":24}},{{\"buffer\":0,\"byteOffset\":92,\"byteLength\":48}}],\
+\"accessors\":[{{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\",\"min\":[0,0,0],\"max\":[1,1,0]}},\
+{{\"bufferView\":1,\"componentType\":5123,\"count\":3,\"type\":\"SCALAR\"}},\
+{{\"bufferView\":2,\"componentType\":5126,\"count\":3,\"type\":\"VEC2\"}},\
+{{\"bufferView\":3,\"componentType\":5126,\"count\":3,\"type\":\"VEC2\"}},\
+{{\"bufferView\":4,\"componentType\":5126,\"count\":3,\"type\":\"VEC4\"}}]}}",
+        base64(&png),
+        b.len(),
+        base64(&b)
+    )
 }
 
 fn glb_seed() -> Vec<u8> {
