@@ -175,6 +175,15 @@ fn render(scene: &Path) -> (u32, Vec<[f32; 3]>) {
 /// tangent frame (t, b, n).
 const TEXEL: [u8; 3] = [204, 153, 230];
 
+/// A scratch folder holding the 1×1 normal map `n.png` of `TEXEL`.
+fn normal_map_dir(name: &str) -> PathBuf {
+    let dir = scratch(name);
+    image::RgbImage::from_pixel(1, 1, image::Rgb(TEXEL))
+        .save(dir.join("n.png"))
+        .unwrap();
+    dir
+}
+
 fn tangent_space_normal() -> [f64; 3] {
     let n = TEXEL.map(|b| 2.0 * (b as f64 / 255.0) - 1.0);
     let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
@@ -219,10 +228,7 @@ const NORMAL_IMAGE: &str = r#", "images": [{"uri": "n.png"}], "textures": [{"sou
 /// frames (listed per case).
 #[test]
 fn normal_maps_read_the_files_tangent_frame() {
-    let dir = scratch("frames");
-    image::RgbImage::from_pixel(1, 1, image::Rgb(TEXEL))
-        .save(dir.join("n.png"))
-        .unwrap();
+    let dir = normal_map_dir("frames");
     let l = [1.0f64, 3.0, 4.0].map(|x| x / 26f64.sqrt());
     let p = tangent_space_normal();
     let world = |t: [f64; 3], b: [f64; 3]| {
@@ -325,10 +331,7 @@ fn normal_maps_read_the_files_tangent_frame() {
 
 #[test]
 fn bad_tangents_are_clear_errors() {
-    let dir = scratch("bad-tangent");
-    image::RgbImage::from_pixel(1, 1, image::Rgb(TEXEL))
-        .save(dir.join("n.png"))
-        .unwrap();
+    let dir = normal_map_dir("bad-tangent");
     let l = [0.0, 0.0, 1.0];
     let q = Quad {
         uv0: Some(UV),

@@ -559,39 +559,35 @@ impl CompiledScene {
         strict: bool,
     ) -> Result<()> {
         let src = &self.source;
+        // Per-corner data: one triple per triangle, every number finite.
+        fn check_corners<const N: usize>(
+            data: &[[[f32; N]; 3]],
+            n: usize,
+            (what, item): (&str, &str),
+            shape: &str,
+            src: &str,
+        ) -> Result<()> {
+            if data.len() != n {
+                return Err(Error::new(format!(
+                    "{src}: shape '{shape}': {} {what} triples for {n} triangles",
+                    data.len()
+                )));
+            }
+            if data.iter().flatten().flatten().any(|x| !x.is_finite()) {
+                return Err(Error::new(format!(
+                    "{src}: shape '{shape}': a {item} is not finite"
+                )));
+            }
+            Ok(())
+        }
         if let Some(ts) = tangents {
-            if ts.len() != triangles.len() {
-                return Err(Error::new(format!(
-                    "{src}: shape '{}': {} tangent triples for {} triangles",
-                    s.name,
-                    ts.len(),
-                    triangles.len()
-                )));
-            }
-            if ts.iter().flatten().flatten().any(|x| !x.is_finite()) {
-                return Err(Error::new(format!(
-                    "{src}: shape '{}': a tangent is not finite",
-                    s.name
-                )));
-            }
+            check_corners(ts, triangles.len(), ("tangent", "tangent"), &s.name, src)?;
             // Triangles before the first mesh with tangents have none.
             self.tri_tangent.resize(self.triangles.len(), [[0.0; 4]; 3]);
         }
         if let Some(Some(uv)) = uvs {
-            if uv.len() != triangles.len() {
-                return Err(Error::new(format!(
-                    "{src}: shape '{}': {} texture-coordinate triples for {} triangles",
-                    s.name,
-                    uv.len(),
-                    triangles.len()
-                )));
-            }
-            if uv.iter().flatten().flatten().any(|x| !x.is_finite()) {
-                return Err(Error::new(format!(
-                    "{src}: shape '{}': a texture coordinate is not finite",
-                    s.name
-                )));
-            }
+            let what = ("texture-coordinate", "texture coordinate");
+            check_corners(uv, triangles.len(), what, &s.name, src)?;
         }
         let base = self.positions.len() as u32;
         for v in vertices {
