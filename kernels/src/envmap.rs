@@ -32,13 +32,44 @@ pub struct Pc2d<'a> {
     pub marginal: &'a [f32],
     /// Per row j, `conditional[j·(nx+1) ..][..nx+1]`: the CDF over its cells (0 … 1).
     pub conditional: &'a [f32],
+    /// Guide tables (`build_guide`) of `marginal` (ny + 1 entries) and of every row of
+    /// `conditional` (laid out as it), or empty: the sampler then searches the whole CDF.
+    /// They change how fast a cell is found, never which (`find_guided` = `find`).
+    pub marginal_guide: &'a [u32],
+    pub conditional_guide: &'a [u32],
 }
 
 /// The cell index k of the largest CDF entry `cdf[k] <= u` among the first n (a cell whose
 /// width is zero is never returned for u in [0, 1) unless every later cell has zero width).
 #[inline]
-fn find(cdf: &[f32], n: usize, u: f32) -> usize {
+pub fn find(cdf: &[f32], n: usize, u: f32) -> usize {
     cdf[..n + 1].partition_point(|&c| c <= u).clamp(1, n) - 1
+}
+
+/// The guide table of a CDF over n cells (n + 1 entries): `guide[b] = find(cdf, n, b/n)`,
+/// the cell holding the start of each of n equal intervals of u (Chen & Asau's index table
+/// for inversion by search).
+pub fn build_guide(cdf: &[f32], n: usize, guide: &mut [u32]) {
+    for (b, g) in guide[..n + 1].iter_mut().enumerate() {
+        *g = find(cdf, n, b as f32 / n as f32) as u32;
+    }
+}
+
+/// `find(cdf, n, u)` through its guide table: u lies in interval b = ⌊u·n⌋ (clamped), so
+/// its cell is between `guide[b − 1]` and `guide[b + 2]` — one interval of slack each side
+/// for the rounding of u·n and b/n in f32 (both within 2⁻²⁴ relative of exact, far less than
+/// an interval for n < 2²⁴) — and is found by searching that range only: about one step
+/// where `find` takes log₂ n dependent loads. The same cell as `find` for every u (negative,
+/// NaN and ≥ 1 included: tests/envmap.rs).
+#[inline]
+pub fn find_guided(cdf: &[f32], n: usize, guide: &[u32], u: f32) -> usize {
+    if guide.is_empty() {
+        return find(cdf, n, u);
+    }
+    let b = cell(u, n);
+    let lo = if b == 0 { 0 } else { guide[b - 1] as usize };
+    let hi = guide[(b + 2).min(n)] as usize;
+    lo + cdf[lo + 1..=hi].partition_point(|&c| c <= u)
 }
 
 /// x in cell k of n (x·n rounds down to k in f32, as `cell` computes it): (k + f)/n nudged
@@ -70,7 +101,7 @@ impl Pc2d<'_> {
     /// density on the unit square (0 if the distribution is empty).
     pub fn sample1(&self, u1: f32, u2: f32) -> (f32, f32, f32) {
         let (nx, ny) = (self.nx, self.ny);
-        let j = find(self.marginal, ny, u2);
+        let j = find_guided(self.marginal, ny, self.marginal_guide, u2);
         let (m0, m1) = (self.marginal[j], self.marginal[j + 1]);
         let wm = m1 - m0;
         let fy = if wm > 0.0 {
@@ -79,7 +110,11 @@ impl Pc2d<'_> {
             0.5
         };
         let row = &self.conditional[j * (nx + 1)..][..nx + 1];
-        let i = find(row, nx, u1);
+        let guide = match self.conditional_guide.is_empty() {
+            true => &[][..],
+            false => &self.conditional_guide[j * (nx + 1)..][..nx + 1],
+        };
+        let i = find_guided(row, nx, guide, u1);
         let wc = row[i + 1] - row[i];
         let fx = if wc > 0.0 {
             ((u1 - row[i]) / wc).clamp(0.0, 1.0)
@@ -276,4 +311,25 @@ pub fn build_pc2d(
     }
     marginal[ny] = 1.0;
     total
+}
+
+/// Fill the guide tables of `build_pc2d`'s CDFs: `marginal_guide` has ny + 1 entries,
+/// `conditional_guide` ny·(nx + 1) (one table per row, laid out as the rows).
+pub fn build_pc2d_guides(
+    nx: usize,
+    ny: usize,
+    marginal: &[f32],
+    conditional: &[f32],
+    marginal_guide: &mut [u32],
+    conditional_guide: &mut [u32],
+) {
+    build_guide(marginal, ny, marginal_guide);
+    for j in 0..ny {
+        let k = j * (nx + 1);
+        build_guide(
+            &conditional[k..][..nx + 1],
+            nx,
+            &mut conditional_guide[k..][..nx + 1],
+        );
+    }
 }

@@ -7,8 +7,8 @@
 #![allow(clippy::needless_range_loop)] // lanes, texels and twins are indexed side by side
 
 use luch_kernels::envmap::{
-    build_pc2d, envmap_cell_weights, envmap_direction, envmap_lookup, envmap_pdf, envmap_sample,
-    envmap_st, Pc2d,
+    build_guide, build_pc2d, build_pc2d_guides, envmap_cell_weights, envmap_direction,
+    envmap_lookup, envmap_pdf, envmap_sample, envmap_st, find, find_guided, Pc2d,
 };
 use luch_kernels::lanes::V3;
 use luch_kernels::reference::envmap::{
@@ -29,6 +29,8 @@ struct Map {
     texels: Vec<[f32; 3]>,
     marginal: Vec<f32>,
     conditional: Vec<f32>,
+    marginal_guide: Vec<u32>,
+    conditional_guide: Vec<u32>,
     total: f64,
 }
 
@@ -40,21 +42,44 @@ impl Map {
         let mut marginal = vec![0.0; ny + 1];
         let mut conditional = vec![0.0; ny * (nx + 1)];
         let total = build_pc2d(&weights, nx, ny, &mut marginal, &mut conditional);
+        let mut marginal_guide = vec![0; ny + 1];
+        let mut conditional_guide = vec![0; ny * (nx + 1)];
+        build_pc2d_guides(
+            nx,
+            ny,
+            &marginal,
+            &conditional,
+            &mut marginal_guide,
+            &mut conditional_guide,
+        );
         Map {
             w,
             h,
             texels,
             marginal,
             conditional,
+            marginal_guide,
+            conditional_guide,
             total,
         }
     }
+    /// The distribution as the renderer samples it (with guide tables).
     fn dist(&self) -> Pc2d<'_> {
         Pc2d {
             nx: self.w,
             ny: self.h - 1,
             marginal: &self.marginal,
             conditional: &self.conditional,
+            marginal_guide: &self.marginal_guide,
+            conditional_guide: &self.conditional_guide,
+        }
+    }
+    /// The same without guide tables (plain binary search).
+    fn unguided(&self) -> Pc2d<'_> {
+        Pc2d {
+            marginal_guide: &[],
+            conditional_guide: &[],
+            ..self.dist()
         }
     }
     /// The probability of cell (i, j).
@@ -425,11 +450,15 @@ fn rounded_away_cells_are_neither_sampled_nor_weighted() {
     w[9] = 1e30;
     let (mut m, mut c) = (vec![0.0; 5], vec![0.0; 4 * 9]);
     build_pc2d(&w, 8, 4, &mut m, &mut c);
+    let (mut mg, mut cg) = (vec![0; 5], vec![0; 4 * 9]);
+    build_pc2d_guides(8, 4, &m, &c, &mut mg, &mut cg);
     let d = Pc2d {
         nx: 8,
         ny: 4,
         marginal: &m,
         conditional: &c,
+        marginal_guide: &mg,
+        conditional_guide: &cg,
     };
     let mut g = SplitMix(17);
     for _ in 0..10_000 {
@@ -439,4 +468,99 @@ fn rounded_away_cells_are_neither_sampled_nor_weighted() {
         assert!((p - 32.0).abs() < 1e-3, "density {p}");
     }
     assert_eq!(d.pdf1(0.05, 0.05), 0.0);
+}
+
+/// The guide tables change how a cell is found, never which: `find_guided` equals `find` on
+/// random CDFs (zero-width runs, one spike holding nearly all the mass, many cells) at random
+/// u and at every adversarial u (each CDF entry and its f32 neighbours, each interval start
+/// b/n and its neighbours, 0, −0, 1, 1 − ε, values past either end, NaN); and the guided
+/// sampler returns bit for bit what the unguided one does.
+#[test]
+fn guide_tables_find_the_same_cell_as_binary_search() {
+    let mut g = SplitMix(0x6d1de);
+    let mut checked = 0u64;
+    for case in 0..400 {
+        let n = [1usize, 2, 3, 5, 16, 64, 257, 1000][case % 8];
+        let mut w: Vec<f64> = (0..n)
+            .map(|_| match g.next() % 4 {
+                0 => 0.0,
+                1 => g.u24() as f64 * 1e-20,
+                _ => g.u24() as f64,
+            })
+            .collect();
+        if case % 5 == 0 {
+            let k = (g.next() % n as u64) as usize;
+            w[k] = 1e12;
+        }
+        let sum: f64 = w.iter().sum();
+        let mut cdf = vec![0.0f32; n + 1];
+        let mut c = 0.0;
+        for i in 0..n {
+            c += w[i];
+            cdf[i + 1] = if sum > 0.0 {
+                (c / sum) as f32
+            } else {
+                (i + 1) as f32 / n as f32
+            };
+        }
+        cdf[n] = 1.0;
+        let mut guide = vec![0u32; n + 1];
+        build_guide(&cdf, n, &mut guide);
+        let up = |x: f32| f32::from_bits(x.to_bits() + 1);
+        let down = |x: f32| {
+            if x > 0.0 {
+                f32::from_bits(x.to_bits() - 1)
+            } else {
+                -f32::MIN_POSITIVE
+            }
+        };
+        let mut us: Vec<f32> = vec![
+            0.0,
+            -0.0,
+            1.0,
+            1.0 - f32::EPSILON / 2.0,
+            -1.0,
+            2.0,
+            f32::NAN,
+        ];
+        for &x in &cdf {
+            us.extend([x, up(x), down(x)]);
+        }
+        for b in 0..=n {
+            let x = b as f32 / n as f32;
+            us.extend([x, up(x), down(x)]);
+        }
+        us.extend((0..200).map(|_| g.u24()));
+        for u in us {
+            assert_eq!(
+                find_guided(&cdf, n, &guide, u),
+                find(&cdf, n, u),
+                "n {n}, u {u:e}, cdf {:?}",
+                &cdf[..cdf.len().min(12)]
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 100_000, "{checked}");
+    // The sampler: guided and unguided agree bit for bit.
+    for (w, h) in [(64usize, 33usize), (7, 5), (256, 129)] {
+        let texels: Vec<[f32; 3]> = (0..w * h)
+            .map(|k| {
+                let x = if k % 97 == 0 { 1e4 } else { g.u24() * g.u24() };
+                [x, 0.5 * x, 0.25 * x]
+            })
+            .collect();
+        let m = Map::new(w, h, texels);
+        let (a, b) = (m.dist(), m.unguided());
+        for _ in 0..20_000 {
+            let (u1, u2) = (g.u24(), g.u24());
+            let (sa, ta, pa) = a.sample1(u1, u2);
+            let (sb, tb, pb) = b.sample1(u1, u2);
+            assert_eq!(
+                (sa.to_bits(), ta.to_bits(), pa.to_bits()),
+                (sb.to_bits(), tb.to_bits(), pb.to_bits()),
+                "{w}×{h} at ({u1}, {u2})"
+            );
+        }
+    }
 }

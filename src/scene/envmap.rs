@@ -10,7 +10,7 @@
 
 use super::desc::Affine;
 use crate::{Error, Result};
-use luch_kernels::envmap::{build_pc2d, envmap_cell_weights, lookup1, Pc2d};
+use luch_kernels::envmap::{build_pc2d, build_pc2d_guides, envmap_cell_weights, lookup1, Pc2d};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -181,6 +181,10 @@ pub struct EnvTables {
     pub rot: [[f32; 3]; 3],
     pub marginal: Vec<f32>,
     pub conditional: Vec<f32>,
+    /// Their guide tables (`luch_kernels::envmap::build_guide`): the sampler's search in
+    /// about one step instead of log₂(width) + log₂(height) dependent loads.
+    pub marginal_guide: Vec<u32>,
+    pub conditional_guide: Vec<u32>,
     /// Sum of the cells' sampling weights (0: the map is black).
     pub total: f64,
 }
@@ -207,6 +211,16 @@ impl EnvTables {
         let mut marginal = vec![0.0f32; ny + 1];
         let mut conditional = vec![0.0f32; ny * (nx + 1)];
         let total = build_pc2d(&weights, nx, ny, &mut marginal, &mut conditional);
+        let mut marginal_guide = vec![0u32; ny + 1];
+        let mut conditional_guide = vec![0u32; ny * (nx + 1)];
+        build_pc2d_guides(
+            nx,
+            ny,
+            &marginal,
+            &conditional,
+            &mut marginal_guide,
+            &mut conditional_guide,
+        );
         Ok(Self {
             width: img.width,
             height: img.height,
@@ -215,6 +229,8 @@ impl EnvTables {
             rot,
             marginal,
             conditional,
+            marginal_guide,
+            conditional_guide,
             total: total * m.scale as f64,
         })
     }
@@ -225,6 +241,8 @@ impl EnvTables {
             ny: self.height - 1,
             marginal: &self.marginal,
             conditional: &self.conditional,
+            marginal_guide: &self.marginal_guide,
+            conditional_guide: &self.conditional_guide,
         }
     }
 }
