@@ -36,6 +36,8 @@ const UV_MIRRORED: [[f32; 2]; 4] = [[1.0, 1.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.
 /// What the quad's one primitive carries besides POSITION and indices.
 #[derive(Default)]
 struct Quad<'a> {
+    /// NORMAL = +z at every vertex (then MikkTSpace makes the frames where TANGENT is absent).
+    normals: bool,
     uv0: Option<[[f32; 2]; 4]>,
     uv1: Option<[[f32; 2]; 4]>,
     tangents: Option<[[f32; 4]; 4]>,
@@ -74,6 +76,10 @@ fn write_quad(dir: &Path, q: &Quad, materials: &str, extra: &str, light: [f64; 3
     let p: Vec<f32> = CORNERS.iter().flat_map(|c| [c[0], c[1], 0.0]).collect();
     let k = push(&mut bin, &p, "VEC3", 4);
     attributes.push(format!(r#""POSITION": {k}"#));
+    if q.normals {
+        let k = push(&mut bin, &[0.0, 0.0, 1.0].repeat(4), "VEC3", 4);
+        attributes.push(format!(r#""NORMAL": {k}"#));
+    }
     for (name, uv) in [("TEXCOORD_0", q.uv0), ("TEXCOORD_1", q.uv1)] {
         if let Some(uv) = uv {
             let k = push(&mut bin, uv.as_flattened(), "VEC2", 4);
@@ -298,6 +304,27 @@ fn normal_maps_read_the_files_tangent_frame() {
                 ..Quad::default()
             },
             t: neg(x),
+            b: y,
+        },
+        // With normals and no TANGENT: MikkTSpace's frame (given v' = 1 − v), the same.
+        Case {
+            name: "MikkTSpace, mirrored u",
+            quad: Quad {
+                normals: true,
+                uv0: Some(UV_MIRRORED),
+                ..Quad::default()
+            },
+            t: neg(x),
+            b: y,
+        },
+        Case {
+            name: "MikkTSpace",
+            quad: Quad {
+                normals: true,
+                uv0: Some(UV),
+                ..Quad::default()
+            },
+            t: x,
             b: y,
         },
         // The same without TANGENT: derived after the transform, the same frame.
@@ -527,4 +554,59 @@ fn jpeg_base_colour_reads_the_decoded_texels() {
             }
         }
     }
+}
+
+/// Without `TANGENT` but with normals, the frames are MikkTSpace's: smooth across the two
+/// triangles of a quad whose (u, v) are not affine over it (the triangles' own dp/du differ),
+/// so corners that share a vertex share a tangent, orthogonal to the normal, w = +1.
+#[test]
+fn mikktspace_frames_are_shared_at_shared_vertices() {
+    let dir = normal_map_dir("mikk");
+    // Corner 2's v pulled down: the second triangle's dp/du tilts toward +y, the first's
+    // stays +x (its edge 0 → 1 keeps v constant).
+    let uv = [[0.0f32, 1.0], [1.0, 1.0], [1.0, 0.4], [0.0, 0.0]];
+    let q = Quad {
+        normals: true,
+        uv0: Some(uv),
+        ..Quad::default()
+    };
+    let d = load(&write_quad(
+        &dir,
+        &q,
+        NORMAL_MATERIAL,
+        NORMAL_IMAGE,
+        [0.0, 0.0, 1.0],
+    ));
+    let Geometry::Triangles {
+        positions,
+        triangles,
+        tangents: Some(t),
+        uvs: Some(uvs),
+        ..
+    } = &d.shapes[0].geometry
+    else {
+        panic!("{:?}", d.shapes[0].geometry)
+    };
+    assert_eq!(triangles, &vec![[0, 1, 2], [0, 2, 3]]);
+    // Vertex 0 is corner 0 of both; vertex 2 is corner 2 of the first and 1 of the second.
+    for (a, b) in [((0, 0), (1, 0)), ((0, 2), (1, 1))] {
+        let (ta, tb) = (t[a.0][a.1], t[b.0][b.1]);
+        for k in 0..4 {
+            assert!((ta[k] - tb[k]).abs() < 1e-6, "{ta:?} vs {tb:?}");
+        }
+    }
+    for c in t.iter().flatten() {
+        assert!(c[2].abs() < 1e-6 && c[3] == 1.0, "{c:?}");
+        assert!(
+            ((c[0] * c[0] + c[1] * c[1]).sqrt() - 1.0).abs() < 1e-5,
+            "{c:?}"
+        );
+    }
+    // The per-triangle frames differ where the triangles meet: MikkTSpace smoothed them.
+    let flat = luch::scene::desc::uv_tangents(positions, triangles, uvs);
+    let (f0, f1) = (flat[0][0], flat[1][0]);
+    assert!(
+        (f0[0] - f1[0]).abs() + (f0[1] - f1[1]).abs() > 0.05,
+        "{f0:?} {f1:?}"
+    );
 }

@@ -605,7 +605,8 @@ impl Walk<'_> {
                 None => None,
             };
             // Normal maps' tangent frames: the file's TANGENT (xyz along +u, w = ±1 the
-            // bitangent's sign), else derived from the (u, v) after the transform.
+            // bitangent's sign), else MikkTSpace's from the normals and (u, v) (the spec's
+            // SHOULD), else (no normals) derived per triangle after the transform.
             let file_tangents = match (mat.normal_mapped, reader.read_tangents()) {
                 (true, Some(ts)) => {
                     let ts: Vec<[f32; 4]> = ts.collect();
@@ -629,6 +630,10 @@ impl Walk<'_> {
                             .collect(),
                     )
                 }
+                (true, None) => match (&normals, &uvs) {
+                    (Some(ns), Some(uv)) => mikktspace_tangents(&positions, &triangles, ns, uv),
+                    _ => None,
+                },
                 _ => None,
             };
             let derive = mat.normal_mapped && file_tangents.is_none() && uvs.is_some();
@@ -905,6 +910,68 @@ impl<'a> TexRef<'a> {
             slot,
         }
     }
+}
+
+/// MikkTSpace tangent frames of a primitive without `TANGENT`, per triangle corner in its
+/// local space (glTF 2.0, 3.7.2.1: clients SHOULD compute them with MikkTSpace from the
+/// positions, normals and texture coordinates; the `bevy_mikktspace` crate). MikkTSpace's
+/// bitangent follows +v, glTF's normal-map +Y points up the image (−v), so the algorithm is
+/// given v' = 1 − v, as Blender's exporter computes them; its sign is then glTF's w. None when
+/// it fails; a corner it leaves without a frame gets w = 0 (the shading's own frame).
+fn mikktspace_tangents(
+    positions: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    normals: &[[f32; 3]],
+    uvs: &[[[f32; 2]; 3]],
+) -> Option<Vec<[[f32; 4]; 3]>> {
+    struct Mesh<'a> {
+        positions: &'a [[f32; 3]],
+        triangles: &'a [[u32; 3]],
+        normals: &'a [[f32; 3]],
+        uvs: &'a [[[f32; 2]; 3]],
+        out: Vec<[[f32; 4]; 3]>,
+    }
+    impl bevy_mikktspace::Geometry for Mesh<'_> {
+        fn num_faces(&self) -> usize {
+            self.triangles.len()
+        }
+        fn num_vertices_of_face(&self, _: usize) -> usize {
+            3
+        }
+        fn position(&self, f: usize, v: usize) -> [f32; 3] {
+            self.positions[self.triangles[f][v] as usize]
+        }
+        fn normal(&self, f: usize, v: usize) -> [f32; 3] {
+            self.normals[self.triangles[f][v] as usize]
+        }
+        fn tex_coord(&self, f: usize, v: usize) -> [f32; 2] {
+            let [u, w] = self.uvs[f][v];
+            [u, 1.0 - w]
+        }
+        fn set_tangent(&mut self, t: Option<bevy_mikktspace::TangentSpace>, f: usize, v: usize) {
+            self.out[f][v] = match t {
+                Some(t) => {
+                    let e = t.tangent_encoded();
+                    let ok = e.iter().all(|x| x.is_finite())
+                        && e[0] * e[0] + e[1] * e[1] + e[2] * e[2] > 0.0;
+                    match ok {
+                        true => [e[0], e[1], e[2], if e[3] < 0.0 { -1.0 } else { 1.0 }],
+                        false => [0.0; 4],
+                    }
+                }
+                None => [0.0; 4],
+            };
+        }
+    }
+    let mut m = Mesh {
+        positions,
+        triangles,
+        normals,
+        uvs,
+        out: vec![[[0.0; 4]; 3]; triangles.len()],
+    };
+    bevy_mikktspace::generate_tangents(&mut m).ok()?;
+    Some(m.out)
 }
 
 /// How a texture's texels become the linear image luch looks up (each (image, role) baked
