@@ -293,8 +293,9 @@ impl IntegratorArg {
     }
 }
 
-const SAMPLER_HELP: &str = "which numbers the path tracer's samples draw: sobol (Owen-scrambled\n\
-    Sobol pairs per pixel: pixel jitter, lens, light and BSDF samples) or\n\
+const SAMPLER_HELP: &str = "which numbers the path tracer's and BDPT's samples draw: sobol\n\
+    (Owen-scrambled Sobol pairs per pixel: pixel jitter, lens, light and BSDF\n\
+    samples; BDPT: of both subpaths' vertices) or\n\
     independent (a hash per sample and dimension). Default: the scene's\n\
     ([integrator] sampler; a Mitsuba <sampler>), else sobol.\n\
     Either is the same image for any thread count, tile or --samples shard";

@@ -319,9 +319,27 @@ fn relmse(img: &[[f32; 3]], m: &[[f64; 3]], v: &[[f64; 3]]) -> (f64, f64, f64) {
     (mean, (var / n).sqrt(), refp / n)
 }
 
-/// Both references' checks: the image mean within `tol` of the reference's per channel, and
-/// the error (less the reference's own part) falling by 4 ± 5σ from N to 4N spp.
+/// Both references' checks, for each sample sequence: the image mean within `tol` of the
+/// reference's per channel, and the error (less the reference's own part) from N to 4N spp
+/// falling by 4 ± 5σ with independent numbers (1/N: unbiased and consistent), by at least
+/// 4 − 5σ with Owen-scrambled Sobol (its error may fall faster).
 fn check_against(
+    name: &str,
+    w: &CompiledScene,
+    s: &RenderSettings,
+    m: &[[f64; 3]],
+    v: &[[f64; 3]],
+    n: u32,
+    tol: f64,
+) {
+    for seq in [SampleSequence::Independent, SampleSequence::Sobol] {
+        let mut s = s.clone();
+        s.sequence = seq;
+        check_sequence(&format!("{name} ({seq:?})"), w, &s, m, v, n, tol);
+    }
+}
+
+fn check_sequence(
     name: &str,
     w: &CompiledScene,
     s: &RenderSettings,
@@ -347,10 +365,17 @@ fn check_against(
         "{name}: relMSE {n} spp {ea:.4e} ± {sea:.1e}, {} spp {eb:.4e} ± {seb:.1e}, reference part {refp:.2e}: ratio {ratio:.3} ± {sr:.3}",
         4 * n
     );
-    assert!(
-        (ratio - 4.0).abs() < 5.0 * sr,
-        "{name}: the error does not fall like 1/N: ratio {ratio} ± {sr}"
-    );
+    if s.sequence == SampleSequence::Independent {
+        assert!(
+            (ratio - 4.0).abs() < 5.0 * sr,
+            "{name}: the error does not fall like 1/N: ratio {ratio} ± {sr}"
+        );
+    } else {
+        assert!(
+            ratio > 4.0 - 5.0 * sr,
+            "{name}: the error falls slower than 1/N: ratio {ratio} ± {sr}"
+        );
+    }
     let np = b.len() as f64;
     for c in 0..3 {
         let mi = b.iter().map(|p| p[c] as f64).sum::<f64>() / np;
@@ -393,9 +418,16 @@ fn glass_scene_matches_its_reference() {
 #[test]
 fn images_are_bit_identical_for_any_thread_count_tile_and_wave_size() {
     // The glass scene: delta chains, caustics through t = 1 splats, every strategy.
+    for seq in [SampleSequence::Independent, SampleSequence::Sobol] {
+        bit_identical(seq);
+    }
+}
+
+fn bit_identical(seq: SampleSequence) {
     let (w, mut s) = scene("scenes/glass.toml", 40, 32);
     s.spp = 8;
     s.pass_spp = Some(4);
+    s.sequence = seq;
     let base = {
         let mut s = s.clone();
         s.threads = Some(1);
@@ -410,7 +442,7 @@ fn images_are_bit_identical_for_any_thread_count_tile_and_wave_size() {
         let img = render_bdpt(&w, &s, &BdptOptions::default());
         assert!(
             img == base,
-            "{threads} threads, tile {tile}, wave {wave}: image differs"
+            "{seq:?}: {threads} threads, tile {tile}, wave {wave}: image differs"
         );
     }
 }
@@ -438,4 +470,47 @@ fn unsupported_scenes_are_refused_with_the_reason() {
         Ok(_) => panic!("hide_emitters must be refused"),
     };
     assert!(e.contains("hide_emitters"), "{e}");
+}
+
+/// The Sobol stream's pairs are (0, m, 2)-nets over a pixel's samples: 2^m samples of one
+/// pixel put exactly one point in every elementary interval of area 2^-m, for the film
+/// position and for a BSDF pair at a later vertex of either subpath; its 1-D numbers are
+/// stratified the same way.
+#[test]
+fn the_sobol_stream_stratifies_each_pixels_samples() {
+    use luch::kernels::simd::{Vu, LANES};
+    use luch::wavefront::shade::bdpt::{SampleStream, SobolStream, SUB_CAMERA, SUB_LIGHT};
+    let m = LANES.trailing_zeros();
+    for (pixel, first) in [(0u32, 0u32), (12345, 0), (777, LANES as u32 * 3)] {
+        let pk = vec![luch::kernels::sobol::pixel_key(7, pixel); LANES];
+        let index: Vec<u32> = (first..first + LANES as u32).collect();
+        let st = SobolStream {
+            pixel_key: &pk,
+            index: &index,
+        };
+        let key = Vu::new(std::array::from_fn(|i| i as u32));
+        for (sub, vertex, dim) in [(SUB_CAMERA, 0, 0), (SUB_CAMERA, 3, 3), (SUB_LIGHT, 2, 3)] {
+            let (x, y) = st.uniform2(key, sub, Vu::splat(vertex), dim);
+            let (x, y) = (x.to_array(), y.to_array());
+            for a in 0..=m {
+                let (nx, ny) = (1usize << a, 1usize << (m - a));
+                let mut seen = vec![0u32; nx * ny];
+                for i in 0..LANES {
+                    assert!((0.0..1.0).contains(&x[i]) && (0.0..1.0).contains(&y[i]));
+                    let c = (x[i] * nx as f32) as usize + nx * (y[i] * ny as f32) as usize;
+                    seen[c] += 1;
+                }
+                assert!(
+                    seen.iter().all(|&k| k == 1),
+                    "pixel {pixel}, samples {first}.., ({sub}, {vertex}, {dim}): {nx}x{ny} strata {seen:?}"
+                );
+            }
+            let u = st.uniform(key, sub, Vu::splat(vertex), dim + 7).to_array();
+            let mut seen = vec![0u32; LANES];
+            for v in u {
+                seen[(v * LANES as f32) as usize] += 1;
+            }
+            assert!(seen.iter().all(|&k| k == 1), "1-D: {seen:?}");
+        }
+    }
 }

@@ -26,9 +26,11 @@
 //! 0.95)), light subpaths on the throughput's change since emission. Subpaths stop at
 //! [`MAX_SUBPATH_VERTICES`].
 //!
-//! Determinism: every number comes from the [`SampleStream`] (the counter-based hash keyed by
-//! (seed, pixel, sample, subpath, vertex, dimension)); each sample's work depends on nothing
-//! else. Pixel sums and light-tracing splats are fixed-point integers, whose sums do not depend
+//! Determinism: every number comes from the [`SampleStream`], a pure function of (seed, pixel,
+//! sample, subpath, vertex, dimension): the counter-based hash ([`HashStream`], `--sampler
+//! independent`) or the pixel's Owen-scrambled Sobol pairs ([`SobolStream`], the default as for
+//! the path tracer: on the Cornell box 1.7× lower MSE at equal spp); each sample's work depends
+//! on nothing else. Pixel sums and light-tracing splats are fixed-point integers, whose sums do not depend
 //! on the order of additions: the image is bit-identical for any thread count, tile or wave
 //! size. Splats add to the pixel sums' Σ L only (not to Σ L²: a splat is not one sample of its
 //! pixel), so the film's variance estimate covers the t ≥ 2 strategies only.
@@ -49,18 +51,19 @@ use crate::accel::tracer::Tracer;
 use crate::film::{to_fixed_fast, Film, PixelSums, Tile};
 use crate::ray::queue::{HitQueue, RayQueue};
 use crate::scene::compiled::{CompiledScene, NO_LIGHT};
-use crate::scene::desc::{Filter, PixelSampler};
+use crate::scene::desc::{Filter, PixelSampler, SampleSequence};
 use crate::wavefront::generate::{seed_word, FilmSampling};
 use crate::wavefront::shade::bdpt::{
     camera_rays, dot, emit_light, emitter_pdfs, eval_batch, lens_sample, light_emission,
     sample_lights_batch, shade_level, sub, CameraFrame, EvalReq, HashStream, LevelParams,
-    LightPick, SampleStream, Subpaths, Vertex, KIND_CAMERA, KIND_LIGHT, KIND_SURFACE,
+    LightPick, SampleStream, SobolStream, Subpaths, Vertex, KIND_CAMERA, KIND_LIGHT, KIND_SURFACE,
 };
 use crate::wavefront::shade::tables::{LIGHT_DIRECTIONAL, LIGHT_ENV, NO_TEXTURE};
 use crate::wavefront::shade::{ShadeCounts, ShadeTables, SpawnOffset};
 use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
 use luch_kernels::rng::hash_prefix;
+use luch_kernels::sobol;
 use std::time::Instant;
 
 pub use super::driver::Observer;
@@ -187,6 +190,10 @@ pub struct Worker {
     next: RayQueue,
     hits: HitQueue,
     pub(crate) keys: Vec<u32>,
+    /// The wave's pixel keys and sample indices when it draws Sobol numbers (the keys then
+    /// name lanes).
+    sobol_pixel_key: Vec<u32>,
+    sobol_index: Vec<u32>,
     pub(crate) px: Vec<f32>,
     pub(crate) py: Vec<f32>,
     pub(crate) radiance: Vec<[f32; 3]>,
@@ -427,20 +434,44 @@ impl Worker {
         let np = pixels.len();
         let win = ctx.film.window;
         let iw = win.width.max(1);
+        let sobol = ctx.film.sequence == SampleSequence::Sobol;
         self.keys.clear();
         self.px.clear();
         self.py.clear();
+        let (mut pixel_key, mut index) = (
+            std::mem::take(&mut self.sobol_pixel_key),
+            std::mem::take(&mut self.sobol_index),
+        );
+        pixel_key.clear();
+        index.clear();
         for k in 0..n {
             let j = (first + k) % np;
             let sample = sample0 + ((first + k) / np) as u32;
             let p = pixels[j];
             let (x, y) = (win.x + p % iw, win.y + p / iw);
-            self.keys
-                .push(hash_prefix(ctx.seed, y * ctx.film.width + x, sample));
+            let pixel = y * ctx.film.width + x;
+            if sobol {
+                // The key names the lane; the stream reads its pixel and sample index.
+                self.keys.push(k as u32);
+                pixel_key.push(sobol::pixel_key(ctx.seed, pixel));
+                index.push(sample);
+            } else {
+                self.keys.push(hash_prefix(ctx.seed, pixel, sample));
+            }
             self.px.push(x as f32);
             self.py.push(y as f32);
         }
-        self.run_lanes(ctx, stream, st);
+        if sobol {
+            let s = SobolStream {
+                pixel_key: &pixel_key,
+                index: &index,
+            };
+            self.run_lanes(ctx, &s, st);
+        } else {
+            self.run_lanes(ctx, stream, st);
+        }
+        self.sobol_pixel_key = pixel_key;
+        self.sobol_index = index;
         splats.extend(self.splats.iter().map(|&(_, px, c)| (px, c)));
         let t4 = Instant::now();
         for k in 0..n {

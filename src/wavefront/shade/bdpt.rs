@@ -38,9 +38,21 @@ use crate::scene::compiled::Camera;
 use luch_kernels::emitters::{lens_point, spot_falloff, SpotCone};
 use luch_kernels::lanes::{RayLanes, V3};
 use luch_kernels::offset::{offset_origin, offset_ray_origin};
-use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes};
+use luch_kernels::rng::{hash_step_lanes, uniform_dim_lanes, unit_from_bits};
 use luch_kernels::sampling::{local_to_world, onb};
 use luch_kernels::simd::{lane_index, load, load_u, mask_f, store_u, Vf, Vu, LANES};
+use luch_kernels::sobol::{sobol_1d_bits_lanes, sobol_pair_bits_lanes};
+
+// The pairs `SampleStream::uniform2` reads are (dim, dim + 1).
+const _: () = assert!(
+    DIM_FILM_Y == DIM_FILM_X + 1
+        && DIM_LENS_V == DIM_LENS_U + 1
+        && DIM_EMIT_V == DIM_EMIT_U + 1
+        && DIM_EMIT_DV == DIM_EMIT_DU + 1
+        && DIM_T1_LENS_V == DIM_T1_LENS_U + 1
+        && DIM_LIGHT_V == DIM_LIGHT_U + 1
+        && DIM_BSDF_V == DIM_BSDF_U + 1
+);
 
 /// Subpath words of the sample stream's key.
 pub const SUB_CAMERA: u32 = 0;
@@ -72,6 +84,17 @@ const LIGHT_WORD: u32 = 0x4c49_4748;
 /// drives it.
 pub trait SampleStream: Sync {
     fn uniform(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> Vf;
+
+    /// The numbers of dimensions `dim` and `dim + 1` of one 2-D sample (a film position, a
+    /// light or BSDF sample): a low-discrepancy stream stratifies them jointly; every other
+    /// stream reads the two dimensions one by one.
+    #[inline]
+    fn uniform2(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> (Vf, Vf) {
+        (
+            self.uniform(key, subpath, vertex, dim),
+            self.uniform(key, subpath, vertex, dim + 1),
+        )
+    }
 }
 
 /// The counter-based hash (`luch_kernels::rng`): the key is hash_prefix(seed, pixel, sample);
@@ -89,6 +112,59 @@ impl SampleStream for HashStream {
             key
         };
         uniform_dim_lanes(hash_step_lanes(k, vertex), dim)
+    }
+}
+
+/// Owen-scrambled Sobol numbers (`luch_kernels::sobol`, the path tracer's padded sequence):
+/// the lane key is the lane's index into `pixel_key` and `index` (the wave's samples), each
+/// (subpath, vertex, dimension) has its own scrambled sequence over the pixel's sample index,
+/// and the pairs [`SampleStream::uniform2`] asks for are (0, 2)-sequence points, so a pixel's
+/// film positions, lens points, light and BSDF samples of every vertex are stratified over its
+/// samples. Every number is a pure function of (seed, pixel, sample, subpath, vertex, dim):
+/// images stay bit-identical for any thread count, tile or wave size.
+pub struct SobolStream<'a> {
+    /// `luch_kernels::sobol::pixel_key(seed, pixel)` per lane key.
+    pub pixel_key: &'a [u32],
+    /// The sample's index in its pixel per lane key.
+    pub index: &'a [u32],
+}
+
+impl SobolStream<'_> {
+    /// The dimension key and the sample index of each lane.
+    #[inline]
+    fn keys(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> (Vu, Vu) {
+        let k = key.to_array();
+        let (mut pk, mut ix) = ([0u32; LANES], [0u32; LANES]);
+        for l in 0..LANES {
+            if let (Some(&p), Some(&i)) = (
+                self.pixel_key.get(k[l] as usize),
+                self.index.get(k[l] as usize),
+            ) {
+                pk[l] = p;
+                ix[l] = i;
+            }
+        }
+        let mut h = Vu::new(pk);
+        if subpath == SUB_LIGHT {
+            h = hash_step_lanes(h, Vu::splat(LIGHT_WORD));
+        }
+        let h = hash_step_lanes(hash_step_lanes(h, vertex), Vu::splat(dim));
+        (h, Vu::new(ix))
+    }
+}
+
+impl SampleStream for SobolStream<'_> {
+    #[inline]
+    fn uniform(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> Vf {
+        let (h, ix) = self.keys(key, subpath, vertex, dim);
+        unit_from_bits(sobol_1d_bits_lanes(ix, h))
+    }
+
+    #[inline]
+    fn uniform2(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> (Vf, Vf) {
+        let (h, ix) = self.keys(key, subpath, vertex, dim);
+        let (x, y) = sobol_pair_bits_lanes(ix, h);
+        (unit_from_bits(x), unit_from_bits(y))
     }
 }
 
@@ -309,14 +385,12 @@ pub fn camera_rays(
             fy[i] = py[base + i];
         }
         let key = Vu::new(key);
-        let jx = stream.uniform(key, SUB_CAMERA, zero, DIM_FILM_X);
-        let jy = stream.uniform(key, SUB_CAMERA, zero, DIM_FILM_Y);
+        let (jx, jy) = stream.uniform2(key, SUB_CAMERA, zero, DIM_FILM_X);
         let x = (Vf::new(fx) + jx).mul_add(sx, -ax);
         let y = ay - (Vf::new(fy) + jy) * sy;
         let d = r.mul_add(x, u.mul_add(y, f));
         let (o, d) = if lens {
-            let lu = stream.uniform(key, SUB_CAMERA, zero, DIM_LENS_U);
-            let lv = stream.uniform(key, SUB_CAMERA, zero, DIM_LENS_V);
+            let (lu, lv) = stream.uniform2(key, SUB_CAMERA, zero, DIM_LENS_U);
             let (lx, ly) = lens_point(lu, lv, camera.lens_radius);
             let o = r.mul_add(lx, u.mul_add(ly, eye));
             let target = d.mul_add(focus, eye);
@@ -443,11 +517,9 @@ pub fn emit_light(
             idx[i] = light_index(tables, u);
         }
         let l = gather_lights(&tables.lights, Vu::new(idx), m);
-        let u1 = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_U);
-        let u2 = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_V);
+        let (u1, u2) = stream.uniform2(key, SUB_LIGHT, z, DIM_EMIT_U);
         let us = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_SIDE);
-        let d1 = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_DU);
-        let d2 = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_DV);
+        let (d1, d2) = stream.uniform2(key, SUB_LIGHT, z, DIM_EMIT_DU);
         let e = sample_emission(&f, &l, m, u1, u2, us, d1, d2);
         let (q, nl, dir, o) = (e.q, e.nl, e.dir, e.origin);
         let sides = l.two_sided.select(Vf::splat(0.5), one);
@@ -603,11 +675,8 @@ pub fn shade_level(
         let po_back = spawn_origin(&s, ng, &-ng);
         let delta = mat.delta(&f, hit);
         let transmits = mat.transmits(&f, hit);
-        let u = [
-            stream.uniform(key, sub_word, bounce, DIM_BSDF_LOBE),
-            stream.uniform(key, sub_word, bounce, DIM_BSDF_U),
-            stream.uniform(key, sub_word, bounce, DIM_BSDF_V),
-        ];
+        let (bu, bv) = stream.uniform2(key, sub_word, bounce, DIM_BSDF_U);
+        let u = [stream.uniform(key, sub_word, bounce, DIM_BSDF_LOBE), bu, bv];
         let bs = materials::sample(&f, &mat, &tables.rough_transmittance, &wo, u, cont);
         let wi_w = local_to_world(&bs.wi, &t1, &t2, &ns);
         let side = ng.dot(wi_w) * ng.dot(wo_w);
@@ -838,8 +907,7 @@ pub fn sample_lights_batch(
         let p = V3::new(Vf::new(pp[0]), Vf::new(pp[1]), Vf::new(pp[2]));
         let (key, vx) = (Vu::new(key), Vu::new(vx));
         let u0 = stream.uniform(key, SUB_CAMERA, vx, DIM_LIGHT_PICK);
-        let u1 = stream.uniform(key, SUB_CAMERA, vx, DIM_LIGHT_U);
-        let u2 = stream.uniform(key, SUB_CAMERA, vx, DIM_LIGHT_V);
+        let (u1, u2) = stream.uniform2(key, SUB_CAMERA, vx, DIM_LIGHT_U);
         let l = pick_lights(tables, u0);
         let ls = sample_lights(tables, &l, &p, u1, u2, m);
         let qo = if offset == SpawnOffset::ErrorBound {
@@ -889,8 +957,7 @@ pub fn lens_sample(
         return c.eye;
     }
     let (k, v) = (Vu::splat(key), Vu::splat(vertex));
-    let lu = stream.uniform(k, SUB_LIGHT, v, DIM_T1_LENS_U);
-    let lv = stream.uniform(k, SUB_LIGHT, v, DIM_T1_LENS_V);
+    let (lu, lv) = stream.uniform2(k, SUB_LIGHT, v, DIM_T1_LENS_U);
     let (lx, ly) = lens_point(lu, lv, c.lens_radius);
     let (lx, ly) = (lx.as_array()[0], ly.as_array()[0]);
     [0, 1, 2].map(|a| c.eye[a] + lx * c.right[a] + ly * c.up[a])
