@@ -179,6 +179,10 @@ struct Conn {
     pick: u32,
     /// t = 1: the lens point.
     lens: [f32; 3],
+    /// s = 1 and s, t ≥ 2: the shadow segment's origin at the camera vertex and (s, t ≥ 2)
+    /// its end at the light vertex, found when the connection was admitted.
+    o: [f32; 3],
+    q: [f32; 3],
 }
 
 /// One worker's queues and arenas (reused wave after wave).
@@ -669,7 +673,12 @@ impl Worker {
                     next_pick += 1;
                     debug_assert_eq!(self.lreq_at[pick], (p as u32, t as u32));
                     let lp = self.picks[pick];
-                    if lp.valid && nonzero(lp.li) && origin_toward(tables, &z, lp.wi).is_some() {
+                    let o = if lp.valid && nonzero(lp.li) {
+                        origin_toward(tables, &z, lp.wi)
+                    } else {
+                        None
+                    };
+                    if let Some(o) = o {
                         let e = self.evals.len() as u32;
                         self.evals.push(req(&z, z.wprev, lp.wi));
                         self.evals.push(req(&z, lp.wi, z.wprev));
@@ -680,6 +689,8 @@ impl Worker {
                             eval: e,
                             pick: pick as u32,
                             lens: [0.0; 3],
+                            o,
+                            q: lp.qo,
                         });
                     }
                 }
@@ -694,6 +705,7 @@ impl Worker {
                     }
                     let e = self.evals.len() as u32;
                     let mut lens = [0.0; 3];
+                    let (mut o, mut q) = ([0.0; 3], [0.0; 3]);
                     if t == 1 {
                         lens =
                             lens_sample(&ctx.cam, stream, self.light.state[p].key, (s - 1) as u32);
@@ -713,11 +725,12 @@ impl Worker {
                             continue;
                         }
                         let w = d.map(|x| x / dl);
-                        if origin_toward(tables, &z, w).is_none()
-                            || origin_toward(tables, &y, neg(w)).is_none()
-                        {
+                        let (Some(oz), Some(oy)) =
+                            (origin_toward(tables, &z, w), origin_toward(tables, &y, neg(w)))
+                        else {
                             continue;
-                        }
+                        };
+                        (o, q) = (oz, oy);
                         self.evals.push(req(&z, z.wprev, w));
                         self.evals.push(req(&z, w, z.wprev));
                         self.evals.push(req(&y, neg(w), y.wprev));
@@ -730,6 +743,8 @@ impl Worker {
                         eval: e,
                         pick: 0,
                         lens,
+                        o,
+                        q,
                     });
                 }
             }
@@ -764,9 +779,7 @@ impl Worker {
         let (contrib, over, o, q, target) = if s == 1 && t >= 2 {
             let z = self.cam.vertex(p, t - 1);
             let lp = self.picks[c.pick as usize];
-            let Some(o) = origin_toward(tables, z, lp.wi) else {
-                return;
-            };
+            let o = c.o;
             let (fz, pdf_z) = ev(0);
             let (_, pdf_r) = ev(1);
             if !nonzero(fz) {
@@ -837,12 +850,7 @@ impl Worker {
             let d = sub(y.p, z.p);
             let d2 = dot(d, d);
             let w = d.map(|x| x / d2.sqrt());
-            let Some(o) = origin_toward(tables, z, w) else {
-                return;
-            };
-            let Some(q) = origin_toward(tables, y, neg(w)) else {
-                return;
-            };
+            let (o, q) = (c.o, c.q);
             let (fz, pdf_z) = ev(0);
             let (_, pdf_zr) = ev(1);
             let (fy, pdf_yr) = ev(2);
