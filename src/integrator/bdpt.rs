@@ -208,7 +208,7 @@ pub struct Worker {
     picks: Vec<LightPick>,
     pick_of: Vec<u32>,
     evals: Vec<EvalReq>,
-    eval_out: Vec<([f32; 3], f32)>,
+    eval_out: Vec<([f32; 3], f32, f32)>,
     conns: Vec<Conn>,
     shadow: RayQueue,
     segments: Vec<([f32; 3], [f32; 3])>,
@@ -681,7 +681,6 @@ impl Worker {
                     if let Some(o) = o {
                         let e = self.evals.len() as u32;
                         self.evals.push(req(&z, z.wprev, lp.wi));
-                        self.evals.push(req(&z, lp.wi, z.wprev));
                         self.conns.push(Conn {
                             p: p as u32,
                             s: 1,
@@ -732,9 +731,7 @@ impl Worker {
                         };
                         (o, q) = (oz, oy);
                         self.evals.push(req(&z, z.wprev, w));
-                        self.evals.push(req(&z, w, z.wprev));
                         self.evals.push(req(&y, neg(w), y.wprev));
-                        self.evals.push(req(&y, y.wprev, neg(w)));
                     }
                     self.conns.push(Conn {
                         p: p as u32,
@@ -780,8 +777,7 @@ impl Worker {
             let z = self.cam.vertex(p, t - 1);
             let lp = self.picks[c.pick as usize];
             let o = c.o;
-            let (fz, pdf_z) = ev(0);
-            let (_, pdf_r) = ev(1);
+            let (fz, pdf_z, pdf_r) = ev(0);
             if !nonzero(fz) {
                 return;
             }
@@ -833,7 +829,7 @@ impl Worker {
                 let (le, cl, _) = light_emission(tables, y, wy);
                 scale3(mul3(y.beta, le), cl * cam_term)
             } else {
-                let (fy, pdf) = ev(0);
+                let (fy, pdf, _) = ev(0);
                 let cw = dot(y.ng, y.wprev).abs();
                 if !(cw > 0.0) {
                     return;
@@ -851,10 +847,8 @@ impl Worker {
             let d2 = dot(d, d);
             let w = d.map(|x| x / d2.sqrt());
             let (o, q) = (c.o, c.q);
-            let (fz, pdf_z) = ev(0);
-            let (_, pdf_zr) = ev(1);
-            let (fy, pdf_yr) = ev(2);
-            let (_, pdf_y) = ev(3);
+            let (fz, pdf_z, pdf_zr) = ev(0);
+            let (fy, pdf_yr, pdf_y) = ev(1);
             let cw = dot(y.ng, y.wprev).abs();
             if !nonzero(fz) || !nonzero(fy) || !(cw > 0.0) {
                 return;

@@ -10,7 +10,7 @@
 //!   then a BSDF sample continues the subpath after Russian roulette (camera subpaths in
 //!   radiance mode, light subpaths in importance mode: the adjoint BSDF f(wi, wo) with the
 //!   shading-normal correction of Veach 1997, §5.3);
-//! - [`eval_batch`]: f·cos and the pdf of (vertex, wo, wi) requests LANES at a time (the
+//! - [`eval_batch`]: f·cos and both pdfs of (vertex, wo, wi) requests LANES at a time (the
 //!   connections' BSDF values and reverse pdfs);
 //! - [`sample_lights_batch`]: the s = 1 strategy's light samples at camera vertices.
 //!
@@ -814,8 +814,14 @@ pub struct EvalReq {
     pub wi: [f32; 3],
 }
 
-/// f(wo, wi)·|cos θi| and the pdf of wi given wo, for each request (zero for delta BSDFs).
-pub fn eval_batch(tables: &ShadeTables, reqs: &[EvalReq], out: &mut Vec<([f32; 3], f32)>) {
+/// f(wo, wi)·|cos θi|, the pdf of wi given wo and the reverse pdf (of wo given wi) for each
+/// request (zero for delta BSDFs): a connection needs both pdfs at each of its vertices, and
+/// one request gathers the vertex's material and frame once for both.
+pub fn eval_batch(
+    tables: &ShadeTables,
+    reqs: &[EvalReq],
+    out: &mut Vec<([f32; 3], f32, f32)>,
+) {
     let f = tables.features;
     out.clear();
     for chunk in reqs.chunks(LANES) {
@@ -855,8 +861,9 @@ pub fn eval_batch(tables: &ShadeTables, reqs: &[EvalReq], out: &mut Vec<([f32; 3
             );
         }
         let (fc, pdf) = materials::eval(&f, &mats, &tables.rough_transmittance, &wo, &wi, m);
+        let (_, pdf_rev) = materials::eval(&f, &mats, &tables.rough_transmittance, &wi, &wo, m);
         for i in 0..k {
-            out.push((arr(&fc, i), pdf.as_array()[i]));
+            out.push((arr(&fc, i), pdf.as_array()[i], pdf_rev.as_array()[i]));
         }
     }
 }
