@@ -645,7 +645,9 @@ impl Worker {
             let tc = self.cam.len(p);
             let sl = self.light.len(p);
             for t in 1..=tc {
-                let z = *self.cam.vertex(p, t - 1);
+                // By reference: a Vertex is ~170 bytes, and the (s, t) loop below reads it
+                // for every light vertex.
+                let z = self.cam.vertex(p, t - 1);
                 // s = 0: the camera vertex on an emitter.
                 if t >= 2 && ctx.allowed(0, t as u32) && nonzero(z.le) {
                     // An emitter that is not light-sampled: no other strategy finds it.
@@ -653,7 +655,7 @@ impl Worker {
                         1.0
                     } else {
                         let zm = self.cam.vertex(p, t - 2);
-                        let (ppos, pdir) = emitter_pdfs(tables, &z, z.wprev);
+                        let (ppos, pdir) = emitter_pdfs(tables, z, z.wprev);
                         let o = Over {
                             pt: ppos,
                             pt_minus: to_area(pdir, z.p, zm),
@@ -674,13 +676,13 @@ impl Worker {
                     debug_assert_eq!(self.lreq_at[pick], (p as u32, t as u32));
                     let lp = self.picks[pick];
                     let o = if lp.valid && nonzero(lp.li) {
-                        origin_toward(tables, &z, lp.wi)
+                        origin_toward(tables, z, lp.wi)
                     } else {
                         None
                     };
                     if let Some(o) = o {
                         let e = self.evals.len() as u32;
-                        self.evals.push(req(&z, z.wprev, lp.wi));
+                        self.evals.push(req(z, z.wprev, lp.wi));
                         self.conns.push(Conn {
                             p: p as u32,
                             s: 1,
@@ -698,7 +700,7 @@ impl Worker {
                     if (s == 1 && t >= 2) || !ctx.allowed(s as u32, t as u32) {
                         continue;
                     }
-                    let y = *self.light.vertex(p, s - 1);
+                    let y = self.light.vertex(p, s - 1);
                     if y.delta || (t >= 2 && z.delta) {
                         continue;
                     }
@@ -712,10 +714,10 @@ impl Worker {
                             let Some((_, _, dir, _)) = ctx.cam.project(lens, y.p) else {
                                 continue;
                             };
-                            if origin_toward(tables, &y, neg(dir)).is_none() {
+                            if origin_toward(tables, y, neg(dir)).is_none() {
                                 continue;
                             }
-                            self.evals.push(req(&y, neg(dir), y.wprev));
+                            self.evals.push(req(y, neg(dir), y.wprev));
                         }
                     } else {
                         let d = sub(y.p, z.p);
@@ -724,14 +726,15 @@ impl Worker {
                             continue;
                         }
                         let w = d.map(|x| x / dl);
-                        let (Some(oz), Some(oy)) =
-                            (origin_toward(tables, &z, w), origin_toward(tables, &y, neg(w)))
-                        else {
+                        let (Some(oz), Some(oy)) = (
+                            origin_toward(tables, z, w),
+                            origin_toward(tables, y, neg(w)),
+                        ) else {
                             continue;
                         };
                         (o, q) = (oz, oy);
-                        self.evals.push(req(&z, z.wprev, w));
-                        self.evals.push(req(&y, neg(w), y.wprev));
+                        self.evals.push(req(z, z.wprev, w));
+                        self.evals.push(req(y, neg(w), y.wprev));
                     }
                     self.conns.push(Conn {
                         p: p as u32,

@@ -817,11 +817,7 @@ pub struct EvalReq {
 /// f(wo, wi)·|cos θi|, the pdf of wi given wo and the reverse pdf (of wo given wi) for each
 /// request (zero for delta BSDFs): a connection needs both pdfs at each of its vertices, and
 /// one request gathers the vertex's material and frame once for both.
-pub fn eval_batch(
-    tables: &ShadeTables,
-    reqs: &[EvalReq],
-    out: &mut Vec<([f32; 3], f32, f32)>,
-) {
+pub fn eval_batch(tables: &ShadeTables, reqs: &[EvalReq], out: &mut Vec<([f32; 3], f32, f32)>) {
     let f = tables.features;
     out.clear();
     for chunk in reqs.chunks(LANES) {
