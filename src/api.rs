@@ -131,8 +131,9 @@ impl Image {
         self.rendered.film.mean()
     }
 
-    /// Per pixel, the variance of its estimate (sample variance / samples).
-    pub fn variance_of_mean(&self) -> Vec<[f64; 3]> {
+    /// Per pixel, the variance of its estimate (sample variance / samples); None for
+    /// integrators whose pixel sums do not give it (BDPT, MLT, SPPM: `Film::per_sample_sums`).
+    pub fn variance_of_mean(&self) -> Option<Vec<[f64; 3]>> {
         self.rendered.film.variance_of_mean()
     }
 

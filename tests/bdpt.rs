@@ -514,3 +514,106 @@ fn the_sobol_stream_stratifies_each_pixels_samples() {
         }
     }
 }
+
+/// The per-pixel z-test (the path tracer's, tests/glass.rs and tests/cards.rs), with BDPT's
+/// per-pixel variance taken between K independent renders: its film cannot give it (the
+/// light-tracing splats land in pixels they were not sampled for, so `variance_of_mean` is
+/// None). Per pixel of Cornell at 64² (the shared Mitsuba reference averaged 8 × 8), per
+/// channel, t = (mean of K − reference) / √(s²/K + reference variance), s² the K renders'
+/// sample variance: under "unbiased" t follows Student's t with K − 1 = 15 degrees of freedom
+/// (the reference's own variance is < 3 % of s²/K), so E[t] = 0, E[t²] = ν/(ν − 2) = 1.154
+/// and Var[t²] = 3ν²/((ν − 2)(ν − 4)) − E[t²]² = 3.39. Bounds: 5 standard errors of the
+/// means over the 12,288 (pixel, channel) values, doubled for the channels' correlation
+/// (channels of a pixel share their paths: 4,096 independent pixels, not 12,288), and the
+/// share of |t| > 4 (P = 0.0012 for t₁₅) below 1 %.
+#[test]
+fn cornell_per_pixel_z_test_against_the_mitsuba_reference() {
+    let Some(dir) = shared_cornell() else {
+        println!("SKIPPED: ../shared/data/cornell (Mitsuba reference) not found beside the repo");
+        return;
+    };
+    let (_, _, px) = read_image(&dir.join("cornell_box_ref.exr")).unwrap();
+    let var = read_npy_f32(&dir.join("cornell_box_ref_var.npy"));
+    let (m, v) = downsample(&px, &var, 512, 8);
+    let (w, mut s) = scene("scenes/cornell.toml", 64, 64);
+    s.spp = 16;
+    const K: usize = 16;
+    let renders: Vec<Vec<[f32; 3]>> = (0..K)
+        .map(|k| {
+            let mut s = s.clone();
+            s.seed = 1000 + k as u64;
+            render_bdpt(&w, &s, &BdptOptions::default())
+        })
+        .collect();
+    let mut ts = Vec::with_capacity(m.len() * 3);
+    for i in 0..m.len() {
+        for c in 0..3 {
+            let x: Vec<f64> = renders.iter().map(|r| r[i][c] as f64).collect();
+            let mean = x.iter().sum::<f64>() / K as f64;
+            let s2 = x.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / (K - 1) as f64;
+            let se2 = s2 / K as f64 + v[i][c];
+            if se2 == 0.0 {
+                // A pixel no light reaches (outside the box): both exactly black.
+                assert!(
+                    mean == 0.0 && m[i][c] == 0.0,
+                    "pixel {i} channel {c}: {mean} against {}",
+                    m[i][c]
+                );
+                continue;
+            }
+            ts.push((mean - m[i][c]) / se2.sqrt());
+        }
+    }
+    let n = ts.len() as f64;
+    let nu = (K - 1) as f64;
+    let et2 = nu / (nu - 2.0);
+    let vt2 = 3.0 * nu * nu / ((nu - 2.0) * (nu - 4.0)) - et2 * et2;
+    let mean_t = ts.iter().sum::<f64>() / n;
+    let mean_t2 = ts.iter().map(|t| t * t).sum::<f64>() / n;
+    let far = ts.iter().filter(|t| t.abs() > 4.0).count() as f64 / n;
+    let (bt, bt2) = (10.0 * (et2 / n).sqrt(), 10.0 * (vt2 / n).sqrt());
+    println!(
+        "BDPT Cornell per-pixel t: mean {mean_t:+.4} (bound ±{bt:.3}), mean t² {mean_t2:.4} \
+         (expected {et2:.4} ± {bt2:.3}), |t| > 4: {:.3} %",
+        100.0 * far
+    );
+    assert!(mean_t.abs() < bt, "mean t {mean_t}: biased");
+    assert!(
+        (mean_t2 - et2).abs() < bt2,
+        "mean t² {mean_t2} against {et2}: the errors are not the renders' own noise"
+    );
+    assert!(
+        far < 0.01,
+        "{:.3} % of the values beyond |t| = 4",
+        100.0 * far
+    );
+}
+
+/// Integrators whose pixel sums are not per-pixel samples say so instead of giving a wrong
+/// (zero or partial) variance: BDPT (splats), MLT (all splats) and SPPM (density estimates);
+/// the path tracer's film gives it.
+#[test]
+fn films_without_per_pixel_samples_give_no_variance() {
+    let (w, mut s) = scene("scenes/cornell.toml", 16, 16);
+    s.spp = 4;
+    for kind in [
+        IntegratorKind::Path,
+        IntegratorKind::Bdpt,
+        IntegratorKind::Mlt,
+        IntegratorKind::Sppm,
+    ] {
+        let mut s = s.clone();
+        s.integrator = kind;
+        let image = luch::render(&w, &s, None).unwrap();
+        let var = image.variance_of_mean();
+        assert_eq!(
+            var.is_some(),
+            kind == IntegratorKind::Path,
+            "{kind:?}: variance {}",
+            if var.is_some() { "given" } else { "withheld" }
+        );
+        if let Some(v) = var {
+            assert!(v.iter().any(|p| p[0] > 0.0));
+        }
+    }
+}

@@ -42,7 +42,13 @@ fn render(name: &str, toml: &str, spp: u32) -> (Vec<[f32; 3]>, Vec<[f64; 3]>) {
     let (world, mut settings) = luch::load_scene(file.to_str().unwrap()).unwrap();
     settings.spp = spp;
     let image = luch::render(&world, &settings, None).unwrap();
-    (image.film().mean(), image.film().variance_of_mean())
+    (
+        image.film().mean(),
+        image
+            .film()
+            .variance_of_mean()
+            .expect("this film's sums are per-pixel samples"),
+    )
 }
 
 /// The quad z = 0, |x|, |y| ≤ 2, front +z, seen from the front; light only from behind: a

@@ -165,7 +165,11 @@ fn kensler_aek_matches_the_reference_mean() {
     let r = render_world(&world, spp, 1, None);
     let secs = t0.elapsed().as_secs_f64();
     let img = r.rendered.film.mean();
-    let var = r.rendered.film.variance_of_mean();
+    let var = r
+        .rendered
+        .film
+        .variance_of_mean()
+        .expect("this film's sums are per-pixel samples");
     let floor_var = (0.26f64 / 224.0).powi(2) / (F * F) as f64;
     let ratio = spp as f64 / (2048.0 * (F * F) as f64);
     let (mut beyond, mut sum_d, mut sum_var, mut max_z) = (0usize, 0.0f64, 0.0f64, 0.0f64);

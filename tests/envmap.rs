@@ -170,7 +170,12 @@ fn render_scene(
     let mut s = RenderSettings::from_file(&d.film, &integ);
     s.seed = seed;
     let r = render(&w, tracer.as_ref(), &s, None).expect("render");
-    (r.film.mean(), r.film.variance_of_mean())
+    (
+        r.film.mean(),
+        r.film
+            .variance_of_mean()
+            .expect("this film's sums are per-pixel samples"),
+    )
 }
 
 /// A unit diffuse sphere (ρ = 0.6, 0.4, 0.25) filling the whole view, lit by a uniform

@@ -57,7 +57,10 @@ fn run(spp: u32, seed: u64) -> Run {
     assert_eq!(r.stats.non_finite, 0);
     Run {
         mean: r.film.mean(),
-        var: r.film.variance_of_mean(),
+        var: r
+            .film
+            .variance_of_mean()
+            .expect("this film's sums are per-pixel samples"),
     }
 }
 

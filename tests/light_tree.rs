@@ -37,7 +37,12 @@ fn render(
     let (tracer, _) = make_tracer(&w, TracerKind::Auto).unwrap();
     let r = path::render(&w, tracer.as_ref(), &s, None).unwrap();
     assert_eq!(r.stats.non_finite, 0);
-    (r.film.mean(), r.film.variance_of_mean())
+    (
+        r.film.mean(),
+        r.film
+            .variance_of_mean()
+            .expect("this film's sums are per-pixel samples"),
+    )
 }
 
 /// Both estimators are unbiased: per pixel and channel, z = (a − b)/sqrt(va + vb) is a

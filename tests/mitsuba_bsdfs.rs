@@ -43,7 +43,10 @@ fn compare(name: &str) -> ([f64; 3], f64, usize) {
         w,
     );
     let img = image.film().mean();
-    let var = image.film().variance_of_mean();
+    let var = image
+        .film()
+        .variance_of_mean()
+        .expect("this film's sums are per-pixel samples");
     assert!(
         img.iter().flatten().all(|x| x.is_finite()),
         "{name}: non-finite pixels"

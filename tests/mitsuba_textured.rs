@@ -69,7 +69,10 @@ fn compare(scene: &Path, exr: &Path, var_npy: &Path) -> Outcome {
     let r = reference::load(exr, var_npy, REF_SPP, w);
     assert_eq!((r.width, r.height), (w, h), "reference size");
     let img = image.film().mean();
-    let var = image.film().variance_of_mean();
+    let var = image
+        .film()
+        .variance_of_mean()
+        .expect("this film's sums are per-pixel samples");
     let bad = img.iter().flatten().filter(|x| !x.is_finite()).count();
     assert_eq!(bad, 0, "{}: non-finite pixel values", scene.display());
 

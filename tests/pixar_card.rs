@@ -67,7 +67,11 @@ fn compare(f: usize, spp: u32, seed: u64) -> Option<Stats> {
     let r = render(&world, tracer.as_ref(), &s, None).expect("render");
     let secs = t0.elapsed().as_secs_f64();
     let img = r.rendered.film.mean();
-    let var = r.rendered.film.variance_of_mean();
+    let var = r
+        .rendered
+        .film
+        .variance_of_mean()
+        .expect("this film's sums are per-pixel samples");
     // Per pixel: σ of the channel sum, bounded by Σ σ_c (Cauchy–Schwarz: the channels of one
     // path are correlated), and σ_c² per channel.
     let sig_sum: Vec<f64> = var

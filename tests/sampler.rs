@@ -109,7 +109,12 @@ fn cornell(sequence: SampleSequence, spp: u32, seed: u64) -> (Vec<[f32; 3]>, Vec
         ..RenderSettings::default()
     };
     let r = render(&w, &tracer, &s, None).unwrap();
-    (r.film.mean(), r.film.variance_of_mean())
+    (
+        r.film.mean(),
+        r.film
+            .variance_of_mean()
+            .expect("this film's sums are per-pixel samples"),
+    )
 }
 
 #[test]

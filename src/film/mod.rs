@@ -139,6 +139,11 @@ pub struct Film {
     pub spp: u32,
     /// The first sample index (0 unless the render is a shard, `--samples A:B`).
     pub first_sample: u32,
+    /// Whether Σx² holds the squares of each pixel's own samples, so that the sums give the
+    /// pixel's variance. False where the image is not a mean of per-pixel samples: BDPT's
+    /// light-tracing splats land in pixels they were not sampled for, MLT's image is all
+    /// splats, SPPM's is a density estimate ([`Film::variance_of_mean`] is then None).
+    pub per_sample_sums: bool,
 }
 
 /// The shape (width, height) of a ray tile, width × height = LANES (4 × 4 at 16 lanes, 4 × 2
@@ -181,6 +186,7 @@ impl Film {
             tiles,
             spp: 0,
             first_sample: 0,
+            per_sample_sums: true,
         }
     }
 
@@ -208,10 +214,16 @@ impl Film {
         out
     }
 
-    /// Per-pixel variance of the mean, from the sample variance: (Σx² − (Σx)²/n) / (n(n−1)).
-    pub fn variance_of_mean(&self) -> Vec<[f64; 3]> {
+    /// Per-pixel variance of the mean, from the sample variance: (Σx² − (Σx)²/n) / (n(n−1));
+    /// None when the sums are not per-pixel samples ([`Film::per_sample_sums`]: BDPT, MLT and
+    /// SPPM images, whose variance is estimated from independent renders instead).
+    pub fn variance_of_mean(&self) -> Option<Vec<[f64; 3]>> {
+        if !self.per_sample_sums {
+            return None;
+        }
         let n = self.spp as f64;
-        self.sums()
+        let v = self
+            .sums()
             .iter()
             .map(|s| {
                 let mut v = [0.0; 3];
@@ -224,7 +236,8 @@ impl Film {
                 }
                 v
             })
-            .collect()
+            .collect();
+        Some(v)
     }
 
     /// Write the current image; the format follows the extension (.png, .exr).

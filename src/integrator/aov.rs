@@ -101,6 +101,7 @@ impl Integrator for PrimaryPass<'_> {
                 .collect(),
             spp: 0,
             first_sample: 0,
+            per_sample_sums: true,
         }
     }
 

@@ -921,7 +921,10 @@ impl Integrator for Bdpt<'_> {
 
     fn film(&self) -> Film {
         let (w, h) = self.ctx.film.image_size();
-        Film::new(w, h, self.tile)
+        let mut film = Film::new(w, h, self.tile);
+        // Light-tracing splats add to pixels they were not sampled for.
+        film.per_sample_sums = false;
+        film
     }
 
     fn worker(&self) -> Worker {

@@ -670,6 +670,8 @@ pub fn render_report(
         }
     }
     film.spp = s.spp;
+    // The image is splats only.
+    film.per_sample_sums = false;
     if let Some(o) = observer.as_mut() {
         (o.pass_done)(&film, &stats);
     }

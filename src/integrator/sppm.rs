@@ -716,7 +716,10 @@ impl Integrator for Sppm<'_> {
     type TileOut = ();
 
     fn film(&self) -> Film {
-        Film::new(self.width, self.height, self.tile)
+        let mut film = Film::new(self.width, self.height, self.tile);
+        // Each pixel is a density estimate, not a mean of samples.
+        film.per_sample_sums = false;
+        film
     }
 
     fn worker(&self) {}
