@@ -335,7 +335,7 @@ fn check_against(
     for seq in [SampleSequence::Independent, SampleSequence::Sobol] {
         let mut s = s.clone();
         s.sequence = seq;
-        check_sequence(&format!("{name} ({seq:?})"), w, &s, m, v, n, tol);
+        check_sequence(&format!("{name} ({seq:?})"), w, &s, (m, v), n, tol);
     }
 }
 
@@ -343,8 +343,7 @@ fn check_sequence(
     name: &str,
     w: &CompiledScene,
     s: &RenderSettings,
-    m: &[[f64; 3]],
-    v: &[[f64; 3]],
+    (m, v): (&[[f64; 3]], &[[f64; 3]]),
     n: u32,
     tol: f64,
 ) {
@@ -389,16 +388,24 @@ fn check_sequence(
     }
 }
 
-#[test]
-fn cornell_matches_the_mitsuba_reference() {
+/// The shared Mitsuba Cornell reference averaged down to 64² (mean, variance of the mean), or
+/// None (with the skip message) without ../shared.
+fn cornell_reference_64() -> Option<(Vec<[f64; 3]>, Vec<[f64; 3]>)> {
     let Some(dir) = shared_cornell() else {
         println!("SKIPPED: ../shared/data/cornell (Mitsuba reference) not found beside the repo");
-        return;
+        return None;
     };
     let (rw, rh, px) = read_image(&dir.join("cornell_box_ref.exr")).unwrap();
     assert_eq!((rw, rh), (512, 512));
     let var = read_npy_f32(&dir.join("cornell_box_ref_var.npy"));
-    let (m, v) = downsample(&px, &var, 512, 8);
+    Some(downsample(&px, &var, 512, 8))
+}
+
+#[test]
+fn cornell_matches_the_mitsuba_reference() {
+    let Some((m, v)) = cornell_reference_64() else {
+        return;
+    };
     let (w, s) = scene("scenes/cornell.toml", 64, 64);
     // Mean bias < 0.5 % (the bound; the reference's own mean is known to ~0.05 %,
     // BDPT's 64² × 64 spp image mean to ~0.1 %).
@@ -528,13 +535,9 @@ fn the_sobol_stream_stratifies_each_pixels_samples() {
 /// share of |t| > 4 (P = 0.0012 for t₁₅) below 1 %.
 #[test]
 fn cornell_per_pixel_z_test_against_the_mitsuba_reference() {
-    let Some(dir) = shared_cornell() else {
-        println!("SKIPPED: ../shared/data/cornell (Mitsuba reference) not found beside the repo");
+    let Some((m, v)) = cornell_reference_64() else {
         return;
     };
-    let (_, _, px) = read_image(&dir.join("cornell_box_ref.exr")).unwrap();
-    let var = read_npy_f32(&dir.join("cornell_box_ref_var.npy"));
-    let (m, v) = downsample(&px, &var, 512, 8);
     let (w, mut s) = scene("scenes/cornell.toml", 64, 64);
     s.spp = 16;
     const K: usize = 16;
