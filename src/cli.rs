@@ -17,7 +17,7 @@ use crate::commands::trace::TraceOptions;
 use crate::integrator::aov::Aov;
 use crate::scene::desc::Crop;
 use crate::scene::desc::{LightSampling, SampleSequence, TextureFilter};
-use crate::wavefront::shade::SpawnOffset;
+use crate::wavefront::shade::{ShadeOrder, SpawnOffset};
 use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use std::fmt;
@@ -85,7 +85,7 @@ pub const COMMANDS: &[&str] = &[
 const RENDER_USAGE: &str = "luch render SCENE [--spp N] [--samples A:B | --shard I/N] \
     [--width W --height H] [--crop X,Y,W,H] [--max-depth D] [--seed S] [--threads N] [--out FILE] [--progressive SECONDS] \
     [--time-limit SECONDS] [--stats FILE.json] [--quiet] [--aov depth|prim --out FILE.exr|FILE.npy] [--aov albedo,normal,depth] \
-    [--offset scale-aware|error-bound] [--tracer auto|bvh|bvh-watertight|soup] \
+    [--offset scale-aware|error-bound] [--shade-order queue|sorted] [--tracer auto|bvh|bvh-watertight|soup] \
     [--sampler independent|sobol] [--light-sampling auto|tree|fixed] [--texture-filter cone|bilinear] \
     [--integrator path|whitted|sppm|bdpt|mlt] [--passes N] [--photons-per-pass N] [--initial-radius R] \
     [--mlt-chains N] [--mlt-large-step P] [--mlt-sigma S] [--mlt-bootstrap N]";
@@ -440,6 +440,22 @@ enum OffsetArg {
     ErrorBound,
 }
 
+/// `--shade-order` on the command line (mapped to [`ShadeOrder`]).
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum ShadeOrderArg {
+    Queue,
+    Sorted,
+}
+
+impl From<ShadeOrderArg> for ShadeOrder {
+    fn from(a: ShadeOrderArg) -> Self {
+        match a {
+            ShadeOrderArg::Queue => ShadeOrder::Queue,
+            ShadeOrderArg::Sorted => ShadeOrder::Sorted,
+        }
+    }
+}
+
 impl From<OffsetArg> for SpawnOffset {
     fn from(a: OffsetArg) -> Self {
         match a {
@@ -572,6 +588,15 @@ struct RenderArgs {
                 the step); see docs/robustness.md"
     )]
     offset: Option<OffsetArg>,
+    /// path tracer: shade each bounce's rays as they come (queue) or sorted by their hit's
+    /// material kind first (sorted); the image is the same (docs/render-profile.md)
+    #[arg(
+        long,
+        value_name = "queue|sorted",
+        allow_hyphen_values = true,
+        hide_possible_values = true
+    )]
+    shade_order: Option<ShadeOrderArg>,
     /// ray queries: auto (brute force for scenes of at most 64 triangles and 8 analytic
     /// shapes, else the BVH), bvh (Möller–Trumbore leaves), bvh-watertight, or soup
     #[arg(long, value_name = "ENGINE", allow_hyphen_values = true, value_parser = tracer_kind)]
@@ -916,6 +941,7 @@ fn expects(sub: &str, flag: &str) -> &'static str {
              width and height) or 'full'"
         }
         (_, "--offset") => "scale-aware or error-bound",
+        (_, "--shade-order") => "queue or sorted",
         (_, "--sampler") => "independent or sobol",
         (_, "--light-sampling") => "auto, tree or fixed",
         (_, "--integrator") => "path, whitted, sppm or bdpt",
@@ -1021,6 +1047,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                     ("--time-limit", a.time_limit.is_some()),
                     ("--stats", a.stats.is_some()),
                     ("--offset", a.offset.is_some()),
+                    ("--shade-order", a.shade_order.is_some()),
                     ("--sampler", a.transport.sampler.is_some()),
                     ("--light-sampling", a.transport.light_sampling.is_some()),
                     ("--texture-filter", a.transport.texture_filter.is_some()),
@@ -1057,6 +1084,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 aov,
                 aov_beside: beside,
                 offset: a.offset.map(SpawnOffset::from).unwrap_or_default(),
+                shade_order: a.shade_order.map(ShadeOrder::from),
                 tracer: a.tracer,
                 sampler: a.transport.sampler.map(SampleSequence::from),
                 light_sampling: a.transport.light_sampling.map(LightSampling::from),

@@ -720,6 +720,7 @@ fn stats_and_bench_json_parse() {
         "generate",
         "intersect",
         "shade",
+        "sort",
         "occlude",
         "extend",
         "accumulate",

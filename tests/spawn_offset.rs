@@ -203,6 +203,7 @@ fn spawned_self_hits(
         offset,
         hide_emitters: false,
         sequence: luch::scene::desc::SampleSequence::Independent,
+        order: Default::default(),
     };
     shade_hits(
         &tables,

@@ -50,6 +50,8 @@ pub struct RenderOptions {
     pub aov_beside: crate::integrator::denoise::DenoiseSet,
     /// How spawned rays leave their surface (path tracer).
     pub offset: SpawnOffset,
+    /// `--shade-order`: the path tracer's shading order (None: the default).
+    pub shade_order: Option<crate::wavefront::shade::ShadeOrder>,
     /// `--tracer`: the ray-query engine (None: `DEFAULT_TRACER`).
     pub tracer: Option<TracerKind>,
     /// `--sampler`: which numbers samples draw (None: the scene's, else the default).
@@ -135,6 +137,9 @@ impl RenderOptions {
         s.seed = self.seed;
         s.threads = self.threads;
         s.offset = self.offset;
+        if let Some(o) = self.shade_order {
+            s.shade_order = o;
+        }
         if let Some(q) = self.sampler {
             s.sequence = q;
         }
@@ -811,6 +816,7 @@ pub fn stats_table(r: &Rendered, label: &str) -> String {
             s.rays_primary + s.rays_secondary,
         ),
         ("shade", s.t_shade, s.rays_primary + s.rays_secondary),
+        ("sort", s.t_sort, s.rays_primary + s.rays_secondary),
         ("occlude", s.t_occlude, s.rays_shadow),
         ("extend", s.t_extend, s.rays_primary + s.rays_secondary),
         ("accumulate", s.t_accumulate, s.samples),
@@ -881,6 +887,7 @@ pub fn stats_json(r: &Rendered, scene: &str) -> String {
         generate: Stage,
         intersect: Stage,
         shade: Stage,
+        sort: Stage,
         occlude: Stage,
         extend: Stage,
         accumulate: Stage,
@@ -930,6 +937,7 @@ pub fn stats_json(r: &Rendered, scene: &str) -> String {
             generate: stage(s.t_generate, s.rays_primary),
             intersect: stage(s.t_intersect, hit_rays),
             shade: stage(s.t_shade, hit_rays),
+            sort: stage(s.t_sort, hit_rays),
             occlude: stage(s.t_occlude, s.rays_shadow),
             extend: stage(s.t_extend, hit_rays),
             accumulate: stage(s.t_accumulate, s.samples),

@@ -286,6 +286,7 @@ pub fn scene_batches(world: &CompiledScene, bvh: &Bvh, width: u32, height: u32) 
         offset: SpawnOffset::default(),
         hide_emitters: false,
         sequence: SampleSequence::Independent,
+        order: Default::default(),
     };
     let mut paths = PathState::with_capacity(n);
     paths.set_len(n);

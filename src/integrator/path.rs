@@ -124,6 +124,7 @@ pub fn render(
                 offset: s.offset,
                 hide_emitters: s.hide_emitters,
                 sequence: s.sequence,
+                order: s.shade_order,
             },
             wave_paths: s.wave_paths,
         },

@@ -14,7 +14,7 @@ use crate::scene::desc::{
 };
 use crate::scene::CompiledScene;
 use crate::wavefront::generate::FilmSampling;
-use crate::wavefront::shade::SpawnOffset;
+use crate::wavefront::shade::{ShadeOrder, SpawnOffset};
 use crate::{Error, Result};
 
 /// The longest film side in pixels (the scene formats' limit, also for `--width/--height`).
@@ -78,6 +78,8 @@ pub struct RenderSettings {
     pub threads: Option<usize>,
     /// How spawned rays leave their surface (path tracer).
     pub offset: SpawnOffset,
+    /// In which order the path tracer shades each bounce's queue (same image either way).
+    pub shade_order: ShadeOrder,
     /// Which ray-query engine answers the rays.
     pub tracer: TracerKind,
     /// Samples per pass (None: all in one pass); the film is complete after each pass.
@@ -126,6 +128,7 @@ impl RenderSettings {
             seed: 0,
             threads: None,
             offset: SpawnOffset::default(),
+            shade_order: ShadeOrder::default(),
             tracer: crate::accel::tracer::DEFAULT_TRACER,
             pass_spp: None,
             tile: 16,

@@ -639,6 +639,7 @@ impl<'a> Sppm<'a> {
                     offset: s.offset,
                     hide_emitters: s.hide_emitters,
                     sequence: crate::scene::desc::SampleSequence::Independent,
+                    order: Default::default(),
                 },
                 // Photons: a seed word apart from the camera's (same hash, another word).
                 photon_seed: hash_step(seed, 0x5350_504d),
@@ -998,6 +999,7 @@ pub(crate) fn camera_vertices(
             offset: s.offset,
             hide_emitters: false,
             sequence: crate::scene::desc::SampleSequence::Independent,
+            order: Default::default(),
         },
         photon_seed: 0,
         opts: SppmOptions {

@@ -7,4 +7,5 @@ pub mod occlude;
 pub mod paths;
 
 pub mod shade;
+pub mod sort;
 pub mod wave;

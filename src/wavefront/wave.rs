@@ -13,7 +13,8 @@ use super::generate::FilmSampling;
 use super::intersect::intersect_closest;
 use super::occlude::trace_shadow_rays;
 use super::paths::{PathRows, PathState, ShadowQueue};
-use super::shade::{shade_hits, ShadeCounts, ShadeIo, ShadeParams, ShadeTables};
+use super::shade::{shade_hits, ShadeCounts, ShadeIo, ShadeOrder, ShadeParams, ShadeTables};
+use super::sort::{sort_by_material, SortScratch};
 use crate::accel::tracer::Tracer;
 use crate::film::PixelSums;
 use crate::ray::queue::{HitQueue, RayQueue};
@@ -26,6 +27,8 @@ pub struct StageStats {
     pub t_generate: f64,
     pub t_intersect: f64,
     pub t_shade: f64,
+    /// Sorting the queue by material before shading (`ShadeOrder::Sorted`; 0 otherwise).
+    pub t_sort: f64,
     pub t_occlude: f64,
     pub t_extend: f64,
     pub t_accumulate: f64,
@@ -46,6 +49,7 @@ impl StageStats {
         self.t_generate += o.t_generate;
         self.t_intersect += o.t_intersect;
         self.t_shade += o.t_shade;
+        self.t_sort += o.t_sort;
         self.t_occlude += o.t_occlude;
         self.t_extend += o.t_extend;
         self.t_accumulate += o.t_accumulate;
@@ -80,6 +84,7 @@ impl StageStats {
         self.t_generate
             + self.t_intersect
             + self.t_shade
+            + self.t_sort
             + self.t_occlude
             + self.t_extend
             + self.t_accumulate
@@ -106,6 +111,11 @@ pub struct Wave {
     next: RayQueue,
     next_rows: PathRows,
     hits: HitQueue,
+    /// The queue sorted by material (`ShadeOrder::Sorted`).
+    sorted_rays: RayQueue,
+    sorted_hits: HitQueue,
+    sorted_rows: PathRows,
+    sort: SortScratch,
     candidates: ShadowQueue,
     shadow: ShadowQueue,
     occluded: Vec<u8>,
@@ -201,14 +211,37 @@ impl Wave {
             }
             let ta = Instant::now();
             intersect_closest(ctx.tracer, &self.rays, &mut self.hits);
-            let tb = Instant::now();
+            let mut tb = Instant::now();
+            let sorted = ctx.shade.order == ShadeOrder::Sorted
+                && sort_by_material(
+                    ctx.tables,
+                    &self.rays,
+                    &self.hits,
+                    &self.rows,
+                    ctx.tables.features.transmission(),
+                    ctx.tables.cones.is_some(),
+                    &mut self.sort,
+                    &mut self.sorted_rays,
+                    &mut self.sorted_hits,
+                    &mut self.sorted_rows,
+                );
+            if ctx.shade.order == ShadeOrder::Sorted {
+                let t = Instant::now();
+                stats.t_sort += (t - tb).as_secs_f64();
+                tb = t;
+            }
+            let (rays, hits, rows) = if sorted {
+                (&self.sorted_rays, &self.sorted_hits, &self.sorted_rows)
+            } else {
+                (&self.rays, &self.hits, &self.rows)
+            };
             shade_hits(
                 ctx.tables,
                 &ctx.shade,
                 ShadeIo {
-                    rays: &self.rays,
-                    hits: &self.hits,
-                    rows: &self.rows,
+                    rays,
+                    hits,
+                    rows,
                     paths: &mut self.paths,
                     next: &mut self.next,
                     next_rows: &mut self.next_rows,

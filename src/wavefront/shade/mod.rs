@@ -95,6 +95,31 @@ pub struct ShadeParams {
     /// Which numbers the samples draw: as the camera stage's (`FilmSampling::sequence`), whose
     /// path rows keep the matching RNG state.
     pub sequence: SampleSequence,
+    /// In which order the queue's rows are shaded (`ShadeOrder`; the image is the same).
+    pub order: ShadeOrder,
+}
+
+/// In which order the path tracer shades a bounce's queue (issue 15 item 2). Each path's
+/// numbers are keyed by (pixel, sample, bounce) and its radiance is summed per slot, so the
+/// image is bit-identical either way (tests/shade_order.rs); only the time differs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ShadeOrder {
+    /// As the queue comes: LANES rows at a time, each material kind in a group running its
+    /// BSDF code over the whole group with masks.
+    #[default]
+    Queue,
+    /// The queue's rows counting-sorted by the material kind of their hit (misses apart)
+    /// first (`wavefront::sort`), so most groups run one kind's code.
+    Sorted,
+}
+
+impl ShadeOrder {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Queue => "queue",
+            Self::Sorted => "sorted",
+        }
+    }
 }
 
 /// How a spawned ray's origin is moved off its surface (docs/robustness.md, "ray origin
