@@ -588,8 +588,9 @@ struct RenderArgs {
                 the step); see docs/robustness.md"
     )]
     offset: Option<OffsetArg>,
-    /// path tracer: shade each bounce's rays as they come (queue) or sorted by their hit's
-    /// material kind first (sorted); the image is the same (docs/render-profile.md)
+    /// path tracer: shade each bounce's rays sorted by their hit's material kind first
+    /// (sorted, the default; only in scenes with several kinds, one of them microfacet) or as
+    /// they come (queue); the image is the same (docs/render-profile.md)
     #[arg(
         long,
         value_name = "queue|sorted",

@@ -13,7 +13,7 @@ use luch::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use luch::scene::desc::SampleSequence;
 use luch::scene::CompiledScene;
 use luch::wavefront::paths::PathRows;
-use luch::wavefront::shade::tables::{MATERIAL_KINDS, MATERIAL_NAMES, W_MATERIAL};
+use luch::wavefront::shade::tables::{MATERIAL_KINDS, MATERIAL_NAMES, MAT_BLACK, W_MATERIAL};
 use luch::wavefront::shade::{ShadeOrder, ShadeTables, NO_PATH};
 use luch::wavefront::sort::{sort_by_material, SortScratch, SORT_GROUPS};
 use std::path::{Path, PathBuf};
@@ -131,11 +131,9 @@ fn render(
     s.wave_paths = wave_paths;
     let image = luch::render(scene, &s, None).unwrap();
     let t_sort = image.stats().t_sort;
-    assert_eq!(
-        t_sort > 0.0,
-        order == ShadeOrder::Sorted,
-        "{order:?}: time in the sort {t_sort}"
-    );
+    let sorts =
+        order == ShadeOrder::Sorted && luch::wavefront::sort::worth_sorting(&scene.features);
+    assert_eq!(t_sort > 0.0, sorts, "{order:?}: time in the sort {t_sort}");
     (image.film().sums(), image.stats().shade.by_material)
 }
 
@@ -335,10 +333,13 @@ fn sort_groups_rows_by_kind_stably_and_moves_whole_rows() {
         assert!(groups.windows(2).all(|w| w[0] <= w[1]));
         assert_eq!(*groups.last().unwrap(), SORT_GROUPS - 1);
     }
-    // All rows of one kind: nothing to sort.
-    let p0 = by_kind[0].1;
-    hits.prim[..n].fill(p0);
-    rays.path[50] = 1050;
+    // One BSDF kind (and misses): nothing to sort.
+    let p0 = by_kind.iter().find(|&&(k, _)| k != MAT_BLACK).unwrap().1;
+    for i in 0..n {
+        if hits.prim[i] != NO_HIT {
+            hits.prim[i] = p0;
+        }
+    }
     assert!(!sort_by_material(
         &t,
         &rays,
@@ -351,4 +352,25 @@ fn sort_groups_rows_by_kind_stably_and_moves_whole_rows() {
         &mut sh,
         &mut sw
     ));
+}
+
+/// A scene of one BSDF kind (Cornell: diffuse, and a black light) never sorts: no time in
+/// the sort, the same image.
+#[test]
+fn one_kind_scenes_do_not_sort() {
+    let (scene, mut base) = luch::load_scene("cornell").unwrap();
+    assert!(!luch::wavefront::sort::worth_sorting(&scene.features));
+    (base.width, base.height, base.spp) = (32, 32, 2);
+    let (want, _) = render(&scene, &base, ShadeOrder::Queue, 2, 4096);
+    let (got, _) = render(&scene, &base, ShadeOrder::Sorted, 2, 4096);
+    assert!(same_bits(&want, &got), "cornell: sorted differs");
+    let (mix, _) = mix_scene();
+    assert!(luch::wavefront::sort::worth_sorting(&mix.features));
+    // Several kinds but no microfacet one: not sorted either (measured not to pay).
+    let prims = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/primitives.toml");
+    let (prims, _) = luch::load_scene(prims.to_str().unwrap()).unwrap();
+    assert!(prims.features.diffuse && prims.features.mirror && prims.features.dielectric);
+    assert!(!luch::wavefront::sort::worth_sorting(&prims.features));
+    // The default sorts.
+    assert_eq!(RenderSettings::default().shade_order, ShadeOrder::Sorted);
 }

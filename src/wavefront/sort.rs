@@ -15,9 +15,39 @@
 //! primitive's (both only lose coherence, never change a number).
 
 use super::paths::PathRows;
-use super::shade::tables::{MATERIAL_KINDS, W_MATERIAL};
+use super::shade::tables::{MATERIAL_KINDS, MAT_BLACK, W_MATERIAL};
 use super::shade::{ShadeTables, NO_PATH};
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
+use crate::scene::compiled::Features;
+
+/// Whether sorting can pay in a scene with these features: only with at least two BSDF kinds
+/// (black, which only ends paths, not counted) one of which is a microfacet BSDF (rough
+/// conductor, dielectric or plastic: the expensive code a mask would run over lanes of other
+/// kinds). Measured (docs/render-profile.md, "Material-coherent shading"): the spaceship
+/// shades 17–33 % faster sorted; a scene of one kind (Cornell) has nothing to gain, and one of
+/// cheap kinds only (scenes/primitives.toml: diffuse, Phong, mirror, glass, glossy) gained
+/// less in shading than the sort cost. Those shade as the queue comes, with no time in the
+/// sort.
+pub fn worth_sorting(f: &Features) -> bool {
+    if !(f.rough_conductor || f.rough_dielectric || f.rough_plastic) {
+        return false;
+    }
+    let kinds = [
+        f.diffuse,
+        f.phong,
+        f.mirror,
+        f.dielectric,
+        f.glossy,
+        f.conductor,
+        f.rough_conductor,
+        f.plastic,
+        f.rough_plastic,
+        f.rough_dielectric,
+        f.thin_dielectric,
+        f.blend,
+    ];
+    kinds.iter().filter(|&&k| k).count() >= 2
+}
 
 /// Sort groups: one per material kind, then misses (and rows without a path).
 pub const SORT_GROUPS: usize = MATERIAL_KINDS + 1;
@@ -55,8 +85,8 @@ macro_rules! gather_cols {
 
 /// Sort the rows of `rays`/`hits`/`rows` by group into `to_rays`/`to_hits`/`to_rows`, stably.
 /// `carry_eta`/`carry_cone`: also the `eta2` and cone columns (read only in scenes that have
-/// them, as in `compact_paths`). Returns false, writing nothing, when every row is in one group
-/// (the queue is already "sorted": shade it as it is).
+/// them, as in `compact_paths`). Returns false, writing nothing, when fewer than two BSDF
+/// kinds have rows (black rows and misses are cheap under a mask: the sort would not pay).
 #[allow(clippy::too_many_arguments)]
 pub fn sort_by_material(
     tables: &ShadeTables,
@@ -83,7 +113,10 @@ pub fn sort_by_material(
     for &k in key.iter() {
         count[k as usize] += 1;
     }
-    if count.iter().any(|&c| c as usize == n) || n == 0 {
+    let bsdf_groups = (0..MATERIAL_KINDS)
+        .filter(|&k| k != MAT_BLACK as usize && count[k] > 0)
+        .count();
+    if bsdf_groups < 2 {
         return false;
     }
     let mut start = [0u32; SORT_GROUPS];

@@ -14,7 +14,7 @@ use super::intersect::intersect_closest;
 use super::occlude::trace_shadow_rays;
 use super::paths::{PathRows, PathState, ShadowQueue};
 use super::shade::{shade_hits, ShadeCounts, ShadeIo, ShadeOrder, ShadeParams, ShadeTables};
-use super::sort::{sort_by_material, SortScratch};
+use super::sort::{sort_by_material, worth_sorting, SortScratch};
 use crate::accel::tracer::Tracer;
 use crate::film::PixelSums;
 use crate::ray::queue::{HitQueue, RayQueue};
@@ -202,6 +202,7 @@ impl Wave {
         let t1 = Instant::now();
         stats.t_generate += (t1 - t0).as_secs_f64();
 
+        let sort = ctx.shade.order == ShadeOrder::Sorted && worth_sorting(&ctx.tables.features);
         let mut bounce = 0usize;
         while !self.rays.is_empty() {
             let alive = self.rays.len() as u64;
@@ -212,7 +213,7 @@ impl Wave {
             let ta = Instant::now();
             intersect_closest(ctx.tracer, &self.rays, &mut self.hits);
             let mut tb = Instant::now();
-            let sorted = ctx.shade.order == ShadeOrder::Sorted
+            let sorted = sort
                 && sort_by_material(
                     ctx.tables,
                     &self.rays,
@@ -225,7 +226,7 @@ impl Wave {
                     &mut self.sorted_hits,
                     &mut self.sorted_rows,
                 );
-            if ctx.shade.order == ShadeOrder::Sorted {
+            if sort {
                 let t = Instant::now();
                 stats.t_sort += (t - tb).as_secs_f64();
                 tb = t;

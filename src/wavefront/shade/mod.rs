@@ -106,10 +106,12 @@ pub struct ShadeParams {
 pub enum ShadeOrder {
     /// As the queue comes: LANES rows at a time, each material kind in a group running its
     /// BSDF code over the whole group with masks.
-    #[default]
     Queue,
     /// The queue's rows counting-sorted by the material kind of their hit (misses apart)
-    /// first (`wavefront::sort`), so most groups run one kind's code.
+    /// first (`wavefront::sort`), so most groups run one kind's code; only in scenes where
+    /// that pays (`wavefront::sort::worth_sorting`: several kinds, one of them microfacet),
+    /// the others shade as `Queue`. The default (measured: docs/render-profile.md).
+    #[default]
     Sorted,
 }
 
