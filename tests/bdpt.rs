@@ -388,9 +388,12 @@ fn check_sequence(
     }
 }
 
+/// A reference image's per-pixel mean and variance of the mean.
+type Reference = (Vec<[f64; 3]>, Vec<[f64; 3]>);
+
 /// The shared Mitsuba Cornell reference averaged down to 64² (mean, variance of the mean), or
 /// None (with the skip message) without ../shared.
-fn cornell_reference_64() -> Option<(Vec<[f64; 3]>, Vec<[f64; 3]>)> {
+fn cornell_reference_64() -> Option<Reference> {
     let Some(dir) = shared_cornell() else {
         println!("SKIPPED: ../shared/data/cornell (Mitsuba reference) not found beside the repo");
         return None;
