@@ -3,6 +3,10 @@
 //! is its own test binary because that counter is global (tests in one binary run in
 //! parallel).
 
+// The test reads the kernel counters, which exist only with debug assertions (the test
+// profile): a release test build leaves the file out rather than failing to compile.
+#![cfg(debug_assertions)]
+
 use luch::accel::tracer::{make_tracer, TracerKind};
 use luch::integrator::path::render;
 use luch::integrator::RenderSettings;

@@ -198,6 +198,9 @@ program = [{{ op = \"sphere\", radius = 0.9, center = [1.1, 1, 0] }}]
 /// (its centre pixel sees the floor through the hole, its ring pixel sees red). With debug
 /// assertions (the test profile) the SDF march counter shows that a scene without an SDF
 /// marches nothing.
+// Reads the kernel counters, which exist only with debug assertions (the test profile): a
+// release test build leaves this test out rather than failing to compile.
+#[cfg(debug_assertions)]
 #[test]
 fn mixed_scene_and_only_what_is_needed() {
     let mixed = format!(

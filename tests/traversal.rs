@@ -612,6 +612,7 @@ fn nan_and_zero_directions_miss_without_panic() {
 
 /// Process CPU seconds (user + system) from /proc/self/stat: throughput per CPU second is far
 /// less sensitive than wall time to other processes sharing the machine.
+#[cfg(debug_assertions)]
 fn cpu_seconds() -> f64 {
     let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
     let after = s.rsplit(')').next().unwrap_or("");
@@ -630,6 +631,9 @@ fn cpu_seconds() -> f64 {
 /// --nocapture`. One worker thread; per configuration: build split and bytes per triangle,
 /// per ray kind and variant the node visits and leaf tests per ray (debug counters) and Mrays
 /// per CPU second.
+// The sweep reads the traversal counters, which exist only with debug assertions (the test
+// profile): a release test build leaves it out rather than failing to compile.
+#[cfg(debug_assertions)]
 #[test]
 #[ignore]
 fn sweep() {

@@ -530,6 +530,9 @@ fn covering_shapes_sit_outside_the_tree_and_match_brute_force() {
     }
 }
 
+// Reads the kernel counters, which exist only with debug assertions (the test profile): a
+// release test build leaves this test out rather than failing to compile.
+#[cfg(debug_assertions)]
 #[test]
 fn triangle_only_scene_runs_no_analytic_kernel() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
