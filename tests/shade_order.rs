@@ -274,14 +274,13 @@ fn sort_groups_rows_by_kind_stably_and_moves_whole_rows() {
         HitQueue::default(),
         PathRows::default(),
     );
-    for (eta, cone) in [(true, true), (false, false)] {
+    // Twice: the second sort reuses the buffers the first one grew.
+    for _ in 0..2 {
         assert!(sort_by_material(
             &t,
             &rays,
             &hits,
             &rows,
-            eta,
-            cone,
             &mut scratch,
             &mut sr,
             &mut sh,
@@ -321,12 +320,10 @@ fn sort_groups_rows_by_kind_stably_and_moves_whole_rows() {
                     i as u32 * 11
                 )
             );
-            if eta {
-                assert_eq!(sw.eta2[k], f * 8.0);
-            }
-            if cone {
-                assert_eq!((sw.cone_w[k], sw.cone_g[k]), (f * 9.0, f * 10.0));
-            }
+            assert_eq!(
+                (sw.eta2[k], sw.cone_w[k], sw.cone_g[k]),
+                (f * 8.0, f * 9.0, f * 10.0)
+            );
         }
         // Groups come in MAT_* order, misses last.
         let groups: Vec<usize> = want.iter().map(|&i| group(i)).collect();
@@ -345,8 +342,6 @@ fn sort_groups_rows_by_kind_stably_and_moves_whole_rows() {
         &rays,
         &hits,
         &rows,
-        true,
-        true,
         &mut scratch,
         &mut sr,
         &mut sh,

@@ -195,6 +195,18 @@ macro_rules! soa {
             pub fn clear(&mut self) {
                 self.resize(0);
             }
+
+            /// Make this queue `from`'s rows in the order `perm` (row k = `from`'s row
+            /// `perm[k]`, every field), `perm.len()` rows: the one list of fields a reordering
+            /// stage needs, kept here so that a field added to the queue is moved with it.
+            pub fn gather_rows(&mut self, from: &Self, perm: &[u32]) {
+                self.set_len(perm.len());
+                $(
+                    for (d, &s) in self.$f[..perm.len()].iter_mut().zip(perm) {
+                        *d = from.$f[s as usize];
+                    }
+                )*
+            }
         }
     };
 }

@@ -193,13 +193,11 @@ impl Features {
         (self.area_lights || self.delta_lights() || self.env_map) && self.light_sampled_bsdfs()
     }
 
-    /// The names of what is on, for stats output.
-    pub fn names(&self) -> Vec<&'static str> {
-        let all = [
-            (self.triangles, "triangles"),
-            (self.analytic, "analytic"),
-            (self.planes, "planes"),
-            (self.smooth_normals, "smooth-normals"),
+    /// Each BSDF kind a material row can have (black, which only ends paths, aside): whether
+    /// some material uses it, and its name in stats output. The one list of them, for
+    /// `names` and for the shade-order choice (`wavefront::sort::worth_sorting`).
+    pub fn bsdf_kinds(&self) -> [(bool, &'static str); 12] {
+        [
             (self.diffuse, "diffuse"),
             (self.phong, "phong"),
             (self.mirror, "mirror"),
@@ -212,6 +210,23 @@ impl Features {
             (self.rough_dielectric, "roughdielectric"),
             (self.thin_dielectric, "thindielectric"),
             (self.blend, "blendbsdf"),
+        ]
+    }
+
+    /// Whether a microfacet BSDF (rough conductor, dielectric or plastic) is used.
+    pub fn microfacet(&self) -> bool {
+        self.rough_conductor || self.rough_dielectric || self.rough_plastic
+    }
+
+    /// The names of what is on, for stats output.
+    pub fn names(&self) -> Vec<&'static str> {
+        let geometry = [
+            (self.triangles, "triangles"),
+            (self.analytic, "analytic"),
+            (self.planes, "planes"),
+            (self.smooth_normals, "smooth-normals"),
+        ];
+        let lights = [
             (self.emission, "emission"),
             (self.area_lights, "area-lights"),
             (self.point_lights, "point-lights"),
@@ -224,7 +239,13 @@ impl Features {
             (self.thin_lens, "thin-lens"),
             (self.nee(), "nee"),
         ];
-        all.iter().filter(|x| x.0).map(|x| x.1).collect()
+        geometry
+            .iter()
+            .chain(&self.bsdf_kinds())
+            .chain(&lights)
+            .filter(|x| x.0)
+            .map(|x| x.1)
+            .collect()
     }
 }
 

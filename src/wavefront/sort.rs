@@ -29,24 +29,7 @@ use crate::scene::compiled::Features;
 /// less in shading than the sort cost. Those shade as the queue comes, with no time in the
 /// sort.
 pub fn worth_sorting(f: &Features) -> bool {
-    if !(f.rough_conductor || f.rough_dielectric || f.rough_plastic) {
-        return false;
-    }
-    let kinds = [
-        f.diffuse,
-        f.phong,
-        f.mirror,
-        f.dielectric,
-        f.glossy,
-        f.conductor,
-        f.rough_conductor,
-        f.plastic,
-        f.rough_plastic,
-        f.rough_dielectric,
-        f.thin_dielectric,
-        f.blend,
-    ];
-    kinds.iter().filter(|&&k| k).count() >= 2
+    f.microfacet() && f.bsdf_kinds().iter().filter(|k| k.0).count() >= 2
 }
 
 /// Sort groups: one per material kind, then misses (and rows without a path).
@@ -71,30 +54,16 @@ fn group(tables: &ShadeTables, prim: u32, path: u32) -> u8 {
     (tables.materials[m].kind as usize).min(MATERIAL_KINDS - 1) as u8
 }
 
-/// Copy column rows through `perm` (`to[k] = from[perm[k]]`).
-macro_rules! gather_cols {
-    ($perm:expr, [$(($from:expr, $to:expr)),* $(,)?]) => {{
-        let perm: &[u32] = $perm;
-        $(
-            for (d, &s) in $to[..perm.len()].iter_mut().zip(perm) {
-                *d = $from[s as usize];
-            }
-        )*
-    }};
-}
-
-/// Sort the rows of `rays`/`hits`/`rows` by group into `to_rays`/`to_hits`/`to_rows`, stably.
-/// `carry_eta`/`carry_cone`: also the `eta2` and cone columns (read only in scenes that have
-/// them, as in `compact_paths`). Returns false, writing nothing, when fewer than two BSDF
-/// kinds have rows (black rows and misses are cheap under a mask: the sort would not pay).
+/// Sort the rows of `rays`/`hits`/`rows` by group into `to_rays`/`to_hits`/`to_rows`, stably,
+/// every column (`soa!`'s `gather_rows`: also `eta2` and the cone's, 3 of the 19 columns,
+/// which only some scenes read). Returns false, writing nothing, when fewer than two BSDF kinds
+/// have rows (black rows and misses are cheap under a mask: the sort would not pay).
 #[allow(clippy::too_many_arguments)]
 pub fn sort_by_material(
     tables: &ShadeTables,
     rays: &RayQueue,
     hits: &HitQueue,
     rows: &PathRows,
-    carry_eta: bool,
-    carry_cone: bool,
     scratch: &mut SortScratch,
     to_rays: &mut RayQueue,
     to_hits: &mut HitQueue,
@@ -132,42 +101,9 @@ pub fn sort_by_material(
         perm[*at as usize] = i as u32;
         *at += 1;
     }
-    to_rays.set_len(n);
-    to_hits.set_len(n);
-    to_rows.set_len(n);
     let perm = &perm[..];
-    gather_cols!(
-        perm,
-        [
-            (rays.ox, to_rays.ox),
-            (rays.oy, to_rays.oy),
-            (rays.oz, to_rays.oz),
-            (rays.dx, to_rays.dx),
-            (rays.dy, to_rays.dy),
-            (rays.dz, to_rays.dz),
-            (rays.tmin, to_rays.tmin),
-            (rays.tmax, to_rays.tmax),
-            (rays.path, to_rays.path),
-            (hits.t, to_hits.t),
-            (hits.prim, to_hits.prim),
-            (hits.u, to_hits.u),
-            (hits.v, to_hits.v),
-            (rows.tr, to_rows.tr),
-            (rows.tg, to_rows.tg),
-            (rows.tb, to_rows.tb),
-            (rows.depth, to_rows.depth),
-            (rows.last_pdf, to_rows.last_pdf),
-            (rows.rng, to_rows.rng),
-        ]
-    );
-    if carry_eta {
-        gather_cols!(perm, [(rows.eta2, to_rows.eta2)]);
-    }
-    if carry_cone {
-        gather_cols!(
-            perm,
-            [(rows.cone_w, to_rows.cone_w), (rows.cone_g, to_rows.cone_g)]
-        );
-    }
+    to_rays.gather_rows(rays, perm);
+    to_hits.gather_rows(hits, perm);
+    to_rows.gather_rows(rows, perm);
     true
 }

@@ -219,8 +219,6 @@ impl Wave {
                     &self.rays,
                     &self.hits,
                     &self.rows,
-                    ctx.tables.features.transmission(),
-                    ctx.tables.cones.is_some(),
                     &mut self.sort,
                     &mut self.sorted_rays,
                     &mut self.sorted_hits,
