@@ -489,16 +489,16 @@ fn unsupported_scenes_are_refused_with_the_reason() {
 #[test]
 fn the_sobol_stream_stratifies_each_pixels_samples() {
     use luch::kernels::simd::{Vu, LANES};
-    use luch::wavefront::shade::bdpt::{SampleStream, SobolStream, SUB_CAMERA, SUB_LIGHT};
+    use luch::wavefront::shade::bdpt::{
+        SampleStream, SobolStream, StreamKey, SUB_CAMERA, SUB_LIGHT,
+    };
     let m = LANES.trailing_zeros();
+    let st = SobolStream;
     for (pixel, first) in [(0u32, 0u32), (12345, 0), (777, LANES as u32 * 3)] {
-        let pk = vec![luch::kernels::sobol::pixel_key(7, pixel); LANES];
-        let index: Vec<u32> = (first..first + LANES as u32).collect();
-        let st = SobolStream {
-            pixel_key: &pk,
-            index: &index,
+        let key = StreamKey {
+            key: Vu::splat(luch::kernels::sobol::pixel_key(7, pixel)),
+            index: Vu::new(std::array::from_fn(|i| first + i as u32)),
         };
-        let key = Vu::new(std::array::from_fn(|i| i as u32));
         for (sub, vertex, dim) in [(SUB_CAMERA, 0, 0), (SUB_CAMERA, 3, 3), (SUB_LIGHT, 2, 3)] {
             let (x, y) = st.uniform2(key, sub, Vu::splat(vertex), dim);
             let (x, y) = (x.to_array(), y.to_array());

@@ -56,7 +56,8 @@ use crate::wavefront::generate::{seed_word, FilmSampling};
 use crate::wavefront::shade::bdpt::{
     camera_rays, dot, emit_light, emitter_pdfs, eval_batch, lens_sample, light_emission,
     sample_lights_batch, shade_level, sub, CameraFrame, EvalReq, HashStream, LevelParams,
-    LightPick, SampleStream, SobolStream, Subpaths, Vertex, KIND_CAMERA, KIND_LIGHT, KIND_SURFACE,
+    LightPick, LightRequest, SampleStream, SobolStream, Subpaths, Vertex, KIND_CAMERA, KIND_LIGHT,
+    KIND_SURFACE,
 };
 use crate::wavefront::shade::tables::{LIGHT_DIRECTIONAL, LIGHT_ENV, NO_TEXTURE};
 use crate::wavefront::shade::{ShadeCounts, ShadeTables, SpawnOffset};
@@ -193,17 +194,15 @@ pub struct Worker {
     rays: RayQueue,
     next: RayQueue,
     hits: HitQueue,
+    /// Each lane's stream key and sample index (`StreamKey`).
     pub(crate) keys: Vec<u32>,
-    /// The wave's pixel keys and sample indices when it draws Sobol numbers (the keys then
-    /// name lanes).
-    sobol_pixel_key: Vec<u32>,
-    sobol_index: Vec<u32>,
+    pub(crate) indices: Vec<u32>,
     pub(crate) px: Vec<f32>,
     pub(crate) py: Vec<f32>,
     pub(crate) radiance: Vec<[f32; 3]>,
     /// The light-tracing splats of the last `run_lanes`: (lane, image pixel, value).
     pub(crate) splats: Vec<(u32, u32, [f32; 3])>,
-    lreq: Vec<([f32; 3], u32, u32)>,
+    lreq: Vec<LightRequest>,
     lreq_at: Vec<(u32, u32)>,
     picks: Vec<LightPick>,
     pick_of: Vec<u32>,
@@ -440,14 +439,9 @@ impl Worker {
         let iw = win.width.max(1);
         let sobol = ctx.film.sequence == SampleSequence::Sobol;
         self.keys.clear();
+        self.indices.clear();
         self.px.clear();
         self.py.clear();
-        let (mut pixel_key, mut index) = (
-            std::mem::take(&mut self.sobol_pixel_key),
-            std::mem::take(&mut self.sobol_index),
-        );
-        pixel_key.clear();
-        index.clear();
         for k in 0..n {
             let j = (first + k) % np;
             let sample = sample0 + ((first + k) / np) as u32;
@@ -455,27 +449,20 @@ impl Worker {
             let (x, y) = (win.x + p % iw, win.y + p / iw);
             let pixel = y * ctx.film.width + x;
             if sobol {
-                // The key names the lane; the stream reads its pixel and sample index.
-                self.keys.push(k as u32);
-                pixel_key.push(sobol::pixel_key(ctx.seed, pixel));
-                index.push(sample);
+                self.keys.push(sobol::pixel_key(ctx.seed, pixel));
+                self.indices.push(sample);
             } else {
                 self.keys.push(hash_prefix(ctx.seed, pixel, sample));
+                self.indices.push(0);
             }
             self.px.push(x as f32);
             self.py.push(y as f32);
         }
         if sobol {
-            let s = SobolStream {
-                pixel_key: &pixel_key,
-                index: &index,
-            };
-            self.run_lanes(ctx, &s, st);
+            self.run_lanes(ctx, &SobolStream, st);
         } else {
             self.run_lanes(ctx, stream, st);
         }
-        self.sobol_pixel_key = pixel_key;
-        self.sobol_index = index;
         splats.extend(self.splats.iter().map(|&(_, px, c)| (px, c)));
         let t4 = Instant::now();
         for k in 0..n {
@@ -489,7 +476,8 @@ impl Worker {
         st.t_accumulate += t4.elapsed().as_secs_f64();
     }
 
-    /// One BDPT sample per lane k < `self.keys.len()`: stream key `self.keys[k]`, film pixel
+    /// One BDPT sample per lane k < `self.keys.len()`: stream key (`self.keys[k]`,
+    /// `self.indices[k]`), film pixel
     /// (`self.px[k]`, `self.py[k]`) (integers; the jitter is the stream's). Leaves each lane's
     /// own-pixel estimate in `self.radiance[k]` and its light-tracing splats, in a fixed
     /// order, in `self.splats` as (lane, image pixel, value). Shared with MLT, whose lanes are
@@ -500,8 +488,11 @@ impl Worker {
         self.cam.reset(n, ctx.cam_vertices as usize);
         self.light.reset(n, ctx.light_vertices.max(1) as usize);
         for k in 0..n {
-            self.cam.state[k].key = self.keys[k];
-            self.light.state[k].key = self.keys[k];
+            let (key, index) = (self.keys[k], self.indices[k]);
+            self.cam.state[k].key = key;
+            self.cam.state[k].index = index;
+            self.light.state[k].key = key;
+            self.light.state[k].index = index;
         }
         self.radiance.clear();
         self.radiance.resize(n, [0.0; 3]);
@@ -633,7 +624,8 @@ impl Worker {
             for t in 2..=tc {
                 let z = self.cam.vertex(p, t - 1);
                 if have_lights && !z.delta && ctx.allowed(1, t as u32) {
-                    self.lreq.push((z.p, self.cam.state[p].key, (t - 1) as u32));
+                    let st = &self.cam.state[p];
+                    self.lreq.push((z.p, (st.key, st.index), (t - 1) as u32));
                     self.lreq_at.push((p as u32, t as u32));
                 }
             }
@@ -708,8 +700,8 @@ impl Worker {
                     let mut lens = [0.0; 3];
                     let (mut o, mut q) = ([0.0; 3], [0.0; 3]);
                     if t == 1 {
-                        lens =
-                            lens_sample(&ctx.cam, stream, self.light.state[p].key, (s - 1) as u32);
+                        let st = &self.light.state[p];
+                        lens = lens_sample(&ctx.cam, stream, (st.key, st.index), (s - 1) as u32);
                         if s >= 2 {
                             let Some((_, _, dir, _)) = ctx.cam.project(lens, y.p) else {
                                 continue;

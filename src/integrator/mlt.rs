@@ -47,7 +47,7 @@ use crate::accel::tracer::Tracer;
 use crate::film::{to_fixed_fast, Film};
 use crate::scene::compiled::CompiledScene;
 use crate::scene::image::luminance;
-use crate::wavefront::shade::bdpt::{SampleStream, DIM_FILM_X, DIM_FILM_Y, SUB_CAMERA};
+use crate::wavefront::shade::bdpt::{SampleStream, StreamKey, DIM_FILM_X, DIM_FILM_Y, SUB_CAMERA};
 use crate::wavefront::shade::ShadeTables;
 use crate::wavefront::wave::StageStats;
 use crate::{Error, Result};
@@ -316,9 +316,9 @@ struct ChainStream<'a> {
 }
 
 impl SampleStream for ChainStream<'_> {
-    fn uniform(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> Vf {
+    fn uniform(&self, key: StreamKey, subpath: u32, vertex: Vu, dim: u32) -> Vf {
         let mut chains = self.chains.lock().unwrap_or_else(|e| e.into_inner());
-        let k = key.to_array();
+        let k = key.key.to_array();
         let v = vertex.to_array();
         let mut out = [0.5f32; LANES];
         for l in 0..LANES {
@@ -372,6 +372,7 @@ fn evaluate(
     let win = ctx.film.window;
     let n = chains.len();
     worker.keys.clear();
+    worker.indices.clear();
     worker.px.clear();
     worker.py.clear();
     let mut own = Vec::with_capacity(n);
@@ -379,6 +380,7 @@ fn evaluate(
         let cx = cell(c.get(IDX_FILM_X), win.width);
         let cy = cell(c.get(IDX_FILM_Y), win.height);
         worker.keys.push(k as u32);
+        worker.indices.push(0);
         worker.px.push((win.x + cx) as f32);
         worker.py.push((win.y + cy) as f32);
         own.push(cy * win.width + cx);

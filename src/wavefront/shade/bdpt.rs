@@ -77,19 +77,39 @@ pub const DIM_T1_LENS_V: u32 = 9;
 /// The stream word that separates light subpaths' numbers from camera subpaths'.
 const LIGHT_WORD: u32 = 0x4c49_4748;
 
+/// The keys of LANES samples, read by a [`SampleStream`]: `key` (the hash stream's
+/// hash_prefix(seed, pixel, sample), the Sobol stream's pixel key, MLT's chain index) and
+/// `index` (the sample's index in its pixel: the Sobol stream's; 0 for the others). Carried
+/// per subpath (`SubpathState`), so a stream reads its lanes' keys without a lookup.
+#[derive(Clone, Copy, Debug)]
+pub struct StreamKey {
+    pub key: Vu,
+    pub index: Vu,
+}
+
+impl StreamKey {
+    /// The same sample in every lane.
+    pub fn splat(key: u32, index: u32) -> Self {
+        Self {
+            key: Vu::splat(key),
+            index: Vu::splat(index),
+        }
+    }
+}
+
 /// Where a BDPT sample's random numbers come from: LANES uniforms in [0, 1) for lanes whose
 /// sample keys are `key`, at vertex `vertex` of subpath `subpath` (SUB_CAMERA, SUB_LIGHT),
 /// dimension `dim`. The integrator asks for nothing else, so any source of numbers (a
 /// hash, or a Metropolis chain's primary sample vector indexed by (subpath, vertex, dim))
 /// drives it.
 pub trait SampleStream: Sync {
-    fn uniform(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> Vf;
+    fn uniform(&self, key: StreamKey, subpath: u32, vertex: Vu, dim: u32) -> Vf;
 
     /// The numbers of dimensions `dim` and `dim + 1` of one 2-D sample (a film position, a
     /// light or BSDF sample): a low-discrepancy stream stratifies them jointly; every other
     /// stream reads the two dimensions one by one.
     #[inline]
-    fn uniform2(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> (Vf, Vf) {
+    fn uniform2(&self, key: StreamKey, subpath: u32, vertex: Vu, dim: u32) -> (Vf, Vf) {
         (
             self.uniform(key, subpath, vertex, dim),
             self.uniform(key, subpath, vertex, dim + 1),
@@ -105,65 +125,50 @@ pub struct HashStream;
 
 impl SampleStream for HashStream {
     #[inline]
-    fn uniform(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> Vf {
+    fn uniform(&self, key: StreamKey, subpath: u32, vertex: Vu, dim: u32) -> Vf {
         let k = if subpath == SUB_LIGHT {
-            hash_step_lanes(key, Vu::splat(LIGHT_WORD))
+            hash_step_lanes(key.key, Vu::splat(LIGHT_WORD))
         } else {
-            key
+            key.key
         };
         uniform_dim_lanes(hash_step_lanes(k, vertex), dim)
     }
 }
 
 /// Owen-scrambled Sobol numbers (`luch_kernels::sobol`, the path tracer's padded sequence):
-/// the lane key is the lane's index into `pixel_key` and `index` (the wave's samples), each
-/// (subpath, vertex, dimension) has its own scrambled sequence over the pixel's sample index,
-/// and the pairs [`SampleStream::uniform2`] asks for are (0, 2)-sequence points, so a pixel's
-/// film positions, lens points, light and BSDF samples of every vertex are stratified over its
-/// samples. Every number is a pure function of (seed, pixel, sample, subpath, vertex, dim):
-/// images stay bit-identical for any thread count, tile or wave size.
-pub struct SobolStream<'a> {
-    /// `luch_kernels::sobol::pixel_key(seed, pixel)` per lane key.
-    pub pixel_key: &'a [u32],
-    /// The sample's index in its pixel per lane key.
-    pub index: &'a [u32],
-}
+/// `StreamKey::key` is `luch_kernels::sobol::pixel_key(seed, pixel)` and `StreamKey::index` the
+/// sample's index in its pixel; each (subpath, vertex, dimension) has its own scrambled
+/// sequence over that index, and the pairs [`SampleStream::uniform2`] asks for are
+/// (0, 2)-sequence points, so a pixel's film positions, lens points, light and BSDF samples of
+/// every vertex are stratified over its samples. Every number is a pure function of (seed,
+/// pixel, sample, subpath, vertex, dim): images stay bit-identical for any thread count, tile
+/// or wave size.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SobolStream;
 
-impl SobolStream<'_> {
-    /// The dimension key and the sample index of each lane.
+impl SobolStream {
+    /// The dimension key of each lane.
     #[inline]
-    fn keys(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> (Vu, Vu) {
-        let k = key.to_array();
-        let (mut pk, mut ix) = ([0u32; LANES], [0u32; LANES]);
-        for l in 0..LANES {
-            if let (Some(&p), Some(&i)) = (
-                self.pixel_key.get(k[l] as usize),
-                self.index.get(k[l] as usize),
-            ) {
-                pk[l] = p;
-                ix[l] = i;
-            }
-        }
-        let mut h = Vu::new(pk);
+    fn dimension_key(key: StreamKey, subpath: u32, vertex: Vu, dim: u32) -> Vu {
+        let mut h = key.key;
         if subpath == SUB_LIGHT {
             h = hash_step_lanes(h, Vu::splat(LIGHT_WORD));
         }
-        let h = hash_step_lanes(hash_step_lanes(h, vertex), Vu::splat(dim));
-        (h, Vu::new(ix))
+        hash_step_lanes(hash_step_lanes(h, vertex), Vu::splat(dim))
     }
 }
 
-impl SampleStream for SobolStream<'_> {
+impl SampleStream for SobolStream {
     #[inline]
-    fn uniform(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> Vf {
-        let (h, ix) = self.keys(key, subpath, vertex, dim);
-        unit_from_bits(sobol_1d_bits_lanes(ix, h))
+    fn uniform(&self, key: StreamKey, subpath: u32, vertex: Vu, dim: u32) -> Vf {
+        let h = Self::dimension_key(key, subpath, vertex, dim);
+        unit_from_bits(sobol_1d_bits_lanes(key.index, h))
     }
 
     #[inline]
-    fn uniform2(&self, key: Vu, subpath: u32, vertex: Vu, dim: u32) -> (Vf, Vf) {
-        let (h, ix) = self.keys(key, subpath, vertex, dim);
-        let (x, y) = sobol_pair_bits_lanes(ix, h);
+    fn uniform2(&self, key: StreamKey, subpath: u32, vertex: Vu, dim: u32) -> (Vf, Vf) {
+        let h = Self::dimension_key(key, subpath, vertex, dim);
+        let (x, y) = sobol_pair_bits_lanes(key.index, h);
         (unit_from_bits(x), unit_from_bits(y))
     }
 }
@@ -215,8 +220,9 @@ pub struct SubpathState {
     pub beta: [f32; 3],
     /// Solid-angle pdf of the ray in flight (0: sampled by a delta BSDF).
     pub pdf_dir: f32,
-    /// The sample's stream key.
+    /// The sample's stream key and its index in its pixel (`StreamKey`).
     pub key: u32,
+    pub index: u32,
     /// Vertices stored so far.
     pub nv: u32,
     /// Camera: η² across refractions (Russian roulette, as the path tracer). Light: the
@@ -377,14 +383,18 @@ pub fn camera_rays(
     let zero = Vu::splat(0);
     for base in (0..n).step_by(LANES) {
         let m = (n - base).min(LANES);
-        let mut key = [0u32; LANES];
+        let (mut key, mut index) = ([0u32; LANES], [0u32; LANES]);
         let (mut fx, mut fy) = ([0.0f32; LANES], [0.0f32; LANES]);
         for i in 0..m {
             key[i] = sp.state[base + i].key;
+            index[i] = sp.state[base + i].index;
             fx[i] = px[base + i];
             fy[i] = py[base + i];
         }
-        let key = Vu::new(key);
+        let key = StreamKey {
+            key: Vu::new(key),
+            index: Vu::new(index),
+        };
         let (jx, jy) = stream.uniform2(key, SUB_CAMERA, zero, DIM_FILM_X);
         let x = (Vf::new(fx) + jx).mul_add(sx, -ax);
         let y = ay - (Vf::new(fy) + jy) * sy;
@@ -506,11 +516,15 @@ pub fn emit_light(
     for base in (0..n).step_by(LANES) {
         let mm = (n - base).min(LANES);
         let m = mask_f(lane_index().simd_lt(Vu::splat(mm as u32)));
-        let mut key = [0u32; LANES];
+        let (mut key, mut index) = ([0u32; LANES], [0u32; LANES]);
         for i in 0..mm {
             key[i] = sp.state[base + i].key;
+            index[i] = sp.state[base + i].index;
         }
-        let key = Vu::new(key);
+        let key = StreamKey {
+            key: Vu::new(key),
+            index: Vu::new(index),
+        };
         let upick = stream.uniform(key, SUB_LIGHT, z, DIM_EMIT_PICK);
         let mut idx = [0u32; LANES];
         for (i, &u) in upick.as_array().iter().enumerate() {
@@ -621,12 +635,14 @@ pub fn shade_level(
         }
         let sl = slot.as_array();
         let hb = hit.to_bitmask();
-        let (mut key, mut nv, mut rr) = ([0u32; LANES], [0u32; LANES], [1.0f32; LANES]);
+        let (mut key, mut index) = ([0u32; LANES], [0u32; LANES]);
+        let (mut nv, mut rr) = ([0u32; LANES], [1.0f32; LANES]);
         let mut tb = [[0.0f32; LANES]; 3];
         for i in 0..LANES {
             if hb & (1 << i) != 0 {
                 let st = &sp.state[sl[i] as usize];
                 key[i] = st.key;
+                index[i] = st.index;
                 nv[i] = st.nv;
                 rr[i] = st.rr_ref;
                 for c in 0..3 {
@@ -634,7 +650,10 @@ pub fn shade_level(
                 }
             }
         }
-        let key = Vu::new(key);
+        let key = StreamKey {
+            key: Vu::new(key),
+            index: Vu::new(index),
+        };
         let bounce = Vu::new(nv);
         let thr = V3::new(Vf::new(tb[0]), Vf::new(tb[1]), Vf::new(tb[2]));
         let RayLanes { o, d, .. } = rays.lanes(base);
@@ -884,12 +903,16 @@ pub struct LightPick {
     pub valid: bool,
 }
 
-/// Light samples from points `p[i]` with stream key `key[i]` at camera vertex `vertex[i]`.
+/// A light sample request: from point `p`, for the sample of stream key (`key`, `index`), at
+/// camera vertex `vertex`.
+pub type LightRequest = ([f32; 3], (u32, u32), u32);
+
+/// Light samples for `reqs`, in order.
 pub fn sample_lights_batch(
     tables: &ShadeTables,
     offset: SpawnOffset,
     stream: &dyn SampleStream,
-    reqs: &[([f32; 3], u32, u32)],
+    reqs: &[LightRequest],
     out: &mut Vec<LightPick>,
 ) {
     out.clear();
@@ -899,16 +922,20 @@ pub fn sample_lights_batch(
         let k = chunk.len();
         let m = mask_f(lane_index().simd_lt(Vu::splat(k as u32)));
         let mut pp = [[0.0f32; LANES]; 3];
-        let (mut key, mut vx) = ([0u32; LANES], [0u32; LANES]);
+        let (mut key, mut index, mut vx) = ([0u32; LANES], [0u32; LANES], [0u32; LANES]);
         for (i, r) in chunk.iter().enumerate() {
             for a in 0..3 {
                 pp[a][i] = r.0[a];
             }
-            key[i] = r.1;
+            (key[i], index[i]) = r.1;
             vx[i] = r.2;
         }
         let p = V3::new(Vf::new(pp[0]), Vf::new(pp[1]), Vf::new(pp[2]));
-        let (key, vx) = (Vu::new(key), Vu::new(vx));
+        let key = StreamKey {
+            key: Vu::new(key),
+            index: Vu::new(index),
+        };
+        let vx = Vu::new(vx);
         let u0 = stream.uniform(key, SUB_CAMERA, vx, DIM_LIGHT_PICK);
         let (u1, u2) = stream.uniform2(key, SUB_CAMERA, vx, DIM_LIGHT_U);
         let l = pick_lights(tables, u0);
@@ -947,19 +974,19 @@ pub fn sample_lights_batch(
     }
 }
 
-/// A thin lens's point for light tracing from light vertex `vertex` of the sample `key`
-/// (the eye for a pinhole).
+/// A thin lens's point for light tracing from light vertex `vertex` of the sample of stream
+/// key (`key`, `index`) (the eye for a pinhole).
 pub fn lens_sample(
     cam: &CameraFrame,
     stream: &dyn SampleStream,
-    key: u32,
+    (key, index): (u32, u32),
     vertex: u32,
 ) -> [f32; 3] {
     let c = &cam.camera;
     if c.lens_radius <= 0.0 {
         return c.eye;
     }
-    let (k, v) = (Vu::splat(key), Vu::splat(vertex));
+    let (k, v) = (StreamKey::splat(key, index), Vu::splat(vertex));
     let (lu, lv) = stream.uniform2(k, SUB_LIGHT, v, DIM_T1_LENS_U);
     let (lx, ly) = lens_point(lu, lv, c.lens_radius);
     let (lx, ly) = (lx.as_array()[0], ly.as_array()[0]);
