@@ -212,7 +212,9 @@ impl Wave {
             }
             let ta = Instant::now();
             intersect_closest(ctx.tracer, &self.rays, &mut self.hits);
-            let mut tb = Instant::now();
+            let t_hit = Instant::now();
+            stats.t_intersect += (t_hit - ta).as_secs_f64();
+            let mut tb = t_hit;
             let sorted = sort
                 && sort_by_material(
                     ctx.tables,
@@ -268,7 +270,6 @@ impl Wave {
                 ctx.tables.cones.is_some(),
             );
             let tf = Instant::now();
-            stats.t_intersect += (tb - ta).as_secs_f64();
             stats.t_shade += (tc - tb).as_secs_f64();
             stats.t_extend += (td - tc).as_secs_f64() + (tf - te).as_secs_f64();
             stats.t_occlude += (te - td).as_secs_f64();
