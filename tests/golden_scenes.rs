@@ -43,6 +43,8 @@ const GOLDEN: &[(&str, u32, u32)] = &[
     ("knot-room.toml", 0xF61F_174E, 0x79D7_038B),
     ("knot.toml", 0x1E0D_8523, 0x4B71_B294),
     ("many-lights.toml", 0xD1FC_6C65, 0xF1E0_7DC1),
+    // Mitsuba's BSDFs in a scene file (new scene; values from its first render).
+    ("materials.toml", 0x8538_06F8, 0x6A18_3976),
     ("primitives.toml", 0x8753_2273, 0x0BFD_E250),
 ];
 

@@ -407,6 +407,146 @@ fn materials_of_every_type_with_defaults() {
     assert!(!d.materials[0].is_emissive());
 }
 
+/// The Mitsuba BSDFs written in a scene file give the same materials as the same BSDFs in a
+/// Mitsuba XML scene (the importer's mapping: relative IOR int/ext, named conductors,
+/// Beckmann by default, anisotropic α), with every parameter given.
+#[test]
+fn mitsuba_bsdfs_in_toml_are_the_xml_importers() {
+    let toml = parse(
+        "[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n\
+         [materials.c]\ntype = \"conductor\"\neta = [0.2, 0.9, 1.1]\nk = [3.9, 2.4, 2.1]\nspecular = 0.9\n\
+         [materials.rc]\ntype = \"roughconductor\"\nmetal = \"Au\"\nalpha_u = 0.05\nalpha_v = 0.3\ndistribution = \"ggx\"\n\
+         [materials.p]\ntype = \"plastic\"\ndiffuse = [0.1, 0.2, 0.3]\nspecular = 0.8\nior = 1.6\next_ior = 1.2\nnonlinear = true\n\
+         [materials.rp]\ntype = \"roughplastic\"\ndiffuse = 0.4\nalpha = 0.25\n\
+         [materials.rd]\ntype = \"roughdielectric\"\nior = 1.5\nalpha = 0.2\nspecular_transmittance = [0.9, 0.8, 0.7]\n\
+         [materials.td]\ntype = \"thindielectric\"\nior = 1.33\nspecular_reflectance = 0.5\n",
+    );
+    let xml = r#"<scene version="3.0.0">
+        <sensor type="perspective"><float name="fov" value="40"/></sensor>
+        <bsdf type="conductor" id="c"><rgb name="eta" value="0.2, 0.9, 1.1"/>
+            <rgb name="k" value="3.9, 2.4, 2.1"/><rgb name="specular_reflectance" value="0.9, 0.9, 0.9"/></bsdf>
+        <bsdf type="roughconductor" id="rc"><string name="material" value="Au"/>
+            <float name="alpha_u" value="0.05"/><float name="alpha_v" value="0.3"/>
+            <string name="distribution" value="ggx"/></bsdf>
+        <bsdf type="plastic" id="p"><rgb name="diffuse_reflectance" value="0.1, 0.2, 0.3"/>
+            <rgb name="specular_reflectance" value="0.8, 0.8, 0.8"/><float name="int_ior" value="1.6"/>
+            <float name="ext_ior" value="1.2"/><boolean name="nonlinear" value="true"/></bsdf>
+        <bsdf type="roughplastic" id="rp"><rgb name="diffuse_reflectance" value="0.4, 0.4, 0.4"/>
+            <float name="alpha" value="0.25"/><float name="ext_ior" value="1"/></bsdf>
+        <bsdf type="roughdielectric" id="rd"><float name="int_ior" value="1.5"/><float name="ext_ior" value="1"/>
+            <float name="alpha" value="0.2"/><rgb name="specular_transmittance" value="0.9, 0.8, 0.7"/></bsdf>
+        <bsdf type="thindielectric" id="td"><float name="int_ior" value="1.33"/><float name="ext_ior" value="1"/>
+            <rgb name="specular_reflectance" value="0.5, 0.5, 0.5"/></bsdf>
+        <shape type="sphere"><ref id="c"/></shape>
+        <shape type="sphere"><ref id="rc"/></shape>
+        <shape type="sphere"><ref id="p"/></shape>
+        <shape type="sphere"><ref id="rp"/></shape>
+        <shape type="sphere"><ref id="rd"/></shape>
+        <shape type="sphere"><ref id="td"/></shape>
+    </scene>"#;
+    let x = luch::scene::format::mitsuba::parse_scene_file("t.xml", xml, Path::new("."))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let want: Vec<MaterialKind> = x.scene.materials.iter().map(|m| m.kind).collect();
+    let got: Vec<MaterialKind> = toml.materials.iter().map(|m| m.kind).collect();
+    assert_eq!(want.len(), 6, "{want:?}");
+    assert_eq!(got, want);
+    // Spot checks of the mapping itself, not only the agreement.
+    assert_eq!(
+        got[2],
+        MaterialKind::Plastic {
+            diffuse: [0.1, 0.2, 0.3],
+            specular: [0.8; 3],
+            eta: (1.6f64 / 1.2) as f32,
+            nonlinear: true
+        }
+    );
+    assert!(matches!(
+        got[1],
+        MaterialKind::RoughConductor { alpha_u, alpha_v, beckmann: false, .. }
+            if alpha_u == 0.05 && alpha_v == 0.3
+    ));
+}
+
+/// Their defaults are Mitsuba's (α 0.1 Beckmann, plastic IOR 1.49 over 1, conductor "none" =
+/// η 0, k 1, colours 1, diffuse 0.5), and bad values are refused with the key named.
+#[test]
+fn mitsuba_bsdfs_in_toml_defaults_and_errors() {
+    let d = parse(
+        "[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n\
+         [materials.rc]\ntype = \"roughconductor\"\n\
+         [materials.rp]\ntype = \"roughplastic\"\n\
+         [materials.rd]\ntype = \"roughdielectric\"\nior = 1.5\n",
+    );
+    assert_eq!(
+        d.materials.iter().map(|m| m.kind).collect::<Vec<_>>(),
+        vec![
+            MaterialKind::RoughConductor {
+                eta: [0.0; 3],
+                k: [1.0; 3],
+                specular: [1.0; 3],
+                alpha_u: 0.1,
+                alpha_v: 0.1,
+                beckmann: true
+            },
+            MaterialKind::RoughPlastic {
+                diffuse: [0.5; 3],
+                specular: [1.0; 3],
+                eta: 1.49,
+                nonlinear: false,
+                alpha: 0.1,
+                beckmann: true
+            },
+            MaterialKind::RoughDielectric {
+                eta: 1.5,
+                alpha_u: 0.1,
+                alpha_v: 0.1,
+                beckmann: true,
+                specular_r: [1.0; 3],
+                specular_t: [1.0; 3]
+            },
+        ]
+    );
+    let m = |body: &str| format!("{CAM}[materials.x]\n{body}");
+    assert_prefix(
+        &m("type = \"roughconductor\"\nalpha = 0\n"),
+        "t.toml:10:9: materials.x.alpha: expected a roughness α in (0, 1]",
+    );
+    assert_prefix(
+        &m("type = \"roughconductor\"\nalpha = 0.1\nalpha_u = 0.2\nalpha_v = 0.2\n"),
+        "t.toml:10:9: materials.x.alpha: give either 'alpha' or 'alpha_u' and 'alpha_v', not both",
+    );
+    assert_prefix(
+        &m("type = \"roughconductor\"\nalpha_u = 0.2\n"),
+        "t.toml:8:1: materials.x: missing key 'alpha_v'",
+    );
+    assert_prefix(
+        &m("type = \"conductor\"\nmetal = \"Unobtainium\"\n"),
+        "t.toml:10:9: materials.x.metal: unknown metal \"Unobtainium\" (known: ",
+    );
+    assert_prefix(
+        &m("type = \"conductor\"\nmetal = \"Au\"\neta = 0.2\n"),
+        "t.toml:10:9: materials.x.metal: give either 'metal' or 'eta' and 'k', not both",
+    );
+    assert_prefix(
+        &m("type = \"roughplastic\"\ndistribution = \"phong\"\n"),
+        "t.toml:10:16: materials.x.distribution: unknown microfacet distribution \"phong\" \
+         (expected one of: beckmann, ggx)",
+    );
+    assert_prefix(
+        &m("type = \"roughdielectric\"\nalpha = 0.1\n"),
+        "t.toml:8:1: materials.x: missing key 'ior'",
+    );
+    assert_prefix(
+        &m("type = \"plastic\"\nior = -1\n"),
+        "t.toml:10:7: materials.x.ior: expected a positive number",
+    );
+    assert_prefix(
+        &m("type = \"plastic\"\nroughness = 0.1\n"),
+        "t.toml:10:1: materials.x: unknown key 'roughness' (expected one of: type, diffuse, \
+         specular, ior, ext_ior, nonlinear, emission",
+    );
+}
+
 fn one_shape(shape: &str) -> ShapeDesc {
     let d = parse(&with_shape(shape));
     assert_eq!(d.shapes.len(), 1);
@@ -872,7 +1012,8 @@ fn unknown_names_and_types() {
     assert_prefix(
         &format!("{CAM}[materials.x]\ntype = \"metal\"\n"),
         "t.toml:9:8: materials.x.type: unknown material type \"metal\" (expected one of: \
-         diffuse, phong, mirror, dielectric, glossy, emissive, whitted)",
+         diffuse, phong, mirror, dielectric, glossy, conductor, roughconductor, plastic, \
+         roughplastic, roughdielectric, thindielectric, emissive, whitted)",
     );
     assert_prefix(
         &format!("{CAM}[[lights]]\ntype = \"area\"\n"),

@@ -684,6 +684,12 @@ const MATERIAL_TYPES: &[&str] = &[
     "mirror",
     "dielectric",
     "glossy",
+    "conductor",
+    "roughconductor",
+    "plastic",
+    "roughplastic",
+    "roughdielectric",
+    "thindielectric",
     "emissive",
     "whitted",
 ];
@@ -892,6 +898,56 @@ fn read_opacity(t: &Tbl, base_dir: &Path, images: &mut ImageCache) -> Result<Opt
     Ok((a < 1.0).then_some(Opacity::Value(a)))
 }
 
+/// A microfacet BSDF's roughness: `distribution` ("beckmann", Mitsuba's default, or "ggx")
+/// and `alpha` (default 0.1, as Mitsuba), or with `anisotropic` both `alpha_u` and `alpha_v`
+/// instead; each α in (0, 1]. Returns (α_u, α_v, beckmann).
+fn microfacet(t: &Tbl, anisotropic: bool) -> Result<(f32, f32, bool)> {
+    let beckmann = match t.get("distribution") {
+        Some(v) => one_of(&v, "microfacet distribution", &["beckmann", "ggx"])? == "beckmann",
+        None => true,
+    };
+    let alpha = |v: Val| -> Result<f32> {
+        Ok(v.finite_where("a roughness α in (0, 1]", |x| x > 0.0 && x <= 1.0)? as f32)
+    };
+    let (u, v) = (t.get("alpha_u"), t.get("alpha_v"));
+    if anisotropic && (u.is_some() || v.is_some()) {
+        if let Some(a) = t.get("alpha") {
+            return Err(a.fail("give either 'alpha' or 'alpha_u' and 'alpha_v', not both"));
+        }
+        let (au, av) = (alpha(t.req("alpha_u")?)?, alpha(t.req("alpha_v")?)?);
+        return Ok((au, av, beckmann));
+    }
+    let a = t.get("alpha").map_or(Ok(0.1), alpha)?;
+    Ok((a, a, beckmann))
+}
+
+/// A conductor's complex IOR (η, k) relative to the outside: `eta` and `k` (colours, default
+/// 0 and 1 when one of them is given), or `metal`, one of Mitsuba's named conductors ("Au",
+/// "Cu", …; default "none", a perfect mirror), not both.
+fn conductor_ior(t: &Tbl) -> Result<([f32; 3], [f32; 3])> {
+    use super::mitsuba::spectrum::{named_conductor, NAMED_CONDUCTORS};
+    let (eta, k) = (t.get("eta"), t.get("k"));
+    if eta.is_some() || k.is_some() {
+        if let Some(m) = t.get("metal") {
+            return Err(m.fail("give either 'metal' or 'eta' and 'k', not both"));
+        }
+        let eta = eta.map_or(Ok([0.0; 3]), |v| v.color(false))?;
+        let k = k.map_or(Ok([1.0; 3]), |v| v.color(false))?;
+        return Ok((eta, k));
+    }
+    let (name, at) = match t.get("metal") {
+        Some(v) => (v.str()?, Some(v)),
+        None => ("none", None),
+    };
+    let Some((eta, k)) = named_conductor(name) else {
+        let known: Vec<&str> = NAMED_CONDUCTORS.iter().map(|c| c.0).collect();
+        let msg = format!("unknown metal {name:?} (known: {})", known.join(", "));
+        return Err(at.map_or_else(|| t.fail(msg.clone()), |v| v.fail(msg.clone())));
+    };
+    let f = |c: [f64; 3]| c.map(|x| x as f32);
+    Ok((f(eta), f(k)))
+}
+
 fn read_material(
     name: &str,
     t: &Tbl,
@@ -908,6 +964,43 @@ fn read_material(
         "phong" => &["ambient", "diffuse", "specular", "exponent"],
         "dielectric" => &["ior", "ext_ior"],
         "glossy" => &["reflectance", "roughness"],
+        "conductor" => &["metal", "eta", "k", "specular"],
+        "roughconductor" => &[
+            "metal",
+            "eta",
+            "k",
+            "specular",
+            "distribution",
+            "alpha",
+            "alpha_u",
+            "alpha_v",
+        ],
+        "plastic" => &["diffuse", "specular", "ior", "ext_ior", "nonlinear"],
+        "roughplastic" => &[
+            "diffuse",
+            "specular",
+            "ior",
+            "ext_ior",
+            "nonlinear",
+            "distribution",
+            "alpha",
+        ],
+        "roughdielectric" => &[
+            "ior",
+            "ext_ior",
+            "specular_reflectance",
+            "specular_transmittance",
+            "distribution",
+            "alpha",
+            "alpha_u",
+            "alpha_v",
+        ],
+        "thindielectric" => &[
+            "ior",
+            "ext_ior",
+            "specular_reflectance",
+            "specular_transmittance",
+        ],
         _ => &[],
     };
     let keys: Vec<&str> = ["type"]
@@ -936,8 +1029,89 @@ fn read_material(
         }
         v.color(true)
     };
+    // A reflectance with a default (the Mitsuba BSDFs' optional colours).
+    let reflectance_or = |key: &str, default: f32| {
+        if t.get(key).is_none() {
+            return Ok([default; 3]);
+        }
+        reflectance(key)
+    };
+    // The relative IOR (inside over outside) of the Mitsuba BSDFs: `ior` (`default`, or
+    // required when None) over `ext_ior` (default 1).
+    let eta = |default: Option<f64>| -> Result<f32> {
+        let ior = match (t.get("ior"), default) {
+            (Some(v), _) => v.positive()?,
+            (None, Some(d)) => d,
+            (None, None) => t.req("ior")?.positive()?,
+        };
+        let ext = t.get("ext_ior").map_or(Ok(1.0), |v| v.positive())?;
+        Ok((ior / ext) as f32)
+    };
     let mut textures = Vec::new();
     let kind = match kind {
+        "conductor" | "roughconductor" => {
+            let (eta, k) = conductor_ior(t)?;
+            let specular = reflectance_or("specular", 1.0)?;
+            if kind == "conductor" {
+                MaterialKind::Conductor { eta, k, specular }
+            } else {
+                let (alpha_u, alpha_v, beckmann) = microfacet(t, true)?;
+                MaterialKind::RoughConductor {
+                    eta,
+                    k,
+                    specular,
+                    alpha_u,
+                    alpha_v,
+                    beckmann,
+                }
+            }
+        }
+        "plastic" | "roughplastic" => {
+            let diffuse = reflectance_or("diffuse", 0.5)?;
+            let specular = reflectance_or("specular", 1.0)?;
+            let eta = eta(Some(1.49))?;
+            let nonlinear = t.get("nonlinear").map_or(Ok(false), |v| v.bool())?;
+            if kind == "plastic" {
+                MaterialKind::Plastic {
+                    diffuse,
+                    specular,
+                    eta,
+                    nonlinear,
+                }
+            } else {
+                let (alpha, _, beckmann) = microfacet(t, false)?;
+                MaterialKind::RoughPlastic {
+                    diffuse,
+                    specular,
+                    eta,
+                    nonlinear,
+                    alpha,
+                    beckmann,
+                }
+            }
+        }
+        "roughdielectric" | "thindielectric" => {
+            let eta = eta(None)?;
+            let specular_r = reflectance_or("specular_reflectance", 1.0)?;
+            let specular_t = reflectance_or("specular_transmittance", 1.0)?;
+            if kind == "thindielectric" {
+                MaterialKind::ThinDielectric {
+                    eta,
+                    specular_r,
+                    specular_t,
+                }
+            } else {
+                let (alpha_u, alpha_v, beckmann) = microfacet(t, true)?;
+                MaterialKind::RoughDielectric {
+                    eta,
+                    alpha_u,
+                    alpha_v,
+                    beckmann,
+                    specular_r,
+                    specular_t,
+                }
+            }
+        }
         "diffuse" => {
             let v = t.req("reflectance")?;
             let reflectance = if v.is_table() {
