@@ -214,7 +214,6 @@ impl Wave {
             intersect_closest(ctx.tracer, &self.rays, &mut self.hits);
             let t_hit = Instant::now();
             stats.t_intersect += (t_hit - ta).as_secs_f64();
-            let mut tb = t_hit;
             let sorted = sort
                 && sort_by_material(
                     ctx.tables,
@@ -226,10 +225,9 @@ impl Wave {
                     &mut self.sorted_hits,
                     &mut self.sorted_rows,
                 );
+            let tb = Instant::now();
             if sort {
-                let t = Instant::now();
-                stats.t_sort += (t - tb).as_secs_f64();
-                tb = t;
+                stats.t_sort += (tb - t_hit).as_secs_f64();
             }
             let (rays, hits, rows) = if sorted {
                 (&self.sorted_rays, &self.sorted_hits, &self.sorted_rows)

@@ -115,15 +115,6 @@ pub enum ShadeOrder {
     Sorted,
 }
 
-impl ShadeOrder {
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Queue => "queue",
-            Self::Sorted => "sorted",
-        }
-    }
-}
-
 /// How a spawned ray's origin is moved off its surface (docs/robustness.md, "ray origin
 /// offset": self-hits and cost of each).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
