@@ -652,7 +652,7 @@ struct TraceArgs {
     #[arg(long, value_name = "N", env = "LUCH_THREADS", allow_hyphen_values = true,
           value_parser = thread_count)]
     threads: Option<usize>,
-    /// traversal: auto (the renderer's), single, packet or stream (single rays, several interleaved)
+    /// traversal: auto (the renderer's), single, packet, stream (single rays, several interleaved) or group (rays walked 32 of one direction octant at a time)
     #[arg(long, value_name = "MODE", value_enum)]
     traversal: Option<TraversalArg>,
     /// ray/triangle test: watertight (the renderer's) or fast (Möller–Trumbore, as Embree's
@@ -682,6 +682,7 @@ enum TraversalArg {
     Single,
     Packet,
     Stream,
+    Group,
 }
 
 #[derive(Args, Debug)]
@@ -1106,6 +1107,7 @@ pub fn parse(args: &[String]) -> Result<Command, UsageError> {
                 TraversalArg::Single => crate::accel::Traversal::Single,
                 TraversalArg::Packet => crate::accel::Traversal::Packet,
                 TraversalArg::Stream => crate::accel::Traversal::Stream,
+                TraversalArg::Group => crate::accel::Traversal::Group,
             },
             tri_test: match a.tri_test {
                 TriTestArg::Watertight => crate::accel::TriTest::Watertight,

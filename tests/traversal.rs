@@ -815,3 +815,75 @@ fn stream_equals_single_bit_for_bit() {
         assert!(!bvh.exceeds_cache(), "a 3000-triangle tree fits any cache");
     }
 }
+
+// Octant groups (`Traversal::Group`) visit nodes in another order than single rays but run the
+// same box and triangle kernels on every ray, so occlusion answers and nearest distances must
+// be bit-identical; only which of two triangles at exactly the same distance is reported may
+// differ (the visit order decides ties). Rays of every octant are mixed (with ±0 direction
+// components, NaN and zero directions, empty intervals) so that bins fill, flush part-full at a
+// chunk's end and hold axis-parallel rays whose octant comes from a -0.0.
+#[test]
+fn group_matches_single() {
+    let mut rng = Rng(0x6e0c_7a11);
+    let m = soup(3000, &mut rng);
+    let keep: Vec<bool> = (0..m.tri.len()).map(|i| !m.degenerate(i)).collect();
+    let mut rays = random_rays(&m, 9_000, &mut rng);
+    rays.extend(vertex_edge_rays(&m, &keep, 3_000, &mut rng));
+    rays.extend(surface_rays(&m, &keep, 3_000, &mut rng));
+    for (i, r) in rays.iter_mut().enumerate().step_by(53) {
+        match i % 5 {
+            0 => r.d = [f32::NAN, 0.0, 1.0],
+            1 => r.d = [0.0; 3],
+            2 => r.tmax = r.tmin,
+            3 => r.d[0] = -0.0,
+            _ => r.d[1] = 0.0,
+        }
+    }
+    let octants: std::collections::HashSet<usize> = rays
+        .iter()
+        .map(|r| {
+            (0..3)
+                .map(|a| ((1.0 / r.d[a]) < 0.0) as usize)
+                .fold(0, |o, b| o * 2 + b)
+        })
+        .collect();
+    assert_eq!(octants.len(), 8, "rays of every octant");
+    for (name, opts) in configs() {
+        let (bvh, _) = Bvh::build(&m.pos, &m.tri, |i| keep[i], &opts);
+        for n in [rays.len(), 1, LANES + 3, 33, 1031, 2 * 1024 + 5] {
+            let rays = &rays[..n.min(rays.len())];
+            let q = to_queue(rays);
+            for test in [TriTest::Fast, TriTest::Watertight] {
+                let label = format!("soup/{name}/{n}/{test:?}");
+                let (mut a, mut b) = (HitQueue::default(), HitQueue::default());
+                bvh.intersect_with(&q, &mut a, Traversal::Single, test);
+                bvh.intersect_with(&q, &mut b, Traversal::Group, test);
+                let (mut oa, mut ob) = (vec![7u8; rays.len()], vec![9u8; rays.len()]);
+                bvh.occluded_with(&q, &mut oa, Traversal::Single, test);
+                bvh.occluded_with(&q, &mut ob, Traversal::Group, test);
+                let mut ties = 0;
+                for i in 0..rays.len() {
+                    assert_eq!(oa[i], ob[i], "{label} occlusion of ray {i}: {:?}", rays[i]);
+                    assert_eq!(
+                        a.t[i].to_bits(),
+                        b.t[i].to_bits(),
+                        "{label} t of ray {i}: {:?}",
+                        rays[i]
+                    );
+                    assert_eq!(a.prim[i] == NO_HIT, b.prim[i] == NO_HIT, "{label} ray {i}");
+                    if a.prim[i] == b.prim[i] {
+                        assert_eq!(
+                            (a.u[i].to_bits(), a.v[i].to_bits()),
+                            (b.u[i].to_bits(), b.v[i].to_bits()),
+                            "{label} u, v of ray {i}"
+                        );
+                    } else {
+                        ties += 1;
+                    }
+                }
+                // Exact ties need rays through shared edges or overlapping triangles: rare.
+                assert!(ties * 200 <= rays.len().max(200), "{label}: {ties} ties");
+            }
+        }
+    }
+}

@@ -7,7 +7,7 @@
 #
 # For each scene: `luch bench SCENE --width 1024 --height 1024 --runs 3 --dump-rays D` makes
 # the batches once (primary, diffuse, shadow). Then ROUNDS rounds, each tracing every batch
-# with luch (`trace --traversal single|packet|stream|auto --test fast`, and auto with the
+# with luch (`trace --traversal single|packet|stream|group|auto --test fast`, and auto with the
 # renderer's watertight test; --runs 3) and then with embree3.sh (robust off, all six APIs,
 # --runs 3; closest for primary and diffuse, occlusion for shadow; agreement with luch's
 # auto/fast hits). Results go to $OUT (default /tmp/luch-embree3-vs) as luch.csv and
@@ -74,7 +74,7 @@ for r in $(seq "${FIRST_ROUND:-1}" "$ROUNDS"); do
             if [ "${WAIT_FOR_BUILDS:-0}" = 1 ]; then
                 wait_idle
             fi
-            for trav in single packet stream auto; do
+            for trav in single packet stream group auto; do
                 m=$(luch_trace "$D" "$kind" "$trav" fast)
                 echo "$name,$kind,$r,$trav,fast,$m" >> "$OUT/luch.csv"
             done

@@ -15,8 +15,8 @@ import sys
 from collections import defaultdict
 
 OUT = sys.argv[1] if len(sys.argv) > 1 else "/tmp/luch-embree3-vs"
-LUCH = [("single", "fast"), ("packet", "fast"), ("stream", "fast"), ("auto", "fast"),
-        ("auto", "watertight")]
+LUCH = [("single", "fast"), ("packet", "fast"), ("stream", "fast"), ("group", "fast"),
+        ("auto", "fast"), ("auto", "watertight")]
 EMBREE = ["single", "p4", "p8", "p16", "stream-inc", "stream-coh"]
 KINDS = ["primary", "diffuse", "shadow"]
 
@@ -74,7 +74,7 @@ for s in scenes:
     for k in KINDS:
         lv = [luch[(s, k, t, test)] for t, test in LUCH]
         ev = [emb[(s, k, v)] for v in EMBREE]
-        best_l = max(med(x) for x in lv[:4] if x)
+        best_l = max(med(x) for x in lv[:5] if x)
         best_e = max(med(x) for x in ev if x)
         cells = [s, f"{k} {rays.get((s, k), 0):,}"] + [fig(x) for x in lv] + [fig(x) for x in ev] + [fig(emb4[(s, k)])]
         cells += [f"**{best_l / best_e:.2f}×**", f"{best_l / med(ev[0]):.2f}×"]

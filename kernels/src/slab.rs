@@ -182,6 +182,66 @@ pub fn slab_1xn(ray: &SlabRay1, bmin: &V3, bmax: &V3) -> (Vb, Vf) {
     (hit, hit.select(t, Vf::splat(f32::INFINITY)))
 }
 
+/// A wide node's child boxes arranged for the rays of one direction octant: per axis, the
+/// row of planes such a ray meets first (`near`: `bmax` where the ray's reciprocal direction is
+/// negative, else `bmin`) and the row it meets last (`far`), and which boxes are non-empty.
+/// Built once per node visit for a whole ray group ([`slab_1xn_octant`]), it takes the
+/// per-ray selects and emptiness tests out of [`slab_1xn`].
+#[derive(Clone, Copy, Debug)]
+pub struct OctantBoxes {
+    pub near: V3,
+    pub far: V3,
+    pub nonempty: Vb,
+}
+
+/// The octant [`OctantBoxes`] and [`slab_1xn_octant`] speak of: axis a is negative when
+/// `inv_d[a] < 0` (so a `-0.0` direction component, whose reciprocal is `-inf`, is negative,
+/// and a NaN one is not), exactly the choice [`slab_1xn`] makes per axis.
+#[inline(always)]
+pub fn octant_of(inv_d: [f32; 3]) -> [bool; 3] {
+    [inv_d[0] < 0.0, inv_d[1] < 0.0, inv_d[2] < 0.0]
+}
+
+impl OctantBoxes {
+    #[inline(always)]
+    pub fn new(bmin: &V3, bmax: &V3, neg: [bool; 3]) -> Self {
+        let pick = |n: bool, lo: Vf, hi: Vf| if n { (hi, lo) } else { (lo, hi) };
+        let (nx, fx) = pick(neg[0], bmin.x, bmax.x);
+        let (ny, fy) = pick(neg[1], bmin.y, bmax.y);
+        let (nz, fz) = pick(neg[2], bmin.z, bmax.z);
+        let nonempty = bmin.x.simd_le(bmax.x) & bmin.y.simd_le(bmax.y) & bmin.z.simd_le(bmax.z);
+        Self {
+            near: V3::new(nx, ny, nz),
+            far: V3::new(fx, fy, fz),
+            nonempty,
+        }
+    }
+}
+
+/// [`slab_1xn`] for a ray whose octant ([`octant_of`] its `inv_d`) is the one `boxes` were
+/// arranged for: the same operations on the same values in the same order, so the same bits
+/// out (tested against `slab_1xn` in kernels/tests/slab.rs), without the per-ray plane selects
+/// and emptiness test.
+#[inline(always)]
+pub fn slab_1xn_octant(ray: &SlabRay1, boxes: &OctantBoxes) -> (Vb, Vf) {
+    let (o, inv_d) = (&ray.o, &ray.inv_d);
+    let nx = (boxes.near.x - o.x) * inv_d.x;
+    let fx = (boxes.far.x - o.x) * inv_d.x;
+    let ny = (boxes.near.y - o.y) * inv_d.y;
+    let fy = (boxes.far.y - o.y) * inv_d.y;
+    let nz = (boxes.near.z - o.z) * inv_d.z;
+    let fz = (boxes.far.z - o.z) * inv_d.z;
+    let tnear = max_keep(max_keep(max_keep(ray.tmin, nx), ny), nz);
+    let tfar = min_keep(min_keep(min_keep(ray.tmax, fx), fy), fz);
+    let k = tfar.simd_lt(Vf::splat(0.0)).select(
+        Vf::splat(1.0 - FAR_WIDEN_REL),
+        Vf::splat(1.0 + FAR_WIDEN_REL),
+    );
+    let tfar = tfar * k + Vf::splat(FAR_WIDEN_ABS);
+    let hit = tnear.simd_le(tfar) & boxes.nonempty;
+    (hit, hit.select(tnear, Vf::splat(f32::INFINITY)))
+}
+
 /// LANES rays × 1 box; inactive lanes report no hit (entry `+inf`) and do not affect the
 /// others (every operation is lane-wise).
 #[inline]

@@ -20,7 +20,9 @@
 use luch_kernels::lanes::{Ray1, RayLanes, V3};
 use luch_kernels::reference::slab::{slab_ref, slab_ref_interval};
 use luch_kernels::simd::{bits, lane, lane_true, mask_from_bools, mask_none, Vb, Vf, LANES};
-use luch_kernels::slab::{slab_1xn, slab_packet, slab_scalar, SlabRay1, SlabRays};
+use luch_kernels::slab::{
+    octant_of, slab_1xn, slab_1xn_octant, slab_packet, slab_scalar, OctantBoxes, SlabRay1, SlabRays,
+};
 
 const U: f64 = 1.0 / 16_777_216.0; // 2^-24
 
@@ -397,6 +399,7 @@ fn run_1xn(ray: &Ray1, boxes: &[([f32; 3], [f32; 3]); LANES], stats: &mut Stats)
     let bmin = v3(b[0][0], b[0][1], b[0][2]);
     let bmax = v3(b[1][0], b[1][1], b[1][2]);
     let (hit, t) = slab_1xn(&SlabRay1::new(ray), &bmin, &bmax);
+    same_as_octant(ray, &bmin, &bmax, hit, t);
     for (i, &(lo, hi)) in boxes.iter().enumerate() {
         let c = Case {
             ray: *ray,
@@ -404,6 +407,30 @@ fn run_1xn(ray: &Ray1, boxes: &[([f32; 3], [f32; 3]); LANES], stats: &mut Stats)
             bmax: hi,
         };
         stats.check(&c, lane_true(hit, i), lane(t, i), "slab_1xn");
+    }
+}
+
+/// `slab_1xn_octant` with boxes arranged for the ray's own octant gives `slab_1xn`'s bits.
+fn same_as_octant(ray: &Ray1, bmin: &V3, bmax: &V3, hit: Vf, t: Vf) {
+    let sr = SlabRay1::new(ray);
+    let inv = [
+        lane(sr.inv_d.x, 0),
+        lane(sr.inv_d.y, 0),
+        lane(sr.inv_d.z, 0),
+    ];
+    let boxes = OctantBoxes::new(bmin, bmax, octant_of(inv));
+    let (h2, t2) = slab_1xn_octant(&sr, &boxes);
+    assert_eq!(
+        bits(h2),
+        bits(hit),
+        "slab_1xn_octant hit mask differs: {ray:?}"
+    );
+    for i in 0..LANES {
+        assert_eq!(
+            lane(t2, i).to_bits(),
+            lane(t, i).to_bits(),
+            "slab_1xn_octant entry differs in lane {i}: {ray:?}"
+        );
     }
 }
 
@@ -703,6 +730,13 @@ fn run_cases(cases: &[Case], name: &str) -> (Stats, Stats) {
             bits(hit) & !(1u32 << i),
             0,
             "an empty child slot was hit: {c:?}"
+        );
+        same_as_octant(
+            &c.ray,
+            &v3(b[0][0], b[0][1], b[0][2]),
+            &v3(b[1][0], b[1][1], b[1][2]),
+            hit,
+            t,
         );
         s1.check(c, lane_true(hit, i), lane(t, i), "slab_1xn");
 

@@ -16,6 +16,7 @@
 pub mod alpha;
 pub mod analytic;
 mod build;
+mod group;
 pub mod layout;
 pub mod packet;
 pub mod reference;
@@ -41,22 +42,29 @@ pub enum Traversal {
     /// LANES rays against one box at a time, dropping to single rays when few lanes remain
     /// active (the hybrid of Benthin et al. 2012).
     Packet,
-    /// Per LANES group: packet when the group's directions lie in a narrow cone and its origins
-    /// are close; otherwise single rays, walked `Stream`-style (several interleaved) for
-    /// closest hits when the tree is larger than the last-level cache.
+    /// Any hit: every ray in octant groups (`Group`). Closest hit, per LANES rays: a packet when
+    /// their directions lie in a narrow cone; otherwise single rays walked `Stream`-style
+    /// (several interleaved) when the tree is larger than the last-level cache, and in octant
+    /// groups when it fits (docs/accel-sweep.md has the measurements behind each choice).
     Auto,
     /// Single rays, several walks interleaved per thread with their next nodes prefetched
     /// (`stream.rs`): the same hits as `Single`, bit for bit; faster where the tree does not fit
     /// in the cache, slower where it does (docs/accel-sweep.md).
     Stream,
+    /// Rays sorted into direction octants and walked up to 32 of one octant at a time with
+    /// per-node ray masks (`group.rs`): one node fetch serves every ray of the group. The same
+    /// answers as `Single` (any hit: bit for bit; closest: the same nearest distance, and the
+    /// same triangle unless two tie exactly, where the visit order decides).
+    Group,
 }
 
 impl Traversal {
-    pub const ALL: [Traversal; 4] = [
+    pub const ALL: [Traversal; 5] = [
         Traversal::Single,
         Traversal::Packet,
         Traversal::Auto,
         Traversal::Stream,
+        Traversal::Group,
     ];
 
     pub fn name(self) -> &'static str {
@@ -65,6 +73,7 @@ impl Traversal {
             Traversal::Packet => "packet",
             Traversal::Auto => "auto",
             Traversal::Stream => "stream",
+            Traversal::Group => "group",
         }
     }
 }
@@ -663,13 +672,16 @@ impl Bvh {
         let n = rays.len();
         hits.resize(n);
         let np = padded(n);
-        // Any-hit walks end early and gained nothing from interleaving (docs/accel-sweep.md),
-        // so only closest hits stream under Auto.
+        // Closest hits stream under Auto where the tree exceeds the cache (any-hit walks end
+        // early and gained nothing from interleaving: docs/accel-sweep.md).
         let streamed = match mode {
             Traversal::Stream => true,
             Traversal::Auto => self.exceeds_cache(),
             _ => false,
         };
+        // Auto: the rest walk in octant groups where the tree fits the cache (measured faster
+        // than single rays there, slower than the interleaved walks where it does not).
+        let grouped = mode == Traversal::Group || (mode == Traversal::Auto && !streamed);
         let HitQueue { t, prim, u, v, .. } = hits;
         let (t, prim, u, v) = (&mut t[..np], &mut prim[..np], &mut u[..np], &mut v[..np]);
         t.par_chunks_mut(CHUNK)
@@ -689,10 +701,12 @@ impl Bvh {
                             // Rays for single-ray traversal wait here (with their index in
                             // the chunk) and are walked IN_FLIGHT at a time (`stream`).
                             let mut pend = Pending::new();
+                            let mut bins = group::Bins::new();
                             for g in (0..t.len()).step_by(LANES) {
                                 let i0 = base + g;
                                 let (mut rl, active) = load_group(rays, i0, n);
                                 let mut out = packet::HitLanes::none();
+                                let mut deferred = 0u32;
                                 if A && s::bits(active) != 0 {
                                     // Planes first: their hits shrink tmax for the tree.
                                     self.outside_closest_packet(&mut rl, active, &mut out);
@@ -703,6 +717,8 @@ impl Bvh {
                                         packet::closest_packet::<T, A>(
                                             self, &rl, active, &mut out, stp, st1,
                                         );
+                                    } else if grouped {
+                                        deferred = s::bits(active);
                                     } else if streamed {
                                         for l in 0..LANES {
                                             if s::lane_true(active, l) {
@@ -725,6 +741,29 @@ impl Bvh {
                                 // Streamed lanes keep the planes' hits (or none) until their
                                 // walk below improves on them.
                                 out.store(&mut t[g..], &mut prim[g..], &mut u[g..], &mut v[g..]);
+                                // Grouped lanes keep the planes' hits (or none) until their
+                                // bin's walk improves on them.
+                                let mut sink = group::Hits {
+                                    t: &mut *t,
+                                    prim: &mut *prim,
+                                    u: &mut *u,
+                                    v: &mut *v,
+                                };
+                                while deferred != 0 {
+                                    let l = deferred.trailing_zeros() as usize;
+                                    deferred &= deferred - 1;
+                                    let r = ray_of(&rl, l);
+                                    bins.push::<T, A, _>(
+                                        self,
+                                        g + l,
+                                        r,
+                                        Hit1::none(r.tmax),
+                                        &mut sink,
+                                    );
+                                }
+                                if g + LANES >= sink.t.len() {
+                                    bins.flush::<T, A, _>(self, &mut sink);
+                                }
                                 if pend.len > 0 && (pend.full() || g + LANES >= t.len()) {
                                     let k = pend.len;
                                     stream::stream::<single::Closest<T>, A>(
@@ -759,6 +798,9 @@ impl Bvh {
             out.len() >= n,
             "occlusion output shorter than the ray queue"
         );
+        // Auto walks every any-hit ray in octant groups: measured faster than packets, single
+        // rays and interleaved walks on every scene of docs/accel-sweep.md.
+        let grouped = matches!(mode, Traversal::Group | Traversal::Auto);
         out[..n]
             .par_chunks_mut(CHUNK)
             .enumerate()
@@ -773,18 +815,22 @@ impl Bvh {
                         },
                         |stp| {
                             let mut pend = Pending::new();
+                            let mut bins = group::Bins::new();
                             for g in (0..o.len()).step_by(LANES) {
                                 let (rl, mut active) = load_group(rays, base + g, n);
                                 let mut occ = 0u32;
+                                let mut deferred = 0u32;
                                 if A && s::bits(active) != 0 {
                                     occ = self.outside_any_packet(&rl, active);
                                     active = mask_of_bits(s::bits(active) & !occ);
                                 }
                                 if !self.nodes.is_empty() && s::bits(active) != 0 {
-                                    if use_packet(mode, &rl, active) {
+                                    if !grouped && use_packet(mode, &rl, active) {
                                         let st1 = &mut sts[..self.stack_need];
                                         occ |=
                                             packet::any_packet::<T, A>(self, &rl, active, stp, st1);
+                                    } else if grouped {
+                                        deferred = s::bits(active);
                                     } else if mode == Traversal::Stream {
                                         for l in 0..LANES {
                                             if s::lane_true(active, l) {
@@ -811,6 +857,24 @@ impl Bvh {
                                 let m = (o.len() - g).min(LANES);
                                 for (l, x) in o[g..g + m].iter_mut().enumerate() {
                                     *x = ((occ >> l) & 1) as u8;
+                                }
+                                // Grouped rays get their answers when their bins are walked
+                                // (after the zeros above).
+                                let mut sink = group::Occluded(o);
+                                while deferred != 0 {
+                                    let l = deferred.trailing_zeros() as usize;
+                                    deferred &= deferred - 1;
+                                    let r = ray_of(&rl, l);
+                                    bins.push::<T, A, _>(
+                                        self,
+                                        g + l,
+                                        r,
+                                        Hit1::none(r.tmax),
+                                        &mut sink,
+                                    );
+                                }
+                                if g + LANES >= sink.0.len() {
+                                    bins.flush::<T, A, _>(self, &mut sink);
                                 }
                                 if pend.len > 0 && (pend.full() || g + LANES >= o.len()) {
                                     let k = pend.len;
@@ -957,7 +1021,7 @@ pub const AUTO_COS: f32 = 0.98;
 #[inline(always)]
 fn use_packet(mode: Traversal, r: &RayLanes, active: Vb) -> bool {
     match mode {
-        Traversal::Single | Traversal::Stream => false,
+        Traversal::Single | Traversal::Stream | Traversal::Group => false,
         Traversal::Packet => true,
         Traversal::Auto => {
             let b = s::bits(active);

@@ -464,10 +464,11 @@ pub fn run(opts: &BenchOptions) -> crate::Result<()> {
             opts.mesh
         );
     }
-    let variants: [(&str, Traversal, TriTest); 5] = [
+    let variants: [(&str, Traversal, TriTest); 6] = [
         ("single", Traversal::Single, TriTest::Fast),
         ("packet", Traversal::Packet, TriTest::Fast),
         ("stream", Traversal::Stream, TriTest::Fast),
+        ("group", Traversal::Group, TriTest::Fast),
         ("auto", Traversal::Auto, TriTest::Fast),
         ("auto-watertight", Traversal::Auto, TriTest::Watertight),
     ];
