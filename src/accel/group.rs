@@ -83,7 +83,7 @@ pub(crate) fn octant(d: &[f32; 3]) -> usize {
 /// with every nearer hit; returns 0. `stack` needs `bvh.stack_need` entries.
 fn walk<T: Tester, const A: bool, const CLOSEST: bool>(
     bvh: &Bvh,
-    members: &mut [Option<Member<T>>; GROUP],
+    members: &mut [Member<T>; GROUP],
     mut todo: u32,
     neg: [bool; 3],
     stack: &mut [(u32, u32, f32)],
@@ -102,7 +102,7 @@ fn walk<T: Tester, const A: bool, const CLOSEST: bool>(
             while b != 0 {
                 let i = b.trailing_zeros() as usize;
                 b &= b - 1;
-                if key > member(members, i).tmax {
+                if key > members[i].tmax {
                     m &= !(1 << i);
                 }
             }
@@ -119,7 +119,7 @@ fn walk<T: Tester, const A: bool, const CLOSEST: bool>(
             while bits != 0 {
                 let i = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                let (hit, t) = slab_1xn_octant(&member(members, i).slab(), &boxes);
+                let (hit, t) = slab_1xn_octant(&members[i].slab(), &boxes);
                 acc |= s::mask_u(hit) & Vu::splat(1 << i);
                 near = near.fast_min(t);
             }
@@ -146,7 +146,7 @@ fn walk<T: Tester, const A: bool, const CLOSEST: bool>(
                     while b != 0 {
                         let i = b.trailing_zeros() as usize;
                         b &= b - 1;
-                        let mb = members[i].as_mut().expect("live member");
+                        let mb = &mut members[i];
                         for &k in &bvh.aprims[analytic_run(ch)] {
                             if CLOSEST {
                                 // tmax = the closest hit so far, as in single::Closest.
@@ -202,13 +202,6 @@ fn walk<T: Tester, const A: bool, const CLOSEST: bool>(
     }
 }
 
-#[inline(always)]
-fn member<T>(members: &[Option<Member<T>>; GROUP], i: usize) -> &Member<T> {
-    members[i]
-        .as_ref()
-        .expect("only live members have mask bits")
-}
-
 /// Insertion sort of stack entries by `keys`, farthest first (at most LANES of them).
 #[inline(always)]
 fn sort_far_first(e: &mut [(u32, u32, f32)], keys: &mut [f32]) {
@@ -237,7 +230,7 @@ fn test_leaves<T: Tester, const CLOSEST: bool>(
     masks: &[u32; LANES],
     leaves: u32,
     todo: u32,
-    members: &mut [Option<Member<T>>; GROUP],
+    members: &mut [Member<T>; GROUP],
 ) -> u32 {
     let mut hit = 0u32;
     let mut left = leaves;
@@ -272,7 +265,7 @@ fn test_leaves<T: Tester, const CLOSEST: bool>(
                 }
             }
             super::count!(LEAF_TESTS);
-            let mb = members[i].as_mut().expect("live member");
+            let mb = &mut members[i];
             let mut h = mb.test.block(blk, mask_of_bits(lanes));
             if let (true, Some(a)) = (T::MASKED, &bvh.alpha) {
                 h.mask = a.filter_block(&mb.ray, blk, &h);
@@ -338,16 +331,19 @@ impl Sink for Hits<'_> {
 
 /// Rays waiting for a group walk, one bin per octant (Embree's incoherent streams gather the
 /// same way): a bin is walked as soon as it holds [`GROUP`] rays, the rest when the caller's
-/// batch ends, so groups are full wherever the batch has rays to fill them.
-pub(crate) struct Bins {
+/// batch ends, so groups are full wherever the batch has rays to fill them. One per task chunk;
+/// the walk's members and stack are kept here between walks.
+pub(crate) struct Bins<T> {
     len: [usize; 8],
     idx: [[u32; GROUP]; 8],
     ray: [[Ray1; GROUP]; 8],
     hit: [[Hit1; GROUP]; 8],
+    members: [Member<T>; GROUP],
+    stack: Vec<(u32, u32, f32)>,
 }
 
-impl Bins {
-    pub(crate) fn new() -> Self {
+impl<T: Tester> Bins<T> {
+    pub(crate) fn new(bvh: &Bvh) -> Self {
         let none = Ray1 {
             o: [0.0; 3],
             d: [0.0; 3],
@@ -359,13 +355,15 @@ impl Bins {
             idx: [[0; GROUP]; 8],
             ray: [[none; GROUP]; 8],
             hit: [[Hit1::none(0.0); GROUP]; 8],
+            members: std::array::from_fn(|_| Member::new(&none, Hit1::none(0.0))),
+            stack: vec![(0, 0, 0.0); bvh.stack_need.max(1)],
         }
     }
 
     /// Add ray `ray` (closest hits: improving on `hit`, whose `t` is the ray's tmax or a nearer
     /// hit already found), whose answer goes to `sink` as ray `i`; walks its bin when that fills.
     #[inline]
-    pub(crate) fn push<T: Tester, const A: bool, S: Sink>(
+    pub(crate) fn push<const A: bool, S: Sink>(
         &mut self,
         bvh: &Bvh,
         i: usize,
@@ -380,53 +378,55 @@ impl Bins {
         self.hit[k][n] = hit;
         self.len[k] = n + 1;
         if n + 1 == GROUP {
-            self.walk::<T, A, S>(bvh, k, sink);
+            self.walk::<A, S>(bvh, k, sink);
         }
     }
 
     /// Walk every bin that holds rays.
-    pub(crate) fn flush<T: Tester, const A: bool, S: Sink>(&mut self, bvh: &Bvh, sink: &mut S) {
+    pub(crate) fn flush<const A: bool, S: Sink>(&mut self, bvh: &Bvh, sink: &mut S) {
         for k in 0..8 {
             if self.len[k] > 0 {
-                self.walk::<T, A, S>(bvh, k, sink);
+                self.walk::<A, S>(bvh, k, sink);
             }
         }
     }
 
-    fn walk<T: Tester, const A: bool, S: Sink>(&mut self, bvh: &Bvh, k: usize, sink: &mut S) {
+    fn walk<const A: bool, S: Sink>(&mut self, bvh: &Bvh, k: usize, sink: &mut S) {
         let n = self.len[k];
         self.len[k] = 0;
         if bvh.nodes.is_empty() {
             return;
         }
-        let (rays, hits) = (&self.ray[k], &self.hit[k]);
         // The walks' start conditions of single::Closest::new and single::Any::new.
-        let mut members: [Option<Member<T>>; GROUP] = std::array::from_fn(|j| {
-            let ok = j < n
-                && live(&rays[j])
-                && (!S::CLOSEST
-                    || hits[j].t.partial_cmp(&rays[j].tmin) == Some(std::cmp::Ordering::Greater));
-            ok.then(|| Member::new(&rays[j], hits[j]))
-        });
-        let todo = (0..n)
-            .filter(|&j| members[j].is_some())
-            .fold(0u32, |m, j| m | 1 << j);
+        let mut todo = 0u32;
+        for j in 0..n {
+            let (r, h) = (&self.ray[k][j], &self.hit[k][j]);
+            if live(r)
+                && (!S::CLOSEST || h.t.partial_cmp(&r.tmin) == Some(std::cmp::Ordering::Greater))
+            {
+                self.members[j] = Member::new(r, *h);
+                todo |= 1 << j;
+            }
+        }
         if todo == 0 {
             return;
         }
-        let o = k;
-        let neg = [o & 1 != 0, o & 2 != 0, o & 4 != 0];
-        let hit = super::with_stack(bvh.stack_need, (0u32, 0u32, 0f32), |stack| {
-            if S::CLOSEST {
-                walk::<T, A, true>(bvh, &mut members, todo, neg, stack)
-            } else {
-                walk::<T, A, false>(bvh, &mut members, todo, neg, stack)
-            }
-        });
-        for (j, m) in members.iter().enumerate().take(n) {
-            if let Some(m) = m {
-                sink.put(self.idx[k][j] as usize, hit & (1 << j) != 0, &m.hit);
-            }
+        let neg = [k & 1 != 0, k & 2 != 0, k & 4 != 0];
+        let (members, stack) = (&mut self.members, &mut self.stack[..]);
+        let hit = if S::CLOSEST {
+            walk::<T, A, true>(bvh, members, todo, neg, stack)
+        } else {
+            walk::<T, A, false>(bvh, members, todo, neg, stack)
+        };
+        let mut b = todo;
+        while b != 0 {
+            let j = b.trailing_zeros() as usize;
+            b &= b - 1;
+            sink.put(
+                self.idx[k][j] as usize,
+                hit & (1 << j) != 0,
+                &self.members[j].hit,
+            );
         }
     }
 }

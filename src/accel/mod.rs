@@ -701,7 +701,7 @@ impl Bvh {
                             // Rays for single-ray traversal wait here (with their index in
                             // the chunk) and are walked IN_FLIGHT at a time (`stream`).
                             let mut pend = Pending::new();
-                            let mut bins = group::Bins::new();
+                            let mut bins = group::Bins::<T>::new(self);
                             for g in (0..t.len()).step_by(LANES) {
                                 let i0 = base + g;
                                 let (mut rl, active) = load_group(rays, i0, n);
@@ -753,7 +753,7 @@ impl Bvh {
                                     let l = deferred.trailing_zeros() as usize;
                                     deferred &= deferred - 1;
                                     let r = ray_of(&rl, l);
-                                    bins.push::<T, A, _>(
+                                    bins.push::<A, _>(
                                         self,
                                         g + l,
                                         r,
@@ -762,7 +762,7 @@ impl Bvh {
                                     );
                                 }
                                 if g + LANES >= sink.t.len() {
-                                    bins.flush::<T, A, _>(self, &mut sink);
+                                    bins.flush::<A, _>(self, &mut sink);
                                 }
                                 if pend.len > 0 && (pend.full() || g + LANES >= t.len()) {
                                     let k = pend.len;
@@ -815,7 +815,7 @@ impl Bvh {
                         },
                         |stp| {
                             let mut pend = Pending::new();
-                            let mut bins = group::Bins::new();
+                            let mut bins = group::Bins::<T>::new(self);
                             for g in (0..o.len()).step_by(LANES) {
                                 let (rl, mut active) = load_group(rays, base + g, n);
                                 let mut occ = 0u32;
@@ -865,7 +865,7 @@ impl Bvh {
                                     let l = deferred.trailing_zeros() as usize;
                                     deferred &= deferred - 1;
                                     let r = ray_of(&rl, l);
-                                    bins.push::<T, A, _>(
+                                    bins.push::<A, _>(
                                         self,
                                         g + l,
                                         r,
@@ -874,7 +874,7 @@ impl Bvh {
                                     );
                                 }
                                 if g + LANES >= sink.0.len() {
-                                    bins.flush::<T, A, _>(self, &mut sink);
+                                    bins.flush::<A, _>(self, &mut sink);
                                 }
                                 if pend.len > 0 && (pend.full() || g + LANES >= o.len()) {
                                     let k = pend.len;
