@@ -129,6 +129,49 @@ pub fn wt_1xn(ray: &WtRay1, v0: &V3, v1: &V3, v2: &V3, active: Vb) -> TriHit {
     hit
 }
 
+/// [`wt_1xn`] on a block stored as rows (`v[axis][lane]`, the BVH's leaf layout): the ray's
+/// permuted axes are read as whole rows (`v[kx]`, `v[ky]`, `v[kz]`) instead of being picked out
+/// of loaded vectors, so the hot path has no per-axis choice left. The same operations on the
+/// same values as `wt_1xn`, bit for bit (tested in kernels/tests/watertight.rs).
+#[inline]
+pub fn wt_1xn_rows(
+    ray: &WtRay1,
+    v0: &[[f32; LANES]; 3],
+    v1: &[[f32; LANES]; 3],
+    v2: &[[f32; LANES]; 3],
+    active: Vb,
+) -> TriHit {
+    let (ox, oy, oz) = (
+        Vf::splat(ray.o[ray.kx]),
+        Vf::splat(ray.o[ray.ky]),
+        Vf::splat(ray.o[ray.kz]),
+    );
+    let (sx, sy, sz) = (Vf::splat(ray.sx), Vf::splat(ray.sy), Vf::splat(ray.sz));
+    let shear = |v: &[[f32; LANES]; 3]| {
+        let (ax, ay, az) = (
+            Vf::new(v[ray.kx]) - ox,
+            Vf::new(v[ray.ky]) - oy,
+            Vf::new(v[ray.kz]) - oz,
+        );
+        [ax - sx * az, ay - sy * az, sz * az]
+    };
+    let (mut hit, unsure) = wt_lanes(
+        shear(v0),
+        shear(v1),
+        shear(v2),
+        [Vf::splat(ray.dkx2), Vf::splat(ray.dky2)],
+        Vf::splat(ray.tmin),
+        Vf::splat(ray.tmax),
+        active,
+    );
+    if unsure.any() {
+        let rows = |v: &[[f32; LANES]; 3]| V3::new(Vf::new(v[0]), Vf::new(v[1]), Vf::new(v[2]));
+        let (o, d) = (V3::splat(ray.o), V3::splat(ray.d));
+        hit.mask = certify_lanes(hit.mask, unsure, &o, &d, &rows(v0), &rows(v1), &rows(v2));
+    }
+    hit
+}
+
 /// Watertight test, LANES rays × 1 triangle (each lane has its own permutation: handle it
 /// with selects).
 #[inline]

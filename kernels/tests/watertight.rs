@@ -33,7 +33,7 @@ use luch_kernels::lanes::{Ray1, RayLanes, V3};
 use luch_kernels::reference::triangle::{f64v, tri_exact, tri_ref};
 use luch_kernels::simd::{lane_true, mask_all, mask_first, LANES};
 use luch_kernels::triangle::mt_1xn;
-use luch_kernels::watertight::{wt_1xn, wt_packet, wt_scalar, WtRay1};
+use luch_kernels::watertight::{wt_1xn, wt_1xn_rows, wt_packet, wt_scalar, WtRay1};
 
 mod common;
 use common::*;
@@ -191,6 +191,14 @@ fn wt_all(r: &Ray1, v: [[f32; 3]; 3]) -> Option<(f32, f32, f32)> {
     let p = wt_packet(&RayLanes::splat(r), v[0], v[1], v[2], mask_all());
     let (a, b, c) = (V3::splat(v[0]), V3::splat(v[1]), V3::splat(v[2]));
     let n = wt_1xn(&WtRay1::new(r), &a, &b, &c, mask_all());
+    let row = |p: [f32; 3]| [[p[0]; LANES], [p[1]; LANES], [p[2]; LANES]];
+    let nr = wt_1xn_rows(
+        &WtRay1::new(r),
+        &row(v[0]),
+        &row(v[1]),
+        &row(v[2]),
+        mask_all(),
+    );
     for i in 0..LANES {
         assert!(
             same_bits(lane_hit(&p, i), s),
@@ -199,6 +207,10 @@ fn wt_all(r: &Ray1, v: [[f32; 3]; 3]) -> Option<(f32, f32, f32)> {
         assert!(
             same_bits(lane_hit(&n, i), s),
             "wt_1xn != wt_scalar: {r:?} {v:?}"
+        );
+        assert!(
+            same_bits(lane_hit(&nr, i), s),
+            "wt_1xn_rows != wt_scalar: {r:?} {v:?}"
         );
     }
     s
@@ -270,6 +282,18 @@ fn wt_1xn_random_against_exact_and_reference() {
         let (act, m) = random_mask(&mut rng);
         let full = wt_1xn(&wr, &vs[0], &vs[1], &vs[2], mask_all());
         let h = wt_1xn(&wr, &vs[0], &vs[1], &vs[2], m);
+        let rows: [[[f32; LANES]; 3]; 3] = core::array::from_fn(|k| {
+            core::array::from_fn(|a| core::array::from_fn(|i| tris[i][k][a]))
+        });
+        for (mask, want) in [(mask_all(), &full), (m, &h)] {
+            let got = wt_1xn_rows(&wr, &rows[0], &rows[1], &rows[2], mask);
+            for i in 0..LANES {
+                assert!(
+                    same_bits(lane_hit(&got, i), lane_hit(want, i)),
+                    "wt_1xn_rows lane {i} != wt_1xn: {r:?}"
+                );
+            }
+        }
         for i in 0..LANES {
             let scalar = wt_scalar(&r, tris[i][0], tris[i][1], tris[i][2]);
             assert!(

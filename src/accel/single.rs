@@ -1,5 +1,5 @@
 //! Single-ray traversal of the wide BVH: one ray against all of a node's children at once
-//! (`slab_1xn`, SIMD across children), then against a whole leaf block (`mt_1xn` / `wt_1xn`,
+//! (`slab_1xn`, SIMD across children), then against a whole leaf block (`mt_1xn` / `wt_1xn_rows`,
 //! SIMD across triangles).
 //!
 //! Closest hit (the "if-if"-free variant of Wald et al. 2008 "Getting rid of packets" and
@@ -18,7 +18,7 @@ use luch_kernels::lanes::{Ray1, RayLanes};
 use luch_kernels::simd::{self as s, Vb, Vf, Vu, LANES};
 use luch_kernels::slab::{slab_1xn, SlabRay1};
 use luch_kernels::triangle::{mt_1xn, mt_packet, TriHit};
-use luch_kernels::watertight::{wt_1xn, wt_packet, WtRay1};
+use luch_kernels::watertight::{wt_1xn_rows, wt_packet, WtRay1};
 
 /// A triangle test in the two shapes traversal needs.
 pub trait Tester {
@@ -69,7 +69,7 @@ impl Tester for Wt {
 
     #[inline(always)]
     fn block(&self, b: &TriBlock, active: Vb) -> TriHit {
-        wt_1xn(&self.0, &b.v0(), &b.v1(), &b.v2(), active)
+        wt_1xn_rows(&self.0, &b.v0, &b.v1, &b.v2, active)
     }
 
     #[inline(always)]
