@@ -52,6 +52,12 @@ struct Args {
     /// Where failing inputs and scratch files go.
     #[arg(long, default_value = "target/fuzz")]
     out: PathBuf,
+    /// Continue an earlier run of the same targets in the same --out directory: each target
+    /// starts from its checkpoint (written every 30 s of fuzzing, `progress.txt` beside its
+    /// inputs) with the budget it has left, on a fresh random stream (seed + pieces so far),
+    /// and its row adds up every piece. A session that ends mid-hour loses at most 30 s.
+    #[arg(long)]
+    resume: bool,
     /// Internal: run one target in this process (the supervisor's child).
     #[arg(long, hide = true)]
     worker: Option<String>,
@@ -100,6 +106,9 @@ fn main() -> ExitCode {
                 .stdout(std::process::Stdio::piped());
             if args.cpu_time {
                 cmd.arg("--cpu-time");
+            }
+            if args.resume {
+                cmd.arg("--resume");
             }
             if let Some(c) = args.cases {
                 cmd.arg("--cases").arg(c.to_string());
@@ -192,25 +201,64 @@ fn worker(args: &Args, name: &str) -> ExitCode {
             }
         });
     }
-    let mut runner = harness::Runner::new(target, args.seed, &scratch);
+    // Earlier pieces of this target's run (--resume), from its checkpoint.
+    let progress_path = dir.join("progress.txt");
+    let before = if args.resume {
+        Progress::read(&progress_path)
+    } else {
+        Progress::default()
+    };
+    if before.done {
+        // Finished in an earlier piece: report it again, fuzz no more.
+        println!("{}", before.row(name, 0, 0, 0));
+        return ExitCode::SUCCESS;
+    }
+    let mut runner = harness::Runner::new(target, args.seed + before.pieces, &scratch);
     let budget = Duration::from_secs_f64(args.minutes * 60.0);
     let max_cases = args.cases.unwrap_or(u64::MAX);
     let t0 = Instant::now();
     let cpu0 = cpu_seconds();
-    let spent = || {
+    let spent_here = || {
         if args.cpu_time {
             Duration::from_secs_f64((cpu_seconds() - cpu0).max(0.0))
         } else {
             t0.elapsed()
         }
     };
+    let spent = || spent_here() + Duration::from_secs_f64(before.seconds);
+    let checkpoint = |t: &harness::Tally, seconds: f64, done: bool| {
+        let p = Progress {
+            pieces: before.pieces + 1,
+            cases: before.cases + t.cases,
+            accepted: before.accepted + t.accepted,
+            refused: before.refused + t.refused,
+            failures: before.failures + t.failures.len() as u64,
+            seconds: before.seconds + seconds,
+            done,
+        };
+        p.write(&progress_path);
+    };
+    let mut saved_failures = 0;
+    let mut last_checkpoint = 0.0;
     // Reading /proc costs about a case's time: look at the clock every 64 cases.
     let mut over = false;
     while !over && runner.tally.cases < max_cases {
         if runner.tally.cases.is_multiple_of(64) {
+            let here = spent_here().as_secs_f64();
             over = spent() >= budget;
             if over {
                 break;
+            }
+            // Failures are kept as soon as they are found, the counts every 30 s: what an
+            // interrupted session leaves for --resume.
+            let t = &runner.tally;
+            while saved_failures < t.failures.len() {
+                save(&dir, &t.failures[saved_failures]);
+                saved_failures += 1;
+            }
+            if here - last_checkpoint >= 30.0 {
+                checkpoint(t, here, false);
+                last_checkpoint = here;
             }
         }
         runner.step(&mut |case, input| {
@@ -223,30 +271,44 @@ fn worker(args: &Args, name: &str) -> ExitCode {
     }
     started.store(u64::MAX / 2, Ordering::Relaxed);
     let t = &runner.tally;
-    for f in &t.failures {
+    for f in &t.failures[saved_failures..] {
         save(&dir, f);
     }
+    checkpoint(t, spent_here().as_secs_f64(), true);
     let failures = if t.failures.is_empty() {
-        "0".to_string()
+        before.failures.to_string()
     } else {
         format!(
-            "**{}** (first: case {}: {}; inputs in {})",
-            t.failures.len(),
+            "**{}** (first of this piece: case {}: {}; inputs in {})",
+            before.failures + t.failures.len() as u64,
             t.failures[0].case,
             t.failures[0].what.lines().next().unwrap_or(""),
             dir.display()
         )
     };
-    println!(
-        "| {name} | {} | {} | {} | {} | {} | {:.0} | {failures} |",
-        t.cases,
-        t.accepted,
-        t.refused,
-        t.classes,
-        t.corpus,
-        spent().as_secs_f64()
-    );
-    if t.failures.is_empty() {
+    if before.pieces == 0 {
+        println!(
+            "| {name} | {} | {} | {} | {} | {} | {:.0} | {failures} |",
+            t.cases,
+            t.accepted,
+            t.refused,
+            t.classes,
+            t.corpus,
+            spent().as_secs_f64()
+        );
+    } else {
+        let total = Progress {
+            pieces: before.pieces + 1,
+            cases: before.cases + t.cases,
+            accepted: before.accepted + t.accepted,
+            refused: before.refused + t.refused,
+            failures: before.failures + t.failures.len() as u64,
+            seconds: spent().as_secs_f64(),
+            done: true,
+        };
+        println!("{}", total.row(name, t.classes, t.corpus, t.failures.len()));
+    }
+    if t.failures.is_empty() && before.failures == 0 {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
@@ -265,6 +327,81 @@ fn cpu_seconds() -> f64 {
     let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
     // utime and stime are fields 14 and 15 of stat(5); after ')' they are the 12th and 13th.
     (tick(11) + tick(12)) / 100.0
+}
+
+/// A target's totals over the pieces of a resumable run (`progress.txt`: one `key value` per
+/// line, rewritten through a temporary file and a rename, so a kill never leaves half of it).
+#[derive(Debug, Default)]
+struct Progress {
+    pieces: u64,
+    cases: u64,
+    accepted: u64,
+    refused: u64,
+    failures: u64,
+    seconds: f64,
+    done: bool,
+}
+
+impl Progress {
+    /// The checkpoint at `path`, or none (a missing or unreadable one starts afresh).
+    fn read(path: &Path) -> Self {
+        let mut p = Progress::default();
+        let Ok(text) = std::fs::read_to_string(path) else {
+            return p;
+        };
+        for line in text.lines() {
+            let mut kv = line.split_whitespace();
+            let (Some(k), Some(v)) = (kv.next(), kv.next()) else {
+                continue;
+            };
+            let n = v.parse::<u64>().unwrap_or(0);
+            match k {
+                "pieces" => p.pieces = n,
+                "cases" => p.cases = n,
+                "accepted" => p.accepted = n,
+                "refused" => p.refused = n,
+                "failures" => p.failures = n,
+                "seconds" => p.seconds = v.parse().unwrap_or(0.0),
+                "done" => p.done = v == "true",
+                _ => {}
+            }
+        }
+        p
+    }
+
+    fn write(&self, path: &Path) {
+        let text = format!(
+            "pieces {}\ncases {}\naccepted {}\nrefused {}\nfailures {}\nseconds {:.1}\ndone {}\n",
+            self.pieces,
+            self.cases,
+            self.accepted,
+            self.refused,
+            self.failures,
+            self.seconds,
+            self.done
+        );
+        let tmp = path.with_extension("tmp");
+        if std::fs::write(&tmp, text).is_ok() {
+            let _ = std::fs::rename(&tmp, path);
+        }
+    }
+
+    /// The table row of a resumed target: totals over its pieces; error classes and corpus are
+    /// the last piece's (`classes`, `corpus`; 0 when it did not run).
+    fn row(&self, name: &str, classes: usize, corpus: usize, _new_failures: usize) -> String {
+        let failures = if self.failures == 0 {
+            "0".to_string()
+        } else {
+            format!(
+                "**{}** (inputs in fail-*.bin beside progress.txt)",
+                self.failures
+            )
+        };
+        format!(
+            "| {name} | {} | {} | {} | {classes} | {corpus} | {:.0} ({} pieces) | {failures} |",
+            self.cases, self.accepted, self.refused, self.seconds, self.pieces
+        )
+    }
 }
 
 fn save(dir: &Path, f: &harness::Failure) {
