@@ -210,7 +210,7 @@ fn worker(args: &Args, name: &str) -> ExitCode {
     };
     if before.done {
         // Finished in an earlier piece: report it again, fuzz no more.
-        println!("{}", before.row(name, 0, 0, 0));
+        println!("{}", before.row(name, 0, 0));
         return ExitCode::SUCCESS;
     }
     let mut runner = harness::Runner::new(target, args.seed + before.pieces, &scratch);
@@ -227,16 +227,7 @@ fn worker(args: &Args, name: &str) -> ExitCode {
     };
     let spent = || spent_here() + Duration::from_secs_f64(before.seconds);
     let checkpoint = |t: &harness::Tally, seconds: f64, done: bool| {
-        let p = Progress {
-            pieces: before.pieces + 1,
-            cases: before.cases + t.cases,
-            accepted: before.accepted + t.accepted,
-            refused: before.refused + t.refused,
-            failures: before.failures + t.failures.len() as u64,
-            seconds: before.seconds + seconds,
-            done,
-        };
-        p.write(&progress_path);
+        before.then(t, seconds, done).write(&progress_path);
     };
     let mut saved_failures = 0;
     let mut last_checkpoint = 0.0;
@@ -297,16 +288,8 @@ fn worker(args: &Args, name: &str) -> ExitCode {
             spent().as_secs_f64()
         );
     } else {
-        let total = Progress {
-            pieces: before.pieces + 1,
-            cases: before.cases + t.cases,
-            accepted: before.accepted + t.accepted,
-            refused: before.refused + t.refused,
-            failures: before.failures + t.failures.len() as u64,
-            seconds: spent().as_secs_f64(),
-            done: true,
-        };
-        println!("{}", total.row(name, t.classes, t.corpus, t.failures.len()));
+        let total = before.then(t, spent_here().as_secs_f64(), true);
+        println!("{}", total.row(name, t.classes, t.corpus));
     }
     if t.failures.is_empty() && before.failures == 0 {
         ExitCode::SUCCESS
@@ -343,6 +326,19 @@ struct Progress {
 }
 
 impl Progress {
+    /// These totals and one more piece: `t` after `seconds` of fuzzing.
+    fn then(&self, t: &harness::Tally, seconds: f64, done: bool) -> Self {
+        Progress {
+            pieces: self.pieces + 1,
+            cases: self.cases + t.cases,
+            accepted: self.accepted + t.accepted,
+            refused: self.refused + t.refused,
+            failures: self.failures + t.failures.len() as u64,
+            seconds: self.seconds + seconds,
+            done,
+        }
+    }
+
     /// The checkpoint at `path`, or none (a missing or unreadable one starts afresh).
     fn read(path: &Path) -> Self {
         let mut p = Progress::default();
@@ -388,7 +384,7 @@ impl Progress {
 
     /// The table row of a resumed target: totals over its pieces; error classes and corpus are
     /// the last piece's (`classes`, `corpus`; 0 when it did not run).
-    fn row(&self, name: &str, classes: usize, corpus: usize, _new_failures: usize) -> String {
+    fn row(&self, name: &str, classes: usize, corpus: usize) -> String {
         let failures = if self.failures == 0 {
             "0".to_string()
         } else {

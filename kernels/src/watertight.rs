@@ -113,10 +113,24 @@ pub fn wt_1xn(ray: &WtRay1, v0: &V3, v1: &V3, v2: &V3, active: Vb) -> TriHit {
         let (ax, ay, az) = (a.axis(ray.kx), a.axis(ray.ky), a.axis(ray.kz));
         [ax - sx * az, ay - sy * az, sz * az]
     };
+    wt_1xn_sheared(ray, [shear(v0), shear(v1), shear(v2)], active, || {
+        (*v0, *v1, *v2)
+    })
+}
+
+/// The rest of the 1 × LANES test from the sheared vertices; `verts` gives the vertices as
+/// they are stored, for the cold f64 certification only.
+#[inline(always)]
+fn wt_1xn_sheared(
+    ray: &WtRay1,
+    [a, b, c]: [[Vf; 3]; 3],
+    active: Vb,
+    verts: impl FnOnce() -> (V3, V3, V3),
+) -> TriHit {
     let (mut hit, unsure) = wt_lanes(
-        shear(v0),
-        shear(v1),
-        shear(v2),
+        a,
+        b,
+        c,
         [Vf::splat(ray.dkx2), Vf::splat(ray.dky2)],
         Vf::splat(ray.tmin),
         Vf::splat(ray.tmax),
@@ -124,7 +138,8 @@ pub fn wt_1xn(ray: &WtRay1, v0: &V3, v1: &V3, v2: &V3, active: Vb) -> TriHit {
     );
     if unsure.any() {
         let (o, d) = (V3::splat(ray.o), V3::splat(ray.d));
-        hit.mask = certify_lanes(hit.mask, unsure, &o, &d, v0, v1, v2);
+        let (v0, v1, v2) = verts();
+        hit.mask = certify_lanes(hit.mask, unsure, &o, &d, &v0, &v1, &v2);
     }
     hit
 }
@@ -155,21 +170,10 @@ pub fn wt_1xn_rows(
         );
         [ax - sx * az, ay - sy * az, sz * az]
     };
-    let (mut hit, unsure) = wt_lanes(
-        shear(v0),
-        shear(v1),
-        shear(v2),
-        [Vf::splat(ray.dkx2), Vf::splat(ray.dky2)],
-        Vf::splat(ray.tmin),
-        Vf::splat(ray.tmax),
-        active,
-    );
-    if unsure.any() {
-        let rows = |v: &[[f32; LANES]; 3]| V3::new(Vf::new(v[0]), Vf::new(v[1]), Vf::new(v[2]));
-        let (o, d) = (V3::splat(ray.o), V3::splat(ray.d));
-        hit.mask = certify_lanes(hit.mask, unsure, &o, &d, &rows(v0), &rows(v1), &rows(v2));
-    }
-    hit
+    let rows = |v: &[[f32; LANES]; 3]| V3::new(Vf::new(v[0]), Vf::new(v[1]), Vf::new(v[2]));
+    wt_1xn_sheared(ray, [shear(v0), shear(v1), shear(v2)], active, || {
+        (rows(v0), rows(v1), rows(v2))
+    })
 }
 
 /// Watertight test, LANES rays × 1 triangle (each lane has its own permutation: handle it

@@ -19,10 +19,11 @@
 //! tests/traversal.rs through `Traversal::ALL`). Only the order of the visits differs.
 
 use super::layout::{analytic_run, is_analytic, is_leaf, leaf_block, Node, EMPTY};
+use super::packet::sort_far_first_p;
 use super::single::{leaf_bits, Tester};
-use super::{live, mask_of_bits, nearest_lane, Bvh, Hit1};
+use super::{live, mask_of_bits, nearest_lane, ray_of, Bvh, Hit1};
 use crate::ray::queue::NO_HIT;
-use luch_kernels::lanes::{Ray1, V3};
+use luch_kernels::lanes::{Ray1, RayLanes, V3};
 use luch_kernels::simd::{self as s, Vf, Vu, LANES};
 use luch_kernels::slab::{octant_of, slab_1xn_octant, OctantBoxes, SlabRay1};
 
@@ -190,7 +191,7 @@ fn walk<T: Tester, const A: bool, const CLOSEST: bool>(
             if sp == base {
                 break;
             }
-            sort_far_first(&mut stack[base..sp], &mut keys[..sp - base]);
+            sort_far_first_p(&mut stack[base..sp], &mut keys[..sp - base]);
             sp -= 1;
             (r, m, _) = stack[sp];
         }
@@ -199,22 +200,6 @@ fn walk<T: Tester, const A: bool, const CLOSEST: bool>(
         0
     } else {
         all & !todo
-    }
-}
-
-/// Insertion sort of stack entries by `keys`, farthest first (at most LANES of them).
-#[inline(always)]
-fn sort_far_first(e: &mut [(u32, u32, f32)], keys: &mut [f32]) {
-    for i in 1..e.len() {
-        let (x, k) = (e[i], keys[i]);
-        let mut j = i;
-        while j > 0 && keys[j - 1] < k {
-            e[j] = e[j - 1];
-            keys[j] = keys[j - 1];
-            j -= 1;
-        }
-        e[j] = x;
-        keys[j] = k;
     }
 }
 
@@ -379,6 +364,30 @@ impl<T: Tester> Bins<T> {
         self.len[k] = n + 1;
         if n + 1 == GROUP {
             self.walk::<A, S>(bvh, k, sink);
+        }
+    }
+
+    /// Add the lanes `lanes` (bit l) of the LANES rays `rl` that start at index `g` of the
+    /// caller's batch (closest hits: from no hit), and walk every bin when `last` (the batch's
+    /// final group).
+    #[inline]
+    pub(crate) fn push_lanes<const A: bool, S: Sink>(
+        &mut self,
+        bvh: &Bvh,
+        g: usize,
+        rl: &RayLanes,
+        mut lanes: u32,
+        last: bool,
+        sink: &mut S,
+    ) {
+        while lanes != 0 {
+            let l = lanes.trailing_zeros() as usize;
+            lanes &= lanes - 1;
+            let r = ray_of(rl, l);
+            self.push::<A, S>(bvh, g + l, r, Hit1::none(r.tmax), sink);
+        }
+        if last {
+            self.flush::<A, S>(bvh, sink);
         }
     }
 

@@ -706,7 +706,7 @@ impl Bvh {
                                 let i0 = base + g;
                                 let (mut rl, active) = load_group(rays, i0, n);
                                 let mut out = packet::HitLanes::none();
-                                let mut deferred = 0u32;
+                                let mut deferred = 0u32; // lanes for the group walk
                                 if A && s::bits(active) != 0 {
                                     // Planes first: their hits shrink tmax for the tree.
                                     self.outside_closest_packet(&mut rl, active, &mut out);
@@ -743,27 +743,14 @@ impl Bvh {
                                 out.store(&mut t[g..], &mut prim[g..], &mut u[g..], &mut v[g..]);
                                 // Grouped lanes keep the planes' hits (or none) until their
                                 // bin's walk improves on them.
+                                let last = g + LANES >= t.len();
                                 let mut sink = group::Hits {
                                     t: &mut *t,
                                     prim: &mut *prim,
                                     u: &mut *u,
                                     v: &mut *v,
                                 };
-                                while deferred != 0 {
-                                    let l = deferred.trailing_zeros() as usize;
-                                    deferred &= deferred - 1;
-                                    let r = ray_of(&rl, l);
-                                    bins.push::<A, _>(
-                                        self,
-                                        g + l,
-                                        r,
-                                        Hit1::none(r.tmax),
-                                        &mut sink,
-                                    );
-                                }
-                                if g + LANES >= sink.t.len() {
-                                    bins.flush::<A, _>(self, &mut sink);
-                                }
+                                bins.push_lanes::<A, _>(self, g, &rl, deferred, last, &mut sink);
                                 if pend.len > 0 && (pend.full() || g + LANES >= t.len()) {
                                     let k = pend.len;
                                     stream::stream::<single::Closest<T>, A>(
@@ -819,7 +806,7 @@ impl Bvh {
                             for g in (0..o.len()).step_by(LANES) {
                                 let (rl, mut active) = load_group(rays, base + g, n);
                                 let mut occ = 0u32;
-                                let mut deferred = 0u32;
+                                let mut deferred = 0u32; // lanes for the group walk
                                 if A && s::bits(active) != 0 {
                                     occ = self.outside_any_packet(&rl, active);
                                     active = mask_of_bits(s::bits(active) & !occ);
@@ -860,22 +847,9 @@ impl Bvh {
                                 }
                                 // Grouped rays get their answers when their bins are walked
                                 // (after the zeros above).
+                                let last = g + LANES >= o.len();
                                 let mut sink = group::Occluded(o);
-                                while deferred != 0 {
-                                    let l = deferred.trailing_zeros() as usize;
-                                    deferred &= deferred - 1;
-                                    let r = ray_of(&rl, l);
-                                    bins.push::<A, _>(
-                                        self,
-                                        g + l,
-                                        r,
-                                        Hit1::none(r.tmax),
-                                        &mut sink,
-                                    );
-                                }
-                                if g + LANES >= sink.0.len() {
-                                    bins.flush::<A, _>(self, &mut sink);
-                                }
+                                bins.push_lanes::<A, _>(self, g, &rl, deferred, last, &mut sink);
                                 if pend.len > 0 && (pend.full() || g + LANES >= o.len()) {
                                     let k = pend.len;
                                     stream::stream::<single::Any<T>, A>(

@@ -79,9 +79,9 @@ fn min_over(t: Vf, b: u32) -> f32 {
     m
 }
 
-/// Farthest first by key (nearest popped next).
+/// Farthest first by key (nearest popped next): stack entries of packets and of octant groups.
 #[inline(always)]
-fn sort_far_first_p(e: &mut [EntryP], keys: &mut [f32]) {
+pub(crate) fn sort_far_first_p<E: Copy>(e: &mut [E], keys: &mut [f32]) {
     for i in 1..e.len() {
         let (x, k) = (e[i], keys[i]);
         let mut j = i;
