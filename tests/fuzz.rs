@@ -118,3 +118,74 @@ fn runs_replay_exactly() {
     assert_eq!(a, inputs(7));
     assert_ne!(a, inputs(8));
 }
+
+/// `--resume` (the long-running mode's checkpoints): a target continues from the totals in its
+/// `progress.txt` with the budget left, reports the sum over its pieces, and once done reports
+/// the same row again without fuzzing more. Drives the example binary `cargo test` builds
+/// beside the test binaries (target/…/examples/fuzz); skipped with a message where it is not.
+#[test]
+fn resume_adds_up_pieces() {
+    let exe = std::env::current_exe()
+        .ok()
+        .and_then(|p| Some(p.parent()?.parent()?.join("examples").join("fuzz")))
+        .filter(|p| p.is_file());
+    let Some(exe) = exe else {
+        eprintln!("skipping resume_adds_up_pieces: the fuzz example binary is not built here");
+        return;
+    };
+    // `cargo test --test fuzz` alone does not rebuild examples: an older binary is not this one.
+    let help = std::process::Command::new(&exe)
+        .arg("--help")
+        .output()
+        .unwrap();
+    if !String::from_utf8_lossy(&help.stdout).contains("--resume") {
+        eprintln!(
+            "skipping resume_adds_up_pieces: {} predates --resume (cargo test --workspace \
+             rebuilds it)",
+            exe.display()
+        );
+        return;
+    }
+    let out = std::env::temp_dir().join(format!("luch-fuzz-resume-{}", std::process::id()));
+    let dir = out.join("mtl");
+    std::fs::create_dir_all(&dir).unwrap();
+    // An earlier piece: 1000 cases over 1 s of a 3-s budget, not done.
+    std::fs::write(
+        dir.join("progress.txt"),
+        "pieces 1\ncases 1000\naccepted 10\nrefused 990\nfailures 0\nseconds 1.0\ndone false\n",
+    )
+    .unwrap();
+    let run = || {
+        let o = std::process::Command::new(&exe)
+            .args(["--minutes", "0.05", "--target", "mtl", "--resume", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{o:?}");
+        let text = String::from_utf8(o.stdout).unwrap();
+        let row = text.lines().last().unwrap().to_string();
+        let cells: Vec<String> = row.split('|').map(|c| c.trim().to_string()).collect();
+        (row, cells)
+    };
+    let (row, cells) = run();
+    assert_eq!(cells[1], "mtl", "{row}");
+    let cases: u64 = cells[2].parse().unwrap();
+    assert!(cases > 1000, "the second piece added cases: {row}");
+    let seconds: f64 = cells[7].split_whitespace().next().unwrap().parse().unwrap();
+    assert!(
+        (3.0..10.0).contains(&seconds),
+        "the budget counts both pieces: {row}"
+    );
+    assert!(cells[7].ends_with("(2 pieces)"), "{row}");
+    assert_eq!(cells[8], "0", "{row}");
+    let saved = std::fs::read_to_string(dir.join("progress.txt")).unwrap();
+    assert!(
+        saved.contains("done true") && saved.contains("pieces 2"),
+        "{saved}"
+    );
+    // Done: the same totals again, no further cases.
+    let (row2, cells2) = run();
+    assert_eq!(cells2[2], cells[2], "{row2}");
+    assert!(cells2[7].ends_with("(2 pieces)"), "{row2}");
+    let _ = std::fs::remove_dir_all(&out);
+}
