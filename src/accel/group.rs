@@ -329,12 +329,7 @@ pub(crate) struct Bins<T> {
 
 impl<T: Tester> Bins<T> {
     pub(crate) fn new(bvh: &Bvh) -> Self {
-        let none = Ray1 {
-            o: [0.0; 3],
-            d: [0.0; 3],
-            tmin: 0.0,
-            tmax: 0.0,
-        };
+        let none = super::NO_RAY;
         Self {
             len: [0; 8],
             idx: [[0; GROUP]; 8],

@@ -914,18 +914,20 @@ const PENDING: usize = 128;
 const _: () =
     assert!(PENDING.is_multiple_of(LANES) && PENDING <= CHUNK && CHUNK <= u16::MAX as usize);
 
+/// A placeholder for ray slots not yet filled (an empty interval: no walk starts from it).
+pub(crate) const NO_RAY: Ray1 = Ray1 {
+    o: [0.0; 3],
+    d: [0.0; 3],
+    tmin: 0.0,
+    tmax: 0.0,
+};
+
 impl Pending {
     fn new() -> Self {
-        let none = Ray1 {
-            o: [0.0; 3],
-            d: [0.0; 3],
-            tmin: 0.0,
-            tmax: 0.0,
-        };
         Self {
             len: 0,
             idx: [0; PENDING],
-            ray: [none; PENDING],
+            ray: [NO_RAY; PENDING],
             hit: [Hit1::none(0.0); PENDING],
             occ: [false; PENDING],
         }
