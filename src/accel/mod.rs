@@ -701,7 +701,8 @@ impl Bvh {
                             // Rays for single-ray traversal wait here (with their index in
                             // the chunk) and are walked IN_FLIGHT at a time (`stream`).
                             let mut pend = Pending::new();
-                            let mut bins = group::Bins::<T>::new(self);
+                            // Only grouped modes pay for the bins (12 KB and a stack per chunk).
+                            let mut bins = grouped.then(|| group::Bins::<T>::new(self));
                             for g in (0..t.len()).step_by(LANES) {
                                 let i0 = base + g;
                                 let (mut rl, active) = load_group(rays, i0, n);
@@ -750,7 +751,11 @@ impl Bvh {
                                     u: &mut *u,
                                     v: &mut *v,
                                 };
-                                bins.push_lanes::<A, _>(self, g, &rl, deferred, last, &mut sink);
+                                if let Some(bins) = bins.as_mut() {
+                                    bins.push_lanes::<A, _>(
+                                        self, g, &rl, deferred, last, &mut sink,
+                                    );
+                                }
                                 if pend.len > 0 && (pend.full() || g + LANES >= t.len()) {
                                     let k = pend.len;
                                     stream::stream::<single::Closest<T>, A>(
@@ -802,7 +807,8 @@ impl Bvh {
                         },
                         |stp| {
                             let mut pend = Pending::new();
-                            let mut bins = group::Bins::<T>::new(self);
+                            // Only grouped modes pay for the bins (12 KB and a stack per chunk).
+                            let mut bins = grouped.then(|| group::Bins::<T>::new(self));
                             for g in (0..o.len()).step_by(LANES) {
                                 let (rl, mut active) = load_group(rays, base + g, n);
                                 let mut occ = 0u32;
@@ -812,12 +818,12 @@ impl Bvh {
                                     active = mask_of_bits(s::bits(active) & !occ);
                                 }
                                 if !self.nodes.is_empty() && s::bits(active) != 0 {
-                                    if !grouped && use_packet(mode, &rl, active) {
+                                    if grouped {
+                                        deferred = s::bits(active);
+                                    } else if use_packet(mode, &rl, active) {
                                         let st1 = &mut sts[..self.stack_need];
                                         occ |=
                                             packet::any_packet::<T, A>(self, &rl, active, stp, st1);
-                                    } else if grouped {
-                                        deferred = s::bits(active);
                                     } else if mode == Traversal::Stream {
                                         for l in 0..LANES {
                                             if s::lane_true(active, l) {
@@ -848,8 +854,12 @@ impl Bvh {
                                 // Grouped rays get their answers when their bins are walked
                                 // (after the zeros above).
                                 let last = g + LANES >= o.len();
-                                let mut sink = group::Occluded(o);
-                                bins.push_lanes::<A, _>(self, g, &rl, deferred, last, &mut sink);
+                                if let Some(bins) = bins.as_mut() {
+                                    let mut sink = group::Occluded(o);
+                                    bins.push_lanes::<A, _>(
+                                        self, g, &rl, deferred, last, &mut sink,
+                                    );
+                                }
                                 if pend.len > 0 && (pend.full() || g + LANES >= o.len()) {
                                     let k = pend.len;
                                     stream::stream::<single::Any<T>, A>(
