@@ -287,6 +287,44 @@ fn bad_accessors_and_extensions_are_errors() {
     assert!(e.contains("x.gltf: not a valid glTF"), "{e}");
 }
 
+/// An image without a source (neither `uri` nor `bufferView`), with both, or a `bufferView`
+/// without the `mimeType` glTF requires for it: errors naming the image. (gltf 1.4.1's
+/// validation passes these and its `Image::source` unwraps both fields: the fuzzer's gltf target
+/// found the panics.)
+#[test]
+fn images_without_a_proper_source_are_errors() {
+    let cases = [
+        (r#"{}"#, "image 0 has neither uri nor bufferView"),
+        (
+            r#"{"uri": "a.png", "bufferView": 0, "mimeType": "image/png"}"#,
+            "image 0 has both uri and bufferView",
+        ),
+        (
+            r#"{"bufferView": 0}"#,
+            "image 0 has a bufferView but no mimeType",
+        ),
+    ];
+    for (k, (image, want)) in cases.iter().enumerate() {
+        // The "gold" material gets a base colour texture from the image under test.
+        let json = scene_json(4, "")
+            .replace(
+                r#""metallicFactor": 1, "roughnessFactor": 0.5}}"#,
+                r#""metallicFactor": 1, "roughnessFactor": 0.5,
+                   "baseColorTexture": {"index": 0}}}"#,
+            )
+            .replace(
+                r#""buffers":"#,
+                &format!(r#""textures": [{{"source": 0}}], "images": [{image}], "buffers":"#),
+            );
+        assert!(json.contains("baseColorTexture"), "the splice missed");
+        let path = write(&format!("img{k}"), &json);
+        let e = luch::scene::format::load_scene_file(&path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(&format!("not a valid glTF: {want}")), "{e}");
+    }
+}
+
 /// Mutations of the valid file (bytes flipped, chunks cut, JSON numbers changed): every one
 /// loads or fails with an error, none panics. Deterministic (a fixed xorshift seed).
 #[test]

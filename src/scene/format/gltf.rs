@@ -72,6 +72,20 @@ pub fn load_scene_file(path: &Path) -> Result<SceneFile> {
             )));
         }
     }
+    // An image is a `uri` or a `bufferView` with a `mimeType` (glTF 2.0, "Images"); the crate's
+    // validation does not check it and `Image::source` unwraps both (gltf 1.4.1 panics: found by
+    // the fuzzer's gltf target), so it is checked here on the JSON.
+    for (i, img) in gltf.document.as_json().images.iter().enumerate() {
+        let problem = match (&img.uri, &img.buffer_view, &img.mime_type) {
+            (None, None, _) => Some("has neither uri nor bufferView"),
+            (Some(_), Some(_), _) => Some("has both uri and bufferView"),
+            (None, Some(_), None) => Some("has a bufferView but no mimeType"),
+            _ => None,
+        };
+        if let Some(p) = problem {
+            return Err(fail(format!("not a valid glTF: image {i} {p}")));
+        }
+    }
     let dir = path.parent().unwrap_or(Path::new("."));
     let doc = gltf.document;
     let buffers = gltf::import_buffers(&doc, Some(dir), gltf.blob)
