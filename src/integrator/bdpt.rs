@@ -161,29 +161,21 @@ enum Target {
     Pixel(u32, u32),
 }
 
-/// A connection awaiting its shadow ray: the weighted contribution and its target.
-#[derive(Clone, Copy, Debug)]
-struct Pending {
-    c: [f32; 3],
-    target: Target,
-}
-
-/// A connection awaiting its BSDF evaluations.
+/// An admitted connection: its shadow segment is traced first, and only an unoccluded one
+/// gets its BSDF evaluations and MIS weight.
 #[derive(Clone, Copy, Debug)]
 struct Conn {
     p: u32,
     s: u32,
     t: u32,
-    /// First of its eval requests.
+    /// First of its eval requests (set once the segment is found unoccluded).
     eval: u32,
     /// s = 1: its light sample; t = 1: unused.
     pick: u32,
     /// t = 1: the lens point.
     lens: [f32; 3],
-    /// s = 1 and s, t ≥ 2: the shadow segment's origin at the camera vertex and (s, t ≥ 2)
-    /// its end at the light vertex, found when the connection was admitted.
-    o: [f32; 3],
-    q: [f32; 3],
+    /// The eval requests' directions (s = 1: wi at z; s, t ≥ 2: z → y; t = 1: y → lens).
+    w: [f32; 3],
 }
 
 /// One worker's queues and arenas (reused wave after wave).
@@ -211,7 +203,6 @@ pub struct Worker {
     conns: Vec<Conn>,
     shadow: RayQueue,
     segments: Vec<([f32; 3], [f32; 3])>,
-    pending: Vec<Pending>,
     occluded: Vec<u8>,
     pdfs: Vec<PdfPair>,
 }
@@ -520,35 +511,7 @@ impl Worker {
             }
         }
         st.shade.merge(&counts);
-        let t2 = Instant::now();
         self.connect(ctx, stream, n, st);
-        let t3 = Instant::now();
-        st.t_accumulate += (t3 - t2).as_secs_f64();
-        // The wave's shadow rays in one batch.
-        let ns = self.shadow.len();
-        if ns > 0 {
-            st.rays_shadow += ns as u64;
-            let padded = self.shadow.ox.len();
-            if self.occluded.len() < padded {
-                self.occluded.resize(padded, 1);
-            }
-            ctx.tracer.occluded(&self.shadow, &mut self.occluded);
-        }
-        for (i, pd) in self.pending.iter().enumerate() {
-            if self.occluded[i] != 0 {
-                continue;
-            }
-            match pd.target {
-                Target::Sample(p) => {
-                    let r = &mut self.radiance[p as usize];
-                    for c in 0..3 {
-                        r[c] += pd.c[c];
-                    }
-                }
-                Target::Pixel(p, px) => self.splats.push((p, px, pd.c)),
-            }
-        }
-        st.t_occlude += t3.elapsed().as_secs_f64();
     }
 
     /// Trace the rays in `self.rays` level by level into the camera or light subpaths.
@@ -606,13 +569,17 @@ impl Worker {
         }
     }
 
-    /// Every strategy of samples 0..n: s = 0 added at once, the others as shadow rays with
-    /// their weighted contributions in `self.pending`.
+    /// Every strategy of samples 0..n: s = 0 added at once; the others admitted by geometry
+    /// (sides, the lens projection), their shadow segments traced as one batch, and only the
+    /// unoccluded ones evaluated (BSDFs, MIS weight) and added. Evaluating after the shadow
+    /// test, not before, is what a closed scene needs: in scenes/gap.toml most camera vertices
+    /// are in the room and most light vertices inside the box, and every such pair is
+    /// occluded. The contributions are added in connection order either way (same pixels).
     fn connect(&mut self, ctx: &Ctx, stream: &dyn SampleStream, n: usize, st: &mut StageStats) {
+        let t2 = Instant::now();
         let tables = ctx.tables;
         let have_lights = !tables.lights.is_empty();
         self.segments.clear();
-        self.pending.clear();
         self.conns.clear();
         self.evals.clear();
         // s = 1 light samples at every camera vertex that may connect.
@@ -673,17 +640,15 @@ impl Worker {
                         None
                     };
                     if let Some(o) = o {
-                        let e = self.evals.len() as u32;
-                        self.evals.push(req(z, z.wprev, lp.wi));
+                        self.segments.push((o, lp.qo));
                         self.conns.push(Conn {
                             p: p as u32,
                             s: 1,
                             t: t as u32,
-                            eval: e,
+                            eval: 0,
                             pick: pick as u32,
                             lens: [0.0; 3],
-                            o,
-                            q: lp.qo,
+                            w: lp.wi,
                         });
                     }
                 }
@@ -696,57 +661,57 @@ impl Worker {
                     if y.delta || (t >= 2 && z.delta) {
                         continue;
                     }
-                    let e = self.evals.len() as u32;
                     let mut lens = [0.0; 3];
-                    let (mut o, mut q) = ([0.0; 3], [0.0; 3]);
+                    let (o, q, w);
                     if t == 1 {
                         let st = &self.light.state[p];
                         lens = lens_sample(&ctx.cam, stream, (st.key, st.index), (s - 1) as u32);
-                        if s >= 2 {
-                            let Some((_, _, dir, _)) = ctx.cam.project(lens, y.p) else {
-                                continue;
-                            };
-                            if origin_toward(tables, y, neg(dir)).is_none() {
-                                continue;
-                            }
-                            self.evals.push(req(y, neg(dir), y.wprev));
+                        // The light vertex seen through the lens: inside the film's window,
+                        // and y can send light towards it.
+                        let Some((rx, ry, dir, _)) = ctx.cam.project(lens, y.p) else {
+                            continue;
+                        };
+                        let win = ctx.film.window;
+                        let (fx, fy) = (rx as u32, ry as u32);
+                        if fx < win.x
+                            || fy < win.y
+                            || fx >= win.x + win.width
+                            || fy >= win.y + win.height
+                        {
+                            continue;
                         }
+                        let Some(oy) = origin_toward(tables, y, neg(dir)) else {
+                            continue;
+                        };
+                        (o, q, w) = (oy, lens, neg(dir));
                     } else {
                         let d = sub(y.p, z.p);
                         let dl = dot(d, d).sqrt();
                         if !(dl > 0.0) {
                             continue;
                         }
-                        let w = d.map(|x| x / dl);
+                        let wz = d.map(|x| x / dl);
                         let (Some(oz), Some(oy)) = (
-                            origin_toward(tables, z, w),
-                            origin_toward(tables, y, neg(w)),
+                            origin_toward(tables, z, wz),
+                            origin_toward(tables, y, neg(wz)),
                         ) else {
                             continue;
                         };
-                        (o, q) = (oz, oy);
-                        self.evals.push(req(z, z.wprev, w));
-                        self.evals.push(req(y, neg(w), y.wprev));
+                        (o, q, w) = (oz, oy, wz);
                     }
+                    self.segments.push((o, q));
                     self.conns.push(Conn {
                         p: p as u32,
                         s: s as u32,
                         t: t as u32,
-                        eval: e,
+                        eval: 0,
                         pick: 0,
                         lens,
-                        o,
-                        q,
+                        w,
                     });
                 }
             }
         }
-        eval_batch(tables, &self.evals, &mut self.eval_out);
-        let conns = std::mem::take(&mut self.conns);
-        for c in &conns {
-            self.finish(ctx, c);
-        }
-        self.conns = conns;
         // The shadow segments as one queue (origin, end − origin, t in (0, 1)).
         let q = &mut self.shadow;
         q.set_len(self.segments.len());
@@ -761,17 +726,63 @@ impl Worker {
             q.tmax[i] = 1.0;
             q.path[i] = i as u32;
         }
+        let t3 = Instant::now();
+        st.t_accumulate += (t3 - t2).as_secs_f64();
+        let ns = self.shadow.len();
+        if ns > 0 {
+            st.rays_shadow += ns as u64;
+            let padded = self.shadow.ox.len();
+            if self.occluded.len() < padded {
+                self.occluded.resize(padded, 1);
+            }
+            ctx.tracer.occluded(&self.shadow, &mut self.occluded);
+        }
+        let t4 = Instant::now();
+        st.t_occlude += (t4 - t3).as_secs_f64();
+        // The unoccluded connections' BSDF evaluations, as one batch.
+        let mut conns = std::mem::take(&mut self.conns);
+        let mut live = 0;
+        for i in 0..conns.len() {
+            if self.occluded[i] != 0 {
+                continue;
+            }
+            let mut c = conns[i];
+            c.eval = self.evals.len() as u32;
+            let (p, s, t) = (c.p as usize, c.s as usize, c.t as usize);
+            if t == 1 {
+                if s >= 2 {
+                    let y = self.light.vertex(p, s - 1);
+                    self.evals.push(req(y, c.w, y.wprev));
+                }
+            } else if s == 1 {
+                let z = self.cam.vertex(p, t - 1);
+                self.evals.push(req(z, z.wprev, c.w));
+            } else {
+                let z = self.cam.vertex(p, t - 1);
+                let y = self.light.vertex(p, s - 1);
+                self.evals.push(req(z, z.wprev, c.w));
+                self.evals.push(req(y, neg(c.w), y.wprev));
+            }
+            conns[live] = c;
+            live += 1;
+        }
+        conns.truncate(live);
+        eval_batch(tables, &self.evals, &mut self.eval_out);
+        for c in &conns {
+            self.finish(ctx, c);
+        }
+        self.conns = conns;
+        st.t_accumulate += t4.elapsed().as_secs_f64();
     }
 
-    /// A connection's contribution, weight and shadow ray.
+    /// An unoccluded connection's weighted contribution, added to its sample or splatted.
     fn finish(&mut self, ctx: &Ctx, c: &Conn) {
         let tables = ctx.tables;
         let (p, s, t) = (c.p as usize, c.s as usize, c.t as usize);
         let ev = |k: u32| self.eval_out[(c.eval + k) as usize];
-        let (contrib, over, o, q, target) = if s == 1 && t >= 2 {
+        let (contrib, over, target) = if s == 1 && t >= 2 {
             let z = self.cam.vertex(p, t - 1);
             let lp = self.picks[c.pick as usize];
-            let o = c.o;
             let (fz, pdf_z, pdf_r) = ev(0);
             if !nonzero(fz) {
                 return;
@@ -792,7 +803,7 @@ impl Worker {
                 qs_minus: 0.0,
                 sampled: Some((lp.pdf_pos, lp.delta)),
             };
-            (contrib, over, o, lp.qo, Target::Sample(c.p))
+            (contrib, over, Target::Sample(c.p))
         } else if t == 1 {
             let y = self.light.vertex(p, s - 1);
             let Some((rx, ry, dir, dist)) = ctx.cam.project(c.lens, y.p) else {
@@ -803,10 +814,8 @@ impl Worker {
             if fx < win.x || fy < win.y || fx >= win.x + win.width || fy >= win.y + win.height {
                 return;
             }
+            // (Admission checked that y sends light this way.)
             let wy = neg(dir);
-            let Some(o) = origin_toward(tables, y, wy) else {
-                return;
-            };
             let d2 = dist * dist;
             let cos_c = dot(dir, ctx.cam.camera.forward);
             let cam_term = 1.0 / (ctx.cam.area * cos_c * cos_c * cos_c * d2);
@@ -834,14 +843,13 @@ impl Worker {
                 scale3(mul3(y.beta, fstar), cam_term)
             };
             let pix = (fy - win.y) * win.width + (fx - win.x);
-            (contrib, over, o, c.lens, Target::Pixel(c.p, pix))
+            (contrib, over, Target::Pixel(c.p, pix))
         } else {
             let z = self.cam.vertex(p, t - 1);
             let y = self.light.vertex(p, s - 1);
             let d = sub(y.p, z.p);
             let d2 = dot(d, d);
             let w = d.map(|x| x / d2.sqrt());
-            let (o, q) = (c.o, c.q);
             let (fz, pdf_z, pdf_zr) = ev(0);
             let (fy, pdf_yr, pdf_y) = ev(1);
             let cw = dot(y.ng, y.wprev).abs();
@@ -857,7 +865,7 @@ impl Worker {
                 qs_minus: to_area(pdf_yr, y.p, self.light.vertex(p, s - 2)),
                 sampled: None,
             };
-            (contrib, over, o, q, Target::Sample(c.p))
+            (contrib, over, Target::Sample(c.p))
         };
         if !nonzero(contrib) || !contrib.iter().all(|x| x.is_finite()) {
             return;
@@ -870,8 +878,15 @@ impl Worker {
         if !nonzero(cw) {
             return;
         }
-        self.segments.push((o, q));
-        self.pending.push(Pending { c: cw, target });
+        match target {
+            Target::Sample(p) => {
+                let r = &mut self.radiance[p as usize];
+                for k in 0..3 {
+                    r[k] += cw[k];
+                }
+            }
+            Target::Pixel(p, px) => self.splats.push((p, px, cw)),
+        }
     }
 }
 
