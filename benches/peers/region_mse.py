@@ -13,6 +13,12 @@ unbiased images of variance v each, E[(A - B)^2] = 2v and the mean's variance is
 part of every MSE below that comes from the reference's noise. Used for docs/converge.md,
 "SPPM on the caustic and gap scenes".
 
+With --pairs, each argument is two independent renders A.exr,B.exr of the same estimator and
+no reference is needed: the expected MSE of an unbiased estimator is its variance, estimated
+as mean((A - B)^2)/2 (docs/converge.md, "Shadow segments before evaluations"):
+
+    python benches/peers/region_mse.py --pairs path_1.exr,path_2.exr bdpt_1.exr,bdpt_2.exr
+
 Reads EXR through Mitsuba's Bitmap (the peers venv, benches/peers/install-mitsuba.sh).
 """
 import argparse
@@ -28,14 +34,26 @@ import numpy as np  # noqa: E402
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--reference", required=True)
-    ap.add_argument("--window", required=True, help="X,Y,W,H")
+    ap.add_argument("--reference")
+    ap.add_argument("--window", help="X,Y,W,H")
+    ap.add_argument("--pairs", action="store_true", help="arguments are A.exr,B.exr pairs")
     ap.add_argument("images", nargs="+")
     a = ap.parse_args()
     mi.set_variant("scalar_rgb")
 
     def rd(p):
         return np.array(mi.Bitmap(p), dtype=np.float64)[..., :3]
+
+    if a.pairs:
+        for pair in a.images:
+            ab = pair.split(",")
+            if len(ab) != 2:
+                sys.exit(f"--pairs: {pair!r} is not A.exr,B.exr")
+            d2 = (rd(ab[0]) - rd(ab[1])) ** 2
+            print(f"{pair}: variance of one render {np.mean(d2) / 2:.4e}")
+        return
+    if a.reference is None or a.window is None:
+        sys.exit("--reference and --window are needed (or --pairs)")
 
     refs = [rd(p) for p in a.reference.split(",")]
     ref = sum(refs) / len(refs)
