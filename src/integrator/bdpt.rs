@@ -14,8 +14,9 @@
 //!    vertex on an emitter), s = 1 (a fresh light sample at the camera vertex, the path
 //!    tracer's next-event estimate), t = 1 (the light vertex seen through the camera: light
 //!    tracing, splatted to the pixel it projects to), and s, t ≥ 2 (two stored vertices
-//!    joined). No connection touches a delta vertex. Their BSDF values and reverse pdfs are
-//!    evaluated LANES at a time; the shadow rays of the whole wave are traced as one batch.
+//!    joined). No connection touches a delta vertex. The shadow rays of the whole wave are
+//!    traced first, as one batch; the unoccluded connections' BSDF values and reverse pdfs
+//!    are then evaluated LANES at a time (most connections of a closed scene are occluded).
 //! 4. **Weights**: the power heuristic (β = 2) by pbrt's ratio walk over the stored
 //!    pdfFwd/pdfRev, with the four pdfs the connection changes replaced ([`mis_weight`]);
 //!    no path is walked again or resampled.
