@@ -173,8 +173,10 @@ struct Conn {
     eval: u32,
     /// s = 1: its light sample; t = 1: unused.
     pick: u32,
-    /// t = 1: the lens point.
-    lens: [f32; 3],
+    /// t = 1: the film pixel (inside the window, window-relative) the light vertex projects
+    /// to, and its distance from the lens point (found at admission).
+    pix: u32,
+    dist: f32,
     /// The eval requests' directions (s = 1: wi at z; s, t ≥ 2: z → y; t = 1: y → lens).
     w: [f32; 3],
 }
@@ -648,7 +650,8 @@ impl Worker {
                             t: t as u32,
                             eval: 0,
                             pick: pick as u32,
-                            lens: [0.0; 3],
+                            pix: 0,
+                            dist: 0.0,
                             w: lp.wi,
                         });
                     }
@@ -662,14 +665,15 @@ impl Worker {
                     if y.delta || (t >= 2 && z.delta) {
                         continue;
                     }
-                    let mut lens = [0.0; 3];
+                    let (mut pix, mut dist) = (0, 0.0);
                     let (o, q, w);
                     if t == 1 {
                         let st = &self.light.state[p];
-                        lens = lens_sample(&ctx.cam, stream, (st.key, st.index), (s - 1) as u32);
+                        let lens =
+                            lens_sample(&ctx.cam, stream, (st.key, st.index), (s - 1) as u32);
                         // The light vertex seen through the lens: inside the film's window,
                         // and y can send light towards it.
-                        let Some((rx, ry, dir, _)) = ctx.cam.project(lens, y.p) else {
+                        let Some((rx, ry, dir, d)) = ctx.cam.project(lens, y.p) else {
                             continue;
                         };
                         let win = ctx.film.window;
@@ -684,6 +688,8 @@ impl Worker {
                         let Some(oy) = origin_toward(tables, y, neg(dir)) else {
                             continue;
                         };
+                        pix = (fy - win.y) * win.width + (fx - win.x);
+                        dist = d;
                         (o, q, w) = (oy, lens, neg(dir));
                     } else {
                         let d = sub(y.p, z.p);
@@ -707,7 +713,8 @@ impl Worker {
                         t: t as u32,
                         eval: 0,
                         pick: 0,
-                        lens,
+                        pix,
+                        dist,
                         w,
                     });
                 }
@@ -807,16 +814,10 @@ impl Worker {
             (contrib, over, Target::Sample(c.p))
         } else if t == 1 {
             let y = self.light.vertex(p, s - 1);
-            let Some((rx, ry, dir, dist)) = ctx.cam.project(c.lens, y.p) else {
-                return;
-            };
-            let win = ctx.film.window;
-            let (fx, fy) = (rx as u32, ry as u32);
-            if fx < win.x || fy < win.y || fx >= win.x + win.width || fy >= win.y + win.height {
-                return;
-            }
-            // (Admission checked that y sends light this way.)
-            let wy = neg(dir);
+            // Admission projected y through the lens into the window and checked that y
+            // sends light towards it (`c.w`).
+            let (wy, dist) = (c.w, c.dist);
+            let dir = neg(wy);
             let d2 = dist * dist;
             let cos_c = dot(dir, ctx.cam.camera.forward);
             let cam_term = 1.0 / (ctx.cam.area * cos_c * cos_c * cos_c * d2);
@@ -843,8 +844,7 @@ impl Worker {
                 over.qs_minus = to_area(pdf, y.p, self.light.vertex(p, s - 2));
                 scale3(mul3(y.beta, fstar), cam_term)
             };
-            let pix = (fy - win.y) * win.width + (fx - win.x);
-            (contrib, over, Target::Pixel(c.p, pix))
+            (contrib, over, Target::Pixel(c.p, c.pix))
         } else {
             let z = self.cam.vertex(p, t - 1);
             let y = self.light.vertex(p, s - 1);
