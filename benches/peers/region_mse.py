@@ -19,6 +19,12 @@ as mean((A - B)^2)/2 (docs/converge.md, "Shadow segments before evaluations"):
 
     python benches/peers/region_mse.py --pairs path_1.exr,path_2.exr bdpt_1.exr,bdpt_2.exr
 
+With --pairs and --reference R.exr (or R1.exr,R2.exr, their mean), the relative variance is
+printed too, the expectation of luch converge's relMSE = mean((img - ref)^2 / (ref^2 + 0.01))
+for an unbiased image: mean((A - B)^2 / 2 / (R^2 + 0.01)). R only weights the pixels (the same
+weights for every estimator), so its own noise adds nothing. --top K names the K pixels that
+hold most of each figure (x, y and their share).
+
 Reads EXR through Mitsuba's Bitmap (the peers venv, benches/peers/install-mitsuba.sh).
 """
 import argparse
@@ -31,12 +37,16 @@ sys.path = [p for p in sys.path if os.path.abspath(p or ".") != _here]
 import mitsuba as mi  # noqa: E402
 import numpy as np  # noqa: E402
 
+# luch converge's relMSE epsilon (src/report/metrics.rs, RELMSE_EPSILON).
+RELMSE_EPSILON = 0.01
+
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--reference")
     ap.add_argument("--window", help="X,Y,W,H")
     ap.add_argument("--pairs", action="store_true", help="arguments are A.exr,B.exr pairs")
+    ap.add_argument("--top", type=int, default=0, help="with --pairs: the K largest pixels")
     ap.add_argument("images", nargs="+")
     a = ap.parse_args()
     mi.set_variant("scalar_rgb")
@@ -45,12 +55,33 @@ def main():
         return np.array(mi.Bitmap(p), dtype=np.float64)[..., :3]
 
     if a.pairs:
+        weight = None
+        if a.reference is not None:
+            refs = [rd(p) for p in a.reference.split(",")]
+            weight = 1.0 / ((sum(refs) / len(refs)) ** 2 + RELMSE_EPSILON)
+
+        def top(per_pixel):
+            order = np.argsort(per_pixel, axis=None)[::-1][: a.top]
+            total = per_pixel.sum()
+            return ", ".join(
+                f"({i % per_pixel.shape[1]}, {i // per_pixel.shape[1]}) "
+                f"{per_pixel.flat[i] / total:.1%}"
+                for i in order
+            )
+
         for pair in a.images:
             ab = pair.split(",")
             if len(ab) != 2:
                 sys.exit(f"--pairs: {pair!r} is not A.exr,B.exr")
-            d2 = (rd(ab[0]) - rd(ab[1])) ** 2
-            print(f"{pair}: variance of one render {np.mean(d2) / 2:.4e}")
+            half_d2 = (rd(ab[0]) - rd(ab[1])) ** 2 / 2
+            line = f"{pair}: variance of one render {np.mean(half_d2):.4e}"
+            if weight is not None:
+                line += f", relative variance {np.mean(half_d2 * weight):.4e}"
+            print(line)
+            if a.top > 0:
+                print(f"  largest pixels, variance: {top(half_d2.sum(axis=2))}")
+                if weight is not None:
+                    print(f"  largest pixels, relative: {top((half_d2 * weight).sum(axis=2))}")
         return
     if a.reference is None or a.window is None:
         sys.exit("--reference and --window are needed (or --pairs)")
