@@ -216,6 +216,7 @@ fn each_strategy_alone_converges_to_the_path_tracers_light_of_its_length() {
             let st = l + 1 - t;
             let opts = BdptOptions {
                 strategy: Some((st, t)),
+                ..BdptOptions::default()
             };
             let per: Vec<Vec<f64>> = (0..seeds)
                 .map(|seed| {
@@ -622,4 +623,64 @@ fn films_without_per_pixel_samples_give_no_variance() {
             assert!(v.iter().any(|p| p[0] > 0.0));
         }
     }
+}
+
+/// The first-hit split (`LevelParams::split_lanes`): on the caustic scene, pixel (27, 25) of
+/// the 128×96 film sees the lamp reflected in the glass sphere (camera → glass → lamp, a path
+/// only s = 0 reaches). Picking one lobe, a camera sample finds the reflection with
+/// probability F (a few per cent at that angle); split, every sample meeting the sphere there
+/// follows it, weighted F: the same mean, and a per-sample variance about F times the
+/// picked one's (with c the share of the pixel's samples whose ray meets the sphere where it
+/// mirrors the lamp, a picked sample finds radiance L with probability F·c, a split one F·L
+/// with probability c: variances ≈ F·c·L² and F²·c·L²). At 512 spp a picked render finds
+/// the reflection about once (each find adds 59 to the pixel), a split one about twenty
+/// times (each adds F·59 ≈ 3.3: F ≈ 0.056). Both share a variance the split does not touch
+/// (the pixel's other light, e.g. the lamp seen through the glass: about 230 of the split's
+/// 450), so the ratio of the variances is ≈ (3,700 + 230) / (220 + 230) ≈ 8.7 rather than
+/// 1/F; measured 8.4 (split 65.0 ± 1.9, picked 64.9 ± 5.4). Asserted over 128 seeds each:
+/// the means agree within 4 standard errors, and the split's variance is below 1/2.5 of the
+/// picked one's (128 seeds estimate the ratio to about ±25 %).
+#[test]
+fn the_first_hit_split_keeps_the_mean_and_cuts_the_variance_of_light_seen_in_glass() {
+    let (w, mut s) = scene("scenes/caustic.toml", 128, 96);
+    s.crop = Some(luch::scene::desc::Crop {
+        x: 24,
+        y: 22,
+        width: 8,
+        height: 8,
+    });
+    s.spp = 512;
+    s.sequence = SampleSequence::Independent;
+    let glint = 3 * 8 + 3;
+    let seeds = 128;
+    let mut stats = Vec::new();
+    for pick_first_lobe in [false, true] {
+        let opts = BdptOptions {
+            pick_first_lobe,
+            ..BdptOptions::default()
+        };
+        let vals: Vec<f64> = (0..seeds)
+            .map(|k| {
+                let mut s = s.clone();
+                s.seed = 100 + k;
+                let img = render_bdpt(&w, &s, &opts);
+                img[glint][1] as f64
+            })
+            .collect();
+        let m = vals.iter().sum::<f64>() / seeds as f64;
+        let var = vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (seeds - 1) as f64;
+        println!("pick_first_lobe {pick_first_lobe}: glint {m:.3}, variance {var:.3e}");
+        stats.push((m, var));
+    }
+    let ((ms, vs), (mp, vp)) = (stats[0], stats[1]);
+    let se = ((vs + vp) / seeds as f64).sqrt();
+    assert!(
+        (ms - mp).abs() < 4.0 * se,
+        "split mean {ms} against picked {mp} (± {se})"
+    );
+    assert!(ms > 1.0, "the glint is missing: {ms}");
+    assert!(
+        vs < vp / 2.5,
+        "the split's variance {vs:.3e} is not below 1/2.5 of the picked one's {vp:.3e}"
+    );
 }

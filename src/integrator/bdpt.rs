@@ -80,6 +80,10 @@ pub struct BdptOptions {
     /// Only strategy (s, t), unweighted (the standard BDPT debugging image: each strategy
     /// alone estimates the light of paths with s + t − 1 edges).
     pub strategy: Option<(u32, u32)>,
+    /// At a smooth dielectric that is a camera ray's first hit, pick one lobe with
+    /// probability F as at every other vertex, instead of following both in two lanes
+    /// (`LevelParams::split_lanes`): the baseline the split is measured against.
+    pub pick_first_lobe: bool,
 }
 
 /// One vertex of a full path for the weights: the area pdfs of generating it from the light
@@ -166,6 +170,7 @@ enum Target {
 /// gets its BSDF evaluations and MIS weight.
 #[derive(Clone, Copy, Debug)]
 struct Conn {
+    /// Camera lane (a split's reflected half is its sample's lane + the wave's samples).
     p: u32,
     s: u32,
     t: u32,
@@ -195,6 +200,9 @@ pub struct Worker {
     pub(crate) px: Vec<f32>,
     pub(crate) py: Vec<f32>,
     pub(crate) radiance: Vec<[f32; 3]>,
+    /// Samples of the last `run_lanes` (lanes 0..samples; camera lanes samples..2·samples are
+    /// the reflected halves of first-hit splits, lane p + samples of sample p).
+    samples: usize,
     /// The light-tracing splats of the last `run_lanes`: (lane, image pixel, value).
     pub(crate) splats: Vec<(u32, u32, [f32; 3])>,
     lreq: Vec<LightRequest>,
@@ -348,13 +356,15 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    /// The weight of strategy (s, t) of sample `p`.
+    /// The weight of strategy (s, t) of camera lane `p` joined to light lane `pl` (its
+    /// sample's).
     #[allow(clippy::too_many_arguments)]
     fn weight(
         &self,
         cam: &Subpaths,
         lit: &Subpaths,
         p: usize,
+        pl: usize,
         s: usize,
         t: usize,
         o: &Over,
@@ -378,7 +388,7 @@ impl<'a> Ctx<'a> {
                     continue;
                 }
             }
-            let y = lit.vertex(p, i);
+            let y = lit.vertex(pl, i);
             if i == 0 {
                 delta_light = y.delta_light;
             }
@@ -479,7 +489,9 @@ impl Worker {
     pub(crate) fn run_lanes(&mut self, ctx: &Ctx, stream: &dyn SampleStream, st: &mut StageStats) {
         let t0 = Instant::now();
         let n = self.keys.len();
-        self.cam.reset(n, ctx.cam_vertices as usize);
+        self.samples = n;
+        let cam_lanes = if ctx.opts.pick_first_lobe { n } else { 2 * n };
+        self.cam.reset(cam_lanes, ctx.cam_vertices as usize);
         self.light.reset(n, ctx.light_vertices.max(1) as usize);
         for k in 0..n {
             let (key, index) = (self.keys[k], self.indices[k]);
@@ -535,6 +547,11 @@ impl Worker {
                 ctx.cam_vertices
             },
             rr_depth: ctx.rr_depth,
+            split_lanes: if light || ctx.opts.pick_first_lobe {
+                0
+            } else {
+                self.samples as u32
+            },
         };
         let mut level = 0usize;
         while !self.rays.is_empty() {
@@ -589,7 +606,8 @@ impl Worker {
         self.lreq.clear();
         self.lreq_at.clear();
         self.pick_of.clear();
-        for p in 0..n {
+        let cam_lanes = self.cam.state.len();
+        for p in 0..cam_lanes {
             let tc = self.cam.len(p);
             for t in 2..=tc {
                 let z = self.cam.vertex(p, t - 1);
@@ -603,9 +621,12 @@ impl Worker {
         sample_lights_batch(tables, ctx.offset, stream, &self.lreq, &mut self.picks);
         st.shade.light_samples += self.lreq.len() as u64;
         let mut next_pick = 0usize;
-        for p in 0..n {
+        for p in 0..cam_lanes {
+            // The sample of camera lane p (a split's reflected half is lane sample + n): its
+            // light subpath, its radiance.
+            let pl = if p >= n { p - n } else { p };
             let tc = self.cam.len(p);
-            let sl = self.light.len(p);
+            let sl = self.light.len(pl);
             for t in 1..=tc {
                 // By reference: a Vertex is ~170 bytes, and the (s, t) loop below reads it
                 // for every light vertex.
@@ -623,10 +644,10 @@ impl Worker {
                             pt_minus: to_area(pdir, z.p, zm),
                             ..Over::default()
                         };
-                        ctx.weight(&self.cam, &self.light, p, 0, t, &o, &mut self.pdfs)
+                        ctx.weight(&self.cam, &self.light, p, pl, 0, t, &o, &mut self.pdfs)
                     };
                     let c = scale3(mul3(z.beta, z.le), w);
-                    let r = &mut self.radiance[p];
+                    let r = &mut self.radiance[pl];
                     for k in 0..3 {
                         r[k] += c[k];
                     }
@@ -657,18 +678,20 @@ impl Worker {
                     }
                 }
                 for s in 1..=sl {
-                    // s = 1 with t >= 2 is the fresh light sample above.
-                    if (s == 1 && t >= 2) || !ctx.allowed(s as u32, t as u32) {
+                    // s = 1 with t >= 2 is the fresh light sample above; t = 1 (light
+                    // tracing) once per sample, from its own lane.
+                    if (s == 1 && t >= 2) || (t == 1 && p >= n) || !ctx.allowed(s as u32, t as u32)
+                    {
                         continue;
                     }
-                    let y = self.light.vertex(p, s - 1);
+                    let y = self.light.vertex(pl, s - 1);
                     if y.delta || (t >= 2 && z.delta) {
                         continue;
                     }
                     let (mut pix, mut dist) = (0, 0.0);
                     let (o, q, w);
                     if t == 1 {
-                        let st = &self.light.state[p];
+                        let st = &self.light.state[pl];
                         let lens =
                             lens_sample(&ctx.cam, stream, (st.key, st.index), (s - 1) as u32);
                         // The light vertex seen through the lens: inside the film's window,
@@ -757,9 +780,10 @@ impl Worker {
             let mut c = conns[i];
             c.eval = self.evals.len() as u32;
             let (p, s, t) = (c.p as usize, c.s as usize, c.t as usize);
+            let pl = if p >= n { p - n } else { p };
             if t == 1 {
                 if s >= 2 {
-                    let y = self.light.vertex(p, s - 1);
+                    let y = self.light.vertex(pl, s - 1);
                     self.evals.push(req(y, c.w, y.wprev));
                 }
             } else if s == 1 {
@@ -767,7 +791,7 @@ impl Worker {
                 self.evals.push(req(z, z.wprev, c.w));
             } else {
                 let z = self.cam.vertex(p, t - 1);
-                let y = self.light.vertex(p, s - 1);
+                let y = self.light.vertex(pl, s - 1);
                 self.evals.push(req(z, z.wprev, c.w));
                 self.evals.push(req(y, neg(c.w), y.wprev));
             }
@@ -787,6 +811,12 @@ impl Worker {
     fn finish(&mut self, ctx: &Ctx, c: &Conn) {
         let tables = ctx.tables;
         let (p, s, t) = (c.p as usize, c.s as usize, c.t as usize);
+        // Camera lane p, its sample pl (the light subpath and the radiance it adds to).
+        let pl = if p >= self.samples {
+            p - self.samples
+        } else {
+            p
+        };
         let ev = |k: u32| self.eval_out[(c.eval + k) as usize];
         let (contrib, over, target) = if s == 1 && t >= 2 {
             let z = self.cam.vertex(p, t - 1);
@@ -811,9 +841,9 @@ impl Worker {
                 qs_minus: 0.0,
                 sampled: Some((lp.pdf_pos, lp.delta)),
             };
-            (contrib, over, Target::Sample(c.p))
+            (contrib, over, Target::Sample(pl as u32))
         } else if t == 1 {
-            let y = self.light.vertex(p, s - 1);
+            let y = self.light.vertex(pl, s - 1);
             // Admission projected y through the lens into the window and checked that y
             // sends light towards it (`c.w`).
             let (wy, dist) = (c.w, c.dist);
@@ -841,13 +871,13 @@ impl Worker {
                     return;
                 }
                 let fstar = scale3(fy, dot(y.ng, wy).abs() / cw);
-                over.qs_minus = to_area(pdf, y.p, self.light.vertex(p, s - 2));
+                over.qs_minus = to_area(pdf, y.p, self.light.vertex(pl, s - 2));
                 scale3(mul3(y.beta, fstar), cam_term)
             };
-            (contrib, over, Target::Pixel(c.p, c.pix))
+            (contrib, over, Target::Pixel(pl as u32, c.pix))
         } else {
             let z = self.cam.vertex(p, t - 1);
-            let y = self.light.vertex(p, s - 1);
+            let y = self.light.vertex(pl, s - 1);
             let d = sub(y.p, z.p);
             let d2 = dot(d, d);
             let w = d.map(|x| x / d2.sqrt());
@@ -863,15 +893,15 @@ impl Worker {
                 pt: to_area(pdf_y, y.p, z),
                 pt_minus: to_area(pdf_zr, z.p, self.cam.vertex(p, t - 2)),
                 qs: to_area(pdf_z, z.p, y),
-                qs_minus: to_area(pdf_yr, y.p, self.light.vertex(p, s - 2)),
+                qs_minus: to_area(pdf_yr, y.p, self.light.vertex(pl, s - 2)),
                 sampled: None,
             };
-            (contrib, over, Target::Sample(c.p))
+            (contrib, over, Target::Sample(pl as u32))
         };
         if !nonzero(contrib) || !contrib.iter().all(|x| x.is_finite()) {
             return;
         }
-        let w = ctx.weight(&self.cam, &self.light, p, s, t, &over, &mut self.pdfs);
+        let w = ctx.weight(&self.cam, &self.light, p, pl, s, t, &over, &mut self.pdfs);
         let mut cw = scale3(contrib, w);
         if matches!(target, Target::Pixel(..)) {
             cw = scale3(cw, ctx.splat_scale);

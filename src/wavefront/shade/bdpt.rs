@@ -35,6 +35,7 @@ use super::{
 };
 use crate::ray::queue::{HitQueue, RayQueue, NO_HIT};
 use crate::scene::compiled::Camera;
+use luch_kernels::bsdf::fresnel_dielectric;
 use luch_kernels::emitters::{lens_point, spot_falloff, SpotCone};
 use luch_kernels::lanes::{RayLanes, V3};
 use luch_kernels::offset::{offset_origin, offset_ray_origin};
@@ -590,6 +591,9 @@ pub fn emit_light(
     rays.set_len(n);
 }
 
+/// The largest f32 below 1: a lobe number that refracts at every Fresnel reflectance < 1.
+const ONE_BELOW: f32 = 1.0 - f32::EPSILON / 2.0;
+
 /// Settings of [`shade_level`].
 #[derive(Clone, Copy, Debug)]
 pub struct LevelParams {
@@ -600,6 +604,16 @@ pub struct LevelParams {
     pub max_vertices: u32,
     /// Russian roulette from this vertex number on (the path tracer's rr_depth).
     pub rr_depth: u32,
+    /// Camera subpaths: when > 0, the number of sample lanes, and a sample lane p whose
+    /// first hit (vertex 1) is a smooth dielectric seen from outside is split there: it
+    /// continues by refraction weighted (1 − F), and lane p + split_lanes (empty until then)
+    /// gets a copy of vertices 0 and 1 and continues by reflection weighted F, instead of one
+    /// lobe picked with probability F. Both are complete camera subpaths of the same sample.
+    /// What it is for: light seen in glass (camera → glass → lamp), which only s = 0 reaches,
+    /// is found by every camera sample that meets the glass instead of by the fraction F of
+    /// them. It changes no MIS weight: no connection can end at vertex 1 (delta) or join it to
+    /// the camera, so every strategy of such a path shares vertices 0..2 on the camera side.
+    pub split_lanes: u32,
 }
 
 /// Shade one level: ray row i (subpath `rays.path[i]`) and its hit become the subpath's next
@@ -623,6 +637,8 @@ pub fn shade_level(
     let no_path = Vu::splat(NO_PATH);
     let have_prims = !tables.prims.is_empty();
     let sub_word = if lp.light { SUB_LIGHT } else { SUB_CAMERA };
+    // The split lanes' reflected rays (origin, direction, lane), appended after the n rows.
+    let mut reflected: Vec<([f32; 3], [f32; 3], u32)> = Vec::new();
     for base in (0..n).step_by(LANES) {
         let slot = load_u(&rays.path[base..]);
         let active = mask_f(slot.simd_ne(no_path))
@@ -695,7 +711,24 @@ pub fn shade_level(
         let delta = mat.delta(&f, hit);
         let transmits = mat.transmits(&f, hit);
         let (bu, bv) = stream.uniform2(key, sub_word, bounce, DIM_BSDF_U);
-        let u = [stream.uniform(key, sub_word, bounce, DIM_BSDF_LOBE), bu, bv];
+        let mut u = [stream.uniform(key, sub_word, bounce, DIM_BSDF_LOBE), bu, bv];
+        // The first hit's split (`LevelParams::split_lanes`): the lanes that split take the
+        // refraction (u above every F < 1 refracts) and remember F.
+        let mut split = hit & !hit;
+        let mut fresnel = zero;
+        if lp.split_lanes > 0 && f.dielectric {
+            split = cont
+                & delta
+                & mat.is(MAT_DIELECTRIC, hit)
+                & mask_f(bounce.simd_eq(Vu::splat(1)))
+                & mask_f(slot.simd_lt(Vu::splat(lp.split_lanes)))
+                & wo.z.simd_gt(zero);
+            if split.to_bitmask() != 0 {
+                fresnel = fresnel_dielectric(wo.z, mat.s);
+                split &= fresnel.simd_lt(Vf::splat(ONE_BELOW));
+                u[0] = split.select(Vf::splat(ONE_BELOW), u[0]);
+            }
+        }
         let bs = materials::sample(&f, &mat, &tables.rough_transmittance, &wo, u, cont);
         let wi_w = local_to_world(&bs.wi, &t1, &t2, &ns);
         let side = ng.dot(wi_w) * ng.dot(wo_w);
@@ -723,6 +756,21 @@ pub fn shade_level(
             let corr =
                 (corr.simd_gt(zero) & corr.simd_lt(Vf::splat(f32::INFINITY))).select(corr, zero);
             w = V3::select(delta, wd * corr, w_smooth);
+        }
+        let split_b = split.to_bitmask();
+        // The split lanes' reflection: direction, and throughput F·β (no roulette here).
+        let (mut refl_w, mut thr_refl) = (wi_w, thr);
+        let mut refl_ok = 0u32;
+        if split_b != 0 {
+            w = V3::select(split, w * (one - fresnel), w);
+            refl_w = local_to_world(&V3::new(-wo.x, -wo.y, wo.z), &t1, &t2, &ns);
+            thr_refl = thr * fresnel;
+            let big = vmax3(thr_refl);
+            let ok = split
+                & (ng.dot(refl_w) * ng.dot(wo_w)).simd_gt(zero)
+                & big.simd_gt(zero)
+                & big.simd_lt(Vf::splat(f32::INFINITY));
+            refl_ok = ok.to_bitmask();
         }
         let mut thr_new = vmul(thr, w);
         let rr_ref = Vf::new(rr);
@@ -800,6 +848,22 @@ pub fn shade_level(
                 transmits: tb2 & (1 << i) != 0,
             };
             sp.push(p, v);
+            if refl_ok & (1 << i) != 0 {
+                // The reflected half of the split, in its own lane: the same vertices 0
+                // and 1 (vertex 1 is delta, so vertex 0's pdfRev is not updated below).
+                let q = p + lp.split_lanes as usize;
+                let v0 = *sp.vertex(p, 0);
+                sp.push(q, v0);
+                sp.push(q, v);
+                let (key, index) = (sp.state[p].key, sp.state[p].index);
+                let st = &mut sp.state[q];
+                st.key = key;
+                st.index = index;
+                st.beta = arr(&thr_refl, i);
+                st.pdf_dir = 0.0;
+                st.rr_ref = rr[i];
+                reflected.push((arr(&po_front, i), arr(&refl_w, i), q as u32));
+            }
             if ab & (1 << i) != 0 {
                 // pdfRev of the previous vertex: this vertex sampling wo given wi.
                 if smb & (1 << i) != 0 {
@@ -820,6 +884,9 @@ pub fn shade_level(
         }
     }
     next.set_len(n);
+    for &(o, d, q) in &reflected {
+        next.push(o, d, 0.0, f32::INFINITY, q);
+    }
 }
 
 /// A BSDF evaluation request: a vertex's material and frame, world directions wo, wi.
