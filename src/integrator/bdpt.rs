@@ -7,6 +7,10 @@
 //!    one batch trace per depth level for all lanes (`shade::bdpt::shade_level`), each hit
 //!    stored as a [`Vertex`] in the wave's arena (reused between waves) with its throughput
 //!    and its area pdfs pdfFwd (from its own subpath) and pdfRev (from the other side).
+//!    A sample whose first hit is a smooth dielectric follows both lobes there, refraction
+//!    in its lane and reflection in lane sample + n, weighted 1 − F and F
+//!    (`LevelParams::split_lanes`): light seen in glass, which only s = 0 reaches, is then
+//!    found by every sample meeting the glass, not by the fraction F of them.
 //! 2. **Light subpaths**: a light picked by power, a point uniform by area and a
 //!    cosine-weighted direction (uniform for point and spot lights), then the same level
 //!    loop in importance mode.
