@@ -4,7 +4,7 @@
 //! accessor, an unsupported required extension) for clear errors.
 
 use luch::scene::desc::{DeltaLight, Geometry, MaterialKind};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("luch-gltf-{}-{name}", std::process::id()));
@@ -370,4 +370,56 @@ fn mutated_files_never_panic() {
         }
     }
     assert!(ok > 0 && err > 0, "{ok} {err}");
+}
+
+/// Buffers are read by luch, as every input is (a regular file under the size cap), not by
+/// `gltf::import_buffers`, which reads any path to its end (/dev/zero grows without bound, a
+/// FIFO hangs) and panics when a relative URI percent-decodes to invalid UTF-8 (gltf 1.4.1;
+/// found by the fuzzer's gltf target). Before: /dev/zero was read until memory ran out, and
+/// the "%AA" case panicked.
+#[test]
+fn buffers_are_read_as_inputs_and_bad_uris_are_errors() {
+    let bad = [
+        (
+            r#"{"uri": "x%AA.bin", "byteLength": 60}"#,
+            "buffer 0: its uri is not UTF-8 once percent-decoded",
+        ),
+        (
+            r#"{"uri": "/dev/zero", "byteLength": 60}"#,
+            "buffer 0: cannot read /dev/zero: is ",
+        ),
+        (
+            r#"{"uri": "http://example.com/a.bin", "byteLength": 60}"#,
+            "buffer 0: the URI scheme \"http\" is not supported",
+        ),
+        (
+            r#"{"uri": "data:application/octet-stream;base64,AAAA", "byteLength": 60}"#,
+            "buffer 0 holds 3 bytes, but its byteLength is 60",
+        ),
+        (
+            r#"{"uri": "missing.bin", "byteLength": 60}"#,
+            "buffer 0: cannot read ",
+        ),
+    ];
+    let good = scene_json(4, "");
+    let plain = r#""buffers": [{"byteLength": 60}]"#;
+    assert!(good.contains(plain), "the splice point moved");
+    for (k, (buffer, want)) in bad.iter().enumerate() {
+        let json = good.replace(plain, &format!(r#""buffers": [{buffer}]"#));
+        let path = write(&format!("buf{k}"), &json);
+        let e = luch::scene::format::load_scene_file(&path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(want), "{buffer}: {e}");
+    }
+    // A file beside the glTF, its name percent-encoded in the URI, loads.
+    let json = good.replace(
+        plain,
+        r#""buffers": [{"uri": "quad%20data.bin", "byteLength": 60}]"#,
+    );
+    let path = write("buf-file", &json);
+    let dir = Path::new(&path).parent().unwrap().to_path_buf();
+    std::fs::write(dir.join("quad data.bin"), quad_bin()).unwrap();
+    let f = luch::scene::format::load_scene_file(&path).unwrap();
+    assert_eq!(f.scene.shapes.len(), 3);
 }

@@ -88,8 +88,7 @@ pub fn load_scene_file(path: &Path) -> Result<SceneFile> {
     }
     let dir = path.parent().unwrap_or(Path::new("."));
     let doc = gltf.document;
-    let buffers = gltf::import_buffers(&doc, Some(dir), gltf.blob)
-        .map_err(|e| fail(format!("cannot read its buffers: {e}")))?;
+    let buffers = load_buffers(&doc, dir, gltf.blob).map_err(fail)?;
 
     let mut materials: Vec<MaterialDesc> = Vec::new();
     let mut material_of = Vec::new();
@@ -1084,7 +1083,7 @@ impl TextureCache {
                         .map_err(|e| format!("its data: URI is not valid base64: {e}"))?;
                     Ok((bytes, fmt))
                 } else {
-                    let path = self.dir.join(uri);
+                    let path = self.dir.join(local_uri_path(uri)?);
                     let bytes =
                         crate::io::input::read_input(&path, crate::io::input::MAX_IMAGE_BYTES)
                             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
@@ -1318,4 +1317,94 @@ pub fn texture_transform(offset: [f32; 2], rotation: f32, scale: [f32; 2]) -> [[
         [(cos * sx) as f32, (sin * sy) as f32, offset[0]],
         [(-sin * sx) as f32, (cos * sy) as f32, offset[1]],
     ]
+}
+
+/// The buffers' bytes (glTF 2.0, "Buffers"): the GLB's binary chunk, a base64 `data:` URI, or
+/// a file beside the glTF (a relative or `file:` URI, percent-decoded), read as every input
+/// is read: a regular file under the mesh size cap. This replaces `gltf::import_buffers`
+/// (1.4.1), which reads any path to its end (a FIFO hangs, /dev/zero grows without bound) and
+/// unwraps the percent-decoding of a relative URI (it panics when that decodes to invalid
+/// UTF-8: found by the fuzzer's gltf target). As the crate does, a buffer shorter than its
+/// byteLength is an error and each is zero-padded to a multiple of 4 bytes.
+fn load_buffers(
+    doc: &gltf::Document,
+    dir: &Path,
+    mut blob: Option<Vec<u8>>,
+) -> std::result::Result<Vec<gltf::buffer::Data>, String> {
+    let mut out = Vec::new();
+    for b in doc.buffers() {
+        let i = b.index();
+        let mut data = match b.source() {
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                format!("buffer {i} is the GLB's binary chunk, which the file does not have")
+            })?,
+            gltf::buffer::Source::Uri(uri) => {
+                if let Some(rest) = uri.strip_prefix("data:") {
+                    let (_, payload) = rest
+                        .split_once(";base64,")
+                        .ok_or_else(|| format!("buffer {i}: a data: URI that is not base64"))?;
+                    base64::decode(payload).map_err(|e| {
+                        format!("buffer {i}: its data: URI is not valid base64: {e}")
+                    })?
+                } else {
+                    let path =
+                        dir.join(local_uri_path(uri).map_err(|e| format!("buffer {i}: {e}"))?);
+                    crate::io::input::read_input(&path, crate::io::input::MAX_MESH_BYTES)
+                        .map_err(|e| format!("buffer {i}: cannot read {}: {e}", path.display()))?
+                }
+            }
+        };
+        if data.len() < b.length() {
+            return Err(format!(
+                "buffer {i} holds {} bytes, but its byteLength is {}",
+                data.len(),
+                b.length()
+            ));
+        }
+        while data.len() % 4 != 0 {
+            data.push(0);
+        }
+        out.push(gltf::buffer::Data(data));
+    }
+    Ok(out)
+}
+
+/// The file path of a relative or `file:` URI: percent-decoded (RFC 3986, "%XX" is one
+/// byte), and UTF-8 once decoded. Other schemes (http:, …) are refused.
+fn local_uri_path(uri: &str) -> std::result::Result<String, String> {
+    let rest = match uri
+        .strip_prefix("file://")
+        .or_else(|| uri.strip_prefix("file:"))
+    {
+        Some(r) => r,
+        None if uri.contains(':') => {
+            let scheme: String = uri
+                .split(':')
+                .next()
+                .unwrap_or("")
+                .chars()
+                .take(32)
+                .collect();
+            return Err(format!(
+                "the URI scheme {scheme:?} is not supported (a relative path, file: or data:)"
+            ));
+        }
+        None => uri,
+    };
+    let bytes = rest.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut k = 0;
+    while k < bytes.len() {
+        let hex = |c: u8| (c as char).to_digit(16);
+        if bytes[k] == b'%' && k + 2 < bytes.len() {
+            if let (Some(h), Some(l)) = (hex(bytes[k + 1]), hex(bytes[k + 2])) {
+                out.push((h * 16 + l) as u8);
+                k += 3;
+                continue;
+            }
+        }
+        out.push(bytes[k]);
+        k += 1;
+    }
+    String::from_utf8(out).map_err(|_| "its uri is not UTF-8 once percent-decoded".to_string())
 }
