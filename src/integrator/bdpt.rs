@@ -204,9 +204,6 @@ pub struct Worker {
     pub(crate) px: Vec<f32>,
     pub(crate) py: Vec<f32>,
     pub(crate) radiance: Vec<[f32; 3]>,
-    /// Samples of the last `run_lanes` (lanes 0..samples; camera lanes samples..2·samples are
-    /// the reflected halves of first-hit splits, lane p + samples of sample p).
-    samples: usize,
     /// The light-tracing splats of the last `run_lanes`: (lane, image pixel, value).
     pub(crate) splats: Vec<(u32, u32, [f32; 3])>,
     lreq: Vec<LightRequest>,
@@ -427,6 +424,19 @@ impl<'a> Ctx<'a> {
 }
 
 impl Worker {
+    /// The sample of camera lane `p`, whose light subpath it joins and whose radiance it adds
+    /// to: lanes 0..n are the wave's n samples (one light subpath each), and lane p + n is
+    /// the reflected half of sample p's first-hit split (`LevelParams::split_lanes`).
+    #[inline]
+    fn sample_of(&self, p: usize) -> usize {
+        let n = self.light.state.len();
+        if p >= n {
+            p - n
+        } else {
+            p
+        }
+    }
+
     /// Samples `first..first + n` of the tile's sample-major enumeration (pixels × samples
     /// from `sample0`): their estimates into `acc`, their splats into `splats`.
     #[allow(clippy::too_many_arguments)]
@@ -493,7 +503,6 @@ impl Worker {
     pub(crate) fn run_lanes(&mut self, ctx: &Ctx, stream: &dyn SampleStream, st: &mut StageStats) {
         let t0 = Instant::now();
         let n = self.keys.len();
-        self.samples = n;
         let cam_lanes = if ctx.opts.pick_first_lobe { n } else { 2 * n };
         self.cam.reset(cam_lanes, ctx.cam_vertices as usize);
         self.light.reset(n, ctx.light_vertices.max(1) as usize);
@@ -554,7 +563,7 @@ impl Worker {
             split_lanes: if light || ctx.opts.pick_first_lobe {
                 0
             } else {
-                self.samples as u32
+                self.keys.len() as u32
             },
         };
         let mut level = 0usize;
@@ -628,7 +637,7 @@ impl Worker {
         for p in 0..cam_lanes {
             // The sample of camera lane p (a split's reflected half is lane sample + n): its
             // light subpath, its radiance.
-            let pl = if p >= n { p - n } else { p };
+            let pl = self.sample_of(p);
             let tc = self.cam.len(p);
             let sl = self.light.len(pl);
             for t in 1..=tc {
@@ -784,7 +793,7 @@ impl Worker {
             let mut c = conns[i];
             c.eval = self.evals.len() as u32;
             let (p, s, t) = (c.p as usize, c.s as usize, c.t as usize);
-            let pl = if p >= n { p - n } else { p };
+            let pl = self.sample_of(p);
             if t == 1 {
                 if s >= 2 {
                     let y = self.light.vertex(pl, s - 1);
@@ -815,12 +824,7 @@ impl Worker {
     fn finish(&mut self, ctx: &Ctx, c: &Conn) {
         let tables = ctx.tables;
         let (p, s, t) = (c.p as usize, c.s as usize, c.t as usize);
-        // Camera lane p, its sample pl (the light subpath and the radiance it adds to).
-        let pl = if p >= self.samples {
-            p - self.samples
-        } else {
-            p
-        };
+        let pl = self.sample_of(p);
         let ev = |k: u32| self.eval_out[(c.eval + k) as usize];
         let (contrib, over, target) = if s == 1 && t >= 2 {
             let z = self.cam.vertex(p, t - 1);

@@ -1067,20 +1067,13 @@ impl TextureCache {
             }
             gltf::image::Source::Uri { uri, mime_type } => {
                 if let Some(rest) = uri.strip_prefix("data:") {
-                    let (head, payload) = rest
-                        .split_once(',')
-                        .ok_or_else(|| "a data: URI without a ','".to_string())?;
-                    let Some(mime) = head.strip_suffix(";base64") else {
-                        return Err("a data: URI that is not base64".into());
-                    };
+                    let (mime, bytes) = data_uri(rest)?;
                     let mime = if mime.is_empty() {
                         mime_type.unwrap_or("")
                     } else {
                         mime
                     };
                     let fmt = by_mime(mime)?;
-                    let bytes = base64::decode(payload)
-                        .map_err(|e| format!("its data: URI is not valid base64: {e}"))?;
                     Ok((bytes, fmt))
                 } else {
                     let path = self.dir.join(local_uri_path(uri)?);
@@ -1340,12 +1333,7 @@ fn load_buffers(
             })?,
             gltf::buffer::Source::Uri(uri) => {
                 if let Some(rest) = uri.strip_prefix("data:") {
-                    let (_, payload) = rest
-                        .split_once(";base64,")
-                        .ok_or_else(|| format!("buffer {i}: a data: URI that is not base64"))?;
-                    base64::decode(payload).map_err(|e| {
-                        format!("buffer {i}: its data: URI is not valid base64: {e}")
-                    })?
+                    data_uri(rest).map_err(|e| format!("buffer {i}: {e}"))?.1
                 } else {
                     let path =
                         dir.join(local_uri_path(uri).map_err(|e| format!("buffer {i}: {e}"))?);
@@ -1367,6 +1355,20 @@ fn load_buffers(
         out.push(gltf::buffer::Data(data));
     }
     Ok(out)
+}
+
+/// A `data:` URI after its scheme (RFC 2397, base64 only, as glTF's buffers and images use
+/// it): the media type (possibly empty) and the decoded bytes.
+fn data_uri(rest: &str) -> std::result::Result<(&str, Vec<u8>), String> {
+    let (head, payload) = rest
+        .split_once(',')
+        .ok_or_else(|| "a data: URI without a ','".to_string())?;
+    let Some(mime) = head.strip_suffix(";base64") else {
+        return Err("a data: URI that is not base64".into());
+    };
+    let bytes =
+        base64::decode(payload).map_err(|e| format!("its data: URI is not valid base64: {e}"))?;
+    Ok((mime, bytes))
 }
 
 /// The file path of a relative or `file:` URI: percent-decoded (RFC 3986, "%XX" is one
